@@ -2,8 +2,8 @@
 // single-sensor blocks, the Goldfarb-Idnani dual active-set method (Hessian = identity) for the
 // coupled ones. Goldfarb & Idnani, "A numerically stable dual method for solving strictly convex
 // quadratic programs", Math. Programming 27 (1983) 1-33.
-#include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -16,8 +16,6 @@ namespace {
 
 constexpr int kN = Projector::kMaxBlockVars;
 constexpr int kM = Projector::kMaxBlockRows;
-using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kN, 1>;
-using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kN, kN>;
 
 /// A row a.x <= b with ||a|| = 1, sparse, in global Sensor indices.
 struct SparseRow {
@@ -45,87 +43,144 @@ struct Block {
   int n = 0;
   int m = 0;
   std::array<std::uint8_t, kN> vars{};
-  Eigen::Matrix<double, kM, kN> a = Eigen::Matrix<double, kM, kN>::Zero();  ///< rows, local vars
+  /// Rows in local variables, sparse: row i has terms[i] entries (idx[i][t], a[i][t]).
+  std::array<std::uint8_t, kM> terms{};
+  std::array<std::array<std::uint8_t, kN>, kM> idx{};
+  std::array<std::array<double, kN>, kM> a{};
   std::array<double, kM> b{};
   std::uint32_t mask = 0;  ///< every constraint with a row in the block
+
+  [[nodiscard]] double eval(int i, const double* x) const noexcept {
+    const auto r = static_cast<std::size_t>(i);
+    double v = -b[r];
+    for (std::uint8_t t = 0; t < terms[r]; ++t)
+      v += a[r][t] * x[idx[r][t]];
+    return v;
+  }
 };
 
 enum class SolveStatus { kOk, kInfeasible, kFailed };
 
+/// Cholesky factor of the Gram matrix of the active normals, rebuilt from them (after a drop).
+void refactor(const std::array<std::array<double, kN>, kN>& nmat, int q, int n,
+              std::array<std::array<double, kN>, kN>& chol) noexcept {
+  for (int j = 0; j < q; ++j) {
+    const auto sj = static_cast<std::size_t>(j);
+    for (int k = 0; k <= j; ++k) {
+      const auto sk = static_cast<std::size_t>(k);
+      double g = 0.0;
+      for (int i = 0; i < n; ++i)
+        g += nmat[sj][static_cast<std::size_t>(i)] * nmat[sk][static_cast<std::size_t>(i)];
+      for (int h = 0; h < k; ++h)
+        g -= chol[sj][static_cast<std::size_t>(h)] * chol[sk][static_cast<std::size_t>(h)];
+      chol[sj][sk] = (k == j) ? std::sqrt(std::max(g, 1e-300)) : g / chol[sk][sk];
+    }
+  }
+}
+
 /// min 0.5 |x - x0|^2 s.t. A x <= b (rows of unit norm), from the unconstrained minimum x0.
-SolveStatus solve_block(const Block& blk, Vec& x, std::uint16_t& iterations) noexcept {
+/// Goldfarb-Idnani with the Hessian the identity: the step direction of a violated row p is the
+/// part of its normal orthogonal to the active normals, z = a_p - N r, r = (N^T N)^-1 N^T a_p. The
+/// Cholesky factor of N^T N is extended by one row when p joins (that row is the forward solve
+/// already done for r) and rebuilt only when a row leaves, which is rare.
+SolveStatus solve_block(const Block& blk, double* x, std::uint16_t& iterations) noexcept {
   const int n = blk.n;
   const int max_iter = 4 * (blk.m + n) + 16;
-  int q = 0;                       // active rows
-  std::array<int, kN> act{};       // their indices
-  std::array<double, kN + 1> u{};  // their multipliers (>= 0)
-  Mat nmat(n, kN);                 // their normals, columns 0..q-1
-  Mat gram(kN, kN);  // N^T N of the active normals (well conditioned: unit, non-parallel rows)
-  Eigen::LLT<Mat> llt(kN);
-  Vec z(n);
-  Vec r(kN);
+  int q = 0;                                    // active rows
+  std::array<int, kN> act{};                    // their indices
+  std::array<double, kN + 1> u{};               // their multipliers (>= 0)
+  std::array<std::array<double, kN>, kN> nmat;  // their normals (dense, local), one per row
+  std::array<std::array<double, kN>, kN> chol;  // lower Cholesky factor of N^T N
   int iter = 0;
   while (true) {
     // The most violated row (ties: lowest index, rows are in canonical order).
     int p = -1;
     double worst = Projector::kFeasTolRad;
     for (int i = 0; i < blk.m; ++i) {
-      const double v = blk.a.row(i).head(n).dot(x) - blk.b[static_cast<std::size_t>(i)];
+      const double v = blk.eval(i, x);
       if (v > worst) {
         worst = v;
         p = i;
       }
     }
     if (p < 0) return SolveStatus::kOk;
+    const auto sp = static_cast<std::size_t>(p);
+    std::array<double, kN> ap{};
+    for (std::uint8_t t = 0; t < blk.terms[sp]; ++t)
+      ap[blk.idx[sp][t]] = blk.a[sp][t];
     double up = 0.0;  // multiplier of p
-    const Vec ap = blk.a.row(p).head(n).transpose();
     while (true) {
       if (++iter > max_iter) return SolveStatus::kFailed;
       ++iterations;
-      if (q > 0) {
-        gram.resize(q, q);
-        gram.noalias() = nmat.leftCols(q).transpose() * nmat.leftCols(q);
-        llt.compute(gram);
-        r.head(q) = llt.solve(nmat.leftCols(q).transpose() * ap);
-        z = ap - nmat.leftCols(q) * r.head(q);
-      } else {
-        z = ap;
+      std::array<double, kN> l{};  // L^-1 N^T a_p
+      std::array<double, kN> r{};  // (N^T N)^-1 N^T a_p
+      for (int j = 0; j < q; ++j) {
+        const auto sj = static_cast<std::size_t>(j);
+        double g = 0.0;
+        for (std::uint8_t t = 0; t < blk.terms[sp]; ++t)
+          g += nmat[sj][blk.idx[sp][t]] * blk.a[sp][t];
+        for (int h = 0; h < j; ++h)
+          g -= chol[sj][static_cast<std::size_t>(h)] * l[static_cast<std::size_t>(h)];
+        l[sj] = g / chol[sj][sj];
       }
-      const double zz = z.squaredNorm();
+      for (int j = q - 1; j >= 0; --j) {
+        const auto sj = static_cast<std::size_t>(j);
+        double v = l[sj];
+        for (int h = j + 1; h < q; ++h)
+          v -= chol[static_cast<std::size_t>(h)][sj] * r[static_cast<std::size_t>(h)];
+        r[sj] = v / chol[sj][sj];
+      }
+      std::array<double, kN> z = ap;
+      for (int j = 0; j < q; ++j)
+        for (int i = 0; i < n; ++i)
+          z[static_cast<std::size_t>(i)] -=
+              r[static_cast<std::size_t>(j)] *
+              nmat[static_cast<std::size_t>(j)][static_cast<std::size_t>(i)];
+      double zz = 0.0;
+      for (int i = 0; i < n; ++i)
+        zz += z[static_cast<std::size_t>(i)] * z[static_cast<std::size_t>(i)];
       double t1 = std::numeric_limits<double>::infinity();  // a multiplier reaches 0
       int k = -1;
       for (int j = 0; j < q; ++j) {
-        if (r[j] > 1e-14) {
-          const double t = u[static_cast<std::size_t>(j)] / r[j];
+        if (r[static_cast<std::size_t>(j)] > 1e-14) {
+          const double t = u[static_cast<std::size_t>(j)] / r[static_cast<std::size_t>(j)];
           if (t < t1) {
             t1 = t;
             k = j;
           }
         }
       }
-      const double viol = ap.dot(x) - blk.b[static_cast<std::size_t>(p)];
+      const double viol = blk.eval(p, x);
       const double t2 = zz > 1e-20 ? std::max(viol, 0.0) / zz
                                    : std::numeric_limits<double>::infinity();  // p becomes tight
       if (k < 0 && !std::isfinite(t2)) return SolveStatus::kInfeasible;
       const double t = std::min(t1, t2);
-      if (std::isfinite(t2)) x -= t * z;
+      if (std::isfinite(t2))
+        for (int i = 0; i < n; ++i)
+          x[i] -= t * z[static_cast<std::size_t>(i)];
       for (int j = 0; j < q; ++j)
-        u[static_cast<std::size_t>(j)] -= t * r[j];
+        u[static_cast<std::size_t>(j)] -= t * r[static_cast<std::size_t>(j)];
       up += t;
+      const auto sq = static_cast<std::size_t>(q);
       if (t2 <= t1) {  // full step: p joins the active set
-        nmat.col(q) = ap;
-        act[static_cast<std::size_t>(q)] = p;
-        u[static_cast<std::size_t>(q)] = up;
+        nmat[sq] = ap;
+        for (int j = 0; j < q; ++j)
+          chol[sq][static_cast<std::size_t>(j)] = l[static_cast<std::size_t>(j)];
+        chol[sq][sq] = std::sqrt(zz);
+        act[sq] = p;
+        u[sq] = up;
         ++q;
         break;
       }
       // partial step: row act[k] leaves the active set
       for (int j = k; j + 1 < q; ++j) {
-        nmat.col(j) = nmat.col(j + 1);
-        act[static_cast<std::size_t>(j)] = act[static_cast<std::size_t>(j) + 1];
-        u[static_cast<std::size_t>(j)] = u[static_cast<std::size_t>(j) + 1];
+        const auto sj = static_cast<std::size_t>(j);
+        nmat[sj] = nmat[sj + 1];
+        act[sj] = act[sj + 1];
+        u[sj] = u[sj + 1];
       }
       --q;
+      refactor(nmat, q, n, chol);
     }
   }
 }
@@ -154,14 +209,13 @@ struct Projector::Impl {
     for (const Interval& iv : intervals)
       y[iv.var] = std::clamp(x[iv.var], iv.lo, iv.hi);
     for (const Block& blk : blocks) {
-      Vec v(blk.n);
+      std::array<double, kN> v{};
       for (int i = 0; i < blk.n; ++i)
-        v[i] = x[blk.vars[static_cast<std::size_t>(i)]];
-      SolveStatus st = solve_block(blk, v, iterations);
+        v[static_cast<std::size_t>(i)] = x[blk.vars[static_cast<std::size_t>(i)]];
+      SolveStatus st = solve_block(blk, v.data(), iterations);
       if (st == SolveStatus::kOk) {  // verify: every row to kActiveTolRad (1e-9)
         for (int i = 0; i < blk.m; ++i)
-          if (blk.a.row(i).head(blk.n).dot(v) - blk.b[static_cast<std::size_t>(i)] > kActiveTolRad)
-            st = SolveStatus::kFailed;
+          if (blk.eval(i, v.data()) > kActiveTolRad) st = SolveStatus::kFailed;
       }
       if (st != SolveStatus::kOk) {
         ok = false;
@@ -176,7 +230,7 @@ struct Projector::Impl {
         continue;
       }
       for (int i = 0; i < blk.n; ++i)
-        y[blk.vars[static_cast<std::size_t>(i)]] = v[i];
+        y[blk.vars[static_cast<std::size_t>(i)]] = v[static_cast<std::size_t>(i)];
     }
     return ok;
   }
@@ -303,12 +357,15 @@ Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>())
     blk.mask = mask;
     std::copy(vars.begin(), vars.end(), blk.vars.begin());
     for (int i = 0; i < blk.m; ++i) {
-      const SparseRow& r = *block_rows[static_cast<std::size_t>(i)];
+      const auto si = static_cast<std::size_t>(i);
+      const SparseRow& r = *block_rows[si];
       for (std::uint8_t t = 0; t < r.terms; ++t) {
         const auto local = std::find(vars.begin(), vars.end(), r.idx[t]) - vars.begin();
-        blk.a(i, static_cast<Eigen::Index>(local)) = r.a[t];
+        blk.idx[si][t] = static_cast<std::uint8_t>(local);
+        blk.a[si][t] = r.a[t];
       }
-      blk.b[static_cast<std::size_t>(i)] = r.b;
+      blk.terms[si] = r.terms;
+      blk.b[si] = r.b;
     }
     impl_->blocks.push_back(blk);
   }
