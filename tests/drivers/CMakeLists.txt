@@ -39,6 +39,11 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
     PkgConfig::UMOCKDEV GTest::gtest GTest::gtest_main Threads::Threads hapticd_warnings)
   add_test(NAME drivers_usb_test COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:drivers_usb_test>)
   set_tests_properties(drivers_usb_test PROPERTIES TIMEOUT 90 LABELS integration)
+  if("address" IN_LIST HAPTICD_SANITIZE)
+    # umockdev-wrapper LD_PRELOADs libumockdev-preload ahead of the ASan runtime, which ASan
+    # refuses by default; the order is harmless here (the preload only redirects /dev and /sys).
+    set_tests_properties(drivers_usb_test PROPERTIES ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+  endif()
 else()
   message(WARNING "umockdev (libumockdev-dev, umockdev-wrapper) not found: drivers_usb_test not built")
 endif()
