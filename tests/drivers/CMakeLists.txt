@@ -42,7 +42,7 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   if("address" IN_LIST HAPTICD_SANITIZE)
     # umockdev-wrapper LD_PRELOADs libumockdev-preload ahead of the ASan runtime, which ASan
     # refuses by default; the order is harmless here (the preload only redirects /dev and /sys).
-    set_tests_properties(drivers_usb_test PROPERTIES ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+    set_tests_properties(drivers_usb_test PROPERTIES ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0:quarantine_size_mb=8")
   endif()
 else()
   message(WARNING "umockdev (libumockdev-dev, umockdev-wrapper) not found: drivers_usb_test not built")
