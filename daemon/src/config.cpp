@@ -146,6 +146,9 @@ void add_setters(Parser& p) {
   s["realtime.acquisition_priority"] = [](DaemonConfig& c, const std::string& v) {
     c.realtime.acquisition_priority = static_cast<int>(parse_int(v, 0, 99));
   };
+  s["realtime.publisher_priority"] = [](DaemonConfig& c, const std::string& v) {
+    c.realtime.publisher_priority = static_cast<int>(parse_int(v, 0, 99));
+  };
   s["realtime.servo_cpus"] = [](DaemonConfig& c, const std::string& v) {
     c.realtime.servo_cpus = parse_cpu_list(v);
   };

@@ -64,6 +64,7 @@ std::vector<std::string> restart_only_changes(const DaemonConfig& a, const Daemo
   if (a.realtime.policy != b.realtime.policy ||
       a.realtime.servo_priority != b.realtime.servo_priority ||
       a.realtime.acquisition_priority != b.realtime.acquisition_priority ||
+      a.realtime.publisher_priority != b.realtime.publisher_priority ||
       a.realtime.servo_cpus != b.realtime.servo_cpus ||
       a.realtime.lock_memory != b.realtime.lock_memory) {
     out.emplace_back("[realtime]");
@@ -162,7 +163,7 @@ void Daemon::start_threads() {
              "%s configured but not available in this build: running without it", m.c_str());
   }
   if (const auto names = joint_names()) {
-    dds_ = std::make_unique<DdsBridge>(cfg_.dds, *names);
+    dds_ = std::make_unique<DdsBridge>(cfg_.dds, *names, cfg_.realtime.publisher_priority);
   } else {
     log_line(LogLevel::kWarning, "hand_model joints not in this build: DDS publishing off");
   }
@@ -214,7 +215,15 @@ void Daemon::start_threads() {
            grant_.describe().c_str());
 
   if (dds_) {
-    dds_->start();
+    // Below the servo and acquisition threads, above everything else: under load a publisher at
+    // normal priority lets the ring fill and hand states go out late (docs/BENCHMARKS.md, DDS).
+    const auto refused = dds_->start();
+    if (!refused.empty()) {
+      if (cfg_.realtime.policy == RtPolicy::kEnforce) {
+        throw std::runtime_error(refused + " (realtime.policy = enforce)");
+      }
+      log_line(LogLevel::kWarning, "%s (policy ignore)", refused.c_str());
+    }
     commands_ = std::make_unique<dds::CommandServer>(dds_->participant(), *this);
   }
   if (modules_.glove) {

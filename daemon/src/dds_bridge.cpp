@@ -127,8 +127,8 @@ template void to_histogram(const Histogram<1000, 5000>&, const std::array<std::u
 template void to_histogram(const Histogram<100, 5000>&, const std::array<std::uint64_t, 32>&,
                            dds::HistogramSample&) noexcept;
 
-DdsBridge::DdsBridge(const DdsConfig& cfg,
-                     const std::array<std::string, kJointCount>& joint_names) {
+DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
+                     int publisher_priority) {
   dds::ParticipantConfig pc;
   pc.domain_id = cfg.domain_id;
   pc.config = cfg.config_file;
@@ -137,6 +137,7 @@ DdsBridge::DdsBridge(const DdsConfig& cfg,
   dds::PublisherConfig pub;
   std::copy(joint_names.begin(), joint_names.end(), pub.joint_names.begin());
   pub.ros_mirrors = cfg.ros2_mirrors;
+  pub.sched_fifo_priority = publisher_priority;
   publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(pub));
 }
 

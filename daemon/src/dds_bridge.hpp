@@ -34,10 +34,13 @@ dds::LoopDiagnosticsSample make_diagnostics(const LoopStats& stats, const RtGran
 class DdsBridge final : public StateSink, public RawSink {
  public:
   /// Joins the domain and creates the writers (throws DdsError / std::runtime_error).
-  DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names);
+  /// publisher_priority: SCHED_FIFO priority of the publisher thread, 0 = normal scheduling.
+  DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
+            int publisher_priority);
   ~DdsBridge() override;
 
-  void start() { publisher_->start(); }
+  /// Starts the publisher thread; returns what real-time request was refused, or "".
+  std::string start() { return publisher_->start(); }
   void stop() { publisher_->stop(); }
 
   /// Servo thread.

@@ -20,6 +20,8 @@ TEST(Config, ShippedFilesLoad) {
   const auto cfg = load_config(HAPTICD_CONFIG_DIR "/hapticd.ini");
   EXPECT_DOUBLE_EQ(cfg.loop.rate_hz, 1000.0);
   EXPECT_EQ(cfg.realtime.policy, RtPolicy::kEnforce);
+  EXPECT_EQ(cfg.realtime.publisher_priority, 10);
+  EXPECT_LT(cfg.realtime.publisher_priority, cfg.realtime.acquisition_priority);
   EXPECT_EQ(cfg.glove.transport, GloveTransport::kSerial);
   EXPECT_EQ(cfg.wrist.kind, ForceDeviceKind::kHardware);
   EXPECT_EQ(cfg.hand.constraints_file, std::string(HAPTICD_CONFIG_DIR) + "/hand/constraints.ini");
@@ -71,6 +73,8 @@ TEST(Config, BadValueNamesFileLineKeyAndValue) {
             "test.ini:2: key 'realtime.lock_memory' = 'sure': not a boolean (true/false)");
   EXPECT_EQ(error_of("[loop]\nstale_timeout_ms = -3\n"),
             "test.ini:2: key 'loop.stale_timeout_ms' = '-3': out of range [1, 10000]");
+  EXPECT_EQ(error_of("[realtime]\npublisher_priority = 100\n"),
+            "test.ini:2: key 'realtime.publisher_priority' = '100': out of range [0, 99]");
   EXPECT_EQ(error_of("[realtime]\nservo_cpus = 3-1\n"),
             "test.ini:2: key 'realtime.servo_cpus' = '3-1': bad CPU range '3-1'");
 }

@@ -43,6 +43,7 @@ struct RealtimeConfig {
   RtPolicy policy = RtPolicy::kIgnore;
   int servo_priority = 80;        ///< SCHED_FIFO priority of the servo thread (1..99, 0 = none)
   int acquisition_priority = 70;  ///< SCHED_FIFO priority of the acquisition threads (0 = none)
+  int publisher_priority = 10;    ///< SCHED_FIFO priority of the DDS publisher thread (0 = none)
   std::vector<int> servo_cpus;    ///< CPU affinity of the servo thread (empty: any CPU)
   bool lock_memory = true;        ///< mlockall(MCL_CURRENT | MCL_FUTURE)
   std::uint32_t stack_prefault_kib = 256;  ///< stack touched at servo start (KiB)
