@@ -1,11 +1,14 @@
 // The daemon's loop: tick compute time (real modules, no touch stage), servo wake-up latency
 // against cyclictest in the same run, and glove record arrival -> hand state at a DDS subscriber.
 #include <benchmark/benchmark.h>
+#include <pthread.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -201,8 +204,24 @@ BENCHMARK(BM_WakeupLatencyVsCyclictest)->Iterations(1)->Unit(benchmark::kSecond)
 
 // Glove record arrival (the driver's host timestamp) -> the hand state carrying it received by a
 // DDS subscriber on loopback: hapticd as a process on the simulated glove (pty), 1 kHz loop.
+// Args {subscriber, publisher}: subscriber 1 runs at SCHED_FIFO 20 (set before its participant
+// exists, so Cyclone's receive threads inherit it), as a visualiser on the workstation would be set
+// up, 0 at normal scheduling; publisher = the daemon's realtime.publisher_priority (0: normal, the
+// baseline). The daemon's other threads follow config/hapticd-sim.ini.
 void BM_GloveToDdsSubscriber(benchmark::State& state) {
   namespace dds = hd::dds;
+  const bool fifo_subscriber = state.range(0) != 0;
+  int old_policy = 0;
+  sched_param old_param{};
+  pthread_getschedparam(pthread_self(), &old_policy, &old_param);
+  if (fifo_subscriber) {
+    sched_param sp{};
+    sp.sched_priority = 20;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+      state.SkipWithError("SCHED_FIFO refused (run as root)");
+      return;
+    }
+  }
   for (auto _ : state) {
     hapticd::test::TempDir dir;
     const auto cal = write_sim_calibration(dir, 5);
@@ -220,7 +239,8 @@ void BM_GloveToDdsSubscriber(benchmark::State& state) {
     hapticd::test::ChildProcess d(
         HAPTICD_BIN_DIR "/hapticd",
         {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link,
-         "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore"},
+         "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore", "--set",
+         "realtime.publisher_priority=" + std::to_string(state.range(1))},
         {}, (dir.path() / "err").string());
     std::vector<double> lat_us;
     std::uint64_t last_sample = 0;
@@ -246,8 +266,14 @@ void BM_GloveToDdsSubscriber(benchmark::State& state) {
     state.counters["p99_us"] = lat_us[lat_us.size() * 99 / 100];
     state.counters["max_us"] = lat_us.back();
   }
+  pthread_setschedparam(pthread_self(), old_policy, &old_param);
 }
-BENCHMARK(BM_GloveToDdsSubscriber)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_GloveToDdsSubscriber)
+    ->Args({0, 0})
+    ->Args({0, 10})
+    ->Args({1, 10})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 
