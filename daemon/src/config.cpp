@@ -256,10 +256,8 @@ char* read_line(char* str, int num, void* stream) {
   std::memcpy(str, p->text.data() + p->pos, n);
   str[n] = '\0';
   p->pos += n;
-  if (n > 0 && str[n - 1] == '\n')
-    ++p->line;
-  else if (p->pos >= p->text.size())
-    ++p->line;  // last line without a newline
+  if ((n > 0 && str[n - 1] == '\n') || p->pos >= p->text.size())
+    ++p->line;  // a whole line, or the last line without a newline
   return str;
 }
 

@@ -7,7 +7,9 @@
 #include "hapticd/daemon/daemon.hpp"
 #include "log.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run_main(int argc, char** argv) {
   using hapticd::daemon::LogLevel;
   CLI::App app{"hapticd: real-time haptic runtime daemon (CyberGlove, CyberGrasp, CyberForce)"};
   hapticd::daemon::RunOptions opts;
@@ -30,4 +32,17 @@ int main(int argc, char** argv) {
     }
   }
   return hapticd::daemon::run(opts);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run_main(argc, argv);
+  } catch (const std::exception& e) {  // run() reports its own errors; this is set-up failing
+    hapticd::daemon::log_line(hapticd::daemon::LogLevel::kError, "%s", e.what());
+  } catch (...) {
+    hapticd::daemon::log_line(hapticd::daemon::LogLevel::kError, "unknown exception at start");
+  }
+  return 1;
 }

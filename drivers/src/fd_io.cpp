@@ -34,7 +34,7 @@ IoResult fd_read(int fd, std::span<std::uint8_t> buf, std::int64_t timeout_ns, b
   if (fd < 0) return {Status::kDisconnected, 0};
   pollfd pfd{fd, POLLIN, 0};
   const timespec ts = to_timespec(timeout_ns);
-  int r;
+  int r = 0;
   do {
     r = ::ppoll(&pfd, 1, &ts, nullptr);
   } while (r < 0 && errno == EINTR);
@@ -44,7 +44,7 @@ IoResult fd_read(int fd, std::span<std::uint8_t> buf, std::int64_t timeout_ns, b
   }
   if (r == 0) return {Status::kTimeout, 0};
   if ((pfd.revents & POLLNVAL) != 0) return {Status::kDisconnected, 0};
-  ssize_t n;
+  ssize_t n = 0;
   do {
     n = stream_socket ? ::recv(fd, buf.data(), buf.size(), MSG_DONTWAIT)
                       : ::read(fd, buf.data(), buf.size());

@@ -232,8 +232,8 @@ struct GloveSession::Impl {
         }
       } else {
         struct Step {
-          cg::Command cmd;
-          char c;
+          cg::Command cmd{};
+          char c = 0;
         };
         const Step steps[] = {{cg::set_period(w[0], w[1]), 'T'},
                               {cg::set_filter(false), 'F'},
@@ -323,7 +323,7 @@ Status GloveSession::read(GloveSample& out, std::int64_t timeout_ns) noexcept {
       }
       state_.store(m.ever_connected ? SessionState::kReconnecting : SessionState::kConnecting);
       std::string why;
-      Status s;
+      Status s = Status::kIoError;
       try {
         s = m.connect(why);
       } catch (...) {

@@ -70,7 +70,7 @@ FtdiDivisor ftdi_divisor(int baud) noexcept {
   std::uint32_t eighths = static_cast<std::uint32_t>(std::lround(kBase * 8.0 / baud));
   if (eighths < 8) eighths = 8;
   if (eighths > (0x3fffu << 3) + 7) eighths = (0x3fffu << 3) + 7;
-  std::uint32_t encoded;
+  std::uint32_t encoded = 0;
   if (eighths == 8) {
     encoded = 0;  // 3 Mbaud
   } else if (eighths == 12) {

@@ -89,8 +89,9 @@ SolveStatus solve_block(const Block& blk, double* x, std::uint16_t& iterations) 
   int q = 0;                                    // active rows
   std::array<int, kN> act{};                    // their indices
   std::array<double, kN + 1> u{};               // their multipliers (>= 0)
-  std::array<std::array<double, kN>, kN> nmat;  // their normals (dense, local), one per row
-  std::array<std::array<double, kN>, kN> chol;  // lower Cholesky factor of N^T N
+  // Only rows 0..q-1 of these are ever read, each after it is written; not zeroed per call.
+  std::array<std::array<double, kN>, kN> nmat;  // NOLINT(cppcoreguidelines-pro-type-member-init)
+  std::array<std::array<double, kN>, kN> chol;  // NOLINT(cppcoreguidelines-pro-type-member-init)
   int iter = 0;
   while (true) {
     // The most violated row (ties: lowest index, rows are in canonical order).

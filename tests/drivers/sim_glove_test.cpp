@@ -49,6 +49,32 @@ TEST(GloveProtocolSim, AnswersQueriesAndSets) {
   EXPECT_TRUE(g.status_byte_on());
 }
 
+TEST(GloveProtocolSim, AsciiDialectSetsOnlyFromWellFormedLines) {
+  sim::GloveProtocolSim g({}, std::make_shared<sim::RandomMotion>(1));
+  auto line = [&](const std::string& text) {
+    Bytes in(text.begin(), text.end()), out;
+    g.on_input(in.data(), in.size(), 1, out);
+  };
+  line("f 0\r");  // the on-glove filter divides the rate
+  EXPECT_FALSE(g.filter_on());
+  line("t 10 115\r");  // 1150 words: 100.17 Hz
+  EXPECT_NEAR(g.rate_hz(), 115200.0 / 1150.0, 1e-9);
+  line("t 99999 1\r");   // a number out of range: ignored
+  line("t 10\r");        // too few
+  line("t 10 115 3\r");  // too many
+  line("t 1x 115\r");    // not a number
+  line("t 1 1\r");       // too fast (fewer than 115 words)
+  EXPECT_NEAR(g.rate_hz(), 115200.0 / 1150.0, 1e-9);
+  line("u 1\r");
+  EXPECT_TRUE(g.status_byte_on());
+  line("u -1\r");
+  EXPECT_TRUE(g.status_byte_on());
+  line("f 1\r");
+  EXPECT_TRUE(g.filter_on());
+  line("f 0 0\r");
+  EXPECT_TRUE(g.filter_on());
+}
+
 TEST(GloveProtocolSim, PollRecordDecodesToTheModelOfTheMotion) {
   hand::SensorAngles pose{};
   pose.fill(0.4);

@@ -10,7 +10,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -23,6 +25,30 @@
 namespace hapticd::sim {
 
 namespace cg = drivers::cyberglove;
+
+namespace {
+
+/// The `count` unsigned numbers after the command letter of an ASCII-dialect line ("t 1 115"),
+/// each at most 65535; false when the line has fewer, more, or a malformed or larger one.
+bool parse_ascii_args(const std::string& line, std::size_t count, std::array<unsigned, 2>& out) {
+  const char* p = line.data() + 1;
+  const char* const end = line.data() + line.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    if (p == end || *p != ' ') return false;
+    while (p != end && *p == ' ')
+      ++p;
+    unsigned v = 0;
+    const auto [next, ec] = std::from_chars(p, end, v);
+    if (ec != std::errc{} || v > 65535) return false;
+    out[i] = v;
+    p = next;
+  }
+  while (p != end && *p == ' ')
+    ++p;
+  return p == end;
+}
+
+}  // namespace
 
 GloveProtocolSim::GloveProtocolSim(GloveSimConfig cfg, std::shared_ptr<const MotionSource> motion)
     : cfg_(std::move(cfg)),
@@ -214,13 +240,13 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
       const auto cr = std::find(in_.begin(), in_.end(), '\r');
       if (cr == in_.end()) return false;
       const std::string line(in_.begin(), cr);
-      unsigned a = 0, b = 0;
-      if (c == 't' && std::sscanf(line.c_str(), "t %u %u", &a, &b) == 2 && a * b >= 115) {
-        period_words_ = a * b;
-      } else if (c == 'u' && std::sscanf(line.c_str(), "u %u", &a) == 1) {
-        status_ = a != 0;
-      } else if (c == 'f' && std::sscanf(line.c_str(), "f %u", &a) == 1) {
-        filter_ = a != 0;
+      std::array<unsigned, 2> v{};
+      if (c == 't' && parse_ascii_args(line, 2, v) && v[0] * v[1] >= 115) {
+        period_words_ = v[0] * v[1];
+      } else if (c == 'u' && parse_ascii_args(line, 1, v)) {
+        status_ = v[0] != 0;
+      } else if (c == 'f' && parse_ascii_args(line, 1, v)) {
+        filter_ = v[0] != 0;
       }
       return consume(static_cast<std::size_t>(cr - in_.begin()) + 1, line);
     }
@@ -416,7 +442,7 @@ void SimGloveServer::run() {
   std::array<std::uint8_t, 512> in{};
   std::uint64_t next_connect_ns = 0;
   while (true) {
-    int fd;
+    int fd = -1;
     std::uint64_t wait_ns = 5'000'000;
     {
       std::lock_guard lk(mu_);

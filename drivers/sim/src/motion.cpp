@@ -31,8 +31,6 @@ void sensor_range_deg(Sensor s, double& lo, double& hi) {
       hi = 45.0;
       return;
     case Sensor::kThumbIp:
-      hi = 90.0;
-      return;
     case Sensor::kThumbIndexAbduction:
       hi = 90.0;
       return;
