@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 
+#include "../daemon/dds/test_domain.hpp"
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
@@ -99,7 +100,10 @@ class DaemonSim : public ::testing::Test {
     cal_path_ = (dir_.path() / "calibration.ini").string();
     calib::save_calibration(cal_path_, calibration_of(model_));
 
+    // A domain of this test process's own: ctest runs these tests in parallel, and on a shared
+    // domain one test's reader takes another test's daemon's hand states.
     dds::ParticipantConfig pc;
+    pc.domain_id = dds::test::test_domain_id();
     pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
     participant_ = std::make_unique<dds::Participant>(pc);
     hand_topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
@@ -115,7 +119,8 @@ class DaemonSim : public ::testing::Test {
         HAPTICD_BIN_DIR "/hapticd",
         std::vector<std::string>{
             "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
-            "--set", "glove.calibration_file=" + cal_path_, "--set", "force.enable_on_start=true"},
+            "--set", "glove.calibration_file=" + cal_path_, "--set", "force.enable_on_start=true",
+            "--set", "dds.domain_id=" + std::to_string(dds::test::test_domain_id())},
         std::vector<std::string>{}, err_path());
   }
 

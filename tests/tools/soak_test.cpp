@@ -50,6 +50,15 @@ double number(const std::string& json, const std::string& key) {
   return v.empty() || v == "null" ? -1.0 : std::strtod(v.c_str(), nullptr);
 }
 
+// Under ThreadSanitizer every thread of the daemon and of the soak's own reader runs 5-15x slower:
+// the soak's best-effort, keep-last-1 reader then misses more hand states than the 5 % it allows a
+// release build. That bound measures throughput, which TSan does not test; everything else stays.
+#if defined(__SANITIZE_THREAD__)
+constexpr const char* kGapBound = " --max-gap-fraction 0.3";
+#else
+constexpr const char* kGapBound = "";
+#endif
+
 TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   const std::string dir =
       (std::filesystem::temp_directory_path() / ("hapticd-soak-test-" + std::to_string(::getpid())))
@@ -57,8 +66,9 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   std::filesystem::create_directories(dir);
   const std::string json_path = dir + "/report.json";
   const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration 60s --seed 7" +
-                          " --config-dir " + HAPTICD_CONFIG_DIR + " --hapticd " + HAPTICD_BIN_DIR +
-                          "/hapticd --json-file " + json_path + " > " + dir + "/report.txt 2>&1";
+                          kGapBound + " --config-dir " + HAPTICD_CONFIG_DIR + " --hapticd " +
+                          HAPTICD_BIN_DIR + "/hapticd --json-file " + json_path + " > " + dir +
+                          "/report.txt 2>&1";
   const int rc = std::system(cmd.c_str());
   const std::string text = read_all(dir + "/report.txt");
   const std::string json = read_all(json_path);

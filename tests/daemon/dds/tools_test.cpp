@@ -6,6 +6,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -184,17 +185,29 @@ class Handler : public CommandHandler {
     return CommandResult::failure("glove.cal:4: key 'offset' = 'q': not a number");
   }
   CommandResult set_calibration_file(const std::string& p) override {
-    last_path = p;
+    set_last_path(p);
     return CommandResult::success("using " + p);
   }
   CommandResult load_scene(const std::string& p) override {
-    last_path = p;
+    set_last_path(p);
     return CommandResult::success("scene " + p);
   }
   CommandResult set_forces_enabled(bool e) override {
     return CommandResult::success(e ? "forces enabled" : "forces disabled");
   }
-  std::string last_path;
+  /// Written on the server's polling thread, read by the test body.
+  std::string last_path() const {
+    const std::lock_guard lock(mu_);
+    return last_path_;
+  }
+
+ private:
+  void set_last_path(const std::string& p) {
+    const std::lock_guard lock(mu_);
+    last_path_ = p;
+  }
+  mutable std::mutex mu_;
+  std::string last_path_;
 };
 
 class CtlTest : public ::testing::Test {
@@ -243,7 +256,7 @@ TEST_F(CtlTest, RelativePathsAreSentAbsolute) {
   const auto r = test::run_tool("hapticd-ctl", with({"set-calibration-file", name}, dds_args()));
   std::filesystem::current_path(cwd);
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(handler_.last_path, (dir / name).string());
+  EXPECT_EQ(handler_.last_path(), (dir / name).string());
   std::filesystem::remove(dir / name);
 }
 
