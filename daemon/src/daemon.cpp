@@ -150,6 +150,7 @@ class Daemon final : public dds::CommandHandler {
   std::uint64_t window_overruns_ = 0;
   std::uint64_t start_ns_ = monotonic_ns();
   ServoStatus published_{};
+  std::string published_calibration_file_;
   bool status_published_ = false;
   std::uint64_t watchdog_ticks_ = 0;
   ServoStatus status_{};
@@ -382,6 +383,7 @@ void Daemon::publish_status(const char* state) {
   ds.uptime_ns = monotonic_ns() - start_ns_;
   if (!dds_->publish_status(ds)) log_line(LogLevel::kWarning, "status: DDS write failed");
   published_ = status_;
+  published_calibration_file_ = cfg_.glove.calibration_file;
   status_published_ = true;
 }
 
@@ -443,7 +445,8 @@ void Daemon::control_loop(int sfd) {
     (void)servo_->status(status_);
     if (!status_published_ || status_.stale != published_.stale ||
         status_.calibrated != published_.calibrated ||
-        status_.forces_enabled != published_.forces_enabled) {
+        status_.forces_enabled != published_.forces_enabled ||
+        cfg_.glove.calibration_file != published_calibration_file_) {
       publish_status(status_.stale ? "stale" : "running");
     }
     const std::uint64_t now = monotonic_ns();

@@ -5,6 +5,11 @@
 // when its capture fails (moved, did not settle) or when the solver finds a sensor that did not
 // move, then writes the calibration file atomically. All waiting is measured in sample time, so a
 // simulated glove runs the whole procedure faster than real time.
+//
+// Sources: a simulated user (--simulate), a glove device (--device), or the running daemon over
+// DDS (--daemon): then the new file goes, by default, over the daemon's calibration file in force,
+// and the daemon is asked to switch to it (reload_calibration, or set_calibration_file for another
+// --out); its reply is reported (docs/CALIBRATION.md, "Calibrating through the daemon").
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -31,7 +36,8 @@ using calibrate::Cue;
 constexpr int kExitOk = 0;
 constexpr int kExitFailed = 1;  // the calibration could not be completed; nothing saved
 constexpr int kExitUsage = 2;
-constexpr int kExitSource = 3;  // the glove stopped sending
+constexpr int kExitSource = 3;   // the glove (or the daemon) stopped sending, or was not found
+constexpr int kExitHandOff = 4;  // saved, but the daemon did not switch to it (refused, no reply)
 
 struct SourceError {
   std::string message;
@@ -163,6 +169,11 @@ int main(int argc, char** argv) {
   std::string config_dir = HAPTICD_DEFAULT_CONFIG_DIR;
   std::string device;
   std::string simulate;
+  bool use_daemon = false;
+  std::uint32_t domain = 0;
+  std::string dds_config;
+  bool no_handoff = false;
+  double connect_timeout_s = 5.0;
   std::string sim_pose;
   std::uint64_t sim_seed = 1;
   int sim_sensors = 22;
@@ -192,6 +203,19 @@ int main(int argc, char** argv) {
                              "simulated glove and user: compliant, mover or skipper")
                   ->check(CLI::IsMember({"compliant", "mover", "skipper"}));
   dev->excludes(sim);
+  auto* dmn = app.add_flag("--daemon", use_daemon,
+                           "take the glove's raw records from the running hapticd over DDS and "
+                           "hand it the new calibration");
+  dmn->excludes(dev)->excludes(sim);
+  app.add_option("--domain", domain, "hapticd's DDS domain id (--daemon)")
+      ->check(CLI::Range(0, 232));
+  app.add_option("--dds-config", dds_config,
+                 "Cyclone DDS config file (--daemon; default: $CYCLONEDDS_URI)");
+  app.add_option("--connect-timeout", connect_timeout_s,
+                 "seconds to wait for the daemon's first glove record (--daemon)")
+      ->check(CLI::Range(0.1, 120.0));
+  app.add_flag("--no-handoff", no_handoff,
+               "with --daemon: only save the file, do not ask the daemon to use it");
   app.add_option("--sim-pose", sim_pose, "pose the mover moves in / the skipper skips");
   app.add_option("--sim-seed", sim_seed, "seed of the simulated glove and person");
   app.add_option("--sim-sensors", sim_sensors, "simulated glove sensor count")
@@ -208,8 +232,9 @@ int main(int argc, char** argv) {
     std::cerr << "hapticd-calibrate: --user '" << user << "': use letters, digits, _ - .\n";
     return kExitUsage;
   }
-  if (device.empty() && simulate.empty()) {
-    std::cerr << "hapticd-calibrate: say where the glove is: --device PATH or --simulate USER\n";
+  if (device.empty() && simulate.empty() && !use_daemon) {
+    std::cerr << "hapticd-calibrate: say where the glove is: --device PATH, --daemon or "
+                 "--simulate USER\n";
     return kExitUsage;
   }
 
@@ -241,13 +266,34 @@ int main(int argc, char** argv) {
       !sim_pose.empty() ? sim_pose : (so.script == calibrate::Script::kSkipper ? "e1" : "b1");
   so.sim.sensor_count = sim_sensors;
   std::unique_ptr<calibrate::SampleSource> source;
+  calibrate::DaemonSource* daemon = nullptr;
   try {
-    if (!device.empty()) {
+    if (!device.empty() || use_daemon) {
       const bool is_path =
           device_profile.find('/') != std::string::npos || device_profile.ends_with(".ini");
       const auto dp = drivers::load_glove_profile(
           is_path ? device_profile : config_dir + "/devices/" + device_profile + ".ini");
-      source = calibrate::make_device_source(device, dp);
+      if (use_daemon) {
+        calibrate::DaemonSourceOptions d;
+        d.domain_id = domain;
+        d.dds_config = dds_config;
+        d.bits = dp.resolution_bits;
+        d.connect_timeout_s = connect_timeout_s;
+        std::unique_ptr<calibrate::DaemonSource> ds;
+        try {
+          ds = calibrate::make_daemon_source(d);
+        } catch (const std::exception& e) {
+          const std::string why = e.what();
+          const bool ends = !why.empty() && (why.back() == '?' || why.back() == '.');
+          std::cerr << "hapticd-calibrate: " << why << (ends ? " " : ". ")
+                    << "Nothing was saved.\n";
+          return kExitSource;
+        }
+        daemon = ds.get();
+        source = std::move(ds);
+      } else {
+        source = calibrate::make_device_source(device, dp);
+      }
     } else {
       source = calibrate::make_sim_source(so, glove, truth);
     }
@@ -256,6 +302,15 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
+  if (out_path.empty() && daemon != nullptr) {
+    // The daemon's file in force: the new calibration then also survives a restart or SIGHUP.
+    out_path = daemon->daemon_calibration_file();
+    if (out_path.empty()) {
+      std::cerr << "hapticd-calibrate: hapticd did not say which calibration file it uses "
+                   "(no hapticd/status): name the file to write with --out\n";
+      return kExitUsage;
+    }
+  }
   if (out_path.empty()) {
     const char* xdg = std::getenv("XDG_CONFIG_HOME");
     const char* home = std::getenv("HOME");
@@ -357,9 +412,27 @@ int main(int argc, char** argv) {
                   glove.sensors[worst_i].say.c_str());
     session.say(buf);
     prompter.say("Saved to " + out_path);
+    if (daemon == nullptr || no_handoff) return kExitOk;
+    std::error_code ec;
+    const auto abs = std::filesystem::absolute(out_path, ec);
+    const auto h = daemon->hand_off(ec ? out_path : abs.lexically_normal().string(), 5.0);
+    if (!h.replied) {
+      prompter.say("hapticd did not answer " + h.command +
+                   " within 5 seconds; the file is saved, load it with: hapticd-ctl "
+                   "set-calibration-file " +
+                   out_path);
+      return kExitHandOff;
+    }
+    if (!h.ok) {
+      prompter.say("hapticd refused the new calibration: " + h.message);
+      return kExitHandOff;
+    }
+    prompter.say("hapticd switched to the new calibration: " + h.message);
     return kExitOk;
   } catch (const SourceError& e) {
-    prompter.say("The glove stopped sending data (" + e.message + "). Nothing was saved.");
+    prompter.say(std::string(daemon != nullptr ? "hapticd stopped sending glove data ("
+                                               : "The glove stopped sending data (") +
+                 e.message + "). Nothing was saved.");
     return kExitSource;
   } catch (const std::exception& e) {
     prompter.say(std::string("Calibration failed: ") + e.what() + ". Nothing was saved.");

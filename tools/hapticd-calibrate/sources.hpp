@@ -1,5 +1,5 @@
 // Where hapticd-calibrate gets raw samples from: a small interface, a simulated glove played by a
-// scripted user, and (when the drivers are built in) a real glove.
+// scripted user, a real glove through the drivers, and the running daemon over DDS.
 #pragma once
 
 #include <cstdint>
@@ -61,5 +61,39 @@ std::unique_ptr<SampleSource> make_sim_source(const SimSourceOptions& options,
 std::unique_ptr<SampleSource> make_device_source(const std::string& device,
                                                  const drivers::GloveProfile& profile,
                                                  double no_data_timeout_s = 5.0);
+
+/// Where to find the running daemon (its [dds] settings) and how long to wait for it.
+struct DaemonSourceOptions {
+  std::uint32_t domain_id = 0;     ///< hapticd's dds.domain_id
+  std::string dds_config;          ///< Cyclone config file; empty = $CYCLONEDDS_URI
+  int bits = 8;                    ///< record resolution of the daemon's glove (its device profile)
+  double connect_timeout_s = 5.0;  ///< no glove record within this long at start: no daemon
+  double no_data_timeout_s = 3.0;  ///< no glove record for this long later: the daemon vanished
+};
+
+/// What the daemon answered when handed the new calibration.
+struct HandOff {
+  bool replied = false;  ///< false: no reply within the timeout
+  bool ok = false;       ///< the daemon switched to the file
+  std::string command;   ///< "set_calibration_file" or "reload_calibration"
+  std::string message;   ///< the daemon's reply message
+};
+
+/// The running hapticd as the source: raw glove records from its hapticd/glove_raw topic (DDS,
+/// the record order and host timestamps of the daemon's glove), so the capture runs in real time
+/// exactly as with a device. The constructor waits (bounded) for the first record and throws
+/// std::runtime_error with a plain reason when none comes (no daemon, other domain, no glove).
+/// next() fails when records stop for no_data_timeout_s or the daemon leaves DDS.
+class DaemonSource : public SampleSource {
+ public:
+  /// The calibration file the daemon has in force (its latest hapticd/status), "" when it did
+  /// not say.
+  [[nodiscard]] virtual std::string daemon_calibration_file() = 0;
+  /// Asks the daemon to use `path` (absolute): reload_calibration when it is the file the daemon
+  /// already uses, set_calibration_file otherwise. Waits up to timeout_s for the reply.
+  virtual HandOff hand_off(const std::string& path, double timeout_s) = 0;
+};
+
+std::unique_ptr<DaemonSource> make_daemon_source(const DaemonSourceOptions& options);
 
 }  // namespace hapticd::calibrate

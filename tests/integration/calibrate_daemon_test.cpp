@@ -1,0 +1,397 @@
+// hapticd-calibrate --daemon end to end: hapticd runs on the simulated glove (real protocol on a
+// pty, the daemon's serial driver reads it); the test plays a compliant user who follows the
+// tool's printed prompts ("Pose 3 of 7, ...") by moving the simulated hand into that pose; the
+// tool takes its raw records from the daemon over DDS, writes the calibration and hands it to the
+// daemon, which must then publish calibrated angles of a known pose. The failure cases: no
+// daemon at all, and the daemon killed mid-capture (nothing written, the old file intact).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <numbers>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "daemon_process.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/calibration/profiles.hpp"
+#include "hapticd/daemon/dds/command.hpp"
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/sim/glove_sensor_model.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/drivers/sim/motion.hpp"
+#include "test_domain.hpp"
+
+namespace hapticd::test {
+namespace {
+
+using namespace std::chrono_literals;
+using hand::Sensor;
+namespace dds = daemon::dds;
+namespace fs = std::filesystem;
+using daemon::dds::test::loopback_config;
+using daemon::dds::test::test_domain_id;
+
+constexpr std::uint64_t kSeed = 23;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// The simulated person: moves (raised cosine, move_s) to whatever pose the test sets, on the
+/// wall clock, and holds it.
+class FollowMotion final : public sim::MotionSource {
+ public:
+  explicit FollowMotion(double move_s) : move_s_(move_s) {}
+  void angles_at(double, hand::SensorAngles& out) const noexcept override {
+    const std::lock_guard<std::mutex> lock(mu_);
+    out = at(std::chrono::steady_clock::now());
+  }
+  void go_to(const hand::SensorAngles& target) {
+    const std::lock_guard<std::mutex> lock(mu_);
+    const auto now = std::chrono::steady_clock::now();
+    from_ = at(now);
+    to_ = target;
+    start_ = now;
+  }
+
+ private:
+  hand::SensorAngles at(std::chrono::steady_clock::time_point now) const noexcept {
+    const double t = std::chrono::duration<double>(now - start_).count();
+    const double f = t >= move_s_ ? 1.0 : 0.5 - 0.5 * std::cos(std::numbers::pi * t / move_s_);
+    hand::SensorAngles a{};
+    for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
+      a[i] = from_[i] + f * (to_[i] - from_[i]);
+    return a;
+  }
+  mutable std::mutex mu_;
+  double move_s_;
+  hand::SensorAngles from_{}, to_{};
+  std::chrono::steady_clock::time_point start_{};
+};
+
+double& at(hand::SensorAngles& a, Sensor s) {
+  return a[static_cast<std::size_t>(s)];
+}
+
+/// A mild, everyday pose (not one of the calibration poses).
+hand::SensorAngles known_pose() {
+  hand::SensorAngles p{};
+  for (Sensor s : {Sensor::kIndexMp, Sensor::kMiddleMp, Sensor::kRingMp, Sensor::kLittleMp})
+    at(p, s) = 0.5;
+  for (Sensor s : {Sensor::kIndexPip, Sensor::kMiddlePip, Sensor::kRingPip, Sensor::kLittlePip})
+    at(p, s) = 0.6;
+  for (Sensor s : {Sensor::kIndexDip, Sensor::kMiddleDip, Sensor::kRingDip, Sensor::kLittleDip})
+    at(p, s) = 0.4;
+  at(p, Sensor::kThumbMp) = 0.3;
+  at(p, Sensor::kThumbIp) = 0.3;
+  at(p, Sensor::kThumbIndexAbduction) = 0.3;
+  at(p, Sensor::kThumbRotation) = 0.2;
+  at(p, Sensor::kPalmArch) = 0.1;
+  return p;
+}
+
+/// Largest |measured - true| over the sensors a calibration covers (not the wrist, which the
+/// CyberForce tracks and no profile calibrates).
+double max_error(const double* got, const hand::SensorAngles& want, Sensor* worst = nullptr) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
+    const auto s = static_cast<Sensor>(i);
+    if (s == Sensor::kWristPitch || s == Sensor::kWristYaw) continue;
+    if (std::abs(got[i] - want[i]) > e) {
+      e = std::abs(got[i] - want[i]);
+      if (worst != nullptr) *worst = s;
+    }
+  }
+  return e;
+}
+
+bool fresh(const dds::HandStateMsg& m) {
+  return !m.stale && m.calibrated;
+}
+
+class CalibrateDaemon : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    domain_ = test_domain_id();
+    motion_ = std::make_shared<FollowMotion>(0.8);
+    sim::GloveSimConfig gc;
+    gc.sensor_count = 22;
+    gc.seed = kSeed;
+    glove_ = std::make_unique<sim::SimGloveServer>(gc, motion_);
+    link_ = (dir_.path() / "glove").string();
+    glove_->serve_pty(link_);
+    // Before: the factory defaults of the glove profile (a user who never calibrated).
+    const auto profile =
+        calib::load_glove_profile(HAPTICD_CONFIG_DIR "/calibration/cyberglove.ini");
+    calib::Calibration factory = profile.factory(22, 8);
+    factory.meta = {"nobody", "right", "hapticd-sim", "factory", "factory", "2026-12-15T00:00:00Z"};
+    cal_path_ = (dir_.path() / "calibration.ini").string();
+    calib::save_calibration(cal_path_, factory);
+    old_text_ = read_file(cal_path_);
+    for (const auto& k :
+         sim::load_pose_keyframes(HAPTICD_CONFIG_DIR "/poses/default-seven.ini", 0.8, 3.0))
+      poses_.push_back(k.angles_rad);
+
+    dds::ParticipantConfig pc;
+    pc.domain_id = domain_;
+    pc.config = loopback_config();
+    participant_ = std::make_unique<dds::Participant>(pc);
+    hand_topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
+    status_topic_.emplace(dds::make_topic<dds::DaemonStatusMsg>(*participant_, dds::kStatusTopic));
+    hand_reader_.emplace(*participant_, *hand_topic_, dds::qos_for_topic(dds::kHandStateTopic));
+    status_reader_.emplace(*participant_, *status_topic_, dds::qos_for_topic(dds::kStatusTopic));
+  }
+
+  void start_daemon() {
+    daemon_ = std::make_unique<ChildProcess>(
+        HAPTICD_BIN_DIR "/hapticd",
+        std::vector<std::string>{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set",
+                                 "glove.device=" + link_, "--set",
+                                 "glove.calibration_file=" + cal_path_, "--set",
+                                 "dds.domain_id=" + std::to_string(domain_)},
+        std::vector<std::string>{}, daemon_err());
+  }
+
+  std::vector<std::string> tool_args(std::vector<std::string> extra) const {
+    std::vector<std::string> a{
+        "--user",         "e2e", "--daemon", "--domain", std::to_string(domain_), "--dds-config",
+        loopback_config()};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+
+  void start_tool(const std::vector<std::string>& extra) {
+    tool_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd-calibrate", tool_args(extra),
+                                           std::vector<std::string>{}, tool_out());
+  }
+
+  /// Plays the compliant user until the tool exits (or `on_pose(i)` returns false): every
+  /// "Pose i of n" prompt moves the hand into pose i. Returns the exit status, if any.
+  template <typename OnPose>
+  std::optional<int> follow_prompts(std::chrono::seconds timeout, OnPose on_pose) {
+    const std::regex prompt(R"(^Pose ([0-9]+) of ([0-9]+), )");
+    std::size_t seen = 0;  // lines handled
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      const auto rc = tool_->wait_exit(20ms);
+      std::vector<std::string> lines;
+      {
+        std::istringstream in(read_file(tool_out()));
+        std::string line;
+        while (std::getline(in, line))
+          lines.push_back(line);
+      }
+      // Only whole lines: the last one may still be being written when the tool runs.
+      const std::size_t whole = rc ? lines.size() : (lines.empty() ? 0 : lines.size() - 1);
+      for (; seen < whole; ++seen) {
+        std::smatch m;
+        if (!std::regex_search(lines[seen], m, prompt)) continue;
+        const auto i = static_cast<std::size_t>(std::stoi(m[1].str()));
+        if (i >= 1 && i <= poses_.size()) motion_->go_to(poses_[i - 1]);
+        if (!on_pose(static_cast<int>(i))) return std::nullopt;
+      }
+      if (rc) return rc;
+    }
+    return std::nullopt;
+  }
+
+  template <typename Pred>
+  std::optional<dds::HandStateMsg> hand_state(Pred pred, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      if (!hand_reader_->wait(50ms)) continue;
+      std::optional<dds::HandStateMsg> last;
+      hand_reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) { last = m; });
+      if (last && pred(*last)) return last;
+    }
+    return std::nullopt;
+  }
+
+  /// The calibrated angles averaged over `span` of fresh hand states (about span x 100 glove
+  /// records): the +/-2 counts of simulated noise average out, what is left is the calibration's
+  /// error (and the deadband's hold of at most 1 count).
+  std::optional<std::array<double, hand::kMaxSensors>> mean_angles(std::chrono::milliseconds span) {
+    std::array<double, hand::kMaxSensors> sum{};
+    int n = 0;
+    const auto end = std::chrono::steady_clock::now() + span;
+    while (std::chrono::steady_clock::now() < end) {
+      if (!hand_reader_->wait(20ms)) continue;
+      hand_reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+        if (!fresh(m)) return;
+        for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
+          sum[i] += m.sensor_angles_rad[i];
+        ++n;
+      });
+    }
+    if (n < 10) return std::nullopt;
+    for (double& v : sum)
+      v /= n;
+    return sum;
+  }
+
+  /// The newest daemon status satisfying pred (calibration file, calibrated flag).
+  template <typename Pred>
+  std::optional<std::pair<std::string, bool>> status(Pred pred, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    std::optional<std::pair<std::string, bool>> last;
+    while (std::chrono::steady_clock::now() < end) {
+      if (status_reader_->wait(50ms)) {
+        status_reader_->take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
+          last = std::make_pair(std::string(m.calibration_file ? m.calibration_file : ""),
+                                static_cast<bool>(m.calibrated));
+        });
+      }
+      if (last && pred(*last)) return last;
+    }
+    return std::nullopt;
+  }
+
+  std::string daemon_err() const { return (dir_.path() / "hapticd.err").string(); }
+  std::string tool_out() const { return (dir_.path() / "calibrate.out").string(); }
+  std::string logs() const {
+    return "--- hapticd-calibrate:\n" + read_file(tool_out()) + "--- hapticd:\n" +
+           read_file(daemon_err());
+  }
+
+  TempDir dir_;
+  std::uint32_t domain_ = 0;
+  std::shared_ptr<FollowMotion> motion_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::string link_, cal_path_, old_text_;
+  std::vector<hand::SensorAngles> poses_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::optional<dds::Topic> hand_topic_, status_topic_;
+  std::optional<dds::Reader<dds::HandStateMsg>> hand_reader_;
+  std::optional<dds::Reader<dds::DaemonStatusMsg>> status_reader_;
+  std::unique_ptr<ChildProcess> daemon_;
+  std::unique_ptr<ChildProcess> tool_;
+};
+
+TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) {
+  const hand::SensorAngles known = known_pose();
+  motion_->go_to(known);
+  start_daemon();
+  // Before: factory defaults, so the known pose reads far off.
+  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << logs();
+  std::this_thread::sleep_for(1s);  // the hand has arrived in the known pose
+  const auto before_held = mean_angles(1s);
+  ASSERT_TRUE(before_held.has_value()) << logs();
+  const double err_before = max_error(before_held->data(), known);
+
+  const std::string new_path = (dir_.path() / "e2e-right.ini").string();
+  start_tool({"--out", new_path});
+  const auto rc = follow_prompts(100s, [](int) { return true; });
+  ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate did not finish\n" << logs();
+  ASSERT_EQ(*rc, 0) << logs();
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("Pose 7 of 7"), std::string::npos) << out;
+  EXPECT_NE(out.find("Saved to " + new_path), std::string::npos) << out;
+  EXPECT_NE(out.find("hapticd switched to the new calibration: calibration in force: " + new_path),
+            std::string::npos)
+      << out;
+  // The new file: this user's, solved from the daemon's glove; the old one untouched.
+  const calib::Calibration cal = calib::load_calibration(new_path);
+  EXPECT_EQ(cal.meta.user, "e2e");
+  EXPECT_EQ(cal.meta.profile, "default-seven");
+  EXPECT_EQ(cal.meta.glove, "hapticd-sim");  // taken from the daemon's calibration in force
+  EXPECT_EQ(cal.sensor_count, 22);
+  EXPECT_EQ(read_file(cal_path_), old_text_);
+
+  // The daemon switched without a restart: status names the new file, the known pose reads true.
+  const auto st = status(
+      [&](const std::pair<std::string, bool>& s) { return s.first == new_path && s.second; }, 5s);
+  EXPECT_TRUE(st.has_value()) << logs();
+  motion_->go_to(known);
+  std::this_thread::sleep_for(1500ms);
+  const auto after = mean_angles(1s);
+  ASSERT_TRUE(after.has_value()) << logs();
+  Sensor worst = Sensor::kThumbRotation;
+  const double err_after = max_error(after->data(), known, &worst);
+  std::printf(
+      "known pose, largest sensor error: factory %.1f deg, after calibration %.1f deg (%s)\n",
+      err_before / kDeg, err_after / kDeg, std::string(hand::sensor_name(worst)).c_str());
+  EXPECT_GT(err_before, 10.0 * kDeg) << "the factory calibration should be visibly wrong";
+  EXPECT_LT(err_after, 3.0 * kDeg) << hand::sensor_name(worst) << "\n" << logs();
+  EXPECT_NE(daemon_->wait_exit(0ms).has_value(), true) << "the daemon must not have restarted";
+
+  // A refused file keeps the new calibration in force.
+  const std::string bad = dir_.write("truncated.ini", "[calibration]\nformat = 1\n");
+  dds::CommandClient client(*participant_);
+  const auto reply = client.call(dds::kCmdSetCalibrationFile, bad, 5s);
+  ASSERT_TRUE(reply.has_value()) << logs();
+  EXPECT_FALSE(reply->ok);
+  EXPECT_NE(reply->message.find("calibration in force stays"), std::string::npos) << reply->message;
+  std::this_thread::sleep_for(300ms);
+  const auto kept = mean_angles(1s);
+  ASSERT_TRUE(kept.has_value());
+  EXPECT_LT(max_error(kept->data(), known), 3.0 * kDeg);
+  const auto st2 = client.call(dds::kCmdStatus, "", 5s);
+  ASSERT_TRUE(st2.has_value());
+  EXPECT_NE(st2->message.find("\"calibration_file\": \"" + new_path + "\""), std::string::npos)
+      << st2->message;
+}
+
+TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
+  motion_->go_to(poses_[0]);
+  start_daemon();
+  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << logs();
+  // No --out: the tool would write over the daemon's calibration file in force.
+  start_tool({});
+  std::optional<std::chrono::steady_clock::time_point> killed;
+  const auto rc0 = follow_prompts(60s, [&](int pose) {
+    if (pose < 2) return true;
+    daemon_->signal(SIGKILL);
+    killed = std::chrono::steady_clock::now();
+    return false;
+  });
+  ASSERT_FALSE(rc0.has_value()) << "the tool ended before pose 2\n" << logs();
+  ASSERT_TRUE(killed.has_value()) << logs();
+  ASSERT_TRUE(daemon_->wait_exit(2s).has_value());
+  // The tool notices within its no-data timeout (3 s) plus the prompt it is saying.
+  const auto rc = tool_->wait_exit(15s);
+  ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs after the daemon died\n" << logs();
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - *killed).count();
+  EXPECT_EQ(*rc, 3) << logs();
+  EXPECT_LT(took, 12.0);
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("hapticd stopped sending glove data (no glove record from hapticd for 3.0 s"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+  EXPECT_EQ(out.find("Saved to"), std::string::npos) << out;
+  // The old file intact, and no temporary left beside it.
+  EXPECT_EQ(read_file(cal_path_), old_text_);
+  for (const auto& e : fs::directory_iterator(dir_.path())) {
+    const std::string name = e.path().filename().string();
+    EXPECT_TRUE(name == "glove" || name == "calibration.ini" || name == "hapticd.err" ||
+                name == "calibrate.out")
+        << "unexpected file " << name;
+  }
+}
+
+TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
+  const auto t0 = std::chrono::steady_clock::now();
+  start_tool({"--connect-timeout", "1.5"});
+  const auto rc = tool_->wait_exit(10s);
+  ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs without a daemon\n" << logs();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 6s);
+  EXPECT_EQ(*rc, 3);
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("no hapticd found on DDS domain " + std::to_string(domain_) + " within 1.5 s"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+  EXPECT_EQ(read_file(cal_path_), old_text_);
+}
+
+}  // namespace
+}  // namespace hapticd::test
