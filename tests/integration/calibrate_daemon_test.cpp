@@ -136,9 +136,7 @@ class CalibrateDaemon : public ::testing::Test {
     cal_path_ = (dir_.path() / "calibration.ini").string();
     calib::save_calibration(cal_path_, factory);
     old_text_ = read_file(cal_path_);
-    for (const auto& k :
-         sim::load_pose_keyframes(HAPTICD_CONFIG_DIR "/poses/default-seven.ini", 0.8, 3.0))
-      poses_.push_back(k.angles_rad);
+    use_profile("default-seven");
 
     dds::ParticipantConfig pc;
     pc.domain_id = domain_;
@@ -148,6 +146,14 @@ class CalibrateDaemon : public ::testing::Test {
     status_topic_.emplace(dds::make_topic<dds::DaemonStatusMsg>(*participant_, dds::kStatusTopic));
     hand_reader_.emplace(*participant_, *hand_topic_, dds::qos_for_topic(dds::kHandStateTopic));
     status_reader_.emplace(*participant_, *status_topic_, dds::qos_for_topic(dds::kStatusTopic));
+  }
+
+  /// The poses the simulated user holds for "Pose i of n": those of a shipped profile, in order.
+  void use_profile(const std::string& name) {
+    poses_.clear();
+    for (const auto& k :
+         sim::load_pose_keyframes(HAPTICD_CONFIG_DIR "/poses/" + name + ".ini", 0.8, 3.0))
+      poses_.push_back(k.angles_rad);
   }
 
   void start_daemon() {
@@ -320,7 +326,7 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
       err_before / kDeg, err_after / kDeg, std::string(hand::sensor_name(worst)).c_str());
   EXPECT_GT(err_before, 10.0 * kDeg) << "the factory calibration should be visibly wrong";
   EXPECT_LT(err_after, 3.0 * kDeg) << hand::sensor_name(worst) << "\n" << logs();
-  EXPECT_NE(daemon_->wait_exit(0ms).has_value(), true) << "the daemon must not have restarted";
+  EXPECT_FALSE(daemon_->wait_exit(0ms).has_value()) << "the daemon must not have restarted";
 
   // A refused file keeps the new calibration in force.
   const std::string bad = dir_.write("truncated.ini", "[calibration]\nformat = 1\n");
@@ -337,6 +343,55 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
   ASSERT_TRUE(st2.has_value());
   EXPECT_NE(st2->message.find("\"calibration_file\": \"" + new_path + "\""), std::string::npos)
       << st2->message;
+}
+
+TEST_F(CalibrateDaemon, WithoutOutTheDaemonsOwnFileIsReplacedAndReloaded) {
+  // The short vendor-style profile: flat, then the OK sign (the index finger's two-point fit).
+  use_profile("vendor-two-pose");
+  // In force before: somebody else's calibration (every gain 1.5 x this glove's factory gain).
+  {
+    calib::Calibration other = calib::load_calibration(cal_path_);
+    for (double& g : other.gain_rad_per_count)
+      g *= 1.5;
+    other.meta.user = "somebody";
+    calib::save_calibration(cal_path_, other);
+    old_text_ = read_file(cal_path_);
+  }
+  const hand::SensorAngles known = known_pose();
+  motion_->go_to(known);
+  start_daemon();
+  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << logs();
+  std::this_thread::sleep_for(1s);
+  const auto before = mean_angles(1s);
+  ASSERT_TRUE(before.has_value()) << logs();
+
+  start_tool({"--profile", "vendor-two-pose"});
+  const auto rc = follow_prompts(60s, [](int) { return true; });
+  ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate did not finish\n" << logs();
+  ASSERT_EQ(*rc, 0) << logs();
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("Saved to " + cal_path_), std::string::npos) << out;
+  EXPECT_NE(out.find("hapticd switched to the new calibration: calibration reloaded: " + cal_path_),
+            std::string::npos)
+      << out;
+  const calib::Calibration cal = calib::load_calibration(cal_path_);
+  EXPECT_EQ(cal.meta.user, "e2e");
+  EXPECT_EQ(cal.meta.profile, "vendor-two-pose");
+  EXPECT_NE(read_file(cal_path_), old_text_);
+
+  motion_->go_to(known);
+  std::this_thread::sleep_for(1500ms);
+  const auto after = mean_angles(1s);
+  ASSERT_TRUE(after.has_value()) << logs();
+  for (Sensor s : {Sensor::kIndexMp, Sensor::kIndexPip, Sensor::kIndexDip}) {
+    const auto i = static_cast<std::size_t>(s);
+    std::printf("%s: before %.1f deg off, after the two-pose calibration %.1f deg off\n",
+                std::string(hand::sensor_name(s)).c_str(), ((*before)[i] - known[i]) / kDeg,
+                ((*after)[i] - known[i]) / kDeg);
+    EXPECT_GT(std::abs((*before)[i] - known[i]), 5.0 * kDeg) << hand::sensor_name(s);
+    EXPECT_NEAR((*after)[i], known[i], 3.0 * kDeg) << hand::sensor_name(s);
+  }
+  EXPECT_FALSE(daemon_->wait_exit(0ms).has_value()) << "the daemon must not have restarted";
 }
 
 TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
