@@ -70,6 +70,8 @@ double rms_error_deg(const calib::Calibration& cal, std::uint64_t seed) {
       calib::load_glove_profile(std::string(HAPTICD_CONFIG_DIR) + "/calibration/cyberglove.ini");
   auto model = sim::GloveSensorModel::random_glove(seed, 22, 8);
   model.noise_counts = 0;
+  calib_sim::FeasibleSampler sampler(
+      hand::ConstraintSet::load(std::string(HAPTICD_CONFIG_DIR) + "/hand/constraints.ini"), glove);
   std::mt19937_64 rng(42);
   double ss = 0.0;
   int n = 0;
@@ -77,7 +79,7 @@ double rms_error_deg(const calib::Calibration& cal, std::uint64_t seed) {
   hand::SensorAngles out{};
   hand::RawCounts raw{};
   for (int k = 0; k < 300; ++k) {
-    calib_sim::sample_feasible(glove, rng, truth);
+    sampler.sample(rng, truth);
     model.sample(truth, rng, raw);
     cal.apply(raw, out);
     for (std::size_t i = 0; i < 20; ++i) {

@@ -75,60 +75,34 @@ std::optional<double> PoseTruth::nominal(const std::string& pose, hand::Sensor s
   return it->second[idx(s)];
 }
 
-bool feasible(const calib::GloveProfile& glove, const hand::SensorAngles& a, double tol) {
+FeasibleSampler::FeasibleSampler(const hand::ConstraintSet& set, const calib::GloveProfile& glove,
+                                 Mode mode)
+    : projector_(set), mode_(mode), dip_per_pip_(set.dip_per_pip()) {
   for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
-    const auto& sp = glove.sensors[i];
-    if (a[i] < sp.range_lo_rad - tol || a[i] > sp.range_hi_rad + tol) return false;
+    const auto [lo, hi] = set.sensor_bounds_rad(static_cast<Sensor>(i));
+    lo_[i] = std::isfinite(lo) ? lo : glove.sensors[i].range_lo_rad;
+    hi_[i] = std::isfinite(hi) ? hi : glove.sensors[i].range_hi_rad;
   }
-  for (std::size_t k = 0; k < 3; ++k) {
-    const double kk = 1.0 - a[idx(kSpreadOuterMp[k])] / (90.0 * kDeg);
-    const double s = a[idx(kSpread[k])];
-    if (s < -tol || s > 15.0 * kDeg * kk + tol) return false;
-  }
-  const auto mp = mps_deg(a);
-  const double tol_deg = tol / kDeg;
-  for (std::size_t k = 0; k < 4; ++k) {
-    double lo = 0.0;
-    double hi = 0.0;
-    mp_bounds(mp, k, lo, hi);
-    if (mp[k] < lo - tol_deg || mp[k] > hi + tol_deg) return false;
-  }
-  return true;
 }
 
-void sample_feasible(const calib::GloveProfile& glove, std::mt19937_64& rng,
-                     hand::SensorAngles& out) {
+void FeasibleSampler::sample(std::mt19937_64& rng, hand::SensorAngles& out) {
   std::uniform_real_distribution<double> u01(0.0, 1.0);
-  auto uniform = [&](Sensor s) {
-    const auto& sp = glove.sensor(s);
-    return sp.range_lo_rad + (sp.range_hi_rad - sp.range_lo_rad) * u01(rng);
-  };
-  for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
-    out[i] = uniform(static_cast<Sensor>(i));
-  // MP flexions under 11-14, by rejection (about a third of draws are accepted).
-  for (int tries = 0; tries < 10000; ++tries) {
-    for (Sensor s : kMp)
-      out[idx(s)] = uniform(s);
-    const auto mp = mps_deg(out);
-    bool ok = true;
-    for (std::size_t k = 0; k < 4 && ok; ++k) {
-      double lo = 0.0;
-      double hi = 0.0;
-      mp_bounds(mp, k, lo, hi);
-      ok = mp[k] >= lo && mp[k] <= hi;
-    }
-    if (ok) break;
-  }
-  for (std::size_t k = 0; k < 3; ++k) {
-    const double kk = 1.0 - out[idx(kSpreadOuterMp[k])] / (90.0 * kDeg);
-    out[idx(kSpread[k])] = 15.0 * kDeg * kk * u01(rng);
-  }
   std::normal_distribution<double> dip_noise(0.0, 10.0 * kDeg);
-  for (std::size_t f = 0; f < 4; ++f) {
-    const auto& sp = glove.sensor(kDip[f]);
-    out[idx(kDip[f])] = std::clamp(2.0 / 3.0 * out[idx(kPip[f])] + dip_noise(rng), sp.range_lo_rad,
-                                   sp.range_hi_rad);
+  ++samples_;
+  for (int tries = 0; tries < 10000; ++tries) {
+    ++draws_;
+    for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
+      out[i] = lo_[i] + (hi_[i] - lo_[i]) * u01(rng);
+    for (std::size_t f = 0; f < 4; ++f) {
+      const std::size_t d = idx(kDip[f]);
+      out[d] = std::clamp(dip_per_pip_ * out[idx(kPip[f])] + dip_noise(rng), lo_[d], hi_[d]);
+    }
+    if (mode_ == Mode::kProjected) break;
+    if (projector_.max_violation_rad(out) <= hand::Projector::kFeasTolRad) return;
   }
+  if (mode_ == Mode::kUniform) ++fallbacks_;
+  hand::ProjectionReport rep;
+  projector_.project(out, out, rep);
 }
 
 void clamp_feasible(const calib::GloveProfile& glove, hand::SensorAngles& a) {

@@ -15,6 +15,7 @@
 #include "hapticd/calibration/capture.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
+#include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/sensors.hpp"
 
 namespace hapticd::calib_sim {
@@ -33,17 +34,38 @@ class PoseTruth {
 };
 
 // ---- feasibility (spec calibration.md section 3) -------------------------------------------
-// A stand-in until hand_model's ConstraintSet/Projector lands on main: the static ranges come
-// from the glove profile, constraints 10-14 are written out here.
 
-/// True when the angles satisfy constraints 1-8 (ranges from the glove profile), 10 and 11-14.
-bool feasible(const calib::GloveProfile& glove, const hand::SensorAngles& a, double tol_rad = 1e-9);
+/// Random feasible hand poses of the hand model's constraint set (config/hand/constraints.ini):
+/// every sensor uniform within its single-sensor bounds (the glove profile's range where the set
+/// has none, e.g. the wrist), DIP = dip_per_pip x PIP + N(0, 10 deg) within range (constraint 9
+/// is a ratio, not a row), then
+///  - kUniform: drawn again until every row of the set holds (rejection: uniform over the
+///    polytope; about one draw in 25 is kept), projected after 10000 misses (never seen);
+///  - kProjected: the draw projected onto the polytope (hand::Projector). Every infeasible draw
+///    lands on a face, so limit poses (spreads at 15 K, MPs at the 11-14 bounds) are
+///    over-represented.
+class FeasibleSampler {
+ public:
+  enum class Mode : std::uint8_t { kUniform, kProjected };
+  /// Throws std::runtime_error when the set cannot be projected onto (see hand::Projector).
+  FeasibleSampler(const hand::ConstraintSet& set, const calib::GloveProfile& glove,
+                  Mode mode = Mode::kUniform);
+  void sample(std::mt19937_64& rng, hand::SensorAngles& out);
+  /// Largest row violation of a pose (rad, <= 0 when feasible).
+  [[nodiscard]] double violation(const hand::SensorAngles& a) const noexcept {
+    return projector_.max_violation_rad(a);
+  }
+  [[nodiscard]] std::uint64_t samples() const noexcept { return samples_; }
+  [[nodiscard]] std::uint64_t draws() const noexcept { return draws_; }
+  [[nodiscard]] std::uint64_t fallbacks() const noexcept { return fallbacks_; }
 
-/// A random feasible hand pose: MP flexions uniform under 11-14 (rejection), spreads uniform in
-/// [0, 15 K], PIPs and thumb uniform in range, DIP = 2/3 PIP + N(0, 10 deg) within range, palm
-/// arch uniform, wrist uniform in range.
-void sample_feasible(const calib::GloveProfile& glove, std::mt19937_64& rng,
-                     hand::SensorAngles& out);
+ private:
+  hand::Projector projector_;
+  Mode mode_;
+  double dip_per_pip_;
+  hand::SensorAngles lo_{}, hi_{};
+  std::uint64_t samples_ = 0, draws_ = 0, fallbacks_ = 0;
+};
 
 /// Moves a pose into the feasible set by clamping (static ranges, then 10, then 11-14 by
 /// repeated clamping). Not a projection: good enough to make executed poses anatomical.

@@ -4,13 +4,15 @@
 // +/-2 counts of noise, 8-bit quantisation and optional abduction/flexion cross-coupling, and does
 // every pose with a per-pose, per-joint execution error. For each method the hand is calibrated
 // from simulated captures (through calib::PoseCapture) and the joint-angle error is measured on
-// held-out random feasible poses (the same poses and raw samples for every method).
+// held-out random feasible poses of the hand model's constraint set (the same poses and raw
+// samples for every method).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -94,6 +96,7 @@ int main(int argc, char** argv) {
   bool json = false;
   int repeats = 2;
   std::string config_dir = HAPTICD_DEFAULT_CONFIG_DIR;
+  std::string test_sampler = "uniform";
   app.add_option("--hands", hands, "simulated hands (people with gloves)")
       ->check(CLI::Range(1, 100000));
   app.add_option("--test-poses", test_poses, "held-out random feasible poses per hand")
@@ -111,6 +114,10 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats,
                  "times a pose named by a validation error is done again (as the guided tool does)")
       ->check(CLI::Range(0, 10));
+  app.add_option("--test-sampler", test_sampler,
+                 "held-out poses: uniform over the constraint polytope (rejection) or projected "
+                 "(uniform box projected onto it: limit poses over-represented)")
+      ->check(CLI::IsMember({"uniform", "projected"}));
   app.add_flag("--json", json, "print a JSON result instead of the table");
   app.add_option("--config-dir", config_dir, "directory of hapticd's data files");
   CLI11_PARSE(app, argc, argv);
@@ -119,11 +126,18 @@ int main(int argc, char** argv) {
   calib::PoseProfile paper;
   calib::PoseProfile dflt;
   calib::PoseProfile vendor;
+  std::optional<hand::ConstraintSet> constraints;
+  std::optional<calib_sim::FeasibleSampler> sampler_storage;
   try {
     glove = calib::load_glove_profile(config_dir + "/calibration/cyberglove.ini");
     paper = calib::load_pose_profile(config_dir + "/poses/paper-strict.ini");
     dflt = calib::load_pose_profile(config_dir + "/poses/default-seven.ini");
     vendor = calib::load_pose_profile(config_dir + "/poses/vendor-two-pose.ini");
+    constraints = hand::ConstraintSet::load(config_dir + "/hand/constraints.ini");
+    sampler_storage.emplace(*constraints, glove,
+                            test_sampler == "projected"
+                                ? calib_sim::FeasibleSampler::Mode::kProjected
+                                : calib_sim::FeasibleSampler::Mode::kUniform);
   } catch (const std::exception& e) {
     std::cerr << "hapticd-calib-eval: " << e.what() << "\n";
     return 2;
@@ -131,6 +145,7 @@ int main(int argc, char** argv) {
   // What people actually do in each pose: the default profile's targets (paper pairs and what
   // the poses imply), the vendor profile for its OK sign; everything else is left free.
   const calib_sim::PoseTruth truth({&dflt, &vendor});
+  calib_sim::FeasibleSampler& sampler = *sampler_storage;
 
   const std::vector<MethodSpec> methods = {
       {"factory", nullptr, calib::Method::kTwoPoint},
@@ -197,7 +212,7 @@ int main(int argc, char** argv) {
     hand::RawCounts raw{};
     hand::SensorAngles out{};
     for (int k = 0; k < test_poses; ++k) {
-      calib_sim::sample_feasible(glove, test_rng, truth_angles);
+      sampler.sample(test_rng, truth_angles);
       person.raw(truth_angles, raw);
       for (std::size_t m = 0; m < methods.size(); ++m) {
         cals[m].apply(raw, out);
@@ -217,9 +232,9 @@ int main(int argc, char** argv) {
     std::printf(
         "{\"config\": {\"hands\": %d, \"test_poses\": %d, \"seed\": %llu, "
         "\"execution_error_deg\": %g, \"noise_counts\": %d, \"coupling\": %g, "
-        "\"sensors\": %d, \"repeats\": %d},\n \"methods\": {",
+        "\"sensors\": %d, \"repeats\": %d, \"test_sampler\": \"%s\"},\n \"methods\": {",
         hands, test_poses, static_cast<unsigned long long>(seed), execution_error_deg, noise,
-        coupling, sensors, repeats);
+        coupling, sensors, repeats, test_sampler.c_str());
     for (std::size_t m = 0; m < methods.size(); ++m) {
       const Errors& e = errors[m];
       std::printf(
@@ -238,9 +253,12 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "hapticd-calib-eval: %d hands x %d held-out poses, seed %llu, %d sensors, "
-      "execution error %g deg, noise +/-%d, coupling %g, repeats %d\n",
+      "execution error %g deg, noise +/-%d, coupling %g, repeats %d\n"
+      "held-out poses: %s over %s (%llu draws for %llu poses)\n",
       hands, test_poses, static_cast<unsigned long long>(seed), sensors, execution_error_deg, noise,
-      coupling, repeats);
+      coupling, repeats, test_sampler.c_str(), constraints->origin().c_str(),
+      static_cast<unsigned long long>(sampler.draws()),
+      static_cast<unsigned long long>(sampler.samples()));
   std::printf("joint-angle error in degrees: RMS and 95th percentile of |error|\n\n");
   std::printf("%-20s %7s %7s | %15s %15s %15s %15s | %8s %8s\n", "method", "rms", "p95",
               "flexion rms/p95", "spread rms/p95", "thumb rms/p95", "palm rms/p95", "repeated",
