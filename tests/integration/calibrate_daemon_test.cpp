@@ -299,6 +299,9 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
   ASSERT_EQ(*rc, 0) << logs();
   const std::string out = read_file(tool_out());
   EXPECT_NE(out.find("Pose 7 of 7"), std::string::npos) << out;
+  const auto done = out.find("Calibration done in ");
+  ASSERT_NE(done, std::string::npos) << out;
+  std::printf("%s\n", out.substr(done, out.find('\n', done) - done).c_str());
   EXPECT_NE(out.find("Saved to " + new_path), std::string::npos) << out;
   EXPECT_NE(out.find("hapticd switched to the new calibration: calibration in force: " + new_path),
             std::string::npos)

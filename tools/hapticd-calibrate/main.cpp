@@ -198,7 +198,8 @@ int main(int argc, char** argv) {
   std::string device_profile = "cyberglove2-22";
   app.add_option("--glove-profile", device_profile,
                  "device profile: a name in <config>/devices (cyberglove2-22, cyberglove2-18, "
-                 "cyberglove3-22, ...) or a path");
+                 "cyberglove3-22, ...) or a path; with --daemon, the daemon's glove.profile "
+                 "(for the record resolution)");
   auto* sim = app.add_option("--simulate", simulate,
                              "simulated glove and user: compliant, mover or skipper")
                   ->check(CLI::IsMember({"compliant", "mover", "skipper"}));
@@ -208,14 +209,18 @@ int main(int argc, char** argv) {
                            "hand it the new calibration");
   dmn->excludes(dev)->excludes(sim);
   app.add_option("--domain", domain, "hapticd's DDS domain id (--daemon)")
-      ->check(CLI::Range(0, 232));
+      ->check(CLI::Range(0, 232))
+      ->needs(dmn);
   app.add_option("--dds-config", dds_config,
-                 "Cyclone DDS config file (--daemon; default: $CYCLONEDDS_URI)");
+                 "Cyclone DDS config file (--daemon; default: $CYCLONEDDS_URI)")
+      ->needs(dmn);
   app.add_option("--connect-timeout", connect_timeout_s,
                  "seconds to wait for the daemon's first glove record (--daemon)")
-      ->check(CLI::Range(0.1, 120.0));
+      ->check(CLI::Range(0.1, 120.0))
+      ->needs(dmn);
   app.add_flag("--no-handoff", no_handoff,
-               "with --daemon: only save the file, do not ask the daemon to use it");
+               "with --daemon: only save the file, do not ask the daemon to use it")
+      ->needs(dmn);
   app.add_option("--sim-pose", sim_pose, "pose the mover moves in / the skipper skips");
   app.add_option("--sim-seed", sim_seed, "seed of the simulated glove and person");
   app.add_option("--sim-sensors", sim_sensors, "simulated glove sensor count")
