@@ -436,6 +436,24 @@ TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
   }
 }
 
+TEST_F(CalibrateDaemon, DaemonWithoutItsGloveIsToldApartFromNoDaemon) {
+  glove_->unplug();  // the daemon runs, its serial driver finds no glove
+  start_daemon();
+  ASSERT_TRUE(status([](const std::pair<std::string, bool>&) { return true; }, 10s).has_value())
+      << logs();
+  start_tool({"--connect-timeout", "2"});
+  const auto rc = tool_->wait_exit(15s);
+  ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs without a glove\n" << logs();
+  EXPECT_EQ(*rc, 3);
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("hapticd is running on DDS domain " + std::to_string(domain_) +
+                     " but sent no glove record within 2.0 s"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+  EXPECT_EQ(read_file(cal_path_), old_text_);
+}
+
 TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
   const auto t0 = std::chrono::steady_clock::now();
   start_tool({"--connect-timeout", "1.5"});
