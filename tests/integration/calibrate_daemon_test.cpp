@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +16,7 @@
 #include <mutex>
 #include <numbers>
 #include <optional>
+#include <random>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -112,6 +114,90 @@ double max_error(const double* got, const hand::SensorAngles& want, Sensor* wors
   }
   return e;
 }
+
+/// A stand-in for hapticd on the DDS side only, to make it refuse the hand-off or not answer:
+/// publishes hapticd/glove_raw (the simulated glove's raw counts for the motion, 100 Hz, host
+/// monotonic time) and hapticd/status, and, if asked, serves commands refusing every calibration.
+class FakeDaemon final : public dds::CommandHandler {
+ public:
+  FakeDaemon(std::uint32_t domain, std::shared_ptr<FollowMotion> motion, std::string cal_file,
+             bool serve_commands)
+      : motion_(std::move(motion)),
+        model_(sim::GloveSensorModel::random_glove(kSeed, 22, 8)),
+        cal_file_(std::move(cal_file)),
+        participant_(dds::ParticipantConfig{domain, loopback_config(), "fake-hapticd"}),
+        glove_topic_(dds::make_topic<dds::GloveRawMsg>(participant_, dds::kGloveRawTopic)),
+        status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
+        glove_(participant_, glove_topic_, dds::qos_for_topic(dds::kGloveRawTopic)),
+        status_(participant_, status_topic_, dds::qos_for_topic(dds::kStatusTopic)) {
+    if (serve_commands) server_ = std::make_unique<dds::CommandServer>(participant_, *this);
+    std::string state = "running", version = "fake", scene;
+    dds::DaemonStatusMsg st{};
+    st.state = state.data();
+    st.version = version.data();
+    st.calibrated = true;
+    st.calibration_file = cal_file_.data();
+    st.scene_file = scene.data();
+    st.glove_sensor_count = 22;
+    status_.write(st);
+    thread_ = std::thread([this] { run(); });
+  }
+  ~FakeDaemon() override {
+    stop_ = true;
+    thread_.join();
+  }
+  FakeDaemon(const FakeDaemon&) = delete;
+  FakeDaemon& operator=(const FakeDaemon&) = delete;
+
+  dds::CommandResult status() override { return dds::CommandResult::success("{}"); }
+  dds::CommandResult reload_calibration() override {
+    return dds::CommandResult::failure("calibration in force stays: refused by the test");
+  }
+  dds::CommandResult set_calibration_file(const std::string&) override {
+    return dds::CommandResult::failure("calibration in force stays: refused by the test");
+  }
+  dds::CommandResult load_scene(const std::string&) override {
+    return dds::CommandResult::failure("no");
+  }
+  dds::CommandResult set_forces_enabled(bool) override { return dds::CommandResult::failure("no"); }
+
+ private:
+  void run() {
+    std::mt19937_64 rng(1);
+    std::uint64_t seq = 0;
+    auto next = std::chrono::steady_clock::now();
+    while (!stop_) {
+      if (server_) (void)server_->poll(0ms);
+      hand::SensorAngles a{};
+      motion_->angles_at(0.0, a);
+      hand::RawCounts raw{};
+      model_.sample(a, rng, raw);
+      dds::GloveRawMsg m{};
+      m.seq = ++seq;
+      m.sample_time_ns =
+          static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                         std::chrono::steady_clock::now().time_since_epoch())
+                                         .count());
+      m.sensor_count = 22;
+      for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
+        m.raw[i] = raw[i];
+      glove_.write(m);
+      next += 10ms;
+      std::this_thread::sleep_until(next);
+    }
+  }
+
+  std::shared_ptr<FollowMotion> motion_;
+  sim::GloveSensorModel model_;
+  std::string cal_file_;
+  dds::Participant participant_;
+  dds::Topic glove_topic_, status_topic_;
+  dds::Writer<dds::GloveRawMsg> glove_;
+  dds::Writer<dds::DaemonStatusMsg> status_;
+  std::unique_ptr<dds::CommandServer> server_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
 
 bool fresh(const dds::HandStateMsg& m) {
   return !m.stale && m.calibrated;
@@ -452,6 +538,41 @@ TEST_F(CalibrateDaemon, DaemonWithoutItsGloveIsToldApartFromNoDaemon) {
       << out;
   EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
   EXPECT_EQ(read_file(cal_path_), old_text_);
+}
+
+TEST_F(CalibrateDaemon, ARefusedHandOffIsReportedAndTheFileKept) {
+  use_profile("vendor-two-pose");
+  FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/true);
+  const std::string new_path = (dir_.path() / "e2e-right.ini").string();
+  start_tool({"--profile", "vendor-two-pose", "--out", new_path});
+  const auto rc = follow_prompts(60s, [](int) { return true; });
+  ASSERT_TRUE(rc.has_value()) << logs();
+  EXPECT_EQ(*rc, 4) << logs();
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("Saved to " + new_path), std::string::npos) << out;
+  EXPECT_NE(out.find("hapticd refused the new calibration: calibration in force stays: refused by "
+                     "the test"),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
+  EXPECT_EQ(read_file(cal_path_), old_text_);
+}
+
+TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
+  use_profile("vendor-two-pose");
+  FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/false);
+  const std::string new_path = (dir_.path() / "e2e-right.ini").string();
+  start_tool({"--profile", "vendor-two-pose", "--out", new_path});
+  const auto rc = follow_prompts(60s, [](int) { return true; });
+  ASSERT_TRUE(rc.has_value()) << logs();
+  EXPECT_EQ(*rc, 4) << logs();
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("hapticd did not answer set_calibration_file within 5 seconds; the file is "
+                     "saved, load it with: hapticd-ctl set-calibration-file " +
+                     new_path),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
 }
 
 TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
