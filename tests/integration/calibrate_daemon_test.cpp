@@ -245,8 +245,8 @@ class CalibrateDaemon : public ::testing::Test {
   void start_daemon() {
     daemon_ = std::make_unique<ChildProcess>(
         HAPTICD_BIN_DIR "/hapticd",
-        std::vector<std::string>{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set",
-                                 "glove.device=" + link_, "--set",
+        std::vector<std::string>{"--config", std::string(HAPTICD_CONFIG_DIR) + "/hapticd-sim.ini",
+                                 "--set", "glove.device=" + link_, "--set",
                                  "glove.calibration_file=" + cal_path_, "--set",
                                  "dds.domain_id=" + std::to_string(domain_)},
         std::vector<std::string>{}, daemon_err());
