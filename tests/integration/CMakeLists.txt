@@ -14,7 +14,7 @@ hapticd_add_test(NAME integration_calibrate_daemon_test
   SOURCES calibrate_daemon_test.cpp
   LIBS hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration hapticd::hand_model
   LABELS integration
-  TIMEOUT 180)
+  TIMEOUT 240)
 target_include_directories(integration_calibrate_daemon_test PRIVATE
   ${PROJECT_SOURCE_DIR}/tests/daemon ${PROJECT_SOURCE_DIR}/tests/daemon/dds)
 add_dependencies(integration_calibrate_daemon_test hapticd hapticd-calibrate)

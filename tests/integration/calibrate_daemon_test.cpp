@@ -46,6 +46,10 @@ using daemon::dds::test::test_domain_id;
 
 constexpr std::uint64_t kSeed = 23;
 constexpr double kDeg = std::numbers::pi / 180.0;
+// The runs that must succeed tolerate a long gap in the daemon's glove records: at load 12 on
+// 2 cores the daemon's glove went stale again and again and once sent nothing for over 3 s; the
+// failure test keeps the tool's default of 5 s.
+constexpr const char* kLoadedMachineTimeout = "15";
 
 /// The simulated person: moves (raised cosine, move_s) to whatever pose the test sets, on the
 /// wall clock, and holds it.
@@ -379,8 +383,8 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
   const double err_before = max_error(before_held->data(), known);
 
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  start_tool({"--out", new_path});
-  const auto rc = follow_prompts(100s, [](int) { return true; });
+  start_tool({"--out", new_path, "--no-data-timeout", kLoadedMachineTimeout});
+  const auto rc = follow_prompts(150s, [](int) { return true; });
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate did not finish\n" << logs();
   ASSERT_EQ(*rc, 0) << logs();
   const std::string out = read_file(tool_out());
@@ -454,7 +458,7 @@ TEST_F(CalibrateDaemon, WithoutOutTheDaemonsOwnFileIsReplacedAndReloaded) {
   const auto before = mean_angles(1s);
   ASSERT_TRUE(before.has_value()) << logs();
 
-  start_tool({"--profile", "vendor-two-pose"});
+  start_tool({"--profile", "vendor-two-pose", "--no-data-timeout", kLoadedMachineTimeout});
   const auto rc = follow_prompts(60s, [](int) { return true; });
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate did not finish\n" << logs();
   ASSERT_EQ(*rc, 0) << logs();
@@ -499,7 +503,7 @@ TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
   ASSERT_FALSE(rc0.has_value()) << "the tool ended before pose 2\n" << logs();
   ASSERT_TRUE(killed.has_value()) << logs();
   ASSERT_TRUE(daemon_->wait_exit(2s).has_value());
-  // The tool notices within its no-data timeout (3 s) plus the prompt it is saying.
+  // The tool notices within its no-data timeout (5 s, the default).
   const auto rc = tool_->wait_exit(15s);
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs after the daemon died\n" << logs();
   const double took =
@@ -507,7 +511,7 @@ TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
   EXPECT_EQ(*rc, 3) << logs();
   EXPECT_LT(took, 12.0);
   const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd stopped sending glove data (no glove record from hapticd for 3.0 s"),
+  EXPECT_NE(out.find("hapticd stopped sending glove data (no glove record from hapticd for 5.0 s"),
             std::string::npos)
       << out;
   EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
@@ -544,7 +548,8 @@ TEST_F(CalibrateDaemon, ARefusedHandOffIsReportedAndTheFileKept) {
   use_profile("vendor-two-pose");
   FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/true);
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  start_tool({"--profile", "vendor-two-pose", "--out", new_path});
+  start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
+              kLoadedMachineTimeout});
   const auto rc = follow_prompts(60s, [](int) { return true; });
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 4) << logs();
@@ -562,7 +567,8 @@ TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
   use_profile("vendor-two-pose");
   FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/false);
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  start_tool({"--profile", "vendor-two-pose", "--out", new_path});
+  start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
+              kLoadedMachineTimeout});
   const auto rc = follow_prompts(60s, [](int) { return true; });
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 4) << logs();

@@ -174,6 +174,7 @@ int main(int argc, char** argv) {
   std::string dds_config;
   bool no_handoff = false;
   double connect_timeout_s = 5.0;
+  double no_data_timeout_s = 5.0;
   std::string sim_pose;
   std::uint64_t sim_seed = 1;
   int sim_sensors = 22;
@@ -217,6 +218,11 @@ int main(int argc, char** argv) {
   app.add_option("--connect-timeout", connect_timeout_s,
                  "seconds to wait for the daemon's first glove record (--daemon)")
       ->check(CLI::Range(0.1, 120.0))
+      ->needs(dmn);
+  app.add_option("--no-data-timeout", no_data_timeout_s,
+                 "seconds without a glove record from the daemon that stop the calibration "
+                 "(--daemon)")
+      ->check(CLI::Range(0.5, 120.0))
       ->needs(dmn);
   app.add_flag("--no-handoff", no_handoff,
                "with --daemon: only save the file, do not ask the daemon to use it")
@@ -284,6 +290,7 @@ int main(int argc, char** argv) {
         d.dds_config = dds_config;
         d.bits = dp.resolution_bits;
         d.connect_timeout_s = connect_timeout_s;
+        d.no_data_timeout_s = no_data_timeout_s;
         std::unique_ptr<calibrate::DaemonSource> ds;
         try {
           ds = calibrate::make_daemon_source(d);

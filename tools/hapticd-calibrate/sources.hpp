@@ -68,7 +68,7 @@ struct DaemonSourceOptions {
   std::string dds_config;          ///< Cyclone config file; empty = $CYCLONEDDS_URI
   int bits = 8;                    ///< record resolution of the daemon's glove (its device profile)
   double connect_timeout_s = 5.0;  ///< no glove record within this long at start: no daemon
-  double no_data_timeout_s = 3.0;  ///< no glove record for this long later: the daemon vanished
+  double no_data_timeout_s = 5.0;  ///< no glove record for this long later: the daemon vanished
 };
 
 /// What the daemon answered when handed the new calibration.
