@@ -210,6 +210,9 @@ void add_setters(Parser& p) {
       field(c).device = v;
     };
   }
+  s["wrist.sim_motion"] = [&p](DaemonConfig& c, const std::string& v) {
+    c.wrist.sim_motion = p.path_value(v);
+  };
   // [force]
   s["force.enable_on_start"] = [](DaemonConfig& c, const std::string& v) {
     c.force.enable_on_start = parse_bool(v);
@@ -322,6 +325,8 @@ void validate(const DaemonConfig& c) {
               std::string("key '") + n + ".device' is required when " + n + ".kind is hardware");
     }
   }
+  require(c.wrist.sim_motion.empty() || c.wrist.kind == ForceDeviceKind::kSim, c,
+          "key 'wrist.sim_motion' = '" + c.wrist.sim_motion + "': only with wrist.kind = sim");
   if (c.wrist.kind != ForceDeviceKind::kNone || c.fingers.kind != ForceDeviceKind::kNone) {
     require(!c.force.settings_file.empty(), c,
             "key 'force.settings_file' is required when a force device is configured");

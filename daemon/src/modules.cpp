@@ -199,10 +199,13 @@ class CollisionTouch final : public TouchStage {
 
 // ---- force: force::ForceController --------------------------------------------------------------
 class ControllerForce final : public ForceStage {
+  static constexpr double kVelocityFilter_s = 0.010;  ///< fingertip velocity low-pass
+
  public:
   ControllerForce(const force::Limits& limits, const force::Settings& settings, double rate_hz)
       : ctl_(limits, settings, rate_hz) {}
   void set_enabled(bool on) noexcept override {
+    wanted_ = on;
     if (on) {
       if (ctl_.state() == force::State::kFaulted) (void)ctl_.clear_fault();
       (void)ctl_.enable();
@@ -219,8 +222,15 @@ class ControllerForce final : public ForceStage {
       const auto& c = touch.fingers[f];
       auto& fi = in_.fingertips[f];
       const Eigen::Vector3d tracked(c.tracked_m[0], c.tracked_m[1], c.tracked_m[2]);
-      fi.tracked_velocity_m_s =
-          primed_ ? Eigen::Vector3d((tracked - fi.tracked_m) / dt_s) : Eigen::Vector3d::Zero();
+      // The fingertips move in steps, one per glove record (about 100 Hz), not per tick: a raw
+      // per-tick difference spikes to ten times the real speed (and trips the force stage's speed
+      // check). A first-order low-pass over about one record period gives the mean speed.
+      if (primed_) {
+        const double a = dt_s / (kVelocityFilter_s + dt_s);
+        fi.tracked_velocity_m_s += a * ((tracked - fi.tracked_m) / dt_s - fi.tracked_velocity_m_s);
+      } else {
+        fi.tracked_velocity_m_s.setZero();
+      }
       fi.proxy_m = {c.proxy_m[0], c.proxy_m[1], c.proxy_m[2]};
       fi.tracked_m = tracked;
       fi.stiffness_n_per_m = c.stiffness_n_per_m;
@@ -229,6 +239,12 @@ class ControllerForce final : public ForceStage {
       fi.tendon_direction = Eigen::Vector3d::UnitZ();
     }
     primed_ = true;
+    // Automatic recovery: once the fault has cleared, forces still wanted re-arm. Arming holds
+    // the output at zero until every fingertip spring is near zero, then ramps in, so a finger
+    // left inside an object is not kicked out of it.
+    if (!fault && wanted_ && ctl_.state() == force::State::kFaulted && ctl_.clear_fault()) {
+      (void)ctl_.enable();
+    }
     if (fault && ctl_.state() != force::State::kDisabled &&
         ctl_.state() != force::State::kFaulted && ctl_.state() != force::State::kFaultStopping) {
       ctl_.trip(force::FaultReason::kStaleInput);
@@ -252,6 +268,7 @@ class ControllerForce final : public ForceStage {
   force::ForceCommand cmd_{};
   std::uint64_t now_ns_ = 1;
   bool primed_ = false;
+  bool wanted_ = false;  ///< forces requested on (kept through faults)
 };
 
 // ---- force devices: drivers::WristDevice / FingerDevice -----------------------------------------
@@ -378,11 +395,17 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   }
   if (cfg.wrist.kind == ForceDeviceKind::kSim) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
-    Eigen::Vector3d centre;
-    for (int i = 0; i < 3; ++i)
-      centre[i] = 0.5 * (wp->workspace_min_m[i] + wp->workspace_max_m[i]);
-    auto dev = std::make_unique<sim::SimCyberForce>(
-        *wp, [centre](double) { return centre; }, [] { return monotonic_ns(); });
+    sim::WristPath path;
+    if (!cfg.wrist.sim_motion.empty()) {
+      path = sim::wrist_motion_path(sim::load_wrist_motion(cfg.wrist.sim_motion, *wp));
+    } else {
+      Eigen::Vector3d centre;
+      for (int i = 0; i < 3; ++i)
+        centre[i] = 0.5 * (wp->workspace_min_m[i] + wp->workspace_max_m[i]);
+      path = [centre](double) { return centre; };
+    }
+    auto dev =
+        std::make_unique<sim::SimCyberForce>(*wp, std::move(path), [] { return monotonic_ns(); });
     bring_up(*dev, cfg.wrist.profile);
     m.wrist = std::make_unique<WristAdapter>(std::move(dev));
   }
@@ -400,8 +423,12 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     m.force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
   }
   // Touch.
-  if (!cfg.touch.scene.empty()) m.touch = std::make_unique<CollisionTouch>(cfg.touch.scene);
+  if (!cfg.touch.scene.empty()) m.touch = build_touch_stage(cfg.touch.scene);
   return m;
+}
+
+std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file) {
+  return std::make_unique<CollisionTouch>(scene_file);
 }
 
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count) {

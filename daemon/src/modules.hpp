@@ -34,6 +34,10 @@ ModuleSet build_modules(const DaemonConfig& cfg);
 /// another sensor count.
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count);
 
+/// The touch stage of a scene file (loads the meshes and builds the touch world: slow, allocates;
+/// never on the servo thread). Throws naming the file, line and key on a bad scene.
+std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file);
+
 /// Names of the hand's joints in model order (hand_model), for the DDS messages.
 std::optional<std::array<std::string, kJointCount>> joint_names();
 

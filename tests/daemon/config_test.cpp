@@ -28,6 +28,9 @@ TEST(Config, ShippedFilesLoad) {
   EXPECT_EQ(sim.realtime.policy, RtPolicy::kIgnore);
   EXPECT_EQ(sim.wrist.kind, ForceDeviceKind::kSim);
   EXPECT_EQ(sim.fingers.kind, ForceDeviceKind::kSim);
+  EXPECT_EQ(sim.wrist.sim_motion,
+            std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini");
+  EXPECT_EQ(cfg.wrist.sim_motion, "");
   EXPECT_EQ(sim.dds.config_file, std::string(HAPTICD_CONFIG_DIR) + "/dds/cyclonedds-loopback.xml");
 }
 
@@ -101,6 +104,9 @@ TEST(Config, CrossKeyRequirements) {
             "test.ini: key 'glove.profile' is required when a glove is configured");
   EXPECT_EQ(error_of("[wrist]\nkind = sim\nprofile = w.ini\n"),
             "test.ini: key 'force.settings_file' is required when a force device is configured");
+  EXPECT_EQ(error_of("[wrist]\nkind = hardware\nprofile = w.ini\ndevice = /dev/x\n"
+                     "sim_motion = m.ini\n[force]\nsettings_file = f.ini\n"),
+            "test.ini: key 'wrist.sim_motion' = '/etc/hapticd/m.ini': only with wrist.kind = sim");
   EXPECT_EQ(error_of("[loop]\nrate_hz = 100\nstale_timeout_ms = 15\n"),
             "test.ini: key 'loop.stale_timeout_ms' must be at least two servo periods");
 }

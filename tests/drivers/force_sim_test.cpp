@@ -7,6 +7,7 @@
 
 #include "alloc_counter.hpp"
 #include "hapticd/drivers/profiles.hpp"
+#include "test_files.hpp"
 
 using namespace hapticd;
 using drivers::Status;
@@ -79,6 +80,83 @@ TEST(SimCyberForce, CommandedForcePushesTheArmAndIsClamped) {
   EXPECT_NEAR(st.position_m.z() - 0.1, prof.max_force_n / prof.sim_hand_stiffness_n_per_m, 1e-3);
   EXPECT_EQ(d.write({std::nan(""), 0, 0}), Status::kInvalidArgument);
   EXPECT_EQ(d.commanded_force_n(), Eigen::Vector3d::Zero());
+}
+
+// ---- scripted wrist motion files ----------------------------------------------------------
+
+namespace {
+
+std::string motion_error(const std::string& text) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto path = test::write_tmp("hapticd-force-sim-test", "m.ini", text);
+  return test::error_of([&] { (void)sim::load_wrist_motion(path, prof); });
+}
+
+const std::string kGoodMotion =
+    "[waypoint.a]\nt_s = 0\nposition_m = 0 0 0.1\n"
+    "[waypoint.b]\nt_s = 1\nposition_m = 0.1 0 0.1\n"
+    "[waypoint.c]\nt_s = 2\nposition_m = 0 0 0.1\n";
+
+}  // namespace
+
+TEST(WristMotion, ShippedDemoMotionLoadsAndLoops) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto wp = sim::load_wrist_motion(
+      std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini", prof);
+  ASSERT_GE(wp.size(), 4u);
+  EXPECT_EQ(wp.front().name, "rest");
+  EXPECT_EQ(wp.front().t_s, 0.0);
+  const auto path = sim::wrist_motion_path(wp);
+  EXPECT_TRUE(path(0.0).isApprox(wp.front().position_m));
+  EXPECT_TRUE(path(wp[2].t_s).isApprox(wp[2].position_m));
+  // Loops: one period later it is where it was.
+  const double period = wp.back().t_s;
+  EXPECT_TRUE(path(5.5).isApprox(path(5.5 + period), 1e-9));
+}
+
+TEST(WristMotion, InterpolatesLinearlyBetweenWaypoints) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto p = test::write_tmp("hapticd-force-sim-test", "good.ini", kGoodMotion);
+  const auto path = sim::wrist_motion_path(sim::load_wrist_motion(p, prof));
+  EXPECT_NEAR(path(0.5).x(), 0.05, 1e-12);
+  EXPECT_NEAR(path(1.5).x(), 0.05, 1e-12);
+  EXPECT_NEAR(path(2.25).x(), 0.025, 1e-12);  // second loop
+}
+
+TEST(WristMotion, BadFilesNameFileLineKeyAndValue) {
+  const std::string f =
+      (std::filesystem::temp_directory_path() / "hapticd-force-sim-test" / "m.ini").string();
+  EXPECT_EQ(motion_error(kGoodMotion), "");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0.5 0.1\n"
+                         "[waypoint.b]\nt_s = 1\nposition_m = 0 0.5 0.1\n"),
+            f + ":3: key 'position_m' = '0 0.5 0.1': outside the workspace of " +
+                dev("cyberforce.ini") + " (axis y)");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 1\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 2\nposition_m = 0 0 0\n"),
+            f + ":2: key 't_s' = '1': the first waypoint must be at t_s = 0");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 0\nposition_m = 0 0 0\n"),
+            f + ":5: key 't_s' = '0': not after the previous waypoint 'a'");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 0.1\nposition_m = 0.2 0 0\n"
+                         "[waypoint.c]\nt_s = 10\nposition_m = 0 0 0\n"),
+            f + ":6: key 'position_m' = '0.2 0 0': reached from 'a' at 2.000000 m/s, faster "
+                "than 1.000000");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 1\nposition_m = 0.1 0 0\n"),
+            f + ":6: key 'position_m' = '0.1 0 0': the last waypoint must be at the first "
+                "one's position (the motion loops)");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"),
+            f + ": at least two [waypoint.NAME] sections");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0\n"
+                         "[waypoint.b]\nt_s = 1\nposition_m = 0 0 0\n"),
+            f + ":3: key 'position_m' = '0 0': expected 3 numbers, got 2");
+  EXPECT_EQ(motion_error(kGoodMotion + "[path]\nloop = true\n"),
+            f + ":11: key 'loop' = 'true': unknown section [path] (expected [waypoint.NAME])");
+  EXPECT_EQ(motion_error(kGoodMotion + "speed = 2\n"),
+            f + ":10: key 'speed' = '2': unknown key in [waypoint.c]");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = x\nposition_m = 0 0 0\n"),
+            f + ":2: key 't_s' = 'x': not a finite number");
 }
 
 TEST(SimCyberForce, StaysInsideTheWorkspace) {

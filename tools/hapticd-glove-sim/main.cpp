@@ -2,7 +2,10 @@
 //
 //   hapticd-glove-sim [--pty [--link PATH] | --tcp PORT] [--sensors 18|22] [--left] [--cg3]
 //                     [--motion random|still|poses:FILE|script:FILE|csv:FILE] [--seed N]
-//                     [--duration S]
+//                     [--duration S] [--write-calibration FILE]
+// --write-calibration writes the calibration that exactly inverts this glove's hidden sensor
+// model (the simulator's ground truth for --seed/--sensors/--cg3) before serving, so the daemon
+// runs calibrated on it (tools/run-sim uses it).
 // Pty mode prints the pty path on its first line. Faults are typed on stdin, one per line:
 //   garbage N | drop N | stall MS | unplug | replug | quit
 #include <poll.h>
@@ -13,6 +16,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 
@@ -40,12 +44,32 @@ std::shared_ptr<const hapticd::sim::MotionSource> make_motion(const std::string&
                               "': expected random, still, poses:FILE, script:FILE or csv:FILE");
 }
 
+/// The calibration that inverts the simulated glove's sensor model exactly.
+hapticd::calib::Calibration truth_calibration(const hapticd::sim::GloveSensorModel& m,
+                                              bool right_hand) {
+  hapticd::calib::Calibration c;
+  c.sensor_count = m.sensor_count;
+  c.bits = m.bits;
+  for (std::size_t i = 0; i < hapticd::hand::kMaxSensors; ++i) {
+    c.gain_rad_per_count[i] = m.gain_rad[i];
+    c.offset_counts[i] = m.offset[i];
+    c.source[i] = hapticd::calib::SensorSource::kFitted;
+  }
+  c.meta.user = "sim";
+  c.meta.hand = right_hand ? "right" : "left";
+  c.meta.glove = "hapticd-glove-sim";
+  c.meta.profile = "sim-truth";
+  c.meta.method = "truth";
+  c.meta.created_utc = "1970-01-01T00:00:00Z";
+  return c;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Simulated CyberGlove: serves the binary protocol on a pty or as a TCP client"};
   bool pty = false, left = false, cg3 = false;
-  std::string link, motion = "random", host = "127.0.0.1";
+  std::string link, motion = "random", host = "127.0.0.1", write_calibration;
   int tcp_port = 0, sensors = 22;
   std::uint64_t seed = 1;
   double duration_s = 0.0;
@@ -60,6 +84,8 @@ int main(int argc, char** argv) {
   app.add_option("--motion", motion, "random | still | poses:FILE | script:FILE | csv:FILE");
   app.add_option("--seed", seed, "seed of the sensor model, noise and motion");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until quit/SIGTERM)");
+  app.add_option("--write-calibration", write_calibration,
+                 "write the calibration that inverts this glove's sensor model to FILE");
   CLI11_PARSE(app, argc, argv);
   try {
     hapticd::sim::GloveSimConfig cfg;
@@ -68,6 +94,12 @@ int main(int argc, char** argv) {
     cfg.cg3 = cg3;
     cfg.seed = seed;
     hapticd::sim::SimGloveServer server(cfg, make_motion(motion, seed));
+    if (!write_calibration.empty()) {
+      // The same hidden model the simulator draws from its configuration (glove_sim.cpp).
+      const auto model = hapticd::sim::GloveSensorModel::random_glove(cfg.seed, cfg.sensor_count,
+                                                                      cfg.cg3 ? 12 : 8);
+      hapticd::calib::save_calibration(write_calibration, truth_calibration(model, cfg.right_hand));
+    }
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     if (tcp_port != 0) {

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "hapticd/drivers/glove_session.hpp"
+#include "hapticd/drivers/ini.hpp"
 
 namespace hapticd::sim {
 
@@ -39,6 +40,71 @@ WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> wp) {
     }
     return wp.back().second;
   };
+}
+
+std::vector<WristWaypoint> load_wrist_motion(const std::string& path,
+                                             const drivers::ForceDeviceProfile& profile) {
+  const auto ini = drivers::IniFile::load(path);
+  std::vector<WristWaypoint> out;
+  const drivers::IniFile::Entry* prev_entry = nullptr;
+  for (const auto& section : ini.sections()) {
+    constexpr std::string_view kPrefix = "waypoint.";
+    if (!section.starts_with(kPrefix) || section.size() == kPrefix.size()) {
+      const auto* first = [&]() -> const drivers::IniFile::Entry* {
+        for (const auto& e : ini.entries()) {
+          if (e.section == section) return &e;
+        }
+        return nullptr;
+      }();
+      const std::string what = "unknown section [" + section + "] (expected [waypoint.NAME])";
+      if (first != nullptr) ini.fail(*first, what);
+      throw std::runtime_error(path + ": " + what);
+    }
+    WristWaypoint w;
+    w.name = section.substr(kPrefix.size());
+    w.t_s = ini.get_double(section, "t_s", 0.0, 86400.0);
+    const auto p = ini.get_doubles(section, "position_m", 3);
+    w.position_m = {p[0], p[1], p[2]};
+    const auto* pos_entry = ini.find(section, "position_m");
+    const auto* t_entry = ini.find(section, "t_s");
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (p[i] < profile.workspace_min_m[i] || p[i] > profile.workspace_max_m[i]) {
+        ini.fail(*pos_entry, "outside the workspace of " + profile.file + " (axis " +
+                                 std::string(1, static_cast<char>('x' + i)) + ")");
+      }
+    }
+    if (out.empty()) {
+      if (w.t_s != 0.0) ini.fail(*t_entry, "the first waypoint must be at t_s = 0");
+    } else {
+      const auto& last = out.back();
+      if (!(w.t_s > last.t_s)) {
+        ini.fail(*t_entry, "not after the previous waypoint '" + last.name + "'");
+      }
+      const double speed = (w.position_m - last.position_m).norm() / (w.t_s - last.t_s);
+      if (speed > kMaxWristMotionSpeed_m_s) {
+        ini.fail(*pos_entry, "reached from '" + last.name + "' at " + std::to_string(speed) +
+                                 " m/s, faster than " + std::to_string(kMaxWristMotionSpeed_m_s));
+      }
+    }
+    out.push_back(std::move(w));
+    prev_entry = pos_entry;
+  }
+  ini.reject_unused();
+  if (out.size() < 2) throw std::runtime_error(path + ": at least two [waypoint.NAME] sections");
+  if ((out.back().position_m - out.front().position_m).norm() > 1e-9) {
+    ini.fail(*prev_entry,
+             "the last waypoint must be at the first one's position (the motion "
+             "loops)");
+  }
+  return out;
+}
+
+WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints) {
+  std::vector<std::pair<double, Eigen::Vector3d>> wp;
+  wp.reserve(waypoints.size());
+  for (const auto& w : waypoints)
+    wp.emplace_back(w.t_s, w.position_m);
+  return waypoint_path(std::move(wp));
 }
 
 // ---- CyberForce

@@ -70,6 +70,9 @@ struct ForceDeviceConfig {
   ForceDeviceKind kind = ForceDeviceKind::kNone;
   std::string profile;  ///< absolute path to the capability profile (config/devices/*.ini)
   std::string device;   ///< hardware: connection (device path or host:port); sim: unused
+  /// wrist, kind sim only: scripted motion of the simulated user's wrist (config/motions/*.ini,
+  /// absolute); empty: the wrist rests at the centre of the profile's workspace.
+  std::string sim_motion;
 };
 
 struct ForceConfig {

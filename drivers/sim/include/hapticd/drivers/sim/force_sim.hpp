@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "hapticd/drivers/force_device.hpp"
@@ -20,9 +21,35 @@ using WristPath = std::function<Eigen::Vector3d(double t_s)>;
 /// Waypoints (time_s, position) linearly interpolated, looping after the last one.
 WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> waypoints);
 
+/// One waypoint of a scripted wrist motion file.
+struct WristWaypoint {
+  std::string name;  ///< the NAME of its [waypoint.NAME] section
+  double t_s = 0.0;  ///< time from the start of the loop (s)
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  ///< world frame
+};
+
+/// Fastest a scripted wrist motion may move between two waypoints (m/s): a hand exploring by
+/// touch is slower, and the force stage treats 5 m/s as a tracking fault.
+inline constexpr double kMaxWristMotionSpeed_m_s = 1.0;
+
+/// Loads a scripted wrist motion (config/motions/*.ini; the format is documented in
+/// config/motions/wrist-explore-demo.ini): sections [waypoint.NAME] in file order, each with
+/// `t_s` and `position_m = x y z`. Strict: at least two waypoints, the first at t_s = 0, times
+/// strictly increasing, the last waypoint at the first one's position (the motion loops), every
+/// position inside `profile`'s workspace, no segment faster than kMaxWristMotionSpeed_m_s, no
+/// other section or key. Throws std::runtime_error "file:line: key 'k' = 'v': what".
+std::vector<WristWaypoint> load_wrist_motion(const std::string& path,
+                                             const drivers::ForceDeviceProfile& profile);
+
+/// The path of loaded waypoints (waypoint_path on their times and positions).
+WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints);
+
 /// CyberForce model: the wrist is a point mass (profile sim_mass_kg) with damping, pulled toward
 /// the scripted path by the user's hand (a spring, sim_hand_stiffness_n_per_m), and pushed by
 /// the commanded force (clamped to the profile). The tracked pose is kept inside the workspace.
+/// So a rendered contact force pushes the simulated hand back out of the surface it presses
+/// into (it settles where the hand's spring balances the contact force), as a real user's hand
+/// yields to the arm; the force a tick writes acts from then until the next write.
 class SimCyberForce final : public drivers::WristDevice {
  public:
   SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock = {});
