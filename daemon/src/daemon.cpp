@@ -74,7 +74,7 @@ std::vector<std::string> restart_only_changes(const DaemonConfig& a, const Daemo
     out.emplace_back("glove connection");
   }
   if (a.wrist.kind != b.wrist.kind || a.wrist.profile != b.wrist.profile ||
-      a.wrist.device != b.wrist.device) {
+      a.wrist.device != b.wrist.device || a.wrist.sim_motion != b.wrist.sim_motion) {
     out.emplace_back("[wrist]");
   }
   if (a.fingers.kind != b.fingers.kind || a.fingers.profile != b.fingers.profile ||
@@ -313,8 +313,34 @@ dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
 }
 
 dds::CommandResult Daemon::load_scene(const std::string& path) {
-  return dds::CommandResult::failure("load_scene '" + path +
-                                     "': not supported while running; set touch.scene and restart");
+  const std::string file = std::filesystem::absolute(path).lexically_normal().string();
+  std::unique_ptr<TouchStage> stage;
+  try {
+    // Loads the meshes and builds the touch world here, on the control thread.
+    stage = build_touch_stage(file);
+  } catch (const std::exception& e) {
+    log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
+    return dds::CommandResult::failure(std::string("scene in force stays (") +
+                                       (cfg_.touch.scene.empty() ? "none" : cfg_.touch.scene) +
+                                       "): " + e.what());
+  }
+  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
+  for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (stage) {
+    return dds::CommandResult::failure("scene in force stays: the servo thread did not take " +
+                                       file + " (a previous swap is pending)");
+  }
+  for (int i = 0; i < 500 && !servo_->touch_swap_done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
+  cfg_.touch.scene = file;
+  log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
+  publish_status(status_.stale ? "stale" : "running");
+  return dds::CommandResult::success("scene in force: " + file +
+                                     (status_.forces_enabled ? " (forces re-arming)" : ""));
 }
 
 dds::CommandResult Daemon::set_forces_enabled(bool enabled) {

@@ -35,6 +35,8 @@ Servo::~Servo() {
   delete sensor_;
   delete pending_sensor_.load();
   delete retired_sensor_.load();
+  delete pending_touch_.load();
+  delete retired_touch_.load();
 }
 
 bool Servo::offer_sensor_stage(std::unique_ptr<SensorStage>& stage) noexcept {
@@ -52,8 +54,24 @@ bool Servo::sensor_swap_done() const noexcept {
   return pending_sensor_.load(std::memory_order_acquire) == nullptr;
 }
 
+bool Servo::offer_touch_stage(std::unique_ptr<TouchStage>& stage) noexcept {
+  collect_retired();
+  if (retired_touch_.load(std::memory_order_acquire) != nullptr) return false;
+  TouchStage* expected = nullptr;
+  if (!pending_touch_.compare_exchange_strong(expected, stage.get(), std::memory_order_acq_rel)) {
+    return false;
+  }
+  (void)stage.release();
+  return true;
+}
+
+bool Servo::touch_swap_done() const noexcept {
+  return pending_touch_.load(std::memory_order_acquire) == nullptr;
+}
+
 void Servo::collect_retired() noexcept {
   delete retired_sensor_.exchange(nullptr, std::memory_order_acq_rel);
+  delete retired_touch_.exchange(nullptr, std::memory_order_acq_rel);
 }
 
 void Servo::request_forces(bool enabled) noexcept {
@@ -70,6 +88,21 @@ void Servo::take_swaps() noexcept {
     pending_sensor_.store(nullptr, std::memory_order_release);
     last_glove_seq_ = 0;  // re-apply the current record with the new calibration
     log_.log(LogLevel::kNotice, "new calibration in force");
+  }
+  if (pending_touch_.load(std::memory_order_acquire) != nullptr &&
+      retired_touch_.load(std::memory_order_acquire) == nullptr) {
+    TouchStage* next = pending_touch_.load(std::memory_order_acquire);
+    retired_touch_.store(stages_.touch.release(), std::memory_order_release);
+    stages_.touch.reset(next);  // nothing to delete: released above
+    pending_touch_.store(nullptr, std::memory_order_release);
+    // The new world starts its proxies on the tracked fingertips (no force jump); enabled forces
+    // ramp to zero, re-arm (output zero until every spring is near zero) and ramp back in.
+    if (forces_enabled_ && stages_.force) {
+      stages_.force->set_enabled(false);
+      stages_.force->set_enabled(true);
+    }
+    log_.log(LogLevel::kNotice, "new scene in force (forces re-arming: %lld)",
+             forces_enabled_ ? 1 : 0);
   }
   (void)params_in_.read(params_);
   const int req = force_request_.exchange(-1, std::memory_order_acq_rel);

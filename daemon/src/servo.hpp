@@ -68,7 +68,14 @@ class Servo {
   bool offer_sensor_stage(std::unique_ptr<SensorStage>& stage) noexcept;
   /// True once the last offered stage is in force (nothing pending).
   [[nodiscard]] bool sensor_swap_done() const noexcept;
-  /// Frees the stage the servo thread swapped out, if any (never on the servo thread).
+  /// Offers a prepared touch stage (a new scene). The servo thread takes it at its next tick:
+  /// the new world's proxies start on the tracked fingertips (no force jump) and enabled forces
+  /// ramp down, re-arm and ramp back in. Returns false (and hands the stage back) while a
+  /// previous offer is pending or the previous stage is not collected yet.
+  bool offer_touch_stage(std::unique_ptr<TouchStage>& stage) noexcept;
+  /// True once the last offered touch stage is in force (nothing pending).
+  [[nodiscard]] bool touch_swap_done() const noexcept;
+  /// Frees the stages the servo thread swapped out, if any (never on the servo thread).
   void collect_retired() noexcept;
   void set_params(const ServoParams& p) noexcept { params_in_.write(p); }
   void request_forces(bool enabled) noexcept;
@@ -87,6 +94,8 @@ class Servo {
   SensorStage* sensor_ = nullptr;  // owned; swapped at run time
   std::atomic<SensorStage*> pending_sensor_{nullptr};
   std::atomic<SensorStage*> retired_sensor_{nullptr};
+  std::atomic<TouchStage*> pending_touch_{nullptr};  // stages_.touch is the one in force
+  std::atomic<TouchStage*> retired_touch_{nullptr};
   TripleBuffer<GloveInput>& glove_;
   TripleBuffer<ServoParams> params_in_;
   TripleBuffer<ServoStatus> status_out_;

@@ -43,9 +43,30 @@ struct FakeTouch final : TouchStage {
   }
 };
 
+// A touch stage that counts its updates and its destruction (which must not be on the servo
+// thread: the test checks which thread ran the destructor).
+struct CountingTouch final : TouchStage {
+  CountingTouch(int id_, std::atomic<int>* destroyed_) : id(id_), destroyed(destroyed_) {}
+  ~CountingTouch() override {
+    if (destroyed != nullptr) destroyed->fetch_add(1);
+    destroyer = std::this_thread::get_id();
+  }
+  void update(const HandOutput&, TouchOutput& out) noexcept override {
+    ++updates;
+    out.contacts = static_cast<std::uint32_t>(id);
+  }
+  int id;
+  std::atomic<int>* destroyed;
+  int updates = 0;
+  static inline std::thread::id destroyer{};
+};
+
 // Outputs a fixed force whenever enabled, fault or not: the tick must zero it itself in time.
 struct FakeForce final : ForceStage {
-  void set_enabled(bool on) noexcept override { enabled = on; }
+  void set_enabled(bool on) noexcept override {
+    enabled = on;
+    if (!on) ++disables;
+  }
   void compute(const TouchOutput& touch, double dt, bool f, ForceOutput& out) noexcept override {
     last_dt_s = dt;
     fault = f;
@@ -53,6 +74,7 @@ struct FakeForce final : ForceStage {
     out.finger_tension_n = {value, value, value, value, touch.contacts * 1.0};
   }
   bool enabled = false;
+  int disables = 0;
   bool fault = false;
   double value = 2.0;
   double last_dt_s = 0.0;
@@ -279,6 +301,54 @@ TEST(Servo, SensorStageSwapIsTakenAtTheNextTickAndRetiredOffTheServoThread) {
   EXPECT_NEAR(r.sink.last.measured_rad[0], 3.0, 1e-12);
 }
 
+TEST(Servo, TouchStageSwapIsTakenAtTheNextTickRearmsForcesAndIsRetiredOffTheServoThread) {
+  Rig r;
+  std::atomic<int> destroyed{0};
+  r.servo->request_forces(true);
+  r.record(0, 100);
+  r.servo->tick(kMs);
+  ASSERT_TRUE(r.force->enabled);
+  const int disables_before = r.force->disables;
+  std::unique_ptr<TouchStage> next = std::make_unique<CountingTouch>(7, &destroyed);
+  auto* next_raw = static_cast<CountingTouch*>(next.get());
+  ASSERT_TRUE(r.servo->offer_touch_stage(next));
+  EXPECT_EQ(next, nullptr);
+  EXPECT_FALSE(r.servo->touch_swap_done());
+  std::unique_ptr<TouchStage> another = std::make_unique<CountingTouch>(9, &destroyed);
+  EXPECT_FALSE(r.servo->offer_touch_stage(another));  // one at a time
+  EXPECT_NE(another, nullptr);
+  {
+    test::ThreadAllocationScope scope;  // the swap itself allocates and frees nothing
+    r.servo->tick(2 * kMs);
+    EXPECT_EQ(scope.count(), 0u);
+  }
+  EXPECT_TRUE(r.servo->touch_swap_done());
+  EXPECT_EQ(next_raw->updates, 1);
+  EXPECT_EQ(r.sink.last.touch.contacts, 7u);
+  // Forces were re-armed: disabled (ramp to zero) then enabled again (arming, ramp in).
+  EXPECT_EQ(r.force->disables, disables_before + 1);
+  EXPECT_TRUE(r.force->enabled);
+  // The next offer first frees the retired stage (the Rig's FakeTouch) here, then the one after
+  // that frees the CountingTouch 7, on this (control) thread.
+  ASSERT_TRUE(r.servo->offer_touch_stage(another));
+  r.servo->tick(3 * kMs);
+  EXPECT_EQ(r.sink.last.touch.contacts, 9u);
+  EXPECT_EQ(destroyed.load(), 0);
+  r.servo->collect_retired();
+  EXPECT_EQ(destroyed.load(), 1);
+  EXPECT_EQ(CountingTouch::destroyer, std::this_thread::get_id());
+}
+
+TEST(Servo, TouchStageSwapWithForcesOffLeavesThemOff) {
+  Rig r;
+  std::unique_ptr<TouchStage> next = std::make_unique<CountingTouch>(3, nullptr);
+  ASSERT_TRUE(r.servo->offer_touch_stage(next));
+  r.servo->tick(kMs);
+  EXPECT_FALSE(r.force->enabled);
+  EXPECT_EQ(r.force->disables, 0);
+  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+}
+
 TEST(Servo, TicksAllocateNothing) {
   Rig r;
   r.servo->request_forces(true);
@@ -312,12 +382,17 @@ TEST(Servo, ThreadedLoopWithAcquisitionAndControlThreads) {
       std::this_thread::sleep_for(std::chrono::milliseconds(8));
     }
   });
-  // Control thread (this one): swap calibrations, toggle forces, read status and stats.
+  // Control thread (this one): swap calibrations and scenes, toggle forces, read status and
+  // stats.
   int swaps = 0;
+  int touch_swaps = 0;
+  std::atomic<int> destroyed{0};
   ServoStatus st;
   for (int k = 0; k < 40; ++k) {
     std::unique_ptr<SensorStage> next = std::make_unique<FakeSensor>(0.01 * (k + 1));
     if (r.servo->offer_sensor_stage(next)) ++swaps;
+    std::unique_ptr<TouchStage> touch = std::make_unique<CountingTouch>(k, &destroyed);
+    if (r.servo->offer_touch_stage(touch)) ++touch_swaps;
     r.servo->request_forces(k % 2 == 0);
     (void)r.servo->status(st);
     (void)r.servo->stats().wakeup_latency.quantile_ns(0.99);
@@ -330,6 +405,9 @@ TEST(Servo, ThreadedLoopWithAcquisitionAndControlThreads) {
   acquisition.join();
   r.servo->collect_retired();
   EXPECT_GT(swaps, 10);
+  EXPECT_GT(touch_swaps, 10);
+  // Every scene but the one in force (and a last pending one) was freed here.
+  EXPECT_GE(destroyed.load(), touch_swaps - 2);
   const auto& stats = r.servo->stats();
   // About 200 ms at 1 kHz; a loaded machine may skip periods, which are then counted.
   EXPECT_GT(stats.ticks.load() + stats.skipped_periods.load(), 100u);
