@@ -127,6 +127,7 @@ class Daemon final : public dds::CommandHandler {
   dds::CommandResult set_calibration_file(const std::string& path) override;
   dds::CommandResult load_scene(const std::string& path) override;
   dds::CommandResult set_forces_enabled(bool enabled) override;
+  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
   void diagnostics(std::uint64_t now_ns);
   void stop_threads();
   void publish_status(const char* state);
@@ -348,6 +349,19 @@ dds::CommandResult Daemon::set_forces_enabled(bool enabled) {
   log_line(LogLevel::kNotice, "forces %s by command", enabled ? "enabled" : "disabled");
   return dds::CommandResult::success(
       enabled ? "forces enabling (ramp in once springs are near zero)" : "forces ramping to zero");
+}
+
+dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms) {
+  const auto& inject = device == "wrist" ? modules_.wrist_sim_fault : modules_.fingers_sim_fault;
+  if (!inject) {
+    return dds::CommandResult::failure("sim_fault " + device + ": the " + device +
+                                       " device is not simulated");
+  }
+  inject(std::uint64_t{ms} * 1'000'000);
+  log_line(LogLevel::kWarning, "sim_fault: simulated %s device fault for %u ms", device.c_str(),
+           ms);
+  return dds::CommandResult::success("simulated " + device + " device fault for " +
+                                     std::to_string(ms) + " ms");
 }
 
 void Daemon::reload() {

@@ -289,10 +289,32 @@ void bring_up(drivers::ForceDevice& d, const std::string& what) {
   }
 }
 
+/// Brings a device in error back (reset -> configure -> activate) once its fault has cleared,
+/// trying every kRetryNs. On the servo thread: the simulated devices' lifecycle calls are
+/// non-blocking; a hardware adapter must keep them so or recover on its own thread.
+class Recovery {
+ public:
+  static constexpr std::uint64_t kRetryNs = 20'000'000;
+  void attempt(drivers::ForceDevice& d) noexcept {
+    if (d.state() != drivers::DeviceState::kError) return;
+    const std::uint64_t now = monotonic_ns();
+    if (now - last_ns_ < kRetryNs) return;
+    last_ns_ = now;
+    if (d.reset() == drivers::Status::kOk) {
+      (void)d.configure();
+      (void)d.activate();
+    }
+  }
+
+ private:
+  std::uint64_t last_ns_ = 0;
+};
+
 class WristAdapter final : public WristDevice {
  public:
   explicit WristAdapter(std::unique_ptr<drivers::WristDevice> d) : dev_(std::move(d)) {}
   DeviceStatus read_pose(Eigen::Isometry3d& w) noexcept override {
+    recovery_.attempt(*dev_);
     const auto st = dev_->read(state_);
     if (st != drivers::Status::kOk) return map(st);
     w = Eigen::Isometry3d::Identity();
@@ -308,18 +330,21 @@ class WristAdapter final : public WristDevice {
  private:
   std::unique_ptr<drivers::WristDevice> dev_;
   drivers::WristState state_{};
+  Recovery recovery_;
 };
 
 class FingerAdapter final : public FingerDevice {
  public:
   explicit FingerAdapter(std::unique_ptr<drivers::FingerDevice> d) : dev_(std::move(d)) {}
   DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
+    recovery_.attempt(*dev_);
     return map(dev_->write(t));
   }
   void close() noexcept override { (void)dev_->deactivate(); }
 
  private:
   std::unique_ptr<drivers::FingerDevice> dev_;
+  Recovery recovery_;
 };
 
 force::Limits limits_from(const drivers::ForceDeviceProfile* wrist,
@@ -407,12 +432,14 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     auto dev =
         std::make_unique<sim::SimCyberForce>(*wp, std::move(path), [] { return monotonic_ns(); });
     bring_up(*dev, cfg.wrist.profile);
+    m.wrist_sim_fault = [d = dev.get()](std::uint64_t ns) { d->request_fault(ns); };
     m.wrist = std::make_unique<WristAdapter>(std::move(dev));
   }
   if (cfg.fingers.kind == ForceDeviceKind::kSim) {
     fp = drivers::load_force_device_profile(cfg.fingers.profile);
     auto dev = std::make_unique<sim::SimCyberGrasp>(*fp, [] { return monotonic_ns(); });
     bring_up(*dev, cfg.fingers.profile);
+    m.fingers_sim_fault = [d = dev.get()](std::uint64_t ns) { d->request_fault(ns); };
     m.fingers = std::make_unique<FingerAdapter>(std::move(dev));
   }
   if (wp || fp) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,6 +26,9 @@ struct ModuleSet {
   std::uint8_t glove_sensor_count = 0;  ///< from the glove profile (0: no glove)
   double fault_ramp_s = 0.02;           ///< the force stage's fault ramp (the tick's hard stop)
   std::vector<std::string> missing;     ///< configured parts this build cannot provide
+  /// Simulated devices only (else empty): fault the device for the given time (ns), from any
+  /// thread (the sim_fault command). The adapters recover the device once the fault clears.
+  std::function<void(std::uint64_t)> wrist_sim_fault, fingers_sim_fault;
 };
 
 /// Everything but the sensor stage (that one is rebuilt on every calibration reload).

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
 
 #include "alloc_counter.hpp"
 #include "hapticd/drivers/profiles.hpp"
@@ -190,6 +191,54 @@ TEST(SimCyberForce, FaultZeroesForceUntilReset) {
   EXPECT_EQ(d.reset(), Status::kOk);
   EXPECT_EQ(d.configure(), Status::kOk);
   EXPECT_EQ(d.activate(), Status::kOk);
+}
+
+TEST(SimCyberForce, RequestedFaultLastsItsDurationAndTheArmStaysWhereItWas) {
+  ManualClock clk;
+  sim::SimCyberForce d(drivers::load_force_device_profile(dev("cyberforce.ini")),
+                       still_at({0.1, 0, 0.1}), clk.fn());
+  ASSERT_EQ(d.configure(), Status::kOk);
+  ASSERT_EQ(d.activate(), Status::kOk);
+  drivers::WristState st;
+  for (int i = 0; i < 2000; ++i) {  // settle on the path
+    clk.advance_ms(1.0);
+    ASSERT_EQ(d.read(st), Status::kOk);
+  }
+  ASSERT_EQ(d.write({2, 0, 0}), Status::kOk);
+  std::thread other([&] { d.request_fault(200'000'000); });  // from another thread
+  other.join();
+  clk.advance_ms(1.0);
+  EXPECT_EQ(d.read(st), Status::kFault);  // taken at the next call
+  EXPECT_EQ(d.commanded_force_n(), Eigen::Vector3d::Zero());
+  EXPECT_EQ(d.write({1, 0, 0}), Status::kFault);
+  clk.advance_ms(100.0);
+  EXPECT_EQ(d.reset(), Status::kFault);  // the fault condition is still there
+  clk.advance_ms(101.0);
+  EXPECT_EQ(d.reset(), Status::kOk);
+  ASSERT_EQ(d.configure(), Status::kOk);
+  ASSERT_EQ(d.activate(), Status::kOk);
+  ASSERT_EQ(d.read(st), Status::kOk);
+  EXPECT_NEAR(st.position_m.x(), 0.1, 0.01);  // not thrown back to the start of the script
+}
+
+TEST(SimCyberGrasp, RequestedFaultLastsItsDuration) {
+  ManualClock clk;
+  sim::SimCyberGrasp g(drivers::load_force_device_profile(dev("cybergrasp.ini")), clk.fn());
+  ASSERT_EQ(g.configure(), Status::kOk);
+  ASSERT_EQ(g.activate(), Status::kOk);
+  ASSERT_EQ(g.write({1, 1, 1, 1, 1}), Status::kOk);
+  g.request_fault(50'000'000);
+  drivers::FingerState fs;
+  EXPECT_EQ(g.write({1, 1, 1, 1, 1}), Status::kFault);
+  EXPECT_EQ(g.read(fs), Status::kFault);
+  clk.advance_ms(20.0);
+  EXPECT_EQ(g.reset(), Status::kFault);
+  clk.advance_ms(31.0);
+  EXPECT_EQ(g.reset(), Status::kOk);
+  ASSERT_EQ(g.configure(), Status::kOk);
+  ASSERT_EQ(g.activate(), Status::kOk);
+  ASSERT_EQ(g.read(fs), Status::kOk);
+  EXPECT_EQ(fs.tension_n, (std::array<double, 5>{}));
 }
 
 TEST(SimCyberForce, ReadWriteDoNotAllocate) {

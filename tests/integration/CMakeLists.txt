@@ -7,3 +7,12 @@ hapticd_add_test(NAME integration_daemon_sim_test
   TIMEOUT 120)
 target_include_directories(integration_daemon_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
 add_dependencies(integration_daemon_sim_test hapticd)
+
+hapticd_add_test(NAME integration_daemon_forces_test
+  SOURCES daemon_forces_test.cpp
+  LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::drivers
+    hapticd::calibration hapticd::hand_model
+  LABELS integration
+  TIMEOUT 300)
+target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
+add_dependencies(integration_daemon_forces_test hapticd demo-scene)

@@ -4,6 +4,7 @@
 //   hapticd-ctl set-calibration-file my.cal      (relative paths are made absolute here)
 //   hapticd-ctl load-scene config/scenes/demo.ini
 //   hapticd-ctl enable-forces | disable-forces
+//   hapticd-ctl sim-fault "wrist 200"           (simulated devices: a 200 ms device fault)
 // Exit status: 0 the daemon did it, 1 the daemon refused or failed (message on stderr),
 // 2 usage or set-up error, 3 no reply within --timeout (is hapticd running?).
 #include <CLI/CLI.hpp>
@@ -25,7 +26,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Sends a command to hapticd and prints the reply.\n"
       "Commands: status, reload-calibration, set-calibration-file PATH, load-scene PATH, "
-      "enable-forces, disable-forces"};
+      "enable-forces, disable-forces, sim-fault \"wrist|fingers MS\""};
   app.add_option("command", command, "the command")->required();
   app.add_option("argument", argument, "its argument (a file path), if it takes one");
   app.add_option("-t,--timeout", timeout_s, "seconds to wait for the reply")

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <thread>
 
@@ -66,12 +67,29 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
     }
     const bool takes_path = command == kCmdSetCalibrationFile || command == kCmdLoadScene;
     const bool known = takes_path || command == kCmdStatus || command == kCmdReloadCalibration ||
-                       command == kCmdEnableForces || command == kCmdDisableForces;
+                       command == kCmdEnableForces || command == kCmdDisableForces ||
+                       command == kCmdSimFault;
     if (!known) {
       return reply(CommandCode::kUnknownCommand,
                    "unknown command " + quoted(command) +
                        " (status, reload_calibration, set_calibration_file PATH, load_scene "
-                       "PATH, enable_forces, disable_forces)");
+                       "PATH, enable_forces, disable_forces, sim_fault wrist|fingers MS)");
+    }
+    if (command == kCmdSimFault) {
+      const auto sp = argument.find(' ');
+      const std::string_view device = argument.substr(0, sp);
+      const std::string_view ms_text =
+          sp == std::string_view::npos ? std::string_view{} : argument.substr(sp + 1);
+      std::uint32_t ms = 0;
+      const auto [ptr, ec] = std::from_chars(ms_text.data(), ms_text.data() + ms_text.size(), ms);
+      if ((device != "wrist" && device != "fingers") || ms_text.empty() || ec != std::errc{} ||
+          ptr != ms_text.data() + ms_text.size() || ms < 1 || ms > kMaxSimFaultMs) {
+        return reply(CommandCode::kBadArgument, "sim_fault " + quoted(argument) +
+                                                    ": expected 'wrist MS' or 'fingers MS', MS "
+                                                    "in 1.." +
+                                                    std::to_string(kMaxSimFaultMs));
+      }
+      return from_result(handler.sim_fault(std::string(device), ms));
     }
     if (takes_path) {
       const std::string why = check_path(argument);

@@ -123,10 +123,16 @@ SimCyberForce::SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path
 Status SimCyberForce::configure() noexcept {
   const Status s = life_.to_configured();
   if (s != Status::kOk) return s;
+  force_n_.setZero();
+  if (configured_once_) {
+    // Again after a fault: the arm is where the user's hand holds it, the script runs on.
+    advance(clock_());
+    return s;
+  }
+  configured_once_ = true;
   start_ns_ = last_ns_ = clock_();
   pos_m_ = path_(0.0);
   vel_m_s_.setZero();
-  force_n_.setZero();
   return s;
 }
 
@@ -141,12 +147,27 @@ Status SimCyberForce::deactivate() noexcept {
 
 Status SimCyberForce::reset() noexcept {
   force_n_.setZero();
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
+  if (life_.state() == DeviceState::kError && now < fault_until_ns_) return Status::kFault;
   return life_.reset();
 }
 
 void SimCyberForce::inject_fault() noexcept {
   force_n_.setZero();
   life_.fail();
+}
+
+void SimCyberForce::request_fault(std::uint64_t duration_ns) noexcept {
+  fault_request_ns_.store(std::max<std::uint64_t>(duration_ns, 1), std::memory_order_release);
+}
+
+void SimCyberForce::take_fault_request(std::uint64_t now_ns) noexcept {
+  const std::uint64_t d = fault_request_ns_.exchange(0, std::memory_order_acq_rel);
+  if (d == 0) return;
+  fault_until_ns_ = now_ns + d;
+  advance(now_ns);  // the arm moved until now; it does not move in the state while faulted
+  inject_fault();
 }
 
 void SimCyberForce::advance(std::uint64_t now_ns) noexcept {
@@ -178,9 +199,10 @@ void SimCyberForce::advance(std::uint64_t now_ns) noexcept {
 }
 
 Status SimCyberForce::read(drivers::WristState& out) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (life_.state() == DeviceState::kUnconfigured) return Status::kNotActive;
-  const std::uint64_t now = clock_();
   advance(now);
   out.host_time_ns = now;
   out.position_m = pos_m_;
@@ -191,9 +213,11 @@ Status SimCyberForce::read(drivers::WristState& out) noexcept {
 }
 
 Status SimCyberForce::write(const Eigen::Vector3d& force_n) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (!life_.active()) return Status::kNotActive;
-  advance(clock_());  // the old force acted until now
+  advance(now);  // the old force acted until now
   if (!force_n.allFinite()) {
     force_n_.setZero();
     return Status::kInvalidArgument;
@@ -232,7 +256,19 @@ Status SimCyberGrasp::deactivate() noexcept {
 Status SimCyberGrasp::reset() noexcept {
   cmd_n_.fill(0.0);
   actual_n_.fill(0.0);
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
+  if (life_.state() == DeviceState::kError && now < fault_until_ns_) return Status::kFault;
   return life_.reset();
+}
+void SimCyberGrasp::request_fault(std::uint64_t duration_ns) noexcept {
+  fault_request_ns_.store(std::max<std::uint64_t>(duration_ns, 1), std::memory_order_release);
+}
+void SimCyberGrasp::take_fault_request(std::uint64_t now_ns) noexcept {
+  const std::uint64_t d = fault_request_ns_.exchange(0, std::memory_order_acq_rel);
+  if (d == 0) return;
+  fault_until_ns_ = now_ns + d;
+  inject_fault();
 }
 void SimCyberGrasp::inject_fault() noexcept {
   cmd_n_.fill(0.0);
@@ -252,9 +288,10 @@ void SimCyberGrasp::advance(std::uint64_t now_ns) noexcept {
 }
 
 Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (life_.state() == DeviceState::kUnconfigured) return Status::kNotActive;
-  const std::uint64_t now = clock_();
   advance(now);
   out.host_time_ns = now;
   out.tension_n = actual_n_;
@@ -262,9 +299,11 @@ Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
 }
 
 Status SimCyberGrasp::write(const std::array<double, 5>& tension_n) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (!life_.active()) return Status::kNotActive;
-  advance(clock_());
+  advance(now);
   std::array<double, 5> t = tension_n;
   for (double x : t) {
     if (!std::isfinite(x)) {

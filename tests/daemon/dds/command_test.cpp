@@ -86,6 +86,38 @@ TEST(ExecuteCommand, KnownCommandsReachTheHandler) {
   std::filesystem::remove(file);
 }
 
+class SimFaultHandler final : public FakeHandler {
+ public:
+  CommandResult sim_fault(const std::string& device, std::uint32_t ms) override {
+    ++calls;
+    last_path = device + " " + std::to_string(ms);
+    return CommandResult::success("faulted");
+  }
+};
+
+TEST(ExecuteCommand, SimFaultTakesADeviceAndMilliseconds) {
+  SimFaultHandler h;
+  auto r = execute_command(h, "sim_fault", "wrist 250");
+  EXPECT_TRUE(r.ok);
+  EXPECT_EQ(h.last_path, "wrist 250");
+  r = execute_command(h, "sim_fault", "fingers 1");
+  EXPECT_TRUE(r.ok);
+  EXPECT_EQ(h.last_path, "fingers 1");
+  for (const char* bad : {"", "wrist", "wrist ", "arm 10", "wrist 0", "wrist 10001", "wrist -5",
+                          "wrist 10x", "wrist  10", "fingers 99999999999999"}) {
+    r = execute_command(h, "sim_fault", bad);
+    EXPECT_FALSE(r.ok) << bad;
+    EXPECT_EQ(r.code, CommandCode::kBadArgument) << bad;
+  }
+  EXPECT_EQ(h.calls.load(), 2);
+  // A handler without simulated devices refuses it.
+  FakeHandler plain;
+  r = execute_command(plain, "sim_fault", "wrist 10");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.code, CommandCode::kFailed);
+  EXPECT_EQ(r.message, "sim_fault wrist 10: no simulated force device");
+}
+
 TEST(ExecuteCommand, HostileRequestsGetErrorRepliesAndNeverReachTheHandler) {
   FakeHandler h;
   const auto code = [&](std::string_view c, std::string_view a) {

@@ -24,6 +24,10 @@ inline constexpr std::string_view kCmdSetCalibrationFile = "set_calibration_file
 inline constexpr std::string_view kCmdLoadScene = "load_scene";                     // arg: path
 inline constexpr std::string_view kCmdEnableForces = "enable_forces";
 inline constexpr std::string_view kCmdDisableForces = "disable_forces";
+/// Simulated devices only (tests, soak): "wrist MS" or "fingers MS", MS in 1..10000: the device
+/// faults (like an e-stop) for MS milliseconds; the daemon sends zero force and recovers after.
+inline constexpr std::string_view kCmdSimFault = "sim_fault";
+inline constexpr std::uint32_t kMaxSimFaultMs = 10000;
 
 /// Longest accepted command name and argument (bytes); longer ones get kBadArgument.
 inline constexpr std::size_t kMaxCommandName = 64;
@@ -55,6 +59,12 @@ class CommandHandler {
   virtual CommandResult set_calibration_file(const std::string& path) = 0;
   virtual CommandResult load_scene(const std::string& path) = 0;
   virtual CommandResult set_forces_enabled(bool enabled) = 0;
+  /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs (already checked).
+  /// Default: refused (no simulated devices).
+  virtual CommandResult sim_fault(const std::string& device, std::uint32_t ms) {
+    return CommandResult::failure("sim_fault " + device + " " + std::to_string(ms) +
+                                  ": no simulated force device");
+  }
 };
 
 struct CommandReply {

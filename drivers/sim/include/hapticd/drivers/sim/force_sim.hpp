@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -67,10 +68,18 @@ class SimCyberForce final : public drivers::WristDevice {
 
   /// Fault input: the unit reports a fault (e.g. e-stop); outputs go to zero until reset().
   void inject_fault() noexcept;
+  /// Any thread (the device's user keeps calling read/write on its own thread): at its next
+  /// read or write the unit faults as inject_fault() does, and the fault condition persists for
+  /// `duration_ns`: reset() is refused (kFault) until it has passed.
+  void request_fault(std::uint64_t duration_ns) noexcept;
   [[nodiscard]] const Eigen::Vector3d& commanded_force_n() const noexcept { return force_n_; }
 
  private:
+  void take_fault_request(std::uint64_t now_ns) noexcept;
   void advance(std::uint64_t now_ns) noexcept;
+  std::atomic<std::uint64_t> fault_request_ns_{0};
+  std::uint64_t fault_until_ns_ = 0;
+  bool configured_once_ = false;
   drivers::ForceDeviceProfile profile_;
   WristPath path_;
   ClockNs clock_;
@@ -99,8 +108,13 @@ class SimCyberGrasp final : public drivers::FingerDevice {
   drivers::Status read(drivers::FingerState& out) noexcept override;
   drivers::Status write(const std::array<double, 5>& tension_n) noexcept override;
   void inject_fault() noexcept;
+  /// As SimCyberForce::request_fault.
+  void request_fault(std::uint64_t duration_ns) noexcept;
 
  private:
+  void take_fault_request(std::uint64_t now_ns) noexcept;
+  std::atomic<std::uint64_t> fault_request_ns_{0};
+  std::uint64_t fault_until_ns_ = 0;
   void advance(std::uint64_t now_ns) noexcept;
   drivers::ForceDeviceProfile profile_;
   ClockNs clock_;

@@ -1,0 +1,337 @@
+// hapticd on config/hapticd-sim.ini with the demo scene, checked over DDS (loopback, its own
+// domain): the simulated wrist's scripted motion (wrist.sim_motion) brings the fingertips onto
+// the scene, so with forces enabled over DDS there are contacts and forces within the device
+// limits; a scene loaded live replaces the old one (forces re-arm and ramp back in) and a bad
+// one is refused with the old one kept; a simulated force-device fault zeroes the force and the
+// daemon recovers. Bounded waits everywhere.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "daemon_process.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/command.hpp"
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/glove_session.hpp"
+#include "hapticd/drivers/profiles.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/drivers/sim/motion.hpp"
+
+namespace hapticd::test {
+namespace {
+
+using namespace std::chrono_literals;
+namespace dds = daemon::dds;
+
+constexpr std::uint64_t kSeed = 11;
+constexpr std::uint32_t kDomain = 71;  // apart from the other daemon tests (domain 0)
+constexpr std::uint64_t kMsNs = 1'000'000;
+
+const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
+
+calib::Calibration truth_calibration(const sim::GloveSensorModel& m) {
+  calib::Calibration c;
+  c.sensor_count = m.sensor_count;
+  c.bits = m.bits;
+  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
+    c.gain_rad_per_count[i] = m.gain_rad[i];
+    c.offset_counts[i] = m.offset[i];
+    c.source[i] = calib::SensorSource::kFitted;
+  }
+  c.meta.user = "sim";
+  c.meta.hand = "right";
+  c.meta.glove = "hapticd-sim";
+  c.meta.profile = "default-seven";
+  c.meta.method = "truth";
+  c.meta.created_utc = "2026-12-15T00:00:00Z";
+  return c;
+}
+
+double norm3(const dds::ForceCommandMsg& f) {
+  return std::sqrt(f.wrist_force_n.x * f.wrist_force_n.x + f.wrist_force_n.y * f.wrist_force_n.y +
+                   f.wrist_force_n.z * f.wrist_force_n.z);
+}
+
+double max_tension(const dds::ForceCommandMsg& f) {
+  double m = 0.0;
+  for (double t : f.finger_tension_n)
+    m = std::max(m, t);
+  return m;
+}
+
+bool any_force(const dds::ForceCommandMsg& f) {
+  return norm3(f) > 0.05 || max_tension(f) > 0.05;
+}
+
+bool all_zero(const dds::ForceCommandMsg& f) {
+  if (f.wrist_force_n.x != 0.0 || f.wrist_force_n.y != 0.0 || f.wrist_force_n.z != 0.0) {
+    return false;
+  }
+  for (double t : f.finger_tension_n) {
+    if (t != 0.0) return false;
+  }
+  return true;
+}
+
+class DaemonForces : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!std::filesystem::exists(kBuildScene)) GTEST_SKIP() << "no demo scene (target demo-scene)";
+    wrist_ = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cyberforce.ini");
+    fingers_ = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cybergrasp.ini");
+    sim::GloveSimConfig gc;
+    gc.sensor_count = 22;
+    gc.seed = kSeed;
+    // The simulated user curls and opens the fingers while the wrist explores.
+    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(kSeed));
+    link_ = (dir_.path() / "glove").string();
+    glove_->serve_pty(link_);
+    cal_path_ = (dir_.path() / "calibration.ini").string();
+    calib::save_calibration(cal_path_,
+                            truth_calibration(sim::GloveSensorModel::random_glove(kSeed, 22, 8)));
+
+    dds::ParticipantConfig pc;
+    pc.domain_id = kDomain;
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    participant_ = std::make_unique<dds::Participant>(pc);
+    hand_topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
+    force_topic_.emplace(
+        dds::make_topic<dds::ForceCommandMsg>(*participant_, dds::kForceCommandTopic));
+    contacts_topic_.emplace(dds::make_topic<dds::ContactsMsg>(*participant_, dds::kContactsTopic));
+    status_topic_.emplace(dds::make_topic<dds::DaemonStatusMsg>(*participant_, dds::kStatusTopic));
+    hand_reader_.emplace(*participant_, *hand_topic_, dds::qos_for_topic(dds::kHandStateTopic));
+    force_reader_.emplace(*participant_, *force_topic_,
+                          dds::qos_for_topic(dds::kForceCommandTopic));
+    contacts_reader_.emplace(*participant_, *contacts_topic_,
+                             dds::qos_for_topic(dds::kContactsTopic));
+    status_reader_.emplace(*participant_, *status_topic_, dds::qos_for_topic(dds::kStatusTopic));
+    client_ = std::make_unique<dds::CommandClient>(*participant_);
+  }
+
+  void start_daemon(bool forces_on_start) {
+    std::vector<std::string> args{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+                                  "--set",    "glove.device=" + link_,
+                                  "--set",    "glove.calibration_file=" + cal_path_,
+                                  "--set",    "touch.scene=" + kBuildScene,
+                                  "--set",    "dds.domain_id=" + std::to_string(kDomain)};
+    if (forces_on_start) {
+      args.emplace_back("--set");
+      args.emplace_back("force.enable_on_start=true");
+    }
+    daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args,
+                                             std::vector<std::string>{}, err_path());
+  }
+
+  std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
+
+  /// Takes every new sample of the four topics into the vectors below, for `d`, returning early
+  /// once `until` (checked after each batch) is true. Returns `until`'s last value.
+  template <typename Until>
+  bool collect(std::chrono::milliseconds d, Until until) {
+    const auto end = std::chrono::steady_clock::now() + d;
+    while (std::chrono::steady_clock::now() < end) {
+      (void)force_reader_->wait(5ms);
+      force_reader_->take(
+          [&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) { forces_.push_back(m); });
+      contacts_reader_->take(
+          [&](const dds::ContactsMsg& m, const dds_sample_info_t&) { contacts_.push_back(m); });
+      hand_reader_->take(
+          [&](const dds::HandStateMsg& m, const dds_sample_info_t&) { hands_.push_back(m); });
+      status_reader_->take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
+        last_scene_ = m.scene_file != nullptr ? m.scene_file : "";
+      });
+      if (until()) return true;
+    }
+    return until();
+  }
+
+  bool forces_seen() const {
+    for (const auto& f : forces_) {
+      if (any_force(f)) return true;
+    }
+    return false;
+  }
+
+  /// Every force sample so far is finite and within the device profiles.
+  void expect_within_limits() const {
+    for (const auto& f : forces_) {
+      ASSERT_TRUE(std::isfinite(norm3(f)));
+      EXPECT_LE(norm3(f), wrist_.max_force_n + 1e-9);
+      for (double t : f.finger_tension_n) {
+        ASSERT_TRUE(std::isfinite(t));
+        EXPECT_GE(t, 0.0);
+        EXPECT_LE(t, fingers_.max_force_n + 1e-9);
+      }
+    }
+  }
+
+  dds::CommandReply call(const std::string& cmd, const std::string& arg) {
+    const auto r = client_->call(cmd, arg, 20s);
+    if (!r) return dds::CommandReply{false, dds::CommandCode::kFailed, "no reply"};
+    return *r;
+  }
+
+  TempDir dir_;
+  drivers::ForceDeviceProfile wrist_, fingers_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::string link_, cal_path_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::optional<dds::Topic> hand_topic_, force_topic_, contacts_topic_, status_topic_;
+  std::optional<dds::Reader<dds::HandStateMsg>> hand_reader_;
+  std::optional<dds::Reader<dds::ForceCommandMsg>> force_reader_;
+  std::optional<dds::Reader<dds::ContactsMsg>> contacts_reader_;
+  std::optional<dds::Reader<dds::DaemonStatusMsg>> status_reader_;
+  std::unique_ptr<dds::CommandClient> client_;
+  std::unique_ptr<ChildProcess> daemon_;
+  std::vector<dds::ForceCommandMsg> forces_;
+  std::vector<dds::ContactsMsg> contacts_;
+  std::vector<dds::HandStateMsg> hands_;
+  std::string last_scene_;
+};
+
+TEST_F(DaemonForces, SimWristBringsContactsAndForcesWithinTheDeviceLimits) {
+  start_daemon(false);
+  // Forces off: the wrist reaches the sculpture (about 5 s into its motion) with zero force.
+  ASSERT_TRUE(collect(12s, [&] {
+    for (const auto& c : contacts_) {
+      for (const auto& f : c.fingers) {
+        if (f.in_contact) return true;
+      }
+    }
+    return false;
+  })) << read_file(err_path());
+  EXPECT_FALSE(forces_seen()) << "force while disabled";
+  // Enabled over DDS: they arm once no finger is inside an object, then render the contacts.
+  const auto r = call(std::string(dds::kCmdEnableForces), "");
+  ASSERT_TRUE(r.ok) << r.message;
+  bool wrist = false, finger = false;
+  std::size_t seen = 0;
+  (void)collect(45s, [&] {
+    for (; seen < forces_.size(); ++seen) {
+      wrist |= norm3(forces_[seen]) > 0.05;
+      finger |= max_tension(forces_[seen]) > 0.05;
+    }
+    return wrist && finger;
+  });
+  EXPECT_TRUE(wrist) << "no wrist force";
+  EXPECT_TRUE(finger) << "no finger tension";
+  expect_within_limits();
+  for (const auto& h : hands_)
+    ASSERT_TRUE(std::isfinite(h.wrist_pose.position_m.y));
+}
+
+TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
+  start_daemon(true);
+  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  ASSERT_EQ(last_scene_, std::filesystem::path(kBuildScene).lexically_normal().string());
+
+  // A bad scene: refused, naming the file; the demo scene stays and keeps rendering.
+  const std::string bad = dir_.write("bad.ini",
+                                     "[scene]\nname = bad\n[object.x]\nmesh = m.ply\n"
+                                     "units = furlongs\nstiffness_n_per_m = 500\n");
+  auto r = call(std::string(dds::kCmdLoadScene), bad);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("scene in force stays"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("bad.ini"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("units"), std::string::npos) << r.message;
+  r = call(std::string(dds::kCmdLoadScene), (dir_.path() / "missing.ini").string());
+  EXPECT_FALSE(r.ok);
+  forces_.clear();
+  ASSERT_TRUE(collect(3s, [&] { return !forces_.empty() && forces_.back().enabled; }));
+  EXPECT_EQ(last_scene_, std::filesystem::path(kBuildScene).lexically_normal().string());
+
+  // A good one: the shell alone, where the demo scene has it.
+  const std::string meshes = std::filesystem::path(kBuildScene).parent_path() / "meshes";
+  const std::string shell_only =
+      dir_.write("shell-only.ini", "[scene]\nname = shell-only\n[object.shell]\nmesh = " + meshes +
+                                       "/demo-shell.ply\nunits = mm\nposition_m = 0.3 0.45 0.05\n"
+                                       "stiffness_n_per_m = 400\ndamping_ns_per_m = 0.3\n");
+  forces_.clear();
+  contacts_.clear();
+  const std::uint64_t t_swap = drivers::monotonic_ns();
+  r = call(std::string(dds::kCmdLoadScene), shell_only);
+  ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
+  ASSERT_TRUE(collect(3s, [&] { return last_scene_ == shell_only; })) << last_scene_;
+  // The forces re-arm (zero output while enabled) and then ramp back in (ramp < 1 at first).
+  (void)collect(2s, [] { return false; });
+  bool armed = false, ramped = false;
+  for (const auto& f : forces_) {
+    if (f.tick_time_ns < t_swap) continue;
+    if (!armed) {
+      armed = f.enabled && f.ramp == 0.0 && all_zero(f);
+    } else if (!ramped && any_force(f)) {
+      EXPECT_LT(f.ramp, 1.0) << "full force at once after the swap";
+      ramped = true;
+    }
+  }
+  EXPECT_TRUE(armed) << "no re-arm (zero output, ramp 0) seen after the swap";
+  // Contacts now come from the shell (object 0 of the new scene, x 0.2..0.4), never from where
+  // the sculpture was: the wrist reaches the shell about 25 s into its 35 s loop.
+  ASSERT_TRUE(collect(45s, [&] {
+    for (const auto& c : contacts_) {
+      for (const auto& f : c.fingers) {
+        if (f.in_contact && c.tick_time_ns > t_swap + 100 * kMsNs) return true;
+      }
+    }
+    return false;
+  })) << read_file(err_path());
+  for (const auto& c : contacts_) {
+    if (c.tick_time_ns < t_swap + 100 * kMsNs) continue;  // the swap's own tick may be before
+    for (const auto& f : c.fingers) {
+      if (!f.in_contact) continue;
+      EXPECT_EQ(f.object_index, 0);
+      EXPECT_GT(f.point_m.x, 0.15) << "contact where the sculpture was";
+    }
+  }
+  expect_within_limits();
+}
+
+TEST_F(DaemonForces, ForceDeviceFaultZeroesTheForceThenRecovers) {
+  start_daemon(true);
+  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  EXPECT_FALSE(call(std::string(dds::kCmdSimFault), "arm 100").ok);
+  for (const char* device : {"wrist", "fingers"}) {
+    SCOPED_TRACE(device);
+    hands_.clear();
+    forces_.clear();
+    const std::uint64_t t0 = drivers::monotonic_ns();
+    const auto r = call(std::string(dds::kCmdSimFault), std::string(device) + " 200");
+    ASSERT_TRUE(r.ok) << r.message;
+    const std::uint64_t fault_end = t0 + 200 * kMsNs;
+    // Stale from the fault, then fresh again within 1 s of its end.
+    std::uint64_t stale_tick = 0, fresh_tick = 0;
+    ASSERT_TRUE(collect(3s, [&] {
+      for (const auto& h : hands_) {
+        if (h.stale && stale_tick == 0 && h.tick_time_ns >= t0) stale_tick = h.tick_time_ns;
+        if (stale_tick != 0 && !h.stale && h.tick_time_ns > fault_end && fresh_tick == 0) {
+          fresh_tick = h.tick_time_ns;
+        }
+      }
+      return fresh_tick != 0;
+    })) << read_file(err_path());
+    ASSERT_NE(stale_tick, 0u);
+    EXPECT_LT(fresh_tick - fault_end, 1'000 * kMsNs);
+    // Zero force from the fault ramp (10 ms) plus one period on, while the device is faulted.
+    std::size_t zero_checked = 0;
+    for (const auto& f : forces_) {
+      if (f.tick_time_ns >= stale_tick + 11 * kMsNs && f.tick_time_ns < fault_end) {
+        EXPECT_TRUE(all_zero(f)) << "force at " << (f.tick_time_ns - stale_tick) / kMsNs
+                                 << " ms into the fault";
+        ++zero_checked;
+      }
+    }
+    EXPECT_GT(zero_checked, 10u);
+    // Forces come back (the motion keeps touching the scene).
+    forces_.clear();
+    EXPECT_TRUE(collect(40s, [&] { return forces_seen(); })) << read_file(err_path());
+  }
+  expect_within_limits();
+}
+
+}  // namespace
+}  // namespace hapticd::test
