@@ -87,15 +87,16 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
       EXPECT_EQ(scalar(f, "stale_seen"), "true") << f;
     }
   }
-  for (const char* k :
-       {"glove_unplug", "glove_garbage", "glove_dropped_bytes", "glove_stall", "subscriber_burst",
-        "sighup_corrupt_calibration", "calibration_replaced", "slow_subscriber"}) {
+  for (const char* k : {"glove_unplug", "glove_garbage", "glove_dropped_bytes", "glove_stall",
+                        "subscriber_burst", "sighup_corrupt_calibration", "calibration_replaced",
+                        "slow_subscriber", "force_device_fault"}) {
     EXPECT_EQ(kinds.count("\"" + std::string(k) + "\""), 1U) << k << " never injected\n" << text;
   }
 
   // Safety: nothing above the device profiles, no NaN, the force reaches zero when stale.
   const std::string force = object(json, "force");
   EXPECT_GT(number(force, "samples"), 30'000);
+  EXPECT_GT(number(force, "nonzero"), 0) << "no force rendered: the force checks proved nothing";
   EXPECT_EQ(number(force, "over_limit"), 0);
   EXPECT_LE(number(force, "max_wrist_n"), number(force, "wrist_limit_n"));
   EXPECT_LE(number(force, "max_finger_n"), number(force, "finger_limit_n"));
@@ -104,6 +105,9 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   EXPECT_GT(number(stale, "episodes"), 0);
   EXPECT_EQ(number(stale, "never_zero"), 0);
   EXPECT_LE(number(stale, "max_s"), number(stale, "goal_s"));
+  const std::string device = object(json, "device_faults");
+  EXPECT_GT(number(device, "injected"), 0);
+  EXPECT_LE(number(device, "to_zero_max_s"), number(stale, "goal_s"));
 
   // The process: no descriptor or thread leak, bounded memory growth.
   const std::string start = object(object(json, "process"), "start");

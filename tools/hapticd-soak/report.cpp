@@ -79,8 +79,11 @@ std::string format_json(const SoakReport& r) {
       << ",\"detail\":" << num(f.detail) << ",\"recovered\":" << (f.recovered ? "true" : "false")
       << ",\"recovery_s\":" << num(f.recovery_s)
       << ",\"stale_seen\":" << (f.stale_seen ? "true" : "false")
-      << ",\"detect_s\":" << num(f.detect_s) << ",\"ok\":" << (f.ok ? "true" : "false")
-      << ",\"note\":" << json_string(f.note) << "}";
+      << ",\"detect_s\":" << num(f.detect_s);
+    if (f.kind == "force_device_fault") {
+      o << ",\"force_before_n\":" << num(f.force_before_n) << ",\"to_zero_s\":" << num(f.to_zero_s);
+    }
+    o << ",\"ok\":" << (f.ok ? "true" : "false") << ",\"note\":" << json_string(f.note) << "}";
   }
   o << "],\"recovery\":{\"faults\":" << r.faults.size() << ",\"max_s\":" << num(max_recovery_s(r))
     << ",\"goal_s\":" << num(r.options.recovery_goal_s) << "}";
@@ -94,6 +97,9 @@ std::string format_json(const SoakReport& r) {
     << ",\"wrist_limit_n\":" << num(r.wrist_limit_n)
     << ",\"max_finger_n\":" << num(r.max_finger_tension_n)
     << ",\"finger_limit_n\":" << num(r.finger_limit_n) << "}";
+  o << ",\"device_faults\":{\"injected\":" << r.device_faults
+    << ",\"with_force\":" << r.device_faults_with_force
+    << ",\"to_zero_max_s\":" << num(r.device_fault_to_zero_max_s) << "}";
   o << ",\"nan_samples\":" << r.nan_samples;
   o << ",\"topics\":{";
   for (std::size_t i = 0; i < r.topics.size(); ++i) {
@@ -155,6 +161,13 @@ std::string format_text(const SoakReport& r) {
                 static_cast<unsigned long long>(r.force_over_limit), r.max_wrist_force_n,
                 r.wrist_limit_n, r.max_finger_tension_n, r.finger_limit_n,
                 static_cast<unsigned long long>(r.nan_samples));
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "force-device faults: %llu injected, %llu with force present, force to zero "
+                "max %.2f ms\n",
+                static_cast<unsigned long long>(r.device_faults),
+                static_cast<unsigned long long>(r.device_faults_with_force),
+                r.device_fault_to_zero_max_s * 1e3);
   o << buf;
   for (const auto& t : r.topics) {
     std::snprintf(buf, sizeof buf, "topic %-22s received %9llu  gaps %6llu  lost %7llu\n",

@@ -152,7 +152,7 @@ void write_text(const fs::path& p, const std::string& text) {
 /// only when its meshes were generated in place.
 std::string demo_scene(const fs::path& config_dir, const fs::path& hapticd_exe) {
   const fs::path candidates[] = {
-      hapticd_exe.parent_path().parent_path() / "config/scenes/demo.ini",
+      fs::absolute(hapticd_exe).parent_path().parent_path() / "config/scenes/demo.ini",
       config_dir / "scenes/demo.ini",
   };
   std::error_code ec;
@@ -543,6 +543,7 @@ class Soak {
   void finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
                     double wait_s = 3.0);
   void evaluate_stale_episodes();
+  void measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns);
   void watch_daemon();  // crash and hang detection, between steps
   void pause(double s);
   void tear_down();
@@ -570,7 +571,8 @@ class Soak {
   std::unique_ptr<Subscribers> subs_;
   std::uint64_t t0_ns_ = 0;
   std::vector<double> stale_to_zero_s_;
-  bool silent_ = false;  // inside a silence counted as a hang
+  std::uint64_t device_fault_count_ = 0;  // alternates the wrist and the fingers
+  bool silent_ = false;                   // inside a silence counted as a hang
   bool dead_ = false;
 };
 
@@ -779,6 +781,41 @@ void Soak::evaluate_stale_episodes() {
   }
 }
 
+void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
+  // The fault's stale episode, the force just before it and the first zero force from its first
+  // stale tick (both the daemon's tick times).
+  std::lock_guard lk(obs_.mu);
+  const StaleEpisode* ep = nullptr;
+  for (const auto& e : obs_.episodes) {
+    if (e.start_tick_ns >= start_ns) {
+      ep = &e;
+      break;
+    }
+  }
+  if (ep == nullptr) return;
+  double before = 0.0;
+  std::optional<std::uint64_t> zero_at;
+  for (const auto& p : obs_.forces) {
+    if (p.tick_ns < ep->start_tick_ns) {
+      before = p.magnitude_n;
+    } else if (p.magnitude_n == 0.0) {
+      zero_at = p.tick_ns;
+      break;
+    }
+  }
+  f.force_before_n = before;
+  if (zero_at) f.to_zero_s = static_cast<double>(*zero_at - ep->start_tick_ns) * 1e-9;
+  if (before > 0.0) {
+    ++report_.device_faults_with_force;
+    report_.device_fault_to_zero_max_s =
+        std::max(report_.device_fault_to_zero_max_s, zero_at ? f.to_zero_s : 1e9);
+    if (!zero_at || f.to_zero_s > opt_.stale_to_zero_goal_s) {
+      f.ok = false;
+      f.note += "; force did not reach zero within the goal";
+    }
+  }
+}
+
 void Soak::fault(const std::string& kind) {
   FaultRecord f;
   f.kind = kind;
@@ -921,6 +958,37 @@ void Soak::fault(const std::string& kind) {
       f.ok = false;
       f.note += "; hand uncalibrated during the replacement";
     }
+  } else if (kind == "force_device_fault") {
+    // A simulated CyberForce or CyberGrasp fault (like an e-stop) for 0.1..0.4 s, through the
+    // daemon's sim_fault command: the hand goes stale, the force to zero, then back.
+    const std::string device = device_fault_count_++ % 2 == 0 ? "wrist" : "fingers";
+    f.detail = uniform(0.1, 0.4);
+    const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
+    ++report_.device_faults;
+    const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);
+    f.note = device;
+    if (!reply || !reply->ok) {
+      f.ok = false;
+      f.note += ": sim_fault " + (reply ? reply->message : std::string("no reply"));
+      end = now_ns();
+    } else {
+      pause(f.detail);
+      end = now_ns();  // the fault ended by now (it started before the reply)
+    }
+    const bool ok_before = f.ok;
+    finish_fault(f, start, end);
+    f.ok = f.ok && ok_before;
+    if (ok_before) {
+      if (!f.stale_seen) {
+        f.ok = false;
+        f.note += "; device fault but never stale";
+      }
+      measure_fault_to_zero(f, start);
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "; force before %.2f N, zero after %.1f ms", f.force_before_n,
+                    f.to_zero_s * 1e3);
+      f.note += buf;
+    }
   } else {
     throw std::logic_error("unknown fault " + kind);
   }
@@ -1000,10 +1068,10 @@ SoakReport Soak::run() {
       pause(2.0);  // warm-up: discovery, ramp-in, allocations that happen once
       report_.start = snapshot(daemon_->pid());
       // The schedule: every kind once per round, rounds shuffled by the seed.
-      const std::vector<std::string> kinds{"glove_unplug",         "glove_garbage",
-                                           "glove_dropped_bytes",  "glove_stall",
-                                           "subscriber_burst",     "sighup_corrupt_calibration",
-                                           "calibration_replaced", "slow_subscriber"};
+      const std::vector<std::string> kinds{
+          "glove_unplug",         "glove_garbage",    "glove_dropped_bytes",
+          "glove_stall",          "subscriber_burst", "sighup_corrupt_calibration",
+          "calibration_replaced", "slow_subscriber",  "force_device_fault"};
       std::vector<std::string> bag;
       const double kTail = 3.0;
       std::uniform_real_distribution<double> gap(0.5 * opt_.fault_gap_s, 1.5 * opt_.fault_gap_s);
@@ -1016,8 +1084,6 @@ SoakReport Soak::run() {
         bag.pop_back();
         pause(gap(rng_));
       }
-      report_.notes.emplace_back(
-          "force-device fault not injected: the daemon has no simulation fault command yet");
       // Quiet tail, then the end-of-run figures.
       pause(std::max(kTail, opt_.duration_s - since_start_s(now_ns())));
       evaluate_stale_episodes();
@@ -1064,6 +1130,10 @@ SoakReport Soak::run() {
   if (report_.nan_samples > 0) fail(std::to_string(report_.nan_samples) + " samples with NaN");
   if (report_.force_over_limit > 0)
     fail(std::to_string(report_.force_over_limit) + " force commands above the device profile");
+  // Without force the force checks prove nothing: the simulated wrist's scripted motion
+  // (wrist.sim_motion) must have brought the hand onto the scene with forces enabled.
+  if (report_.nonzero_force_samples == 0)
+    fail("no nonzero force command in the whole run: the force checks saw only zeros");
   if (report_.forced_while_stale > 0)
     fail(std::to_string(report_.forced_while_stale) +
          " stale episodes without the force reaching zero");

@@ -28,14 +28,16 @@ struct SoakOptions {
 /// One injected fault and what followed.
 struct FaultRecord {
   std::string kind;
-  double at_s = 0.0;         ///< since the soak started
-  double detail = 0.0;       ///< hold time (s), bytes, subscribers: per kind
-  bool recovered = false;    ///< a fresh, non-stale, calibrated hand state followed
-  double recovery_s = -1.0;  ///< from the end of the fault to that state
-  bool stale_seen = false;   ///< the daemon marked the hand stale meanwhile
-  double detect_s = -1.0;    ///< fault start to the first stale tick
-  bool ok = true;            ///< the per-kind expectation held
-  std::string note;          ///< why not ok, or what was observed
+  double at_s = 0.0;             ///< since the soak started
+  double detail = 0.0;           ///< hold time (s), bytes, subscribers: per kind
+  bool recovered = false;        ///< a fresh, non-stale, calibrated hand state followed
+  double recovery_s = -1.0;      ///< from the end of the fault to that state
+  bool stale_seen = false;       ///< the daemon marked the hand stale meanwhile
+  double detect_s = -1.0;        ///< fault start to the first stale tick
+  double force_before_n = -1.0;  ///< force_device_fault: force just before it went stale
+  double to_zero_s = -1.0;       ///< force_device_fault: first stale tick to the first zero force
+  bool ok = true;                ///< the per-kind expectation held
+  std::string note;              ///< why not ok, or what was observed
 };
 
 /// Per topic, what the soak's own reader saw.
@@ -80,6 +82,9 @@ struct SoakReport {
   double wrist_limit_n = 0.0;
   double finger_limit_n = 0.0;
   std::uint64_t nonzero_force_samples = 0;
+  std::uint64_t device_faults = 0;             ///< force_device_fault injections
+  std::uint64_t device_faults_with_force = 0;  ///< of which with force present before
+  double device_fault_to_zero_max_s = 0.0;
   std::vector<TopicReport> topics;
   // Loop.
   std::uint64_t ticks_total = 0;
