@@ -819,7 +819,7 @@ void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
 void Soak::fault(const std::string& kind) {
   FaultRecord f;
   f.kind = kind;
-  const std::uint64_t start = now_ns();
+  std::uint64_t start = now_ns();
   f.at_s = since_start_s(start);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   auto uniform = [&](double a, double b) { return a + (b - a) * u01(rng_); };
@@ -963,6 +963,18 @@ void Soak::fault(const std::string& kind) {
     // daemon's sim_fault command: the hand goes stale, the force to zero, then back.
     const std::string device = device_fault_count_++ % 2 == 0 ? "wrist" : "fingers";
     f.detail = uniform(0.1, 0.4);
+    // Injected while a force is rendered (waiting up to 10 s for one: the wrist's scripted
+    // motion touches the scene for about half its loop), so the to-zero check has a force to
+    // see go to zero.
+    const auto wait_end = now_ns() + 10'000'000'000ULL;
+    auto forced_now = [&] {
+      std::lock_guard lk(obs_.mu);
+      return !obs_.forces.empty() && obs_.forces.back().magnitude_n > 0.0;
+    };
+    while (!forced_now() && now_ns() < wait_end && !dead_)
+      pause(0.02);
+    start = now_ns();
+    f.at_s = since_start_s(start);
     const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
     ++report_.device_faults;
     const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);
