@@ -421,8 +421,11 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   if (cfg.wrist.kind == ForceDeviceKind::kSim) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
     sim::WristPath path;
+    Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
     if (!cfg.wrist.sim_motion.empty()) {
-      path = sim::wrist_motion_path(sim::load_wrist_motion(cfg.wrist.sim_motion, *wp));
+      const auto motion = sim::load_wrist_motion(cfg.wrist.sim_motion, *wp);
+      path = sim::wrist_motion_path(motion.waypoints);
+      orientation = motion.orientation;
     } else {
       Eigen::Vector3d centre;
       for (int i = 0; i < 3; ++i)
@@ -431,6 +434,7 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     }
     auto dev =
         std::make_unique<sim::SimCyberForce>(*wp, std::move(path), [] { return monotonic_ns(); });
+    dev->set_orientation(orientation);
     bring_up(*dev, cfg.wrist.profile);
     m.wrist_sim_fault = [d = dev.get()](std::uint64_t ns) { d->request_fault(ns); };
     m.wrist = std::make_unique<WristAdapter>(std::move(dev));

@@ -102,8 +102,12 @@ const std::string kGoodMotion =
 
 TEST(WristMotion, ShippedDemoMotionLoadsAndLoops) {
   const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
-  const auto wp = sim::load_wrist_motion(
+  const auto motion = sim::load_wrist_motion(
       std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini", prof);
+  const auto& wp = motion.waypoints;
+  // Palm down: the palmar +z of the wrist frame points down.
+  EXPECT_NEAR((motion.orientation * Eigen::Vector3d::UnitZ()).z(), -1.0, 1e-12);
+  EXPECT_NEAR((motion.orientation * Eigen::Vector3d::UnitY()).y(), 1.0, 1e-12);
   ASSERT_GE(wp.size(), 4u);
   EXPECT_EQ(wp.front().name, "rest");
   EXPECT_EQ(wp.front().t_s, 0.0);
@@ -118,7 +122,9 @@ TEST(WristMotion, ShippedDemoMotionLoadsAndLoops) {
 TEST(WristMotion, InterpolatesLinearlyBetweenWaypoints) {
   const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
   const auto p = test::write_tmp("hapticd-force-sim-test", "good.ini", kGoodMotion);
-  const auto path = sim::wrist_motion_path(sim::load_wrist_motion(p, prof));
+  const auto m = sim::load_wrist_motion(p, prof);
+  EXPECT_TRUE(m.orientation.isApprox(Eigen::Quaterniond::Identity()));
+  const auto path = sim::wrist_motion_path(m.waypoints);
   EXPECT_NEAR(path(0.5).x(), 0.05, 1e-12);
   EXPECT_NEAR(path(1.5).x(), 0.05, 1e-12);
   EXPECT_NEAR(path(2.25).x(), 0.025, 1e-12);  // second loop
@@ -153,7 +159,14 @@ TEST(WristMotion, BadFilesNameFileLineKeyAndValue) {
                          "[waypoint.b]\nt_s = 1\nposition_m = 0 0 0\n"),
             f + ":3: key 'position_m' = '0 0': expected 3 numbers, got 2");
   EXPECT_EQ(motion_error(kGoodMotion + "[path]\nloop = true\n"),
-            f + ":11: key 'loop' = 'true': unknown section [path] (expected [waypoint.NAME])");
+            f + ":11: key 'loop' = 'true': unknown section [path] (expected [motion] or "
+                "[waypoint.NAME])");
+  EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 400 0\n" + kGoodMotion),
+            f + ":2: key 'orientation_rpy_deg' = '0 400 0': angles must be in [-360, 360]");
+  EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 180\n" + kGoodMotion),
+            f + ":2: key 'orientation_rpy_deg' = '0 180': expected 3 numbers, got 2");
+  EXPECT_EQ(motion_error("[motion]\nspin = 1\n" + kGoodMotion),
+            f + ":2: key 'spin' = '1': unknown key in [motion]");
   EXPECT_EQ(motion_error(kGoodMotion + "speed = 2\n"),
             f + ":10: key 'speed' = '2': unknown key in [waypoint.c]");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = x\nposition_m = 0 0 0\n"),

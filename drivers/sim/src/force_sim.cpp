@@ -42,12 +42,26 @@ WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> wp) {
   };
 }
 
-std::vector<WristWaypoint> load_wrist_motion(const std::string& path,
-                                             const drivers::ForceDeviceProfile& profile) {
+WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDeviceProfile& profile) {
   const auto ini = drivers::IniFile::load(path);
-  std::vector<WristWaypoint> out;
+  WristMotion motion;
+  std::vector<WristWaypoint>& out = motion.waypoints;
   const drivers::IniFile::Entry* prev_entry = nullptr;
   for (const auto& section : ini.sections()) {
+    if (section == "motion") {
+      if (ini.find(section, "orientation_rpy_deg") == nullptr) continue;
+      const auto rpy = ini.get_doubles(section, "orientation_rpy_deg", 3);
+      for (double a : rpy) {
+        if (std::abs(a) > 360.0) {
+          ini.fail(*ini.find(section, "orientation_rpy_deg"), "angles must be in [-360, 360]");
+        }
+      }
+      constexpr double kDeg = 3.14159265358979323846 / 180.0;
+      motion.orientation = Eigen::AngleAxisd(rpy[2] * kDeg, Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(rpy[1] * kDeg, Eigen::Vector3d::UnitY()) *
+                           Eigen::AngleAxisd(rpy[0] * kDeg, Eigen::Vector3d::UnitX());
+      continue;
+    }
     constexpr std::string_view kPrefix = "waypoint.";
     if (!section.starts_with(kPrefix) || section.size() == kPrefix.size()) {
       const auto* first = [&]() -> const drivers::IniFile::Entry* {
@@ -56,7 +70,8 @@ std::vector<WristWaypoint> load_wrist_motion(const std::string& path,
         }
         return nullptr;
       }();
-      const std::string what = "unknown section [" + section + "] (expected [waypoint.NAME])";
+      const std::string what =
+          "unknown section [" + section + "] (expected [motion] or [waypoint.NAME])";
       if (first != nullptr) ini.fail(*first, what);
       throw std::runtime_error(path + ": " + what);
     }
@@ -96,7 +111,7 @@ std::vector<WristWaypoint> load_wrist_motion(const std::string& path,
              "the last waypoint must be at the first one's position (the motion "
              "loops)");
   }
-  return out;
+  return motion;
 }
 
 WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints) {
@@ -206,7 +221,7 @@ Status SimCyberForce::read(drivers::WristState& out) noexcept {
   advance(now);
   out.host_time_ns = now;
   out.position_m = pos_m_;
-  out.orientation = Eigen::Quaterniond::Identity();
+  out.orientation = orientation_;
   out.velocity_m_s = vel_m_s_;
   out.applied_force_n = force_n_;
   return Status::kOk;

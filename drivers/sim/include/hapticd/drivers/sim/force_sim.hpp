@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -33,14 +34,21 @@ struct WristWaypoint {
 /// touch is slower, and the force stage treats 5 m/s as a tracking fault.
 inline constexpr double kMaxWristMotionSpeed_m_s = 1.0;
 
+/// A scripted wrist motion: where the simulated user's wrist goes, with a fixed orientation.
+struct WristMotion {
+  std::vector<WristWaypoint> waypoints;
+  /// Wrist in world (from [motion] orientation_rpy_deg, R = Rz Ry Rx; default identity: palm up).
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+};
+
 /// Loads a scripted wrist motion (config/motions/*.ini; the format is documented in
-/// config/motions/wrist-explore-demo.ini): sections [waypoint.NAME] in file order, each with
-/// `t_s` and `position_m = x y z`. Strict: at least two waypoints, the first at t_s = 0, times
+/// config/motions/wrist-explore-demo.ini): an optional [motion] section with
+/// `orientation_rpy_deg = r p y`, then sections [waypoint.NAME] in file order, each with `t_s`
+/// and `position_m = x y z`. Strict: at least two waypoints, the first at t_s = 0, times
 /// strictly increasing, the last waypoint at the first one's position (the motion loops), every
 /// position inside `profile`'s workspace, no segment faster than kMaxWristMotionSpeed_m_s, no
 /// other section or key. Throws std::runtime_error "file:line: key 'k' = 'v': what".
-std::vector<WristWaypoint> load_wrist_motion(const std::string& path,
-                                             const drivers::ForceDeviceProfile& profile);
+WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDeviceProfile& profile);
 
 /// The path of loaded waypoints (waypoint_path on their times and positions).
 WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints);
@@ -66,6 +74,9 @@ class SimCyberForce final : public drivers::WristDevice {
   drivers::Status read(drivers::WristState& out) noexcept override;
   drivers::Status write(const Eigen::Vector3d& force_n) noexcept override;
 
+  /// The fixed wrist orientation read() reports (default identity). Set-up only.
+  void set_orientation(const Eigen::Quaterniond& q) noexcept { orientation_ = q.normalized(); }
+
   /// Fault input: the unit reports a fault (e.g. e-stop); outputs go to zero until reset().
   void inject_fault() noexcept;
   /// Any thread (the device's user keeps calling read/write on its own thread): at its next
@@ -87,6 +98,7 @@ class SimCyberForce final : public drivers::WristDevice {
   Eigen::Vector3d pos_m_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d vel_m_s_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d force_n_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation_ = Eigen::Quaterniond::Identity();
   std::uint64_t start_ns_ = 0;
   std::uint64_t last_ns_ = 0;
 };
