@@ -34,6 +34,12 @@ class CheckingHandler final : public dds::CommandHandler {
   dds::CommandResult set_forces_enabled(bool enabled) override {
     return hit(enabled ? dds::kCmdEnableForces : dds::kCmdDisableForces);
   }
+  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override {
+    if ((device != "wrist" && device != "fingers") || ms < 1 || ms > dds::kMaxSimFaultMs) {
+      std::abort();  // the server promised a checked device and duration
+    }
+    return hit(dds::kCmdSimFault);
+  }
 
  private:
   dds::CommandResult hit(std::string_view expected, std::string msg = "ok") {
