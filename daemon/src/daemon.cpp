@@ -134,6 +134,7 @@ class Daemon final : public dds::CommandHandler {
 
   RunOptions opts_;
   DaemonConfig cfg_;
+  std::string scene_in_force_;  ///< touch.scene at start, then what load_scene loaded
   Notifier notifier_;
   TripleBuffer<GloveInput> glove_buffer_;
   ModuleSet modules_;
@@ -158,6 +159,7 @@ class Daemon final : public dds::CommandHandler {
 
 void Daemon::start_threads() {
   modules_ = build_modules(cfg_);
+  scene_in_force_ = cfg_.touch.scene;
   for (const auto& m : modules_.missing) {
     log_line(LogLevel::kWarning,
              "%s configured but not available in this build: running without it", m.c_str());
@@ -322,7 +324,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
     return dds::CommandResult::failure(std::string("scene in force stays (") +
-                                       (cfg_.touch.scene.empty() ? "none" : cfg_.touch.scene) +
+                                       (scene_in_force_.empty() ? "none" : scene_in_force_) +
                                        "): " + e.what());
   }
   // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
@@ -337,7 +339,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
-  cfg_.touch.scene = file;
+  scene_in_force_ = file;     // touch.scene in the file stays what a restart loads
   log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
   publish_status(status_.stale ? "stale" : "running");
   return dds::CommandResult::success("scene in force: " + file +
@@ -415,7 +417,7 @@ void Daemon::publish_status(const char* state) {
   ds.version = "0.1.0";
   ds.calibrated = status_.calibrated;
   ds.calibration_file = cfg_.glove.calibration_file;
-  ds.scene_file = cfg_.touch.scene;
+  ds.scene_file = scene_in_force_;
   ds.forces_enabled = status_.forces_enabled;
   ds.stale = status_.stale;
   ds.glove_sensor_count = modules_.glove_sensor_count;
