@@ -75,7 +75,7 @@ std::vector<std::string> restart_only_changes(const DaemonConfig& a, const Daemo
     out.emplace_back("glove connection");
   }
   if (a.wrist.kind != b.wrist.kind || a.wrist.profile != b.wrist.profile ||
-      a.wrist.device != b.wrist.device) {
+      a.wrist.device != b.wrist.device || a.wrist.sim_motion != b.wrist.sim_motion) {
     out.emplace_back("[wrist]");
   }
   if (a.fingers.kind != b.fingers.kind || a.fingers.profile != b.fingers.profile ||
@@ -128,12 +128,14 @@ class Daemon final : public dds::CommandHandler {
   dds::CommandResult set_calibration_file(const std::string& path) override;
   dds::CommandResult load_scene(const std::string& path) override;
   dds::CommandResult set_forces_enabled(bool enabled) override;
+  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
   void diagnostics(std::uint64_t now_ns);
   void stop_threads();
   void publish_status(const char* state);
 
   RunOptions opts_;
   DaemonConfig cfg_;
+  std::string scene_in_force_;  ///< touch.scene at start, then what load_scene loaded
   Notifier notifier_;
   TripleBuffer<GloveInput> glove_buffer_;
   ModuleSet modules_;
@@ -159,6 +161,7 @@ class Daemon final : public dds::CommandHandler {
 
 void Daemon::start_threads() {
   modules_ = build_modules(cfg_);
+  scene_in_force_ = cfg_.touch.scene;
   for (const auto& m : modules_.missing) {
     log_line(LogLevel::kWarning,
              "%s configured but not available in this build: running without it", m.c_str());
@@ -323,8 +326,34 @@ dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
 }
 
 dds::CommandResult Daemon::load_scene(const std::string& path) {
-  return dds::CommandResult::failure("load_scene '" + path +
-                                     "': not supported while running; set touch.scene and restart");
+  const std::string file = std::filesystem::absolute(path).lexically_normal().string();
+  std::unique_ptr<TouchStage> stage;
+  try {
+    // Loads the meshes and builds the touch world here, on the control thread.
+    stage = build_touch_stage(file);
+  } catch (const std::exception& e) {
+    log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
+    return dds::CommandResult::failure(std::string("scene in force stays (") +
+                                       (scene_in_force_.empty() ? "none" : scene_in_force_) +
+                                       "): " + e.what());
+  }
+  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
+  for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (stage) {
+    return dds::CommandResult::failure("scene in force stays: the servo thread did not take " +
+                                       file + " (a previous swap is pending)");
+  }
+  for (int i = 0; i < 500 && !servo_->touch_swap_done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
+  scene_in_force_ = file;     // touch.scene in the file stays what a restart loads
+  log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
+  publish_status(status_.stale ? "stale" : "running");
+  return dds::CommandResult::success("scene in force: " + file +
+                                     (status_.forces_enabled ? " (forces re-arming)" : ""));
 }
 
 dds::CommandResult Daemon::set_forces_enabled(bool enabled) {
@@ -332,6 +361,19 @@ dds::CommandResult Daemon::set_forces_enabled(bool enabled) {
   log_line(LogLevel::kNotice, "forces %s by command", enabled ? "enabled" : "disabled");
   return dds::CommandResult::success(
       enabled ? "forces enabling (ramp in once springs are near zero)" : "forces ramping to zero");
+}
+
+dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms) {
+  const auto& inject = device == "wrist" ? modules_.wrist_sim_fault : modules_.fingers_sim_fault;
+  if (!inject) {
+    return dds::CommandResult::failure("sim_fault " + device + ": the " + device +
+                                       " device is not simulated");
+  }
+  inject(std::uint64_t{ms} * 1'000'000);
+  log_line(LogLevel::kWarning, "sim_fault: simulated %s device fault for %u ms", device.c_str(),
+           ms);
+  return dds::CommandResult::success("simulated " + device + " device fault for " +
+                                     std::to_string(ms) + " ms");
 }
 
 void Daemon::reload() {
@@ -385,7 +427,7 @@ void Daemon::publish_status(const char* state) {
   ds.version = "0.1.0";
   ds.calibrated = status_.calibrated;
   ds.calibration_file = cfg_.glove.calibration_file;
-  ds.scene_file = cfg_.touch.scene;
+  ds.scene_file = scene_in_force_;
   ds.forces_enabled = status_.forces_enabled;
   ds.stale = status_.stale;
   ds.glove_sensor_count = modules_.glove_sensor_count;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,6 +26,9 @@ struct ModuleSet {
   std::uint8_t glove_sensor_count = 0;  ///< from the glove profile (0: no glove)
   double fault_ramp_s = 0.02;           ///< the force stage's fault ramp (the tick's hard stop)
   std::vector<std::string> missing;     ///< configured parts this build cannot provide
+  /// Simulated devices only (else empty): fault the device for the given time (ns), from any
+  /// thread (the sim_fault command). The adapters recover the device once the fault clears.
+  std::function<void(std::uint64_t)> wrist_sim_fault, fingers_sim_fault;
 };
 
 /// Everything but the sensor stage (that one is rebuilt on every calibration reload).
@@ -33,6 +37,10 @@ ModuleSet build_modules(const DaemonConfig& cfg);
 /// Deadband + calibration from the calibration file. Throws on a bad file or a calibration for
 /// another sensor count.
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count);
+
+/// The touch stage of a scene file (loads the meshes and builds the touch world: slow, allocates;
+/// never on the servo thread). Throws naming the file, line and key on a bad scene.
+std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file);
 
 /// Names of the hand's joints in model order (hand_model), for the DDS messages.
 std::optional<std::array<std::string, kJointCount>> joint_names();

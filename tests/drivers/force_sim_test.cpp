@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
 
 #include "alloc_counter.hpp"
 #include "hapticd/drivers/profiles.hpp"
+#include "test_files.hpp"
 
 using namespace hapticd;
 using drivers::Status;
@@ -81,6 +83,96 @@ TEST(SimCyberForce, CommandedForcePushesTheArmAndIsClamped) {
   EXPECT_EQ(d.commanded_force_n(), Eigen::Vector3d::Zero());
 }
 
+// ---- scripted wrist motion files ----------------------------------------------------------
+
+namespace {
+
+std::string motion_error(const std::string& text) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto path = test::write_tmp("hapticd-force-sim-test", "m.ini", text);
+  return test::error_of([&] { (void)sim::load_wrist_motion(path, prof); });
+}
+
+const std::string kGoodMotion =
+    "[waypoint.a]\nt_s = 0\nposition_m = 0 0 0.1\n"
+    "[waypoint.b]\nt_s = 1\nposition_m = 0.1 0 0.1\n"
+    "[waypoint.c]\nt_s = 2\nposition_m = 0 0 0.1\n";
+
+}  // namespace
+
+TEST(WristMotion, ShippedDemoMotionLoadsAndLoops) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto motion = sim::load_wrist_motion(
+      std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini", prof);
+  const auto& wp = motion.waypoints;
+  // Palm down: the palmar +z of the wrist frame points down.
+  EXPECT_NEAR((motion.orientation * Eigen::Vector3d::UnitZ()).z(), -1.0, 1e-12);
+  EXPECT_NEAR((motion.orientation * Eigen::Vector3d::UnitY()).y(), 1.0, 1e-12);
+  ASSERT_GE(wp.size(), 4u);
+  EXPECT_EQ(wp.front().name, "rest");
+  EXPECT_EQ(wp.front().t_s, 0.0);
+  const auto path = sim::wrist_motion_path(wp);
+  EXPECT_TRUE(path(0.0).isApprox(wp.front().position_m));
+  EXPECT_TRUE(path(wp[2].t_s).isApprox(wp[2].position_m));
+  // Loops: one period later it is where it was.
+  const double period = wp.back().t_s;
+  EXPECT_TRUE(path(5.5).isApprox(path(5.5 + period), 1e-9));
+}
+
+TEST(WristMotion, InterpolatesLinearlyBetweenWaypoints) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto p = test::write_tmp("hapticd-force-sim-test", "good.ini", kGoodMotion);
+  const auto m = sim::load_wrist_motion(p, prof);
+  EXPECT_TRUE(m.orientation.isApprox(Eigen::Quaterniond::Identity()));
+  const auto path = sim::wrist_motion_path(m.waypoints);
+  EXPECT_NEAR(path(0.5).x(), 0.05, 1e-12);
+  EXPECT_NEAR(path(1.5).x(), 0.05, 1e-12);
+  EXPECT_NEAR(path(2.25).x(), 0.025, 1e-12);  // second loop
+}
+
+TEST(WristMotion, BadFilesNameFileLineKeyAndValue) {
+  const std::string f =
+      (std::filesystem::temp_directory_path() / "hapticd-force-sim-test" / "m.ini").string();
+  EXPECT_EQ(motion_error(kGoodMotion), "");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0.5 0.1\n"
+                         "[waypoint.b]\nt_s = 1\nposition_m = 0 0.5 0.1\n"),
+            f + ":3: key 'position_m' = '0 0.5 0.1': outside the workspace of " +
+                dev("cyberforce.ini") + " (axis y)");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 1\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 2\nposition_m = 0 0 0\n"),
+            f + ":2: key 't_s' = '1': the first waypoint must be at t_s = 0");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 0\nposition_m = 0 0 0\n"),
+            f + ":5: key 't_s' = '0': not after the previous waypoint 'a'");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 0.1\nposition_m = 0.2 0 0\n"
+                         "[waypoint.c]\nt_s = 10\nposition_m = 0 0 0\n"),
+            f + ":6: key 'position_m' = '0.2 0 0': reached from 'a' at 2.000000 m/s, faster "
+                "than 1.000000");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                         "[waypoint.b]\nt_s = 1\nposition_m = 0.1 0 0\n"),
+            f + ":6: key 'position_m' = '0.1 0 0': the last waypoint must be at the first "
+                "one's position (the motion loops)");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"),
+            f + ": at least two [waypoint.NAME] sections");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0\n"
+                         "[waypoint.b]\nt_s = 1\nposition_m = 0 0 0\n"),
+            f + ":3: key 'position_m' = '0 0': expected 3 numbers, got 2");
+  EXPECT_EQ(motion_error(kGoodMotion + "[path]\nloop = true\n"),
+            f + ":11: key 'loop' = 'true': unknown section [path] (expected [motion] or "
+                "[waypoint.NAME])");
+  EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 400 0\n" + kGoodMotion),
+            f + ":2: key 'orientation_rpy_deg' = '0 400 0': angles must be in [-360, 360]");
+  EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 180\n" + kGoodMotion),
+            f + ":2: key 'orientation_rpy_deg' = '0 180': expected 3 numbers, got 2");
+  EXPECT_EQ(motion_error("[motion]\nspin = 1\n" + kGoodMotion),
+            f + ":2: key 'spin' = '1': unknown key in [motion]");
+  EXPECT_EQ(motion_error(kGoodMotion + "speed = 2\n"),
+            f + ":10: key 'speed' = '2': unknown key in [waypoint.c]");
+  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = x\nposition_m = 0 0 0\n"),
+            f + ":2: key 't_s' = 'x': not a finite number");
+}
+
 TEST(SimCyberForce, StaysInsideTheWorkspace) {
   ManualClock clk;
   const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
@@ -112,6 +204,54 @@ TEST(SimCyberForce, FaultZeroesForceUntilReset) {
   EXPECT_EQ(d.reset(), Status::kOk);
   EXPECT_EQ(d.configure(), Status::kOk);
   EXPECT_EQ(d.activate(), Status::kOk);
+}
+
+TEST(SimCyberForce, RequestedFaultLastsItsDurationAndTheArmStaysWhereItWas) {
+  ManualClock clk;
+  sim::SimCyberForce d(drivers::load_force_device_profile(dev("cyberforce.ini")),
+                       still_at({0.1, 0, 0.1}), clk.fn());
+  ASSERT_EQ(d.configure(), Status::kOk);
+  ASSERT_EQ(d.activate(), Status::kOk);
+  drivers::WristState st;
+  for (int i = 0; i < 2000; ++i) {  // settle on the path
+    clk.advance_ms(1.0);
+    ASSERT_EQ(d.read(st), Status::kOk);
+  }
+  ASSERT_EQ(d.write({2, 0, 0}), Status::kOk);
+  std::thread other([&] { d.request_fault(200'000'000); });  // from another thread
+  other.join();
+  clk.advance_ms(1.0);
+  EXPECT_EQ(d.read(st), Status::kFault);  // taken at the next call
+  EXPECT_EQ(d.commanded_force_n(), Eigen::Vector3d::Zero());
+  EXPECT_EQ(d.write({1, 0, 0}), Status::kFault);
+  clk.advance_ms(100.0);
+  EXPECT_EQ(d.reset(), Status::kFault);  // the fault condition is still there
+  clk.advance_ms(101.0);
+  EXPECT_EQ(d.reset(), Status::kOk);
+  ASSERT_EQ(d.configure(), Status::kOk);
+  ASSERT_EQ(d.activate(), Status::kOk);
+  ASSERT_EQ(d.read(st), Status::kOk);
+  EXPECT_NEAR(st.position_m.x(), 0.1, 0.01);  // not thrown back to the start of the script
+}
+
+TEST(SimCyberGrasp, RequestedFaultLastsItsDuration) {
+  ManualClock clk;
+  sim::SimCyberGrasp g(drivers::load_force_device_profile(dev("cybergrasp.ini")), clk.fn());
+  ASSERT_EQ(g.configure(), Status::kOk);
+  ASSERT_EQ(g.activate(), Status::kOk);
+  ASSERT_EQ(g.write({1, 1, 1, 1, 1}), Status::kOk);
+  g.request_fault(50'000'000);
+  drivers::FingerState fs;
+  EXPECT_EQ(g.write({1, 1, 1, 1, 1}), Status::kFault);
+  EXPECT_EQ(g.read(fs), Status::kFault);
+  clk.advance_ms(20.0);
+  EXPECT_EQ(g.reset(), Status::kFault);
+  clk.advance_ms(31.0);
+  EXPECT_EQ(g.reset(), Status::kOk);
+  ASSERT_EQ(g.configure(), Status::kOk);
+  ASSERT_EQ(g.activate(), Status::kOk);
+  ASSERT_EQ(g.read(fs), Status::kOk);
+  EXPECT_EQ(fs.tension_n, (std::array<double, 5>{}));
 }
 
 TEST(SimCyberForce, ReadWriteDoNotAllocate) {

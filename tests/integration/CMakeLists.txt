@@ -18,3 +18,12 @@ hapticd_add_test(NAME integration_calibrate_daemon_test
 target_include_directories(integration_calibrate_daemon_test PRIVATE
   ${PROJECT_SOURCE_DIR}/tests/daemon ${PROJECT_SOURCE_DIR}/tests/daemon/dds)
 add_dependencies(integration_calibrate_daemon_test hapticd hapticd-calibrate)
+
+hapticd_add_test(NAME integration_daemon_forces_test
+  SOURCES daemon_forces_test.cpp
+  LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::drivers
+    hapticd::calibration hapticd::hand_model
+  LABELS integration
+  TIMEOUT 300)
+target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
+add_dependencies(integration_daemon_forces_test hapticd demo-scene)

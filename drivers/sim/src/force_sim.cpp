@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "hapticd/drivers/glove_session.hpp"
+#include "hapticd/drivers/ini.hpp"
 
 namespace hapticd::sim {
 
@@ -41,6 +42,86 @@ WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> wp) {
   };
 }
 
+WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDeviceProfile& profile) {
+  const auto ini = drivers::IniFile::load(path);
+  WristMotion motion;
+  std::vector<WristWaypoint>& out = motion.waypoints;
+  const drivers::IniFile::Entry* prev_entry = nullptr;
+  for (const auto& section : ini.sections()) {
+    if (section == "motion") {
+      if (ini.find(section, "orientation_rpy_deg") == nullptr) continue;
+      const auto rpy = ini.get_doubles(section, "orientation_rpy_deg", 3);
+      for (double a : rpy) {
+        if (std::abs(a) > 360.0) {
+          ini.fail(*ini.find(section, "orientation_rpy_deg"), "angles must be in [-360, 360]");
+        }
+      }
+      constexpr double kDeg = 3.14159265358979323846 / 180.0;
+      motion.orientation = Eigen::AngleAxisd(rpy[2] * kDeg, Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(rpy[1] * kDeg, Eigen::Vector3d::UnitY()) *
+                           Eigen::AngleAxisd(rpy[0] * kDeg, Eigen::Vector3d::UnitX());
+      continue;
+    }
+    constexpr std::string_view kPrefix = "waypoint.";
+    if (!section.starts_with(kPrefix) || section.size() == kPrefix.size()) {
+      const auto* first = [&]() -> const drivers::IniFile::Entry* {
+        for (const auto& e : ini.entries()) {
+          if (e.section == section) return &e;
+        }
+        return nullptr;
+      }();
+      const std::string what =
+          "unknown section [" + section + "] (expected [motion] or [waypoint.NAME])";
+      if (first != nullptr) ini.fail(*first, what);
+      throw std::runtime_error(path + ": " + what);
+    }
+    WristWaypoint w;
+    w.name = section.substr(kPrefix.size());
+    w.t_s = ini.get_double(section, "t_s", 0.0, 86400.0);
+    const auto p = ini.get_doubles(section, "position_m", 3);
+    w.position_m = {p[0], p[1], p[2]};
+    const auto* pos_entry = ini.find(section, "position_m");
+    const auto* t_entry = ini.find(section, "t_s");
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (p[i] < profile.workspace_min_m[i] || p[i] > profile.workspace_max_m[i]) {
+        ini.fail(*pos_entry, "outside the workspace of " + profile.file + " (axis " +
+                                 std::string(1, static_cast<char>('x' + i)) + ")");
+      }
+    }
+    if (out.empty()) {
+      if (w.t_s != 0.0) ini.fail(*t_entry, "the first waypoint must be at t_s = 0");
+    } else {
+      const auto& last = out.back();
+      if (!(w.t_s > last.t_s)) {
+        ini.fail(*t_entry, "not after the previous waypoint '" + last.name + "'");
+      }
+      const double speed = (w.position_m - last.position_m).norm() / (w.t_s - last.t_s);
+      if (speed > kMaxWristMotionSpeed_m_s) {
+        ini.fail(*pos_entry, "reached from '" + last.name + "' at " + std::to_string(speed) +
+                                 " m/s, faster than " + std::to_string(kMaxWristMotionSpeed_m_s));
+      }
+    }
+    out.push_back(std::move(w));
+    prev_entry = pos_entry;
+  }
+  ini.reject_unused();
+  if (out.size() < 2) throw std::runtime_error(path + ": at least two [waypoint.NAME] sections");
+  if ((out.back().position_m - out.front().position_m).norm() > 1e-9) {
+    ini.fail(*prev_entry,
+             "the last waypoint must be at the first one's position (the motion "
+             "loops)");
+  }
+  return motion;
+}
+
+WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints) {
+  std::vector<std::pair<double, Eigen::Vector3d>> wp;
+  wp.reserve(waypoints.size());
+  for (const auto& w : waypoints)
+    wp.emplace_back(w.t_s, w.position_m);
+  return waypoint_path(std::move(wp));
+}
+
 // ---- CyberForce
 // -------------------------------------------------------------------------------------
 
@@ -57,10 +138,16 @@ SimCyberForce::SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path
 Status SimCyberForce::configure() noexcept {
   const Status s = life_.to_configured();
   if (s != Status::kOk) return s;
+  force_n_.setZero();
+  if (configured_once_) {
+    // Again after a fault: the arm is where the user's hand holds it, the script runs on.
+    advance(clock_());
+    return s;
+  }
+  configured_once_ = true;
   start_ns_ = last_ns_ = clock_();
   pos_m_ = path_(0.0);
   vel_m_s_.setZero();
-  force_n_.setZero();
   return s;
 }
 
@@ -75,12 +162,27 @@ Status SimCyberForce::deactivate() noexcept {
 
 Status SimCyberForce::reset() noexcept {
   force_n_.setZero();
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
+  if (life_.state() == DeviceState::kError && now < fault_until_ns_) return Status::kFault;
   return life_.reset();
 }
 
 void SimCyberForce::inject_fault() noexcept {
   force_n_.setZero();
   life_.fail();
+}
+
+void SimCyberForce::request_fault(std::uint64_t duration_ns) noexcept {
+  fault_request_ns_.store(std::max<std::uint64_t>(duration_ns, 1), std::memory_order_release);
+}
+
+void SimCyberForce::take_fault_request(std::uint64_t now_ns) noexcept {
+  const std::uint64_t d = fault_request_ns_.exchange(0, std::memory_order_acq_rel);
+  if (d == 0) return;
+  fault_until_ns_ = now_ns + d;
+  advance(now_ns);  // the arm moved until now; it does not move in the state while faulted
+  inject_fault();
 }
 
 void SimCyberForce::advance(std::uint64_t now_ns) noexcept {
@@ -112,22 +214,25 @@ void SimCyberForce::advance(std::uint64_t now_ns) noexcept {
 }
 
 Status SimCyberForce::read(drivers::WristState& out) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (life_.state() == DeviceState::kUnconfigured) return Status::kNotActive;
-  const std::uint64_t now = clock_();
   advance(now);
   out.host_time_ns = now;
   out.position_m = pos_m_;
-  out.orientation = Eigen::Quaterniond::Identity();
+  out.orientation = orientation_;
   out.velocity_m_s = vel_m_s_;
   out.applied_force_n = force_n_;
   return Status::kOk;
 }
 
 Status SimCyberForce::write(const Eigen::Vector3d& force_n) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (!life_.active()) return Status::kNotActive;
-  advance(clock_());  // the old force acted until now
+  advance(now);  // the old force acted until now
   if (!force_n.allFinite()) {
     force_n_.setZero();
     return Status::kInvalidArgument;
@@ -166,7 +271,19 @@ Status SimCyberGrasp::deactivate() noexcept {
 Status SimCyberGrasp::reset() noexcept {
   cmd_n_.fill(0.0);
   actual_n_.fill(0.0);
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
+  if (life_.state() == DeviceState::kError && now < fault_until_ns_) return Status::kFault;
   return life_.reset();
+}
+void SimCyberGrasp::request_fault(std::uint64_t duration_ns) noexcept {
+  fault_request_ns_.store(std::max<std::uint64_t>(duration_ns, 1), std::memory_order_release);
+}
+void SimCyberGrasp::take_fault_request(std::uint64_t now_ns) noexcept {
+  const std::uint64_t d = fault_request_ns_.exchange(0, std::memory_order_acq_rel);
+  if (d == 0) return;
+  fault_until_ns_ = now_ns + d;
+  inject_fault();
 }
 void SimCyberGrasp::inject_fault() noexcept {
   cmd_n_.fill(0.0);
@@ -186,9 +303,10 @@ void SimCyberGrasp::advance(std::uint64_t now_ns) noexcept {
 }
 
 Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (life_.state() == DeviceState::kUnconfigured) return Status::kNotActive;
-  const std::uint64_t now = clock_();
   advance(now);
   out.host_time_ns = now;
   out.tension_n = actual_n_;
@@ -196,9 +314,11 @@ Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
 }
 
 Status SimCyberGrasp::write(const std::array<double, 5>& tension_n) noexcept {
+  const std::uint64_t now = clock_();
+  take_fault_request(now);
   if (life_.state() == DeviceState::kError) return Status::kFault;
   if (!life_.active()) return Status::kNotActive;
-  advance(clock_());
+  advance(now);
   std::array<double, 5> t = tension_n;
   for (double x : t) {
     if (!std::isfinite(x)) {

@@ -2,9 +2,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "hapticd/drivers/force_device.hpp"
@@ -20,9 +23,42 @@ using WristPath = std::function<Eigen::Vector3d(double t_s)>;
 /// Waypoints (time_s, position) linearly interpolated, looping after the last one.
 WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> waypoints);
 
+/// One waypoint of a scripted wrist motion file.
+struct WristWaypoint {
+  std::string name;  ///< the NAME of its [waypoint.NAME] section
+  double t_s = 0.0;  ///< time from the start of the loop (s)
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  ///< world frame
+};
+
+/// Fastest a scripted wrist motion may move between two waypoints (m/s): a hand exploring by
+/// touch is slower, and the force stage treats 5 m/s as a tracking fault.
+inline constexpr double kMaxWristMotionSpeed_m_s = 1.0;
+
+/// A scripted wrist motion: where the simulated user's wrist goes, with a fixed orientation.
+struct WristMotion {
+  std::vector<WristWaypoint> waypoints;
+  /// Wrist in world (from [motion] orientation_rpy_deg, R = Rz Ry Rx; default identity: palm up).
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+};
+
+/// Loads a scripted wrist motion (config/motions/*.ini; the format is documented in
+/// config/motions/wrist-explore-demo.ini): an optional [motion] section with
+/// `orientation_rpy_deg = r p y`, then sections [waypoint.NAME] in file order, each with `t_s`
+/// and `position_m = x y z`. Strict: at least two waypoints, the first at t_s = 0, times
+/// strictly increasing, the last waypoint at the first one's position (the motion loops), every
+/// position inside `profile`'s workspace, no segment faster than kMaxWristMotionSpeed_m_s, no
+/// other section or key. Throws std::runtime_error "file:line: key 'k' = 'v': what".
+WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDeviceProfile& profile);
+
+/// The path of loaded waypoints (waypoint_path on their times and positions).
+WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints);
+
 /// CyberForce model: the wrist is a point mass (profile sim_mass_kg) with damping, pulled toward
 /// the scripted path by the user's hand (a spring, sim_hand_stiffness_n_per_m), and pushed by
 /// the commanded force (clamped to the profile). The tracked pose is kept inside the workspace.
+/// So a rendered contact force pushes the simulated hand back out of the surface it presses
+/// into (it settles where the hand's spring balances the contact force), as a real user's hand
+/// yields to the arm; the force a tick writes acts from then until the next write.
 class SimCyberForce final : public drivers::WristDevice {
  public:
   SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock = {});
@@ -38,12 +74,23 @@ class SimCyberForce final : public drivers::WristDevice {
   drivers::Status read(drivers::WristState& out) noexcept override;
   drivers::Status write(const Eigen::Vector3d& force_n) noexcept override;
 
+  /// The fixed wrist orientation read() reports (default identity). Set-up only.
+  void set_orientation(const Eigen::Quaterniond& q) noexcept { orientation_ = q.normalized(); }
+
   /// Fault input: the unit reports a fault (e.g. e-stop); outputs go to zero until reset().
   void inject_fault() noexcept;
+  /// Any thread (the device's user keeps calling read/write on its own thread): at its next
+  /// read or write the unit faults as inject_fault() does, and the fault condition persists for
+  /// `duration_ns`: reset() is refused (kFault) until it has passed.
+  void request_fault(std::uint64_t duration_ns) noexcept;
   [[nodiscard]] const Eigen::Vector3d& commanded_force_n() const noexcept { return force_n_; }
 
  private:
+  void take_fault_request(std::uint64_t now_ns) noexcept;
   void advance(std::uint64_t now_ns) noexcept;
+  std::atomic<std::uint64_t> fault_request_ns_{0};
+  std::uint64_t fault_until_ns_ = 0;
+  bool configured_once_ = false;
   drivers::ForceDeviceProfile profile_;
   WristPath path_;
   ClockNs clock_;
@@ -51,6 +98,7 @@ class SimCyberForce final : public drivers::WristDevice {
   Eigen::Vector3d pos_m_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d vel_m_s_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d force_n_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation_ = Eigen::Quaterniond::Identity();
   std::uint64_t start_ns_ = 0;
   std::uint64_t last_ns_ = 0;
 };
@@ -72,8 +120,13 @@ class SimCyberGrasp final : public drivers::FingerDevice {
   drivers::Status read(drivers::FingerState& out) noexcept override;
   drivers::Status write(const std::array<double, 5>& tension_n) noexcept override;
   void inject_fault() noexcept;
+  /// As SimCyberForce::request_fault.
+  void request_fault(std::uint64_t duration_ns) noexcept;
 
  private:
+  void take_fault_request(std::uint64_t now_ns) noexcept;
+  std::atomic<std::uint64_t> fault_request_ns_{0};
+  std::uint64_t fault_until_ns_ = 0;
   void advance(std::uint64_t now_ns) noexcept;
   drivers::ForceDeviceProfile profile_;
   ClockNs clock_;
