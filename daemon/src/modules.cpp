@@ -133,6 +133,8 @@ class HandModelStage final : public HandStage {
     for (std::size_t f = 0; f < kFingerCount; ++f) {
       const auto& t = pose_.fingertips_world_m[f];
       out.fingertips_m[f] = {t.x(), t.y(), t.z()};
+      const auto& d = pose_.fingertip_dorsal_world[f];
+      out.fingertip_dorsal[f] = {d.x(), d.y(), d.z()};
     }
 #else
     (void)wrist;
@@ -213,7 +215,7 @@ class ControllerForce final : public ForceStage {
       ctl_.disable();
     }
   }
-  void compute(const TouchOutput& touch, double dt_s, bool fault,
+  void compute(const HandOutput& hand, const TouchOutput& touch, double dt_s, bool fault,
                ForceOutput& out) noexcept override {
     now_ns_ += static_cast<std::uint64_t>(dt_s * 1e9);
     in_.now_ns = now_ns_;
@@ -236,7 +238,10 @@ class ControllerForce final : public ForceStage {
       fi.stiffness_n_per_m = c.stiffness_n_per_m;
       fi.damping_n_s_per_m = c.damping_ns_per_m;
       fi.in_contact = c.in_contact;
-      fi.tendon_direction = Eigen::Vector3d::UnitZ();
+      // The CyberGrasp pulls each fingertip toward the back of the finger: the ideal force's part
+      // along that direction is what it can render (force_control drops the pushing part).
+      const auto& d = hand.fingertip_dorsal[f];
+      fi.tendon_direction = Eigen::Vector3d(d[0], d[1], d[2]);
     }
     primed_ = true;
     // Automatic recovery: once the fault has cleared, forces still wanted re-arm. Arming holds

@@ -183,7 +183,7 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
   }
   st.stale = stale;
   if (stages_.force) {
-    stages_.force->compute(st.touch, dt_s, fault, st.force);
+    stages_.force->compute(st.hand, st.touch, dt_s, fault, st.force);
   } else {
     st.force = ForceOutput{};
   }

@@ -58,6 +58,8 @@ struct HandOutput {
   std::uint32_t active_constraints = 0;  ///< bit k-1 = constraint k active
   std::array<CapsuleRecord, kPhalanxCount> phalanges{};
   std::array<std::array<double, 3>, kFingerCount> fingertips_m{};  ///< world frame
+  /// Back-of-finger unit normal of each distal phalanx, world frame: the CyberGrasp's pull.
+  std::array<std::array<double, 3>, kFingerCount> fingertip_dorsal{};
 };
 
 /// Sensor-to-joint mapping, constraint projection and forward kinematics (hand_model).
@@ -106,7 +108,8 @@ class ForceStage {
   virtual ~ForceStage() = default;
   virtual void set_enabled(bool on) noexcept = 0;
   /// `fault`: stale input or a device fault: ramp to zero within the configured fault ramp.
-  virtual void compute(const TouchOutput& touch, double dt_s, bool fault,
+  /// `hand` gives the fingers' tendon directions (HandOutput::fingertip_dorsal).
+  virtual void compute(const HandOutput& hand, const TouchOutput& touch, double dt_s, bool fault,
                        ForceOutput& out) noexcept = 0;
 };
 

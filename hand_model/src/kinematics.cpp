@@ -87,6 +87,11 @@ bool forward_kinematics(const HandGeometry& g, const JointAngles& joints,
   const double arch = q(Joint::kPalmArch);
   const double mirror = g.handedness == Handedness::kLeft ? -1.0 : 1.0;
 
+  // The distal segment's frame: local -z is the back of the finger (flexion turns +y toward +z).
+  auto dorsal = [&](std::size_t finger, const Mat3& distal) {
+    const Vec3 d = distal * Vec3(0.0, 0.0, -1.0);
+    pose.fingertip_dorsal_wrist[finger] = Vec3(mirror * d.x(), d.y(), d.z());
+  };
   auto emit = [&](std::size_t finger, std::size_t seg, const Vec3& a, const Vec3& b) {
     Capsule& c = pose.phalanges_wrist[finger * kSegmentsPerFinger + seg];
     c.a_m = Vec3(mirror * a.x(), a.y(), a.z());
@@ -107,6 +112,7 @@ bool forward_kinematics(const HandGeometry& g, const JointAngles& joints,
       emit(0, s, p, next);
       p = next;
     }
+    dorsal(0, r);
   }
   // Fingers: palm arch roll about the pivot line, abduction about z at the MP joint (outward from
   // the middle finger), then MP, PIP and DIP flexion about the local x axis.
@@ -126,6 +132,7 @@ bool forward_kinematics(const HandGeometry& g, const JointAngles& joints,
       emit(f, s, p, next);
       p = next;
     }
+    dorsal(f, r);
   }
   for (std::size_t i = 0; i < kPhalanxCount; ++i) {
     const Capsule& w = pose.phalanges_wrist[i];
@@ -137,6 +144,7 @@ bool forward_kinematics(const HandGeometry& g, const JointAngles& joints,
   for (std::size_t f = 0; f < kFingerCount; ++f) {
     pose.fingertips_wrist_m[f] = pose.phalanges_wrist[f * kSegmentsPerFinger + 2].b_m;
     pose.fingertips_world_m[f] = pose.phalanges_world[f * kSegmentsPerFinger + 2].b_m;
+    pose.fingertip_dorsal_world[f] = wrist_in_world.linear() * pose.fingertip_dorsal_wrist[f];
   }
   return finite;
 }

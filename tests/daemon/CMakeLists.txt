@@ -39,3 +39,9 @@ hapticd_add_test(NAME daemon_dds_bridge_test
   SOURCES dds_bridge_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_dds_bridge_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# The stage adapters of daemon/src/modules.cpp built from a configuration, without the servo.
+hapticd_add_test(NAME daemon_modules_test
+  SOURCES modules_test.cpp
+  LIBS hapticd::daemon)
+target_include_directories(daemon_modules_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

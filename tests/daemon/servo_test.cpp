@@ -67,7 +67,8 @@ struct FakeForce final : ForceStage {
     enabled = on;
     if (!on) ++disables;
   }
-  void compute(const TouchOutput& touch, double dt, bool f, ForceOutput& out) noexcept override {
+  void compute(const HandOutput& /*hand*/, const TouchOutput& touch, double dt, bool f,
+               ForceOutput& out) noexcept override {
     last_dt_s = dt;
     fault = f;
     out.wrist_force_n = {value, 0, 0};

@@ -177,6 +177,37 @@ TEST_F(Kinematics, ThumbOpposesAcrossAndUnderThePalm) {
   }
 }
 
+TEST_F(Kinematics, DorsalNormalIsTheBackOfTheDistalPhalanx) {
+  pose();  // flat hand: the backs of the four fingers face -z (z is palmar)
+  for (std::size_t f = 1; f < kFingerCount; ++f)
+    expect_vec(pose_.fingertip_dorsal_wrist[f], {0.0, 0.0, -1.0});
+  // Only the distal segment's total flexion counts: MP + PIP + DIP = 270 deg turns the back of
+  // the fingertip to face the wrist (-y).
+  set(Joint::kIndexMpFlexion, 90);
+  set(Joint::kIndexPipFlexion, 110);
+  set(Joint::kIndexDipFlexion, 70);
+  pose();
+  expect_vec(pose_.fingertip_dorsal_wrist[1], {0.0, -1.0, 0.0});
+  // Any pose, either hand: unit length, perpendicular to the distal segment, the mirror image.
+  const HandGeometry left = HandGeometry::from_hand_size(0.19, 0.085, Handedness::kLeft);
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.5);
+  for (int trial = 0; trial < 50; ++trial) {
+    for (double& v : q_)
+      v = u(rng);
+    pose();
+    HandPose lp;
+    ASSERT_TRUE(forward_kinematics(left, q_, Eigen::Isometry3d::Identity(), lp));
+    for (std::size_t f = 0; f < kFingerCount; ++f) {
+      const Eigen::Vector3d d = pose_.fingertip_dorsal_wrist[f];
+      const Capsule& distal = pose_.phalanges_wrist[f * 3 + 2];
+      EXPECT_NEAR(d.norm(), 1.0, kTol);
+      EXPECT_NEAR(d.dot((distal.b_m - distal.a_m).normalized()), 0.0, kTol);
+      expect_vec(lp.fingertip_dorsal_wrist[f], {-d.x(), d.y(), d.z()});
+    }
+  }
+}
+
 TEST_F(Kinematics, WorldIsTheWristTransformApplied) {
   std::mt19937_64 rng(8);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -197,8 +228,10 @@ TEST_F(Kinematics, WorldIsTheWristTransformApplied) {
       EXPECT_NEAR((w.b_m - w.a_m).norm(), g_.length_m[i / 3][i % 3], kTol);
       if (i % 3 != 0) expect_vec(w.a_m, pose_.phalanges_wrist[i - 1].b_m);
     }
-    for (std::size_t f = 0; f < kFingerCount; ++f)
+    for (std::size_t f = 0; f < kFingerCount; ++f) {
       expect_vec(pose_.fingertips_world_m[f], t * pose_.fingertips_wrist_m[f]);
+      expect_vec(pose_.fingertip_dorsal_world[f], t.linear() * pose_.fingertip_dorsal_wrist[f]);
+    }
   }
 }
 

@@ -62,6 +62,10 @@ struct HandPose {
   std::array<Capsule, kPhalanxCount> phalanges_world{};
   std::array<Eigen::Vector3d, kFingerCount> fingertips_wrist_m{};  ///< distal end of the distal
   std::array<Eigen::Vector3d, kFingerCount> fingertips_world_m{};
+  /// Unit normal of each distal phalanx on the back of the finger (the nail side), perpendicular
+  /// to the segment: the direction a CyberGrasp tendon pulls the fingertip.
+  std::array<Eigen::Vector3d, kFingerCount> fingertip_dorsal_wrist{};
+  std::array<Eigen::Vector3d, kFingerCount> fingertip_dorsal_world{};
 };
 
 /// Poses the hand: joints (radians, model order) in the wrist frame, then wrist_in_world (from the
