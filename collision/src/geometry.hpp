@@ -84,13 +84,10 @@ inline double closest_points_segments(const btVector3& p1, const btVector3& q1, 
 /// Earliest t in [0, 1] at which a sphere of radius r moving from p along d touches triangle
 /// (a, b, c), two-sided (a zero-thickness surface). A sphere already within r counts as a hit at
 /// t = 0 only while it moves toward the triangle, so it can always leave but never enter.
+/// `n` is the triangle's unit normal ((b - a) x (c - a), normalised).
 inline bool sweep_sphere_triangle(const btVector3& p, const btVector3& d, double r,
                                   const btVector3& a, const btVector3& b, const btVector3& c,
-                                  double t_max, double& t_out) noexcept {
-  btVector3 n = (b - a).cross(c - a);
-  const double n_len = n.length();
-  if (!(n_len > 0.0)) return false;
-  n /= n_len;
+                                  const btVector3& n, double t_max, double& t_out) noexcept {
   const double s0 = n.dot(p - a);
   const double nd = n.dot(d);
   // Face interior: the plane at distance r on the side the sphere comes from.
@@ -107,12 +104,16 @@ inline bool sweep_sphere_triangle(const btVector3& p, const btVector3& d, double
   } else if (std::abs(s0) > r) {
     return false;  // outside the slab and moving away from (or parallel to) the plane
   }
+  const double dd = d.length2();
   bool found = false;
   double best = t_max;
-  const double dd = d.length2();
   // Already within r of the triangle: a hit now if moving toward it.
   const btVector3 q0 = closest_point_on_triangle(p, a, b, c);
   const btVector3 away = p - q0;
+  // The distance to the triangle shrinks at most as fast as the centre moves: out of reach when
+  // it exceeds r by more than the path's length (most neighbours of a contact end here).
+  const double reach = r + std::sqrt(dd) * t_max;
+  if (away.length2() > reach * reach) return false;
   if (away.length2() <= r * r) {
     // The distance to a convex set is convex along the path: if it does not decrease now it
     // never does, so moving away (or along) is free.
@@ -156,6 +157,24 @@ inline bool sweep_sphere_triangle(const btVector3& p, const btVector3& d, double
   }
   if (found) t_out = best;
   return found;
+}
+
+/// The same with the normal computed here; false for a degenerate triangle.
+inline bool sweep_sphere_triangle(const btVector3& p, const btVector3& d, double r,
+                                  const btVector3& a, const btVector3& b, const btVector3& c,
+                                  double t_max, double& t_out) noexcept {
+  btVector3 n = (b - a).cross(c - a);
+  const double n_len = n.length();
+  if (!(n_len > 0.0)) return false;
+  return sweep_sphere_triangle(p, d, r, a, b, c, n / n_len, t_max, t_out);
+}
+
+/// Squared distance from point x to segment a + s (b - a), s in [0, 1]; `inv_l2` is
+/// 1 / |b - a|^2 (0 for a point segment).
+inline double point_segment_distance2(const btVector3& x, const btVector3& a, const btVector3& ab,
+                                      double inv_l2) noexcept {
+  const double s = std::clamp((x - a).dot(ab) * inv_l2, 0.0, 1.0);
+  return (a + ab * s - x).length2();
 }
 
 }  // namespace hapticd::collision::detail

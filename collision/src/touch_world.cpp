@@ -10,12 +10,14 @@
 #include <BulletCollision/CollisionDispatch/btCollisionWorld.h>
 #include <BulletCollision/CollisionDispatch/btDefaultCollisionConfiguration.h>
 #include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
+#include <BulletCollision/CollisionShapes/btOptimizedBvh.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
-#include <BulletCollision/CollisionShapes/btTriangleCallback.h>
 #include <BulletCollision/CollisionShapes/btTriangleIndexVertexArray.h>
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "geometry.hpp"
@@ -109,102 +111,87 @@ btVector3 project_onto_planes(const btVector3& goal, const Plane* planes, int co
   return best;
 }
 
-/// Whether triangle t's bounding sphere (about its centroid) is farther than r from segment a-b:
-/// the cheap rejection of most triangles a query's box picks up.
-bool far_from_segment(const btVector3* t, const btVector3& a, const btVector3& b,
-                      double r) noexcept {
-  const btVector3 c = (t[0] + t[1] + t[2]) / 3.0;
-  const double rad2 = std::max({(t[0] - c).length2(), (t[1] - c).length2(), (t[2] - c).length2()});
-  const btVector3 ab = b - a;
-  const double l2 = ab.length2();
-  const double s = l2 > 0.0 ? std::clamp((c - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
-  const double reach = r + std::sqrt(rad2);
-  return (a + ab * s - c).length2() > reach * reach;
+/// Deepest contact of capsule a-b (radius r) with triangle `t` (unit normal `n`), if deeper than
+/// `best_depth`: updates best_depth, point (on the triangle) and normal (toward the capsule).
+bool capsule_triangle(const btVector3& a, const btVector3& b, double r, const btVector3* t,
+                      const btVector3& n, double& best_depth, btVector3& point,
+                      btVector3& normal) noexcept {
+  const double sa = n.dot(a - t[0]);
+  const double sb = n.dot(b - t[0]);
+  // Not crossing, a deeper contact needs a distance below r - best_depth: the plane's distance
+  // bounds it from below.
+  const double left = std::max(0.0, r - best_depth);
+  if ((sa > left && sb > left) || (sa < -left && sb < -left)) return false;
+  if (sa * sb < 0.0) {  // the axis crosses the plane: through the triangle?
+    const btVector3 x = a + (b - a) * (sa / (sa - sb));
+    const btVector3 q = detail::closest_point_on_triangle(x, t[0], t[1], t[2]);
+    if ((q - x).length2() <= 1e-18) {
+      const double depth = r + std::min(std::abs(sa), std::abs(sb));
+      if (depth > best_depth) {
+        best_depth = depth;
+        point = x;
+        normal = sa > 0.0 ? n : -n;  // toward the proximal end, where the finger came from
+        return true;
+      }
+      return false;
+    }
+  }
+  double best_d2 = left * left;  // d2 below it: r - distance > best_depth
+  btVector3 seg_point(0, 0, 0);
+  btVector3 tri_point(0, 0, 0);
+  bool near = false;
+  auto consider = [&](const btVector3& on_seg, const btVector3& on_tri) {
+    const double d2 = (on_seg - on_tri).length2();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      seg_point = on_seg;
+      tri_point = on_tri;
+      near = true;
+    }
+  };
+  consider(a, detail::closest_point_on_triangle(a, t[0], t[1], t[2]));
+  consider(b, detail::closest_point_on_triangle(b, t[0], t[1], t[2]));
+  for (int i = 0; i < 3; ++i) {
+    btVector3 c1, c2;
+    detail::closest_points_segments(a, b, t[i], t[(i + 1) % 3], c1, c2);
+    consider(c1, c2);
+  }
+  if (!near) return false;
+  const double dist = std::sqrt(best_d2);
+  const double depth = r - dist;
+  if (!(depth > best_depth)) return false;
+  best_depth = depth;
+  point = tri_point;
+  normal = dist > 0.0 ? (seg_point - tri_point) / dist : (sa >= 0.0 ? n : -n);
+  return true;
 }
 
-/// Earliest touching triangle of a sphere cast through one object's BVH (object frame).
-struct SweepCallback final : btTriangleCallback {
-  btVector3 p, d;
-  double r = 0.0;
-  double best_t = 1.0;
-  bool hit = false;
-  btVector3 tri[3];
-
-  void processTriangle(btVector3* t, int /*part*/, int /*index*/) override {
-    if (far_from_segment(t, p, p + d * best_t, r)) return;
-    double th = 0.0;
-    if (detail::sweep_sphere_triangle(p, d, r, t[0], t[1], t[2], best_t, th) && th <= best_t) {
-      best_t = th;
-      hit = true;
-      tri[0] = t[0];
-      tri[1] = t[1];
-      tri[2] = t[2];
+/// Earliest time in [0, t_max] at which a sphere of radius r moving along p + d t can touch the
+/// box (centre c, half extents h): a slab test against the box grown by r on every side (a
+/// superset of the box grown by a sphere). False when it cannot within t_max. `inv_d` holds
+/// 1 / d per axis (0 where d is 0).
+bool sweep_reaches_box(const btVector3& p, const btVector3& d, const btVector3& inv_d, double r,
+                       double t_max, const btVector3& c, const btVector3& h,
+                       double& t_enter) noexcept {
+  double t0 = 0.0;
+  double t1 = t_max;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = c[k] - h[k] - r;
+    const double hi = c[k] + h[k] + r;
+    if (d[k] == 0.0) {
+      if (p[k] < lo || p[k] > hi) return false;
+      continue;
     }
+    double a = (lo - p[k]) * inv_d[k];
+    double b = (hi - p[k]) * inv_d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);  // a NaN (0 * inf) leaves the bound as it was: conservative
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
   }
-};
-
-/// Deepest triangle contact of a capsule with one object (object frame).
-struct CapsuleCallback final : btTriangleCallback {
-  btVector3 a, b;
-  double r = 0.0;
-  double best_depth = 0.0;
-  bool hit = false;
-  btVector3 point, normal;
-
-  void processTriangle(btVector3* t, int /*part*/, int /*index*/) override {
-    if (far_from_segment(t, a, b, r)) return;
-    btVector3 n = (t[1] - t[0]).cross(t[2] - t[0]);
-    const double len = n.length();
-    if (!(len > 0.0)) return;
-    n /= len;
-    const double sa = n.dot(a - t[0]);
-    const double sb = n.dot(b - t[0]);
-    if ((sa > r && sb > r) || (sa < -r && sb < -r)) return;
-    if (sa * sb < 0.0) {  // the axis crosses the plane: through the triangle?
-      const btVector3 x = a + (b - a) * (sa / (sa - sb));
-      const btVector3 q = detail::closest_point_on_triangle(x, t[0], t[1], t[2]);
-      if ((q - x).length2() <= 1e-18) {
-        const double depth = r + std::min(std::abs(sa), std::abs(sb));
-        if (depth > best_depth) {
-          best_depth = depth;
-          hit = true;
-          point = x;
-          normal = sa > 0.0 ? n : -n;  // toward the proximal end, where the finger came from
-        }
-        return;
-      }
-    }
-    double best_d2 = r * r;
-    btVector3 seg_point(0, 0, 0);
-    btVector3 tri_point(0, 0, 0);
-    bool near = false;
-    auto consider = [&](const btVector3& on_seg, const btVector3& on_tri) {
-      const double d2 = (on_seg - on_tri).length2();
-      if (d2 < best_d2) {
-        best_d2 = d2;
-        seg_point = on_seg;
-        tri_point = on_tri;
-        near = true;
-      }
-    };
-    consider(a, detail::closest_point_on_triangle(a, t[0], t[1], t[2]));
-    consider(b, detail::closest_point_on_triangle(b, t[0], t[1], t[2]));
-    for (int i = 0; i < 3; ++i) {
-      btVector3 c1, c2;
-      detail::closest_points_segments(a, b, t[i], t[(i + 1) % 3], c1, c2);
-      consider(c1, c2);
-    }
-    if (!near) return;
-    const double dist = std::sqrt(best_d2);
-    const double depth = r - dist;
-    if (depth > best_depth) {
-      best_depth = depth;
-      hit = true;
-      point = tri_point;
-      normal = dist > 0.0 ? (seg_point - tri_point) / dist : (sa >= 0.0 ? n : -n);
-    }
-  }
-};
+  t_enter = t0;
+  return true;
+}
 
 }  // namespace
 
@@ -220,6 +207,103 @@ std::string_view touch_status_name(TouchStatus s) noexcept {
   return "unknown";
 }
 
+namespace {
+
+/// Deepest BVH the queries' fixed stacks accept (Bullet's balanced split gives ~35 for 2M
+/// triangles); a deeper tree is refused when the world is built.
+constexpr int kMaxBvhDepth = 96;
+
+struct BvhNode {
+  btVector3 centre;     ///< of the node's box
+  btVector3 half;       ///< half extents of the box
+  double radius = 0.0;  ///< |half|: the box's bounding sphere
+  int triangle = -1;    ///< leaf: the triangle index; internal: -1
+  int size = 1;         ///< nodes in this subtree, itself included
+};
+
+struct Triangle {
+  btVector3 v[3];
+  btVector3 n;  ///< unit normal, (v1 - v0) x (v2 - v0); zero for a degenerate triangle
+  btVector3 centre;
+  double radius = 0.0;  ///< bounding sphere about `centre`
+};
+
+/// Copies `shape`'s quantized BVH into nodes/triangles and checks its structure; throws.
+void build_query_bvh(btBvhTriangleMeshShape& shape, const std::vector<btScalar>& vertices,
+                     const std::vector<int>& indices, const std::string& name,
+                     std::vector<BvhNode>& nodes, std::vector<Triangle>& triangles) {
+  const std::size_t count = indices.size() / 3;
+  triangles.resize(count);
+  for (std::size_t t = 0; t < count; ++t) {
+    Triangle& tri = triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      const auto base = static_cast<std::size_t>(indices[3 * t + static_cast<std::size_t>(k)]) * 3;
+      tri.v[k] = btVector3(vertices[base], vertices[base + 1], vertices[base + 2]);
+    }
+    const btVector3 n = (tri.v[1] - tri.v[0]).cross(tri.v[2] - tri.v[0]);
+    const double len = n.length();
+    tri.n = len > 0.0 ? n / len : btVector3(0, 0, 0);
+    tri.centre = (tri.v[0] + tri.v[1] + tri.v[2]) / 3.0;
+    tri.radius =
+        std::sqrt(std::max({(tri.v[0] - tri.centre).length2(), (tri.v[1] - tri.centre).length2(),
+                            (tri.v[2] - tri.centre).length2()}));
+  }
+  btOptimizedBvh* bvh = shape.getOptimizedBvh();
+  auto fail = [&name](const std::string& why) {
+    return SceneError("object '" + name + "': " + why);
+  };
+  if (bvh == nullptr || !bvh->isQuantized()) throw fail("Bullet built no quantized BVH");
+  const auto& q = bvh->getQuantizedNodeArray();
+  if (q.size() == 0) throw fail("empty BVH");
+  const int total = q[0].isLeafNode() ? 1 : q[0].getEscapeIndex();
+  if (total < 1 || total > q.size()) throw fail("BVH root out of range");
+  nodes.resize(static_cast<std::size_t>(total));
+  for (int i = 0; i < total; ++i) {
+    const btQuantizedBvhNode& qn = q[i];
+    const btVector3 lo = bvh->unQuantize(qn.m_quantizedAabbMin);
+    const btVector3 hi = bvh->unQuantize(qn.m_quantizedAabbMax);
+    BvhNode& n = nodes[static_cast<std::size_t>(i)];
+    n.centre = (lo + hi) * 0.5;
+    n.half = (hi - lo) * 0.5;
+    n.radius = n.half.length();
+    if (qn.isLeafNode()) {
+      if (qn.getPartId() != 0 || static_cast<std::size_t>(qn.getTriangleIndex()) >= count) {
+        throw fail("BVH leaf names a triangle that does not exist");
+      }
+      n.triangle = qn.getTriangleIndex();
+    } else {
+      n.size = qn.getEscapeIndex();
+    }
+  }
+  // Every subtree must be its node plus two adjacent child subtrees, every triangle one leaf,
+  // and the depth within what the queries' stacks hold.
+  std::vector<std::pair<int, int>> stack{{0, 0}};
+  std::vector<char> seen(count, 0);
+  std::size_t leaves = 0;
+  while (!stack.empty()) {
+    const auto [i, depth] = stack.back();
+    stack.pop_back();
+    const BvhNode& n = nodes[static_cast<std::size_t>(i)];
+    if (depth > kMaxBvhDepth) throw fail("BVH deeper than " + std::to_string(kMaxBvhDepth));
+    if (n.triangle >= 0) {
+      if (seen[static_cast<std::size_t>(n.triangle)]++ != 0) throw fail("BVH leaf repeated");
+      ++leaves;
+      continue;
+    }
+    const int left = i + 1;
+    if (n.size < 3 || i + n.size > total) throw fail("BVH subtree out of range");
+    const int right = left + nodes[static_cast<std::size_t>(left)].size;
+    if (right >= i + n.size || right + nodes[static_cast<std::size_t>(right)].size != i + n.size) {
+      throw fail("BVH children do not tile their parent");
+    }
+    stack.emplace_back(left, depth + 1);
+    stack.emplace_back(right, depth + 1);
+  }
+  if (leaves != count) throw fail("BVH does not hold every triangle once");
+}
+
+}  // namespace
+
 struct TouchWorld::Impl {
   struct Object {
     std::string name;
@@ -233,6 +317,11 @@ struct TouchWorld::Impl {
     btTransform pose;              // object in world, mm
     btTransform inverse;           // world in object
     btVector3 aabb_min, aabb_max;  // world, mm
+    // Bullet's quantized BVH of the shape, unquantized once (object frame, mm), in Bullet's
+    // depth-first order: the left child of internal node i is i + 1, the right one follows the
+    // left child's subtree. The queries below walk it front to back with their own bounds.
+    std::vector<BvhNode> nodes;
+    std::vector<Triangle> triangles;  // per triangle index: vertices, normal, bounding sphere
   };
 
   TouchConfig config;
@@ -245,6 +334,35 @@ struct TouchWorld::Impl {
   std::array<bool, kFingers> placed{};
   ContactSet contacts{};
 
+  static constexpr std::size_t kCacheCapacity = 1024;
+  /// Largest BVH subtree (in nodes) gathered as one cluster: up to 8 triangles.
+  static constexpr int kClusterNodes = 15;
+  /// Every non-degenerate triangle of every object whose bounding sphere meets the ball
+  /// (centre, radius) (world, mm), in clusters (small BVH subtrees, each with its box's
+  /// bounding sphere), the clusters grouped by object in object order; all in the object's frame.
+  /// `valid` is false when they did not fit (the ball is kept so that the sweeps inside it do
+  /// not retry the gather).
+  struct ProxyCache {
+    struct Sphere {
+      btVector3 centre;
+      double radius = 0.0;
+      std::uint32_t begin = 0, end = 0;  // cluster: its triangles; group: its clusters
+      int triangle = -1;                 // triangle: its index in the object
+      std::uint16_t object = 0;          // group: the object
+    };
+    bool valid = false;
+    btVector3 centre{0, 0, 0};
+    double radius = -1.0;
+    std::uint32_t count = 0;  // triangles
+    std::uint32_t cluster_count = 0;
+    std::uint32_t group_count = 0;
+    std::array<Sphere, kCacheCapacity> triangles;
+    std::array<Sphere, kCacheCapacity> clusters;
+    std::array<Sphere, kMaxSceneObjects> groups;
+    ProxyCacheStats stats;
+  };
+  std::array<ProxyCache, kFingers> caches;
+
   struct WorldHit {
     bool hit = false;
     double t = 1.0;
@@ -252,35 +370,97 @@ struct TouchWorld::Impl {
     btVector3 point, normal;  // world, mm
   };
 
+  /// Earliest touching triangle of a sphere moving p + d t, t in [0, best_t], in one object
+  /// (object frame): front-to-back walk of the BVH, each node culled by the sweep's slab test
+  /// with the best time found so far, each triangle by its bounding sphere, then the exact test.
+  static bool sweep_object(const Object& o, const btVector3& p, const btVector3& d, double r,
+                           double& best_t, int& best_tri) noexcept {
+    const btVector3 inv(d.x() != 0.0 ? 1.0 / d.x() : 0.0, d.y() != 0.0 ? 1.0 / d.y() : 0.0,
+                        d.z() != 0.0 ? 1.0 / d.z() : 0.0);
+    const BvhNode* nodes = o.nodes.data();
+    bool hit = false;
+    btVector3 seg = d * best_t;
+    double inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
+    int stack[kMaxBvhDepth + 2];
+    int sp = 0;
+    stack[sp++] = 0;
+    while (sp > 0) {
+      const int i = stack[--sp];
+      const BvhNode& n = nodes[i];
+      if (n.triangle >= 0) {
+        const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
+        const double reach = r + t.radius;
+        if (detail::point_segment_distance2(t.centre, p, seg, inv_l2) > reach * reach) continue;
+        double th = 0.0;
+        if (t.n.length2() > 0.0 &&
+            detail::sweep_sphere_triangle(p, d, r, t.v[0], t.v[1], t.v[2], t.n, best_t, th) &&
+            th <= best_t) {
+          best_t = th;
+          best_tri = n.triangle;
+          hit = true;
+          seg = d * best_t;
+          inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
+        }
+        continue;
+      }
+      double te = 0.0;
+      const double reach = r + n.radius;
+      if (detail::point_segment_distance2(n.centre, p, seg, inv_l2) > reach * reach ||
+          !sweep_reaches_box(p, d, inv, r, best_t, n.centre, n.half, te)) {
+        continue;
+      }
+      const int left = i + 1;
+      const int right = left + nodes[left].size;
+      double tl = 0.0;
+      double tr = 0.0;
+      const bool hl =
+          sweep_reaches_box(p, d, inv, r, best_t, nodes[left].centre, nodes[left].half, tl);
+      const bool hr =
+          sweep_reaches_box(p, d, inv, r, best_t, nodes[right].centre, nodes[right].half, tr);
+      if (hl && hr) {  // the nearer child on top
+        stack[sp++] = tl <= tr ? right : left;
+        stack[sp++] = tl <= tr ? left : right;
+      } else if (hl) {
+        stack[sp++] = left;
+      } else if (hr) {
+        stack[sp++] = right;
+      }
+    }
+    return hit;
+  }
+
   WorldHit sweep_world(const btVector3& from, const btVector3& to, double r) const noexcept {
     WorldHit best;
     const btVector3 lo = vmin(from, to) - btVector3(r, r, r);
     const btVector3 hi = vmax(from, to) + btVector3(r, r, r);
-    btVector3 tri[3];
+    int best_tri = -1;
     for (std::size_t i = 0; i < objects.size(); ++i) {
       const Object& o = objects[i];
       if (lo.x() > o.aabb_max.x() || hi.x() < o.aabb_min.x() || lo.y() > o.aabb_max.y() ||
           hi.y() < o.aabb_min.y() || lo.z() > o.aabb_max.z() || hi.z() < o.aabb_min.z()) {
         continue;
       }
-      SweepCallback cb;
-      cb.p = o.inverse * from;
-      const btVector3 to_local = o.inverse * to;
-      cb.d = to_local - cb.p;
-      cb.r = r;
-      cb.best_t = best.t;
-      o.shape->performConvexcast(&cb, cb.p, to_local, btVector3(-r, -r, -r), btVector3(r, r, r));
-      if (cb.hit && (!best.hit || cb.best_t < best.t)) {
+      const btVector3 p = o.inverse * from;
+      const btVector3 d = o.inverse * to - p;
+      double t = best.t;
+      int tri = -1;
+      if (sweep_object(o, p, d, r, t, tri) && (!best.hit || t < best.t)) {
         best.hit = true;
-        best.t = cb.best_t;
+        best.t = t;
         best.object = static_cast<int>(i);
-        tri[0] = cb.tri[0];
-        tri[1] = cb.tri[1];
-        tri[2] = cb.tri[2];
+        best_tri = tri;
       }
     }
+    return finish_hit(best, best_tri, from, to);
+  }
+
+  /// The contact point and normal of the earliest hit: the closest point of its triangle to the
+  /// sphere centre where it stopped.
+  WorldHit finish_hit(WorldHit best, int best_tri, const btVector3& from,
+                      const btVector3& to) const noexcept {
     if (!best.hit) return best;
     const Object& o = objects[static_cast<std::size_t>(best.object)];
+    const btVector3* tri = o.triangles[static_cast<std::size_t>(best_tri)].v;
     const btVector3 at = o.inverse * (from + (to - from) * best.t);
     const btVector3 q = detail::closest_point_on_triangle(at, tri[0], tri[1], tri[2]);
     btVector3 n = at - q;
@@ -295,7 +475,144 @@ struct TouchWorld::Impl {
     return best;
   }
 
-  TouchStatus step_proxy(ProxyState& s, const Eigen::Vector3d& tracked_m,
+  /// Gathers the candidates of the ball (c, radius), world mm.
+  void refill(ProxyCache& cache, const btVector3& c, double radius) const noexcept {
+    ++cache.stats.refills;
+    cache.valid = false;
+    cache.centre = c;
+    cache.radius = radius;
+    cache.count = 0;
+    cache.cluster_count = 0;
+    cache.group_count = 0;
+    const double reach = radius + 1e-6;  // mm of slack for rounding
+    for (std::size_t i = 0; i < objects.size(); ++i) {
+      const Object& o = objects[i];
+      const btVector3 q = vmin(vmax(c, o.aabb_min), o.aabb_max);
+      if ((q - c).length2() > reach * reach) continue;
+      const std::uint32_t first_cluster = cache.cluster_count;
+      const btVector3 co = o.inverse * c;
+      const BvhNode* nodes = o.nodes.data();
+      auto near = [&](const btVector3& centre, double r) {
+        const double e = reach + r;
+        return (centre - co).length2() <= e * e;
+      };
+      int stack[kMaxBvhDepth + 2];
+      int sp = 0;
+      stack[sp++] = 0;
+      while (sp > 0) {
+        const int at = stack[--sp];
+        const BvhNode& n = nodes[at];
+        if (!near(n.centre, n.radius)) continue;
+        if (n.size <= kClusterNodes) {  // a cluster: its leaves in reach
+          const std::uint32_t begin = cache.count;
+          for (int j = at; j < at + n.size; ++j) {
+            if (nodes[j].triangle < 0) continue;
+            const Triangle& t = o.triangles[static_cast<std::size_t>(nodes[j].triangle)];
+            if (!(t.n.length2() > 0.0) || !near(t.centre, t.radius)) continue;
+            if (cache.count == kCacheCapacity) return;  // does not fit: stays invalid
+            ProxyCache::Sphere& k = cache.triangles[cache.count++];
+            k.centre = t.centre;
+            k.radius = t.radius;
+            k.triangle = nodes[j].triangle;
+          }
+          if (cache.count > begin) {
+            ProxyCache::Sphere& k = cache.clusters[cache.cluster_count++];
+            k.centre = n.centre;
+            k.radius = n.radius;
+            k.begin = begin;
+            k.end = cache.count;
+          }
+          continue;
+        }
+        const int left = at + 1;
+        const int right = left + nodes[left].size;
+        // The nearer child on top, so candidates come roughly nearest first.
+        const bool left_first =
+            (nodes[left].centre - co).length2() <= (nodes[right].centre - co).length2();
+        stack[sp++] = left_first ? right : left;
+        stack[sp++] = left_first ? left : right;
+      }
+      if (cache.cluster_count > first_cluster) {
+        ProxyCache::Sphere& g = cache.groups[cache.group_count++];
+        g.object = static_cast<std::uint16_t>(i);
+        g.begin = first_cluster;
+        g.end = cache.cluster_count;
+      }
+    }
+    cache.valid = true;
+  }
+
+  /// sweep_world over the cache's candidates only: the same result when the swept sphere lies
+  /// inside the cache's ball.
+  WorldHit sweep_candidates(const ProxyCache& cache, const btVector3& from, const btVector3& to,
+                            double r) const noexcept {
+    WorldHit best;
+    int best_tri = -1;
+    for (std::uint32_t g = 0; g < cache.group_count; ++g) {
+      const ProxyCache::Sphere& group = cache.groups[g];
+      const Object& o = objects[group.object];
+      const btVector3 p = o.inverse * from;
+      const btVector3 d = o.inverse * to - p;
+      double t_best = best.t;
+      int tri = -1;
+      btVector3 seg = d * t_best;
+      double inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
+      auto within = [&](const ProxyCache::Sphere& k) {
+        const double reach = r + k.radius;
+        return detail::point_segment_distance2(k.centre, p, seg, inv_l2) <= reach * reach;
+      };
+      for (std::uint32_t c = group.begin; c < group.end; ++c) {
+        const ProxyCache::Sphere& cluster = cache.clusters[c];
+        if (!within(cluster)) continue;
+        for (std::uint32_t k = cluster.begin; k < cluster.end; ++k) {
+          const ProxyCache::Sphere& cand = cache.triangles[k];
+          if (!within(cand)) continue;
+          const Triangle& t = o.triangles[static_cast<std::size_t>(cand.triangle)];
+          double th = 0.0;
+          if (detail::sweep_sphere_triangle(p, d, r, t.v[0], t.v[1], t.v[2], t.n, t_best, th) &&
+              th <= t_best) {
+            t_best = th;
+            tri = cand.triangle;
+            seg = d * t_best;
+            inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
+          }
+        }
+      }
+      if (tri >= 0 && (!best.hit || t_best < best.t)) {
+        best.hit = true;
+        best.t = t_best;
+        best.object = group.object;
+        best_tri = tri;
+      }
+    }
+    return finish_hit(best, best_tri, from, to);
+  }
+
+  /// A proxy's sweep: from its candidate cache when the swept sphere lies inside the cache's
+  /// ball (refilled around this sweep when it does not), else through the BVH.
+  WorldHit proxy_sweep(std::size_t finger, const btVector3& from, const btVector3& to,
+                       double r) noexcept {
+    ProxyCache& cache = caches[finger];
+    if (!config.proxy_cache) {
+      ++cache.stats.uncached_sweeps;
+      return sweep_world(from, to, r);
+    }
+    const double inner = cache.radius - r;
+    const bool inside = inner >= 0.0 && (from - cache.centre).length2() <= inner * inner &&
+                        (to - cache.centre).length2() <= inner * inner;
+    if (!inside) {
+      refill(cache, (from + to) * 0.5,
+             r + 0.5 * (to - from).length() + config.proxy_cache_margin_m * kMm);
+    }
+    if (!cache.valid) {  // too many triangles around: walk the BVH
+      ++cache.stats.uncached_sweeps;
+      return sweep_world(from, to, r);
+    }
+    ++cache.stats.cached_sweeps;
+    return sweep_candidates(cache, from, to, r);
+  }
+
+  TouchStatus step_proxy(std::size_t finger, ProxyState& s, const Eigen::Vector3d& tracked_m,
                          double radius_m) noexcept {
     if (!finite_within(tracked_m, config.max_abs_coordinate_m) || !std::isfinite(radius_m) ||
         radius_m < 0.0 || radius_m > 0.1) {
@@ -322,7 +639,7 @@ struct TouchWorld::Impl {
         status = TouchStatus::kOk;
         break;
       }
-      const WorldHit hit = sweep_world(pos, target, r);
+      const WorldHit hit = proxy_sweep(finger, pos, target, r);
       if (!hit.hit) {
         pos = target;
         status = TouchStatus::kOk;
@@ -356,6 +673,67 @@ struct TouchWorld::Impl {
     return status;
   }
 
+  /// Deepest contact of capsule a-b (radius r) with one object (object frame) deeper than
+  /// best_depth: front-to-back walk of the BVH; a node or triangle is skipped when its bounding
+  /// sphere is farther from the axis than the radius left over the deepest contact so far
+  /// (a deeper contact needs a distance below r - best_depth, or a crossing: distance 0).
+  static bool capsule_object(const Object& o, const btVector3& a, const btVector3& b, double r,
+                             double& best_depth, btVector3& point, btVector3& normal) noexcept {
+    const BvhNode* nodes = o.nodes.data();
+    const btVector3 ab = b - a;
+    const double inv_l2 = ab.length2() > 0.0 ? 1.0 / ab.length2() : 0.0;
+    const btVector3 lo = vmin(a, b);
+    const btVector3 hi = vmax(a, b);
+    constexpr double kSlack = 1e-6;  // mm: the crossing test's tolerance and rounding
+    auto reach = [&] { return std::max(0.0, r - best_depth) + kSlack; };
+    // Lower bound of the distance from the axis to node n's box; false when it is out of reach.
+    auto near = [&](const BvhNode& n, double& key) {
+      const double e = reach();
+      for (int k = 0; k < 3; ++k) {
+        if (lo[k] - e > n.centre[k] + n.half[k] || hi[k] + e < n.centre[k] - n.half[k]) {
+          return false;
+        }
+      }
+      key = std::sqrt(detail::point_segment_distance2(n.centre, a, ab, inv_l2)) - n.radius;
+      return key <= e;
+    };
+    bool hit = false;
+    int stack[kMaxBvhDepth + 2];
+    int sp = 0;
+    stack[sp++] = 0;
+    while (sp > 0) {
+      const int i = stack[--sp];
+      const BvhNode& n = nodes[i];
+      double key = 0.0;
+      if (!near(n, key)) continue;
+      if (n.triangle >= 0) {
+        const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
+        const double e = reach() + t.radius;
+        if (t.n.length2() > 0.0 &&
+            detail::point_segment_distance2(t.centre, a, ab, inv_l2) <= e * e &&
+            capsule_triangle(a, b, r, t.v, t.n, best_depth, point, normal)) {
+          hit = true;
+        }
+        continue;
+      }
+      const int left = i + 1;
+      const int right = left + nodes[left].size;
+      double kl = 0.0;
+      double kr = 0.0;
+      const bool hl = near(nodes[left], kl);
+      const bool hr = near(nodes[right], kr);
+      if (hl && hr) {
+        stack[sp++] = kl <= kr ? right : left;
+        stack[sp++] = kl <= kr ? left : right;
+      } else if (hl) {
+        stack[sp++] = left;
+      } else if (hr) {
+        stack[sp++] = right;
+      }
+    }
+    return hit;
+  }
+
   bool capsule_contact(const SegmentCapsule& c, Contact& out) const noexcept {
     const btVector3 a = to_bt(c.a_m);
     const btVector3 b = to_bt(c.b_m);
@@ -370,18 +748,14 @@ struct TouchWorld::Impl {
           hi.y() < o.aabb_min.y() || lo.z() > o.aabb_max.z() || hi.z() < o.aabb_min.z()) {
         continue;
       }
-      CapsuleCallback cb;
-      cb.a = o.inverse * a;
-      cb.b = o.inverse * b;
-      cb.r = r;
-      cb.best_depth = best;
-      const btVector3 rr(r, r, r);
-      o.shape->processAllTriangles(&cb, vmin(cb.a, cb.b) - rr, vmax(cb.a, cb.b) + rr);
-      if (cb.hit && cb.best_depth > best) {
-        best = cb.best_depth;
+      btVector3 point, normal;
+      double depth = best;
+      if (capsule_object(o, o.inverse * a, o.inverse * b, r, depth, point, normal) &&
+          depth > best) {
+        best = depth;
         found = true;
-        out.point_m = metres(o.pose * cb.point);
-        out.normal = to_eigen(o.pose.getBasis() * cb.normal);
+        out.point_m = metres(o.pose * point);
+        out.normal = to_eigen(o.pose.getBasis() * normal);
         out.depth_m = best / kMm;
         out.object = static_cast<std::uint16_t>(i);
       }
@@ -393,8 +767,11 @@ struct TouchWorld::Impl {
 TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
     : impl_(std::make_unique<Impl>()) {
   if (!(config.skin_m >= 0.0 && config.skin_m < 1e-3) || config.max_sweeps < 1 ||
-      config.max_sweeps > 16 || !(config.max_abs_coordinate_m > 0.0)) {
-    throw SceneError("TouchConfig: skin_m must be in [0, 1 mm), max_sweeps in 1..16");
+      config.max_sweeps > 16 || !(config.max_abs_coordinate_m > 0.0) ||
+      !(config.proxy_cache_margin_m >= 0.0 && config.proxy_cache_margin_m <= 0.1)) {
+    throw SceneError(
+        "TouchConfig: skin_m must be in [0, 1 mm), max_sweeps in 1..16, "
+        "max_abs_coordinate_m > 0, proxy_cache_margin_m in [0, 0.1 m]");
   }
   if (scene.objects.empty() || scene.objects.size() > kMaxSceneObjects) {
     throw SceneError(scene.source + ": a touch world needs 1.." + std::to_string(kMaxSceneObjects) +
@@ -425,6 +802,7 @@ TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
     o.shape = std::make_unique<btBvhTriangleMeshShape>(o.mesh.get(), true, true);
     // Exact surfaces: no collision margin around the triangles (Bullet's default is 0.04 units).
     o.shape->setMargin(0.0);
+    build_query_bvh(*o.shape, o.vertices_mm, o.indices, o.name, o.nodes, o.triangles);
     o.body = std::make_unique<btCollisionObject>();
     o.body->setCollisionShape(o.shape.get());
     o.body->setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
@@ -477,7 +855,7 @@ TouchStatus TouchWorld::update_fingertip(std::size_t finger, const Eigen::Vector
     s.proxy_m = tracked_m;
     impl_->placed[finger] = true;
   }
-  return impl_->step_proxy(s, tracked_m, radius_m);
+  return impl_->step_proxy(finger, s, tracked_m, radius_m);
 }
 
 TouchStatus TouchWorld::update(const HandInput& in) noexcept {
@@ -527,6 +905,14 @@ const std::array<ProxyState, kFingers>& TouchWorld::proxies() const noexcept {
 }
 const ContactSet& TouchWorld::contacts() const noexcept {
   return impl_->contacts;
+}
+ProxyCacheStats TouchWorld::cache_stats(std::size_t finger) const noexcept {
+  if (finger >= kFingers) return {};
+  const Impl::ProxyCache& c = impl_->caches[finger];
+  ProxyCacheStats out = c.stats;
+  out.candidates = c.count;
+  out.valid = c.valid;
+  return out;
 }
 std::size_t TouchWorld::object_count() const noexcept {
   return impl_->objects.size();

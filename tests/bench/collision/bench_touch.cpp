@@ -130,11 +130,32 @@ void BM_TouchStage_WholeHand(benchmark::State& state) {
   world.reset(start);
   for (int i = 0; i < 50; ++i)
     (void)world.update(s.ticks[0]);
+  hc::ProxyCacheStats before[hc::kFingers];
+  for (std::size_t f = 0; f < hc::kFingers; ++f)
+    before[f] = world.cache_stats(f);
+  double candidates = 0.0;
   timed_ticks(state, [&](std::size_t i) {
     const hc::TouchStatus st = world.update(s.ticks[i]);
     benchmark::DoNotOptimize(st);
     return static_cast<double>(world.contacts().count);
   });
+  double refills = 0.0;
+  double cached = 0.0;
+  double sweeps = 0.0;
+  for (std::size_t f = 0; f < hc::kFingers; ++f) {
+    const hc::ProxyCacheStats c = world.cache_stats(f);
+    refills += static_cast<double>(c.refills - before[f].refills);
+    cached += static_cast<double>(c.cached_sweeps - before[f].cached_sweeps);
+    sweeps += static_cast<double>(c.cached_sweeps + c.uncached_sweeps - before[f].cached_sweeps -
+                                  before[f].uncached_sweeps);
+    candidates += c.candidates;
+  }
+  const double ticks =
+      static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
+  state.counters["sweeps_per_tick"] = sweeps / ticks;
+  state.counters["refills_per_tick"] = refills / ticks;
+  state.counters["cached_share"] = sweeps > 0.0 ? cached / sweeps : 0.0;
+  state.counters["candidates_per_proxy"] = candidates / hc::kFingers;
 }
 BENCHMARK(BM_TouchStage_WholeHand)->Iterations(20000)->Unit(benchmark::kMicrosecond);
 

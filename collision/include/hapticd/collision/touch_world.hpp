@@ -78,6 +78,20 @@ struct TouchConfig {
   int max_sweeps = 4;            ///< sweeps per proxy per tick (3 planes + the last slide)
   bool phalanx_contacts = true;  ///< test the 15 phalanx capsules each tick
   double max_abs_coordinate_m = 100.0;  ///< inputs beyond this are rejected as bad input
+  /// Per-proxy candidate cache (temporal coherence): the triangles within a ball around the
+  /// proxy's last sweep are gathered once and every later sweep that lies inside that ball scans
+  /// only them. Results are the same with and without it (tests compare).
+  bool proxy_cache = true;
+  double proxy_cache_margin_m = 0.002;  ///< how far the ball reaches past the sweep that filled it
+};
+
+/// Counters of one proxy's candidate cache (tests, benchmarks).
+struct ProxyCacheStats {
+  std::uint64_t refills = 0;          ///< times the candidates were gathered anew
+  std::uint64_t cached_sweeps = 0;    ///< sweeps answered from the candidates
+  std::uint64_t uncached_sweeps = 0;  ///< sweeps that walked the BVH (cache off or overflowing)
+  std::uint32_t candidates = 0;       ///< triangles held now
+  bool valid = false;                 ///< the cache holds every triangle of its ball
 };
 
 /// Result of one sphere sweep.
@@ -118,6 +132,9 @@ class TouchWorld {
   /// benchmarks; GJK conservative advancement, stops within 1 um in this millimetre world).
   [[nodiscard]] SweepHit reference_sweep(const Eigen::Vector3d& from_m, const Eigen::Vector3d& to_m,
                                          double radius_m) const;
+
+  /// Finger f's candidate cache counters (all zero for f out of range).
+  [[nodiscard]] ProxyCacheStats cache_stats(std::size_t finger) const noexcept;
 
   [[nodiscard]] std::size_t object_count() const noexcept;
   [[nodiscard]] const std::string& object_name(std::size_t i) const;
