@@ -71,6 +71,78 @@ bool segment_crosses(const hc::Mesh& m, const Vector3d& p, const Vector3d& q) {
   return false;
 }
 
+/// A square of side 2*half_m at z = 0 cut into n x n cells (2 n^2 triangles).
+hc::Mesh grid(double half_m, int n) {
+  hc::Mesh m;
+  for (int i = 0; i <= n; ++i) {
+    for (int j = 0; j <= n; ++j) {
+      m.vertices_m.emplace_back(-half_m + 2.0 * half_m * i / n, -half_m + 2.0 * half_m * j / n,
+                                0.0);
+    }
+  }
+  auto at = [n](int i, int j) { return static_cast<std::uint32_t>(i * (n + 1) + j); };
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      m.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  }
+  return m;
+}
+
+/// Drives finger 0 of a cached and an uncached world along the same random paths and requires
+/// the same proxy, contact and status at every step; returns the steps in contact.
+int compare_cache_on_off(const hc::Scene& scene, std::uint32_t seed, int paths, int steps) {
+  hc::TouchConfig off;
+  off.proxy_cache = false;
+  hc::TouchWorld cached(scene);
+  hc::TouchWorld walked(scene, off);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int contacts = 0;
+  for (int path = 0; path < paths; ++path) {
+    const double r = 0.002 + 0.008 * unit(rng);
+    hc::HandInput start;
+    start.fingertips_m[0] = 0.09 * Vector3d(u(rng), u(rng), u(rng)).normalized();
+    start.fingertip_radius_m[0] = r;
+    cached.reset(start);
+    walked.reset(start);
+    Vector3d tracked = start.fingertips_m[0];
+    for (int step = 0; step < steps; ++step) {
+      const double scale = unit(rng) < 0.05 ? 0.05 : (unit(rng) < 0.5 ? 0.003 : 0.0003);
+      // A random walk drawn toward the origin (inside the objects), now and then a jump.
+      tracked += scale * Vector3d(u(rng), u(rng), u(rng)) - 0.03 * tracked;
+      const hc::TouchStatus a = cached.update_fingertip(0, tracked, r);
+      const hc::TouchStatus b = walked.update_fingertip(0, tracked, r);
+      const hc::ProxyState& pa = cached.proxies()[0];
+      const hc::ProxyState& pb = walked.proxies()[0];
+      bool same = a == b && pa.in_contact == pb.in_contact && pa.planes == pb.planes &&
+                  (pa.proxy_m - pb.proxy_m).norm() <= 1e-12;
+      if (same && pa.in_contact) {
+        ++contacts;
+        same = pa.contact.object == pb.contact.object &&
+               (pa.contact.normal - pb.contact.normal).norm() <= 1e-9 &&
+               (pa.contact.point_m - pb.contact.point_m).norm() <= 1e-12;
+      }
+      if (!same) {
+        ADD_FAILURE() << "path " << path << " step " << step << ": cached proxy "
+                      << pa.proxy_m.transpose() << " contact " << pa.in_contact << " planes "
+                      << int{pa.planes} << ", walked " << pb.proxy_m.transpose() << " contact "
+                      << pb.in_contact << " planes " << int{pb.planes};
+        return contacts;
+      }
+    }
+  }
+  const hc::ProxyCacheStats sc = cached.cache_stats(0);
+  const hc::ProxyCacheStats sw = walked.cache_stats(0);
+  EXPECT_GT(sc.cached_sweeps, 0u);
+  EXPECT_EQ(sw.cached_sweeps, 0u);
+  EXPECT_GT(sw.uncached_sweeps, 0u);
+  EXPECT_EQ(sw.refills, 0u);
+  return contacts;
+}
+
 }  // namespace
 
 TEST(Touch, PopThroughThinShellStaysOnTheEntrySide) {
@@ -383,3 +455,106 @@ TEST(Touch, HandInputFromTheHandModelsPose) {
   EXPECT_GE(world.contacts().count, 5);
 }
 #endif
+
+TEST(TouchCache, SameResultsWithAndWithoutTheCacheOnRandomPaths) {
+  {
+    SCOPED_TRACE("closed sphere");
+    EXPECT_GT(compare_cache_on_off(one(hc::test::uv_sphere(0.04, 24, 48)), 11, 40, 80), 300);
+  }
+  {
+    SCOPED_TRACE("hemisphere shell");
+    EXPECT_GT(compare_cache_on_off(one(hc::test::uv_sphere(0.04, 16, 24, true)), 12, 40, 80), 200);
+  }
+  {
+    // Two objects, one turned and moved: candidates of both, grouped per object.
+    std::vector<hc::SceneObject> v;
+    v.push_back(hc::test::object("ball", hc::test::uv_sphere(0.03, 16, 32), 400.0));
+    hc::SceneObject plate = hc::test::object("plate", grid(0.06, 12), 700.0);
+    plate.spec.pose_in_world = Eigen::Translation3d(0.0, 0.0, -0.025) *
+                               Eigen::AngleAxisd(0.4, Vector3d(1.0, 0.5, 0.0).normalized());
+    v.push_back(std::move(plate));
+    SCOPED_TRACE("sphere and plate");
+    EXPECT_GT(compare_cache_on_off(hc::make_scene("two", std::move(v)), 13, 40, 80), 300);
+  }
+}
+
+TEST(TouchCache, RefilledOnlyWhenASweepLeavesItsBall) {
+  const double R = 0.05, r = 0.006;
+  hc::TouchWorld world(one(hc::test::uv_sphere(R, 64, 128)));
+  EXPECT_EQ(world.cache_stats(1).refills, 0u);
+  EXPECT_EQ(world.cache_stats(9).refills, 0u);  // out of range: zeros
+  // Free, far from the sphere: the first sweep fills an empty but valid cache.
+  ASSERT_EQ(world.update_fingertip(1, Vector3d(0.0, 0.0, 0.2), r), hc::TouchStatus::kOk);
+  ASSERT_EQ(world.update_fingertip(1, Vector3d(0.0, 0.0, 0.19), r), hc::TouchStatus::kOk);
+  hc::ProxyCacheStats s = world.cache_stats(1);
+  EXPECT_EQ(s.refills, 1u);
+  EXPECT_TRUE(s.valid);
+  EXPECT_EQ(s.candidates, 0u);
+  // Down onto the sphere and 2 mm into it: the cache refills as the sweeps leave its ball.
+  for (int i = 1; i <= 40; ++i) {
+    world.update_fingertip(1, Vector3d(0.0, 0.0, 0.19 - (0.19 - (R + r - 0.002)) * i / 40.0), r);
+  }
+  ASSERT_TRUE(world.proxies()[1].in_contact);
+  s = world.cache_stats(1);
+  EXPECT_TRUE(s.valid);
+  EXPECT_GT(s.candidates, 0u);
+  EXPECT_GT(s.refills, 1u);
+  // Small motions inside the ball (0.2 mm, against a 2 mm margin): no refill, every sweep cached.
+  const std::uint64_t refills = s.refills;
+  const std::uint64_t cached = s.cached_sweeps;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 200; ++i) {
+    const Vector3d jitter = 0.0002 * Vector3d(u(rng), u(rng), 0.0);
+    ASSERT_EQ(world.update_fingertip(1, Vector3d(0.0, 0.0, R + r - 0.002) + jitter, r),
+              hc::TouchStatus::kOk);
+    ASSERT_TRUE(world.proxies()[1].in_contact);
+  }
+  s = world.cache_stats(1);
+  EXPECT_EQ(s.refills, refills);
+  EXPECT_GE(s.cached_sweeps, cached + 200);
+  EXPECT_EQ(s.uncached_sweeps, 0u);
+  // Sliding 1 cm across the surface leaves the ball: refilled, still cached, still in contact.
+  for (int i = 1; i <= 50; ++i) {
+    const double a = 0.01 / (R - 0.002) * i / 50.0;
+    ASSERT_EQ(
+        world.update_fingertip(1, (R + r - 0.002) * Vector3d(std::sin(a), 0.0, std::cos(a)), r),
+        hc::TouchStatus::kOk);
+    ASSERT_TRUE(world.proxies()[1].in_contact);
+  }
+  s = world.cache_stats(1);
+  EXPECT_GT(s.refills, refills);
+  EXPECT_EQ(s.uncached_sweeps, 0u);
+  // Other fingers' caches are their own.
+  EXPECT_EQ(world.cache_stats(0).refills, 0u);
+}
+
+TEST(TouchCache, TooManyTrianglesAroundFallsBackToTheBvhWalk) {
+  // 0.5 mm cells: an 8 mm proxy's ball holds far more than the cache's 1024 triangles.
+  const hc::Scene scene = one(grid(0.03, 120));
+  hc::TouchWorld world(scene);
+  const double r = 0.008;
+  Vector3d tracked(0.001, 0.002, 0.02);
+  world.update_fingertip(2, tracked, r);
+  for (int i = 0; i < 60; ++i) {
+    tracked += Vector3d(0.0001, 0.0, -0.0005);
+    ASSERT_EQ(world.update_fingertip(2, tracked, r), hc::TouchStatus::kOk);
+    ASSERT_GE(world.proxies()[2].proxy_m.z(), r - 1e-12) << i;
+  }
+  EXPECT_TRUE(world.proxies()[2].in_contact);
+  const hc::ProxyCacheStats s = world.cache_stats(2);
+  EXPECT_FALSE(s.valid);
+  EXPECT_GT(s.uncached_sweeps, 0u);
+  // The overflowing ball is remembered: not gathered again for every sweep inside it.
+  EXPECT_LT(s.refills, s.uncached_sweeps);
+  // And the answers are those of the walk.
+  EXPECT_GT(compare_cache_on_off(scene, 14, 20, 60), 40);
+}
+
+TEST(TouchCache, MarginIsChecked) {
+  hc::TouchConfig c;
+  c.proxy_cache_margin_m = -0.001;
+  EXPECT_THROW(hc::TouchWorld(one(hc::test::square(0.1)), c), hc::SceneError);
+  c.proxy_cache_margin_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(hc::TouchWorld(one(hc::test::square(0.1)), c), hc::SceneError);
+}
