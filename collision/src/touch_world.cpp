@@ -362,6 +362,7 @@ struct TouchWorld::Impl {
     ProxyCacheStats stats;
   };
   std::array<ProxyCache, kFingers> caches;
+  std::array<ProxyCache, kPhalanges> phalanx_caches;
 
   struct WorldHit {
     bool hit = false;
@@ -593,7 +594,7 @@ struct TouchWorld::Impl {
   WorldHit proxy_sweep(std::size_t finger, const btVector3& from, const btVector3& to,
                        double r) noexcept {
     ProxyCache& cache = caches[finger];
-    if (!config.proxy_cache) {
+    if (!config.candidate_cache) {
       ++cache.stats.uncached_sweeps;
       return sweep_world(from, to, r);
     }
@@ -602,7 +603,7 @@ struct TouchWorld::Impl {
                         (to - cache.centre).length2() <= inner * inner;
     if (!inside) {
       refill(cache, (from + to) * 0.5,
-             r + 0.5 * (to - from).length() + config.proxy_cache_margin_m * kMm);
+             r + 0.5 * (to - from).length() + config.candidate_cache_margin_m * kMm);
     }
     if (!cache.valid) {  // too many triangles around: walk the BVH
       ++cache.stats.uncached_sweeps;
@@ -734,6 +735,75 @@ struct TouchWorld::Impl {
     return hit;
   }
 
+  /// capsule_contact over the cache's candidates only: the same result when the capsule lies
+  /// inside the cache's ball (world, mm).
+  bool capsule_candidates(const ProxyCache& cache, const btVector3& a_w, const btVector3& b_w,
+                          double r, Contact& out) const noexcept {
+    constexpr double kSlack = 1e-6;  // as in capsule_object
+    bool found = false;
+    double best = 0.0;
+    for (std::uint32_t g = 0; g < cache.group_count; ++g) {
+      const ProxyCache::Sphere& group = cache.groups[g];
+      const Object& o = objects[group.object];
+      const btVector3 a = o.inverse * a_w;
+      const btVector3 b = o.inverse * b_w;
+      const btVector3 ab = b - a;
+      const double inv_l2 = ab.length2() > 0.0 ? 1.0 / ab.length2() : 0.0;
+      double depth = best;
+      btVector3 point, normal;
+      bool hit = false;
+      auto within = [&](const ProxyCache::Sphere& k) {
+        const double e = std::max(0.0, r - depth) + kSlack + k.radius;
+        return detail::point_segment_distance2(k.centre, a, ab, inv_l2) <= e * e;
+      };
+      for (std::uint32_t c = group.begin; c < group.end; ++c) {
+        const ProxyCache::Sphere& cluster = cache.clusters[c];
+        if (!within(cluster)) continue;
+        for (std::uint32_t k = cluster.begin; k < cluster.end; ++k) {
+          const ProxyCache::Sphere& cand = cache.triangles[k];
+          if (!within(cand)) continue;
+          const Triangle& t = o.triangles[static_cast<std::size_t>(cand.triangle)];
+          if (capsule_triangle(a, b, r, t.v, t.n, depth, point, normal)) hit = true;
+        }
+      }
+      if (hit && depth > best) {
+        best = depth;
+        found = true;
+        out.point_m = metres(o.pose * point);
+        out.normal = to_eigen(o.pose.getBasis() * normal);
+        out.depth_m = best / kMm;
+        out.object = group.object;
+      }
+    }
+    return found;
+  }
+
+  /// Phalanx k's contact: from its candidate cache when the capsule lies inside the cache's
+  /// ball (refilled around it when it does not), else through the BVH.
+  bool phalanx_contact(std::size_t k, const SegmentCapsule& c, Contact& out) noexcept {
+    ProxyCache& cache = phalanx_caches[k];
+    if (!config.candidate_cache) {
+      ++cache.stats.uncached_sweeps;
+      return capsule_contact(c, out);
+    }
+    const btVector3 a = to_bt(c.a_m);
+    const btVector3 b = to_bt(c.b_m);
+    const double r = c.radius_m * kMm;
+    const double inner = cache.radius - r;
+    const bool inside = inner >= 0.0 && (a - cache.centre).length2() <= inner * inner &&
+                        (b - cache.centre).length2() <= inner * inner;
+    if (!inside) {
+      refill(cache, (a + b) * 0.5,
+             r + 0.5 * (b - a).length() + config.candidate_cache_margin_m * kMm);
+    }
+    if (!cache.valid) {
+      ++cache.stats.uncached_sweeps;
+      return capsule_contact(c, out);
+    }
+    ++cache.stats.cached_sweeps;
+    return capsule_candidates(cache, a, b, r, out);
+  }
+
   bool capsule_contact(const SegmentCapsule& c, Contact& out) const noexcept {
     const btVector3 a = to_bt(c.a_m);
     const btVector3 b = to_bt(c.b_m);
@@ -768,10 +838,10 @@ TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
     : impl_(std::make_unique<Impl>()) {
   if (!(config.skin_m >= 0.0 && config.skin_m < 1e-3) || config.max_sweeps < 1 ||
       config.max_sweeps > 16 || !(config.max_abs_coordinate_m > 0.0) ||
-      !(config.proxy_cache_margin_m >= 0.0 && config.proxy_cache_margin_m <= 0.1)) {
+      !(config.candidate_cache_margin_m >= 0.0 && config.candidate_cache_margin_m <= 0.1)) {
     throw SceneError(
         "TouchConfig: skin_m must be in [0, 1 mm), max_sweeps in 1..16, "
-        "max_abs_coordinate_m > 0, proxy_cache_margin_m in [0, 0.1 m]");
+        "max_abs_coordinate_m > 0, candidate_cache_margin_m in [0, 0.1 m]");
   }
   if (scene.objects.empty() || scene.objects.size() > kMaxSceneObjects) {
     throw SceneError(scene.source + ": a touch world needs 1.." + std::to_string(kMaxSceneObjects) +
@@ -891,7 +961,7 @@ TouchStatus TouchWorld::update(const HandInput& in) noexcept {
         continue;
       }
       Contact contact;
-      if (impl_->capsule_contact(c, contact) && cs.count < kMaxContacts) {
+      if (impl_->phalanx_contact(k, c, contact) && cs.count < kMaxContacts) {
         contact.segment = static_cast<std::uint8_t>(k);
         cs.items[cs.count++] = contact;
       }
@@ -906,13 +976,21 @@ const std::array<ProxyState, kFingers>& TouchWorld::proxies() const noexcept {
 const ContactSet& TouchWorld::contacts() const noexcept {
   return impl_->contacts;
 }
-ProxyCacheStats TouchWorld::cache_stats(std::size_t finger) const noexcept {
-  if (finger >= kFingers) return {};
-  const Impl::ProxyCache& c = impl_->caches[finger];
+namespace {
+template <typename Cache>
+ProxyCacheStats stats_of(const Cache& c) noexcept {
   ProxyCacheStats out = c.stats;
   out.candidates = c.count;
   out.valid = c.valid;
   return out;
+}
+}  // namespace
+
+ProxyCacheStats TouchWorld::cache_stats(std::size_t finger) const noexcept {
+  return finger < kFingers ? stats_of(impl_->caches[finger]) : ProxyCacheStats{};
+}
+ProxyCacheStats TouchWorld::phalanx_cache_stats(std::size_t phalanx) const noexcept {
+  return phalanx < kPhalanges ? stats_of(impl_->phalanx_caches[phalanx]) : ProxyCacheStats{};
 }
 std::size_t TouchWorld::object_count() const noexcept {
   return impl_->objects.size();

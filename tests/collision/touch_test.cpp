@@ -94,7 +94,7 @@ hc::Mesh grid(double half_m, int n) {
 /// the same proxy, contact and status at every step; returns the steps in contact.
 int compare_cache_on_off(const hc::Scene& scene, std::uint32_t seed, int paths, int steps) {
   hc::TouchConfig off;
-  off.proxy_cache = false;
+  off.candidate_cache = false;
   hc::TouchWorld cached(scene);
   hc::TouchWorld walked(scene, off);
   std::mt19937 rng(seed);
@@ -140,6 +140,61 @@ int compare_cache_on_off(const hc::Scene& scene, std::uint32_t seed, int paths, 
   EXPECT_EQ(sw.cached_sweeps, 0u);
   EXPECT_GT(sw.uncached_sweeps, 0u);
   EXPECT_EQ(sw.refills, 0u);
+  return contacts;
+}
+
+/// The same for the 15 phalanx capsules: random walks of capsules of random length and radius
+/// drawn toward the origin, contacts compared; returns the contacts seen.
+int compare_phalanges_on_off(const hc::Scene& scene, std::uint32_t seed, int steps) {
+  hc::TouchConfig off;
+  off.candidate_cache = false;
+  hc::TouchWorld cached(scene);
+  hc::TouchWorld walked(scene, off);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  hc::HandInput in;  // fingertip radii 0: phalanges only
+  std::array<Vector3d, hc::kPhalanges> dir{};
+  std::array<double, hc::kPhalanges> len{};
+  for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
+    in.phalanges[k].a_m = 0.09 * Vector3d(u(rng), u(rng), u(rng)).normalized();
+    in.phalanges[k].radius_m = 0.005 + 0.005 * unit(rng);
+    dir[k] = Vector3d(u(rng), u(rng), u(rng)).normalized();
+    len[k] = 0.015 + 0.035 * unit(rng);
+  }
+  int contacts = 0;
+  for (int step = 0; step < steps; ++step) {
+    for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
+      const double scale = unit(rng) < 0.05 ? 0.05 : (unit(rng) < 0.5 ? 0.003 : 0.0003);
+      hc::SegmentCapsule& c = in.phalanges[k];
+      c.a_m += scale * Vector3d(u(rng), u(rng), u(rng)) - 0.03 * c.a_m;
+      dir[k] = (dir[k] + 0.05 * Vector3d(u(rng), u(rng), u(rng))).normalized();
+      c.b_m = c.a_m + len[k] * dir[k];
+    }
+    EXPECT_EQ(cached.update(in), walked.update(in));
+    const hc::ContactSet& ca = cached.contacts();
+    const hc::ContactSet& cw = walked.contacts();
+    bool same = ca.count == cw.count;
+    for (std::size_t j = 0; same && j < ca.count; ++j) {
+      const hc::Contact& x = ca.items[j];
+      const hc::Contact& y = cw.items[j];
+      same = x.segment == y.segment && x.object == y.object &&
+             std::abs(x.depth_m - y.depth_m) <= 1e-12 && (x.point_m - y.point_m).norm() <= 1e-12 &&
+             (x.normal - y.normal).norm() <= 1e-9;
+    }
+    if (!same) {
+      ADD_FAILURE() << "step " << step << ": " << int{ca.count} << " cached contacts, "
+                    << int{cw.count} << " walked";
+      return contacts;
+    }
+    contacts += ca.count;
+  }
+  std::uint64_t cached_queries = 0;
+  for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
+    cached_queries += cached.phalanx_cache_stats(k).cached_sweeps;
+    EXPECT_EQ(walked.phalanx_cache_stats(k).cached_sweeps, 0u);
+  }
+  EXPECT_GT(cached_queries, 0u);
   return contacts;
 }
 
@@ -405,6 +460,9 @@ TEST(Touch, WholeHandTickAllocatesNothingAfterWarmUp) {
   };
   for (int i = 0; i < 20; ++i)
     ASSERT_EQ(press(0.0002 * i), hc::TouchStatus::kOk);
+  std::uint64_t refills = 0;
+  for (std::size_t f = 0; f < hc::kFingers; ++f)
+    refills += world.cache_stats(f).refills;
   hapticd::test::ThreadAllocationScope scope;
   int contacts = 0;
   for (int i = 0; i < 500; ++i) {
@@ -413,6 +471,11 @@ TEST(Touch, WholeHandTickAllocatesNothingAfterWarmUp) {
   }
   EXPECT_EQ(scope.count(), 0u);
   EXPECT_GE(contacts, 500 * 5);  // every fingertip touched in every tick
+  // The proxies' candidate caches were refilled on the way (and that allocated nothing either).
+  std::uint64_t refills_after = 0;
+  for (std::size_t f = 0; f < hc::kFingers; ++f)
+    refills_after += world.cache_stats(f).refills;
+  EXPECT_GT(refills_after, refills);
 }
 
 #ifdef HAPTICD_COLLISION_HAS_HAND_POSE
@@ -473,8 +536,14 @@ TEST(TouchCache, SameResultsWithAndWithoutTheCacheOnRandomPaths) {
     plate.spec.pose_in_world = Eigen::Translation3d(0.0, 0.0, -0.025) *
                                Eigen::AngleAxisd(0.4, Vector3d(1.0, 0.5, 0.0).normalized());
     v.push_back(std::move(plate));
+    const hc::Scene scene = hc::make_scene("two", std::move(v));
     SCOPED_TRACE("sphere and plate");
-    EXPECT_GT(compare_cache_on_off(hc::make_scene("two", std::move(v)), 13, 40, 80), 300);
+    EXPECT_GT(compare_cache_on_off(scene, 13, 40, 80), 300);
+    EXPECT_GT(compare_phalanges_on_off(scene, 15, 300), 500);
+  }
+  {
+    SCOPED_TRACE("phalanges, closed sphere");
+    EXPECT_GT(compare_phalanges_on_off(one(hc::test::uv_sphere(0.04, 24, 48)), 16, 300), 500);
   }
 }
 
@@ -553,8 +622,8 @@ TEST(TouchCache, TooManyTrianglesAroundFallsBackToTheBvhWalk) {
 
 TEST(TouchCache, MarginIsChecked) {
   hc::TouchConfig c;
-  c.proxy_cache_margin_m = -0.001;
+  c.candidate_cache_margin_m = -0.001;
   EXPECT_THROW(hc::TouchWorld(one(hc::test::square(0.1)), c), hc::SceneError);
-  c.proxy_cache_margin_m = std::numeric_limits<double>::quiet_NaN();
+  c.candidate_cache_margin_m = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(hc::TouchWorld(one(hc::test::square(0.1)), c), hc::SceneError);
 }

@@ -31,6 +31,7 @@ namespace {
 
 constexpr int kTicks = 2000;  // one cycle of the scripted hand motion
 constexpr double kTipRadius_m = 0.008;
+constexpr int kFclTicks = 200;  // FCL is slow on this mesh: fewer ticks (a tenth of a cycle)
 
 /// The sculpture alone, from the generated demo scene.
 const hc::Scene& sculpture_scene() {
@@ -48,7 +49,20 @@ const hc::Scene& sculpture_scene() {
 struct Script {
   std::vector<hc::HandInput> ticks;
   std::vector<std::array<Vector3d, hc::kFingers>> sweep_from;  // 2 cm out along the normal
+  /// Where each fingertip proxy was before the tick, in a run of the touch stage over the
+  /// script: the start of that tick's first proxy sweep (to the tracked fingertip).
+  std::vector<std::array<Vector3d, hc::kFingers>> proxy_before;
 };
+
+/// The touch world of the script, pressed on: proxies on the surface at tick 0.
+void press_on(hc::TouchWorld& world, const Script& s) {
+  hc::HandInput start = s.ticks[0];
+  for (std::size_t f = 0; f < hc::kFingers; ++f)
+    start.fingertips_m[f] = s.sweep_from[0][f];
+  world.reset(start);
+  for (int i = 0; i < 50; ++i)
+    (void)world.update(s.ticks[0]);
+}
 
 const Script& script() {
   static const Script s = [] {
@@ -90,6 +104,18 @@ const Script& script() {
       out.ticks.push_back(in);
       out.sweep_from.push_back(from);
     }
+    hc::TouchWorld world(scene);
+    press_on(world, out);
+    for (int cycle = 0; cycle < 2; ++cycle) {  // the second cycle is the one recorded
+      out.proxy_before.clear();
+      for (const hc::HandInput& in : out.ticks) {
+        std::array<Vector3d, hc::kFingers> before{};
+        for (std::size_t f = 0; f < hc::kFingers; ++f)
+          before[f] = world.proxies()[f].proxy_m;
+        out.proxy_before.push_back(before);
+        (void)world.update(in);
+      }
+    }
     return out;
   }();
   return s;
@@ -121,19 +147,15 @@ void timed_ticks(benchmark::State& state, F&& tick) {
 
 // ---- the touch stage as the servo loop runs it -------------------------------------------------
 
-void BM_TouchStage_WholeHand(benchmark::State& state) {
+void touch_stage(benchmark::State& state, bool cache) {
   const Script& s = script();
-  hc::TouchWorld world(sculpture_scene());
-  hc::HandInput start = s.ticks[0];
-  for (std::size_t f = 0; f < hc::kFingers; ++f)
-    start.fingertips_m[f] = s.sweep_from[0][f];
-  world.reset(start);
-  for (int i = 0; i < 50; ++i)
-    (void)world.update(s.ticks[0]);
+  hc::TouchConfig config;
+  config.candidate_cache = cache;
+  hc::TouchWorld world(sculpture_scene(), config);
+  press_on(world, s);
   hc::ProxyCacheStats before[hc::kFingers];
   for (std::size_t f = 0; f < hc::kFingers; ++f)
     before[f] = world.cache_stats(f);
-  double candidates = 0.0;
   timed_ticks(state, [&](std::size_t i) {
     const hc::TouchStatus st = world.update(s.ticks[i]);
     benchmark::DoNotOptimize(st);
@@ -142,6 +164,7 @@ void BM_TouchStage_WholeHand(benchmark::State& state) {
   double refills = 0.0;
   double cached = 0.0;
   double sweeps = 0.0;
+  double candidates = 0.0;
   for (std::size_t f = 0; f < hc::kFingers; ++f) {
     const hc::ProxyCacheStats c = world.cache_stats(f);
     refills += static_cast<double>(c.refills - before[f].refills);
@@ -157,95 +180,199 @@ void BM_TouchStage_WholeHand(benchmark::State& state) {
   state.counters["cached_share"] = sweeps > 0.0 ? cached / sweeps : 0.0;
   state.counters["candidates_per_proxy"] = candidates / hc::kFingers;
 }
+
+/// The touch stage as the servo loop runs it: 5 proxies (each tick ~2 sweeps, up to 3 planes,
+/// from the candidate cache) + 15 phalanx capsule contacts.
+void BM_TouchStage_WholeHand(benchmark::State& state) {
+  touch_stage(state, true);
+}
 BENCHMARK(BM_TouchStage_WholeHand)->Iterations(20000)->Unit(benchmark::kMicrosecond);
 
-// ---- the same contact queries: 5 fingertip sphere sweeps (2 cm approach to 3 mm inside) with
-// ---- the contact normal, and 15 phalanx capsule contacts (deepest point) -----------------------
+/// The same without the candidate cache: every sweep walks the BVH.
+void BM_TouchStage_WholeHand_NoCache(benchmark::State& state) {
+  touch_stage(state, false);
+}
+BENCHMARK(BM_TouchStage_WholeHand_NoCache)->Iterations(20000)->Unit(benchmark::kMicrosecond);
 
-void BM_Queries_Bullet(benchmark::State& state) {
+// ---- the same contact queries in both libraries. Per tick: for each of the 5 fingertips, the
+// ---- proxy's first sweep of that tick (from where the proxy was, recorded in a run of the touch
+// ---- stage, to the tracked fingertip; radius 8 mm): time of first contact and the contact
+// ---- normal; for each of the 15 phalanx capsules, the deepest contact (point, depth). ---------
+
+enum Queries : int { kSweeps = 1, kCapsules = 2, kAll = 3 };
+
+void queries_hapticd(benchmark::State& state) {
+  const int what = static_cast<int>(state.range(0));
   const Script& s = script();
   hc::TouchWorld world(sculpture_scene());
   timed_ticks(state, [&](std::size_t i) {
     double n = 0.0;
-    for (std::size_t f = 0; f < hc::kFingers; ++f) {
-      const hc::SweepHit h =
-          world.sweep(s.sweep_from[i][f], s.ticks[i].fingertips_m[f], kTipRadius_m);
-      benchmark::DoNotOptimize(h);
-      n += h.hit ? 1.0 : 0.0;
+    if ((what & kSweeps) != 0) {
+      for (std::size_t f = 0; f < hc::kFingers; ++f) {
+        // The BVH walk, not the proxies' cache: the query as such.
+        const hc::SweepHit h =
+            world.sweep(s.proxy_before[i][f], s.ticks[i].fingertips_m[f], kTipRadius_m);
+        benchmark::DoNotOptimize(h);
+        n += h.hit ? 1.0 : 0.0;
+      }
     }
-    hc::HandInput phalanges_only = s.ticks[i];
-    phalanges_only.fingertip_radius_m.fill(0.0);
-    (void)world.update(phalanges_only);
-    return n + world.contacts().count;
+    if ((what & kCapsules) != 0) {
+      hc::HandInput phalanges_only = s.ticks[i];
+      phalanges_only.fingertip_radius_m.fill(0.0);
+      (void)world.update(phalanges_only);
+      n += world.contacts().count;
+    }
+    return n;
   });
 }
-BENCHMARK(BM_Queries_Bullet)->Iterations(10000)->Unit(benchmark::kMicrosecond);
 
-void BM_Queries_FCL(benchmark::State& state) {
+/// The sculpture as an FCL mesh (OBBRSS BVH, FCL's recommended bounding volume for distance).
+struct FclMesh {
+  std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> model =
+      std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+  fcl::Transform3d pose;
+
+  FclMesh() {
+    const hc::SceneObject& o = sculpture_scene().objects[0];
+    std::vector<fcl::Vector3d> vertices(o.mesh.vertices_m.begin(), o.mesh.vertices_m.end());
+    std::vector<fcl::Triangle> triangles;
+    triangles.reserve(o.mesh.triangles.size());
+    for (const auto& t : o.mesh.triangles)
+      triangles.emplace_back(t[0], t[1], t[2]);
+    model->beginModel();
+    model->addSubModel(vertices, triangles);
+    model->endModel();
+    pose = fcl::Transform3d(o.spec.pose_in_world.matrix());
+  }
+};
+
+/// A sphere cast with FCL's distance queries: conservative advancement along the path (the
+/// sphere moves by the distance left, which no surface can undercut) until it is within 1 um
+/// (contact: time and normal from the nearest points) or past the end. Returns whether it hit;
+/// `iterations` counts the distance queries.
+bool fcl_sweep(const FclMesh& mesh, const fcl::Sphered& sphere, const Vector3d& from,
+               const Vector3d& to, double& t_hit, Vector3d& normal, int& iterations) {
+  constexpr double kTol_m = 1e-6;
+  constexpr int kMaxIterations = 100;
+  const double len = (to - from).norm();
+  fcl::DistanceRequestd req(true);
+  double s = 0.0;
+  for (int k = 0; k < kMaxIterations; ++k) {
+    fcl::Transform3d at = fcl::Transform3d::Identity();
+    at.translation() = len > 0.0 ? Vector3d(from + (to - from) * (s / len)) : from;
+    fcl::DistanceResultd d;
+    fcl::distance(mesh.model.get(), mesh.pose, &sphere, at, req, d);
+    ++iterations;
+    if (d.min_distance <= kTol_m) {
+      t_hit = len > 0.0 ? s / len : 0.0;
+      normal = (at.translation() - d.nearest_points[0]).normalized();
+      return true;
+    }
+    s += d.min_distance;
+    if (s >= len) return false;
+  }
+  t_hit = s / len;  // not converged within the budget: stop where it got
+  normal = Vector3d::Zero();
+  return true;
+}
+
+void queries_fcl(benchmark::State& state) {
+  const int what = static_cast<int>(state.range(0));
   const Script& s = script();
-  const hc::SceneObject& o = sculpture_scene().objects[0];
-  auto model = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
-  std::vector<fcl::Vector3d> vertices(o.mesh.vertices_m.begin(), o.mesh.vertices_m.end());
-  std::vector<fcl::Triangle> triangles;
-  triangles.reserve(o.mesh.triangles.size());
-  for (const auto& t : o.mesh.triangles)
-    triangles.emplace_back(t[0], t[1], t[2]);
-  model->beginModel();
-  model->addSubModel(vertices, triangles);
-  model->endModel();
-  const fcl::Transform3d mesh_tf(o.spec.pose_in_world.matrix());
+  const FclMesh mesh;
   const fcl::Sphered sphere(kTipRadius_m);
+  // Deepest capsule contact: every triangle contact with its depth (a capsule 3 mm into the
+  // ~1 mm triangles touches a few dozen of them; 1000 is never reached).
+  fcl::CollisionRequestd col_req(1000, true);
+  double iterations = 0.0;
+  timed_ticks(state, [&](std::size_t i) {
+    double n = 0.0;
+    if ((what & kSweeps) != 0) {
+      for (std::size_t f = 0; f < hc::kFingers; ++f) {
+        double t = 1.0;
+        Vector3d normal;
+        int it = 0;
+        const bool hit = fcl_sweep(mesh, sphere, s.proxy_before[i][f], s.ticks[i].fingertips_m[f],
+                                   t, normal, it);
+        benchmark::DoNotOptimize(normal);
+        iterations += it;
+        n += hit ? 1.0 : 0.0;
+      }
+    }
+    if ((what & kCapsules) != 0) {
+      for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
+        const hc::SegmentCapsule& c = s.ticks[i].phalanges[k];
+        const Vector3d axis = c.b_m - c.a_m;
+        const fcl::Capsuled capsule(c.radius_m, axis.norm());
+        fcl::Transform3d tf = fcl::Transform3d::Identity();
+        tf.linear() =
+            Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), axis).toRotationMatrix();
+        tf.translation() = 0.5 * (c.a_m + c.b_m);
+        fcl::CollisionResultd res;
+        fcl::collide(mesh.model.get(), mesh.pose, &capsule, tf, col_req, res);
+        double deepest = 0.0;
+        for (std::size_t j = 0; j < res.numContacts(); ++j) {
+          deepest = std::max(deepest, res.getContact(j).penetration_depth);
+        }
+        benchmark::DoNotOptimize(deepest);
+        n += res.isCollision() ? 1.0 : 0.0;
+      }
+    }
+    return n;
+  });
+  if ((what & kSweeps) != 0) {
+    state.counters["distance_queries_per_sweep"] =
+        iterations / (static_cast<double>(state.iterations()) * hc::kFingers);
+  }
+}
 
+/// FCL's own sphere cast (continuousCollide, translation, conservative advancement) on the same
+/// 5 sweeps, for reference: on this mesh it takes seconds per tick, so one tick only.
+void BM_Sweeps_FCL_ContinuousCollide(benchmark::State& state) {
+  const Script& s = script();
+  const FclMesh mesh;
+  const fcl::Sphered sphere(kTipRadius_m);
   fcl::ContinuousCollisionRequestd ccd;
   ccd.ccd_motion_type = fcl::CCDM_TRANS;
   ccd.ccd_solver_type = fcl::CCDC_CONSERVATIVE_ADVANCEMENT;
   ccd.gjk_solver_type = fcl::GST_LIBCCD;
   ccd.num_max_iterations = 20;
   ccd.toc_err = 1e-6;
-  fcl::DistanceRequestd dist_req(true);
-  fcl::CollisionRequestd col_req(64, true);
-
   timed_ticks(state, [&](std::size_t i) {
     double n = 0.0;
     for (std::size_t f = 0; f < hc::kFingers; ++f) {
       fcl::Transform3d from = fcl::Transform3d::Identity();
       fcl::Transform3d to = fcl::Transform3d::Identity();
-      from.translation() = s.sweep_from[i][f];
+      from.translation() = s.proxy_before[i][f];
       to.translation() = s.ticks[i].fingertips_m[f];
       fcl::ContinuousCollisionResultd res;
-      fcl::continuousCollide(model.get(), mesh_tf, mesh_tf, &sphere, from, to, ccd, res);
-      if (res.is_collide) {
-        // The contact normal: nearest points at the time of contact.
-        fcl::Transform3d at = fcl::Transform3d::Identity();
-        at.translation() =
-            from.translation() + res.time_of_contact * (to.translation() - from.translation());
-        fcl::DistanceResultd d;
-        fcl::distance(model.get(), mesh_tf, &sphere, at, dist_req, d);
-        const Vector3d normal = (at.translation() - d.nearest_points[0]).normalized();
-        benchmark::DoNotOptimize(normal);
-        n += 1.0;
-      }
-    }
-    for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
-      const hc::SegmentCapsule& c = s.ticks[i].phalanges[k];
-      const Vector3d axis = c.b_m - c.a_m;
-      const fcl::Capsuled capsule(c.radius_m, axis.norm());
-      fcl::Transform3d tf = fcl::Transform3d::Identity();
-      tf.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), axis).toRotationMatrix();
-      tf.translation() = 0.5 * (c.a_m + c.b_m);
-      fcl::CollisionResultd res;
-      fcl::collide(model.get(), mesh_tf, &capsule, tf, col_req, res);
-      double deepest = 0.0;
-      for (std::size_t j = 0; j < res.numContacts(); ++j) {
-        deepest = std::max(deepest, res.getContact(j).penetration_depth);
-      }
-      benchmark::DoNotOptimize(deepest);
-      n += res.isCollision() ? 1.0 : 0.0;
+      fcl::continuousCollide(mesh.model.get(), mesh.pose, mesh.pose, &sphere, from, to, ccd, res);
+      n += res.is_collide ? 1.0 : 0.0;
     }
     return n;
   });
 }
-BENCHMARK(BM_Queries_FCL)->Iterations(300)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Sweeps_FCL_ContinuousCollide)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+void BM_Queries(benchmark::State& state) {
+  queries_hapticd(state);
+}
+void BM_Queries_Baseline_FCL(benchmark::State& state) {
+  queries_fcl(state);
+}
+// Arg: 3 = the whole query set (the ratio quoted), 1 = the 5 sweeps only, 2 = the 15 capsules.
+BENCHMARK(BM_Queries)
+    ->Arg(kAll)
+    ->Arg(kSweeps)
+    ->Arg(kCapsules)
+    ->Iterations(10000)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Queries_Baseline_FCL)
+    ->Arg(kAll)
+    ->Arg(kSweeps)
+    ->Arg(kCapsules)
+    ->Iterations(kFclTicks)
+    ->Unit(benchmark::kMicrosecond);
 
 // ---- the fingertip sweeps alone, exact narrow phase vs Bullet's convexSweepTest ----------------
 

@@ -78,14 +78,17 @@ struct TouchConfig {
   int max_sweeps = 4;            ///< sweeps per proxy per tick (3 planes + the last slide)
   bool phalanx_contacts = true;  ///< test the 15 phalanx capsules each tick
   double max_abs_coordinate_m = 100.0;  ///< inputs beyond this are rejected as bad input
-  /// Per-proxy candidate cache (temporal coherence): the triangles within a ball around the
-  /// proxy's last sweep are gathered once and every later sweep that lies inside that ball scans
-  /// only them. Results are the same with and without it (tests compare).
-  bool proxy_cache = true;
-  double proxy_cache_margin_m = 0.002;  ///< how far the ball reaches past the sweep that filled it
+  /// Candidate caches (temporal coherence), one per fingertip proxy and one per phalanx: the
+  /// triangles within a ball around a query are gathered once, and every later query that lies
+  /// inside that ball (a proxy's swept sphere, a phalanx capsule) scans only them. Results are
+  /// the same with and without (tests compare); without, every query walks the BVH.
+  bool candidate_cache = true;
+  double candidate_cache_margin_m =
+      0.002;  ///< how far a ball reaches past the query that filled it
 };
 
-/// Counters of one proxy's candidate cache (tests, benchmarks).
+/// Counters of one candidate cache (tests, benchmarks). For a phalanx, "sweeps" are its contact
+/// queries.
 struct ProxyCacheStats {
   std::uint64_t refills = 0;          ///< times the candidates were gathered anew
   std::uint64_t cached_sweeps = 0;    ///< sweeps answered from the candidates
@@ -135,6 +138,8 @@ class TouchWorld {
 
   /// Finger f's candidate cache counters (all zero for f out of range).
   [[nodiscard]] ProxyCacheStats cache_stats(std::size_t finger) const noexcept;
+  /// Phalanx k's candidate cache counters (all zero for k out of range).
+  [[nodiscard]] ProxyCacheStats phalanx_cache_stats(std::size_t phalanx) const noexcept;
 
   [[nodiscard]] std::size_t object_count() const noexcept;
   [[nodiscard]] const std::string& object_name(std::size_t i) const;
