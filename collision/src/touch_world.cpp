@@ -221,11 +221,13 @@ struct BvhNode {
   int size = 1;         ///< nodes in this subtree, itself included
 };
 
-struct Triangle {
-  btVector3 v[3];
+/// One cache line of what the culling reads (bounding sphere, normal), then the vertices.
+struct alignas(64) Triangle {
+  double c[3] = {0.0, 0.0, 0.0};  ///< bounding sphere centre
+  double radius = 0.0;            ///< bounding sphere radius
   btVector3 n;  ///< unit normal, (v1 - v0) x (v2 - v0); zero for a degenerate triangle
-  btVector3 centre;
-  double radius = 0.0;  ///< bounding sphere about `centre`
+  btVector3 v[3];
+  [[nodiscard]] btVector3 centre() const noexcept { return {c[0], c[1], c[2]}; }
 };
 
 /// Copies `shape`'s quantized BVH into nodes/triangles and checks its structure; throws.
@@ -243,10 +245,12 @@ void build_query_bvh(btBvhTriangleMeshShape& shape, const std::vector<btScalar>&
     const btVector3 n = (tri.v[1] - tri.v[0]).cross(tri.v[2] - tri.v[0]);
     const double len = n.length();
     tri.n = len > 0.0 ? n / len : btVector3(0, 0, 0);
-    tri.centre = (tri.v[0] + tri.v[1] + tri.v[2]) / 3.0;
-    tri.radius =
-        std::sqrt(std::max({(tri.v[0] - tri.centre).length2(), (tri.v[1] - tri.centre).length2(),
-                            (tri.v[2] - tri.centre).length2()}));
+    const btVector3 centre = (tri.v[0] + tri.v[1] + tri.v[2]) / 3.0;
+    tri.c[0] = centre.x();
+    tri.c[1] = centre.y();
+    tri.c[2] = centre.z();
+    tri.radius = std::sqrt(std::max({(tri.v[0] - centre).length2(), (tri.v[1] - centre).length2(),
+                                     (tri.v[2] - centre).length2()}));
   }
   btOptimizedBvh* bvh = shape.getOptimizedBvh();
   auto fail = [&name](const std::string& why) {
@@ -335,6 +339,10 @@ struct TouchWorld::Impl {
   ContactSet contacts{};
 
   static constexpr std::size_t kCacheCapacity = 1024;
+  /// After a gather did not fit, this many queries outside its ball walk the BVH before the
+  /// next gather is tried (a big capsule in a dense mesh would otherwise pay a failed gather
+  /// each time it leaves the ball).
+  static constexpr std::uint32_t kOverflowBackoff = 64;
   /// Largest BVH subtree (in nodes) gathered as one cluster: up to 8 triangles.
   static constexpr int kClusterNodes = 15;
   /// Every non-degenerate triangle of every object whose bounding sphere meets the ball
@@ -351,6 +359,7 @@ struct TouchWorld::Impl {
       std::uint16_t object = 0;          // group: the object
     };
     bool valid = false;
+    std::uint32_t backoff = 0;  // queries left before a gather is tried again after an overflow
     btVector3 centre{0, 0, 0};
     double radius = -1.0;
     std::uint32_t count = 0;  // triangles
@@ -391,7 +400,7 @@ struct TouchWorld::Impl {
       if (n.triangle >= 0) {
         const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
         const double reach = r + t.radius;
-        if (detail::point_segment_distance2(t.centre, p, seg, inv_l2) > reach * reach) continue;
+        if (detail::point_segment_distance2(t.centre(), p, seg, inv_l2) > reach * reach) continue;
         double th = 0.0;
         if (t.n.length2() > 0.0 &&
             detail::sweep_sphere_triangle(p, d, r, t.v[0], t.v[1], t.v[2], t.n, best_t, th) &&
@@ -509,10 +518,10 @@ struct TouchWorld::Impl {
           for (int j = at; j < at + n.size; ++j) {
             if (nodes[j].triangle < 0) continue;
             const Triangle& t = o.triangles[static_cast<std::size_t>(nodes[j].triangle)];
-            if (!(t.n.length2() > 0.0) || !near(t.centre, t.radius)) continue;
+            if (!(t.n.length2() > 0.0) || !near(t.centre(), t.radius)) continue;
             if (cache.count == kCacheCapacity) return;  // does not fit: stays invalid
             ProxyCache::Sphere& k = cache.triangles[cache.count++];
-            k.centre = t.centre;
+            k.centre = t.centre();
             k.radius = t.radius;
             k.triangle = nodes[j].triangle;
           }
@@ -602,8 +611,13 @@ struct TouchWorld::Impl {
     const bool inside = inner >= 0.0 && (from - cache.centre).length2() <= inner * inner &&
                         (to - cache.centre).length2() <= inner * inner;
     if (!inside) {
-      refill(cache, (from + to) * 0.5,
-             r + 0.5 * (to - from).length() + config.candidate_cache_margin_m * kMm);
+      if (cache.backoff > 0) {
+        --cache.backoff;
+      } else {
+        refill(cache, (from + to) * 0.5,
+               r + 0.5 * (to - from).length() + config.candidate_cache_margin_m * kMm);
+        if (!cache.valid) cache.backoff = kOverflowBackoff;
+      }
     }
     if (!cache.valid) {  // too many triangles around: walk the BVH
       ++cache.stats.uncached_sweeps;
@@ -711,7 +725,7 @@ struct TouchWorld::Impl {
         const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
         const double e = reach() + t.radius;
         if (t.n.length2() > 0.0 &&
-            detail::point_segment_distance2(t.centre, a, ab, inv_l2) <= e * e &&
+            detail::point_segment_distance2(t.centre(), a, ab, inv_l2) <= e * e &&
             capsule_triangle(a, b, r, t.v, t.n, best_depth, point, normal)) {
           hit = true;
         }
@@ -793,8 +807,13 @@ struct TouchWorld::Impl {
     const bool inside = inner >= 0.0 && (a - cache.centre).length2() <= inner * inner &&
                         (b - cache.centre).length2() <= inner * inner;
     if (!inside) {
-      refill(cache, (a + b) * 0.5,
-             r + 0.5 * (b - a).length() + config.candidate_cache_margin_m * kMm);
+      if (cache.backoff > 0) {
+        --cache.backoff;
+      } else {
+        refill(cache, (a + b) * 0.5,
+               r + 0.5 * (b - a).length() + config.candidate_cache_margin_m * kMm);
+        if (!cache.valid) cache.backoff = kOverflowBackoff;
+      }
     }
     if (!cache.valid) {
       ++cache.stats.uncached_sweeps;

@@ -1,10 +1,11 @@
 // Touch stage benchmark: the whole hand (5 fingertip proxies + 15 phalanx capsules) against the
-// demo scene's 100k-triangle sculpture, and the same contact queries done with FCL (baseline) and
-// with Bullet's own btCollisionWorld::convexSweepTest (reference narrow phase).
+// demo scene's 100k-triangle sculpture; the same contact queries done with hapticd's BVH walk and
+// with FCL (baseline, BM_Queries_Baseline_FCL); FCL's and Bullet's own sphere casts for reference.
+// What each measures: docs/BENCHMARKS.md, Touch.
 //
 // Per-tick latencies are collected inside each benchmark and reported as counters median_us and
 // p99_us (Google Benchmark's own time column is the mean). Run:
-//   build/release/bin/bench_touch --benchmark_counters_tabular=true
+//   build/ci/bin/bench_touch --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/capsule.h>
@@ -64,60 +65,71 @@ void press_on(hc::TouchWorld& world, const Script& s) {
     (void)world.update(s.ticks[0]);
 }
 
-const Script& script() {
-  static const Script s = [] {
-    const hc::Scene& scene = sculpture_scene();
-    const hc::TouchWorld probe(scene);
-    const Vector3d centre = scene.objects[0].world_bounds_m.center();
-    std::array<Vector3d, hc::kFingers> surface{}, normal{}, tangent{};
+/// The script building: `slide_m` is the amplitude of the tangential slide (4 cycles in 2 s).
+Script make_script(double slide_m) {
+  const hc::Scene& scene = sculpture_scene();
+  const hc::TouchWorld probe(scene);
+  const Vector3d centre = scene.objects[0].world_bounds_m.center();
+  std::array<Vector3d, hc::kFingers> surface{}, normal{}, tangent{};
+  for (std::size_t f = 0; f < hc::kFingers; ++f) {
+    const double az = -std::numbers::pi / 2 - 0.45 + 0.22 * static_cast<double>(f);
+    const double el = 0.15 + 0.05 * static_cast<double>(f % 2);
+    const Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    const hc::SweepHit hit = probe.sweep(centre + 0.5 * dir, centre, 1e-5);
+    if (!hit.hit) std::abort();
+    surface[f] = hit.point_m;
+    normal[f] = hit.normal;
+    tangent[f] = normal[f].cross(Vector3d::UnitZ()).normalized();
+  }
+  Script out;
+  for (int t = 0; t < kTicks; ++t) {
+    hc::HandInput in;
+    const double slide = slide_m * std::sin(2.0 * std::numbers::pi * t / kTicks * 4.0);
+    std::array<Vector3d, hc::kFingers> from{};
     for (std::size_t f = 0; f < hc::kFingers; ++f) {
-      const double az = -std::numbers::pi / 2 - 0.45 + 0.22 * static_cast<double>(f);
-      const double el = 0.15 + 0.05 * static_cast<double>(f % 2);
-      const Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-      const hc::SweepHit hit = probe.sweep(centre + 0.5 * dir, centre, 1e-5);
-      if (!hit.hit) std::abort();
-      surface[f] = hit.point_m;
-      normal[f] = hit.normal;
-      tangent[f] = normal[f].cross(Vector3d::UnitZ()).normalized();
-    }
-    Script out;
-    for (int t = 0; t < kTicks; ++t) {
-      hc::HandInput in;
-      const double slide = 0.002 * std::sin(2.0 * std::numbers::pi * t / kTicks * 4.0);
-      std::array<Vector3d, hc::kFingers> from{};
-      for (std::size_t f = 0; f < hc::kFingers; ++f) {
-        const Vector3d tip = surface[f] + normal[f] * (kTipRadius_m - 0.003) + tangent[f] * slide;
-        in.fingertips_m[f] = tip;
-        in.fingertip_radius_m[f] = kTipRadius_m;
-        from[f] = tip + 0.02 * normal[f];
-        // Finger axis leaning 40 degrees onto the surface, distal -> proximal.
-        const Vector3d axis = (normal[f] + 0.84 * Vector3d::UnitZ().cross(tangent[f])).normalized();
-        const double len[3] = {0.045, 0.028, 0.022};  // proximal, middle, distal
-        const double rad[3] = {0.010, 0.009, 0.008};
-        Vector3d b = tip;
-        for (int k = 2; k >= 0; --k) {
-          const Vector3d a = b + axis * len[k];
-          in.phalanges[f * 3 + static_cast<std::size_t>(k)] = {a, b, rad[k]};
-          b = a;
-        }
-      }
-      out.ticks.push_back(in);
-      out.sweep_from.push_back(from);
-    }
-    hc::TouchWorld world(scene);
-    press_on(world, out);
-    for (int cycle = 0; cycle < 2; ++cycle) {  // the second cycle is the one recorded
-      out.proxy_before.clear();
-      for (const hc::HandInput& in : out.ticks) {
-        std::array<Vector3d, hc::kFingers> before{};
-        for (std::size_t f = 0; f < hc::kFingers; ++f)
-          before[f] = world.proxies()[f].proxy_m;
-        out.proxy_before.push_back(before);
-        (void)world.update(in);
+      const Vector3d tip = surface[f] + normal[f] * (kTipRadius_m - 0.003) + tangent[f] * slide;
+      in.fingertips_m[f] = tip;
+      in.fingertip_radius_m[f] = kTipRadius_m;
+      from[f] = tip + 0.02 * normal[f];
+      // Finger axis leaning 40 degrees onto the surface, distal -> proximal.
+      const Vector3d axis = (normal[f] + 0.84 * Vector3d::UnitZ().cross(tangent[f])).normalized();
+      const double len[3] = {0.045, 0.028, 0.022};  // proximal, middle, distal
+      const double rad[3] = {0.010, 0.009, 0.008};
+      Vector3d b = tip;
+      for (int k = 2; k >= 0; --k) {
+        const Vector3d a = b + axis * len[k];
+        in.phalanges[f * 3 + static_cast<std::size_t>(k)] = {a, b, rad[k]};
+        b = a;
       }
     }
-    return out;
-  }();
+    out.ticks.push_back(in);
+    out.sweep_from.push_back(from);
+  }
+  hc::TouchWorld world(scene);
+  press_on(world, out);
+  for (int cycle = 0; cycle < 2; ++cycle) {  // the second cycle is the one recorded
+    out.proxy_before.clear();
+    for (const hc::HandInput& in : out.ticks) {
+      std::array<Vector3d, hc::kFingers> before{};
+      for (std::size_t f = 0; f < hc::kFingers; ++f)
+        before[f] = world.proxies()[f].proxy_m;
+      out.proxy_before.push_back(before);
+      (void)world.update(in);
+    }
+  }
+  return out;
+}
+
+/// Pressed and sliding +-2 mm (up to 25 mm/s): the candidate caches are rarely refilled.
+const Script& script() {
+  static const Script s = make_script(0.002);
+  return s;
+}
+
+/// Pressed and sliding +-20 mm (up to 250 mm/s, a brisk exploring stroke): refills every few
+/// ticks.
+const Script& fast_script() {
+  static const Script s = make_script(0.020);
   return s;
 }
 
@@ -147,8 +159,7 @@ void timed_ticks(benchmark::State& state, F&& tick) {
 
 // ---- the touch stage as the servo loop runs it -------------------------------------------------
 
-void touch_stage(benchmark::State& state, bool cache) {
-  const Script& s = script();
+void touch_stage(benchmark::State& state, bool cache, const Script& s = script()) {
   hc::TouchConfig config;
   config.candidate_cache = cache;
   hc::TouchWorld world(sculpture_scene(), config);
@@ -156,6 +167,9 @@ void touch_stage(benchmark::State& state, bool cache) {
   hc::ProxyCacheStats before[hc::kFingers];
   for (std::size_t f = 0; f < hc::kFingers; ++f)
     before[f] = world.cache_stats(f);
+  hc::ProxyCacheStats phalanx_before[hc::kPhalanges];
+  for (std::size_t k = 0; k < hc::kPhalanges; ++k)
+    phalanx_before[k] = world.phalanx_cache_stats(k);
   timed_ticks(state, [&](std::size_t i) {
     const hc::TouchStatus st = world.update(s.ticks[i]);
     benchmark::DoNotOptimize(st);
@@ -179,6 +193,15 @@ void touch_stage(benchmark::State& state, bool cache) {
   state.counters["refills_per_tick"] = refills / ticks;
   state.counters["cached_share"] = sweeps > 0.0 ? cached / sweeps : 0.0;
   state.counters["candidates_per_proxy"] = candidates / hc::kFingers;
+  double phalanx_refills = 0.0;
+  double phalanx_walks = 0.0;
+  for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
+    const hc::ProxyCacheStats c = world.phalanx_cache_stats(k);
+    phalanx_refills += static_cast<double>(c.refills - phalanx_before[k].refills);
+    phalanx_walks += static_cast<double>(c.uncached_sweeps - phalanx_before[k].uncached_sweeps);
+  }
+  state.counters["phalanx_refills_per_tick"] = phalanx_refills / ticks;
+  state.counters["phalanx_walks_per_tick"] = phalanx_walks / ticks;
 }
 
 /// The touch stage as the servo loop runs it: 5 proxies (each tick ~2 sweeps, up to 3 planes,
@@ -187,6 +210,12 @@ void BM_TouchStage_WholeHand(benchmark::State& state) {
   touch_stage(state, true);
 }
 BENCHMARK(BM_TouchStage_WholeHand)->Iterations(20000)->Unit(benchmark::kMicrosecond);
+
+/// The same hand sliding ten times farther and faster.
+void BM_TouchStage_WholeHand_FastSlide(benchmark::State& state) {
+  touch_stage(state, true, fast_script());
+}
+BENCHMARK(BM_TouchStage_WholeHand_FastSlide)->Iterations(20000)->Unit(benchmark::kMicrosecond);
 
 /// The same without the candidate cache: every sweep walks the BVH.
 void BM_TouchStage_WholeHand_NoCache(benchmark::State& state) {
