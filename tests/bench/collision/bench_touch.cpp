@@ -1,6 +1,6 @@
 // Touch stage benchmark: the whole hand (5 fingertip proxies + 15 phalanx capsules) against the
 // demo scene's 100k-triangle sculpture; the same contact queries done with hapticd's BVH walk and
-// with FCL (baseline, BM_Queries_Baseline_FCL); FCL's and Bullet's own sphere casts for reference.
+// with FCL (baseline, BM_Queries_Baseline); FCL's and Bullet's own sphere casts for reference.
 // What each measures: docs/BENCHMARKS.md, Touch.
 //
 // Per-tick latencies are collected inside each benchmark and reported as counters median_us and
@@ -32,7 +32,6 @@ namespace {
 
 constexpr int kTicks = 2000;  // one cycle of the scripted hand motion
 constexpr double kTipRadius_m = 0.008;
-constexpr int kFclTicks = 200;  // FCL is slow on this mesh: fewer ticks (a tenth of a cycle)
 
 /// The sculpture alone, from the generated demo scene.
 const hc::Scene& sculpture_scene() {
@@ -230,8 +229,7 @@ BENCHMARK(BM_TouchStage_WholeHand_NoCache)->Iterations(20000)->Unit(benchmark::k
 
 enum Queries : int { kSweeps = 1, kCapsules = 2, kAll = 3 };
 
-void queries_hapticd(benchmark::State& state) {
-  const int what = static_cast<int>(state.range(0));
+void queries_hapticd(benchmark::State& state, int what) {
   const Script& s = script();
   hc::TouchWorld world(sculpture_scene());
   timed_ticks(state, [&](std::size_t i) {
@@ -305,8 +303,7 @@ bool fcl_sweep(const FclMesh& mesh, const fcl::Sphered& sphere, const Vector3d& 
   return true;
 }
 
-void queries_fcl(benchmark::State& state) {
-  const int what = static_cast<int>(state.range(0));
+void queries_fcl(benchmark::State& state, int what) {
   const Script& s = script();
   const FclMesh mesh;
   const fcl::Sphered sphere(kTipRadius_m);
@@ -383,25 +380,31 @@ void BM_Sweeps_FCL_ContinuousCollide(benchmark::State& state) {
 }
 BENCHMARK(BM_Sweeps_FCL_ContinuousCollide)->Iterations(1)->Unit(benchmark::kMillisecond);
 
+// No fixed iteration counts here, so that tools/bench pairs each with its _Baseline (FCL).
 void BM_Queries(benchmark::State& state) {
-  queries_hapticd(state);
+  queries_hapticd(state, kAll);
 }
-void BM_Queries_Baseline_FCL(benchmark::State& state) {
-  queries_fcl(state);
+void BM_Queries_Baseline(benchmark::State& state) {
+  queries_fcl(state, kAll);
 }
-// Arg: 3 = the whole query set (the ratio quoted), 1 = the 5 sweeps only, 2 = the 15 capsules.
-BENCHMARK(BM_Queries)
-    ->Arg(kAll)
-    ->Arg(kSweeps)
-    ->Arg(kCapsules)
-    ->Iterations(10000)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Queries_Baseline_FCL)
-    ->Arg(kAll)
-    ->Arg(kSweeps)
-    ->Arg(kCapsules)
-    ->Iterations(kFclTicks)
-    ->Unit(benchmark::kMicrosecond);
+void BM_QuerySweeps(benchmark::State& state) {
+  queries_hapticd(state, kSweeps);
+}
+void BM_QuerySweeps_Baseline(benchmark::State& state) {
+  queries_fcl(state, kSweeps);
+}
+void BM_QueryCapsules(benchmark::State& state) {
+  queries_hapticd(state, kCapsules);
+}
+void BM_QueryCapsules_Baseline(benchmark::State& state) {
+  queries_fcl(state, kCapsules);
+}
+BENCHMARK(BM_Queries)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Queries_Baseline)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_QuerySweeps)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_QuerySweeps_Baseline)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_QueryCapsules)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_QueryCapsules_Baseline)->Unit(benchmark::kMicrosecond);
 
 // ---- the fingertip sweeps alone, exact narrow phase vs Bullet's convexSweepTest ----------------
 
