@@ -1,10 +1,14 @@
 // The simulated glove in-process: protocol answers, record timing, faults, motion sources.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <sstream>
+#include <string>
 
 #include "hapticd/drivers/cyberglove_protocol.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
@@ -277,4 +281,43 @@ TEST(Motion, ShippedPoseProfilesPlayAsKeyframes) {
               1e-12);
   EXPECT_EQ(sim::load_pose_keyframes(dir + "paper-strict.ini", 0.8, 3.0).size(), 7u);
   EXPECT_EQ(sim::load_pose_keyframes(dir + "vendor-two-pose.ini", 0.8, 3.0).size(), 2u);
+}
+
+namespace {
+
+/// rt_priority of each thread of this process whose policy is SCHED_FIFO (/proc/self/task/*/stat).
+std::vector<int> fifo_thread_priorities() {
+  std::vector<int> out;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream in(task.path() / "stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto close = stat.rfind(')');  // the command name may hold spaces
+    if (close == std::string::npos) continue;
+    std::istringstream fields(stat.substr(close + 2));
+    std::vector<std::string> f;
+    for (std::string x; fields >> x;)
+      f.push_back(x);
+    // After "pid (comm)": field 3 is f[0]; rt_priority is field 40, policy field 41.
+    if (f.size() > 38 && f[38] == "1") out.push_back(std::stoi(f[37]));
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(SimGloveServer, StreamsAtTheRequestedRealtimePriority) {
+  if (::geteuid() != 0) GTEST_SKIP() << "SCHED_FIFO needs root";
+  const auto before = fifo_thread_priorities();
+  EXPECT_EQ(std::count(before.begin(), before.end(), 60), 0);
+  sim::GloveSimConfig cfg;
+  cfg.realtime_priority = 60;
+  const std::string link = write_tmp("rt_link", "") + ".pty";
+  {
+    sim::SimGloveServer server(cfg, std::make_shared<sim::RandomMotion>(1));
+    server.serve_pty(link);
+    const auto during = fifo_thread_priorities();
+    EXPECT_EQ(std::count(during.begin(), during.end(), 60), 1);
+  }
+  const auto after = fifo_thread_priorities();
+  EXPECT_EQ(std::count(after.begin(), after.end(), 60), 0);
 }

@@ -213,6 +213,7 @@ class CalibrateDaemon : public ::testing::Test {
     domain_ = test_domain_id();
     motion_ = std::make_shared<FollowMotion>(0.8);
     sim::GloveSimConfig gc;
+    gc.realtime_priority = 60;  // streams like hardware on a loaded machine
     gc.sensor_count = 22;
     gc.seed = kSeed;
     glove_ = std::make_unique<sim::SimGloveServer>(gc, motion_);

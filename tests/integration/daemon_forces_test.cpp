@@ -85,6 +85,7 @@ class DaemonForces : public ::testing::Test {
     wrist_ = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cyberforce.ini");
     fingers_ = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cybergrasp.ini");
     sim::GloveSimConfig gc;
+    gc.realtime_priority = 60;  // streams like hardware on a loaded machine
     gc.sensor_count = 22;
     gc.seed = kSeed;
     // The simulated user curls and opens the fingers while the wrist explores.

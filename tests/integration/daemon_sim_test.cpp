@@ -91,6 +91,7 @@ class DaemonSim : public ::testing::Test {
     motion_->poses_ = {feasible_, infeasible_};
 
     sim::GloveSimConfig gc;
+    gc.realtime_priority = 60;  // streams like hardware on a loaded machine
     gc.sensor_count = 22;
     gc.seed = kSeed;
     glove_ = std::make_unique<sim::SimGloveServer>(gc, motion_);

@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Simulated CyberGlove: serves the binary protocol on a pty or as a TCP client"};
   bool pty = false, left = false, cg3 = false;
   std::string link, motion = "random", host = "127.0.0.1", write_calibration;
+  int realtime_priority = 0;
   int tcp_port = 0, sensors = 22;
   std::uint64_t seed = 1;
   double duration_s = 0.0;
@@ -84,6 +85,10 @@ int main(int argc, char** argv) {
   app.add_option("--motion", motion, "random | still | poses:FILE | script:FILE | csv:FILE");
   app.add_option("--seed", seed, "seed of the sensor model, noise and motion");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until quit/SIGTERM)");
+  app.add_option("--realtime-priority", realtime_priority,
+                 "SCHED_FIFO priority of the streaming thread (0: normal; best effort), so the "
+                 "simulated glove keeps its rate on a busy machine like a real one")
+      ->check(CLI::Range(0, 99));
   app.add_option("--write-calibration", write_calibration,
                  "write the calibration that inverts this glove's sensor model to FILE");
   CLI11_PARSE(app, argc, argv);
@@ -93,6 +98,7 @@ int main(int argc, char** argv) {
     cfg.right_hand = !left;
     cfg.cg3 = cg3;
     cfg.seed = seed;
+    cfg.realtime_priority = realtime_priority;
     hapticd::sim::SimGloveServer server(cfg, make_motion(motion, seed));
     if (!write_calibration.empty()) {
       // The same hidden model the simulator draws from its configuration (glove_sim.cpp).

@@ -603,6 +603,7 @@ void Soak::set_up() {
   sim::GloveSimConfig gcfg;
   gcfg.sensor_count = 22;
   gcfg.seed = opt_.seed;
+  gcfg.realtime_priority = 60;  // the simulated glove streams like hardware, even under load
   const auto model = sim::GloveSensorModel::random_glove(gcfg.seed, gcfg.sensor_count, 8);
   cal_good_ = calib::format_calibration(truth_calibration(model, 1.0));
   cal_alt_ = calib::format_calibration(truth_calibration(model, 1.02));

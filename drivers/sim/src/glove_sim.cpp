@@ -5,6 +5,8 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/socket.h>
 #include <termios.h>
 #include <unistd.h>
@@ -289,7 +291,7 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
 // ----------------------------------------------------------------------------------------
 
 SimGloveServer::SimGloveServer(GloveSimConfig cfg, std::shared_ptr<const MotionSource> motion)
-    : sim_(std::move(cfg), std::move(motion)) {}
+    : realtime_priority_(cfg.realtime_priority), sim_(std::move(cfg), std::move(motion)) {}
 
 SimGloveServer::~SimGloveServer() {
   stop();
@@ -361,6 +363,7 @@ void SimGloveServer::serve_pty(const std::string& link_path) {
     throw std::runtime_error(std::string("glove sim: cannot create pty: ") + std::strerror(errno));
   running_ = true;
   thread_ = std::thread([this] { run(); });
+  apply_realtime_priority();
 }
 
 void SimGloveServer::serve_tcp_client(const std::string& address, std::uint16_t port) {
@@ -375,6 +378,15 @@ void SimGloveServer::serve_tcp_client(const std::string& address, std::uint16_t 
   tcp_port_ = port;
   running_ = true;
   thread_ = std::thread([this] { run(); });
+  apply_realtime_priority();
+}
+
+void SimGloveServer::apply_realtime_priority() noexcept {
+  const int prio = realtime_priority_;
+  if (prio <= 0) return;
+  sched_param sp{};
+  sp.sched_priority = prio;
+  (void)pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &sp);  // best effort
 }
 
 void SimGloveServer::stop() {

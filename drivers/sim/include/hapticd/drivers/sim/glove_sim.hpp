@@ -22,6 +22,11 @@ struct GloveSimConfig {
   std::uint64_t seed = 1;  ///< sensor model, noise and fault randomness
   std::string info = "CyberGlove (hapticd simulator)";
   std::string version = "hapticd-sim 1.0";
+  /// SCHED_FIFO priority of SimGloveServer's thread (0: normal scheduling). A real glove streams
+  /// on its own clock whatever the host's load; a simulator at normal priority pauses when the
+  /// machine is busy, which the daemon rightly reads as glove stalls. Best effort: refused
+  /// (not root) means normal scheduling. Tests and the soak use 60, below the daemon's threads.
+  int realtime_priority = 0;
 };
 
 /// Protocol engine, independent of any fd: feed it the host's bytes and the time, it appends
@@ -121,11 +126,13 @@ class SimGloveServer {
 
  private:
   void run();
+  void apply_realtime_priority() noexcept;
   bool open_pty();
   void close_fd();
   bool connect_tcp();
 
   mutable std::mutex mu_;
+  int realtime_priority_ = 0;
   GloveProtocolSim sim_;
   enum class Mode { kNone, kPty, kTcp } mode_ = Mode::kNone;
   std::string link_path_;
