@@ -44,6 +44,12 @@ if(HAPTICD_BUILD_TESTS)
     target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main
       Threads::Threads hapticd_warnings)
     target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+    if(HAPTICD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      # GCC 12 with -fsanitize at -O1 reports -Wmaybe-uninitialized inside libstdc++'s <regex>
+      # (the std::function in _StateT), which several tests use: a known false positive of the
+      # instrumentation, not of the tests. The product's code keeps the warning.
+      target_compile_options(${T_NAME} PRIVATE -Wno-maybe-uninitialized)
+    endif()
     target_compile_definitions(${T_NAME} PRIVATE
       HAPTICD_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
       HAPTICD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

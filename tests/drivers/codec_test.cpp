@@ -339,7 +339,7 @@ TEST(Cg3Parser, CleanStreamAndPartialReads) {
     auto r = make_record(rng, 22, 4094);
     r.raw[3] = 0x0D0A;  // a value that looks like the start of a trailer
     r.raw[4] = 0x0022;  // high byte 0
-    char time[16];      // 14 characters plus snprintf's NUL, which cg3_time has no room for
+    char time[32];      // 14 characters plus snprintf's NUL, which cg3_time has no room for
     std::snprintf(time, sizeof time, "12:34:56:%02d:%dS", i % 30 + 1, i % 3);
     std::memcpy(r.cg3_time.data(), time, r.cg3_time.size());
     sent.push_back(r);

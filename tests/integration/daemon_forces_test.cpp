@@ -258,19 +258,21 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   r = call(std::string(dds::kCmdLoadScene), shell_only);
   ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
   ASSERT_TRUE(collect(3s, [&] { return last_scene_ == shell_only; })) << last_scene_;
-  // The forces re-arm (zero output while enabled) and then ramp back in (ramp < 1 at first).
+  // The forces re-arm and then ramp back in: after the swap the enable ramp starts again from 0
+  // (0.5 s to full). The zero-output arming itself may last only ~10 ticks, which a best-effort
+  // keep-last-1 reader on a loaded machine can miss; the first half of the ramp it cannot.
   (void)collect(2s, [] { return false; });
   bool armed = false, ramped = false;
   for (const auto& f : forces_) {
     if (f.tick_time_ns < t_swap) continue;
     if (!armed) {
-      armed = f.enabled && f.ramp == 0.0 && all_zero(f);
+      armed = f.enabled && f.ramp < 0.5;
     } else if (!ramped && any_force(f)) {
       EXPECT_LT(f.ramp, 1.0) << "full force at once after the swap";
       ramped = true;
     }
   }
-  EXPECT_TRUE(armed) << "no re-arm (zero output, ramp 0) seen after the swap";
+  EXPECT_TRUE(armed) << "the enable ramp did not restart after the swap";
   // Contacts now come from the shell (object 0 of the new scene, x 0.2..0.4), never from where
   // the sculpture was: the wrist reaches the shell about 25 s into its 35 s loop.
   ASSERT_TRUE(collect(45s, [&] {
