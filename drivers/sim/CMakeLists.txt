@@ -5,5 +5,5 @@ hapticd_add_module(NAME drivers_sim
     src/motion.cpp
     src/glove_sim.cpp
     src/force_sim.cpp
-  DEPS hapticd::hand_model hapticd::drivers
+  DEPS hapticd::hand_model hapticd::calibration hapticd::drivers
   LIBS Threads::Threads)

@@ -38,6 +38,29 @@ TEST(GloveSensorModel, InverseOfCalibrationWithinNoise) {
   }
 }
 
+TEST(GloveSensorModel, TruthCalibrationRecoversTheAnglesToQuantisation) {
+  auto m = GloveSensorModel::random_glove(3);
+  m.noise_counts = 0;
+  std::mt19937_64 rng(1);
+  hand::SensorAngles angles{};
+  for (std::size_t i = 0; i < angles.size(); ++i)
+    angles[i] = 0.1 + 0.002 * static_cast<double>(i);  // inside every sensor's range
+  hand::RawCounts raw{};
+  m.sample(angles, rng, raw);
+  const auto cal = truth_calibration(m);
+  EXPECT_EQ(cal.sensor_count, m.sensor_count);
+  EXPECT_EQ(cal.bits, m.bits);
+  EXPECT_EQ(cal.meta.method, "truth");
+  hand::SensorAngles got{};
+  cal.apply(raw, got);
+  for (std::size_t i = 0; i < 22; ++i)  // half a count of rounding
+    EXPECT_NEAR(got[i], angles[i], 0.5 * m.gain_rad[i] + 1e-12) << "sensor " << i;
+  // Another gain scale is another calibration; the left hand says so in its metadata.
+  const auto scaled = truth_calibration(m, 2.0, false);
+  EXPECT_DOUBLE_EQ(scaled.gain_rad_per_count[5], 2.0 * m.gain_rad[5]);
+  EXPECT_EQ(scaled.meta.hand, "left");
+}
+
 TEST(GloveSensorModel, NoiseSpansPlusMinusTwoAndZeroNoiseIsExact) {
   auto m = GloveSensorModel::random_glove(2);
   std::mt19937_64 rng(9);

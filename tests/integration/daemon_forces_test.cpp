@@ -34,24 +34,6 @@ constexpr std::uint64_t kMsNs = 1'000'000;
 
 const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
 
-calib::Calibration truth_calibration(const sim::GloveSensorModel& m) {
-  calib::Calibration c;
-  c.sensor_count = m.sensor_count;
-  c.bits = m.bits;
-  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
-    c.gain_rad_per_count[i] = m.gain_rad[i];
-    c.offset_counts[i] = m.offset[i];
-    c.source[i] = calib::SensorSource::kFitted;
-  }
-  c.meta.user = "sim";
-  c.meta.hand = "right";
-  c.meta.glove = "hapticd-sim";
-  c.meta.profile = "default-seven";
-  c.meta.method = "truth";
-  c.meta.created_utc = "2026-12-15T00:00:00Z";
-  return c;
-}
-
 double norm3(const dds::ForceCommandMsg& f) {
   return std::sqrt(f.wrist_force_n.x * f.wrist_force_n.x + f.wrist_force_n.y * f.wrist_force_n.y +
                    f.wrist_force_n.z * f.wrist_force_n.z);
@@ -93,8 +75,8 @@ class DaemonForces : public ::testing::Test {
     link_ = (dir_.path() / "glove").string();
     glove_->serve_pty(link_);
     cal_path_ = (dir_.path() / "calibration.ini").string();
-    calib::save_calibration(cal_path_,
-                            truth_calibration(sim::GloveSensorModel::random_glove(kSeed, 22, 8)));
+    calib::save_calibration(
+        cal_path_, sim::truth_calibration(sim::GloveSensorModel::random_glove(kSeed, 22, 8)));
 
     dds::ParticipantConfig pc;
     pc.domain_id = kDomain;

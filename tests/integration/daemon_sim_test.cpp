@@ -44,25 +44,6 @@ double& at(hand::SensorAngles& a, Sensor s) {
   return a[static_cast<std::size_t>(s)];
 }
 
-/// The calibration that exactly inverts the simulated glove's hidden sensor model.
-calib::Calibration calibration_of(const sim::GloveSensorModel& m, double gain_scale = 1.0) {
-  calib::Calibration c;
-  c.sensor_count = m.sensor_count;
-  c.bits = m.bits;
-  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
-    c.gain_rad_per_count[i] = m.gain_rad[i] * gain_scale;
-    c.offset_counts[i] = m.offset[i];
-    c.source[i] = calib::SensorSource::kFitted;
-  }
-  c.meta.user = "sim";
-  c.meta.hand = "right";
-  c.meta.glove = "hapticd-sim";
-  c.meta.profile = "default-seven";
-  c.meta.method = "least_squares";
-  c.meta.created_utc = "2026-12-14T00:00:00Z";
-  return c;
-}
-
 class DaemonSim : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -99,7 +80,7 @@ class DaemonSim : public ::testing::Test {
     glove_->serve_pty(link_);
     model_ = sim::GloveSensorModel::random_glove(kSeed, 22, 8);
     cal_path_ = (dir_.path() / "calibration.ini").string();
-    calib::save_calibration(cal_path_, calibration_of(model_));
+    calib::save_calibration(cal_path_, sim::truth_calibration(model_));
 
     // A domain of this test process's own: ctest runs these tests in parallel, and on a shared
     // domain one test's reader takes another test's daemon's hand states.
@@ -208,7 +189,7 @@ TEST_F(DaemonSim, ReloadTakesANewCalibrationAndABadOneKeepsTheOld) {
   start_daemon();
   ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
   // A calibration with every gain doubled: the angles double.
-  calib::save_calibration(cal_path_, calibration_of(model_, 2.0));
+  calib::save_calibration(cal_path_, sim::truth_calibration(model_, 2.0));
   daemon_->signal(SIGHUP);
   hand::SensorAngles doubled = feasible_;
   for (auto& v : doubled)

@@ -44,26 +44,6 @@ std::shared_ptr<const hapticd::sim::MotionSource> make_motion(const std::string&
                               "': expected random, still, poses:FILE, script:FILE or csv:FILE");
 }
 
-/// The calibration that inverts the simulated glove's sensor model exactly.
-hapticd::calib::Calibration truth_calibration(const hapticd::sim::GloveSensorModel& m,
-                                              bool right_hand) {
-  hapticd::calib::Calibration c;
-  c.sensor_count = m.sensor_count;
-  c.bits = m.bits;
-  for (std::size_t i = 0; i < hapticd::hand::kMaxSensors; ++i) {
-    c.gain_rad_per_count[i] = m.gain_rad[i];
-    c.offset_counts[i] = m.offset[i];
-    c.source[i] = hapticd::calib::SensorSource::kFitted;
-  }
-  c.meta.user = "sim";
-  c.meta.hand = right_hand ? "right" : "left";
-  c.meta.glove = "hapticd-glove-sim";
-  c.meta.profile = "sim-truth";
-  c.meta.method = "truth";
-  c.meta.created_utc = "1970-01-01T00:00:00Z";
-  return c;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -104,7 +84,8 @@ int main(int argc, char** argv) {
       // The same hidden model the simulator draws from its configuration (glove_sim.cpp).
       const auto model = hapticd::sim::GloveSensorModel::random_glove(cfg.seed, cfg.sensor_count,
                                                                       cfg.cg3 ? 12 : 8);
-      hapticd::calib::save_calibration(write_calibration, truth_calibration(model, cfg.right_hand));
+      hapticd::calib::save_calibration(write_calibration,
+                                       hapticd::sim::truth_calibration(model, 1.0, cfg.right_hand));
     }
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);

@@ -72,26 +72,6 @@ bool finite3(const hapticd_msg_Vector3& v) {
 
 // ---- the work folder, the daemon's configuration and calibration ------------------------------
 
-/// The calibration that matches the simulated glove's hidden sensor model (what a perfect
-/// calibration session would produce); `scale` != 1 gives a different, still valid one.
-calib::Calibration truth_calibration(const sim::GloveSensorModel& model, double scale) {
-  calib::Calibration cal;
-  cal.sensor_count = model.sensor_count;
-  cal.bits = model.bits;
-  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
-    cal.gain_rad_per_count[i] = model.gain_rad[i] * scale;
-    cal.offset_counts[i] = model.offset[i];
-    cal.source[i] = calib::SensorSource::kFitted;
-  }
-  cal.meta.user = "soak";
-  cal.meta.hand = "right";
-  cal.meta.glove = "hapticd-sim";
-  cal.meta.profile = "sim-truth";
-  cal.meta.method = "truth";
-  cal.meta.created_utc = utc_now();
-  return cal;
-}
-
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\r");
   if (b == std::string::npos) return {};
@@ -605,8 +585,14 @@ void Soak::set_up() {
   gcfg.seed = opt_.seed;
   gcfg.realtime_priority = 60;  // the simulated glove streams like hardware, even under load
   const auto model = sim::GloveSensorModel::random_glove(gcfg.seed, gcfg.sensor_count, 8);
-  cal_good_ = calib::format_calibration(truth_calibration(model, 1.0));
-  cal_alt_ = calib::format_calibration(truth_calibration(model, 1.02));
+  auto soak_calibration = [&](double scale) {
+    auto cal = sim::truth_calibration(model, scale);
+    cal.meta.user = "soak";
+    cal.meta.created_utc = utc_now();
+    return calib::format_calibration(cal);
+  };
+  cal_good_ = soak_calibration(1.0);
+  cal_alt_ = soak_calibration(1.02);
   cal_path_ = work_ / "calibration.ini";
   write_text(cal_path_, cal_good_);
   cal_current_ = cal_good_;

@@ -77,4 +77,19 @@ void GloveSensorModel::sample(const hand::SensorAngles& true_angles_rad, std::mt
   }
 }
 
+calib::Calibration truth_calibration(const GloveSensorModel& model, double gain_scale,
+                                     bool right_hand) {
+  calib::Calibration c;
+  c.sensor_count = model.sensor_count;
+  c.bits = model.bits;
+  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
+    c.gain_rad_per_count[i] = model.gain_rad[i] * gain_scale;
+    c.offset_counts[i] = model.offset[i];
+    c.source[i] = calib::SensorSource::kFitted;
+  }
+  c.meta = {"sim",   right_hand ? "right" : "left", "hapticd-sim", "sim-truth",
+            "truth", "1970-01-01T00:00:00Z"};
+  return c;
+}
+
 }  // namespace hapticd::sim

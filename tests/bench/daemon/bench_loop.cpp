@@ -28,16 +28,8 @@ namespace hd = hapticd::daemon;
 namespace {
 
 std::string write_sim_calibration(const hapticd::test::TempDir& dir, std::uint64_t seed) {
-  const auto m = hapticd::sim::GloveSensorModel::random_glove(seed, 22, 8);
-  hapticd::calib::Calibration c;
-  c.sensor_count = 22;
-  c.bits = 8;
-  for (std::size_t i = 0; i < hapticd::hand::kMaxSensors; ++i) {
-    c.gain_rad_per_count[i] = m.gain_rad[i];
-    c.offset_counts[i] = m.offset[i];
-    c.source[i] = hapticd::calib::SensorSource::kFitted;
-  }
-  c.meta = {"bench", "right", "sim", "default-seven", "least_squares", "2026-12-14T00:00:00Z"};
+  const auto c =
+      hapticd::sim::truth_calibration(hapticd::sim::GloveSensorModel::random_glove(seed, 22, 8));
   const auto path = (dir.path() / "calibration.ini").string();
   hapticd::calib::save_calibration(path, c);
   return path;

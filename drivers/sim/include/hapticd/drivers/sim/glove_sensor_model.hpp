@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <random>
 
+#include "hapticd/calibration/calibration.hpp"
 #include "hapticd/hand_model/sensors.hpp"
 
 namespace hapticd::sim {
@@ -30,5 +31,12 @@ struct GloveSensorModel {
   void sample(const hand::SensorAngles& true_angles_rad, std::mt19937_64& rng,
               hand::RawCounts& raw_out) const noexcept;
 };
+
+/// The calibration that inverts `model` exactly, each gain times `gain_scale`: what a perfect
+/// calibration session of the simulated glove would give (another scale gives a different, still
+/// valid one). Metadata: user "sim", glove "hapticd-sim", profile "sim-truth", method "truth",
+/// created at the Unix epoch; callers that care set their own.
+calib::Calibration truth_calibration(const GloveSensorModel& model, double gain_scale = 1.0,
+                                     bool right_hand = true);
 
 }  // namespace hapticd::sim
