@@ -86,9 +86,9 @@ void refactor(const std::array<std::array<double, kN>, kN>& nmat, int q, int n,
 SolveStatus solve_block(const Block& blk, double* x, std::uint16_t& iterations) noexcept {
   const int n = blk.n;
   const int max_iter = 4 * (blk.m + n) + 16;
-  int q = 0;                                    // active rows
-  std::array<int, kN> act{};                    // their indices
-  std::array<double, kN + 1> u{};               // their multipliers (>= 0)
+  int q = 0;                       // active rows
+  std::array<int, kN> act{};       // their indices
+  std::array<double, kN + 1> u{};  // their multipliers (>= 0)
   // Only rows 0..q-1 of these are ever read, each after it is written; not zeroed per call.
   std::array<std::array<double, kN>, kN> nmat;  // NOLINT(cppcoreguidelines-pro-type-member-init)
   std::array<std::array<double, kN>, kN> chol;  // NOLINT(cppcoreguidelines-pro-type-member-init)
