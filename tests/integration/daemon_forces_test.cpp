@@ -12,6 +12,7 @@
 #include <optional>
 #include <vector>
 
+#include "../daemon/dds/test_domain.hpp"
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
@@ -29,7 +30,9 @@ using namespace std::chrono_literals;
 namespace dds = daemon::dds;
 
 constexpr std::uint64_t kSeed = 11;
-constexpr std::uint32_t kDomain = 71;  // apart from the other daemon tests (domain 0)
+// A domain of this test process's own: ctest runs these three tests in parallel, and on a shared
+// domain one test reads another's daemon (forces it did not enable, contacts of another scene).
+const std::uint32_t kDomain = daemon::dds::test::test_domain_id();
 constexpr std::uint64_t kMsNs = 1'000'000;
 
 const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
