@@ -598,6 +598,25 @@ struct TouchWorld::Impl {
     return finish_hit(best, best_tri, from, to);
   }
 
+  /// Makes `cache` cover the segment a-b thickened by r (a sweep or a capsule): when that leaves
+  /// the cache's ball, refills the cache around it, unless it is backing off after an overflow.
+  /// Returns whether the cache can answer the query (false: walk the BVH).
+  bool cover(ProxyCache& cache, const btVector3& a, const btVector3& b, double r) noexcept {
+    const double inner = cache.radius - r;
+    const bool inside = inner >= 0.0 && (a - cache.centre).length2() <= inner * inner &&
+                        (b - cache.centre).length2() <= inner * inner;
+    if (!inside) {
+      if (cache.backoff > 0) {
+        --cache.backoff;
+      } else {
+        refill(cache, (a + b) * 0.5,
+               r + 0.5 * (b - a).length() + config.candidate_cache_margin_m * kMm);
+        if (!cache.valid) cache.backoff = kOverflowBackoff;
+      }
+    }
+    return cache.valid;
+  }
+
   /// A proxy's sweep: from its candidate cache when the swept sphere lies inside the cache's
   /// ball (refilled around this sweep when it does not), else through the BVH.
   WorldHit proxy_sweep(std::size_t finger, const btVector3& from, const btVector3& to,
@@ -607,19 +626,7 @@ struct TouchWorld::Impl {
       ++cache.stats.uncached_sweeps;
       return sweep_world(from, to, r);
     }
-    const double inner = cache.radius - r;
-    const bool inside = inner >= 0.0 && (from - cache.centre).length2() <= inner * inner &&
-                        (to - cache.centre).length2() <= inner * inner;
-    if (!inside) {
-      if (cache.backoff > 0) {
-        --cache.backoff;
-      } else {
-        refill(cache, (from + to) * 0.5,
-               r + 0.5 * (to - from).length() + config.candidate_cache_margin_m * kMm);
-        if (!cache.valid) cache.backoff = kOverflowBackoff;
-      }
-    }
-    if (!cache.valid) {  // too many triangles around: walk the BVH
+    if (!cover(cache, from, to, r)) {  // too many triangles around: walk the BVH
       ++cache.stats.uncached_sweeps;
       return sweep_world(from, to, r);
     }
@@ -803,19 +810,7 @@ struct TouchWorld::Impl {
     const btVector3 a = to_bt(c.a_m);
     const btVector3 b = to_bt(c.b_m);
     const double r = c.radius_m * kMm;
-    const double inner = cache.radius - r;
-    const bool inside = inner >= 0.0 && (a - cache.centre).length2() <= inner * inner &&
-                        (b - cache.centre).length2() <= inner * inner;
-    if (!inside) {
-      if (cache.backoff > 0) {
-        --cache.backoff;
-      } else {
-        refill(cache, (a + b) * 0.5,
-               r + 0.5 * (b - a).length() + config.candidate_cache_margin_m * kMm);
-        if (!cache.valid) cache.backoff = kOverflowBackoff;
-      }
-    }
-    if (!cache.valid) {
+    if (!cover(cache, a, b, r)) {
       ++cache.stats.uncached_sweeps;
       return capsule_contact(c, out);
     }
