@@ -50,13 +50,19 @@ double number(const std::string& json, const std::string& key) {
   return v.empty() || v == "null" ? -1.0 : std::strtod(v.c_str(), nullptr);
 }
 
-// Under ThreadSanitizer every thread of the daemon and of the soak's own reader runs 5-15x slower:
-// the soak's best-effort, keep-last-1 reader then misses more hand states than the 5 % it allows a
-// release build. That bound measures throughput, which TSan does not test; everything else stays.
+// Under ThreadSanitizer every thread of the daemon and of the soak's own reader runs 5-15x slower
+// and TSan's own shadow memory and history grow with the run: the soak's best-effort reader misses
+// more hand states than the 5 % it allows a release build, ticks overrun, so the 10 ms fault ramp
+// can end a tick late, and resident memory grows by tens of MiB that are TSan's. Those bounds
+// measure speed and memory, which TSan does not test; the release and ASan runs hold them. Every
+// check of behaviour stays.
 #if defined(__SANITIZE_THREAD__)
-constexpr const char* kGapBound = " --max-gap-fraction 0.3";
+constexpr const char* kGapBound =
+    " --max-gap-fraction 0.3 --stale-goal-ms 20 --max-rss-growth-mib 256";
+constexpr double kMaxRssGrowthKib = 256 * 1024;
 #else
 constexpr const char* kGapBound = "";
+constexpr double kMaxRssGrowthKib = 16 * 1024;
 #endif
 
 TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
@@ -126,7 +132,7 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   ASSERT_EQ(scalar(end, "valid"), "true");
   EXPECT_LE(number(end, "fds"), number(start, "fds"));
   EXPECT_LE(number(end, "threads"), number(start, "threads"));
-  EXPECT_LT(number(end, "rss_kib") - number(start, "rss_kib"), 16 * 1024);
+  EXPECT_LT(number(end, "rss_kib") - number(start, "rss_kib"), kMaxRssGrowthKib);
 }
 
 }  // namespace
