@@ -33,45 +33,27 @@ Servo::Servo(ServoStages stages, TripleBuffer<GloveInput>& glove, const ServoPar
 
 Servo::~Servo() {
   delete sensor_;
-  delete pending_sensor_.load();
-  delete retired_sensor_.load();
-  delete pending_touch_.load();
-  delete retired_touch_.load();
 }
 
 bool Servo::offer_sensor_stage(std::unique_ptr<SensorStage>& stage) noexcept {
-  collect_retired();
-  if (retired_sensor_.load(std::memory_order_acquire) != nullptr) return false;
-  SensorStage* expected = nullptr;
-  if (!pending_sensor_.compare_exchange_strong(expected, stage.get(), std::memory_order_acq_rel)) {
-    return false;
-  }
-  (void)stage.release();
-  return true;
+  return sensor_slot_.offer(stage);
 }
 
 bool Servo::sensor_swap_done() const noexcept {
-  return pending_sensor_.load(std::memory_order_acquire) == nullptr;
+  return sensor_slot_.done();
 }
 
 bool Servo::offer_touch_stage(std::unique_ptr<TouchStage>& stage) noexcept {
-  collect_retired();
-  if (retired_touch_.load(std::memory_order_acquire) != nullptr) return false;
-  TouchStage* expected = nullptr;
-  if (!pending_touch_.compare_exchange_strong(expected, stage.get(), std::memory_order_acq_rel)) {
-    return false;
-  }
-  (void)stage.release();
-  return true;
+  return touch_slot_.offer(stage);
 }
 
 bool Servo::touch_swap_done() const noexcept {
-  return pending_touch_.load(std::memory_order_acquire) == nullptr;
+  return touch_slot_.done();
 }
 
 void Servo::collect_retired() noexcept {
-  delete retired_sensor_.exchange(nullptr, std::memory_order_acq_rel);
-  delete retired_touch_.exchange(nullptr, std::memory_order_acq_rel);
+  sensor_slot_.collect();
+  touch_slot_.collect();
 }
 
 void Servo::request_forces(bool enabled) noexcept {
@@ -80,21 +62,14 @@ void Servo::request_forces(bool enabled) noexcept {
 
 void Servo::take_swaps() noexcept {
   // The retired slot must be empty first: the servo thread never frees anything.
-  if (pending_sensor_.load(std::memory_order_acquire) != nullptr &&
-      retired_sensor_.load(std::memory_order_acquire) == nullptr) {
-    SensorStage* next = pending_sensor_.load(std::memory_order_acquire);
-    retired_sensor_.store(sensor_, std::memory_order_release);
-    sensor_ = next;
-    pending_sensor_.store(nullptr, std::memory_order_release);
+  if (sensor_slot_.swap(sensor_)) {
     last_glove_seq_ = 0;  // re-apply the current record with the new calibration
     log_.log(LogLevel::kNotice, "new calibration in force");
   }
-  if (pending_touch_.load(std::memory_order_acquire) != nullptr &&
-      retired_touch_.load(std::memory_order_acquire) == nullptr) {
-    TouchStage* next = pending_touch_.load(std::memory_order_acquire);
-    retired_touch_.store(stages_.touch.release(), std::memory_order_release);
-    stages_.touch.reset(next);  // nothing to delete: released above
-    pending_touch_.store(nullptr, std::memory_order_release);
+  TouchStage* touch = stages_.touch.release();
+  const bool new_scene = touch_slot_.swap(touch);
+  stages_.touch.reset(touch);  // nothing to delete: released above, the old one went to the slot
+  if (new_scene) {
     // The new world starts its proxies on the tracked fingertips (no force jump); enabled forces
     // ramp to zero, re-arm (output zero until every spring is near zero) and ramp back in.
     if (forces_enabled_ && stages_.force) {

@@ -14,6 +14,53 @@
 
 namespace hapticd::daemon {
 
+/// One object handed from a set-up thread to the servo thread, and the one it replaces handed
+/// back: the servo thread never allocates or frees. offer(), done() and collect() on the set-up
+/// side; swap() on the servo thread, between ticks. Lock-free: two atomic pointers.
+template <typename T>
+class HandoverSlot {
+ public:
+  HandoverSlot() = default;
+  HandoverSlot(const HandoverSlot&) = delete;
+  HandoverSlot& operator=(const HandoverSlot&) = delete;
+  ~HandoverSlot() {
+    delete pending_.load();
+    delete retired_.load();
+  }
+  /// Frees the object the servo thread gave back, if any.
+  void collect() noexcept { delete retired_.exchange(nullptr, std::memory_order_acq_rel); }
+  /// Offers `next` (ownership moves on success). False while an earlier offer is still pending
+  /// or the object it replaced is still in the servo thread's hands.
+  bool offer(std::unique_ptr<T>& next) noexcept {
+    collect();
+    if (retired_.load(std::memory_order_acquire) != nullptr) return false;
+    T* expected = nullptr;
+    if (!pending_.compare_exchange_strong(expected, next.get(), std::memory_order_acq_rel)) {
+      return false;
+    }
+    (void)next.release();
+    return true;
+  }
+  /// The last offer has been taken by the servo thread.
+  [[nodiscard]] bool done() const noexcept {
+    return pending_.load(std::memory_order_acquire) == nullptr;
+  }
+  /// Servo thread: puts a pending object in `current` and hands the old one back; false (and
+  /// `current` untouched) when nothing is pending or the retired slot is still full.
+  bool swap(T*& current) noexcept {
+    T* next = pending_.load(std::memory_order_acquire);
+    if (next == nullptr || retired_.load(std::memory_order_acquire) != nullptr) return false;
+    retired_.store(current, std::memory_order_release);
+    current = next;
+    pending_.store(nullptr, std::memory_order_release);
+    return true;
+  }
+
+ private:
+  std::atomic<T*> pending_{nullptr};
+  std::atomic<T*> retired_{nullptr};
+};
+
 /// Parameters the control thread may change at run time (swapped in whole, between ticks).
 struct ServoParams {
   std::uint64_t stale_timeout_ns = 100'000'000;
@@ -92,10 +139,8 @@ class Servo {
 
   ServoStages stages_;
   SensorStage* sensor_ = nullptr;  // owned; swapped at run time
-  std::atomic<SensorStage*> pending_sensor_{nullptr};
-  std::atomic<SensorStage*> retired_sensor_{nullptr};
-  std::atomic<TouchStage*> pending_touch_{nullptr};  // stages_.touch is the one in force
-  std::atomic<TouchStage*> retired_touch_{nullptr};
+  HandoverSlot<SensorStage> sensor_slot_;
+  HandoverSlot<TouchStage> touch_slot_;  // stages_.touch is the one in force
   TripleBuffer<GloveInput>& glove_;
   TripleBuffer<ServoParams> params_in_;
   TripleBuffer<ServoStatus> status_out_;
