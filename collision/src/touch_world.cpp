@@ -213,6 +213,20 @@ namespace {
 /// triangles); a deeper tree is refused when the world is built.
 constexpr int kMaxBvhDepth = 96;
 
+/// Pushes the children of a BVH node that a depth-first walk must still visit (`left_hit`,
+/// `right_hit`), the one with the smaller key (nearer, or earlier) on top so it is visited first.
+inline void push_children(int* stack, int& sp, int left, bool left_hit, double left_key, int right,
+                          bool right_hit, double right_key) noexcept {
+  if (left_hit && right_hit) {
+    stack[sp++] = left_key <= right_key ? right : left;
+    stack[sp++] = left_key <= right_key ? left : right;
+  } else if (left_hit) {
+    stack[sp++] = left;
+  } else if (right_hit) {
+    stack[sp++] = right;
+  }
+}
+
 struct BvhNode {
   btVector3 centre;     ///< of the node's box
   btVector3 half;       ///< half extents of the box
@@ -427,14 +441,7 @@ struct TouchWorld::Impl {
           sweep_reaches_box(p, d, inv, r, best_t, nodes[left].centre, nodes[left].half, tl);
       const bool hr =
           sweep_reaches_box(p, d, inv, r, best_t, nodes[right].centre, nodes[right].half, tr);
-      if (hl && hr) {  // the nearer child on top
-        stack[sp++] = tl <= tr ? right : left;
-        stack[sp++] = tl <= tr ? left : right;
-      } else if (hl) {
-        stack[sp++] = left;
-      } else if (hr) {
-        stack[sp++] = right;
-      }
+      push_children(stack, sp, left, hl, tl, right, hr, tr);
     }
     return hit;
   }
@@ -744,14 +751,7 @@ struct TouchWorld::Impl {
       double kr = 0.0;
       const bool hl = near(nodes[left], kl);
       const bool hr = near(nodes[right], kr);
-      if (hl && hr) {
-        stack[sp++] = kl <= kr ? right : left;
-        stack[sp++] = kl <= kr ? left : right;
-      } else if (hl) {
-        stack[sp++] = left;
-      } else if (hr) {
-        stack[sp++] = right;
-      }
+      push_children(stack, sp, left, hl, kl, right, hr, kr);
     }
     return hit;
   }
