@@ -72,8 +72,9 @@ TEST_F(SettingsFile, ShippedFileLoadsAndBuildsAController) {
   EXPECT_NO_THROW(validate_settings(s, "shipped"));
   ForceController ctl(testing::test_limits(), s, 1000.0);
   EXPECT_EQ(ctl.fault_ramp_ticks(), static_cast<std::uint32_t>(std::lround(s.fault_ramp_s * 1000)));
-  // The fault ramp the issue asks for by default: to zero within 10 ms.
-  EXPECT_LE(s.fault_ramp_s, 0.010);
+  // The goal is zero force within 10 ms of a fault. The servo's hard stop comes one period after
+  // the ramp, and a late tick adds up to another; the shipped ramp leaves that margin and more.
+  EXPECT_LE(s.fault_ramp_s + 2 * 0.001, 0.010 - 0.003);
   EXPECT_TRUE(s.passivity.enabled);
 }
 
@@ -96,8 +97,8 @@ TEST_F(SettingsFile, ErrorsNameFileLineKeyAndValue) {
       {"ramp_in_s = 0.5", "ramp_in_s = nan", "ramp_in_s", "nan", "not a number"},
       {"ramp_in_s = 0.5", "ramp_in_s = inf", "ramp_in_s", "inf", "not a number"},
       {"ramp_in_s = 0.5", "ramp_in_s = 0", "ramp_in_s", "0", "must be > 0"},
-      {"fault_ramp_s = 0.010", "fault_ramp_s = -0.01", "fault_ramp_s", "-0.01", "must be >= 0"},
-      {"fault_ramp_s = 0.010", "fault_ramp_s = 1e400", "fault_ramp_s", "1e400", "out of the range"},
+      {"fault_ramp_s = 0.005", "fault_ramp_s = -0.01", "fault_ramp_s", "-0.01", "must be >= 0"},
+      {"fault_ramp_s = 0.005", "fault_ramp_s = 1e400", "fault_ramp_s", "1e400", "out of the range"},
       {"near_zero_ticks = 10", "near_zero_ticks = 2.5", "near_zero_ticks", "2.5",
        "not a whole number"},
       {"near_zero_ticks = 10", "near_zero_ticks = -3", "near_zero_ticks", "-3",

@@ -23,7 +23,7 @@ struct Settings {
   double near_zero_force_n{0.2};      ///< arming waits until every fingertip force is below this
   std::uint32_t near_zero_ticks{10};  ///< ... for this many consecutive ticks
   // [fault]
-  double fault_ramp_s{0.010};   ///< a fault (or disable) takes the output to zero within this
+  double fault_ramp_s{0.005};   ///< a fault (or disable) takes the output to zero within this
   double stale_input_s{0.050};  ///< tracking data older than this is a fault
   std::uint32_t overrun_streak_limit{3};  ///< this many consecutive missed deadlines is a fault
   // [input]
