@@ -1,9 +1,14 @@
 // The hapticd process: systemd notifications, signals, reload, strict start-up errors.
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
 
 #include "daemon_process.hpp"
+#include "dds/test_domain.hpp"
 
 namespace hapticd::test {
 namespace {
@@ -128,6 +133,56 @@ TEST(Daemon, IgnoredRealtimeRequestIsLoggedAndTheDaemonRuns) {
             std::string::npos)
       << err;
   EXPECT_NE(err.find("normal scheduling, memory not locked, any CPU"), std::string::npos) << err;
+}
+
+// The scheduling policy and priority of each of a process's threads, by thread name.
+std::map<std::string, std::pair<int, int>> thread_policies(pid_t pid) {
+  std::map<std::string, std::pair<int, int>> out;
+  const auto tasks = std::filesystem::path("/proc") / std::to_string(pid) / "task";
+  for (const auto& t : std::filesystem::directory_iterator(tasks)) {
+    std::ifstream comm(t.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    const auto tid = static_cast<pid_t>(std::stol(t.path().filename().string()));
+    sched_param sp{};
+    const int policy = ::sched_getscheduler(tid);
+    if (policy < 0 || ::sched_getparam(tid, &sp) != 0) continue;  // the thread just ended
+    out[name] = {policy, sp.sched_priority};
+  }
+  return out;
+}
+
+TEST(Daemon, ServoAndPublisherThreadsRunAtTheirConfiguredPriorities) {
+  TempDir dir;
+  const auto cfg =
+      dir.write("h.ini",
+                "[loop]\nrate_hz = 1000\n[realtime]\npolicy = ignore\nservo_priority = 41\n"
+                "acquisition_priority = 0\npublisher_priority = 13\nlock_memory = false\n"
+                "[dds]\ndomain_id = " +
+                    std::to_string(daemon::dds::test::test_domain_id()) +
+                    "\nconfig_file = " + daemon::dds::test::loopback_config() + "\n");
+  const auto sock = (dir.path() / "notify").string();
+  NotifySocket notify(sock);
+  ChildProcess d(kExe, {"--config", cfg}, {"NOTIFY_SOCKET=" + sock}, (dir.path() / "err").string());
+  ASSERT_TRUE(notify.wait_for("READY=1", 5s)) << read_file(dir.path() / "err");
+  const auto err = read_file(dir.path() / "err");
+  if (err.find("refused") != std::string::npos || err.find("not granted") != std::string::npos) {
+    d.signal(SIGTERM);
+    (void)d.wait_exit(3s);
+    GTEST_SKIP() << "this machine does not grant SCHED_FIFO: " << err;
+  }
+  const auto threads = thread_policies(d.pid());
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait_exit(3s).value_or(-1), 0);
+  ASSERT_TRUE(threads.count("hapticd-servo")) << "no servo thread";
+  ASSERT_TRUE(threads.count("hapticd-pub")) << "no DDS publisher thread";
+  EXPECT_EQ(threads.at("hapticd-servo"), std::make_pair(SCHED_FIFO, 41));
+  EXPECT_EQ(threads.at("hapticd-pub"), std::make_pair(SCHED_FIFO, 13));
+  // Everything else (Cyclone's own threads, the control thread) stays at normal priority.
+  for (const auto& [name, pol] : threads) {
+    if (name == "hapticd-servo" || name == "hapticd-pub") continue;
+    EXPECT_EQ(pol.first, SCHED_OTHER) << name;
+  }
 }
 
 }  // namespace

@@ -128,6 +128,7 @@ std::string Publisher::start() {
   if (thread_.joinable()) return {};
   stop_.store(false);
   thread_ = std::thread([this] { run(); });
+  pthread_setname_np(thread_.native_handle(), "hapticd-pub");
   const int prio = impl_->config.sched_fifo_priority;
   if (prio <= 0) return {};
   sched_param sp{};
