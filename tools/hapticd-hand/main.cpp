@@ -256,9 +256,7 @@ int cmd_fk(const Options& opt) {
   });
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{
       "hapticd-hand: inspect the hapticd hand model (joints, constraint projection, "
       "forward kinematics)"};
@@ -314,4 +312,16 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   return kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Building the command line (its help text) allocates too: nothing may escape main.
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "hapticd-hand: " << e.what() << "\n";
+    return kExitUsage;
+  }
 }
