@@ -1,22 +1,22 @@
 # Tests of the daemon's DDS layer: all DDS traffic on loopback (config/dds/cyclonedds-loopback.xml).
 hapticd_add_test(NAME dds_loopback_test
-  SOURCES loopback_test.cpp tsan_suppressions.cpp
+  SOURCES loopback_test.cpp
   LIBS hapticd::daemon_dds
   LABELS dds)
 hapticd_add_test(NAME dds_spsc_ring_test
-  SOURCES spsc_ring_test.cpp tsan_suppressions.cpp
+  SOURCES spsc_ring_test.cpp
   LIBS hapticd::daemon_dds hapticd::test_support
   LABELS threads)
 hapticd_add_test(NAME dds_publisher_test
-  SOURCES publisher_test.cpp tsan_suppressions.cpp
+  SOURCES publisher_test.cpp
   LIBS hapticd::daemon_dds hapticd::test_support
   LABELS dds)
 hapticd_add_test(NAME dds_command_test
-  SOURCES command_test.cpp tsan_suppressions.cpp
+  SOURCES command_test.cpp
   LIBS hapticd::daemon_dds
   LABELS dds)
 hapticd_add_test(NAME dds_tools_test
-  SOURCES tools_test.cpp tsan_suppressions.cpp
+  SOURCES tools_test.cpp
   LIBS hapticd::daemon_dds
   LABELS dds)
 add_dependencies(dds_tools_test hapticd-echo hapticd-ctl)
