@@ -75,6 +75,9 @@ endforeach()
 if(HAPTICD_BUILD_TESTS AND HAPTICD_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
-if(HAPTICD_BUILD_FUZZERS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+# The fuzz targets: libFuzzer executables in the fuzz preset, corpus-replay tests in the others
+# (not under TSan: they are single-threaded, tests/fuzz/CMakeLists.txt).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt AND (HAPTICD_BUILD_FUZZERS OR
+   (HAPTICD_BUILD_TESTS AND NOT HAPTICD_SANITIZE STREQUAL "thread")))
   add_subdirectory(fuzz)
 endif()
