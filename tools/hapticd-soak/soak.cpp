@@ -844,8 +844,10 @@ void Soak::fault(const std::string& kind) {
     finish_fault(f, start, start);
     pause(0.3);
     std::lock_guard lk(obs_.mu);
-    f.note =
-        "driver dropped+resynced +" + std::to_string(obs_.dropped_frames + obs_.resyncs - dropped0);
+    // Appended: finish_fault's verdict (say, a late recovery) stays in the note.
+    f.note = "driver dropped+resynced +" +
+             std::to_string(obs_.dropped_frames + obs_.resyncs - dropped0) +
+             (f.note.empty() ? "" : "; " + f.note);
   } else if (kind == "glove_dropped_bytes") {
     std::uint64_t dropped0 = 0;
     {
@@ -857,7 +859,8 @@ void Soak::fault(const std::string& kind) {
     finish_fault(f, start, start);
     pause(0.3);
     std::lock_guard lk(obs_.mu);
-    f.note = "driver dropped frames +" + std::to_string(obs_.dropped_frames - dropped0);
+    f.note = "driver dropped frames +" + std::to_string(obs_.dropped_frames - dropped0) +
+             (f.note.empty() ? "" : "; " + f.note);
   } else if (kind == "subscriber_burst") {
     f.detail = std::floor(uniform(4, 10));
     std::vector<std::unique_ptr<ExtraSubscriber>> extra;
@@ -917,12 +920,11 @@ void Soak::fault(const std::string& kind) {
     end = now_ns();
     finish_fault(f, start, end);
     std::lock_guard lk(obs_.mu);
-    if (obs_.uncalibrated_since_ns >= start) {
-      f.ok = false;
-      f.note = "the hand became uncalibrated after a bad reload";
-    } else {
-      f.note = "bad file refused, calibration kept";
-    }
+    const bool kept = obs_.uncalibrated_since_ns < start;
+    if (!kept) f.ok = false;
+    f.note = std::string(kept ? "bad file refused, calibration kept"
+                              : "the hand became uncalibrated after a bad reload") +
+             (f.note.empty() ? "" : "; " + f.note);
   } else if (kind == "calibration_replaced") {
     cal_current_ = cal_current_ == cal_good_ ? cal_alt_ : cal_good_;
     write_text(cal_path_, cal_current_);
