@@ -176,6 +176,29 @@ TEST(GloveSessionPty, UnplugReplugReconnects) {
   (void)first_pty;
 }
 
+// With the shipped back-off, a glove back after a long absence streams again well inside the
+// daemon's 1 s fault-to-recovered goal: the reconnect delay is capped, not doubled to seconds.
+TEST(GloveSessionPty, LongUnplugWithDefaultBackoffRecoversWithinTheCap) {
+  PtyRig rig({}, "glove_long_unplug");
+  GloveSessionConfig cfg;  // the defaults the daemon runs with
+  cfg.stall_periods = 30;  // the shared test machine: no stall verdicts from load
+  GloveSession s(make_serial_transport(rig.link_path), cfg);
+  ASSERT_EQ(read_records(s, 5, 3'000'000'000), 5) << s.last_error();
+  rig.server.unplug();
+  GloveSample smp;
+  // 2 s away: with an uncapped doubling (50 ms ... 1.6 s) the next attempt would come up to 1.6 s
+  // after the replug.
+  const auto away_until = monotonic_ns() + 2'000'000'000ULL;
+  while (monotonic_ns() < away_until)
+    (void)s.read(smp, 50'000'000);
+  EXPECT_GE(s.counters().connect_failures, 4u);  // it kept trying meanwhile
+  rig.server.replug();
+  const auto t0 = monotonic_ns();
+  ASSERT_EQ(read_records(s, 1, 3'000'000'000), 1) << s.last_error();
+  const double back_ms = static_cast<double>(monotonic_ns() - t0) * 1e-6;
+  EXPECT_LT(back_ms, 800.0);  // the cap (250 ms) plus one connect sequence, with room for load
+}
+
 TEST(GloveSessionPty, EighteenSensorGloveAndProfileMismatch) {
   GloveSimConfig cfg;
   cfg.sensor_count = 18;

@@ -27,7 +27,7 @@ struct GloveSessionConfig {
   int stall_periods = 5;          ///< no record for this many periods = stall -> reconnect
   std::int64_t reply_timeout_ns = 200'000'000;  ///< per probe/config reply
   std::int64_t backoff_min_ns = 50'000'000;     ///< first reconnect delay
-  std::int64_t backoff_max_ns = 2'000'000'000;  ///< reconnect delay cap (doubles up to it)
+  std::int64_t backoff_max_ns = 250'000'000;    ///< reconnect delay cap (doubles up to it)
   std::int64_t start_grace_ns = 500'000'000;    ///< time allowed for the first record
 };
 
