@@ -4,3 +4,8 @@ hapticd_add_fuzzer(NAME fuzz_scene_parser
   SOURCES fuzz_scene_parser.cpp ${PROJECT_SOURCE_DIR}/collision/src/scene_parser.cpp
   LIBS Eigen3::Eigen)
 target_include_directories(fuzz_scene_parser PRIVATE ${PROJECT_SOURCE_DIR}/collision/include)
+
+# Mesh files (OBJ, STL, PLY, glTF, GLB) through assimp and load_mesh's checks.
+hapticd_add_fuzzer(NAME fuzz_mesh_loader
+  SOURCES fuzz_mesh_loader.cpp
+  LIBS hapticd::collision)
