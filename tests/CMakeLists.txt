@@ -10,6 +10,14 @@ if(HAPTICD_BUILD_TESTS)
   target_include_directories(hapticd_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_link_libraries(hapticd_test_support PRIVATE hapticd_warnings)
 
+  # How much longer "give it time" waits are under a sanitizer (support/time_scale.hpp).
+  set(_hapticd_time_scale 1)
+  if(HAPTICD_SANITIZE STREQUAL "thread")
+    set(_hapticd_time_scale 5)
+  elseif(HAPTICD_SANITIZE)
+    set(_hapticd_time_scale 2)
+  endif()
+
   # hapticd_add_test(NAME name SOURCES ... LIBS ... [LABELS label] [TIMEOUT seconds])
   # Builds one GoogleTest binary and registers each of its tests with ctest.
   # Tests find shipped data through HAPTICD_CONFIG_DIR and built tools through HAPTICD_BIN_DIR.
@@ -53,7 +61,8 @@ if(HAPTICD_BUILD_TESTS)
     target_compile_definitions(${T_NAME} PRIVATE
       HAPTICD_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
       HAPTICD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-      HAPTICD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+      HAPTICD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+      HAPTICD_TEST_TIME_SCALE=${_hapticd_time_scale})
     if(NOT _run)
       return()
     endif()

@@ -19,6 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include "time_scale.hpp"
+
 namespace hapticd::test {
 
 /// A fresh temporary folder, removed at the end of the test.
@@ -86,9 +88,10 @@ class ChildProcess {
   [[nodiscard]] pid_t pid() const { return pid_; }
   void signal(int sig) const { ::kill(pid_, sig); }
 
-  /// Exit status (or 128 + signal) if the child ended within `timeout`.
+  /// Exit status (or 128 + signal) if the child ended within `timeout` (scaled under a
+  /// sanitizer, time_scale.hpp: a bound the product promises is checked by the caller).
   std::optional<int> wait_exit(std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
+    const auto end = std::chrono::steady_clock::now() + scaled(timeout);
     while (std::chrono::steady_clock::now() < end) {
       int st = 0;
       const pid_t r = ::waitpid(pid_, &st, WNOHANG);
@@ -122,9 +125,10 @@ class NotifySocket {
     ::close(fd_);
     ::unlink(path_.c_str());
   }
-  /// Collects messages until one contains `needle` or `timeout` passes; true when found.
+  /// Collects messages until one contains `needle` or `timeout` (scaled under a sanitizer)
+  /// passes; true when found.
   bool wait_for(const std::string& needle, std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
+    const auto end = std::chrono::steady_clock::now() + scaled(timeout);
     for (const auto& m : messages_) {
       if (m.find(needle) != std::string::npos) return true;
     }
@@ -145,10 +149,10 @@ class NotifySocket {
   std::vector<std::string> messages_;
 };
 
-/// Waits until `pred()` holds or `timeout` passes.
+/// Waits until `pred()` holds or `timeout` (scaled under a sanitizer) passes.
 template <typename Pred>
 bool eventually(Pred pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
+  const auto end = std::chrono::steady_clock::now() + scaled(timeout);
   while (std::chrono::steady_clock::now() < end) {
     if (pred()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));

@@ -22,6 +22,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "time_scale.hpp"
 
 namespace hapticd::test {
 namespace {
@@ -115,11 +116,12 @@ class DaemonForces : public ::testing::Test {
 
   std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
 
-  /// Takes every new sample of the four topics into the vectors below, for `d`, returning early
-  /// once `until` (checked after each batch) is true. Returns `until`'s last value.
+  /// Takes every new sample of the four topics into the vectors below, for `d` (longer under a
+  /// sanitizer: time_scale.hpp), returning early once `until` (checked after each batch) is true.
+  /// Returns `until`'s last value.
   template <typename Until>
   bool collect(std::chrono::milliseconds d, Until until) {
-    const auto end = std::chrono::steady_clock::now() + d;
+    const auto end = std::chrono::steady_clock::now() + scaled(d);
     while (std::chrono::steady_clock::now() < end) {
       (void)force_reader_->wait(5ms);
       force_reader_->take(
