@@ -1,7 +1,13 @@
 # Command-line tools. Each tool is one folder with its own CMakeLists.txt; tools may use any module.
+# Under TSan only the threaded, DDS and integration tests are built (tests/CMakeLists.txt), so a
+# tool is built only when one of them depends on it (add_dependencies), not for its own sake.
+set(_hapticd_tools_excluded "")
+if(HAPTICD_SANITIZE STREQUAL "thread")
+  set(_hapticd_tools_excluded EXCLUDE_FROM_ALL)
+endif()
 foreach(tool calib-sim hapticd-hand hapticd-glove-sim hapticd-glove-probe hapticd-calibrate hapticd-calib-eval
              hapticd-touch hapticd-echo hapticd-ctl hapticd-soak make-demo-scene)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${tool}/CMakeLists.txt)
-    add_subdirectory(${tool})
+    add_subdirectory(${tool} ${_hapticd_tools_excluded})
   endif()
 endforeach()
