@@ -79,7 +79,8 @@ std::string format_json(const SoakReport& r) {
       << ",\"detail\":" << num(f.detail) << ",\"recovered\":" << (f.recovered ? "true" : "false")
       << ",\"recovery_s\":" << num(f.recovery_s)
       << ",\"stale_seen\":" << (f.stale_seen ? "true" : "false")
-      << ",\"detect_s\":" << num(f.detect_s);
+      << ",\"detect_s\":" << num(f.detect_s)
+      << ",\"stale_at_start\":" << (f.stale_at_start ? "true" : "false");
     if (f.kind == "force_device_fault") {
       o << ",\"force_before_n\":" << num(f.force_before_n) << ",\"to_zero_s\":" << num(f.to_zero_s);
     }

@@ -523,6 +523,9 @@ class Soak {
   void finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
                     double wait_s = 3.0);
   void evaluate_stale_episodes();
+  /// Whether the hand is stale as a fault is injected, and since when (fault_stale_since_ns_).
+  void note_stale_at_start(FaultRecord& f);
+  std::uint64_t fault_stale_since_ns_ = 0;
   void measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns);
   void watch_daemon();  // crash and hang detection, between steps
   void pause(double s);
@@ -692,6 +695,7 @@ bool Soak::wait_running() {
 
 void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
                         double wait_s) {
+  const std::uint64_t stale_since_ns = fault_stale_since_ns_;
   // Recovered: a fresh (non-stale, calibrated) state computed from a record sampled after the
   // fault ended.
   {
@@ -721,6 +725,17 @@ void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t en
         break;
       }
     }
+  }
+  // A hand already stale when the fault came (the episode began before it) was stale during
+  // it too: that counts as seen, and the note says since when, because it means the previous
+  // fault's recovery did not last.
+  if (!f.stale_seen && f.stale_at_start) {
+    f.stale_seen = true;
+    f.detect_s = -static_cast<double>(start_ns - std::min(start_ns, stale_since_ns)) * 1e-9;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "already stale at injection (since %.0f ms before)",
+                  -f.detect_s * 1e3);
+    f.note += (f.note.empty() ? "" : "; ") + std::string(buf);
   }
   if (!f.recovered) {
     f.ok = false;
@@ -803,11 +818,18 @@ void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
   }
 }
 
+void Soak::note_stale_at_start(FaultRecord& f) {
+  std::lock_guard lk(obs_.mu);
+  f.stale_at_start = obs_.stale && !obs_.episodes.empty();
+  fault_stale_since_ns_ = f.stale_at_start ? obs_.episodes.back().start_tick_ns : 0;
+}
+
 void Soak::fault(const std::string& kind) {
   FaultRecord f;
   f.kind = kind;
   std::uint64_t start = now_ns();
   f.at_s = since_start_s(start);
+  note_stale_at_start(f);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   auto uniform = [&](double a, double b) { return a + (b - a) * u01(rng_); };
   std::uint64_t end = start;
@@ -964,6 +986,7 @@ void Soak::fault(const std::string& kind) {
       pause(0.02);
     start = now_ns();
     f.at_s = since_start_s(start);
+    note_stale_at_start(f);
     const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
     ++report_.device_faults;
     const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);

@@ -33,7 +33,8 @@ struct FaultRecord {
   bool recovered = false;        ///< a fresh, non-stale, calibrated hand state followed
   double recovery_s = -1.0;      ///< from the end of the fault to that state
   bool stale_seen = false;       ///< the daemon marked the hand stale meanwhile
-  double detect_s = -1.0;        ///< fault start to the first stale tick
+  double detect_s = -1.0;        ///< fault start to the first stale tick (< 0: stale before)
+  bool stale_at_start = false;   ///< the hand was already stale when the fault was injected
   double force_before_n = -1.0;  ///< force_device_fault: force just before it went stale
   double to_zero_s = -1.0;       ///< force_device_fault: first stale tick to the first zero force
   bool ok = true;                ///< the per-kind expectation held
