@@ -18,6 +18,15 @@ hapticd_add_module(NAME collision
   SOURCES
     src/scene_parser.cpp
     src/scene_loader.cpp
+    src/mesh_isolation.cpp
     src/touch_world.cpp
   DEPS hapticd::hand_model
   LIBS hapticd_bullet64 assimp::assimp Eigen3::Eigen)
+
+# hapticd-mesh-import: assimp in a process of its own, bounded in memory and CPU (load_mesh with
+# MeshLimits::importer_path). assimp 5.2.5's PLY importer hangs on some malformed files and leaks
+# on others (fuzz_mesh_loader): the daemon and hapticd-touch import through this helper, which
+# lands in bin/ next to them (default_mesh_importer() looks beside the running executable).
+add_executable(hapticd-mesh-import src/mesh_import_main.cpp)
+target_link_libraries(hapticd-mesh-import PRIVATE hapticd::collision hapticd_warnings)
+target_include_directories(hapticd-mesh-import PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

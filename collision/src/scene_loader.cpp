@@ -9,17 +9,25 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <sstream>
 #include <system_error>
 
 #include "hapticd/collision/scene.hpp"
+#include "mesh_import.hpp"
 
 namespace hapticd::collision {
-namespace {
+namespace detail {
 
 [[noreturn]] void mesh_fail(const std::filesystem::path& path, std::string_view what) {
   throw SceneError(path.string() + ": " + std::string(what));
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::mesh_fail;
 
 bool supported_extension(std::string ext) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -35,25 +43,71 @@ Eigen::AlignedBox3d bounds_of(const std::vector<Eigen::Vector3d>& v,
   return box;
 }
 
+/// Vertex `i` (of assimp mesh `m`, or of the whole mesh when m < 0) is finite and within the limit.
+void check_vertex(const std::filesystem::path& path, const Eigen::Vector3d& v, std::size_t i,
+                  long m, const MeshLimits& limits) {
+  const bool finite = v.allFinite();
+  if (finite && v.cwiseAbs().maxCoeff() <= limits.max_abs_coordinate_m) return;
+  std::ostringstream s;
+  s << "vertex " << i;
+  if (m >= 0) s << " of mesh " << m;
+  if (!finite) {
+    s << " is not finite";
+  } else {
+    s << " at " << v.transpose() << " m is beyond " << limits.max_abs_coordinate_m
+      << " m (check 'units' and 'scale')";
+  }
+  mesh_fail(path, s.str());
+}
+
+/// Zero-area (or sub-nanometre) triangles carry no normal.
+bool degenerate(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2) {
+  return !((p1 - p0).cross(p2 - p0).norm() > 1e-18);
+}
+
+void check_counts(const std::filesystem::path& path, std::size_t triangles, std::size_t vertices,
+                  const MeshLimits& limits) {
+  if (triangles > limits.max_triangles) {
+    mesh_fail(path, std::to_string(triangles) + " triangles exceed the limit of " +
+                        std::to_string(limits.max_triangles));
+  }
+  if (vertices > 3 * limits.max_triangles + 3) {
+    mesh_fail(path, std::to_string(vertices) + " vertices: too many for the triangle limit");
+  }
+  if (vertices > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    mesh_fail(path, "too many vertices");
+  }
+}
+
 }  // namespace
 
-Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale,
-               const MeshLimits& limits) {
-  if (!std::isfinite(scale) || scale <= 0.0) mesh_fail(path, "scale must be finite and > 0");
-  if (!supported_extension(path.extension().string())) {
-    mesh_fail(path, "unsupported mesh format '" + path.extension().string() +
-                        "' (expected .obj, .stl, .ply, .gltf or .glb)");
-  }
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) mesh_fail(path, "not a readable file");
-  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
-  if (ec) mesh_fail(path, "cannot read its size: " + ec.message());
-  if (bytes == 0) mesh_fail(path, "empty file");
-  if (bytes > limits.max_file_bytes) {
-    mesh_fail(path, "file of " + std::to_string(bytes) + " bytes exceeds the limit of " +
-                        std::to_string(limits.max_file_bytes));
-  }
+namespace detail {
 
+void check_mesh(const std::filesystem::path& path, const Mesh& mesh, const MeshLimits& limits) {
+  check_counts(path, mesh.triangles.size() + mesh.dropped_degenerate, mesh.vertices_m.size(),
+               limits);
+  for (std::size_t i = 0; i < mesh.vertices_m.size(); ++i)
+    check_vertex(path, mesh.vertices_m[i], i, -1, limits);
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    const auto& t = mesh.triangles[f];
+    for (auto i : t) {
+      if (i >= mesh.vertices_m.size()) {
+        mesh_fail(path, "triangle " + std::to_string(f) + " indexes a vertex out of range");
+      }
+    }
+    if (degenerate(mesh.vertices_m[t[0]], mesh.vertices_m[t[1]], mesh.vertices_m[t[2]])) {
+      mesh_fail(path, "triangle " + std::to_string(f) + " is degenerate (zero area)");
+    }
+  }
+  if (mesh.triangles.empty()) {
+    mesh_fail(path, mesh.dropped_degenerate > 0
+                        ? "empty mesh: every triangle is degenerate (zero area)"
+                        : "empty mesh: no triangles");
+  }
+}
+
+Mesh import_in_process(const std::filesystem::path& path, LengthUnit units, double scale,
+                       const MeshLimits& limits) {
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
                               aiPrimitiveType_POINT | aiPrimitiveType_LINE);
@@ -77,13 +131,7 @@ Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale
     total_faces += mesh->mNumFaces;
     total_vertices += mesh->mNumVertices;
   }
-  if (total_faces > limits.max_triangles) {
-    mesh_fail(path, std::to_string(total_faces) + " triangles exceed the limit of " +
-                        std::to_string(limits.max_triangles));
-  }
-  if (total_vertices > 3 * limits.max_triangles + 3) {
-    mesh_fail(path, std::to_string(total_vertices) + " vertices: too many for the triangle limit");
-  }
+  check_counts(path, total_faces, total_vertices, limits);
 
   const double k = metres_per_unit(units) * scale;
   Mesh out;
@@ -98,16 +146,7 @@ Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale
       const aiVector3D& a = mesh->mVertices[i];
       const Eigen::Vector3d v(k * static_cast<double>(a.x), k * static_cast<double>(a.y),
                               k * static_cast<double>(a.z));
-      if (!v.allFinite()) {
-        mesh_fail(path, "vertex " + std::to_string(i) + " of mesh " + std::to_string(m) +
-                            " is not finite");
-      }
-      if (v.cwiseAbs().maxCoeff() > limits.max_abs_coordinate_m) {
-        std::ostringstream s;
-        s << "vertex " << i << " of mesh " << m << " at " << v.transpose() << " m is beyond "
-          << limits.max_abs_coordinate_m << " m (check 'units' and 'scale')";
-        mesh_fail(path, s.str());
-      }
+      check_vertex(path, v, i, m, limits);
       out.vertices_m.push_back(v);
     }
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
@@ -120,25 +159,37 @@ Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale
         }
         tri[c] = static_cast<std::uint32_t>(base + face.mIndices[c]);
       }
-      const Eigen::Vector3d& p0 = out.vertices_m[tri[0]];
-      const double area2 = (out.vertices_m[tri[1]] - p0).cross(out.vertices_m[tri[2]] - p0).norm();
-      // Zero-area (or sub-nanometre) triangles carry no normal: drop them.
-      if (!(area2 > 1e-18)) {
-        ++out.dropped_degenerate;
+      if (degenerate(out.vertices_m[tri[0]], out.vertices_m[tri[1]], out.vertices_m[tri[2]])) {
+        ++out.dropped_degenerate;  // drop it
         continue;
       }
       out.triangles.push_back(tri);
     }
   }
-  if (out.triangles.empty()) {
-    mesh_fail(path, out.dropped_degenerate > 0
-                        ? "empty mesh: every triangle is degenerate (zero area)"
-                        : "empty mesh: no triangles");
-  }
-  if (out.vertices_m.size() > std::numeric_limits<std::int32_t>::max()) {
-    mesh_fail(path, "too many vertices");
-  }
+  check_mesh(path, out, limits);
   return out;
+}
+
+}  // namespace detail
+
+Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale,
+               const MeshLimits& limits) {
+  if (!std::isfinite(scale) || scale <= 0.0) mesh_fail(path, "scale must be finite and > 0");
+  if (!supported_extension(path.extension().string())) {
+    mesh_fail(path, "unsupported mesh format '" + path.extension().string() +
+                        "' (expected .obj, .stl, .ply, .gltf or .glb)");
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) mesh_fail(path, "not a readable file");
+  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (ec) mesh_fail(path, "cannot read its size: " + ec.message());
+  if (bytes == 0) mesh_fail(path, "empty file");
+  if (bytes > limits.max_file_bytes) {
+    mesh_fail(path, "file of " + std::to_string(bytes) + " bytes exceeds the limit of " +
+                        std::to_string(limits.max_file_bytes));
+  }
+  return limits.importer_path.empty() ? detail::import_in_process(path, units, scale, limits)
+                                      : detail::import_isolated(path, units, scale, limits);
 }
 
 int Scene::find(std::string_view object_name) const noexcept {

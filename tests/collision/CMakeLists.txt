@@ -14,4 +14,10 @@ hapticd_add_test(NAME collision_touch_cli_test
   SOURCES touch_cli_test.cpp
   LIBS hapticd::collision)
 target_compile_definitions(collision_touch_cli_test PRIVATE HAPTICD_DEMO_SCENE="${HAPTICD_DEMO_SCENE}")
-add_dependencies(collision_touch_cli_test demo-scene hapticd-touch)
+add_dependencies(collision_touch_cli_test demo-scene hapticd-touch hapticd-mesh-import)
+
+# load_mesh through hapticd-mesh-import: same result, hangs killed, crashes and lies refused.
+hapticd_add_test(NAME collision_mesh_import_test
+  SOURCES mesh_import_test.cpp
+  LIBS hapticd::collision)
+add_dependencies(collision_mesh_import_test hapticd-mesh-import)

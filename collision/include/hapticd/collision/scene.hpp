@@ -27,12 +27,33 @@ enum class LengthUnit : std::uint8_t { kMetre, kCentimetre, kMillimetre, kInch }
 /// Metres per unit (kMillimetre -> 0.001).
 double metres_per_unit(LengthUnit u) noexcept;
 
-/// Limits that a mesh must respect; anything past them is an error, not a truncation.
+/// Limits that a mesh must respect; anything past them is an error, not a truncation. Also how
+/// the mesh is imported: assimp in this process, or (importer_path set) in a separate process,
+/// hapticd-mesh-import, bounded in time and memory, whose reply is checked again here. assimp
+/// 5.2.5 (Debian 12) hangs in its PLY importer on some malformed files and leaks on others (found
+/// by fuzz_mesh_loader), so a daemon that loads untrusted meshes must not run it in-process.
 struct MeshLimits {
   std::uintmax_t max_file_bytes = 256u << 20;  ///< refuses larger files before parsing them
   std::size_t max_triangles = 2'000'000;       ///< per object, before dropping degenerate ones
   double max_abs_coordinate_m = 100.0;         ///< after units and scale, in the object frame
+  /// hapticd-mesh-import to run for each mesh; empty: import in this process (tests, fuzzers,
+  /// the helper itself).
+  std::filesystem::path importer_path;
+  double import_timeout_s = 20.0;  ///< wall clock per mesh; then the importer is killed
+  std::uintmax_t import_memory_bytes = std::uintmax_t{4} << 30;  ///< the importer's RLIMIT_AS
 };
+
+/// Valid range of MeshLimits::import_timeout_s and import_memory_bytes.
+inline constexpr double kMinImportTimeoutS = 0.1;
+inline constexpr double kMaxImportTimeoutS = 3600.0;
+inline constexpr std::uintmax_t kMinImportMemoryBytes = std::uintmax_t{64} << 20;
+
+/// File name of the mesh import helper executable.
+inline constexpr std::string_view kMeshImporterName = "hapticd-mesh-import";
+
+/// hapticd-mesh-import in the folder of the running executable (/proc/self/exe), where the build
+/// and the install put it next to hapticd and hapticd-touch. Empty if /proc/self/exe is unreadable.
+std::filesystem::path default_mesh_importer();
 
 /// A triangle mesh in metres in the object's own frame (after units and scale). Every triangle
 /// has non-zero area and indices within vertices_m.
@@ -74,7 +95,10 @@ SceneSpec parse_scene(std::string_view text, const std::string& source,
                       const std::filesystem::path& base_dir);
 
 /// Loads a mesh through assimp (OBJ, STL, PLY, glTF/GLB), converts it to metres with `units` and
-/// `scale`, and checks it against `limits`. Throws SceneError naming the file.
+/// `scale`, and checks it against `limits`. Throws SceneError naming the file. With
+/// limits.importer_path set, assimp runs in that helper process: a hang is killed after
+/// import_timeout_s ("timed out"), a crash is reported with its signal, and the mesh received is
+/// checked like an in-process one; no child process outlives the call.
 Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale,
                const MeshLimits& limits = {});
 
