@@ -2,6 +2,8 @@
 // proxy position, the force and the contact. Researchers check scenes with it; tests use it too.
 //   hapticd-touch --scene S --path P.csv [--json] [--radius-m R]
 //   hapticd-touch --scene S --describe
+// Meshes are imported by hapticd-mesh-import (next to this program, or --mesh-importer) in a
+// process of its own, killed after --mesh-import-timeout-s (default 20).
 // P.csv: header "t,x,y,z", then one sample per line: seconds, metres, world frame.
 // Force: hapticd::force::ideal_force (spring to the proxy with the touched object's k, damping
 // along the normal on the tracked velocity from the path).
@@ -144,6 +146,14 @@ int main(int argc, char** argv) {
   bool json = false;
   bool describe_only = false;
   double radius_m = 0.008;
+  // Meshes are imported by hapticd-mesh-import in a bounded process, as in the daemon.
+  hc::MeshLimits limits;
+  std::string importer = hc::default_mesh_importer().string();
+  app.add_option("--mesh-importer", importer,
+                 "hapticd-mesh-import to import meshes with (default: next to this program)");
+  app.add_option("--mesh-import-timeout-s", limits.import_timeout_s,
+                 "per mesh; then the importer is killed")
+      ->check(CLI::Range(hc::kMinImportTimeoutS, hc::kMaxImportTimeoutS));
   app.add_option("--scene", scene_path, "scene file (config/scenes/*.ini)")->required();
   auto* path_opt = app.add_option("--path", path_csv, "CSV path 't,x,y,z' (s, m, world frame)");
   app.add_flag("--json", json, "one JSON object per line per step");
@@ -157,8 +167,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "hapticd-touch: --path or --describe is required\n");
     return 2;
   }
+  if (importer.empty()) {
+    std::fprintf(stderr, "hapticd-touch: cannot find hapticd-mesh-import; use --mesh-importer\n");
+    return 2;
+  }
+  limits.importer_path = importer;
   try {
-    const hc::Scene scene = hc::load_scene(scene_path);
+    const hc::Scene scene = hc::load_scene(scene_path, limits);
     if (describe_only) {
       describe(scene);
       return 0;
