@@ -22,5 +22,8 @@ hapticd_add_module(NAME daemon
 add_executable(hapticd src/main.cpp)
 target_link_libraries(hapticd PRIVATE hapticd::daemon CLI11::CLI11 hapticd_warnings)
 target_include_directories(hapticd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# hapticd imports scene meshes through hapticd-mesh-import (collision/), which it runs from its own
+# bin/ folder: building hapticd builds it (tests, tools/run-sim and the soak get it that way).
+add_dependencies(hapticd hapticd-mesh-import)
 
 add_subdirectory(dds)

@@ -1,6 +1,7 @@
 #include "hapticd/daemon/config.hpp"
 
 #include <ini.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <charconv>
@@ -12,6 +13,8 @@
 #include <set>
 #include <sstream>
 #include <utility>
+
+#include "hapticd/collision/scene.hpp"
 
 namespace hapticd::daemon {
 namespace {
@@ -226,6 +229,20 @@ void add_setters(Parser& p) {
   // [touch]
   s["touch.scene"] = [&p](DaemonConfig& c, const std::string& v) {
     c.touch.scene = p.path_value(v);
+  };
+  s["touch.mesh_importer"] = [&p](DaemonConfig& c, const std::string& v) {
+    c.touch.mesh_importer = p.path_value(v);
+    if (!c.touch.mesh_importer.empty() && ::access(c.touch.mesh_importer.c_str(), X_OK) != 0) {
+      throw BadValue{"not an executable file"};
+    }
+  };
+  s["touch.mesh_import_timeout_s"] = [](DaemonConfig& c, const std::string& v) {
+    c.touch.mesh_import_timeout_s =
+        parse_double(v, collision::kMinImportTimeoutS, collision::kMaxImportTimeoutS);
+  };
+  s["touch.mesh_import_memory_mib"] = [](DaemonConfig& c, const std::string& v) {
+    c.touch.mesh_import_memory_mib = static_cast<std::uint64_t>(
+        parse_int(v, static_cast<long long>(collision::kMinImportMemoryBytes >> 20), 1 << 20));
   };
   // [dds]
   s["dds.domain_id"] = [](DaemonConfig& c, const std::string& v) {

@@ -330,7 +330,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
   std::unique_ptr<TouchStage> stage;
   try {
     // Loads the meshes and builds the touch world here, on the control thread.
-    stage = build_touch_stage(file);
+    stage = build_touch_stage(file, cfg_.touch);
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
     return dds::CommandResult::failure(std::string("scene in force stays (") +

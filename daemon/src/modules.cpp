@@ -155,8 +155,8 @@ class HandModelStage final : public HandStage {
 // ---- touch: collision::TouchWorld ---------------------------------------------------------------
 class CollisionTouch final : public TouchStage {
  public:
-  explicit CollisionTouch(const std::string& scene)
-      : scene_(collision::load_scene(scene)), world_(scene_) {}
+  CollisionTouch(const std::string& scene, const collision::MeshLimits& limits)
+      : scene_(collision::load_scene(scene, limits)), world_(scene_) {}
   void update(const HandOutput& hand, TouchOutput& out) noexcept override {
     for (std::size_t i = 0; i < kPhalanxCount; ++i) {
       const auto& c = hand.phalanges[i];
@@ -459,12 +459,24 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     m.force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
   }
   // Touch.
-  if (!cfg.touch.scene.empty()) m.touch = build_touch_stage(cfg.touch.scene);
+  if (!cfg.touch.scene.empty()) m.touch = build_touch_stage(cfg.touch.scene, cfg.touch);
   return m;
 }
 
-std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file) {
-  return std::make_unique<CollisionTouch>(scene_file);
+std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
+                                              const TouchConfig& touch) {
+  // Never assimp in the daemon: a hostile mesh could hang or crash it (see docs/COLLISION.md).
+  collision::MeshLimits limits;
+  limits.importer_path = touch.mesh_importer;
+  if (limits.importer_path.empty()) limits.importer_path = collision::default_mesh_importer();
+  if (limits.importer_path.empty()) {
+    throw std::runtime_error(scene_file +
+                             ": cannot find hapticd-mesh-import (/proc/self/exe unreadable); set "
+                             "touch.mesh_importer");
+  }
+  limits.import_timeout_s = touch.mesh_import_timeout_s;
+  limits.import_memory_bytes = touch.mesh_import_memory_mib << 20;
+  return std::make_unique<CollisionTouch>(scene_file, limits);
 }
 
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count) {

@@ -115,6 +115,33 @@ TEST(Config, CrossKeyRequirements) {
             "test.ini: key 'loop.stale_timeout_ms' must be at least two servo periods");
 }
 
+TEST(Config, MeshImportKeys) {
+  const auto def = parse_config("", "t.ini", "/etc/hapticd");
+  EXPECT_EQ(def.touch.mesh_importer, "");  // the hapticd-mesh-import next to hapticd
+  EXPECT_DOUBLE_EQ(def.touch.mesh_import_timeout_s, 20.0);
+  EXPECT_EQ(def.touch.mesh_import_memory_mib, 4096u);
+  const auto cfg = parse_config(
+      "[touch]\nmesh_importer = /bin/true\nmesh_import_timeout_s = 2.5\n"
+      "mesh_import_memory_mib = 512\n",
+      "t.ini", "/etc/hapticd");
+  EXPECT_EQ(cfg.touch.mesh_importer, "/bin/true");
+  EXPECT_DOUBLE_EQ(cfg.touch.mesh_import_timeout_s, 2.5);
+  EXPECT_EQ(cfg.touch.mesh_import_memory_mib, 512u);
+
+  EXPECT_EQ(error_of("[touch]\nmesh_importer = bin/none\n"),
+            "test.ini:2: key 'touch.mesh_importer' = 'bin/none': not an executable file");
+  EXPECT_EQ(error_of("[touch]\nmesh_importer = /etc/passwd\n"),
+            "test.ini:2: key 'touch.mesh_importer' = '/etc/passwd': not an executable file");
+  EXPECT_EQ(error_of("[touch]\nmesh_import_timeout_s = 0\n"),
+            "test.ini:2: key 'touch.mesh_import_timeout_s' = '0': out of range [0.1, 3600]");
+  EXPECT_EQ(error_of("[touch]\nmesh_import_timeout_s = forever\n"),
+            "test.ini:2: key 'touch.mesh_import_timeout_s' = 'forever': not a number");
+  EXPECT_EQ(error_of("[touch]\nmesh_import_timeout_s = inf\n"),
+            "test.ini:2: key 'touch.mesh_import_timeout_s' = 'inf': not finite");
+  EXPECT_EQ(error_of("[touch]\nmesh_import_memory_mib = 8\n"),
+            "test.ini:2: key 'touch.mesh_import_memory_mib' = '8': out of range [64, 1048576]");
+}
+
 TEST(Config, MissingFileIsAnError) {
   try {
     (void)load_config("/nonexistent/hapticd.ini");

@@ -6,7 +6,7 @@ hapticd_add_test(NAME integration_daemon_sim_test
   LABELS integration
   TIMEOUT 120)
 target_include_directories(integration_daemon_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
-add_dependencies(integration_daemon_sim_test hapticd)
+add_dependencies(integration_daemon_sim_test hapticd hapticd-mesh-import)
 
 # hapticd-calibrate --daemon against hapticd on the simulated glove: a compliant user following
 # the prompts, the hand-off, a refused file, the daemon killed mid-capture, no daemon.
@@ -26,4 +26,4 @@ hapticd_add_test(NAME integration_daemon_forces_test
   LABELS integration
   TIMEOUT 300)
 target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
-add_dependencies(integration_daemon_forces_test hapticd demo-scene)
+add_dependencies(integration_daemon_forces_test hapticd hapticd-mesh-import demo-scene)

@@ -2,12 +2,15 @@
 // domain): the simulated wrist's scripted motion (wrist.sim_motion) brings the fingertips onto
 // the scene, so with forces enabled over DDS there are contacts and forces within the device
 // limits; a scene loaded live replaces the old one (forces re-arm and ramp back in) and a bad
-// one is refused with the old one kept; a simulated force-device fault zeroes the force and the
+// one (bad key, or a mesh that hangs assimp: killed at touch.mesh_import_timeout_s) is refused
+// with the old one kept; a simulated force-device fault zeroes the force and the
 // daemon recovers. Bounded waits everywhere.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -36,6 +39,20 @@ const std::uint32_t kDomain = daemon::dds::test::test_domain_id();
 constexpr std::uint64_t kMsNs = 1'000'000;
 
 const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
+
+/// The children of process `pid` (all its threads), as "pid pid ..."; "" when it has none.
+std::string child_processes(pid_t pid) {
+  std::string out;
+  std::error_code ec;
+  for (const auto& t :
+       std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+    std::ifstream in(t.path() / "children");
+    std::string c;
+    while (in >> c)
+      out += (out.empty() ? "" : " ") + c;
+  }
+  return out;
+}
 
 double norm3(const dds::ForceCommandMsg& f) {
   return std::sqrt(f.wrist_force_n.x * f.wrist_force_n.x + f.wrist_force_n.y * f.wrist_force_n.y +
@@ -100,11 +117,12 @@ class DaemonForces : public ::testing::Test {
   }
 
   void start_daemon(bool forces_on_start) {
-    std::vector<std::string> args{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
-                                  "--set",    "glove.device=" + link_,
-                                  "--set",    "glove.calibration_file=" + cal_path_,
-                                  "--set",    "touch.scene=" + kBuildScene,
-                                  "--set",    "dds.domain_id=" + std::to_string(kDomain)};
+    std::vector<std::string> args{
+        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
+        "--set", "glove.calibration_file=" + cal_path_, "--set", "touch.scene=" + kBuildScene,
+        "--set", "dds.domain_id=" + std::to_string(kDomain),
+        // Short, so that the hanging mesh below is refused quickly.
+        "--set", "touch.mesh_import_timeout_s=3"};
     if (forces_on_start) {
       args.emplace_back("--set");
       args.emplace_back("force.enable_on_start=true");
@@ -227,6 +245,24 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   EXPECT_NE(r.message.find("units"), std::string::npos) << r.message;
   r = call(std::string(dds::kCmdLoadScene), (dir_.path() / "missing.ini").string());
   EXPECT_FALSE(r.ok);
+  // A mesh that hangs assimp (the fuzzer's PLY): the importer is killed at the configured 3 s,
+  // the command is refused naming the mesh, and no importer is left behind.
+  const std::string hang_ply = HAPTICD_SOURCE_DIR "/tests/collision/data/assimp-ply-hang.ply";
+  const std::string hang =
+      dir_.write("hang.ini", "[scene]\nname = hang\n[object.x]\nmesh = " + hang_ply +
+                                 "\nunits = m\nstiffness_n_per_m = 500\n");
+  const auto t_hang = std::chrono::steady_clock::now();
+  r = call(std::string(dds::kCmdLoadScene), hang);
+  const double hang_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_hang).count();
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("scene in force stays"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("assimp-ply-hang.ply: mesh import timed out after 3 s"),
+            std::string::npos)
+      << r.message;
+  EXPECT_GE(hang_s, 3.0);
+  EXPECT_LT(hang_s, 6.0);
+  EXPECT_EQ(child_processes(daemon_->pid()), "") << "the importer outlived load_scene";
   forces_.clear();
   ASSERT_TRUE(collect(3s, [&] { return !forces_.empty() && forces_.back().enabled; }));
   EXPECT_EQ(last_scene_, std::filesystem::path(kBuildScene).lexically_normal().string());

@@ -6,7 +6,7 @@ add_dependencies(hapticd_hand_cli_test hapticd-hand)
 
 # A 60 s soak of the daemon on simulated devices under injected faults (tools/hapticd-soak).
 hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150)
-add_dependencies(soak_test hapticd hapticd-soak demo-scene)
+add_dependencies(soak_test hapticd hapticd-mesh-import hapticd-soak demo-scene)
 
 # tools/bench's table and docs writer on canned reports (the benchmarks themselves never run in CI).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)

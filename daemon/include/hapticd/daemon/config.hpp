@@ -83,6 +83,11 @@ struct ForceConfig {
 
 struct TouchConfig {
   std::string scene;  ///< absolute path to the scene file; empty: no touch world
+  /// hapticd-mesh-import (absolute) that imports each mesh in a bounded process of its own;
+  /// empty: the one next to the running hapticd.
+  std::string mesh_importer;
+  double mesh_import_timeout_s = 20.0;          ///< per mesh; then the importer is killed
+  std::uint64_t mesh_import_memory_mib = 4096;  ///< the importer's address-space limit
 };
 
 struct DdsConfig {
