@@ -29,6 +29,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr std::size_t kMaxStderrBytes = 16 * 1024;
+constexpr unsigned kWaitSliceMs = 100;  // MeshLimits::on_wait at least this often
 
 std::string format_seconds(double s) {
   std::ostringstream os;
@@ -288,7 +289,8 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     for (int fd : {out_r.fd, err_r.fd}) {
       if (fd >= 0) fds[n++] = pollfd{fd, POLLIN, 0};
     }
-    const int r = ::poll(fds.data(), n, static_cast<int>(std::min<long long>(ms, 1000)));
+    const int r = ::poll(fds.data(), n, static_cast<int>(std::min<long long>(ms, kWaitSliceMs)));
+    if (limits.on_wait) limits.on_wait();
     if (r < 0) {
       if (errno == EINTR) continue;
       mesh_fail(path, std::string("poll on the mesh importer failed: ") + std::strerror(errno));
@@ -317,6 +319,7 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
   }
   // Both streams closed: wait for the exit, still against the deadline.
   int status = 0;
+  unsigned spins = 0;
   for (;;) {
     const pid_t w = ::waitpid(child.pid, &status, WNOHANG);
     if (w == child.pid) break;
@@ -327,6 +330,7 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     }
     if (Clock::now() >= deadline) timed_out();
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (limits.on_wait && ++spins % kWaitSliceMs == 0) limits.on_wait();
   }
   child.pid = -1;  // reaped
   err = trimmed(std::move(err));

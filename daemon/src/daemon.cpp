@@ -120,6 +120,9 @@ class Daemon final : public dds::CommandHandler {
  private:
   void start_threads();
   void control_loop(int sfd);
+  void feed_watchdog(std::uint64_t now);
+  /// While the control thread waits on a long job (a mesh import): watchdog and servo log.
+  void keep_alive() noexcept;
   void reload();
   void apply_calibration(const GloveConfig& glove);
   // dds::CommandHandler (called on the control thread by CommandServer::poll).
@@ -330,7 +333,9 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
   std::unique_ptr<TouchStage> stage;
   try {
     // Loads the meshes and builds the touch world here, on the control thread.
-    stage = build_touch_stage(file, cfg_.touch);
+    // The import may take up to touch.mesh_import_timeout_s per mesh: meanwhile keep feeding the
+    // systemd watchdog (WatchdogSec is far shorter) while the servo loop ticks, and drain its log.
+    stage = build_touch_stage(file, cfg_.touch, [this] { keep_alive(); });
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
     return dds::CommandResult::failure(std::string("scene in force stays (") +
@@ -482,6 +487,18 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
   }
 }
 
+void Daemon::feed_watchdog(std::uint64_t now) {
+  // The watchdog is fed only while the servo loop is ticking.
+  const std::uint64_t ticks = servo_->stats().ticks.load(std::memory_order_relaxed);
+  notifier_.watchdog(now, ticks != watchdog_ticks_);
+  if (ticks != watchdog_ticks_) watchdog_ticks_ = ticks;
+}
+
+void Daemon::keep_alive() noexcept {
+  servo_->log().drain();
+  feed_watchdog(monotonic_ns());
+}
+
 void Daemon::control_loop(int sfd) {
   const std::uint64_t diag_ns = std::uint64_t{cfg_.loop.diagnostics_period_ms} * 1'000'000;
   std::uint64_t next_diag = monotonic_ns();
@@ -501,10 +518,7 @@ void Daemon::control_loop(int sfd) {
       publish_status(status_.stale ? "stale" : "running");
     }
     const std::uint64_t now = monotonic_ns();
-    // The watchdog is fed only while the servo loop is ticking.
-    const std::uint64_t ticks = servo_->stats().ticks.load(std::memory_order_relaxed);
-    notifier_.watchdog(now, ticks != watchdog_ticks_);
-    if (ticks != watchdog_ticks_) watchdog_ticks_ = ticks;
+    feed_watchdog(now);
     if (now >= next_diag) {
       diagnostics(now);
       next_diag = now + diag_ns;

@@ -464,7 +464,8 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
 }
 
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
-                                              const TouchConfig& touch) {
+                                              const TouchConfig& touch,
+                                              std::function<void()> while_waiting) {
   // Never assimp in the daemon: a hostile mesh could hang or crash it (see docs/COLLISION.md).
   collision::MeshLimits limits;
   limits.importer_path = touch.mesh_importer;
@@ -476,6 +477,7 @@ std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
   }
   limits.import_timeout_s = touch.mesh_import_timeout_s;
   limits.import_memory_bytes = touch.mesh_import_memory_mib << 20;
+  limits.on_wait = std::move(while_waiting);
   return std::make_unique<CollisionTouch>(scene_file, limits);
 }
 

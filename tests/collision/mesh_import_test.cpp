@@ -138,12 +138,15 @@ TEST_F(MeshImport, TheHelpersErrorsNameTheFile) {
 TEST_F(MeshImport, HangingPlyIsKilledAtTheTimeout) {
   ASSERT_TRUE(fs::exists(kHangPly));
   isolated_.import_timeout_s = 1.0;
+  int waits = 0;  // the daemon feeds its watchdog from here
+  isolated_.on_wait = [&waits] { ++waits; };
   const auto t0 = std::chrono::steady_clock::now();
   const std::string e = error_of(kHangPly, isolated_);
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_NE(e.find("timed out after 1 s (importer killed)"), std::string::npos) << e;
   EXPECT_GE(took, 1.0);
   EXPECT_LT(took, 2.0);
+  EXPECT_GE(waits, 8) << "on_wait not called every ~100 ms";
   EXPECT_TRUE(no_children());
 }
 

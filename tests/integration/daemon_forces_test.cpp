@@ -7,12 +7,14 @@
 // daemon recovers. Bounded waits everywhere.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "../daemon/dds/test_domain.hpp"
@@ -116,7 +118,7 @@ class DaemonForces : public ::testing::Test {
     client_ = std::make_unique<dds::CommandClient>(*participant_);
   }
 
-  void start_daemon(bool forces_on_start) {
+  void start_daemon(bool forces_on_start, std::vector<std::string> env = {}) {
     std::vector<std::string> args{
         "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
         "--set", "glove.calibration_file=" + cal_path_, "--set", "touch.scene=" + kBuildScene,
@@ -127,8 +129,8 @@ class DaemonForces : public ::testing::Test {
       args.emplace_back("--set");
       args.emplace_back("force.enable_on_start=true");
     }
-    daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args,
-                                             std::vector<std::string>{}, err_path());
+    daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args, std::move(env),
+                                             err_path());
   }
 
   std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
@@ -229,8 +231,40 @@ TEST_F(DaemonForces, SimWristBringsContactsAndForcesWithinTheDeviceLimits) {
     ASSERT_TRUE(std::isfinite(h.wrist_pose.position_m.y));
 }
 
+/// systemd's NOTIFY_SOCKET for the daemon, read on a thread of its own (an unread datagram queue
+/// fills after a few messages and would block the daemon's sd_notify): counts watchdog pings.
+class WatchdogCounter {
+ public:
+  explicit WatchdogCounter(const std::string& path)
+      : socket_(path), reader_([this] {
+          while (!stop_.load()) {
+            (void)socket_.wait_for("(none)", std::chrono::milliseconds(50));
+            std::size_t n = 0;
+            for (const auto& m : socket_.messages())
+              n += m.find("WATCHDOG=1") != std::string::npos ? 1 : 0;
+            pings_.store(n);
+          }
+        }) {}
+  WatchdogCounter(const WatchdogCounter&) = delete;
+  WatchdogCounter& operator=(const WatchdogCounter&) = delete;
+  ~WatchdogCounter() {
+    stop_.store(true);
+    reader_.join();
+  }
+  [[nodiscard]] std::size_t pings() const { return pings_.load(); }
+
+ private:
+  NotifySocket socket_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::size_t> pings_{0};
+  std::thread reader_;
+};
+
 TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
-  start_daemon(true);
+  // Under a systemd watchdog of 1 s (pings every 0.5 s while the servo loop ticks).
+  WatchdogCounter watchdog((dir_.path() / "notify").string());
+  start_daemon(true,
+               {"NOTIFY_SOCKET=" + (dir_.path() / "notify").string(), "WATCHDOG_USEC=1000000"});
   ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
   ASSERT_EQ(last_scene_, std::filesystem::path(kBuildScene).lexically_normal().string());
 
@@ -251,6 +285,7 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   const std::string hang =
       dir_.write("hang.ini", "[scene]\nname = hang\n[object.x]\nmesh = " + hang_ply +
                                  "\nunits = m\nstiffness_n_per_m = 500\n");
+  const std::size_t pings_before = watchdog.pings();
   const auto t_hang = std::chrono::steady_clock::now();
   r = call(std::string(dds::kCmdLoadScene), hang);
   const double hang_s =
@@ -263,6 +298,9 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   EXPECT_GE(hang_s, 3.0);
   EXPECT_LT(hang_s, 6.0);
   EXPECT_EQ(child_processes(daemon_->pid()), "") << "the importer outlived load_scene";
+  // The control thread kept feeding the watchdog while it waited for the importer (systemd's
+  // WatchdogSec=2s would otherwise kill the daemon during a 20 s import).
+  EXPECT_GE(watchdog.pings() - pings_before, 4u);
   forces_.clear();
   ASSERT_TRUE(collect(3s, [&] { return !forces_.empty() && forces_.back().enabled; }));
   EXPECT_EQ(last_scene_, std::filesystem::path(kBuildScene).lexically_normal().string());

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -41,6 +42,9 @@ struct MeshLimits {
   std::filesystem::path importer_path;
   double import_timeout_s = 20.0;  ///< wall clock per mesh; then the importer is killed
   std::uintmax_t import_memory_bytes = std::uintmax_t{4} << 30;  ///< the importer's RLIMIT_AS
+  /// Called on the loading thread about every 100 ms while it waits for the importer (the daemon
+  /// feeds the systemd watchdog from it); may be empty. Must not throw.
+  std::function<void()> on_wait;
 };
 
 /// Valid range of MeshLimits::import_timeout_s and import_memory_bytes.
