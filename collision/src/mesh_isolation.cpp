@@ -3,6 +3,8 @@
 // reaped on timeout or on any error here, and its reply decoded and checked again in this process.
 #include <fcntl.h>
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -253,12 +255,17 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
   sigfillset(&all);
   posix_spawnattr_setsigmask(&sa.attr, &none);
   posix_spawnattr_setsigdefault(&sa.attr, &all);
+  // (Only when this thread is not on the normal scheduler already: nothing to change then.)
+  short flags = POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF;
+  int policy = SCHED_OTHER;
   sched_param sp{};
-  sp.sched_priority = 0;
-  posix_spawnattr_setschedpolicy(&sa.attr, SCHED_OTHER);
-  posix_spawnattr_setschedparam(&sa.attr, &sp);
-  posix_spawnattr_setflags(
-      &sa.attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSCHEDULER);
+  if (::pthread_getschedparam(::pthread_self(), &policy, &sp) == 0 && policy != SCHED_OTHER) {
+    sp.sched_priority = 0;
+    posix_spawnattr_setschedpolicy(&sa.attr, SCHED_OTHER);
+    posix_spawnattr_setschedparam(&sa.attr, &sp);
+    flags |= POSIX_SPAWN_SETSCHEDULER;
+  }
+  posix_spawnattr_setflags(&sa.attr, flags);
 
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(limits.import_timeout_s));
