@@ -106,7 +106,10 @@ int main(int argc, char** argv) {
     }
     return 0;
   } catch (const hc::SceneError& e) {
-    std::fprintf(stderr, "%s\n", e.what());
+    // assimp turns an allocation failure into "cannot import: std::bad_alloc": say which limit.
+    const bool oom = std::string_view(e.what()).find("bad_alloc") != std::string_view::npos;
+    std::fprintf(stderr, oom ? "%s (mesh import memory limit: %ju bytes)\n" : "%s\n", e.what(),
+                 memory);
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "%s: mesh import ran out of memory (limit %ju bytes)\n", mesh.c_str(),
                  memory);

@@ -242,6 +242,37 @@ TEST_F(MeshImport, WhatTheImporterSendsIsCheckedAgain) {
   EXPECT_TRUE(no_children());
 }
 
+TEST_F(MeshImport, MemoryLimitBoundsTheImporter) {
+  // A 400 x 400 height field: 160k triangles, ~9 MB of OBJ; assimp needs > 64 MiB for it.
+  std::string obj;
+  char buf[96];
+  constexpr int n = 400;
+  for (int i = 0; i <= n; ++i) {
+    for (int j = 0; j <= n; ++j) {
+      std::snprintf(buf, sizeof buf, "v %d %d %.3f\n", i, j, std::sin(i * 0.1) * std::cos(j * 0.1));
+      obj += buf;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const int a = i * (n + 1) + j + 1, c = a + n + 1;
+      std::snprintf(buf, sizeof buf, "f %d %d %d\nf %d %d %d\n", a, a + 1, c + 1, a, c + 1, c);
+      obj += buf;
+    }
+  }
+  const auto mesh = write("field.obj", obj);
+  isolated_.import_memory_bytes = hc::kMinImportMemoryBytes;
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "the helper sets no RLIMIT_AS under sanitizers";
+#endif
+  const std::string e = error_of(mesh, isolated_);
+  EXPECT_NE(e.find("mesh import memory limit: 67108864 bytes"), std::string::npos) << e;
+  isolated_.import_memory_bytes = std::uintmax_t{1} << 30;
+  EXPECT_EQ(hc::load_mesh(mesh, hc::LengthUnit::kMillimetre, 1.0, isolated_).triangles.size(),
+            2u * n * n);
+  EXPECT_TRUE(no_children());
+}
+
 TEST_F(MeshImport, BadTimeoutOrMemoryLimitIsRefused) {
   const auto mesh = write("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   isolated_.import_timeout_s = std::numeric_limits<double>::quiet_NaN();
