@@ -1,4 +1,5 @@
-// hapticd-touch from the outside: --describe, a path through the thin shell, bad input.
+// hapticd-touch from the outside: --describe, a path through the thin shell, bad input, meshes
+// through hapticd-mesh-import.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -140,6 +141,22 @@ TEST(TouchCli, TextOutputAndErrors) {
   r = run("--scene /nonexistent/scene.ini --describe", true);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.out.find("/nonexistent/scene.ini"), std::string::npos) << r.out;
-  for (const auto& p : {ok, bad, few, back, nan, header})
+  // Meshes go through hapticd-mesh-import: a missing one is an error naming it and the mesh; the
+  // assimp PLY hang (tests/collision/data) is killed at --mesh-import-timeout-s.
+  r = run(kScene + " --describe --mesh-importer /nonexistent/importer", true);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(
+      r.out.find("demo-sculpture.ply: cannot start the mesh importer '/nonexistent/importer'"),
+      std::string::npos)
+      << r.out;
+  const fs::path hang = temp_file(
+      "hang.ini",
+      std::string("[scene]\n[object.x]\nmesh = ") + HAPTICD_SOURCE_DIR +
+          "/tests/collision/data/assimp-ply-hang.ply\nunits = m\nstiffness_n_per_m = 5\n");
+  r = run("--scene " + hang.string() + " --describe --mesh-import-timeout-s 0.5", true);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("assimp-ply-hang.ply: mesh import timed out after 0.5 s"), std::string::npos)
+      << r.out;
+  for (const auto& p : {ok, bad, few, back, nan, header, hang})
     std::remove(p.c_str());
 }
