@@ -59,9 +59,7 @@ bool write_all(int fd, const std::string& bytes) {
   return true;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   if (argc != 9) return usage("expected 8 arguments, got", std::to_string(argc - 1).c_str());
   const std::string mesh = argv[1];
   const auto units = hc::detail::units_from_name(argv[2]);
@@ -117,4 +115,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: mesh import failed: %s\n", mesh.c_str(), e.what());
   }
   return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int rc = run(argc, argv);
+  // _exit: a one-shot process, and assimp 5.2.5 leaks on some malformed files (fuzz_mesh_loader).
+  // Under ASan, LeakSanitizer's exit-time report would replace the exit status and bury the
+  // error on stderr; the in-process path keeps its leak checks in the tests and the fuzzer.
+  std::fflush(nullptr);
+  ::_exit(rc);
 }
