@@ -1,6 +1,7 @@
 #include "hapticd/daemon/config.hpp"
 
 #include <ini.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <charconv>
@@ -226,6 +227,21 @@ void add_setters(Parser& p) {
   // [touch]
   s["touch.scene"] = [&p](DaemonConfig& c, const std::string& v) {
     c.touch.scene = p.path_value(v);
+  };
+  s["touch.mesh_importer"] = [&p](DaemonConfig& c, const std::string& v) {
+    c.touch.mesh_importer = p.path_value(v);
+    if (!c.touch.mesh_importer.empty() && ::access(c.touch.mesh_importer.c_str(), X_OK) != 0) {
+      throw BadValue{"not an executable file"};
+    }
+  };
+  s["touch.mesh_import_timeout_s"] = [](DaemonConfig& c, const std::string& v) {
+    // The ranges of collision::kMinImportTimeoutS..kMaxImportTimeoutS and kMinImportMemoryBytes
+    // (written out: fuzz_daemon_config builds this file without the collision module; load_mesh
+    // checks them again).
+    c.touch.mesh_import_timeout_s = parse_double(v, 0.1, 3600.0);
+  };
+  s["touch.mesh_import_memory_mib"] = [](DaemonConfig& c, const std::string& v) {
+    c.touch.mesh_import_memory_mib = static_cast<std::uint64_t>(parse_int(v, 64, 1 << 20));
   };
   // [dds]
   s["dds.domain_id"] = [](DaemonConfig& c, const std::string& v) {
