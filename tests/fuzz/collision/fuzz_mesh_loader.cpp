@@ -1,5 +1,9 @@
 // libFuzzer target: mesh files as a scene names them (assimp's importers behind load_mesh's own
-// checks). The first input byte picks the format (OBJ, STL, PLY, glTF, GLB), the rest is the file.
+// checks). The first input byte picks the format (OBJ, STL, glTF, GLB), the rest is the file.
+// Not PLY: assimp 5.2.5's PLY importer hangs on some inputs (this target found it); mutation then
+// only finds that hang again, in a library we cannot fix. The daemon imports every mesh in the
+// bounded helper hapticd-mesh-import, whose handling of a hang, a crash or a lying reply is
+// tested on the hanging file itself (tests/collision, MeshImport).
 // Each input either loads into a mesh that keeps load_mesh's promises (finite vertices within the
 // coordinate limit, triangles of non-zero area indexing existing vertices) or throws SceneError;
 // no crash, no other exception, no hang.
@@ -19,7 +23,7 @@ namespace {
 // load_mesh reads a file (assimp picks the importer by extension): one scratch file per
 // extension, removed at exit.
 struct Scratch {
-  static constexpr std::array<const char*, 5> kExt = {".obj", ".stl", ".ply", ".gltf", ".glb"};
+  static constexpr std::array<const char*, 4> kExt = {".obj", ".stl", ".gltf", ".glb"};
   std::array<std::string, kExt.size()> paths;
   Scratch() {
     for (std::size_t i = 0; i < kExt.size(); ++i)
