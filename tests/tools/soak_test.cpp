@@ -56,13 +56,21 @@ double number(const std::string& json, const std::string& key) {
 // can end a tick late, and resident memory grows by tens of MiB that are TSan's. Those bounds
 // measure speed and memory, which TSan does not test; the release and ASan runs hold them. Every
 // check of behaviour stays.
+// Under AddressSanitizer the daemon's exit includes LeakSanitizer's scan of its whole heap, which
+// the SIGTERM-to-exit bound would otherwise charge to the daemon (1.2 s seen at load 5).
 #if defined(__SANITIZE_THREAD__)
 constexpr const char* kGapBound =
-    " --max-gap-fraction 0.3 --stale-goal-ms 20 --max-rss-growth-mib 256";
+    " --max-gap-fraction 0.3 --stale-goal-ms 20 --max-rss-growth-mib 256 --stop-goal-ms 3000";
 constexpr double kMaxRssGrowthKib = 256 * 1024;
+constexpr double kStopBoundS = 3.0;
+#elif defined(__SANITIZE_ADDRESS__)
+constexpr const char* kGapBound = " --stop-goal-ms 3000";
+constexpr double kMaxRssGrowthKib = 16 * 1024;
+constexpr double kStopBoundS = 3.0;
 #else
 constexpr const char* kGapBound = "";
 constexpr double kMaxRssGrowthKib = 16 * 1024;
+constexpr double kStopBoundS = 1.0;
 #endif
 
 TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
@@ -87,7 +95,7 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   EXPECT_EQ(scalar(daemon, "crashed"), "false");
   EXPECT_EQ(number(daemon, "hangs"), 0);
   EXPECT_EQ(number(daemon, "exit_status"), 0);
-  EXPECT_LT(number(daemon, "stop_s"), 1.0);
+  EXPECT_LT(number(daemon, "stop_s"), kStopBoundS);
 
   // Every fault kind ran at least once and each one recovered within the goal.
   std::set<std::string> kinds;

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   std::string json_file;
   double recovery_ms = opt.recovery_goal_s * 1e3;
   double stale_ms = opt.stale_to_zero_goal_s * 1e3;
+  double stop_ms = opt.stop_goal_s * 1e3;
   app.add_option("--duration", duration, "how long: 90, 90s, 15m, 1h (default 60s)");
   app.add_option("--seed", opt.seed, "fault schedule, glove model and motion seed (default 1)");
   app.add_flag("--json", json, "print the report as one JSON object instead of text");
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 600.0));
   app.add_option("--recovery-goal-ms", recovery_ms, "fault to recovered state bound (1000)");
   app.add_option("--stale-goal-ms", stale_ms, "stale input to zero force bound (10)");
+  app.add_option("--stop-goal-ms", stop_ms, "SIGTERM to daemon exit bound (1000)");
   app.add_option("--max-rss-growth-mib", opt.max_rss_growth_mib, "resident memory growth bound");
   app.add_option("--max-gap-fraction", opt.max_gap_fraction,
                  "hand_state samples lost before the soak's reader, bound (0.05)");
@@ -79,6 +81,7 @@ int main(int argc, char** argv) {
   }
   opt.recovery_goal_s = recovery_ms * 1e-3;
   opt.stale_to_zero_goal_s = stale_ms * 1e-3;
+  opt.stop_goal_s = stop_ms * 1e-3;
   if (opt.duration_s < 15.0) {
     std::fprintf(stderr, "hapticd-soak: --duration: at least 15 s\n");
     return 2;

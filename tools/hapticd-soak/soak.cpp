@@ -1045,7 +1045,9 @@ void Soak::tear_down() {
           if (*st2 != 0)
             report_.failures.push_back("daemon exit status " + std::to_string(*st2) +
                                        " after SIGTERM");
-          if (report_.stop_s > 1.0) report_.failures.emplace_back("SIGTERM took over 1 s");
+          if (report_.stop_s > opt_.stop_goal_s)
+            report_.failures.emplace_back("SIGTERM took over " + std::to_string(opt_.stop_goal_s) +
+                                          " s");
         } else {
           daemon_->kill_now();
           report_.failures.emplace_back("daemon still running 3 s after SIGTERM (killed)");

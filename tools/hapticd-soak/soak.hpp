@@ -20,6 +20,7 @@ struct SoakOptions {
   double fault_gap_s = 2.0;     ///< mean quiet time between two faults
   double recovery_goal_s = 1.0;
   double stale_to_zero_goal_s = 0.010;
+  double stop_goal_s = 1.0;  ///< SIGTERM to exit
   double max_rss_growth_mib = 16.0;
   double max_gap_fraction = 0.05;  ///< hand_state samples lost between daemon and us
   bool verbose = false;
