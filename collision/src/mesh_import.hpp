@@ -28,9 +28,28 @@ Mesh import_in_process(const std::filesystem::path& path, LengthUnit units, doub
 Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double scale,
                      const MeshLimits& limits);
 
-/// Scene-file names of the units ("m", "cm", "mm", "in") and back.
-std::string_view units_name(LengthUnit u) noexcept;
-std::optional<LengthUnit> units_from_name(std::string_view name) noexcept;
+/// Scene-file names of the units ("m", "cm", "mm", "in") and back: the scene parser reads them,
+/// the helper's command line carries them.
+constexpr std::string_view units_name(LengthUnit u) noexcept {
+  switch (u) {
+    case LengthUnit::kMetre:
+      return "m";
+    case LengthUnit::kCentimetre:
+      return "cm";
+    case LengthUnit::kMillimetre:
+      return "mm";
+    case LengthUnit::kInch:
+      return "in";
+  }
+  return "m";
+}
+constexpr std::optional<LengthUnit> units_from_name(std::string_view name) noexcept {
+  for (auto u :
+       {LengthUnit::kMetre, LengthUnit::kCentimetre, LengthUnit::kMillimetre, LengthUnit::kInch}) {
+    if (units_name(u) == name) return u;
+  }
+  return std::nullopt;
+}
 
 // ---- hapticd-mesh-import's reply on stdout (native byte order: parent and child are one host)
 // ---- 40-byte header: magic "hdmesh\0\0", u32 version, u32 zero, u64 vertex count, u64 triangle

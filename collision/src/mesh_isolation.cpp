@@ -117,28 +117,6 @@ T take(std::string_view bytes, std::size_t& at) {
 
 }  // namespace
 
-std::string_view units_name(LengthUnit u) noexcept {
-  switch (u) {
-    case LengthUnit::kMetre:
-      return "m";
-    case LengthUnit::kCentimetre:
-      return "cm";
-    case LengthUnit::kMillimetre:
-      return "mm";
-    case LengthUnit::kInch:
-      return "in";
-  }
-  return "m";
-}
-
-std::optional<LengthUnit> units_from_name(std::string_view name) noexcept {
-  for (auto u :
-       {LengthUnit::kMetre, LengthUnit::kCentimetre, LengthUnit::kMillimetre, LengthUnit::kInch}) {
-    if (units_name(u) == name) return u;
-  }
-  return std::nullopt;
-}
-
 std::string encode_reply(const Mesh& mesh) {
   const std::uint64_t nv = mesh.vertices_m.size();
   const std::uint64_t nt = mesh.triangles.size();

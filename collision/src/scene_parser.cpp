@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "hapticd/collision/scene.hpp"
+#include "mesh_import.hpp"
 
 namespace hapticd::collision {
 namespace {
@@ -194,17 +195,9 @@ class Parser {
       current_.mesh_path = p.is_absolute() ? p : base_dir_ / p;
       current_.mesh_line = line;
     } else if (key == "units") {
-      if (value == "m") {
-        current_.units = LengthUnit::kMetre;
-      } else if (value == "cm") {
-        current_.units = LengthUnit::kCentimetre;
-      } else if (value == "mm") {
-        current_.units = LengthUnit::kMillimetre;
-      } else if (value == "in") {
-        current_.units = LengthUnit::kInch;
-      } else {
-        fail_key(line, key, value, "expected m, cm, mm or in");
-      }
+      const auto units = detail::units_from_name(value);
+      if (!units) fail_key(line, key, value, "expected m, cm, mm or in");
+      current_.units = *units;
       has_units_ = true;
     } else if (key == "scale") {
       current_.scale = number(line, key, value, kMinScale, kMaxScale);
