@@ -466,7 +466,8 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
                                               const TouchConfig& touch,
                                               std::function<void()> while_waiting) {
-  // Never assimp in the daemon: a hostile mesh could hang or crash it (see docs/COLLISION.md).
+  // Never assimp in the daemon: a hostile mesh could hang or crash it (docs/TOUCH.md, "Loading
+  // meshes").
   collision::MeshLimits limits;
   limits.importer_path = touch.mesh_importer;
   if (limits.importer_path.empty()) limits.importer_path = collision::default_mesh_importer();
