@@ -124,8 +124,9 @@ class DaemonForces : public ::testing::Test {
         "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
         "--set", "glove.calibration_file=" + cal_path_, "--set", "touch.scene=" + kBuildScene,
         "--set", "dds.domain_id=" + std::to_string(kDomain),
-        // Short, so that the hanging mesh below is refused quickly.
-        "--set", "touch.mesh_import_timeout_s=3"};
+        // Short, so that the hanging mesh below is refused quickly; still long enough for the
+        // demo sculpture (1.9 MB PLY) under a sanitizer (TSan took over 3 s).
+        "--set", "touch.mesh_import_timeout_s=" + std::to_string(3 * kTimeScale)};
     if (forces_on_start) {
       args.emplace_back("--set");
       args.emplace_back("force.enable_on_start=true");
@@ -281,7 +282,8 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   EXPECT_NE(r.message.find("units"), std::string::npos) << r.message;
   r = call(std::string(dds::kCmdLoadScene), (dir_.path() / "missing.ini").string());
   EXPECT_FALSE(r.ok);
-  // A mesh that hangs assimp (the fuzzer's PLY): the importer is killed at the configured 3 s,
+  // A mesh that hangs assimp (the fuzzer's PLY): the importer is killed at the configured 3 s (x
+  // the sanitizer's slowdown),
   // the command is refused naming the mesh, and no importer is left behind.
   const std::string hang_ply = HAPTICD_SOURCE_DIR "/tests/collision/data/assimp-ply-hang.ply";
   const std::string hang =
@@ -294,11 +296,13 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_hang).count();
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("scene in force stays"), std::string::npos) << r.message;
-  EXPECT_NE(r.message.find("assimp-ply-hang.ply: mesh import timed out after 3 s"),
+  const double timeout_s = 3.0 * kTimeScale;  // as configured in start_daemon
+  EXPECT_NE(r.message.find("assimp-ply-hang.ply: mesh import timed out after " +
+                           std::to_string(3 * kTimeScale) + " s"),
             std::string::npos)
       << r.message;
-  EXPECT_GE(hang_s, 3.0);
-  EXPECT_LT(hang_s, 6.0);
+  EXPECT_GE(hang_s, timeout_s);
+  EXPECT_LT(hang_s, 2.0 * timeout_s);
   EXPECT_EQ(child_processes(daemon_->pid()), "") << "the importer outlived load_scene";
   // The control thread kept feeding the watchdog while it waited for the importer (systemd's
   // WatchdogSec=2s would otherwise kill the daemon during a 20 s import).
