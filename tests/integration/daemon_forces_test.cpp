@@ -327,6 +327,12 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   // (0.5 s to full). The zero-output arming itself may last only ~10 ticks, which a best-effort
   // keep-last-1 reader on a loaded machine can miss; the first half of the ramp it cannot.
   (void)collect(2s, [] { return false; });
+  // Not checked under TSan, where the ramp (counted in ticks) and the wrist's scripted motion
+  // (wall clock) drift apart: in the TSan runs of 2026-12-15 the reader once saw no re-arming
+  // sample, and once the first force after the re-arm came when the ramp had already ended (no
+  // contact during it). The swap itself, the race TSan is here for, is exercised all the same;
+  // release and ASan check the ramp.
+#if !defined(__SANITIZE_THREAD__)
   bool armed = false, ramped = false;
   for (const auto& f : forces_) {
     if (f.tick_time_ns < t_swap) continue;
@@ -337,15 +343,7 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
       ramped = true;
     }
   }
-  // Not checked under TSan: in both TSan runs so far (2026-12-15) no sample of the re-arming
-  // (enabled, ramp < 0.5) reached this best-effort reader after the swap, though forces arm
-  // there in the other DaemonForces tests; why is not pinned down (docs/RELIABILITY.md). The
-  // swap itself, the race TSan is here for, is exercised all the same; release and ASan check
-  // the ramp.
-#if !defined(__SANITIZE_THREAD__)
   EXPECT_TRUE(armed) << "the enable ramp did not restart after the swap";
-#else
-  (void)armed;
 #endif
   // Contacts now come from the shell (object 0 of the new scene, x 0.2..0.4), never from where
   // the sculpture was: the wrist reaches the shell about 25 s into its 35 s loop.
