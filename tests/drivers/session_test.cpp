@@ -157,6 +157,9 @@ TEST(GloveSessionPty, UnplugReplugReconnects) {
   ASSERT_EQ(read_records(s, 5, 3'000'000'000), 5) << s.last_error();
   const std::string first_pty = rig.server.pty_path();
   rig.server.unplug();
+  // The device node is gone, as a USB-serial adapter's is: no link left to a /dev/pts number
+  // that another pty may take next.
+  EXPECT_FALSE(std::filesystem::is_symlink(std::filesystem::symlink_status(rig.link_path)));
   GloveSample smp;
   const auto t0 = monotonic_ns();
   while (s.state() == SessionState::kStreaming && monotonic_ns() - t0 < 1'000'000'000) {
@@ -170,6 +173,7 @@ TEST(GloveSessionPty, UnplugReplugReconnects) {
   EXPECT_LT(monotonic_ns() - t1, 600'000'000u);
   rig.server.replug();
   EXPECT_NE(rig.server.pty_path(), "");
+  EXPECT_TRUE(std::filesystem::is_symlink(std::filesystem::symlink_status(rig.link_path)));
   ASSERT_EQ(read_records(s, 10, 5'000'000'000), 10) << s.last_error();
   EXPECT_GE(s.counters().reconnects, 1u);
   EXPECT_GE(s.counters().disconnects + s.counters().stalls, 1u);

@@ -410,6 +410,10 @@ void SimGloveServer::unplug() {
   std::lock_guard lk(mu_);
   plugged_ = false;
   close_fd();
+  // The device node goes, as a USB-serial adapter's does: a link left pointing at the freed
+  // /dev/pts/N would let the driver open whichever pty reuses that number next (another glove
+  // simulator's, in parallel tests) and read a stranger's records.
+  if (mode_ == Mode::kPty && !link_path_.empty()) ::unlink(link_path_.c_str());
   sim_.stop_streaming();
 }
 
