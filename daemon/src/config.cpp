@@ -14,6 +14,8 @@
 #include <sstream>
 #include <utility>
 
+#include "hapticd/collision/scene.hpp"
+
 namespace hapticd::daemon {
 namespace {
 
@@ -235,13 +237,12 @@ void add_setters(Parser& p) {
     }
   };
   s["touch.mesh_import_timeout_s"] = [](DaemonConfig& c, const std::string& v) {
-    // The ranges of collision::kMinImportTimeoutS..kMaxImportTimeoutS and kMinImportMemoryBytes
-    // (written out: fuzz_daemon_config builds this file without the collision module; load_mesh
-    // checks them again).
-    c.touch.mesh_import_timeout_s = parse_double(v, 0.1, 3600.0);
+    c.touch.mesh_import_timeout_s =
+        parse_double(v, collision::kMinImportTimeoutS, collision::kMaxImportTimeoutS);
   };
   s["touch.mesh_import_memory_mib"] = [](DaemonConfig& c, const std::string& v) {
-    c.touch.mesh_import_memory_mib = static_cast<std::uint64_t>(parse_int(v, 64, 1 << 20));
+    c.touch.mesh_import_memory_mib = static_cast<std::uint64_t>(
+        parse_int(v, static_cast<long long>(collision::kMinImportMemoryBytes >> 20), 1 << 20));
   };
   // [dds]
   s["dds.domain_id"] = [](DaemonConfig& c, const std::string& v) {

@@ -4,8 +4,6 @@
 
 #include <string>
 
-#include "hapticd/collision/scene.hpp"
-
 namespace hapticd::daemon {
 namespace {
 
@@ -116,10 +114,6 @@ TEST(Config, CrossKeyRequirements) {
   EXPECT_EQ(error_of("[loop]\nrate_hz = 100\nstale_timeout_ms = 15\n"),
             "test.ini: key 'loop.stale_timeout_ms' must be at least two servo periods");
 }
-
-// config.cpp writes collision's ranges out (fuzz_daemon_config builds it without collision).
-static_assert(collision::kMinImportTimeoutS == 0.1 && collision::kMaxImportTimeoutS == 3600.0 &&
-              (collision::kMinImportMemoryBytes >> 20) == 64);
 
 TEST(Config, MeshImportKeys) {
   const auto def = parse_config("", "t.ini", "/etc/hapticd");

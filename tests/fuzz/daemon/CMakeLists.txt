@@ -6,8 +6,10 @@ pkg_check_modules(FUZZ_INIH REQUIRED IMPORTED_TARGET inih)
 # config/hapticd.ini and friends: parse_config on arbitrary text.
 hapticd_add_fuzzer(NAME fuzz_daemon_config
   SOURCES fuzz_daemon_config.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp
-  LIBS PkgConfig::FUZZ_INIH)
-target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
+  LIBS PkgConfig::FUZZ_INIH Eigen3::Eigen)
+# collision's header for the mesh-import ranges (constants only: nothing of collision is linked).
+target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include
+  ${PROJECT_SOURCE_DIR}/collision/include)
 
 # hapticd/command/request: command name and argument as a client may send them.
 hapticd_add_fuzzer(NAME fuzz_command
