@@ -7,6 +7,9 @@ add_dependencies(hapticd_hand_cli_test hapticd-hand)
 # A 60 s soak of the daemon on simulated devices under injected faults (tools/hapticd-soak).
 hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150)
 add_dependencies(soak_test hapticd hapticd-mesh-import hapticd-soak demo-scene)
+# Its choice of a DDS domain no daemon is on.
+hapticd_add_test(NAME soak_domain_test SOURCES soak_domain_test.cpp LABELS dds
+  LIBS hapticd_soak_core)
 
 # tools/bench's table and docs writer on canned reports (the benchmarks themselves never run in CI).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)

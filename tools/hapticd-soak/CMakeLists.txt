@@ -1,9 +1,13 @@
 # hapticd-soak: runs the daemon headless on the simulated devices for a given time, subscribes to
 # it over loopback DDS and injects faults on a seeded schedule; reports (text or --json) and exits
-# non-zero when a check fails. tests/tools runs a 60 s soak (label soak).
+# non-zero when a check fails. tests/tools runs a 60 s soak (label soak) and tests the domain choice
+# through the library.
 find_package(CLI11 REQUIRED)
-add_executable(hapticd-soak main.cpp soak.cpp report.cpp)
-target_link_libraries(hapticd-soak PRIVATE hapticd::daemon_dds hapticd::drivers_sim
-  hapticd::drivers hapticd::calibration CLI11::CLI11 Threads::Threads hapticd_warnings)
+add_library(hapticd_soak_core STATIC soak.cpp report.cpp domain.cpp)
+target_include_directories(hapticd_soak_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hapticd_soak_core PUBLIC hapticd::daemon_dds hapticd::drivers_sim
+  hapticd::drivers hapticd::calibration Threads::Threads PRIVATE hapticd_warnings)
+add_executable(hapticd-soak main.cpp)
+target_link_libraries(hapticd-soak PRIVATE hapticd_soak_core CLI11::CLI11 hapticd_warnings)
 target_compile_definitions(hapticd-soak PRIVATE
   HAPTICD_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

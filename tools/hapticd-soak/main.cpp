@@ -61,7 +61,9 @@ int main(int argc, char** argv) {
   app.add_option("--config-dir", opt.config_dir, "the config/ folder (hapticd-sim.ini, profiles)");
   app.add_option("--work-dir", opt.work_dir, "keep the run's files there (default: temporary)");
   app.add_flag("--keep", opt.keep_work_dir, "keep the temporary work folder");
-  app.add_option("--domain", opt.domain_id, "DDS domain id (default 220..229 from the pid)")
+  app.add_option(
+         "--domain", opt.domain_id,
+         "DDS domain id (default: the first of 220..229, from the pid, with no hapticd on it)")
       ->check(CLI::Range(1, 230));
   app.add_option("--fault-gap", opt.fault_gap_s, "mean quiet time between faults, s (default 2)")
       ->check(CLI::Range(0.1, 600.0));

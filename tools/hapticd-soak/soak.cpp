@@ -81,34 +81,6 @@ std::string trim(const std::string& s) {
 
 /// config/hapticd-sim.ini with the soak's settings: every relative path made absolute (the copy
 /// lives elsewhere), the glove link, the calibration file, the DDS domain and the demo scene.
-/// The first DDS domain from `first` (cycling through 220..229) on which no hapticd publishes:
-/// two soaks (or a soak and soak_test) on one domain would read each other's daemons, and the
-/// pid-derived default collides one time in ten. A daemon is there when its latched status or a
-/// hand state arrives within a second. Falls back to `first` when all ten are busy.
-std::uint32_t unused_domain(std::uint32_t first, const std::string& dds_xml) {
-  for (std::uint32_t k = 0; k < 10; ++k) {
-    const std::uint32_t d = 220 + (first - 220 + k) % 10;
-    dds::ParticipantConfig pc;
-    pc.domain_id = d;
-    pc.config = dds_xml;
-    pc.name = "hapticd-soak-probe";
-    dds::Participant p(pc);
-    const auto status_topic = dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic);
-    const auto hand_topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
-    dds::Reader<dds::DaemonStatusMsg> status(p, status_topic, dds::qos::latched());
-    dds::Reader<dds::HandStateMsg> hand(p, hand_topic, dds::qos::state());
-    bool busy = false;
-    const auto end = std::chrono::steady_clock::now() + 1s;
-    while (!busy && std::chrono::steady_clock::now() < end) {
-      (void)hand.wait(50ms);
-      busy = hand.take([](const dds::HandStateMsg&, const dds_sample_info_t&) {}) > 0 ||
-             status.take([](const dds::DaemonStatusMsg&, const dds_sample_info_t&) {}) > 0;
-    }
-    if (!busy) return d;
-  }
-  return first;
-}
-
 std::string soak_config(const fs::path& config_dir, const std::map<std::string, std::string>& set) {
   const fs::path src = config_dir / "hapticd-sim.ini";
   std::ifstream in(src);
@@ -602,8 +574,9 @@ void Soak::set_up() {
     fs::create_directories(work_);
   }
   if (opt_.domain_id == 0) {
-    opt_.domain_id = unused_domain(220 + static_cast<std::uint32_t>(::getpid()) % 10,
-                                   (config_dir / "dds/cyclonedds-loopback.xml").string());
+    opt_.domain_id =
+        unused_domain(kFirstSoakDomain + static_cast<std::uint32_t>(::getpid()) % kSoakDomainCount,
+                      (config_dir / "dds/cyclonedds-loopback.xml").string());
   }
   report_.options.domain_id = opt_.domain_id;
 

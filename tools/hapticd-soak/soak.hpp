@@ -100,6 +100,17 @@ struct SoakReport {
   [[nodiscard]] bool ok() const noexcept { return failures.empty(); }
 };
 
+/// The soak's DDS domains: 220..229.
+inline constexpr std::uint32_t kFirstSoakDomain = 220;
+inline constexpr std::uint32_t kSoakDomainCount = 10;
+
+/// The first soak domain from `first` (cycling through them) on which no hapticd publishes: two
+/// soaks (or a soak and soak_test) on one domain would read each other's daemons, and the
+/// pid-derived default collides one time in ten. A daemon is there when its latched status or a
+/// hand state arrives within a second. Falls back to `first` when all ten are busy. `dds_xml` is
+/// the Cyclone configuration (loopback).
+std::uint32_t unused_domain(std::uint32_t first, const std::string& dds_xml);
+
 /// Runs one soak; never throws for a daemon failure (that is a failed check in the report); throws
 /// std::runtime_error only when the soak itself cannot be set up (no daemon executable, ...).
 SoakReport run_soak(const SoakOptions& options);

@@ -1,0 +1,77 @@
+// hapticd-soak's choice of DDS domain (unused_domain): a domain where a hapticd publishes, seen by
+// its latched status or by its stream of hand states, is passed over for the next soak domain.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <string>
+#include <thread>
+
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "soak.hpp"
+
+namespace {
+
+namespace dds = hapticd::daemon::dds;
+namespace soak = hapticd::soak;
+using namespace std::chrono_literals;
+
+const std::string kLoopback = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+
+std::uint32_t first_domain() {
+  return soak::kFirstSoakDomain + static_cast<std::uint32_t>(::getpid()) % soak::kSoakDomainCount;
+}
+
+bool in_soak_range(std::uint32_t d) {
+  return d >= soak::kFirstSoakDomain && d < soak::kFirstSoakDomain + soak::kSoakDomainCount;
+}
+
+dds::Participant participant(std::uint32_t domain) {
+  dds::ParticipantConfig pc;
+  pc.domain_id = domain;
+  pc.config = kLoopback;
+  pc.name = "soak-domain-test";
+  return dds::Participant(pc);
+}
+
+TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
+  const std::uint32_t busy = first_domain();
+  auto p = participant(busy);
+  const auto topic = dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic);
+  dds::Writer<dds::DaemonStatusMsg> w(p, topic, dds::qos::latched());
+  std::string state = "running", version = "test", empty;
+  dds::DaemonStatusMsg m{};
+  m.state = state.data();
+  m.version = version.data();
+  m.calibration_file = empty.data();
+  m.scene_file = empty.data();
+  ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
+  const std::uint32_t d = soak::unused_domain(busy, kLoopback);
+  EXPECT_NE(d, busy) << "chose the domain a daemon's status is latched on";
+  EXPECT_TRUE(in_soak_range(d)) << d;
+}
+
+TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
+  const std::uint32_t busy = first_domain();
+  auto p = participant(busy);
+  const auto topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
+  dds::Writer<dds::HandStateMsg> w(p, topic, dds::qos::state());
+  std::atomic<bool> stop{false};
+  std::thread pub([&] {
+    dds::HandStateMsg h{};
+    while (!stop.load()) {
+      ++h.seq;
+      (void)w.write(h);
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+  const std::uint32_t d = soak::unused_domain(busy, kLoopback);
+  stop.store(true);
+  pub.join();
+  EXPECT_NE(d, busy) << "chose the domain a daemon streams hand states on";
+  EXPECT_TRUE(in_soak_range(d)) << d;
+}
+
+}  // namespace
