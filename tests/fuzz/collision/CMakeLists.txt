@@ -5,7 +5,9 @@ hapticd_add_fuzzer(NAME fuzz_scene_parser
   LIBS Eigen3::Eigen)
 target_include_directories(fuzz_scene_parser PRIVATE ${PROJECT_SOURCE_DIR}/collision/include)
 
-# Mesh files (OBJ, STL, PLY, glTF, GLB) through assimp and load_mesh's checks.
+# Mesh files (OBJ, STL, glTF, GLB) through assimp and load_mesh's checks. Few mutations in the
+# ctest: assimp's importer set-up makes each run slow (about 9 a second under ASan).
 hapticd_add_fuzzer(NAME fuzz_mesh_loader
   SOURCES fuzz_mesh_loader.cpp
-  LIBS hapticd::collision)
+  LIBS hapticd::collision
+  MUTATIONS 300)

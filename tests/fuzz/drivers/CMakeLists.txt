@@ -7,4 +7,5 @@ target_include_directories(fuzz_glove_parser PRIVATE ${PROJECT_SOURCE_DIR}/drive
 # The small strict INI loaders of config/: glove, pose and force-device profiles, wrist motions.
 hapticd_add_fuzzer(NAME fuzz_profiles
   SOURCES fuzz_profiles.cpp
-  LIBS hapticd::calibration hapticd::drivers hapticd::drivers_sim)
+  LIBS hapticd::calibration hapticd::drivers hapticd::drivers_sim
+  MUTATIONS 3000)
