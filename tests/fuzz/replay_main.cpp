@@ -346,6 +346,11 @@ int main(int argc, char** argv) {
       break;
     }
   }
+  // What LeakSanitizer reports at exit covers every input run, not the last one.
+  std::snprintf(g_what, sizeof g_what,
+                "exit, after all %llu mutations of seed %llu (a leak report covers every input; "
+                "--save-input K runs one)",
+                static_cast<unsigned long long>(done), static_cast<unsigned long long>(seed));
   std::printf("replay: %zu inputs and %llu mutations (seed %llu), no crash\n",
               save_k != 0 ? std::size_t{0} : files.size(), static_cast<unsigned long long>(done),
               static_cast<unsigned long long>(seed));

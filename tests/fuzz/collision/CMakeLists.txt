@@ -11,3 +11,8 @@ hapticd_add_fuzzer(NAME fuzz_mesh_loader
   SOURCES fuzz_mesh_loader.cpp
   LIBS hapticd::collision
   MUTATIONS 300)
+if(NOT HAPTICD_BUILD_FUZZERS)
+  # assimp's own leaks on malformed files (tests/lsan.supp says which), as in tools/fuzz.
+  set_tests_properties(fuzz_mesh_loader_corpus PROPERTIES
+    ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp")
+endif()
