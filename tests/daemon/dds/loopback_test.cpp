@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -138,6 +139,23 @@ TEST(DdsLoopback, SecondParticipantMustUseTheSameConfig) {
   const Participant b({test::test_domain_id(), test::loopback_config(), "b"});
   EXPECT_GT(b.handle(), 0);
   EXPECT_THROW(Participant({test::test_domain_id(), "<Tracing/>", "c"}), DdsError);
+}
+
+TEST(DdsTestDomain, AClaimedDomainIsNotHandedOutAgainWhileHeld) {
+  // Two test processes starting from the same pid-derived id get different domains: the claim
+  // from this process's start is already held (by test_domain_id), so another claim moves on.
+  const std::uint32_t mine = test::test_domain_id();
+  ASSERT_GE(mine, 20u);
+  ASSERT_LE(mine, 219u);
+  EXPECT_EQ(test::test_domain_id(), mine) << "not stable within a process";
+  const std::uint32_t other = test::claim_test_domain(mine - 20);
+  EXPECT_NE(other, mine);
+  EXPECT_GE(other, 20u);
+  EXPECT_LE(other, 219u);
+  // The claim is visible to a separate process, through the lock file.
+  const std::string lock = std::string(test::kDomainLockDir) + "/" + std::to_string(mine) + ".lock";
+  EXPECT_NE(std::system(("flock -n " + lock + " true").c_str()), 0)
+      << lock << " not locked by this process";
 }
 
 }  // namespace
