@@ -20,7 +20,11 @@ int run_main(int argc, char** argv) {
   app.add_option("--status-file", opts.status_file,
                  "write a key=value status line there every diagnostics period");
   app.add_flag("--check", check_only, "load and validate the configuration, then exit");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
   if (check_only) {
     try {
       const auto cfg = hapticd::daemon::load_config(opts.config_path, opts.overrides);

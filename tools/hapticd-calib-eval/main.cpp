@@ -120,7 +120,11 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"uniform", "projected"}));
   app.add_flag("--json", json, "print a JSON result instead of the table");
   app.add_option("--config-dir", config_dir, "directory of hapticd's data files");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
 
   calib::GloveProfile glove;
   calib::PoseProfile paper;

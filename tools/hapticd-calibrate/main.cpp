@@ -237,7 +237,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10));
   app.add_option("--repeats", max_repeats, "rounds of repeating poses the solver names")
       ->check(CLI::Range(0, 10));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : kExitUsage;  // --help: 0; a usage error: 2, as in every tool
+  }
 
   if (!plain_name(user)) {
     std::cerr << "hapticd-calibrate: --user '" << user << "': use letters, digits, _ - .\n";

@@ -35,7 +35,11 @@ int main(int argc, char** argv) {
                  "record periods without a record = stall (default: profile, 5)")
       ->check(CLI::Range(2, 1000));
   app.add_option("--timeout", timeout_s, "give up after this many seconds without N records");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
   if (json && count == 0) {
     std::fprintf(stderr, "hapticd-glove-probe: --json needs --count N\n");
     return 2;

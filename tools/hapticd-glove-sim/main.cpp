@@ -71,7 +71,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99));
   app.add_option("--write-calibration", write_calibration,
                  "write the calibration that inverts this glove's sensor model to FILE");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
   try {
     hapticd::sim::GloveSimConfig cfg;
     cfg.sensor_count = sensors;

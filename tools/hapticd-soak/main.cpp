@@ -74,7 +74,11 @@ int main(int argc, char** argv) {
   app.add_option("--max-gap-fraction", opt.max_gap_fraction,
                  "hand_state samples lost before the soak's reader, bound (0.05)");
   app.add_flag("-v,--verbose", opt.verbose, "print each fault as it is injected (stderr)");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
   try {
     opt.duration_s = parse_duration(duration);
   } catch (const std::exception& e) {

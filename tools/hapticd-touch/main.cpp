@@ -162,7 +162,11 @@ int main(int argc, char** argv) {
   app.add_option("--radius-m", radius_m, "fingertip proxy radius (m)")
       ->check(CLI::Range(0.0005, 0.05));
   path_opt->excludes(describe_opt);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
   if (!describe_only && path_csv.empty()) {
     std::fprintf(stderr, "hapticd-touch: --path or --describe is required\n");
     return 2;

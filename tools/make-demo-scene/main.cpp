@@ -160,7 +160,11 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--cells", cells, "sculpture cells per cube face (12 n^2 triangles)")
       ->check(CLI::Range(4, 400));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
+  }
   try {
     std::filesystem::create_directories(out_dir);
     const Mesh s = sculpture(cells);
