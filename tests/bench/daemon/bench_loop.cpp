@@ -124,61 +124,71 @@ double hist_quantile_us(const std::vector<std::uint64_t>& h, double q) {
 }
 
 constexpr int kPriority = 80;
-constexpr int kLoops = 5000;  // 5 s at 1 kHz
+
+/// One cyclictest run of `loops` periods (SCHED_FIFO kPriority, 1000 us, histogram in 1 us
+/// buckets) added to `hist`; false if it could not run.
+bool run_cyclictest(int loops, std::vector<std::uint64_t>& hist) {
+  char cmd[256];
+  std::snprintf(cmd, sizeof cmd, "cyclictest -q -m -p %d -i 1000 -l %d -h 9999 2>/dev/null",
+                kPriority, loops);
+  FILE* p = ::popen(cmd, "r");
+  if (p == nullptr) return false;
+  char line[256];
+  std::uint64_t got = 0;
+  while (std::fgets(line, sizeof line, p) != nullptr) {
+    unsigned long us = 0, n = 0;
+    if (line[0] != '#' && std::sscanf(line, "%lu %lu", &us, &n) == 2 && us < hist.size()) {
+      hist[us] += n;
+      got += n;
+    }
+  }
+  return ::pclose(p) == 0 && got > 0;
+}
 
 // Wake-up latency of the daemon's servo loop and of cyclictest, same priority and period, in the
-// same run (cyclictest first, then the servo loop).
+// same run, interleaved: range(0) blocks of range(1) periods each, cyclictest then the servo loop
+// in every block, so that both sample the same moments of a machine whose tail moves from minute
+// to minute (a single run of each, one after the other, compared two different machines).
 void BM_WakeupLatencyVsCyclictest(benchmark::State& state) {
+  const auto blocks = static_cast<int>(state.range(0));
+  const auto per_block = static_cast<int>(state.range(1));
   for (auto _ : state) {
-    // cyclictest: one thread, SCHED_FIFO 80, 1000 us period, histogram in 1 us buckets.
     std::vector<std::uint64_t> hist(10000, 0);
-    char cmd[256];
-    std::snprintf(cmd, sizeof cmd, "cyclictest -q -m -p %d -i 1000 -l %d -h 9999 2>/dev/null",
-                  kPriority, kLoops);
-    FILE* p = ::popen(cmd, "r");
-    if (p == nullptr) {
-      state.SkipWithError("cyclictest not found");
-      return;
-    }
-    char line[256];
-    while (std::fgets(line, sizeof line, p) != nullptr) {
-      unsigned long us = 0, n = 0;
-      if (line[0] != '#' && std::sscanf(line, "%lu %lu", &us, &n) == 2 && us < hist.size()) {
-        hist[us] += n;
-      }
-    }
-    const int rc = ::pclose(p);
-    std::uint64_t total = 0;
-    for (auto c : hist)
-      total += c;
-    if (rc != 0 || total == 0) {
-      state.SkipWithError("cyclictest failed (needs SCHED_FIFO)");
-      return;
-    }
-    // The servo loop: the real tick on the simulated devices, a record every 10 ms.
+    // The servo loop: the real tick on the simulated devices, a record every 10 ms; its wake-up
+    // histogram accumulates over the blocks.
     Rig rig;
-    std::atomic<bool> stop{false};
-    std::atomic<bool> fifo{false};
-    std::thread servo([&] {
-      hd::RealtimeConfig rt;
-      rt.policy = hd::RtPolicy::kIgnore;
-      rt.servo_priority = kPriority;
-      rt.lock_memory = true;
-      fifo = hd::apply_servo_realtime(rt).fifo;
-      rig.servo->run(stop);
-    });
-    std::thread feeder([&] {
-      while (!stop.load()) {
-        rig.record(hd::monotonic_ns());
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    bool all_fifo = true;
+    for (int b = 0; b < blocks; ++b) {
+      if (!run_cyclictest(per_block, hist)) {
+        state.SkipWithError("cyclictest not found or failed (needs SCHED_FIFO)");
+        return;
       }
-    });
-    while (rig.servo->stats().wakeup_latency.count() < static_cast<std::uint64_t>(kLoops)) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      const std::uint64_t before = rig.servo->stats().wakeup_latency.count();
+      std::atomic<bool> stop{false};
+      std::atomic<bool> fifo{false};
+      std::thread servo([&] {
+        hd::RealtimeConfig rt;
+        rt.policy = hd::RtPolicy::kIgnore;
+        rt.servo_priority = kPriority;
+        rt.lock_memory = true;
+        fifo = hd::apply_servo_realtime(rt).fifo;
+        rig.servo->run(stop);
+      });
+      std::thread feeder([&] {
+        while (!stop.load()) {
+          rig.record(hd::monotonic_ns());
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+      });
+      while (rig.servo->stats().wakeup_latency.count() - before <
+             static_cast<std::uint64_t>(per_block)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      stop.store(true);
+      servo.join();
+      feeder.join();
+      all_fifo = all_fifo && fifo.load();
     }
-    stop.store(true);
-    servo.join();
-    feeder.join();
     const auto& w = rig.servo->stats().wakeup_latency;
     const double s50 = w.quantile_ns(0.5) * 1e-3, s99 = w.quantile_ns(0.99) * 1e-3;
     const double c50 = hist_quantile_us(hist, 0.5), c99 = hist_quantile_us(hist, 0.99);
@@ -188,11 +198,13 @@ void BM_WakeupLatencyVsCyclictest(benchmark::State& state) {
     state.counters["cyclictest_p99_us"] = c99;
     state.counters["ratio_p50"] = c50 > 0 ? s50 / c50 : 0.0;
     state.counters["ratio_p99"] = c99 > 0 ? s99 / c99 : 0.0;
-    state.counters["servo_fifo"] = fifo ? 1 : 0;
+    state.counters["servo_fifo"] = all_fifo ? 1 : 0;
     state.counters["servo_overruns"] = static_cast<double>(rig.servo->stats().overruns.load());
+    state.counters["periods_each"] = static_cast<double>(blocks) * per_block;
   }
 }
-BENCHMARK(BM_WakeupLatencyVsCyclictest)->Iterations(1)->Unit(benchmark::kSecond);
+// 20 blocks of 1000 periods: 20 s of each, interleaved, 40 s in all.
+BENCHMARK(BM_WakeupLatencyVsCyclictest)->Args({20, 1000})->Iterations(1)->Unit(benchmark::kSecond);
 
 // Glove record arrival (the driver's host timestamp) -> the hand state carrying it received by a
 // DDS subscriber on loopback: hapticd as a process on the simulated glove (pty), 1 kHz loop.
