@@ -262,6 +262,11 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     mesh_fail(path, "mesh import timed out after " + format_seconds(limits.import_timeout_s) +
                         " s (importer killed)");
   };
+  auto keep_waiting = [&]() {
+    if (!limits.on_wait || limits.on_wait()) return;
+    child.kill_and_reap();
+    mesh_fail(path, "mesh import abandoned by the loader (importer killed)");
+  };
   const std::uintmax_t max_out = max_reply_bytes(limits);
   std::string out, err;
   std::vector<char> buf(64 * 1024);
@@ -275,7 +280,7 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
       if (fd >= 0) fds[n++] = pollfd{fd, POLLIN, 0};
     }
     const int r = ::poll(fds.data(), n, static_cast<int>(std::min<long long>(ms, kWaitSliceMs)));
-    if (limits.on_wait) limits.on_wait();
+    keep_waiting();
     if (r < 0) {
       if (errno == EINTR) continue;
       mesh_fail(path, std::string("poll on the mesh importer failed: ") + std::strerror(errno));
@@ -315,7 +320,7 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     }
     if (Clock::now() >= deadline) timed_out();
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    if (limits.on_wait && ++spins % kWaitSliceMs == 0) limits.on_wait();
+    if (++spins % kWaitSliceMs == 0) keep_waiting();
   }
   child.pid = -1;  // reaped
   err = trimmed(std::move(err));

@@ -121,8 +121,9 @@ class Daemon final : public dds::CommandHandler {
   void start_threads();
   void control_loop(int sfd);
   void feed_watchdog(std::uint64_t now);
-  /// While the control thread waits on a long job (a mesh import): watchdog and servo log.
-  void keep_alive() noexcept;
+  /// While the control thread waits on a long job (a mesh import): watchdog and servo log; false
+  /// once SIGTERM or SIGINT is pending, so that the job is abandoned and the daemon stops in time.
+  bool keep_alive() noexcept;
   void reload();
   void apply_calibration(const GloveConfig& glove);
   // dds::CommandHandler (called on the control thread by CommandServer::poll).
@@ -334,8 +335,9 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
   try {
     // Loads the meshes and builds the touch world here, on the control thread.
     // The import may take up to touch.mesh_import_timeout_s per mesh: meanwhile keep feeding the
-    // systemd watchdog (WatchdogSec is far shorter) while the servo loop ticks, and drain its log.
-    stage = build_touch_stage(file, cfg_.touch, [this] { keep_alive(); });
+    // systemd watchdog (WatchdogSec is far shorter) while the servo loop ticks, drain its log, and
+    // give up at SIGTERM (systemd's stop timeout, and the user, would not wait for the import).
+    stage = build_touch_stage(file, cfg_.touch, [this] { return keep_alive(); });
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
     return dds::CommandResult::failure(std::string("scene in force stays (") +
@@ -494,9 +496,14 @@ void Daemon::feed_watchdog(std::uint64_t now) {
   if (ticks != watchdog_ticks_) watchdog_ticks_ = ticks;
 }
 
-void Daemon::keep_alive() noexcept {
+bool Daemon::keep_alive() noexcept {
   servo_->log().drain();
   feed_watchdog(monotonic_ns());
+  // Blocked in every thread, a stop signal stays pending until control_loop reads its signalfd.
+  sigset_t pending;
+  sigemptyset(&pending);
+  if (::sigpending(&pending) != 0) return true;
+  return sigismember(&pending, SIGTERM) != 1 && sigismember(&pending, SIGINT) != 1;
 }
 
 void Daemon::control_loop(int sfd) {

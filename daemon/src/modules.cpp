@@ -465,7 +465,7 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
 
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
                                               const TouchConfig& touch,
-                                              std::function<void()> while_waiting) {
+                                              std::function<bool()> while_waiting) {
   // Never assimp in the daemon: a hostile mesh could hang or crash it (docs/TOUCH.md, "Loading
   // meshes").
   collision::MeshLimits limits;

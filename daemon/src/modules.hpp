@@ -41,11 +41,11 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
 /// The touch stage of a scene file (loads the meshes and builds the touch world: slow, allocates;
 /// never on the servo thread). Each mesh is imported by touch.mesh_importer (or the
 /// hapticd-mesh-import next to this executable), bounded by touch.mesh_import_timeout_s and
-/// mesh_import_memory_mib; `while_waiting` (may be empty) runs about every 100 ms meanwhile.
-/// Throws naming the file, line and key on a bad scene.
+/// mesh_import_memory_mib; `while_waiting` (may be empty) runs about every 100 ms meanwhile, and
+/// its false abandons the load. Throws naming the file, line and key on a bad scene.
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
                                               const TouchConfig& touch,
-                                              std::function<void()> while_waiting = {});
+                                              std::function<bool()> while_waiting = {});
 
 /// Names of the hand's joints in model order (hand_model), for the DDS messages.
 std::optional<std::array<std::string, kJointCount>> joint_names();

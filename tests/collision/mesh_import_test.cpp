@@ -139,7 +139,10 @@ TEST_F(MeshImport, HangingPlyIsKilledAtTheTimeout) {
   ASSERT_TRUE(fs::exists(kHangPly));
   isolated_.import_timeout_s = 1.0;
   int waits = 0;  // the daemon feeds its watchdog from here
-  isolated_.on_wait = [&waits] { ++waits; };
+  isolated_.on_wait = [&waits] {
+    ++waits;
+    return true;
+  };
   const auto t0 = std::chrono::steady_clock::now();
   const std::string e = error_of(kHangPly, isolated_);
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -147,6 +150,23 @@ TEST_F(MeshImport, HangingPlyIsKilledAtTheTimeout) {
   EXPECT_GE(took, 1.0);
   EXPECT_LT(took, 2.0);
   EXPECT_GE(waits, 8) << "on_wait not called every ~100 ms";
+  EXPECT_TRUE(no_children());
+}
+
+TEST_F(MeshImport, OnWaitReturningFalseAbandonsTheImportAtOnce) {
+  // The daemon's loader gives up at SIGTERM: the importer is killed and reaped, long before the
+  // timeout, and the error says why.
+  isolated_.import_timeout_s = 30.0;
+  int waits = 0;
+  isolated_.on_wait = [&waits] { return ++waits < 3; };
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string e = error_of(kHangPly, isolated_);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_NE(e.find("assimp-ply-hang.ply"), std::string::npos) << e;
+  EXPECT_NE(e.find("mesh import abandoned by the loader (importer killed)"), std::string::npos)
+      << e;
+  EXPECT_EQ(waits, 3);
+  EXPECT_LT(took, 2.0);
   EXPECT_TRUE(no_children());
 }
 

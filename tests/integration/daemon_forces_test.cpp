@@ -3,8 +3,8 @@
 // the scene, so with forces enabled over DDS there are contacts and forces within the device
 // limits; a scene loaded live replaces the old one (forces re-arm and ramp back in) and a bad
 // one (bad key, or a mesh that hangs assimp: killed at touch.mesh_import_timeout_s) is refused
-// with the old one kept; a simulated force-device fault zeroes the force and the
-// daemon recovers. Bounded waits everywhere.
+// with the old one kept, and SIGTERM during such an import stops the daemon at once; a
+// simulated force-device fault zeroes the force and the daemon recovers. Bounded waits everywhere.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -14,6 +14,7 @@
 #include <fstream>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -126,7 +127,7 @@ class DaemonForces : public ::testing::Test {
         "--set", "dds.domain_id=" + std::to_string(kDomain),
         // Short, so that the hanging mesh below is refused quickly; still long enough for the
         // demo sculpture (1.9 MB PLY) under a sanitizer (TSan took over 3 s).
-        "--set", "touch.mesh_import_timeout_s=" + std::to_string(3 * kTimeScale)};
+        "--set", "touch.mesh_import_timeout_s=" + std::to_string(import_timeout_s_)};
     if (forces_on_start) {
       args.emplace_back("--set");
       args.emplace_back("force.enable_on_start=true");
@@ -185,6 +186,7 @@ class DaemonForces : public ::testing::Test {
     return *r;
   }
 
+  double import_timeout_s_ = 3 * kTimeScale;
   TempDir dir_;
   drivers::ForceDeviceProfile wrist_, fingers_;
   std::unique_ptr<sim::SimGloveServer> glove_;
@@ -364,6 +366,51 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
     }
   }
   expect_within_limits();
+}
+
+TEST_F(DaemonForces, SigtermDuringASlowMeshImportStopsTheDaemonPromptly) {
+  // A mesh that hangs assimp, under the shipped 20 s import timeout (here 60 s): SIGTERM must not
+  // wait for it. The daemon abandons the import, kills the importer and exits cleanly.
+  import_timeout_s_ = 60;
+  start_daemon(true);
+  ASSERT_TRUE(collect(20s, [&] { return !hands_.empty(); })) << read_file(err_path());
+  const std::string hang_ply = HAPTICD_SOURCE_DIR "/tests/collision/data/assimp-ply-hang.ply";
+  const std::string hang =
+      dir_.write("hang.ini", "[scene]\nname = hang\n[object.x]\nmesh = " + hang_ply +
+                                 "\nunits = m\nstiffness_n_per_m = 500\n");
+  std::optional<dds::CommandReply> reply;
+  std::thread caller([&] { reply = call(std::string(dds::kCmdLoadScene), hang); });
+  // The importer is running: the import is under way.
+  const auto until = std::chrono::steady_clock::now() + scaled(10s);
+  while (child_processes(daemon_->pid()).empty() && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(10ms);
+  }
+  const std::string importer = child_processes(daemon_->pid());
+  const bool importing = !importer.empty();
+  std::this_thread::sleep_for(300ms);
+  const auto t_term = std::chrono::steady_clock::now();
+  daemon_->signal(SIGTERM);
+  const auto exit_status = daemon_->wait_exit(10s);
+  const double stop_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_term).count();
+  caller.join();
+  ASSERT_TRUE(importing) << "the importer never started: " << read_file(err_path());
+  ASSERT_TRUE(exit_status.has_value()) << "still running 10 s after SIGTERM";
+  EXPECT_EQ(*exit_status, 0) << read_file(err_path());
+  // The importer's poll slice is 100 ms; then the servo and threads stop as on any SIGTERM.
+  EXPECT_LT(stop_s, 2.0 * kTimeScale) << read_file(err_path());
+  const std::string log = read_file(err_path());
+  EXPECT_NE(log.find("mesh import abandoned"), std::string::npos) << log;
+  EXPECT_NE(log.find("SIGTERM: stopping"), std::string::npos) << log;
+  // Abandoned means killed and reaped: the importer does not outlive the daemon.
+  std::istringstream pids(importer);
+  for (std::string pid; pids >> pid;) {
+    EXPECT_FALSE(std::filesystem::exists("/proc/" + pid)) << "importer " << pid << " outlived it";
+  }
+  // The client's reply, if it got one before the daemon went, is a refusal.
+  if (reply && reply->message != "no reply") {
+    EXPECT_FALSE(reply->ok) << reply->message;
+  }
 }
 
 TEST_F(DaemonForces, ForceDeviceFaultZeroesTheForceThenRecovers) {

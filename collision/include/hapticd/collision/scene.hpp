@@ -43,8 +43,10 @@ struct MeshLimits {
   double import_timeout_s = 20.0;  ///< wall clock per mesh; then the importer is killed
   std::uintmax_t import_memory_bytes = std::uintmax_t{4} << 30;  ///< the importer's RLIMIT_AS
   /// Called on the loading thread about every 100 ms while it waits for the importer (the daemon
-  /// feeds the systemd watchdog from it); may be empty. Must not throw.
-  std::function<void()> on_wait;
+  /// feeds the systemd watchdog from it and checks for SIGTERM); may be empty. Must not throw.
+  /// Returning false abandons the import: the importer is killed and reaped, and the load throws
+  /// "mesh import abandoned".
+  std::function<bool()> on_wait;
 };
 
 /// Valid range of MeshLimits::import_timeout_s and import_memory_bytes.
