@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <thread>
 
 #include "stages.hpp"
@@ -20,9 +21,20 @@ enum class ReadStatus : std::uint8_t {
 };
 
 /// The glove seam: implemented on drivers::GloveSession (adapters), or by test fakes.
+/// Who the glove says it is (its replies to ?R, ?i and ?V at the last connect); empty when it has
+/// not connected yet or gave none.
+struct GloveIdentity {
+  std::string hand;  ///< "right", "left" or "" (unknown)
+  std::string info;
+  std::string version;
+  friend bool operator==(const GloveIdentity&, const GloveIdentity&) = default;
+};
+
 class GloveSource {
  public:
   virtual ~GloveSource() = default;
+  /// From any thread but the servo's (it may take a lock the reading thread takes at connect).
+  [[nodiscard]] virtual GloveIdentity identity() const { return {}; }
   /// Waits up to timeout_ns for the next record; fills raw, seq, time, sensor count and counters.
   virtual ReadStatus read(GloveInput& out, std::int64_t timeout_ns) noexcept = 0;
   [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;
@@ -51,6 +63,7 @@ class Acquisition {
   std::string start(int priority);
   void stop() noexcept;
   [[nodiscard]] std::uint64_t records() const noexcept { return records_.load(); }
+  [[nodiscard]] GloveIdentity identity() const { return source_->identity(); }
 
  private:
   void run() noexcept;

@@ -108,6 +108,25 @@ const char* health_name(DeviceHealth h) {
   return "?";
 }
 
+/// `s` as the inside of a JSON string: quotes, backslashes and control characters escaped.
+std::string json_text(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char esc[8];
+      std::snprintf(esc, sizeof esc, "\\u%04x", static_cast<unsigned>(c));
+      out += esc;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 class Daemon final : public dds::CommandHandler {
  public:
   explicit Daemon(RunOptions opts)
@@ -158,6 +177,7 @@ class Daemon final : public dds::CommandHandler {
   std::uint64_t start_ns_ = monotonic_ns();
   ServoStatus published_{};
   std::string published_calibration_file_;
+  GloveIdentity glove_id_;  ///< as last read from the acquisition's source (control thread)
   bool status_published_ = false;
   std::uint64_t watchdog_ticks_ = 0;
   ServoStatus status_{};
@@ -282,19 +302,23 @@ void Daemon::apply_calibration(const GloveConfig& glove) {
 
 dds::CommandResult Daemon::status() {
   const auto& st = servo_->stats();
-  char buf[1024];
-  std::snprintf(buf, sizeof buf,
-                "{\"state\": \"%s\", \"stale\": %s, \"calibrated\": %s, "
-                "\"calibration_file\": \"%s\", \"forces_enabled\": %s, \"glove\": \"%s\", "
-                "\"glove_records\": %llu, \"ticks\": %llu, \"overruns\": %llu, "
-                "\"wakeup_p99_us\": %.1f, \"rt\": \"%s\"}",
-                status_.stale ? "stale" : "running", status_.stale ? "true" : "false",
-                status_.calibrated ? "true" : "false", cfg_.glove.calibration_file.c_str(),
-                status_.forces_enabled ? "true" : "false", health_name(status_.glove),
-                static_cast<unsigned long long>(status_.glove_records),
-                static_cast<unsigned long long>(st.ticks.load()),
-                static_cast<unsigned long long>(st.overruns.load()),
-                st.wakeup_latency.quantile_ns(0.99) * 1e-3, grant_.describe().c_str());
+  if (acquisition_) glove_id_ = acquisition_->identity();
+  char buf[2048];
+  std::snprintf(
+      buf, sizeof buf,
+      "{\"state\": \"%s\", \"stale\": %s, \"calibrated\": %s, "
+      "\"calibration_file\": \"%s\", \"forces_enabled\": %s, \"glove\": \"%s\", "
+      "\"glove_hand\": \"%s\", \"glove_info\": \"%s\", \"glove_version\": \"%s\", "
+      "\"glove_records\": %llu, \"ticks\": %llu, \"overruns\": %llu, "
+      "\"wakeup_p99_us\": %.1f, \"rt\": \"%s\"}",
+      status_.stale ? "stale" : "running", status_.stale ? "true" : "false",
+      status_.calibrated ? "true" : "false", json_text(cfg_.glove.calibration_file).c_str(),
+      status_.forces_enabled ? "true" : "false", health_name(status_.glove), glove_id_.hand.c_str(),
+      json_text(glove_id_.info).c_str(), json_text(glove_id_.version).c_str(),
+      static_cast<unsigned long long>(status_.glove_records),
+      static_cast<unsigned long long>(st.ticks.load()),
+      static_cast<unsigned long long>(st.overruns.load()),
+      st.wakeup_latency.quantile_ns(0.99) * 1e-3, json_text(grant_.describe()).c_str());
   return dds::CommandResult::success(buf);
 }
 
@@ -439,6 +463,9 @@ void Daemon::publish_status(const char* state) {
   ds.stale = status_.stale;
   ds.glove_sensor_count = modules_.glove_sensor_count;
   ds.uptime_ns = monotonic_ns() - start_ns_;
+  ds.glove_hand = glove_id_.hand;
+  ds.glove_info = glove_id_.info;
+  ds.glove_version = glove_id_.version;
   if (!dds_->publish_status(ds)) log_line(LogLevel::kWarning, "status: DDS write failed");
   published_ = status_;
   published_calibration_file_ = cfg_.glove.calibration_file;
@@ -446,6 +473,14 @@ void Daemon::publish_status(const char* state) {
 }
 
 void Daemon::diagnostics(std::uint64_t now_ns) {
+  // The glove's identity changes only at a connect: looked at once a period, republished on change.
+  if (acquisition_) {
+    GloveIdentity id = acquisition_->identity();
+    if (id != glove_id_) {
+      glove_id_ = std::move(id);
+      publish_status(status_.stale ? "stale" : "running");
+    }
+  }
   const auto& st = servo_->stats();
   const std::uint64_t ticks = st.ticks.load(std::memory_order_relaxed);
   const double window_s = static_cast<double>(now_ns - window_start_ns_) * 1e-9;

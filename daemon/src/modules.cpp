@@ -71,6 +71,16 @@ class SessionGlove final : public GloveSource {
     stopped_.store(true, std::memory_order_release);
     session_.stop();
   }
+  [[nodiscard]] GloveIdentity identity() const override {
+    const drivers::GloveInfo gi = session_.info();
+    GloveIdentity id;
+    if (gi.sensor_count == 0) return id;  // never connected
+    // ?R: 1 = right hand; any other answer is a left glove (-1: it gave none).
+    if (gi.right_hand >= 0) id.hand = gi.right_hand == 1 ? "right" : "left";
+    id.info = gi.info.data();
+    id.version = gi.version.data();
+    return id;
+  }
 
  private:
   drivers::GloveSession session_;

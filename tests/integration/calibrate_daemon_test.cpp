@@ -143,6 +143,9 @@ class FakeDaemon final : public dds::CommandHandler {
     st.calibration_file = cal_file_.data();
     st.scene_file = scene.data();
     st.glove_sensor_count = 22;
+    st.glove_hand = scene.data();  // (empty strings: a string member must not be null)
+    st.glove_info = scene.data();
+    st.glove_version = scene.data();
     status_.write(st);
     thread_ = std::thread([this] { run(); });
   }

@@ -8,10 +8,12 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "../daemon/dds/test_domain.hpp"
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
@@ -44,6 +46,9 @@ double& at(hand::SensorAngles& a, Sensor s) {
   return a[static_cast<std::size_t>(s)];
 }
 
+// What the simulated glove answers to ?i: quotes and a backslash, which a JSON reply must escape.
+constexpr const char* kGloveInfo = "CyberGlove \"sim\" 22\\hapticd";
+
 class DaemonSim : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -75,6 +80,7 @@ class DaemonSim : public ::testing::Test {
     gc.realtime_priority = 60;  // streams like hardware on a loaded machine
     gc.sensor_count = 22;
     gc.seed = kSeed;
+    gc.info = kGloveInfo;  // with characters JSON must escape
     glove_ = std::make_unique<sim::SimGloveServer>(gc, motion_);
     link_ = (dir_.path() / "glove").string();
     glove_->serve_pty(link_);
@@ -229,6 +235,36 @@ TEST_F(DaemonSim, UnpluggedGloveIsStaleWithZeroForceThenRecovers) {
     EXPECT_EQ(t, 0.0);
   glove_->replug();
   EXPECT_TRUE(hand_state(fresh, 15s).has_value()) << read_file(err_path());
+}
+
+TEST_F(DaemonSim, StatusNamesTheGloveAsItIdentifiedItself) {
+  // hapticd/status (latched) and the status command carry the glove's ?R, ?i and ?V replies.
+  const auto status_topic = dds::make_topic<dds::DaemonStatusMsg>(*participant_, dds::kStatusTopic);
+  dds::Reader<dds::DaemonStatusMsg> status(*participant_, status_topic,
+                                           dds::qos_for_topic(dds::kStatusTopic));
+  start_daemon();
+  std::string hand, info, version;
+  const auto end = std::chrono::steady_clock::now() + 15s;
+  while (info.empty() && std::chrono::steady_clock::now() < end) {
+    (void)status.wait(50ms);
+    status.take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
+      hand = m.glove_hand != nullptr ? m.glove_hand : "";
+      info = m.glove_info != nullptr ? m.glove_info : "";
+      version = m.glove_version != nullptr ? m.glove_version : "";
+    });
+  }
+  EXPECT_EQ(info, kGloveInfo) << read_file(err_path());
+  EXPECT_EQ(hand, "right");
+  EXPECT_EQ(version, "hapticd-sim 1.0");
+  dds::CommandClient client(*participant_);
+  const auto r = client.call(std::string(dds::kCmdStatus), "", 10s);
+  ASSERT_TRUE(r.has_value()) << "no reply to status";
+  EXPECT_TRUE(r->ok) << r->message;
+  EXPECT_NE(r->message.find(R"("glove_hand": "right")"), std::string::npos) << r->message;
+  EXPECT_NE(r->message.find(R"("glove_info": "CyberGlove \"sim\" 22\\hapticd")"), std::string::npos)
+      << r->message;
+  EXPECT_NE(r->message.find(R"("glove_version": "hapticd-sim 1.0")"), std::string::npos)
+      << r->message;
 }
 
 TEST_F(DaemonSim, SigtermExitsCleanlyWithinOneSecond) {

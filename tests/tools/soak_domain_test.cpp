@@ -47,6 +47,9 @@ TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
   m.version = version.data();
   m.calibration_file = empty.data();
   m.scene_file = empty.data();
+  m.glove_hand = empty.data();
+  m.glove_info = empty.data();
+  m.glove_version = empty.data();
   ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
   const std::uint32_t d = soak::unused_domain(busy, kLoopback);
   EXPECT_NE(d, busy) << "chose the domain a daemon's status is latched on";

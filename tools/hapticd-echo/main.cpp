@@ -167,6 +167,9 @@ void print(Printer& p, const DaemonStatusMsg& m) {
   p.field("stale", m.stale);
   p.field("glove_sensor_count", uint64_t{m.glove_sensor_count});
   p.field("uptime_ns", uint64_t{m.uptime_ns});
+  p.field("glove_hand", str(m.glove_hand));
+  p.field("glove_info", str(m.glove_info));
+  p.field("glove_version", str(m.glove_version));
 }
 
 void print(Printer& p, const CommandRequestMsg& m) {

@@ -263,6 +263,9 @@ bool Publisher::publish_status(const DaemonStatus& s) {
   msg.stale = s.stale;
   msg.glove_sensor_count = s.glove_sensor_count;
   msg.uptime_ns = s.uptime_ns;
+  msg.glove_hand = const_cast<char*>(s.glove_hand.c_str());
+  msg.glove_info = const_cast<char*>(s.glove_info.c_str());
+  msg.glove_version = const_cast<char*>(s.glove_version.c_str());
   return m.status_writer.write(msg) == DDS_RETCODE_OK;
 }
 

@@ -258,6 +258,9 @@ TEST_F(PublisherTest, StatusIsLatchedForLateJoiners) {
   st.calibrated = true;
   st.forces_enabled = true;
   st.glove_sensor_count = 22;
+  st.glove_hand = "left";
+  st.glove_info = "CyberGlove II";
+  st.glove_version = "2.1";
   ASSERT_TRUE(pub.publish_status(st));
   st.state = "stale";  // the second one is the current value
   ASSERT_TRUE(pub.publish_status(st));
@@ -268,6 +271,9 @@ TEST_F(PublisherTest, StatusIsLatchedForLateJoiners) {
     EXPECT_STREQ(m.calibration_file, "/etc/hapticd/glove.cal");
     EXPECT_TRUE(m.forces_enabled);
     EXPECT_EQ(m.glove_sensor_count, 22);
+    EXPECT_STREQ(m.glove_hand, "left");
+    EXPECT_STREQ(m.glove_info, "CyberGlove II");
+    EXPECT_STREQ(m.glove_version, "2.1");
   }));
 }
 

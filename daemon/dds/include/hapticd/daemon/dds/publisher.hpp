@@ -44,6 +44,9 @@ struct DaemonStatus {
   bool stale = false;
   std::uint8_t glove_sensor_count = 0;
   std::uint64_t uptime_ns = 0;
+  std::string glove_hand;     ///< "right", "left" or "" (not connected yet, or it did not say)
+  std::string glove_info;     ///< the glove's ?i reply
+  std::string glove_version;  ///< its ?V reply
 };
 
 /// Counters of one topic's path (ring -> writer).
