@@ -9,11 +9,13 @@
 #include <atomic>
 #include <cerrno>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <future>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "acquisition.hpp"
@@ -106,6 +108,22 @@ const char* health_name(DeviceHealth h) {
       return "error";
   }
   return "?";
+}
+
+/// printf into a string of whatever length it takes (the control thread's replies; paths can be
+/// long).
+std::string formatted(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string formatted(const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  va_list again;
+  va_copy(again, ap);
+  const int n = std::vsnprintf(nullptr, 0, fmt, ap);
+  va_end(ap);
+  std::string out(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
+  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, fmt, again);
+  va_end(again);
+  return out;
 }
 
 /// `s` as the inside of a JSON string: quotes, backslashes and control characters escaped.
@@ -302,10 +320,10 @@ void Daemon::apply_calibration(const GloveConfig& glove) {
 
 dds::CommandResult Daemon::status() {
   const auto& st = servo_->stats();
-  if (acquisition_) glove_id_ = acquisition_->identity();
-  char buf[2048];
-  std::snprintf(
-      buf, sizeof buf,
+  // Read afresh (a connect may be newer than the last status published); glove_id_, which
+  // decides when hapticd/status is republished, is the diagnostics' to update.
+  const GloveIdentity id = acquisition_ ? acquisition_->identity() : GloveIdentity{};
+  const std::string reply = formatted(
       "{\"state\": \"%s\", \"stale\": %s, \"calibrated\": %s, "
       "\"calibration_file\": \"%s\", \"forces_enabled\": %s, \"glove\": \"%s\", "
       "\"glove_hand\": \"%s\", \"glove_info\": \"%s\", \"glove_version\": \"%s\", "
@@ -313,13 +331,13 @@ dds::CommandResult Daemon::status() {
       "\"wakeup_p99_us\": %.1f, \"rt\": \"%s\"}",
       status_.stale ? "stale" : "running", status_.stale ? "true" : "false",
       status_.calibrated ? "true" : "false", json_text(cfg_.glove.calibration_file).c_str(),
-      status_.forces_enabled ? "true" : "false", health_name(status_.glove), glove_id_.hand.c_str(),
-      json_text(glove_id_.info).c_str(), json_text(glove_id_.version).c_str(),
+      status_.forces_enabled ? "true" : "false", health_name(status_.glove), id.hand.c_str(),
+      json_text(id.info).c_str(), json_text(id.version).c_str(),
       static_cast<unsigned long long>(status_.glove_records),
       static_cast<unsigned long long>(st.ticks.load()),
       static_cast<unsigned long long>(st.overruns.load()),
       st.wakeup_latency.quantile_ns(0.99) * 1e-3, json_text(grant_.describe()).c_str());
-  return dds::CommandResult::success(buf);
+  return dds::CommandResult::success(reply);
 }
 
 dds::CommandResult Daemon::reload_calibration() {
