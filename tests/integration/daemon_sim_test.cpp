@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -265,6 +266,30 @@ TEST_F(DaemonSim, StatusNamesTheGloveAsItIdentifiedItself) {
       << r->message;
   EXPECT_NE(r->message.find(R"("glove_version": "hapticd-sim 1.0")"), std::string::npos)
       << r->message;
+}
+
+TEST_F(DaemonSim, StatusReplyHoldsALongCalibrationPathWhole) {
+  // A calibration file 2.6 KiB deep (paths may be up to 4 KiB): the status reply, JSON, must hold
+  // all of it and still close its object (a fixed 1-2 KiB buffer cut it off mid-string).
+  std::filesystem::path deep = dir_.path();
+  for (int i = 0; i < 10; ++i)
+    deep /= std::string(250, static_cast<char>('a' + i));
+  std::filesystem::create_directories(deep);
+  const std::string long_cal = (deep / "calibration.ini").string();
+  std::filesystem::copy_file(cal_path_, long_cal);
+  ASSERT_GT(long_cal.size(), 2500u);
+  start_daemon();
+  dds::CommandClient client(*participant_);
+  auto r = client.call(std::string(dds::kCmdSetCalibrationFile), long_cal, 10s);
+  ASSERT_TRUE(r.has_value()) << "no reply to set_calibration_file";
+  ASSERT_TRUE(r->ok) << r->message;
+  r = client.call(std::string(dds::kCmdStatus), "", 10s);
+  ASSERT_TRUE(r.has_value()) << "no reply to status";
+  EXPECT_NE(r->message.find("\"calibration_file\": \"" + long_cal + "\""), std::string::npos)
+      << r->message.substr(0, 200);
+  ASSERT_FALSE(r->message.empty());
+  EXPECT_EQ(r->message.back(), '}')
+      << r->message.substr(r->message.size() - std::min<std::size_t>(r->message.size(), 120));
 }
 
 TEST_F(DaemonSim, SigtermExitsCleanlyWithinOneSecond) {
