@@ -1,7 +1,6 @@
 // hapticd-soak's choice of DDS domain (unused_domain): a domain where a hapticd publishes, seen by
 // its latched status or by its stream of hand states, is passed over for the next soak domain.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -20,10 +19,6 @@ using namespace std::chrono_literals;
 
 const std::string kLoopback = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
 
-std::uint32_t first_domain() {
-  return soak::kFirstSoakDomain + static_cast<std::uint32_t>(::getpid()) % soak::kSoakDomainCount;
-}
-
 bool in_soak_range(std::uint32_t d) {
   return d >= soak::kFirstSoakDomain && d < soak::kFirstSoakDomain + soak::kSoakDomainCount;
 }
@@ -37,7 +32,7 @@ dds::Participant participant(std::uint32_t domain) {
 }
 
 TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
-  const std::uint32_t busy = first_domain();
+  const std::uint32_t busy = soak::pid_soak_domain();
   auto p = participant(busy);
   const auto topic = dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic);
   dds::Writer<dds::DaemonStatusMsg> w(p, topic, dds::qos::latched());
@@ -57,7 +52,7 @@ TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
 }
 
 TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
-  const std::uint32_t busy = first_domain();
+  const std::uint32_t busy = soak::pid_soak_domain();
   auto p = participant(busy);
   const auto topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
   dds::Writer<dds::HandStateMsg> w(p, topic, dds::qos::state());

@@ -1,3 +1,5 @@
+#include <unistd.h>
+
 #include <chrono>
 #include <string>
 
@@ -8,6 +10,10 @@
 namespace hapticd::soak {
 namespace dds = hapticd::daemon::dds;
 using namespace std::chrono_literals;
+
+std::uint32_t pid_soak_domain() {
+  return kFirstSoakDomain + static_cast<std::uint32_t>(::getpid()) % kSoakDomainCount;
+}
 
 std::uint32_t unused_domain(std::uint32_t first, const std::string& dds_xml) {
   for (std::uint32_t k = 0; k < kSoakDomainCount; ++k) {

@@ -575,8 +575,7 @@ void Soak::set_up() {
   }
   if (opt_.domain_id == 0) {
     opt_.domain_id =
-        unused_domain(kFirstSoakDomain + static_cast<std::uint32_t>(::getpid()) % kSoakDomainCount,
-                      (config_dir / "dds/cyclonedds-loopback.xml").string());
+        unused_domain(pid_soak_domain(), (config_dir / "dds/cyclonedds-loopback.xml").string());
   }
   report_.options.domain_id = opt_.domain_id;
 

@@ -104,6 +104,9 @@ struct SoakReport {
 inline constexpr std::uint32_t kFirstSoakDomain = 220;
 inline constexpr std::uint32_t kSoakDomainCount = 10;
 
+/// The soak domain this process tries first: one of the ten from its process id.
+std::uint32_t pid_soak_domain();
+
 /// The first soak domain from `first` (cycling through them) on which no hapticd publishes: two
 /// soaks (or a soak and soak_test) on one domain would read each other's daemons, and the
 /// pid-derived default collides one time in ten. A daemon is there when its latched status or a
