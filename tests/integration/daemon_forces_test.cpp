@@ -43,6 +43,7 @@ const std::uint32_t kDomain = daemon::dds::test::test_domain_id();
 constexpr std::uint64_t kMsNs = 1'000'000;
 
 const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
+constexpr const char* kHangPly = HAPTICD_SOURCE_DIR "/tests/collision/data/assimp-ply-hang.ply";
 
 /// The children of process `pid` (all its threads), as "pid pid ..."; "" when it has none.
 std::string child_processes(pid_t pid) {
@@ -137,6 +138,13 @@ class DaemonForces : public ::testing::Test {
   }
 
   std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
+
+  /// A scene whose one mesh hangs assimp (the fuzzer's PLY): only the import timeout ends it.
+  std::string write_hang_scene() {
+    return dir_.write("hang.ini",
+                      "[scene]\nname = hang\n[object.x]\nmesh = " + std::string(kHangPly) +
+                          "\nunits = m\nstiffness_n_per_m = 500\n");
+  }
 
   /// Takes every new sample of the four topics into the vectors below, for `d` (longer under a
   /// sanitizer: time_scale.hpp), returning early once `until` (checked after each batch) is true.
@@ -287,10 +295,7 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   // A mesh that hangs assimp (the fuzzer's PLY): the importer is killed at the configured 3 s (x
   // the sanitizer's slowdown),
   // the command is refused naming the mesh, and no importer is left behind.
-  const std::string hang_ply = HAPTICD_SOURCE_DIR "/tests/collision/data/assimp-ply-hang.ply";
-  const std::string hang =
-      dir_.write("hang.ini", "[scene]\nname = hang\n[object.x]\nmesh = " + hang_ply +
-                                 "\nunits = m\nstiffness_n_per_m = 500\n");
+  const std::string hang = write_hang_scene();
   const std::size_t pings_before = watchdog.pings();
   const auto t_hang = std::chrono::steady_clock::now();
   r = call(std::string(dds::kCmdLoadScene), hang);
@@ -374,10 +379,7 @@ TEST_F(DaemonForces, SigtermDuringASlowMeshImportStopsTheDaemonPromptly) {
   import_timeout_s_ = 60;
   start_daemon(true);
   ASSERT_TRUE(collect(20s, [&] { return !hands_.empty(); })) << read_file(err_path());
-  const std::string hang_ply = HAPTICD_SOURCE_DIR "/tests/collision/data/assimp-ply-hang.ply";
-  const std::string hang =
-      dir_.write("hang.ini", "[scene]\nname = hang\n[object.x]\nmesh = " + hang_ply +
-                                 "\nunits = m\nstiffness_n_per_m = 500\n");
+  const std::string hang = write_hang_scene();
   std::optional<dds::CommandReply> reply;
   std::thread caller([&] { reply = call(std::string(dds::kCmdLoadScene), hang); });
   // The importer is running: the import is under way.
