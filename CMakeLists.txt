@@ -39,10 +39,11 @@ endif()
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)  # JSON: the status reply, the tools' --json, tests
 
 # ---- one library per module, in dependency order ----------------------------------------------
 # A module may depend only on modules before it in this list; hapticd_add_module enforces it.
-set(HAPTICD_MODULE_ORDER hand_model calibration drivers drivers_sim collision force_control daemon)
+set(HAPTICD_MODULE_ORDER common hand_model calibration drivers drivers_sim collision force_control daemon)
 
 # hapticd_add_module(NAME name SOURCES ... [DEPS hapticd::x ...] [LIBS other ...])
 function(hapticd_add_module)
@@ -66,6 +67,7 @@ function(hapticd_add_module)
   target_link_libraries(hapticd_${M_NAME} PUBLIC ${M_DEPS} ${M_LIBS} PRIVATE hapticd_warnings)
 endfunction()
 
+add_subdirectory(common)
 add_subdirectory(hand_model)
 add_subdirectory(calibration)
 add_subdirectory(drivers)

@@ -1,7 +1,6 @@
 # calibration: gain/offset model, deadband filter, pose profiles, capture, solvers, files.
 hapticd_add_module(NAME calibration
   SOURCES
-    src/ini.cpp
     src/calibration.cpp
     src/profiles.cpp
     src/capture.cpp

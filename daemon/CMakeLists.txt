@@ -1,7 +1,6 @@
 # daemon: threads and the fixed-rate loop, configuration, real-time setup, signals, systemd.
 # The DDS layer lives in daemon/dds/.
 find_package(CLI11 REQUIRED)
-pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 hapticd_add_module(NAME daemon
@@ -17,7 +16,8 @@ hapticd_add_module(NAME daemon
     src/dds_bridge.cpp
   DEPS hapticd::hand_model hapticd::calibration hapticd::drivers hapticd::drivers_sim
     hapticd::collision hapticd::force_control
-  LIBS hapticd::daemon_dds PkgConfig::INIH PkgConfig::SYSTEMD Threads::Threads)
+  LIBS hapticd::daemon_dds PkgConfig::SYSTEMD Threads::Threads
+    PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(hapticd src/main.cpp)
 target_link_libraries(hapticd PRIVATE hapticd::daemon CLI11::CLI11 hapticd_warnings)

@@ -4,7 +4,6 @@ pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 hapticd_add_module(NAME drivers
   SOURCES
     src/status.cpp
-    src/ini.cpp
     src/profiles.cpp
     src/cyberglove_protocol.cpp
     src/force_device.cpp

@@ -1,7 +1,5 @@
 # force_control: ideal contact forces, adaptation to the CyberForce / CyberGrasp limits,
 # passivity, enable / ramp / fault-to-zero. See docs/FORCE_CONTROL.md.
-pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
-
 hapticd_add_module(NAME force_control
   SOURCES
     src/adaptation.cpp
@@ -12,4 +10,4 @@ hapticd_add_module(NAME force_control
     src/profiles.cpp
     src/settings.cpp
   DEPS hapticd::drivers
-  LIBS Eigen3::Eigen PkgConfig::INIH)
+  LIBS Eigen3::Eigen)

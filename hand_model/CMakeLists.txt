@@ -5,4 +5,5 @@ hapticd_add_module(NAME hand_model
     src/constraints.cpp
     src/projector.cpp
     src/kinematics.cpp
+  DEPS hapticd::common
   LIBS Eigen3::Eigen)

@@ -75,7 +75,7 @@ if(HAPTICD_BUILD_TESTS)
   endfunction()
 endif()
 
-foreach(dir hand_model calibration drivers collision force_control daemon tools integration)
+foreach(dir common hand_model calibration drivers collision force_control daemon tools integration)
   if(HAPTICD_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -12,14 +12,10 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "ini.hpp"
+#include "calibration_ini.hpp"
 
 namespace hapticd::calib {
 namespace {
-
-using detail::IniEntry;
-using detail::IniFile;
-using detail::IniSection;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr int kFormat = 1;
@@ -114,19 +110,19 @@ std::string format_calibration(const Calibration& cal) {
 }
 
 Calibration parse_calibration(std::string_view text, const std::string& path) {
-  const IniFile f = detail::parse_ini(text, path);
-  if (f.sections.empty() || f.sections.back().name != "end") {
+  const IniFile f = IniFile::parse(text, path, detail::kIniOptions);
+  if (f.sections().empty() || f.sections().back().name != "end") {
     throw std::runtime_error(path + ": no final [end] section (truncated file?)");
   }
-  if (!f.sections.back().entries.empty()) {
-    f.fail(f.sections.back().entries.front(), "no keys allowed in [end]");
+  if (!f.sections().back().entries.empty()) {
+    f.fail(f.sections().back().entries.front(), "no keys allowed in [end]");
   }
-  (void)f.find("end");
+  (void)f.find_section("end");
   Calibration cal;
-  const IniSection& c = f.require("calibration");
-  (void)detail::parse_long(f, detail::require_key(f, c, "format"), kFormat, kFormat);
+  const IniSection& c = f.require_section("calibration");
+  (void)f.to_int(f.require(c, "format"), kFormat, kFormat);
   auto text_key = [&](std::string_view key) -> std::string {
-    const IniEntry& e = detail::require_key(f, c, key);
+    const IniEntry& e = f.require(c, key);
     if (!clean_text(e.value)) f.fail(e, "empty or not plain text");
     return e.value;
   };
@@ -136,38 +132,38 @@ Calibration parse_calibration(std::string_view text, const std::string& path) {
     f.fail(*c.find("hand"), "expected right or left");
   }
   cal.meta.glove = text_key("glove");
-  const IniEntry& count = detail::require_key(f, c, "sensor_count");
-  cal.sensor_count = static_cast<int>(detail::parse_long(f, count, 18, 22));
+  const IniEntry& count = f.require(c, "sensor_count");
+  cal.sensor_count = static_cast<int>(f.to_int(count, 18, 22));
   const hand::SensorLayout* layout = hand::layout_for(cal.sensor_count);
   if (layout == nullptr) f.fail(count, "expected 18 or 22");
-  const IniEntry& bits = detail::require_key(f, c, "bits");
-  cal.bits = static_cast<int>(detail::parse_long(f, bits, 8, 12));
+  const IniEntry& bits = f.require(c, "bits");
+  cal.bits = static_cast<int>(f.to_int(bits, 8, 12));
   if (cal.bits != 8 && cal.bits != 12) f.fail(bits, "expected 8 or 12");
   cal.meta.profile = text_key("profile");
   cal.meta.method = text_key("method");
   cal.meta.created_utc = text_key("created_utc");
-  const IniEntry& dpp = detail::require_key(f, c, "dip_per_pip");
-  cal.dip_per_pip = detail::parse_double(f, dpp);
+  const IniEntry& dpp = f.require(c, "dip_per_pip");
+  cal.dip_per_pip = f.to_double(dpp);
   if (cal.dip_per_pip < 0.0 || cal.dip_per_pip > 1.5) f.fail(dpp, "out of range 0 .. 1.5");
 
   const double max_raw = cal.bits == 12 ? 4094.0 : 255.0;
   for (int i = 0; i < layout->count; ++i) {
     const hand::Sensor s = layout->order[static_cast<std::size_t>(i)];
     const auto si = static_cast<std::size_t>(s);
-    const IniSection& sec = f.require("sensor." + std::string(hand::sensor_name(s)));
-    const IniEntry& ge = detail::require_key(f, sec, "gain_rad_per_count");
-    const double g = detail::parse_double(f, ge);
+    const IniSection& sec = f.require_section("sensor." + std::string(hand::sensor_name(s)));
+    const IniEntry& ge = f.require(sec, "gain_rad_per_count");
+    const double g = f.to_double(ge);
     if (g == 0.0 || std::abs(g) > max_abs_gain(cal.bits)) {
       f.fail(ge,
              "gain must be non-zero and at most " + num(max_abs_gain(cal.bits)) + " rad per count");
     }
-    const IniEntry& oe = detail::require_key(f, sec, "offset_counts");
-    const double o = detail::parse_double(f, oe);
+    const IniEntry& oe = f.require(sec, "offset_counts");
+    const double o = f.to_double(oe);
     if (o < -4.0 * max_raw || o > 5.0 * max_raw) f.fail(oe, "offset far outside the raw range");
-    const IniEntry& re = detail::require_key(f, sec, "residual_deg");
-    const double r = detail::parse_double(f, re);
+    const IniEntry& re = f.require(sec, "residual_deg");
+    const double r = f.to_double(re);
     if (r < 0.0 || r > 360.0) f.fail(re, "residual out of range 0 .. 360 degrees");
-    const IniEntry& se = detail::require_key(f, sec, "source");
+    const IniEntry& se = f.require(sec, "source");
     if (se.value != "fitted" && se.value != "default") f.fail(se, "expected fitted or default");
     cal.gain_rad_per_count[si] = g;
     cal.offset_counts[si] = o;
@@ -179,7 +175,7 @@ Calibration parse_calibration(std::string_view text, const std::string& path) {
 }
 
 Calibration load_calibration(const std::string& path) {
-  return parse_calibration(detail::read_text_file(path, detail::kMaxFileBytes), path);
+  return parse_calibration(common::read_text_file(path, detail::kMaxFileBytes), path);
 }
 
 void save_calibration(const std::string& path, const Calibration& cal) {

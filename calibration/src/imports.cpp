@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "calibration_ini.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
-#include "ini.hpp"
 
 namespace hapticd::calib {
 namespace {
@@ -32,15 +32,11 @@ struct Point {
 }
 
 double number(const std::string& path, int line, std::string_view tok) {
-  const std::string s(detail::trim(tok));
+  const std::string s(common::trim(tok));
   if (s.empty()) fail(path, line, "expected a number, got ''");
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v)) {
-    fail(path, line, "'" + s + "' is not a finite number");
-  }
-  return v;
+  const auto v = common::parse_double(s);
+  if (!v) fail(path, line, "'" + s + "' is not a finite number");
+  return *v;
 }
 
 // Least-squares line angle = g * raw + c through the points; residual RMS.
@@ -80,7 +76,7 @@ void fit_line(const std::string& path, int line, const std::string& what,
 
 // Parses "[a, b]" at the start of s; returns the rest after it.
 std::string_view pair_at(const std::string& path, int line, std::string_view s, Point& p) {
-  s = detail::trim(s);
+  s = common::trim(s);
   if (s.empty() || s.front() != '[') fail(path, line, "expected '[normalised_raw, degrees]'");
   const std::size_t close = s.find(']');
   if (close == std::string_view::npos) fail(path, line, "unclosed '['");
@@ -115,7 +111,7 @@ std::string_view strip_comment(std::string_view s) {
 
 Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glove,
                                int sensor_count) {
-  const std::string text = detail::read_text_file(path, detail::kMaxFileBytes);
+  const std::string text = common::read_text_file(path, detail::kMaxFileBytes);
   if (!text.empty() && text.back() != '\n') fail(path, 0, "last line has no newline (truncated?)");
   Calibration cal = glove.factory(sensor_count, 8);
   const hand::SensorLayout* layout = hand::layout_for(sensor_count);
@@ -161,11 +157,11 @@ Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glov
       const auto u = static_cast<unsigned char>(ch);
       if ((u < 0x20 && ch != '\t' && ch != '\r') || u == 0x7f) fail(path, line_no, "control byte");
     }
-    std::string_view s = detail::trim(strip_comment(raw_line));
+    std::string_view s = common::trim(strip_comment(raw_line));
     if (s.empty() || s == "---") continue;
     if (s.starts_with("- name:")) {
       flush(line_no);
-      const std::string_view name = detail::trim(s.substr(7));
+      const std::string_view name = common::trim(s.substr(7));
       current = static_cast<int>(claim(line_no, name));
       current_line = line_no;
       continue;
@@ -177,7 +173,7 @@ Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glov
       if (current < 0) fail(path, line_no, "a point outside a '- name:' joint");
       Point p{};
       const std::string_view rest = pair_at(path, line_no, s.substr(2), p);
-      if (!detail::trim(rest).empty()) fail(path, line_no, "unexpected text after the point");
+      if (!common::trim(rest).empty()) fail(path, line_no, "unexpected text after the point");
       pts.push_back(p);
       continue;
     }
@@ -188,14 +184,14 @@ Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glov
       const std::size_t comma = body.find(',');
       if (comma == std::string_view::npos)
         fail(path, line_no, "expected '- [G_Joint, [[x, deg], ...]]'");
-      const std::size_t si = claim(line_no, detail::trim(body.substr(0, comma)));
-      body = detail::trim(body.substr(comma + 1));
+      const std::size_t si = claim(line_no, common::trim(body.substr(0, comma)));
+      body = common::trim(body.substr(comma + 1));
       if (body.empty() || body.front() != '[') fail(path, line_no, "expected '[[x, deg], ...]'");
       body.remove_prefix(1);
       std::vector<Point> flow;
       while (true) {
         Point p{};
-        body = detail::trim(pair_at(path, line_no, body, p));
+        body = common::trim(pair_at(path, line_no, body, p));
         flow.push_back(p);
         if (!body.empty() && body.front() == ',') {
           body.remove_prefix(1);
@@ -221,7 +217,7 @@ Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glov
 }
 
 Calibration import_asr_cal(const std::string& path, const GloveProfile& glove) {
-  const std::string text = detail::read_text_file(path, 64 * 1024);
+  const std::string text = common::read_text_file(path, 64 * 1024);
   if (!text.empty() && text.back() != '\n') fail(path, 0, "last line has no newline (truncated?)");
   Calibration cal = glove.factory(22, 8);
   cal.meta.method = "import-asr";
@@ -233,12 +229,12 @@ Calibration import_asr_cal(const std::string& path, const GloveProfile& glove) {
   bool twelve_bit = false;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
-    const std::string_view line = detail::trim(std::string_view(text).substr(pos, nl - pos));
+    const std::string_view line = common::trim(std::string_view(text).substr(pos, nl - pos));
     pos = nl + 1;
     ++line_no;
     if (line.empty()) continue;
     if (sensor >= hand::kMaxSensors) fail(path, line_no, "more than 22 sensor lines");
-    const auto parts = detail::split_ws(line);
+    const auto parts = common::split_ws(line);
     if (parts.size() != 2) fail(path, line_no, "expected 'angle_rad:raw angle_rad:raw'");
     std::array<Point, 2> row{};
     for (std::size_t k = 0; k < 2; ++k) {

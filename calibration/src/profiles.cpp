@@ -4,20 +4,16 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "ini.hpp"
+#include "calibration_ini.hpp"
 
 namespace hapticd::calib {
 namespace {
 
-using detail::IniEntry;
-using detail::IniFile;
-using detail::IniSection;
-
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 double number(const IniFile& f, const IniSection& s, std::string_view key, double lo, double hi) {
-  const IniEntry& e = detail::require_key(f, s, key);
-  const double v = detail::parse_double(f, e);
+  const IniEntry& e = f.require(s, key);
+  const double v = f.to_double(e);
   if (v < lo || v > hi) {
     f.fail(e, "out of range " + std::to_string(lo) + " .. " + std::to_string(hi));
   }
@@ -25,21 +21,21 @@ double number(const IniFile& f, const IniSection& s, std::string_view key, doubl
 }
 
 const std::string& text(const IniFile& f, const IniSection& s, std::string_view key) {
-  const IniEntry& e = detail::require_key(f, s, key);
+  const IniEntry& e = f.require(s, key);
   if (e.value.empty()) f.fail(e, "empty");
   return e.value;
 }
 
 // "lo hi" in degrees.
 void range_deg(const IniFile& f, const IniEntry& e, double& lo, double& hi) {
-  const auto parts = detail::split_ws(e.value);
+  const auto parts = common::split_ws(e.value);
   if (parts.size() != 2) f.fail(e, "expected two numbers 'low high' (degrees)");
   IniEntry a = e;
   a.value = std::string(parts[0]);
   IniEntry b = e;
   b.value = std::string(parts[1]);
-  lo = detail::parse_double(f, a);
-  hi = detail::parse_double(f, b);
+  lo = f.to_double(a);
+  hi = f.to_double(b);
   if (!(lo < hi) || lo < -180.0 || hi > 180.0) f.fail(e, "need -180 <= low < high <= 180");
 }
 
@@ -78,18 +74,18 @@ Calibration GloveProfile::factory(int sensor_count, int bits) const {
 }
 
 GloveProfile load_glove_profile(const std::string& path) {
-  const IniFile f = detail::read_ini(path);
+  const IniFile f = IniFile::load(path, detail::kIniOptions);
   GloveProfile g;
   g.path = path;
-  const IniSection& glove = f.require("glove");
+  const IniSection& glove = f.require_section("glove");
   g.name = text(f, glove, "name");
   g.dip_per_pip = number(f, glove, "dip_per_pip", 0.0, 1.5);
 
-  const IniSection& db = f.require("deadband");
-  g.deadband_half_width_counts = static_cast<int>(
-      detail::parse_long(f, detail::require_key(f, db, "half_width_counts"), 0, 16));
+  const IniSection& db = f.require_section("deadband");
+  g.deadband_half_width_counts =
+      static_cast<int>(f.to_int(f.require(db, "half_width_counts"), 0, 16));
 
-  const IniSection& cap = f.require("capture");
+  const IniSection& cap = f.require_section("capture");
   g.capture.window_s = number(f, cap, "window_s", 0.05, 10.0);
   g.capture.still_spread_counts = number(f, cap, "still_spread_counts", 0.0, 255.0);
   g.capture.moved_spread_counts = number(f, cap, "moved_spread_counts", 0.0, 255.0);
@@ -97,11 +93,10 @@ GloveProfile load_glove_profile(const std::string& path) {
   g.capture.timeout_s = number(f, cap, "timeout_s", 0.1, 600.0);
   g.capture.trim_fraction = number(f, cap, "trim_fraction", 0.0, 0.5);
   if (g.capture.moved_spread_counts < g.capture.still_spread_counts) {
-    f.fail(detail::require_key(f, cap, "moved_spread_counts"),
-           "must be at least still_spread_counts");
+    f.fail(f.require(cap, "moved_spread_counts"), "must be at least still_spread_counts");
   }
 
-  const IniSection& val = f.require("validation");
+  const IniSection& val = f.require_section("validation");
   g.min_span_counts = number(f, val, "min_span_counts", 0.0, 255.0);
   g.gain_ratio_min = number(f, val, "gain_ratio_min", 0.0, 1.0);
   g.gain_ratio_max = number(f, val, "gain_ratio_max", 1.0, 100.0);
@@ -111,16 +106,16 @@ GloveProfile load_glove_profile(const std::string& path) {
   for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
     const auto s = static_cast<hand::Sensor>(i);
     const std::string sec_name = "sensor." + std::string(hand::sensor_name(s));
-    const IniSection& sec = f.require(sec_name);
+    const IniSection& sec = f.require_section(sec_name);
     SensorProfile& sp = g.sensors[i];
     sp.say = text(f, sec, "say");
     const double gain_deg = number(f, sec, "gain_deg_per_count", -20.0, 20.0);
-    if (gain_deg == 0.0) f.fail(detail::require_key(f, sec, "gain_deg_per_count"), "zero gain");
+    if (gain_deg == 0.0) f.fail(f.require(sec, "gain_deg_per_count"), "zero gain");
     sp.gain_rad_per_count = gain_deg * kDeg;
     sp.offset_counts = number(f, sec, "offset_counts", -255.0, 510.0);
     double lo = 0.0;
     double hi = 0.0;
-    range_deg(f, detail::require_key(f, sec, "range_deg"), lo, hi);
+    range_deg(f, f.require(sec, "range_deg"), lo, hi);
     sp.range_lo_rad = lo * kDeg;
     sp.range_hi_rad = hi * kDeg;
   }
@@ -146,16 +141,16 @@ namespace {
 
 // "value" or "value +- sd", degrees.
 void parse_target(const IniFile& f, const IniEntry& e, double default_sd_deg, PoseTarget& t) {
-  const auto parts = detail::split_ws(e.value);
+  const auto parts = common::split_ws(e.value);
   double v = 0.0;
   double sd = default_sd_deg;
   IniEntry tmp = e;
   if (parts.size() == 1 || (parts.size() == 3 && parts[1] == "+-")) {
     tmp.value = std::string(parts[0]);
-    v = detail::parse_double(f, tmp);
+    v = f.to_double(tmp);
     if (parts.size() == 3) {
       tmp.value = std::string(parts[2]);
-      sd = detail::parse_double(f, tmp);
+      sd = f.to_double(tmp);
     }
   } else {
     f.fail(e, "expected 'degrees' or 'degrees +- sd_degrees'");
@@ -169,29 +164,29 @@ void parse_target(const IniFile& f, const IniEntry& e, double default_sd_deg, Po
 }  // namespace
 
 PoseProfile load_pose_profile(const std::string& path) {
-  const IniFile f = detail::read_ini(path);
+  const IniFile f = IniFile::load(path, detail::kIniOptions);
   PoseProfile p;
   p.path = path;
-  const IniSection& prof = f.require("profile");
+  const IniSection& prof = f.require_section("profile");
   p.name = text(f, prof, "name");
   p.title = text(f, prof, "title");
   const double default_sd_deg = number(f, prof, "default_sd_deg", 0.1, 90.0);
-  const IniEntry& poses = detail::require_key(f, prof, "poses");
-  const auto ids = detail::split_ws(poses.value);
+  const IniEntry& poses = f.require(prof, "poses");
+  const auto ids = common::split_ws(poses.value);
   if (ids.empty()) f.fail(poses, "no poses");
   for (const auto id : ids) {
     for (const auto& q : p.poses) {
       if (q.id == id) f.fail(poses, "pose '" + std::string(id) + "' listed twice");
     }
     const std::string sec_name = "pose." + std::string(id);
-    const IniSection* sec = f.find(sec_name);
+    const IniSection* sec = f.find_section(sec_name);
     if (sec == nullptr) f.fail(poses, "no section [" + sec_name + "]");
     Pose pose;
     pose.id = std::string(id);
     pose.name = text(f, *sec, "name");
     pose.say = text(f, *sec, "say");
     for (const bool primary : {true, false}) {
-      const IniSection* ts = f.find(sec_name + (primary ? ".targets" : ".implied"));
+      const IniSection* ts = f.find_section(sec_name + (primary ? ".targets" : ".implied"));
       if (ts == nullptr) continue;
       for (const auto& e : ts->entries) {
         e.used = true;

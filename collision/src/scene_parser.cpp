@@ -1,33 +1,23 @@
-// Scene-file parser: a small INI reader that keeps line numbers for the error messages.
-#include <cerrno>
-#include <charconv>
+// Scene-file parser: the scene's keys and sections over the common INI reader.
 #include <cmath>
-#include <cstdlib>
-#include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "hapticd/collision/scene.hpp"
+#include "hapticd/common/ini.hpp"
+#include "hapticd/common/text.hpp"
 #include "mesh_import.hpp"
 
 namespace hapticd::collision {
 namespace {
 
-constexpr std::size_t kMaxLineBytes = 4096;
 constexpr std::size_t kMaxNameBytes = 64;
 constexpr double kMaxAbsPosition_m = 100.0;
 constexpr double kMaxAbsAngle_deg = 3600.0;
 constexpr double kMinScale = 1e-9;
 constexpr double kMaxScale = 1e6;
 
-std::string_view trim(std::string_view s) noexcept {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
+using common::trim;
 
 /// Printable form of an untrusted value for a message: clipped, control bytes escaped.
 std::string quoted(std::string_view v) {
@@ -68,12 +58,9 @@ class Parser {
 
   double number(int line, std::string_view key, std::string_view value, double lo,
                 double hi) const {
-    double v = 0.0;
-    const auto* first = value.data();
-    const auto* last = value.data() + value.size();
-    const auto [ptr, ec] = std::from_chars(first, last, v);
-    if (ec != std::errc() || ptr != last) fail_key(line, key, value, "not a number");
-    if (!std::isfinite(v)) fail_key(line, key, value, "not finite");
+    const auto parsed = common::parse_double(value);
+    if (!parsed) fail_key(line, key, value, "not a finite number");
+    const double v = *parsed;
     if (v < lo || v > hi) {
       std::ostringstream why;
       why << "out of range [" << lo << ", " << hi << "]";
@@ -103,38 +90,23 @@ class Parser {
   }
 
   SceneSpec parse(std::string_view text) {
-    if (text.size() > kMaxSceneFileBytes) {
-      fail(0, "scene file larger than " + std::to_string(kMaxSceneFileBytes) + " bytes");
-    }
     std::filesystem::path stem = std::filesystem::path(source_).stem();
     spec_.name = stem.string();
     spec_.source = source_;
+    common::IniFile ini;
+    try {
+      ini = common::IniFile::parse(text, source_, {.max_file_bytes = kMaxSceneFileBytes});
+    } catch (const std::runtime_error& e) {
+      throw SceneError(e.what());
+    }
     int line_no = 0;
-    while (!text.empty()) {
-      ++line_no;
-      const std::size_t nl = text.find('\n');
-      std::string_view raw = text.substr(0, nl);
-      text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
-      if (raw.size() > kMaxLineBytes) fail(line_no, "line longer than 4096 bytes");
-      if (raw.find('\0') != std::string_view::npos) fail(line_no, "NUL byte in the file");
-      std::string_view line = trim(raw);
-      if (line.empty() || line.front() == '#' || line.front() == ';') continue;
-      if (line.front() == '[') {
-        if (line.back() != ']') fail(line_no, "section header without ']': " + quoted(line));
-        open_section(line_no, trim(line.substr(1, line.size() - 2)));
-        continue;
+    for (const common::IniSection& sec : ini.sections()) {
+      line_no = sec.line;
+      open_section(sec.line, sec.name);
+      for (const common::IniEntry& e : sec.entries) {
+        line_no = e.line;
+        set_key(e.line, e.key, e.value);
       }
-      const std::size_t eq = line.find('=');
-      if (eq == std::string_view::npos) fail(line_no, "expected 'key = value': " + quoted(line));
-      std::string_view key = trim(line.substr(0, eq));
-      std::string_view value = trim(line.substr(eq + 1));
-      // Inline comments: " ; ..." or " # ..." after the value.
-      for (const char* mark : {" ;", " #", "\t;", "\t#"}) {
-        const std::size_t c = value.find(mark);
-        if (c != std::string_view::npos) value = trim(value.substr(0, c));
-      }
-      if (key.empty()) fail(line_no, "empty key");
-      set_key(line_no, key, value);
     }
     close_object();
     if (spec_.objects.empty()) fail(line_no, "no [object.NAME] section: a scene needs an object");
@@ -146,10 +118,7 @@ class Parser {
 
   void open_section(int line, std::string_view name) {
     close_object();
-    keys_.clear();
     if (name == "scene") {
-      if (seen_scene_) fail(line, "second [scene] section");
-      seen_scene_ = true;
       section_ = Section::kScene;
       return;
     }
@@ -166,9 +135,6 @@ class Parser {
                       c == '_' || c == '-';
       if (!ok) fail(line, "object name " + quoted(object_name) + ": only [A-Za-z0-9_-]");
     }
-    if (!names_.insert(std::string(object_name)).second) {
-      fail(line, "duplicate object " + quoted(object_name));
-    }
     if (spec_.objects.size() >= kMaxSceneObjects) {
       fail(line, "more than " + std::to_string(kMaxSceneObjects) + " objects");
     }
@@ -182,7 +148,6 @@ class Parser {
 
   void set_key(int line, std::string_view key, std::string_view value) {
     if (section_ == Section::kNone) fail(line, "key " + quoted(key) + " before any section");
-    if (!keys_.insert(std::string(key)).second) fail(line, "duplicate key " + quoted(key));
     if (section_ == Section::kScene) {
       if (key != "name") fail(line, "unknown key " + quoted(key) + " in [scene]");
       if (value.empty() || value.size() > 128) fail_key(line, key, value, "1..128 characters");
@@ -240,14 +205,11 @@ class Parser {
   std::filesystem::path base_dir_;
   SceneSpec spec_;
   Section section_ = Section::kNone;
-  bool seen_scene_ = false;
   ObjectSpec current_;
   Eigen::Vector3d position_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d rpy_deg_ = Eigen::Vector3d::Zero();
   bool has_units_ = false;
   bool has_stiffness_ = false;
-  std::set<std::string> names_;
-  std::set<std::string> keys_;
 };
 
 }  // namespace

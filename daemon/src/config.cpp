@@ -1,6 +1,5 @@
 #include "hapticd/daemon/config.hpp"
 
-#include <ini.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,6 +14,8 @@
 #include <utility>
 
 #include "hapticd/collision/scene.hpp"
+#include "hapticd/common/ini.hpp"
+#include "hapticd/common/text.hpp"
 
 namespace hapticd::daemon {
 namespace {
@@ -24,37 +25,24 @@ struct BadValue {
   std::string reason;
 };
 
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return std::string(s.substr(b, e - b + 1));
-}
-
 double parse_double(const std::string& v, double lo, double hi) {
-  double out = 0.0;
-  const char* first = v.data();
-  const char* last = v.data() + v.size();
-  const auto [ptr, ec] = std::from_chars(first, last, out);
-  if (v.empty() || ec != std::errc{} || ptr != last) throw BadValue{"not a number"};
-  if (!std::isfinite(out)) throw BadValue{"not finite"};
-  if (out < lo || out > hi) {
+  const auto out = common::parse_double(v);
+  if (!out) throw BadValue{"not a number"};
+  if (*out < lo || *out > hi) {
     std::ostringstream os;
     os << "out of range [" << lo << ", " << hi << "]";
     throw BadValue{os.str()};
   }
-  return out;
+  return *out;
 }
 
 long long parse_int(const std::string& v, long long lo, long long hi) {
-  long long out = 0;
-  const char* last = v.data() + v.size();
-  const auto [ptr, ec] = std::from_chars(v.data(), last, out);
-  if (v.empty() || ec != std::errc{} || ptr != last) throw BadValue{"not an integer"};
-  if (out < lo || out > hi) {
+  const auto out = common::parse_int(v);
+  if (!out) throw BadValue{"not an integer"};
+  if (*out < lo || *out > hi) {
     throw BadValue{"out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]"};
   }
-  return out;
+  return *out;
 }
 
 bool parse_bool(const std::string& v) {
@@ -80,11 +68,13 @@ std::vector<int> parse_cpu_list(const std::string& v) {
   std::string item;
   std::istringstream is(v);
   while (std::getline(is, item, ',')) {
-    item = trim(item);
+    item = std::string(common::trim(item));
     const auto dash = item.find('-');
     if (dash != std::string::npos) {
-      const int a = static_cast<int>(parse_int(trim(item.substr(0, dash)), 0, 1023));
-      const int b = static_cast<int>(parse_int(trim(item.substr(dash + 1)), 0, 1023));
+      const int a =
+          static_cast<int>(parse_int(std::string(common::trim(item.substr(0, dash))), 0, 1023));
+      const int b =
+          static_cast<int>(parse_int(std::string(common::trim(item.substr(dash + 1))), 0, 1023));
       if (b < a) throw BadValue{"bad CPU range '" + item + "'"};
       for (int c = a; c <= b; ++c)
         cpus.push_back(c);
@@ -104,13 +94,8 @@ struct Parser {
   std::filesystem::path base_dir;
   std::map<std::string, Setter> setters;  // "section.key"
   std::set<std::string> sections;
-  std::set<std::string> seen;
   DaemonConfig cfg;
-  std::string_view text;
-  std::size_t pos = 0;
   int line = 0;
-  std::string error;
-  int error_line = 0;
 
   [[nodiscard]] std::string path_value(const std::string& v) const {
     if (v.empty()) return {};
@@ -266,48 +251,17 @@ void add_setters(Parser& p) {
     p.sections.insert(key.substr(0, key.find('.')));
 }
 
-// inih reader: hands out one line at a time and counts lines, so the handler knows the line.
-char* read_line(char* str, int num, void* stream) {
-  auto* p = static_cast<Parser*>(stream);
-  if (p->pos >= p->text.size() || num <= 1) return nullptr;
-  const auto nl = p->text.find('\n', p->pos);
-  const std::size_t end = nl == std::string_view::npos ? p->text.size() : nl + 1;
-  const std::size_t n = std::min(end - p->pos, static_cast<std::size_t>(num - 1));
-  std::memcpy(str, p->text.data() + p->pos, n);
-  str[n] = '\0';
-  p->pos += n;
-  if ((n > 0 && str[n - 1] == '\n') || p->pos >= p->text.size())
-    ++p->line;  // a whole line, or the last line without a newline
-  return str;
-}
-
-int on_entry(void* user, const char* section, const char* name, const char* value) {
-  auto* p = static_cast<Parser*>(user);
-  if (!p->error.empty()) return 0;  // report the first error only
-  p->error_line = p->line;
-  const std::string sec = section;
-  const std::string key = sec + "." + name;
-  const std::string val = value;
-  if (!p->sections.contains(sec)) {
-    p->error = *p->name + ":" + std::to_string(p->line) + ": unknown section [" + sec + "]";
-    return 0;
-  }
-  const auto it = p->setters.find(key);
-  if (it == p->setters.end()) {
-    p->error = p->where(key, val) + ": unknown key";
-    return 0;
-  }
-  if (!p->seen.insert(key).second) {
-    p->error = p->where(key, val) + ": duplicate key";
-    return 0;
-  }
+// One entry of the file: its section must be known, its key one of the setters.
+void apply_entry(Parser& p, const common::IniFile& f, const common::IniEntry& e) {
+  p.line = e.line;
+  const std::string key = e.section + "." + e.key;
+  const auto it = p.setters.find(key);
+  if (it == p.setters.end()) throw ConfigError(f.message(e, "unknown key"));
   try {
-    it->second(p->cfg, val);
-  } catch (const BadValue& e) {
-    p->error = p->where(key, val) + ": " + e.reason;
-    return 0;
+    it->second(p.cfg, e.value);
+  } catch (const BadValue& b) {
+    throw ConfigError(f.message(e, b.reason));
   }
-  return 1;
 }
 
 void require(bool ok, const DaemonConfig& c, const std::string& msg) {
@@ -362,33 +316,29 @@ DaemonConfig parse_config(std::string_view text, const std::string& name,
   Parser p;
   p.name = &name;
   p.base_dir = base_dir;
-  p.text = text;
   p.cfg.source = name;
   add_setters(p);
-  // Reject over-long lines ourselves: inih would split them and treat the rest as a new line.
-  {
-    int ln = 1;
-    std::size_t start = 0;
-    while (start <= text.size()) {
-      const auto nl = text.find('\n', start);
-      const auto len = (nl == std::string_view::npos ? text.size() : nl) - start;
-      if (len >= 1000) throw ConfigError(name + ":" + std::to_string(ln) + ": line too long");
-      if (nl == std::string_view::npos) break;
-      start = nl + 1;
-      ++ln;
-    }
+  common::IniFile f;
+  try {
+    f = common::IniFile::parse(text, name);
+  } catch (const std::runtime_error& e) {
+    throw ConfigError(e.what());
   }
-  const int rc = ini_parse_stream(&read_line, &p, &on_entry, &p);
-  if (rc > 0 && (p.error.empty() || rc < p.error_line))
-    throw ConfigError(name + ":" + std::to_string(rc) + ": syntax error");
-  if (!p.error.empty()) throw ConfigError(p.error);
-  if (rc < 0) throw ConfigError(name + ": cannot parse");
+  for (const auto& sec : f.sections()) {
+    if (!p.sections.contains(sec.name)) {
+      throw ConfigError(name + ":" + std::to_string(sec.line) + ": unknown section [" + sec.name +
+                        "]");
+    }
+    for (const auto& e : sec.entries)
+      apply_entry(p, f, e);
+  }
   // Command-line overrides: "section.key=value", paths relative to the working directory.
   p.base_dir = std::filesystem::current_path();
   for (const auto& o : overrides) {
     const auto eq = o.find('=');
-    const std::string key = trim(o.substr(0, eq));
-    const std::string val = eq == std::string::npos ? std::string() : trim(o.substr(eq + 1));
+    const std::string key(common::trim(o.substr(0, eq)));
+    const std::string val(eq == std::string::npos ? std::string_view()
+                                                  : common::trim(o.substr(eq + 1)));
     const std::string where = "--set " + key + ": key '" + key + "' = '" + val + "'";
     if (eq == std::string::npos) throw ConfigError("--set '" + o + "': expected section.key=value");
     const auto it = p.setters.find(key);

@@ -2,10 +2,12 @@
 
 #include <stdexcept>
 
-#include "hapticd/drivers/ini.hpp"
+#include "hapticd/common/ini.hpp"
 
 namespace hapticd::drivers {
 namespace {
+
+using common::IniFile;
 
 std::string kind_of(const IniFile& ini) {
   if (!ini.has_section("device")) ini.fail_missing("device", "kind");
@@ -16,8 +18,8 @@ void reject_unknown_sections(const IniFile& ini, std::initializer_list<std::stri
   for (const auto& s : ini.sections()) {
     bool ok = false;
     for (auto k : known)
-      ok = ok || s == k;
-    if (!ok) throw std::runtime_error(ini.path() + ": unknown section [" + s + "]");
+      ok = ok || s.name == k;
+    if (!ok) throw std::runtime_error(ini.path() + ": unknown section [" + s.name + "]");
   }
 }
 

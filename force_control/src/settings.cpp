@@ -1,7 +1,5 @@
 #include "hapticd/force_control/settings.hpp"
 
-#include <ini.h>
-
 #include <array>
 #include <cerrno>
 #include <cmath>
@@ -13,6 +11,9 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+
+#include "hapticd/common/ini.hpp"
+#include "hapticd/common/text.hpp"
 
 namespace hapticd::force {
 namespace {
@@ -93,91 +94,53 @@ double value_of(const KeySpec& k, Settings& s) {
 }
 
 struct Parse {
-  std::string path;
-  std::FILE* file{nullptr};
-  int line{0};
-  bool at_line_start{true};
   Settings settings{};
   std::array<int, kKeys.size()> seen_line{};  // 0 = not seen
-  std::string error;                          // first error, with file and line
 };
 
-char* read_line(char* str, int num, void* stream) {
-  auto* p = static_cast<Parse*>(stream);
-  char* r = std::fgets(str, num, p->file);
-  if (r == nullptr) return nullptr;
-  if (p->at_line_start) ++p->line;
-  const std::size_t n = std::strlen(r);
-  p->at_line_start = n > 0 && r[n - 1] == '\n';
-  return r;
-}
-
-int on_key(void* user, const char* section, const char* name, const char* value) {
-  auto* p = static_cast<Parse*>(user);
-  if (!p->error.empty()) return 0;
-  auto fail = [&](const std::string& why) {
-    std::ostringstream os;
-    os << p->path << ":" << p->line << ": key '" << name << "' = '" << value << "': " << why;
-    p->error = os.str();
-    return 0;
-  };
+void apply_key(const common::IniFile& f, const common::IniEntry& e, Parse& p) {
+  auto fail = [&](const std::string& why) { f.fail(e, why); };
   std::size_t idx = kKeys.size();
   bool section_known = false;
   for (std::size_t i = 0; i < kKeys.size(); ++i) {
-    if (std::strcmp(kKeys[i].section, section) == 0) {
+    if (e.section == kKeys[i].section) {
       section_known = true;
-      if (std::strcmp(kKeys[i].key, name) == 0) idx = i;
+      if (e.key == kKeys[i].key) idx = i;
     }
   }
-  if (!section_known) return fail(std::string("unknown section [") + section + "]");
-  if (idx == kKeys.size()) return fail(std::string("unknown key in section [") + section + "]");
+  if (!section_known) fail("unknown section [" + e.section + "]");
+  if (idx == kKeys.size()) fail("unknown key in section [" + e.section + "]");
   const KeySpec& k = kKeys[idx];
-  if (p->seen_line[idx] != 0) {
-    return fail("duplicate (first set on line " + std::to_string(p->seen_line[idx]) + ")");
-  }
-  p->seen_line[idx] = p->line;
-  const std::string v = value;
-  if (v.empty()) return fail("empty value");
-  void* target = k.ref(p->settings);
+  p.seen_line[idx] = e.line;  // the reader rejects a duplicate key
+  const std::string& v = e.value;
+  if (v.empty()) fail("empty value");
+  void* target = k.ref(p.settings);
   if (k.kind == Kind::kBool) {
     if (v == "true") {
       *static_cast<bool*>(target) = true;
     } else if (v == "false") {
       *static_cast<bool*>(target) = false;
     } else {
-      return fail("not a boolean (true or false)");
+      fail("not a boolean (true or false)");
     }
-    return 1;
+    return;
   }
   if (k.kind == Kind::kCount) {
-    if (v.find_first_not_of("0123456789") != std::string::npos) {
-      return fail("not a whole number");
-    }
-    errno = 0;
-    char* end = nullptr;
-    const unsigned long long n = std::strtoull(v.c_str(), &end, 10);
-    if (errno == ERANGE || n > 4294967295ULL) return fail("too large");
-    const std::string why = range_error(k, static_cast<double>(n));
-    if (!why.empty()) return fail(why);
-    *static_cast<std::uint32_t*>(target) = static_cast<std::uint32_t>(n);
-    return 1;
+    if (v.find_first_not_of("0123456789") != std::string::npos) fail("not a whole number");
+    const auto n = common::parse_uint(v);
+    if (!n || *n > 4294967295ULL) fail("too large");
+    const std::string why = range_error(k, static_cast<double>(*n));
+    if (!why.empty()) fail(why);
+    *static_cast<std::uint32_t*>(target) = static_cast<std::uint32_t>(*n);
+    return;
   }
-  // A decimal number, whole: no inf / nan / hex, no trailing text.
-  if (v.find_first_not_of("0123456789+-.eE") != std::string::npos) return fail("not a number");
-  errno = 0;
-  char* end = nullptr;
-  const double d = std::strtod(v.c_str(), &end);
-  if (end == v.c_str() || *end != '\0') return fail("not a number");
-  if (errno == ERANGE) return fail("out of the range of a double");
-  const std::string why = range_error(k, d);
-  if (!why.empty()) return fail(why);
-  *static_cast<double*>(target) = d;
-  return 1;
+  // A decimal number, whole: no inf / nan / hex, no trailing text, within a double's range.
+  const auto d = common::parse_double(v);
+  if (!d) fail("not a number");
+  const std::string why = range_error(k, *d);
+  if (!why.empty()) fail(why);
+  *static_cast<double*>(target) = *d;
 }
-
-struct FileCloser {
-  void operator()(std::FILE* f) const noexcept { std::fclose(f); }
-};
 
 }  // namespace
 
@@ -196,28 +159,20 @@ void validate_settings(const Settings& s, std::string_view source) {
 }
 
 Settings load_settings(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  const common::IniFile f = common::IniFile::load(name);
   Parse p;
-  p.path = path.string();
-  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(p.path.c_str(), "r"));
-  if (!file) {
-    const int err = errno;
-    throw std::runtime_error(p.path + ": cannot open: " + std::generic_category().message(err));
+  for (const auto& sec : f.sections()) {
+    for (const auto& e : sec.entries)
+      apply_key(f, e, p);
   }
-  p.file = file.get();
-  const int rc = ini_parse_stream(&read_line, &p, &on_key, &p);
-  if (!p.error.empty()) throw std::runtime_error(p.error);
-  if (rc > 0) {
-    throw std::runtime_error(p.path + ":" + std::to_string(rc) +
-                             ": not a 'key = value' line, a [section] or a comment");
-  }
-  if (rc != 0) throw std::runtime_error(p.path + ": cannot read");
   for (std::size_t i = 0; i < kKeys.size(); ++i) {
     if (p.seen_line[i] == 0) {
-      throw std::runtime_error(p.path + ": key '" + kKeys[i].key + "' missing from section [" +
-                               kKeys[i].section + "]");
+      throw std::runtime_error(name + ": key '" + kKeys[i].section + "." + kKeys[i].key +
+                               "' missing from section [" + kKeys[i].section + "]");
     }
   }
-  validate_settings(p.settings, p.path);
+  validate_settings(p.settings, name);
   return p.settings;
 }
 

@@ -10,6 +10,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hapticd/common/ini.hpp"
+#include "hapticd/common/text.hpp"
+
 namespace hapticd::hand {
 namespace {
 
@@ -196,13 +199,12 @@ class ExprParser {
   }
 };
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front())))
-    s.remove_prefix(1);
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back())))
-    s.remove_suffix(1);
-  return s;
-}
+using common::trim;
+
+constexpr std::size_t kMaxFileBytes = std::size_t{1} << 20;
+// 'units' comes before the first [constraint N]; 'row' repeats, one per inequality.
+constexpr common::IniOptions kIniOptions{
+    .keys_before_sections = true, .repeated_keys = true, .max_file_bytes = kMaxFileBytes};
 
 [[noreturn]] void fail_at(const std::string& origin, int line, const std::string& msg) {
   throw std::runtime_error(origin + ":" + std::to_string(line) + ": " + msg);
@@ -218,10 +220,9 @@ bool parse_ratio(std::string_view s, double& out) {
   s = trim(s);
   const auto slash = s.find('/');
   auto num = [](std::string_view t, double& v) {
-    t = trim(t);
-    if (t.empty()) return false;
-    const auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
-    return ec == std::errc{} && p == t.data() + t.size() && std::isfinite(v);
+    const auto parsed = common::parse_double(t);
+    if (parsed) v = *parsed;
+    return parsed.has_value();
   };
   if (slash == std::string_view::npos) return num(s, out);
   double n = 0.0;
@@ -234,124 +235,103 @@ bool parse_ratio(std::string_view s, double& out) {
 }  // namespace
 
 ConstraintSet ConstraintSet::load(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open constraint file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  if (f.bad()) throw std::runtime_error(path + ": read error");
-  return parse(ss.str(), path);
+  return parse(common::read_text_file(path, kMaxFileBytes), path);
 }
 
 ConstraintSet ConstraintSet::parse(std::string_view text, const std::string& origin) {
   ConstraintSet set;
   set.origin_ = origin;
-  int section = 0;  // current constraint number, 0 = top level
   int line_no = 0;
   bool have_units = false;
   double to_rad = std::numbers::pi / 180.0;
   bool have_dip = false;
-  std::size_t pos = 0;
-  while (pos <= text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    std::string_view line =
-        text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
-    pos = nl == std::string_view::npos ? text.size() + 1 : nl + 1;
-    ++line_no;
-    if (const auto hash = line.find_first_of("#;"); hash != std::string_view::npos)
-      line = line.substr(0, hash);
-    line = trim(line);
-    if (line.empty()) continue;
-    if (line.find('\0') != std::string_view::npos) fail_at(origin, line_no, "NUL byte in line");
-    if (line.front() == '[') {
-      if (line.back() != ']') fail_at(origin, line_no, "section header without ']'");
-      const std::string_view name = trim(line.substr(1, line.size() - 2));
+  const common::IniFile ini = common::IniFile::parse(text, origin, kIniOptions);
+  for (const common::IniSection& sec : ini.sections()) {
+    int section = 0;  // current constraint number, 0 = top level
+    if (!sec.name.empty()) {
+      line_no = sec.line;
+      const std::string_view name = sec.name;
       constexpr std::string_view kPrefix = "constraint";
       if (name.substr(0, kPrefix.size()) != kPrefix)
         fail_at(origin, line_no, "section '" + std::string(name) + "': expected [constraint N]");
-      const std::string_view num = trim(name.substr(kPrefix.size()));
-      int k = 0;
-      const auto [p, ec] = std::from_chars(num.data(), num.data() + num.size(), k);
-      if (ec != std::errc{} || p != num.data() + num.size() || k < 1 || k > kMaxConstraintNumber)
+      const auto k = common::parse_int(name.substr(kPrefix.size()));
+      if (!k || *k < 1 || *k > kMaxConstraintNumber)
         fail_at(origin, line_no,
                 "section '" + std::string(name) + "': constraint number must be 1.." +
                     std::to_string(kMaxConstraintNumber));
-      if (set.has_constraint(k))
-        fail_at(origin, line_no, "constraint " + std::to_string(k) + " defined twice");
-      set.present_ |= std::uint64_t{1} << k;
-      section = k;
-      continue;
+      if (set.has_constraint(static_cast<int>(*k)))
+        fail_at(origin, line_no, "constraint " + std::to_string(*k) + " defined twice");
+      set.present_ |= std::uint64_t{1} << *k;
+      section = static_cast<int>(*k);
     }
-    const auto eq = line.find('=');
-    if (eq == std::string_view::npos) fail_at(origin, line_no, "expected 'key = value'");
-    const std::string_view key = trim(line.substr(0, eq));
-    const std::string_view value = trim(line.substr(eq + 1));
-    if (key.empty()) fail_at(origin, line_no, "empty key");
-    for (const char ch : key)
-      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '_')
-        fail_key(origin, line_no, key, value, "not a key name");
-    if (section == 0) {
-      if (key != "units")
-        fail_key(origin, line_no, key, value,
-                 "unknown top-level key (expected 'units' before the first [constraint N])");
-      if (value == "deg")
-        to_rad = std::numbers::pi / 180.0;
-      else if (value == "rad")
-        to_rad = 1.0;
-      else
-        fail_key(origin, line_no, key, value, "expected 'deg' or 'rad'");
-      have_units = true;
-      continue;
-    }
-    if (!have_units) fail_at(origin, line_no, "'units = deg' (or rad) must come first");
-    if (key == "description") {
-      set.descriptions_[static_cast<std::size_t>(section)] = std::string(value);
-    } else if (key == "dip_per_pip") {
-      if (have_dip) fail_key(origin, line_no, key, value, "given twice");
-      double r = 0.0;
-      if (!parse_ratio(value, r) || r < 0.0 || r > 1.5)
-        fail_key(origin, line_no, key, value, "expected a ratio in 0..1.5 (such as 2/3)");
-      set.dip_per_pip_ = r;
-      have_dip = true;
-    } else if (key == "row") {
-      std::vector<Side> sides;
-      std::vector<Rel> rels;
-      try {
-        ExprParser(value).parse_chain(sides, rels);
-      } catch (const ParseError& e) {
-        fail_key(origin, line_no, key, value, e.what);
+    for (const common::IniEntry& entry : sec.entries) {
+      line_no = entry.line;
+      const std::string_view key = entry.key;
+      const std::string_view value = entry.value;
+      if (section == 0) {
+        if (key != "units")
+          fail_key(origin, line_no, key, value,
+                   "unknown top-level key (expected 'units' before the first [constraint N])");
+        if (value == "deg")
+          to_rad = std::numbers::pi / 180.0;
+        else if (value == "rad")
+          to_rad = 1.0;
+        else
+          fail_key(origin, line_no, key, value, "expected 'deg' or 'rad'");
+        have_units = true;
+        continue;
       }
-      for (std::size_t r = 0; r < rels.size(); ++r) {
-        // lo <= hi, with lo a single or max(), hi a single or min().
-        const Side& lo = rels[r] == Rel::kLe ? sides[r] : sides[r + 1];
-        const Side& hi = rels[r] == Rel::kLe ? sides[r + 1] : sides[r];
-        if (lo.kind == Side::Kind::kMin)
-          fail_key(origin, line_no, key, value,
-                   "min() on the low side of an inequality is not convex");
-        if (hi.kind == Side::Kind::kMax)
-          fail_key(origin, line_no, key, value,
-                   "max() on the high side of an inequality is not convex");
-        for (const Linear& l : lo.items) {
-          for (const Linear& h : hi.items) {
-            const Linear d = add(l, h, -1.0);  // l - h <= 0
-            ConstraintRow row;
-            row.constraint = section;
-            row.line = line_no;
-            row.a = d.a;
-            row.b_rad = -d.c * to_rad;
-            if (d.is_constant()) {
-              if (row.b_rad < 0.0)
-                fail_key(origin, line_no, key, value, "a constant inequality that never holds");
-              continue;  // always true: no row
+      if (!have_units) fail_at(origin, line_no, "'units = deg' (or rad) must come first");
+      if (key == "description") {
+        set.descriptions_[static_cast<std::size_t>(section)] = std::string(value);
+      } else if (key == "dip_per_pip") {
+        if (have_dip) fail_key(origin, line_no, key, value, "given twice");
+        double r = 0.0;
+        if (!parse_ratio(value, r) || r < 0.0 || r > 1.5)
+          fail_key(origin, line_no, key, value, "expected a ratio in 0..1.5 (such as 2/3)");
+        set.dip_per_pip_ = r;
+        have_dip = true;
+      } else if (key == "row") {
+        std::vector<Side> sides;
+        std::vector<Rel> rels;
+        try {
+          ExprParser(value).parse_chain(sides, rels);
+        } catch (const ParseError& e) {
+          fail_key(origin, line_no, key, value, e.what);
+        }
+        for (std::size_t r = 0; r < rels.size(); ++r) {
+          // lo <= hi, with lo a single or max(), hi a single or min().
+          const Side& lo = rels[r] == Rel::kLe ? sides[r] : sides[r + 1];
+          const Side& hi = rels[r] == Rel::kLe ? sides[r + 1] : sides[r];
+          if (lo.kind == Side::Kind::kMin)
+            fail_key(origin, line_no, key, value,
+                     "min() on the low side of an inequality is not convex");
+          if (hi.kind == Side::Kind::kMax)
+            fail_key(origin, line_no, key, value,
+                     "max() on the high side of an inequality is not convex");
+          for (const Linear& l : lo.items) {
+            for (const Linear& h : hi.items) {
+              const Linear d = add(l, h, -1.0);  // l - h <= 0
+              ConstraintRow row;
+              row.constraint = section;
+              row.line = line_no;
+              row.a = d.a;
+              row.b_rad = -d.c * to_rad;
+              if (d.is_constant()) {
+                if (row.b_rad < 0.0)
+                  fail_key(origin, line_no, key, value, "a constant inequality that never holds");
+                continue;  // always true: no row
+              }
+              set.rows_.push_back(row);
             }
-            set.rows_.push_back(row);
           }
         }
+      } else {
+        fail_key(origin, line_no, key, value,
+                 "unknown key (expected description, row or dip_per_pip)");
       }
-    } else {
-      fail_key(origin, line_no, key, value,
-               "unknown key (expected description, row or dip_per_pip)");
+      if (set.rows_.size() > 4096) fail_at(origin, line_no, "more than 4096 rows");
     }
-    if (set.rows_.size() > 4096) fail_at(origin, line_no, "more than 4096 rows");
   }
   if (!have_units) fail_at(origin, line_no, "no 'units = deg' (or rad) line");
   if (set.rows_.empty()) fail_at(origin, line_no, "no constraint rows");

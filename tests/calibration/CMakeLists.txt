@@ -1,5 +1,5 @@
 hapticd_add_test(NAME calibration_test
-  SOURCES deadband_test.cpp apply_test.cpp ini_test.cpp profiles_test.cpp capture_test.cpp solver_test.cpp calibration_file_test.cpp
+  SOURCES deadband_test.cpp apply_test.cpp profiles_test.cpp capture_test.cpp solver_test.cpp calibration_file_test.cpp
   LIBS hapticd::calibration hapticd::test_support)
 # The strict INI reader is private to the module; its test reaches into the module's src/.
 target_include_directories(calibration_test PRIVATE ${PROJECT_SOURCE_DIR}/calibration/src)
@@ -8,7 +8,7 @@ target_include_directories(calibration_test PRIVATE ${PROJECT_SOURCE_DIR}/calibr
 hapticd_add_test(NAME calib_tools_test
   SOURCES calib_eval_test.cpp calibrate_e2e_test.cpp calibrate_device_test.cpp
     feasible_sampler_test.cpp
-  LIBS hapticd::calib_sim hapticd::drivers_sim
+  LIBS hapticd::calib_sim hapticd::drivers_sim nlohmann_json::nlohmann_json
   LABELS tool
   TIMEOUT 300)
 add_dependencies(calib_tools_test hapticd-calib-eval hapticd-calibrate)

@@ -122,14 +122,16 @@ TEST(CalibrationFile, HostileFilesAreRejectedWithFileLineKey) {
     const auto e = good.find('\n', p);
     std::string t = good;
     t.replace(p, e - p, "gain_rad_per_count = nan");
-    EXPECT_EQ(error_of(t), "c.ini:" + line_of("gain_rad_per_count = ") +
-                               ": key 'gain_rad_per_count' = 'nan': not a finite number");
+    EXPECT_EQ(error_of(t),
+              "c.ini:" + line_of("gain_rad_per_count = ") +
+                  ": key 'sensor.thumb_rotation.gain_rad_per_count' = 'nan': not a finite number");
   }
   EXPECT_EQ(error_of(replaced(good, "hand = right", "hand = both")),
-            "c.ini:" + line_of("hand = right") + ": key 'hand' = 'both': expected right or left");
-  EXPECT_EQ(
-      error_of(replaced(good, "sensor_count = 22", "sensor_count = 20")),
-      "c.ini:" + line_of("sensor_count = 22") + ": key 'sensor_count' = '20': expected 18 or 22");
+            "c.ini:" + line_of("hand = right") +
+                ": key 'calibration.hand' = 'both': expected right or left");
+  EXPECT_EQ(error_of(replaced(good, "sensor_count = 22", "sensor_count = 20")),
+            "c.ini:" + line_of("sensor_count = 22") +
+                ": key 'calibration.sensor_count' = '20': expected 18 or 22");
   EXPECT_EQ(error_of(replaced(good, "source = fitted", "source = magic")).substr(0, 6), "c.ini:");
   EXPECT_NE(error_of(replaced(good, "[sensor.ring_pip]", "[sensor.ring_pipe]"))
                 .find("missing section [sensor.ring_pip]"),
@@ -137,7 +139,7 @@ TEST(CalibrationFile, HostileFilesAreRejectedWithFileLineKey) {
   EXPECT_NE(error_of(replaced(good, "[sensor.ring_pip]", "[sensor.ring_pip]\nextra = 1"))
                 .find("unknown key"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(good, "format = 1", "format = 2")).find("key 'format'"),
+  EXPECT_NE(error_of(replaced(good, "format = 1", "format = 2")).find("key 'calibration.format'"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(good, "[end]\n", "[end]\nx = 1\n")).find("no keys allowed"),
             std::string::npos);

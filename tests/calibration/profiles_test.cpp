@@ -136,15 +136,17 @@ TEST_F(BadFiles, GoodMinimalProfileLoads) {
 
 TEST_F(BadFiles, ErrorsNameLineAndKey) {
   std::string s = kGood;
-  EXPECT_EQ(error_of(s + "index_pip = lots\n"), ":11: key 'index_pip' = 'lots': not a number");
-  EXPECT_EQ(error_of(s + "thumb_nail = 3\n"), ":11: key 'thumb_nail' = '3': unknown sensor name");
+  EXPECT_EQ(error_of(s + "index_pip = lots\n"),
+            ":11: key 'pose.a1.targets.index_pip' = 'lots': not a finite number");
+  EXPECT_EQ(error_of(s + "thumb_nail = 3\n"),
+            ":11: key 'pose.a1.targets.thumb_nail' = '3': unknown sensor name");
   EXPECT_EQ(error_of(s + "index_pip = 400\n"),
-            ":11: key 'index_pip' = '400': target outside -180 .. 180 degrees");
+            ":11: key 'pose.a1.targets.index_pip' = '400': target outside -180 .. 180 degrees");
   EXPECT_EQ(error_of(s + "index_pip = 4 +- 0\n"),
-            ":11: key 'index_pip' = '4 +- 0': sd must be in (0, 90] degrees");
+            ":11: key 'pose.a1.targets.index_pip' = '4 +- 0': sd must be in (0, 90] degrees");
   EXPECT_EQ(error_of(s + "[pose.b1]\nname = x\nsay = y\n"), ":11: [pose.b1]: unknown section");
   EXPECT_EQ(error_of(s + "[pose.a1.implied]\nindex_mp = 0 +- 3\n"),
-            ":12: key 'index_mp' = '0 +- 3': sensor has a target twice in pose a1");
+            ":12: key 'pose.a1.implied.index_mp' = '0 +- 3': sensor has a target twice in pose a1");
   std::string no_say = kGood;
   no_say.replace(no_say.find("say = Flat."), 11, "sayy = Flat");
   EXPECT_EQ(error_of(no_say), ":6: [pose.a1]: missing key 'say'");

@@ -12,7 +12,7 @@ add_dependencies(collision_demo_scene_test demo-scene)
 
 hapticd_add_test(NAME collision_touch_cli_test
   SOURCES touch_cli_test.cpp
-  LIBS hapticd::collision)
+  LIBS hapticd::collision nlohmann_json::nlohmann_json)
 target_compile_definitions(collision_touch_cli_test PRIVATE HAPTICD_DEMO_SCENE="${HAPTICD_DEMO_SCENE}")
 add_dependencies(collision_touch_cli_test demo-scene hapticd-touch hapticd-mesh-import)
 

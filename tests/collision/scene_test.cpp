@@ -160,7 +160,7 @@ TEST_F(SceneFiles, ParsesObjectsWithUnitsPoseStiffnessDamping) {
 TEST_F(SceneFiles, SceneErrorsNameLineKeyAndValue) {
   const std::string head = "[object.a]\nmesh = a.obj\nunits = mm\n";
   expect_scene_error(head + "stiffness_n_per_m = stiff\n", ":4: key 'stiffness_n_per_m' = 'stiff'");
-  expect_scene_error(head + "stiffness_n_per_m = nan\n", "not finite");
+  expect_scene_error(head + "stiffness_n_per_m = nan\n", "not a finite number");
   expect_scene_error(head + "stiffness_n_per_m = -5\n", "out of range");
   expect_scene_error(head + "stiffness_n_per_m = 0\n", "must be > 0");
   expect_scene_error(head + "stiffness_n_per_m = 1e9\n", "out of range");
@@ -169,18 +169,21 @@ TEST_F(SceneFiles, SceneErrorsNameLineKeyAndValue) {
   expect_scene_error(head + "stiffness_n_per_m = 5\nposition_m = 1 2 3 4\n", "three numbers");
   expect_scene_error(head + "stiffness_n_per_m = 5\nposition_m = 1 2 1e300\n", "out of range");
   expect_scene_error(head + "stiffness_n_per_m = 5\ncolour = red\n", ":5: unknown key 'colour'");
-  expect_scene_error(head + "stiffness_n_per_m = 5\nunits = in\n", ":5: duplicate key 'units'");
+  expect_scene_error(
+      head + "stiffness_n_per_m = 5\nunits = in\n",
+      ":5: key 'object.a.units' = 'in': duplicate key in [object.a] (first on line 3)");
   expect_scene_error(head, ":1: [object.a]: missing key 'stiffness_n_per_m'");
   expect_scene_error("[object.a]\nunits = mm\nstiffness_n_per_m = 5\n", "missing key 'mesh'");
   expect_scene_error("[object.a]\nmesh = a.obj\nunits = km\n", "key 'units' = 'km'");
   expect_scene_error("[scene]\nname = x\n", "no [object.NAME] section");
   expect_scene_error("[objects.a]\n", ":1: unknown section");
   expect_scene_error("[object.a b]\n", "only [A-Za-z0-9_-]");
-  expect_scene_error("[object.a\n", "without ']'");
-  expect_scene_error("key = 1\n", ":1: key 'key' before any section");
+  expect_scene_error("[object.a\n", ":1: unterminated section header");
+  expect_scene_error("key = 1\n", ":1: key 'key' outside any [section]");
   expect_scene_error("[object.a]\njunk\n", ":2: expected 'key = value'");
-  expect_scene_error(head + "stiffness_n_per_m = 5\n[object.a]\n", ":5: duplicate object 'a'");
-  expect_scene_error(std::string("[object.a]\nmesh = a\0b\n", 22), "NUL byte");
+  expect_scene_error(head + "stiffness_n_per_m = 5\n[object.a]\n",
+                     ":5: duplicate section [object.a] (first on line 1)");
+  expect_scene_error(std::string("[object.a]\nmesh = a\0b\n", 22), ":2: control byte 0 in line");
   std::string many;
   for (int i = 0; i <= 64; ++i) {
     many += "[object.o" + std::to_string(i) + "]\nmesh = a.obj\nunits = m\nstiffness_n_per_m = 1\n";

@@ -67,7 +67,7 @@ TEST(Config, BadValueNamesFileLineKeyAndValue) {
   EXPECT_EQ(error_of("[loop]\nrate_hz = 1e9\n"),
             "test.ini:2: key 'loop.rate_hz' = '1e9': out of range [100, 10000]");
   EXPECT_EQ(error_of("[loop]\nrate_hz = nan\n"),
-            "test.ini:2: key 'loop.rate_hz' = 'nan': not finite");
+            "test.ini:2: key 'loop.rate_hz' = 'nan': not a number");
   EXPECT_EQ(error_of("[glove]\nport = 0\n"),
             "test.ini:2: key 'glove.port' = '0': out of range [1, 65535]");
   EXPECT_EQ(error_of("[realtime]\npolicy = maybe\n"),
@@ -84,17 +84,32 @@ TEST(Config, BadValueNamesFileLineKeyAndValue) {
 
 TEST(Config, UnknownAndDuplicateKeysAreErrors) {
   EXPECT_EQ(error_of("[loop]\nrate = 5\n"), "test.ini:2: key 'loop.rate' = '5': unknown key");
-  EXPECT_EQ(error_of("[loops]\nrate_hz = 5\n"), "test.ini:2: unknown section [loops]");
+  EXPECT_EQ(error_of("[loops]\nrate_hz = 5\n"), "test.ini:1: unknown section [loops]");
   EXPECT_EQ(error_of("[loop]\nrate_hz = 500\nrate_hz = 600\n"),
-            "test.ini:3: key 'loop.rate_hz' = '600': duplicate key");
+            "test.ini:3: key 'loop.rate_hz' = '600': duplicate key in [loop] (first on line 2)");
 }
 
 TEST(Config, SyntaxErrorNamesTheLine) {
   EXPECT_EQ(error_of("[loop]\nrate_hz = 500\nthis line has no equals sign\n"),
-            "test.ini:3: syntax error");
-  // The first error wins, whichever kind it is.
+            "test.ini:3: expected 'key = value', got 'this line has no equals sign'");
+  // The file's syntax is checked whole before any value is read: a broken line anywhere rejects
+  // the file, even after a bad value.
   EXPECT_EQ(error_of("[loop]\nrate_hz = x\nno equals\n"),
-            "test.ini:2: key 'loop.rate_hz' = 'x': not a number");
+            "test.ini:3: expected 'key = value', got 'no equals'");
+}
+
+// libinih cut a value at about 200 bytes and the loader rejected lines of 1000 bytes or more: a
+// 5000-byte line is read whole, and the line after it keeps its number.
+TEST(Config, AFiveThousandByteLineIsReadWhole) {
+  const std::string device = "/dev/" + std::string(5000 - 9 - 5, 'x');
+  const std::string line = "device = " + device;
+  ASSERT_EQ(line.size(), 5000u);
+  EXPECT_EQ(error_of("[glove]\n" + line + "\nport = 0\n"),
+            "test.ini:3: key 'glove.port' = '0': out of range [1, 65535]");
+  const auto cfg = parse_config(
+      "[glove]\ntransport = serial\n" + line + "\nprofile = p.ini\ncalibration_file = c.ini\n",
+      "test.ini", "/etc/hapticd");
+  EXPECT_EQ(cfg.glove.device, device);
 }
 
 TEST(Config, CrossKeyRequirements) {
@@ -137,7 +152,7 @@ TEST(Config, MeshImportKeys) {
   EXPECT_EQ(error_of("[touch]\nmesh_import_timeout_s = forever\n"),
             "test.ini:2: key 'touch.mesh_import_timeout_s' = 'forever': not a number");
   EXPECT_EQ(error_of("[touch]\nmesh_import_timeout_s = inf\n"),
-            "test.ini:2: key 'touch.mesh_import_timeout_s' = 'inf': not finite");
+            "test.ini:2: key 'touch.mesh_import_timeout_s' = 'inf': not a number");
   EXPECT_EQ(error_of("[touch]\nmesh_import_memory_mib = 8\n"),
             "test.ini:2: key 'touch.mesh_import_memory_mib' = '8': out of range [64, 1048576]");
 }

@@ -136,41 +136,43 @@ TEST(WristMotion, BadFilesNameFileLineKeyAndValue) {
   EXPECT_EQ(motion_error(kGoodMotion), "");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0.5 0.1\n"
                          "[waypoint.b]\nt_s = 1\nposition_m = 0 0.5 0.1\n"),
-            f + ":3: key 'position_m' = '0 0.5 0.1': outside the workspace of " +
+            f + ":3: key 'waypoint.a.position_m' = '0 0.5 0.1': outside the workspace of " +
                 dev("cyberforce.ini") + " (axis y)");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 1\nposition_m = 0 0 0\n"
                          "[waypoint.b]\nt_s = 2\nposition_m = 0 0 0\n"),
-            f + ":2: key 't_s' = '1': the first waypoint must be at t_s = 0");
+            f + ":2: key 'waypoint.a.t_s' = '1': the first waypoint must be at t_s = 0");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
                          "[waypoint.b]\nt_s = 0\nposition_m = 0 0 0\n"),
-            f + ":5: key 't_s' = '0': not after the previous waypoint 'a'");
-  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
-                         "[waypoint.b]\nt_s = 0.1\nposition_m = 0.2 0 0\n"
-                         "[waypoint.c]\nt_s = 10\nposition_m = 0 0 0\n"),
-            f + ":6: key 'position_m' = '0.2 0 0': reached from 'a' at 2.000000 m/s, faster "
-                "than 1.000000");
-  EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
-                         "[waypoint.b]\nt_s = 1\nposition_m = 0.1 0 0\n"),
-            f + ":6: key 'position_m' = '0.1 0 0': the last waypoint must be at the first "
-                "one's position (the motion loops)");
+            f + ":5: key 'waypoint.b.t_s' = '0': not after the previous waypoint 'a'");
+  EXPECT_EQ(
+      motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                   "[waypoint.b]\nt_s = 0.1\nposition_m = 0.2 0 0\n"
+                   "[waypoint.c]\nt_s = 10\nposition_m = 0 0 0\n"),
+      f + ":6: key 'waypoint.b.position_m' = '0.2 0 0': reached from 'a' at 2.000000 m/s, faster "
+          "than 1.000000");
+  EXPECT_EQ(
+      motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"
+                   "[waypoint.b]\nt_s = 1\nposition_m = 0.1 0 0\n"),
+      f + ":6: key 'waypoint.b.position_m' = '0.1 0 0': the last waypoint must be at the first "
+          "one's position (the motion loops)");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0 0\n"),
             f + ": at least two [waypoint.NAME] sections");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = 0\nposition_m = 0 0\n"
                          "[waypoint.b]\nt_s = 1\nposition_m = 0 0 0\n"),
-            f + ":3: key 'position_m' = '0 0': expected 3 numbers, got 2");
+            f + ":3: key 'waypoint.a.position_m' = '0 0': expected 3 numbers, got 2");
   EXPECT_EQ(motion_error(kGoodMotion + "[path]\nloop = true\n"),
-            f + ":11: key 'loop' = 'true': unknown section [path] (expected [motion] or "
+            f + ":11: key 'path.loop' = 'true': unknown section [path] (expected [motion] or "
                 "[waypoint.NAME])");
   EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 400 0\n" + kGoodMotion),
-            f + ":2: key 'orientation_rpy_deg' = '0 400 0': angles must be in [-360, 360]");
+            f + ":2: key 'motion.orientation_rpy_deg' = '0 400 0': angles must be in [-360, 360]");
   EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 180\n" + kGoodMotion),
-            f + ":2: key 'orientation_rpy_deg' = '0 180': expected 3 numbers, got 2");
+            f + ":2: key 'motion.orientation_rpy_deg' = '0 180': expected 3 numbers, got 2");
   EXPECT_EQ(motion_error("[motion]\nspin = 1\n" + kGoodMotion),
-            f + ":2: key 'spin' = '1': unknown key in [motion]");
+            f + ":2: key 'motion.spin' = '1': unknown key in [motion]");
   EXPECT_EQ(motion_error(kGoodMotion + "speed = 2\n"),
-            f + ":10: key 'speed' = '2': unknown key in [waypoint.c]");
+            f + ":10: key 'waypoint.c.speed' = '2': unknown key in [waypoint.c]");
   EXPECT_EQ(motion_error("[waypoint.a]\nt_s = x\nposition_m = 0 0 0\n"),
-            f + ":2: key 't_s' = 'x': not a finite number");
+            f + ":2: key 'waypoint.a.t_s' = 'x': not a finite number");
 }
 
 TEST(SimCyberForce, StaysInsideTheWorkspace) {

@@ -1,11 +1,10 @@
-// Strict INI loading and the device profiles shipped in config/devices.
+// The device profiles shipped in config/devices (the INI reader itself: tests/common).
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "hapticd/drivers/force_device.hpp"
-#include "hapticd/drivers/ini.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "test_files.hpp"
 
@@ -29,40 +28,6 @@ const char* kGlove =
     "status_byte = true\ntimestamp = false\nstall_periods = 5\n";
 
 }  // namespace
-
-TEST(Ini, ParsesSectionsCommentsAndTypes) {
-  const auto ini = IniFile::parse("; c\n[a]\nx = 1.5 ; note\ny=2\nz = on\nv = 1 2 3\n", "t.ini");
-  EXPECT_DOUBLE_EQ(ini.get_double("a", "x", 0, 10), 1.5);
-  EXPECT_EQ(ini.get_int("a", "y", 0, 10), 2);
-  EXPECT_TRUE(ini.get_bool("a", "z"));
-  EXPECT_EQ(ini.get_doubles("a", "v", 3).size(), 3u);
-  EXPECT_NO_THROW(ini.reject_unused());
-}
-
-TEST(Ini, ErrorsNameFileLineKeyAndValue) {
-  const auto ini = IniFile::parse("[a]\n\nrate_hz = fast\nn = 7\nspare = 1\n", "config/x.ini");
-  EXPECT_EQ(error_of([&] { (void)ini.get_double("a", "rate_hz", 0, 1); }),
-            "config/x.ini:3: key 'rate_hz' = 'fast': not a finite number");
-  EXPECT_NE(
-      error_of([&] { (void)ini.get_int("a", "n", 0, 5); }).find("config/x.ini:4: key 'n' = '7'"),
-      std::string::npos);
-  EXPECT_NE(error_of([&] { (void)ini.get_double("a", "missing", 0, 1); }).find("missing"),
-            std::string::npos);
-  EXPECT_NE(error_of([&] { ini.reject_unused(); }).find("unknown key"), std::string::npos);
-  EXPECT_NE(error_of([] {
-              (void)IniFile::parse("[a]\nx = 1\nx = 2\n", "d.ini");
-            }).find("d.ini:3: duplicate key 'x'"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { (void)IniFile::parse("x = 1\n", "o.ini"); }).find("o.ini:1"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { (void)IniFile::parse("[a\n", "s.ini"); }).find("s.ini:1"),
-            std::string::npos);
-  EXPECT_NE(error_of([] { (void)IniFile::parse("[a]\njunk\n", "j.ini"); }).find("j.ini:2"),
-            std::string::npos);
-  const auto nan = IniFile::parse("[a]\nx = nan\ny = inf\n", "n.ini");
-  EXPECT_THROW((void)nan.get_double("a", "x", -1e9, 1e9), std::runtime_error);
-  EXPECT_THROW((void)nan.get_double("a", "y", -1e9, 1e9), std::runtime_error);
-}
 
 TEST(Profiles, ShippedGloveProfilesLoad) {
   const auto g22 = load_glove_profile(dev("cyberglove2-22.ini"));
@@ -96,10 +61,10 @@ TEST(Profiles, StrictLoaderRejectsBadFiles) {
   std::string bad = kGlove;
   bad.replace(bad.find("sensor_count = 18"), 17, "sensor_count = 20");
   auto msg = error_of([&] { load_glove_profile(write_tmp("count.ini", bad)); });
-  EXPECT_NE(msg.find("count.ini:5: key 'sensor_count' = '20'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("count.ini:5: key 'glove.sensor_count' = '20'"), std::string::npos) << msg;
   msg = error_of(
       [&] { load_glove_profile(write_tmp("extra.ini", std::string(kGlove) + "colour = red\n")); });
-  EXPECT_NE(msg.find("extra.ini:14: key 'colour'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("extra.ini:14: key 'glove.colour'"), std::string::npos) << msg;
   bad = kGlove;
   bad.replace(bad.find("default_rate_hz = 100"), 21, "default_rate_hz = 200");
   msg = error_of([&] { load_glove_profile(write_tmp("rate.ini", bad)); });
@@ -112,7 +77,7 @@ TEST(Profiles, StrictLoaderRejectsBadFiles) {
       "continuous_force_n = 6\nmax_stiffness_n_per_m = 100\nmax_damping_n_s_per_m = 1\n"
       "loop_rate_hz = 1000\nactuated_axes = x y\n[workspace]\nmin_m = 0 0 0\nmax_m = 1 1 1\n";
   msg = error_of([&] { load_force_device_profile(write_tmp("w.ini", wrist)); });
-  EXPECT_NE(msg.find("w.ini:7: key 'continuous_force_n'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("w.ini:7: key 'limits.continuous_force_n'"), std::string::npos) << msg;
 }
 
 TEST(Clamp, WristForceLimitedToProfile) {

@@ -201,9 +201,10 @@ TEST(Motion, PoseProfileKeyframes) {
   EXPECT_EQ(m.frame_at(4.0), 1u);
   const auto bad =
       write_tmp("bad.ini", "[profile]\nposes = a1\n[pose.a1.targets]\nindex_mpp = 3\n");
-  EXPECT_NE(
-      error_of([&] { sim::load_pose_keyframes(bad, 1, 1); }).find("bad.ini:4: key 'index_mpp'"),
-      std::string::npos);
+  EXPECT_NE(error_of([&] {
+              sim::load_pose_keyframes(bad, 1, 1);
+            }).find("bad.ini:4: key 'pose.a1.targets.index_mpp'"),
+            std::string::npos);
 }
 
 TEST(Motion, ScriptedSequence) {

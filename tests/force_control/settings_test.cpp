@@ -92,25 +92,28 @@ TEST_F(SettingsFile, ErrorsNameFileLineKeyAndValue) {
     std::string from, to, key, value, why;
   };
   const std::vector<Case> cases = {
-      {"ramp_in_s = 0.5", "ramp_in_s = fast", "ramp_in_s", "fast", "not a number"},
-      {"ramp_in_s = 0.5", "ramp_in_s = 0.5s", "ramp_in_s", "0.5s", "not a number"},
-      {"ramp_in_s = 0.5", "ramp_in_s = nan", "ramp_in_s", "nan", "not a number"},
-      {"ramp_in_s = 0.5", "ramp_in_s = inf", "ramp_in_s", "inf", "not a number"},
-      {"ramp_in_s = 0.5", "ramp_in_s = 0", "ramp_in_s", "0", "must be > 0"},
-      {"fault_ramp_s = 0.005", "fault_ramp_s = -0.01", "fault_ramp_s", "-0.01", "must be >= 0"},
-      {"fault_ramp_s = 0.005", "fault_ramp_s = 1e400", "fault_ramp_s", "1e400", "out of the range"},
-      {"near_zero_ticks = 10", "near_zero_ticks = 2.5", "near_zero_ticks", "2.5",
+      {"ramp_in_s = 0.5", "ramp_in_s = fast", "enable.ramp_in_s", "fast", "not a number"},
+      {"ramp_in_s = 0.5", "ramp_in_s = 0.5s", "enable.ramp_in_s", "0.5s", "not a number"},
+      {"ramp_in_s = 0.5", "ramp_in_s = nan", "enable.ramp_in_s", "nan", "not a number"},
+      {"ramp_in_s = 0.5", "ramp_in_s = inf", "enable.ramp_in_s", "inf", "not a number"},
+      {"ramp_in_s = 0.5", "ramp_in_s = 0", "enable.ramp_in_s", "0", "must be > 0"},
+      {"fault_ramp_s = 0.005", "fault_ramp_s = -0.01", "fault.fault_ramp_s", "-0.01",
+       "must be >= 0"},
+      {"fault_ramp_s = 0.005", "fault_ramp_s = 1e400", "fault.fault_ramp_s", "1e400",
+       "not a number"},
+      {"near_zero_ticks = 10", "near_zero_ticks = 2.5", "enable.near_zero_ticks", "2.5",
        "not a whole number"},
-      {"near_zero_ticks = 10", "near_zero_ticks = -3", "near_zero_ticks", "-3",
+      {"near_zero_ticks = 10", "near_zero_ticks = -3", "enable.near_zero_ticks", "-3",
        "not a whole number"},
-      {"near_zero_ticks = 10", "near_zero_ticks = 0", "near_zero_ticks", "0", "must be >= 1"},
-      {"near_zero_ticks = 10", "near_zero_ticks = 99999999999", "near_zero_ticks", "99999999999",
-       "too large"},
-      {"enabled = true", "enabled = yes", "enabled", "yes", "not a boolean"},
-      {"thermal_foldback_start = 0.8", "thermal_foldback_start = 1.0", "thermal_foldback_start",
-       "1.0", "must be <= 0.99"},
-      {"max_speed_m_s = 5.0", "max_speed_m_s = ", "max_speed_m_s", "", "empty value"},
-      {"max_speed_m_s = 5.0", "max_sped_m_s = 5.0", "max_sped_m_s", "5.0",
+      {"near_zero_ticks = 10", "near_zero_ticks = 0", "enable.near_zero_ticks", "0",
+       "must be >= 1"},
+      {"near_zero_ticks = 10", "near_zero_ticks = 99999999999", "enable.near_zero_ticks",
+       "99999999999", "too large"},
+      {"enabled = true", "enabled = yes", "passivity.enabled", "yes", "not a boolean"},
+      {"thermal_foldback_start = 0.8", "thermal_foldback_start = 1.0",
+       "adaptation.thermal_foldback_start", "1.0", "must be <= 0.99"},
+      {"max_speed_m_s = 5.0", "max_speed_m_s = ", "input.max_speed_m_s", "", "empty value"},
+      {"max_speed_m_s = 5.0", "max_sped_m_s = 5.0", "input.max_sped_m_s", "5.0",
        "unknown key in section [input]"},
   };
   for (const Case& c : cases) {
@@ -130,7 +133,7 @@ TEST_F(SettingsFile, DuplicateKeyNamesBothLines) {
   const auto p = variant("ramp_in_s = 0.5", "ramp_in_s = 0.5\nramp_in_s = 0.7");
   const std::string msg = error_of(p);
   EXPECT_NE(msg.find(":" + std::to_string(first + 1) +
-                     ": key 'ramp_in_s' = '0.7': duplicate (first set on line " +
+                     ": key 'enable.ramp_in_s' = '0.7': duplicate key in [enable] (first on line " +
                      std::to_string(first) + ")"),
             std::string::npos)
       << msg;
@@ -140,11 +143,14 @@ TEST_F(SettingsFile, UnknownSectionMissingKeyBadLineMissingFile) {
   std::string msg = error_of(variant("[passivity]", "[pasivity]"));
   EXPECT_NE(msg.find("unknown section [pasivity]"), std::string::npos) << msg;
   msg = error_of(variant("energy_cap_j = 0.05\n", "\n"));
-  EXPECT_NE(msg.find(": key 'energy_cap_j' missing from section [passivity]"), std::string::npos)
+  EXPECT_NE(msg.find(": key 'passivity.energy_cap_j' missing from section [passivity]"),
+            std::string::npos)
       << msg;
   const int line = line_of("max_position_m = 5.0");
   msg = error_of(variant("max_position_m = 5.0", "max_position_m 5.0"));
-  EXPECT_NE(msg.find(":" + std::to_string(line) + ": not a 'key = value' line"), std::string::npos)
+  EXPECT_NE(
+      msg.find(":" + std::to_string(line) + ": expected 'key = value', got 'max_position_m 5.0'"),
+      std::string::npos)
       << msg;
   msg = error_of(dir_ / "nope.ini");
   EXPECT_NE(msg.find("nope.ini: cannot open"), std::string::npos) << msg;

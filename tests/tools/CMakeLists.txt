@@ -5,7 +5,8 @@ add_dependencies(hapticd_hand_cli_test hapticd-hand)
 
 
 # A 60 s soak of the daemon on simulated devices under injected faults (tools/hapticd-soak).
-hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150)
+hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150
+  LIBS nlohmann_json::nlohmann_json)
 add_dependencies(soak_test hapticd hapticd-mesh-import hapticd-soak demo-scene)
 # Its choice of a DDS domain no daemon is on.
 hapticd_add_test(NAME soak_domain_test SOURCES soak_domain_test.cpp LABELS dds

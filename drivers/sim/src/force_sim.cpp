@@ -4,8 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "hapticd/common/ini.hpp"
 #include "hapticd/drivers/glove_session.hpp"
-#include "hapticd/drivers/ini.hpp"
 
 namespace hapticd::sim {
 
@@ -43,11 +43,12 @@ WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> wp) {
 }
 
 WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDeviceProfile& profile) {
-  const auto ini = drivers::IniFile::load(path);
+  const auto ini = common::IniFile::load(path);
   WristMotion motion;
   std::vector<WristWaypoint>& out = motion.waypoints;
-  const drivers::IniFile::Entry* prev_entry = nullptr;
-  for (const auto& section : ini.sections()) {
+  const common::IniEntry* prev_entry = nullptr;
+  for (const auto& sec : ini.sections()) {
+    const std::string& section = sec.name;
     if (section == "motion") {
       if (ini.find(section, "orientation_rpy_deg") == nullptr) continue;
       const auto rpy = ini.get_doubles(section, "orientation_rpy_deg", 3);
@@ -64,12 +65,7 @@ WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDevic
     }
     constexpr std::string_view kPrefix = "waypoint.";
     if (!section.starts_with(kPrefix) || section.size() == kPrefix.size()) {
-      const auto* first = [&]() -> const drivers::IniFile::Entry* {
-        for (const auto& e : ini.entries()) {
-          if (e.section == section) return &e;
-        }
-        return nullptr;
-      }();
+      const common::IniEntry* first = sec.entries.empty() ? nullptr : &sec.entries.front();
       const std::string what =
           "unknown section [" + section + "] (expected [motion] or [waypoint.NAME])";
       if (first != nullptr) ini.fail(*first, what);

@@ -8,7 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "hapticd/drivers/ini.hpp"
+#include "hapticd/common/ini.hpp"
+#include "hapticd/common/text.hpp"
 
 namespace hapticd::sim {
 namespace {
@@ -63,12 +64,6 @@ void sensor_range_deg(Sensor s, double& lo, double& hi) {
 
 double smoothstep(double x) {
   return 0.5 - 0.5 * std::cos(std::numbers::pi * std::clamp(x, 0.0, 1.0));
-}
-
-std::string_view trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
 }
 
 }  // namespace
@@ -129,7 +124,7 @@ void KeyframeMotion::angles_at(double t_s, hand::SensorAngles& out) const noexce
 }
 
 std::vector<Keyframe> load_pose_keyframes(const std::string& path, double move_s, double hold_s) {
-  const auto ini = drivers::IniFile::load(path);
+  const auto ini = common::IniFile::load(path);
   std::vector<std::string> names;
   if (const auto* e = ini.find("profile", "poses")) {
     std::istringstream ss(e->value);
@@ -137,8 +132,8 @@ std::vector<Keyframe> load_pose_keyframes(const std::string& path, double move_s
       names.push_back(n);
   } else {
     for (const auto& s : ini.sections()) {
-      if (s.starts_with("pose.") && s.find('.', 5) == std::string::npos)
-        names.push_back(s.substr(5));
+      if (s.name.starts_with("pose.") && s.name.find('.', 5) == std::string::npos)
+        names.push_back(s.name.substr(5));
     }
   }
   if (names.empty()) throw std::runtime_error(path + ": no poses ([profile] poses = ...)");
@@ -151,12 +146,13 @@ std::vector<Keyframe> load_pose_keyframes(const std::string& path, double move_s
     bool any = false;
     for (const char* part : {".implied", ".targets"}) {  // targets win over implied values
       const std::string section = "pose." + n + part;
-      for (const auto& e : ini.entries()) {
-        if (e.section != section) continue;
+      const common::IniSection* sec = ini.find_section(section);
+      if (sec == nullptr) continue;
+      for (const auto& e : sec->entries) {
         const auto s = hand::sensor_from_name(e.key);
         if (!s) ini.fail(e, "not a sensor name");
         const auto pm = e.value.find("+-");
-        const auto v = drivers::parse_double(trim(std::string_view(e.value).substr(0, pm)));
+        const auto v = common::parse_double(common::trim(std::string_view(e.value).substr(0, pm)));
         if (!v || *v < -180.0 || *v > 180.0) ini.fail(e, "not an angle in degrees");
         k.angles_rad[idx(*s)] = *v * kDeg;
         any = true;
@@ -185,8 +181,8 @@ std::vector<Keyframe> load_motion_script(const std::string& path) {
     const auto where = path + ":" + std::to_string(no) + ": ";
     if (!(ss >> hold >> name))
       throw std::runtime_error(where + "expected 'move_s hold_s name ...'");
-    const auto m = drivers::parse_double(move);
-    const auto h = drivers::parse_double(hold);
+    const auto m = common::parse_double(move);
+    const auto h = common::parse_double(hold);
     if (!m || !h || *m < 0 || *h < 0) {
       throw std::runtime_error(where + "durations '" + move + "' '" + hold + "' must be >= 0 s");
     }
@@ -196,7 +192,7 @@ std::vector<Keyframe> load_motion_script(const std::string& path) {
       if (eq == std::string::npos || !s) {
         throw std::runtime_error(where + "'" + tok + "': expected sensor=degrees");
       }
-      const auto v = drivers::parse_double(tok.substr(eq + 1));
+      const auto v = common::parse_double(tok.substr(eq + 1));
       if (!v || *v < -180 || *v > 180) throw std::runtime_error(where + "'" + tok + "': bad angle");
       cur[idx(*s)] = *v * kDeg;
     }
@@ -268,11 +264,11 @@ CsvReplayMotion CsvReplayMotion::load(const std::string& path) {
   std::vector<Col> cols;
   while (std::getline(in, line)) {
     ++no;
-    if (trim(line).empty() || line[0] == '#') continue;
+    if (common::trim(line).empty() || line[0] == '#') continue;
     std::vector<std::string> cells;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');)
-      cells.emplace_back(trim(c));
+      cells.emplace_back(common::trim(c));
     const auto where = path + ":" + std::to_string(no) + ": ";
     if (cols.empty()) {
       if (cells.empty() || cells[0] != "time_s")
@@ -300,7 +296,7 @@ CsvReplayMotion CsvReplayMotion::load(const std::string& path) {
     hand::SensorAngles row{};
     double t = 0.0;
     for (std::size_t i = 0; i < cells.size(); ++i) {
-      const auto v = drivers::parse_double(cells[i]);
+      const auto v = common::parse_double(cells[i]);
       if (!v)
         throw std::runtime_error(where + "column " + std::to_string(i + 1) + " = '" + cells[i] +
                                  "': not a number");

@@ -2,8 +2,10 @@
 # sees it (the hapticd_collision library itself is built without -fsanitize=fuzzer).
 hapticd_add_fuzzer(NAME fuzz_scene_parser
   SOURCES fuzz_scene_parser.cpp ${PROJECT_SOURCE_DIR}/collision/src/scene_parser.cpp
+    ${PROJECT_SOURCE_DIR}/common/src/ini.cpp ${PROJECT_SOURCE_DIR}/common/src/text.cpp
   LIBS Eigen3::Eigen)
-target_include_directories(fuzz_scene_parser PRIVATE ${PROJECT_SOURCE_DIR}/collision/include)
+target_include_directories(fuzz_scene_parser PRIVATE ${PROJECT_SOURCE_DIR}/collision/include
+  ${PROJECT_SOURCE_DIR}/common/include)
 
 # Mesh files (OBJ, STL, glTF, GLB) through assimp and load_mesh's checks. Few mutations in the
 # ctest: assimp's importer set-up makes each run slow (about 9 a second under ASan).

@@ -1,15 +1,14 @@
 # libFuzzer targets for the daemon's outside input: its configuration file and the command
 # service's request validation. The sources under test are compiled into each fuzzer so that
 # libFuzzer's coverage instrumentation sees them (the module libraries are built without it).
-pkg_check_modules(FUZZ_INIH REQUIRED IMPORTED_TARGET inih)
-
 # config/hapticd.ini and friends: parse_config on arbitrary text.
 hapticd_add_fuzzer(NAME fuzz_daemon_config
   SOURCES fuzz_daemon_config.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp
-  LIBS PkgConfig::FUZZ_INIH Eigen3::Eigen)
+    ${PROJECT_SOURCE_DIR}/common/src/ini.cpp ${PROJECT_SOURCE_DIR}/common/src/text.cpp
+  LIBS Eigen3::Eigen)
 # collision's header for the mesh-import ranges (constants only: nothing of collision is linked).
 target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include
-  ${PROJECT_SOURCE_DIR}/collision/include)
+  ${PROJECT_SOURCE_DIR}/collision/include ${PROJECT_SOURCE_DIR}/common/include)
 
 # hapticd/command/request: command name and argument as a client may send them.
 hapticd_add_fuzzer(NAME fuzz_command
