@@ -50,13 +50,13 @@ void RtLog::log(LogLevel level, const char* fmt, long long a, long long b, long 
   r.args[0] = a;
   r.args[1] = b;
   r.args[2] = c;
-  (void)ring_.push(r);
+  (void)ring_.try_push(r);
 }
 
 int RtLog::drain() noexcept {
   int n = 0;
   RtLogRecord r;
-  while (ring_.pop(r)) {
+  while (ring_.try_pop(r)) {
     ++n;
     if (r.fmt == nullptr) continue;
     char text[512];

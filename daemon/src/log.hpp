@@ -6,7 +6,7 @@
 #include <cstdint>
 
 #include "hapticd/daemon/config.hpp"
-#include "spsc_ring.hpp"
+#include "hapticd/daemon/dds/spsc_ring.hpp"
 
 namespace hapticd::daemon {
 
@@ -37,7 +37,7 @@ class RtLog {
   [[nodiscard]] std::uint64_t dropped() const noexcept { return ring_.dropped(); }
 
  private:
-  SpscRing<RtLogRecord, 256> ring_;
+  dds::SpscRing<RtLogRecord, 256> ring_;  // the publisher's ring: one tested SPSC queue
 };
 
 /// CLOCK_MONOTONIC in ns.

@@ -7,7 +7,6 @@
 #include "log.hpp"
 #include "loop_stats.hpp"
 #include "periodic.hpp"
-#include "spsc_ring.hpp"
 #include "triple_buffer.hpp"
 
 namespace hapticd::daemon {
@@ -97,42 +96,6 @@ TEST(TripleBuffer, ReaderSeesCompleteLatestValues) {
   writer.join();
   EXPECT_FALSE(tb.read(p));
   EXPECT_GT(reads, 0u);
-}
-
-TEST(SpscRing, OrderedAndDropsWhenFull) {
-  SpscRing<std::uint64_t, 8> r;
-  for (std::uint64_t i = 0; i < 8; ++i)
-    EXPECT_TRUE(r.push(i));
-  EXPECT_FALSE(r.push(99));
-  EXPECT_EQ(r.dropped(), 1u);
-  std::uint64_t v = 0;
-  for (std::uint64_t i = 0; i < 8; ++i) {
-    ASSERT_TRUE(r.pop(v));
-    EXPECT_EQ(v, i);
-  }
-  EXPECT_FALSE(r.pop(v));
-}
-
-TEST(SpscRing, TwoThreadsLoseNothingThatWasAccepted) {
-  SpscRing<std::uint64_t, 64> r;
-  constexpr std::uint64_t kN = 100'000;
-  std::atomic<std::uint64_t> accepted{0};
-  std::thread producer([&] {
-    for (std::uint64_t i = 1; i <= kN; ++i) {
-      while (!r.push(i)) {
-      }
-      accepted.fetch_add(1);
-    }
-  });
-  std::uint64_t expect = 1, v = 0;
-  while (expect <= kN) {
-    if (r.pop(v)) {
-      ASSERT_EQ(v, expect);
-      ++expect;
-    }
-  }
-  producer.join();
-  EXPECT_EQ(accepted.load(), kN);
 }
 
 TEST(RtLog, DrainsRecordsAndCountsDrops) {
