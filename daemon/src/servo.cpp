@@ -27,13 +27,10 @@ void zero(ForceOutput& f) noexcept {
 Servo::Servo(ServoStages stages, TripleBuffer<GloveInput>& glove, const ServoParams& params,
              std::uint64_t period_ns)
     : stages_(std::move(stages)), glove_(glove), params_(params), period_ns_(period_ns) {
-  sensor_ = stages_.sensor.release();
   state_.wrist_orientation_xyzw = {0, 0, 0, 1};
 }
 
-Servo::~Servo() {
-  delete sensor_;
-}
+Servo::~Servo() = default;
 
 bool Servo::offer_sensor_stage(std::unique_ptr<SensorStage>& stage) noexcept {
   return sensor_slot_.offer(stage);
@@ -62,7 +59,11 @@ void Servo::request_forces(bool enabled) noexcept {
 
 void Servo::take_swaps() noexcept {
   // The retired slot must be empty first: the servo thread never frees anything.
-  if (sensor_slot_.swap(sensor_)) {
+  // The stages stay owned by stages_; the slot hands the replaced one back for collect().
+  SensorStage* sensor = stages_.sensor.release();
+  const bool new_calibration = sensor_slot_.swap(sensor);
+  stages_.sensor.reset(sensor);
+  if (new_calibration) {
     last_glove_seq_ = 0;  // re-apply the current record with the new calibration
     log_.log(LogLevel::kNotice, "new calibration in force");
   }
@@ -113,7 +114,7 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
     st.sample_time_ns = glove_in_.host_time_ns;
     st.sensor_count = glove_in_.sensor_count;
     st.raw = glove_in_.raw;
-    calibrated_ = sensor_ != nullptr && sensor_->apply(glove_in_, st.measured_rad);
+    calibrated_ = stages_.sensor && stages_.sensor->apply(glove_in_, st.measured_rad);
   }
   st.calibrated = calibrated_;
 

@@ -138,9 +138,8 @@ class Servo {
   void take_swaps() noexcept;
 
   ServoStages stages_;
-  SensorStage* sensor_ = nullptr;  // owned; swapped at run time
-  HandoverSlot<SensorStage> sensor_slot_;
-  HandoverSlot<TouchStage> touch_slot_;  // stages_.touch is the one in force
+  HandoverSlot<SensorStage> sensor_slot_;  // stages_.sensor is the one in force
+  HandoverSlot<TouchStage> touch_slot_;    // stages_.touch is the one in force
   TripleBuffer<GloveInput>& glove_;
   TripleBuffer<ServoParams> params_in_;
   TripleBuffer<ServoStatus> status_out_;

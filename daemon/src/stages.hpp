@@ -1,6 +1,6 @@
 // The seams between the servo tick and the modules it glues (hand_model, calibration, drivers,
-// collision, force_control, dds). The tick only sees these interfaces; daemon/src/adapters*.cpp
-// implement them on the modules' public headers. Every per-tick method is noexcept, allocates
+// collision, force_control, dds). The tick only sees these interfaces; daemon/src/modules.cpp
+// implements them on the modules' public headers. Every per-tick method is noexcept, allocates
 // nothing and never blocks. Tests replace them with fakes (a mock of the internal seam).
 #pragma once
 
