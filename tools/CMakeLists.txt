@@ -1,6 +1,8 @@
 # Command-line tools. Each tool is one folder with its own CMakeLists.txt; tools may use any module.
 # Under TSan only the threaded, DDS and integration tests are built (tests/CMakeLists.txt), so a
 # tool is built only when one of them depends on it (add_dependencies), not for its own sake.
+add_subdirectory(common)
+
 set(_hapticd_tools_excluded "")
 if(HAPTICD_SANITIZE STREQUAL "thread")
   set(_hapticd_tools_excluded EXCLUDE_FROM_ALL)

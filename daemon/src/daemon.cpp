@@ -9,11 +9,11 @@
 #include <atomic>
 #include <cerrno>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <future>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -110,41 +110,6 @@ const char* health_name(DeviceHealth h) {
   return "?";
 }
 
-/// printf into a string of whatever length it takes (the control thread's replies; paths can be
-/// long).
-std::string formatted(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-std::string formatted(const char* fmt, ...) {
-  va_list ap;
-  va_start(ap, fmt);
-  va_list again;
-  va_copy(again, ap);
-  const int n = std::vsnprintf(nullptr, 0, fmt, ap);
-  va_end(ap);
-  std::string out(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
-  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, fmt, again);
-  va_end(again);
-  return out;
-}
-
-/// `s` as the inside of a JSON string: quotes, backslashes and control characters escaped.
-std::string json_text(const std::string& s) {
-  std::string out;
-  out.reserve(s.size());
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char esc[8];
-      std::snprintf(esc, sizeof esc, "\\u%04x", static_cast<unsigned>(c));
-      out += esc;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 class Daemon final : public dds::CommandHandler {
  public:
   explicit Daemon(RunOptions opts)
@@ -208,11 +173,7 @@ void Daemon::start_threads() {
     log_line(LogLevel::kWarning,
              "%s configured but not available in this build: running without it", m.c_str());
   }
-  if (const auto names = joint_names()) {
-    dds_ = std::make_unique<DdsBridge>(cfg_.dds, *names, cfg_.realtime.publisher_priority);
-  } else {
-    log_line(LogLevel::kWarning, "hand_model joints not in this build: DDS publishing off");
-  }
+  dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority);
   ServoStages stages;
   stages.sink = dds_.get();
   if (cfg_.glove.transport != GloveTransport::kNone) {
@@ -323,21 +284,24 @@ dds::CommandResult Daemon::status() {
   // Read afresh (a connect may be newer than the last status published); glove_id_, which
   // decides when hapticd/status is republished, is the diagnostics' to update.
   const GloveIdentity id = acquisition_ ? acquisition_->identity() : GloveIdentity{};
-  const std::string reply = formatted(
-      "{\"state\": \"%s\", \"stale\": %s, \"calibrated\": %s, "
-      "\"calibration_file\": \"%s\", \"forces_enabled\": %s, \"glove\": \"%s\", "
-      "\"glove_hand\": \"%s\", \"glove_info\": \"%s\", \"glove_version\": \"%s\", "
-      "\"glove_records\": %llu, \"ticks\": %llu, \"overruns\": %llu, "
-      "\"wakeup_p99_us\": %.1f, \"rt\": \"%s\"}",
-      status_.stale ? "stale" : "running", status_.stale ? "true" : "false",
-      status_.calibrated ? "true" : "false", json_text(cfg_.glove.calibration_file).c_str(),
-      status_.forces_enabled ? "true" : "false", health_name(status_.glove), id.hand.c_str(),
-      json_text(id.info).c_str(), json_text(id.version).c_str(),
-      static_cast<unsigned long long>(status_.glove_records),
-      static_cast<unsigned long long>(st.ticks.load()),
-      static_cast<unsigned long long>(st.overruns.load()),
-      st.wakeup_latency.quantile_ns(0.99) * 1e-3, json_text(grant_.describe()).c_str());
-  return dds::CommandResult::success(reply);
+  nlohmann::ordered_json reply;
+  reply["state"] = status_.stale ? "stale" : "running";
+  reply["stale"] = status_.stale;
+  reply["calibrated"] = status_.calibrated;
+  reply["calibration_file"] = cfg_.glove.calibration_file;
+  reply["forces_enabled"] = status_.forces_enabled;
+  reply["glove"] = health_name(status_.glove);
+  reply["glove_hand"] = id.hand;
+  reply["glove_info"] = id.info;
+  reply["glove_version"] = id.version;
+  reply["glove_records"] = status_.glove_records;
+  reply["ticks"] = st.ticks.load();
+  reply["overruns"] = st.overruns.load();
+  reply["wakeup_p99_us"] = std::round(st.wakeup_latency.quantile_ns(0.99) * 1e-2) / 10.0;
+  reply["rt"] = grant_.describe();
+  // A glove's info string is raw bytes: invalid UTF-8 is replaced, never a throw.
+  return dds::CommandResult::success(
+      reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
 }
 
 dds::CommandResult Daemon::reload_calibration() {

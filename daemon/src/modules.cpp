@@ -502,7 +502,7 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
   return std::make_unique<CalibrationStage>(std::move(cal), glove.deadband);
 }
 
-std::optional<std::array<std::string, kJointCount>> joint_names() {
+std::array<std::string, kJointCount> joint_names() {
   std::array<std::string, kJointCount> names;
   for (std::size_t i = 0; i < kJointCount; ++i) {
     names[i] = std::string(hand::joint_name(static_cast<hand::Joint>(i)));

@@ -48,6 +48,6 @@ std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
                                               std::function<bool()> while_waiting = {});
 
 /// Names of the hand's joints in model order (hand_model), for the DDS messages.
-std::optional<std::array<std::string, kJointCount>> joint_names();
+std::array<std::string, kJointCount> joint_names();
 
 }  // namespace hapticd::daemon

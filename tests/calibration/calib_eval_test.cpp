@@ -3,23 +3,18 @@
 
 #include <cstdio>
 #include <map>
-#include <regex>
+#include <nlohmann/json.hpp>
 #include <string>
+
+#include "shell_output.hpp"
 
 namespace {
 
 std::string run(const std::string& args, int* status = nullptr) {
-  const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-calib-eval " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  EXPECT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0)
-    out.append(buf, n);
-  const int rc = ::pclose(p);
-  if (status != nullptr) *status = rc;
-  return out;
+  const auto r = hapticd::test::shell_output(std::string(HAPTICD_BIN_DIR) + "/hapticd-calib-eval " +
+                                             args + " 2>&1");
+  if (status != nullptr) *status = r.status;
+  return r.out;
 }
 
 struct Result {
@@ -30,18 +25,15 @@ struct Result {
 
 std::map<std::string, Result> parse(const std::string& json) {
   std::map<std::string, Result> out;
-  const std::regex method(
-      R"re("([a-z-]+)": \{"rms_deg": ([0-9.]+), "p95_deg": ([0-9.]+),[^{]*"groups": \{((?:"[a-z_]+": \{[^}]*\}(?:, )?)*)\}\})re");
-  const std::regex group(R"re("([a-z_]+)": \{"rms_deg": ([0-9.]+), "p95_deg": ([0-9.]+)\})re");
-  for (std::sregex_iterator it(json.begin(), json.end(), method), end; it != end; ++it) {
+  const auto j = nlohmann::json::parse(json, nullptr, false);
+  if (!j.is_object() || !j.contains("methods")) return out;
+  for (const auto& [name, m] : j.at("methods").items()) {
     Result r;
-    r.rms = std::stod((*it)[2]);
-    r.p95 = std::stod((*it)[3]);
-    const std::string groups = (*it)[4];
-    for (std::sregex_iterator g(groups.begin(), groups.end(), group); g != end; ++g) {
-      r.group_rms[(*g)[1]] = std::stod((*g)[2]);
-    }
-    out[(*it)[1]] = r;
+    r.rms = m.at("rms_deg").get<double>();
+    r.p95 = m.at("p95_deg").get<double>();
+    for (const auto& [group, g] : m.at("groups").items())
+      r.group_rms[group] = g.at("rms_deg").get<double>();
+    out[name] = r;
   }
   return out;
 }

@@ -14,6 +14,7 @@
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "shell_output.hpp"
 
 namespace {
 
@@ -21,17 +22,10 @@ using namespace hapticd;
 namespace fs = std::filesystem;
 
 std::string run(const std::string& args, int& status) {
-  const std::string cmd =
-      std::string(HAPTICD_BIN_DIR) + "/hapticd-calibrate " + args + " </dev/null 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0)
-    out.append(buf, n);
-  const int rc = ::pclose(p);
-  status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return out;
+  auto r = hapticd::test::shell_output(std::string(HAPTICD_BIN_DIR) + "/hapticd-calibrate " + args +
+                                       " </dev/null 2>&1");
+  status = r.status;
+  return std::move(r.out);
 }
 
 TEST(CalibrateDevice, SerialGloveOnAPty) {

@@ -15,6 +15,7 @@
 #include "calib_sim.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
+#include "shell_output.hpp"
 
 namespace {
 
@@ -22,23 +23,11 @@ namespace fs = std::filesystem;
 using namespace hapticd;
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-struct ToolRun {
-  int status = -1;
-  std::string out;
-};
+using ToolRun = hapticd::test::ShellRun;
 
 ToolRun calibrate(const std::string& args, const std::string& env = "") {
-  const std::string cmd =
-      env + " " + std::string(HAPTICD_BIN_DIR) + "/hapticd-calibrate " + args + " </dev/null 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  ToolRun r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0)
-    r.out.append(buf, n);
-  const int rc = ::pclose(p);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return r;
+  return hapticd::test::shell_output(env + " " + std::string(HAPTICD_BIN_DIR) +
+                                     "/hapticd-calibrate " + args + " </dev/null 2>&1");
 }
 
 fs::path temp_dir() {

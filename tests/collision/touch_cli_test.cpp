@@ -6,32 +6,22 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "shell_output.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int status = -1;
-  std::string out;
-};
+using CliRun = hapticd::test::ShellRun;
 
 CliRun run(const std::string& args, bool with_stderr = false) {
-  const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-touch " + args +
-                          (with_stderr ? " 2>&1" : " 2>/dev/null");
-  CliRun r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0)
-    r.out.append(buf, n);
-  const int st = ::pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return hapticd::test::shell_output(std::string(HAPTICD_BIN_DIR) + "/hapticd-touch " + args +
+                                     (with_stderr ? " 2>&1" : " 2>/dev/null"));
 }
 
 fs::path temp_file(const std::string& name, const std::string& text) {
@@ -40,18 +30,8 @@ fs::path temp_file(const std::string& name, const std::string& text) {
   return p;
 }
 
-std::vector<double> numbers_after(const std::string& line, const std::string& key) {
-  std::vector<double> v;
-  const std::size_t at = line.find("\"" + key + "\": [");
-  if (at == std::string::npos) return v;
-  std::istringstream in(line.substr(at + key.size() + 5));
-  double x = 0.0;
-  char sep = 0;
-  for (int i = 0; i < 3 && (in >> x); ++i) {
-    v.push_back(x);
-    in >> sep;
-  }
-  return v;
+std::vector<double> vec(const nlohmann::json& j) {
+  return j.is_array() ? j.get<std::vector<double>>() : std::vector<double>{};
 }
 
 const std::string kScene = std::string("--scene ") + HAPTICD_DEMO_SCENE;
@@ -61,12 +41,19 @@ const std::string kScene = std::string("--scene ") + HAPTICD_DEMO_SCENE;
 TEST(TouchCli, DescribeListsObjectsWithWorldBounds) {
   const CliRun r = run(kScene + " --describe");
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("\"name\": \"sculpture\""), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"name\": \"shell\""), std::string::npos);
+  const auto scene = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(scene.is_object()) << r.out;
+  std::vector<std::string> names;
+  nlohmann::json shell;
+  for (const auto& o : scene.at("objects")) {
+    names.push_back(o.at("name").get<std::string>());
+    if (names.back() == "shell") shell = o;
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"sculpture", "shell"})) << r.out;
   // demo.ini places the shell at x = 0.3 m; the sheet is 200 mm wide.
-  const std::size_t shell = r.out.find("\"name\": \"shell\"");
-  const std::vector<double> mn = numbers_after(r.out.substr(shell), "min");
-  const std::vector<double> mx = numbers_after(r.out.substr(shell), "max");
+  ASSERT_TRUE(shell.is_object()) << r.out;
+  const std::vector<double> mn = vec(shell.at("bounds_m").at("min"));
+  const std::vector<double> mx = vec(shell.at("bounds_m").at("max"));
   ASSERT_EQ(mn.size(), 3u);
   ASSERT_EQ(mx.size(), 3u);
   EXPECT_NEAR(mn[0], 0.2, 1e-6);
@@ -89,19 +76,19 @@ TEST(TouchCli, FingertipDrivenThroughTheShellStaysOnTop) {
   double first_contact_z = 0.0;
   while (std::getline(lines, line)) {
     ++n;
-    ASSERT_EQ(line.front(), '{');
-    ASSERT_EQ(line.back(), '}');
-    const std::vector<double> proxy = numbers_after(line, "proxy");
-    const std::vector<double> force = numbers_after(line, "force");
+    const auto step = nlohmann::json::parse(line, nullptr, false);
+    ASSERT_TRUE(step.is_object()) << line;
+    const std::vector<double> proxy = vec(step.at("proxy"));
+    const std::vector<double> force = vec(step.at("force"));
     ASSERT_EQ(proxy.size(), 3u) << line;
     ASSERT_EQ(force.size(), 3u) << line;
-    if (line.find("\"contact\": null") != std::string::npos) {
+    if (step.at("contact").is_null()) {
       EXPECT_EQ(force[2], 0.0);
       continue;
     }
     ++contacts;
-    ASSERT_NE(line.find("\"object\": \"shell\""), std::string::npos) << line;
-    const std::vector<double> normal = numbers_after(line, "normal");
+    ASSERT_EQ(step.at("contact").value("object", ""), "shell") << line;
+    const std::vector<double> normal = vec(step.at("contact").at("normal"));
     ASSERT_EQ(normal.size(), 3u);
     EXPECT_GT(normal[2], 0.5) << line;  // the upper side of the sheet
     EXPECT_GT(force[2], 0.0) << line;   // pushes the finger back up
@@ -124,7 +111,7 @@ TEST(TouchCli, TextOutputAndErrors) {
   const fs::path bad = temp_file("bad.csv", "t,x,y,z\n0,0,0,0\n\n0.1,0,zero,0\n");
   CliRun r = run(kScene + " --path " + bad.string(), true);
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.out.find(bad.string() + ":4: field 3 'zero': not a number"), std::string::npos)
+  EXPECT_NE(r.out.find(bad.string() + ":4: field 3 'zero': not a finite number"), std::string::npos)
       << r.out;
   const fs::path few = temp_file("few.csv", "t,x,y,z\n0,0,0\n");
   r = run(kScene + " --path " + few.string(), true);
@@ -134,7 +121,8 @@ TEST(TouchCli, TextOutputAndErrors) {
   EXPECT_NE(r.out.find(back.string() + ":3: t must increase"), std::string::npos) << r.out;
   const fs::path nan = temp_file("nan.csv", "t,x,y,z\n0,nan,0,0\n");
   r = run(kScene + " --path " + nan.string(), true);
-  EXPECT_NE(r.out.find(nan.string() + ":2: 'nan': not finite"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(nan.string() + ":2: field 2 'nan': not a finite number"), std::string::npos)
+      << r.out;
   const fs::path header = temp_file("header.csv", "time,x,y,z\n0,0,0,0\n");
   r = run(kScene + " --path " + header.string(), true);
   EXPECT_NE(r.out.find(header.string() + ":1: expected the header"), std::string::npos) << r.out;

@@ -8,7 +8,7 @@
 #include <map>
 
 #include "daemon_process.hpp"
-#include "dds/test_domain.hpp"
+#include "test_domain.hpp"
 
 namespace hapticd::test {
 namespace {

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 
@@ -63,11 +64,11 @@ std::string first_line(FILE* f) {
   return s;
 }
 
+/// The number `key` of the probe's JSON summary line; -1 when there is none.
 double json_field(const std::string& json, const std::string& key) {
-  std::smatch m;
-  const std::regex re("\"" + key + "\": ([0-9.]+)");
-  if (!std::regex_search(json, m, re)) return -1.0;
-  return std::stod(m[1]);
+  const auto j = nlohmann::json::parse(json, nullptr, false);
+  if (!j.is_object() || !j.contains(key) || !j.at(key).is_number()) return -1.0;
+  return j.at(key).get<double>();
 }
 
 std::string run_probe(const std::string& args) {
@@ -98,7 +99,7 @@ std::uint16_t free_port() {
 
 TEST(GloveProbe, InProcessSimJsonSummary) {
   const auto out = run_probe("--device sim --count 50 --json");
-  ASSERT_NE(out.find("{\"records\": 50,"), std::string::npos) << out;
+  ASSERT_EQ(json_field(out, "records"), 50.0) << out;
   EXPECT_EQ(json_field(out, "dropped_frames"), 0.0);
   // The rate and the absence of reconnects are timing: under TSan (5-15x slower, beside a soak)
   // the in-process simulator missed 5 periods once and the session reconnected (51 Hz).
@@ -134,7 +135,7 @@ TEST(GloveSimTool, PtyWithFaultsTypedOnStdin) {
   // --stall-periods 30: a loaded test machine must not provoke a stall (and a reconnect).
   const auto out =
       run_probe("--device serial:" + pty + " --count 40 --json --timeout 20 --stall-periods 30");
-  ASSERT_NE(out.find("{\"records\": 40,"), std::string::npos) << out;
+  ASSERT_EQ(json_field(out, "records"), 40.0) << out;
   // The first streamed record is hit by both (skipped with the garbage), the next two are
   // wrong-length frames: dropped, never delivered, and no reconnect is needed.
   EXPECT_GE(json_field(out, "dropped_frames"), 2.0) << out;
@@ -158,6 +159,6 @@ TEST(GloveSimTool, TcpClientToTheProbesListener) {
   while (std::fgets(buf, sizeof buf, probe) != nullptr)
     out += buf;
   ::pclose(probe);
-  EXPECT_NE(out.find("{\"records\": 30,"), std::string::npos) << out;
+  EXPECT_EQ(json_field(out, "records"), 30.0) << out;
   EXPECT_GT(json_field(out, "rate_hz"), 60.0) << out;
 }

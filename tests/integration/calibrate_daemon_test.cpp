@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -24,6 +25,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "dds_wait.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/daemon/dds/command.hpp"
@@ -305,14 +307,7 @@ class CalibrateDaemon : public ::testing::Test {
 
   template <typename Pred>
   std::optional<dds::HandStateMsg> hand_state(Pred pred, std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-      if (!hand_reader_->wait(50ms)) continue;
-      std::optional<dds::HandStateMsg> last;
-      hand_reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) { last = m; });
-      if (last && pred(*last)) return last;
-    }
-    return std::nullopt;
+    return hapticd::test::newest_matching(*hand_reader_, pred, timeout);
   }
 
   /// The calibrated angles averaged over `span` of fresh hand states (about span x 100 glove
@@ -438,8 +433,9 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
   EXPECT_LT(max_error(kept->data(), known), 3.0 * kDeg);
   const auto st2 = client.call(dds::kCmdStatus, "", 5s);
   ASSERT_TRUE(st2.has_value());
-  EXPECT_NE(st2->message.find("\"calibration_file\": \"" + new_path + "\""), std::string::npos)
-      << st2->message;
+  const auto status = nlohmann::json::parse(st2->message, nullptr, false);
+  ASSERT_TRUE(status.is_object()) << st2->message;
+  EXPECT_EQ(status.value("calibration_file", ""), new_path) << st2->message;
 }
 
 TEST_F(CalibrateDaemon, WithoutOutTheDaemonsOwnFileIsReplacedAndReloaded) {

@@ -18,7 +18,6 @@
 #include <thread>
 #include <vector>
 
-#include "../daemon/dds/test_domain.hpp"
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
@@ -28,6 +27,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "test_domain.hpp"
 #include "time_scale.hpp"
 
 namespace hapticd::test {

@@ -8,11 +8,12 @@
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
-#include "../daemon/dds/test_domain.hpp"
 #include "daemon_process.hpp"
+#include "dds_wait.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
@@ -20,6 +21,7 @@
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "hapticd/hand_model/constraints.hpp"
+#include "test_domain.hpp"
 
 namespace hapticd::test {
 namespace {
@@ -118,14 +120,7 @@ class DaemonSim : public ::testing::Test {
   /// The newest hand state, waiting up to `timeout` for one that satisfies `pred`.
   template <typename Pred>
   std::optional<dds::HandStateMsg> hand_state(Pred pred, std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-      if (!hand_reader_->wait(50ms)) continue;
-      std::optional<dds::HandStateMsg> last;
-      hand_reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) { last = m; });
-      if (last && pred(*last)) return last;
-    }
-    return std::nullopt;
+    return hapticd::test::newest_matching(*hand_reader_, pred, timeout);
   }
 
   std::optional<dds::ForceCommandMsg> force_command(std::chrono::milliseconds timeout) {
@@ -261,11 +256,11 @@ TEST_F(DaemonSim, StatusNamesTheGloveAsItIdentifiedItself) {
   const auto r = client.call(std::string(dds::kCmdStatus), "", 10s);
   ASSERT_TRUE(r.has_value()) << "no reply to status";
   EXPECT_TRUE(r->ok) << r->message;
-  EXPECT_NE(r->message.find(R"("glove_hand": "right")"), std::string::npos) << r->message;
-  EXPECT_NE(r->message.find(R"("glove_info": "CyberGlove \"sim\" 22\\hapticd")"), std::string::npos)
-      << r->message;
-  EXPECT_NE(r->message.find(R"("glove_version": "hapticd-sim 1.0")"), std::string::npos)
-      << r->message;
+  const auto reply = nlohmann::json::parse(r->message, nullptr, false);
+  ASSERT_TRUE(reply.is_object()) << "not one JSON object: " << r->message;
+  EXPECT_EQ(reply.value("glove_hand", ""), "right") << r->message;
+  EXPECT_EQ(reply.value("glove_info", ""), kGloveInfo) << r->message;
+  EXPECT_EQ(reply.value("glove_version", ""), "hapticd-sim 1.0") << r->message;
 }
 
 TEST_F(DaemonSim, StatusReplyHoldsALongCalibrationPathWhole) {
@@ -285,11 +280,11 @@ TEST_F(DaemonSim, StatusReplyHoldsALongCalibrationPathWhole) {
   ASSERT_TRUE(r->ok) << r->message;
   r = client.call(std::string(dds::kCmdStatus), "", 10s);
   ASSERT_TRUE(r.has_value()) << "no reply to status";
-  EXPECT_NE(r->message.find("\"calibration_file\": \"" + long_cal + "\""), std::string::npos)
-      << r->message.substr(0, 200);
-  ASSERT_FALSE(r->message.empty());
-  EXPECT_EQ(r->message.back(), '}')
+  const auto status = nlohmann::json::parse(r->message, nullptr, false);
+  ASSERT_TRUE(status.is_object())
+      << "not one JSON object, ending: "
       << r->message.substr(r->message.size() - std::min<std::size_t>(r->message.size(), 120));
+  EXPECT_EQ(status.value("calibration_file", ""), long_cal) << r->message.substr(0, 200);
 }
 
 TEST_F(DaemonSim, SigtermExitsCleanlyWithinOneSecond) {

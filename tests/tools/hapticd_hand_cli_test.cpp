@@ -150,7 +150,7 @@ TEST(HapticdHandCli, BadRowsAreNamedAndSkippedUnlessStrict) {
   EXPECT_EQ(lines(r.out).size(), 3u);  // header + 2 good rows
   EXPECT_THAT(r.err, HasSubstr("stdin:3: expected 22 columns, got 3"));
   EXPECT_THAT(r.err, HasSubstr("stdin:4: column 'thumb_rotation'"));
-  EXPECT_THAT(r.err, HasSubstr("stdin:5: column 'thumb_rotation': 'nan' is not a finite angle"));
+  EXPECT_THAT(r.err, HasSubstr("stdin:5: column 'thumb_rotation': 'nan' is not a finite number"));
   EXPECT_THAT(r.err, HasSubstr("3 bad row(s)"));
 
   const Result s = run("project --strict", text);

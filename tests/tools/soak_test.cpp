@@ -5,10 +5,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
@@ -20,34 +20,6 @@ std::string read_all(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
-}
-
-/// The text of the JSON object value of `key` (first occurrence) in `json`, braces included.
-std::string object(const std::string& json, const std::string& key) {
-  const auto k = json.find("\"" + key + "\":{");
-  if (k == std::string::npos) return {};
-  const auto b = json.find('{', k);
-  int depth = 0;
-  for (auto i = b; i < json.size(); ++i) {
-    if (json[i] == '{') ++depth;
-    if (json[i] == '}' && --depth == 0) return json.substr(b, i - b + 1);
-  }
-  return {};
-}
-
-/// The scalar value of `key` (first occurrence) in `json` as text ("true", "12", "null").
-std::string scalar(const std::string& json, const std::string& key) {
-  const auto k = json.find("\"" + key + "\":");
-  if (k == std::string::npos) return {};
-  const auto b = k + key.size() + 3;
-  const auto e = json.find_first_of(",}]", b);
-  return json.substr(b, e - b);
-}
-
-double number(const std::string& json, const std::string& key) {
-  const std::string v = scalar(json, key);
-  EXPECT_FALSE(v.empty() || v == "null") << "no number for " << key;
-  return v.empty() || v == "null" ? -1.0 : std::strtod(v.c_str(), nullptr);
 }
 
 // Under ThreadSanitizer every thread of the daemon and of the soak's own reader runs 5-15x slower
@@ -89,58 +61,58 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   std::filesystem::remove_all(dir);
   ASSERT_FALSE(json.empty()) << "no JSON report; output:\n" << text;
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << text;
-  EXPECT_EQ(scalar(json, "ok"), "true") << text;
+  const auto report = nlohmann::json::parse(json, nullptr, false);
+  ASSERT_TRUE(report.is_object()) << "the report is not one JSON object:\n" << json;
+  EXPECT_EQ(report.at("ok"), true) << text;
 
-  const std::string daemon = object(json, "daemon");
-  EXPECT_EQ(scalar(daemon, "crashed"), "false");
-  EXPECT_EQ(number(daemon, "hangs"), 0);
-  EXPECT_EQ(number(daemon, "exit_status"), 0);
-  EXPECT_LT(number(daemon, "stop_s"), kStopBoundS);
+  const auto& daemon = report.at("daemon");
+  EXPECT_EQ(daemon.at("crashed"), false);
+  EXPECT_EQ(daemon.at("hangs"), 0);
+  EXPECT_EQ(daemon.at("exit_status"), 0);
+  EXPECT_LT(daemon.at("stop_s").get<double>(), kStopBoundS);
 
   // Every fault kind ran at least once and each one recovered within the goal.
   std::set<std::string> kinds;
-  for (std::size_t p = json.find("{\"kind\":"); p != std::string::npos;
-       p = json.find("{\"kind\":", p + 1)) {
-    const auto f = json.substr(p, json.find('}', p) - p + 1);
-    const std::string kind = scalar(f, "kind");
+  for (const auto& f : report.at("faults")) {
+    const auto kind = f.at("kind").get<std::string>();
     kinds.insert(kind);
-    EXPECT_EQ(scalar(f, "recovered"), "true") << f;
-    EXPECT_LT(number(f, "recovery_s"), 1.0) << f;
-    EXPECT_EQ(scalar(f, "ok"), "true") << f;
-    if (kind == "\"glove_unplug\"") {
-      EXPECT_EQ(scalar(f, "stale_seen"), "true") << f;
+    EXPECT_EQ(f.at("recovered"), true) << f;
+    EXPECT_LT(f.at("recovery_s").get<double>(), 1.0) << f;
+    EXPECT_EQ(f.at("ok"), true) << f;
+    if (kind == "glove_unplug") {
+      EXPECT_EQ(f.at("stale_seen"), true) << f;
     }
   }
   for (const char* k : {"glove_unplug", "glove_garbage", "glove_dropped_bytes", "glove_stall",
                         "subscriber_burst", "sighup_corrupt_calibration", "calibration_replaced",
                         "slow_subscriber", "force_device_fault"}) {
-    EXPECT_EQ(kinds.count("\"" + std::string(k) + "\""), 1U) << k << " never injected\n" << text;
+    EXPECT_EQ(kinds.count(k), 1U) << k << " never injected\n" << text;
   }
 
   // Safety: nothing above the device profiles, no NaN, the force reaches zero when stale.
-  const std::string force = object(json, "force");
-  EXPECT_GT(number(force, "samples"), 30'000);
-  EXPECT_GT(number(force, "nonzero"), 0) << "no force rendered: the force checks proved nothing";
-  EXPECT_EQ(number(force, "over_limit"), 0);
-  EXPECT_LE(number(force, "max_wrist_n"), number(force, "wrist_limit_n"));
-  EXPECT_LE(number(force, "max_finger_n"), number(force, "finger_limit_n"));
-  EXPECT_EQ(number(json, "nan_samples"), 0);
-  const std::string stale = object(json, "stale_to_zero");
-  EXPECT_GT(number(stale, "episodes"), 0);
-  EXPECT_EQ(number(stale, "never_zero"), 0);
-  EXPECT_LE(number(stale, "max_s"), number(stale, "goal_s"));
-  const std::string device = object(json, "device_faults");
-  EXPECT_GT(number(device, "injected"), 0);
-  EXPECT_LE(number(device, "to_zero_max_s"), number(stale, "goal_s"));
+  const auto& force = report.at("force");
+  EXPECT_GT(force.at("samples").get<double>(), 30'000);
+  EXPECT_GT(force.at("nonzero").get<double>(), 0) << "no force rendered: the checks proved nothing";
+  EXPECT_EQ(force.at("over_limit"), 0);
+  EXPECT_LE(force.at("max_wrist_n").get<double>(), force.at("wrist_limit_n").get<double>());
+  EXPECT_LE(force.at("max_finger_n").get<double>(), force.at("finger_limit_n").get<double>());
+  EXPECT_EQ(report.at("nan_samples"), 0);
+  const auto& stale = report.at("stale_to_zero");
+  EXPECT_GT(stale.at("episodes").get<double>(), 0);
+  EXPECT_EQ(stale.at("never_zero"), 0);
+  EXPECT_LE(stale.at("max_s").get<double>(), stale.at("goal_s").get<double>());
+  const auto& device = report.at("device_faults");
+  EXPECT_GT(device.at("injected").get<double>(), 0);
+  EXPECT_LE(device.at("to_zero_max_s").get<double>(), stale.at("goal_s").get<double>());
 
   // The process: no descriptor or thread leak, bounded memory growth.
-  const std::string start = object(object(json, "process"), "start");
-  const std::string end = object(object(json, "process"), "end");
-  ASSERT_EQ(scalar(start, "valid"), "true");
-  ASSERT_EQ(scalar(end, "valid"), "true");
-  EXPECT_LE(number(end, "fds"), number(start, "fds"));
-  EXPECT_LE(number(end, "threads"), number(start, "threads"));
-  EXPECT_LT(number(end, "rss_kib") - number(start, "rss_kib"), kMaxRssGrowthKib);
+  const auto& start = report.at("process").at("start");
+  const auto& end = report.at("process").at("end");
+  ASSERT_EQ(start.at("valid"), true);
+  ASSERT_EQ(end.at("valid"), true);
+  EXPECT_LE(end.at("fds").get<double>(), start.at("fds").get<double>());
+  EXPECT_LE(end.at("threads").get<double>(), start.at("threads").get<double>());
+  EXPECT_LT(end.at("rss_kib").get<double>() - start.at("rss_kib").get<double>(), kMaxRssGrowthKib);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -19,6 +20,7 @@
 #include "calib_sim.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
+#include "hapticd/tools/cli.hpp"
 
 namespace {
 
@@ -120,11 +122,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"uniform", "projected"}));
   app.add_flag("--json", json, "print a JSON result instead of the table");
   app.add_option("--config-dir", config_dir, "directory of hapticd's data files");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
 
   calib::GloveProfile glove;
   calib::PoseProfile paper;
@@ -233,26 +231,32 @@ int main(int argc, char** argv) {
   }
 
   if (json) {
-    std::printf(
-        "{\"config\": {\"hands\": %d, \"test_poses\": %d, \"seed\": %llu, "
-        "\"execution_error_deg\": %g, \"noise_counts\": %d, \"coupling\": %g, "
-        "\"sensors\": %d, \"repeats\": %d, \"test_sampler\": \"%s\"},\n \"methods\": {",
-        hands, test_poses, static_cast<unsigned long long>(seed), execution_error_deg, noise,
-        coupling, sensors, repeats, test_sampler.c_str());
+    nlohmann::ordered_json out;
+    out["config"] = {{"hands", hands},
+                     {"test_poses", test_poses},
+                     {"seed", seed},
+                     {"execution_error_deg", execution_error_deg},
+                     {"noise_counts", noise},
+                     {"coupling", coupling},
+                     {"sensors", sensors},
+                     {"repeats", repeats},
+                     {"test_sampler", test_sampler}};
+    nlohmann::ordered_json by_method = nlohmann::ordered_json::object();
     for (std::size_t m = 0; m < methods.size(); ++m) {
       const Errors& e = errors[m];
-      std::printf(
-          "%s\n  \"%s\": {\"rms_deg\": %.4f, \"p95_deg\": %.4f, \"solve_issues\": %d, "
-          "\"repeated_poses\": %d, \"capture_failures\": %d, \"groups\": {",
-          m == 0 ? "" : ",", methods[m].name.c_str(), rms(e.all), p95(e.all), e.solve_issues,
-          e.repeated_poses, e.capture_failures);
+      nlohmann::ordered_json groups = nlohmann::ordered_json::object();
       for (std::size_t g = 0; g < e.groups.size(); ++g) {
-        std::printf("%s\"%s\": {\"rms_deg\": %.4f, \"p95_deg\": %.4f}", g == 0 ? "" : ", ",
-                    kGroupNames[g], rms(e.groups[g]), p95(e.groups[g]));
+        groups[kGroupNames[g]] = {{"rms_deg", rms(e.groups[g])}, {"p95_deg", p95(e.groups[g])}};
       }
-      std::printf("}}");
+      by_method[methods[m].name] = {{"rms_deg", rms(e.all)},
+                                    {"p95_deg", p95(e.all)},
+                                    {"solve_issues", e.solve_issues},
+                                    {"repeated_poses", e.repeated_poses},
+                                    {"capture_failures", e.capture_failures},
+                                    {"groups", std::move(groups)}};
     }
-    std::printf("\n }\n}\n");
+    out["methods"] = std::move(by_method);
+    std::printf("%s\n", out.dump(1).c_str());
     return 0;
   }
   std::printf(

@@ -1,6 +1,6 @@
 find_package(CLI11 REQUIRED)
 add_executable(hapticd-calibrate main.cpp prompter.cpp sim_source.cpp device_source.cpp
   daemon_source.cpp)
-target_link_libraries(hapticd-calibrate PRIVATE hapticd::calib_sim hapticd::drivers
+target_link_libraries(hapticd-calibrate PRIVATE hapticd::tools_common hapticd::calib_sim hapticd::drivers
   hapticd::daemon_dds hapticd::calibration CLI11::CLI11 hapticd_warnings)
 target_compile_definitions(hapticd-calibrate PRIVATE HAPTICD_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

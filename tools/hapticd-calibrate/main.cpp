@@ -25,6 +25,8 @@
 #include "hapticd/calibration/capture.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
+#include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/utc.hpp"
 #include "prompter.hpp"
 #include "sources.hpp"
 
@@ -132,14 +134,7 @@ class Session {
   std::uint64_t first_ns_ = 0;
 };
 
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  ::gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
+using hapticd::tools::utc_now;
 
 // "the thumb did not move" -> "The thumb did not move."
 std::string sentence(std::string s) {
@@ -237,11 +232,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10));
   app.add_option("--repeats", max_repeats, "rounds of repeating poses the solver names")
       ->check(CLI::Range(0, 10));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitUsage;  // --help: 0; a usage error: 2, as in every tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
 
   if (!plain_name(user)) {
     std::cerr << "hapticd-calibrate: --user '" << user << "': use letters, digits, _ - .\n";

@@ -10,10 +10,12 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/tools/cli.hpp"
 
 int main(int argc, char** argv) {
   using namespace hapticd::daemon::dds;
@@ -34,11 +36,7 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", dds_config, "Cyclone DDS config file (default: $CYCLONEDDS_URI)");
   app.add_flag("--json", json, "print the reply as a JSON object {ok, code, message}");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   for (char& c : command) {
     if (c == '-') c = '_';
   }
@@ -61,21 +59,10 @@ int main(int argc, char** argv) {
       return 3;
     }
     if (json) {
-      std::string escaped;
-      for (const char c : reply->message) {
-        if (c == '"' || c == '\\') {
-          escaped += '\\';
-          escaped += c;
-        } else if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned char>(c));
-          escaped += buf;
-        } else {
-          escaped += c;
-        }
-      }
-      std::printf("{\"ok\":%s,\"code\":%d,\"message\":\"%s\"}\n", reply->ok ? "true" : "false",
-                  static_cast<int>(reply->code), escaped.c_str());
+      const nlohmann::ordered_json out{
+          {"ok", reply->ok}, {"code", static_cast<int>(reply->code)}, {"message", reply->message}};
+      std::printf("%s\n",
+                  out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
     } else {
       std::fprintf(reply->ok ? stdout : stderr, "%s%s\n",
                    reply->ok ? "" : "hapticd-ctl: ", reply->message.c_str());

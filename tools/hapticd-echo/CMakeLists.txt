@@ -2,4 +2,4 @@
 # --rate their rate and sequence gaps.
 find_package(CLI11 REQUIRED)
 add_executable(hapticd-echo main.cpp printer.cpp)
-target_link_libraries(hapticd-echo PRIVATE hapticd::daemon_dds CLI11::CLI11 hapticd_warnings)
+target_link_libraries(hapticd-echo PRIVATE hapticd::tools_common nlohmann_json::nlohmann_json hapticd::daemon_dds CLI11::CLI11 hapticd_warnings)

@@ -13,6 +13,7 @@
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/tools/cli.hpp"
 #include "printer.hpp"
 
 namespace hapticd::tools {
@@ -360,11 +361,7 @@ int main(int argc, char** argv) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", o.dds_config,
                  "Cyclone DDS config file (default: $CYCLONEDDS_URI)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   try {

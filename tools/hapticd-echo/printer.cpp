@@ -1,6 +1,7 @@
 #include "printer.hpp"
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace hapticd::tools {
@@ -56,21 +57,9 @@ void Printer::number(double v) {
 }
 
 void Printer::string(std::string_view s) {
-  raw("\"");
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      raw("\\");
-      raw(std::string_view(&c, 1));
-    } else if (u < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", u);
-      raw(buf);
-    } else {
-      raw(std::string_view(&c, 1));
-    }
-  }
-  raw("\"");
+  // JSON's escaping, which YAML's double-quoted strings read too; bad UTF-8 is replaced.
+  raw(nlohmann::json(std::string(s))
+          .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
 }
 
 void Printer::field(std::string_view name, double v) {

@@ -5,13 +5,16 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/tools/cli.hpp"
 
 using namespace hapticd;
 
@@ -35,11 +38,7 @@ int main(int argc, char** argv) {
                  "record periods without a record = stall (default: profile, 5)")
       ->check(CLI::Range(2, 1000));
   app.add_option("--timeout", timeout_s, "give up after this many seconds without N records");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   if (json && count == 0) {
     std::fprintf(stderr, "hapticd-glove-probe: --json needs --count N\n");
     return 2;
@@ -111,12 +110,12 @@ int main(int argc, char** argv) {
                                                     : 0.0;
     session.stop();
     if (json) {
-      std::printf(
-          "{\"records\": %ld, \"dropped_frames\": %llu, \"resyncs\": %llu, \"reconnects\": %llu, "
-          "\"rate_hz\": %.2f}\n",
-          got, static_cast<unsigned long long>(c.dropped_frames),
-          static_cast<unsigned long long>(c.resyncs), static_cast<unsigned long long>(c.reconnects),
-          rate);
+      const nlohmann::ordered_json out{{"records", got},
+                                       {"dropped_frames", c.dropped_frames},
+                                       {"resyncs", c.resyncs},
+                                       {"reconnects", c.reconnects},
+                                       {"rate_hz", std::round(rate * 100.0) / 100.0}};
+      std::printf("%s\n", out.dump(-1, ' ').c_str());
     }
     if (count != 0 && got < count) {
       std::fprintf(stderr, "hapticd-glove-probe: %ld of %ld records within %.1f s (%s)\n", got,

@@ -19,6 +19,7 @@
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/tools/cli.hpp"
 
 namespace {
 
@@ -71,11 +72,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99));
   app.add_option("--write-calibration", write_calibration,
                  "write the calibration that inverts this glove's sensor model to FILE");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {
     hapticd::sim::GloveSimConfig cfg;
     cfg.sensor_count = sensors;

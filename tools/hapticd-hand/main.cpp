@@ -4,7 +4,6 @@
 //   hapticd-hand fk        CSV of sensor angles (deg) on stdin -> fingertip positions (m)
 #include <CLI/CLI.hpp>
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -14,9 +13,11 @@
 #include <string>
 #include <vector>
 
+#include "hapticd/common/text.hpp"
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "hapticd/tools/cli.hpp"
 
 namespace {
 
@@ -26,13 +27,7 @@ constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr int kExitBadRow = 1;
 constexpr int kExitUsage = 2;
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t'))
-    s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
-    s.remove_suffix(1);
-  return s;
-}
+using hapticd::common::trim;
 
 std::vector<std::string_view> split(std::string_view line) {
   std::vector<std::string_view> out;
@@ -116,15 +111,15 @@ bool parse_row(std::string_view line, const Header& h, double dip_per_pip, Senso
   }
   out.fill(0.0);
   for (std::size_t c = 0; c < cells.size(); ++c) {
-    double v = 0.0;
     const std::string_view cell = cells[c];
-    const auto [p, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-    if (cell.empty() || ec != std::errc{} || p != cell.data() + cell.size()) {
+    const auto parsed = hapticd::common::parse_double(cell);
+    if (!parsed) {
       error = "column '" + std::string(sensor_name(h.columns[c])) + "': '" + std::string(cell) +
-              "' is not a number";
+              "' is not a finite number";
       return false;
     }
-    if (!std::isfinite(v) || std::abs(v) > 1e4) {
+    const double v = *parsed;
+    if (std::abs(v) > 1e4) {
       error = "column '" + std::string(sensor_name(h.columns[c])) + "': '" + std::string(cell) +
               "' is not a finite angle in degrees (|value| <= 10000)";
       return false;
@@ -298,11 +293,7 @@ int run(int argc, char** argv) {
   fk->add_flag("--left", opt.left, "Left hand (mirror image of the right)");
   fk->add_flag("--no-project", opt.no_project, "Pose the raw angles, not their projection");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitUsage;
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {
     if (*joints) return cmd_joints(opt);
     if (*project) return cmd_project(opt);

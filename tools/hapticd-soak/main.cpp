@@ -4,20 +4,25 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <stdexcept>
 #include <string>
 
+#include "hapticd/common/text.hpp"
+#include "hapticd/tools/cli.hpp"
 #include "soak.hpp"
 
 namespace {
 
 /// "90", "90s", "15m", "1h" -> seconds; throws on anything else.
 double parse_duration(const std::string& s) {
-  std::size_t used = 0;
-  const double v = std::stod(s, &used);
+  const std::size_t used = std::min(s.find_first_not_of("0123456789.+-"), s.size());
+  const auto number = hapticd::common::parse_double(s.substr(0, used));
+  if (!number) throw std::invalid_argument("not a number");
+  const double v = *number;
   const std::string unit = s.substr(used);
   double k = 1.0;
   if (unit.empty() || unit == "s") {
@@ -74,11 +79,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-gap-fraction", opt.max_gap_fraction,
                  "hand_state samples lost before the soak's reader, bound (0.05)");
   app.add_flag("-v,--verbose", opt.verbose, "print each fault as it is injected (stderr)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {
     opt.duration_s = parse_duration(duration);
   } catch (const std::exception& e) {

@@ -3,47 +3,24 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "hapticd/common/text.hpp"
 #include "soak.hpp"
 
 namespace hapticd::soak {
 namespace {
 
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
+using Json = nlohmann::ordered_json;
 
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
+/// A finite number to six significant digits (as the report always gave them: a force of
+/// 8.8000000000000007 N against a limit of 8.8 N is the limit), or null.
+Json num(double v) {
+  if (!std::isfinite(v)) return nullptr;
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
+  return common::parse_double(buf).value_or(v);
 }
 
 double max_recovery_s(const SoakReport& r) {
@@ -53,75 +30,81 @@ double max_recovery_s(const SoakReport& r) {
   return m;
 }
 
-std::string snapshot_json(const ProcessSnapshot& s) {
-  std::ostringstream o;
-  o << "{\"valid\":" << (s.valid ? "true" : "false") << ",\"rss_kib\":" << s.rss_kib
-    << ",\"fds\":" << s.fds << ",\"threads\":" << s.threads << "}";
-  return o.str();
+Json snapshot_json(const ProcessSnapshot& s) {
+  return Json{{"valid", s.valid}, {"rss_kib", s.rss_kib}, {"fds", s.fds}, {"threads", s.threads}};
 }
 
 }  // namespace
 
 std::string format_json(const SoakReport& r) {
-  std::ostringstream o;
-  o << "{\"ok\":" << (r.ok() ? "true" : "false")
-    << ",\"started_utc\":" << json_string(r.started_utc)
-    << ",\"duration_s\":" << num(r.options.duration_s) << ",\"ran_s\":" << num(r.ran_s)
-    << ",\"seed\":" << r.options.seed << ",\"domain_id\":" << r.options.domain_id;
-  o << ",\"daemon\":{\"started\":" << (r.daemon_started ? "true" : "false")
-    << ",\"crashed\":" << (r.crashed ? "true" : "false") << ",\"exit_status\":" << r.exit_status
-    << ",\"stop_s\":" << num(r.stop_s) << ",\"hangs\":" << r.hangs
-    << ",\"longest_silence_s\":" << num(r.longest_silence_s) << "}";
-  o << ",\"faults\":[";
-  for (std::size_t i = 0; i < r.faults.size(); ++i) {
-    const auto& f = r.faults[i];
-    o << (i ? "," : "") << "{\"kind\":" << json_string(f.kind) << ",\"at_s\":" << num(f.at_s)
-      << ",\"detail\":" << num(f.detail) << ",\"recovered\":" << (f.recovered ? "true" : "false")
-      << ",\"recovery_s\":" << num(f.recovery_s)
-      << ",\"stale_seen\":" << (f.stale_seen ? "true" : "false")
-      << ",\"detect_s\":" << num(f.detect_s)
-      << ",\"stale_at_start\":" << (f.stale_at_start ? "true" : "false");
+  Json o;
+  o["ok"] = r.ok();
+  o["started_utc"] = r.started_utc;
+  o["duration_s"] = num(r.options.duration_s);
+  o["ran_s"] = num(r.ran_s);
+  o["seed"] = r.options.seed;
+  o["domain_id"] = r.options.domain_id;
+  o["daemon"] = Json{{"started", r.daemon_started},
+                     {"crashed", r.crashed},
+                     {"exit_status", r.exit_status},
+                     {"stop_s", num(r.stop_s)},
+                     {"hangs", r.hangs},
+                     {"longest_silence_s", num(r.longest_silence_s)}};
+  Json faults = Json::array();
+  for (const auto& f : r.faults) {
+    Json j{{"kind", f.kind},
+           {"at_s", num(f.at_s)},
+           {"detail", num(f.detail)},
+           {"recovered", f.recovered},
+           {"recovery_s", num(f.recovery_s)},
+           {"stale_seen", f.stale_seen},
+           {"detect_s", num(f.detect_s)},
+           {"stale_at_start", f.stale_at_start}};
     if (f.kind == "force_device_fault") {
-      o << ",\"force_before_n\":" << num(f.force_before_n) << ",\"to_zero_s\":" << num(f.to_zero_s);
+      j["force_before_n"] = num(f.force_before_n);
+      j["to_zero_s"] = num(f.to_zero_s);
     }
-    o << ",\"ok\":" << (f.ok ? "true" : "false") << ",\"note\":" << json_string(f.note) << "}";
+    j["ok"] = f.ok;
+    j["note"] = f.note;
+    faults.push_back(std::move(j));
   }
-  o << "],\"recovery\":{\"faults\":" << r.faults.size() << ",\"max_s\":" << num(max_recovery_s(r))
-    << ",\"goal_s\":" << num(r.options.recovery_goal_s) << "}";
-  o << ",\"stale_to_zero\":{\"episodes\":" << r.stale_episodes
-    << ",\"with_force\":" << r.stale_with_force << ",\"max_s\":" << num(r.stale_to_zero_max_s)
-    << ",\"p50_s\":" << num(r.stale_to_zero_p50_s)
-    << ",\"goal_s\":" << num(r.options.stale_to_zero_goal_s)
-    << ",\"never_zero\":" << r.forced_while_stale << "}";
-  o << ",\"force\":{\"samples\":" << r.force_samples << ",\"nonzero\":" << r.nonzero_force_samples
-    << ",\"over_limit\":" << r.force_over_limit << ",\"max_wrist_n\":" << num(r.max_wrist_force_n)
-    << ",\"wrist_limit_n\":" << num(r.wrist_limit_n)
-    << ",\"max_finger_n\":" << num(r.max_finger_tension_n)
-    << ",\"finger_limit_n\":" << num(r.finger_limit_n) << "}";
-  o << ",\"device_faults\":{\"injected\":" << r.device_faults
-    << ",\"with_force\":" << r.device_faults_with_force
-    << ",\"to_zero_max_s\":" << num(r.device_fault_to_zero_max_s) << "}";
-  o << ",\"nan_samples\":" << r.nan_samples;
-  o << ",\"topics\":{";
-  for (std::size_t i = 0; i < r.topics.size(); ++i) {
-    const auto& t = r.topics[i];
-    o << (i ? "," : "") << json_string(t.name) << ":{\"received\":" << t.received
-      << ",\"gaps\":" << t.gaps << ",\"lost\":" << t.lost << ",\"out_of_order\":" << t.out_of_order
-      << "}";
+  o["faults"] = std::move(faults);
+  o["recovery"] = Json{{"faults", r.faults.size()},
+                       {"max_s", num(max_recovery_s(r))},
+                       {"goal_s", num(r.options.recovery_goal_s)}};
+  o["stale_to_zero"] = Json{{"episodes", r.stale_episodes},
+                            {"with_force", r.stale_with_force},
+                            {"max_s", num(r.stale_to_zero_max_s)},
+                            {"p50_s", num(r.stale_to_zero_p50_s)},
+                            {"goal_s", num(r.options.stale_to_zero_goal_s)},
+                            {"never_zero", r.forced_while_stale}};
+  o["force"] = Json{{"samples", r.force_samples},
+                    {"nonzero", r.nonzero_force_samples},
+                    {"over_limit", r.force_over_limit},
+                    {"max_wrist_n", num(r.max_wrist_force_n)},
+                    {"wrist_limit_n", num(r.wrist_limit_n)},
+                    {"max_finger_n", num(r.max_finger_tension_n)},
+                    {"finger_limit_n", num(r.finger_limit_n)}};
+  o["device_faults"] = Json{{"injected", r.device_faults},
+                            {"with_force", r.device_faults_with_force},
+                            {"to_zero_max_s", num(r.device_fault_to_zero_max_s)}};
+  o["nan_samples"] = r.nan_samples;
+  Json topics = Json::object();
+  for (const auto& t : r.topics) {
+    topics[t.name] = Json{{"received", t.received},
+                          {"gaps", t.gaps},
+                          {"lost", t.lost},
+                          {"out_of_order", t.out_of_order}};
   }
-  o << "},\"loop\":{\"ticks_total\":" << r.ticks_total << ",\"overruns_total\":" << r.overruns_total
-    << ",\"publish_drops\":" << r.publish_drops
-    << ",\"wakeup_p99_max_us\":" << num(r.wakeup_p99_max_us) << "}";
-  o << ",\"process\":{\"start\":" << snapshot_json(r.start) << ",\"end\":" << snapshot_json(r.end)
-    << "}";
-  o << ",\"failures\":[";
-  for (std::size_t i = 0; i < r.failures.size(); ++i)
-    o << (i ? "," : "") << json_string(r.failures[i]);
-  o << "],\"notes\":[";
-  for (std::size_t i = 0; i < r.notes.size(); ++i)
-    o << (i ? "," : "") << json_string(r.notes[i]);
-  o << "]}\n";
-  return o.str();
+  o["topics"] = std::move(topics);
+  o["loop"] = Json{{"ticks_total", r.ticks_total},
+                   {"overruns_total", r.overruns_total},
+                   {"publish_drops", r.publish_drops},
+                   {"wakeup_p99_max_us", num(r.wakeup_p99_max_us)}};
+  o["process"] = Json{{"start", snapshot_json(r.start)}, {"end", snapshot_json(r.end)}};
+  o["failures"] = r.failures;
+  o["notes"] = r.notes;
+  return o.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 std::string format_text(const SoakReport& r) {

@@ -27,6 +27,8 @@
 #include <thread>
 
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/common/ini.hpp"
+#include "hapticd/common/text.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
@@ -34,6 +36,7 @@
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "hapticd/tools/utc.hpp"
 
 namespace hapticd::soak {
 namespace fs = std::filesystem;
@@ -49,14 +52,7 @@ std::uint64_t now_ns() {
          static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  ::gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
+using hapticd::tools::utc_now;
 
 template <std::size_t N>
 bool finite_all(const double (&v)[N]) {
@@ -72,54 +68,27 @@ bool finite3(const hapticd_msg_Vector3& v) {
 
 // ---- the work folder, the daemon's configuration and calibration ------------------------------
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
-}
-
 /// config/hapticd-sim.ini with the soak's settings: every relative path made absolute (the copy
 /// lives elsewhere), the glove link, the calibration file, the DDS domain and the demo scene.
+/// Read and written with the daemon's own INI reader (comments are dropped).
 std::string soak_config(const fs::path& config_dir, const std::map<std::string, std::string>& set) {
-  const fs::path src = config_dir / "hapticd-sim.ini";
-  std::ifstream in(src);
-  if (!in) throw std::runtime_error(src.string() + ": cannot read");
-  std::ostringstream out;
-  std::string line;
-  std::string section;
-  std::map<std::string, bool> done;
-  while (std::getline(in, line)) {
-    const std::string t = trim(line);
-    if (!t.empty() && t.front() == '[') {
-      section = t.substr(1, t.find(']') - 1);
-      out << line << "\n";
-      continue;
-    }
-    const auto eq = t.find('=');
-    if (t.empty() || t.front() == ';' || t.front() == '#' || eq == std::string::npos) {
-      out << line << "\n";
-      continue;
-    }
-    const std::string key = trim(t.substr(0, eq));
-    std::string value = trim(t.substr(eq + 1));
-    const auto semi = value.find(" ;");
-    if (semi != std::string::npos) value = trim(value.substr(0, semi));
-    const std::string full = section + "." + key;
-    if (auto it = set.find(full); it != set.end()) {
-      out << key << " = " << it->second << "\n";
-      done[full] = true;
-    } else if (!value.empty() && value.front() != '/' && fs::exists(config_dir / value) &&
-               fs::is_regular_file(config_dir / value)) {
-      out << key << " = " << (config_dir / value).string() << "\n";
-    } else {
-      out << line << "\n";
+  common::IniFile ini = common::IniFile::load((config_dir / "hapticd-sim.ini").string());
+  std::map<std::string, std::string> changes = set;
+  for (const auto& sec : ini.sections()) {
+    for (const auto& e : sec.entries) {
+      const std::string full = sec.name + "." + e.key;
+      const fs::path rel = config_dir / e.value;
+      if (!set.contains(full) && !e.value.empty() && e.value.front() != '/' && fs::exists(rel) &&
+          fs::is_regular_file(rel)) {
+        changes[full] = rel.string();
+      }
     }
   }
-  for (const auto& [k, v] : set) {
-    if (!done[k]) throw std::runtime_error(src.string() + ": has no key '" + k + "' to set");
+  for (const auto& [full, value] : changes) {
+    const auto dot = full.rfind('.');
+    ini.set(full.substr(0, dot), full.substr(dot + 1), value);
   }
-  return out.str();
+  return ini.format();
 }
 
 void write_text(const fs::path& p, const std::string& text) {
@@ -227,8 +196,10 @@ ProcessSnapshot snapshot(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   std::string line;
   while (std::getline(in, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) s.rss_kib = std::stoull(line.substr(6));
-    if (line.rfind("Threads:", 0) == 0) s.threads = std::stoi(line.substr(8));
+    if (line.rfind("VmRSS:", 0) == 0)
+      s.rss_kib = common::parse_uint(line.substr(6, line.find("kB") - 6)).value_or(0);
+    if (line.rfind("Threads:", 0) == 0)
+      s.threads = static_cast<int>(common::parse_int(line.substr(8)).value_or(0));
   }
   const std::string fd_dir = "/proc/" + std::to_string(pid) + "/fd";
   if (DIR* d = ::opendir(fd_dir.c_str())) {

@@ -11,13 +11,16 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/collision/touch_world.hpp"
+#include "hapticd/common/text.hpp"
 #include "hapticd/force_control/ideal.hpp"
+#include "hapticd/tools/cli.hpp"
 
 namespace hc = hapticd::collision;
 
@@ -32,13 +35,7 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t'))
-    s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
-    s.remove_suffix(1);
-  return s;
-}
+using hapticd::common::trim;
 
 std::vector<Sample> read_path(const std::string& file) {
   std::ifstream in(file);
@@ -68,13 +65,12 @@ std::vector<Sample> read_path(const std::string& file) {
       const std::size_t comma = rest.find(',');
       const std::string field(trim(rest.substr(0, comma)));
       if (field.empty()) throw UsageError(where + "expected 4 comma-separated numbers 't,x,y,z'");
-      char* end = nullptr;
-      f[i] = std::strtod(field.c_str(), &end);
-      if (end != field.c_str() + field.size()) {
+      const auto parsed = hapticd::common::parse_double(field);
+      if (!parsed) {
         throw UsageError(where + "field " + std::to_string(i + 1) + " '" + field +
-                         "': not a number");
+                         "': not a finite number");
       }
-      if (!std::isfinite(f[i])) throw UsageError(where + "'" + field + "': not finite");
+      f[i] = *parsed;
       if (comma == std::string_view::npos) {
         if (i != 3) throw UsageError(where + "expected 4 comma-separated numbers 't,x,y,z'");
         rest = {};
@@ -95,46 +91,36 @@ std::vector<Sample> read_path(const std::string& file) {
   return out;
 }
 
-std::string json_string(std::string_view s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (u < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
+using Json = nlohmann::ordered_json;
+
+Json vec_json(const Eigen::Vector3d& v) {
+  return Json::array({v.x(), v.y(), v.z()});
 }
 
-std::string vec(const Eigen::Vector3d& v, bool json) {
+void print_json(const Json& j) {
+  std::printf("%s\n", j.dump(-1, ' ', false, Json::error_handler_t::replace).c_str());
+}
+
+std::string vec(const Eigen::Vector3d& v) {
   char buf[128];
-  std::snprintf(buf, sizeof buf, json ? "[%.9g, %.9g, %.9g]" : "(%.6f, %.6f, %.6f)", v.x(), v.y(),
-                v.z());
+  std::snprintf(buf, sizeof buf, "(%.6f, %.6f, %.6f)", v.x(), v.y(), v.z());
   return buf;
 }
 
 void describe(const hc::Scene& scene) {
-  std::printf("{\"scene\": %s, \"source\": %s, \"objects\": [", json_string(scene.name).c_str(),
-              json_string(scene.source).c_str());
-  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-    const hc::SceneObject& o = scene.objects[i];
-    std::printf(
-        "%s\n  {\"name\": %s, \"mesh\": %s, \"triangles\": %zu, \"vertices\": %zu, "
-        "\"stiffness_n_per_m\": %.9g, \"damping_ns_per_m\": %.9g, \"bounds_m\": {\"min\": %s, "
-        "\"max\": %s}}",
-        i == 0 ? "" : ",", json_string(o.spec.name).c_str(),
-        json_string(o.spec.mesh_path.string()).c_str(), o.mesh.triangles.size(),
-        o.mesh.vertices_m.size(), o.spec.stiffness_n_per_m, o.spec.damping_ns_per_m,
-        vec(o.world_bounds_m.min(), true).c_str(), vec(o.world_bounds_m.max(), true).c_str());
+  Json objects = Json::array();
+  for (const hc::SceneObject& o : scene.objects) {
+    objects.push_back(
+        {{"name", o.spec.name},
+         {"mesh", o.spec.mesh_path.string()},
+         {"triangles", o.mesh.triangles.size()},
+         {"vertices", o.mesh.vertices_m.size()},
+         {"stiffness_n_per_m", o.spec.stiffness_n_per_m},
+         {"damping_ns_per_m", o.spec.damping_ns_per_m},
+         {"bounds_m",
+          {{"min", vec_json(o.world_bounds_m.min())}, {"max", vec_json(o.world_bounds_m.max())}}}});
   }
-  std::printf("\n]}\n");
+  print_json({{"scene", scene.name}, {"source", scene.source}, {"objects", std::move(objects)}});
 }
 
 }  // namespace
@@ -162,11 +148,7 @@ int main(int argc, char** argv) {
   app.add_option("--radius-m", radius_m, "fingertip proxy radius (m)")
       ->check(CLI::Range(0.0005, 0.05));
   path_opt->excludes(describe_opt);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   if (!describe_only && path_csv.empty()) {
     std::fprintf(stderr, "hapticd-touch: --path or --describe is required\n");
     return 2;
@@ -207,22 +189,18 @@ int main(int argc, char** argv) {
       in.in_contact = p.in_contact;
       const Eigen::Vector3d f = hapticd::force::ideal_force(in);
       if (json) {
-        std::printf("{\"t\": %.9g, \"proxy\": %s, \"force\": %s, \"contact\": ", s.t_s,
-                    vec(p.proxy_m, true).c_str(), vec(f, true).c_str());
-        if (p.in_contact) {
-          std::printf("{\"object\": %s, \"point\": %s, \"normal\": %s}}\n",
-                      json_string(world.object_name(p.contact.object)).c_str(),
-                      vec(p.contact.point_m, true).c_str(), vec(p.contact.normal, true).c_str());
-        } else {
-          std::printf("null}\n");
-        }
+        Json step{{"t", s.t_s}, {"proxy", vec_json(p.proxy_m)}, {"force", vec_json(f)}};
+        step["contact"] = p.in_contact ? Json{{"object", world.object_name(p.contact.object)},
+                                              {"point", vec_json(p.contact.point_m)},
+                                              {"normal", vec_json(p.contact.normal)}}
+                                       : Json(nullptr);
+        print_json(step);
       } else {
-        std::printf("t=%.6f proxy=%s force=%s", s.t_s, vec(p.proxy_m, false).c_str(),
-                    vec(f, false).c_str());
+        std::printf("t=%.6f proxy=%s force=%s", s.t_s, vec(p.proxy_m).c_str(), vec(f).c_str());
         if (p.in_contact) {
           std::printf(" contact=%s point=%s normal=%s\n",
-                      world.object_name(p.contact.object).c_str(),
-                      vec(p.contact.point_m, false).c_str(), vec(p.contact.normal, false).c_str());
+                      world.object_name(p.contact.object).c_str(), vec(p.contact.point_m).c_str(),
+                      vec(p.contact.normal).c_str());
         } else {
           std::printf(" contact=none\n");
         }

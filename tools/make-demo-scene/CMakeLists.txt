@@ -3,7 +3,7 @@
 # repository ships no mesh (the 100k-triangle sculpture is ~2 MB as binary PLY).
 find_package(CLI11 REQUIRED)
 add_executable(make-demo-scene main.cpp)
-target_link_libraries(make-demo-scene PRIVATE CLI11::CLI11 Eigen3::Eigen hapticd_warnings)
+target_link_libraries(make-demo-scene PRIVATE hapticd::tools_common CLI11::CLI11 Eigen3::Eigen hapticd_warnings)
 
 set(HAPTICD_DEMO_SCENE_DIR ${CMAKE_BINARY_DIR}/config/scenes CACHE INTERNAL "")
 set(HAPTICD_DEMO_SCENE ${HAPTICD_DEMO_SCENE_DIR}/demo.ini CACHE INTERNAL "")

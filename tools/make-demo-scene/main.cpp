@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "hapticd/tools/cli.hpp"
+
 namespace {
 
 struct Mesh {
@@ -160,11 +162,7 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--cells", cells, "sculpture cells per cube face (12 n^2 triangles)")
       ->check(CLI::Range(4, 400));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a usage error: 2, as in every hapticd tool
-  }
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {
     std::filesystem::create_directories(out_dir);
     const Mesh s = sculpture(cells);

@@ -7,4 +7,4 @@ hapticd_add_bench(NAME bench_loop
   SOURCES bench_loop.cpp
   LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration)
 target_include_directories(bench_loop PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src
-  ${PROJECT_SOURCE_DIR}/tests/daemon ${PROJECT_SOURCE_DIR}/tests/support)
+  ${PROJECT_SOURCE_DIR}/tests/support)
