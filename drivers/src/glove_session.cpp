@@ -79,6 +79,9 @@ struct GloveSession::Impl {
   std::size_t tail = 0;
   std::uint64_t chunk_time_ns = 0;  // when the bytes in buf were read
   std::uint64_t seq = 0;
+  // When the latest record was taken off the link: a backlog found waiting counts as arrived
+  // when it is read (the latest it can have arrived), so a late caller can delay a stall verdict
+  // by its own lateness but never cause one.
   std::uint64_t last_record_ns = 0;
   std::uint64_t grace_until_ns = 0;  // no stall verdict before the first record is due
   std::uint64_t next_attempt_ns = 0;
@@ -267,14 +270,149 @@ struct GloveSession::Impl {
     return Status::kOk;
   }
 
+  // The back-off, written once: the next attempt no sooner than backoff_ns from now, and the
+  // delay after it doubled up to the cap.
+  void schedule_retry(std::uint64_t now) noexcept {
+    next_attempt_ns = now + static_cast<std::uint64_t>(backoff_ns);
+    backoff_ns = std::min(backoff_ns * 2, cfg.backoff_max_ns);
+  }
+
   void lose_link(std::uint64_t now, const char* why) {
     if (link) {
       set_error(std::string(why) + ": " + link->last_error());
       link->close();
     }
     streaming = false;
-    next_attempt_ns = now + static_cast<std::uint64_t>(backoff_ns);
-    backoff_ns = std::min(backoff_ns * 2, cfg.backoff_max_ns);
+    schedule_retry(now);
+  }
+
+  // Streaming begins (after a successful connect() at `now`).
+  void begin_streaming(std::uint64_t now) noexcept {
+    if (ever_connected) ++reconnects;
+    ever_connected = true;
+    streaming = true;
+    backoff_ns = cfg.backoff_min_ns;
+    last_record_ns = now;
+    grace_until_ns = now + static_cast<std::uint64_t>(cfg.start_grace_ns);
+    rate_window_start_ns = now;
+    rate_window_count = 0;
+  }
+
+  // Step 1, connect: kOk when streaming; otherwise the status read() returns now (kTimeout past
+  // the deadline, kProtocolError for a refused configuration) or kAgain to loop again.
+  enum class Next : std::uint8_t { kOk, kReturn, kAgain };
+  Next connect_step(std::atomic<SessionState>& state, std::uint64_t deadline,
+                    Status& ret) noexcept {
+    std::uint64_t now = monotonic_ns();
+    if (now < next_attempt_ns) {
+      if (now >= deadline) {
+        ret = Status::kTimeout;
+        return Next::kReturn;
+      }
+      sleep_ns(static_cast<std::int64_t>(std::min({next_attempt_ns, deadline, now + kSliceNs}) -
+                                         now));  // stop() seen
+      return Next::kAgain;
+    }
+    state.store(ever_connected ? SessionState::kReconnecting : SessionState::kConnecting);
+    std::string why;
+    Status s = Status::kIoError;
+    try {
+      s = connect(why);
+    } catch (...) {
+      s = Status::kIoError;
+      why = "out of memory while connecting";
+    }
+    now = monotonic_ns();
+    if (s == Status::kOk) {
+      begin_streaming(now);
+      state.store(SessionState::kStreaming);
+      return Next::kOk;
+    }
+    ++connect_failures;
+    try {
+      set_error(why);
+    } catch (...) {
+    }
+    if (link) link->close();
+    schedule_retry(now);
+    if (s == Status::kProtocolError || now >= deadline) {
+      ret = s == Status::kProtocolError ? s : Status::kTimeout;
+      return Next::kReturn;
+    }
+    return Next::kAgain;
+  }
+
+  // Step 2, parse: the next record of what is buffered into `out`; false when the buffer is used
+  // up (it is then empty).
+  bool parse_step(GloveSample& out) noexcept {
+    while (head < tail) {
+      cg::Record rec;
+      cg::ParseEvent ev = cg::ParseEvent::kNeedMore;
+      std::span<const std::uint8_t> in(buf.data() + head, tail - head);
+      const std::size_t used =
+          cfg.protocol == GloveProtocol::kBinary8 ? p8.parse(in, rec, ev) : p16.parse(in, rec, ev);
+      head += used;
+      const std::uint64_t dropped_before = dropped.load(std::memory_order_relaxed);
+      publish_parser_counters();
+      // A damaged frame is still a sign of life: it holds off the stall verdict, so a burst of
+      // corruption costs a resync, not a reconnect.
+      if (dropped.load(std::memory_order_relaxed) != dropped_before) {
+        last_record_ns = chunk_time_ns;
+      }
+      if (ev != cg::ParseEvent::kRecord) continue;
+      out.host_time_ns = chunk_time_ns;
+      out.seq = ++seq;
+      out.sensor_count = rec.sensor_count;
+      out.raw = rec.raw;
+      out.has_status = rec.has_status;
+      out.status = rec.status;
+      out.has_glove_time = rec.has_glove_time;
+      out.glove_time = rec.glove_time;
+      ++records;
+      last_record_ns = chunk_time_ns;
+      grace_until_ns = 0;  // the first record ends the start-up grace
+      return true;
+    }
+    head = tail = 0;
+    return false;
+  }
+
+  // Step 3, the rate window: the measured rate over the last second of records.
+  void rate_step(std::atomic<double>& rate_hz) noexcept {
+    ++rate_window_count;
+    const std::uint64_t span = chunk_time_ns - rate_window_start_ns;
+    if (span >= 1'000'000'000u) {
+      rate_hz.store(static_cast<double>(rate_window_count) * 1e9 / static_cast<double>(span));
+      rate_window_start_ns = chunk_time_ns;
+      rate_window_count = 0;
+    }
+  }
+
+  // Reads from the link into the (empty) buffer, waiting up to wait_ns (0: only what is already
+  // waiting). True when bytes came; false on a timeout or a lost link (then streaming is false).
+  bool fill(std::int64_t wait_ns) noexcept {
+    const auto r = link->read(buf, wait_ns);
+    const std::uint64_t now = monotonic_ns();
+    if (r.status == Status::kOk && r.bytes > 0) {
+      chunk_time_ns = now;
+      tail = r.bytes;
+      return true;
+    }
+    if (r.status != Status::kOk && r.status != Status::kTimeout) {
+      ++disconnects;
+      try {
+        lose_link(now, "link lost");
+      } catch (...) {
+      }
+    }
+    return false;
+  }
+
+  // Step 4, the stall verdict, taken only with nothing waiting on the link: the glove is stalled
+  // when no record has arrived for stall_periods periods (not before the start-up grace ends).
+  [[nodiscard]] std::uint64_t stall_at() const noexcept {
+    return std::max(grace_until_ns,
+                    last_record_ns + static_cast<std::uint64_t>(cfg.stall_periods * period_ns));
   }
 };
 
@@ -305,6 +443,10 @@ GloveSession::~GloveSession() {
   stop();
 }
 
+// One record: connect when not streaming (step 1), hand out the next buffered record (steps 2
+// and 3); with none buffered, first take what is already waiting on the link, and only when
+// nothing is waiting judge a stall (step 4), so a caller that comes back late gets the records
+// that arrived meanwhile and never a reconnect for its own lateness.
 Status GloveSession::read(GloveSample& out, std::int64_t timeout_ns) noexcept {
   Impl& m = *impl_;
   if (m.stop_requested.load()) return Status::kNotActive;
@@ -313,89 +455,20 @@ Status GloveSession::read(GloveSample& out, std::int64_t timeout_ns) noexcept {
       monotonic_ns() + static_cast<std::uint64_t>(std::max<std::int64_t>(timeout_ns, 0));
   while (true) {
     if (m.stop_requested.load()) return Status::kNotActive;
-    std::uint64_t now = monotonic_ns();
     if (!m.streaming) {
-      if (now < m.next_attempt_ns) {
-        if (now >= deadline) return Status::kTimeout;
-        sleep_ns(static_cast<std::int64_t>(std::min({m.next_attempt_ns, deadline, now + kSliceNs}) -
-                                           now));  // stop() seen
-        continue;
-      }
-      state_.store(m.ever_connected ? SessionState::kReconnecting : SessionState::kConnecting);
-      std::string why;
-      Status s = Status::kIoError;
-      try {
-        s = m.connect(why);
-      } catch (...) {
-        s = Status::kIoError;
-        why = "out of memory while connecting";
-      }
-      now = monotonic_ns();
-      if (s != Status::kOk) {
-        ++m.connect_failures;
-        try {
-          m.set_error(why);
-        } catch (...) {
-        }
-        if (m.link) m.link->close();
-        m.next_attempt_ns = now + static_cast<std::uint64_t>(m.backoff_ns);
-        m.backoff_ns = std::min(m.backoff_ns * 2, m.cfg.backoff_max_ns);
-        state_.store(m.ever_connected ? SessionState::kReconnecting : SessionState::kConnecting);
-        if (s == Status::kProtocolError) return s;
-        if (now >= deadline) return Status::kTimeout;
-        continue;
-      }
-      if (m.ever_connected) ++m.reconnects;
-      m.ever_connected = true;
-      m.streaming = true;
-      m.backoff_ns = m.cfg.backoff_min_ns;
-      m.last_record_ns = now;
-      m.grace_until_ns = now + static_cast<std::uint64_t>(m.cfg.start_grace_ns);
-      m.rate_window_start_ns = now;
-      m.rate_window_count = 0;
-      state_.store(SessionState::kStreaming);
+      Status ret = Status::kTimeout;
+      const Impl::Next st = m.connect_step(state_, deadline, ret);
+      if (st == Impl::Next::kReturn) return ret;
+      if (st == Impl::Next::kAgain) continue;
     }
-    // Parse what is buffered.
-    while (m.head < m.tail) {
-      cg::Record rec;
-      cg::ParseEvent ev = cg::ParseEvent::kNeedMore;
-      std::span<const std::uint8_t> in(m.buf.data() + m.head, m.tail - m.head);
-      const std::size_t used = m.cfg.protocol == GloveProtocol::kBinary8 ? m.p8.parse(in, rec, ev)
-                                                                         : m.p16.parse(in, rec, ev);
-      m.head += used;
-      const std::uint64_t dropped_before = m.dropped.load(std::memory_order_relaxed);
-      m.publish_parser_counters();
-      // A damaged frame is still a sign of life: it holds off the stall verdict, so a burst of
-      // corruption costs a resync, not a reconnect.
-      if (m.dropped.load(std::memory_order_relaxed) != dropped_before) {
-        m.last_record_ns = m.chunk_time_ns;
-      }
-      if (ev != cg::ParseEvent::kRecord) continue;
-      out.host_time_ns = m.chunk_time_ns;
-      out.seq = ++m.seq;
-      out.sensor_count = rec.sensor_count;
-      out.raw = rec.raw;
-      out.has_status = rec.has_status;
-      out.status = rec.status;
-      out.has_glove_time = rec.has_glove_time;
-      out.glove_time = rec.glove_time;
-      ++m.records;
-      m.last_record_ns = m.chunk_time_ns;
-      m.grace_until_ns = 0;  // the first record ends the start-up grace
-      ++m.rate_window_count;
-      const std::uint64_t span = m.chunk_time_ns - m.rate_window_start_ns;
-      if (span >= 1'000'000'000u) {
-        rate_hz_.store(static_cast<double>(m.rate_window_count) * 1e9 / static_cast<double>(span));
-        m.rate_window_start_ns = m.chunk_time_ns;
-        m.rate_window_count = 0;
-      }
+    if (m.parse_step(out)) {
+      m.rate_step(rate_hz_);
       return Status::kOk;
     }
-    m.head = m.tail = 0;
-    now = monotonic_ns();
-    const std::uint64_t stall_at =
-        std::max(m.grace_until_ns,
-                 m.last_record_ns + static_cast<std::uint64_t>(m.cfg.stall_periods * m.period_ns));
+    if (m.fill(0)) continue;     // what arrived while the caller was away
+    if (!m.streaming) continue;  // the link was lost
+    const std::uint64_t now = monotonic_ns();
+    const std::uint64_t stall_at = m.stall_at();
     if (now >= stall_at) {
       ++m.stalls;
       try {
@@ -405,18 +478,7 @@ Status GloveSession::read(GloveSample& out, std::int64_t timeout_ns) noexcept {
       continue;
     }
     if (now >= deadline) return Status::kTimeout;
-    const auto r = m.link->read(
-        m.buf, static_cast<std::int64_t>(std::min({deadline, stall_at, now + kSliceNs}) - now));
-    m.chunk_time_ns = monotonic_ns();
-    if (r.status == Status::kOk) {
-      m.tail = r.bytes;
-    } else if (r.status != Status::kTimeout) {
-      ++m.disconnects;
-      try {
-        m.lose_link(m.chunk_time_ns, "link lost");
-      } catch (...) {
-      }
-    }
+    m.fill(static_cast<std::int64_t>(std::min({deadline, stall_at, now + kSliceNs}) - now));
   }
 }
 

@@ -151,6 +151,52 @@ TEST(GloveSessionPty, DetectsAStallAndRecovers) {
   EXPECT_EQ(s.state(), SessionState::kStreaming);
 }
 
+// A caller that comes back 300 ms late (the calibration tool while it speaks, the daemon's
+// acquisition thread on a loaded machine) gets the records that arrived meanwhile, in order, and
+// no stall verdict: the session reads what is waiting before it judges the glove.
+TEST(GloveSessionPty, AReaderThreeHundredMillisecondsLateGetsTheBufferedRecords) {
+  PtyRig rig({}, "glove_late");
+  auto cfg = fast_config();
+  cfg.stall_periods = 5;  // the shipped profiles' value: 50 ms at 100 Hz
+  GloveSession s(make_serial_transport(rig.link_path), cfg);
+  GloveSample smp;
+  ASSERT_EQ(read_records(s, 5, 3'000'000'000, &smp), 5) << s.last_error();
+  std::uint64_t prev_seq = smp.seq;
+  for (int round = 0; round < 3; ++round) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    // Only what is already there: a zero timeout, so nothing new can arrive during the reads.
+    int backlog = 0;
+    while (s.read(smp, 0) == Status::kOk) {
+      EXPECT_EQ(smp.seq, prev_seq + 1);
+      prev_seq = smp.seq;
+      ++backlog;
+    }
+    // 30 records were sent in the 300 ms; a simulator slowed by a loaded machine sends fewer.
+    EXPECT_GE(backlog, 10) << "round " << round;
+    EXPECT_EQ(s.counters().stalls, 0u) << "round " << round << ": " << s.last_error();
+    EXPECT_EQ(s.counters().reconnects, 0u) << "round " << round;
+    EXPECT_EQ(s.state(), SessionState::kStreaming);
+  }
+}
+
+// A glove that stops while the caller is away is still found stalled when the caller returns.
+TEST(GloveSessionPty, AStallDuringTheCallersAbsenceIsStillFound) {
+  PtyRig rig({}, "glove_late_stall");
+  auto cfg = fast_config();
+  cfg.stall_periods = 5;
+  GloveSession s(make_serial_transport(rig.link_path), cfg);
+  ASSERT_EQ(read_records(s, 5, 3'000'000'000), 5) << s.last_error();
+  rig.server.stall_for(1'500'000'000);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = monotonic_ns();
+  GloveSample smp;
+  while (s.counters().stalls == 0 && monotonic_ns() - t0 < 1'000'000'000)
+    s.read(smp, 10'000'000);
+  EXPECT_EQ(s.counters().stalls, 1u);
+  // What was buffered before the stall, then 5 periods: well under the 300 ms absence again.
+  EXPECT_LT(static_cast<double>(monotonic_ns() - t0) * 1e-6, 300.0);
+}
+
 TEST(GloveSessionPty, UnplugReplugReconnects) {
   PtyRig rig({}, "glove_unplug");
   GloveSession s(make_serial_transport(rig.link_path), fast_config());
