@@ -24,7 +24,7 @@ add_dependencies(daemon_process_test hapticd)
 
 hapticd_add_test(NAME daemon_acquisition_test
   SOURCES acquisition_test.cpp
-  LIBS hapticd::daemon
+  LIBS hapticd::daemon hapticd::drivers_sim
   LABELS threads)
 target_include_directories(daemon_acquisition_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
 
