@@ -12,3 +12,14 @@ hapticd_add_test(NAME calib_tools_test
   LABELS tool
   TIMEOUT 300)
 add_dependencies(calib_tools_test hapticd-calib-eval hapticd-calibrate)
+
+# The tool as a blind user hears it, in real time: a glove on a pty, a stand-in espeak-ng that
+# takes as long as the real voice, a person who moves only after hearing each instruction. Two
+# runs (about 75 s and 45 s of wall time, most of it sleeping): the reaction-time sweep runs in
+# sample time in calib_tools_test instead, where it costs a few seconds.
+hapticd_add_test(NAME calib_voice_test
+  SOURCES calibrate_voice_test.cpp
+  LIBS hapticd::calibration hapticd::drivers_sim
+  LABELS tool
+  TIMEOUT 400)
+add_dependencies(calib_voice_test hapticd-calibrate)

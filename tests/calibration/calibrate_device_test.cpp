@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <random>
 #include <string>
@@ -20,9 +21,9 @@ namespace {
 using namespace hapticd;
 namespace fs = std::filesystem;
 
-std::string run(const std::string& args, int& status) {
+std::string run(const std::string& args, int& status, const std::string& env = "") {
   const std::string cmd =
-      std::string(HAPTICD_BIN_DIR) + "/hapticd-calibrate " + args + " </dev/null 2>&1";
+      env + " " + std::string(HAPTICD_BIN_DIR) + "/hapticd-calibrate " + args + " </dev/null 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -75,6 +76,36 @@ TEST(CalibrateDevice, SerialGloveOnAPty) {
         << hand::sensor_name(s);
     EXPECT_EQ(cal.source[static_cast<std::size_t>(s)], calib::SensorSource::kFitted);
   }
+  fs::remove_all(dir);
+}
+
+// Speech on a real-time source is played by espeak-ng as its own process; one that complains
+// like ALSA without a sound card is reported once and the run goes on in text (reading time).
+TEST(CalibrateDevice, SpeechWithoutSoundIsSaidOnce) {
+  hand::SensorAngles pose{};
+  sim::GloveSimConfig cfg;
+  cfg.seed = 12;
+  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
+  server.serve_pty();
+  const auto dir =
+      fs::temp_directory_path() / ("hapticd_calibrate_devspeak_" + std::to_string(::getpid()));
+  fs::create_directories(dir / "bin");
+  const auto script = dir / "bin" / "espeak-ng";
+  std::ofstream(script) << "#!/bin/sh\n[ \"$1\" = --version ] && exit 0\n"
+                           "echo 'ALSA lib pcm.c: Unknown PCM default' >&2\nexit 0\n";
+  fs::permissions(script, fs::perms::owner_all);
+  int status = -1;
+  const std::string out =
+      run("--user d --speak --device serial:" + server.pty_path() +
+              " --glove-profile cyberglove2-22 --profile " + std::string(HAPTICD_SOURCE_DIR) +
+              "/tests/calibration/data/one-pose.ini --out " + (dir / "d.ini").string(),
+          status, "PATH=" + (dir / "bin").string() + ":/usr/bin:/bin");
+  server.stop();
+  EXPECT_EQ(status, 0) << out;
+  const std::string notice = "Speech failed (espeak-ng could not play sound); continuing in text.";
+  EXPECT_EQ(out.find(notice), out.rfind(notice)) << out;
+  EXPECT_NE(out.find(notice), std::string::npos) << out;
+  EXPECT_NE(out.find("Done."), std::string::npos) << out;
   fs::remove_all(dir);
 }
 

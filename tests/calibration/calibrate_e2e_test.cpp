@@ -91,21 +91,26 @@ double rms_error_deg(const calib::Calibration& cal, std::uint64_t seed) {
   return std::sqrt(ss / n);
 }
 
-TEST(Calibrate, CompliantUserFinishesUnderAMinuteWithAnAccurateFile) {
+// In text, each line takes a reader's time (words x 60 / rate): under 80 s, as a spoken run.
+TEST(Calibrate, CompliantUserFinishesUnder80SecondsWithAnAccurateFile) {
   const auto dir = temp_dir();
   const auto path = (dir / "alice.ini").string();
   const ToolRun r =
       calibrate("--user alice --hand left --simulate compliant --sim-seed 7 --out " + path);
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_LT(seconds_taken(r.out), 60.0) << r.out;
+  EXPECT_LT(seconds_taken(r.out), 77.0) << r.out;  // the closing line, 2.2 s, follows
   EXPECT_EQ(count_of(r.out, "Done."), 7) << r.out;
   EXPECT_EQ(count_of(r.out, "again"), 0) << r.out;
   for (int i = 1; i <= 7; ++i) {
     EXPECT_EQ(count_of(r.out, "Pose " + std::to_string(i) + " of 7, "), 1) << r.out;
   }
   // The words of the profile, the count-in and the progress, as plain lines (not a terminal).
-  EXPECT_NE(r.out.find("Pose 2 of 7, fist. Make a tight fist"), std::string::npos);
-  EXPECT_NE(r.out.find("\n3\n2\n1\nHold still.\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Pose 2 of 7, fist. Clench your fingers in a fist"), std::string::npos);
+  // The spec's words for c1 (calibration spec section 4), then the cue, then the measurement.
+  EXPECT_NE(r.out.find("Pose 3 of 7, thumb bent. Hand flat. Bend your thumb as far as it goes, "
+                       "tip toward the base of the little finger.\nHold still.\nmeasuring 0%\n"),
+            std::string::npos)
+      << r.out;
   EXPECT_EQ(count_of(r.out, "measuring 100%"), 7);
   EXPECT_EQ(r.out.find('\r'), std::string::npos);
   EXPECT_EQ(r.out.find('\x1b'), std::string::npos);
@@ -127,13 +132,15 @@ TEST(Calibrate, CompliantUserFinishesUnderAMinuteWithAnAccurateFile) {
   EXPECT_LT(err, 0.5 * rms_error_deg(glove.factory(22, 8), 7));
 }
 
+// The mover fidgets through the whole capture window of the fist's first try: stillness never
+// comes, and the user is told, in words, what kept moving.
 TEST(Calibrate, MoverIsAskedToRepeatThePoseWithTheReason) {
   const auto dir = temp_dir();
   const auto path = (dir / "m.ini").string();
   const ToolRun r = calibrate("--user m --simulate mover --sim-pose b1 --out " + path);
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("You moved during the measurement: the index finger's knuckle moved. "
-                       "Let's do this pose again.\nPose 2 of 7, fist."),
+  EXPECT_NE(r.out.find("Your hand did not keep still within 10 seconds: the index finger's "
+                       "knuckle kept moving. Let's do this pose again.\nPose 2 of 7, fist."),
             std::string::npos)
       << r.out;
   EXPECT_EQ(count_of(r.out, "Pose 2 of 7, fist."), 2);
@@ -183,8 +190,10 @@ TEST(Calibrate, SpeechUnavailableIsSaidOnceAndTextGoesOn) {
   EXPECT_EQ(count_of(r.out, "Done."), 7);
 }
 
-// A stand-in espeak-ng on PATH: logs what it is asked to say; optionally complains like ALSA.
-std::string fake_espeak(const fs::path& dir, bool complain) {
+// A stand-in espeak-ng on PATH: logs what it is asked to say, then renders it with the real one
+// (a simulated glove runs in sample time: each line lasts its rendered length), or writes no
+// sound at all.
+std::string fake_espeak(const fs::path& dir, bool renders) {
   const auto bin = dir / "bin";
   fs::create_directories(bin);
   const auto script = bin / "espeak-ng";
@@ -192,9 +201,7 @@ std::string fake_espeak(const fs::path& dir, bool complain) {
                            "[ \"$1\" = --version ] && exit 0\n"
                            "printf '%s\\n' \"$*\" >> '" +
                                (dir / "spoken.txt").string() + "'\n" +
-                               (complain ? "echo 'ALSA lib pcm.c: Unknown PCM default' >&2\n"
-                                         : "") +
-                               "exit 0\n";
+                               (renders ? "exec /usr/bin/espeak-ng \"$@\"\n" : "exit 0\n");
   fs::permissions(script, fs::perms::owner_all);
   return "PATH=" + bin.string() + ":/usr/bin:/bin";
 }
@@ -203,28 +210,57 @@ TEST(Calibrate, SpeakSpeaksEveryPrompt) {
   const auto dir = temp_dir();
   const ToolRun r = calibrate(
       "--user b --simulate compliant --speak --rate 200 --out " + (dir / "b.ini").string(),
-      fake_espeak(dir, false));
+      fake_espeak(dir, true));
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;
   std::ifstream in(dir / "spoken.txt");
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string spoken = ss.str();
-  EXPECT_NE(spoken.find("-s 200 -- Pose 2 of 7, fist. Make a tight fist"), std::string::npos)
+  EXPECT_NE(spoken.find("-s 200 -w "), std::string::npos) << spoken;
+  EXPECT_NE(spoken.find(".wav -- Pose 2 of 7, fist. Clench your fingers"), std::string::npos)
       << spoken;
   EXPECT_EQ(count_of(spoken, "-- Done."), 7);
+  EXPECT_EQ(count_of(spoken, "-- Hold still."), 7);
 }
 
-TEST(Calibrate, SpeechWithoutSoundIsSaidOnce) {
+TEST(Calibrate, SpeechThatRendersNothingIsSaidOnce) {
   const auto dir = temp_dir();
   const ToolRun r =
       calibrate("--user b --simulate compliant --speak --out " + (dir / "b.ini").string(),
-                fake_espeak(dir, true));
+                fake_espeak(dir, false));
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_EQ(count_of(r.out, "Speech failed (espeak-ng could not play sound); continuing in text."),
-            1)
+  EXPECT_EQ(count_of(r.out, "Speech failed (espeak-ng rendered no sound); continuing in text."), 1)
       << r.out;
   EXPECT_EQ(count_of(r.out, "Done."), 7);
+}
+
+// The reaction-time sweep, where it costs least: the simulated glove in sample time, every line
+// as long as the real espeak-ng renders it, a person who starts to move 0.2 to 1.0 s after each
+// instruction has been heard. Every pose on the first try, and the whole run (in sample time,
+// which is the user's time) under 80 s; --brief under 50 s at the slowest.
+TEST(Calibrate, EveryReactionTimeFromAFifthToOneSecondPassesFirstTimeAtTheRealVoiceLength) {
+  const auto dir = temp_dir();
+  for (const char* reaction : {"0.2", "0.4", "0.6", "0.8", "1.0"}) {
+    const ToolRun r = calibrate("--user r --simulate compliant --speak --sim-reaction " +
+                                std::string(reaction) + " --out " + (dir / "r.ini").string());
+    ASSERT_EQ(r.status, 0) << reaction << "\n" << r.out;
+    EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;  // rendered by espeak-ng, not estimated
+    EXPECT_EQ(count_of(r.out, "Done."), 7) << reaction << "\n" << r.out;
+    EXPECT_EQ(count_of(r.out, "again"), 0) << reaction << "\n" << r.out;
+    // "Calibration done in N seconds, and saved." (2.2 s) follows N: the whole run is N + 2.2.
+    EXPECT_LT(seconds_taken(r.out), 77.0) << reaction << "\n" << r.out;
+  }
+  const ToolRun b = calibrate(
+      "--user r --simulate compliant --speak --brief --sim-reaction 1.0 "
+      "--out " +
+      (dir / "b.ini").string());
+  ASSERT_EQ(b.status, 0) << b.out;
+  EXPECT_EQ(count_of(b.out, "Done."), 7) << b.out;
+  EXPECT_EQ(count_of(b.out, "again"), 0) << b.out;
+  EXPECT_EQ(count_of(b.out, "Pose 3, thumb bent.\n"), 1) << b.out;
+  EXPECT_EQ(count_of(b.out, "Bend your thumb"), 0) << b.out;
+  EXPECT_LT(seconds_taken(b.out), 47.0) << b.out;
 }
 
 TEST(Calibrate, EighteenSensorGloveAndOtherProfiles) {

@@ -45,6 +45,12 @@ class DeviceSource final : public SampleSource {
     return clean.substr(0, 48);
   }
 
+  [[nodiscard]] std::string link_report() const override {
+    const auto c = session_.counters();
+    return "Glove link: " + std::to_string(c.records) + " records, " +
+           std::to_string(c.reconnects) + " reconnects, " + std::to_string(c.stalls) + " stalls.";
+  }
+
   bool next(RawSample& out, std::string& error) override {
     drivers::GloveSample s;
     std::int64_t waited = 0;

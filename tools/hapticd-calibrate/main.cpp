@@ -27,6 +27,7 @@
 #include "hapticd/calibration/solver.hpp"
 #include "prompter.hpp"
 #include "sources.hpp"
+#include "voice.hpp"
 
 namespace {
 
@@ -43,11 +44,19 @@ struct SourceError {
   std::string message;
 };
 
+/// How the run sounds: the settings of what is said and of the wait after the hold cue.
+struct Pacing {
+  bool brief = false;       ///< pose names only (a returning user)
+  double reaction_s = 1.0;  ///< after the hold cue has been heard, before the capture opens
+  double give_up_s =
+      10.0;  ///< the capture window: no still stretch within it, the pose is not held
+};
+
 class Session {
  public:
-  Session(calibrate::SampleSource& src, calibrate::Prompter& p, const calib::CaptureSettings& c,
-          int max_attempts)
-      : src_(src), p_(p), capture_(c), max_attempts_(max_attempts) {}
+  Session(calibrate::SampleSource& src, calibrate::Prompter& p, calibrate::Voice& v,
+          const calib::CaptureSettings& c, const Pacing& pacing, int max_attempts)
+      : src_(src), p_(p), voice_(v), capture_(c), pacing_(pacing), max_attempts_(max_attempts) {}
 
   std::uint64_t now_ns() const { return now_ns_; }
   double elapsed_s() const {
@@ -71,65 +80,98 @@ class Session {
       sample();
   }
 
-  void say(const std::string& line) { wait(p_.say(line)); }
+  /// Reads the glove until the part the voice started last has been heard.
+  void until_heard() {
+    while (voice_.busy(now_ns_))
+      sample();
+    const std::string notice = voice_.take_notice();
+    if (!notice.empty()) p_.line(notice);
+  }
 
-  /// One pose: instruction, count-in, capture; repeats with the reason on failure.
+  /// Prints `shown` and says `spoken` (the same line unless given), until it has been heard.
+  void say(const std::string& shown, const std::string& spoken = {}) {
+    if (now_ns_ == 0) sample();
+    p_.line(shown);
+    voice_.say(spoken.empty() ? shown : spoken, now_ns_);
+    until_heard();
+  }
+
+  /// A cue: its earcon when the voice plays them, else its words; the words are printed either
+  /// way, for the screen.
+  void cue(calibrate::Earcon e, const std::string& words) {
+    if (now_ns_ == 0) sample();
+    p_.line(words);
+    if (!voice_.earcon(e, now_ns_)) voice_.say(words, now_ns_);
+    until_heard();
+  }
+
+  /// One pose: the instruction, the hold cue, the reaction allowance, then the capture window,
+  /// in which the hand's stillness decides: a still stretch that a movement breaks starts again,
+  /// until one is held or the window closes; a pose not held is repeated with what moved.
   std::optional<calib::PoseRaw> capture_pose(const calib::Pose& pose, int index, int count) {
     for (int attempt = 1; attempt <= max_attempts_; ++attempt) {
-      src_.cue(pose.id, Cue::kInstruction);
-      const std::string head = "Pose " + std::to_string(index) + " of " + std::to_string(count) +
-                               ", " + pose.name + ". ";
-      say(head + pose.say);
-      // Count in: the stillness window fills during it; the measurement starts at "hold".
-      calib::PoseCapture cap(capture_, src_.sensor_count());
-      const double count_in_s = 3 * 0.5;
-      cap.start(now_ns_, now_ns_ + static_cast<std::uint64_t>(count_in_s * 1e9));
-      for (const char* beat : {"3", "2", "1"}) {
-        const std::uint64_t until = now_ns_ + static_cast<std::uint64_t>(p_.beat(beat) * 1e9);
-        while (now_ns_ < until) {
-          const auto s = sample();
-          cap.feed(s.t_ns, s.raw);
-        }
+      if (pacing_.brief) {
+        say("Pose " + std::to_string(index) + ", " + pose.name + ".");
+      } else {
+        say("Pose " + std::to_string(index) + " of " + std::to_string(count) + ", " + pose.name +
+            ". " + pose.say);
       }
+      src_.cue(pose.id, Cue::kInstruction);  // heard: a person starts to move now
+      cue(calibrate::Earcon::kHold, "Hold still.");
       src_.cue(pose.id, Cue::kHold);
-      p_.say("Hold still.");  // said while the measurement runs: no waiting
-      while (cap.status() == calib::CaptureStatus::kSettling ||
-             cap.status() == calib::CaptureStatus::kCapturing) {
+      wait(pacing_.reaction_s);
+      const std::uint64_t close_ns = now_ns_ + static_cast<std::uint64_t>(pacing_.give_up_s * 1e9);
+      calib::PoseCapture cap(capture_, src_.sensor_count());
+      cap.start(now_ns_);
+      for (;;) {
         const auto s = sample();
         cap.feed(s.t_ns, s.raw);
-        if (cap.status() == calib::CaptureStatus::kCapturing) p_.progress(cap.progress());
+        const auto st = cap.status();
+        if (st == calib::CaptureStatus::kCapturing) p_.progress(cap.progress());
+        if (st == calib::CaptureStatus::kDone || now_ns_ >= close_ns ||
+            st == calib::CaptureStatus::kNotSettled) {
+          break;
+        }
+        if (st == calib::CaptureStatus::kMoved) {
+          // Moved during the stretch: the stillness window starts again from here.
+          ++restarts_;
+          p_.progress_done();
+          cap = calib::PoseCapture(capture_, src_.sensor_count());
+          cap.start(now_ns_);
+        }
       }
       if (cap.status() == calib::CaptureStatus::kDone) {
         p_.progress(1.0);
         p_.bell();
         src_.cue(pose.id, Cue::kDone);
-        say("Done.");
+        cue(calibrate::Earcon::kCaptured, "Done.");
         return calib::PoseRaw{pose.id, cap.estimate()};
       }
       const std::string who = glove_->sensor(cap.worst_sensor()).say;
-      if (cap.status() == calib::CaptureStatus::kMoved) {
-        say("You moved during the measurement: " + who + " moved. Let's do this pose again.");
-      } else {
-        char buf[32];
-        std::snprintf(buf, sizeof buf, "%.0f", capture_.timeout_s);
-        say(std::string("Your hand did not keep still within ") + buf + " seconds: " + who +
-            " kept moving. Let's do this pose again.");
-      }
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.0f", pacing_.give_up_s);
+      say(std::string("Your hand did not keep still within ") + buf + " seconds: " + who +
+          " kept moving. Let's do this pose again.");
     }
     say("Pose " + pose.id + " could not be measured after " + std::to_string(max_attempts_) +
         " tries.");
     return std::nullopt;
   }
 
+  [[nodiscard]] int restarts() const { return restarts_; }
+
   const calib::GloveProfile* glove_ = nullptr;
 
  private:
   calibrate::SampleSource& src_;
   calibrate::Prompter& p_;
+  calibrate::Voice& voice_;
   calib::CaptureSettings capture_;
+  Pacing pacing_;
   int max_attempts_;
   std::uint64_t now_ns_ = 0;
   std::uint64_t first_ns_ = 0;
+  int restarts_ = 0;
 };
 
 std::string utc_now() {
@@ -179,6 +221,9 @@ int main(int argc, char** argv) {
   std::uint64_t sim_seed = 1;
   int sim_sensors = 22;
   bool speak = false;
+  bool brief = false;
+  double reaction_s = 1.0;
+  double sim_reaction_s = 0.3;
   int rate_wpm = 220;
   int max_attempts = 3;
   int max_repeats = 2;
@@ -231,7 +276,15 @@ int main(int argc, char** argv) {
   app.add_option("--sim-seed", sim_seed, "seed of the simulated glove and person");
   app.add_option("--sim-sensors", sim_sensors, "simulated glove sensor count")
       ->check(CLI::IsMember({18, 22}));
+  app.add_option("--sim-reaction", sim_reaction_s,
+                 "seconds the simulated person takes to start moving after hearing a pose")
+      ->check(CLI::Range(0.0, 5.0));
   app.add_flag("--speak", speak, "speak every prompt through espeak-ng");
+  app.add_flag("--brief", brief, "a returning user's short run: pose names only, no instructions");
+  app.add_option("--reaction", reaction_s,
+                 "seconds after the hold cue has been heard before the capture window opens "
+                 "(time to react and get still)")
+      ->check(CLI::Range(0.0, 5.0));
   app.add_option("--rate", rate_wpm, "speech rate, words per minute")->check(CLI::Range(80, 450));
   app.add_option("--attempts", max_attempts, "tries per pose before giving up")
       ->check(CLI::Range(1, 10));
@@ -280,6 +333,7 @@ int main(int argc, char** argv) {
   so.script_pose =
       !sim_pose.empty() ? sim_pose : (so.script == calibrate::Script::kSkipper ? "e1" : "b1");
   so.sim.sensor_count = sim_sensors;
+  so.reaction_s = sim_reaction_s;
   std::unique_ptr<calibrate::SampleSource> source;
   calibrate::DaemonSource* daemon = nullptr;
   try {
@@ -337,14 +391,46 @@ int main(int argc, char** argv) {
         base + "/hapticd/calibration/" + user + "-" + hand + "-" + source->glove_id() + ".ini";
   }
 
-  calibrate::Prompter prompter(stdout, speak, rate_wpm);
+  calibrate::Prompter prompter(stdout);
+  // The voice: a reader's time in text; with --speak, the rendered length for a simulated glove
+  // (sample time runs ahead of the wall clock) and espeak-ng's own exit for a real one.
+  std::unique_ptr<calibrate::Voice> voice;
+  if (speak && !calibrate::espeak_runs("espeak-ng")) {
+    prompter.line("Speech is not available (espeak-ng could not be run); continuing in text.");
+    speak = false;
+  }
+  if (!speak) {
+    voice = calibrate::make_reading_voice(rate_wpm);
+  } else if (!simulate.empty()) {
+    voice = calibrate::make_rendered_voice(rate_wpm);
+  } else {
+    voice = calibrate::make_playing_voice(rate_wpm);
+  }
   const calib::CaptureSettings capture = glove.capture.scaled(source->bits());
-  Session session(*source, prompter, capture, max_attempts);
+  Pacing pacing;
+  pacing.brief = brief;
+  pacing.reaction_s = reaction_s;
+  pacing.give_up_s = capture.timeout_s;
+  Session session(*source, prompter, *voice, capture, pacing, max_attempts);
   session.glove_ = &glove;
   const int n = static_cast<int>(profile.poses.size());
+  // A line after the glove reading is over (the hand-off, an error): printed, said, waited for.
+  auto tell = [&](const std::string& line) {
+    prompter.line(line);
+    voice->say(line, session.now_ns());
+    voice->finish();
+  };
   try {
-    session.say("Calibrating " + user + "'s " + hand + " hand: " + std::to_string(n) +
-                " poses. After each count of three, hold still until the bell.");
+    const std::string hold_words =
+        voice->plays_earcons() ? "at the rising tone" : "at \"hold still\"";
+    const std::string done_words = voice->plays_earcons() ? "the bell" : "\"done\"";
+    if (brief) {
+      session.say("Calibrating " + user + "'s " + hand + " hand: " + std::to_string(n) + " poses.");
+    } else {
+      session.say("Calibrating " + user + "'s " + hand + " hand: " + std::to_string(n) +
+                  " poses. Get into each pose as it is described; " + hold_words +
+                  ", keep still until " + done_words + ".");
+    }
     std::vector<calib::PoseRaw> caps;
     auto do_pose = [&](const calib::Pose& pose, int index) {
       auto got = session.capture_pose(pose, index, n);
@@ -426,32 +512,38 @@ int main(int argc, char** argv) {
                   "Calibration done in %.0f seconds. Largest fit residual %.1f degrees, %s.",
                   session.elapsed_s(), worst * 180.0 / 3.14159265358979323846,
                   glove.sensors[worst_i].say.c_str());
-    session.say(buf);
-    prompter.say("Saved to " + out_path);
+    // The residual and the path are for the screen; the ear gets the facts that matter to it.
+    char spoken[64];
+    std::snprintf(spoken, sizeof spoken, "Calibration done in %.0f seconds, and saved.",
+                  session.elapsed_s());
+    session.say(buf, spoken);
+    prompter.line("Saved to " + out_path);
+    const std::string link = source->link_report();
+    if (!link.empty()) prompter.line(link);
     if (daemon == nullptr || no_handoff) return kExitOk;
     std::error_code ec;
     const auto abs = std::filesystem::absolute(out_path, ec);
     const auto h = daemon->hand_off(ec ? out_path : abs.lexically_normal().string(), 5.0);
     if (!h.replied) {
-      prompter.say("hapticd did not answer " + h.command +
-                   " within 5 seconds; the file is saved, load it with: hapticd-ctl "
-                   "set-calibration-file " +
-                   out_path);
+      tell("hapticd did not answer " + h.command +
+           " within 5 seconds; the file is saved, load it with: hapticd-ctl "
+           "set-calibration-file " +
+           out_path);
       return kExitHandOff;
     }
     if (!h.ok) {
-      prompter.say("hapticd refused the new calibration: " + h.message);
+      tell("hapticd refused the new calibration: " + h.message);
       return kExitHandOff;
     }
-    prompter.say("hapticd switched to the new calibration: " + h.message);
+    tell("hapticd switched to the new calibration: " + h.message);
     return kExitOk;
   } catch (const SourceError& e) {
-    prompter.say(std::string(daemon != nullptr ? "hapticd stopped sending glove data ("
-                                               : "The glove stopped sending data (") +
-                 e.message + "). Nothing was saved.");
+    tell(std::string(daemon != nullptr ? "hapticd stopped sending glove data ("
+                                       : "The glove stopped sending data (") +
+         e.message + "). Nothing was saved.");
     return kExitSource;
   } catch (const std::exception& e) {
-    prompter.say(std::string("Calibration failed: ") + e.what() + ". Nothing was saved.");
+    tell(std::string("Calibration failed: ") + e.what() + ". Nothing was saved.");
     return kExitFailed;
   }
 }

@@ -31,9 +31,9 @@ class SimSource final : public SampleSource {
     hand::SensorAngles now{};
     for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
       now[i] = from_[i] + f * (to_[i] - from_[i]);
-    if (t >= jerk_start_s_ && t < jerk_start_s_ + 0.4) {
-      // The mover flexes the index finger by 25 degrees and back.
-      const double phase = (t - jerk_start_s_) / 0.4;
+    if (t >= jerk_start_s_ && std::fmod(t - jerk_start_s_, 0.9) < 0.4) {
+      // The mover flexes the index finger by 25 degrees and back, every 0.9 s.
+      const double phase = std::fmod(t - jerk_start_s_, 0.9) / 0.4;
       now[static_cast<std::size_t>(hand::Sensor::kIndexMp)] +=
           25.0 * kDeg * std::sin(std::numbers::pi * phase);
     }
@@ -45,6 +45,7 @@ class SimSource final : public SampleSource {
   void cue(std::string_view pose_view, Cue cue) override {
     const std::string pose(pose_view);
     const double t = static_cast<double>(t_ns_) / 1e9;
+    if (cue != Cue::kHold) jerk_start_s_ = 1e30;  // the fidgeting ends with the try
     if (cue == Cue::kInstruction) {
       const int n = ++prompts_[pose];
       const bool scripted = pose == o_.script_pose && n == 1;
@@ -70,7 +71,7 @@ class SimSource final : public SampleSource {
   hand::SensorAngles from_{};
   hand::SensorAngles to_{};
   double move_start_s_ = -10.0;
-  double jerk_start_s_ = -10.0;
+  double jerk_start_s_ = 1e30;
   std::map<std::string, int> prompts_;
 };
 

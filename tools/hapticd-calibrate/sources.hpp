@@ -30,12 +30,16 @@ class SampleSource {
   /// The next sample; false with a message when the source stopped (disconnect, timeout).
   virtual bool next(RawSample& out, std::string& error) = 0;
   virtual void cue(std::string_view /*pose*/, Cue /*cue*/) {}
+  /// What the link did, for the end of the run ("" when there is nothing to say): a device
+  /// source names its records, reconnects and stalls.
+  [[nodiscard]] virtual std::string link_report() const { return {}; }
 };
 
 /// Scripted simulated users.
 enum class Script : std::uint8_t {
   kCompliant,  ///< does every pose as asked
-  kMover,      ///< moves during the first capture of one pose, then complies
+  kMover,      ///< fidgets (index knuckle, on and off) through the first try of one pose, then
+               ///< complies
   kSkipper,    ///< skips one pose the first time (stays as it was), then complies
 };
 
@@ -45,7 +49,7 @@ struct SimSourceOptions {
   std::string script_pose = "b1";  ///< the pose the mover moves in / the skipper skips
   calib_sim::SimOptions sim;
   double rate_hz = 100.0;
-  double reaction_s = 0.3;  ///< from the instruction to starting to move
+  double reaction_s = 0.3;  ///< from having heard the instruction to starting to move
   double move_s = 0.8;      ///< time to get into the pose
 };
 
