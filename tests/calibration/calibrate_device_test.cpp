@@ -109,6 +109,35 @@ TEST(CalibrateDevice, SpeechWithoutSoundIsSaidOnce) {
   fs::remove_all(dir);
 }
 
+// A voice that never finishes does not hang the calibration: the line is given up after twice
+// a reader's time and 3 s, said once, and the run goes on in text.
+TEST(CalibrateDevice, SpeechThatHangsIsGivenUp) {
+  hand::SensorAngles pose{};
+  sim::GloveSimConfig cfg;
+  cfg.seed = 13;
+  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
+  server.serve_pty();
+  const auto dir =
+      fs::temp_directory_path() / ("hapticd_calibrate_devhang_" + std::to_string(::getpid()));
+  fs::create_directories(dir / "bin");
+  const auto script = dir / "bin" / "espeak-ng";
+  std::ofstream(script) << "#!/bin/sh\n[ \"$1\" = --version ] && exit 0\nexec sleep 600\n";
+  fs::permissions(script, fs::perms::owner_all);
+  int status = -1;
+  const std::string out =
+      run("--user d --speak --device serial:" + server.pty_path() +
+              " --glove-profile cyberglove2-22 --profile " + std::string(HAPTICD_SOURCE_DIR) +
+              "/tests/calibration/data/one-pose.ini --out " + (dir / "d.ini").string(),
+          status, "PATH=" + (dir / "bin").string() + ":/usr/bin:/bin");
+  server.stop();
+  EXPECT_EQ(status, 0) << out;
+  const std::string notice = "Speech failed (espeak-ng did not finish); continuing in text.";
+  EXPECT_NE(out.find(notice), std::string::npos) << out;
+  EXPECT_EQ(out.find(notice), out.rfind(notice)) << out;
+  EXPECT_NE(out.find("Done."), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
 TEST(CalibrateDevice, BadDeviceStringIsAUsageError) {
   int status = -1;
   const std::string out = run("--user d --device bogus:thing", status);

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -35,6 +36,13 @@ double reading_seconds(std::string_view text, int wpm) {
     in_word = !space;
   }
   return 60.0 * words / wpm;
+}
+
+std::uint64_t monotonic_now_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000u +
+         static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
 std::uint64_t ns_of(double s) {
@@ -216,15 +224,18 @@ class PlayingVoice final : public Voice {
       child_ =
           spawn({espeak_, "-s", std::to_string(wpm_), "--", std::string(line)}, ::fileno(errors_));
       child_is_speech_ = true;
+      // A voice that hangs must not hang the calibration: twice a reader's time, and 3 s.
+      give_up_ns_ = now_ns + ns_of(2.0 * reading_seconds(line, wpm_) + 3.0);
       if (child_ > 0) return;
       speech_failed("could not be run");
     }
     until_ns_ = now_ns + ns_of(reading_seconds(line, wpm_));
   }
 
-  bool earcon(Earcon e, std::uint64_t /*now_ns*/) override {
+  bool earcon(Earcon e, std::uint64_t now_ns) override {
     finish();
     if (!earcons_) return false;
+    give_up_ns_ = now_ns + ns_of(5.0);
     child_ = spawn(
         {player_, "-q", (dir_ / (e == Earcon::kHold ? "hold.wav" : "captured.wav")).string()}, -1);
     child_is_speech_ = false;
@@ -239,21 +250,30 @@ class PlayingVoice final : public Voice {
     if (child_ > 0) {
       int status = 0;
       const pid_t r = ::waitpid(child_, &status, WNOHANG);
-      if (r == 0 || (r < 0 && errno == EINTR)) return true;
-      reaped(r == child_ ? status : -1);
+      if (r == child_) {
+        reaped(status);
+        return false;
+      }
+      if (r < 0 && errno != EINTR) {  // lost
+        reaped(-1);
+        return false;
+      }
+      if (now_ns < give_up_ns_) return true;
+      // Hung: stopped, and said in text (or in words) from now on.
+      ::kill(child_, SIGKILL);
+      while (::waitpid(child_, &status, 0) < 0 && errno == EINTR) {
+      }
+      if (child_is_speech_) speech_failed("did not finish");
+      reaped(-1);
       return false;
     }
     return now_ns < until_ns_;
   }
 
+  // Sample time is CLOCK_MONOTONIC for the real-time sources this voice serves.
   void finish() override {
-    if (child_ > 0) {
-      int status = 0;
-      pid_t r = -1;
-      while ((r = ::waitpid(child_, &status, 0)) < 0 && errno == EINTR) {
-      }
-      reaped(r == child_ ? status : -1);
-    }
+    while (child_ > 0 && busy(monotonic_now_ns()))
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
 
   std::string take_notice() override { return std::exchange(notice_, std::string()); }
@@ -287,6 +307,7 @@ class PlayingVoice final : public Voice {
   bool earcons_ = false;
   pid_t child_ = -1;
   bool child_is_speech_ = true;
+  std::uint64_t give_up_ns_ = 0;
   std::uint64_t until_ns_ = 0;
   std::string notice_;
 };
