@@ -1,9 +1,10 @@
 // hapticd-calibrate: the guided seven-pose calibration, done by ear.
 //
-// Walks the user through the poses of a profile: says what to do, counts in, captures while the
-// hand is still (progress shown), confirms each pose with a bell, repeats a pose with the reason
-// when its capture fails (moved, did not settle) or when the solver finds a sensor that did not
-// move, then writes the calibration file atomically. All waiting is measured in sample time, so a
+// Walks the user through the poses of a profile: says what to do, gives the hold cue, waits the
+// reaction allowance, then captures once the hand is still (progress shown), confirms each pose
+// with the captured cue, repeats a pose with what kept moving when it was never held or when the
+// solver finds a sensor that did not move, then writes the calibration file atomically. Every
+// wait counts from the end of what the user has heard (voice.hpp) and runs in sample time, so a
 // simulated glove runs the whole procedure faster than real time.
 //
 // Sources: a simulated user (--simulate), a glove device (--device), or the running daemon over
@@ -48,8 +49,8 @@ struct SourceError {
 struct Pacing {
   bool brief = false;       ///< pose names only (a returning user)
   double reaction_s = 1.0;  ///< after the hold cue has been heard, before the capture opens
-  double give_up_s =
-      10.0;  ///< the capture window: no still stretch within it, the pose is not held
+  /// The capture window: no still stretch within it and the pose was not held.
+  double give_up_s = 10.0;
 };
 
 class Session {
@@ -134,7 +135,6 @@ class Session {
         }
         if (st == calib::CaptureStatus::kMoved) {
           // Moved during the stretch: the stillness window starts again from here.
-          ++restarts_;
           p_.progress_done();
           cap = calib::PoseCapture(capture_, src_.sensor_count());
           cap.start(now_ns_);
@@ -158,8 +158,6 @@ class Session {
     return std::nullopt;
   }
 
-  [[nodiscard]] int restarts() const { return restarts_; }
-
   const calib::GloveProfile* glove_ = nullptr;
 
  private:
@@ -171,7 +169,6 @@ class Session {
   int max_attempts_;
   std::uint64_t now_ns_ = 0;
   std::uint64_t first_ns_ = 0;
-  int restarts_ = 0;
 };
 
 std::string utc_now() {
