@@ -13,6 +13,9 @@ option(HAPTICD_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(HAPTICD_BUILD_TESTS "Build the test suite" ON)
 option(HAPTICD_BUILD_BENCHMARKS "Build the benchmarks in tests/bench" ON)
 option(HAPTICD_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
+# The shipped data the tools read by default (profiles, poses, constraints): this tree's config/,
+# or where the package installs it (tools/package sets /usr/share/hapticd).
+set(HAPTICD_DATA_DIR "${PROJECT_SOURCE_DIR}/config" CACHE PATH "Default data folder of the tools")
 set(HAPTICD_SANITIZE "" CACHE STRING "Sanitizers to build with: empty, 'address;undefined' or 'thread'")
 
 # ---- warnings and sanitizers, for our own targets only ---------------------------------------
@@ -73,6 +76,40 @@ add_subdirectory(collision)
 add_subdirectory(force_control)
 add_subdirectory(daemon)
 add_subdirectory(tools)
+add_subdirectory(config)
+
+# ---- install and the Debian package (tools/package, docs/DEPLOY.md) ----------------------------
+# The daemon, its mesh importer beside it (default_mesh_importer() looks next to the running
+# executable) and the tools a workstation's operator uses; config/CMakeLists.txt installs the data,
+# the configuration and the system integration.
+set(HAPTICD_INSTALLED_PROGRAMS hapticd hapticd-mesh-import hapticd-calibrate hapticd-ctl
+  hapticd-echo hapticd-glove-probe hapticd-glove-sim hapticd-hand hapticd-touch)
+foreach(p IN LISTS HAPTICD_INSTALLED_PROGRAMS)
+  if(TARGET ${p})
+    install(TARGETS ${p} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+endforeach()
+
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME hapticd)
+set(CPACK_PACKAGE_CONTACT "hapticd maintainers <hapticd@example.org>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "real-time haptic runtime daemon for CyberGlove, CyberGrasp and CyberForce")
+set(CPACK_PACKAGE_DESCRIPTION "hapticd drives a CyberGlove, a CyberGrasp and a CyberForce at 1 kHz so
+ that blind people can explore 3D models by touch: per-user glove calibration,
+ an anatomically constrained hand, contacts and forces, DDS output.")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
+set(CPACK_DEBIAN_PACKAGE_HOMEPAGE https://github.com/hapticd/hapticd)
+# Shared-library dependencies computed by dpkg-shlibdeps; by hand only what is not a library:
+# systemd (the unit, systemd-sysusers in postinst).
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${HAPTICD_DEB_CONTROL_EXTRA})
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+set(CPACK_STRIP_FILES ON)
+include(CPack)
 
 if(HAPTICD_BUILD_TESTS OR HAPTICD_BUILD_FUZZERS)
   enable_testing()

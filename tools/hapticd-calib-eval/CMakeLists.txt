@@ -2,4 +2,4 @@ find_package(CLI11 REQUIRED)
 add_executable(hapticd-calib-eval main.cpp)
 target_link_libraries(hapticd-calib-eval PRIVATE hapticd::calib_sim CLI11::CLI11 hapticd_warnings)
 # Built tree: the tool finds the shipped data beside its sources unless --config-dir says otherwise.
-target_compile_definitions(hapticd-calib-eval PRIVATE HAPTICD_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+target_compile_definitions(hapticd-calib-eval PRIVATE HAPTICD_DEFAULT_CONFIG_DIR="${HAPTICD_DATA_DIR}")

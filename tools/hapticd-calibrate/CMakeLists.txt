@@ -3,4 +3,4 @@ add_executable(hapticd-calibrate main.cpp prompter.cpp sim_source.cpp device_sou
   daemon_source.cpp)
 target_link_libraries(hapticd-calibrate PRIVATE hapticd::calib_sim hapticd::drivers
   hapticd::daemon_dds hapticd::calibration CLI11::CLI11 hapticd_warnings)
-target_compile_definitions(hapticd-calibrate PRIVATE HAPTICD_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+target_compile_definitions(hapticd-calibrate PRIVATE HAPTICD_DEFAULT_CONFIG_DIR="${HAPTICD_DATA_DIR}")

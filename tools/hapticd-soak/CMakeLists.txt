@@ -10,4 +10,4 @@ target_link_libraries(hapticd_soak_core PUBLIC hapticd::daemon_dds hapticd::driv
 add_executable(hapticd-soak main.cpp)
 target_link_libraries(hapticd-soak PRIVATE hapticd_soak_core CLI11::CLI11 hapticd_warnings)
 target_compile_definitions(hapticd-soak PRIVATE
-  HAPTICD_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+  HAPTICD_DEFAULT_CONFIG_DIR="${HAPTICD_DATA_DIR}")
