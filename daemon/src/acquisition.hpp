@@ -35,6 +35,9 @@ class GloveSource {
   virtual ~GloveSource() = default;
   /// From any thread but the servo's (it may take a lock the reading thread takes at connect).
   [[nodiscard]] virtual GloveIdentity identity() const { return {}; }
+  /// Why the glove last failed (connect refused, lost link...), "" if it never did. Same threads
+  /// as identity().
+  [[nodiscard]] virtual std::string last_error() const { return {}; }
   /// Waits up to timeout_ns for the next record; fills raw, seq, time, sensor count and counters.
   virtual ReadStatus read(GloveInput& out, std::int64_t timeout_ns) noexcept = 0;
   [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;
@@ -64,6 +67,7 @@ class Acquisition {
   void stop() noexcept;
   [[nodiscard]] std::uint64_t records() const noexcept { return records_.load(); }
   [[nodiscard]] GloveIdentity identity() const { return source_->identity(); }
+  [[nodiscard]] std::string glove_error() const { return source_->last_error(); }
 
  private:
   void run() noexcept;

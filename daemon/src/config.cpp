@@ -182,6 +182,16 @@ void add_setters(Parser& p) {
   s["glove.calibration_file"] = [&p](DaemonConfig& c, const std::string& v) {
     c.glove.calibration_file = p.path_value(v);
   };
+  s["glove.calibration_dir"] = [&p](DaemonConfig& c, const std::string& v) {
+    if (v.empty()) throw BadValue{"empty folder"};
+    c.glove.calibration_dir = p.path_value(v);
+  };
+  s["glove.expected_info"] = [](DaemonConfig& c, const std::string& v) {
+    c.glove.expected_info = v;
+  };
+  s["glove.expected_version"] = [](DaemonConfig& c, const std::string& v) {
+    c.glove.expected_version = v;
+  };
   s["glove.deadband"] = [](DaemonConfig& c, const std::string& v) {
     c.glove.deadband = parse_bool(v);
   };
@@ -323,6 +333,13 @@ void validate(const DaemonConfig& c) {
       require(c.glove.port != 0, c, "key 'glove.port' is required with transport tcp");
       break;
     case GloveTransport::kUsb:
+      // The bridge is chosen by its FTDI serial number, or (empty) the first one found.
+      require(c.glove.device.empty() ||
+                  (c.glove.device.starts_with("serial:") && c.glove.device.size() > 7),
+              c,
+              "key 'glove.device' = '" + c.glove.device +
+                  "': with transport usb, serial:SERIAL (the FTDI chip's serial number) or empty");
+      break;
     case GloveTransport::kNone:
       break;
   }

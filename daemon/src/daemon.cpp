@@ -6,7 +6,9 @@
 #include <sys/signalfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdarg>
@@ -20,6 +22,7 @@
 
 #include "acquisition.hpp"
 #include "dds_bridge.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "log.hpp"
@@ -167,6 +170,7 @@ class Daemon final : public dds::CommandHandler {
   dds::CommandResult status() override;
   dds::CommandResult reload_calibration() override;
   dds::CommandResult set_calibration_file(const std::string& path) override;
+  dds::CommandResult set_calibration(const std::string& text) override;
   dds::CommandResult load_scene(const std::string& path) override;
   dds::CommandResult set_forces_enabled(bool enabled) override;
   dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
@@ -195,7 +199,8 @@ class Daemon final : public dds::CommandHandler {
   std::uint64_t start_ns_ = monotonic_ns();
   ServoStatus published_{};
   std::string published_calibration_file_;
-  GloveIdentity glove_id_;  ///< as last read from the acquisition's source (control thread)
+  GloveIdentity glove_id_;   ///< as last read from the acquisition's source (control thread)
+  std::string glove_error_;  ///< the glove's last failure as last logged (control thread)
   bool status_published_ = false;
   std::uint64_t watchdog_ticks_ = 0;
   ServoStatus status_{};
@@ -207,6 +212,11 @@ void Daemon::start_threads() {
   for (const auto& m : modules_.missing) {
     log_line(LogLevel::kWarning,
              "%s configured but not available in this build: running without it", m.c_str());
+  }
+  if (modules_.glove && !modules_.wrist && !modules_.fingers) {
+    log_line(LogLevel::kNotice,
+             "glove only: no force device configured (wrist.kind = none, fingers.kind = none): "
+             "hand state, no forces");
   }
   if (const auto names = joint_names()) {
     dds_ = std::make_unique<DdsBridge>(cfg_.dds, *names, cfg_.realtime.publisher_priority);
@@ -371,6 +381,43 @@ dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
   return dds::CommandResult::success("calibration in force: " + g.calibration_file);
 }
 
+dds::CommandResult Daemon::set_calibration(const std::string& text) {
+  if (cfg_.glove.transport == GloveTransport::kNone) {
+    return dds::CommandResult::failure("no glove configured");
+  }
+  GloveConfig g = cfg_.glove;
+  try {
+    // All of it checked before anything is written: a refused calibration changes nothing.
+    const calib::Calibration cal = calib::parse_calibration(text, "set_calibration");
+    // The user's name becomes a file name: letters, digits, '_', '.', '-', not a leading '.'.
+    const std::string& user = cal.meta.user;
+    const bool plain = std::all_of(user.begin(), user.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '.' || c == '-';
+    });
+    if (user.empty() || user.size() > 64 || user.front() == '.' || !plain) {
+      throw std::runtime_error("set_calibration: key 'calibration.user' = '" + user +
+                               "': 1..64 of A-Z a-z 0-9 _ . - (not starting with '.')");
+    }
+    if (modules_.glove_sensor_count != 0 && cal.sensor_count != modules_.glove_sensor_count) {
+      throw std::runtime_error("set_calibration: a calibration for " +
+                               std::to_string(cal.sensor_count) + " sensors, the glove has " +
+                               std::to_string(modules_.glove_sensor_count));
+    }
+    g.calibration_file =
+        (std::filesystem::path(cfg_.glove.calibration_dir) / (user + "-" + cal.meta.hand + ".ini"))
+            .string();
+    std::filesystem::create_directories(cfg_.glove.calibration_dir);
+    calib::write_file_atomically(g.calibration_file, text);
+    apply_calibration(g);
+  } catch (const std::exception& e) {
+    log_line(LogLevel::kError, "set_calibration refused, the calibration in force stays: %s",
+             e.what());
+    return dds::CommandResult::failure(std::string("calibration in force stays: ") + e.what());
+  }
+  cfg_.glove.calibration_file = g.calibration_file;
+  return dds::CommandResult::success("calibration in force: " + g.calibration_file);
+}
+
 dds::CommandResult Daemon::load_scene(const std::string& path) {
   const std::string file = std::filesystem::absolute(path).lexically_normal().string();
   std::unique_ptr<TouchStage> stage;
@@ -497,6 +544,12 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
     if (id != glove_id_) {
       glove_id_ = std::move(id);
       publish_status(status_.stale ? "stale" : "running");
+    }
+    // Why the glove fails (a wrong glove's identity, a missing tty...), once per new reason.
+    std::string why = acquisition_->glove_error();
+    if (why != glove_error_) {
+      if (!why.empty()) log_line(LogLevel::kWarning, "glove: %s", why.c_str());
+      glove_error_ = std::move(why);
     }
   }
   const auto& st = servo_->stats();

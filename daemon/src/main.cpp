@@ -6,6 +6,7 @@
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/daemon/daemon.hpp"
 #include "log.hpp"
+#include "modules.hpp"
 
 namespace {
 
@@ -28,6 +29,7 @@ int run_main(int argc, char** argv) {
   if (check_only) {
     try {
       const auto cfg = hapticd::daemon::load_config(opts.config_path, opts.overrides);
+      hapticd::daemon::check_modules(cfg);  // the start's own device-kind and profile checks
       hapticd::daemon::log_line(LogLevel::kInfo, "%s: configuration valid", cfg.source.c_str());
       return 0;
     } catch (const std::exception& e) {

@@ -71,6 +71,7 @@ class SessionGlove final : public GloveSource {
     stopped_.store(true, std::memory_order_release);
     session_.stop();
   }
+  [[nodiscard]] std::string last_error() const override { return session_.last_error(); }
   [[nodiscard]] GloveIdentity identity() const override {
     const drivers::GloveInfo gi = session_.info();
     GloveIdentity id;
@@ -385,6 +386,38 @@ force::Limits limits_from(const drivers::ForceDeviceProfile* wrist,
 
 }  // namespace
 
+void check_device_kinds(const DaemonConfig& cfg) {
+  for (const auto* d : {&cfg.wrist, &cfg.fingers}) {
+    if (d->kind != ForceDeviceKind::kHardware) continue;
+    // drivers/force_device.hpp: the vendor protocol is not public; a hardware adapter plugs in
+    // here.
+    throw std::runtime_error(cfg.source + ": key '" + (d == &cfg.wrist ? "wrist" : "fingers") +
+                             ".kind' = 'hardware': no force-device driver in this build (use "
+                             "sim or none)");
+  }
+}
+
+void check_modules(const DaemonConfig& cfg) {
+  check_device_kinds(cfg);
+  if (cfg.glove.transport != GloveTransport::kNone) {
+    (void)drivers::load_glove_profile(cfg.glove.profile);
+    (void)hand::ConstraintSet::load(cfg.hand.constraints_file);
+  }
+  std::optional<drivers::ForceDeviceProfile> wp, fp;
+  if (cfg.wrist.kind == ForceDeviceKind::kSim) {
+    wp = drivers::load_force_device_profile(cfg.wrist.profile);
+    if (!cfg.wrist.sim_motion.empty()) (void)sim::load_wrist_motion(cfg.wrist.sim_motion, *wp);
+  }
+  if (cfg.fingers.kind == ForceDeviceKind::kSim) {
+    fp = drivers::load_force_device_profile(cfg.fingers.profile);
+  }
+  if (wp || fp) {
+    (void)force::load_settings(cfg.force.settings_file);
+    force::validate_limits(limits_from(wp ? &*wp : nullptr, fp ? &*fp : nullptr),
+                           cfg.wrist.profile + ", " + cfg.fingers.profile);
+  }
+}
+
 ModuleSet build_modules(const DaemonConfig& cfg) {
   ModuleSet m;
   // Glove.
@@ -393,6 +426,8 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     m.glove_sensor_count = static_cast<std::uint8_t>(profile.sensor_count);
     auto sc = drivers::session_config_from(profile);
     sc.expected_sensor_count = profile.sensor_count;
+    sc.expected_info = cfg.glove.expected_info;
+    sc.expected_version = cfg.glove.expected_version;
     drivers::GloveSession::TransportFactory factory;
     switch (cfg.glove.transport) {
       case GloveTransport::kSerial:
@@ -406,9 +441,11 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
         };
         break;
       case GloveTransport::kUsb:
-        factory = [baud = profile.baud] {
+        // glove.device = serial:FT1234AB binds the bridge by its serial number (config.cpp).
+        factory = [baud = profile.baud, dev = cfg.glove.device] {
           drivers::UsbFtdiOptions o;
           o.baud = baud;
+          if (dev.starts_with("serial:")) o.serial = dev.substr(7);
           return drivers::make_usb_ftdi_transport(o);
         };
         break;
@@ -426,13 +463,7 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   }
   // Force devices.
   std::optional<drivers::ForceDeviceProfile> wp, fp;
-  if (cfg.wrist.kind == ForceDeviceKind::kHardware ||
-      cfg.fingers.kind == ForceDeviceKind::kHardware) {
-    // drivers/force_device.hpp: the vendor protocol is not public; a hardware adapter plugs in
-    // here.
-    throw std::runtime_error(cfg.source +
-                             ": kind = hardware: no force-device driver in this build (use sim)");
-  }
+  check_device_kinds(cfg);
   if (cfg.wrist.kind == ForceDeviceKind::kSim) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
     sim::WristPath path;

@@ -31,6 +31,17 @@ struct ModuleSet {
   std::function<void(std::uint64_t)> wrist_sim_fault, fingers_sim_fault;
 };
 
+/// What build_modules refuses before it opens anything: a device kind this build cannot drive
+/// (kind = hardware for the wrist or the fingers). Throws the message the start would; `hapticd
+/// --check` calls it so that a configuration it passes also starts.
+void check_device_kinds(const DaemonConfig& cfg);
+
+/// What `hapticd --check` resolves of the modules without opening a device or importing a mesh:
+/// check_device_kinds, then the glove profile, the constraints, the force-device profiles, the
+/// wrist motion and the force settings and limits, each loaded as build_modules loads it (same
+/// errors).
+void check_modules(const DaemonConfig& cfg);
+
 /// Everything but the sensor stage (that one is rebuilt on every calibration reload).
 ModuleSet build_modules(const DaemonConfig& cfg);
 

@@ -214,6 +214,17 @@ struct GloveSession::Impl {
     if (transact(cg::query('V'), 'V', true, d, len) == Status::kOk) {
       copy_text(gi.version, {d.data(), len});
     }
+    // The glove's own identity against the configured one: the wrong glove is not streamed.
+    if (!cfg.expected_info.empty() && cfg.expected_info != gi.info.data()) {
+      why = "glove identity ?i = '" + std::string(gi.info.data()) + "', expected '" +
+            cfg.expected_info + "'";
+      return Status::kProtocolError;
+    }
+    if (!cfg.expected_version.empty() && cfg.expected_version != gi.version.data()) {
+      why = "glove version ?V = '" + std::string(gi.version.data()) + "', expected '" +
+            cfg.expected_version + "'";
+      return Status::kProtocolError;
+    }
 
     // Configure.
     if (cfg.protocol == GloveProtocol::kBinary8) {

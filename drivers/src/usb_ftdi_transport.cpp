@@ -4,6 +4,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include "hapticd/drivers/glove_session.hpp"
@@ -56,11 +59,16 @@ class UsbFtdiTransport final : public Transport {
     close();
     pump_events();
     left_ = false;
-    h_ = libusb_open_device_with_vid_pid(ctx_, opt_.vendor_id, opt_.product_id);
-    if (h_ == nullptr) {
-      set_error("no USB device", 0);
-      return Status::kDisconnected;
+    if (opt_.serial.empty()) {
+      h_ = libusb_open_device_with_vid_pid(ctx_, opt_.vendor_id, opt_.product_id);
+      if (h_ == nullptr) {
+        set_error("no USB device", 0);
+        return Status::kDisconnected;
+      }
+    } else if (const Status st = open_by_serial(); st != Status::kOk) {
+      return st;
     }
+    dev_ = libusb_get_device(h_);
     libusb_set_auto_detach_kernel_driver(h_, 1);  // ftdi_sio lets go while we hold it
     int r = libusb_claim_interface(h_, 0);
     if (r != 0) return fail("claim interface", r);
@@ -95,6 +103,7 @@ class UsbFtdiTransport final : public Transport {
       libusb_close(h_);
     }
     h_ = nullptr;
+    dev_ = nullptr;
     claimed_ = false;
     pending_len_ = pending_off_ = 0;
   }
@@ -164,7 +173,7 @@ class UsbFtdiTransport final : public Transport {
   [[nodiscard]] std::string describe() const override {
     char buf[32];
     std::snprintf(buf, sizeof buf, "usb:%04x:%04x", opt_.vendor_id, opt_.product_id);
-    return buf;
+    return opt_.serial.empty() ? std::string(buf) : std::string(buf) + " serial " + opt_.serial;
   }
   [[nodiscard]] std::string last_error() const override { return error_; }
 
@@ -172,13 +181,72 @@ class UsbFtdiTransport final : public Transport {
   [[nodiscard]] unsigned arrivals() const noexcept { return arrivals_.load(); }
 
  private:
-  static int on_hotplug(libusb_context*, libusb_device*, libusb_hotplug_event ev,
+  static int on_hotplug(libusb_context*, libusb_device* dev, libusb_hotplug_event ev,
                         void* self) noexcept {
     auto* t = static_cast<UsbFtdiTransport*>(self);
-    if (ev == LIBUSB_HOTPLUG_EVENT_DEVICE_LEFT) t->left_ = true;
+    // Another bridge of the same kind leaving is not ours leaving.
+    if (ev == LIBUSB_HOTPLUG_EVENT_DEVICE_LEFT && (t->dev_ == nullptr || dev == t->dev_)) {
+      t->left_ = true;
+    }
     if (ev == LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED) ++t->arrivals_;
     return 0;
   }
+  /// Opens the vendor_id:product_id device whose sysfs "serial" is opt_.serial: the kernel read
+  /// every device's serial number string at enumeration, so no other device is opened to ask.
+  Status open_by_serial() noexcept {
+    try {
+      std::string seen;
+      int bus = -1, addr = -1;
+      std::error_code ec;
+      for (const auto& e : std::filesystem::directory_iterator("/sys/bus/usb/devices", ec)) {
+        const auto attr = [&](const char* name) {
+          std::ifstream f(e.path() / name);
+          std::string v;
+          std::getline(f, v);
+          return v;
+        };
+        const auto hex = [](const std::string& v) {
+          return v.empty() ? -1L : std::strtol(v.c_str(), nullptr, 16);
+        };
+        if (hex(attr("idVendor")) != opt_.vendor_id || hex(attr("idProduct")) != opt_.product_id) {
+          continue;
+        }
+        const std::string serial = attr("serial");
+        if (serial == opt_.serial) {
+          bus = std::atoi(attr("busnum").c_str());
+          addr = std::atoi(attr("devnum").c_str());
+          break;
+        }
+        seen += (seen.empty() ? "" : ", ") + (serial.empty() ? std::string("(none)") : serial);
+      }
+      if (bus < 0) {
+        error_ = describe() + ": no such device (" +
+                 (seen.empty() ? std::string("no device of this kind") : "serials found: " + seen) +
+                 ")";
+        return Status::kDisconnected;
+      }
+      libusb_device** list = nullptr;
+      const ssize_t n = libusb_get_device_list(ctx_, &list);
+      int r = LIBUSB_ERROR_NOT_FOUND;
+      for (ssize_t i = 0; i < n; ++i) {
+        if (libusb_get_bus_number(list[i]) == bus && libusb_get_device_address(list[i]) == addr) {
+          r = libusb_open(list[i], &h_);
+          break;
+        }
+      }
+      if (list != nullptr) libusb_free_device_list(list, 1);
+      if (r != 0) {
+        h_ = nullptr;
+        set_error("open", r);
+        return r == LIBUSB_ERROR_ACCESS ? Status::kIoError : Status::kDisconnected;
+      }
+      return Status::kOk;
+    } catch (...) {
+      error_ = "usb: out of memory listing devices";
+      return Status::kIoError;
+    }
+  }
+
   void pump_events() noexcept {
     timeval tv{0, 0};
     libusb_handle_events_timeout_completed(ctx_, &tv, nullptr);
@@ -204,6 +272,7 @@ class UsbFtdiTransport final : public Transport {
   UsbFtdiOptions opt_;
   libusb_context* ctx_ = nullptr;
   libusb_device_handle* h_ = nullptr;
+  libusb_device* dev_ = nullptr;  ///< the open device (hotplug removals of others are not ours)
   libusb_hotplug_callback_handle hotplug_ = 0;
   bool claimed_ = false;
   std::atomic<bool> left_{false};

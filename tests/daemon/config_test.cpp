@@ -23,7 +23,9 @@ TEST(Config, ShippedFilesLoad) {
   EXPECT_EQ(cfg.realtime.publisher_priority, 10);
   EXPECT_LT(cfg.realtime.publisher_priority, cfg.realtime.acquisition_priority);
   EXPECT_EQ(cfg.glove.transport, GloveTransport::kSerial);
-  EXPECT_EQ(cfg.wrist.kind, ForceDeviceKind::kHardware);
+  // Glove only: this build has no force-device driver (issue 15: kind = hardware restart-looped).
+  EXPECT_EQ(cfg.wrist.kind, ForceDeviceKind::kNone);
+  EXPECT_EQ(cfg.fingers.kind, ForceDeviceKind::kNone);
   EXPECT_EQ(cfg.hand.constraints_file, std::string(HAPTICD_CONFIG_DIR) + "/hand/constraints.ini");
 
   const auto sim = load_config(HAPTICD_CONFIG_DIR "/hapticd-sim.ini");
@@ -113,6 +115,18 @@ TEST(Config, CrossKeyRequirements) {
             "test.ini: key 'wrist.sim_motion' = '/etc/hapticd/m.ini': only with wrist.kind = sim");
   EXPECT_EQ(error_of("[loop]\nrate_hz = 100\nstale_timeout_ms = 15\n"),
             "test.ini: key 'loop.stale_timeout_ms' must be at least two servo periods");
+}
+
+TEST(Config, UsbGloveIsBoundBySerialNumberOrTakesTheFirstBridge) {
+  const std::string usb = "[glove]\ntransport = usb\ncalibration_file = c.ini\nprofile = p\n";
+  EXPECT_EQ(error_of(usb + "device = /dev/ttyUSB0\n"),
+            "test.ini: key 'glove.device' = '/dev/ttyUSB0': with transport usb, serial:SERIAL "
+            "(the FTDI chip's serial number) or empty");
+  EXPECT_EQ(error_of(usb + "device = serial:\n"),
+            "test.ini: key 'glove.device' = 'serial:': with transport usb, serial:SERIAL (the "
+            "FTDI chip's serial number) or empty");
+  EXPECT_EQ(error_of(usb + "device = serial:FT1234AB\n"), "no error");
+  EXPECT_EQ(error_of(usb), "no error");
 }
 
 TEST(Config, MeshImportKeys) {

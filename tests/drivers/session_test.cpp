@@ -227,6 +227,40 @@ TEST(GloveSessionPty, EighteenSensorGloveAndProfileMismatch) {
   EXPECT_NE(s.last_error().find("18 sensors"), std::string::npos) << s.last_error();
 }
 
+// glove.expected_info / expected_version: the glove on the port must identify itself as the one
+// configured; another is refused at connect with both names, and keeps being refused.
+TEST(GloveSessionPty, AGloveThatIdentifiesAsAnotherIsRefusedNamingBoth) {
+  GloveSimConfig cfg;
+  cfg.info = "CyberGlove II s/n 1234";
+  cfg.version = "2.1";
+  PtyRig rig(cfg, "glove_id");
+  {
+    auto ok = fast_config();
+    ok.expected_info = "CyberGlove II s/n 1234";
+    ok.expected_version = "2.1";
+    GloveSession s(make_serial_transport(rig.link_path), ok);
+    ASSERT_EQ(read_records(s, 3, 3'000'000'000), 3) << s.last_error();
+  }
+  for (const bool info : {true, false}) {
+    auto c = fast_config();
+    if (info)
+      c.expected_info = "CyberGlove II s/n 9999";
+    else
+      c.expected_version = "3.0";
+    GloveSession s(make_serial_transport(rig.link_path), c);
+    GloveSample smp;
+    Status st = Status::kTimeout;
+    for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
+      st = s.read(smp, 100'000'000);
+    EXPECT_EQ(st, Status::kProtocolError);
+    const std::string want =
+        info ? "glove identity ?i = 'CyberGlove II s/n 1234', expected 'CyberGlove II s/n 9999'"
+             : "glove version ?V = '2.1', expected '3.0'";
+    EXPECT_NE(s.last_error().find(want), std::string::npos) << s.last_error();
+    EXPECT_EQ(s.counters().records, 0u);
+  }
+}
+
 TEST(GloveSessionPty, Cg3SixteenBitStreaming) {
   GloveSimConfig cfg;
   cfg.cg3 = true;

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <deque>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include "hapticd/drivers/glove_session.hpp"
@@ -48,6 +49,24 @@ constexpr const char* kDevice =
     "0904000002ffffff02"
     "07058102400000"
     "07050202400000\n";
+
+// A second FT232R on the same bus (1-2, device 3) with a serial number, and the first one's
+// serial number: two gloves' bridges, told apart only by their serials.
+std::string ftdi_device(const char* port, int devnum, const char* serial) {
+  std::string d = kDevice;
+  auto replace = [&](const std::string& from, const std::string& to) {
+    d.replace(d.find(from), from.size(), to);
+  };
+  char dev3[4];
+  std::snprintf(dev3, sizeof dev3, "%03d", devnum);
+  replace("usb1/1-1\n", std::string("usb1/") + port + "\n");
+  replace("N: bus/usb/001/002", std::string("N: bus/usb/001/") + dev3);
+  replace("DEVNUM=002", std::string("DEVNUM=") + dev3);
+  replace("DEVNAME=/dev/bus/usb/001/002", std::string("DEVNAME=/dev/bus/usb/001/") + dev3);
+  replace("A: devnum=2", "A: devnum=" + std::to_string(devnum));
+  replace("A: speed=12", std::string("A: serial=") + serial + "\\n\nA: speed=12");
+  return d;
+}
 
 struct ControlRequest {
   std::uint8_t type, request;
@@ -256,6 +275,8 @@ class UsbFtdi : public ::testing::Test {
     handler_ = umockdev_ioctl_base_new();
   }
   void TearDown() override {
+    for (auto* h : more_handlers_)
+      g_object_unref(h);
     if (handler_ != nullptr) g_object_unref(handler_);
     if (testbed_ != nullptr) g_object_unref(testbed_);
   }
@@ -266,8 +287,19 @@ class UsbFtdi : public ::testing::Test {
     ASSERT_TRUE(umockdev_testbed_add_from_string(testbed_, kDevice, &err))
         << (err != nullptr ? err->message : "");
   }
+  /// Another emulated bridge at `node` described by `device` (ftdi_device), its own handler.
+  void plug_another(FtdiEmulator& emu, const char* node, const std::string& device) {
+    UMockdevIoctlBase* h = umockdev_ioctl_base_new();
+    more_handlers_.push_back(h);
+    g_signal_connect(h, "handle-ioctl", G_CALLBACK(&FtdiEmulator::on_ioctl), &emu);
+    ASSERT_TRUE(umockdev_testbed_attach_ioctl(testbed_, node, h, nullptr));
+    GError* err = nullptr;
+    ASSERT_TRUE(umockdev_testbed_add_from_string(testbed_, device.c_str(), &err))
+        << (err != nullptr ? err->message : "");
+  }
   UMockdevTestbed* testbed_ = nullptr;
   UMockdevIoctlBase* handler_ = nullptr;
+  std::vector<UMockdevIoctlBase*> more_handlers_;
 };
 
 }  // namespace
@@ -290,6 +322,41 @@ TEST_F(UsbFtdi, OpenSetsUpTheBridgeLikeTheDatasheetSays) {
   EXPECT_EQ(emu.controls(), want);
   EXPECT_EQ(emu.disconnect_claims(), 1u);  // claimed with the kernel driver detached
   t->close();
+}
+
+// Two bridges of the same kind: `serial` opens the one with that serial number, whichever
+// enumerates first; no other device is opened (its emulator sees no request at all).
+TEST_F(UsbFtdi, SerialNumberSelectsTheDeviceWhateverTheEnumerationOrder) {
+  FtdiEmulator a(nullptr), b(nullptr);
+  plug_another(a, "/dev/bus/usb/001/002", ftdi_device("1-1", 2, "FTAAAA01"));
+  plug_another(b, "/dev/bus/usb/001/003", ftdi_device("1-2", 3, "FTBBBB02"));
+  drivers::UsbFtdiOptions o;
+  o.serial = "FTBBBB02";
+  auto t = drivers::make_usb_ftdi_transport(o);
+  ASSERT_EQ(t->open(), Status::kOk) << t->last_error();
+  EXPECT_EQ(b.controls().size(), 8u);  // reset ... purge tx, on the chosen bridge
+  EXPECT_TRUE(a.controls().empty());
+  EXPECT_NE(t->describe().find("serial FTBBBB02"), std::string::npos) << t->describe();
+  t->close();
+  o.serial = "FTAAAA01";
+  auto t2 = drivers::make_usb_ftdi_transport(o);
+  ASSERT_EQ(t2->open(), Status::kOk) << t2->last_error();
+  EXPECT_EQ(a.controls().size(), 8u);
+  EXPECT_EQ(b.controls().size(), 8u);  // untouched the second time
+}
+
+TEST_F(UsbFtdi, AnUnknownSerialNumberOpensNothingAndNamesTheSerialsFound) {
+  FtdiEmulator a(nullptr);
+  plug_another(a, "/dev/bus/usb/001/002", ftdi_device("1-1", 2, "FTAAAA01"));
+  drivers::UsbFtdiOptions o;
+  o.serial = "FTNOPE99";
+  auto t = drivers::make_usb_ftdi_transport(o);
+  EXPECT_EQ(t->open(), Status::kDisconnected);  // it may be plugged in later: the session retries
+  EXPECT_NE(t->last_error().find("usb:0403:6001 serial FTNOPE99: no such device"),
+            std::string::npos)
+      << t->last_error();
+  EXPECT_NE(t->last_error().find("serials found: FTAAAA01"), std::string::npos) << t->last_error();
+  EXPECT_TRUE(a.controls().empty());
 }
 
 TEST_F(UsbFtdi, BulkInStripsTheStatusBytesOfEveryPacket) {

@@ -27,3 +27,17 @@ hapticd_add_test(NAME integration_daemon_forces_test
   TIMEOUT 300)
 target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
 add_dependencies(integration_daemon_forces_test hapticd hapticd-mesh-import demo-scene)
+
+# Every shipped daemon config (config/hapticd*.ini): --check passes and a short start on the
+# simulated glove streams and stops cleanly; --check refuses what the start refuses.
+hapticd_add_test(NAME integration_shipped_configs_test
+  SOURCES shipped_configs_test.cpp
+  LIBS hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration hapticd::hand_model
+  LABELS integration
+  TIMEOUT 120)
+target_include_directories(integration_shipped_configs_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
+# config/CMakeLists.txt: the /etc/hapticd/hapticd.ini the package installs, its data paths pointing
+# into this tree's config/ instead of /usr/share/hapticd.
+target_compile_definitions(integration_shipped_configs_test PRIVATE
+  HAPTICD_INSTALLED_CONFIG_HERE="${HAPTICD_INSTALLED_CONFIG_HERE}")
+add_dependencies(integration_shipped_configs_test hapticd hapticd-mesh-import)

@@ -163,6 +163,9 @@ class FakeDaemon final : public dds::CommandHandler {
   dds::CommandResult set_calibration_file(const std::string&) override {
     return dds::CommandResult::failure("calibration in force stays: refused by the test");
   }
+  dds::CommandResult set_calibration(const std::string&) override {
+    return dds::CommandResult::failure("calibration in force stays: refused by the test");
+  }
   dds::CommandResult load_scene(const std::string&) override {
     return dds::CommandResult::failure("no");
   }
@@ -256,6 +259,7 @@ class CalibrateDaemon : public ::testing::Test {
         std::vector<std::string>{"--config", std::string(HAPTICD_CONFIG_DIR) + "/hapticd-sim.ini",
                                  "--set", "glove.device=" + link_, "--set",
                                  "glove.calibration_file=" + cal_path_, "--set",
+                                 "glove.calibration_dir=" + state_dir(), "--set",
                                  "dds.domain_id=" + std::to_string(domain_)},
         std::vector<std::string>{}, daemon_err());
   }
@@ -268,9 +272,15 @@ class CalibrateDaemon : public ::testing::Test {
     return a;
   }
 
+  /// The daemon's state folder for calibrations handed over (glove.calibration_dir).
+  std::string state_dir() const { return (dir_.path() / "state").string(); }
+  /// The tool's per-user default folder ($XDG_CONFIG_HOME), never the real home's.
+  std::string xdg_dir() const { return (dir_.path() / "xdg").string(); }
+
   void start_tool(const std::vector<std::string>& extra) {
     tool_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd-calibrate", tool_args(extra),
-                                           std::vector<std::string>{}, tool_out());
+                                           std::vector<std::string>{"XDG_CONFIG_HOME=" + xdg_dir()},
+                                           tool_out());
   }
 
   /// Plays the compliant user until the tool exits (or `on_pose(i)` returns false): every
@@ -397,9 +407,14 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
   ASSERT_NE(done, std::string::npos) << out;
   std::printf("%s\n", out.substr(done, out.find('\n', done) - done).c_str());
   EXPECT_NE(out.find("Saved to " + new_path), std::string::npos) << out;
-  EXPECT_NE(out.find("hapticd switched to the new calibration: calibration in force: " + new_path),
-            std::string::npos)
+  // Handed over by content: the daemon wrote its own copy under its state folder, for this user
+  // and hand, and switched to that.
+  const std::string daemon_path = state_dir() + "/e2e-right.ini";
+  EXPECT_NE(
+      out.find("hapticd switched to the new calibration: calibration in force: " + daemon_path),
+      std::string::npos)
       << out;
+  EXPECT_EQ(read_file(daemon_path), read_file(new_path));
   // The new file: this user's, solved from the daemon's glove; the old one untouched.
   const calib::Calibration cal = calib::load_calibration(new_path);
   EXPECT_EQ(cal.meta.user, "e2e");
@@ -410,7 +425,8 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
 
   // The daemon switched without a restart: status names the new file, the known pose reads true.
   const auto st = status(
-      [&](const std::pair<std::string, bool>& s) { return s.first == new_path && s.second; }, 5s);
+      [&](const std::pair<std::string, bool>& s) { return s.first == daemon_path && s.second; },
+      5s);
   EXPECT_TRUE(st.has_value()) << logs();
   motion_->go_to(known);
   std::this_thread::sleep_for(1500ms);
@@ -438,11 +454,11 @@ TEST_F(CalibrateDaemon, CompliantUserCalibratesTheRunningDaemonWithoutARestart) 
   EXPECT_LT(max_error(kept->data(), known), 3.0 * kDeg);
   const auto st2 = client.call(dds::kCmdStatus, "", 5s);
   ASSERT_TRUE(st2.has_value());
-  EXPECT_NE(st2->message.find("\"calibration_file\": \"" + new_path + "\""), std::string::npos)
+  EXPECT_NE(st2->message.find("\"calibration_file\": \"" + daemon_path + "\""), std::string::npos)
       << st2->message;
 }
 
-TEST_F(CalibrateDaemon, WithoutOutTheDaemonsOwnFileIsReplacedAndReloaded) {
+TEST_F(CalibrateDaemon, WithoutOutTheDaemonKeepsItUnderItsStateFolderAndTheUserGetsACopy) {
   // The short vendor-style profile: flat, then the OK sign (the index finger's two-point fit).
   use_profile("vendor-two-pose");
   // In force before: somebody else's calibration (every gain 1.5 x this glove's factory gain).
@@ -467,14 +483,20 @@ TEST_F(CalibrateDaemon, WithoutOutTheDaemonsOwnFileIsReplacedAndReloaded) {
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate did not finish\n" << logs();
   ASSERT_EQ(*rc, 0) << logs();
   const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("Saved to " + cal_path_), std::string::npos) << out;
-  EXPECT_NE(out.find("hapticd switched to the new calibration: calibration reloaded: " + cal_path_),
+  // The user's own copy where calibrations go without --daemon; the daemon's under its state
+  // folder; the file the daemon started with untouched (the tool never writes the daemon's files).
+  EXPECT_NE(out.find("Saved to " + xdg_dir() + "/hapticd/calibration/e2e-right-"),
             std::string::npos)
       << out;
-  const calib::Calibration cal = calib::load_calibration(cal_path_);
+  const std::string daemon_path = state_dir() + "/e2e-right.ini";
+  EXPECT_NE(
+      out.find("hapticd switched to the new calibration: calibration in force: " + daemon_path),
+      std::string::npos)
+      << out;
+  const calib::Calibration cal = calib::load_calibration(daemon_path);
   EXPECT_EQ(cal.meta.user, "e2e");
   EXPECT_EQ(cal.meta.profile, "vendor-two-pose");
-  EXPECT_NE(read_file(cal_path_), old_text_);
+  EXPECT_EQ(read_file(cal_path_), old_text_);
 
   motion_->go_to(known);
   std::this_thread::sleep_for(1500ms);
@@ -495,7 +517,7 @@ TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
   motion_->go_to(poses_[0]);
   start_daemon();
   ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << logs();
-  // No --out: the tool would write over the daemon's calibration file in force.
+  // No --out: the tool would save its copy under XDG_CONFIG_HOME and hand it to the daemon.
   start_tool({});
   std::optional<std::chrono::steady_clock::time_point> killed;
   const auto rc0 = follow_prompts(60s, [&](int pose) {
@@ -577,8 +599,8 @@ TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 4) << logs();
   const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd did not answer set_calibration_file within 5 seconds; the file is "
-                     "saved, load it with: hapticd-ctl set-calibration-file " +
+  EXPECT_NE(out.find("hapticd did not answer set_calibration within 5 seconds; the file is "
+                     "saved: " +
                      new_path),
             std::string::npos)
       << out;

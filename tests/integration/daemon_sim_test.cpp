@@ -108,12 +108,15 @@ class DaemonSim : public ::testing::Test {
         HAPTICD_BIN_DIR "/hapticd",
         std::vector<std::string>{
             "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
-            "--set", "glove.calibration_file=" + cal_path_, "--set", "force.enable_on_start=true",
-            "--set", "dds.domain_id=" + std::to_string(dds::test::test_domain_id())},
+            "--set", "glove.calibration_file=" + cal_path_, "--set",
+            "glove.calibration_dir=" + state_dir(), "--set", "force.enable_on_start=true", "--set",
+            "dds.domain_id=" + std::to_string(dds::test::test_domain_id())},
         std::vector<std::string>{}, err_path());
   }
 
   std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
+  /// glove.calibration_dir: where set_calibration writes what it is handed.
+  std::string state_dir() const { return (dir_.path() / "state").string(); }
 
   /// The newest hand state, waiting up to `timeout` for one that satisfies `pred`.
   template <typename Pred>
@@ -290,6 +293,69 @@ TEST_F(DaemonSim, StatusReplyHoldsALongCalibrationPathWhole) {
   ASSERT_FALSE(r->message.empty());
   EXPECT_EQ(r->message.back(), '}')
       << r->message.substr(r->message.size() - std::min<std::size_t>(r->message.size(), 120));
+}
+
+// set_calibration hands the calibration over by content (from another host, or a user whose files
+// the service cannot read): the daemon validates it, writes it as USER-HAND.ini under its state
+// folder and switches to it; what it refuses writes nothing and changes nothing.
+TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEffect) {
+  start_daemon();
+  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
+  calib::Calibration doubled = sim::truth_calibration(model_, 2.0);
+  doubled.meta.user = "ann";
+  doubled.meta.hand = "left";
+  const std::string text = calib::format_calibration(doubled);
+  dds::CommandClient client(*participant_);
+  auto r = client.call(std::string(dds::kCmdSetCalibration), text, 10s);
+  ASSERT_TRUE(r.has_value()) << "no reply to set_calibration";
+  const std::string written = state_dir() + "/ann-left.ini";
+  ASSERT_TRUE(r->ok) << r->message;
+  EXPECT_EQ(r->message, "calibration in force: " + written);
+  EXPECT_EQ(read_file(written), text);
+  hand::SensorAngles twice = feasible_;
+  for (auto& v : twice)
+    v *= 2.0;
+  ASSERT_TRUE(hand_state(
+                  [&](const dds::HandStateMsg& m) {
+                    return fresh(m) &&
+                           max_error(m.sensor_angles_rad, twice) < 2.0 * tolerance_rad();
+                  },
+                  5s)
+                  .has_value())
+      << read_file(err_path());
+  r = client.call(std::string(dds::kCmdStatus), "", 10s);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_NE(r->message.find("\"calibration_file\": \"" + written + "\""), std::string::npos)
+      << r->message;
+
+  // Refused, each naming why; nothing new in the state folder, the calibration in force stays.
+  calib::Calibration sneaky = doubled;
+  sneaky.meta.user = "x";
+  std::string escape = calib::format_calibration(sneaky);
+  escape.replace(escape.find("user = x"), 8, "user = ../../etc/x");
+  calib::Calibration eighteen =
+      sim::truth_calibration(sim::GloveSensorModel::random_glove(3, 18, 8));
+  eighteen.meta.user = "bob";
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {text.substr(0, text.size() / 2), "set_calibration:"},  // truncated: no [end]
+      {escape, "key 'calibration.user' = '../../etc/x'"},
+      {calib::format_calibration(eighteen), "a calibration for 18 sensors, the glove has 22"},
+  };
+  for (const auto& [bad, why] : refused) {
+    r = client.call(std::string(dds::kCmdSetCalibration), bad, 10s);
+    ASSERT_TRUE(r.has_value());
+    EXPECT_FALSE(r->ok);
+    EXPECT_NE(r->message.find("calibration in force stays: "), std::string::npos) << r->message;
+    EXPECT_NE(r->message.find(why), std::string::npos) << r->message;
+  }
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(state_dir()))
+    files.push_back(e.path().filename().string());
+  EXPECT_EQ(files, std::vector<std::string>{"ann-left.ini"});
+  EXPECT_FALSE(std::filesystem::exists(dir_.path() / "etc"));
+  const auto still = hand_state(fresh, 5s);
+  ASSERT_TRUE(still.has_value());
+  EXPECT_LT(max_error(still->sensor_angles_rad, twice), 2.0 * tolerance_rad());
 }
 
 TEST_F(DaemonSim, SigtermExitsCleanlyWithinOneSecond) {

@@ -45,10 +45,6 @@ class DaemonSourceImpl final : public DaemonSource {
   [[nodiscard]] int sensor_count() const override { return sensor_count_; }
   [[nodiscard]] int bits() const override { return o_.bits; }
   [[nodiscard]] std::string glove_id() const override { return glove_id_; }
-  [[nodiscard]] std::string daemon_calibration_file() override {
-    poll_status();
-    return status_ ? status_->calibration_file : std::string();
-  }
 
   bool next(RawSample& out, std::string& error) override {
     const auto deadline =
@@ -85,14 +81,11 @@ class DaemonSourceImpl final : public DaemonSource {
     return true;
   }
 
-  HandOff hand_off(const std::string& path, double timeout_s) override {
+  HandOff hand_off(const std::string& calibration_text, double timeout_s) override {
     HandOff h;
-    const std::string current = normal(daemon_calibration_file());
-    const bool same = !current.empty() && current == normal(path);
-    h.command =
-        same ? std::string(dds::kCmdReloadCalibration) : std::string(dds::kCmdSetCalibrationFile);
+    h.command = std::string(dds::kCmdSetCalibration);
     const auto reply =
-        commands_.call(h.command, same ? std::string() : normal(path),
+        commands_.call(h.command, calibration_text,
                        std::chrono::milliseconds(static_cast<long>(timeout_s * 1000)));
     if (!reply) return h;
     h.replied = true;
@@ -108,13 +101,6 @@ class DaemonSourceImpl final : public DaemonSource {
     bool stale = false;
     int sensor_count = 0;
   };
-
-  static std::string normal(const std::string& p) {
-    if (p.empty()) return p;
-    std::error_code ec;
-    const auto abs = std::filesystem::absolute(p, ec);
-    return ec ? p : abs.lexically_normal().string();
-  }
 
   void poll_status() {
     status_reader_.take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {

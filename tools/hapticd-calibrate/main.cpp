@@ -7,9 +7,10 @@
 // simulated glove runs the whole procedure faster than real time.
 //
 // Sources: a simulated user (--simulate), a glove device (--device), or the running daemon over
-// DDS (--daemon): then the new file goes, by default, over the daemon's calibration file in force,
-// and the daemon is asked to switch to it (reload_calibration, or set_calibration_file for another
-// --out); its reply is reported (docs/CALIBRATION.md, "Calibrating through the daemon").
+// DDS (--daemon): then the calibration itself goes to the daemon in the command (set_calibration,
+// from any host and any user's shell), which writes it under its state folder for this user and
+// hand and switches to it; its reply is reported (docs/CALIBRATION.md, "Calibrating through the
+// daemon"). The local copy is saved as without --daemon (--out, or the per-user default).
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -318,15 +319,6 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
-  if (out_path.empty() && daemon != nullptr) {
-    // The daemon's file in force: the new calibration then also survives a restart or SIGHUP.
-    out_path = daemon->daemon_calibration_file();
-    if (out_path.empty()) {
-      std::cerr << "hapticd-calibrate: hapticd did not say which calibration file it uses "
-                   "(no hapticd/status): name the file to write with --out\n";
-      return kExitUsage;
-    }
-  }
   if (out_path.empty()) {
     const char* xdg = std::getenv("XDG_CONFIG_HOME");
     const char* home = std::getenv("HOME");
@@ -429,14 +421,10 @@ int main(int argc, char** argv) {
     session.say(buf);
     prompter.say("Saved to " + out_path);
     if (daemon == nullptr || no_handoff) return kExitOk;
-    std::error_code ec;
-    const auto abs = std::filesystem::absolute(out_path, ec);
-    const auto h = daemon->hand_off(ec ? out_path : abs.lexically_normal().string(), 5.0);
+    const auto h = daemon->hand_off(calib::format_calibration(cal), 5.0);
     if (!h.replied) {
       prompter.say("hapticd did not answer " + h.command +
-                   " within 5 seconds; the file is saved, load it with: hapticd-ctl "
-                   "set-calibration-file " +
-                   out_path);
+                   " within 5 seconds; the file is saved: " + out_path);
       return kExitHandOff;
     }
     if (!h.ok) {

@@ -75,7 +75,7 @@ struct DaemonSourceOptions {
 struct HandOff {
   bool replied = false;  ///< false: no reply within the timeout
   bool ok = false;       ///< the daemon switched to the file
-  std::string command;   ///< "set_calibration_file" or "reload_calibration"
+  std::string command;   ///< "set_calibration"
   std::string message;   ///< the daemon's reply message
 };
 
@@ -86,12 +86,11 @@ struct HandOff {
 /// next() fails when records stop for no_data_timeout_s or the daemon leaves DDS.
 class DaemonSource : public SampleSource {
  public:
-  /// The calibration file the daemon has in force (its latest hapticd/status), "" when it did
-  /// not say.
-  [[nodiscard]] virtual std::string daemon_calibration_file() = 0;
-  /// Asks the daemon to use `path` (absolute): reload_calibration when it is the file the daemon
-  /// already uses, set_calibration_file otherwise. Waits up to timeout_s for the reply.
-  virtual HandOff hand_off(const std::string& path, double timeout_s) = 0;
+  /// Hands the calibration to the daemon by content (set_calibration with the file's text: the
+  /// daemon may be on another host, and its sandbox cannot read this user's files); the daemon
+  /// writes it under its state folder for the calibration's user and hand and switches to it.
+  /// Waits up to timeout_s for the reply.
+  virtual HandOff hand_off(const std::string& calibration_text, double timeout_s) = 0;
 };
 
 std::unique_ptr<DaemonSource> make_daemon_source(const DaemonSourceOptions& options);

@@ -60,6 +60,16 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
     if (command.size() > kMaxCommandName) {
       return reply(CommandCode::kUnknownCommand, "unknown command " + quoted(command));
     }
+    if (command == kCmdSetCalibration) {
+      if (argument.empty() || argument.size() > kMaxCalibrationText ||
+          argument.find('\0') != std::string_view::npos) {
+        return reply(CommandCode::kBadArgument,
+                     "set_calibration: the argument is a calibration file's text, 1.." +
+                         std::to_string(kMaxCalibrationText) + " bytes without NUL; got " +
+                         std::to_string(argument.size()) + " bytes");
+      }
+      return from_result(handler.set_calibration(std::string(argument)));
+    }
     if (argument.size() > kMaxArgument) {
       return reply(CommandCode::kBadArgument,
                    "argument too long: " + std::to_string(argument.size()) + " bytes (max " +
@@ -72,8 +82,9 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
     if (!known) {
       return reply(CommandCode::kUnknownCommand,
                    "unknown command " + quoted(command) +
-                       " (status, reload_calibration, set_calibration_file PATH, load_scene "
-                       "PATH, enable_forces, disable_forces, sim_fault wrist|fingers MS)");
+                       " (status, reload_calibration, set_calibration TEXT, set_calibration_file "
+                       "PATH, load_scene PATH, enable_forces, disable_forces, sim_fault "
+                       "wrist|fingers MS)");
     }
     if (command == kCmdSimFault) {
       const auto sp = argument.find(' ');

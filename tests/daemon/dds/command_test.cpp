@@ -118,6 +118,40 @@ TEST(ExecuteCommand, SimFaultTakesADeviceAndMilliseconds) {
   EXPECT_EQ(r.message, "sim_fault wrist 10: no simulated force device");
 }
 
+class CalibrationHandler final : public FakeHandler {
+ public:
+  CommandResult set_calibration(const std::string& text) override {
+    ++calls;
+    last_path = text;
+    return CommandResult::success("taken");
+  }
+};
+
+// set_calibration carries a calibration file's text (up to 64 KiB, more than other arguments'
+// 4 KiB): the handler gets it whole; empty, oversized or NUL-carrying text never reaches it.
+TEST(ExecuteCommand, SetCalibrationTakesTheFilesTextAndRefusesWhatCannotBeOne) {
+  CalibrationHandler h;
+  const std::string text = "[calibration]\nformat = 1\n" + std::string(6000, '#') + "\n";
+  auto r = execute_command(h, "set_calibration", text);
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(h.last_path, text);
+  for (const std::string& bad : {std::string(), std::string(kMaxCalibrationText + 1, 'x'),
+                                 std::string("[calibration]\0format = 1\n", 24)}) {
+    r = execute_command(h, "set_calibration", bad);
+    EXPECT_FALSE(r.ok);
+    EXPECT_EQ(r.code, CommandCode::kBadArgument);
+    EXPECT_NE(r.message.find("set_calibration: the argument is a calibration file's text"),
+              std::string::npos)
+        << r.message;
+  }
+  EXPECT_EQ(h.calls.load(), 1);
+  // A handler that keeps no calibration refuses it.
+  FakeHandler plain;
+  r = execute_command(plain, "set_calibration", text);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.code, CommandCode::kFailed);
+}
+
 TEST(ExecuteCommand, HostileRequestsGetErrorRepliesAndNeverReachTheHandler) {
   FakeHandler h;
   const auto code = [&](std::string_view c, std::string_view a) {

@@ -51,11 +51,15 @@ struct RealtimeConfig {
 
 struct GloveConfig {
   GloveTransport transport = GloveTransport::kNone;
-  std::string profile;                 ///< glove model profile (config/devices/*.ini), absolute
-  std::string device;                  ///< serial: tty path
-  std::string host = "127.0.0.1";      ///< tcp: address the daemon listens on for the glove
-  std::uint16_t port = 0;              ///< tcp: port
-  std::string calibration_file;        ///< absolute (resolved against the config file's folder)
+  std::string profile;             ///< glove model profile (config/devices/*.ini), absolute
+  std::string device;              ///< serial: tty path; usb: serial:SERIAL or empty
+  std::string host = "127.0.0.1";  ///< tcp: address the daemon listens on for the glove
+  std::uint16_t port = 0;          ///< tcp: port
+  std::string calibration_file;    ///< absolute (resolved against the config file's folder)
+  /// Where set_calibration writes the calibrations handed over (USER-HAND.ini), absolute.
+  std::string calibration_dir = "/var/lib/hapticd/calibrations";
+  std::string expected_info;           ///< the glove's ?i must answer this (empty: not checked)
+  std::string expected_version;        ///< the glove's ?V must answer this (empty: not checked)
   bool deadband = true;                ///< +/-1 count hold filter on raw counts
   std::uint32_t read_timeout_ms = 50;  ///< acquisition read timeout
 };

@@ -24,7 +24,12 @@ struct GloveSessionConfig {
   bool timestamp = false;     ///< D 1
   bool ascii_config = false;  ///< configure with the ASCII dialect ("t", "u", "f") instead of T/U/F
   int expected_sensor_count = 0;  ///< 0: take ?S; 18/22: refuse a glove that says otherwise
-  int stall_periods = 5;          ///< no record for this many periods = stall -> reconnect
+  /// The glove's own identity, when given: a glove whose ?i (information string) or ?V (firmware
+  /// version) answers otherwise is refused at connect (kProtocolError, last_error() naming both);
+  /// another glove on this port is not streamed as if it were this one. Empty: not checked.
+  std::string expected_info;
+  std::string expected_version;
+  int stall_periods = 5;  ///< no record for this many periods = stall -> reconnect
   std::int64_t reply_timeout_ns = 200'000'000;  ///< per probe/config reply
   std::int64_t backoff_min_ns = 50'000'000;     ///< first reconnect delay
   std::int64_t backoff_max_ns = 250'000'000;    ///< reconnect delay cap (doubles up to it)

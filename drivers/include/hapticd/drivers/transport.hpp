@@ -58,6 +58,10 @@ struct UsbFtdiOptions {
   std::uint16_t product_id = 0x6001;
   int baud = 115200;
   std::uint8_t latency_timer_ms = 1;
+  /// The FTDI chip's serial number (its iSerialNumber string, as the kernel lists it in sysfs
+  /// "serial"): only that device is opened, whatever order devices enumerate in. Empty: the first
+  /// vendor_id:product_id device found.
+  std::string serial;
 };
 /// USB FTDI bridge driven directly through libusb (no kernel ftdi_sio): reset, baud divisor,
 /// 8N1, no flow control, latency timer, bulk-in with the 2 modem-status bytes per packet

@@ -22,6 +22,10 @@ inline constexpr std::string_view kCmdStatus = "status";
 inline constexpr std::string_view kCmdReloadCalibration = "reload_calibration";
 inline constexpr std::string_view kCmdSetCalibrationFile = "set_calibration_file";  // arg: path
 inline constexpr std::string_view kCmdLoadScene = "load_scene";                     // arg: path
+/// arg: a calibration file's whole text (not a path: the client may be on another host, and the
+/// service's sandbox cannot read a user's files). The daemon validates it, writes it under its
+/// glove.calibration_dir as USER-HAND.ini (from the file's user and hand) and switches to it.
+inline constexpr std::string_view kCmdSetCalibration = "set_calibration";
 inline constexpr std::string_view kCmdEnableForces = "enable_forces";
 inline constexpr std::string_view kCmdDisableForces = "disable_forces";
 /// Simulated devices only (tests, soak): "wrist MS" or "fingers MS", MS in 1..10000: the device
@@ -32,6 +36,8 @@ inline constexpr std::uint32_t kMaxSimFaultMs = 10000;
 /// Longest accepted command name and argument (bytes); longer ones get kBadArgument.
 inline constexpr std::size_t kMaxCommandName = 64;
 inline constexpr std::size_t kMaxArgument = 4096;
+/// Longest calibration text set_calibration takes (a 22-sensor file is about 3 KiB).
+inline constexpr std::size_t kMaxCalibrationText = 65536;
 
 enum class CommandCode : std::int32_t {
   kOk = 0,
@@ -59,6 +65,12 @@ class CommandHandler {
   virtual CommandResult set_calibration_file(const std::string& path) = 0;
   virtual CommandResult load_scene(const std::string& path) = 0;
   virtual CommandResult set_forces_enabled(bool enabled) = 0;
+  /// set_calibration: `text` is non-empty, at most kMaxCalibrationText bytes, no NUL (already
+  /// checked); the handler parses and validates it. Default: refused (no glove).
+  virtual CommandResult set_calibration(const std::string& text) {
+    return CommandResult::failure("set_calibration (" + std::to_string(text.size()) +
+                                  " bytes): no calibration is kept here");
+  }
   /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs (already checked).
   /// Default: refused (no simulated devices).
   virtual CommandResult sim_fault(const std::string& device, std::uint32_t ms) {

@@ -1,0 +1,212 @@
+// Every daemon configuration shipped in config/ (hapticd*.ini): `hapticd --check` passes on it and
+// the daemon started on it runs (READY, a fresh calibrated hand state over DDS from the simulated
+// glove, a clean stop). Only what a workstation's files cannot know is overridden: the glove's tty
+// (a pty here), the calibration, the DDS domain and loopback config, the real-time policy. A
+// shipped config that --check passes but the start refuses (issue 15: kind = hardware) fails here.
+// And --check refuses what the start refuses, with the same message.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "../daemon/dds/test_domain.hpp"
+#include "daemon_process.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/drivers/sim/motion.hpp"
+
+namespace hapticd::test {
+namespace {
+
+using namespace std::chrono_literals;
+namespace dds = daemon::dds;
+
+const std::string kExe = HAPTICD_BIN_DIR "/hapticd";
+
+/// The daemon configurations in config/ (file names), found rather than listed: a new one is
+/// tested without anyone remembering to add it here.
+std::vector<std::string> shipped_configs() {
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::directory_iterator(HAPTICD_CONFIG_DIR)) {
+    const auto name = e.path().filename().string();
+    if (name.starts_with("hapticd") && e.path().extension() == ".ini") out.push_back(name);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(ShippedConfigs, AtLeastTheWorkstationAndTheSimulatorConfigsAreShipped) {
+  const auto c = shipped_configs();
+  EXPECT_NE(std::find(c.begin(), c.end(), "hapticd.ini"), c.end());
+  EXPECT_NE(std::find(c.begin(), c.end(), "hapticd-sim.ini"), c.end());
+}
+
+class ShippedConfig : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    sim::GloveSimConfig gc;
+    gc.sensor_count = 22;
+    gc.seed = 11;
+    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(11));
+    link_ = (dir_.path() / "glove").string();
+    glove_->serve_pty(link_);
+    cal_path_ = (dir_.path() / "calibration.ini").string();
+    calib::save_calibration(cal_path_,
+                            sim::truth_calibration(sim::GloveSensorModel::random_glove(11, 22, 8)));
+    dds::ParticipantConfig pc;
+    pc.domain_id = dds::test::test_domain_id();
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    participant_ = std::make_unique<dds::Participant>(pc);
+    topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
+    reader_.emplace(*participant_, *topic_, dds::qos_for_topic(dds::kHandStateTopic));
+  }
+  std::string config() const { return std::string(HAPTICD_CONFIG_DIR "/") + GetParam(); }
+  std::vector<std::string> args() const {
+    return {"--config", config(),
+            "--set",    "glove.device=" + link_,
+            "--set",    "glove.calibration_file=" + cal_path_,
+            "--set",    "dds.domain_id=" + std::to_string(dds::test::test_domain_id()),
+            "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml",
+            "--set",    "realtime.policy=ignore"};
+  }
+  bool fresh_hand_state(std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + scaled(timeout);
+    while (std::chrono::steady_clock::now() < end) {
+      if (!reader_->wait(50ms)) continue;
+      bool fresh = false;
+      reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+        fresh = fresh || (!m.stale && m.calibrated);
+      });
+      if (fresh) return true;
+    }
+    return false;
+  }
+
+  TempDir dir_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::string link_, cal_path_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::optional<dds::Topic> topic_;
+  std::optional<dds::Reader<dds::HandStateMsg>> reader_;
+};
+
+TEST_P(ShippedConfig, CheckPassesAndTheDaemonStartsStreamsAndStops) {
+  const auto err = (dir_.path() / "check.err").string();
+  ChildProcess check(kExe, {"--config", config(), "--check"}, {}, err);
+  ASSERT_EQ(check.wait_exit(10s).value_or(-1), 0) << read_file(err);
+  EXPECT_NE(read_file(err).find("configuration valid"), std::string::npos) << read_file(err);
+
+  const auto sock = (dir_.path() / "notify").string();
+  NotifySocket notify(sock);
+  const auto log = (dir_.path() / "hapticd.err").string();
+  ChildProcess d(kExe, args(), {"NOTIFY_SOCKET=" + sock}, log);
+  ASSERT_TRUE(notify.wait_for("READY=1", 10s)) << read_file(log);
+  EXPECT_TRUE(fresh_hand_state(10s)) << read_file(log);
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait_exit(3s).value_or(-1), 0) << read_file(log);
+  const auto text = read_file(log);
+  EXPECT_EQ(text.find("<3>"), std::string::npos) << text;  // no error at all
+  EXPECT_NE(text.find("stopped cleanly"), std::string::npos) << text;
+}
+
+// glove.expected_info: the glove on the port is not the one configured: no hand state from it,
+// and the log names what it said and what was expected.
+TEST_P(ShippedConfig, AGloveWithAnotherIdentityIsRefusedNamingBoth) {
+  const auto log = (dir_.path() / "hapticd.err").string();
+  auto a = args();
+  a.insert(a.end(), {"--set", "glove.expected_info=CyberGlove s/n 42"});
+  ChildProcess d(kExe, a, {}, log);
+  ASSERT_TRUE(eventually(
+      [&] {
+        return read_file(log).find(
+                   "glove identity ?i = 'CyberGlove (hapticd simulator)', "
+                   "expected 'CyberGlove s/n 42'") != std::string::npos;
+      },
+      10s))
+      << read_file(log);
+  EXPECT_FALSE(fresh_hand_state(500ms));
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait_exit(3s).value_or(-1), 0) << read_file(log);
+}
+
+INSTANTIATE_TEST_SUITE_P(Each, ShippedConfig, ::testing::ValuesIn(shipped_configs()),
+                         [](const auto& param_info) {
+                           std::string n = param_info.param;
+                           for (auto& c : n)
+                             if (c == '.' || c == '-') c = '_';
+                           return n;
+                         });
+
+// What the package installs as /etc/hapticd/hapticd.ini (config/CMakeLists.txt rewrites the data
+// paths), here pointing into this tree: --check passes and the data paths are absolute.
+TEST(ShippedConfigs, TheInstalledWorkstationConfigPassesCheck) {
+  const std::string installed = HAPTICD_INSTALLED_CONFIG_HERE;
+  const auto text = read_file(installed);
+  EXPECT_NE(text.find("profile = " HAPTICD_CONFIG_DIR "/devices/cyberglove2-22.ini"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("constraints_file = " HAPTICD_CONFIG_DIR "/hand/constraints.ini"),
+            std::string::npos)
+      << text;
+  TempDir dir;
+  // Where the package puts it, away from the data: only absolute data paths resolve.
+  const auto cfg = dir.write("hapticd.ini", text);
+  std::filesystem::copy_file(HAPTICD_CONFIG_DIR "/force_control.ini",
+                             dir.path() / "force_control.ini");
+  const auto err = (dir.path() / "check.err").string();
+  ChildProcess check(kExe, {"--config", cfg, "--check"}, {}, err);
+  EXPECT_EQ(check.wait_exit(10s).value_or(-1), 0) << read_file(err);
+}
+
+TEST(ShippedConfigs, TheWorkstationConfigRunsGloveOnlyAndSaysSo) {
+  TempDir dir;
+  const auto log = (dir.path() / "hapticd.err").string();
+  const auto sock = (dir.path() / "notify").string();
+  NotifySocket notify(sock);
+  // No glove attached: the session keeps reconnecting, the service runs.
+  ChildProcess d(kExe,
+                 {"--config", HAPTICD_CONFIG_DIR "/hapticd.ini", "--set",
+                  "glove.device=" + (dir.path() / "no-glove").string(), "--set",
+                  "glove.calibration_file=" + (dir.path() / "none.ini").string(), "--set",
+                  "dds.domain_id=" + std::to_string(dds::test::test_domain_id()), "--set",
+                  "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
+                  "realtime.policy=ignore"},
+                 {"NOTIFY_SOCKET=" + sock}, log);
+  ASSERT_TRUE(notify.wait_for("READY=1", 10s)) << read_file(log);
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait_exit(3s).value_or(-1), 0) << read_file(log);
+  EXPECT_NE(read_file(log).find("<5>hapticd: glove only: no force device configured"),
+            std::string::npos)
+      << read_file(log);
+}
+
+TEST(ShippedConfigs, CheckRefusesAHardwareForceDeviceWithTheStartsOwnMessage) {
+  TempDir dir;
+  for (const std::string dev : {"wrist", "fingers"}) {
+    const std::vector<std::string> set = {
+        "--config", HAPTICD_CONFIG_DIR "/hapticd.ini", "--set", dev + ".kind=hardware",
+        "--set",    dev + ".device=/dev/null",         "--set", "realtime.policy=ignore"};
+    const auto check_err = (dir.path() / (dev + "-check.err")).string();
+    auto check_args = set;
+    check_args.emplace_back("--check");
+    ChildProcess check(kExe, check_args, {}, check_err);
+    EXPECT_EQ(check.wait_exit(10s).value_or(-1), 1) << read_file(check_err);
+    const auto start_err = (dir.path() / (dev + "-start.err")).string();
+    ChildProcess start(kExe, set, {}, start_err);
+    EXPECT_EQ(start.wait_exit(10s).value_or(-1), 1) << read_file(start_err);
+    const std::string want = HAPTICD_CONFIG_DIR "/hapticd.ini: key '" + dev +
+                             ".kind' = 'hardware': no force-device driver in this build";
+    EXPECT_NE(read_file(check_err).find(want), std::string::npos) << read_file(check_err);
+    EXPECT_NE(read_file(start_err).find(want), std::string::npos) << read_file(start_err);
+  }
+}
+
+}  // namespace
+}  // namespace hapticd::test
