@@ -95,8 +95,8 @@ set(CPACK_PACKAGE_NAME hapticd)
 set(CPACK_PACKAGE_CONTACT "hapticd maintainers <hapticd@example.org>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "real-time haptic runtime daemon for CyberGlove, CyberGrasp and CyberForce")
 set(CPACK_PACKAGE_DESCRIPTION "hapticd drives a CyberGlove, a CyberGrasp and a CyberForce at 1 kHz so
- that blind people can explore 3D models by touch: per-user glove calibration,
- an anatomically constrained hand, contacts and forces, DDS output.")
+that blind people can explore 3D models by touch: per-user glove calibration,
+an anatomically constrained hand, contacts and forces, DDS output.")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)

@@ -88,7 +88,12 @@ class SerialTransport final : public Transport {
   }
 
   void close() noexcept override {
-    if (fd_ >= 0) ::close(fd_);
+    // Exclusive mode stays on the tty while anyone else holds it open (a pty's master, a serial
+    // proxy): released first, or our own reconnect gets EBUSY unless we run as root.
+    if (fd_ >= 0) {
+      ::ioctl(fd_, TIOCNXCL);
+      ::close(fd_);
+    }
     fd_ = -1;
   }
   [[nodiscard]] bool is_open() const noexcept override { return fd_ >= 0; }

@@ -1,6 +1,8 @@
 // The glove session against the simulated glove: the real serial driver over a real pty, and the
 // WiFi listener over loopback TCP. Glitches: garbage, dropped bytes, stalls, unplug/replug.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -259,6 +261,28 @@ TEST(GloveSessionPty, AGloveThatIdentifiesAsAnotherIsRefusedNamingBoth) {
     EXPECT_NE(s.last_error().find(want), std::string::npos) << s.last_error();
     EXPECT_EQ(s.counters().records, 0u);
   }
+}
+
+// TIOCEXCL stays on a tty while someone else holds it open (a pty's other side, a serial proxy
+// such as ser2net): the transport releases it on close, or its own reconnect after a stall fails
+// with EBUSY for any user but root (the packaged service runs as hapticd). Checked as nobody.
+TEST(GloveSessionPty, ReopeningATtyAnotherProcessHoldsWorksForAnUnprivilegedUser) {
+  PtyRig rig({}, "glove_excl");
+  const std::string tty = std::filesystem::canonical(rig.link_path).string();
+  ASSERT_EQ(::chmod(tty.c_str(), 0666), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(3);
+    auto t = make_serial_transport(tty, 115200);
+    if (t->open() != Status::kOk) ::_exit(1);
+    t->close();
+    ::_exit(t->open() == Status::kOk ? 0 : 2);
+  }
+  int st = 0;
+  ASSERT_EQ(::waitpid(pid, &st, 0), pid);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 0) << "1: first open failed, 2: the reopen failed (EBUSY), 3: setuid";
 }
 
 TEST(GloveSessionPty, Cg3SixteenBitStreaming) {
