@@ -1,6 +1,8 @@
 // The glove session against the simulated glove: the real serial driver over a real pty, and the
 // WiFi listener over loopback TCP. Glitches: garbage, dropped bytes, stalls, unplug/replug.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -271,6 +273,62 @@ TEST(GloveSessionPty, EighteenSensorGloveAndProfileMismatch) {
     st = s.read(smp, 100'000'000);
   EXPECT_EQ(st, Status::kProtocolError);
   EXPECT_NE(s.last_error().find("18 sensors"), std::string::npos) << s.last_error();
+}
+
+// glove.expected_info / expected_version: the glove on the port must identify itself as the one
+// configured; another is refused at connect with both names, and keeps being refused.
+TEST(GloveSessionPty, AGloveThatIdentifiesAsAnotherIsRefusedNamingBoth) {
+  GloveSimConfig cfg;
+  cfg.info = "CyberGlove II s/n 1234";
+  cfg.version = "2.1";
+  PtyRig rig(cfg, "glove_id");
+  {
+    auto ok = fast_config();
+    ok.expected_info = "CyberGlove II s/n 1234";
+    ok.expected_version = "2.1";
+    GloveSession s(make_serial_transport(rig.link_path), ok);
+    ASSERT_EQ(read_records(s, 3, 3'000'000'000), 3) << s.last_error();
+  }
+  for (const bool info : {true, false}) {
+    auto c = fast_config();
+    if (info)
+      c.expected_info = "CyberGlove II s/n 9999";
+    else
+      c.expected_version = "3.0";
+    GloveSession s(make_serial_transport(rig.link_path), c);
+    GloveSample smp;
+    Status st = Status::kTimeout;
+    for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
+      st = s.read(smp, 100'000'000);
+    EXPECT_EQ(st, Status::kProtocolError);
+    const std::string want =
+        info ? "glove identity ?i = 'CyberGlove II s/n 1234', expected 'CyberGlove II s/n 9999'"
+             : "glove version ?V = '2.1', expected '3.0'";
+    EXPECT_NE(s.last_error().find(want), std::string::npos) << s.last_error();
+    EXPECT_EQ(s.counters().records, 0u);
+  }
+}
+
+// TIOCEXCL stays on a tty while someone else holds it open (a pty's other side, a serial proxy
+// such as ser2net): the transport releases it on close, or its own reconnect after a stall fails
+// with EBUSY for any user but root (the packaged service runs as hapticd). Checked as nobody.
+TEST(GloveSessionPty, ReopeningATtyAnotherProcessHoldsWorksForAnUnprivilegedUser) {
+  PtyRig rig({}, "glove_excl");
+  const std::string tty = std::filesystem::canonical(rig.link_path).string();
+  ASSERT_EQ(::chmod(tty.c_str(), 0666), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(3);
+    auto t = make_serial_transport(tty, 115200);
+    if (t->open() != Status::kOk) ::_exit(1);
+    t->close();
+    ::_exit(t->open() == Status::kOk ? 0 : 2);
+  }
+  int st = 0;
+  ASSERT_EQ(::waitpid(pid, &st, 0), pid);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 0) << "1: first open failed, 2: the reopen failed (EBUSY), 3: setuid";
 }
 
 TEST(GloveSessionPty, Cg3SixteenBitStreaming) {
