@@ -325,14 +325,15 @@ dds::CommandResult Daemon::status() {
   const GloveIdentity id = acquisition_ ? acquisition_->identity() : GloveIdentity{};
   const std::string reply = formatted(
       "{\"state\": \"%s\", \"stale\": %s, \"calibrated\": %s, "
-      "\"calibration_file\": \"%s\", \"forces_enabled\": %s, \"glove\": \"%s\", "
-      "\"glove_hand\": \"%s\", \"glove_info\": \"%s\", \"glove_version\": \"%s\", "
+      "\"calibration_file\": \"%s\", \"forces_enabled\": %s, \"force_fault\": \"%s\", "
+      "\"glove\": \"%s\", \"glove_hand\": \"%s\", \"glove_info\": \"%s\", \"glove_version\": "
+      "\"%s\", "
       "\"glove_records\": %llu, \"ticks\": %llu, \"overruns\": %llu, "
       "\"wakeup_p99_us\": %.1f, \"rt\": \"%s\"}",
       status_.stale ? "stale" : "running", status_.stale ? "true" : "false",
       status_.calibrated ? "true" : "false", json_text(cfg_.glove.calibration_file).c_str(),
-      status_.forces_enabled ? "true" : "false", health_name(status_.glove), id.hand.c_str(),
-      json_text(id.info).c_str(), json_text(id.version).c_str(),
+      status_.forces_enabled ? "true" : "false", status_.force_fault, health_name(status_.glove),
+      id.hand.c_str(), json_text(id.info).c_str(), json_text(id.version).c_str(),
       static_cast<unsigned long long>(status_.glove_records),
       static_cast<unsigned long long>(st.ticks.load()),
       static_cast<unsigned long long>(st.overruns.load()),
@@ -521,7 +522,8 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
   std::snprintf(line, sizeof line,
                 "rate_hz=%.1f ticks=%llu overruns=%llu skipped=%llu wakeup_p50_us=%.1f "
                 "wakeup_p99_us=%.1f compute_p50_us=%.1f stale=%d calibrated=%d glove=%s "
-                "glove_records=%llu forces=%d wrist_force_n=%.2f max_finger_n=%.2f contacts=%u "
+                "glove_records=%llu forces=%d force_fault=%s wrist_force_n=%.2f max_finger_n=%.2f "
+                "contacts=%u "
                 "rt=\"%s\"",
                 rate, static_cast<unsigned long long>(ticks),
                 static_cast<unsigned long long>(st.overruns.load()),
@@ -530,8 +532,8 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
                 st.wakeup_latency.quantile_ns(0.99) * 1e-3, st.compute.quantile_ns(0.5) * 1e-3,
                 status_.stale ? 1 : 0, status_.calibrated ? 1 : 0, health_name(status_.glove),
                 static_cast<unsigned long long>(status_.glove_records),
-                status_.forces_enabled ? 1 : 0, wrist_n, max_tension, status_.contacts,
-                grant_.describe().c_str());
+                status_.forces_enabled ? 1 : 0, status_.force_fault, wrist_n, max_tension,
+                status_.contacts, grant_.describe().c_str());
   log_line(LogLevel::kDebug, "%s", line);
   if (!opts_.status_file.empty()) {
     try {

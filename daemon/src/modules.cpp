@@ -1,6 +1,8 @@
 #include "modules.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <limits>
 #include <stdexcept>
 
 #include "hapticd/calibration/calibration.hpp"
@@ -210,12 +212,14 @@ class CollisionTouch final : public TouchStage {
 };
 
 // ---- force: force::ForceController --------------------------------------------------------------
+// Translates the tick's signals into the controller's input; decides nothing: every fault verdict
+// (stale glove or wrist, device health, overruns, bad values) is the controller's.
 class ControllerForce final : public ForceStage {
   static constexpr double kVelocityFilter_s = 0.010;  ///< fingertip velocity low-pass
 
  public:
   ControllerForce(const force::Limits& limits, const force::Settings& settings, double rate_hz)
-      : ctl_(limits, settings, rate_hz) {}
+      : ctl_(limits, settings, rate_hz), period_s_(1.0 / rate_hz) {}
   void set_enabled(bool on) noexcept override {
     wanted_ = on;
     if (on) {
@@ -225,11 +229,21 @@ class ControllerForce final : public ForceStage {
       ctl_.disable();
     }
   }
-  void compute(const HandOutput& hand, const TouchOutput& touch, double dt_s, bool fault,
+  void compute(const HandOutput& hand, const TouchOutput& touch, const ForceSignals& sig,
                ForceOutput& out) noexcept override {
-    now_ns_ += static_cast<std::uint64_t>(dt_s * 1e9);
-    in_.now_ns = now_ns_;
-    in_.tracking_time_ns = now_ns_;
+    const double dt_s = last_now_ns_ != 0 && sig.now_ns > last_now_ns_
+                            ? std::min(static_cast<double>(sig.now_ns - last_now_ns_) * 1e-9, 0.1)
+                            : period_s_;
+    last_now_ns_ = sig.now_ns;
+    in_.now_ns = sig.now_ns;
+    in_.glove_time_ns = sig.glove_time_ns;
+    in_.glove_ok = sig.glove_ok;
+    in_.wrist_tracked = sig.wrist_tracked;
+    in_.wrist_time_ns = sig.wrist_time_ns;
+    in_.wrist_device_ok = sig.wrist_ok;
+    in_.finger_device_ok = sig.fingers_ok;
+    in_.overrun_streak = sig.overrun_streak;
+    in_.wrist_velocity_m_s = wrist_velocity(sig);
     for (std::size_t f = 0; f < kFingerCount; ++f) {
       const auto& c = touch.fingers[f];
       auto& fi = in_.fingertips[f];
@@ -254,15 +268,12 @@ class ControllerForce final : public ForceStage {
       fi.tendon_direction = Eigen::Vector3d(d[0], d[1], d[2]);
     }
     primed_ = true;
-    // Automatic recovery: once the fault has cleared, forces still wanted re-arm. Arming holds
+    // Forces still wanted come back once the controller's own check passes again. Arming holds
     // the output at zero until every fingertip spring is near zero, then ramps in, so a finger
     // left inside an object is not kicked out of it.
-    if (!fault && wanted_ && ctl_.state() == force::State::kFaulted && ctl_.clear_fault()) {
+    if (wanted_ && ctl_.state() == force::State::kFaulted &&
+        ctl_.diagnostics().input_fault == force::FaultReason::kNone && ctl_.clear_fault()) {
       (void)ctl_.enable();
-    }
-    if (fault && ctl_.state() != force::State::kDisabled &&
-        ctl_.state() != force::State::kFaulted && ctl_.state() != force::State::kFaultStopping) {
-      ctl_.trip(force::FaultReason::kStaleInput);
     }
     (void)ctl_.step(in_, cmd_);
     out.wrist_force_n = {cmd_.wrist_force_n.x(), cmd_.wrist_force_n.y(), cmd_.wrist_force_n.z()};
@@ -274,14 +285,45 @@ class ControllerForce final : public ForceStage {
       if ((cmd_.finger_flags[f] & kLimiting) != 0) out.saturation |= 1u << f;
     }
     if ((cmd_.wrist_flags & kLimiting) != 0) out.saturation |= 1u << 5;
-    out.ramp = ctl_.diagnostics().ramp_fraction;
+    const force::Diagnostics& d = ctl_.diagnostics();
+    out.ramp = d.ramp_fraction;
+    out.fault = d.state == force::State::kFaultStopping || d.state == force::State::kFaulted;
+    const force::FaultReason reason = out.fault ? d.fault : force::FaultReason::kNone;
+    out.fault_code = static_cast<std::uint8_t>(reason);
+    out.fault_name = force::fault_name(reason);
+    out.fault_time_ns = out.fault ? d.fault_time_ns : 0;
   }
 
  private:
+  /// The wrist port's velocity: the backward difference of the tracked positions over their sample
+  /// times, held between samples. Not low-passed: the passivity observer is exact only with the
+  /// displacement over the period the last force was held, and a 2 ms low-pass already let a
+  /// delayed wall give the user 54 mJ (ForceSafety.WristPassivityKeeps...). A non-finite position
+  /// gives a non-finite velocity (the controller's non-finite check) and is not kept.
+  Eigen::Vector3d wrist_velocity(const ForceSignals& sig) noexcept {
+    if (!sig.wrist_tracked) return Eigen::Vector3d::Zero();
+    if (!sig.wrist_position_m.allFinite()) {
+      return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    }
+    if (wrist_time_ns_ != 0 && sig.wrist_time_ns > wrist_time_ns_) {
+      const double dt = static_cast<double>(sig.wrist_time_ns - wrist_time_ns_) * 1e-9;
+      wrist_velocity_m_s_ = (sig.wrist_position_m - wrist_position_m_) / dt;
+    }
+    if (wrist_time_ns_ == 0 || sig.wrist_time_ns > wrist_time_ns_) {
+      wrist_position_m_ = sig.wrist_position_m;
+      wrist_time_ns_ = sig.wrist_time_ns;
+    }
+    return wrist_velocity_m_s_;
+  }
+
   force::ForceController ctl_;
+  double period_s_;
   force::ForceInput in_{};
   force::ForceCommand cmd_{};
-  std::uint64_t now_ns_ = 1;
+  std::uint64_t last_now_ns_ = 0;
+  Eigen::Vector3d wrist_position_m_{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d wrist_velocity_m_s_{Eigen::Vector3d::Zero()};
+  std::uint64_t wrist_time_ns_ = 0;
   bool primed_ = false;
   bool wanted_ = false;  ///< forces requested on (kept through faults)
 };
@@ -296,6 +338,19 @@ DeviceStatus map(drivers::Status s) noexcept {
     default:
       return DeviceStatus::kError;
   }
+}
+
+DeviceHealth health_of(const drivers::ForceDevice& d) noexcept {
+  switch (d.state()) {
+    case drivers::DeviceState::kActive:
+      return DeviceHealth::kOk;
+    case drivers::DeviceState::kError:
+      return DeviceHealth::kError;
+    case drivers::DeviceState::kUnconfigured:
+    case drivers::DeviceState::kInactive:
+      return DeviceHealth::kConnecting;
+  }
+  return DeviceHealth::kError;
 }
 
 void bring_up(drivers::ForceDevice& d, const std::string& what) {
@@ -328,15 +383,17 @@ class Recovery {
 class WristAdapter final : public WristDevice {
  public:
   explicit WristAdapter(std::unique_ptr<drivers::WristDevice> d) : dev_(std::move(d)) {}
-  DeviceStatus read_pose(Eigen::Isometry3d& w) noexcept override {
+  DeviceStatus read_pose(WristSample& w) noexcept override {
     recovery_.attempt(*dev_);
     const auto st = dev_->read(state_);
     if (st != drivers::Status::kOk) return map(st);
-    w = Eigen::Isometry3d::Identity();
-    w.translation() = state_.position_m;
-    w.linear() = state_.orientation.normalized().toRotationMatrix();
+    w.pose = Eigen::Isometry3d::Identity();
+    w.pose.translation() = state_.position_m;
+    w.pose.linear() = state_.orientation.normalized().toRotationMatrix();
+    w.time_ns = state_.host_time_ns;
     return DeviceStatus::kOk;
   }
+  [[nodiscard]] DeviceHealth health() const noexcept override { return health_of(*dev_); }
   DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
     return map(dev_->write(Eigen::Vector3d(f[0], f[1], f[2])));
   }
@@ -355,6 +412,7 @@ class FingerAdapter final : public FingerDevice {
     recovery_.attempt(*dev_);
     return map(dev_->write(t));
   }
+  [[nodiscard]] DeviceHealth health() const noexcept override { return health_of(*dev_); }
   void close() noexcept override { (void)dev_->deactivate(); }
 
  private:

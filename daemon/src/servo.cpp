@@ -88,12 +88,8 @@ void Servo::take_swaps() noexcept {
   }
 }
 
-void Servo::tick(std::uint64_t now_ns) noexcept {
+void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   take_swaps();
-  const double dt_s = last_tick_ns_ == 0 || now_ns <= last_tick_ns_
-                          ? static_cast<double>(period_ns_) * 1e-9
-                          : std::min(static_cast<double>(now_ns - last_tick_ns_) * 1e-9, 0.1);
-  last_tick_ns_ = now_ns;
   auto& st = state_;
   st.seq += 1;
   st.tick_time_ns = now_ns;
@@ -117,13 +113,31 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
   }
   st.calibrated = calibrated_;
 
-  // 3. Wrist pose from the force device.
+  // 3. Wrist pose from the force device, with its sample time. A failed read keeps the last good
+  // sample (whose time then ages); a non-finite pose goes to the force stage as it came (its
+  // non-finite check) but not into the hand.
+  ForceSignals sig;
+  sig.now_ns = now_ns;
+  sig.overrun_streak = overrun_streak;
   Eigen::Isometry3d wrist = Eigen::Isometry3d::Identity();
   bool wrist_fault = false;
   if (stages_.wrist != nullptr) {
-    wrist_fault =
-        stages_.wrist->read_pose(wrist) != DeviceStatus::kOk || !wrist.matrix().allFinite();
-    if (wrist_fault) wrist = Eigen::Isometry3d::Identity();
+    WristSample ws;
+    const bool read_ok = stages_.wrist->read_pose(ws) == DeviceStatus::kOk;
+    const bool finite = ws.pose.matrix().allFinite();
+    if (read_ok) {
+      wrist_time_ns_ = ws.time_ns;
+      wrist_position_m_ = ws.pose.translation();
+    }
+    wrist_fault = !read_ok || !finite;
+    if (!wrist_fault) wrist = ws.pose;
+    sig.wrist_tracked = true;
+    sig.wrist_time_ns = wrist_time_ns_;
+    sig.wrist_position_m = wrist_position_m_;
+    sig.wrist_ok = read_ok && !wrist_write_fault_ && stages_.wrist->health() == DeviceHealth::kOk;
+  }
+  if (stages_.fingers != nullptr) {
+    sig.fingers_ok = !fingers_write_fault_ && stages_.fingers->health() == DeviceHealth::kOk;
   }
   const Eigen::Vector3d p = wrist.translation();
   const Eigen::Quaterniond q(wrist.rotation());
@@ -145,11 +159,9 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
     st.touch = TouchOutput{};
   }
 
-  // 6. Force. Any fault ramps to zero in the force stage; past the fault ramp the tick zeroes it.
-  const bool stale = glove_stale || wrist_fault || device_fault_;
-  const bool fault = stale || !calibrated_;
-  if (fault && !in_fault_) fault_since_ns_ = now_ns;
-  in_fault_ = fault;
+  // 6. Force. The force stage decides on faults from the signals and ramps to zero; the tick's
+  // hard stop (second line) zeroes the output one period after the stage's fault ramp is over.
+  const bool stale = glove_stale || wrist_fault || wrist_write_fault_ || fingers_write_fault_;
   if (stale != was_stale_) {
     log_.log(stale ? LogLevel::kWarning : LogLevel::kNotice,
              "hand state %lld (1 = stale: glove %lld, wrist %lld)", stale ? 1 : 0,
@@ -157,27 +169,34 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
     was_stale_ = stale;
   }
   st.stale = stale;
+  sig.glove_time_ns = glove_in_.seq != 0 ? glove_in_.host_time_ns : 0;
+  sig.glove_ok = glove_in_.seq != 0 && glove_in_.health == DeviceHealth::kOk && calibrated_;
   if (stages_.force) {
-    stages_.force->compute(st.hand, st.touch, dt_s, fault, st.force);
+    stages_.force->compute(st.hand, st.touch, sig, st.force);
   } else {
     st.force = ForceOutput{};
   }
-  const auto fault_ramp_ns = static_cast<std::uint64_t>(params_.fault_ramp_s * 1e9) + period_ns_;
-  if (!finite_force(st.force) || (fault && now_ns - fault_since_ns_ >= fault_ramp_ns) ||
-      !forces_enabled_ || !stages_.force) {
+  if (st.force.fault_code != force_fault_code_) {
+    log_.log(st.force.fault ? LogLevel::kWarning : LogLevel::kNotice,
+             "force fault %lld (force_control FaultReason; 0 = none), %lld ns after its start",
+             st.force.fault_code,
+             st.force.fault ? static_cast<long long>(now_ns - st.force.fault_time_ns) : 0);
+    force_fault_code_ = st.force.fault_code;
+  }
+  const auto hard_stop_ns = static_cast<std::uint64_t>(params_.fault_ramp_s * 1e9) + period_ns_;
+  const bool past_ramp = st.force.fault && now_ns >= st.force.fault_time_ns &&
+                         now_ns - st.force.fault_time_ns >= hard_stop_ns;
+  if (!finite_force(st.force) || past_ramp || !forces_enabled_ || !stages_.force) {
     zero(st.force);
   }
   st.force.enabled = forces_enabled_;
 
   // 7. Devices.
-  bool dev_fault = false;
-  if (stages_.wrist != nullptr) {
-    dev_fault |= stages_.wrist->write_force(st.force.wrist_force_n) == DeviceStatus::kError;
-  }
-  if (stages_.fingers != nullptr) {
-    dev_fault |= stages_.fingers->write_tensions(st.force.finger_tension_n) == DeviceStatus::kError;
-  }
-  device_fault_ = dev_fault;
+  wrist_write_fault_ = stages_.wrist != nullptr &&
+                       stages_.wrist->write_force(st.force.wrist_force_n) == DeviceStatus::kError;
+  fingers_write_fault_ =
+      stages_.fingers != nullptr &&
+      stages_.fingers->write_tensions(st.force.finger_tension_n) == DeviceStatus::kError;
 
   // 8. Hand state out (non-blocking ring) and the status summary.
   if (stages_.sink != nullptr) stages_.sink->push(st);
@@ -187,8 +206,9 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
   s.glove = glove_in_.health;
   s.stale = stale;
   s.calibrated = calibrated_;
-  s.device_fault = wrist_fault || device_fault_;
+  s.device_fault = wrist_fault || wrist_write_fault_ || fingers_write_fault_;
   s.forces_enabled = forces_enabled_;
+  s.force_fault = st.force.fault_name;
   s.contacts = st.touch.contacts;
   s.wrist_force_n = st.force.wrist_force_n;
   s.finger_tension_n = st.force.finger_tension_n;
@@ -199,18 +219,20 @@ void Servo::tick(std::uint64_t now_ns) noexcept {
 void Servo::run(const std::atomic<bool>& stop) noexcept {
   PeriodicSchedule sched(monotonic_ns() + period_ns_, period_ns_);
   std::uint64_t last_wake = 0;
+  std::uint32_t overrun_streak = 0;  // consecutive ticks that missed their next deadline
   while (!stop.load(std::memory_order_acquire)) {
     sleep_until_ns(sched.deadline_ns());
     const std::uint64_t wake = monotonic_ns();
     stats_.wakeup_latency.add(static_cast<std::int64_t>(wake - sched.deadline_ns()));
     if (last_wake != 0) stats_.period.add(static_cast<std::int64_t>(wake - last_wake));
     last_wake = wake;
-    tick(wake);
+    tick(wake, overrun_streak);
     const std::uint64_t done = monotonic_ns();
     stats_.compute.add(static_cast<std::int64_t>(done - wake));
     const std::uint64_t late_by =
         done > sched.deadline_ns() + period_ns_ ? done - sched.deadline_ns() - period_ns_ : 0;
     const std::uint64_t skipped = sched.advance(done);
+    overrun_streak = skipped != 0 ? overrun_streak + (overrun_streak < UINT32_MAX ? 1 : 0) : 0;
     if (skipped != 0) {
       const auto n = stats_.overruns.load(std::memory_order_relaxed) + 1;
       stats_.overruns.store(n, std::memory_order_relaxed);

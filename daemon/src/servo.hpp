@@ -88,6 +88,7 @@ struct ServoStatus {
   bool calibrated = false;
   bool device_fault = false;
   bool forces_enabled = false;
+  const char* force_fault = "none";  ///< the force stage's latched fault (a static string)
   std::uint32_t contacts = 0;
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
@@ -102,8 +103,9 @@ class Servo {
   Servo& operator=(const Servo&) = delete;
 
   // ---- servo thread ----------------------------------------------------------------------------
-  /// One tick at `now_ns` (CLOCK_MONOTONIC). Never blocks, allocates, throws or does I/O.
-  void tick(std::uint64_t now_ns) noexcept;
+  /// One tick at `now_ns` (CLOCK_MONOTONIC), after `overrun_streak` consecutive ticks that each
+  /// missed their next deadline (run() counts them). Never blocks, allocates, throws or does I/O.
+  void tick(std::uint64_t now_ns, std::uint32_t overrun_streak = 0) noexcept;
   /// The fixed-rate loop: absolute deadlines, overruns counted and skipped. Returns after `stop`.
   void run(const std::atomic<bool>& stop) noexcept;
   /// Commands zero force to the devices (at shutdown, after the loop has stopped).
@@ -153,11 +155,12 @@ class Servo {
   // Tick state (servo thread only).
   GloveInput glove_in_{};
   std::uint64_t last_glove_seq_ = 0;
-  std::uint64_t last_tick_ns_ = 0;
-  std::uint64_t fault_since_ns_ = 0;
-  bool in_fault_ = true;
+  std::uint64_t wrist_time_ns_ = 0;  ///< sample time of the last good wrist reading
+  Eigen::Vector3d wrist_position_m_{Eigen::Vector3d::Zero()};  ///< and its position
+  std::uint8_t force_fault_code_ = 0;
   bool was_stale_ = true;
-  bool device_fault_ = false;
+  bool wrist_write_fault_ = false;
+  bool fingers_write_fault_ = false;
   bool calibrated_ = false;
   bool forces_enabled_ = false;
   HandStateRecord state_{};

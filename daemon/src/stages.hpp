@@ -100,6 +100,27 @@ struct ForceOutput {
   std::uint32_t saturation = 0;  ///< bit i: finger i clamped; bit 5: wrist clamped
   bool enabled = false;          ///< forces are enabled (may still be ramping)
   double ramp = 0.0;             ///< 0..1, the enable/fault ramp
+  /// The force stage's fault verdict: a fault is latched (its output ramps to zero from
+  /// fault_time_ns on), which one (fault_name, a static string; "none" when none) and when.
+  bool fault = false;
+  std::uint8_t fault_code = 0;  ///< force::FaultReason
+  const char* fault_name = "none";
+  std::uint64_t fault_time_ns = 0;
+};
+
+/// Everything the force stage's fault checks read besides the hand and touch, as the tick measured
+/// it. The tick and the adapters only report these; the force controller alone decides from them
+/// whether there is a fault, and when it began (docs/FORCE_CONTROL.md, "Faults").
+struct ForceSignals {
+  std::uint64_t now_ns = 0;         ///< this tick, CLOCK_MONOTONIC
+  std::uint64_t glove_time_ns = 0;  ///< sample time of the glove record in use (0: none yet)
+  bool glove_ok = false;            ///< the glove streams and its record passed the calibration
+  bool wrist_tracked = false;       ///< a CyberForce tracks the wrist
+  std::uint64_t wrist_time_ns = 0;  ///< sample time of the wrist tracking in use
+  Eigen::Vector3d wrist_position_m = Eigen::Vector3d::Zero();  ///< tracked, world frame
+  bool wrist_ok = true;              ///< the CyberForce's health, read and last write all good
+  bool fingers_ok = true;            ///< the CyberGrasp's health and last write good
+  std::uint32_t overrun_streak = 0;  ///< consecutive missed deadlines before this tick
 };
 
 /// Force control (force_control): enable, ramp in, fault to zero, clamp to the device profiles.
@@ -107,21 +128,30 @@ class ForceStage {
  public:
   virtual ~ForceStage() = default;
   virtual void set_enabled(bool on) noexcept = 0;
-  /// `fault`: stale input or a device fault: ramp to zero within the configured fault ramp.
-  /// `hand` gives the fingers' tendon directions (HandOutput::fingertip_dorsal).
-  virtual void compute(const HandOutput& hand, const TouchOutput& touch, double dt_s, bool fault,
-                       ForceOutput& out) noexcept = 0;
+  /// One tick: `hand` gives the fingers' tendon directions (HandOutput::fingertip_dorsal),
+  /// `signals` the fault checks' inputs. Sets out.fault (and the reason) when a fault is latched.
+  virtual void compute(const HandOutput& hand, const TouchOutput& touch,
+                       const ForceSignals& signals, ForceOutput& out) noexcept = 0;
 };
 
 /// Device status codes of the per-tick calls.
 enum class DeviceStatus : std::uint8_t { kOk = 0, kNotActive, kError };
 
+/// One wrist tracking sample of the CyberForce.
+struct WristSample {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< wrist in the world frame
+  std::uint64_t time_ns = 0;  ///< CLOCK_MONOTONIC when the device measured it
+};
+
 /// The wrist device: 6-DOF pose in, 3-DOF force out (CyberForce).
 class WristDevice {
  public:
   virtual ~WristDevice() = default;
-  virtual DeviceStatus read_pose(Eigen::Isometry3d& wrist_in_world) noexcept = 0;
+  virtual DeviceStatus read_pose(WristSample& sample) noexcept = 0;
   virtual DeviceStatus write_force(const std::array<double, 3>& force_n) noexcept = 0;
+  /// kOk while the device is active; kError in its error state; kConnecting while it is being
+  /// brought (back) up.
+  [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;
   virtual void close() noexcept = 0;
 };
 
@@ -131,6 +161,7 @@ class FingerDevice {
   virtual ~FingerDevice() = default;
   virtual DeviceStatus write_tensions(
       const std::array<double, kFingerCount>& tension_n) noexcept = 0;
+  [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;  ///< as WristDevice::health
   virtual void close() noexcept = 0;
 };
 

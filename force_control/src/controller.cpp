@@ -20,6 +20,17 @@ bool within_box(const Eigen::Vector3d& v, double bound) noexcept {
   return v.cwiseAbs().maxCoeff() <= bound;
 }
 
+std::uint64_t ns_for(double seconds) noexcept {
+  return static_cast<std::uint64_t>(std::llround(std::clamp(seconds, 0.0, 1.0e6) * 1e9));
+}
+
+/// Whether a sample stamped `sample_ns` is older than `max_age_ns` at `now_ns`, or stamped further
+/// in the future than the slack allows.
+bool too_old(std::uint64_t sample_ns, std::uint64_t now_ns, std::uint64_t max_age_ns) noexcept {
+  if (sample_ns > now_ns) return sample_ns - now_ns > kSampleTimeSlack_ns;
+  return now_ns - sample_ns > max_age_ns;
+}
+
 std::uint32_t ticks_for(double seconds, double rate_hz) noexcept {
   // Round to the nearest tick, but a positive time is at least one tick.
   const double t = std::round(seconds * rate_hz);
@@ -69,6 +80,10 @@ const char* fault_name(FaultReason f) noexcept {
       return "output_check_failed";
     case FaultReason::kExternal:
       return "external";
+    case FaultReason::kGloveError:
+      return "glove_error";
+    case FaultReason::kStaleWrist:
+      return "stale_wrist";
   }
   return "unknown";
 }
@@ -91,13 +106,19 @@ ForceController::ForceController(const Limits& limits, const Settings& settings,
       wrist_port_(settings.passivity.energy_cap_j),
       ramp_in_ticks_(0),
       fault_ramp_ticks_(0),
-      stale_ns_(0) {
+      stale_ns_(0),
+      wrist_stale_ns_(0),
+      ramp_in_ns_(0),
+      fault_ramp_ns_(0) {
   validate_settings(settings, "force_control settings");
   for (PassivityPort& p : finger_ports_)
     p = PassivityPort(settings.passivity.energy_cap_j);
   ramp_in_ticks_ = std::max<std::uint32_t>(1, ticks_for(settings.ramp_in_s, loop_rate_hz));
   fault_ramp_ticks_ = ticks_for(settings.fault_ramp_s, loop_rate_hz);
-  stale_ns_ = static_cast<std::uint64_t>(std::llround(settings.stale_input_s * 1e9));
+  stale_ns_ = ns_for(settings.stale_input_s);
+  wrist_stale_ns_ = ns_for(settings.wrist_stale_input_s);
+  ramp_in_ns_ = std::max<std::uint64_t>(1, ns_for(settings.ramp_in_s));
+  fault_ramp_ns_ = ns_for(settings.fault_ramp_s);
   update_diagnostics();
 }
 
@@ -110,11 +131,13 @@ FaultReason ForceController::check_input(const ForceInput& in) const noexcept {
              std::isfinite(t.stiffness_n_per_m) && std::isfinite(t.damping_n_s_per_m);
   }
   if (!finite) return FaultReason::kNonFiniteInput;
+  if (!in.glove_ok) return FaultReason::kGloveError;
   if (!in.wrist_device_ok) return FaultReason::kWristDeviceError;
   if (!in.finger_device_ok) return FaultReason::kFingerDeviceError;
   if (in.overrun_streak >= settings_.overrun_streak_limit) return FaultReason::kOverrunStreak;
-  if (in.tracking_time_ns > in.now_ns || in.now_ns - in.tracking_time_ns > stale_ns_) {
-    return FaultReason::kStaleInput;
+  if (too_old(in.glove_time_ns, in.now_ns, stale_ns_)) return FaultReason::kStaleInput;
+  if (in.wrist_tracked && too_old(in.wrist_time_ns, in.now_ns, wrist_stale_ns_)) {
+    return FaultReason::kStaleWrist;
   }
   const double max_speed2 = settings_.max_speed_m_s * settings_.max_speed_m_s;
   if (in.wrist_velocity_m_s.squaredNorm() > max_speed2) return FaultReason::kInputOutOfRange;
@@ -132,8 +155,10 @@ FaultReason ForceController::check_input(const ForceInput& in) const noexcept {
 }
 
 void ForceController::start_ramp_down() noexcept {
+  // From the last command sent, as it left at the previous step: the ramp's time zero is then.
   down_start_ = adapter_.last();
-  down_tick_ = 0;
+  down_origin_ns_ = last_now_ns_;
+  diag_.ramp_fraction = 1.0;
 }
 
 void ForceController::enter_fault(FaultReason reason) noexcept {
@@ -141,17 +166,22 @@ void ForceController::enter_fault(FaultReason reason) noexcept {
   diag_.last_fault = reason;
   ++diag_.fault_count;
   enable_pending_ = false;
+  diag_.fault_time_ns = last_now_ns_;
   // From whatever is being sent now (a stop ramp in progress restarts from its current value).
   start_ramp_down();
   diag_.state = fault_ramp_ticks_ == 0 ? State::kFaulted : State::kFaultStopping;
 }
 
-void ForceController::ramp_down(ForceCommand& out) noexcept {
+void ForceController::ramp_down(std::uint64_t now_ns, ForceCommand& out) noexcept {
   ForceCommand cmd;
-  if (down_tick_ < fault_ramp_ticks_) ++down_tick_;
-  const double left = fault_ramp_ticks_ == 0
-                          ? 0.0
-                          : static_cast<double>(fault_ramp_ticks_ - down_tick_) / fault_ramp_ticks_;
+  // Timed by the clock: a late tick sends what the ramp is at its time, zero once it is over.
+  // Never up again (a clock that steps back holds the ramp where it is).
+  const std::uint64_t elapsed = now_ns > down_origin_ns_ ? now_ns - down_origin_ns_ : 0;
+  double left = 0.0;
+  if (fault_ramp_ns_ != 0 && elapsed < fault_ramp_ns_) {
+    left = static_cast<double>(fault_ramp_ns_ - elapsed) / static_cast<double>(fault_ramp_ns_);
+  }
+  left = std::min(left, diag_.ramp_fraction);
   cmd.wrist_force_n = down_start_.wrist_force_n * left;
   cmd.wrist_flags = kSatRamp;
   for (std::size_t i = 0; i < kFingerCount; ++i) {
@@ -178,6 +208,7 @@ void ForceController::send(const ForceCommand& cmd, ForceCommand& out) noexcept 
   } else {
     out = ForceCommand{};
     if (diag_.state != State::kFaulted) {
+      diag_.fault_time_ns = last_now_ns_;
       diag_.fault = FaultReason::kOutputCheckFailed;
       diag_.last_fault = FaultReason::kOutputCheckFailed;
       ++diag_.fault_count;
@@ -202,15 +233,15 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
   diag_.input_fault = input_fault;
 
   if (diag_.state == State::kFaultStopping || diag_.state == State::kFaulted) {
-    ramp_down(out);
-    update_diagnostics();
+    ramp_down(in.now_ns, out);
+    finish_step(in.now_ns);
     return StepStatus::kFault;
   }
   if (input_fault != FaultReason::kNone) {
     if (forces_flow(diag_.state) || diag_.state == State::kStopping) {
       enter_fault(input_fault);
-      ramp_down(out);
-      update_diagnostics();
+      ramp_down(in.now_ns, out);
+      finish_step(in.now_ns);
       return StepStatus::kFault;
     }
     // Forces are off: nothing to stop; the fault is reported, and arming starts over.
@@ -218,7 +249,7 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
     diag_.max_fingertip_force_n = 0.0;
     diag_.ramp_fraction = 0.0;
     send_zero(out);
-    update_diagnostics();
+    finish_step(in.now_ns);
     return StepStatus::kBadInput;
   }
 
@@ -237,13 +268,17 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
 
   switch (diag_.state) {
     case State::kStopping:
-      ramp_down(out);
-      update_diagnostics();
+      ramp_down(in.now_ns, out);
+      finish_step(in.now_ns);
       return StepStatus::kOff;
     case State::kArming:
       if (diag_.near_zero_count >= settings_.near_zero_ticks) {
         diag_.state = State::kRampingIn;
-        ramp_tick_ = 0;
+        // Time zero of the ramp: the previous step, whose zero command is the ramp's start.
+        ramp_origin_ns_ =
+            last_now_ns_ != 0 && last_now_ns_ < in.now_ns
+                ? last_now_ns_
+                : in.now_ns - std::min<std::uint64_t>(in.now_ns, ns_for(adapter_.period_s()));
         wrist_port_.reset();
         for (PassivityPort& p : finger_ports_)
           p.reset();
@@ -253,7 +288,7 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
     case State::kDisabled:
       diag_.ramp_fraction = 0.0;
       send_zero(out);
-      update_diagnostics();
+      finish_step(in.now_ns);
       return StepStatus::kOff;
     default:
       break;
@@ -261,9 +296,11 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
 
   double fraction = 1.0;
   if (diag_.state == State::kRampingIn) {
-    ++ramp_tick_;
-    fraction = static_cast<double>(ramp_tick_) / ramp_in_ticks_;
-    if (ramp_tick_ >= ramp_in_ticks_) {
+    // Timed by the clock (a late tick is where the ramp is at its time); never down again.
+    const std::uint64_t elapsed = in.now_ns > ramp_origin_ns_ ? in.now_ns - ramp_origin_ns_ : 0;
+    fraction = std::max(diag_.ramp_fraction,
+                        static_cast<double>(elapsed) / static_cast<double>(ramp_in_ns_));
+    if (elapsed >= ramp_in_ns_) {
       fraction = 1.0;
       diag_.state = State::kActive;
     }
@@ -290,7 +327,7 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
     }
   }
   send(cmd, out);
-  update_diagnostics();
+  finish_step(in.now_ns);
   if (diag_.state == State::kFaulted) return StepStatus::kFault;
   return StepStatus::kActive;
 }
@@ -340,6 +377,7 @@ bool ForceController::clear_fault() noexcept {
   if (diag_.state == State::kFaulted) {
     diag_.state = State::kDisabled;
     diag_.fault = FaultReason::kNone;
+    diag_.fault_time_ns = 0;
     diag_.near_zero_count = 0;
     update_diagnostics();
   }
@@ -352,6 +390,11 @@ void ForceController::trip(FaultReason reason) noexcept {
   const bool output_on = forces_flow(diag_.state) || diag_.state == State::kStopping;
   enter_fault(reason);
   if (!output_on) diag_.state = State::kFaulted;  // nothing to ramp
+  update_diagnostics();
+}
+
+void ForceController::finish_step(std::uint64_t now_ns) noexcept {
+  last_now_ns_ = std::max(last_now_ns_, now_ns);
   update_diagnostics();
 }
 

@@ -45,6 +45,8 @@ constexpr std::array kKeys = {
             &field<&Settings::fault_ramp_s>},
     KeySpec{"fault", "stale_input_s", Kind::kDouble, 0.0, true, 10.0,
             &field<&Settings::stale_input_s>},
+    KeySpec{"fault", "wrist_stale_input_s", Kind::kDouble, 0.0, true, 10.0,
+            &field<&Settings::wrist_stale_input_s>},
     KeySpec{"fault", "overrun_streak_limit", Kind::kCount, 1.0, false, 1.0e6,
             &field<&Settings::overrun_streak_limit>},
     KeySpec{"input", "max_position_m", Kind::kDouble, 0.0, true, 1.0e3,

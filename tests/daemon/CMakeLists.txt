@@ -45,3 +45,11 @@ hapticd_add_test(NAME daemon_modules_test
   SOURCES modules_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_modules_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# The servo tick with the force stage build_modules() makes, on fakes and a clock of the test's
+# own: every check of config/force_control.ini fires, bounded from the last good sample.
+hapticd_add_test(NAME daemon_force_safety_test
+  SOURCES force_safety_test.cpp
+  LIBS hapticd::daemon hapticd::test_support
+  LABELS threads)
+target_include_directories(daemon_force_safety_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

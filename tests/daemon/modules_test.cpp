@@ -37,12 +37,22 @@ double index_tension_with_dorsal(const std::array<double, 3>& dorsal) {
   }
   m.force->set_enabled(true);
   ForceOutput out{};
+  ForceSignals sig;  // fresh glove and wrist samples every tick
+  sig.glove_ok = true;
+  sig.wrist_tracked = true;
+  const auto tick = [&] {
+    sig.now_ns += 1'000'000;
+    sig.glove_time_ns = sig.wrist_time_ns = sig.now_ns;
+    m.force->compute(hand, touch, sig, out);
+  };
+  sig.now_ns = 1'000'000'000;
   for (int i = 0; i < 100; ++i)  // springs at zero: arms
-    m.force->compute(hand, touch, 0.001, false, out);
+    tick();
   touch.fingers[1].proxy_m[2] += 0.002;  // the surface pushes the index fingertip up
   touch.fingers[1].in_contact = true;
   for (int i = 0; i < 800; ++i)  // ramp-in 0.5 s, rate limits
-    m.force->compute(hand, touch, 0.001, false, out);
+    tick();
+  EXPECT_FALSE(out.fault) << out.fault_name;
   EXPECT_EQ(out.finger_tension_n[0], 0.0);
   return out.finger_tension_n[1];
 }

@@ -61,32 +61,37 @@ struct CountingTouch final : TouchStage {
   static inline std::thread::id destroyer{};
 };
 
-// Outputs a fixed force whenever enabled, fault or not: the tick must zero it itself in time.
+// Outputs a fixed force whenever enabled, fault or not (a fault it reports from fault_time_ns on,
+// when set): the tick must zero it itself in time.
 struct FakeForce final : ForceStage {
   void set_enabled(bool on) noexcept override {
     enabled = on;
     if (!on) ++disables;
   }
-  void compute(const HandOutput& /*hand*/, const TouchOutput& touch, double dt, bool f,
+  void compute(const HandOutput& /*hand*/, const TouchOutput& touch, const ForceSignals& sig,
                ForceOutput& out) noexcept override {
-    last_dt_s = dt;
-    fault = f;
+    signals = sig;
     out.wrist_force_n = {value, 0, 0};
     out.finger_tension_n = {value, value, value, value, touch.contacts * 1.0};
+    out.fault = fault_time_ns != 0 && sig.now_ns >= fault_time_ns;
+    out.fault_time_ns = out.fault ? fault_time_ns : 0;
+    out.fault_code = out.fault ? 1 : 0;
   }
   bool enabled = false;
   int disables = 0;
-  bool fault = false;
+  std::uint64_t fault_time_ns = 0;
   double value = 2.0;
-  double last_dt_s = 0.0;
+  ForceSignals signals{};
 };
 
 struct FakeWrist final : WristDevice {
-  DeviceStatus read_pose(Eigen::Isometry3d& w) noexcept override {
-    w = Eigen::Isometry3d::Identity();
-    w.translation() = Eigen::Vector3d(0.1, 0.2, 0.3);
+  DeviceStatus read_pose(WristSample& w) noexcept override {
+    w.pose = Eigen::Isometry3d::Identity();
+    w.pose.translation() = Eigen::Vector3d(0.1, 0.2, 0.3);
+    w.time_ns = ++sample_time_ns;
     return read_status;
   }
+  [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
   DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
     force_n = f;
     return write_status;
@@ -94,6 +99,8 @@ struct FakeWrist final : WristDevice {
   void close() noexcept override {}
   DeviceStatus read_status = DeviceStatus::kOk;
   DeviceStatus write_status = DeviceStatus::kOk;
+  DeviceHealth health_state = DeviceHealth::kOk;
+  std::uint64_t sample_time_ns = 0;
   std::array<double, 3> force_n{};
 };
 
@@ -102,7 +109,9 @@ struct FakeFingers final : FingerDevice {
     tension_n = t;
     return DeviceStatus::kOk;
   }
+  [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
   void close() noexcept override {}
+  DeviceHealth health_state = DeviceHealth::kOk;
   std::array<double, kFingerCount> tension_n{};
 };
 
@@ -207,30 +216,45 @@ TEST(Servo, ForcesStayZeroUntilEnabled) {
   EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
 }
 
-TEST(Servo, NoGloveRecordForTheTimeoutIsStaleWithZeroForceThenRecovers) {
+TEST(Servo, NoGloveRecordForTheTimeoutIsStaleAndTheForceStageGetsTheRecordsTime) {
   Rig r;
   r.servo->request_forces(true);
   r.record(0);
-  std::uint64_t t = 0;
+  std::uint64_t t = kMs;
   for (; t <= 100 * kMs; t += kMs)
-    r.servo->tick(t);
+    r.servo->tick(t, 2);
   EXPECT_FALSE(r.sink.last.stale);
-  EXPECT_DOUBLE_EQ(r.wrist.force_n[0], 2.0);
-  r.servo->tick(t);  // 101 ms after the record: stale
+  // The force stage is given the record's own sample time, not the tick's: its stale check runs
+  // from the last good record.
+  EXPECT_EQ(r.force->signals.glove_time_ns, 0u);
+  EXPECT_TRUE(r.force->signals.glove_ok);
+  EXPECT_EQ(r.force->signals.now_ns, 100 * kMs);
+  EXPECT_EQ(r.force->signals.overrun_streak, 2u);
+  r.servo->tick(t);  // 101 ms after the record: the hand state is stale
   t += kMs;
   EXPECT_TRUE(r.sink.last.stale);
-  EXPECT_TRUE(r.force->fault);  // the force stage is told to ramp down
-  // Within the fault ramp (20 ms) plus one period the tick forces exact zero itself.
-  for (int k = 0; k < 22; ++k, t += kMs)
-    r.servo->tick(t);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
-  EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
-  // The glove comes back: fresh, forces again.
+  EXPECT_EQ(r.force->signals.glove_time_ns, 0u);
+  // The glove comes back: fresh.
   r.record(t);
   r.servo->tick(t + kMs);
   EXPECT_FALSE(r.sink.last.stale);
-  EXPECT_FALSE(r.force->fault);
-  EXPECT_DOUBLE_EQ(r.wrist.force_n[0], 2.0);
+  EXPECT_EQ(r.force->signals.glove_time_ns, t);
+}
+
+TEST(Servo, AForceStageFaultIsHardStoppedOnePeriodAfterItsRamp) {
+  Rig r;  // fault ramp 20 ms, period 1 ms
+  r.servo->request_forces(true);
+  std::uint64_t t = kMs;
+  r.force->fault_time_ns = 10 * kMs;
+  for (; t < 31 * kMs; t += kMs) {
+    r.record(t);
+    r.servo->tick(t);
+    ASSERT_DOUBLE_EQ(r.wrist.force_n[0], 2.0) << t;  // the stage's own ramp (none here)
+  }
+  r.record(t);
+  r.servo->tick(t);  // 21 ms after the fault's start
+  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
 }
 
 TEST(Servo, GloveInErrorIsStaleAtOnce) {
@@ -249,23 +273,35 @@ TEST(Servo, GloveInErrorIsStaleAtOnce) {
   EXPECT_FALSE(r.sink.last.stale);
 }
 
-TEST(Servo, WristDeviceErrorIsAFault) {
+TEST(Servo, WristDeviceErrorReachesTheForceStage) {
   Rig r;
   r.servo->request_forces(true);
   r.record(0);
+  r.servo->tick(kMs);
+  EXPECT_TRUE(r.force->signals.wrist_ok);
+  EXPECT_TRUE(r.force->signals.wrist_tracked);
+  const std::uint64_t good_sample = r.force->signals.wrist_time_ns;
+  EXPECT_NE(good_sample, 0u);
   r.wrist.read_status = DeviceStatus::kError;
-  std::uint64_t t = kMs;
+  std::uint64_t t = 2 * kMs;
   for (; t < 30 * kMs; t += kMs) {
     r.record(t);
     r.servo->tick(t);
   }
   EXPECT_TRUE(r.sink.last.stale);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_FALSE(r.force->signals.wrist_ok);
+  EXPECT_EQ(r.force->signals.wrist_time_ns, good_sample);  // the last good sample ages
   EXPECT_DOUBLE_EQ(r.sink.last.wrist_position_m[0], 0.0);  // a failed read does not pose the hand
   r.wrist.read_status = DeviceStatus::kOk;
   r.record(t);
   r.servo->tick(t);
   EXPECT_FALSE(r.sink.last.stale);
+  EXPECT_TRUE(r.force->signals.wrist_ok);
+  // A device in its error state is not ok even while its calls succeed.
+  r.fingers.health_state = DeviceHealth::kError;
+  r.servo->tick(t + kMs);
+  EXPECT_FALSE(r.force->signals.fingers_ok);
+  EXPECT_TRUE(r.force->signals.wrist_ok);
 }
 
 TEST(Servo, NonFiniteForceIsNeverSent) {

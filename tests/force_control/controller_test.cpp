@@ -30,6 +30,7 @@ Settings test_settings() {
   s.near_zero_ticks = 10;
   s.fault_ramp_s = 0.010;
   s.stale_input_s = 0.050;
+  s.wrist_stale_input_s = 0.010;
   s.overrun_streak_limit = 3;
   s.max_position_m = 5.0;
   s.max_speed_m_s = 5.0;
@@ -46,7 +47,8 @@ struct Rig {
   StepStatus step() {
     now_ns += kPeriodNs;
     in.now_ns = now_ns;
-    in.tracking_time_ns = now_ns;
+    in.glove_time_ns = now_ns;
+    in.wrist_time_ns = now_ns;
     prev = out;
     return ctl.step(in, out);
   }
@@ -163,10 +165,17 @@ std::vector<FaultCase> fault_cases() {
        FaultReason::kNonFiniteInput},
       {"nan_tendon", [=](ForceInput& in) { in.fingertips[4].tendon_direction.z() = nan; },
        FaultReason::kNonFiniteInput},
-      {"stale", [](ForceInput& in) { in.tracking_time_ns = in.now_ns - 51'000'000; },
+      {"stale", [](ForceInput& in) { in.glove_time_ns = in.now_ns - 51'000'000; },
        FaultReason::kStaleInput},
-      {"from_the_future", [](ForceInput& in) { in.tracking_time_ns = in.now_ns + 1; },
+      {"from_the_future",
+       [](ForceInput& in) { in.glove_time_ns = in.now_ns + kSampleTimeSlack_ns + 1; },
        FaultReason::kStaleInput},
+      {"stale_wrist", [](ForceInput& in) { in.wrist_time_ns = in.now_ns - 11'000'000; },
+       FaultReason::kStaleWrist},
+      {"wrist_from_the_future",
+       [](ForceInput& in) { in.wrist_time_ns = in.now_ns + kSampleTimeSlack_ns + 1; },
+       FaultReason::kStaleWrist},
+      {"glove_error", [](ForceInput& in) { in.glove_ok = false; }, FaultReason::kGloveError},
       {"overrun_streak", [](ForceInput& in) { in.overrun_streak = 3; },
        FaultReason::kOverrunStreak},
       {"wrist_device", [](ForceInput& in) { in.wrist_device_ok = false; },
@@ -199,7 +208,8 @@ TEST(Controller, EveryFaultReachesZeroWithinTheFaultRampTicks) {
     for (std::uint32_t k = 1; k <= n + 5; ++k) {
       r.now_ns += kPeriodNs;
       r.in.now_ns = r.now_ns;
-      r.in.tracking_time_ns = r.now_ns;
+      r.in.glove_time_ns = r.now_ns;
+      r.in.wrist_time_ns = r.now_ns;
       ForceInput bad = r.in;
       if (first) fc.inject(bad);
       first = false;
@@ -217,6 +227,52 @@ TEST(Controller, EveryFaultReachesZeroWithinTheFaultRampTicks) {
     EXPECT_EQ(r.ctl.diagnostics().fault, fc.expected) << fc.name;
     EXPECT_EQ(r.ctl.diagnostics().fault_count, 1U) << fc.name;
   }
+}
+
+// Ramps timed by the clock: after an overrun the next tick sends what the ramp is at its time, and
+// zero once the ramp's time is over. A ramp counted in ticks stretches when ticks are skipped.
+TEST(Controller, FaultRampIsTimedByTheClockThroughSkippedTicks) {
+  Rig r;  // fault ramp 10 ms
+  r.make_active();
+  r.press(6.0);
+  for (int i = 0; i < 50; ++i)
+    r.step();
+  ASSERT_NEAR(r.out.wrist_force_n.z(), 6.0, 1e-9);
+  const std::uint64_t t0 = r.now_ns;  // the last full command left at t0
+  const auto stale_step = [&r](std::uint64_t at_ns) {
+    r.now_ns = at_ns;
+    r.in.now_ns = at_ns;
+    r.in.wrist_time_ns = at_ns;
+    r.in.glove_time_ns = at_ns - 60'000'000;  // stale
+    r.prev = r.out;
+    return r.ctl.step(r.in, r.out);
+  };
+  EXPECT_EQ(stale_step(t0 + kPeriodNs), StepStatus::kFault);
+  EXPECT_NEAR(r.out.wrist_force_n.z(), 6.0 * 0.9, 1e-9);
+  EXPECT_EQ(r.ctl.diagnostics().fault_time_ns, t0);
+  // Three periods skipped: the ramp is at 4 ms of 10, not at its third tick.
+  (void)stale_step(t0 + 4 * kPeriodNs);
+  EXPECT_NEAR(r.out.wrist_force_n.z(), 6.0 * 0.6, 1e-9);
+  // The next tick after the ramp's time: zero, however few ticks the ramp had.
+  (void)stale_step(t0 + 10 * kPeriodNs + 1);
+  EXPECT_EQ(magnitude(r.out), 0.0);
+  EXPECT_EQ(r.ctl.state(), State::kFaulted);
+}
+
+TEST(Controller, RampInIsTimedByTheClockThroughSkippedTicks) {
+  Rig r;  // ramp-in 0.5 s
+  ASSERT_EQ(r.ctl.enable(), EnableResult::kAccepted);
+  for (int i = 0; i < 20 && r.ctl.state() != State::kRampingIn; ++i)
+    r.step();
+  ASSERT_EQ(r.ctl.state(), State::kRampingIn);
+  EXPECT_NEAR(r.ctl.diagnostics().ramp_fraction, 0.002, 1e-12);  // one period of 500
+  r.now_ns += 99 * kPeriodNs - kPeriodNs;  // 98 periods skipped, then one tick
+  r.step();
+  EXPECT_NEAR(r.ctl.diagnostics().ramp_fraction, 0.2, 1e-12);
+  r.now_ns += 400 * kPeriodNs - kPeriodNs;
+  r.step();
+  EXPECT_EQ(r.ctl.state(), State::kActive);
+  EXPECT_EQ(r.ctl.diagnostics().ramp_fraction, 1.0);
 }
 
 TEST(Controller, FaultRampTimeIsConfigurable) {
@@ -405,7 +461,7 @@ TEST(ControllerProperty, NeverAboveALimitNeverPushingAlwaysFinite) {
     r.in.wrist_device_ok = pick(rng) != 1 || pick(rng) > 10;
     const State before = r.ctl.state();
     r.step();
-    if (pick(rng) == 2) r.in.tracking_time_ns = r.now_ns - 60'000'000;  // stale now and then
+    if (pick(rng) == 2) r.in.glove_time_ns = r.now_ns - 60'000'000;  // stale now and then
     const ForceCommand& c = r.out;
     ASSERT_TRUE(c.wrist_force_n.allFinite()) << tick;
     ASSERT_LE(c.wrist_force_n.norm(), l.wrist_max_force_n * (1 + 1e-12)) << tick;

@@ -69,7 +69,7 @@ ForceController active_controller(std::uint64_t& now_ns) {
   ForceCommand out;
   for (int k = 0; k < 20; ++k) {
     now_ns += 1'000'000;
-    idle.now_ns = idle.tracking_time_ns = now_ns;
+    idle.now_ns = idle.glove_time_ns = idle.wrist_time_ns = now_ns;
     c.step(idle, out);
   }
   return c;
@@ -84,7 +84,7 @@ void BM_ControllerStep(benchmark::State& state) {
   for (auto _ : state) {
     ForceInput& x = in[i++ & 1023];
     now_ns += 1'000'000;
-    x.now_ns = x.tracking_time_ns = now_ns;
+    x.now_ns = x.glove_time_ns = x.wrist_time_ns = now_ns;
     benchmark::DoNotOptimize(c.step(x, out));
     benchmark::DoNotOptimize(out);
   }
@@ -102,7 +102,7 @@ void BM_ControllerFaulted(benchmark::State& state) {
   for (auto _ : state) {
     ForceInput& x = in[i++ & 1023];
     now_ns += 1'000'000;
-    x.now_ns = x.tracking_time_ns = now_ns;
+    x.now_ns = x.glove_time_ns = x.wrist_time_ns = now_ns;
     benchmark::DoNotOptimize(c.step(x, out));
     benchmark::DoNotOptimize(out);
   }

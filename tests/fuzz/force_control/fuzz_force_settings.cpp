@@ -20,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const auto s = hapticd::force::load_settings("/proc/self/fd/" + std::to_string(fd));
     for (double v : {s.ramp_in_s, s.near_zero_force_n, s.fault_ramp_s, s.stale_input_s,
-                     s.max_position_m, s.max_speed_m_s}) {
+                     s.wrist_stale_input_s, s.max_position_m, s.max_speed_m_s}) {
       if (!std::isfinite(v) || v < 0.0) std::abort();
     }
   } catch (const std::exception&) {

@@ -108,10 +108,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     r.take(&flags, 1);
     in.wrist_device_ok = (flags & 1) == 0;
     in.finger_device_ok = (flags & 2) == 0;
+    in.glove_ok = (flags & 0x10) == 0;
     in.overrun_streak = (flags >> 2) & 3;
     now_ns += 1'000'000;
     in.now_ns = now_ns;
-    in.tracking_time_ns = (flags & 0x80) ? now_ns - 100'000'000 : now_ns;
+    in.glove_time_ns = (flags & 0x80) ? now_ns - 100'000'000 : now_ns;
+    in.wrist_time_ns = (flags & 0x40) ? now_ns - 100'000'000 : now_ns;
 
     prev = out;
     const State before = ctl.state();

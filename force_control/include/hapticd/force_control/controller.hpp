@@ -20,16 +20,26 @@
 namespace hapticd::force {
 
 /// Everything the force stage reads per tick. The daemon maps the collision stage's proxies, the
-/// hand pose (tendon directions) and the loop's counters into it.
+/// hand pose (tendon directions), the sample times and health of the devices and the loop's
+/// overrun streak into it; the controller alone decides from them whether there is a fault.
 struct ForceInput {
-  std::array<FingertipInput, kFingerCount> fingertips{};        ///< thumb..little
-  Eigen::Vector3d wrist_velocity_m_s{Eigen::Vector3d::Zero()};  ///< CyberForce, world frame
-  std::uint64_t now_ns{0};                                      ///< CLOCK_MONOTONIC at this tick
-  std::uint64_t tracking_time_ns{0};  ///< when the oldest data behind the fingertips was sampled
-  std::uint32_t overrun_streak{0};    ///< consecutive missed deadlines, as the loop counts them
-  bool wrist_device_ok{true};         ///< the CyberForce reports no fault
-  bool finger_device_ok{true};        ///< the CyberGrasp reports no fault
+  std::array<FingertipInput, kFingerCount> fingertips{};  ///< thumb..little
+  /// The wrist port's velocity: the CyberForce's tracked wrist position, differentiated over its
+  /// sample times and filtered (world frame). The wrist passivity port pairs it with the force.
+  Eigen::Vector3d wrist_velocity_m_s{Eigen::Vector3d::Zero()};
+  std::uint64_t now_ns{0};          ///< CLOCK_MONOTONIC at this tick; the ramps are timed by it
+  std::uint64_t glove_time_ns{0};   ///< CLOCK_MONOTONIC sample time of the glove record in use
+  std::uint64_t wrist_time_ns{0};   ///< CLOCK_MONOTONIC sample time of the wrist tracking in use
+  bool wrist_tracked{true};         ///< a CyberForce tracks the wrist (false: no wrist time check)
+  std::uint32_t overrun_streak{0};  ///< consecutive missed deadlines, as the loop counts them
+  bool glove_ok{true};              ///< the glove streams and its record passed the calibration
+  bool wrist_device_ok{true};       ///< the CyberForce reports no fault
+  bool finger_device_ok{true};      ///< the CyberGrasp reports no fault
 };
+
+/// A sample time up to this far after the tick's time is not "from the future": the record may
+/// arrive between the tick's wake-up and its read of the latest sample.
+inline constexpr std::uint64_t kSampleTimeSlack_ns = 1'000'000;
 
 enum class State : std::uint8_t {
   kDisabled,       ///< output zero
@@ -45,12 +55,14 @@ enum class FaultReason : std::uint8_t {
   kNone,
   kNonFiniteInput,     ///< NaN or infinity anywhere in the input
   kInputOutOfRange,    ///< position, speed, stiffness, damping or tendon direction out of range
-  kStaleInput,         ///< tracking data too old (or from the future)
+  kStaleInput,         ///< the glove record older than stale_input_s (or from the future)
   kOverrunStreak,      ///< too many consecutive missed deadlines
   kWristDeviceError,   ///< the CyberForce reported a fault
   kFingerDeviceError,  ///< the CyberGrasp reported a fault
   kOutputCheckFailed,  ///< a command failed the final check (never expected; output zeroed)
   kExternal,           ///< trip() from outside (e.g. the daemon's watchdog)
+  kGloveError,         ///< the glove is not streaming, or its record failed the calibration
+  kStaleWrist,         ///< the wrist tracking older than wrist_stale_input_s (or from the future)
 };
 
 /// What step() did, for the loop owner.
@@ -85,6 +97,9 @@ struct Diagnostics {
   double wrist_heat_fraction{0.0};  ///< heat / continuous budget (1 = at the continuous rating)
   std::array<double, kFingerCount> finger_heat_fraction{};
   std::uint64_t fault_count{0};  ///< faults latched since construction
+  /// The current fault's time zero (0 when none): the step before the one that latched it, when
+  /// the last command before the fault left. The fault ramp reaches zero fault_ramp_s after it.
+  std::uint64_t fault_time_ns{0};
 };
 
 /// The final check every command passes before it leaves: finite, wrist |F| <= peak, each tension
@@ -109,6 +124,8 @@ class ForceController {
 
   [[nodiscard]] State state() const noexcept { return diag_.state; }
   [[nodiscard]] const Diagnostics& diagnostics() const noexcept { return diag_; }
+  /// The ramps at the nominal loop rate, in ticks. They are timed by ForceInput::now_ns: a tick
+  /// that comes late sends what the ramp is at its time (zero once the ramp's time is over).
   [[nodiscard]] std::uint32_t ramp_in_ticks() const noexcept { return ramp_in_ticks_; }
   [[nodiscard]] std::uint32_t fault_ramp_ticks() const noexcept { return fault_ramp_ticks_; }
   [[nodiscard]] const Limits& limits() const noexcept { return adapter_.limits(); }
@@ -118,9 +135,10 @@ class ForceController {
   FaultReason check_input(const ForceInput& in) const noexcept;
   void enter_fault(FaultReason reason) noexcept;
   void start_ramp_down() noexcept;
-  void ramp_down(ForceCommand& out) noexcept;
+  void ramp_down(std::uint64_t now_ns, ForceCommand& out) noexcept;
   void send(const ForceCommand& cmd, ForceCommand& out) noexcept;
   void send_zero(ForceCommand& out) noexcept;
+  void finish_step(std::uint64_t now_ns) noexcept;
   void update_diagnostics() noexcept;
 
   Settings settings_;
@@ -130,8 +148,12 @@ class ForceController {
   std::uint32_t ramp_in_ticks_;
   std::uint32_t fault_ramp_ticks_;
   std::uint64_t stale_ns_;
-  std::uint32_t ramp_tick_{0};
-  std::uint32_t down_tick_{0};
+  std::uint64_t wrist_stale_ns_;
+  std::uint64_t ramp_in_ns_;
+  std::uint64_t fault_ramp_ns_;
+  std::uint64_t last_now_ns_{0};     ///< the previous step's time: when the last command left
+  std::uint64_t ramp_origin_ns_{0};  ///< the enable ramp's time zero
+  std::uint64_t down_origin_ns_{0};  ///< the stop/fault ramp's time zero
   bool enable_pending_{false};
   ForceCommand down_start_{};
   Diagnostics diag_{};

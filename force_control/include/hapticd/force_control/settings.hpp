@@ -23,8 +23,11 @@ struct Settings {
   double near_zero_force_n{0.2};      ///< arming waits until every fingertip force is below this
   std::uint32_t near_zero_ticks{10};  ///< ... for this many consecutive ticks
   // [fault]
-  double fault_ramp_s{0.005};   ///< a fault (or disable) takes the output to zero within this
-  double stale_input_s{0.050};  ///< tracking data older than this is a fault
+  double fault_ramp_s{0.005};  ///< a fault (or disable) takes the output to zero within this
+  /// The glove's detection time: a glove record older than this is a fault (5 record periods at
+  /// the 100 Hz a CyberGlove streams).
+  double stale_input_s{0.050};
+  double wrist_stale_input_s{0.010};      ///< wrist tracking older than this is a fault
   std::uint32_t overrun_streak_limit{3};  ///< this many consecutive missed deadlines is a fault
   // [input]
   double max_position_m{5.0};  ///< |coordinate| above this (world frame) is a fault
