@@ -132,6 +132,12 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   const std::string device = object(json, "device_faults");
   EXPECT_GT(number(device, "injected"), 0);
   EXPECT_LE(number(device, "to_zero_max_s"), number(stale, "goal_s"));
+  // The bound the user's fingers feel: zero force within the detection time + 10 ms of the last
+  // good glove record (or the device's last good tick), per glove silence and device fault.
+  const std::string last = object(json, "last_record_to_zero");
+  EXPECT_GT(number(last, "faults"), 0) << "no glove silence or device fault with force present";
+  EXPECT_EQ(number(last, "over_bound"), 0);
+  EXPECT_LE(number(json, "last_record_to_zero_ms_max"), number(last, "glove_detection_ms") + 10.0);
 
   // The process: no descriptor or thread leak, bounded memory growth.
   const std::string start = object(object(json, "process"), "start");

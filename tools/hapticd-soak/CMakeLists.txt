@@ -6,7 +6,8 @@ find_package(CLI11 REQUIRED)
 add_library(hapticd_soak_core STATIC soak.cpp report.cpp domain.cpp)
 target_include_directories(hapticd_soak_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hapticd_soak_core PUBLIC hapticd::daemon_dds hapticd::drivers_sim
-  hapticd::drivers hapticd::calibration Threads::Threads PRIVATE hapticd_warnings)
+  hapticd::drivers hapticd::calibration hapticd::force_control Threads::Threads PRIVATE
+  hapticd_warnings)
 add_executable(hapticd-soak main.cpp)
 target_link_libraries(hapticd-soak PRIVATE hapticd_soak_core CLI11::CLI11 hapticd_warnings)
 target_compile_definitions(hapticd-soak PRIVATE

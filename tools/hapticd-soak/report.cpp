@@ -84,6 +84,10 @@ std::string format_json(const SoakReport& r) {
     if (f.kind == "force_device_fault") {
       o << ",\"force_before_n\":" << num(f.force_before_n) << ",\"to_zero_s\":" << num(f.to_zero_s);
     }
+    if (f.last_record_to_zero_ms >= 0.0) {
+      o << ",\"last_record_to_zero_ms\":" << num(f.last_record_to_zero_ms)
+        << ",\"last_record_bound_ms\":" << num(f.last_record_bound_ms);
+    }
     o << ",\"ok\":" << (f.ok ? "true" : "false") << ",\"note\":" << json_string(f.note) << "}";
   }
   o << "],\"recovery\":{\"faults\":" << r.faults.size() << ",\"max_s\":" << num(max_recovery_s(r))
@@ -101,6 +105,10 @@ std::string format_json(const SoakReport& r) {
   o << ",\"device_faults\":{\"injected\":" << r.device_faults
     << ",\"with_force\":" << r.device_faults_with_force
     << ",\"to_zero_max_s\":" << num(r.device_fault_to_zero_max_s) << "}";
+  o << ",\"last_record_to_zero\":{\"faults\":" << r.last_record_to_zero_count
+    << ",\"glove_detection_ms\":" << num(r.glove_detection_ms)
+    << ",\"over_bound\":" << r.last_record_over_bound << "}";
+  o << ",\"last_record_to_zero_ms_max\":" << num(r.last_record_to_zero_ms_max);
   o << ",\"nan_samples\":" << r.nan_samples;
   o << ",\"topics\":{";
   for (std::size_t i = 0; i < r.topics.size(); ++i) {
@@ -169,6 +177,13 @@ std::string format_text(const SoakReport& r) {
                 static_cast<unsigned long long>(r.device_faults),
                 static_cast<unsigned long long>(r.device_faults_with_force),
                 r.device_fault_to_zero_max_s * 1e3);
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "last good sample -> zero force: %llu faults with force present, max %.1f ms "
+                "(bound: glove %.0f ms detection + 10 ms, device 10 ms), %llu over\n",
+                static_cast<unsigned long long>(r.last_record_to_zero_count),
+                r.last_record_to_zero_ms_max, r.glove_detection_ms,
+                static_cast<unsigned long long>(r.last_record_over_bound));
   o << buf;
   for (const auto& t : r.topics) {
     std::snprintf(buf, sizeof buf, "topic %-22s received %9llu  gaps %6llu  lost %7llu\n",

@@ -34,6 +34,7 @@
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "hapticd/force_control/settings.hpp"
 
 namespace hapticd::soak {
 namespace fs = std::filesystem;
@@ -267,6 +268,12 @@ struct ForcePoint {
   double magnitude_n;  // max of |wrist force| and the finger tensions
 };
 
+struct HandPoint {
+  std::uint64_t tick_ns;
+  std::uint64_t sample_ns;  // the glove record in use at that tick
+  bool stale;
+};
+
 struct StaleEpisode {
   std::uint64_t start_tick_ns = 0;
   bool evaluated = false;
@@ -285,6 +292,7 @@ struct Observations {
   std::uint64_t watch_after_ns = 0;  // recovery watch: first fresh state sampled after this
   std::uint64_t watch_hit_tick_ns = 0;
   std::uint64_t nan_samples = 0;
+  std::deque<HandPoint> hands;  // recent history for the last-record-to-zero measurement
   // force_command
   SeqCounter force_seq;
   std::deque<ForcePoint> forces;  // recent history for the stale-to-zero measurement
@@ -362,6 +370,9 @@ class Subscribers {
               finite = finite && finite3(f);
             if (!finite) ++obs_.nan_samples;
             if (m.stale && !obs_.stale) obs_.episodes.push_back({m.tick_time_ns, false});
+            obs_.hands.push_back({m.tick_time_ns, m.sample_time_ns, m.stale});
+            while (obs_.hands.size() > kForceHistory)
+              obs_.hands.pop_front();
             obs_.stale = m.stale;
             obs_.calibrated = m.calibrated;
             if (!m.calibrated) obs_.uncalibrated_since_ns = t;
@@ -527,6 +538,13 @@ class Soak {
   void note_stale_at_start(FaultRecord& f);
   std::uint64_t fault_stale_since_ns_ = 0;
   void measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns);
+  /// Last good sample to the first zero force after `start_ns` when a force was rendered then
+  /// (glove: the record in use at the zero; device: the last fresh tick before it went stale),
+  /// against detection_ms + 10 ms.
+  void measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
+                                   double detection_ms);
+  /// Waits (up to 10 s) until a force is rendered, so that a fault has a force to zero.
+  void wait_for_force();
   void watch_daemon();  // crash and hang detection, between steps
   void pause(double s);
   void tear_down();
@@ -584,6 +602,9 @@ void Soak::set_up() {
   const auto fingers = drivers::load_force_device_profile((config_dir / "devices/cybergrasp.ini"));
   report_.wrist_limit_n = wrist.max_force_n;
   report_.finger_limit_n = fingers.max_force_n;
+  // The glove's detection time, from the same force_control settings the daemon loads.
+  report_.glove_detection_ms =
+      force::load_settings(config_dir / "force_control.ini").stale_input_s * 1e3;
 
   // The simulated glove and the calibration that fits it.
   sim::GloveSimConfig gcfg;
@@ -821,6 +842,70 @@ void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
   }
 }
 
+void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
+                                       double detection_ms) {
+  constexpr double kSlackMs = 10.0;  // zero force within detection time + 10 ms
+  std::lock_guard lk(obs_.mu);
+  double before = 0.0;
+  std::optional<std::uint64_t> zero_at;
+  for (const auto& p : obs_.forces) {
+    if (p.tick_ns < start_ns) {
+      before = p.magnitude_n;
+    } else if (p.magnitude_n == 0.0) {
+      zero_at = p.tick_ns;
+      break;
+    }
+  }
+  if (!(before > 0.0)) return;  // nothing rendered: nothing to zero
+  f.last_record_bound_ms = detection_ms + kSlackMs;
+  std::optional<std::uint64_t> last_good;
+  if (zero_at) {
+    if (glove) {
+      for (const auto& h : obs_.hands) {
+        if (h.tick_ns > *zero_at) break;
+        last_good = h.sample_ns;
+      }
+    } else {
+      std::uint64_t first_stale = *zero_at;
+      for (const auto& e : obs_.episodes) {
+        if (e.start_tick_ns >= start_ns) {
+          first_stale = std::min(first_stale, e.start_tick_ns);
+          break;
+        }
+      }
+      for (const auto& h : obs_.hands) {
+        if (h.tick_ns >= first_stale) break;
+        if (!h.stale) last_good = h.tick_ns;
+      }
+    }
+  }
+  ++report_.last_record_to_zero_count;
+  f.last_record_to_zero_ms = zero_at && last_good && *zero_at >= *last_good
+                                 ? static_cast<double>(*zero_at - *last_good) * 1e-6
+                                 : 1e9;
+  report_.last_record_to_zero_ms_max =
+      std::max(report_.last_record_to_zero_ms_max, f.last_record_to_zero_ms);
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "last good sample to zero force %.1f ms (bound %.0f ms)",
+                f.last_record_to_zero_ms, f.last_record_bound_ms);
+  f.note += (f.note.empty() ? "" : "; ") + std::string(buf);
+  if (f.last_record_to_zero_ms > f.last_record_bound_ms) {
+    ++report_.last_record_over_bound;
+    f.ok = false;
+    f.note += ": over the bound";
+  }
+}
+
+void Soak::wait_for_force() {
+  const auto wait_end = now_ns() + 10'000'000'000ULL;
+  auto forced_now = [&] {
+    std::lock_guard lk(obs_.mu);
+    return !obs_.forces.empty() && obs_.forces.back().magnitude_n > 0.0;
+  };
+  while (!forced_now() && now_ns() < wait_end && !dead_)
+    pause(0.02);
+}
+
 void Soak::note_stale_at_start(FaultRecord& f) {
   std::lock_guard lk(obs_.mu);
   f.stale_at_start = obs_.stale && !obs_.episodes.empty();
@@ -839,21 +924,31 @@ void Soak::fault(const std::string& kind) {
 
   if (kind == "glove_unplug") {
     f.detail = uniform(0.3, 1.0);
+    wait_for_force();  // so that the last-record-to-zero bound has a force to see go
+    start = now_ns();
+    f.at_s = since_start_s(start);
+    note_stale_at_start(f);
     glove_->unplug();
     pause(f.detail);
     glove_->replug();
     end = now_ns();
     finish_fault(f, start, end);
+    measure_last_record_to_zero(f, start, true, report_.glove_detection_ms);
     if (!f.stale_seen) {
       f.ok = false;
       f.note += (f.note.empty() ? "" : "; ") + std::string("unplugged but never stale");
     }
   } else if (kind == "glove_stall") {
     f.detail = uniform(0.2, 0.6);
+    wait_for_force();
+    start = now_ns();
+    f.at_s = since_start_s(start);
+    note_stale_at_start(f);
     glove_->stall_for(static_cast<std::uint64_t>(f.detail * 1e9));
     pause(f.detail);
     end = now_ns();
     finish_fault(f, start, end);
+    measure_last_record_to_zero(f, start, true, report_.glove_detection_ms);
     if (!f.stale_seen) {
       f.ok = false;
       f.note += (f.note.empty() ? "" : "; ") + std::string("stalled but never stale");
@@ -980,13 +1075,7 @@ void Soak::fault(const std::string& kind) {
     // Injected while a force is rendered (waiting up to 10 s for one: the wrist's scripted
     // motion touches the scene for about half its loop), so the to-zero check has a force to
     // see go to zero.
-    const auto wait_end = now_ns() + 10'000'000'000ULL;
-    auto forced_now = [&] {
-      std::lock_guard lk(obs_.mu);
-      return !obs_.forces.empty() && obs_.forces.back().magnitude_n > 0.0;
-    };
-    while (!forced_now() && now_ns() < wait_end && !dead_)
-      pause(0.02);
+    wait_for_force();
     start = now_ns();
     f.at_s = since_start_s(start);
     note_stale_at_start(f);
@@ -1015,6 +1104,8 @@ void Soak::fault(const std::string& kind) {
       std::snprintf(buf, sizeof buf, "; force before %.2f N, zero after %.1f ms", f.force_before_n,
                     f.to_zero_s * 1e3);
       f.note += buf;
+      // The device's fault is seen on the tick it happens: its detection time is nil.
+      measure_last_record_to_zero(f, start, false, 0.0);
     }
   } else {
     throw std::logic_error("unknown fault " + kind);
@@ -1169,6 +1260,10 @@ SoakReport Soak::run() {
   if (report_.stale_with_force > 0 && report_.stale_to_zero_max_s > opt_.stale_to_zero_goal_s)
     fail("stale to zero force took " + std::to_string(report_.stale_to_zero_max_s * 1e3) +
          " ms (goal " + std::to_string(opt_.stale_to_zero_goal_s * 1e3) + " ms)");
+  if (report_.last_record_over_bound > 0)
+    fail(std::to_string(report_.last_record_over_bound) +
+         " faults took longer from the last good sample to zero force than the bound (max " +
+         std::to_string(report_.last_record_to_zero_ms_max) + " ms)");
   if (!report_.topics.empty() && report_.topics[0].received > 0) {
     const auto& h = report_.topics[0];
     const double frac = static_cast<double>(h.lost) / static_cast<double>(h.received + h.lost);

@@ -38,8 +38,13 @@ struct FaultRecord {
   bool stale_at_start = false;   ///< the hand was already stale when the fault was injected
   double force_before_n = -1.0;  ///< force_device_fault: force just before it went stale
   double to_zero_s = -1.0;       ///< force_device_fault: first stale tick to the first zero force
-  bool ok = true;                ///< the per-kind expectation held
-  std::string note;              ///< why not ok, or what was observed
+  /// glove_stall, glove_unplug, force_device_fault with force present: from the last good sample
+  /// (the glove record in use at the zero; for a device, its last good tick) to the first zero
+  /// force command (ms; < 0: not measured), and its bound (detection time + 10 ms).
+  double last_record_to_zero_ms = -1.0;
+  double last_record_bound_ms = -1.0;
+  bool ok = true;    ///< the per-kind expectation held
+  std::string note;  ///< why not ok, or what was observed
 };
 
 /// Per topic, what the soak's own reader saw.
@@ -87,6 +92,11 @@ struct SoakReport {
   std::uint64_t device_faults = 0;             ///< force_device_fault injections
   std::uint64_t device_faults_with_force = 0;  ///< of which with force present before
   double device_fault_to_zero_max_s = 0.0;
+  // Last good sample -> zero force, per glove silence and device fault with force present.
+  std::uint64_t last_record_to_zero_count = 0;
+  double last_record_to_zero_ms_max = 0.0;
+  double glove_detection_ms = 0.0;  ///< force_control.ini [fault] stale_input_s
+  std::uint64_t last_record_over_bound = 0;
   std::vector<TopicReport> topics;
   // Loop.
   std::uint64_t ticks_total = 0;
