@@ -19,6 +19,9 @@ hapticd_add_module(NAME daemon
     hapticd::collision hapticd::force_control
   LIBS hapticd::daemon_dds PkgConfig::INIH PkgConfig::SYSTEMD Threads::Threads)
 
+# The daemon reports the project's version (hapticd/status).
+target_compile_definitions(hapticd_daemon PRIVATE HAPTICD_VERSION="${PROJECT_VERSION}")
+
 add_executable(hapticd src/main.cpp)
 target_link_libraries(hapticd PRIVATE hapticd::daemon CLI11::CLI11 hapticd_warnings)
 target_include_directories(hapticd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

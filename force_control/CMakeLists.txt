@@ -11,5 +11,5 @@ hapticd_add_module(NAME force_control
     src/passivity.cpp
     src/profiles.cpp
     src/settings.cpp
-  DEPS hapticd::drivers
+  DEPS hapticd::hand_model hapticd::drivers
   LIBS Eigen3::Eigen PkgConfig::INIH)

@@ -474,7 +474,7 @@ void Daemon::publish_status(const char* state) {
   if (!dds_) return;
   dds::DaemonStatus ds;
   ds.state = state;
-  ds.version = "0.1.0";
+  ds.version = HAPTICD_VERSION;  // the CMake project's version
   ds.calibrated = status_.calibrated;
   ds.calibration_file = cfg_.glove.calibration_file;
   ds.scene_file = scene_in_force_;

@@ -30,9 +30,9 @@ void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
   force.tick_time_ns = s.tick_time_ns;
   force.wrist_force_n = s.force.wrist_force_n;
   force.finger_tension_n = s.force.finger_tension_n;
-  force.wrist_saturated = (s.force.saturation & (1u << 5)) != 0;
+  force.wrist_saturated = (s.force.saturation & kSaturationWristBit) != 0;
   for (std::size_t i = 0; i < kFingerCount; ++i) {
-    force.finger_saturated[i] = (s.force.saturation & (1u << i)) != 0;
+    force.finger_saturated[i] = (s.force.saturation & saturation_finger_bit(i)) != 0;
   }
   force.enabled = s.force.enabled;
   force.ramp = s.force.ramp;
@@ -51,7 +51,7 @@ void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
     o.object_index = c.object;
     o.segment = c.segment;
     o.stiffness_n_per_m = c.stiffness_n_per_m;
-    o.damping_n_s_per_m = c.damping_ns_per_m;
+    o.damping_n_s_per_m = c.damping_n_s_per_m;
   }
 }
 

@@ -17,18 +17,11 @@
 #include "hapticd/force_control/settings.hpp"
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
-#include "log.hpp"
-
-// Forward kinematics lands with hand_model's kinematics.hpp; until then the hand is not posed.
-#if __has_include("hapticd/hand_model/kinematics.hpp")
 #include "hapticd/hand_model/kinematics.hpp"
-#define HAPTICD_HAVE_FK 1
-#endif
+#include "log.hpp"
 
 namespace hapticd::daemon {
 namespace {
-
-static_assert(hand::kJointCount == kJointCount);
 
 // ---- glove: drivers::GloveSession ---------------------------------------------------------------
 class SessionGlove final : public GloveSource {
@@ -114,13 +107,8 @@ class HandModelStage final : public HandStage {
   HandModelStage(const HandConfig& cfg)
       : set_(hand::ConstraintSet::load(cfg.constraints_file)),
         projector_(set_),
-        project_(cfg.project)
-#ifdef HAPTICD_HAVE_FK
-        ,
-        geometry_(hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m))
-#endif
-  {
-  }
+        project_(cfg.project),
+        geometry_(hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m)) {}
   void update(const hand::SensorAngles& measured, const Eigen::Isometry3d& wrist,
               HandOutput& out) noexcept override {
     if (project_) {
@@ -135,7 +123,6 @@ class HandModelStage final : public HandStage {
     }
     hand::joints_from_sensor_angles(out.projected_rad, joints_);
     out.joints_rad = joints_;
-#ifdef HAPTICD_HAVE_FK
     (void)hand::forward_kinematics(geometry_, joints_, wrist, pose_);
     for (std::size_t i = 0; i < kPhalanxCount; ++i) {
       const auto& c = pose_.phalanges_world[i];
@@ -148,9 +135,6 @@ class HandModelStage final : public HandStage {
       const auto& d = pose_.fingertip_dorsal_world[f];
       out.fingertip_dorsal[f] = {d.x(), d.y(), d.z()};
     }
-#else
-    (void)wrist;
-#endif
   }
 
  private:
@@ -158,10 +142,8 @@ class HandModelStage final : public HandStage {
   hand::Projector projector_;
   bool project_;
   hand::JointAngles joints_{};
-#ifdef HAPTICD_HAVE_FK
   hand::HandGeometry geometry_;
   hand::HandPose pose_{};
-#endif
 };
 
 // ---- touch: collision::TouchWorld ---------------------------------------------------------------
@@ -200,7 +182,7 @@ class CollisionTouch final : public TouchStage {
       o.object = p.in_contact ? static_cast<std::int32_t>(p.contact.object) : -1;
       o.segment = p.contact.segment;
       o.stiffness_n_per_m = p.stiffness_n_per_m;
-      o.damping_ns_per_m = p.damping_ns_per_m;
+      o.damping_n_s_per_m = p.damping_ns_per_m;
     }
   }
 
@@ -260,7 +242,7 @@ class ControllerForce final : public ForceStage {
       fi.proxy_m = {c.proxy_m[0], c.proxy_m[1], c.proxy_m[2]};
       fi.tracked_m = tracked;
       fi.stiffness_n_per_m = c.stiffness_n_per_m;
-      fi.damping_n_s_per_m = c.damping_ns_per_m;
+      fi.damping_n_s_per_m = c.damping_n_s_per_m;
       fi.in_contact = c.in_contact;
       // The CyberGrasp pulls each fingertip toward the back of the finger: the ideal force's part
       // along that direction is what it can render (force_control drops the pushing part).
@@ -278,13 +260,13 @@ class ControllerForce final : public ForceStage {
     (void)ctl_.step(in_, cmd_);
     out.wrist_force_n = {cmd_.wrist_force_n.x(), cmd_.wrist_force_n.y(), cmd_.wrist_force_n.z()};
     out.finger_tension_n = cmd_.finger_tension_n;
-    constexpr std::uint16_t kLimiting =
-        force::kSatPeak | force::kSatContinuous | force::kSatRate | force::kSatPassivity;
     out.saturation = 0;
     for (std::size_t f = 0; f < kFingerCount; ++f) {
-      if ((cmd_.finger_flags[f] & kLimiting) != 0) out.saturation |= 1u << f;
+      if ((cmd_.finger_flags[f] & force::kSatActuator) != 0) {
+        out.saturation |= saturation_finger_bit(f);
+      }
     }
-    if ((cmd_.wrist_flags & kLimiting) != 0) out.saturation |= 1u << 5;
+    if ((cmd_.wrist_flags & force::kSatActuator) != 0) out.saturation |= kSaturationWristBit;
     const force::Diagnostics& d = ctl_.diagnostics();
     out.ramp = d.ramp_fraction;
     out.fault = d.state == force::State::kFaultStopping || d.state == force::State::kFaulted;
@@ -328,7 +310,7 @@ class ControllerForce final : public ForceStage {
   bool wanted_ = false;  ///< forces requested on (kept through faults)
 };
 
-// ---- force devices: drivers::WristDevice / FingerDevice -----------------------------------------
+// ---- force devices: drivers::WristDevice / FingerDevice behind the tick's links -------------
 DeviceStatus map(drivers::Status s) noexcept {
   switch (s) {
     case drivers::Status::kOk:
@@ -380,7 +362,7 @@ class Recovery {
   std::uint64_t last_ns_ = 0;
 };
 
-class WristAdapter final : public WristDevice {
+class WristAdapter final : public WristLink {
  public:
   explicit WristAdapter(std::unique_ptr<drivers::WristDevice> d) : dev_(std::move(d)) {}
   DeviceStatus read_pose(WristSample& w) noexcept override {
@@ -405,7 +387,7 @@ class WristAdapter final : public WristDevice {
   Recovery recovery_;
 };
 
-class FingerAdapter final : public FingerDevice {
+class FingerAdapter final : public FingerLink {
  public:
   explicit FingerAdapter(std::unique_ptr<drivers::FingerDevice> d) : dev_(std::move(d)) {}
   DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
@@ -478,9 +460,6 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   // Hand model.
   if (cfg.glove.transport != GloveTransport::kNone) {
     m.hand = std::make_unique<HandModelStage>(cfg.hand);
-#ifndef HAPTICD_HAVE_FK
-    m.missing.emplace_back("forward kinematics (hand_model kinematics.hpp)");
-#endif
   }
   // Force devices.
   std::optional<drivers::ForceDeviceProfile> wp, fp;

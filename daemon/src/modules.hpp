@@ -18,8 +18,8 @@ namespace hapticd::daemon {
 
 struct ModuleSet {
   std::unique_ptr<GloveSource> glove;
-  std::unique_ptr<WristDevice> wrist;
-  std::unique_ptr<FingerDevice> fingers;
+  std::unique_ptr<WristLink> wrist;
+  std::unique_ptr<FingerLink> fingers;
   std::unique_ptr<HandStage> hand;
   std::unique_ptr<TouchStage> touch;
   std::unique_ptr<ForceStage> force;

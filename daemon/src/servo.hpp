@@ -74,9 +74,9 @@ struct ServoStages {
   std::unique_ptr<HandStage> hand;
   std::unique_ptr<TouchStage> touch;
   std::unique_ptr<ForceStage> force;
-  WristDevice* wrist = nullptr;     ///< not owned
-  FingerDevice* fingers = nullptr;  ///< not owned
-  StateSink* sink = nullptr;        ///< not owned
+  WristLink* wrist = nullptr;     ///< not owned
+  FingerLink* fingers = nullptr;  ///< not owned
+  StateSink* sink = nullptr;      ///< not owned
 };
 
 /// A small summary for the control thread (status line, status command, watchdog decisions).

@@ -8,13 +8,16 @@
 #include <array>
 #include <cstdint>
 
+#include "hapticd/hand_model/joints.hpp"
+#include "hapticd/hand_model/kinematics.hpp"
 #include "hapticd/hand_model/sensors.hpp"
 
 namespace hapticd::daemon {
 
-inline constexpr std::size_t kJointCount = 23;    ///< hand::Joint count (contract)
-inline constexpr std::size_t kPhalanxCount = 15;  ///< 5 fingers x 3 phalanges
-inline constexpr std::size_t kFingerCount = 5;    ///< thumb, index, middle, ring, little
+// The hand's counts are hand_model's (one set for every module).
+using hand::kFingerCount;   ///< thumb, index, middle, ring, little
+using hand::kJointCount;    ///< model-order joints (hand::Joint)
+using hand::kPhalanxCount;  ///< 5 fingers x 3 phalanges
 
 /// Device state as the daemon sees it.
 enum class DeviceHealth : std::uint8_t {
@@ -75,7 +78,7 @@ struct FingerContact {
   std::array<double, 3> proxy_m{}, tracked_m{};
   std::array<double, 3> point_m{}, normal{};
   double depth_m = 0.0;
-  double stiffness_n_per_m = 0.0, damping_ns_per_m = 0.0;
+  double stiffness_n_per_m = 0.0, damping_n_s_per_m = 0.0;
   std::int32_t object = -1;
   std::uint8_t segment = 0;  ///< phalanx segment touching (0 = distal)
   bool in_contact = false;
@@ -93,11 +96,18 @@ class TouchStage {
   virtual void update(const HandOutput& hand, TouchOutput& out) noexcept = 0;
 };
 
+/// ForceOutput::saturation: bit i when finger i's tension was limited by its actuator (peak,
+/// thermal, rate, passivity), the bit after the fingers when the wrist force was.
+[[nodiscard]] constexpr std::uint32_t saturation_finger_bit(std::size_t finger) noexcept {
+  return 1U << finger;
+}
+inline constexpr std::uint32_t kSaturationWristBit = 1U << kFingerCount;
+
 /// Force output of a tick (newtons; the wrist force in the world frame).
 struct ForceOutput {
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
-  std::uint32_t saturation = 0;  ///< bit i: finger i clamped; bit 5: wrist clamped
+  std::uint32_t saturation = 0;  ///< saturation_finger_bit(i), kSaturationWristBit
   bool enabled = false;          ///< forces are enabled (may still be ramping)
   double ramp = 0.0;             ///< 0..1, the enable/fault ramp
   /// The force stage's fault verdict: a fault is latched (its output ramps to zero from
@@ -143,10 +153,11 @@ struct WristSample {
   std::uint64_t time_ns = 0;  ///< CLOCK_MONOTONIC when the device measured it
 };
 
-/// The wrist device: 6-DOF pose in, 3-DOF force out (CyberForce).
-class WristDevice {
+/// The tick's link to the wrist device (drivers::WristDevice behind it): 6-DOF pose in, 3-DOF
+/// force out (CyberForce).
+class WristLink {
  public:
-  virtual ~WristDevice() = default;
+  virtual ~WristLink() = default;
   virtual DeviceStatus read_pose(WristSample& sample) noexcept = 0;
   virtual DeviceStatus write_force(const std::array<double, 3>& force_n) noexcept = 0;
   /// kOk while the device is active; kError in its error state; kConnecting while it is being
@@ -155,13 +166,14 @@ class WristDevice {
   virtual void close() noexcept = 0;
 };
 
-/// The finger device: five pull-only tensions out (CyberGrasp).
-class FingerDevice {
+/// The tick's link to the finger device (drivers::FingerDevice behind it): five pull-only
+/// tensions out (CyberGrasp).
+class FingerLink {
  public:
-  virtual ~FingerDevice() = default;
+  virtual ~FingerLink() = default;
   virtual DeviceStatus write_tensions(
       const std::array<double, kFingerCount>& tension_n) noexcept = 0;
-  [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;  ///< as WristDevice::health
+  [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;  ///< as WristLink::health
   virtual void close() noexcept = 0;
 };
 

@@ -478,7 +478,6 @@ TEST(Touch, WholeHandTickAllocatesNothingAfterWarmUp) {
   EXPECT_GT(refills_after, refills);
 }
 
-#ifdef HAPTICD_COLLISION_HAS_HAND_POSE
 TEST(Touch, HandInputFromTheHandModelsPose) {
   // A posed hand from hand_model's forward kinematics, above the square, then lowered onto it.
   const hapticd::hand::HandGeometry g = hapticd::hand::HandGeometry::from_hand_size(0.19, 0.085);
@@ -517,7 +516,6 @@ TEST(Touch, HandInputFromTheHandModelsPose) {
   EXPECT_EQ(touching, 5);  // the wrist ended 30 cm below the square
   EXPECT_GE(world.contacts().count, 5);
 }
-#endif
 
 TEST(TouchCache, SameResultsWithAndWithoutTheCacheOnRandomPaths) {
   {

@@ -68,7 +68,7 @@ struct Floor final : TouchStage {
   std::size_t n = 0;
 };
 
-struct Wrist final : WristDevice {
+struct Wrist final : WristLink {
   explicit Wrist(const Rig& r) : rig(r) {}
   DeviceStatus read_pose(WristSample& w) noexcept override;
   DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
@@ -85,7 +85,7 @@ struct Wrist final : WristDevice {
   std::array<double, 3> force_n{};
 };
 
-struct Fingers final : FingerDevice {
+struct Fingers final : FingerLink {
   DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
     tension_n = t;
     return DeviceStatus::kOk;
@@ -213,7 +213,7 @@ void Floor::update(const HandOutput& hand, TouchOutput& out) noexcept {
     c.proxy_m = c.tracked_m;
     c.in_contact = false;
     c.stiffness_n_per_m = rig.stiffness_n_per_m;
-    c.damping_ns_per_m = 0.0;
+    c.damping_n_s_per_m = 0.0;
   }
   auto& index = out.fingers[1];
   index.tracked_m[2] = z;
@@ -401,7 +401,7 @@ struct DorsalUp final : HandStage {
   }
 };
 
-struct RealTimeWrist final : WristDevice {
+struct RealTimeWrist final : WristLink {
   DeviceStatus read_pose(WristSample& w) noexcept override {
     w.pose = Eigen::Isometry3d::Identity();
     w.time_ns = monotonic_ns();

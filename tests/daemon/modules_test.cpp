@@ -33,7 +33,7 @@ double index_tension_with_dorsal(const std::array<double, 3>& dorsal) {
     c.tracked_m = {0.01 * static_cast<double>(f), 0.3, 0.2};
     c.proxy_m = c.tracked_m;
     c.stiffness_n_per_m = 500.0;  // below the device profiles' stiffness limits
-    c.damping_ns_per_m = 0.0;
+    c.damping_n_s_per_m = 0.0;
   }
   m.force->set_enabled(true);
   ForceOutput out{};

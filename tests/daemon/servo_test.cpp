@@ -84,7 +84,7 @@ struct FakeForce final : ForceStage {
   ForceSignals signals{};
 };
 
-struct FakeWrist final : WristDevice {
+struct FakeWrist final : WristLink {
   DeviceStatus read_pose(WristSample& w) noexcept override {
     w.pose = Eigen::Isometry3d::Identity();
     w.pose.translation() = Eigen::Vector3d(0.1, 0.2, 0.3);
@@ -104,7 +104,7 @@ struct FakeWrist final : WristDevice {
   std::array<double, 3> force_n{};
 };
 
-struct FakeFingers final : FingerDevice {
+struct FakeFingers final : FingerLink {
   DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
     tension_n = t;
     return DeviceStatus::kOk;

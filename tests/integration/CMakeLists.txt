@@ -6,6 +6,7 @@ hapticd_add_test(NAME integration_daemon_sim_test
   LABELS integration
   TIMEOUT 120)
 target_include_directories(integration_daemon_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
+target_compile_definitions(integration_daemon_sim_test PRIVATE HAPTICD_VERSION="${PROJECT_VERSION}")
 add_dependencies(integration_daemon_sim_test hapticd hapticd-mesh-import)
 
 # hapticd-calibrate --daemon against hapticd on the simulated glove: a compliant user following

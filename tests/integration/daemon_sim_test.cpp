@@ -244,7 +244,7 @@ TEST_F(DaemonSim, StatusNamesTheGloveAsItIdentifiedItself) {
   dds::Reader<dds::DaemonStatusMsg> status(*participant_, status_topic,
                                            dds::qos_for_topic(dds::kStatusTopic));
   start_daemon();
-  std::string hand, info, version;
+  std::string hand, info, version, daemon_version;
   const auto end = std::chrono::steady_clock::now() + 15s;
   while (info.empty() && std::chrono::steady_clock::now() < end) {
     (void)status.wait(50ms);
@@ -252,11 +252,13 @@ TEST_F(DaemonSim, StatusNamesTheGloveAsItIdentifiedItself) {
       hand = m.glove_hand != nullptr ? m.glove_hand : "";
       info = m.glove_info != nullptr ? m.glove_info : "";
       version = m.glove_version != nullptr ? m.glove_version : "";
+      daemon_version = m.version != nullptr ? m.version : "";
     });
   }
   EXPECT_EQ(info, kGloveInfo) << read_file(err_path());
   EXPECT_EQ(hand, "right");
   EXPECT_EQ(version, "hapticd-sim 1.0");
+  EXPECT_EQ(daemon_version, HAPTICD_VERSION);  // the CMake project's, not a copy of it
   dds::CommandClient client(*participant_);
   const auto r = client.call(std::string(dds::kCmdStatus), "", 10s);
   ASSERT_TRUE(r.has_value()) << "no reply to status";

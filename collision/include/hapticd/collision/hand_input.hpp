@@ -2,8 +2,6 @@
 #pragma once
 
 #include "hapticd/collision/touch_world.hpp"
-
-#if __has_include("hapticd/hand_model/kinematics.hpp")
 #include "hapticd/hand_model/kinematics.hpp"
 
 namespace hapticd::collision {
@@ -26,6 +24,3 @@ inline void hand_input_from_pose(const hand::HandPose& pose, HandInput& out) noe
 }
 
 }  // namespace hapticd::collision
-
-#define HAPTICD_COLLISION_HAS_HAND_POSE 1
-#endif

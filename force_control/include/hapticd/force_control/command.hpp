@@ -21,6 +21,11 @@ enum SaturationBit : std::uint16_t {
   kSatRamp = 1U << 7,         ///< scaled by the enable ramp or the stop/fault ramp
 };
 
+/// The flags of an actuator's own limits (what the daemon publishes as saturation).
+inline constexpr std::uint16_t kSatActuator = kSatPeak | kSatContinuous | kSatRate | kSatPassivity;
+/// Every flag of a limit (ramps and dropped pushes are not limits).
+inline constexpr std::uint16_t kSatLimiting = kSatActuator | kSatStiffness | kSatDamping;
+
 struct ForceCommand {
   Eigen::Vector3d wrist_force_n{
       Eigen::Vector3d::Zero()};                         ///< CyberForce, on the wrist, world frame
@@ -31,12 +36,10 @@ struct ForceCommand {
 
   /// True when any actuator was limited (ramps and dropped pushes excluded).
   [[nodiscard]] bool saturated() const noexcept {
-    constexpr std::uint16_t kLimiting =
-        kSatPeak | kSatContinuous | kSatRate | kSatPassivity | kSatStiffness | kSatDamping;
     std::uint16_t all = wrist_flags;
     for (std::uint16_t f : finger_flags)
       all |= f;
-    return (all & kLimiting) != 0;
+    return (all & kSatLimiting) != 0;
   }
 };
 

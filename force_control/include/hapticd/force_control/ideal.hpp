@@ -6,11 +6,13 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "hapticd/hand_model/kinematics.hpp"
+
 namespace hapticd::force {
 
 /// The five fingers in thumb-to-little order (the CyberGrasp's actuator order).
 enum class Finger : std::uint8_t { kThumb = 0, kIndex, kMiddle, kRing, kLittle };
-inline constexpr std::size_t kFingerCount = 5;
+inline constexpr std::size_t kFingerCount = hand::kFingerCount;  ///< hand_model's count
 
 /// One fingertip's contact state as the force stage needs it (all in the world frame).
 /// The daemon fills it from the collision stage's proxy and the hand pose; force_control does not
