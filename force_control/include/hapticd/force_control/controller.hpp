@@ -38,8 +38,10 @@ struct ForceInput {
 };
 
 /// A sample time up to this far after the tick's time is not "from the future": the record may
-/// arrive between the tick's wake-up and its read of the latest sample.
-inline constexpr std::uint64_t kSampleTimeSlack_ns = 1'000'000;
+/// arrive between the tick's wake-up and its read of the latest sample, and the servo thread may
+/// be preempted in between (1 ms tripped stale_wrist twice in 25 minutes of a soak on a VM with
+/// steal time); a stamp further ahead is garbage.
+inline constexpr std::uint64_t kSampleTimeSlack_ns = 20'000'000;
 
 enum class State : std::uint8_t {
   kDisabled,       ///< output zero
