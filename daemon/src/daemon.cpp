@@ -300,6 +300,7 @@ dds::CommandResult Daemon::status() {
   reply["calibrated"] = status_.calibrated;
   reply["calibration_file"] = cfg_.glove.calibration_file;
   reply["forces_enabled"] = status_.forces_enabled;
+  reply["force_fault"] = status_.force_fault;
   reply["glove"] = health_name(status_.glove);
   reply["glove_hand"] = id.hand;
   reply["glove_info"] = id.info;
@@ -484,7 +485,7 @@ void Daemon::publish_status(const char* state) {
   if (!dds_) return;
   dds::DaemonStatus ds;
   ds.state = state;
-  ds.version = "0.1.0";
+  ds.version = HAPTICD_VERSION;  // the CMake project's version
   ds.calibrated = status_.calibrated;
   ds.calibration_file = cfg_.glove.calibration_file;
   ds.scene_file = scene_in_force_;
@@ -538,7 +539,8 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
   std::snprintf(line, sizeof line,
                 "rate_hz=%.1f ticks=%llu overruns=%llu skipped=%llu wakeup_p50_us=%.1f "
                 "wakeup_p99_us=%.1f compute_p50_us=%.1f stale=%d calibrated=%d glove=%s "
-                "glove_records=%llu forces=%d wrist_force_n=%.2f max_finger_n=%.2f contacts=%u "
+                "glove_records=%llu forces=%d force_fault=%s wrist_force_n=%.2f max_finger_n=%.2f "
+                "contacts=%u "
                 "rt=\"%s\"",
                 rate, static_cast<unsigned long long>(ticks),
                 static_cast<unsigned long long>(st.overruns.load()),
@@ -547,8 +549,8 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
                 st.wakeup_latency.quantile_ns(0.99) * 1e-3, st.compute.quantile_ns(0.5) * 1e-3,
                 status_.stale ? 1 : 0, status_.calibrated ? 1 : 0, health_name(status_.glove),
                 static_cast<unsigned long long>(status_.glove_records),
-                status_.forces_enabled ? 1 : 0, wrist_n, max_tension, status_.contacts,
-                grant_.describe().c_str());
+                status_.forces_enabled ? 1 : 0, status_.force_fault, wrist_n, max_tension,
+                status_.contacts, grant_.describe().c_str());
   log_line(LogLevel::kDebug, "%s", line);
   if (!opts_.status_file.empty()) {
     try {

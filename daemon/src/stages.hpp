@@ -8,13 +8,16 @@
 #include <array>
 #include <cstdint>
 
+#include "hapticd/hand_model/joints.hpp"
+#include "hapticd/hand_model/kinematics.hpp"
 #include "hapticd/hand_model/sensors.hpp"
 
 namespace hapticd::daemon {
 
-inline constexpr std::size_t kJointCount = 23;    ///< hand::Joint count (contract)
-inline constexpr std::size_t kPhalanxCount = 15;  ///< 5 fingers x 3 phalanges
-inline constexpr std::size_t kFingerCount = 5;    ///< thumb, index, middle, ring, little
+// The hand's counts are hand_model's (one set for every module).
+using hand::kFingerCount;   ///< thumb, index, middle, ring, little
+using hand::kJointCount;    ///< model-order joints (hand::Joint)
+using hand::kPhalanxCount;  ///< 5 fingers x 3 phalanges
 
 /// Device state as the daemon sees it.
 enum class DeviceHealth : std::uint8_t {
@@ -75,7 +78,7 @@ struct FingerContact {
   std::array<double, 3> proxy_m{}, tracked_m{};
   std::array<double, 3> point_m{}, normal{};
   double depth_m = 0.0;
-  double stiffness_n_per_m = 0.0, damping_ns_per_m = 0.0;
+  double stiffness_n_per_m = 0.0, damping_n_s_per_m = 0.0;
   std::int32_t object = -1;
   std::uint8_t segment = 0;  ///< phalanx segment touching (0 = distal)
   bool in_contact = false;
@@ -93,13 +96,41 @@ class TouchStage {
   virtual void update(const HandOutput& hand, TouchOutput& out) noexcept = 0;
 };
 
+/// ForceOutput::saturation: bit i when finger i's tension was limited by its actuator (peak,
+/// thermal, rate, passivity), the bit after the fingers when the wrist force was.
+[[nodiscard]] constexpr std::uint32_t saturation_finger_bit(std::size_t finger) noexcept {
+  return 1U << finger;
+}
+inline constexpr std::uint32_t kSaturationWristBit = 1U << kFingerCount;
+
 /// Force output of a tick (newtons; the wrist force in the world frame).
 struct ForceOutput {
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
-  std::uint32_t saturation = 0;  ///< bit i: finger i clamped; bit 5: wrist clamped
+  std::uint32_t saturation = 0;  ///< saturation_finger_bit(i), kSaturationWristBit
   bool enabled = false;          ///< forces are enabled (may still be ramping)
   double ramp = 0.0;             ///< 0..1, the enable/fault ramp
+  /// The force stage's fault verdict: a fault is latched (its output ramps to zero from
+  /// fault_time_ns on), which one (fault_name, a static string; "none" when none) and when.
+  bool fault = false;
+  std::uint8_t fault_code = 0;  ///< force::FaultReason
+  const char* fault_name = "none";
+  std::uint64_t fault_time_ns = 0;
+};
+
+/// Everything the force stage's fault checks read besides the hand and touch, as the tick measured
+/// it. The tick and the adapters only report these; the force controller alone decides from them
+/// whether there is a fault, and when it began (docs/FORCE_CONTROL.md, "Faults").
+struct ForceSignals {
+  std::uint64_t now_ns = 0;         ///< this tick, CLOCK_MONOTONIC
+  std::uint64_t glove_time_ns = 0;  ///< sample time of the glove record in use (0: none yet)
+  bool glove_ok = false;            ///< the glove streams and its record passed the calibration
+  bool wrist_tracked = false;       ///< a CyberForce tracks the wrist
+  std::uint64_t wrist_time_ns = 0;  ///< sample time of the wrist tracking in use
+  Eigen::Vector3d wrist_position_m = Eigen::Vector3d::Zero();  ///< tracked, world frame
+  bool wrist_ok = true;              ///< the CyberForce's health, read and last write all good
+  bool fingers_ok = true;            ///< the CyberGrasp's health and last write good
+  std::uint32_t overrun_streak = 0;  ///< consecutive missed deadlines before this tick
 };
 
 /// Force control (force_control): enable, ramp in, fault to zero, clamp to the device profiles.
@@ -107,30 +138,42 @@ class ForceStage {
  public:
   virtual ~ForceStage() = default;
   virtual void set_enabled(bool on) noexcept = 0;
-  /// `fault`: stale input or a device fault: ramp to zero within the configured fault ramp.
-  /// `hand` gives the fingers' tendon directions (HandOutput::fingertip_dorsal).
-  virtual void compute(const HandOutput& hand, const TouchOutput& touch, double dt_s, bool fault,
-                       ForceOutput& out) noexcept = 0;
+  /// One tick: `hand` gives the fingers' tendon directions (HandOutput::fingertip_dorsal),
+  /// `signals` the fault checks' inputs. Sets out.fault (and the reason) when a fault is latched.
+  virtual void compute(const HandOutput& hand, const TouchOutput& touch,
+                       const ForceSignals& signals, ForceOutput& out) noexcept = 0;
 };
 
 /// Device status codes of the per-tick calls.
 enum class DeviceStatus : std::uint8_t { kOk = 0, kNotActive, kError };
 
-/// The wrist device: 6-DOF pose in, 3-DOF force out (CyberForce).
-class WristDevice {
+/// One wrist tracking sample of the CyberForce.
+struct WristSample {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< wrist in the world frame
+  std::uint64_t time_ns = 0;  ///< CLOCK_MONOTONIC when the device measured it
+};
+
+/// The tick's link to the wrist device (drivers::WristDevice behind it): 6-DOF pose in, 3-DOF
+/// force out (CyberForce).
+class WristLink {
  public:
-  virtual ~WristDevice() = default;
-  virtual DeviceStatus read_pose(Eigen::Isometry3d& wrist_in_world) noexcept = 0;
+  virtual ~WristLink() = default;
+  virtual DeviceStatus read_pose(WristSample& sample) noexcept = 0;
   virtual DeviceStatus write_force(const std::array<double, 3>& force_n) noexcept = 0;
+  /// kOk while the device is active; kError in its error state; kConnecting while it is being
+  /// brought (back) up.
+  [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;
   virtual void close() noexcept = 0;
 };
 
-/// The finger device: five pull-only tensions out (CyberGrasp).
-class FingerDevice {
+/// The tick's link to the finger device (drivers::FingerDevice behind it): five pull-only
+/// tensions out (CyberGrasp).
+class FingerLink {
  public:
-  virtual ~FingerDevice() = default;
+  virtual ~FingerLink() = default;
   virtual DeviceStatus write_tensions(
       const std::array<double, kFingerCount>& tension_n) noexcept = 0;
+  [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;  ///< as WristLink::health
   virtual void close() noexcept = 0;
 };
 

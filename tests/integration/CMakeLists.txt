@@ -5,6 +5,7 @@ hapticd_add_test(NAME integration_daemon_sim_test
     hapticd::calibration hapticd::hand_model
   LABELS integration
   TIMEOUT 120)
+target_compile_definitions(integration_daemon_sim_test PRIVATE HAPTICD_VERSION="${PROJECT_VERSION}")
 add_dependencies(integration_daemon_sim_test hapticd hapticd-mesh-import)
 
 # hapticd-calibrate --daemon against hapticd on the simulated glove: a compliant user following

@@ -104,6 +104,14 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   const auto& device = report.at("device_faults");
   EXPECT_GT(device.at("injected").get<double>(), 0);
   EXPECT_LE(device.at("to_zero_max_s").get<double>(), stale.at("goal_s").get<double>());
+  // The bound the user's fingers feel: zero force within the detection time + 10 ms of the last
+  // good glove record (or the device's last good tick), per glove silence and device fault.
+  const auto& last = report.at("last_record_to_zero");
+  EXPECT_GT(last.at("faults").get<double>(), 0)
+      << "no glove silence or device fault with force present";
+  EXPECT_EQ(last.at("over_bound"), 0);
+  EXPECT_LE(report.at("last_record_to_zero_ms_max").get<double>(),
+            last.at("glove_detection_ms").get<double>() + 10.0);
 
   // The process: no descriptor or thread leak, bounded memory growth.
   const auto& start = report.at("process").at("start");

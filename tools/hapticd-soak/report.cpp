@@ -64,6 +64,10 @@ std::string format_json(const SoakReport& r) {
       j["force_before_n"] = num(f.force_before_n);
       j["to_zero_s"] = num(f.to_zero_s);
     }
+    if (f.last_record_to_zero_ms >= 0.0) {
+      j["last_record_to_zero_ms"] = num(f.last_record_to_zero_ms);
+      j["last_record_bound_ms"] = num(f.last_record_bound_ms);
+    }
     j["ok"] = f.ok;
     j["note"] = f.note;
     faults.push_back(std::move(j));
@@ -88,6 +92,10 @@ std::string format_json(const SoakReport& r) {
   o["device_faults"] = Json{{"injected", r.device_faults},
                             {"with_force", r.device_faults_with_force},
                             {"to_zero_max_s", num(r.device_fault_to_zero_max_s)}};
+  o["last_record_to_zero"] = Json{{"faults", r.last_record_to_zero_count},
+                                  {"glove_detection_ms", num(r.glove_detection_ms)},
+                                  {"over_bound", r.last_record_over_bound}};
+  o["last_record_to_zero_ms_max"] = num(r.last_record_to_zero_ms_max);
   o["nan_samples"] = r.nan_samples;
   Json topics = Json::object();
   for (const auto& t : r.topics) {
@@ -152,6 +160,13 @@ std::string format_text(const SoakReport& r) {
                 static_cast<unsigned long long>(r.device_faults),
                 static_cast<unsigned long long>(r.device_faults_with_force),
                 r.device_fault_to_zero_max_s * 1e3);
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "last good sample -> zero force: %llu faults with force present, max %.1f ms "
+                "(bound: glove %.0f ms detection + 10 ms, device 10 ms), %llu over\n",
+                static_cast<unsigned long long>(r.last_record_to_zero_count),
+                r.last_record_to_zero_ms_max, r.glove_detection_ms,
+                static_cast<unsigned long long>(r.last_record_over_bound));
   o << buf;
   for (const auto& t : r.topics) {
     std::snprintf(buf, sizeof buf, "topic %-22s received %9llu  gaps %6llu  lost %7llu\n",
