@@ -33,7 +33,6 @@ hapticd_add_test(NAME integration_shipped_configs_test
   LIBS hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration hapticd::hand_model
   LABELS integration
   TIMEOUT 120)
-target_include_directories(integration_shipped_configs_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
 # config/CMakeLists.txt: the /etc/hapticd/hapticd.ini the package installs, its data paths pointing
 # into this tree's config/ instead of /usr/share/hapticd.
 target_compile_definitions(integration_shipped_configs_test PRIVATE

@@ -14,13 +14,13 @@
 #include <string>
 #include <vector>
 
-#include "../daemon/dds/test_domain.hpp"
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "test_domain.hpp"
 
 namespace hapticd::test {
 namespace {
