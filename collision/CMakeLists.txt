@@ -20,6 +20,10 @@ hapticd_add_module(NAME collision
     src/scene_loader.cpp
     src/mesh_isolation.cpp
     src/touch_world.cpp
+    src/touch_bvh.cpp
+    src/touch_cache.cpp
+    src/touch_proxy.cpp
+    src/touch_phalanx.cpp
   DEPS hapticd::hand_model
   LIBS hapticd_bullet64 assimp::assimp Eigen3::Eigen)
 
