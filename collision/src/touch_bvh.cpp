@@ -125,48 +125,34 @@ bool TouchWorld::Impl::sweep_object(const Object& o, const btVector3& p, const b
                                     double r, double& best_t, int& best_tri) noexcept {
   const btVector3 inv(d.x() != 0.0 ? 1.0 / d.x() : 0.0, d.y() != 0.0 ? 1.0 / d.y() : 0.0,
                       d.z() != 0.0 ? 1.0 / d.z() : 0.0);
-  const BvhNode* nodes = o.nodes.data();
   bool hit = false;
   btVector3 seg = d * best_t;
   double inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
-  int stack[kMaxBvhDepth + 2];
-  int sp = 0;
-  stack[sp++] = 0;
-  while (sp > 0) {
-    const int i = stack[--sp];
-    const BvhNode& n = nodes[i];
-    if (n.triangle >= 0) {
-      const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
-      const double reach = r + t.radius;
-      if (detail::point_segment_distance2(t.centre(), p, seg, inv_l2) > reach * reach) continue;
-      double th = 0.0;
-      if (t.n.length2() > 0.0 &&
-          detail::sweep_sphere_triangle(p, d, r, t.v[0], t.v[1], t.v[2], t.n, best_t, th) &&
-          th <= best_t) {
-        best_t = th;
-        best_tri = n.triangle;
-        hit = true;
-        seg = d * best_t;
-        inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
-      }
-      continue;
+  auto leaf = [&](const BvhNode& n) {
+    const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
+    const double reach = r + t.radius;
+    if (detail::point_segment_distance2(t.centre(), p, seg, inv_l2) > reach * reach) return;
+    double th = 0.0;
+    if (t.n.length2() > 0.0 &&
+        detail::sweep_sphere_triangle(p, d, r, t.v[0], t.v[1], t.v[2], t.n, best_t, th) &&
+        th <= best_t) {
+      best_t = th;
+      best_tri = n.triangle;
+      hit = true;
+      seg = d * best_t;
+      inv_l2 = seg.length2() > 0.0 ? 1.0 / seg.length2() : 0.0;
     }
+  };
+  auto enter = [&](const BvhNode& n) {
     double te = 0.0;
     const double reach = r + n.radius;
-    if (detail::point_segment_distance2(n.centre, p, seg, inv_l2) > reach * reach ||
-        !sweep_reaches_box(p, d, inv, r, best_t, n.centre, n.half, te)) {
-      continue;
-    }
-    const int left = i + 1;
-    const int right = left + nodes[left].size;
-    double tl = 0.0;
-    double tr = 0.0;
-    const bool hl =
-        sweep_reaches_box(p, d, inv, r, best_t, nodes[left].centre, nodes[left].half, tl);
-    const bool hr =
-        sweep_reaches_box(p, d, inv, r, best_t, nodes[right].centre, nodes[right].half, tr);
-    push_children(stack, sp, left, hl, tl, right, hr, tr);
-  }
+    return detail::point_segment_distance2(n.centre, p, seg, inv_l2) <= reach * reach &&
+           sweep_reaches_box(p, d, inv, r, best_t, n.centre, n.half, te);
+  };
+  auto child = [&](const BvhNode& c, double& t_enter) {
+    return sweep_reaches_box(p, d, inv, r, best_t, c.centre, c.half, t_enter);
+  };
+  walk_bvh(o.nodes.data(), leaf, enter, child);
   return hit;
 }
 

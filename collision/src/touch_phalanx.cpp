@@ -73,7 +73,6 @@ bool capsule_triangle(const btVector3& a, const btVector3& b, double r, const bt
 bool TouchWorld::Impl::capsule_object(const Object& o, const btVector3& a, const btVector3& b,
                                       double r, double& best_depth, btVector3& point,
                                       btVector3& normal) noexcept {
-  const BvhNode* nodes = o.nodes.data();
   const btVector3 ab = b - a;
   const double inv_l2 = ab.length2() > 0.0 ? 1.0 / ab.length2() : 0.0;
   const btVector3 lo = vmin(a, b);
@@ -92,32 +91,22 @@ bool TouchWorld::Impl::capsule_object(const Object& o, const btVector3& a, const
     return key <= e;
   };
   bool hit = false;
-  int stack[kMaxBvhDepth + 2];
-  int sp = 0;
-  stack[sp++] = 0;
-  while (sp > 0) {
-    const int i = stack[--sp];
-    const BvhNode& n = nodes[i];
+  auto leaf = [&](const BvhNode& n) {
     double key = 0.0;
-    if (!near(n, key)) continue;
-    if (n.triangle >= 0) {
-      const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
-      const double e = reach() + t.radius;
-      if (t.n.length2() > 0.0 &&
-          detail::point_segment_distance2(t.centre(), a, ab, inv_l2) <= e * e &&
-          capsule_triangle(a, b, r, t.v, t.n, best_depth, point, normal)) {
-        hit = true;
-      }
-      continue;
+    if (!near(n, key)) return;
+    const Triangle& t = o.triangles[static_cast<std::size_t>(n.triangle)];
+    const double e = reach() + t.radius;
+    if (t.n.length2() > 0.0 &&
+        detail::point_segment_distance2(t.centre(), a, ab, inv_l2) <= e * e &&
+        capsule_triangle(a, b, r, t.v, t.n, best_depth, point, normal)) {
+      hit = true;
     }
-    const int left = i + 1;
-    const int right = left + nodes[left].size;
-    double kl = 0.0;
-    double kr = 0.0;
-    const bool hl = near(nodes[left], kl);
-    const bool hr = near(nodes[right], kr);
-    push_children(stack, sp, left, hl, kl, right, hr, kr);
-  }
+  };
+  auto enter = [&](const BvhNode& n) {
+    double key = 0.0;
+    return near(n, key);
+  };
+  walk_bvh(o.nodes.data(), leaf, enter, near);
   return hit;
 }
 

@@ -81,6 +81,34 @@ struct BvhNode {
   int size = 1;         ///< nodes in this subtree, itself included
 };
 
+/// Depth-first walk of a query BVH from its root (`nodes`, in Bullet's order), the nearer (or
+/// earlier) child first: `leaf(n)` for every leaf reached; `enter(n)` for every internal node
+/// reached (false: skip its subtree), then `child(c, key)` for each of its two children (false:
+/// do not visit it; the smaller key is visited first). The one walk of the sphere sweep and the
+/// capsule contact.
+template <typename Leaf, typename Enter, typename Child>
+inline void walk_bvh(const BvhNode* nodes, Leaf&& leaf, Enter&& enter, Child&& child) noexcept {
+  int stack[kMaxBvhDepth + 2];
+  int sp = 0;
+  stack[sp++] = 0;
+  while (sp > 0) {
+    const int i = stack[--sp];
+    const BvhNode& n = nodes[i];
+    if (n.triangle >= 0) {
+      leaf(n);
+      continue;
+    }
+    if (!enter(n)) continue;
+    const int left = i + 1;
+    const int right = left + nodes[left].size;
+    double kl = 0.0;
+    double kr = 0.0;
+    const bool hl = child(nodes[left], kl);
+    const bool hr = child(nodes[right], kr);
+    push_children(stack, sp, left, hl, kl, right, hr, kr);
+  }
+}
+
 /// One cache line of what the culling reads (bounding sphere, normal), then the vertices.
 struct alignas(64) Triangle {
   double c[3] = {0.0, 0.0, 0.0};  ///< bounding sphere centre
