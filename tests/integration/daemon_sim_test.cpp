@@ -322,8 +322,9 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
       << read_file(err_path());
   r = client.call(std::string(dds::kCmdStatus), "", 10s);
   ASSERT_TRUE(r.has_value());
-  EXPECT_NE(r->message.find("\"calibration_file\": \"" + written + "\""), std::string::npos)
-      << r->message;
+  const auto status = nlohmann::json::parse(r->message, nullptr, false);
+  ASSERT_TRUE(status.is_object()) << r->message;
+  EXPECT_EQ(status.value("calibration_file", ""), written) << r->message;
 
   // Refused, each naming why; nothing new in the state folder, the calibration in force stays.
   calib::Calibration sneaky = doubled;
