@@ -834,7 +834,9 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
     if (glove) {
       for (const auto& h : obs_.hands) {
         if (h.tick_ns > *zero_at) break;
-        last_good = h.sample_ns;
+        // A sample time of 0 is "no record" (the glove link between a loss and its next
+        // record), not a record at the clock's origin: the last real record stays.
+        if (h.sample_ns != 0) last_good = h.sample_ns;
       }
     } else {
       std::uint64_t first_stale = *zero_at;
@@ -848,6 +850,11 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
         if (h.tick_ns >= first_stale) break;
         if (!h.stale) last_good = h.tick_ns;
       }
+      // The device was healthy until the fault was injected (start_ns, before the daemon can
+      // have acted on it): its last good tick is no earlier. Hand states the best-effort
+      // subscriber lost before the injection must not move the last good sample back (the 1 h
+      // soak saw 100 ms from such a gap).
+      if (!last_good || *last_good < start_ns) last_good = start_ns;
     }
   }
   ++report_.last_record_to_zero_count;
