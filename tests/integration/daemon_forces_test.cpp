@@ -440,10 +440,20 @@ TEST_F(DaemonForces, ForceDeviceFaultZeroesTheForceThenRecovers) {
     })) << read_file(err_path());
     ASSERT_NE(stale_tick, 0u);
     EXPECT_LT(fresh_tick - fault_end, 1'000 * kMsNs);
-    // Zero force from the fault ramp (10 ms) plus one period on, while the device is faulted.
+    // Zero force from the fault ramp (10 ms) plus one period on, while the device is faulted:
+    // until the first fresh hand state after the fault's first stale one. (Not until t0 + 200 ms:
+    // t0 is taken before the command, whose round trip under TSan on a loaded machine can use up
+    // most of those 200 ms; the daemon's fault lasts 200 ms from when it applies it.)
+    std::uint64_t stale_end = fresh_tick;
+    for (const auto& h : hands_) {
+      if (h.tick_time_ns > stale_tick && !h.stale) {
+        stale_end = h.tick_time_ns;
+        break;
+      }
+    }
     std::size_t zero_checked = 0;
     for (const auto& f : forces_) {
-      if (f.tick_time_ns >= stale_tick + 11 * kMsNs && f.tick_time_ns < fault_end) {
+      if (f.tick_time_ns >= stale_tick + 11 * kMsNs && f.tick_time_ns < stale_end) {
         EXPECT_TRUE(all_zero(f)) << "force at " << (f.tick_time_ns - stale_tick) / kMsNs
                                  << " ms into the fault";
         ++zero_checked;
