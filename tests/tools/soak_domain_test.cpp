@@ -9,6 +9,7 @@
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/tools/domain_claim.hpp"
 #include "soak.hpp"
 
 namespace {
@@ -46,7 +47,7 @@ TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
   m.glove_info = empty.data();
   m.glove_version = empty.data();
   ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
-  const std::uint32_t d = soak::unused_domain(busy, kLoopback);
+  const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
   EXPECT_NE(d, busy) << "chose the domain a daemon's status is latched on";
   EXPECT_TRUE(in_soak_range(d)) << d;
 }
@@ -65,11 +66,43 @@ TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
       std::this_thread::sleep_for(5ms);
     }
   });
-  const std::uint32_t d = soak::unused_domain(busy, kLoopback);
+  const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
   stop.store(true);
   pub.join();
   EXPECT_NE(d, busy) << "chose the domain a daemon streams hand states on";
   EXPECT_TRUE(in_soak_range(d)) << d;
+}
+
+TEST(SoakDomain, ADomainClaimedByAnotherSoakIsPassedOverBeforeItsDaemonPublishes) {
+  // A soak still starting its daemon publishes nothing yet: only its claim says the domain is
+  // taken (the 1-hour soak of 2026-12-17 read a test soak's uncalibrated start-up states so).
+  const std::uint32_t first = soak::pid_soak_domain();
+  hapticd::tools::DomainClaim other = hapticd::tools::try_claim_domain(first);
+  ASSERT_TRUE(other.held()) << "domain " << first << " is held by someone else already";
+  const hapticd::tools::DomainClaim mine = soak::unused_domain(first, kLoopback);
+  EXPECT_TRUE(mine.held());
+  EXPECT_NE(mine.id(), first) << "chose a domain another soak holds";
+  EXPECT_TRUE(in_soak_range(mine.id())) << mine.id();
+  // While held, nobody else gets it; released, it is free again.
+  EXPECT_FALSE(hapticd::tools::try_claim_domain(mine.id()).held());
+  other.release();
+  EXPECT_TRUE(hapticd::tools::try_claim_domain(first).held());
+}
+
+TEST(DomainClaim, ClaimsCycleFromTheStartAndSkipHeldIds) {
+  for (std::uint32_t id = 230; id < 233; ++id) {  // ids no test or soak uses, unless this test
+    if (!hapticd::tools::try_claim_domain(id).held()) GTEST_SKIP() << id << " held elsewhere";
+  }
+  const hapticd::tools::DomainClaim a = hapticd::tools::claim_domain(230, 3, 4);  // 230 + 4 % 3
+  ASSERT_TRUE(a.held());
+  EXPECT_EQ(a.id(), 231u);
+  const hapticd::tools::DomainClaim b = hapticd::tools::claim_domain(230, 3, 1);
+  EXPECT_EQ(b.id(), 232u) << "231 is held: the next one";
+  const hapticd::tools::DomainClaim c = hapticd::tools::claim_domain(230, 3, 1);
+  EXPECT_EQ(c.id(), 230u) << "cycles round";
+  const hapticd::tools::DomainClaim d = hapticd::tools::claim_domain(230, 3, 1);
+  EXPECT_FALSE(d.held()) << "all three held";
+  EXPECT_EQ(d.id(), 231u);
 }
 
 }  // namespace

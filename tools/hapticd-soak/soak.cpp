@@ -530,6 +530,7 @@ class Soak {
   std::mt19937_64 rng_;
   SoakReport report_;
   fs::path work_;
+  tools::DomainClaim domain_claim_;  // held for the whole run (unused_domain)
   bool own_work_ = false;
   fs::path cal_path_;
   std::string cal_good_, cal_alt_;
@@ -563,8 +564,9 @@ void Soak::set_up() {
     fs::create_directories(work_);
   }
   if (opt_.domain_id == 0) {
-    opt_.domain_id =
+    domain_claim_ =
         unused_domain(pid_soak_domain(), (config_dir / "dds/cyclonedds-loopback.xml").string());
+    opt_.domain_id = domain_claim_.id();
   }
   report_.options.domain_id = opt_.domain_id;
 

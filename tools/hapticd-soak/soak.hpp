@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "hapticd/tools/domain_claim.hpp"
+
 namespace hapticd::soak {
 
 struct SoakOptions {
@@ -117,12 +119,13 @@ inline constexpr std::uint32_t kSoakDomainCount = 10;
 /// The soak domain this process tries first: one of the ten from its process id.
 std::uint32_t pid_soak_domain();
 
-/// The first soak domain from `first` (cycling through them) on which no hapticd publishes: two
-/// soaks (or a soak and soak_test) on one domain would read each other's daemons, and the
-/// pid-derived default collides one time in ten. A daemon is there when its latched status or a
-/// hand state arrives within a second. Falls back to `first` when all ten are busy. `dds_xml` is
-/// the Cyclone configuration (loopback).
-std::uint32_t unused_domain(std::uint32_t first, const std::string& dds_xml);
+/// Claims the first soak domain from `first` (cycling through them) that no other soak or test
+/// holds (tools::DomainClaim, an flock kept while the claim lives) and on which no hapticd
+/// publishes: two soaks (or a soak and soak_test) on one domain would read each other's daemons,
+/// and the pid-derived default collides one time in ten. A daemon is there when its latched
+/// status or a hand state arrives within a second. When all ten are taken or busy, returns
+/// `first`, not held. `dds_xml` is the Cyclone configuration (loopback).
+tools::DomainClaim unused_domain(std::uint32_t first, const std::string& dds_xml);
 
 /// Runs one soak; never throws for a daemon failure (that is a failed check in the report); throws
 /// std::runtime_error only when the soak itself cannot be set up (no daemon executable, ...).
