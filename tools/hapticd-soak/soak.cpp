@@ -263,6 +263,10 @@ struct Observations {
   std::uint64_t watch_after_ns = 0;  // recovery watch: first fresh state sampled after this
   std::uint64_t watch_hit_tick_ns = 0;
   std::uint64_t nan_samples = 0;
+  // The daemon's hand_state writer (the first one seen), and samples from any other: a second
+  // hapticd on the soak's domain, whose states must not count as this daemon's.
+  dds_instance_handle_t hand_writer = 0;
+  std::uint64_t foreign_hand_samples = 0;
   std::deque<HandPoint> hands;  // recent history for the last-record-to-zero measurement
   // force_command
   SeqCounter force_seq;
@@ -326,9 +330,14 @@ class Subscribers {
     while (!stop_.load()) {
       if (!hand_.wait(20ms)) continue;
       hand_.take(
-          [this](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+          [this](const dds::HandStateMsg& m, const dds_sample_info_t& info) {
             const std::uint64_t t = now_ns();
             std::lock_guard lk(obs_.mu);
+            if (obs_.hand_writer == 0) obs_.hand_writer = info.publication_handle;
+            if (info.publication_handle != obs_.hand_writer) {
+              ++obs_.foreign_hand_samples;
+              return;
+            }
             obs_.hand_seq.see(m.seq);
             obs_.last_hand_arrival_ns = t;
             bool finite = finite_all(m.sensor_angles_rad) && finite_all(m.projected_angles_rad) &&
@@ -1207,6 +1216,13 @@ SoakReport Soak::run() {
         topic("hapticd/hand_state", obs_.hand_seq), topic("hapticd/force_command", obs_.force_seq),
         topic("hapticd/glove_raw", obs_.glove_seq), topic("hapticd/diagnostics", obs_.diag_seq)};
     report_.nan_samples = obs_.nan_samples;
+    if (obs_.foreign_hand_samples > 0) {
+      report_.failures.push_back(std::to_string(obs_.foreign_hand_samples) +
+                                 " hand_state samples from a second writer on DDS domain " +
+                                 std::to_string(opt_.domain_id) +
+                                 ": another hapticd shares the soak's domain (left out of every "
+                                 "check; the run's figures may still be disturbed)");
+    }
     report_.force_over_limit = obs_.force_over_limit;
     report_.force_samples = obs_.force_seq.r.received;
     report_.nonzero_force_samples = obs_.nonzero;
