@@ -8,9 +8,11 @@ add_dependencies(hapticd_hand_cli_test hapticd-hand)
 hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150
   LIBS nlohmann_json::nlohmann_json)
 add_dependencies(soak_test hapticd hapticd-mesh-import hapticd-soak demo-scene)
-# Its choice of a DDS domain no daemon is on.
+# Its choice of a DDS domain no daemon is on, and its refusal of a second daemon's samples (a
+# short soak with an intruding writer).
 hapticd_add_test(NAME soak_domain_test SOURCES soak_domain_test.cpp LABELS dds
   LIBS hapticd_soak_core)
+add_dependencies(soak_domain_test hapticd hapticd-mesh-import demo-scene)
 
 # tools/bench's table and docs writer on canned reports (the benchmarks themselves never run in CI).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)

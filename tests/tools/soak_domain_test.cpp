@@ -105,4 +105,39 @@ TEST(DomainClaim, ClaimsCycleFromTheStartAndSkipHeldIds) {
   EXPECT_EQ(d.id(), 231u);
 }
 
+TEST(SoakDomain, HandStatesFromASecondWriterOnTheDomainFailTheRunByName) {
+  // Something that does not claim (another user's older soak, a daemon started by hand) on the
+  // soak's domain: its hand states must not pass for the soak's daemon's.
+  hapticd::tools::DomainClaim claim = soak::unused_domain(soak::pid_soak_domain(), kLoopback);
+  ASSERT_TRUE(claim.held());
+  soak::SoakOptions opt;
+  opt.duration_s = 6.0;
+  opt.seed = 3;
+  opt.hapticd_path = std::string(HAPTICD_BIN_DIR) + "/hapticd";
+  opt.config_dir = HAPTICD_CONFIG_DIR;
+  opt.domain_id = claim.id();
+  std::atomic<bool> stop{false};
+  std::thread intruder([&] {
+    std::this_thread::sleep_for(4s);  // the daemon's writer is the first the soak sees
+    auto p = participant(claim.id());
+    const auto topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
+    dds::Writer<dds::HandStateMsg> w(p, topic, dds::qos::state());
+    dds::HandStateMsg h{};
+    while (!stop.load()) {
+      ++h.seq;
+      (void)w.write(h);  // uncalibrated, stale: what a daemon starting up publishes
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+  const soak::SoakReport report = soak::run_soak(opt);
+  stop.store(true);
+  intruder.join();
+  bool named = false;
+  for (const auto& f : report.failures) {
+    named = named || f.find("second writer on DDS domain " + std::to_string(claim.id())) !=
+                         std::string::npos;
+  }
+  EXPECT_TRUE(named) << "no failure names the second writer; failures: " << report.failures.size();
+}
+
 }  // namespace
