@@ -76,9 +76,12 @@ TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
 TEST(SoakDomain, ADomainClaimedByAnotherSoakIsPassedOverBeforeItsDaemonPublishes) {
   // A soak still starting its daemon publishes nothing yet: only its claim says the domain is
   // taken (the 1-hour soak of 2026-12-17 read a test soak's uncalibrated start-up states so).
-  const std::uint32_t first = soak::pid_soak_domain();
-  hapticd::tools::DomainClaim other = hapticd::tools::try_claim_domain(first);
-  ASSERT_TRUE(other.held()) << "domain " << first << " is held by someone else already";
+  // "Another soak": a claim on the first soak domain nobody holds (a soak running beside this
+  // test, say the 1-hour one, holds one already).
+  hapticd::tools::DomainClaim other =
+      hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
+  ASSERT_TRUE(other.held()) << "every soak domain is held";
+  const std::uint32_t first = other.id();
   const hapticd::tools::DomainClaim mine = soak::unused_domain(first, kLoopback);
   EXPECT_TRUE(mine.held());
   EXPECT_NE(mine.id(), first) << "chose a domain another soak holds";
