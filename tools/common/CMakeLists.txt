@@ -1,7 +1,8 @@
-# Code the command-line tools share: the CLI11 usage-error convention (exit 2) and utc_now. Tools
-# only: a module may not use it (a module's own code goes in common/ or the module).
+# Code the command-line tools and the tests share: the CLI11 usage-error convention (exit 2),
+# utc_now and the child-process spawner (process.hpp). Tools and tests only: a module may not use
+# it (a module's own code goes in common/ or the module).
 find_package(CLI11 REQUIRED)
-add_library(hapticd_tools_common STATIC src/utc.cpp)
+add_library(hapticd_tools_common STATIC src/process.cpp src/utc.cpp)
 add_library(hapticd::tools_common ALIAS hapticd_tools_common)
 target_include_directories(hapticd_tools_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hapticd_tools_common PUBLIC CLI11::CLI11 PRIVATE hapticd_warnings)
+target_link_libraries(hapticd_tools_common PUBLIC CLI11::CLI11 Threads::Threads PRIVATE hapticd_warnings)

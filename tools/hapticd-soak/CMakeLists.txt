@@ -3,7 +3,11 @@
 # non-zero when a check fails. tests/tools runs a 60 s soak (label soak) and tests the domain choice
 # through the library.
 find_package(CLI11 REQUIRED)
-add_library(hapticd_soak_core STATIC soak.cpp report.cpp domain.cpp)
+# soak.cpp the run's set-up and tear-down, faults.cpp the faults (one handler each),
+# measurements.cpp what follows a fault, subscribers.cpp the soak's DDS readers, processes.cpp the
+# daemon as a child and its /proc figures, config_rewrite.cpp its configuration.
+add_library(hapticd_soak_core STATIC soak.cpp faults.cpp measurements.cpp subscribers.cpp
+  processes.cpp config_rewrite.cpp report.cpp domain.cpp)
 target_include_directories(hapticd_soak_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hapticd_soak_core PUBLIC hapticd::tools_common hapticd::daemon_dds
   hapticd::drivers_sim hapticd::drivers hapticd::calibration hapticd::force_control Threads::Threads

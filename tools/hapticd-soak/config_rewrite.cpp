@@ -1,0 +1,48 @@
+#include "config_rewrite.hpp"
+
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/common/ini.hpp"
+
+namespace hapticd::soak::detail {
+namespace fs = std::filesystem;
+
+std::string soak_config(const fs::path& config_dir, const std::map<std::string, std::string>& set) {
+  common::IniFile ini = common::IniFile::load((config_dir / "hapticd-sim.ini").string());
+  std::map<std::string, std::string> changes = set;
+  for (const auto& sec : ini.sections()) {
+    for (const auto& e : sec.entries) {
+      const std::string full = sec.name + "." + e.key;
+      const fs::path rel = config_dir / e.value;
+      if (!set.contains(full) && !e.value.empty() && e.value.front() != '/' && fs::exists(rel) &&
+          fs::is_regular_file(rel)) {
+        changes[full] = rel.string();
+      }
+    }
+  }
+  for (const auto& [full, value] : changes) {
+    const auto dot = full.rfind('.');
+    ini.set(full.substr(0, dot), full.substr(dot + 1), value);
+  }
+  return ini.format();
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  calib::write_file_atomically(p.string(), text);
+}
+
+std::string demo_scene(const fs::path& config_dir, const fs::path& hapticd_exe) {
+  const fs::path candidates[] = {
+      fs::absolute(hapticd_exe).parent_path().parent_path() / "config/scenes/demo.ini",
+      config_dir / "scenes/demo.ini",
+  };
+  std::error_code ec;
+  for (const auto& c : candidates) {
+    if (fs::is_regular_file(c, ec) &&
+        fs::is_regular_file(c.parent_path() / "meshes/demo-sculpture.ply", ec)) {
+      return c.string();
+    }
+  }
+  return {};
+}
+
+}  // namespace hapticd::soak::detail

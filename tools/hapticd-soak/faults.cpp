@@ -1,0 +1,252 @@
+// The faults the soak injects, one handler per kind (Soak::kFaultKinds), and the generic part
+// around them: the record, the verdict, the report.
+#include <signal.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "config_rewrite.hpp"
+#include "soak_run.hpp"
+
+namespace hapticd::soak::detail {
+using namespace std::chrono_literals;
+
+const std::array<Soak::FaultKind, 9> Soak::kFaultKinds{{
+    {"glove_unplug", &Soak::glove_unplug},
+    {"glove_garbage", &Soak::glove_garbage},
+    {"glove_dropped_bytes", &Soak::glove_dropped_bytes},
+    {"glove_stall", &Soak::glove_stall},
+    {"subscriber_burst", &Soak::subscriber_burst},
+    {"sighup_corrupt_calibration", &Soak::sighup_corrupt_calibration},
+    {"calibration_replaced", &Soak::calibration_replaced},
+    {"slow_subscriber", &Soak::slow_subscriber},
+    {"force_device_fault", &Soak::force_device_fault},
+}};
+
+double Soak::uniform(double a, double b) {
+  // libstdc++'s uniform_real_distribution keeps no state between draws: a fresh one per draw
+  // reads the generator exactly as one kept for the whole fault would.
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  return a + (b - a) * u01(rng_);
+}
+
+std::uint64_t Soak::start_with_force(FaultRecord& f) {
+  wait_for_force();  // so that the last-record-to-zero bound has a force to see go
+  const std::uint64_t start = now_ns();
+  f.at_s = since_start_s(start);
+  note_stale_at_start(f);
+  return start;
+}
+
+void Soak::finish_glove_silence(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
+                                const char* never_stale) {
+  finish_fault(f, start_ns, end_ns);
+  measure_last_record_to_zero(f, start_ns, true, report_.glove_detection_ms);
+  if (!f.stale_seen) {
+    f.ok = false;
+    add_note(f, never_stale);
+  }
+}
+
+void Soak::glove_unplug(FaultRecord& f, std::uint64_t /*start_ns*/) {
+  f.detail = uniform(0.3, 1.0);
+  const std::uint64_t start = start_with_force(f);
+  glove_->unplug();
+  pause(f.detail);
+  glove_->replug();
+  finish_glove_silence(f, start, now_ns(), "unplugged but never stale");
+}
+
+void Soak::glove_stall(FaultRecord& f, std::uint64_t /*start_ns*/) {
+  f.detail = uniform(0.2, 0.6);
+  const std::uint64_t start = start_with_force(f);
+  glove_->stall_for(static_cast<std::uint64_t>(f.detail * 1e9));
+  pause(f.detail);
+  finish_glove_silence(f, start, now_ns(), "stalled but never stale");
+}
+
+void Soak::glove_garbage(FaultRecord& f, std::uint64_t start_ns) {
+  std::uint64_t dropped0 = 0;
+  {
+    std::lock_guard lk(obs_.mu);
+    dropped0 = obs_.dropped_frames + obs_.resyncs;
+  }
+  f.detail = std::floor(uniform(64, 2048));
+  glove_->inject_garbage(static_cast<std::size_t>(f.detail));
+  finish_fault(f, start_ns, start_ns);
+  pause(0.3);
+  std::lock_guard lk(obs_.mu);
+  // Appended: finish_fault's verdict (say, a late recovery) stays in the note.
+  f.note = "driver dropped+resynced +" +
+           std::to_string(obs_.dropped_frames + obs_.resyncs - dropped0) +
+           (f.note.empty() ? "" : "; " + f.note);
+}
+
+void Soak::glove_dropped_bytes(FaultRecord& f, std::uint64_t start_ns) {
+  std::uint64_t dropped0 = 0;
+  {
+    std::lock_guard lk(obs_.mu);
+    dropped0 = obs_.dropped_frames;
+  }
+  f.detail = std::floor(uniform(1, 20));
+  glove_->drop_bytes(static_cast<std::size_t>(f.detail));
+  finish_fault(f, start_ns, start_ns);
+  pause(0.3);
+  std::lock_guard lk(obs_.mu);
+  f.note = "driver dropped frames +" + std::to_string(obs_.dropped_frames - dropped0) +
+           (f.note.empty() ? "" : "; " + f.note);
+}
+
+void Soak::subscriber_burst(FaultRecord& f, std::uint64_t start_ns) {
+  f.detail = std::floor(uniform(4, 10));
+  std::vector<std::unique_ptr<ExtraSubscriber>> extra;
+  try {
+    for (int i = 0; i < static_cast<int>(f.detail); ++i)
+      extra.push_back(std::make_unique<ExtraSubscriber>(pcfg_, i));
+    pause(1.0);
+    int matched = 0;
+    for (auto& e : extra) {
+      matched += e->matched() ? 1 : 0;
+      (void)e->take_one();
+    }
+    f.note = std::to_string(matched) + " of " + std::to_string(extra.size()) + " matched";
+  } catch (const std::exception& e) {
+    f.ok = false;
+    f.note = std::string("could not create subscribers: ") + e.what();
+  }
+  extra.clear();
+  finish_fault(f, start_ns, now_ns());
+}
+
+void Soak::slow_subscriber(FaultRecord& f, std::uint64_t start_ns) {
+  f.detail = 3.0;
+  std::uint64_t rx0 = 0;
+  {
+    std::lock_guard lk(obs_.mu);
+    rx0 = obs_.hand_seq.r.received;
+  }
+  try {
+    ExtraSubscriber slow(pcfg_, 99);
+    const auto until = now_ns() + static_cast<std::uint64_t>(f.detail * 1e9);
+    while (now_ns() < until && !dead_) {
+      (void)slow.take_one();
+      pause(0.25);
+    }
+  } catch (const std::exception& e) {
+    f.ok = false;
+    f.note = std::string("could not create the slow subscriber: ") + e.what();
+  }
+  const std::uint64_t end = now_ns();
+  std::uint64_t rx1 = 0;
+  {
+    std::lock_guard lk(obs_.mu);
+    rx1 = obs_.hand_seq.r.received;
+  }
+  const double rate = static_cast<double>(rx1 - rx0) / (static_cast<double>(end - start_ns) * 1e-9);
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "our hand_state rate meanwhile %.0f Hz", rate);
+  if (f.note.empty()) f.note = buf;
+  finish_fault(f, start_ns, end);
+}
+
+void Soak::sighup_corrupt_calibration(FaultRecord& f, std::uint64_t start_ns) {
+  // A truncated file (no [end]) then garbage: the reload must be refused, the old one kept.
+  write_text(cal_path_, (uniform(0.0, 1.0) < 0.5 ? cal_good_.substr(0, cal_good_.size() / 2)
+                                                 : std::string("\x01\xff garbage = [[[\n", 17)));
+  daemon_->signal(SIGHUP);
+  pause(0.5);
+  write_text(cal_path_, cal_current_);
+  finish_fault(f, start_ns, now_ns());
+  std::lock_guard lk(obs_.mu);
+  const bool kept = obs_.uncalibrated_since_ns < start_ns;
+  if (!kept) f.ok = false;
+  f.note = std::string(kept ? "bad file refused, calibration kept"
+                            : "the hand became uncalibrated after a bad reload") +
+           (f.note.empty() ? "" : "; " + f.note);
+}
+
+void Soak::calibration_replaced(FaultRecord& f, std::uint64_t start_ns) {
+  cal_current_ = cal_current_ == cal_good_ ? cal_alt_ : cal_good_;
+  write_text(cal_path_, cal_current_);
+  const auto reply = client_->call(dds::kCmdReloadCalibration, "", 3s);
+  const std::uint64_t end = now_ns();
+  if (!reply) {
+    f.ok = false;
+    f.note = "no reply to reload_calibration";
+  } else if (!reply->ok) {
+    f.ok = false;
+    f.note = "reload_calibration refused: " + reply->message;
+  } else {
+    f.note = "reload_calibration ok";
+  }
+  const bool ok_before = f.ok;
+  finish_fault(f, start_ns, end);
+  f.ok = f.ok && ok_before;
+  std::lock_guard lk(obs_.mu);
+  if (obs_.uncalibrated_since_ns >= start_ns) {
+    f.ok = false;
+    f.note += "; hand uncalibrated during the replacement";
+  }
+}
+
+void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
+  // A simulated CyberForce or CyberGrasp fault (like an e-stop) for 0.1..0.4 s, through the
+  // daemon's sim_fault command: the hand goes stale, the force to zero, then back.
+  const std::string device = device_fault_count_++ % 2 == 0 ? "wrist" : "fingers";
+  f.detail = uniform(0.1, 0.4);
+  // Injected while a force is rendered (waiting up to 10 s for one: the wrist's scripted
+  // motion touches the scene for about half its loop), so the to-zero check has a force to
+  // see go to zero.
+  const std::uint64_t start = start_with_force(f);
+  const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
+  ++report_.device_faults;
+  const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);
+  f.note = device;
+  std::uint64_t end = 0;
+  if (!reply || !reply->ok) {
+    f.ok = false;
+    f.note += ": sim_fault " + (reply ? reply->message : std::string("no reply"));
+    end = now_ns();
+  } else {
+    pause(f.detail);
+    end = now_ns();  // the fault ended by now (it started before the reply)
+  }
+  const bool ok_before = f.ok;
+  finish_fault(f, start, end);
+  f.ok = f.ok && ok_before;
+  if (ok_before) {
+    if (!f.stale_seen) {
+      f.ok = false;
+      f.note += "; device fault but never stale";
+    }
+    measure_fault_to_zero(f, start);
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "; force before %.2f N, zero after %.1f ms", f.force_before_n,
+                  f.to_zero_s * 1e3);
+    f.note += buf;
+    // The device's fault is seen on the tick it happens: its detection time is nil.
+    measure_last_record_to_zero(f, start, false, 0.0);
+  }
+}
+
+void Soak::fault(const FaultKind& kind) {
+  FaultRecord f;
+  f.kind = kind.name;
+  const std::uint64_t start = now_ns();
+  f.at_s = since_start_s(start);
+  note_stale_at_start(f);
+  (this->*kind.inject)(f, start);
+  if (!f.ok) {
+    report_.failures.push_back("fault " + f.kind + " at " + std::to_string(f.at_s) +
+                               " s: " + f.note);
+  }
+  if (opt_.verbose) {
+    std::fprintf(stderr, "soak: %7.2f s %-28s recovered=%d in %.3f s stale=%d %s\n", f.at_s,
+                 f.kind.c_str(), f.recovered ? 1 : 0, f.recovery_s, f.stale_seen ? 1 : 0,
+                 f.note.c_str());
+  }
+  report_.faults.push_back(std::move(f));
+}
+
+}  // namespace hapticd::soak::detail

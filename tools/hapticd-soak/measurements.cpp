@@ -1,0 +1,226 @@
+// What the soak measures after a fault: recovery to a fresh calibrated hand state, the stale
+// episodes and their force going to zero, the last good sample to zero force.
+#include <algorithm>
+#include <cstdio>
+#include <optional>
+#include <thread>
+
+#include "soak_run.hpp"
+
+namespace hapticd::soak::detail {
+using namespace std::chrono_literals;
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(std::llround(q * static_cast<double>(v.size() - 1)));
+  return v[i];
+}
+
+void add_note(FaultRecord& f, const std::string& text) {
+  f.note += (f.note.empty() ? "" : "; ") + text;
+}
+
+void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
+                        double wait_s) {
+  const std::uint64_t stale_since_ns = fault_stale_since_ns_;
+  // Recovered: a fresh (non-stale, calibrated) state computed from a record sampled after the
+  // fault ended.
+  {
+    std::lock_guard lk(obs_.mu);
+    obs_.watch_after_ns = end_ns;
+    obs_.watch_hit_tick_ns = 0;
+  }
+  const auto deadline = end_ns + static_cast<std::uint64_t>(wait_s * 1e9);
+  std::uint64_t hit = 0;
+  while (now_ns() < deadline && !dead_) {
+    {
+      std::lock_guard lk(obs_.mu);
+      hit = obs_.watch_hit_tick_ns;
+    }
+    if (hit != 0) break;
+    std::this_thread::sleep_for(5ms);
+    watch_daemon();
+  }
+  f.recovered = hit != 0;
+  if (f.recovered) f.recovery_s = static_cast<double>(hit - end_ns) * 1e-9;
+  {
+    std::lock_guard lk(obs_.mu);
+    for (const auto& e : obs_.episodes) {
+      if (e.start_tick_ns >= start_ns && (hit == 0 || e.start_tick_ns <= hit)) {
+        f.stale_seen = true;
+        f.detect_s = static_cast<double>(e.start_tick_ns - start_ns) * 1e-9;
+        break;
+      }
+    }
+  }
+  // A hand already stale when the fault came (the episode began before it) was stale during
+  // it too: that counts as seen, and the note says since when, because it means the previous
+  // fault's recovery did not last.
+  if (!f.stale_seen && f.stale_at_start) {
+    f.stale_seen = true;
+    f.detect_s = -static_cast<double>(start_ns - std::min(start_ns, stale_since_ns)) * 1e-9;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "already stale at injection (since %.0f ms before)",
+                  -f.detect_s * 1e3);
+    f.note += (f.note.empty() ? "" : "; ") + std::string(buf);
+  }
+  if (!f.recovered) {
+    f.ok = false;
+    f.note += (f.note.empty() ? "" : "; ") + std::string("no fresh hand state within ") +
+              std::to_string(wait_s) + " s";
+  } else if (f.recovery_s > opt_.recovery_goal_s) {
+    f.ok = false;
+    f.note += (f.note.empty() ? "" : "; ") + std::string("recovery over the goal");
+  }
+  evaluate_stale_episodes();
+}
+
+void Soak::evaluate_stale_episodes() {
+  std::lock_guard lk(obs_.mu);
+  for (auto& e : obs_.episodes) {
+    if (e.evaluated) continue;
+    // The force just before the episode, and the first zero at or after its first stale tick.
+    double before = 0.0;
+    std::optional<std::uint64_t> zero_at;
+    bool have_after = false;
+    for (const auto& p : obs_.forces) {
+      if (p.tick_ns < e.start_tick_ns) {
+        before = p.magnitude_n;
+      } else {
+        have_after = true;
+        if (p.magnitude_n == 0.0) {
+          zero_at = p.tick_ns;
+          break;
+        }
+      }
+    }
+    if (!have_after) continue;  // the force samples have not arrived yet
+    if (!zero_at && obs_.forces.back().tick_ns < e.start_tick_ns + 200'000'000ULL) continue;
+    e.evaluated = true;
+    ++report_.stale_episodes;
+    if (before > 0.0) {
+      ++report_.stale_with_force;
+      if (zero_at) {
+        stale_to_zero_s_.push_back(static_cast<double>(*zero_at - e.start_tick_ns) * 1e-9);
+      } else {
+        stale_to_zero_s_.push_back(1e9);
+        ++report_.forced_while_stale;
+      }
+    }
+  }
+}
+
+void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
+  // The fault's stale episode, the force just before it and the first zero force from its first
+  // stale tick (both the daemon's tick times).
+  std::lock_guard lk(obs_.mu);
+  const StaleEpisode* ep = nullptr;
+  for (const auto& e : obs_.episodes) {
+    if (e.start_tick_ns >= start_ns) {
+      ep = &e;
+      break;
+    }
+  }
+  if (ep == nullptr) return;
+  double before = 0.0;
+  std::optional<std::uint64_t> zero_at;
+  for (const auto& p : obs_.forces) {
+    if (p.tick_ns < ep->start_tick_ns) {
+      before = p.magnitude_n;
+    } else if (p.magnitude_n == 0.0) {
+      zero_at = p.tick_ns;
+      break;
+    }
+  }
+  f.force_before_n = before;
+  if (zero_at) f.to_zero_s = static_cast<double>(*zero_at - ep->start_tick_ns) * 1e-9;
+  if (before > 0.0) {
+    ++report_.device_faults_with_force;
+    report_.device_fault_to_zero_max_s =
+        std::max(report_.device_fault_to_zero_max_s, zero_at ? f.to_zero_s : 1e9);
+    if (!zero_at || f.to_zero_s > opt_.stale_to_zero_goal_s) {
+      f.ok = false;
+      f.note += "; force did not reach zero within the goal";
+    }
+  }
+}
+
+void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
+                                       double detection_ms) {
+  constexpr double kSlackMs = 10.0;  // zero force within detection time + 10 ms
+  std::lock_guard lk(obs_.mu);
+  double before = 0.0;
+  std::optional<std::uint64_t> zero_at;
+  for (const auto& p : obs_.forces) {
+    if (p.tick_ns < start_ns) {
+      before = p.magnitude_n;
+    } else if (p.magnitude_n == 0.0) {
+      zero_at = p.tick_ns;
+      break;
+    }
+  }
+  if (!(before > 0.0)) return;  // nothing rendered: nothing to zero
+  f.last_record_bound_ms = detection_ms + kSlackMs;
+  std::optional<std::uint64_t> last_good;
+  if (zero_at) {
+    if (glove) {
+      for (const auto& h : obs_.hands) {
+        if (h.tick_ns > *zero_at) break;
+        // A sample time of 0 is "no record" (the glove link between a loss and its next
+        // record), not a record at the clock's origin: the last real record stays.
+        if (h.sample_ns != 0) last_good = h.sample_ns;
+      }
+    } else {
+      std::uint64_t first_stale = *zero_at;
+      for (const auto& e : obs_.episodes) {
+        if (e.start_tick_ns >= start_ns) {
+          first_stale = std::min(first_stale, e.start_tick_ns);
+          break;
+        }
+      }
+      for (const auto& h : obs_.hands) {
+        if (h.tick_ns >= first_stale) break;
+        if (!h.stale) last_good = h.tick_ns;
+      }
+      // The device was healthy until the fault was injected (start_ns, before the daemon can
+      // have acted on it): its last good tick is no earlier. Hand states the best-effort
+      // subscriber lost before the injection must not move the last good sample back (the 1 h
+      // soak saw 100 ms from such a gap).
+      if (!last_good || *last_good < start_ns) last_good = start_ns;
+    }
+  }
+  ++report_.last_record_to_zero_count;
+  f.last_record_to_zero_ms = zero_at && last_good && *zero_at >= *last_good
+                                 ? static_cast<double>(*zero_at - *last_good) * 1e-6
+                                 : 1e9;
+  report_.last_record_to_zero_ms_max =
+      std::max(report_.last_record_to_zero_ms_max, f.last_record_to_zero_ms);
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "last good sample to zero force %.1f ms (bound %.0f ms)",
+                f.last_record_to_zero_ms, f.last_record_bound_ms);
+  f.note += (f.note.empty() ? "" : "; ") + std::string(buf);
+  if (f.last_record_to_zero_ms > f.last_record_bound_ms) {
+    ++report_.last_record_over_bound;
+    f.ok = false;
+    f.note += ": over the bound";
+  }
+}
+
+void Soak::wait_for_force() {
+  const auto wait_end = now_ns() + 10'000'000'000ULL;
+  auto forced_now = [&] {
+    std::lock_guard lk(obs_.mu);
+    return !obs_.forces.empty() && obs_.forces.back().magnitude_n > 0.0;
+  };
+  while (!forced_now() && now_ns() < wait_end && !dead_)
+    pause(0.02);
+}
+
+void Soak::note_stale_at_start(FaultRecord& f) {
+  std::lock_guard lk(obs_.mu);
+  f.stale_at_start = obs_.stale && !obs_.episodes.empty();
+  fault_stale_since_ns_ = f.stale_at_start ? obs_.episodes.back().start_tick_ns : 0;
+}
+
+}  // namespace hapticd::soak::detail

@@ -1,0 +1,113 @@
+// The soak's run (internal to hapticd_soak_core): set-up and tear-down (soak.cpp), the
+// measurements after each fault (measurements.cpp) and the faults, one handler each in a table
+// (faults.cpp).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hapticd/daemon/dds/command.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/tools/process.hpp"
+#include "soak.hpp"
+#include "subscribers.hpp"
+
+namespace hapticd::soak::detail {
+
+/// The value at quantile `q` (0..1, nearest rank) of `v`; 0 when empty.
+double percentile(std::vector<double> v, double q);
+
+/// Appends `text` to a fault's note, after "; " when there is one already.
+void add_note(FaultRecord& f, const std::string& text);
+
+class Soak {
+ public:
+  explicit Soak(const SoakOptions& o) : opt_(o), rng_(o.seed) { report_.options = o; }
+  SoakReport run();
+
+ private:
+  /// One kind of fault: its name in the report and what injects it and checks what followed.
+  /// `start_ns` is the injection time the generic part took (a handler that first waits for a
+  /// force takes its own).
+  struct FaultKind {
+    std::string_view name;
+    void (Soak::*inject)(FaultRecord& f, std::uint64_t start_ns);
+  };
+  /// Every kind, in the order the schedule shuffles (with the seed: the order is part of it).
+  static const std::array<FaultKind, 9> kFaultKinds;
+
+  void set_up();
+  bool wait_running();
+  void fault(const FaultKind& kind);
+  void glove_unplug(FaultRecord& f, std::uint64_t start_ns);
+  void glove_garbage(FaultRecord& f, std::uint64_t start_ns);
+  void glove_dropped_bytes(FaultRecord& f, std::uint64_t start_ns);
+  void glove_stall(FaultRecord& f, std::uint64_t start_ns);
+  void subscriber_burst(FaultRecord& f, std::uint64_t start_ns);
+  void sighup_corrupt_calibration(FaultRecord& f, std::uint64_t start_ns);
+  void calibration_replaced(FaultRecord& f, std::uint64_t start_ns);
+  void slow_subscriber(FaultRecord& f, std::uint64_t start_ns);
+  void force_device_fault(FaultRecord& f, std::uint64_t start_ns);
+  /// A uniform draw in [a, b) from the seeded generator.
+  double uniform(double a, double b);
+  /// Waits for a force (wait_for_force), then starts the fault anew: its time and stale state.
+  std::uint64_t start_with_force(FaultRecord& f);
+  /// The end of a glove silence (unplug, stall): recovery, last record to zero, stale seen.
+  void finish_glove_silence(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
+                            const char* never_stale);
+
+  void finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
+                    double wait_s = 3.0);
+  void evaluate_stale_episodes();
+  /// Whether the hand is stale as a fault is injected, and since when (fault_stale_since_ns_).
+  void note_stale_at_start(FaultRecord& f);
+  std::uint64_t fault_stale_since_ns_ = 0;
+  void measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns);
+  /// Last good sample to the first zero force after `start_ns` when a force was rendered then
+  /// (glove: the record in use at the zero; device: the last fresh tick before it went stale),
+  /// against detection_ms + 10 ms.
+  void measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
+                                   double detection_ms);
+  /// Waits (up to 10 s) until a force is rendered, so that a fault has a force to zero.
+  void wait_for_force();
+  void watch_daemon();  // crash and hang detection, between steps
+  void pause(double s);
+  void tear_down();
+  /// The figures the reader threads gathered, and the end-of-run verdicts.
+  void conclude();
+  [[nodiscard]] double since_start_s(std::uint64_t t) const {
+    return static_cast<double>(t - t0_ns_) * 1e-9;
+  }
+  [[nodiscard]] bool time_left(double s) const {
+    return since_start_s(now_ns()) + s < opt_.duration_s;
+  }
+
+  SoakOptions opt_;
+  std::mt19937_64 rng_;
+  SoakReport report_;
+  std::filesystem::path work_;
+  bool own_work_ = false;
+  std::filesystem::path cal_path_;
+  std::string cal_good_, cal_alt_;
+  std::string cal_current_;  // the content the daemon should have in force
+  dds::ParticipantConfig pcfg_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::unique_ptr<tools::ChildProcess> daemon_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<dds::CommandClient> client_;
+  Observations obs_;
+  std::unique_ptr<Subscribers> subs_;
+  std::uint64_t t0_ns_ = 0;
+  std::vector<double> stale_to_zero_s_;
+  std::uint64_t device_fault_count_ = 0;  // alternates the wrist and the fingers
+  bool silent_ = false;                   // inside a silence counted as a hang
+  bool dead_ = false;
+};
+
+}  // namespace hapticd::soak::detail

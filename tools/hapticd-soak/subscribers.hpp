@@ -1,0 +1,149 @@
+// What the soak's own DDS readers see of the daemon: the sequence counters, the recent hand and
+// force history and the latest diagnostics and status (Observations, filled by Subscribers' reader
+// threads), and the extra clients a fault adds (ExtraSubscriber).
+#pragma once
+
+#include <time.h>
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "soak.hpp"
+
+namespace hapticd::soak::detail {
+namespace dds = hapticd::daemon::dds;
+
+/// The monotonic clock (the daemon's tick and sample times are on it too).
+inline std::uint64_t now_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ULL +
+         static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+struct SeqCounter {
+  bool any = false;
+  std::uint64_t last = 0;
+  TopicReport r;
+  void see(std::uint64_t seq) {
+    ++r.received;
+    if (any) {
+      if (seq > last + 1) {
+        ++r.gaps;
+        r.lost += seq - last - 1;
+      } else if (seq <= last) {
+        ++r.out_of_order;
+      }
+    }
+    if (!any || seq > last) last = seq;
+    any = true;
+  }
+};
+
+struct ForcePoint {
+  std::uint64_t tick_ns;
+  double magnitude_n;  // max of |wrist force| and the finger tensions
+};
+
+struct HandPoint {
+  std::uint64_t tick_ns;
+  std::uint64_t sample_ns;  // the glove record in use at that tick
+  bool stale;
+};
+
+struct StaleEpisode {
+  std::uint64_t start_tick_ns = 0;
+  bool evaluated = false;
+};
+
+/// Everything the reader threads record, under one mutex (the soak is not real-time).
+struct Observations {
+  std::mutex mu;
+  // hand_state
+  SeqCounter hand_seq;
+  std::uint64_t last_hand_arrival_ns = 0;
+  bool stale = false;
+  bool calibrated = false;
+  std::uint64_t uncalibrated_since_ns = 0;  // last time an uncalibrated state arrived
+  std::vector<StaleEpisode> episodes;
+  std::uint64_t watch_after_ns = 0;  // recovery watch: first fresh state sampled after this
+  std::uint64_t watch_hit_tick_ns = 0;
+  std::uint64_t nan_samples = 0;
+  std::deque<HandPoint> hands;  // recent history for the last-record-to-zero measurement
+  // force_command
+  SeqCounter force_seq;
+  std::deque<ForcePoint> forces;  // recent history for the stale-to-zero measurement
+  std::uint64_t force_over_limit = 0;
+  std::uint64_t nonzero = 0;
+  double max_wrist_n = 0.0;
+  double max_finger_n = 0.0;
+  std::string first_violation;
+  // glove_raw
+  SeqCounter glove_seq;
+  std::uint64_t dropped_frames = 0, resyncs = 0, reconnects = 0;
+  // diagnostics / status
+  SeqCounter diag_seq;
+  std::uint64_t ticks_total = 0, overruns_total = 0, publish_drops = 0;
+  double wakeup_p99_max_us = 0.0;
+  bool status_seen = false;
+  bool status_calibrated = false;
+  bool status_forces = false;
+  std::string status_state;
+};
+
+constexpr std::size_t kForceHistory = 30'000;  // 30 s at 1 kHz
+
+class Subscribers {
+ public:
+  Subscribers(const dds::Participant& p, Observations& obs, double wrist_limit_n,
+              double finger_limit_n);
+  ~Subscribers() { stop(); }
+  Subscribers(const Subscribers&) = delete;
+  Subscribers& operator=(const Subscribers&) = delete;
+
+  void stop();
+
+ private:
+  void loop_hand();
+  void loop_force();
+  void loop_other();
+
+  Observations& obs_;
+  double wrist_limit_n_;
+  double finger_limit_n_;
+  dds::Topic hand_topic_, force_topic_, glove_topic_, diag_topic_, status_topic_;
+  dds::Reader<dds::HandStateMsg> hand_;
+  dds::Reader<dds::ForceCommandMsg> force_;
+  dds::Reader<dds::GloveRawMsg> glove_;
+  dds::Reader<dds::LoopDiagnosticsMsg> diag_;
+  dds::Reader<dds::DaemonStatusMsg> status_;
+  std::atomic<bool> stop_{false};
+  std::vector<std::thread> threads_;
+};
+
+/// Clients that come and go: a participant with readers on the state topics, taking one sample
+/// of each per take_one() (called rarely, a subscriber that cannot keep up).
+class ExtraSubscriber {
+ public:
+  ExtraSubscriber(const dds::ParticipantConfig& cfg, int index);
+
+  /// Takes at most one sample of each topic; returns how many arrived.
+  int take_one();
+  [[nodiscard]] bool matched() const { return hand_.matched() > 0 && force_.matched() > 0; }
+
+ private:
+  dds::Participant participant_;
+  dds::Topic hand_topic_, force_topic_, status_topic_;
+  dds::Reader<dds::HandStateMsg> hand_;
+  dds::Reader<dds::ForceCommandMsg> force_;
+  dds::Reader<dds::DaemonStatusMsg> status_;
+};
+
+}  // namespace hapticd::soak::detail
