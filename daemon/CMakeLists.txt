@@ -13,6 +13,10 @@ hapticd_add_module(NAME daemon
     src/notify.cpp
     src/modules.cpp
     src/daemon.cpp
+    src/commands.cpp
+    src/reload.cpp
+    src/diagnostics.cpp
+    src/watchdog.cpp
     src/dds_bridge.cpp
   DEPS hapticd::hand_model hapticd::calibration hapticd::drivers hapticd::drivers_sim
     hapticd::collision hapticd::force_control

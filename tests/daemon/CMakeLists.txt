@@ -53,3 +53,9 @@ hapticd_add_test(NAME daemon_force_safety_test
   LIBS hapticd::daemon hapticd::test_support
   LABELS threads)
 target_include_directories(daemon_force_safety_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# The reload's table of restart-only settings (daemon/src/reload.cpp).
+hapticd_add_test(NAME daemon_reload_test
+  SOURCES reload_test.cpp
+  LIBS hapticd::daemon)
+target_include_directories(daemon_reload_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

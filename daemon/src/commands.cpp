@@ -1,0 +1,180 @@
+// The daemon's DDS commands (dds::CommandHandler), answered on the control thread.
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <thread>
+
+#include "daemon_impl.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "log.hpp"
+
+namespace hapticd::daemon::detail {
+namespace {
+
+/// A calibration command refused: logged, and the reply says the calibration in force stays.
+dds::CommandResult calibration_refused(const char* command, const std::exception& e) {
+  log_line(LogLevel::kError, "%s refused, the calibration in force stays: %s", command, e.what());
+  return dds::CommandResult::failure(std::string("calibration in force stays: ") + e.what());
+}
+
+}  // namespace
+
+void Daemon::apply_calibration(const GloveConfig& glove) {
+  std::unique_ptr<SensorStage> stage = build_sensor_stage(glove, modules_.glove_sensor_count);
+  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
+  for (int i = 0; i < 100 && !servo_->offer_sensor_stage(stage); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (stage) throw std::runtime_error("the servo thread did not take the new calibration");
+  calibrated_ = true;
+  log_line(LogLevel::kNotice, "calibration %s handed to the servo thread",
+           glove.calibration_file.c_str());
+}
+
+dds::CommandResult Daemon::status() {
+  const auto& st = servo_->stats();
+  // Read afresh (a connect may be newer than the last status published); glove_id_, which
+  // decides when hapticd/status is republished, is the diagnostics' to update.
+  const GloveIdentity id = acquisition_ ? acquisition_->identity() : GloveIdentity{};
+  nlohmann::ordered_json reply;
+  reply["state"] = status_.stale ? "stale" : "running";
+  reply["stale"] = status_.stale;
+  reply["calibrated"] = status_.calibrated;
+  reply["calibration_file"] = cfg_.glove.calibration_file;
+  reply["forces_enabled"] = status_.forces_enabled;
+  reply["force_fault"] = status_.force_fault;
+  reply["glove"] = health_name(status_.glove);
+  reply["glove_hand"] = id.hand;
+  reply["glove_info"] = id.info;
+  reply["glove_version"] = id.version;
+  reply["glove_records"] = status_.glove_records;
+  reply["ticks"] = st.ticks.load();
+  reply["overruns"] = st.overruns.load();
+  reply["wakeup_p99_us"] = std::round(st.wakeup_latency.quantile_ns(0.99) * 1e-2) / 10.0;
+  reply["rt"] = grant_.describe();
+  // A glove's info string is raw bytes: invalid UTF-8 is replaced, never a throw.
+  return dds::CommandResult::success(
+      reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+}
+
+dds::CommandResult Daemon::reload_calibration() {
+  if (cfg_.glove.transport == GloveTransport::kNone) {
+    return dds::CommandResult::failure("no glove configured");
+  }
+  try {
+    apply_calibration(cfg_.glove);
+  } catch (const std::exception& e) {
+    return calibration_refused("reload_calibration", e);
+  }
+  return dds::CommandResult::success("calibration reloaded: " + cfg_.glove.calibration_file);
+}
+
+dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
+  if (cfg_.glove.transport == GloveTransport::kNone) {
+    return dds::CommandResult::failure("no glove configured");
+  }
+  GloveConfig g = cfg_.glove;
+  g.calibration_file = std::filesystem::absolute(path).lexically_normal().string();
+  try {
+    apply_calibration(g);
+  } catch (const std::exception& e) {
+    return calibration_refused("set_calibration_file", e);
+  }
+  cfg_.glove.calibration_file = g.calibration_file;
+  return dds::CommandResult::success("calibration in force: " + g.calibration_file);
+}
+
+dds::CommandResult Daemon::set_calibration(const std::string& text) {
+  if (cfg_.glove.transport == GloveTransport::kNone) {
+    return dds::CommandResult::failure("no glove configured");
+  }
+  GloveConfig g = cfg_.glove;
+  try {
+    // All of it checked before anything is written: a refused calibration changes nothing.
+    const calib::Calibration cal = calib::parse_calibration(text, "set_calibration");
+    // The user's name becomes a file name: letters, digits, '_', '.', '-', not a leading '.'.
+    const std::string& user = cal.meta.user;
+    const bool plain = std::all_of(user.begin(), user.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '.' || c == '-';
+    });
+    if (user.empty() || user.size() > 64 || user.front() == '.' || !plain) {
+      throw std::runtime_error("set_calibration: key 'calibration.user' = '" + user +
+                               "': 1..64 of A-Z a-z 0-9 _ . - (not starting with '.')");
+    }
+    if (modules_.glove_sensor_count != 0 && cal.sensor_count != modules_.glove_sensor_count) {
+      throw std::runtime_error("set_calibration: a calibration for " +
+                               std::to_string(cal.sensor_count) + " sensors, the glove has " +
+                               std::to_string(modules_.glove_sensor_count));
+    }
+    g.calibration_file =
+        (std::filesystem::path(cfg_.glove.calibration_dir) / (user + "-" + cal.meta.hand + ".ini"))
+            .string();
+    std::filesystem::create_directories(cfg_.glove.calibration_dir);
+    calib::write_file_atomically(g.calibration_file, text);
+    apply_calibration(g);
+  } catch (const std::exception& e) {
+    return calibration_refused("set_calibration", e);
+  }
+  cfg_.glove.calibration_file = g.calibration_file;
+  return dds::CommandResult::success("calibration in force: " + g.calibration_file);
+}
+
+dds::CommandResult Daemon::load_scene(const std::string& path) {
+  const std::string file = std::filesystem::absolute(path).lexically_normal().string();
+  std::unique_ptr<TouchStage> stage;
+  try {
+    // Loads the meshes and builds the touch world here, on the control thread.
+    // The import may take up to touch.mesh_import_timeout_s per mesh: meanwhile keep feeding the
+    // systemd watchdog (WatchdogSec is far shorter) while the servo loop ticks, drain its log, and
+    // give up at SIGTERM (systemd's stop timeout, and the user, would not wait for the import).
+    stage = build_touch_stage(file, cfg_.touch, [this] { return keep_alive(); });
+  } catch (const std::exception& e) {
+    log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
+    return dds::CommandResult::failure(std::string("scene in force stays (") +
+                                       (scene_in_force_.empty() ? "none" : scene_in_force_) +
+                                       "): " + e.what());
+  }
+  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
+  for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (stage) {
+    return dds::CommandResult::failure("scene in force stays: the servo thread did not take " +
+                                       file + " (a previous swap is pending)");
+  }
+  for (int i = 0; i < 500 && !servo_->touch_swap_done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
+  scene_in_force_ = file;     // touch.scene in the file stays what a restart loads
+  log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
+  publish_status(status_.stale ? "stale" : "running");
+  return dds::CommandResult::success("scene in force: " + file +
+                                     (status_.forces_enabled ? " (forces re-arming)" : ""));
+}
+
+dds::CommandResult Daemon::set_forces_enabled(bool enabled) {
+  servo_->request_forces(enabled);
+  log_line(LogLevel::kNotice, "forces %s by command", enabled ? "enabled" : "disabled");
+  return dds::CommandResult::success(
+      enabled ? "forces enabling (ramp in once springs are near zero)" : "forces ramping to zero");
+}
+
+dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms) {
+  const auto& inject = device == "wrist" ? modules_.wrist_sim_fault : modules_.fingers_sim_fault;
+  if (!inject) {
+    return dds::CommandResult::failure("sim_fault " + device + ": the " + device +
+                                       " device is not simulated");
+  }
+  inject(std::uint64_t{ms} * 1'000'000);
+  log_line(LogLevel::kWarning, "sim_fault: simulated %s device fault for %u ms", device.c_str(),
+           ms);
+  return dds::CommandResult::success("simulated " + device + " device fault for " +
+                                     std::to_string(ms) + " ms");
+}
+
+}  // namespace hapticd::daemon::detail

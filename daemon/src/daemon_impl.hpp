@@ -1,0 +1,97 @@
+// The daemon's process (internal to hapticd_daemon): one Daemon object owns the threads, the
+// modules and the DDS side. Its pieces: daemon.cpp starts and stops the threads and runs the
+// control loop; commands.cpp answers the DDS commands; reload.cpp the SIGHUP reload (with its
+// table of restart-only settings); diagnostics.cpp hapticd/status, the loop diagnostics and the
+// status file; watchdog.cpp systemd's watchdog.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "acquisition.hpp"
+#include "dds_bridge.hpp"
+#include "hapticd/daemon/config.hpp"
+#include "hapticd/daemon/daemon.hpp"
+#include "hapticd/daemon/dds/command.hpp"
+#include "log.hpp"
+#include "modules.hpp"
+#include "notify.hpp"
+#include "restart_only.hpp"
+#include "rt.hpp"
+#include "servo.hpp"
+
+namespace hapticd::daemon::detail {
+
+inline ServoParams params_from(const DaemonConfig& cfg, double fault_ramp_s) {
+  ServoParams p;
+  p.stale_timeout_ns = std::uint64_t{cfg.loop.stale_timeout_ms} * 1'000'000;
+  p.fault_ramp_s = fault_ramp_s;
+  return p;
+}
+
+/// "absent", "connecting", "ok", "error".
+const char* health_name(DeviceHealth h);
+
+class Daemon final : public dds::CommandHandler {
+ public:
+  explicit Daemon(RunOptions opts)
+      : opts_(std::move(opts)), cfg_(load_config(opts_.config_path, opts_.overrides)) {
+    set_log_level(cfg_.log.level);
+  }
+
+  int run();
+
+ private:
+  void start_threads();
+  void control_loop(int sfd);
+  void feed_watchdog(std::uint64_t now);
+  /// While the control thread waits on a long job (a mesh import): watchdog and servo log; false
+  /// once SIGTERM or SIGINT is pending, so that the job is abandoned and the daemon stops in time.
+  bool keep_alive() noexcept;
+  void reload();
+  void apply_calibration(const GloveConfig& glove);
+  // dds::CommandHandler (called on the control thread by CommandServer::poll).
+  dds::CommandResult status() override;
+  dds::CommandResult reload_calibration() override;
+  dds::CommandResult set_calibration_file(const std::string& path) override;
+  dds::CommandResult set_calibration(const std::string& text) override;
+  dds::CommandResult load_scene(const std::string& path) override;
+  dds::CommandResult set_forces_enabled(bool enabled) override;
+  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
+  void diagnostics(std::uint64_t now_ns);
+  void stop_threads();
+  void publish_status(const char* state);
+
+  RunOptions opts_;
+  DaemonConfig cfg_;
+  std::string scene_in_force_;  ///< touch.scene at start, then what load_scene loaded
+  Notifier notifier_;
+  TripleBuffer<GloveInput> glove_buffer_;
+  ModuleSet modules_;
+  std::unique_ptr<DdsBridge> dds_;
+  std::unique_ptr<dds::CommandServer> commands_;
+  std::unique_ptr<Servo> servo_;
+  std::unique_ptr<Acquisition> acquisition_;
+  std::thread servo_thread_;
+  std::atomic<bool> stop_servo_{false};
+  RtGrant grant_;
+  bool calibrated_ = false;
+  // Diagnostics window.
+  std::uint64_t window_start_ns_ = 0;
+  std::uint64_t window_ticks_ = 0;
+  std::uint64_t window_overruns_ = 0;
+  std::uint64_t start_ns_ = monotonic_ns();
+  ServoStatus published_{};
+  std::string published_calibration_file_;
+  GloveIdentity glove_id_;   ///< as last read from the acquisition's source (control thread)
+  std::string glove_error_;  ///< the glove's last failure as last logged (control thread)
+  bool status_published_ = false;
+  std::uint64_t watchdog_ticks_ = 0;
+  ServoStatus status_{};
+};
+
+}  // namespace hapticd::daemon::detail

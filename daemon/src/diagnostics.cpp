@@ -1,0 +1,137 @@
+// What the daemon tells of itself: hapticd/status (on change), the loop diagnostics each period
+// (DDS, the debug log and the --status-file).
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+
+#include "daemon_impl.hpp"
+#include "log.hpp"
+
+namespace hapticd::daemon::detail {
+namespace {
+
+/// Writes `text` to `path` atomically: temp file, fsync, rename, fsync of the folder.
+void write_file_atomically(const std::string& path, const std::string& text) {
+  const std::filesystem::path p(path);
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error(tmp + ": " + std::strerror(errno));
+  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) &&
+                  ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+  }
+  const auto dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    (void)::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+}  // namespace
+
+const char* health_name(DeviceHealth h) {
+  switch (h) {
+    case DeviceHealth::kAbsent:
+      return "absent";
+    case DeviceHealth::kConnecting:
+      return "connecting";
+    case DeviceHealth::kOk:
+      return "ok";
+    case DeviceHealth::kError:
+      return "error";
+  }
+  return "?";
+}
+
+void Daemon::publish_status(const char* state) {
+  if (!dds_) return;
+  dds::DaemonStatus ds;
+  ds.state = state;
+  ds.version = HAPTICD_VERSION;  // the CMake project's version
+  ds.calibrated = status_.calibrated;
+  ds.calibration_file = cfg_.glove.calibration_file;
+  ds.scene_file = scene_in_force_;
+  ds.forces_enabled = status_.forces_enabled;
+  ds.stale = status_.stale;
+  ds.glove_sensor_count = modules_.glove_sensor_count;
+  ds.uptime_ns = monotonic_ns() - start_ns_;
+  ds.glove_hand = glove_id_.hand;
+  ds.glove_info = glove_id_.info;
+  ds.glove_version = glove_id_.version;
+  if (!dds_->publish_status(ds)) log_line(LogLevel::kWarning, "status: DDS write failed");
+  published_ = status_;
+  published_calibration_file_ = cfg_.glove.calibration_file;
+  status_published_ = true;
+}
+
+void Daemon::diagnostics(std::uint64_t now_ns) {
+  // The glove's identity changes only at a connect: looked at once a period, republished on change.
+  if (acquisition_) {
+    GloveIdentity id = acquisition_->identity();
+    if (id != glove_id_) {
+      glove_id_ = std::move(id);
+      publish_status(status_.stale ? "stale" : "running");
+    }
+    // Why the glove fails (a wrong glove's identity, a missing tty...), once per new reason.
+    std::string why = acquisition_->glove_error();
+    if (why != glove_error_) {
+      if (!why.empty()) log_line(LogLevel::kWarning, "glove: %s", why.c_str());
+      glove_error_ = std::move(why);
+    }
+  }
+  const auto& st = servo_->stats();
+  const std::uint64_t ticks = st.ticks.load(std::memory_order_relaxed);
+  const double window_s = static_cast<double>(now_ns - window_start_ns_) * 1e-9;
+  const double rate = window_s > 0 ? static_cast<double>(ticks - window_ticks_) / window_s : 0.0;
+  const std::uint64_t overruns = st.overruns.load(std::memory_order_relaxed);
+  if (dds_) {
+    dds_->publish(make_diagnostics(st, grant_, cfg_.realtime.policy == RtPolicy::kEnforce,
+                                   now_ns - window_start_ns_, ticks - window_ticks_,
+                                   overruns - window_overruns_));
+  }
+  window_start_ns_ = now_ns;
+  window_ticks_ = ticks;
+  window_overruns_ = overruns;
+  double max_tension = 0.0;
+  for (double t : status_.finger_tension_n)
+    max_tension = std::max(max_tension, t);
+  const auto& w = status_.wrist_force_n;
+  const double wrist_n = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "rate_hz=%.1f ticks=%llu overruns=%llu skipped=%llu wakeup_p50_us=%.1f "
+                "wakeup_p99_us=%.1f compute_p50_us=%.1f stale=%d calibrated=%d glove=%s "
+                "glove_records=%llu forces=%d force_fault=%s wrist_force_n=%.2f max_finger_n=%.2f "
+                "contacts=%u "
+                "rt=\"%s\"",
+                rate, static_cast<unsigned long long>(ticks),
+                static_cast<unsigned long long>(st.overruns.load()),
+                static_cast<unsigned long long>(st.skipped_periods.load()),
+                st.wakeup_latency.quantile_ns(0.5) * 1e-3,
+                st.wakeup_latency.quantile_ns(0.99) * 1e-3, st.compute.quantile_ns(0.5) * 1e-3,
+                status_.stale ? 1 : 0, status_.calibrated ? 1 : 0, health_name(status_.glove),
+                static_cast<unsigned long long>(status_.glove_records),
+                status_.forces_enabled ? 1 : 0, status_.force_fault, wrist_n, max_tension,
+                status_.contacts, grant_.describe().c_str());
+  log_line(LogLevel::kDebug, "%s", line);
+  if (!opts_.status_file.empty()) {
+    try {
+      write_file_atomically(opts_.status_file, std::string(line) + "\n");
+    } catch (const std::exception& e) {
+      log_line(LogLevel::kWarning, "status file: %s", e.what());
+    }
+  }
+}
+
+}  // namespace hapticd::daemon::detail
