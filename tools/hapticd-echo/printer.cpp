@@ -84,26 +84,24 @@ void Printer::field(std::string_view name, std::string_view v) {
 }
 
 void Printer::vec3(std::string_view name, double x, double y, double z) {
-  key(name);
-  raw(json_ ? "{\"x\":" : "{x: ");
-  number(x);
-  raw(json_ ? ",\"y\":" : ", y: ");
-  number(y);
-  raw(json_ ? ",\"z\":" : ", z: ");
-  number(z);
-  raw("}");
+  components(name, {x, y, z});
 }
 
 void Printer::quat(std::string_view name, double x, double y, double z, double w) {
+  components(name, {x, y, z, w});
+}
+
+void Printer::components(std::string_view name, std::initializer_list<double> v) {
+  // {"x":1,"y":2,...} or {x: 1, y: 2, ...}; the axes x, y, z, w in order.
+  static constexpr std::string_view kJson[] = {"{\"x\":", ",\"y\":", ",\"z\":", ",\"w\":"};
+  static constexpr std::string_view kText[] = {"{x: ", ", y: ", ", z: ", ", w: "};
   key(name);
-  raw(json_ ? "{\"x\":" : "{x: ");
-  number(x);
-  raw(json_ ? ",\"y\":" : ", y: ");
-  number(y);
-  raw(json_ ? ",\"z\":" : ", z: ");
-  number(z);
-  raw(json_ ? ",\"w\":" : ", w: ");
-  number(w);
+  std::size_t i = 0;
+  for (double c : v) {
+    raw(json_ ? kJson[i] : kText[i]);
+    number(c);
+    ++i;
+  }
   raw("}");
 }
 

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -37,6 +38,8 @@ class Printer {
  private:
   void key(std::string_view name, bool container = false);
   void raw(std::string_view s) { std::fwrite(s.data(), 1, s.size(), out_); }
+  /// A vector's components (at most 4: x, y, z, w) as one value.
+  void components(std::string_view name, std::initializer_list<double> v);
   void number(double v);
   void string(std::string_view s);
   template <class T, class F>

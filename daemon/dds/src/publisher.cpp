@@ -189,6 +189,27 @@ void Publisher::run() noexcept {
   drain();
 }
 
+namespace {
+
+/// Takes every sample out of `ring` and writes it: converted into `msg`, stamped, written, the
+/// write counted; then `mirror(sample)` (the ROS 2 views of it, if any).
+template <class T, std::size_t C, class Msg, class Writer, class Counter, class Mirror>
+std::size_t drain_ring(SpscRing<T, C>& ring, Msg& msg, Writer& writer, Counter& counter,
+                       Mirror&& mirror) {
+  std::size_t n = 0;
+  T sample;
+  while (ring.try_pop(sample)) {
+    to_msg(sample, msg);
+    msg.publish_time_ns = monotonic_now_ns();
+    counter.count(writer.write(msg));
+    mirror(sample);
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace
+
 std::size_t Publisher::drain() noexcept {
   Impl& m = *impl_;
   std::size_t n = 0;
@@ -199,43 +220,24 @@ std::size_t Publisher::drain() noexcept {
     return real_now - (mono_now > mono_ns ? mono_now - mono_ns : 0);
   };
 
-  GloveRawSample glove;
-  while (m.glove_ring.try_pop(glove)) {
-    to_msg(glove, m.glove_msg);
-    m.glove_msg.publish_time_ns = monotonic_now_ns();
-    m.glove_c.count(m.glove_writer.write(m.glove_msg));
-    ++n;
-  }
-  HandStateSample hand;
-  while (m.hand_ring.try_pop(hand)) {
-    to_msg(hand, m.hand_msg);
-    m.hand_msg.publish_time_ns = monotonic_now_ns();
-    m.hand_c.count(m.hand_writer.write(m.hand_msg));
-    if (m.ros_joints_writer) {
-      RosViews::fill(m.ros, hand, ros_time(hand.tick_time_ns));
-      m.ros_joints_writer->write(m.ros.joints);
-      m.ros_pose_writer->write(m.ros.pose);
-    }
-    ++n;
-  }
-  ForceCommandSample force;
-  while (m.force_ring.try_pop(force)) {
-    to_msg(force, m.force_msg);
-    m.force_msg.publish_time_ns = monotonic_now_ns();
-    m.force_c.count(m.force_writer.write(m.force_msg));
-    if (m.ros_wrench_writer) {
-      RosViews::fill(m.ros, force, ros_time(force.tick_time_ns));
-      m.ros_wrench_writer->write(m.ros.wrench);
-    }
-    ++n;
-  }
-  ContactsSample contacts;
-  while (m.contacts_ring.try_pop(contacts)) {
-    to_msg(contacts, m.contacts_msg);
-    m.contacts_msg.publish_time_ns = monotonic_now_ns();
-    m.contacts_c.count(m.contacts_writer.write(m.contacts_msg));
-    ++n;
-  }
+  const auto none = [](const auto&) {};
+  n += drain_ring(m.glove_ring, m.glove_msg, m.glove_writer, m.glove_c, none);
+  n += drain_ring(m.hand_ring, m.hand_msg, m.hand_writer, m.hand_c,
+                  [&](const HandStateSample& hand) {
+                    if (m.ros_joints_writer) {
+                      RosViews::fill(m.ros, hand, ros_time(hand.tick_time_ns));
+                      m.ros_joints_writer->write(m.ros.joints);
+                      m.ros_pose_writer->write(m.ros.pose);
+                    }
+                  });
+  n += drain_ring(m.force_ring, m.force_msg, m.force_writer, m.force_c,
+                  [&](const ForceCommandSample& force) {
+                    if (m.ros_wrench_writer) {
+                      RosViews::fill(m.ros, force, ros_time(force.tick_time_ns));
+                      m.ros_wrench_writer->write(m.ros.wrench);
+                    }
+                  });
+  n += drain_ring(m.contacts_ring, m.contacts_msg, m.contacts_writer, m.contacts_c, none);
   LoopDiagnosticsSample diagnostics;
   while (m.diagnostics_ring.try_pop(diagnostics)) {
     to_msg(diagnostics, m.diagnostics_msg);
