@@ -17,6 +17,6 @@ hapticd_add_test(NAME dds_command_test
   LABELS dds)
 hapticd_add_test(NAME dds_tools_test
   SOURCES tools_test.cpp
-  LIBS hapticd::daemon_dds
+  LIBS hapticd::daemon_dds nlohmann_json::nlohmann_json
   LABELS dds)
 add_dependencies(dds_tools_test hapticd-echo hapticd-ctl)

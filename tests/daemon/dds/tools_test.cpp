@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -91,15 +92,18 @@ TEST_F(EchoTest, JsonSamplesOfHandState) {
   ASSERT_EQ(ls.size(), 3U) << r.out;
   std::uint64_t last = 0;
   for (const auto& l : ls) {
-    EXPECT_EQ(l.front(), '{');
-    EXPECT_EQ(l.back(), '}');
-    EXPECT_NE(l.find(R"("joint_names":["j0","j1",)"), std::string::npos) << l;
-    EXPECT_NE(l.find(R"("wrist_pose":{"position_m":{"x":0.25,"y":0.5,"z":0.75})"),
-              std::string::npos)
-        << l;
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(l, m, std::regex(R"re("seq":(\d+))re")));
-    const std::uint64_t seq = std::stoull(m[1]);
+    const auto j = nlohmann::json::parse(l, nullptr, /*allow_exceptions=*/false);
+    ASSERT_TRUE(j.is_object()) << l;
+    ASSERT_TRUE(j["joint_names"].is_array()) << l;
+    ASSERT_GE(j["joint_names"].size(), 2U) << l;
+    EXPECT_EQ(j["joint_names"][0], "j0");
+    EXPECT_EQ(j["joint_names"][1], "j1");
+    const auto& p = j["wrist_pose"]["position_m"];
+    EXPECT_EQ(p["x"], 0.25) << l;
+    EXPECT_EQ(p["y"], 0.5) << l;
+    EXPECT_EQ(p["z"], 0.75) << l;
+    ASSERT_TRUE(j["seq"].is_number_unsigned()) << l;
+    const auto seq = j["seq"].get<std::uint64_t>();
     EXPECT_GT(seq, last);
     EXPECT_NE(seq % 10, 0U);
     last = seq;
