@@ -49,8 +49,9 @@ if(HAPTICD_BUILD_TESTS)
     else()
       add_executable(${T_NAME} EXCLUDE_FROM_ALL ${T_SOURCES})
     endif()
+    # tools_common: support/daemon_process.hpp runs children through its spawner.
     target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main
-      Threads::Threads hapticd_warnings)
+      hapticd::tools_common Threads::Threads hapticd_warnings)
     target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
     if(HAPTICD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
       # GCC 12 with -fsanitize at -O1 reports -Wmaybe-uninitialized inside libstdc++'s <regex>

@@ -5,6 +5,7 @@ hapticd_add_bench(NAME bench_dds
 # The servo loop (docs/BENCHMARKS.md, "Daemon"). Run: build/release/bin/bench_loop
 hapticd_add_bench(NAME bench_loop
   SOURCES bench_loop.cpp
-  LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration)
+  LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
+    hapticd::tools_common)
 target_include_directories(bench_loop PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src
   ${PROJECT_SOURCE_DIR}/tests/support)
