@@ -73,63 +73,58 @@ TEST(CalibrateDevice, SerialGloveOnAPty) {
   fs::remove_all(dir);
 }
 
-// Speech on a real-time source is played by espeak-ng as its own process; one that complains
-// like ALSA without a sound card is reported once and the run goes on in text (reading time).
-TEST(CalibrateDevice, SpeechWithoutSoundIsSaidOnce) {
+/// A one-pose spoken calibration on a simulated glove (seed `seed`) with `espeak_script` as the
+/// espeak-ng on PATH: its output, `status` its exit status.
+std::string run_with_fake_espeak(std::uint64_t seed, const std::string& tag,
+                                 const std::string& espeak_script, int& status) {
   hand::SensorAngles pose{};
   sim::GloveSimConfig cfg;
-  cfg.seed = 12;
+  cfg.seed = seed;
   sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
   server.serve_pty();
   const auto dir =
-      fs::temp_directory_path() / ("hapticd_calibrate_devspeak_" + std::to_string(::getpid()));
+      fs::temp_directory_path() / ("hapticd_calibrate_" + tag + "_" + std::to_string(::getpid()));
   fs::create_directories(dir / "bin");
   const auto script = dir / "bin" / "espeak-ng";
-  std::ofstream(script) << "#!/bin/sh\n[ \"$1\" = --version ] && exit 0\n"
-                           "echo 'ALSA lib pcm.c: Unknown PCM default' >&2\nexit 0\n";
+  std::ofstream(script) << espeak_script;
   fs::permissions(script, fs::perms::owner_all);
-  int status = -1;
-  const std::string out =
+  std::string out =
       run("--user d --speak --device serial:" + server.pty_path() +
               " --glove-profile cyberglove2-22 --profile " + std::string(HAPTICD_SOURCE_DIR) +
               "/tests/calibration/data/one-pose.ini --out " + (dir / "d.ini").string(),
           status, "PATH=" + (dir / "bin").string() + ":/usr/bin:/bin");
   server.stop();
+  fs::remove_all(dir);
+  return out;
+}
+
+// Speech on a real-time source is played by espeak-ng as its own process; one that complains
+// like ALSA without a sound card is reported once and the run goes on in text (reading time).
+TEST(CalibrateDevice, SpeechWithoutSoundIsSaidOnce) {
+  int status = -1;
+  const std::string out =
+      run_with_fake_espeak(12, "devspeak",
+                           "#!/bin/sh\n[ \"$1\" = --version ] && exit 0\n"
+                           "echo 'ALSA lib pcm.c: Unknown PCM default' >&2\nexit 0\n",
+                           status);
   EXPECT_EQ(status, 0) << out;
   const std::string notice = "Speech failed (espeak-ng could not play sound); continuing in text.";
   EXPECT_EQ(out.find(notice), out.rfind(notice)) << out;
   EXPECT_NE(out.find(notice), std::string::npos) << out;
   EXPECT_NE(out.find("Done."), std::string::npos) << out;
-  fs::remove_all(dir);
 }
 
 // A voice that never finishes does not hang the calibration: the line is given up after twice
 // a reader's time and 3 s, said once, and the run goes on in text.
 TEST(CalibrateDevice, SpeechThatHangsIsGivenUp) {
-  hand::SensorAngles pose{};
-  sim::GloveSimConfig cfg;
-  cfg.seed = 13;
-  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
-  server.serve_pty();
-  const auto dir =
-      fs::temp_directory_path() / ("hapticd_calibrate_devhang_" + std::to_string(::getpid()));
-  fs::create_directories(dir / "bin");
-  const auto script = dir / "bin" / "espeak-ng";
-  std::ofstream(script) << "#!/bin/sh\n[ \"$1\" = --version ] && exit 0\nexec sleep 600\n";
-  fs::permissions(script, fs::perms::owner_all);
   int status = -1;
-  const std::string out =
-      run("--user d --speak --device serial:" + server.pty_path() +
-              " --glove-profile cyberglove2-22 --profile " + std::string(HAPTICD_SOURCE_DIR) +
-              "/tests/calibration/data/one-pose.ini --out " + (dir / "d.ini").string(),
-          status, "PATH=" + (dir / "bin").string() + ":/usr/bin:/bin");
-  server.stop();
+  const std::string out = run_with_fake_espeak(
+      13, "devhang", "#!/bin/sh\n[ \"$1\" = --version ] && exit 0\nexec sleep 600\n", status);
   EXPECT_EQ(status, 0) << out;
   const std::string notice = "Speech failed (espeak-ng did not finish); continuing in text.";
   EXPECT_NE(out.find(notice), std::string::npos) << out;
   EXPECT_EQ(out.find(notice), out.rfind(notice)) << out;
   EXPECT_NE(out.find("Done."), std::string::npos) << out;
-  fs::remove_all(dir);
 }
 
 TEST(CalibrateDevice, BadDeviceStringIsAUsageError) {

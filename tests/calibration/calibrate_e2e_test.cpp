@@ -16,6 +16,7 @@
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "shell_output.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -24,6 +25,8 @@ using namespace hapticd;
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 using ToolRun = hapticd::test::ShellRun;
+using hapticd::test::count_of;
+using hapticd::test::read_file;
 
 ToolRun calibrate(const std::string& args, const std::string& env = "") {
   return hapticd::test::shell_output(env + " " + std::string(HAPTICD_BIN_DIR) +
@@ -37,13 +40,6 @@ fs::path temp_dir() {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
-}
-
-int count_of(const std::string& hay, const std::string& needle) {
-  int n = 0;
-  for (auto p = hay.find(needle); p != std::string::npos; p = hay.find(needle, p + 1))
-    ++n;
-  return n;
 }
 
 double seconds_taken(const std::string& out) {
@@ -162,10 +158,7 @@ TEST(Calibrate, SkipperWithoutRepeatsSavesNothingAndKeepsTheOldFile) {
   EXPECT_EQ(r.status, 1) << r.out;
   EXPECT_NE(r.out.find("from where pose c1 puts it: repeat c1."), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("nothing was saved"), std::string::npos);
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  EXPECT_EQ(ss.str(), "old\n");
+  EXPECT_EQ(read_file(path), "old\n");
 }
 
 TEST(Calibrate, SpeechUnavailableIsSaidOnceAndTextGoesOn) {
@@ -202,10 +195,7 @@ TEST(Calibrate, SpeakSpeaksEveryPrompt) {
       fake_espeak(dir, true));
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;
-  std::ifstream in(dir / "spoken.txt");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string spoken = ss.str();
+  const std::string spoken = read_file(dir / "spoken.txt");
   EXPECT_NE(spoken.find("-s 200 -w "), std::string::npos) << spoken;
   EXPECT_NE(spoken.find(".wav -- Pose 2 of 7, fist. Clench your fingers"), std::string::npos)
       << spoken;

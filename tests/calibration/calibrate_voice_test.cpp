@@ -25,6 +25,8 @@
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "test_files.hpp"
+#include "wall_clock_motion.hpp"
 
 namespace {
 
@@ -32,51 +34,9 @@ using namespace hapticd;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-/// Moves (raised cosine, move_s) to a target from a given moment on the wall clock, and holds.
-class ListeningMotion final : public sim::MotionSource {
- public:
-  explicit ListeningMotion(double move_s) : move_s_(move_s) {}
-  void angles_at(double, hand::SensorAngles& out) const noexcept override {
-    const std::lock_guard<std::mutex> lock(mu_);
-    out = at(Clock::now());
-  }
-  void go_to(const hand::SensorAngles& target, Clock::time_point start) {
-    const std::lock_guard<std::mutex> lock(mu_);
-    from_ = at(start);
-    to_ = target;
-    start_ = start;
-  }
-
- private:
-  hand::SensorAngles at(Clock::time_point now) const noexcept {
-    const double t = std::chrono::duration<double>(now - start_).count();
-    const double f = t <= 0.0       ? 0.0
-                     : t >= move_s_ ? 1.0
-                                    : 0.5 - 0.5 * std::cos(std::numbers::pi * t / move_s_);
-    hand::SensorAngles a{};
-    for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
-      a[i] = from_[i] + f * (to_[i] - from_[i]);
-    return a;
-  }
-  mutable std::mutex mu_;
-  double move_s_;
-  hand::SensorAngles from_{}, to_{};
-  Clock::time_point start_{};
-};
-
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-int count_of(const std::string& hay, const std::string& needle) {
-  int n = 0;
-  for (auto p = hay.find(needle); p != std::string::npos; p = hay.find(needle, p + 1))
-    ++n;
-  return n;
-}
+using ListeningMotion = hapticd::test::WallClockMotion;
+using hapticd::test::count_of;
+using hapticd::test::read_file;
 
 class CalibrateVoice : public ::testing::Test {
  protected:
@@ -160,7 +120,7 @@ class CalibrateVoice : public ::testing::Test {
       std::size_t seen = 0;
       const std::regex pose_line("^said\tPose ([0-9]+)[ ,]");
       while (!stop.load()) {
-        const std::string all = read_all(heard_);
+        const std::string all = read_file(heard_);
         std::size_t nl = 0;
         while ((nl = all.find('\n', seen)) != std::string::npos) {
           const std::string line = all.substr(seen, nl - seen);
@@ -196,7 +156,7 @@ class CalibrateVoice : public ::testing::Test {
     stop.store(true);
     listener.join();
     server.stop();
-    r.heard = read_all(heard_);
+    r.heard = read_file(heard_);
     return r;
   }
 

@@ -25,6 +25,7 @@
 #include "hapticd/force_control/settings.hpp"
 #include "modules.hpp"
 #include "servo.hpp"
+#include "servo_fakes.hpp"
 #include "time_scale.hpp"
 
 namespace hapticd::daemon {
@@ -68,33 +69,15 @@ struct Floor final : TouchStage {
   std::size_t n = 0;
 };
 
-struct Wrist final : WristLink {
+struct Wrist final : test::RecordingWrist {
   explicit Wrist(const Rig& r) : rig(r) {}
   DeviceStatus read_pose(WristSample& w) noexcept override;
-  DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
-    force_n = f;
-    return write_status;
-  }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
-  void close() noexcept override {}
   const Rig& rig;
   Eigen::Vector3d position_m{0.0, 0.3, 0.2};
   std::uint64_t frozen_time_ns = 0;  ///< 0: each sample is taken at the tick's time
-  DeviceStatus write_status = DeviceStatus::kOk;
-  DeviceHealth health_state = DeviceHealth::kOk;
-  std::array<double, 3> force_n{};
 };
 
-struct Fingers final : FingerLink {
-  DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
-    tension_n = t;
-    return DeviceStatus::kOk;
-  }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
-  void close() noexcept override {}
-  DeviceHealth health_state = DeviceHealth::kOk;
-  std::array<double, kFingerCount> tension_n{};
-};
+using Fingers = test::RecordingFingers;
 
 struct Rig {
   explicit Rig(const std::string& settings_file = "force_control.ini") : wrist(*this) {

@@ -6,6 +6,7 @@
 
 #include <alloc_counter.hpp>
 #include <atomic>
+#include <servo_fakes.hpp>
 #include <thread>
 
 namespace hapticd::daemon {
@@ -84,36 +85,18 @@ struct FakeForce final : ForceStage {
   ForceSignals signals{};
 };
 
-struct FakeWrist final : WristLink {
+struct FakeWrist final : test::RecordingWrist {
   DeviceStatus read_pose(WristSample& w) noexcept override {
     w.pose = Eigen::Isometry3d::Identity();
     w.pose.translation() = Eigen::Vector3d(0.1, 0.2, 0.3);
     w.time_ns = ++sample_time_ns;
     return read_status;
   }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
-  DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
-    force_n = f;
-    return write_status;
-  }
-  void close() noexcept override {}
   DeviceStatus read_status = DeviceStatus::kOk;
-  DeviceStatus write_status = DeviceStatus::kOk;
-  DeviceHealth health_state = DeviceHealth::kOk;
   std::uint64_t sample_time_ns = 0;
-  std::array<double, 3> force_n{};
 };
 
-struct FakeFingers final : FingerLink {
-  DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
-    tension_n = t;
-    return DeviceStatus::kOk;
-  }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
-  void close() noexcept override {}
-  DeviceHealth health_state = DeviceHealth::kOk;
-  std::array<double, kFingerCount> tension_n{};
-};
+using FakeFingers = test::RecordingFingers;
 
 struct FakeSink final : StateSink {
   void push(const HandStateRecord& s) noexcept override {

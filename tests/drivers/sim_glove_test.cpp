@@ -35,6 +35,20 @@ Bytes send(sim::GloveProtocolSim& g, std::initializer_list<std::uint8_t> cmd, st
 
 }  // namespace
 
+/// The records `p` parses out of `bytes` (its counters keep the rest).
+template <class Parser>
+int count_records(Parser& p, const Bytes& bytes) {
+  std::span<const std::uint8_t> rest(bytes);
+  int records = 0;
+  while (!rest.empty()) {
+    cg::Record r;
+    cg::ParseEvent ev;
+    rest = rest.subspan(p.parse(rest, r, ev));
+    records += ev == cg::ParseEvent::kRecord ? 1 : 0;
+  }
+  return records;
+}
+
 TEST(GloveProtocolSim, AnswersQueriesAndSets) {
   sim::GloveProtocolSim g({}, std::make_shared<sim::RandomMotion>(1));
   EXPECT_EQ(send(g, {'?', 'S'}, 1), (Bytes{'?', 'S', 22, 0}));
@@ -129,14 +143,7 @@ TEST(GloveProtocolSim, FaultsGarbageDropsAndStalls) {
   for (std::uint64_t t = t0; t <= t0 + 200'000'000; t += 1'000'000)
     g.tick(t, out);
   cg::Binary8Parser p({22, false, false});
-  std::span<const std::uint8_t> rest(out);
-  int records = 0;
-  while (!rest.empty()) {
-    cg::Record r;
-    cg::ParseEvent ev;
-    rest = rest.subspan(p.parse(rest, r, ev));
-    records += ev == cg::ParseEvent::kRecord ? 1 : 0;
-  }
+  const int records = count_records(p, out);
   EXPECT_EQ(out.size(), 20u * 24u + 50u - 2u);
   EXPECT_GE(records, 17);
   EXPECT_LE(records, 18);
@@ -165,14 +172,7 @@ TEST(GloveProtocolSim, Cg3SixteenBitRecords) {
   EXPECT_EQ(out.size() % 61, 0u);
   EXPECT_NEAR(static_cast<double>(out.size()) / 61.0, 90.0, 1.0);
   cg::Cg3Parser p;
-  std::span<const std::uint8_t> rest(out);
-  int records = 0;
-  while (!rest.empty()) {
-    cg::Record r;
-    cg::ParseEvent ev;
-    rest = rest.subspan(p.parse(rest, r, ev));
-    records += ev == cg::ParseEvent::kRecord ? 1 : 0;
-  }
+  const int records = count_records(p, out);
   EXPECT_EQ(records, static_cast<int>(out.size() / 61));
 }
 

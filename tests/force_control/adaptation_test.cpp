@@ -5,7 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "fixtures.hpp"
+#include "force_fixtures.hpp"
 
 namespace hapticd::force {
 namespace {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "fixtures.hpp"
+#include "force_fixtures.hpp"
 #include "wall_sim.hpp"
 
 namespace hapticd::force {

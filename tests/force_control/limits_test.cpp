@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "fixtures.hpp"
+#include "force_fixtures.hpp"
 
 namespace hapticd::force {
 namespace {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "fixtures.hpp"
+#include "force_fixtures.hpp"
 #include "hapticd/force_control/adaptation.hpp"
 #include "wall_sim.hpp"
 

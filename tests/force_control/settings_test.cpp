@@ -8,19 +8,17 @@
 #include <string>
 #include <vector>
 
-#include "fixtures.hpp"
+#include "force_fixtures.hpp"
 #include "hapticd/force_control/controller.hpp"
+#include "test_files.hpp"
 
 namespace hapticd::force {
 namespace {
 
+using hapticd::test::read_file;
+
 const std::filesystem::path kShipped =
     std::filesystem::path(HAPTICD_CONFIG_DIR) / "force_control.ini";
-
-std::string read_all(const std::filesystem::path& p) {
-  std::ifstream f(p);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
 
 class SettingsFile : public ::testing::Test {
  protected:
@@ -34,7 +32,7 @@ class SettingsFile : public ::testing::Test {
 
   /// The shipped file with `from` replaced by `to` (which must occur), written to a temp file.
   std::filesystem::path variant(const std::string& from, const std::string& to) {
-    std::string text = read_all(kShipped);
+    std::string text = read_file(kShipped);
     const auto pos = text.find(from);
     EXPECT_NE(pos, std::string::npos) << from;
     if (pos != std::string::npos) text.replace(pos, from.size(), to);

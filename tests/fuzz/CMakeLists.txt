@@ -25,6 +25,7 @@ function(hapticd_add_fuzzer)
     set_tests_properties(${F_NAME}_corpus PROPERTIES LABELS unit TIMEOUT 60)
   endif()
   target_link_libraries(${F_NAME} PRIVATE ${F_LIBS})
+  target_include_directories(${F_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   # Shipped data a target needs besides its input (the glove profile of the calibration imports).
   target_compile_definitions(${F_NAME} PRIVATE HAPTICD_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 endfunction()

@@ -35,6 +35,7 @@
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "test_domain.hpp"
+#include "wall_clock_motion.hpp"
 
 namespace hapticd::test {
 namespace {
@@ -53,37 +54,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 // failure test keeps the tool's default of 5 s.
 constexpr const char* kLoadedMachineTimeout = "15";
 
-/// The simulated person: moves (raised cosine, move_s) to whatever pose the test sets, on the
-/// wall clock, and holds it.
-class FollowMotion final : public sim::MotionSource {
- public:
-  explicit FollowMotion(double move_s) : move_s_(move_s) {}
-  void angles_at(double, hand::SensorAngles& out) const noexcept override {
-    const std::lock_guard<std::mutex> lock(mu_);
-    out = at(std::chrono::steady_clock::now());
-  }
-  void go_to(const hand::SensorAngles& target) {
-    const std::lock_guard<std::mutex> lock(mu_);
-    const auto now = std::chrono::steady_clock::now();
-    from_ = at(now);
-    to_ = target;
-    start_ = now;
-  }
-
- private:
-  hand::SensorAngles at(std::chrono::steady_clock::time_point now) const noexcept {
-    const double t = std::chrono::duration<double>(now - start_).count();
-    const double f = t >= move_s_ ? 1.0 : 0.5 - 0.5 * std::cos(std::numbers::pi * t / move_s_);
-    hand::SensorAngles a{};
-    for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
-      a[i] = from_[i] + f * (to_[i] - from_[i]);
-    return a;
-  }
-  mutable std::mutex mu_;
-  double move_s_;
-  hand::SensorAngles from_{}, to_{};
-  std::chrono::steady_clock::time_point start_{};
-};
+using FollowMotion = hapticd::test::WallClockMotion;
 
 double& at(hand::SensorAngles& a, Sensor s) {
   return a[static_cast<std::size_t>(s)];
@@ -366,6 +337,16 @@ class CalibrateDaemon : public ::testing::Test {
            read_file(daemon_err());
   }
 
+  /// A two-pose calibration saved to `new_path` and handed to a FakeDaemon (which answers the
+  /// commands or not): the tool's exit status, or nullopt if it did not end within 60 s.
+  std::optional<int> hand_off_to_fake(bool serve_commands, const std::string& new_path) {
+    use_profile("vendor-two-pose");
+    FakeDaemon fake(domain_, motion_, cal_path_, serve_commands);
+    start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
+                kLoadedMachineTimeout});
+    return follow_prompts(60s, [](int) { return true; });
+  }
+
   TempDir dir_;
   std::uint32_t domain_ = 0;
   std::shared_ptr<FollowMotion> motion_;
@@ -567,12 +548,8 @@ TEST_F(CalibrateDaemon, DaemonWithoutItsGloveIsToldApartFromNoDaemon) {
 }
 
 TEST_F(CalibrateDaemon, ARefusedHandOffIsReportedAndTheFileKept) {
-  use_profile("vendor-two-pose");
-  FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/true);
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
-              kLoadedMachineTimeout});
-  const auto rc = follow_prompts(60s, [](int) { return true; });
+  const auto rc = hand_off_to_fake(/*serve_commands=*/true, new_path);
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 4) << logs();
   const std::string out = read_file(tool_out());
@@ -586,12 +563,8 @@ TEST_F(CalibrateDaemon, ARefusedHandOffIsReportedAndTheFileKept) {
 }
 
 TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
-  use_profile("vendor-two-pose");
-  FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/false);
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
-              kLoadedMachineTimeout});
-  const auto rc = follow_prompts(60s, [](int) { return true; });
+  const auto rc = hand_off_to_fake(/*serve_commands=*/false, new_path);
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 4) << logs();
   const std::string out = read_file(tool_out());

@@ -2,11 +2,9 @@
 // captured to a file, the child killed (SIGKILL) if a test leaves it running.
 #pragma once
 
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -19,6 +17,8 @@
 #include <thread>
 #include <vector>
 
+#include "hapticd/tools/process.hpp"
+#include "test_files.hpp"
 #include "time_scale.hpp"
 
 namespace hapticd::test {
@@ -46,67 +46,26 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-inline std::string read_file(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-/// A child process running an executable with arguments and extra environment variables.
+/// A child process running an executable with arguments and extra environment variables
+/// ("NAME=value"), its stdout and stderr to `output_path`: tools/common's spawner, with the waits
+/// scaled under a sanitizer. Killed (SIGKILL) and reaped if a test leaves it running.
 class ChildProcess {
  public:
   ChildProcess(const std::string& exe, const std::vector<std::string>& args,
-               const std::vector<std::string>& env, const std::string& stderr_path) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      for (const auto& e : env)
-        ::putenv(const_cast<char*>(e.c_str()));
-      const int fd = ::open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        ::dup2(fd, STDERR_FILENO);
-        ::dup2(fd, STDOUT_FILENO);
-      }
-      std::vector<char*> argv;
-      argv.push_back(const_cast<char*>(exe.c_str()));
-      for (const auto& a : args)
-        argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      ::execv(exe.c_str(), argv.data());
-      ::_exit(127);
-    }
-  }
-  ~ChildProcess() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  ChildProcess(const ChildProcess&) = delete;
-  ChildProcess& operator=(const ChildProcess&) = delete;
+               const std::vector<std::string>& env, const std::string& output_path)
+      : process_(exe, args, tools::SpawnOptions{env, output_path, false}) {}
 
-  [[nodiscard]] pid_t pid() const { return pid_; }
-  void signal(int sig) const { ::kill(pid_, sig); }
+  [[nodiscard]] pid_t pid() const { return process_.pid(); }
+  void signal(int sig) const { process_.signal(sig); }
 
   /// Exit status (or 128 + signal) if the child ended within `timeout` (scaled under a
   /// sanitizer, time_scale.hpp: a bound the product promises is checked by the caller).
   std::optional<int> wait_exit(std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + scaled(timeout);
-    while (std::chrono::steady_clock::now() < end) {
-      int st = 0;
-      const pid_t r = ::waitpid(pid_, &st, WNOHANG);
-      if (r == pid_) {
-        exited_ = true;
-        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    return std::nullopt;
+    return process_.wait_exit(scaled(timeout));
   }
 
  private:
-  pid_t pid_ = -1;
-  bool exited_ = false;
+  tools::ChildProcess process_;
 };
 
 /// A unix datagram socket standing in for systemd's NOTIFY_SOCKET.

@@ -1,4 +1,5 @@
-// Shared fixtures for the force_control tests: a plausible CyberForce + CyberGrasp profile.
+// Shared fixtures for the force_control tests, benchmark and fuzz target: a plausible CyberForce +
+// CyberGrasp profile.
 #pragma once
 
 #include <array>

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <sstream>
 #include <string>
 
 namespace hapticd::test {
@@ -16,6 +17,22 @@ inline std::string write_tmp(const std::string& folder, const std::string& name,
   const auto p = (dir / name).string();
   std::ofstream(p) << text;
   return p;
+}
+
+/// The whole of a file ("" when it cannot be read).
+inline std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// How many times `needle` occurs in `hay` (overlapping occurrences counted).
+inline int count_of(const std::string& hay, const std::string& needle) {
+  int n = 0;
+  for (auto p = hay.find(needle); p != std::string::npos; p = hay.find(needle, p + 1))
+    ++n;
+  return n;
 }
 
 /// The message of the exception f throws, or "" when it throws none.

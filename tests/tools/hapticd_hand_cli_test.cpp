@@ -14,10 +14,12 @@
 
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "test_files.hpp"
 
 namespace hapticd::hand {
 namespace {
 
+using hapticd::test::read_file;
 using ::testing::HasSubstr;
 
 struct Result {
@@ -25,13 +27,6 @@ struct Result {
   std::string out;
   std::string err;
 };
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
 
 Result run(const std::string& args, const std::string& input) {
   const std::string dir = ::testing::TempDir();
@@ -45,8 +40,8 @@ Result run(const std::string& args, const std::string& input) {
   const int rc = std::system(cmd.c_str());
   Result r;
   r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = slurp(base + ".out");
-  r.err = slurp(base + ".err");
+  r.out = read_file(base + ".out");
+  r.err = read_file(base + ".err");
   return r;
 }
 

@@ -13,14 +13,11 @@
 #include <sstream>
 #include <string>
 
+#include "test_files.hpp"
+
 namespace {
 
-std::string read_all(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using hapticd::test::read_file;
 
 // Under ThreadSanitizer every thread of the daemon and of the soak's own reader runs 5-15x slower
 // and TSan's own shadow memory and history grow with the run: the soak's best-effort reader misses
@@ -56,8 +53,8 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
                           HAPTICD_BIN_DIR + "/hapticd --json-file " + json_path + " > " + dir +
                           "/report.txt 2>&1";
   const int rc = std::system(cmd.c_str());
-  const std::string text = read_all(dir + "/report.txt");
-  const std::string json = read_all(json_path);
+  const std::string text = read_file(dir + "/report.txt");
+  const std::string json = read_file(json_path);
   std::filesystem::remove_all(dir);
   ASSERT_FALSE(json.empty()) << "no JSON report; output:\n" << text;
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << text;

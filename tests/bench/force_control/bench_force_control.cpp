@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-#include "fixtures.hpp"
+#include "force_fixtures.hpp"
 #include "hapticd/force_control/controller.hpp"
 
 namespace {

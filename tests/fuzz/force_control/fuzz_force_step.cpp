@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "force_fixtures.hpp"
 #include "hapticd/force_control/controller.hpp"
 
 namespace {
@@ -37,19 +38,12 @@ struct Reader {
   }
 };
 
+// The tests' CyberForce + CyberGrasp limits with this target's shorter thermal time constants
+// (0.5 s where the tests have 2 s).
 Limits fuzz_limits() {
-  Limits l;
-  l.loop_rate_hz = 1000.0;
-  l.wrist_max_force_n = 8.8;
-  l.wrist_continuous_force_n = 3.5;
+  Limits l = hapticd::force::testing::test_limits();
   l.wrist_thermal_time_constant_s = 0.5;
-  l.wrist_max_force_rate_n_per_s = 4000.0;
-  l.finger_max_tension_n = 12.0;
-  l.finger_continuous_tension_n = 4.0;
   l.finger_thermal_time_constant_s = 0.5;
-  l.finger_max_tension_rate_n_per_s = 5000.0;
-  l.max_stiffness_n_per_m = 2000.0;
-  l.max_damping_n_s_per_m = 5.0;
   return l;
 }
 
