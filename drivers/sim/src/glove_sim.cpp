@@ -50,6 +50,33 @@ bool parse_ascii_args(const std::string& line, std::size_t count, std::array<uns
   return p == end;
 }
 
+/// The glove's reply to the query ?q: the sensor count (S), gain (G), hand (R), info (i) or
+/// version (V), "?qe?" for any other; 0-terminated.
+std::vector<std::uint8_t> query_reply(const GloveSimConfig& cfg, std::uint8_t q) {
+  std::vector<std::uint8_t> r = {'?', q};
+  switch (q) {
+    case 'S':
+      r.push_back(static_cast<std::uint8_t>(cfg.sensor_count));
+      break;
+    case 'G':
+      r.push_back(3);
+      break;
+    case 'R':
+      r.push_back(cfg.right_hand ? 1 : 2);  // 0 would end the reply: left hand is sent as 2
+      break;
+    case 'i':
+      r.insert(r.end(), cfg.info.begin(), cfg.info.end());
+      break;
+    case 'V':
+      r.insert(r.end(), cfg.version.begin(), cfg.version.end());
+      break;
+    default:
+      r = {'?', q, 'e', '?'};
+  }
+  r.push_back(0);
+  return r;
+}
+
 }  // namespace
 
 GloveProtocolSim::GloveProtocolSim(GloveSimConfig cfg, std::shared_ptr<const MotionSource> motion)
@@ -182,27 +209,7 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
     case '?': {
       if (in_.size() < 2) return false;
       const std::uint8_t q = in_[1];
-      std::vector<std::uint8_t> r = {'?', q};
-      switch (q) {
-        case 'S':
-          r.push_back(static_cast<std::uint8_t>(cfg_.sensor_count));
-          break;
-        case 'G':
-          r.push_back(3);
-          break;
-        case 'R':
-          r.push_back(cfg_.right_hand ? 1 : 2);  // 0 would end the reply: left hand is sent as 2
-          break;
-        case 'i':
-          r.insert(r.end(), cfg_.info.begin(), cfg_.info.end());
-          break;
-        case 'V':
-          r.insert(r.end(), cfg_.version.begin(), cfg_.version.end());
-          break;
-        default:
-          r = {'?', q, 'e', '?'};
-      }
-      r.push_back(0);
+      const std::vector<std::uint8_t> r = query_reply(cfg_, q);
       emit(out, r.data(), r.size(), false);
       return consume(2, std::string("?") + static_cast<char>(q));
     }
