@@ -13,12 +13,14 @@
 #include <stdexcept>
 
 #include "hapticd/calibration/profiles.hpp"
+#include "test_files.hpp"
 
 namespace {
 
 using namespace hapticd::calib;
 using hapticd::hand::Sensor;
 namespace fs = std::filesystem;
+using hapticd::test::read_file;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 const std::string kConfig = HAPTICD_CONFIG_DIR;
@@ -47,13 +49,6 @@ fs::path temp_dir() {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 void expect_same(const Calibration& a, const Calibration& b) {
@@ -183,7 +178,7 @@ TEST(CalibrationFile, WriterKilledMidWriteLeavesTheOldFileIntact) {
   const std::string path = (dir / "alice.ini").string();
   const Calibration old_cal = sample(22);
   save_calibration(path, old_cal);
-  const std::string old_text = slurp(path);
+  const std::string old_text = read_file(path);
 
   int pipe_fd[2];
   ASSERT_EQ(::pipe(pipe_fd), 0);
@@ -223,7 +218,7 @@ TEST(CalibrationFile, WriterKilledMidWriteLeavesTheOldFileIntact) {
   EXPECT_TRUE(WIFSIGNALED(status));
   EXPECT_EQ(WTERMSIG(status), SIGKILL);
 
-  EXPECT_EQ(slurp(path), old_text);
+  EXPECT_EQ(read_file(path), old_text);
   expect_same(load_calibration(path), old_cal);
   // A later save replaces it whole.
   const Calibration new_cal = sample(22, 0.5);

@@ -11,6 +11,7 @@
 
 #include "alloc_counter.hpp"
 #include "hapticd/hand_model/constraints.hpp"
+#include "test_files.hpp"
 #include "test_helpers.hpp"
 
 namespace hapticd::hand {
@@ -277,7 +278,7 @@ std::string shuffled_file(const std::string& text, std::mt19937_64& rng) {
 }
 
 TEST_F(ProjectorTest, ResultDoesNotDependOnConstraintOrder) {
-  const std::string text = test::read_text(test::shipped_constraints_path());
+  const std::string text = hapticd::test::read_file(test::shipped_constraints_path());
   std::mt19937_64 rng(3);
   for (int variant = 0; variant < 5; ++variant) {
     const std::string shuffled = shuffled_file(text, rng);

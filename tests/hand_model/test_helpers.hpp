@@ -15,13 +15,6 @@ inline std::string shipped_constraints_path() {
   return std::string(HAPTICD_CONFIG_DIR) + "/hand/constraints.ini";
 }
 
-inline std::string read_text(const std::string& path) {
-  std::ifstream f(path);
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 inline double& at(SensorAngles& s, Sensor k) {
