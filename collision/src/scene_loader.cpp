@@ -219,7 +219,7 @@ Scene make_scene(std::string name, std::vector<SceneObject> objects) {
       if (!v.allFinite()) throw SceneError(name + ": object '" + o.spec.name + "': vertex NaN");
     }
     if (!(o.spec.stiffness_n_per_m > 0.0 && o.spec.stiffness_n_per_m <= kMaxStiffnessNPerM) ||
-        !(o.spec.damping_ns_per_m >= 0.0 && o.spec.damping_ns_per_m <= kMaxDampingNsPerM)) {
+        !(o.spec.damping_n_s_per_m >= 0.0 && o.spec.damping_n_s_per_m <= kMaxDampingNsPerM)) {
       throw SceneError(name + ": object '" + o.spec.name + "': stiffness/damping out of range");
     }
     o.local_bounds_m = bounds_of(o.mesh.vertices_m, Eigen::Isometry3d::Identity());

@@ -175,7 +175,7 @@ class Parser {
       if (current_.stiffness_n_per_m <= 0.0) fail_key(line, key, value, "must be > 0");
       has_stiffness_ = true;
     } else if (key == "damping_ns_per_m") {
-      current_.damping_ns_per_m = number(line, key, value, 0.0, kMaxDampingNsPerM);
+      current_.damping_n_s_per_m = number(line, key, value, 0.0, kMaxDampingNsPerM);
     } else {
       fail(line, "unknown key " + quoted(key) + " in [object." + current_.name + "]");
     }

@@ -97,7 +97,7 @@ TouchStatus TouchWorld::Impl::step_proxy(std::size_t finger, ProxyState& s,
   s.in_contact = false;
   s.planes = 0;
   s.stiffness_n_per_m = 0.0;
-  s.damping_ns_per_m = 0.0;
+  s.damping_n_s_per_m = 0.0;
   const double r = radius_m * kMm;
   const double skin = config.skin_m * kMm;
   const btVector3 goal = to_bt(tracked_m);
@@ -130,7 +130,7 @@ TouchStatus TouchWorld::Impl::step_proxy(std::size_t finger, ProxyState& s,
       s.contact.object = static_cast<std::uint16_t>(hit.object);
       const Object& o = objects[static_cast<std::size_t>(hit.object)];
       s.stiffness_n_per_m = o.stiffness_n_per_m;
-      s.damping_ns_per_m = o.damping_ns_per_m;
+      s.damping_n_s_per_m = o.damping_n_s_per_m;
     }
     if (count == 3) {  // wedged in a corner: stay
       status = TouchStatus::kOk;

@@ -44,7 +44,7 @@ TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
     Impl::Object o;
     o.name = so.spec.name;
     o.stiffness_n_per_m = so.spec.stiffness_n_per_m;
-    o.damping_ns_per_m = so.spec.damping_ns_per_m;
+    o.damping_n_s_per_m = so.spec.damping_n_s_per_m;
     o.vertices_mm.reserve(so.mesh.vertices_m.size() * 3);
     for (const auto& v : so.mesh.vertices_m) {
       for (int k = 0; k < 3; ++k)

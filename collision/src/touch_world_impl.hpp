@@ -127,7 +127,7 @@ struct TouchWorld::Impl {
   struct Object {
     std::string name;
     double stiffness_n_per_m = 0.0;
-    double damping_ns_per_m = 0.0;
+    double damping_n_s_per_m = 0.0;
     std::vector<btScalar> vertices_mm;  // object frame
     std::vector<int> indices;
     std::unique_ptr<btTriangleIndexVertexArray> mesh;

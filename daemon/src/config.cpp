@@ -200,9 +200,10 @@ void add_setters(Parser& p) {
       return std::strcmp(dev, "wrist") == 0 ? c.wrist : c.fingers;
     };
     s[std::string(dev) + ".kind"] = [field](DaemonConfig& c, const std::string& v) {
-      field(c).kind = parse_enum<ForceDeviceKind>(v, {{"none", ForceDeviceKind::kNone},
-                                                      {"sim", ForceDeviceKind::kSim},
-                                                      {"hardware", ForceDeviceKind::kHardware}});
+      field(c).kind =
+          parse_enum<ForceDeviceSource>(v, {{"none", ForceDeviceSource::kNone},
+                                            {"sim", ForceDeviceSource::kSim},
+                                            {"hardware", ForceDeviceSource::kHardware}});
     };
     s[std::string(dev) + ".profile"] = [field, &p](DaemonConfig& c, const std::string& v) {
       field(c).profile = p.path_value(v);
@@ -226,18 +227,21 @@ void add_setters(Parser& p) {
     c.touch.scene = p.path_value(v);
   };
   s["touch.mesh_importer"] = [&p](DaemonConfig& c, const std::string& v) {
-    c.touch.mesh_importer = p.path_value(v);
-    if (!c.touch.mesh_importer.empty() && ::access(c.touch.mesh_importer.c_str(), X_OK) != 0) {
+    c.touch.mesh.importer_path = p.path_value(v);
+    if (!c.touch.mesh.importer_path.empty() &&
+        ::access(c.touch.mesh.importer_path.c_str(), X_OK) != 0) {
       throw BadValue{"not an executable file"};
     }
   };
   s["touch.mesh_import_timeout_s"] = [](DaemonConfig& c, const std::string& v) {
-    c.touch.mesh_import_timeout_s =
+    c.touch.mesh.import_timeout_s =
         parse_double(v, collision::kMinImportTimeoutS, collision::kMaxImportTimeoutS);
   };
   s["touch.mesh_import_memory_mib"] = [](DaemonConfig& c, const std::string& v) {
-    c.touch.mesh_import_memory_mib = static_cast<std::uint64_t>(
-        parse_int(v, static_cast<long long>(collision::kMinImportMemoryBytes >> 20), 1 << 20));
+    c.touch.mesh.import_memory_bytes =
+        static_cast<std::uintmax_t>(
+            parse_int(v, static_cast<long long>(collision::kMinImportMemoryBytes >> 20), 1 << 20))
+        << 20;
   };
   // [dds]
   s["dds.domain_id"] = [](DaemonConfig& c, const std::string& v) {
@@ -305,18 +309,18 @@ void validate(const DaemonConfig& c) {
   }
   for (const auto* d : {&c.wrist, &c.fingers}) {
     const char* n = d == &c.wrist ? "wrist" : "fingers";
-    if (d->kind != ForceDeviceKind::kNone) {
+    if (d->kind != ForceDeviceSource::kNone) {
       require(!d->profile.empty(), c,
               std::string("key '") + n + ".profile' is required when " + n + ".kind is not none");
     }
-    if (d->kind == ForceDeviceKind::kHardware) {
+    if (d->kind == ForceDeviceSource::kHardware) {
       require(!d->device.empty(), c,
               std::string("key '") + n + ".device' is required when " + n + ".kind is hardware");
     }
   }
-  require(c.wrist.sim_motion.empty() || c.wrist.kind == ForceDeviceKind::kSim, c,
+  require(c.wrist.sim_motion.empty() || c.wrist.kind == ForceDeviceSource::kSim, c,
           "key 'wrist.sim_motion' = '" + c.wrist.sim_motion + "': only with wrist.kind = sim");
-  if (c.wrist.kind != ForceDeviceKind::kNone || c.fingers.kind != ForceDeviceKind::kNone) {
+  if (c.wrist.kind != ForceDeviceSource::kNone || c.fingers.kind != ForceDeviceSource::kNone) {
     require(!c.force.settings_file.empty(), c,
             "key 'force.settings_file' is required when a force device is configured");
   }
@@ -397,13 +401,13 @@ std::string_view to_string(GloveTransport t) noexcept {
   }
   return "?";
 }
-std::string_view to_string(ForceDeviceKind k) noexcept {
+std::string_view to_string(ForceDeviceSource k) noexcept {
   switch (k) {
-    case ForceDeviceKind::kNone:
+    case ForceDeviceSource::kNone:
       return "none";
-    case ForceDeviceKind::kSim:
+    case ForceDeviceSource::kSim:
       return "sim";
-    case ForceDeviceKind::kHardware:
+    case ForceDeviceSource::kHardware:
       return "hardware";
   }
   return "?";

@@ -3,6 +3,12 @@
 #include <algorithm>
 
 namespace hapticd::daemon {
+namespace {
+/// An Eigen vector as the wire's x, y, z.
+std::array<double, 3> wire(const Eigen::Vector3d& v) noexcept {
+  return {v.x(), v.y(), v.z()};
+}
+}  // namespace
 
 void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
                 dds::ForceCommandSample& force, dds::ContactsSample& contacts) noexcept {
@@ -17,22 +23,28 @@ void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
   hand.projection_distance_rad = s.hand.projection_distance_rad;
   hand.active_constraints = s.hand.active_constraints;
   hand.joint_angles_rad = s.hand.joints_rad;
+  const hand::HandPose& pose = s.hand.pose;
   for (std::size_t i = 0; i < kPhalanxCount; ++i) {
-    hand.phalanges[i].a_m = s.hand.phalanges[i].a_m;
-    hand.phalanges[i].b_m = s.hand.phalanges[i].b_m;
-    hand.phalanges[i].radius_m = s.hand.phalanges[i].radius_m;
+    hand.phalanges[i].a_m = wire(pose.phalanges_world[i].a_m);
+    hand.phalanges[i].b_m = wire(pose.phalanges_world[i].b_m);
+    hand.phalanges[i].radius_m = pose.phalanges_world[i].radius_m;
   }
-  hand.fingertips_m = s.hand.fingertips_m;
-  hand.wrist_position_m = s.wrist_position_m;
-  hand.wrist_orientation_xyzw = s.wrist_orientation_xyzw;
+  for (std::size_t f = 0; f < kFingerCount; ++f) {
+    hand.fingertips_m[f] = wire(pose.fingertips_world_m[f]);
+  }
+  hand.wrist_position_m = wire(s.wrist_position_m);
+  const Eigen::Quaterniond& q = s.wrist_orientation;
+  hand.wrist_orientation_xyzw = {q.x(), q.y(), q.z(), q.w()};
 
   force.seq = s.seq;
   force.tick_time_ns = s.tick_time_ns;
-  force.wrist_force_n = s.force.wrist_force_n;
-  force.finger_tension_n = s.force.finger_tension_n;
-  force.wrist_saturated = (s.force.saturation & kSaturationWristBit) != 0;
+  const force::ForceCommand& cmd = s.force.command;
+  force.wrist_force_n = wire(cmd.wrist_force_n);
+  force.finger_tension_n = cmd.finger_tension_n;
+  // Saturated: limited by the actuator's own limits (force::kSatActuator), not by a ramp.
+  force.wrist_saturated = (cmd.wrist_flags & force::kSatActuator) != 0;
   for (std::size_t i = 0; i < kFingerCount; ++i) {
-    force.finger_saturated[i] = (s.force.saturation & saturation_finger_bit(i)) != 0;
+    force.finger_saturated[i] = (cmd.finger_flags[i] & force::kSatActuator) != 0;
   }
   force.enabled = s.force.enabled;
   force.ramp = s.force.ramp;
@@ -43,13 +55,13 @@ void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
     const auto& c = s.touch.fingers[i];
     auto& o = contacts.fingers[i];
     o.in_contact = c.in_contact;
-    o.proxy_m = c.proxy_m;
-    o.tracked_m = c.tracked_m;
-    o.point_m = c.point_m;
-    o.normal = c.normal;
-    o.depth_m = c.depth_m;
-    o.object_index = c.object;
-    o.segment = c.segment;
+    o.proxy_m = wire(c.proxy_m);
+    o.tracked_m = wire(c.tracked_m);
+    o.point_m = wire(c.contact.point_m);
+    o.normal = wire(c.contact.normal);
+    o.depth_m = c.contact.depth_m;
+    o.object_index = c.in_contact ? static_cast<std::int32_t>(c.contact.object) : -1;
+    o.segment = c.contact.segment;
     o.stiffness_n_per_m = c.stiffness_n_per_m;
     o.damping_n_s_per_m = c.damping_n_s_per_m;
   }

@@ -1,6 +1,7 @@
 // The hand state the servo thread produces each tick and hands to the publisher (plain data).
 #pragma once
 
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 
@@ -19,8 +20,9 @@ struct HandStateRecord {
   hand::RawCounts raw{};              ///< the record's raw counts (record order)
   hand::SensorAngles measured_rad{};  ///< calibrated, before projection (Sensor order)
   HandOutput hand;                    ///< projection, joints, capsules, fingertips
-  std::array<double, 3> wrist_position_m{};
-  std::array<double, 4> wrist_orientation_xyzw{0, 0, 0, 1};
+  /// The wrist pose that posed the hand (world frame; identity without a wrist device).
+  Eigen::Vector3d wrist_position_m = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond wrist_orientation = Eigen::Quaterniond::Identity();
   TouchOutput touch;
   ForceOutput force;
 };

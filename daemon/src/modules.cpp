@@ -7,6 +7,7 @@
 
 #include "hapticd/calibration/calibration.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/collision/hand_input.hpp"
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/collision/touch_world.hpp"
 #include "hapticd/drivers/glove_session.hpp"
@@ -14,6 +15,7 @@
 #include "hapticd/drivers/sim/force_sim.hpp"
 #include "hapticd/drivers/transport.hpp"
 #include "hapticd/force_control/controller.hpp"
+#include "hapticd/force_control/profiles.hpp"
 #include "hapticd/force_control/settings.hpp"
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
@@ -122,29 +124,15 @@ class HandModelStage final : public HandStage {
       out.projection_distance_rad = 0.0;
       out.active_constraints = 0;
     }
-    hand::joints_from_sensor_angles(out.projected_rad, joints_);
-    out.joints_rad = joints_;
-    (void)hand::forward_kinematics(geometry_, joints_, wrist, pose_);
-    for (std::size_t i = 0; i < kPhalanxCount; ++i) {
-      const auto& c = pose_.phalanges_world[i];
-      out.phalanges[i] = {
-          {c.a_m.x(), c.a_m.y(), c.a_m.z()}, {c.b_m.x(), c.b_m.y(), c.b_m.z()}, c.radius_m};
-    }
-    for (std::size_t f = 0; f < kFingerCount; ++f) {
-      const auto& t = pose_.fingertips_world_m[f];
-      out.fingertips_m[f] = {t.x(), t.y(), t.z()};
-      const auto& d = pose_.fingertip_dorsal_world[f];
-      out.fingertip_dorsal[f] = {d.x(), d.y(), d.z()};
-    }
+    hand::joints_from_sensor_angles(out.projected_rad, out.joints_rad);
+    (void)hand::forward_kinematics(geometry_, out.joints_rad, wrist, out.pose);
   }
 
  private:
   hand::ConstraintSet set_;
   hand::Projector projector_;
   bool project_;
-  hand::JointAngles joints_{};
   hand::HandGeometry geometry_;
-  hand::HandPose pose_{};
 };
 
 // ---- touch: collision::TouchWorld ---------------------------------------------------------------
@@ -153,38 +141,14 @@ class CollisionTouch final : public TouchStage {
   CollisionTouch(const std::string& scene, const collision::MeshLimits& limits)
       : scene_(collision::load_scene(scene, limits)), world_(scene_) {}
   void update(const HandOutput& hand, TouchOutput& out) noexcept override {
-    for (std::size_t i = 0; i < kPhalanxCount; ++i) {
-      const auto& c = hand.phalanges[i];
-      in_.phalanges[i].a_m = {c.a_m[0], c.a_m[1], c.a_m[2]};
-      in_.phalanges[i].b_m = {c.b_m[0], c.b_m[1], c.b_m[2]};
-      in_.phalanges[i].radius_m = c.radius_m;
-    }
-    for (std::size_t f = 0; f < kFingerCount; ++f) {
-      const auto& t = hand.fingertips_m[f];
-      in_.fingertips_m[f] = {t[0], t[1], t[2]};
-      in_.fingertip_radius_m[f] = hand.phalanges[f * 3 + 2].radius_m;
-    }
+    collision::hand_input_from_pose(hand.pose, in_);
     if (!primed_) {
       world_.reset(in_);
       primed_ = true;
     }
     (void)world_.update(in_);
-    const auto& proxies = world_.proxies();
     out.contacts = world_.contacts().count;
-    for (std::size_t f = 0; f < kFingerCount; ++f) {
-      const auto& p = proxies[f];
-      auto& o = out.fingers[f];
-      o.proxy_m = {p.proxy_m.x(), p.proxy_m.y(), p.proxy_m.z()};
-      o.tracked_m = {p.tracked_m.x(), p.tracked_m.y(), p.tracked_m.z()};
-      o.in_contact = p.in_contact;
-      o.point_m = {p.contact.point_m.x(), p.contact.point_m.y(), p.contact.point_m.z()};
-      o.normal = {p.contact.normal.x(), p.contact.normal.y(), p.contact.normal.z()};
-      o.depth_m = p.contact.depth_m;
-      o.object = p.in_contact ? static_cast<std::int32_t>(p.contact.object) : -1;
-      o.segment = p.contact.segment;
-      o.stiffness_n_per_m = p.stiffness_n_per_m;
-      o.damping_n_s_per_m = p.damping_ns_per_m;
-    }
+    out.fingers = world_.proxies();
   }
 
  private:
@@ -228,9 +192,9 @@ class ControllerForce final : public ForceStage {
     in_.overrun_streak = sig.overrun_streak;
     in_.wrist_velocity_m_s = wrist_velocity(sig);
     for (std::size_t f = 0; f < kFingerCount; ++f) {
-      const auto& c = touch.fingers[f];
+      const collision::ProxyState& c = touch.fingers[f];
       auto& fi = in_.fingertips[f];
-      const Eigen::Vector3d tracked(c.tracked_m[0], c.tracked_m[1], c.tracked_m[2]);
+      const Eigen::Vector3d& tracked = c.tracked_m;
       // The fingertips move in steps, one per glove record (about 100 Hz), not per tick: a raw
       // per-tick difference spikes to ten times the real speed (and trips the force stage's speed
       // check). A first-order low-pass over about one record period gives the mean speed.
@@ -240,15 +204,14 @@ class ControllerForce final : public ForceStage {
       } else {
         fi.tracked_velocity_m_s.setZero();
       }
-      fi.proxy_m = {c.proxy_m[0], c.proxy_m[1], c.proxy_m[2]};
+      fi.proxy_m = c.proxy_m;
       fi.tracked_m = tracked;
       fi.stiffness_n_per_m = c.stiffness_n_per_m;
       fi.damping_n_s_per_m = c.damping_n_s_per_m;
       fi.in_contact = c.in_contact;
       // The CyberGrasp pulls each fingertip toward the back of the finger: the ideal force's part
       // along that direction is what it can render (force_control drops the pushing part).
-      const auto& d = hand.fingertip_dorsal[f];
-      fi.tendon_direction = Eigen::Vector3d(d[0], d[1], d[2]);
+      fi.tendon_direction = hand.pose.fingertip_dorsal_world[f];
     }
     primed_ = true;
     // Forces still wanted come back once the controller's own check passes again. Arming holds
@@ -258,22 +221,11 @@ class ControllerForce final : public ForceStage {
         ctl_.diagnostics().input_fault == force::FaultReason::kNone && ctl_.clear_fault()) {
       (void)ctl_.enable();
     }
-    (void)ctl_.step(in_, cmd_);
-    out.wrist_force_n = {cmd_.wrist_force_n.x(), cmd_.wrist_force_n.y(), cmd_.wrist_force_n.z()};
-    out.finger_tension_n = cmd_.finger_tension_n;
-    out.saturation = 0;
-    for (std::size_t f = 0; f < kFingerCount; ++f) {
-      if ((cmd_.finger_flags[f] & force::kSatActuator) != 0) {
-        out.saturation |= saturation_finger_bit(f);
-      }
-    }
-    if ((cmd_.wrist_flags & force::kSatActuator) != 0) out.saturation |= kSaturationWristBit;
+    (void)ctl_.step(in_, out.command);
     const force::Diagnostics& d = ctl_.diagnostics();
     out.ramp = d.ramp_fraction;
     out.fault = d.state == force::State::kFaultStopping || d.state == force::State::kFaulted;
-    const force::FaultReason reason = out.fault ? d.fault : force::FaultReason::kNone;
-    out.fault_code = static_cast<std::uint8_t>(reason);
-    out.fault_name = force::fault_name(reason);
+    out.fault_reason = out.fault ? d.fault : force::FaultReason::kNone;
     out.fault_time_ns = out.fault ? d.fault_time_ns : 0;
   }
 
@@ -302,7 +254,6 @@ class ControllerForce final : public ForceStage {
   force::ForceController ctl_;
   double period_s_;
   force::ForceInput in_{};
-  force::ForceCommand cmd_{};
   std::uint64_t last_now_ns_ = 0;
   Eigen::Vector3d wrist_position_m_{Eigen::Vector3d::Zero()};
   Eigen::Vector3d wrist_velocity_m_s_{Eigen::Vector3d::Zero()};
@@ -377,8 +328,8 @@ class WristAdapter final : public WristLink {
     return DeviceStatus::kOk;
   }
   [[nodiscard]] DeviceHealth health() const noexcept override { return health_of(*dev_); }
-  DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
-    return map(dev_->write(Eigen::Vector3d(f[0], f[1], f[2])));
+  DeviceStatus write_force(const Eigen::Vector3d& f) noexcept override {
+    return map(dev_->write(f));
   }
   void close() noexcept override { (void)dev_->deactivate(); }
 
@@ -403,32 +354,11 @@ class FingerAdapter final : public FingerLink {
   Recovery recovery_;
 };
 
-force::Limits limits_from(const drivers::ForceDeviceProfile* wrist,
-                          const drivers::ForceDeviceProfile* fingers) {
-  force::Limits l;
-  l.loop_rate_hz = wrist != nullptr ? wrist->loop_rate_hz : fingers->loop_rate_hz;
-  // An absent device gets nominal limits so the controller validates; its output is never sent.
-  const auto* w = wrist != nullptr ? wrist : fingers;
-  const auto* f = fingers != nullptr ? fingers : wrist;
-  l.wrist_max_force_n = w->max_force_n;
-  l.wrist_continuous_force_n = w->continuous_force_n;
-  l.wrist_thermal_time_constant_s = 60.0;
-  l.wrist_max_force_rate_n_per_s = 1000.0 * w->max_force_n;
-  l.finger_max_tension_n = f->max_force_n;
-  l.finger_continuous_tension_n = f->continuous_force_n;
-  l.finger_thermal_time_constant_s = 60.0;
-  l.finger_max_tension_rate_n_per_s = 1000.0 * f->max_force_n;
-  l.max_stiffness_n_per_m = std::min(w->max_stiffness_n_per_m, f->max_stiffness_n_per_m);
-  const double damping = std::max(w->max_damping_n_s_per_m, f->max_damping_n_s_per_m);
-  l.max_damping_n_s_per_m = damping > 0.0 ? damping : 10.0;
-  return l;
-}
-
 }  // namespace
 
 void check_device_kinds(const DaemonConfig& cfg) {
   for (const auto* d : {&cfg.wrist, &cfg.fingers}) {
-    if (d->kind != ForceDeviceKind::kHardware) continue;
+    if (d->kind != ForceDeviceSource::kHardware) continue;
     // drivers/force_device.hpp: the vendor protocol is not public; a hardware adapter plugs in
     // here.
     throw std::runtime_error(cfg.source + ": key '" + (d == &cfg.wrist ? "wrist" : "fingers") +
@@ -444,17 +374,16 @@ void check_modules(const DaemonConfig& cfg) {
     (void)hand::ConstraintSet::load(cfg.hand.constraints_file);
   }
   std::optional<drivers::ForceDeviceProfile> wp, fp;
-  if (cfg.wrist.kind == ForceDeviceKind::kSim) {
+  if (cfg.wrist.kind == ForceDeviceSource::kSim) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
     if (!cfg.wrist.sim_motion.empty()) (void)sim::load_wrist_motion(cfg.wrist.sim_motion, *wp);
   }
-  if (cfg.fingers.kind == ForceDeviceKind::kSim) {
+  if (cfg.fingers.kind == ForceDeviceSource::kSim) {
     fp = drivers::load_force_device_profile(cfg.fingers.profile);
   }
   if (wp || fp) {
-    (void)force::load_settings(cfg.force.settings_file);
-    force::validate_limits(limits_from(wp ? &*wp : nullptr, fp ? &*fp : nullptr),
-                           cfg.wrist.profile + ", " + cfg.fingers.profile);
+    (void)force::limits_from_profiles(wp ? &*wp : nullptr, fp ? &*fp : nullptr,
+                                      force::load_settings(cfg.force.settings_file));
   }
 }
 
@@ -501,7 +430,7 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   // Force devices.
   std::optional<drivers::ForceDeviceProfile> wp, fp;
   check_device_kinds(cfg);
-  if (cfg.wrist.kind == ForceDeviceKind::kSim) {
+  if (cfg.wrist.kind == ForceDeviceSource::kSim) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
     sim::WristPath path;
     Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
@@ -522,7 +451,7 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     m.wrist_sim_fault = [d = dev.get()](std::uint64_t ns) { d->request_fault(ns); };
     m.wrist = std::make_unique<WristAdapter>(std::move(dev));
   }
-  if (cfg.fingers.kind == ForceDeviceKind::kSim) {
+  if (cfg.fingers.kind == ForceDeviceSource::kSim) {
     fp = drivers::load_force_device_profile(cfg.fingers.profile);
     auto dev = std::make_unique<sim::SimCyberGrasp>(*fp, [] { return monotonic_ns(); });
     bring_up(*dev, cfg.fingers.profile);
@@ -532,8 +461,8 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   if (wp || fp) {
     const auto settings = force::load_settings(cfg.force.settings_file);
     m.fault_ramp_s = settings.fault_ramp_s;
-    const auto limits = limits_from(wp ? &*wp : nullptr, fp ? &*fp : nullptr);
-    force::validate_limits(limits, cfg.wrist.profile + ", " + cfg.fingers.profile);
+    const auto limits =
+        force::limits_from_profiles(wp ? &*wp : nullptr, fp ? &*fp : nullptr, settings);
     m.force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
   }
   // Touch.
@@ -542,20 +471,17 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
 }
 
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
-                                              const TouchConfig& touch,
+                                              const TouchSceneConfig& touch,
                                               std::function<bool()> while_waiting) {
   // Never assimp in the daemon: a hostile mesh could hang or crash it (docs/TOUCH.md, "Loading
   // meshes").
-  collision::MeshLimits limits;
-  limits.importer_path = touch.mesh_importer;
+  collision::MeshLimits limits = touch.mesh;
   if (limits.importer_path.empty()) limits.importer_path = collision::default_mesh_importer();
   if (limits.importer_path.empty()) {
     throw std::runtime_error(scene_file +
                              ": cannot find hapticd-mesh-import (/proc/self/exe unreadable); set "
                              "touch.mesh_importer");
   }
-  limits.import_timeout_s = touch.mesh_import_timeout_s;
-  limits.import_memory_bytes = touch.mesh_import_memory_mib << 20;
   limits.on_wait = std::move(while_waiting);
   return std::make_unique<CollisionTouch>(scene_file, limits);
 }

@@ -55,7 +55,7 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
 /// mesh_import_memory_mib; `while_waiting` (may be empty) runs about every 100 ms meanwhile, and
 /// its false abandons the load. Throws naming the file, line and key on a bad scene.
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
-                                              const TouchConfig& touch,
+                                              const TouchSceneConfig& touch,
                                               std::function<bool()> while_waiting = {});
 
 /// Names of the hand's joints in model order (hand_model), for the DDS messages.

@@ -8,27 +8,23 @@ namespace hapticd::daemon {
 namespace {
 
 bool finite_force(const ForceOutput& f) noexcept {
-  for (double v : f.wrist_force_n) {
-    if (!std::isfinite(v)) return false;
-  }
-  for (double v : f.finger_tension_n) {
+  if (!f.command.wrist_force_n.allFinite()) return false;
+  for (double v : f.command.finger_tension_n) {
     if (!std::isfinite(v) || v < 0.0) return false;
   }
   return true;
 }
 
 void zero(ForceOutput& f) noexcept {
-  f.wrist_force_n = {0, 0, 0};
-  f.finger_tension_n = {0, 0, 0, 0, 0};
+  f.command.wrist_force_n.setZero();
+  f.command.finger_tension_n.fill(0.0);
 }
 
 }  // namespace
 
 Servo::Servo(ServoStages stages, TripleBuffer<GloveInput>& glove, const ServoParams& params,
              std::uint64_t period_ns)
-    : stages_(std::move(stages)), glove_(glove), params_(params), period_ns_(period_ns) {
-  state_.wrist_orientation_xyzw = {0, 0, 0, 1};
-}
+    : stages_(std::move(stages)), glove_(glove), params_(params), period_ns_(period_ns) {}
 
 Servo::~Servo() = default;
 
@@ -140,10 +136,8 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   if (stages_.fingers != nullptr) {
     sig.fingers_ok = !fingers_write_fault_ && stages_.fingers->health() == DeviceHealth::kOk;
   }
-  const Eigen::Vector3d p = wrist.translation();
-  const Eigen::Quaterniond q(wrist.rotation());
-  st.wrist_position_m = {p.x(), p.y(), p.z()};
-  st.wrist_orientation_xyzw = {q.x(), q.y(), q.z(), q.w()};
+  st.wrist_position_m = wrist.translation();
+  st.wrist_orientation = Eigen::Quaterniond(wrist.rotation());
 
   // 4. Mapping, projection, forward kinematics.
   if (stages_.hand) {
@@ -177,12 +171,12 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   } else {
     st.force = ForceOutput{};
   }
-  if (st.force.fault_code != force_fault_code_) {
+  if (st.force.fault_reason != force_fault_) {
     log_.log(st.force.fault ? LogLevel::kWarning : LogLevel::kNotice,
              "force fault %lld (force_control FaultReason; 0 = none), %lld ns after its start",
-             st.force.fault_code,
+             static_cast<long long>(st.force.fault_reason),
              st.force.fault ? static_cast<long long>(now_ns - st.force.fault_time_ns) : 0);
-    force_fault_code_ = st.force.fault_code;
+    force_fault_ = st.force.fault_reason;
   }
   const auto hard_stop_ns = static_cast<std::uint64_t>(params_.fault_ramp_s * 1e9) + period_ns_;
   const bool past_ramp = st.force.fault && now_ns >= st.force.fault_time_ns &&
@@ -193,11 +187,12 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   st.force.enabled = forces_enabled_;
 
   // 7. Devices.
-  wrist_write_fault_ = stages_.wrist != nullptr &&
-                       stages_.wrist->write_force(st.force.wrist_force_n) == DeviceStatus::kError;
+  wrist_write_fault_ =
+      stages_.wrist != nullptr &&
+      stages_.wrist->write_force(st.force.command.wrist_force_n) == DeviceStatus::kError;
   fingers_write_fault_ =
       stages_.fingers != nullptr &&
-      stages_.fingers->write_tensions(st.force.finger_tension_n) == DeviceStatus::kError;
+      stages_.fingers->write_tensions(st.force.command.finger_tension_n) == DeviceStatus::kError;
 
   // 8. Hand state out (non-blocking ring) and the status summary.
   if (stages_.sink != nullptr) stages_.sink->push(st);
@@ -209,10 +204,11 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   s.calibrated = calibrated_;
   s.device_fault = wrist_fault || wrist_write_fault_ || fingers_write_fault_;
   s.forces_enabled = forces_enabled_;
-  s.force_fault = st.force.fault_name;
+  s.force_fault = force::fault_name(st.force.fault_reason);
   s.contacts = st.touch.contacts;
-  s.wrist_force_n = st.force.wrist_force_n;
-  s.finger_tension_n = st.force.finger_tension_n;
+  const Eigen::Vector3d& w = st.force.command.wrist_force_n;
+  s.wrist_force_n = {w.x(), w.y(), w.z()};
+  s.finger_tension_n = st.force.command.finger_tension_n;
   status_out_.write(s);
   stats_.ticks.store(st.seq, std::memory_order_relaxed);
 }
@@ -250,7 +246,7 @@ void Servo::run(const std::atomic<bool>& stop) noexcept {
 
 void Servo::zero_outputs() noexcept {
   if (stages_.force) stages_.force->set_enabled(false);
-  if (stages_.wrist != nullptr) (void)stages_.wrist->write_force({0, 0, 0});
+  if (stages_.wrist != nullptr) (void)stages_.wrist->write_force(Eigen::Vector3d::Zero());
   if (stages_.fingers != nullptr) (void)stages_.fingers->write_tensions({0, 0, 0, 0, 0});
 }
 

@@ -90,6 +90,8 @@ struct ServoStatus {
   bool forces_enabled = false;
   const char* force_fault = "none";  ///< the force stage's latched fault (a static string)
   std::uint32_t contacts = 0;
+  /// Plain arrays: the status crosses to the control thread through a TripleBuffer, which takes
+  /// trivially copyable data only (an Eigen vector is not).
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
 };
@@ -156,7 +158,7 @@ class Servo {
   std::uint64_t last_glove_seq_ = 0;
   std::uint64_t wrist_time_ns_ = 0;  ///< sample time of the last good wrist reading
   Eigen::Vector3d wrist_position_m_{Eigen::Vector3d::Zero()};  ///< and its position
-  std::uint8_t force_fault_code_ = 0;
+  force::FaultReason force_fault_ = force::FaultReason::kNone;
   bool was_stale_ = true;
   bool wrist_write_fault_ = false;
   bool fingers_write_fault_ = false;

@@ -2,12 +2,18 @@
 // collision, force_control, dds). The tick only sees these interfaces; daemon/src/modules.cpp
 // implements them on the modules' public headers. Every per-tick method is noexcept, allocates
 // nothing and never blocks. Tests replace them with fakes (a mock of the internal seam).
+// The stages' results are the modules' own types (hand::HandPose, collision::ProxyState,
+// force::ForceCommand, Eigen vectors), each written once by its module; the DDS conversion
+// (dds_bridge.cpp, to_samples) is the one place that turns them into wire arrays.
 #pragma once
 
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 
+#include "hapticd/collision/touch_world.hpp"
+#include "hapticd/force_control/command.hpp"
+#include "hapticd/force_control/controller.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
 #include "hapticd/hand_model/sensors.hpp"
@@ -47,22 +53,16 @@ class SensorStage {
   virtual bool apply(const GloveInput& in, hand::SensorAngles& angles_rad) noexcept = 0;
 };
 
-/// A capsule (m, world frame).
-struct CapsuleRecord {
-  std::array<double, 3> a_m{}, b_m{};
-  double radius_m = 0.0;
-};
-
 /// Result of the hand stage.
 struct HandOutput {
-  hand::SensorAngles projected_rad{};            ///< after the constraint projection
-  std::array<double, kJointCount> joints_rad{};  ///< model-order joints
+  hand::SensorAngles projected_rad{};  ///< after the constraint projection
+  hand::JointAngles joints_rad{};      ///< model-order joints
   double projection_distance_rad = 0.0;
   std::uint32_t active_constraints = 0;  ///< bit k-1 = constraint k active
-  std::array<CapsuleRecord, kPhalanxCount> phalanges{};
-  std::array<std::array<double, 3>, kFingerCount> fingertips_m{};  ///< world frame
-  /// Back-of-finger unit normal of each distal phalanx, world frame: the CyberGrasp's pull.
-  std::array<std::array<double, 3>, kFingerCount> fingertip_dorsal{};
+  /// Forward kinematics (hand_model) as it posed the hand: the phalanx capsules and fingertips in
+  /// the world frame, and each distal phalanx's back-of-finger normal (fingertip_dorsal_world), the
+  /// CyberGrasp's pull.
+  hand::HandPose pose{};
 };
 
 /// Sensor-to-joint mapping, constraint projection and forward kinematics (hand_model).
@@ -73,19 +73,10 @@ class HandStage {
                       const Eigen::Isometry3d& wrist_in_world, HandOutput& out) noexcept = 0;
 };
 
-/// Per fingertip touch result (collision's god-object proxy).
-struct FingerContact {
-  std::array<double, 3> proxy_m{}, tracked_m{};
-  std::array<double, 3> point_m{}, normal{};
-  double depth_m = 0.0;
-  double stiffness_n_per_m = 0.0, damping_n_s_per_m = 0.0;
-  std::int32_t object = -1;
-  std::uint8_t segment = 0;  ///< phalanx segment touching (0 = distal)
-  bool in_contact = false;
-};
-
+/// Result of the touch stage: each fingertip's god-object proxy as collision left it (its
+/// contact is valid when in_contact), and the number of contacts (proxies and phalanges).
 struct TouchOutput {
-  std::array<FingerContact, kFingerCount> fingers{};
+  std::array<collision::ProxyState, kFingerCount> fingers{};
   std::uint32_t contacts = 0;
 };
 
@@ -96,25 +87,17 @@ class TouchStage {
   virtual void update(const HandOutput& hand, TouchOutput& out) noexcept = 0;
 };
 
-/// ForceOutput::saturation: bit i when finger i's tension was limited by its actuator (peak,
-/// thermal, rate, passivity), the bit after the fingers when the wrist force was.
-[[nodiscard]] constexpr std::uint32_t saturation_finger_bit(std::size_t finger) noexcept {
-  return 1U << finger;
-}
-inline constexpr std::uint32_t kSaturationWristBit = 1U << kFingerCount;
-
-/// Force output of a tick (newtons; the wrist force in the world frame).
+/// Force output of a tick: the controller's command (newtons; the wrist force in the world frame,
+/// the tensions thumb..little; its force::SaturationBit flags say which actuator was limited, and
+/// force::kSatActuator which of them count as saturation), then the controller's state.
 struct ForceOutput {
-  std::array<double, 3> wrist_force_n{};
-  std::array<double, kFingerCount> finger_tension_n{};
-  std::uint32_t saturation = 0;  ///< saturation_finger_bit(i), kSaturationWristBit
-  bool enabled = false;          ///< forces are enabled (may still be ramping)
-  double ramp = 0.0;             ///< 0..1, the enable/fault ramp
+  force::ForceCommand command{};
+  bool enabled = false;  ///< forces are enabled (may still be ramping)
+  double ramp = 0.0;     ///< 0..1, the enable/fault ramp
   /// The force stage's fault verdict: a fault is latched (its output ramps to zero from
-  /// fault_time_ns on), which one (fault_name, a static string; "none" when none) and when.
+  /// fault_time_ns on), which one (force::fault_name names it; kNone when none) and when.
   bool fault = false;
-  std::uint8_t fault_code = 0;  ///< force::FaultReason
-  const char* fault_name = "none";
+  force::FaultReason fault_reason = force::FaultReason::kNone;
   std::uint64_t fault_time_ns = 0;
 };
 
@@ -138,8 +121,9 @@ class ForceStage {
  public:
   virtual ~ForceStage() = default;
   virtual void set_enabled(bool on) noexcept = 0;
-  /// One tick: `hand` gives the fingers' tendon directions (HandOutput::fingertip_dorsal),
-  /// `signals` the fault checks' inputs. Sets out.fault (and the reason) when a fault is latched.
+  /// One tick: `hand` gives the fingers' tendon directions (HandOutput::pose,
+  /// fingertip_dorsal_world), `signals` the fault checks' inputs. Sets out.fault (and the reason)
+  /// when a fault is latched.
   virtual void compute(const HandOutput& hand, const TouchOutput& touch,
                        const ForceSignals& signals, ForceOutput& out) noexcept = 0;
 };
@@ -159,7 +143,7 @@ class WristLink {
  public:
   virtual ~WristLink() = default;
   virtual DeviceStatus read_pose(WristSample& sample) noexcept = 0;
-  virtual DeviceStatus write_force(const std::array<double, 3>& force_n) noexcept = 0;
+  virtual DeviceStatus write_force(const Eigen::Vector3d& force_n) noexcept = 0;
   /// kOk while the device is active; kError in its error state; kConnecting while it is being
   /// brought (back) up.
   [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;

@@ -55,4 +55,29 @@ Limits limits_from_profiles(const drivers::ForceDeviceProfile& wrist,
   return l;
 }
 
+Limits limits_from_profiles(const drivers::ForceDeviceProfile* wrist,
+                            const drivers::ForceDeviceProfile* finger, const Settings& settings) {
+  if (wrist != nullptr && finger != nullptr) return limits_from_profiles(*wrist, *finger, settings);
+  if (wrist == nullptr && finger == nullptr) {
+    throw std::invalid_argument("force limits: neither a wrist nor a finger device profile");
+  }
+  // The absent device as a channel of its kind rated like the present one.
+  drivers::ForceDeviceProfile stand_in = wrist != nullptr ? *wrist : *finger;
+  if (wrist == nullptr) {
+    if (finger->kind != drivers::ForceDeviceKind::kFinger)
+      fail(*finger, "not a finger device profile");
+    stand_in.file = "(no wrist device)";
+    stand_in.kind = drivers::ForceDeviceKind::kWrist;
+    stand_in.channels = 1;
+    stand_in.pull_only = false;
+    return limits_from_profiles(stand_in, *finger, settings);
+  }
+  if (wrist->kind != drivers::ForceDeviceKind::kWrist) fail(*wrist, "not a wrist device profile");
+  stand_in.file = "(no finger device)";
+  stand_in.kind = drivers::ForceDeviceKind::kFinger;
+  stand_in.channels = static_cast<int>(kFingerCount);
+  stand_in.pull_only = true;
+  return limits_from_profiles(*wrist, stand_in, settings);
+}
+
 }  // namespace hapticd::force

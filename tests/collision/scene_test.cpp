@@ -149,12 +149,12 @@ TEST_F(SceneFiles, ParsesObjectsWithUnitsPoseStiffnessDamping) {
   EXPECT_EQ(o.units, hc::LengthUnit::kMillimetre);
   EXPECT_EQ(o.scale, 2.0);
   EXPECT_EQ(o.stiffness_n_per_m, 800.0);
-  EXPECT_EQ(o.damping_ns_per_m, 1.5);
+  EXPECT_EQ(o.damping_n_s_per_m, 1.5);
   EXPECT_TRUE(o.pose_in_world.translation().isApprox(Eigen::Vector3d(0.1, -0.2, 0.3)));
   EXPECT_TRUE((o.pose_in_world.linear() * Eigen::Vector3d::UnitX())
                   .isApprox(Eigen::Vector3d::UnitY(), 1e-12));
   EXPECT_EQ(s.objects[1].mesh_path, fs::path("/abs/s.obj"));
-  EXPECT_EQ(s.objects[1].damping_ns_per_m, 0.0);
+  EXPECT_EQ(s.objects[1].damping_n_s_per_m, 0.0);
 }
 
 TEST_F(SceneFiles, SceneErrorsNameLineKeyAndValue) {

@@ -48,7 +48,7 @@ inline SceneObject object(std::string name, Mesh mesh, double k = 500.0, double 
   SceneObject o;
   o.spec.name = std::move(name);
   o.spec.stiffness_n_per_m = k;
-  o.spec.damping_ns_per_m = b;
+  o.spec.damping_n_s_per_m = b;
   o.mesh = std::move(mesh);
   return o;
 }

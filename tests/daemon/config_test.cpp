@@ -24,14 +24,14 @@ TEST(Config, ShippedFilesLoad) {
   EXPECT_LT(cfg.realtime.publisher_priority, cfg.realtime.acquisition_priority);
   EXPECT_EQ(cfg.glove.transport, GloveTransport::kSerial);
   // Glove only: this build has no force-device driver (issue 15: kind = hardware restart-looped).
-  EXPECT_EQ(cfg.wrist.kind, ForceDeviceKind::kNone);
-  EXPECT_EQ(cfg.fingers.kind, ForceDeviceKind::kNone);
+  EXPECT_EQ(cfg.wrist.kind, ForceDeviceSource::kNone);
+  EXPECT_EQ(cfg.fingers.kind, ForceDeviceSource::kNone);
   EXPECT_EQ(cfg.hand.constraints_file, std::string(HAPTICD_CONFIG_DIR) + "/hand/constraints.ini");
 
   const auto sim = load_config(HAPTICD_CONFIG_DIR "/hapticd-sim.ini");
   EXPECT_EQ(sim.realtime.policy, RtPolicy::kIgnore);
-  EXPECT_EQ(sim.wrist.kind, ForceDeviceKind::kSim);
-  EXPECT_EQ(sim.fingers.kind, ForceDeviceKind::kSim);
+  EXPECT_EQ(sim.wrist.kind, ForceDeviceSource::kSim);
+  EXPECT_EQ(sim.fingers.kind, ForceDeviceSource::kSim);
   EXPECT_EQ(sim.wrist.sim_motion,
             std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini");
   EXPECT_EQ(cfg.wrist.sim_motion, "");
@@ -146,16 +146,16 @@ TEST(Config, UsbGloveIsBoundBySerialNumberOrTakesTheFirstBridge) {
 
 TEST(Config, MeshImportKeys) {
   const auto def = parse_config("", "t.ini", "/etc/hapticd");
-  EXPECT_EQ(def.touch.mesh_importer, "");  // the hapticd-mesh-import next to hapticd
-  EXPECT_DOUBLE_EQ(def.touch.mesh_import_timeout_s, 20.0);
-  EXPECT_EQ(def.touch.mesh_import_memory_mib, 4096u);
+  EXPECT_EQ(def.touch.mesh.importer_path, "");  // the hapticd-mesh-import next to hapticd
+  EXPECT_DOUBLE_EQ(def.touch.mesh.import_timeout_s, 20.0);
+  EXPECT_EQ(def.touch.mesh.import_memory_bytes, std::uintmax_t{4096} << 20);
   const auto cfg = parse_config(
       "[touch]\nmesh_importer = /bin/true\nmesh_import_timeout_s = 2.5\n"
       "mesh_import_memory_mib = 512\n",
       "t.ini", "/etc/hapticd");
-  EXPECT_EQ(cfg.touch.mesh_importer, "/bin/true");
-  EXPECT_DOUBLE_EQ(cfg.touch.mesh_import_timeout_s, 2.5);
-  EXPECT_EQ(cfg.touch.mesh_import_memory_mib, 512u);
+  EXPECT_EQ(cfg.touch.mesh.importer_path, "/bin/true");
+  EXPECT_DOUBLE_EQ(cfg.touch.mesh.import_timeout_s, 2.5);
+  EXPECT_EQ(cfg.touch.mesh.import_memory_bytes, std::uintmax_t{512} << 20);
 
   EXPECT_EQ(error_of("[touch]\nmesh_importer = bin/none\n"),
             "test.ini:2: key 'touch.mesh_importer' = 'bin/none': not an executable file");

@@ -19,20 +19,33 @@ TEST(DdsBridge, TickRecordMapsOntoTheSamples) {
   r.hand.projection_distance_rad = 0.05;
   r.hand.active_constraints = 0b1010;
   r.hand.joints_rad[22] = -0.1;
-  r.hand.phalanges[14].b_m = {1, 2, 3};
-  r.hand.phalanges[14].radius_m = 0.008;
-  r.hand.fingertips_m[4] = {0.1, 0.2, 0.3};
+  r.hand.pose.phalanges_world[14].b_m = {1, 2, 3};
+  r.hand.pose.phalanges_world[14].radius_m = 0.008;
+  r.hand.pose.phalanges_wrist[14].b_m = {7, 8, 9};  // the wrist frame is not published
+  r.hand.pose.fingertips_world_m[4] = {0.1, 0.2, 0.3};
   r.wrist_position_m = {4, 5, 6};
-  r.wrist_orientation_xyzw = {0, 0, 1, 0};
-  r.force.wrist_force_n = {1, -1, 0.5};
-  r.force.finger_tension_n = {0, 1, 2, 3, 4};
-  r.force.saturation = (1u << 2) | (1u << 5);
+  r.wrist_orientation = Eigen::Quaterniond(0, 0, 0, 1);  // w, x, y, z: 180 degrees about z
+  r.force.command.wrist_force_n = {1, -1, 0.5};
+  r.force.command.finger_tension_n = {0, 1, 2, 3, 4};
+  // Saturated: an actuator's own limit (force::kSatActuator); a ramp or a dropped push is not.
+  r.force.command.wrist_flags = force::kSatPassivity;
+  r.force.command.finger_flags[2] = force::kSatPeak;
+  r.force.command.finger_flags[3] = force::kSatContinuous | force::kSatRamp;
+  r.force.command.finger_flags[1] = force::kSatRamp | force::kSatPushDropped;
+  r.force.command.finger_flags[4] = force::kSatStiffness;
   r.force.enabled = true;
   r.force.ramp = 0.5;
   r.touch.fingers[1].in_contact = true;
-  r.touch.fingers[1].object = 3;
-  r.touch.fingers[1].depth_m = 0.002;
+  r.touch.fingers[1].proxy_m = {0.01, 0.02, 0.03};
+  r.touch.fingers[1].tracked_m = {0.01, 0.02, 0.028};
+  r.touch.fingers[1].contact.point_m = {0.01, 0.02, 0.025};
+  r.touch.fingers[1].contact.normal = {0, 0, 1};
+  r.touch.fingers[1].contact.object = 3;
+  r.touch.fingers[1].contact.segment = 16;
+  r.touch.fingers[1].contact.depth_m = 0.002;
   r.touch.fingers[1].stiffness_n_per_m = 400;
+  r.touch.fingers[1].damping_n_s_per_m = 0.5;
+  r.touch.fingers[0].contact.object = 2;  // a stale contact of a free proxy: no object
   dds::HandStateSample h;
   dds::ForceCommandSample f;
   dds::ContactsSample c;
@@ -52,20 +65,32 @@ TEST(DdsBridge, TickRecordMapsOntoTheSamples) {
   EXPECT_DOUBLE_EQ(h.phalanges[14].radius_m, 0.008);
   EXPECT_DOUBLE_EQ(h.fingertips_m[4][1], 0.2);
   EXPECT_DOUBLE_EQ(h.wrist_position_m[2], 6.0);
+  EXPECT_DOUBLE_EQ(h.wrist_orientation_xyzw[0], 0.0);
   EXPECT_DOUBLE_EQ(h.wrist_orientation_xyzw[2], 1.0);
+  EXPECT_DOUBLE_EQ(h.wrist_orientation_xyzw[3], 0.0);
   EXPECT_EQ(f.seq, 7u);
   EXPECT_DOUBLE_EQ(f.wrist_force_n[1], -1.0);
   EXPECT_DOUBLE_EQ(f.finger_tension_n[4], 4.0);
   EXPECT_TRUE(f.wrist_saturated);
   EXPECT_TRUE(f.finger_saturated[2]);
+  EXPECT_TRUE(f.finger_saturated[3]);
+  EXPECT_FALSE(f.finger_saturated[0]);
   EXPECT_FALSE(f.finger_saturated[1]);
+  EXPECT_FALSE(f.finger_saturated[4]);
   EXPECT_TRUE(f.enabled);
   EXPECT_DOUBLE_EQ(f.ramp, 0.5);
   EXPECT_TRUE(c.fingers[1].in_contact);
   EXPECT_FALSE(c.fingers[0].in_contact);
   EXPECT_EQ(c.fingers[1].object_index, 3);
+  EXPECT_EQ(c.fingers[0].object_index, -1);
+  EXPECT_EQ(c.fingers[1].segment, 16);
+  EXPECT_DOUBLE_EQ(c.fingers[1].proxy_m[2], 0.03);
+  EXPECT_DOUBLE_EQ(c.fingers[1].tracked_m[2], 0.028);
+  EXPECT_DOUBLE_EQ(c.fingers[1].point_m[2], 0.025);
+  EXPECT_DOUBLE_EQ(c.fingers[1].normal[2], 1.0);
   EXPECT_DOUBLE_EQ(c.fingers[1].depth_m, 0.002);
   EXPECT_DOUBLE_EQ(c.fingers[1].stiffness_n_per_m, 400.0);
+  EXPECT_DOUBLE_EQ(c.fingers[1].damping_n_s_per_m, 0.5);
 }
 
 TEST(DdsBridge, DiagnosticsRebinTheLoopHistograms) {

@@ -20,6 +20,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/force_control/settings.hpp"
@@ -71,7 +73,7 @@ struct Floor final : TouchStage {
 struct Wrist final : WristLink {
   explicit Wrist(const Rig& r) : rig(r) {}
   DeviceStatus read_pose(WristSample& w) noexcept override;
-  DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
+  DeviceStatus write_force(const Eigen::Vector3d& f) noexcept override {
     force_n = f;
     return write_status;
   }
@@ -82,7 +84,7 @@ struct Wrist final : WristLink {
   std::uint64_t frozen_time_ns = 0;  ///< 0: each sample is taken at the tick's time
   DeviceStatus write_status = DeviceStatus::kOk;
   DeviceHealth health_state = DeviceHealth::kOk;
-  std::array<double, 3> force_n{};
+  Eigen::Vector3d force_n = Eigen::Vector3d::Zero();
 };
 
 struct Fingers final : FingerLink {
@@ -187,7 +189,7 @@ struct Rig {
   double floor_z = -1.0;
   double stiffness_n_per_m = 500.0;
   std::size_t delay_ticks = 0;
-  std::array<double, 3> dorsal{0.0, 0.0, 1.0};
+  Eigen::Vector3d dorsal{0.0, 0.0, 1.0};
 
  private:
   ServoStatus last_status_{};
@@ -197,19 +199,19 @@ void TipsOnWrist::update(const hand::SensorAngles& /*m*/, const Eigen::Isometry3
                          HandOutput& out) noexcept {
   for (std::size_t f = 0; f < kFingerCount; ++f) {
     const Eigen::Vector3d p = wrist.translation();
-    out.fingertips_m[f] = {p.x() + 0.02 * static_cast<double>(f), p.y(), p.z()};
-    out.fingertip_dorsal[f] = rig.dorsal;
+    out.pose.fingertips_world_m[f] = {p.x() + 0.02 * static_cast<double>(f), p.y(), p.z()};
+    out.pose.fingertip_dorsal_world[f] = rig.dorsal;
   }
 }
 
 void Floor::update(const HandOutput& hand, TouchOutput& out) noexcept {
-  z_history[n % z_history.size()] = hand.fingertips_m[1][2];
+  z_history[n % z_history.size()] = hand.pose.fingertips_world_m[1][2];
   const std::size_t back = std::min(rig.delay_ticks, std::min(n, z_history.size() - 1));
   const double z = z_history[(n - back) % z_history.size()];
   ++n;
   for (std::size_t f = 0; f < kFingerCount; ++f) {
     auto& c = out.fingers[f];
-    c.tracked_m = hand.fingertips_m[f];
+    c.tracked_m = hand.pose.fingertips_world_m[f];
     c.proxy_m = c.tracked_m;
     c.in_contact = false;
     c.stiffness_n_per_m = rig.stiffness_n_per_m;
@@ -313,6 +315,23 @@ TEST(ForceSafety, ANonFiniteWristPoseIsANonFiniteInput) {
   EXPECT_EQ(r.fault(), std::string("non_finite_input"));
 }
 
+// A wrist tracked faster than max_speed_m_s (5 m/s): the wrist velocity the adapter differentiates
+// from the tracked positions is an input out of range.
+TEST(ForceSafety, AWristTrackedTooFastIsAnInputOutOfRange) {
+  Rig r;
+  r.press_with_forces_on();
+  const std::uint64_t first = r.t;
+  std::uint64_t zero_at = std::numeric_limits<std::uint64_t>::max();
+  for (int i = 0; i < 500 && zero_at == std::numeric_limits<std::uint64_t>::max(); ++i) {
+    r.wrist.position_m.x() += 0.010;  // 10 mm per 1 ms tick: 10 m/s
+    const std::uint64_t at = r.t;
+    r.tick();
+    if (r.zero_out()) zero_at = at;
+  }
+  EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9));
+  EXPECT_EQ(r.fault(), std::string("input_out_of_range"));
+}
+
 // The delayed stiff wall: the user (0.5 kg at the wrist, pushing down with 2 N) falls onto a floor
 // 1 cm below and bounces on it. The touch stage sees the fingertip 10 ms late, so the wall the
 // force stage renders is active: a spring that pushes back from where the hand was. Over the run,
@@ -345,29 +364,46 @@ std::pair<double, double> wrist_work_on_a_delayed_wall(Rig& r) {
   return {work_j, max_up_m_s};
 }
 
+/// config/force_control.ini with each `from` replaced by its `to`, loaded into a Rig.
+std::unique_ptr<Rig> rig_with_settings(
+    const std::vector<std::pair<std::string, std::string>>& edits) {
+  std::ifstream in(HAPTICD_CONFIG_DIR "/force_control.ini");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string ini = text.str();
+  for (const auto& [from, to] : edits) {
+    const auto at = ini.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) ini.replace(at, from.size(), to);
+  }
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("hapticd-force-safety-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto path = (dir / "force_control.ini").string();
+  std::ofstream(path) << ini;
+  auto rig = std::make_unique<Rig>(path);
+  std::filesystem::remove_all(dir);
+  return rig;
+}
+
 TEST(ForceSafety, WristPassivityKeepsADelayedStiffWallFromGivingEnergy) {
-  Rig r;
+  // The wall's bounces heat the CyberForce: with [thermal]'s 2 s its fold-back to the continuous
+  // rating would cap them and hide what the wall does. A 60 s time constant leaves the passivity
+  // controller alone between the wall and the user.
+  const std::pair<std::string, std::string> cool{"wrist_time_constant_s = 2.0",
+                                                 "wrist_time_constant_s = 60.0"};
+  const auto on = rig_with_settings({cool});
+  Rig& r = *on;
   ASSERT_TRUE(r.settings.passivity.enabled);
+  ASSERT_EQ(r.settings.thermal.wrist_time_constant_s, 60.0);
   const auto [work_j, max_up] = wrist_work_on_a_delayed_wall(r);
   // Passive: the wall gives back no more than it took, up to the observer's one-period
   // prediction error (well under a millijoule here).
   EXPECT_LE(work_j, 1e-3) << "max upward speed " << max_up;
 
   // The test's own control: the same wall without the passivity controller gives energy.
-  std::ifstream in(HAPTICD_CONFIG_DIR "/force_control.ini");
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string ini = text.str();
-  const std::string on = "enabled = true";
-  ASSERT_NE(ini.find(on), std::string::npos);
-  ini.replace(ini.find(on), on.size(), "enabled = false");
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("hapticd-force-safety-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const auto path = (dir / "force_control.ini").string();
-  std::ofstream(path) << ini;
-  Rig off(path);
-  std::filesystem::remove_all(dir);
+  const auto off_rig = rig_with_settings({cool, {"enabled = true", "enabled = false"}});
+  Rig& off = *off_rig;
   ASSERT_FALSE(off.settings.passivity.enabled);
   const auto [active_work_j, active_max_up] = wrist_work_on_a_delayed_wall(off);
   EXPECT_GT(active_work_j, 0.02) << "max upward speed " << active_max_up;
@@ -396,7 +432,7 @@ struct SlowTouch final : TouchStage {
 struct DorsalUp final : HandStage {
   void update(const hand::SensorAngles& /*m*/, const Eigen::Isometry3d& /*wrist*/,
               HandOutput& out) noexcept override {
-    for (auto& d : out.fingertip_dorsal)
+    for (auto& d : out.pose.fingertip_dorsal_world)
       d = {0.0, 0.0, 1.0};
   }
 };
@@ -407,7 +443,7 @@ struct RealTimeWrist final : WristLink {
     w.time_ns = monotonic_ns();
     return DeviceStatus::kOk;
   }
-  DeviceStatus write_force(const std::array<double, 3>& /*f*/) noexcept override {
+  DeviceStatus write_force(const Eigen::Vector3d& /*f*/) noexcept override {
     return DeviceStatus::kOk;
   }
   [[nodiscard]] DeviceHealth health() const noexcept override { return DeviceHealth::kOk; }

@@ -1,10 +1,16 @@
 // The force stage as the daemon builds it (modules.cpp) on the simulated devices: the CyberGrasp
-// tendon of each finger pulls along that finger's back-of-fingertip normal from the hand stage.
+// tendon of each finger pulls along that finger's back-of-fingertip normal from the hand stage,
+// and the limits are force_control's own (limits_from_profiles), from the profiles and settings.
 #include "modules.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <Eigen/Core>
 #include <array>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "hapticd/daemon/config.hpp"
@@ -17,18 +23,20 @@ constexpr const char* kConfig =
     "[fingers]\nkind = sim\nprofile = devices/cybergrasp.ini\n"
     "[force]\nsettings_file = force_control.ini\n";
 
-/// Index finger pressed 2 mm into a surface below it (its proxy 2 mm above the tracked point, 500
-/// N/m: 1 N), with the back of every fingertip facing `dorsal`; returns the index finger's tension
-/// after the forces have armed and ramped in.
-double index_tension_with_dorsal(const std::array<double, 3>& dorsal) {
-  const auto cfg = parse_config(kConfig, "modules_test.ini", HAPTICD_CONFIG_DIR);
+/// Index finger pressed `depth_m` into a surface below it (its proxy that far above the tracked
+/// point, 500 N/m), with the back of every fingertip facing `dorsal`, on the force stage built from
+/// `config` (kConfig: the shipped settings); returns the index finger's tension `press_ticks` ticks
+/// (1 ms) after the press, the forces armed and ramped in first.
+double index_tension(const Eigen::Vector3d& dorsal, double depth_m = 0.002, int press_ticks = 800,
+                     const std::string& config = kConfig) {
+  const auto cfg = parse_config(config, "modules_test.ini", HAPTICD_CONFIG_DIR);
   ModuleSet m = build_modules(cfg);
   EXPECT_TRUE(m.force);
   if (!m.force) return -1.0;
   HandOutput hand{};
   TouchOutput touch{};
   for (std::size_t f = 0; f < kFingerCount; ++f) {
-    hand.fingertip_dorsal[f] = dorsal;
+    hand.pose.fingertip_dorsal_world[f] = dorsal;
     auto& c = touch.fingers[f];
     c.tracked_m = {0.01 * static_cast<double>(f), 0.3, 0.2};
     c.proxy_m = c.tracked_m;
@@ -48,13 +56,17 @@ double index_tension_with_dorsal(const std::array<double, 3>& dorsal) {
   sig.now_ns = 1'000'000'000;
   for (int i = 0; i < 100; ++i)  // springs at zero: arms
     tick();
-  touch.fingers[1].proxy_m[2] += 0.002;  // the surface pushes the index fingertip up
+  touch.fingers[1].proxy_m[2] += depth_m;  // the surface pushes the index fingertip up
   touch.fingers[1].in_contact = true;
-  for (int i = 0; i < 800; ++i)  // ramp-in 0.5 s, rate limits
+  for (int i = 0; i < press_ticks; ++i)  // ramp-in 0.5 s, rate limits
     tick();
-  EXPECT_FALSE(out.fault) << out.fault_name;
-  EXPECT_EQ(out.finger_tension_n[0], 0.0);
-  return out.finger_tension_n[1];
+  EXPECT_FALSE(out.fault) << force::fault_name(out.fault_reason);
+  EXPECT_EQ(out.command.finger_tension_n[0], 0.0);
+  return out.command.finger_tension_n[1];
+}
+
+double index_tension_with_dorsal(const Eigen::Vector3d& dorsal) {
+  return index_tension(dorsal);
 }
 
 TEST(ModulesForce, TendonPullsAlongTheBackOfTheFingertip) {
@@ -64,6 +76,90 @@ TEST(ModulesForce, TendonPullsAlongTheBackOfTheFingertip) {
   EXPECT_EQ(index_tension_with_dorsal({0.0, 0.0, -1.0}), 0.0);
   // Facing sideways: perpendicular to the push: nothing to render.
   EXPECT_NEAR(index_tension_with_dorsal({1.0, 0.0, 0.0}), 0.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace hapticd::daemon
+
+namespace hapticd::daemon {
+namespace {
+
+/// A force_control.ini of the test's own: the shipped one with `from` replaced by `to`.
+class EditedSettings {
+ public:
+  EditedSettings(const std::string& from, const std::string& to)
+      : dir_(std::filesystem::temp_directory_path() /
+             ("hapticd-modules-test-" + std::to_string(::getpid()))) {
+    std::ifstream in(HAPTICD_CONFIG_DIR "/force_control.ini");
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string ini = text.str();
+    const auto at = ini.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) ini.replace(at, from.size(), to);
+    std::filesystem::create_directories(dir_);
+    std::ofstream(path()) << ini;
+  }
+  ~EditedSettings() { std::filesystem::remove_all(dir_); }
+  EditedSettings(const EditedSettings&) = delete;
+  EditedSettings& operator=(const EditedSettings&) = delete;
+  [[nodiscard]] std::string path() const { return (dir_ / "force_control.ini").string(); }
+  /// kConfig on this settings file.
+  [[nodiscard]] std::string config() const {
+    return "[wrist]\nkind = sim\nprofile = devices/cyberforce.ini\n"
+           "[fingers]\nkind = sim\nprofile = devices/cybergrasp.ini\n"
+           "[force]\nsettings_file = " +
+           path() + "\n";
+  }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+// The force stage's limits are force_control's (limits_from_profiles): the thermal time constants
+// come from [thermal] of force_control.ini, not from a figure of the daemon's own. A 10 N press on
+// the index tendon (CyberGrasp: 12 N peak, 5 N continuous) held 3 s folds back toward the
+// continuous rating with the shipped 2 s, and stays at 10 N with 60 s.
+TEST(ModulesForce, TheThermalSettingsReachTheForceStage) {
+  const Eigen::Vector3d up(0.0, 0.0, 1.0);
+  const double shipped = index_tension(up, 0.020, 3000);
+  EXPECT_LT(shipped, 7.0);
+  EXPECT_GE(shipped, 5.0 - 1e-6);  // never below the continuous rating
+  const EditedSettings slow("finger_time_constant_s = 2.0", "finger_time_constant_s = 60.0");
+  EXPECT_NEAR(index_tension(up, 0.020, 3000, slow.config()), 10.0, 1e-6);
+}
+
+// The same limits with one device: the absent one is rated as the present one, and the force stage
+// is built.
+TEST(ModulesForce, OneForceDeviceBuildsTheForceStage) {
+  for (const char* config : {"[fingers]\nkind = sim\nprofile = devices/cybergrasp.ini\n"
+                             "[force]\nsettings_file = force_control.ini\n",
+                             "[wrist]\nkind = sim\nprofile = devices/cyberforce.ini\n"
+                             "[force]\nsettings_file = force_control.ini\n"}) {
+    const auto cfg = parse_config(config, "modules_test.ini", HAPTICD_CONFIG_DIR);
+    EXPECT_NO_THROW(check_modules(cfg)) << config;
+    const ModuleSet m = build_modules(cfg);
+    EXPECT_TRUE(m.force) << config;
+  }
+}
+
+// hapticd --check (check_modules) refuses a profile of the wrong kind as the force stage does,
+// naming the file: a finger profile as the wrist device passed it before (the daemon's own limits
+// did not look at the kind) and failed only at start.
+TEST(ModulesForce, CheckRefusesAProfileOfTheWrongKind) {
+  const auto cfg = parse_config(
+      "[wrist]\nkind = sim\nprofile = devices/cybergrasp.ini\n"
+      "[fingers]\nkind = sim\nprofile = devices/cybergrasp.ini\n"
+      "[force]\nsettings_file = force_control.ini\n",
+      "modules_test.ini", HAPTICD_CONFIG_DIR);
+  try {
+    check_modules(cfg);
+    ADD_FAILURE() << "check_modules accepted a finger profile as the wrist";
+  } catch (const std::exception& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("cybergrasp.ini"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("not a wrist device profile"), std::string::npos) << msg;
+  }
 }
 
 }  // namespace

@@ -30,9 +30,8 @@ struct FakeHand final : HandStage {
               HandOutput& out) noexcept override {
     out.projected_rad = m;
     out.projection_distance_rad = 0.5;
-    for (auto& tip : out.fingertips_m) {
-      tip = {wrist.translation().x(), wrist.translation().y(), wrist.translation().z()};
-    }
+    for (auto& tip : out.pose.fingertips_world_m)
+      tip = wrist.translation();
   }
 };
 
@@ -71,11 +70,11 @@ struct FakeForce final : ForceStage {
   void compute(const HandOutput& /*hand*/, const TouchOutput& touch, const ForceSignals& sig,
                ForceOutput& out) noexcept override {
     signals = sig;
-    out.wrist_force_n = {value, 0, 0};
-    out.finger_tension_n = {value, value, value, value, touch.contacts * 1.0};
+    out.command.wrist_force_n = {value, 0, 0};
+    out.command.finger_tension_n = {value, value, value, value, touch.contacts * 1.0};
     out.fault = fault_time_ns != 0 && sig.now_ns >= fault_time_ns;
     out.fault_time_ns = out.fault ? fault_time_ns : 0;
-    out.fault_code = out.fault ? 1 : 0;
+    out.fault_reason = out.fault ? force::FaultReason::kExternal : force::FaultReason::kNone;
   }
   bool enabled = false;
   int disables = 0;
@@ -92,7 +91,7 @@ struct FakeWrist final : WristLink {
     return read_status;
   }
   [[nodiscard]] DeviceHealth health() const noexcept override { return health_state; }
-  DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
+  DeviceStatus write_force(const Eigen::Vector3d& f) noexcept override {
     force_n = f;
     return write_status;
   }
@@ -101,7 +100,7 @@ struct FakeWrist final : WristLink {
   DeviceStatus write_status = DeviceStatus::kOk;
   DeviceHealth health_state = DeviceHealth::kOk;
   std::uint64_t sample_time_ns = 0;
-  std::array<double, 3> force_n{};
+  Eigen::Vector3d force_n = Eigen::Vector3d::Zero();
 };
 
 struct FakeFingers final : FingerLink {
@@ -174,9 +173,9 @@ TEST(Servo, OneTickCarriesTheSampleThroughEveryStage) {
   EXPECT_TRUE(s.calibrated);
   EXPECT_EQ(s.glove_seq, 1u);
   EXPECT_EQ(s.sample_time_ns, 1000 * kMs);
-  EXPECT_DOUBLE_EQ(s.measured_rad[5], 1.0);          // deadband/calibration stage
-  EXPECT_DOUBLE_EQ(s.hand.projected_rad[5], 1.0);    // hand stage
-  EXPECT_DOUBLE_EQ(s.hand.fingertips_m[2][1], 0.2);  // FK posed by the wrist device
+  EXPECT_DOUBLE_EQ(s.measured_rad[5], 1.0);                     // deadband/calibration stage
+  EXPECT_DOUBLE_EQ(s.hand.projected_rad[5], 1.0);               // hand stage
+  EXPECT_DOUBLE_EQ(s.hand.pose.fingertips_world_m[2][1], 0.2);  // FK posed by the wrist device
   EXPECT_DOUBLE_EQ(s.wrist_position_m[2], 0.3);
   EXPECT_EQ(s.touch.contacts, 1u);                // touch stage
   EXPECT_DOUBLE_EQ(r.fingers.tension_n[4], 1.0);  // force stage -> device
@@ -205,7 +204,7 @@ TEST(Servo, ForcesStayZeroUntilEnabled) {
   r.servo->tick(kMs);
   EXPECT_FALSE(r.sink.last.stale);
   EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
   r.servo->request_forces(true);
   r.servo->tick(2 * kMs);
   EXPECT_TRUE(r.force->enabled);
@@ -213,7 +212,7 @@ TEST(Servo, ForcesStayZeroUntilEnabled) {
   r.servo->request_forces(false);
   r.servo->tick(3 * kMs);
   EXPECT_FALSE(r.force->enabled);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
 }
 
 TEST(Servo, NoGloveRecordForTheTimeoutIsStaleAndTheForceStageGetsTheRecordsTime) {
@@ -253,7 +252,7 @@ TEST(Servo, AForceStageFaultIsHardStoppedOnePeriodAfterItsRamp) {
   }
   r.record(t);
   r.servo->tick(t);  // 21 ms after the fault's start
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
   EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
 }
 
@@ -310,7 +309,7 @@ TEST(Servo, NonFiniteForceIsNeverSent) {
   r.record(0);
   r.force->value = std::numeric_limits<double>::quiet_NaN();
   r.servo->tick(kMs);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
   EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
   r.force->value = -1.0;  // a finger tension must never push
   r.servo->tick(2 * kMs);
@@ -383,7 +382,7 @@ TEST(Servo, TouchStageSwapWithForcesOffLeavesThemOff) {
   r.servo->tick(kMs);
   EXPECT_FALSE(r.force->enabled);
   EXPECT_EQ(r.force->disables, 0);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
 }
 
 TEST(Servo, TicksAllocateNothing) {

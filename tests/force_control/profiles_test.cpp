@@ -47,6 +47,32 @@ TEST(Profiles, ShippedProfilesMapToValidLimits) {
   EXPECT_EQ(ctl.state(), State::kDisabled);
 }
 
+// One device configured: the absent one is rated as the present one, as a channel of its kind.
+TEST(Profiles, AnAbsentDeviceIsRatedAsThePresentOne) {
+  const auto wrist = shipped("cyberforce.ini");
+  const auto finger = shipped("cybergrasp.ini");
+  const Settings s = load_settings(kConfig / "force_control.ini");
+  // Both: the same as the reference overload.
+  const Limits both = limits_from_profiles(&wrist, &finger, s);
+  EXPECT_DOUBLE_EQ(both.max_damping_n_s_per_m,
+                   limits_from_profiles(wrist, finger, s).max_damping_n_s_per_m);
+  EXPECT_DOUBLE_EQ(both.max_damping_n_s_per_m, 5.0);  // the lower of 10 and 5
+  const Limits wrist_only = limits_from_profiles(&wrist, nullptr, s);
+  EXPECT_DOUBLE_EQ(wrist_only.wrist_max_force_n, wrist.max_force_n);
+  EXPECT_DOUBLE_EQ(wrist_only.finger_max_tension_n, wrist.max_force_n);
+  EXPECT_DOUBLE_EQ(wrist_only.max_stiffness_n_per_m, wrist.max_stiffness_n_per_m);
+  EXPECT_DOUBLE_EQ(wrist_only.finger_thermal_time_constant_s, s.thermal.finger_time_constant_s);
+  const Limits finger_only = limits_from_profiles(nullptr, &finger, s);
+  EXPECT_DOUBLE_EQ(finger_only.wrist_max_force_n, finger.max_force_n);
+  EXPECT_DOUBLE_EQ(finger_only.finger_continuous_tension_n, finger.continuous_force_n);
+  EXPECT_DOUBLE_EQ(finger_only.max_damping_n_s_per_m, finger.max_damping_n_s_per_m);
+  EXPECT_NO_THROW(ForceController(finger_only, s, 1000.0));
+  // The present one is still checked for its kind; neither is an error.
+  EXPECT_THROW((void)limits_from_profiles(&finger, nullptr, s), std::invalid_argument);
+  EXPECT_THROW((void)limits_from_profiles(nullptr, &wrist, s), std::invalid_argument);
+  EXPECT_THROW((void)limits_from_profiles(nullptr, nullptr, s), std::invalid_argument);
+}
+
 TEST(Profiles, StiffnessIsScaledToTheSlowerRate) {
   auto wrist = shipped("cyberforce.ini");
   auto finger = shipped("cybergrasp.ini");

@@ -116,7 +116,7 @@ void describe(const hc::Scene& scene) {
          {"triangles", o.mesh.triangles.size()},
          {"vertices", o.mesh.vertices_m.size()},
          {"stiffness_n_per_m", o.spec.stiffness_n_per_m},
-         {"damping_ns_per_m", o.spec.damping_ns_per_m},
+         {"damping_ns_per_m", o.spec.damping_n_s_per_m},
          {"bounds_m",
           {{"min", vec_json(o.world_bounds_m.min())}, {"max", vec_json(o.world_bounds_m.max())}}}});
   }
@@ -185,7 +185,7 @@ int main(int argc, char** argv) {
         in.tracked_velocity_m_s = (s.p_m - samples[i - 1].p_m) / (s.t_s - samples[i - 1].t_s);
       }
       in.stiffness_n_per_m = p.stiffness_n_per_m;
-      in.damping_n_s_per_m = p.damping_ns_per_m;
+      in.damping_n_s_per_m = p.damping_n_s_per_m;
       in.in_contact = p.in_contact;
       const Eigen::Vector3d f = hapticd::force::ideal_force(in);
       if (json) {

@@ -19,7 +19,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     for (const auto& o : spec.objects) {
       if (!(o.stiffness_n_per_m > 0.0) || !(o.scale > 0.0) || o.mesh_path.empty() ||
-          !o.pose_in_world.matrix().allFinite() || !std::isfinite(o.damping_ns_per_m)) {
+          !o.pose_in_world.matrix().allFinite() || !std::isfinite(o.damping_n_s_per_m)) {
         std::abort();
       }
     }

@@ -77,7 +77,7 @@ struct ObjectSpec {
   double scale = 1.0;                                               ///< applied after units
   Eigen::Isometry3d pose_in_world = Eigen::Isometry3d::Identity();  ///< object frame in world (m)
   double stiffness_n_per_m = 0.0;  ///< spring of the proxy coupling while touching this object
-  double damping_ns_per_m = 0.0;   ///< damping of the proxy coupling while touching it
+  double damping_n_s_per_m = 0.0;  ///< damping of the proxy coupling while touching it
   int line = 0;                    ///< line of the [object.NAME] header in the scene file
   int mesh_line = 0;               ///< line of its 'mesh' key
 };

@@ -61,7 +61,7 @@ struct ProxyState {
   std::uint8_t planes = 0;         ///< constraint planes used this tick (0..3)
   Contact contact{};               ///< the first surface met this tick; valid when in_contact
   double stiffness_n_per_m = 0.0;  ///< of contact.object; 0 when free
-  double damping_ns_per_m = 0.0;   ///< of contact.object; 0 when free
+  double damping_n_s_per_m = 0.0;  ///< of contact.object; 0 when free
 };
 
 /// Result of one tick. kOk is zero; anything else says what was skipped.

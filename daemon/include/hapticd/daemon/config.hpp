@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "hapticd/collision/scene.hpp"
+
 namespace hapticd::daemon {
 
 /// A configuration error: the message reads "file:line: key 'section.key' = 'value': reason".
@@ -26,8 +28,9 @@ enum class RtPolicy : std::uint8_t {
 
 enum class GloveTransport : std::uint8_t { kNone, kSerial, kTcp, kUsb };
 
-/// Where a force device comes from.
-enum class ForceDeviceKind : std::uint8_t {
+/// Where a force device comes from (its kind, wrist or finger, is drivers::ForceDeviceKind, read
+/// from its profile).
+enum class ForceDeviceSource : std::uint8_t {
   kNone,      ///< not present: no force is sent, the wrist pose is the configured fixed pose
   kSim,       ///< simulated device (drivers_sim)
   kHardware,  ///< the real device
@@ -72,7 +75,7 @@ struct HandConfig {
 };
 
 struct ForceDeviceConfig {
-  ForceDeviceKind kind = ForceDeviceKind::kNone;
+  ForceDeviceSource kind = ForceDeviceSource::kNone;  ///< key `kind`: none, sim or hardware
   std::string profile;  ///< absolute path to the capability profile (config/devices/*.ini)
   std::string device;   ///< hardware: connection (device path or host:port); sim: unused
   /// wrist, kind sim only: scripted motion of the simulated user's wrist (config/motions/*.ini,
@@ -85,13 +88,16 @@ struct ForceConfig {
   std::string settings_file;     ///< force_control settings (ramps, fault handling), absolute
 };
 
-struct TouchConfig {
+/// The [touch] section: the scene, and how its meshes are imported, as collision's MeshLimits
+/// (the touch world's own tolerances are collision::TouchConfig, at their defaults).
+struct TouchSceneConfig {
   std::string scene;  ///< absolute path to the scene file; empty: no touch world
-  /// hapticd-mesh-import (absolute) that imports each mesh in a bounded process of its own;
-  /// empty: the one next to the running hapticd.
-  std::string mesh_importer;
-  double mesh_import_timeout_s = 20.0;          ///< per mesh; then the importer is killed
-  std::uint64_t mesh_import_memory_mib = 4096;  ///< the importer's address-space limit
+  /// touch.mesh_importer: importer_path, hapticd-mesh-import (absolute) that imports each mesh in a
+  /// bounded process of its own (empty: the one next to the running hapticd);
+  /// touch.mesh_import_timeout_s: import_timeout_s, per mesh, then the importer is killed;
+  /// touch.mesh_import_memory_mib: import_memory_bytes, the importer's address-space limit.
+  /// The other limits are collision's defaults; on_wait is set per load.
+  collision::MeshLimits mesh;
 };
 
 struct DdsConfig {
@@ -116,7 +122,7 @@ struct DaemonConfig {
   ForceDeviceConfig wrist;
   ForceDeviceConfig fingers;
   ForceConfig force;
-  TouchConfig touch;
+  TouchSceneConfig touch;
   DdsConfig dds;
   LogConfig log;
 };
@@ -134,6 +140,6 @@ DaemonConfig parse_config(std::string_view text, const std::string& name,
 
 std::string_view to_string(RtPolicy p) noexcept;
 std::string_view to_string(GloveTransport t) noexcept;
-std::string_view to_string(ForceDeviceKind k) noexcept;
+std::string_view to_string(ForceDeviceSource k) noexcept;
 
 }  // namespace hapticd::daemon

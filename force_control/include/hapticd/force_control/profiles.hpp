@@ -23,4 +23,12 @@ namespace hapticd::force {
                                           const drivers::ForceDeviceProfile& finger,
                                           const Settings& settings);
 
+/// The same with a device absent (nullptr; not both): the absent one is rated as the present one
+/// (its peak, continuous force, stiffness and damping as a channel of its kind), so that the
+/// controller's Limits validate; its output is never sent. Throws std::invalid_argument as above,
+/// or when both are absent.
+[[nodiscard]] Limits limits_from_profiles(const drivers::ForceDeviceProfile* wrist,
+                                          const drivers::ForceDeviceProfile* finger,
+                                          const Settings& settings);
+
 }  // namespace hapticd::force
