@@ -81,12 +81,14 @@ std::vector<Case> cases() {
        [](auto& c) { c.touch.scene = "/s.ini"; },
        {"touch.scene"},
        true,
-       same<&DaemonConfig::touch, &TouchConfig::scene>},
+       same<&DaemonConfig::touch, &TouchSceneConfig::scene>},
       {"touch.mesh_import_timeout_s",
-       [](auto& c) { c.touch.mesh_import_timeout_s = 5.0; },
+       [](auto& c) { c.touch.mesh.import_timeout_s = 5.0; },
        {},
        true,
-       same<&DaemonConfig::touch, &TouchConfig::mesh_import_timeout_s>},
+       [](const DaemonConfig& a, const DaemonConfig& b) {
+         return a.touch.mesh.import_timeout_s == b.touch.mesh.import_timeout_s;
+       }},
       {"dds.domain_id",
        [](auto& c) { c.dds.domain_id = 7; },
        {"[dds]"},

@@ -31,9 +31,8 @@ struct FakeHand final : HandStage {
               HandOutput& out) noexcept override {
     out.projected_rad = m;
     out.projection_distance_rad = 0.5;
-    for (auto& tip : out.fingertips_m) {
-      tip = {wrist.translation().x(), wrist.translation().y(), wrist.translation().z()};
-    }
+    for (auto& tip : out.pose.fingertips_world_m)
+      tip = wrist.translation();
   }
 };
 
@@ -72,11 +71,11 @@ struct FakeForce final : ForceStage {
   void compute(const HandOutput& /*hand*/, const TouchOutput& touch, const ForceSignals& sig,
                ForceOutput& out) noexcept override {
     signals = sig;
-    out.wrist_force_n = {value, 0, 0};
-    out.finger_tension_n = {value, value, value, value, touch.contacts * 1.0};
+    out.command.wrist_force_n = {value, 0, 0};
+    out.command.finger_tension_n = {value, value, value, value, touch.contacts * 1.0};
     out.fault = fault_time_ns != 0 && sig.now_ns >= fault_time_ns;
     out.fault_time_ns = out.fault ? fault_time_ns : 0;
-    out.fault_code = out.fault ? 1 : 0;
+    out.fault_reason = out.fault ? force::FaultReason::kExternal : force::FaultReason::kNone;
   }
   bool enabled = false;
   int disables = 0;
@@ -157,9 +156,9 @@ TEST(Servo, OneTickCarriesTheSampleThroughEveryStage) {
   EXPECT_TRUE(s.calibrated);
   EXPECT_EQ(s.glove_seq, 1u);
   EXPECT_EQ(s.sample_time_ns, 1000 * kMs);
-  EXPECT_DOUBLE_EQ(s.measured_rad[5], 1.0);          // deadband/calibration stage
-  EXPECT_DOUBLE_EQ(s.hand.projected_rad[5], 1.0);    // hand stage
-  EXPECT_DOUBLE_EQ(s.hand.fingertips_m[2][1], 0.2);  // FK posed by the wrist device
+  EXPECT_DOUBLE_EQ(s.measured_rad[5], 1.0);                     // deadband/calibration stage
+  EXPECT_DOUBLE_EQ(s.hand.projected_rad[5], 1.0);               // hand stage
+  EXPECT_DOUBLE_EQ(s.hand.pose.fingertips_world_m[2][1], 0.2);  // FK posed by the wrist device
   EXPECT_DOUBLE_EQ(s.wrist_position_m[2], 0.3);
   EXPECT_EQ(s.touch.contacts, 1u);                // touch stage
   EXPECT_DOUBLE_EQ(r.fingers.tension_n[4], 1.0);  // force stage -> device
@@ -188,7 +187,7 @@ TEST(Servo, ForcesStayZeroUntilEnabled) {
   r.servo->tick(kMs);
   EXPECT_FALSE(r.sink.last.stale);
   EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
   r.servo->request_forces(true);
   r.servo->tick(2 * kMs);
   EXPECT_TRUE(r.force->enabled);
@@ -196,7 +195,7 @@ TEST(Servo, ForcesStayZeroUntilEnabled) {
   r.servo->request_forces(false);
   r.servo->tick(3 * kMs);
   EXPECT_FALSE(r.force->enabled);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
 }
 
 TEST(Servo, NoGloveRecordForTheTimeoutIsStaleAndTheForceStageGetsTheRecordsTime) {
@@ -236,7 +235,7 @@ TEST(Servo, AForceStageFaultIsHardStoppedOnePeriodAfterItsRamp) {
   }
   r.record(t);
   r.servo->tick(t);  // 21 ms after the fault's start
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
   EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
 }
 
@@ -293,7 +292,7 @@ TEST(Servo, NonFiniteForceIsNeverSent) {
   r.record(0);
   r.force->value = std::numeric_limits<double>::quiet_NaN();
   r.servo->tick(kMs);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
   EXPECT_EQ(r.fingers.tension_n, (std::array<double, 5>{}));
   r.force->value = -1.0;  // a finger tension must never push
   r.servo->tick(2 * kMs);
@@ -366,7 +365,7 @@ TEST(Servo, TouchStageSwapWithForcesOffLeavesThemOff) {
   r.servo->tick(kMs);
   EXPECT_FALSE(r.force->enabled);
   EXPECT_EQ(r.force->disables, 0);
-  EXPECT_EQ(r.wrist.force_n, (std::array<double, 3>{}));
+  EXPECT_EQ(r.wrist.force_n, Eigen::Vector3d::Zero());
 }
 
 TEST(Servo, TicksAllocateNothing) {

@@ -2,6 +2,7 @@
 // path): they record what the servo writes and report the health a test sets.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 
 #include "stages.hpp"
@@ -24,7 +25,7 @@ struct RecordingFingers final : daemon::FingerLink {
 /// The wrist device's output side: records the last force written and answers with
 /// `write_status`; a test's fake derives from it for the pose it reads.
 struct RecordingWrist : daemon::WristLink {
-  daemon::DeviceStatus write_force(const std::array<double, 3>& f) noexcept override {
+  daemon::DeviceStatus write_force(const Eigen::Vector3d& f) noexcept override {
     force_n = f;
     return write_status;
   }
@@ -32,7 +33,7 @@ struct RecordingWrist : daemon::WristLink {
   void close() noexcept override {}
   daemon::DeviceStatus write_status = daemon::DeviceStatus::kOk;
   daemon::DeviceHealth health_state = daemon::DeviceHealth::kOk;
-  std::array<double, 3> force_n{};
+  Eigen::Vector3d force_n = Eigen::Vector3d::Zero();
 };
 
 }  // namespace hapticd::test
