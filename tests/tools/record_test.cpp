@@ -1,0 +1,279 @@
+// hapticd-record against hapticd on simulated devices (loopback DDS, a domain of this test's
+// own): the bag is read back with rosbag2_reader.hpp, which knows only the rosbag2 layout and the
+// standard message definitions. A clean close (--duration, SIGTERM), a kill -9 (at most the last
+// second lost), no sample lost at full rate, usage errors.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <time.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "daemon_process.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/drivers/sim/motion.hpp"
+#include "hapticd/hand_model/joints.hpp"
+#include "rosbag2_reader.hpp"
+#include "test_domain.hpp"
+
+namespace hapticd::test {
+namespace {
+
+using namespace std::chrono_literals;
+namespace dds = daemon::dds;
+
+const std::string kRecord = HAPTICD_BIN_DIR "/hapticd-record";
+
+std::int64_t wall_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+/// hapticd's HandState starts with `uint64 seq` (daemon/dds/idl/hapticd_msgs.idl).
+std::uint64_t hand_state_seq(const std::vector<std::uint8_t>& cdr) {
+  rosbag2_test::Cdr c(cdr);
+  return c.u64();
+}
+
+/// A sqlite write-ahead log in the bag folder (checked before any reader opens the database: an
+/// open connection creates one).
+bool wal_left(const std::filesystem::path& dir) {
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().string().ends_with("-wal")) return true;
+  }
+  return false;
+}
+
+class Record : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sim::GloveSimConfig gc;
+    gc.sensor_count = 22;
+    gc.seed = 19;
+    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(19));
+    link_ = (dir_.path() / "glove").string();
+    glove_->serve_pty(link_);
+    const std::string cal = (dir_.path() / "calibration.ini").string();
+    calib::save_calibration(cal,
+                            sim::truth_calibration(sim::GloveSensorModel::random_glove(19, 22, 8)));
+    daemon_ = std::make_unique<ChildProcess>(
+        HAPTICD_BIN_DIR "/hapticd",
+        std::vector<std::string>{
+            "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
+            "--set", "glove.calibration_file=" + cal, "--set", "dds.domain_id=" + domain(), "--set",
+            "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
+            "realtime.policy=ignore"},
+        std::vector<std::string>{}, (dir_.path() / "hapticd.err").string());
+  }
+  void TearDown() override {
+    if (daemon_) {
+      daemon_->signal(SIGTERM);
+      daemon_->wait_exit(5s);
+    }
+  }
+  static std::string domain() { return std::to_string(dds::test::test_domain_id()); }
+  std::string bag() const { return (dir_.path() / "bag").string(); }
+  std::string record_log() const { return (dir_.path() / "record.err").string(); }
+  std::unique_ptr<ChildProcess> record(std::vector<std::string> extra) const {
+    std::vector<std::string> args{"--out", bag(), "--domain", domain()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return std::make_unique<ChildProcess>(kRecord, args, std::vector<std::string>{}, record_log());
+  }
+  /// Waits until the bag's hand_state rows grow (the daemon streams and the recorder commits).
+  bool hand_states_arrive(std::chrono::milliseconds timeout) const {
+    return eventually(
+        [&] {
+          try {
+            rosbag2_test::Bag b(bag());
+            const auto t = b.topics();
+            return t.count("/hapticd/hand_state") && b.count(t.at("/hapticd/hand_state").id) > 200;
+          } catch (const std::exception&) {
+            return false;
+          }
+        },
+        timeout);
+  }
+
+  TempDir dir_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::string link_;
+  std::unique_ptr<ChildProcess> daemon_;
+};
+
+/// The hand_state rows' seqs: how many are missing between the first and the last (`rows` the
+/// number present, `where` the gaps as "after SEQ: N missing (at +T s)", the first few).
+std::uint64_t missing_seqs(const rosbag2_test::Bag& b, std::int64_t topic_id, std::size_t& rows,
+                           std::string* where = nullptr) {
+  std::map<std::uint64_t, std::int64_t> seqs;
+  for (const auto& m : b.messages(topic_id))
+    seqs.emplace(hand_state_seq(m.data), m.timestamp);
+  rows = seqs.size();
+  if (seqs.empty()) return 0;
+  if (where != nullptr) {
+    int shown = 0;
+    for (auto it = seqs.begin(); std::next(it) != seqs.end() && shown < 8; ++it) {
+      const auto next = std::next(it);
+      if (next->first != it->first + 1) {
+        *where += "after " + std::to_string(it->first) + ": " +
+                  std::to_string(next->first - it->first - 1) + " missing (at +" +
+                  std::to_string((it->second - seqs.begin()->second) * 1e-9) + " s); ";
+        ++shown;
+      }
+    }
+  }
+  return (seqs.rbegin()->first - seqs.begin()->first + 1) - seqs.size();
+}
+
+TEST_F(Record, ABagOfEveryTopicReadsBackWithTheStandardLayoutAndNoSampleLost) {
+  auto rec = record({"--duration", "6"});
+  ASSERT_TRUE(hand_states_arrive(20s)) << read_file(record_log());
+  const auto rc = rec->wait_exit(20s);
+  ASSERT_TRUE(rc.has_value()) << "recorder did not stop after --duration";
+  ASSERT_EQ(*rc, 0) << read_file(record_log());
+
+  EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(bag()) / "metadata.yaml"));
+  EXPECT_FALSE(wal_left(bag())) << "WAL left after close";
+  rosbag2_test::Bag b(bag());
+  const auto schema = b.rows("SELECT schema_version, ros_distro FROM schema");
+  ASSERT_EQ(schema.size(), 1U);
+  EXPECT_EQ(schema[0][0], "3");
+  EXPECT_EQ(schema[0][1], "humble");
+
+  const auto topics = b.topics();
+  const std::map<std::string, std::string> want{
+      {"/hapticd/glove_raw", "hapticd/msg/GloveRaw"},
+      {"/hapticd/hand_state", "hapticd/msg/HandState"},
+      {"/hapticd/force_command", "hapticd/msg/ForceCommand"},
+      {"/hapticd/contacts", "hapticd/msg/Contacts"},
+      {"/hapticd/diagnostics", "hapticd/msg/LoopDiagnostics"},
+      {"/hapticd/status", "hapticd/msg/DaemonStatus"},
+      {"/hapticd/command/request", "hapticd/msg/CommandRequest"},
+      {"/hapticd/command/reply", "hapticd/msg/CommandReply"},
+      {"/hapticd/joint_states", "sensor_msgs/msg/JointState"},
+      {"/hapticd/wrist_pose", "geometry_msgs/msg/PoseStamped"},
+      {"/hapticd/wrist_wrench", "geometry_msgs/msg/WrenchStamped"}};
+  ASSERT_EQ(topics.size(), want.size());
+  for (const auto& [name, type] : want) {
+    ASSERT_TRUE(topics.count(name)) << name;
+    EXPECT_EQ(topics.at(name).type, type) << name;
+    EXPECT_EQ(topics.at(name).serialization_format, "cdr") << name;
+    EXPECT_NE(topics.at(name).offered_qos_profiles.find("- history: 1\n"), std::string::npos);
+  }
+  // Best-effort state, reliable transient-local latched topics (rmw enums 2 and 1).
+  EXPECT_NE(topics.at("/hapticd/joint_states").offered_qos_profiles.find("reliability: 2"),
+            std::string::npos);
+  EXPECT_NE(topics.at("/hapticd/status").offered_qos_profiles.find("durability: 1"),
+            std::string::npos);
+
+  // Counts: every high-rate topic at about 1 kHz over the recorded span; the latched ones too.
+  const auto hs = topics.at("/hapticd/hand_state").id;
+  const auto span = b.rows("SELECT MAX(timestamp) - MIN(timestamp) FROM messages WHERE topic_id=" +
+                           std::to_string(hs));
+  const double seconds = std::stod(span[0][0]) * 1e-9;
+  EXPECT_GT(seconds, 2.0);
+  for (const char* t : {"/hapticd/hand_state", "/hapticd/force_command", "/hapticd/contacts",
+                        "/hapticd/joint_states", "/hapticd/wrist_pose", "/hapticd/wrist_wrench"}) {
+    const auto n = b.count(topics.at(t).id);
+    EXPECT_GT(static_cast<double>(n), 0.9 * 1000.0 * seconds)
+        << t << ": " << n << " in " << seconds << " s";
+  }
+  EXPECT_GT(b.count(topics.at("/hapticd/glove_raw").id), 50);
+  EXPECT_GE(b.count(topics.at("/hapticd/status").id), 1);
+  EXPECT_GE(b.count(topics.at("/hapticd/diagnostics").id), 1);
+
+  // No sample lost at full rate: the daemon's own tick numbers have no gap.
+  std::size_t rows = 0;
+  std::string where;
+  EXPECT_EQ(missing_seqs(b, hs, rows, &where), 0U) << "of " << rows << " hand states: " << where;
+
+  // metadata.yaml agrees with the database.
+  const std::string meta = read_file(std::filesystem::path(bag()) / "metadata.yaml");
+  const auto total = b.rows("SELECT COUNT(*) FROM messages")[0][0];
+  EXPECT_NE(meta.find("  message_count: " + total + "\n"), std::string::npos) << meta;
+  EXPECT_NE(meta.find("storage_identifier: sqlite3"), std::string::npos);
+  EXPECT_NE(meta.find("- " + b.db_path().filename().string()), std::string::npos);
+  EXPECT_EQ(b.rows("SELECT COUNT(*) FROM metadata")[0][0], "1");
+
+  // The first JointState, decoded by hand: stamp, empty frame_id, the 23 names, 23 positions.
+  const auto js = b.messages(topics.at("/hapticd/joint_states").id, 1);
+  ASSERT_EQ(js.size(), 1U);
+  const auto j = rosbag2_test::decode_joint_state(js[0].data);
+  EXPECT_EQ(j.frame_id, "");
+  ASSERT_EQ(j.name.size(), hand::kJointCount);
+  for (std::size_t i = 0; i < hand::kJointCount; ++i) {
+    EXPECT_EQ(j.name[i], hand::joint_name(static_cast<hand::Joint>(i))) << i;
+  }
+  EXPECT_EQ(j.position.size(), hand::kJointCount);
+  EXPECT_TRUE(j.velocity.empty());
+  EXPECT_TRUE(j.effort.empty());
+  // The stamp is wall clock, within a minute of the row's receive time.
+  const double stamp = j.sec + j.nanosec * 1e-9;
+  EXPECT_NEAR(stamp, static_cast<double>(js[0].timestamp) * 1e-9, 60.0);
+}
+
+TEST_F(Record, SigtermClosesTheBagCleanly) {
+  auto rec = record({"--topics", "hand_state,/hapticd/joint_states"});
+  ASSERT_TRUE(hand_states_arrive(20s)) << read_file(record_log());
+  rec->signal(SIGTERM);
+  const auto rc = rec->wait_exit(10s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << read_file(record_log());
+  EXPECT_FALSE(wal_left(bag())) << "WAL left after close";
+  rosbag2_test::Bag b(bag());
+  const auto topics = b.topics();
+  ASSERT_EQ(topics.size(), 2U);
+  EXPECT_TRUE(topics.count("/hapticd/hand_state"));
+  EXPECT_TRUE(topics.count("/hapticd/joint_states"));
+  const auto total = b.rows("SELECT COUNT(*) FROM messages")[0][0];
+  const std::string meta = read_file(std::filesystem::path(bag()) / "metadata.yaml");
+  EXPECT_NE(meta.find("  message_count: " + total + "\n"), std::string::npos) << meta;
+}
+
+TEST_F(Record, AKillMinus9LosesAtMostTheLastSecond) {
+  auto rec = record({"--topics", "hand_state"});
+  ASSERT_TRUE(hand_states_arrive(20s)) << read_file(record_log());
+  std::this_thread::sleep_for(2s);
+  const std::int64_t killed_at = wall_ns();
+  rec->signal(SIGKILL);
+  ASSERT_TRUE(rec->wait_exit(5s).has_value());
+  // The bag opens as it is (sqlite replays its WAL); the newest row is less than 1 s old.
+  rosbag2_test::Bag b(bag());
+  const auto id = b.topics().at("/hapticd/hand_state").id;
+  const auto r = b.rows("SELECT MIN(timestamp), MAX(timestamp), COUNT(*) FROM messages");
+  const std::int64_t first = std::stoll(r[0][0]), last = std::stoll(r[0][1]);
+  EXPECT_LT(killed_at - last, 1'000'000'000) << "lost " << (killed_at - last) * 1e-9 << " s";
+  // What was committed is whole: about 1 kHz over the time recorded, no tick missing.
+  const double seconds = static_cast<double>(last - first) * 1e-9;
+  EXPECT_GT(std::stod(r[0][2]), 0.9 * 1000.0 * seconds);
+  std::size_t rows = 0;
+  std::string where;
+  EXPECT_EQ(missing_seqs(b, id, rows, &where), 0U) << "of " << rows << ": " << where;
+}
+
+TEST(RecordUsage, AnUnknownTopicIsAUsageErrorAndAnOccupiedFolderIsRefused) {
+  TempDir dir;
+  const std::string log = (dir.path() / "err").string();
+  {
+    ChildProcess p(kRecord, {"--out", (dir.path() / "b").string(), "--topics", "hand_state,nope"},
+                   {}, log);
+    EXPECT_EQ(p.wait_exit(10s), std::optional<int>(2));
+    EXPECT_NE(read_file(log).find("unknown topic 'nope'"), std::string::npos) << read_file(log);
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "b"));
+  }
+  {
+    std::filesystem::create_directories(dir.path() / "full");
+    dir.write("full/x", "x");
+    ChildProcess p(kRecord, {"--out", (dir.path() / "full").string(), "--duration", "1"}, {}, log);
+    EXPECT_EQ(p.wait_exit(10s), std::optional<int>(1));
+    EXPECT_NE(read_file(log).find("not an empty folder"), std::string::npos) << read_file(log);
+  }
+}
+
+}  // namespace
+}  // namespace hapticd::test
