@@ -20,16 +20,17 @@ set_tests_properties(tools_bench_test PROPERTIES LABELS tool TIMEOUT 30)
 
 # Every command-line program: a usage error exits 2 (with CLI11's message), --help exits 0.
 foreach(tool hapticd hapticd-ctl hapticd-echo hapticd-hand hapticd-glove-probe hapticd-glove-sim
-             hapticd-calib-eval hapticd-calibrate hapticd-soak hapticd-touch hapticd-record make-demo-scene)
+             hapticd-calib-eval hapticd-calibrate hapticd-soak hapticd-touch hapticd-record hapticd-replay make-demo-scene)
   add_test(NAME cli_usage_${tool}
     COMMAND sh -c "\"$0\" --no-such-option >/dev/null 2>&1; rc=$?; if [ $rc -ne 2 ]; then echo \"$0 --no-such-option: exit $rc, expected 2\"; exit 1; fi; \"$0\" --help >/dev/null"
       $<TARGET_FILE:${tool}>)
   set_tests_properties(cli_usage_${tool} PROPERTIES LABELS tool TIMEOUT 30)
 endforeach()
 
-# hapticd-record against hapticd on simulated devices; the bag read back by a reader that knows only
+# hapticd-record against hapticd on simulated devices (and hapticd-replay of its bag); the bag read back by a reader that knows only
 # the rosbag2 layout and the standard messages (rosbag2_reader.hpp, sqlite3).
 find_package(SQLite3 REQUIRED)
 hapticd_add_test(NAME record_test SOURCES record_test.cpp LABELS integration TIMEOUT 180
-  LIBS SQLite::SQLite3 hapticd::drivers_sim hapticd::calibration hapticd::hand_model)
-add_dependencies(record_test hapticd hapticd-mesh-import hapticd-record)
+  LIBS SQLite::SQLite3 hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
+    hapticd::hand_model)
+add_dependencies(record_test hapticd hapticd-mesh-import hapticd-record hapticd-replay)

@@ -15,6 +15,8 @@
 
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "hapticd/hand_model/joints.hpp"
@@ -28,6 +30,7 @@ using namespace std::chrono_literals;
 namespace dds = daemon::dds;
 
 const std::string kRecord = HAPTICD_BIN_DIR "/hapticd-record";
+const std::string kReplay = HAPTICD_BIN_DIR "/hapticd-replay";
 
 std::int64_t wall_ns() {
   timespec ts{};
@@ -254,6 +257,70 @@ TEST_F(Record, AKillMinus9LosesAtMostTheLastSecond) {
   std::size_t rows = 0;
   std::string where;
   EXPECT_EQ(missing_seqs(b, id, rows, &where), 0U) << "of " << rows << ": " << where;
+}
+
+TEST_F(Record, ReplayPublishesTheRecordedSequenceWithItsTiming) {
+  auto rec = record({"--topics", "hand_state,joint_states", "--duration", "4"});
+  ASSERT_TRUE(hand_states_arrive(20s)) << read_file(record_log());
+  ASSERT_EQ(rec->wait_exit(20s), std::optional<int>(0)) << read_file(record_log());
+  daemon_->signal(SIGTERM);  // the replay alone on the domain
+  ASSERT_TRUE(daemon_->wait_exit(10s).has_value());
+  daemon_.reset();
+
+  std::vector<std::uint64_t> recorded;
+  std::int64_t span_ns = 0;
+  {
+    rosbag2_test::Bag b(bag());
+    const auto msgs = b.messages(b.topics().at("/hapticd/hand_state").id);
+    ASSERT_GT(msgs.size(), 1000U);
+    for (const auto& m : msgs)
+      recorded.push_back(hand_state_seq(m.data));
+    span_ns = msgs.back().timestamp - msgs.front().timestamp;
+  }
+
+  dds::ParticipantConfig pc;
+  pc.domain_id = dds::test::test_domain_id();
+  pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+  dds::Participant participant(pc);
+  auto topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
+  dds::Reader<dds::HandStateMsg> reader(participant, topic,
+                                        dds::Qos().best_effort().keep_last(4096));
+  const std::string log = (dir_.path() / "replay.err").string();
+  ChildProcess replay(kReplay, {bag(), "--domain", domain(), "--rate", "2", "--wait", "10"}, {},
+                      log);
+  std::vector<std::uint64_t> seen;
+  std::optional<std::chrono::steady_clock::time_point> first, last;
+  std::optional<int> rc;
+  const auto end = std::chrono::steady_clock::now() + scaled(30s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (!rc) rc = replay.wait_exit(3ms);
+    if (reader.wait(50ms)) {
+      reader.take(
+          [&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+            const auto now = std::chrono::steady_clock::now();
+            if (!first) first = now;
+            last = now;
+            seen.push_back(m.seq);
+          },
+          64);
+    } else if (rc) {
+      break;
+    }
+  }
+  ASSERT_EQ(rc, std::optional<int>(0)) << read_file(log);
+  // The original sequence, in its order (best-effort on loopback may drop a sample, rarely).
+  ASSERT_GT(seen.size(), recorded.size() * 95 / 100) << read_file(log);
+  std::size_t j = 0;
+  for (const auto s : seen) {
+    while (j < recorded.size() && recorded[j] != s)
+      ++j;
+    ASSERT_LT(j, recorded.size()) << "seq " << s << " out of the recorded order";
+  }
+  EXPECT_EQ(seen.front(), recorded.front());
+  EXPECT_EQ(seen.back(), recorded.back());
+  // Its timing, at twice the speed.
+  const double played = std::chrono::duration<double>(*last - *first).count();
+  EXPECT_NEAR(played, span_ns * 1e-9 / 2, span_ns * 1e-9 / 2 * 0.25);
 }
 
 TEST(RecordUsage, AnUnknownTopicIsAUsageErrorAndAnOccupiedFolderIsRefused) {
