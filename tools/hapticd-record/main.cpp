@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bag_topics.hpp"
@@ -116,27 +117,39 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
   std::vector<std::uint8_t> buffer;
   buffer.reserve(64 * 1024);
   int status = 0;
+  // Woken by the waitset when idle; while data flows, one pass over every reader each 10 ms (the
+  // readers' deep histories hold what arrives meanwhile): a wake-up per pass, not per sample.
+  bool busy = false;
   while (g_stop == 0 && std::chrono::steady_clock::now() < end && status == 0) {
-    dds_attach_t triggered[16];
-    const dds_return_t n = dds_waitset_wait(waitset.handle(), triggered, 16, DDS_MSECS(20));
-    if (n < 0) {
-      std::fprintf(stderr, "hapticd-record: waitset: %s\n", dds_strretcode(n));
-      status = 1;
-      break;
+    if (busy) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    } else {
+      dds_attach_t triggered[16];
+      const dds_return_t n = dds_waitset_wait(waitset.handle(), triggered, 16, DDS_MSECS(20));
+      if (n < 0) {
+        std::fprintf(stderr, "hapticd-record: waitset: %s\n", dds_strretcode(n));
+        status = 1;
+        break;
+      }
     }
+    busy = false;
     // Drain every reader (not only the triggered ones: one pass keeps all topics moving).
     for (std::size_t i = 0; i < subs.size() && status == 0; ++i) {
       for (;;) {
         const dds_return_t got =
             dds_takecdr(subs[i].reader.handle(), samples, kBatch, infos, DDS_ANY_STATE);
         if (got <= 0) break;
+        busy = true;
         const std::int64_t now = wall_ns();
         for (dds_return_t k = 0; k < got; ++k) {
           if (infos[k].valid_data && status == 0) {
             const std::uint32_t size = ddsi_serdata_size(samples[k]);
             buffer.resize(size);
             ddsi_serdata_to_ser(samples[k], 0, size, buffer.data());
-            if (!writer.write(i, now, buffer)) {
+            // The writer's source timestamp (its wall clock at dds_write, this host): the
+            // session's own timing, not the moment of this pass.
+            const std::int64_t ts = infos[k].source_timestamp > 0 ? infos[k].source_timestamp : now;
+            if (!writer.write(i, ts, buffer)) {
               std::fprintf(stderr, "hapticd-record: %s\n", writer.error().c_str());
               status = 1;
             }
