@@ -27,8 +27,9 @@ foreach(tool hapticd hapticd-ctl hapticd-echo hapticd-hand hapticd-glove-probe h
   set_tests_properties(cli_usage_${tool} PROPERTIES LABELS tool TIMEOUT 30)
 endforeach()
 
-# hapticd-record against hapticd on simulated devices (and hapticd-replay of its bag); the bag read back by a reader that knows only
-# the rosbag2 layout and the standard messages (rosbag2_reader.hpp, sqlite3).
+# hapticd-record against hapticd on simulated devices, and hapticd-replay of its bag; the bag is
+# read back by a reader that knows only the rosbag2 layout and the standard messages
+# (rosbag2_reader.hpp, sqlite3).
 find_package(SQLite3 REQUIRED)
 hapticd_add_test(NAME record_test SOURCES record_test.cpp LABELS integration TIMEOUT 180
   LIBS SQLite::SQLite3 hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration

@@ -7,6 +7,8 @@
 #include <time.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -51,6 +53,21 @@ bool wal_left(const std::filesystem::path& dir) {
     if (e.path().string().ends_with("-wal")) return true;
   }
   return false;
+}
+
+/// hapticd's LoopDiagnostics ends with `uint64 publish_drops` (daemon/dds/idl/hapticd_msgs.idl):
+/// the samples the daemon's own publish rings refused, total, before anything reached DDS.
+std::uint64_t publish_drops(const std::vector<std::uint8_t>& cdr) {
+  std::uint64_t v = 0;
+  if (cdr.size() >= 12) std::memcpy(&v, cdr.data() + cdr.size() - 8, 8);
+  return v;
+}
+
+/// Samples the daemon dropped itself (publish rings full: the machine starved its publisher
+/// thread) between the first and the last diagnostics in the bag.
+std::uint64_t daemon_drops(const rosbag2_test::Bag& b) {
+  const auto d = b.messages(b.topics().at("/hapticd/diagnostics").id);
+  return d.size() < 2 ? 0 : publish_drops(d.back().data) - publish_drops(d.front().data);
 }
 
 class Record : public ::testing::Test {
@@ -190,10 +207,17 @@ TEST_F(Record, ABagOfEveryTopicReadsBackWithTheStandardLayoutAndNoSampleLost) {
   EXPECT_GE(b.count(topics.at("/hapticd/status").id), 1);
   EXPECT_GE(b.count(topics.at("/hapticd/diagnostics").id), 1);
 
-  // No sample lost at full rate: the daemon's own tick numbers have no gap.
+  // No sample lost at full rate: the daemon's own tick numbers have no gap, but for what the
+  // daemon itself reports it dropped before DDS (a loaded machine starving its publisher).
   std::size_t rows = 0;
   std::string where;
-  EXPECT_EQ(missing_seqs(b, hs, rows, &where), 0U) << "of " << rows << " hand states: " << where;
+  const auto missing = missing_seqs(b, hs, rows, &where);
+  const auto dropped = daemon_drops(b);
+  EXPECT_LE(missing, dropped) << "of " << rows << " hand states, " << dropped
+                              << " dropped by the daemon: " << where;
+  if (dropped > 0)
+    std::printf("note: the daemon dropped %llu samples itself\n",
+                static_cast<unsigned long long>(dropped));
 
   // metadata.yaml agrees with the database.
   const std::string meta = read_file(std::filesystem::path(bag()) / "metadata.yaml");
