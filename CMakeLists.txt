@@ -85,7 +85,8 @@ add_subdirectory(config)
 # executable) and the tools a workstation's operator uses; config/CMakeLists.txt installs the data,
 # the configuration and the system integration.
 set(HAPTICD_INSTALLED_PROGRAMS hapticd hapticd-mesh-import hapticd-calibrate hapticd-ctl
-  hapticd-echo hapticd-glove-probe hapticd-glove-sim hapticd-hand hapticd-touch)
+  hapticd-echo hapticd-glove-probe hapticd-glove-sim hapticd-hand hapticd-touch hapticd-record
+  hapticd-replay)
 foreach(p IN LISTS HAPTICD_INSTALLED_PROGRAMS)
   if(TARGET ${p})
     install(TARGETS ${p} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
