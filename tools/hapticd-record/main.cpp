@@ -10,6 +10,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <optional>
 #include <string>
@@ -52,6 +53,22 @@ Qos reader_qos(bag::QosKind kind) {
   return Qos();
 }
 
+/// $CYCLONEDDS_URI with a larger socket receive buffer on top: at full rate (about 6 MB/s on
+/// loopback) Cyclone's default 1 MiB overflows, and samples are lost, whenever the machine
+/// deschedules the recorder for a few tens of milliseconds. 16 MiB is asked for and whatever the
+/// kernel grants (net.core.rmem_max) accepted.
+std::string dds_config() {
+  std::string cfg;
+  if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri != nullptr && *uri != '\0') {
+    const std::string u = uri;
+    cfg = (u.starts_with("<") || u.find("://") != std::string::npos) ? u : "file://" + u;
+    cfg += ",";
+  }
+  return cfg +
+         "<CycloneDDS><Domain Id=\"any\"><Internal><SocketReceiveBufferSize min=\"default\" "
+         "max=\"16MiB\"/></Internal></Domain></CycloneDDS>";
+}
+
 struct Subscription {
   const bag::BagTopic* topic;
   std::unique_ptr<Topic> dds_topic;
@@ -83,6 +100,7 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
   ParticipantConfig pc;
   pc.name = "hapticd-record";
   if (domain) pc.domain_id = *domain;
+  pc.config = dds_config();
   Participant participant(pc);
   Entity waitset(check(dds_create_waitset(participant.handle()), "create waitset"));
   std::vector<Subscription> subs;

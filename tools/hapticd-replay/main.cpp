@@ -172,6 +172,9 @@ int run(const std::string& dir, double rate, double start_s, bool loop, double w
         matched = matched || matched_readers(o.writer.handle()) > 0;
       if (!matched) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
+    // The writer sees the reader before the reader has finished matching the writer: give the
+    // subscriber's side a moment, or its first samples are lost.
+    if (matched) std::this_thread::sleep_for(std::chrono::milliseconds(250));
   }
 
   sqlite3_stmt* first = db.prepare("SELECT MIN(timestamp) FROM messages");
