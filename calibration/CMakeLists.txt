@@ -7,4 +7,5 @@ hapticd_add_module(NAME calibration
     src/solver.cpp
     src/calibration_file.cpp
     src/imports.cpp
+    src/opposition.cpp
   DEPS hapticd::hand_model)

@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
+
+#include "hapticd/calibration/opposition.hpp"
+#include "hapticd/hand_model/joints.hpp"
 
 namespace hapticd::calib_sim {
 namespace {
@@ -105,6 +109,96 @@ void FeasibleSampler::sample(std::mt19937_64& rng, hand::SensorAngles& out) {
   projector_.project(out, out, rep);
 }
 
+std::array<double, hand::kFingerCount> fingertip_error_mm(const hand::HandGeometry& geometry,
+                                                          const hand::SensorAngles& truth,
+                                                          const hand::SensorAngles& estimate) {
+  hand::JointAngles q{};
+  hand::HandPose a;
+  hand::HandPose b;
+  hand::joints_from_sensor_angles(truth, q);
+  hand::forward_kinematics(geometry, q, Eigen::Isometry3d::Identity(), a);
+  hand::joints_from_sensor_angles(estimate, q);
+  hand::forward_kinematics(geometry, q, Eigen::Isometry3d::Identity(), b);
+  std::array<double, hand::kFingerCount> e{};
+  for (std::size_t f = 0; f < hand::kFingerCount; ++f)
+    e[f] = 1000.0 * (a.fingertips_wrist_m[f] - b.fingertips_wrist_m[f]).norm();
+  return e;
+}
+
+OppositionPoser::OppositionPoser(const hand::ConstraintSet& set, const calib::GloveProfile& glove)
+    : projector_(set), dip_per_pip_(glove.dip_per_pip) {
+  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
+    const auto [lo, hi] = set.sensor_bounds_rad(static_cast<Sensor>(i));
+    lo_[i] = std::isfinite(lo) ? lo : glove.sensors[i].range_lo_rad;
+    hi_[i] = std::isfinite(hi) ? hi : glove.sensors[i].range_hi_rad;
+  }
+}
+
+bool OppositionPoser::find(const hand::HandGeometry& geometry, hand::Finger finger,
+                           std::mt19937_64& rng, const hand::SensorAngles& start,
+                           hand::SensorAngles& out, double tol_m, int tries) {
+  const auto f = static_cast<std::size_t>(finger);
+  if (f == 0 || f >= hand::kFingerCount) return false;
+  const std::array<std::size_t, 8> vars = {idx(Sensor::kThumbRotation),
+                                           idx(Sensor::kThumbMp),
+                                           idx(Sensor::kThumbIp),
+                                           idx(Sensor::kThumbIndexAbduction),
+                                           idx(kMp[f - 1]),
+                                           idx(kPip[f - 1]),
+                                           idx(kDip[f - 1]),
+                                           idx(Sensor::kPalmArch)};
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::normal_distribution<double> dip_noise(0.0, 10.0 * kDeg);
+  auto uni = [&](double lo_deg, double hi_deg) {
+    return (lo_deg + (hi_deg - lo_deg) * u01(rng)) * kDeg;
+  };
+  hand::ProjectionReport rep;
+  for (int attempt = 0; attempt < tries; ++attempt) {
+    ++seeds_;
+    out = start;
+    out[vars[0]] = uni(10, 30);
+    out[vars[1]] = uni(5, 40);
+    out[vars[2]] = uni(0, 50);
+    out[vars[3]] = uni(20, 80);
+    out[vars[4]] = uni(15, 70);
+    out[vars[5]] = uni(15, 80);
+    out[vars[6]] = dip_per_pip_ * out[vars[5]] + dip_noise(rng);
+    out[vars[7]] = uni(0, 25);
+    auto clamp_project = [&] {
+      for (const std::size_t v : vars)
+        out[v] = std::clamp(out[v], lo_[v], hi_[v]);
+      projector_.project(out, out, rep);
+    };
+    clamp_project();
+    double prev = std::numeric_limits<double>::infinity();
+    int stalled = 0;
+    for (int it = 0; it < 60 && stalled < 5; ++it) {
+      const double gap = calib::opposition_gap_m(geometry, out, finger);
+      if (std::abs(gap) < tol_m && projector_.max_violation_rad(out) <= 1e-9) {
+        ++found_;
+        return true;
+      }
+      // Against a limit the walk stops getting closer: another seed.
+      stalled = std::abs(gap) > 0.99 * prev ? stalled + 1 : 0;
+      prev = std::min(prev, std::abs(gap));
+      // Minimum-norm Gauss-Newton step on the scalar gap: dx = -J gap / |J|^2.
+      std::array<double, vars.size()> jac{};
+      double jj = 0.0;
+      for (std::size_t v = 0; v < vars.size(); ++v) {
+        hand::SensorAngles p = out;
+        p[vars[v]] += 1e-6;
+        jac[v] = (calib::opposition_gap_m(geometry, p, finger) - gap) / 1e-6;
+        jj += jac[v] * jac[v];
+      }
+      if (!(jj > 1e-12)) break;
+      for (std::size_t v = 0; v < vars.size(); ++v)
+        out[vars[v]] -= jac[v] * gap / jj;
+      clamp_project();
+    }
+  }
+  return false;
+}
+
 void clamp_feasible(const calib::GloveProfile& glove, hand::SensorAngles& a) {
   for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
     a[i] = std::clamp(a[i], glove.sensors[i].range_lo_rad, glove.sensors[i].range_hi_rad);
@@ -169,20 +263,26 @@ const hand::SensorAngles& SimHand::redo(const std::string& pose) {
 }
 
 void SimHand::raw(const hand::SensorAngles& true_angles, hand::RawCounts& out) {
+  raw(true_angles, out, rng_);
+}
+
+void SimHand::raw(const hand::SensorAngles& true_angles, hand::RawCounts& out,
+                  std::mt19937_64& noise_rng) {
   hand::SensorAngles seen = true_angles;
   if (options_.coupling != 0.0) {
     for (std::size_t k = 0; k < 3; ++k) {
       seen[idx(kSpread[k])] += options_.coupling * true_angles[idx(kSpreadOuterMp[k])];
     }
   }
-  model_.sample(seen, rng_, out);
+  model_.sample(seen, noise_rng, out);
 }
 
 std::optional<hand::SensorAngles> simulate_capture(SimHand& hand, const hand::SensorAngles& from,
                                                    const hand::SensorAngles& to,
                                                    const calib::CaptureSettings& settings,
                                                    std::uint64_t& t_ns, double move_s,
-                                                   std::uint64_t period_ns) {
+                                                   std::uint64_t period_ns,
+                                                   std::mt19937_64* noise_rng) {
   calib::PoseCapture cap(settings, hand.options().sensor_count);
   cap.start(t_ns);
   const std::uint64_t t0 = t_ns;
@@ -194,7 +294,11 @@ std::optional<hand::SensorAngles> simulate_capture(SimHand& hand, const hand::Se
     const double f = move_s > 0.0 ? std::clamp(s / move_s, 0.0, 1.0) : 1.0;
     for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
       now[i] = from[i] + f * (to[i] - from[i]);
-    hand.raw(now, raw);
+    if (noise_rng != nullptr) {
+      hand.raw(now, raw, *noise_rng);
+    } else {
+      hand.raw(now, raw);
+    }
     const auto st = cap.feed(t_ns, raw);
     if (st == calib::CaptureStatus::kDone) return cap.estimate();
     if (st == calib::CaptureStatus::kMoved || st == calib::CaptureStatus::kNotSettled) {

@@ -8,6 +8,7 @@
 // samples for every method).
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "calib_sim.hpp"
+#include "hapticd/calibration/opposition.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
 #include "hapticd/tools/cli.hpp"
@@ -30,6 +32,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 enum class Group : std::size_t { kFlexion, kSpread, kThumb, kPalm, kCount };
 constexpr const char* kGroupNames[] = {"flexion", "spread", "thumb", "palm_arch"};
+constexpr const char* kFingerNames[] = {"thumb", "index", "middle", "ring", "little"};
 
 int group_of(Sensor s) {
   switch (s) {
@@ -56,6 +59,7 @@ struct MethodSpec {
   std::string name;
   const calib::PoseProfile* profile;  // nullptr: factory defaults
   calib::Method method;
+  bool opposition = false;  // the weighted captures plus the opposition step
 };
 
 struct Errors {
@@ -64,6 +68,12 @@ struct Errors {
   int solve_issues = 0;  // unresolved after the repeats: those sensors keep factory values
   int repeated_poses = 0;
   int capture_failures = 0;
+  // Fingertip position error (mm) of the held-out poses, all fingers and per finger; pinch gap
+  // |calib::opposition_gap_m| (mm) of the held-out opposition poses, per finger touched.
+  std::vector<double> tip_all;
+  std::array<std::vector<double>, hand::kFingerCount> tip;
+  std::vector<double> pinch_all;
+  std::array<std::vector<double>, hand::kFingerCount> pinch;
 };
 
 double rms(const std::vector<double>& v) {
@@ -99,6 +109,7 @@ int main(int argc, char** argv) {
   int repeats = 2;
   std::string config_dir = HAPTICD_DEFAULT_CONFIG_DIR;
   std::string test_sampler = "uniform";
+  int opposition_poses = 5;
   app.add_option("--hands", hands, "simulated hands (people with gloves)")
       ->check(CLI::Range(1, 100000));
   app.add_option("--test-poses", test_poses, "held-out random feasible poses per hand")
@@ -120,6 +131,9 @@ int main(int argc, char** argv) {
                  "held-out poses: uniform over the constraint polytope (rejection) or projected "
                  "(uniform box projected onto it: limit poses over-represented)")
       ->check(CLI::IsMember({"uniform", "projected"}));
+  app.add_option("--opposition-poses", opposition_poses,
+                 "held-out opposition poses (thumb tip on a fingertip) per finger and hand")
+      ->check(CLI::Range(1, 1000));
   app.add_flag("--json", json, "print a JSON result instead of the table");
   app.add_option("--config-dir", config_dir, "directory of hapticd's data files");
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
@@ -130,6 +144,8 @@ int main(int argc, char** argv) {
   calib::PoseProfile vendor;
   std::optional<hand::ConstraintSet> constraints;
   std::optional<calib_sim::FeasibleSampler> sampler_storage;
+  std::optional<calib_sim::OppositionPoser> poser_storage;
+  std::optional<hand::Projector> projector_storage;
   try {
     glove = calib::load_glove_profile(config_dir + "/calibration/cyberglove.ini");
     paper = calib::load_pose_profile(config_dir + "/poses/paper-strict.ini");
@@ -140,6 +156,8 @@ int main(int argc, char** argv) {
                             test_sampler == "projected"
                                 ? calib_sim::FeasibleSampler::Mode::kProjected
                                 : calib_sim::FeasibleSampler::Mode::kUniform);
+    poser_storage.emplace(*constraints, glove);
+    projector_storage.emplace(*constraints);
   } catch (const std::exception& e) {
     std::cerr << "hapticd-calib-eval: " << e.what() << "\n";
     return 2;
@@ -148,6 +166,9 @@ int main(int argc, char** argv) {
   // the poses imply), the vendor profile for its OK sign; everything else is left free.
   const calib_sim::PoseTruth truth({&dflt, &vendor});
   calib_sim::FeasibleSampler& sampler = *sampler_storage;
+  calib_sim::OppositionPoser& poser = *poser_storage;
+  const hand::Projector& projector = *projector_storage;
+  int opposition_unreached = 0;  // opposition poses the poser found no touching solution for
 
   const std::vector<MethodSpec> methods = {
       {"factory", nullptr, calib::Method::kTwoPoint},
@@ -156,6 +177,7 @@ int main(int argc, char** argv) {
       {"seven-pose-default", &dflt, calib::Method::kTwoPoint},
       {"least-squares", &dflt, calib::Method::kLeastSquares},
       {"weighted", &dflt, calib::Method::kWeighted},
+      {"opposition", &dflt, calib::Method::kWeighted, true},
   };
   std::vector<Errors> errors(methods.size());
   const calib::CaptureSettings capture = glove.capture.scaled(8);
@@ -169,6 +191,16 @@ int main(int argc, char** argv) {
   for (int h = 0; h < hands; ++h) {
     const std::uint64_t hand_seed = seed * 1000003ULL + static_cast<std::uint64_t>(h);
     calib_sim::SimHand person(hand_seed, glove, truth, opt);
+    // The person's hand (streams of their own, so the joint-angle figures do not depend on them):
+    // length 0.165-0.205 m, breadth 0.447 of it +/- 5 %, the model's proportions.
+    std::mt19937_64 geo_rng(hand_seed ^ 0x6a09e667f3bcc908ULL);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const double length_m = 0.165 + 0.04 * u01(geo_rng);
+    const hand::HandGeometry geometry = hand::HandGeometry::from_hand_size(
+        length_m, length_m * 0.447 * (0.95 + 0.1 * u01(geo_rng)));
+    std::mt19937_64 opp_rng(hand_seed ^ 0xbb67ae8584caa73bULL);
+    std::vector<calib::PoseRaw> weighted_caps;  // the seven poses as `weighted` ended with them
+    int weighted_repeats = 0;
     std::vector<calib::Calibration> cals;
     for (std::size_t m = 0; m < methods.size(); ++m) {
       const MethodSpec& spec = methods[m];
@@ -176,8 +208,38 @@ int main(int argc, char** argv) {
         cals.push_back(glove.factory(sensors, 8));
         continue;
       }
-      std::vector<calib::PoseRaw> caps;
       std::uint64_t t_ns = 0;
+      if (spec.opposition) {
+        // After the seven poses (those of `weighted`), the opposition step: thumb tip on each
+        // fingertip in turn, a feasible touching pose of this hand, captured like a pose.
+        std::vector<calib::OppositionRaw> contacts;
+        hand::SensorAngles from = person.executed("g1");
+        for (std::size_t f = 1; f < hand::kFingerCount; ++f) {
+          hand::SensorAngles start{};
+          sampler.sample(opp_rng, start);
+          hand::SensorAngles to{};
+          if (!poser.find(geometry, static_cast<hand::Finger>(f), opp_rng, start, to)) {
+            ++opposition_unreached;
+            continue;
+          }
+          std::optional<hand::SensorAngles> est;
+          for (int attempt = 0; attempt < 3 && !est; ++attempt) {
+            est = calib_sim::simulate_capture(person, from, to, capture, t_ns, 0.6, 10'000'000,
+                                              &opp_rng);
+            if (!est) ++errors[m].capture_failures;
+          }
+          from = to;
+          if (est) contacts.push_back(calib::OppositionRaw{static_cast<hand::Finger>(f), *est});
+        }
+        errors[m].repeated_poses += weighted_repeats;  // the same user's seven poses
+        auto res = calib::solve_opposition(*spec.profile, glove, weighted_caps, contacts, geometry,
+                                           sensors, 8);
+        errors[m].solve_issues += static_cast<int>(res.issues.size());
+        cals.push_back(std::move(res.calibration));
+        continue;
+      }
+      std::vector<calib::PoseRaw> caps;
+      const int weighted_repeats_before = errors[m].repeated_poses;
       hand::SensorAngles from = person.executed("a1");
       auto capture_pose = [&](const std::string& id, const hand::SensorAngles& to) {
         std::optional<hand::SensorAngles> est;
@@ -206,6 +268,10 @@ int main(int argc, char** argv) {
         res = calib::solve(*spec.profile, glove, caps, spec.method, sensors, 8);
       }
       errors[m].solve_issues += static_cast<int>(res.issues.size());
+      if (spec.method == calib::Method::kWeighted) {
+        weighted_caps = caps;
+        weighted_repeats = errors[m].repeated_poses - weighted_repeats_before;
+      }
       cals.push_back(std::move(res.calibration));
     }
     // Held-out poses: the same true angles and raw samples for every method.
@@ -213,6 +279,7 @@ int main(int argc, char** argv) {
     hand::SensorAngles truth_angles{};
     hand::RawCounts raw{};
     hand::SensorAngles out{};
+    hand::ProjectionReport rep;
     for (int k = 0; k < test_poses; ++k) {
       sampler.sample(test_rng, truth_angles);
       person.raw(truth_angles, raw);
@@ -225,6 +292,34 @@ int main(int argc, char** argv) {
           const double e = (out[i] - truth_angles[i]) / kDeg;
           errors[m].all.push_back(e);
           errors[m].groups[static_cast<std::size_t>(g)].push_back(e);
+        }
+        // Where the user feels it: the daemon's path, projection then forward kinematics.
+        projector.project(out, out, rep);
+        const auto tip = calib_sim::fingertip_error_mm(geometry, truth_angles, out);
+        for (std::size_t f = 0; f < hand::kFingerCount; ++f) {
+          errors[m].tip_all.push_back(tip[f]);
+          errors[m].tip[f].push_back(tip[f]);
+        }
+      }
+    }
+    // Held-out opposition poses: thumb tip on each fingertip, the same for every method.
+    std::mt19937_64 pinch_rng(hand_seed ^ 0x3c6ef372fe94f82bULL);
+    for (std::size_t f = 1; f < hand::kFingerCount; ++f) {
+      for (int k = 0; k < opposition_poses; ++k) {
+        hand::SensorAngles start{};
+        sampler.sample(pinch_rng, start);
+        if (!poser.find(geometry, static_cast<hand::Finger>(f), pinch_rng, start, truth_angles)) {
+          ++opposition_unreached;
+          continue;
+        }
+        person.raw(truth_angles, raw, pinch_rng);
+        for (std::size_t m = 0; m < methods.size(); ++m) {
+          cals[m].apply(raw, out);
+          projector.project(out, out, rep);
+          const double gap_mm = 1000.0 * std::abs(calib::opposition_gap_m(
+                                             geometry, out, static_cast<hand::Finger>(f)));
+          errors[m].pinch_all.push_back(gap_mm);
+          errors[m].pinch[f].push_back(gap_mm);
         }
       }
     }
@@ -240,7 +335,9 @@ int main(int argc, char** argv) {
                      {"coupling", coupling},
                      {"sensors", sensors},
                      {"repeats", repeats},
-                     {"test_sampler", test_sampler}};
+                     {"test_sampler", test_sampler},
+                     {"opposition_poses", opposition_poses},
+                     {"opposition_unreached", opposition_unreached}};
     nlohmann::ordered_json by_method = nlohmann::ordered_json::object();
     for (std::size_t m = 0; m < methods.size(); ++m) {
       const Errors& e = errors[m];
@@ -254,6 +351,22 @@ int main(int argc, char** argv) {
                                     {"repeated_poses", e.repeated_poses},
                                     {"capture_failures", e.capture_failures},
                                     {"groups", std::move(groups)}};
+      nlohmann::ordered_json tips = nlohmann::ordered_json::object();
+      nlohmann::ordered_json pinches = nlohmann::ordered_json::object();
+      for (std::size_t f = 0; f < hand::kFingerCount; ++f) {
+        tips[kFingerNames[f]] = {{"rms_mm", rms(e.tip[f])}, {"p95_mm", p95(e.tip[f])}};
+        if (f > 0) {
+          pinches[kFingerNames[f]] = {{"rms_mm", rms(e.pinch[f])},
+                                      {"p95_mm", p95(e.pinch[f])},
+                                      {"poses", e.pinch[f].size()}};
+        }
+      }
+      by_method[methods[m].name]["fingertip"] = {
+          {"rms_mm", rms(e.tip_all)}, {"p95_mm", p95(e.tip_all)}, {"fingers", std::move(tips)}};
+      by_method[methods[m].name]["pinch"] = {{"rms_mm", rms(e.pinch_all)},
+                                             {"p95_mm", p95(e.pinch_all)},
+                                             {"poses", e.pinch_all.size()},
+                                             {"fingers", std::move(pinches)}};
     }
     out["methods"] = std::move(by_method);
     std::printf("%s\n", out.dump(1).c_str());
@@ -277,6 +390,26 @@ int main(int argc, char** argv) {
     for (const auto& g : e.groups)
       std::printf(" %7.2f/%-7.2f", rms(g), p95(g));
     std::printf(" | %8d %8d\n", e.repeated_poses, e.solve_issues);
+  }
+  std::printf(
+      "\nfingertip position error in mm (projected, forward kinematics, wrist frame): RMS and "
+      "95th percentile;\npinch gap in mm: |gap between the thumb's and the finger's tip| in %zu "
+      "held-out opposition poses (thumb tip on each fingertip; %d unreached)\n\n",
+      errors.front().pinch_all.size(), opposition_unreached);
+  std::printf("%-20s %7s %7s | %6s %6s %6s %6s %6s | %7s %7s | %6s %6s %6s %6s\n", "method",
+              "tip rms", "tip p95", "thumb", "index", "middle", "ring", "little", "pinch", "pinch",
+              "index", "middle", "ring", "little");
+  std::printf("%-20s %7s %7s | %34s | %7s %7s | %27s\n", "", "", "", "rms per finger", "rms", "p95",
+              "pinch p95 per finger");
+  for (std::size_t m = 0; m < methods.size(); ++m) {
+    const Errors& e = errors[m];
+    std::printf("%-20s %7.2f %7.2f |", methods[m].name.c_str(), rms(e.tip_all), p95(e.tip_all));
+    for (const auto& t : e.tip)
+      std::printf(" %6.2f", rms(t));
+    std::printf(" | %7.2f %7.2f |", rms(e.pinch_all), p95(e.pinch_all));
+    for (std::size_t f = 1; f < hand::kFingerCount; ++f)
+      std::printf(" %6.2f", p95(e.pinch[f]));
+    std::printf("\n");
   }
   return 0;
 }
