@@ -391,11 +391,13 @@ int main(int argc, char** argv) {
       std::printf(" %7.2f/%-7.2f", rms(g), p95(g));
     std::printf(" | %8d %8d\n", e.repeated_poses, e.solve_issues);
   }
+  const auto& pinch0 = errors.front().pinch;
   std::printf(
       "\nfingertip position error in mm (projected, forward kinematics, wrist frame): RMS and "
-      "95th percentile;\npinch gap in mm: |gap between the thumb's and the finger's tip| in %zu "
-      "held-out opposition poses (thumb tip on each fingertip; %d unreached)\n\n",
-      errors.front().pinch_all.size(), opposition_unreached);
+      "95th percentile;\npinch gap in mm: |surface gap of the thumb's and the finger's tips| in "
+      "held-out opposition poses\n(thumb tip on each fingertip; poses: index %zu, middle %zu, "
+      "ring %zu, little %zu; %d out of the hand model's reach)\n\n",
+      pinch0[1].size(), pinch0[2].size(), pinch0[3].size(), pinch0[4].size(), opposition_unreached);
   std::printf("%-20s %7s %7s | %6s %6s %6s %6s %6s | %7s %7s | %6s %6s %6s %6s\n", "method",
               "tip rms", "tip p95", "thumb", "index", "middle", "ring", "little", "pinch", "pinch",
               "index", "middle", "ring", "little");
