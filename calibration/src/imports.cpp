@@ -1,5 +1,6 @@
 // Importers for calibration files of other CyberGlove software (spec devices.md).
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -214,6 +215,44 @@ Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glov
   flush(line_no);
   if (fitted == 0) fail(path, line_no, "no joints");
   return cal;
+}
+
+std::string format_shadow_yaml(const Calibration& cal, const GloveProfile& glove) {
+  if (cal.bits != 8) {
+    throw std::invalid_argument(
+        "shadow-yaml holds 8-bit records (normalised raw (raw - 1) / 254); this calibration is " +
+        std::to_string(cal.bits) + "-bit");
+  }
+  const hand::SensorLayout* layout = hand::layout_for(cal.sensor_count);
+  if (layout == nullptr) {
+    throw std::invalid_argument("calibration has " + std::to_string(cal.sensor_count) +
+                                " sensors (18 or 22)");
+  }
+  std::string out = "# hapticd calibration";
+  if (!cal.meta.user.empty()) out += " of " + cal.meta.user;
+  if (!cal.meta.hand.empty()) out += ", " + cal.meta.hand + " hand";
+  if (!cal.meta.glove.empty()) out += ", glove " + cal.meta.glove;
+  out += "\n# per joint: [normalised raw = (raw - 1) / 254, degrees]\ncyberglove_calibration:\n";
+  int written = 0;
+  char buf[160];
+  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
+    const auto s = static_cast<hand::Sensor>(i);
+    if (!layout->has(s) || cal.source[i] != SensorSource::kFitted) continue;
+    const double g = cal.gain_rad_per_count[i];
+    if (!std::isfinite(g) || g == 0.0 || !std::isfinite(cal.offset_counts[i])) {
+      throw std::invalid_argument("sensor " + std::string(kShadowNames[i]) +
+                                  ": gain or offset not finite / zero");
+    }
+    out += "  - name: " + std::string(kShadowNames[i]) + "\n    calibration:\n";
+    for (const double a : {glove.sensors[i].range_lo_rad, glove.sensors[i].range_hi_rad}) {
+      const double raw = cal.offset_counts[i] + a / g;
+      std::snprintf(buf, sizeof buf, "      - [%.9g, %.9g]\n", (raw - 1.0) / 254.0, a / kDeg);
+      out += buf;
+    }
+    ++written;
+  }
+  if (written == 0) throw std::invalid_argument("no fitted sensor to export");
+  return out;
 }
 
 Calibration import_asr_cal(const std::string& path, const GloveProfile& glove) {

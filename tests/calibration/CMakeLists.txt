@@ -7,7 +7,7 @@ target_include_directories(calibration_test PRIVATE ${PROJECT_SOURCE_DIR}/calibr
 # The calibration tools, run as processes.
 hapticd_add_test(NAME calib_tools_test
   SOURCES calib_eval_test.cpp calibrate_e2e_test.cpp calibrate_device_test.cpp
-    feasible_sampler_test.cpp fingertip_test.cpp
+    feasible_sampler_test.cpp fingertip_test.cpp calibrate_import_test.cpp
   LIBS hapticd::calib_sim hapticd::drivers_sim nlohmann_json::nlohmann_json
   LABELS tool
   TIMEOUT 300)

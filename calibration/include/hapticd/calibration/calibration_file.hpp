@@ -54,6 +54,14 @@ void write_file_atomically(const std::string& path, std::string_view content,
 Calibration import_shadow_yaml(const std::string& path, const GloveProfile& glove,
                                int sensor_count = 22);
 
+/// The Shadow Robot YAML text of a calibration (the block form above): every fitted sensor
+/// (SensorSource::kFitted) as a joint with two points, at the glove profile's range ends of that
+/// sensor, so that import_shadow_yaml gives the same line back (to the 9 significant digits
+/// written). Sensors at factory defaults are left out, as the importer then keeps the defaults.
+/// Throws std::invalid_argument for a 12-bit calibration (the format's raw is normalised 8-bit)
+/// or one with no fitted sensor.
+std::string format_shadow_yaml(const Calibration& cal, const GloveProfile& glove);
+
 /// asr `.cal`: 22 lines `angle_rad:raw angle_rad:raw` in 22-sensor record order, a two-point fit
 /// per sensor.
 Calibration import_asr_cal(const std::string& path, const GloveProfile& glove);
