@@ -48,3 +48,9 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
 else()
   message(WARNING "umockdev (libumockdev-dev, umockdev-wrapper) not found: drivers_usb_test not built")
 endif()
+
+# Glove captures (hapticd-glove-probe --capture) replayed through the session and the parser.
+hapticd_add_test(NAME drivers_captures_test
+  SOURCES captures/replay_test.cpp
+  LIBS hapticd::drivers hapticd::glove_capture nlohmann_json::nlohmann_json)
+add_dependencies(drivers_captures_test hapticd-glove-probe)

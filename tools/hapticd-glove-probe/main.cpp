@@ -2,19 +2,24 @@
 //
 //   hapticd-glove-probe --device serial:/dev/ttyUSB0 | usb:0403:6001 | tcp:49500 | sim
 //                       [--profile config/devices/X.ini] [--rate HZ] [--count N [--json]]
+//                       [--capture DIR]  (the bytes both ways, timestamped, and the identity:
+//                                         glove_capture.hpp, docs/DRIVERS.md "Glove captures")
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "glove_capture.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/utc.hpp"
 
 using namespace hapticd;
 
@@ -37,8 +42,16 @@ int main(int argc, char** argv) {
   app.add_option("--stall-periods", stall_periods,
                  "record periods without a record = stall (default: profile, 5)")
       ->check(CLI::Range(2, 1000));
+  std::string capture_dir;
+  app.add_option("--capture", capture_dir,
+                 "record the glove's bytes, the commands sent and its identity into DIR (a new "
+                 "or empty directory; give --count)");
   app.add_option("--timeout", timeout_s, "give up after this many seconds without N records");
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
+  if (!capture_dir.empty() && count == 0) {
+    std::fprintf(stderr, "hapticd-glove-probe: --capture needs --count N\n");
+    return 2;
+  }
   if (json && count == 0) {
     std::fprintf(stderr, "hapticd-glove-probe: --json needs --count N\n");
     return 2;
@@ -63,6 +76,26 @@ int main(int argc, char** argv) {
       link = drivers::make_transport(device, 5'000'000'000);
     }
     const std::string described = link->describe();
+    struct FileCloser {
+      void operator()(std::FILE* f) const { std::fclose(f); }
+    };
+    std::unique_ptr<std::FILE, FileCloser> io_log;
+    std::unique_ptr<std::FILE, FileCloser> records_out;
+    if (!capture_dir.empty()) {
+      namespace fs = std::filesystem;
+      fs::create_directories(capture_dir);
+      if (!fs::is_empty(capture_dir)) {
+        throw std::runtime_error("--capture " + capture_dir +
+                                 ": not empty (a capture is never "
+                                 "overwritten)");
+      }
+      io_log.reset(std::fopen((capture_dir + "/io.log").c_str(), "w"));
+      records_out.reset(std::fopen((capture_dir + "/records.txt").c_str(), "w"));
+      if (!io_log || !records_out) {
+        throw std::runtime_error("--capture " + capture_dir + ": cannot write its files");
+      }
+      link = glove_capture::make_recording_transport(std::move(link), io_log.get());
+    }
     drivers::GloveSession session(std::move(link), cfg);
     FILE* info_out = json ? stderr : stdout;
 
@@ -94,6 +127,12 @@ int main(int argc, char** argv) {
       }
       last_t = s.host_time_ns;
       ++got;
+      if (records_out) {
+        std::fprintf(records_out.get(), "%d", s.sensor_count);
+        for (int i = 0; i < s.sensor_count; ++i)
+          std::fprintf(records_out.get(), " %u", s.raw[static_cast<std::size_t>(i)]);
+        std::fprintf(records_out.get(), "\n");
+      }
       if (!json) {
         std::printf("%llu %llu", static_cast<unsigned long long>(s.seq),
                     static_cast<unsigned long long>(s.host_time_ns));
@@ -109,6 +148,25 @@ int main(int argc, char** argv) {
                                                           static_cast<double>(last_t - first_t)
                                                     : 0.0;
     session.stop();
+    if (!capture_dir.empty()) {
+      const auto info = session.info();
+      const nlohmann::ordered_json id{
+          {"source", device == "sim" ? "simulator (hapticd-glove-probe --device sim)" : "glove"},
+          {"device", described},
+          {"sensors", info.sensor_count},
+          {"hand", info.right_hand == 1  ? "right"
+                   : info.right_hand < 0 ? "unknown"
+                                         : "left"},
+          {"version", std::string(info.version.data())},
+          {"info", std::string(info.info.data())},
+          {"configured_rate_hz", info.configured_rate_hz},
+          {"profile", profile_path},
+          {"records", got},
+          {"created_utc", hapticd::tools::utc_now()}};
+      std::ofstream(capture_dir + "/identity.json") << id.dump(1) << "\n";
+      std::fprintf(stderr, "hapticd-glove-probe: captured %ld records into %s\n", got,
+                   capture_dir.c_str());
+    }
     if (json) {
       const nlohmann::ordered_json out{{"records", got},
                                        {"dropped_frames", c.dropped_frames},
