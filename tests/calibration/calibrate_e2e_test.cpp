@@ -121,6 +121,40 @@ TEST(Calibrate, CompliantUserFinishesUnder80SecondsWithAnAccurateFile) {
   EXPECT_LT(err, 0.5 * rms_error_deg(glove.factory(22, 8), 7));
 }
 
+// --opposition: after the seven poses, the thumb tip on three fingertips, each prompted, cued and
+// captured like a pose; the file is the opposition method's, under 20 s more than without, and
+// its thumb no worse than the weighted one on the same person.
+TEST(Calibrate, OppositionStepAddsThreeTouchesUnder20SecondsAndSavesTheOppositionMethod) {
+  const auto dir = temp_dir();
+  const auto plain = (dir / "w.ini").string();
+  const auto opp = (dir / "o.ini").string();
+  const ToolRun w = calibrate("--user w --simulate compliant --sim-seed 7 --out " + plain);
+  const ToolRun o =
+      calibrate("--user o --simulate compliant --sim-seed 7 --opposition --out " + opp);
+  ASSERT_EQ(w.status, 0) << w.out;
+  ASSERT_EQ(o.status, 0) << o.out;
+  for (const char* f : {"index", "middle", "ring"}) {
+    EXPECT_EQ(count_of(o.out, std::string(" of 3, ") + f + " fingertip.\nHold still.\n"),
+              1)
+        << o.out;
+  }
+  EXPECT_EQ(count_of(o.out, "Touch 1 of 3, index fingertip."), 1) << o.out;
+  EXPECT_EQ(count_of(o.out, "Touch 3 of 3, ring fingertip."), 1) << o.out;
+  EXPECT_EQ(count_of(o.out, "Done."), 10) << o.out;
+  EXPECT_EQ(count_of(o.out, "again"), 0) << o.out;
+  EXPECT_LT(seconds_taken(o.out) - seconds_taken(w.out), 20.0) << o.out;
+  EXPECT_GT(seconds_taken(o.out) - seconds_taken(w.out), 8.0) << o.out;
+  const calib::Calibration cw = calib::load_calibration(plain);
+  const calib::Calibration co = calib::load_calibration(opp);
+  EXPECT_EQ(co.meta.method, "opposition");
+  EXPECT_NE(co.gain_rad_per_count, cw.gain_rad_per_count);
+  EXPECT_LT(rms_error_deg(co, 7), 5.0);
+  // Only with the weighted method.
+  const ToolRun bad = calibrate("--user o --simulate compliant --opposition --method two-point");
+  EXPECT_EQ(bad.status, 2) << bad.out;
+  EXPECT_NE(bad.out.find("--method weighted"), std::string::npos) << bad.out;
+}
+
 // The mover fidgets through the whole capture window of the fist's first try: stillness never
 // comes, and the user is told, in words, what kept moving.
 TEST(Calibrate, MoverIsAskedToRepeatThePoseWithTheReason) {

@@ -210,11 +210,14 @@ int main(int argc, char** argv) {
       }
       std::uint64_t t_ns = 0;
       if (spec.opposition) {
-        // After the seven poses (those of `weighted`), the opposition step: thumb tip on each
-        // fingertip in turn, a feasible touching pose of this hand, captured like a pose.
+        // After the seven poses (those of `weighted`), the opposition step: thumb tip on the
+        // index, middle and ring fingertips in turn, a feasible touching pose of this hand,
+        // captured like a pose. Not the little finger: the hand model mostly cannot reach it
+        // (docs/CALIBRATION.md), so a real user's contact there would be one the model cannot
+        // meet, and the tool does not ask for it either.
         std::vector<calib::OppositionRaw> contacts;
         hand::SensorAngles from = person.executed("g1");
-        for (std::size_t f = 1; f < hand::kFingerCount; ++f) {
+        for (std::size_t f = 1; f <= 3; ++f) {
           hand::SensorAngles start{};
           sampler.sample(opp_rng, start);
           hand::SensorAngles to{};

@@ -13,6 +13,7 @@
 // hand and switches to it; its reply is reported (docs/CALIBRATION.md, "Calibrating through the
 // daemon"). The local copy is saved as without --daemon (--out, or the per-user default).
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +26,7 @@
 
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/capture.hpp"
+#include "hapticd/calibration/opposition.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
 #include "hapticd/tools/cli.hpp"
@@ -112,13 +114,14 @@ class Session {
   /// One pose: the instruction, the hold cue, the reaction allowance, then the capture window,
   /// in which the hand's stillness decides: a still stretch that a movement breaks starts again,
   /// until one is held or the window closes; a pose not held is repeated with what moved.
-  std::optional<calib::PoseRaw> capture_pose(const calib::Pose& pose, int index, int count) {
+  std::optional<calib::PoseRaw> capture_pose(const calib::Pose& pose, int index, int count,
+                                             const std::string& label = "Pose") {
     for (int attempt = 1; attempt <= max_attempts_; ++attempt) {
       if (pacing_.brief) {
-        say("Pose " + std::to_string(index) + ", " + pose.name + ".");
+        say(label + " " + std::to_string(index) + ", " + pose.name + ".");
       } else {
-        say("Pose " + std::to_string(index) + " of " + std::to_string(count) + ", " + pose.name +
-            ". " + pose.say);
+        say(label + " " + std::to_string(index) + " of " + std::to_string(count) + ", " +
+            pose.name + (pose.say.empty() ? "." : ". " + pose.say));
       }
       src_.cue(pose.id, Cue::kInstruction);  // heard: a person starts to move now
       cue(calibrate::Earcon::kHold, "Hold still.");
@@ -369,6 +372,18 @@ int main(int argc, char** argv) {
   app.add_option("--sim-reaction", sim_reaction_s,
                  "seconds the simulated person takes to start moving after hearing a pose")
       ->check(CLI::Range(0.0, 5.0));
+  bool opposition = false;
+  double hand_length_m = 0.19;
+  double hand_breadth_m = 0.085;
+  app.add_flag("--opposition", opposition,
+               "after the poses, the thumb tip on the index, middle and ring fingertips: the "
+               "opposition method (with --method weighted; about 15 s more)");
+  app.add_option("--hand-length", hand_length_m,
+                 "the user's hand, wrist crease to middle fingertip (m; --opposition)")
+      ->check(CLI::Range(0.10, 0.30));
+  app.add_option("--hand-breadth", hand_breadth_m,
+                 "the user's hand across the knuckles (m; --opposition)")
+      ->check(CLI::Range(0.05, 0.15));
   app.add_flag("--speak", speak, "speak every prompt through espeak-ng");
   app.add_flag("--brief", brief, "a returning user's short run: pose names only, no instructions");
   app.add_option("--reaction", reaction_s,
@@ -409,6 +424,13 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   const auto method = *calib::method_from_name(method_arg);
+  if (opposition && method != calib::Method::kWeighted) {
+    std::cerr << "hapticd-calibrate: --opposition refines the weighted method: give --method "
+                 "weighted (the default)\n";
+    return kExitUsage;
+  }
+  const hand::HandGeometry geometry =
+      hand::HandGeometry::from_hand_size(hand_length_m, hand_breadth_m);
 
   const calib_sim::PoseTruth truth({&dflt, &vendor});
   calibrate::SimSourceOptions so;
@@ -420,6 +442,16 @@ int main(int argc, char** argv) {
       !sim_pose.empty() ? sim_pose : (so.script == calibrate::Script::kSkipper ? "e1" : "b1");
   so.sim.sensor_count = sim_sensors;
   so.reaction_s = sim_reaction_s;
+  so.geometry = geometry;
+  if (opposition && !simulate.empty()) {
+    try {
+      so.poser = std::make_shared<calib_sim::OppositionPoser>(
+          hand::ConstraintSet::load(config_dir + "/hand/constraints.ini"), glove);
+    } catch (const std::exception& e) {
+      std::cerr << "hapticd-calibrate: " << e.what() << "\n";
+      return kExitUsage;
+    }
+  }
   std::unique_ptr<calibrate::SampleSource> source;
   calibrate::DaemonSource* daemon = nullptr;
   try {
@@ -566,6 +598,33 @@ int main(int argc, char** argv) {
         session.say(sentence(is.message));
       session.say("Calibration could not be completed; nothing was saved.");
       return kExitFailed;
+    }
+    if (opposition) {
+      // The opposition step: contacts the poses do not give (docs/CALIBRATION.md). Not the
+      // little finger: the hand model mostly cannot reach it, so that contact would mislead.
+      session.say(brief ? "Now three touches."
+                        : "Now thumb tip to fingertip, pad to pad, three times.");
+      const std::array<std::pair<const char*, hand::Finger>, 3> touches = {{
+          {"index", hand::Finger::kIndex},
+          {"middle", hand::Finger::kMiddle},
+          {"ring", hand::Finger::kRing},
+      }};
+      std::vector<calib::OppositionRaw> contacts;
+      for (std::size_t k = 0; k < touches.size(); ++k) {
+        calib::Pose touch;
+        touch.id = std::string("thumb-") + touches[k].first;
+        touch.name = std::string(touches[k].first) + " fingertip";
+        const auto got = session.capture_pose(touch, static_cast<int>(k) + 1,
+                                              static_cast<int>(touches.size()), "Touch");
+        if (!got) {
+          session.say("Calibration stopped; nothing was saved.");
+          return kExitFailed;
+        }
+        contacts.push_back({touches[k].second, got->raw});
+      }
+      auto refined = calib::solve_opposition(profile, glove, caps, contacts, geometry,
+                                             source->sensor_count(), source->bits());
+      if (refined.ok()) res = std::move(refined);
     }
     calib::Calibration& cal = res.calibration;
     cal.meta.user = user;

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <optional>
 
 #include "sources.hpp"
 
@@ -9,6 +10,13 @@ namespace hapticd::calibrate {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::optional<hand::Finger> opposition_finger(const std::string& pose) {
+  if (pose == "thumb-index") return hand::Finger::kIndex;
+  if (pose == "thumb-middle") return hand::Finger::kMiddle;
+  if (pose == "thumb-ring") return hand::Finger::kRing;
+  return std::nullopt;
+}
 
 class SimSource final : public SampleSource {
  public:
@@ -54,7 +62,14 @@ class SimSource final : public SampleSource {
       const double f = std::clamp((t - move_start_s_) / o_.move_s, 0.0, 1.0);
       for (std::size_t i = 0; i < hand::kMaxSensors; ++i)
         from_[i] += f * (to_[i] - from_[i]);
-      to_ = n == 1 ? hand_.executed(pose) : hand_.redo(pose);
+      if (const auto finger = opposition_finger(pose); finger && o_.poser) {
+        // Thumb tip on a fingertip: a touching pose of this hand from where it is now (each try
+        // a fresh one); should the poser find none, the hand stays as it is.
+        hand::SensorAngles touch{};
+        to_ = o_.poser->find(o_.geometry, *finger, hand_.rng(), from_, touch) ? touch : from_;
+      } else {
+        to_ = n == 1 ? hand_.executed(pose) : hand_.redo(pose);
+      }
       move_start_s_ = t + o_.reaction_s;
     } else if (cue == Cue::kHold) {
       if (o_.script == Script::kMover && pose == o_.script_pose && prompts_[pose] == 1) {

@@ -51,6 +51,10 @@ struct SimSourceOptions {
   double rate_hz = 100.0;
   double reaction_s = 0.3;  ///< from having heard the instruction to starting to move
   double move_s = 0.8;      ///< time to get into the pose
+  /// The opposition step ("thumb-index", "thumb-middle", "thumb-ring"): the person moves into a
+  /// touching pose of `geometry` that this poser finds (null: no opposition poses).
+  std::shared_ptr<calib_sim::OppositionPoser> poser;
+  hand::HandGeometry geometry = hand::HandGeometry::from_hand_size(0.19, 0.085);
 };
 
 /// A simulated glove on a simulated person following a script; sample time starts at 1 s and
