@@ -134,8 +134,7 @@ TEST(Calibrate, OppositionStepAddsThreeTouchesUnder20SecondsAndSavesTheOppositio
   ASSERT_EQ(w.status, 0) << w.out;
   ASSERT_EQ(o.status, 0) << o.out;
   for (const char* f : {"index", "middle", "ring"}) {
-    EXPECT_EQ(count_of(o.out, std::string(" of 3, ") + f + " fingertip.\nHold still.\n"),
-              1)
+    EXPECT_EQ(count_of(o.out, std::string(" of 3, ") + f + " fingertip.\nHold still.\n"), 1)
         << o.out;
   }
   EXPECT_EQ(count_of(o.out, "Touch 1 of 3, index fingertip."), 1) << o.out;
