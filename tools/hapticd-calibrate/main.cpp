@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "adjust.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/capture.hpp"
 #include "hapticd/calibration/opposition.hpp"
@@ -292,6 +293,7 @@ int run_import_export(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "adjust") return calibrate::run_adjust(argc, argv);
   if (argc >= 2 && (std::string(argv[1]) == "import" || std::string(argv[1]) == "export")) {
     return run_import_export(argc, argv);
   }
