@@ -13,6 +13,15 @@ hapticd_add_test(NAME calib_tools_test
   TIMEOUT 300)
 add_dependencies(calib_tools_test hapticd-calib-eval hapticd-calibrate)
 
+# hapticd-calibrate adjust on a pty, in real time (about 15 s of wall time, most of it waiting
+# for the simulated hand and the once-a-second angle).
+hapticd_add_test(NAME calib_adjust_test
+  SOURCES calibrate_adjust_test.cpp
+  LIBS hapticd::calibration
+  LABELS tool
+  TIMEOUT 120)
+add_dependencies(calib_adjust_test hapticd-calibrate)
+
 # The tool as a blind user hears it, in real time: a glove on a pty, a stand-in espeak-ng that
 # takes as long as the real voice, a person who moves only after hearing each instruction. Two
 # runs (about 75 s and 45 s of wall time, most of it sleeping): the reaction-time sweep runs in

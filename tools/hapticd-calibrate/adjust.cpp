@@ -42,7 +42,8 @@ constexpr double kGainStep = 1.02;
 /// One press of right or left moves the offset by this many 8-bit counts (x16 on 12-bit), so
 /// that the angle rises (right) or falls (left) by |gain| x step.
 constexpr double kOffsetStepCounts = 1.0;
-/// The angle is said at most this often (1 s).
+/// The angle is said at most this often (1 s of the wall clock, what the user hears: a simulated
+/// glove that catches up after the process was held up must not say two angles at once).
 constexpr std::uint64_t kSayEvery_ns = 1'000'000'000ULL;
 
 // The terminal as it was, for the restorers (the signal handler may only use what it finds here).
@@ -278,7 +279,7 @@ int run_adjust(int argc, char** argv) {
   const hand::SensorLayout* layout = hand::layout_for(cal.sensor_count);
   const int record_index = layout != nullptr ? layout->index_of(*sensor) : -1;
   if (record_index < 0) {
-    std::cerr << "hapticd-calibrate adjust: --sensor " << name << ": a " << cal.sensor_count
+    std::cerr << "hapticd-calibrate adjust: --sensor " << name << ": an " << cal.sensor_count
               << "-sensor glove does not measure it\n";
     return kUsage;
   }
@@ -321,6 +322,12 @@ int run_adjust(int argc, char** argv) {
   const bool paced = !simulate.empty();
   const auto wall0 = std::chrono::steady_clock::now();
   std::uint64_t t0_ns = 0;
+  auto wall_now_ns = [&] {
+    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                          std::chrono::steady_clock::now() - wall0)
+                                          .count()) +
+           1;  // never 0, which means "not said yet"
+  };
   try {
     RawSample s;
     std::string why;
@@ -382,13 +389,13 @@ int run_adjust(int argc, char** argv) {
           cal.angle(*sensor, static_cast<double>(s.raw[static_cast<std::size_t>(record_index)])) /
           kDeg;
       const long rounded = std::lround(deg);
-      if (rounded != said && (said_ns == 0 || s.t_ns >= said_ns + kSayEvery_ns) &&
+      if (rounded != said && (said_ns == 0 || wall_now_ns() >= said_ns + kSayEvery_ns) &&
           !voice->busy(s.t_ns)) {
         const std::string words = std::to_string(rounded) + " degrees.";
         prompter.line(name + ": " + words);
         voice->say(words, s.t_ns);
         said = rounded;
-        said_ns = s.t_ns;
+        said_ns = wall_now_ns();
       }
       const std::string notice = voice->take_notice();
       if (!notice.empty()) prompter.line(notice);
