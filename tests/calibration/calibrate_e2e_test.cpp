@@ -133,12 +133,12 @@ TEST(Calibrate, OppositionStepAddsThreeTouchesUnder20SecondsAndSavesTheOppositio
       calibrate("--user o --simulate compliant --sim-seed 7 --opposition --out " + opp);
   ASSERT_EQ(w.status, 0) << w.out;
   ASSERT_EQ(o.status, 0) << o.out;
+  // A touch's prompt is short: the opening sentence has said what a touch is.
+  EXPECT_EQ(count_of(o.out, "Now three touches, thumb tip to fingertip, pad to pad."), 1) << o.out;
   for (const char* f : {"index", "middle", "ring"}) {
-    EXPECT_EQ(count_of(o.out, std::string(" of 3, ") + f + " fingertip.\nHold still.\n"), 1)
-        << o.out;
+    EXPECT_EQ(count_of(o.out, std::string("\nThumb to ") + f + ".\nHold still.\n"), 1) << o.out;
   }
-  EXPECT_EQ(count_of(o.out, "Touch 1 of 3, index fingertip."), 1) << o.out;
-  EXPECT_EQ(count_of(o.out, "Touch 3 of 3, ring fingertip."), 1) << o.out;
+  EXPECT_EQ(count_of(o.out, "Touch "), 0) << o.out;
   EXPECT_EQ(count_of(o.out, "Done."), 10) << o.out;
   EXPECT_EQ(count_of(o.out, "again"), 0) << o.out;
   EXPECT_LT(seconds_taken(o.out) - seconds_taken(w.out), 20.0) << o.out;

@@ -116,9 +116,12 @@ class Session {
   /// in which the hand's stillness decides: a still stretch that a movement breaks starts again,
   /// until one is held or the window closes; a pose not held is repeated with what moved.
   std::optional<calib::PoseRaw> capture_pose(const calib::Pose& pose, int index, int count,
-                                             const std::string& label = "Pose") {
+                                             const std::string& label = "Pose",
+                                             const std::string& prompt = {}) {
     for (int attempt = 1; attempt <= max_attempts_; ++attempt) {
-      if (pacing_.brief) {
+      if (!prompt.empty()) {
+        say(prompt);  // a short step of its own (the opposition touches)
+      } else if (pacing_.brief) {
         say(label + " " + std::to_string(index) + ", " + pose.name + ".");
       } else {
         say(label + " " + std::to_string(index) + " of " + std::to_string(count) + ", " +
@@ -604,8 +607,8 @@ int main(int argc, char** argv) {
     if (opposition) {
       // The opposition step: contacts the poses do not give (docs/CALIBRATION.md). Not the
       // little finger: the hand model mostly cannot reach it, so that contact would mislead.
-      session.say(brief ? "Now three touches."
-                        : "Now thumb tip to fingertip, pad to pad, three times.");
+      session.say(brief ? "Three touches."
+                        : "Now three touches, thumb tip to fingertip, pad to pad.");
       const std::array<std::pair<const char*, hand::Finger>, 3> touches = {{
           {"index", hand::Finger::kIndex},
           {"middle", hand::Finger::kMiddle},
@@ -616,8 +619,9 @@ int main(int argc, char** argv) {
         calib::Pose touch;
         touch.id = std::string("thumb-") + touches[k].first;
         touch.name = std::string(touches[k].first) + " fingertip";
-        const auto got = session.capture_pose(touch, static_cast<int>(k) + 1,
-                                              static_cast<int>(touches.size()), "Touch");
+        const auto got =
+            session.capture_pose(touch, static_cast<int>(k) + 1, static_cast<int>(touches.size()),
+                                 "Touch", std::string("Thumb to ") + touches[k].first + ".");
         if (!got) {
           session.say("Calibration stopped; nothing was saved.");
           return kExitFailed;
