@@ -13,6 +13,7 @@
 // hand and switches to it; its reply is reported (docs/CALIBRATION.md, "Calibrating through the
 // daemon"). The local copy is saved as without --daemon (--out, or the per-user default).
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -23,8 +24,10 @@
 #include <string>
 #include <vector>
 
+#include "adjust.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/capture.hpp"
+#include "hapticd/calibration/opposition.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
 #include "hapticd/tools/cli.hpp"
@@ -112,13 +115,17 @@ class Session {
   /// One pose: the instruction, the hold cue, the reaction allowance, then the capture window,
   /// in which the hand's stillness decides: a still stretch that a movement breaks starts again,
   /// until one is held or the window closes; a pose not held is repeated with what moved.
-  std::optional<calib::PoseRaw> capture_pose(const calib::Pose& pose, int index, int count) {
+  std::optional<calib::PoseRaw> capture_pose(const calib::Pose& pose, int index, int count,
+                                             const std::string& label = "Pose",
+                                             const std::string& prompt = {}) {
     for (int attempt = 1; attempt <= max_attempts_; ++attempt) {
-      if (pacing_.brief) {
-        say("Pose " + std::to_string(index) + ", " + pose.name + ".");
+      if (!prompt.empty()) {
+        say(prompt);  // a short step of its own (the opposition touches)
+      } else if (pacing_.brief) {
+        say(label + " " + std::to_string(index) + ", " + pose.name + ".");
       } else {
-        say("Pose " + std::to_string(index) + " of " + std::to_string(count) + ", " + pose.name +
-            ". " + pose.say);
+        say(label + " " + std::to_string(index) + " of " + std::to_string(count) + ", " +
+            pose.name + (pose.say.empty() ? "." : ". " + pose.say));
       }
       src_.cue(pose.id, Cue::kInstruction);  // heard: a person starts to move now
       cue(calibrate::Earcon::kHold, "Hold still.");
@@ -192,9 +199,107 @@ bool plain_name(const std::string& s) {
   return s != "." && s != "..";
 }
 
+// `hapticd-calibrate import FILE --out USER.ini` and `export FILE --format shadow-yaml`: the
+// calibration files of other CyberGlove software to and from hapticd's (docs/CALIBRATION.md,
+// "Imports and exports"). argv[1] is the subcommand.
+int run_import_export(int argc, char** argv) {
+  const std::string cmd = argv[1];
+  std::vector<char*> args(argv + 1, argv + argc);  // "import" or "export" stands for the tool
+  CLI::App app{cmd == "import"
+                   ? "hapticd-calibrate import: a Shadow Robot YAML or asr .cal calibration into "
+                     "a hapticd calibration file"
+                   : "hapticd-calibrate export: a hapticd calibration file as Shadow Robot YAML"};
+  app.name("hapticd-calibrate " + cmd);
+  std::string in_path;
+  std::string out_path;
+  std::string format;
+  std::string user;
+  std::string hand = "right";
+  std::string glove_id = "imported";
+  int sensors = 22;
+  std::string config_dir = HAPTICD_DEFAULT_CONFIG_DIR;
+  app.add_option("FILE", in_path, "the file to read")->required();
+  app.add_option("--config-dir", config_dir, "directory of hapticd's data files");
+  if (cmd == "import") {
+    app.add_option("--out", out_path, "the hapticd calibration file to write (atomically)")
+        ->required();
+    app.add_option("--format", format,
+                   "shadow-yaml or asr-cal (default: from the name, .yaml/.yml or .cal)")
+        ->check(CLI::IsMember({"shadow-yaml", "asr-cal"}));
+    app.add_option("--user", user, "whose calibration (default: the --out file's name)");
+    app.add_option("--hand", hand, "right or left")->check(CLI::IsMember({"right", "left"}));
+    app.add_option("--glove", glove_id, "the glove's identity to record");
+    app.add_option("--sensors", sensors, "glove sensor count of a Shadow YAML file")
+        ->check(CLI::IsMember({18, 22}));
+  } else {
+    format = "shadow-yaml";
+    app.add_option("--format", format, "shadow-yaml")->check(CLI::IsMember({"shadow-yaml"}));
+    app.add_option("--out", out_path, "where to write it (atomically; default: stdout)");
+  }
+  if (const auto rc = hapticd::tools::parse_args(app, static_cast<int>(args.size()), args.data()))
+    return *rc;
+  try {
+    const calib::GloveProfile glove =
+        calib::load_glove_profile(config_dir + "/calibration/cyberglove.ini");
+    if (cmd == "export") {
+      const calib::Calibration cal = calib::load_calibration(in_path);
+      const std::string text = calib::format_shadow_yaml(cal, glove);
+      if (out_path.empty()) {
+        std::fputs(text.c_str(), stdout);
+      } else {
+        calib::write_file_atomically(out_path, text);
+        std::printf("Wrote %s (shadow-yaml) from %s.\n", out_path.c_str(), in_path.c_str());
+      }
+      return kExitOk;
+    }
+    if (format.empty()) {
+      const std::string ext = std::filesystem::path(in_path).extension().string();
+      if (ext == ".yaml" || ext == ".yml") {
+        format = "shadow-yaml";
+      } else if (ext == ".cal") {
+        format = "asr-cal";
+      } else {
+        std::cerr << "hapticd-calibrate import: " << in_path
+                  << ": cannot tell the format from the name: give --format shadow-yaml or "
+                     "--format asr-cal\n";
+        return kExitUsage;
+      }
+    }
+    if (user.empty()) user = std::filesystem::path(out_path).stem().string();
+    if (!plain_name(user)) {
+      std::cerr << "hapticd-calibrate import: user '" << user
+                << "': letters, digits, _ - . only (give --user)\n";
+      return kExitUsage;
+    }
+    calib::Calibration cal = format == "shadow-yaml"
+                                 ? calib::import_shadow_yaml(in_path, glove, sensors)
+                                 : calib::import_asr_cal(in_path, glove);
+    cal.meta.user = user;
+    cal.meta.hand = hand;
+    cal.meta.glove = glove_id;
+    cal.meta.created_utc = utc_now();
+    calib::save_calibration(out_path, cal);
+    int fitted = 0;
+    for (const auto src : cal.source)
+      fitted += src == calib::SensorSource::kFitted ? 1 : 0;
+    std::printf(
+        "Imported %s (%s): %d of %d sensors fitted, the rest at factory defaults; saved "
+        "%s.\n",
+        in_path.c_str(), format.c_str(), fitted, cal.sensor_count, out_path.c_str());
+    return kExitOk;
+  } catch (const std::exception& e) {
+    std::cerr << "hapticd-calibrate " << cmd << ": " << e.what() << "\n";
+    return kExitFailed;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "adjust") return calibrate::run_adjust(argc, argv);
+  if (argc >= 2 && (std::string(argv[1]) == "import" || std::string(argv[1]) == "export")) {
+    return run_import_export(argc, argv);
+  }
   CLI::App app{"hapticd-calibrate: guided glove calibration, by ear"};
   std::string user;
   std::string hand = "right";
@@ -272,6 +377,18 @@ int main(int argc, char** argv) {
   app.add_option("--sim-reaction", sim_reaction_s,
                  "seconds the simulated person takes to start moving after hearing a pose")
       ->check(CLI::Range(0.0, 5.0));
+  bool opposition = false;
+  double hand_length_m = 0.19;
+  double hand_breadth_m = 0.085;
+  app.add_flag("--opposition", opposition,
+               "after the poses, the thumb tip on the index, middle and ring fingertips: the "
+               "opposition method (with --method weighted; about 15 s more)");
+  app.add_option("--hand-length", hand_length_m,
+                 "the user's hand, wrist crease to middle fingertip (m; --opposition)")
+      ->check(CLI::Range(0.10, 0.30));
+  app.add_option("--hand-breadth", hand_breadth_m,
+                 "the user's hand across the knuckles (m; --opposition)")
+      ->check(CLI::Range(0.05, 0.15));
   app.add_flag("--speak", speak, "speak every prompt through espeak-ng");
   app.add_flag("--brief", brief, "a returning user's short run: pose names only, no instructions");
   app.add_option("--reaction", reaction_s,
@@ -312,6 +429,13 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   const auto method = *calib::method_from_name(method_arg);
+  if (opposition && method != calib::Method::kWeighted) {
+    std::cerr << "hapticd-calibrate: --opposition refines the weighted method: give --method "
+                 "weighted (the default)\n";
+    return kExitUsage;
+  }
+  const hand::HandGeometry geometry =
+      hand::HandGeometry::from_hand_size(hand_length_m, hand_breadth_m);
 
   const calib_sim::PoseTruth truth({&dflt, &vendor});
   calibrate::SimSourceOptions so;
@@ -323,6 +447,16 @@ int main(int argc, char** argv) {
       !sim_pose.empty() ? sim_pose : (so.script == calibrate::Script::kSkipper ? "e1" : "b1");
   so.sim.sensor_count = sim_sensors;
   so.reaction_s = sim_reaction_s;
+  so.geometry = geometry;
+  if (opposition && !simulate.empty()) {
+    try {
+      so.poser = std::make_shared<calib_sim::OppositionPoser>(
+          hand::ConstraintSet::load(config_dir + "/hand/constraints.ini"), glove);
+    } catch (const std::exception& e) {
+      std::cerr << "hapticd-calibrate: " << e.what() << "\n";
+      return kExitUsage;
+    }
+  }
   std::unique_ptr<calibrate::SampleSource> source;
   calibrate::DaemonSource* daemon = nullptr;
   try {
@@ -469,6 +603,34 @@ int main(int argc, char** argv) {
         session.say(sentence(is.message));
       session.say("Calibration could not be completed; nothing was saved.");
       return kExitFailed;
+    }
+    if (opposition) {
+      // The opposition step: contacts the poses do not give (docs/CALIBRATION.md). Not the
+      // little finger: the hand model mostly cannot reach it, so that contact would mislead.
+      session.say(brief ? "Three touches."
+                        : "Now three touches, thumb tip to fingertip, pad to pad.");
+      const std::array<std::pair<const char*, hand::Finger>, 3> touches = {{
+          {"index", hand::Finger::kIndex},
+          {"middle", hand::Finger::kMiddle},
+          {"ring", hand::Finger::kRing},
+      }};
+      std::vector<calib::OppositionRaw> contacts;
+      for (std::size_t k = 0; k < touches.size(); ++k) {
+        calib::Pose touch;
+        touch.id = std::string("thumb-") + touches[k].first;
+        touch.name = std::string(touches[k].first) + " fingertip";
+        const auto got =
+            session.capture_pose(touch, static_cast<int>(k) + 1, static_cast<int>(touches.size()),
+                                 "Touch", std::string("Thumb to ") + touches[k].first + ".");
+        if (!got) {
+          session.say("Calibration stopped; nothing was saved.");
+          return kExitFailed;
+        }
+        contacts.push_back({touches[k].second, got->raw});
+      }
+      auto refined = calib::solve_opposition(profile, glove, caps, contacts, geometry,
+                                             source->sensor_count(), source->bits());
+      if (refined.ok()) res = std::move(refined);
     }
     calib::Calibration& cal = res.calibration;
     cal.meta.user = user;
