@@ -8,7 +8,6 @@
 
 #include <CLI/CLI.hpp>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -22,16 +21,12 @@
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/stop_signal.hpp"
 
 namespace hapticd::tools {
 namespace {
 
 using namespace daemon::dds;
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) {
-  g_stop = 1;
-}
 
 std::int64_t wall_ns() {
   timespec ts{};
@@ -138,7 +133,7 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
   // Woken by the waitset when idle; while data flows, one pass over every reader each 10 ms (the
   // readers' deep histories hold what arrives meanwhile): a wake-up per pass, not per sample.
   bool busy = false;
-  while (g_stop == 0 && std::chrono::steady_clock::now() < end && status == 0) {
+  while (!stop_requested() && std::chrono::steady_clock::now() < end && status == 0) {
     if (busy) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     } else {
@@ -215,10 +210,7 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
       ->check(CLI::Range(0, 232));
   if (auto rc = parse_args(app, argc, argv)) return *rc;
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  install_stop_signals();
   try {
     return run(out, topics, duration, domain);
   } catch (const std::exception& e) {

@@ -9,7 +9,6 @@
 
 #include <CLI/CLI.hpp>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -23,16 +22,12 @@
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/stop_signal.hpp"
 
 namespace hapticd::tools {
 namespace {
 
 using namespace daemon::dds;
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) {
-  g_stop = 1;
-}
 
 /// The Cyclone type (sertype) of `topic` in this participant's domain. The C API of Cyclone 0.10
 /// has no call that returns it, but every sample carries it: a writer and a reader of the topic in
@@ -82,7 +77,8 @@ std::int64_t mono_ns() {
 
 void sleep_until_mono(std::int64_t t) {
   timespec ts{static_cast<time_t>(t / 1'000'000'000), static_cast<long>(t % 1'000'000'000)};
-  while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && g_stop == 0) {
+  while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR &&
+         !stop_requested()) {
   }
 }
 
@@ -167,7 +163,7 @@ int run(const std::string& dir, double rate, double start_s, bool loop, double w
                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                          std::chrono::duration<double>(wait_s));
     bool matched = false;
-    while (!matched && g_stop == 0 && std::chrono::steady_clock::now() < end) {
+    while (!matched && !stop_requested() && std::chrono::steady_clock::now() < end) {
       for (const auto& [id, o] : outputs)
         matched = matched || matched_readers(o.writer.handle()) > 0;
       if (!matched) std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -191,7 +187,7 @@ int run(const std::string& dir, double rate, double start_s, bool loop, double w
     sqlite3_reset(st);
     sqlite3_bind_int64(st, 1, t0);
     const std::int64_t wall0 = mono_ns();
-    while (g_stop == 0 && status == 0) {
+    while (!stop_requested() && status == 0) {
       const int rc = sqlite3_step(st);
       if (rc == SQLITE_DONE) break;
       if (rc != SQLITE_ROW) {
@@ -225,7 +221,7 @@ int run(const std::string& dir, double rate, double start_s, bool loop, double w
       }
       ++played;
     }
-  } while (loop && g_stop == 0 && status == 0);
+  } while (loop && !stop_requested() && status == 0);
   sqlite3_finalize(st);
   std::fprintf(stderr, "hapticd-replay: %llu messages played from %s\n",
                static_cast<unsigned long long>(played), db.path().c_str());
@@ -255,10 +251,7 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
       ->check(CLI::Range(0, 232));
   if (auto rc = parse_args(app, argc, argv)) return *rc;
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  install_stop_signals();
   try {
     return run(dir, rate, start, loop, wait, domain);
   } catch (const std::exception& e) {
