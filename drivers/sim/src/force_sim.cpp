@@ -18,6 +18,16 @@ constexpr std::uint64_t kMaxGapNs = 100'000'000;  // a longer gap is not integra
 ClockNs default_clock(ClockNs c) {
   return c ? std::move(c) : ClockNs(&drivers::monotonic_ns);
 }
+
+enum class Io { kRead, kWrite };
+
+/// Whether a simulated unit in `life`'s state may serve a read (any configured state) or a write
+/// (active only): kOk, kFault in the error state, else kNotActive.
+Status io_status(const drivers::Lifecycle& life, Io io) noexcept {
+  if (life.state() == DeviceState::kError) return Status::kFault;
+  const bool allowed = io == Io::kRead ? life.state() != DeviceState::kUnconfigured : life.active();
+  return allowed ? Status::kOk : Status::kNotActive;
+}
 }  // namespace
 
 WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> wp) {
@@ -160,7 +170,7 @@ Status SimCyberForce::reset() noexcept {
   force_n_.setZero();
   const std::uint64_t now = clock_();
   take_fault_request(now);
-  if (life_.state() == DeviceState::kError && now < fault_until_ns_) return Status::kFault;
+  if (life_.state() == DeviceState::kError && fault_request_.holds(now)) return Status::kFault;
   return life_.reset();
 }
 
@@ -170,13 +180,11 @@ void SimCyberForce::inject_fault() noexcept {
 }
 
 void SimCyberForce::request_fault(std::uint64_t duration_ns) noexcept {
-  fault_request_ns_.store(std::max<std::uint64_t>(duration_ns, 1), std::memory_order_release);
+  fault_request_.request(duration_ns);
 }
 
 void SimCyberForce::take_fault_request(std::uint64_t now_ns) noexcept {
-  const std::uint64_t d = fault_request_ns_.exchange(0, std::memory_order_acq_rel);
-  if (d == 0) return;
-  fault_until_ns_ = now_ns + d;
+  if (!fault_request_.take(now_ns)) return;
   advance(now_ns);  // the arm moved until now; it does not move in the state while faulted
   inject_fault();
 }
@@ -212,8 +220,7 @@ void SimCyberForce::advance(std::uint64_t now_ns) noexcept {
 Status SimCyberForce::read(drivers::WristState& out) noexcept {
   const std::uint64_t now = clock_();
   take_fault_request(now);
-  if (life_.state() == DeviceState::kError) return Status::kFault;
-  if (life_.state() == DeviceState::kUnconfigured) return Status::kNotActive;
+  if (const Status s = io_status(life_, Io::kRead); s != Status::kOk) return s;
   advance(now);
   out.host_time_ns = now;
   out.position_m = pos_m_;
@@ -226,8 +233,7 @@ Status SimCyberForce::read(drivers::WristState& out) noexcept {
 Status SimCyberForce::write(const Eigen::Vector3d& force_n) noexcept {
   const std::uint64_t now = clock_();
   take_fault_request(now);
-  if (life_.state() == DeviceState::kError) return Status::kFault;
-  if (!life_.active()) return Status::kNotActive;
+  if (const Status s = io_status(life_, Io::kWrite); s != Status::kOk) return s;
   advance(now);  // the old force acted until now
   if (!force_n.allFinite()) {
     force_n_.setZero();
@@ -269,16 +275,14 @@ Status SimCyberGrasp::reset() noexcept {
   actual_n_.fill(0.0);
   const std::uint64_t now = clock_();
   take_fault_request(now);
-  if (life_.state() == DeviceState::kError && now < fault_until_ns_) return Status::kFault;
+  if (life_.state() == DeviceState::kError && fault_request_.holds(now)) return Status::kFault;
   return life_.reset();
 }
 void SimCyberGrasp::request_fault(std::uint64_t duration_ns) noexcept {
-  fault_request_ns_.store(std::max<std::uint64_t>(duration_ns, 1), std::memory_order_release);
+  fault_request_.request(duration_ns);
 }
 void SimCyberGrasp::take_fault_request(std::uint64_t now_ns) noexcept {
-  const std::uint64_t d = fault_request_ns_.exchange(0, std::memory_order_acq_rel);
-  if (d == 0) return;
-  fault_until_ns_ = now_ns + d;
+  if (!fault_request_.take(now_ns)) return;
   inject_fault();
 }
 void SimCyberGrasp::inject_fault() noexcept {
@@ -301,8 +305,7 @@ void SimCyberGrasp::advance(std::uint64_t now_ns) noexcept {
 Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
   const std::uint64_t now = clock_();
   take_fault_request(now);
-  if (life_.state() == DeviceState::kError) return Status::kFault;
-  if (life_.state() == DeviceState::kUnconfigured) return Status::kNotActive;
+  if (const Status s = io_status(life_, Io::kRead); s != Status::kOk) return s;
   advance(now);
   out.host_time_ns = now;
   out.tension_n = actual_n_;
@@ -312,8 +315,7 @@ Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
 Status SimCyberGrasp::write(const std::array<double, 5>& tension_n) noexcept {
   const std::uint64_t now = clock_();
   take_fault_request(now);
-  if (life_.state() == DeviceState::kError) return Status::kFault;
-  if (!life_.active()) return Status::kNotActive;
+  if (const Status s = io_status(life_, Io::kWrite); s != Status::kOk) return s;
   advance(now);
   std::array<double, 5> t = tension_n;
   for (double x : t) {

@@ -53,6 +53,31 @@ WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDevic
 /// The path of loaded waypoints (waypoint_path on their times and positions).
 WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints);
 
+/// A fault another thread asks a simulated unit for (the soak's fault injection): request() from
+/// any thread; the unit's own thread take()s it at its next read or write and then faults, and
+/// the fault condition holds (reset() refused) for the requested duration.
+class FaultRequest {
+ public:
+  /// Any thread. A duration of 0 is taken as 1 ns (the unit still faults once).
+  void request(std::uint64_t duration_ns) noexcept {
+    pending_ns_.store(duration_ns > 0 ? duration_ns : 1, std::memory_order_release);
+  }
+  /// The unit's thread: true when a fault was requested since the last take; it then holds
+  /// from `now_ns` for its duration.
+  [[nodiscard]] bool take(std::uint64_t now_ns) noexcept {
+    const std::uint64_t d = pending_ns_.exchange(0, std::memory_order_acq_rel);
+    if (d == 0) return false;
+    until_ns_ = now_ns + d;
+    return true;
+  }
+  /// The unit's thread: the fault condition of the last taken request still holds at `now_ns`.
+  [[nodiscard]] bool holds(std::uint64_t now_ns) const noexcept { return now_ns < until_ns_; }
+
+ private:
+  std::atomic<std::uint64_t> pending_ns_{0};
+  std::uint64_t until_ns_ = 0;
+};
+
 /// CyberForce model: the wrist is a point mass (profile sim_mass_kg) with damping, pulled toward
 /// the scripted path by the user's hand (a spring, sim_hand_stiffness_n_per_m), and pushed by
 /// the commanded force (clamped to the profile). The tracked pose is kept inside the workspace.
@@ -88,8 +113,7 @@ class SimCyberForce final : public drivers::WristDevice {
  private:
   void take_fault_request(std::uint64_t now_ns) noexcept;
   void advance(std::uint64_t now_ns) noexcept;
-  std::atomic<std::uint64_t> fault_request_ns_{0};
-  std::uint64_t fault_until_ns_ = 0;
+  FaultRequest fault_request_;
   bool configured_once_ = false;
   drivers::ForceDeviceProfile profile_;
   WristPath path_;
@@ -125,8 +149,7 @@ class SimCyberGrasp final : public drivers::FingerDevice {
 
  private:
   void take_fault_request(std::uint64_t now_ns) noexcept;
-  std::atomic<std::uint64_t> fault_request_ns_{0};
-  std::uint64_t fault_until_ns_ = 0;
+  FaultRequest fault_request_;
   void advance(std::uint64_t now_ns) noexcept;
   drivers::ForceDeviceProfile profile_;
   ClockNs clock_;
