@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "command_server_thread.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "test_domain.hpp"
 
@@ -192,21 +193,11 @@ TEST(ExecuteCommand, HandlerExceptionsBecomeErrorReplies) {
 class CommandDdsTest : public ::testing::Test {
  protected:
   CommandDdsTest() : participant_({test::test_domain_id(), test::loopback_config(), "cmd-test"}) {}
-  void serve() {
-    server_thread_ = std::thread([this] {
-      while (!stop_)
-        server_.poll(20ms);
-    });
-  }
-  ~CommandDdsTest() override {
-    stop_ = true;
-    if (server_thread_.joinable()) server_thread_.join();
-  }
+  void serve() { server_thread_.start(); }
   Participant participant_;
   FakeHandler handler_;
   CommandServer server_{participant_, handler_};
-  std::atomic<bool> stop_{false};
-  std::thread server_thread_;
+  test::CommandServerThread server_thread_{server_};
 };
 
 TEST_F(CommandDdsTest, RequestsAreAnsweredAndCorrelated) {

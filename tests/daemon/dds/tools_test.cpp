@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "command_server_thread.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/publisher.hpp"
 #include "run_tool.hpp"
@@ -217,20 +218,12 @@ class Handler : public CommandHandler {
 class CtlTest : public ::testing::Test {
  protected:
   CtlTest() : participant_({test::test_domain_id(), test::loopback_config(), "ctl-test"}) {
-    thread_ = std::thread([this] {
-      while (!stop_)
-        server_.poll(20ms);
-    });
-  }
-  ~CtlTest() override {
-    stop_ = true;
-    thread_.join();
+    server_thread_.start();
   }
   Participant participant_;
   Handler handler_;
   CommandServer server_{participant_, handler_};
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
+  test::CommandServerThread server_thread_{server_};
 };
 
 TEST_F(CtlTest, RepliesAndExitCodes) {
