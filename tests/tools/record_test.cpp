@@ -68,6 +68,21 @@ std::uint64_t daemon_drops(const rosbag2_test::Bag& b) {
   return d.size() < 2 ? 0 : publish_drops(d.back().data) - publish_drops(d.front().data);
 }
 
+/// A hand_state subscriber of the test's own on the daemon's domain (deep best-effort history):
+/// what the daemon published, independent of the recorder.
+struct HandStateListener {
+  static dds::ParticipantConfig config() {
+    dds::ParticipantConfig pc;
+    pc.domain_id = dds::test::test_domain_id();
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    return pc;
+  }
+  dds::Participant participant{config()};
+  dds::Topic topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
+  dds::Reader<dds::HandStateMsg> reader{participant, topic,
+                                        dds::Qos().best_effort().keep_last(4096)};
+};
+
 class Record : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -160,13 +175,8 @@ std::uint64_t missing_between(const std::set<std::uint64_t>& got, std::uint64_t 
 TEST_F(Record, ABagOfEveryTopicReadsBackWithTheStandardLayoutAndNoSampleLost) {
   // A control: a subscriber of the test's own on the same stream, drained while the recorder
   // runs. What it misses too was lost before any reader could have it (an overloaded machine).
-  dds::ParticipantConfig pc;
-  pc.domain_id = dds::test::test_domain_id();
-  pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-  dds::Participant participant(pc);
-  auto topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
-  dds::Reader<dds::HandStateMsg> control(participant, topic,
-                                         dds::Qos().best_effort().keep_last(4096));
+  HandStateListener listener;
+  auto& control = listener.reader;
   std::set<std::uint64_t> control_seqs;
   auto rec = record({"--duration", "6"});
   std::optional<int> rc;
@@ -306,13 +316,8 @@ TEST_F(Record, SigtermClosesTheBagCleanly) {
 
 TEST_F(Record, AKillMinus9LosesAtMostTheLastSecond) {
   // A subscriber of the test's own says what the daemon had published when the recorder died.
-  dds::ParticipantConfig pc;
-  pc.domain_id = dds::test::test_domain_id();
-  pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-  dds::Participant participant(pc);
-  auto topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
-  dds::Reader<dds::HandStateMsg> reader(participant, topic,
-                                        dds::Qos().best_effort().keep_last(4096));
+  HandStateListener listener;
+  auto& reader = listener.reader;
   auto rec = record({"--topics", "hand_state,diagnostics"});
   ASSERT_TRUE(hand_states_arrive(60s)) << read_file(record_log());
   std::this_thread::sleep_for(2s);
@@ -360,13 +365,8 @@ TEST_F(Record, ReplayPublishesTheRecordedSequenceWithItsTiming) {
     span_ns = msgs.back().timestamp - msgs.front().timestamp;
   }
 
-  dds::ParticipantConfig pc;
-  pc.domain_id = dds::test::test_domain_id();
-  pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-  dds::Participant participant(pc);
-  auto topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
-  dds::Reader<dds::HandStateMsg> reader(participant, topic,
-                                        dds::Qos().best_effort().keep_last(4096));
+  HandStateListener listener;
+  auto& reader = listener.reader;
   const std::string log = (dir_.path() / "replay.err").string();
   ChildProcess replay(kReplay, {bag(), "--domain", domain(), "--rate", "2", "--wait", "10"}, {},
                       log);
