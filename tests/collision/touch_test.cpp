@@ -90,29 +90,46 @@ hc::Mesh grid(double half_m, int n) {
   return m;
 }
 
+/// A world of `scene` with the candidate cache and one without, and the random draws of a test
+/// that drives both the same way.
+struct CacheOnOff {
+  CacheOnOff(const hc::Scene& scene, std::uint32_t seed)
+      : cached(scene), walked(scene, without_cache()), rng(seed) {}
+  static hc::TouchConfig without_cache() {
+    hc::TouchConfig off;
+    off.candidate_cache = false;
+    return off;
+  }
+  double u() { return sym(rng); }                     ///< uniform in [-1, 1)
+  double unit() { return pos(rng); }                  ///< uniform in [0, 1)
+  Vector3d vec() { return Vector3d(u(), u(), u()); }  ///< each coordinate u()
+
+  hc::TouchWorld cached;
+  hc::TouchWorld walked;
+  std::mt19937 rng;
+  std::uniform_real_distribution<double> sym{-1.0, 1.0};
+  std::uniform_real_distribution<double> pos{0.0, 1.0};
+};
+
 /// Drives finger 0 of a cached and an uncached world along the same random paths and requires
 /// the same proxy, contact and status at every step; returns the steps in contact.
 int compare_cache_on_off(const hc::Scene& scene, std::uint32_t seed, int paths, int steps) {
-  hc::TouchConfig off;
-  off.candidate_cache = false;
-  hc::TouchWorld cached(scene);
-  hc::TouchWorld walked(scene, off);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  CacheOnOff w(scene, seed);
+  hc::TouchWorld& cached = w.cached;
+  hc::TouchWorld& walked = w.walked;
   int contacts = 0;
   for (int path = 0; path < paths; ++path) {
-    const double r = 0.002 + 0.008 * unit(rng);
+    const double r = 0.002 + 0.008 * w.unit();
     hc::HandInput start;
-    start.fingertips_m[0] = 0.09 * Vector3d(u(rng), u(rng), u(rng)).normalized();
+    start.fingertips_m[0] = 0.09 * w.vec().normalized();
     start.fingertip_radius_m[0] = r;
     cached.reset(start);
     walked.reset(start);
     Vector3d tracked = start.fingertips_m[0];
     for (int step = 0; step < steps; ++step) {
-      const double scale = unit(rng) < 0.05 ? 0.05 : (unit(rng) < 0.5 ? 0.003 : 0.0003);
+      const double scale = w.unit() < 0.05 ? 0.05 : (w.unit() < 0.5 ? 0.003 : 0.0003);
       // A random walk drawn toward the origin (inside the objects), now and then a jump.
-      tracked += scale * Vector3d(u(rng), u(rng), u(rng)) - 0.03 * tracked;
+      tracked += scale * w.vec() - 0.03 * tracked;
       const hc::TouchStatus a = cached.update_fingertip(0, tracked, r);
       const hc::TouchStatus b = walked.update_fingertip(0, tracked, r);
       const hc::ProxyState& pa = cached.proxies()[0];
@@ -146,29 +163,25 @@ int compare_cache_on_off(const hc::Scene& scene, std::uint32_t seed, int paths, 
 /// The same for the 15 phalanx capsules: random walks of capsules of random length and radius
 /// drawn toward the origin, contacts compared; returns the contacts seen.
 int compare_phalanges_on_off(const hc::Scene& scene, std::uint32_t seed, int steps) {
-  hc::TouchConfig off;
-  off.candidate_cache = false;
-  hc::TouchWorld cached(scene);
-  hc::TouchWorld walked(scene, off);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  CacheOnOff w(scene, seed);
+  hc::TouchWorld& cached = w.cached;
+  hc::TouchWorld& walked = w.walked;
   hc::HandInput in;  // fingertip radii 0: phalanges only
   std::array<Vector3d, hc::kPhalanges> dir{};
   std::array<double, hc::kPhalanges> len{};
   for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
-    in.phalanges[k].a_m = 0.09 * Vector3d(u(rng), u(rng), u(rng)).normalized();
-    in.phalanges[k].radius_m = 0.005 + 0.005 * unit(rng);
-    dir[k] = Vector3d(u(rng), u(rng), u(rng)).normalized();
-    len[k] = 0.015 + 0.035 * unit(rng);
+    in.phalanges[k].a_m = 0.09 * w.vec().normalized();
+    in.phalanges[k].radius_m = 0.005 + 0.005 * w.unit();
+    dir[k] = w.vec().normalized();
+    len[k] = 0.015 + 0.035 * w.unit();
   }
   int contacts = 0;
   for (int step = 0; step < steps; ++step) {
     for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
-      const double scale = unit(rng) < 0.05 ? 0.05 : (unit(rng) < 0.5 ? 0.003 : 0.0003);
+      const double scale = w.unit() < 0.05 ? 0.05 : (w.unit() < 0.5 ? 0.003 : 0.0003);
       hc::SegmentCapsule& c = in.phalanges[k];
-      c.a_m += scale * Vector3d(u(rng), u(rng), u(rng)) - 0.03 * c.a_m;
-      dir[k] = (dir[k] + 0.05 * Vector3d(u(rng), u(rng), u(rng))).normalized();
+      c.a_m += scale * w.vec() - 0.03 * c.a_m;
+      dir[k] = (dir[k] + 0.05 * w.vec()).normalized();
       c.b_m = c.a_m + len[k] * dir[k];
     }
     EXPECT_EQ(cached.update(in), walked.update(in));

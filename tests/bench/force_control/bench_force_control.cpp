@@ -75,10 +75,9 @@ ForceController active_controller(std::uint64_t& now_ns) {
   return c;
 }
 
-void BM_ControllerStep(benchmark::State& state) {
+/// The timed loop: one step() of `c` per iteration, over the 1024 inputs in turn, 1 ms apart.
+void step_per_iteration(benchmark::State& state, ForceController& c, std::uint64_t now_ns) {
   std::vector<ForceInput> in = inputs();
-  std::uint64_t now_ns = 1'000'000'000;
-  ForceController c = active_controller(now_ns);
   ForceCommand out;
   std::size_t i = 0;
   for (auto _ : state) {
@@ -88,24 +87,21 @@ void BM_ControllerStep(benchmark::State& state) {
     benchmark::DoNotOptimize(c.step(x, out));
     benchmark::DoNotOptimize(out);
   }
+}
+
+void BM_ControllerStep(benchmark::State& state) {
+  std::uint64_t now_ns = 1'000'000'000;
+  ForceController c = active_controller(now_ns);
+  step_per_iteration(state, c, now_ns);
   if (c.state() != State::kActive) state.SkipWithError("controller left the active state");
 }
 BENCHMARK(BM_ControllerStep);
 
 void BM_ControllerFaulted(benchmark::State& state) {
-  std::vector<ForceInput> in = inputs();
   std::uint64_t now_ns = 1'000'000'000;
   ForceController c = active_controller(now_ns);
   c.trip(FaultReason::kExternal);
-  ForceCommand out;
-  std::size_t i = 0;
-  for (auto _ : state) {
-    ForceInput& x = in[i++ & 1023];
-    now_ns += 1'000'000;
-    x.now_ns = x.glove_time_ns = x.wrist_time_ns = now_ns;
-    benchmark::DoNotOptimize(c.step(x, out));
-    benchmark::DoNotOptimize(out);
-  }
+  step_per_iteration(state, c, now_ns);
 }
 BENCHMARK(BM_ControllerFaulted);
 
