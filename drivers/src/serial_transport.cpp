@@ -51,9 +51,10 @@ void lower_ftdi_latency(const std::string& path) {
   if (f) f << "1\n";
 }
 
-class SerialTransport final : public Transport {
+class SerialTransport final : public detail::FdTransport {
  public:
-  SerialTransport(std::string path, int baud) : path_(std::move(path)), baud_(baud) {
+  SerialTransport(std::string path, int baud)
+      : FdTransport(false, "serial"), path_(std::move(path)), baud_(baud) {
     if (baud_constant(baud) == 0) {
       throw std::invalid_argument("serial " + path_ + ": unsupported baud " + std::to_string(baud));
     }
@@ -96,27 +97,10 @@ class SerialTransport final : public Transport {
     }
     fd_ = -1;
   }
-  [[nodiscard]] bool is_open() const noexcept override { return fd_ >= 0; }
-
-  IoResult read(std::span<std::uint8_t> buf, std::int64_t timeout_ns) noexcept override {
-    int err = 0;
-    const auto r = detail::fd_read(fd_, buf, timeout_ns, false, err);
-    if (err != 0) err_ = err;
-    return r;
-  }
-  Status write(std::span<const std::uint8_t> bytes, std::int64_t timeout_ns) noexcept override {
-    int err = 0;
-    const auto s = detail::fd_write(fd_, bytes, timeout_ns, false, err);
-    if (err != 0) err_ = err;
-    return s;
-  }
   void discard_input() noexcept override {
     if (fd_ >= 0) ::tcflush(fd_, TCIFLUSH);
   }
   [[nodiscard]] std::string describe() const override { return "serial:" + path_; }
-  [[nodiscard]] std::string last_error() const override {
-    return what_ + (err_ != 0 ? ": " + detail::errno_text(err_) : "");
-  }
 
  private:
   Status fail(const char* what) noexcept {
@@ -131,9 +115,6 @@ class SerialTransport final : public Transport {
   }
   std::string path_;
   int baud_;
-  int fd_ = -1;
-  int err_ = 0;
-  std::string what_ = "serial";
 };
 
 }  // namespace

@@ -16,10 +16,13 @@
 namespace hapticd::drivers {
 namespace {
 
-class TcpListenerTransport final : public Transport {
+class TcpListenerTransport final : public detail::FdTransport {
  public:
   TcpListenerTransport(std::string address, std::uint16_t port, std::int64_t accept_timeout_ns)
-      : address_(std::move(address)), port_(port), accept_timeout_ns_(accept_timeout_ns) {
+      : FdTransport(true, "tcp"),
+        address_(std::move(address)),
+        port_(port),
+        accept_timeout_ns_(accept_timeout_ns) {
     in_addr a{};
     if (::inet_pton(AF_INET, address_.c_str(), &a) != 1) {
       throw std::invalid_argument("tcp: bad IPv4 address '" + address_ + "'");
@@ -42,18 +45,18 @@ class TcpListenerTransport final : public Transport {
       err_ = 0;
       return Status::kTimeout;
     }
-    conn_fd_ = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
-    if (conn_fd_ < 0) {
+    fd_ = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+    if (fd_ < 0) {
       err_ = errno;
       what_ = "accept";
       return Status::kIoError;
     }
     const int one = 1;
-    ::setsockopt(conn_fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    ::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
     // The glove greets with 'o'.
     std::uint8_t hello = 0;
     int err = 0;
-    const auto rr = detail::fd_read(conn_fd_, {&hello, 1}, 1'000'000'000, true, err);
+    const auto rr = detail::fd_read(fd_, {&hello, 1}, 1'000'000'000, true, err);
     if (rr.status != Status::kOk || hello != 'o') {
       what_ = "glove did not send its 'o' greeting";
       err_ = err;
@@ -64,34 +67,17 @@ class TcpListenerTransport final : public Transport {
   }
 
   void close() noexcept override {
-    if (conn_fd_ >= 0) ::close(conn_fd_);
-    conn_fd_ = -1;
-  }
-  [[nodiscard]] bool is_open() const noexcept override { return conn_fd_ >= 0; }
-
-  IoResult read(std::span<std::uint8_t> buf, std::int64_t timeout_ns) noexcept override {
-    int err = 0;
-    const auto r = detail::fd_read(conn_fd_, buf, timeout_ns, true, err);
-    if (err != 0) err_ = err;
-    return r;
-  }
-  Status write(std::span<const std::uint8_t> bytes, std::int64_t timeout_ns) noexcept override {
-    int err = 0;
-    const auto s = detail::fd_write(conn_fd_, bytes, timeout_ns, true, err);
-    if (err != 0) err_ = err;
-    return s;
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
   }
   void discard_input() noexcept override {
     std::uint8_t junk[512];
     int err = 0;
-    while (detail::fd_read(conn_fd_, junk, 0, true, err).status == Status::kOk) {
+    while (detail::fd_read(fd_, junk, 0, true, err).status == Status::kOk) {
     }
   }
   [[nodiscard]] std::string describe() const override {
     return "tcp:" + address_ + ":" + std::to_string(bound_port_ != 0 ? bound_port_ : port_);
-  }
-  [[nodiscard]] std::string last_error() const override {
-    return what_ + (err_ != 0 ? ": " + detail::errno_text(err_) : "");
   }
   [[nodiscard]] std::uint16_t bound_port() const noexcept { return bound_port_; }
 
@@ -128,9 +114,6 @@ class TcpListenerTransport final : public Transport {
   std::uint16_t bound_port_ = 0;
   std::int64_t accept_timeout_ns_;
   int listen_fd_ = -1;
-  int conn_fd_ = -1;
-  int err_ = 0;
-  std::string what_ = "tcp";
 };
 
 }  // namespace
