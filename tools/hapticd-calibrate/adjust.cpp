@@ -256,14 +256,7 @@ int run_adjust(int argc, char** argv) {
           std::vector<const calib::PoseProfile*>{&dflt, &vendor});
       source = make_sim_source(so, glove, *truth);
     }
-    if (file.empty()) {
-      const char* xdg = std::getenv("XDG_CONFIG_HOME");
-      const char* home = std::getenv("HOME");
-      const std::string base = xdg != nullptr && *xdg != '\0' ? std::string(xdg)
-                               : home != nullptr              ? std::string(home) + "/.config"
-                                                              : std::string(".");
-      file = base + "/hapticd/calibration/" + user + "-" + hand + "-" + source->glove_id() + ".ini";
-    }
+    if (file.empty()) file = default_calibration_file(user, hand, *source);
     cal = calib::load_calibration(file);
   } catch (const std::exception& e) {
     std::cerr << "hapticd-calibrate adjust: " << e.what() << "\n";

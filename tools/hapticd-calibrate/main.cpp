@@ -495,15 +495,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
-  if (out_path.empty()) {
-    const char* xdg = std::getenv("XDG_CONFIG_HOME");
-    const char* home = std::getenv("HOME");
-    const std::string base = xdg != nullptr && *xdg != '\0' ? std::string(xdg)
-                             : home != nullptr              ? std::string(home) + "/.config"
-                                                            : std::string(".");
-    out_path =
-        base + "/hapticd/calibration/" + user + "-" + hand + "-" + source->glove_id() + ".ini";
-  }
+  if (out_path.empty()) out_path = calibrate::default_calibration_file(user, hand, *source);
 
   calibrate::Prompter prompter(stdout);
   // The voice: a reader's time in text; with --speak, the rendered length for a simulated glove

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -34,6 +35,19 @@ class SampleSource {
   /// source names its records, reconnects and stalls.
   [[nodiscard]] virtual std::string link_report() const { return {}; }
 };
+
+/// The per-user calibration file a run writes (and `adjust` reads) when none is named:
+/// $XDG_CONFIG_HOME (else ~/.config, else .)/hapticd/calibration/USER-HAND-GLOVE.ini, GLOVE the
+/// source's glove_id().
+inline std::string default_calibration_file(const std::string& user, const std::string& hand,
+                                            const SampleSource& source) {
+  const char* xdg = std::getenv("XDG_CONFIG_HOME");
+  const char* home = std::getenv("HOME");
+  const std::string base = xdg != nullptr && *xdg != '\0' ? std::string(xdg)
+                           : home != nullptr              ? std::string(home) + "/.config"
+                                                          : std::string(".");
+  return base + "/hapticd/calibration/" + user + "-" + hand + "-" + source.glove_id() + ".ini";
+}
 
 /// Scripted simulated users.
 enum class Script : std::uint8_t {
