@@ -61,6 +61,16 @@ dds::CommandResult Daemon::status() {
       reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
 }
 
+dds::CommandResult Daemon::put_in_force(const GloveConfig& glove, const char* command) {
+  try {
+    apply_calibration(glove);
+  } catch (const std::exception& e) {
+    return calibration_refused(command, e);
+  }
+  cfg_.glove.calibration_file = glove.calibration_file;
+  return dds::CommandResult::success("calibration in force: " + glove.calibration_file);
+}
+
 dds::CommandResult Daemon::reload_calibration() {
   if (cfg_.glove.transport == GloveTransport::kNone) {
     return dds::CommandResult::failure("no glove configured");
@@ -79,13 +89,7 @@ dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
   }
   GloveConfig g = cfg_.glove;
   g.calibration_file = std::filesystem::absolute(path).lexically_normal().string();
-  try {
-    apply_calibration(g);
-  } catch (const std::exception& e) {
-    return calibration_refused("set_calibration_file", e);
-  }
-  cfg_.glove.calibration_file = g.calibration_file;
-  return dds::CommandResult::success("calibration in force: " + g.calibration_file);
+  return put_in_force(g, "set_calibration_file");
 }
 
 dds::CommandResult Daemon::set_calibration(const std::string& text) {
@@ -115,12 +119,10 @@ dds::CommandResult Daemon::set_calibration(const std::string& text) {
             .string();
     std::filesystem::create_directories(cfg_.glove.calibration_dir);
     calib::write_file_atomically(g.calibration_file, text);
-    apply_calibration(g);
   } catch (const std::exception& e) {
     return calibration_refused("set_calibration", e);
   }
-  cfg_.glove.calibration_file = g.calibration_file;
-  return dds::CommandResult::success("calibration in force: " + g.calibration_file);
+  return put_in_force(g, "set_calibration");
 }
 
 dds::CommandResult Daemon::load_scene(const std::string& path) {

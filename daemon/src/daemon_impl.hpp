@@ -54,6 +54,9 @@ class Daemon final : public dds::CommandHandler {
   bool keep_alive() noexcept;
   void reload();
   void apply_calibration(const GloveConfig& glove);
+  /// apply_calibration(glove) and, once it is in force, its file recorded in cfg_: the reply of
+  /// `command` (refused, with the calibration in force kept, when it does not apply).
+  dds::CommandResult put_in_force(const GloveConfig& glove, const char* command);
   // dds::CommandHandler (called on the control thread by CommandServer::poll).
   dds::CommandResult status() override;
   dds::CommandResult reload_calibration() override;
