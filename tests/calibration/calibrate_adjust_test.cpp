@@ -20,6 +20,7 @@
 
 #include "hapticd/calibration/calibration_file.hpp"
 #include "shell_output.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -128,11 +129,7 @@ struct CalibrateAdjust : ::testing::Test {
   fs::path dir;
   std::string file;
   void SetUp() override {
-    dir = fs::temp_directory_path() /
-          ("calib_adjust_" + std::to_string(::getpid()) + "_" +
-           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir);
-    fs::create_directories(dir);
+    dir = test::fresh_test_dir("calib_adjust");
     file = (dir / "al.ini").string();
     const auto r = test::shell_output(kTool + " --user al --simulate compliant --out " + file +
                                       " >/dev/null 2>&1");

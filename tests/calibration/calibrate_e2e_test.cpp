@@ -34,12 +34,7 @@ ToolRun calibrate(const std::string& args, const std::string& env = "") {
 }
 
 fs::path temp_dir() {
-  const auto d =
-      fs::temp_directory_path() / ("hapticd_calibrate_" + std::to_string(::getpid()) + "_" +
-                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return hapticd::test::fresh_test_dir("hapticd_calibrate");
 }
 
 double seconds_taken(const std::string& out) {

@@ -10,6 +10,7 @@
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "shell_output.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -29,13 +30,7 @@ struct CalibrateImport : ::testing::Test {
   fs::path dir;
   calib::GloveProfile glove =
       calib::load_glove_profile(std::string(HAPTICD_CONFIG_DIR) + "/calibration/cyberglove.ini");
-  void SetUp() override {
-    dir = fs::temp_directory_path() /
-          ("calib_import_" + std::to_string(::getpid()) + "_" +
-           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
+  void SetUp() override { dir = test::fresh_test_dir("calib_import"); }
   void TearDown() override { fs::remove_all(dir); }
   std::string p(const std::string& name) const { return (dir / name).string(); }
   void write(const std::string& name, const std::string& text) const {

@@ -41,10 +41,7 @@ using hapticd::test::read_file;
 class CalibrateVoice : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("hapticd_calibrate_voice_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    dir_ = test::fresh_test_dir("hapticd_calibrate_voice");
     fs::create_directories(dir_ / "bin");
     heard_ = dir_ / "heard.txt";
     std::ofstream(heard_).close();

@@ -43,12 +43,7 @@ Calibration sample(int count, double bump = 0.0) {
 }
 
 fs::path temp_dir() {
-  const auto d =
-      fs::temp_directory_path() / ("hapticd_calfile_" + std::to_string(::getpid()) + "_" +
-                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return hapticd::test::fresh_test_dir("hapticd_calfile");
 }
 
 void expect_same(const Calibration& a, const Calibration& b) {

@@ -1,6 +1,9 @@
 // Small helpers for tests that write input files and check error messages.
 #pragma once
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -17,6 +20,17 @@ inline std::string write_tmp(const std::string& folder, const std::string& name,
   const auto p = (dir / name).string();
   std::ofstream(p) << text;
   return p;
+}
+
+/// A fresh, empty folder <tmp>/PREFIX_PID_TEST for the running test (TEST its gtest name): what
+/// a previous run left there is removed first.
+inline std::filesystem::path fresh_test_dir(const std::string& prefix) {
+  const auto d = std::filesystem::temp_directory_path() /
+                 (prefix + "_" + std::to_string(::getpid()) + "_" +
+                  ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
 }
 
 /// The whole of a file ("" when it cannot be read).
