@@ -8,13 +8,13 @@
 
 #include "hapticd/daemon/dds/command.hpp"
 
-namespace hapticd::test {
+namespace hapticd::daemon::dds::test {
 
 /// Polls `server` every 20 ms from start() until the object is destroyed (declare it after the
 /// server, so that it stops first). Not started, the server is the test's to poll.
 class CommandServerThread {
  public:
-  explicit CommandServerThread(daemon::dds::CommandServer& server) : server_(server) {}
+  explicit CommandServerThread(CommandServer& server) : server_(server) {}
   CommandServerThread(const CommandServerThread&) = delete;
   CommandServerThread& operator=(const CommandServerThread&) = delete;
   ~CommandServerThread() {
@@ -30,9 +30,9 @@ class CommandServerThread {
   }
 
  private:
-  daemon::dds::CommandServer& server_;
+  CommandServer& server_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
 
-}  // namespace hapticd::test
+}  // namespace hapticd::daemon::dds::test
