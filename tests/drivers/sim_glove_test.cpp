@@ -322,3 +322,152 @@ TEST(SimGloveServer, StreamsAtTheRequestedRealtimePriority) {
   const auto after = fifo_thread_priorities();
   EXPECT_EQ(std::count(after.begin(), after.end(), 60), 0);
 }
+
+// ---- recorded raw records
+// ------------------------------------------------------------------------------
+
+TEST(RawRecording, LoadsCountsWithOrWithoutATimeColumn) {
+  std::string timed = "# a capture\n\n";
+  std::string untimed;
+  for (int k = 0; k < 3; ++k) {
+    timed += std::to_string(0.5 + 0.01 * k);
+    for (int i = 0; i < 22; ++i) {
+      timed += "," + std::to_string(1 + (k * 31 + i * 11) % 255);
+      untimed += (i == 0 ? "" : ", ") + std::to_string(1 + (k * 7 + i) % 255);
+    }
+    timed += "  # record " + std::to_string(k) + "\n";
+    untimed += "\n";
+  }
+  const auto t = sim::RawRecording::load_csv(write_tmp("raw_timed.csv", timed), 22, 8);
+  ASSERT_EQ(t.records.size(), 3u);
+  ASSERT_EQ(t.times_s.size(), 3u);
+  EXPECT_DOUBLE_EQ(t.times_s[2], 0.52);
+  EXPECT_EQ(t.records[1][4], 1 + (31 + 44) % 255);
+  EXPECT_EQ(t.records[2][21], 1 + (62 + 231) % 255);
+  const auto u = sim::RawRecording::load_csv(write_tmp("raw_untimed.csv", untimed), 22, 8);
+  ASSERT_EQ(u.records.size(), 3u);
+  EXPECT_TRUE(u.times_s.empty());
+  EXPECT_EQ(u.records[2][3], 1 + (14 + 3) % 255);
+  EXPECT_EQ(u.records[0][21], 22);
+}
+
+TEST(RawRecording, BadInputNamesFileLineAndValue) {
+  auto row = [](int n, const std::string& first) {
+    std::string s = first;
+    for (int i = 1; i < n; ++i)
+      s += ",100";
+    return s + "\n";
+  };
+  const auto ok18 = row(18, "100");
+  auto err = [&](const std::string& name, const std::string& text, int bits = 8) {
+    return error_of([&] { sim::RawRecording::load_csv(write_tmp(name, text), 18, bits); });
+  };
+  // Wrong column count: 22 values for an 18-sensor glove.
+  auto e = err("raw_cols.csv", "# x\n" + row(22, "100"));
+  EXPECT_NE(e.find("raw_cols.csv:2: 22 values"), std::string::npos) << e;
+  // A later line with another shape than the first.
+  e = err("raw_cols2.csv", ok18 + ok18 + row(19, "0.5"));
+  EXPECT_NE(e.find("raw_cols2.csv:3: 19 values"), std::string::npos) << e;
+  // Out of the 8-bit range (0 ends a record on the wire; 256 does not fit).
+  e = err("raw_256.csv", ok18 + row(18, "256"));
+  EXPECT_NE(e.find("raw_256.csv:2: sensor 1 = '256'"), std::string::npos) << e;
+  e = err("raw_0.csv", row(18, "0"));
+  EXPECT_NE(e.find("raw_0.csv:1: sensor 1 = '0'"), std::string::npos) << e;
+  // 12 bits: 4094 fits, 4095 does not.
+  EXPECT_NO_THROW(sim::RawRecording::load_csv(write_tmp("raw_4094.csv", row(18, "4094")), 18, 12));
+  e = err("raw_4095.csv", row(18, "4095"), 12);
+  EXPECT_NE(e.find("raw_4095.csv:1: sensor 1 = '4095'"), std::string::npos) << e;
+  EXPECT_NE(e.find("12-bit"), std::string::npos) << e;
+  // Not an integer count, a NaN count.
+  e = err("raw_frac.csv", row(18, "12.5"));
+  EXPECT_NE(e.find("raw_frac.csv:1: sensor 1 = '12.5'"), std::string::npos) << e;
+  e = err("raw_nan.csv", row(18, "nan"));
+  EXPECT_NE(e.find("raw_nan.csv:1: sensor 1 = 'nan'"), std::string::npos) << e;
+  // Times: non-monotonic, NaN.
+  e = err("raw_time.csv", row(19, "0.1") + row(19, "0.2") + row(19, "0.2"));
+  EXPECT_NE(e.find("raw_time.csv:3: time = 0.2"), std::string::npos) << e;
+  e = err("raw_tnan.csv", row(19, "0.1") + row(19, "NaN"));
+  EXPECT_NE(e.find("raw_tnan.csv:2: time = 'NaN'"), std::string::npos) << e;
+  // Nothing to serve; a file that is not there.
+  e = err("raw_empty.csv", "# only a comment\n");
+  EXPECT_NE(e.find("raw_empty.csv: no records"), std::string::npos) << e;
+  EXPECT_NE(error_of([] {
+              sim::RawRecording::load_csv("/nonexistent/x.csv", 18, 8);
+            }).find("/nonexistent/x.csv"),
+            std::string::npos);
+}
+
+TEST(RawRecording, ValidateAndTheGloveRefuseAMismatch) {
+  auto rec = std::make_shared<sim::RawRecording>();
+  rec->sensor_count = 18;
+  rec->records.assign(2, hand::RawCounts{});
+  for (auto& r : rec->records)
+    std::fill(r.begin(), r.begin() + 18, std::uint16_t{9});
+  rec->records[1][5] = 300;
+  auto e = error_of([&] { rec->validate("bag x"); });
+  EXPECT_NE(e.find("bag x: record 2: sensor 6 = 300"), std::string::npos) << e;
+  rec->records[1][5] = 9;
+  rec->times_s = {0.0, 0.0};
+  e = error_of([&] { rec->validate("bag x"); });
+  EXPECT_NE(e.find("bag x: record 2: time"), std::string::npos) << e;
+  rec->times_s.clear();
+  sim::GloveSimConfig cfg;  // 22 sensors
+  e = error_of([&] { sim::GloveProtocolSim g(cfg, rec); });
+  EXPECT_NE(e.find("18 sensors"), std::string::npos) << e;
+  cfg.sensor_count = 18;
+  EXPECT_NO_THROW(sim::GloveProtocolSim(cfg, rec));
+}
+
+TEST(GloveProtocolSim, ServesRawRecordsExactlyAtTheirTimesAndLoops) {
+  auto rec = std::make_shared<sim::RawRecording>();
+  rec->sensor_count = 22;
+  rec->bits = 12;
+  for (int k = 0; k < 4; ++k) {
+    hand::RawCounts r{};
+    for (int i = 0; i < 22; ++i)
+      r[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>(1 + (k * 997 + i * 181) % 4094);
+    rec->records.push_back(r);
+  }
+  rec->times_s = {10.0, 10.1, 10.15, 10.45};  // mean interval 0.15 s: a lap lasts 0.6 s
+  sim::GloveSimConfig cfg;
+  cfg.cg3 = true;
+  sim::GloveProtocolSim g(cfg, rec);
+  const std::uint64_t t0 = 1'000'000'000;
+  send(g, {'1', 'S'}, t0);
+  const std::uint64_t start = t0 + static_cast<std::uint64_t>(1e9 / g.rate_hz());
+  cg::Cg3Parser p;
+  std::vector<hand::RawCounts> got;
+  std::vector<std::uint64_t> when;
+  for (std::uint64_t t = t0; t <= start + 1'300'000'000; t += 1'000'000) {
+    Bytes out;
+    g.tick(t, out);
+    std::span<const std::uint8_t> rest(out);
+    while (!rest.empty()) {
+      cg::Record r;
+      cg::ParseEvent ev;
+      rest = rest.subspan(p.parse(rest, r, ev));
+      if (ev == cg::ParseEvent::kRecord) {
+        got.push_back(r.raw);
+        when.push_back(t - start);
+      }
+    }
+  }
+  // Laps at 0, 0.6 and 1.2 s: records at 0, .1, .15, .45, .6, .7, .75, 1.05, 1.2 s.
+  ASSERT_EQ(got.size(), 9u);
+  const std::uint64_t expect_ms[] = {0, 100, 150, 450, 600, 700, 750, 1050, 1200};
+  for (std::size_t j = 0; j < got.size(); ++j) {
+    EXPECT_EQ(got[j], rec->records[j % 4]) << j;
+    EXPECT_NEAR(static_cast<double>(when[j]) * 1e-6, static_cast<double>(expect_ms[j]), 1.0) << j;
+  }
+  // Asked for 8-bit records, a CG3 sends count / 16 as for its own sensors.
+  sim::GloveProtocolSim g8(cfg, rec);
+  send(g8, {'S'}, t0);
+  Bytes out;
+  g8.tick(t0 + 100'000'000, out);
+  cg::Binary8Parser p8({22, false, false});
+  cg::Record r;
+  cg::ParseEvent ev;
+  p8.parse(out, r, ev);
+  ASSERT_EQ(ev, cg::ParseEvent::kRecord);
+  EXPECT_EQ(r.raw[7], std::clamp(rec->records[0][7] / 16, 1, 255));
+}

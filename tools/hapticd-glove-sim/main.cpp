@@ -1,11 +1,13 @@
 // hapticd-glove-sim: a simulated CyberGlove speaking the real protocol on a pty or over TCP.
 //
 //   hapticd-glove-sim [--pty [--link PATH] | --tcp PORT] [--sensors 18|22] [--left] [--cg3]
-//                     [--motion random|still|poses:FILE|script:FILE|csv:FILE] [--seed N]
+//                     [--motion random|still|poses:FILE|script:FILE|csv:FILE|raw:FILE.csv]
+//                     [--seed N]
 //                     [--duration S] [--write-calibration FILE]
 // --write-calibration writes the calibration that exactly inverts this glove's hidden sensor
 // model (the simulator's ground truth for --seed/--sensors/--cg3) before serving, so the daemon
-// runs calibrated on it (tools/run-sim uses it).
+// runs calibrated on it (tools/run-sim uses it). raw:FILE.csv serves recorded raw counts exactly
+// (no sensor model, no noise; docs/DRIVERS.md), at the file's times or the glove's rate.
 // Pty mode prints the pty path on its first line. Faults are typed on stdin, one per line:
 //   garbage N | drop N | stall MS | unplug | replug | quit
 #include <poll.h>
@@ -41,8 +43,9 @@ std::shared_ptr<const hapticd::sim::MotionSource> make_motion(const std::string&
   }
   if (spec.starts_with("csv:"))
     return std::make_shared<CsvReplayMotion>(CsvReplayMotion::load(spec.substr(4)));
-  throw std::invalid_argument("--motion '" + spec +
-                              "': expected random, still, poses:FILE, script:FILE or csv:FILE");
+  throw std::invalid_argument(
+      "--motion '" + spec +
+      "': expected random, still, poses:FILE, script:FILE, csv:FILE or raw:FILE.csv");
 }
 
 }  // namespace
@@ -63,7 +66,9 @@ int main(int argc, char** argv) {
   app.add_option("--sensors", sensors, "18 or 22")->check(CLI::IsMember({18, 22}));
   app.add_flag("--left", left, "a left-hand glove");
   app.add_flag("--cg3", cg3, "a CyberGlove III (also accepts the 16-bit streaming commands)");
-  app.add_option("--motion", motion, "random | still | poses:FILE | script:FILE | csv:FILE");
+  app.add_option("--motion", motion,
+                 "random | still | poses:FILE | script:FILE | csv:FILE | raw:FILE.csv (recorded "
+                 "raw counts served exactly)");
   app.add_option("--seed", seed, "seed of the sensor model, noise and motion");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until quit/SIGTERM)");
   app.add_option("--realtime-priority", realtime_priority,
@@ -80,7 +85,16 @@ int main(int argc, char** argv) {
     cfg.cg3 = cg3;
     cfg.seed = seed;
     cfg.realtime_priority = realtime_priority;
-    hapticd::sim::SimGloveServer server(cfg, make_motion(motion, seed));
+    std::unique_ptr<hapticd::sim::SimGloveServer> server_ptr;
+    if (motion.starts_with("raw:")) {
+      server_ptr = std::make_unique<hapticd::sim::SimGloveServer>(
+          cfg,
+          std::make_shared<const hapticd::sim::RawRecording>(hapticd::sim::RawRecording::load_csv(
+              motion.substr(4), cfg.sensor_count, cfg.cg3 ? 12 : 8)));
+    } else {
+      server_ptr = std::make_unique<hapticd::sim::SimGloveServer>(cfg, make_motion(motion, seed));
+    }
+    auto& server = *server_ptr;
     if (!write_calibration.empty()) {
       // The same hidden model the simulator draws from its configuration (glove_sim.cpp).
       const auto model = hapticd::sim::GloveSensorModel::random_glove(cfg.seed, cfg.sensor_count,

@@ -92,6 +92,35 @@ GloveProtocolSim::GloveProtocolSim(GloveSimConfig cfg, std::shared_ptr<const Mot
   if (!motion_) throw std::invalid_argument("glove sim: no motion source");
 }
 
+GloveProtocolSim::GloveProtocolSim(GloveSimConfig cfg, std::shared_ptr<const RawRecording> raw)
+    : GloveProtocolSim(cfg, std::make_shared<ConstantMotion>(hand::SensorAngles{})) {
+  if (!raw) throw std::invalid_argument("glove sim: no raw recording");
+  raw->validate("glove sim: raw recording");
+  if (raw->sensor_count != cfg_.sensor_count) {
+    throw std::invalid_argument("glove sim: the raw recording has " +
+                                std::to_string(raw->sensor_count) + " sensors, the glove " +
+                                std::to_string(cfg_.sensor_count));
+  }
+  const int bits = cfg_.cg3 ? 12 : 8;
+  if (raw->bits != bits) {
+    throw std::invalid_argument("glove sim: the raw recording has " + std::to_string(raw->bits) +
+                                "-bit counts, the glove " + std::to_string(bits) + "-bit");
+  }
+  raw_ = std::move(raw);
+}
+
+std::uint64_t GloveProtocolSim::raw_due_ns(std::uint64_t index) const noexcept {
+  const auto n = raw_->records.size();
+  const auto& t = raw_->times_s;
+  const std::uint64_t lap = index / n;
+  const std::size_t k = static_cast<std::size_t>(index % n);
+  // One lap lasts the recording's span plus its mean interval (the rate's period for one record).
+  const double mean = n > 1 ? (t.back() - t.front()) / static_cast<double>(n - 1) : 1.0 / rate_hz();
+  const double lap_s = t.back() - t.front() + mean;
+  const double at_s = static_cast<double>(lap) * lap_s + (t[k] - t.front());
+  return raw_start_ns_ + static_cast<std::uint64_t>(std::llround(at_s * 1e9));
+}
+
 double GloveProtocolSim::rate_hz() const noexcept {
   if (cg3_stream_) return 30.0 * cg3_k_;
   const double r = 115200.0 / std::max<std::uint32_t>(period_words_, 1);
@@ -122,9 +151,14 @@ void GloveProtocolSim::emit(std::vector<std::uint8_t>& out, const std::uint8_t* 
 void GloveProtocolSim::emit_record(std::uint8_t header, std::uint64_t now_ns,
                                    std::vector<std::uint8_t>& out) {
   const double t_s = static_cast<double>(now_ns - start_ns_) * 1e-9;
-  motion_->angles_at(t_s, last_true_);
   cg::Record rec;
-  model_.sample(last_true_, rng_, rec.raw);
+  if (raw_) {  // exactly the recorded counts; a poll ('G') sends the next one too
+    rec.raw = raw_->records[static_cast<std::size_t>(raw_index_ % raw_->records.size())];
+    ++raw_index_;
+  } else {
+    motion_->angles_at(t_s, last_true_);
+    model_.sample(last_true_, rng_, rec.raw);
+  }
   std::array<std::uint8_t, 64> buf{};
   std::size_t n = 0;
   if (cg3_stream_) {
@@ -159,6 +193,17 @@ void GloveProtocolSim::emit_record(std::uint8_t header, std::uint64_t now_ns,
 void GloveProtocolSim::tick(std::uint64_t now_ns, std::vector<std::uint8_t>& out) {
   if (!streaming_ || now_ns < stall_until_ns_) {
     if (streaming_ && now_ns < stall_until_ns_) next_ns_ = stall_until_ns_;
+    return;
+  }
+  if (raw_ && !raw_->times_s.empty()) {  // at the recording's own times
+    for (auto due = raw_due_ns(raw_index_); due <= now_ns; due = raw_due_ns(raw_index_)) {
+      if (due < stall_until_ns_) {
+        ++raw_index_;  // due while the glove was stalled: lost, as the time goes on
+      } else {
+        emit_record('S', due, out);
+      }
+    }
+    next_ns_ = raw_due_ns(raw_index_);
     return;
   }
   const auto period = static_cast<std::uint64_t>(1e9 / rate_hz());
@@ -205,6 +250,8 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
     case 'S':
       streaming_ = true;
       next_ns_ = now_ns + static_cast<std::uint64_t>(1e9 / rate_hz());
+      raw_start_ns_ = next_ns_;
+      raw_index_ = 0;
       return consume(1, "S");
     case '?': {
       if (in_.size() < 2) return false;
@@ -266,6 +313,8 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
         streaming_ = true;
         cg3_stream_ = true;
         next_ns_ = now_ns + static_cast<std::uint64_t>(1e9 / rate_hz());
+        raw_start_ns_ = next_ns_;
+        raw_index_ = 0;
         return consume(2, "1S");
       }
       if (in_[1] == 'e') {
@@ -299,6 +348,9 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
 
 SimGloveServer::SimGloveServer(GloveSimConfig cfg, std::shared_ptr<const MotionSource> motion)
     : realtime_priority_(cfg.realtime_priority), sim_(std::move(cfg), std::move(motion)) {}
+
+SimGloveServer::SimGloveServer(GloveSimConfig cfg, std::shared_ptr<const RawRecording> raw)
+    : realtime_priority_(cfg.realtime_priority), sim_(std::move(cfg), std::move(raw)) {}
 
 SimGloveServer::~SimGloveServer() {
   stop();

@@ -339,4 +339,115 @@ void CsvReplayMotion::angles_at(double t_s, hand::SensorAngles& out) const noexc
     out[k] = rows_[j - 1][k] + a * (rows_[j][k] - rows_[j - 1][k]);
 }
 
+// ---- raw records
+// ----------------------------------------------------------------------------------
+
+namespace {
+
+int max_count(int bits) {
+  return bits == 12 ? 4094 : 255;  // 0 ends an 8-bit record; 4095 is not sent by a CG3
+}
+
+void check_shape(int sensor_count, int bits, const std::string& source) {
+  if (sensor_count != 18 && sensor_count != 22)
+    throw std::invalid_argument(source + ": sensor count " + std::to_string(sensor_count) +
+                                ": must be 18 or 22");
+  if (bits != 8 && bits != 12)
+    throw std::invalid_argument(source + ": " + std::to_string(bits) + " bits: must be 8 or 12");
+}
+
+}  // namespace
+
+RawRecording RawRecording::load_csv(const std::string& path, int sensor_count, int bits) {
+  check_shape(sensor_count, bits, path);
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open for reading");
+  RawRecording r;
+  r.sensor_count = sensor_count;
+  r.bits = bits;
+  const auto n = static_cast<std::size_t>(sensor_count);
+  int has_time = -1;  // unknown until the first record line
+  std::string line;
+  int no = 0;
+  while (std::getline(in, line)) {
+    ++no;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    if (common::trim(line).empty()) continue;
+    const auto cells = common::split_trimmed(line, ',');
+    const auto where = path + ":" + std::to_string(no) + ": ";
+    if (has_time < 0) {
+      if (cells.size() != n && cells.size() != n + 1) {
+        throw std::runtime_error(where + std::to_string(cells.size()) + " values: expected " +
+                                 std::to_string(n) + " raw counts (the glove's " +
+                                 std::to_string(n) + " sensors), or a time and " +
+                                 std::to_string(n) + " counts");
+      }
+      has_time = cells.size() == n + 1 ? 1 : 0;
+    }
+    const std::size_t want = n + static_cast<std::size_t>(has_time);
+    if (cells.size() != want) {
+      throw std::runtime_error(where + std::to_string(cells.size()) + " values: expected " +
+                               std::to_string(want) + " like the first record (" +
+                               (has_time != 0 ? "a time and " : "") + std::to_string(n) +
+                               " counts)");
+    }
+    if (has_time != 0) {
+      const auto t = common::parse_double(cells[0]);
+      if (!t) {
+        throw std::runtime_error(where + "time = '" + std::string(cells[0]) +
+                                 "': not a finite number of seconds");
+      }
+      if (!r.times_s.empty() && !(*t > r.times_s.back())) {
+        throw std::runtime_error(where + "time = " + std::string(cells[0]) +
+                                 ": not after the previous record's " +
+                                 std::to_string(r.times_s.back()) + " s");
+      }
+      r.times_s.push_back(*t);
+    }
+    hand::RawCounts rec{};
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto cell = cells[i + static_cast<std::size_t>(has_time)];
+      const auto v = common::parse_int(cell);
+      if (!v || *v < 1 || *v > max_count(bits)) {
+        throw std::runtime_error(where + "sensor " + std::to_string(i + 1) + " = '" +
+                                 std::string(cell) + "': not a " + std::to_string(bits) +
+                                 "-bit raw count (1.." + std::to_string(max_count(bits)) + ")");
+      }
+      rec[i] = static_cast<std::uint16_t>(*v);
+    }
+    r.records.push_back(rec);
+  }
+  if (r.records.empty()) throw std::runtime_error(path + ": no records");
+  return r;
+}
+
+void RawRecording::validate(const std::string& source) const {
+  check_shape(sensor_count, bits, source);
+  if (records.empty()) throw std::invalid_argument(source + ": no records");
+  if (!times_s.empty() && times_s.size() != records.size()) {
+    throw std::invalid_argument(source + ": " + std::to_string(times_s.size()) + " times for " +
+                                std::to_string(records.size()) + " records");
+  }
+  for (std::size_t k = 0; k < records.size(); ++k) {
+    const auto where = source + ": record " + std::to_string(k + 1) + ": ";
+    if (!times_s.empty()) {
+      if (!std::isfinite(times_s[k]))
+        throw std::invalid_argument(where + "time = " + std::to_string(times_s[k]) +
+                                    ": not finite");
+      if (k > 0 && !(times_s[k] > times_s[k - 1]))
+        throw std::invalid_argument(where + "time = " + std::to_string(times_s[k]) +
+                                    ": not after the previous record's");
+    }
+    for (std::size_t i = 0; i < static_cast<std::size_t>(sensor_count); ++i) {
+      const int v = records[k][i];
+      if (v < 1 || v > max_count(bits)) {
+        throw std::invalid_argument(where + "sensor " + std::to_string(i + 1) + " = " +
+                                    std::to_string(v) + ": not a " + std::to_string(bits) +
+                                    "-bit raw count (1.." + std::to_string(max_count(bits)) + ")");
+      }
+    }
+  }
+}
+
 }  // namespace hapticd::sim

@@ -34,6 +34,13 @@ struct GloveSimConfig {
 class GloveProtocolSim {
  public:
   GloveProtocolSim(GloveSimConfig cfg, std::shared_ptr<const MotionSource> motion);
+  /// Serves recorded raw records exactly (no sensor model, no noise), in order, looping at the
+  /// end: at the recording's times from when streaming starts (a record due during a stall is
+  /// not sent), or one per period of the configured rate when it has no times. Its sensor count
+  /// and bits must be the glove's (cfg.sensor_count; 12 bits for a CG3, else 8): throws
+  /// std::invalid_argument otherwise. A CG3 asked for 8-bit records sends count / 16, as it
+  /// does for its sensors.
+  GloveProtocolSim(GloveSimConfig cfg, std::shared_ptr<const RawRecording> raw);
 
   /// Bytes from the host at time now_ns; replies appended to out.
   void on_input(const std::uint8_t* data, std::size_t n, std::uint64_t now_ns,
@@ -61,7 +68,8 @@ class GloveProtocolSim {
   [[nodiscard]] bool status_byte_on() const noexcept { return status_; }
   [[nodiscard]] std::uint64_t records_sent() const noexcept { return records_sent_; }
   [[nodiscard]] const GloveSensorModel& model() const noexcept { return model_; }
-  /// The true angles of the last record sent (for tests comparing with calibrated output).
+  /// The true angles of the last record sent (for tests comparing with calibrated output); zeros
+  /// when serving a RawRecording (its angles are not known).
   [[nodiscard]] const hand::SensorAngles& last_true_angles() const noexcept { return last_true_; }
   /// Commands understood so far, by first byte, for tests ("?S", "T", ...).
   [[nodiscard]] const std::vector<std::string>& command_log() const noexcept { return log_; }
@@ -73,6 +81,10 @@ class GloveProtocolSim {
 
   GloveSimConfig cfg_;
   std::shared_ptr<const MotionSource> motion_;
+  std::shared_ptr<const RawRecording> raw_;
+  std::uint64_t raw_index_ = 0;  // records of raw_ served since streaming started (not wrapped)
+  std::uint64_t raw_start_ns_ = 0;
+  [[nodiscard]] std::uint64_t raw_due_ns(std::uint64_t index) const noexcept;
   GloveSensorModel model_;
   std::mt19937_64 rng_;
   std::vector<std::uint8_t> in_;
@@ -98,6 +110,8 @@ class GloveProtocolSim {
 class SimGloveServer {
  public:
   explicit SimGloveServer(GloveSimConfig cfg, std::shared_ptr<const MotionSource> motion);
+  /// Serves recorded raw records (see GloveProtocolSim's constructor).
+  SimGloveServer(GloveSimConfig cfg, std::shared_ptr<const RawRecording> raw);
   ~SimGloveServer();
   SimGloveServer(const SimGloveServer&) = delete;
   SimGloveServer& operator=(const SimGloveServer&) = delete;

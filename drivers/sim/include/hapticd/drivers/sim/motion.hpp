@@ -81,6 +81,27 @@ class CsvReplayMotion final : public MotionSource {
   std::vector<hand::SensorAngles> rows_;
 };
 
+/// Recorded raw records served exactly, instead of a motion through the sensor model: every
+/// record the raw counts of every sensor (record order), optionally with its time. No sensor
+/// model, no noise, no calibration: the glove sends these counts as they are.
+struct RawRecording {
+  int sensor_count = 22;        ///< 18 or 22
+  int bits = 8;                 ///< 8 (counts 1..255) or 12 (counts 1..4094): what the wire carries
+  std::vector<double> times_s;  ///< one per record, strictly increasing; empty: the glove's rate
+  std::vector<hand::RawCounts> records;
+
+  /// A CSV of raw counts: one record per line, sensor_count integers (record order), or a time in
+  /// seconds then sensor_count integers; commas between values; '#' comments and blank lines
+  /// skipped. Every record line has the same shape. Throws std::runtime_error "file:line: ..."
+  /// naming the value for a wrong column count, a count outside the bits' range, a time that is
+  /// not a finite number or not increasing.
+  static RawRecording load_csv(const std::string& path, int sensor_count, int bits);
+
+  /// Checks a recording built in code (e.g. decoded from a bag); throws std::invalid_argument
+  /// "source: record N: ..." for the same faults as load_csv.
+  void validate(const std::string& source) const;
+};
+
 /// A fixed pose.
 class ConstantMotion final : public MotionSource {
  public:
