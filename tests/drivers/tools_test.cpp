@@ -1,4 +1,5 @@
-// hapticd-glove-sim and hapticd-glove-probe as processes: pty, faults typed on stdin, TCP.
+// hapticd-glove-sim and hapticd-glove-probe as processes: pty, faults typed on stdin, TCP, raw
+// counts served from a CSV and read back through the real driver.
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -11,6 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
+
+#include "hapticd/drivers/glove_session.hpp"
+#include "test_files.hpp"
 
 namespace {
 
@@ -161,4 +165,109 @@ TEST(GloveSimTool, TcpClientToTheProbesListener) {
   ::pclose(probe);
   EXPECT_EQ(json_field(out, "records"), 30.0) << out;
   EXPECT_GT(json_field(out, "rate_hz"), 60.0) << out;
+}
+
+namespace {
+
+/// The counts of record k, sensor i of the raw CSVs below: spread over the 8-bit range, unlike
+/// anything the sensor model would make of a hand.
+int raw_count(int k, int i) {
+  return 1 + (k * 37 + i * 101 + k * i) % 255;
+}
+
+/// Reads n records of the glove on `pty` through the real serial driver.
+std::vector<hapticd::drivers::GloveSample> read_session(const std::string& pty, int n) {
+  using namespace hapticd::drivers;
+  GloveSessionConfig c;
+  c.stall_periods = 30;  // generous: the test machine is shared and loaded
+  GloveSession s(make_serial_transport(pty), c);
+  std::vector<GloveSample> got;
+  const auto end = monotonic_ns() + 15'000'000'000ull;
+  GloveSample smp;
+  while (static_cast<int>(got.size()) < n && monotonic_ns() < end) {
+    if (s.read(smp, 50'000'000) == Status::kOk) got.push_back(smp);
+  }
+  EXPECT_EQ(s.counters().reconnects, 0u) << "a reconnect restarts the recording";
+  return got;
+}
+
+}  // namespace
+
+TEST(GloveSimTool, RawCsvServedExactlyThroughTheRealDriver) {
+  // 40 records with irregular times (mean 10 ms), 22 sensors.
+  std::string csv = "# time_s, then the 22 raw counts in record order\n";
+  std::vector<double> times;
+  for (int k = 0; k < 40; ++k) {
+    times.push_back(0.25 + 0.01 * k + (k % 3 == 1 ? 0.004 : 0.0));
+    csv += std::to_string(times.back());
+    for (int i = 0; i < 22; ++i)
+      csv += "," + std::to_string(raw_count(k, i));
+    csv += "\n";
+  }
+  const auto path = hapticd::test::write_tmp("hapticd_tools_test", "raw22.csv", csv);
+  Child sim;
+  spawn(sim, {kBin + "/hapticd-glove-sim", "--pty", "--motion", "raw:" + path});
+  const auto pty = first_line(sim.out);
+  ASSERT_EQ(pty.rfind("/dev/pts/", 0), 0u) << pty;
+  const auto got = read_session(pty, 60);  // past the end: it loops
+  ASSERT_EQ(got.size(), 60u);
+  for (std::size_t j = 0; j < got.size(); ++j) {
+    const int k = static_cast<int>(j % 40);
+    ASSERT_EQ(got[j].sensor_count, 22);
+    for (int i = 0; i < 22; ++i) {
+      ASSERT_EQ(got[j].raw[static_cast<std::size_t>(i)], raw_count(k, i))
+          << "record " << j << " sensor " << i;
+    }
+  }
+  // At the file's times: the first lap's 40 records span 0.394 s (a burst would take ~0).
+  const double span = static_cast<double>(got[39].host_time_ns - got[0].host_time_ns) * 1e-9;
+  EXPECT_GT(span, 0.3);
+  EXPECT_LT(span, 2.0);
+}
+
+TEST(GloveSimTool, RawCsvWithoutTimesAtTheGlovesRate) {
+  std::string csv;
+  for (int k = 0; k < 25; ++k) {
+    for (int i = 0; i < 18; ++i)
+      csv += (i == 0 ? "" : ",") + std::to_string(raw_count(k, i));
+    csv += "\n";
+  }
+  const auto path = hapticd::test::write_tmp("hapticd_tools_test", "raw18.csv", csv);
+  Child sim;
+  spawn(sim, {kBin + "/hapticd-glove-sim", "--pty", "--sensors", "18", "--motion", "raw:" + path});
+  const auto pty = first_line(sim.out);
+  ASSERT_EQ(pty.rfind("/dev/pts/", 0), 0u) << pty;
+  const auto got = read_session(pty, 30);
+  ASSERT_EQ(got.size(), 30u);
+  for (std::size_t j = 0; j < got.size(); ++j) {
+    ASSERT_EQ(got[j].sensor_count, 18);
+    for (int i = 0; i < 18; ++i) {
+      ASSERT_EQ(got[j].raw[static_cast<std::size_t>(i)], raw_count(static_cast<int>(j % 25), i))
+          << "record " << j << " sensor " << i;
+    }
+  }
+  // One record per period of the session's 100 Hz: 29 periods.
+  const double span = static_cast<double>(got[29].host_time_ns - got[0].host_time_ns) * 1e-9;
+  EXPECT_GT(span, 0.2);
+}
+
+TEST(GloveSimTool, BadRawCsvIsAnErrorAtStartNamingFileLineAndValue) {
+  std::string csv = "# header comment\n";
+  for (int i = 0; i < 22; ++i)
+    csv += (i == 0 ? "" : ",") + std::string(i == 3 ? "300" : "10");
+  csv += "\n";
+  const auto path = hapticd::test::write_tmp("hapticd_tools_test", "raw_bad.csv", csv);
+  const std::string cmd =
+      kBin + "/hapticd-glove-sim --pty --duration 5 --motion raw:" + path + " 2>&1 </dev/null";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p) != nullptr)
+    out += buf;
+  const int st = ::pclose(p);
+  EXPECT_EQ(WEXITSTATUS(st), 2) << out;
+  EXPECT_NE(out.find(path + ":2: sensor 4 = '300': not an 8-bit raw count"), std::string::npos)
+      << out;
+  EXPECT_EQ(out.find("/dev/pts/"), std::string::npos) << "served despite the error: " << out;
 }

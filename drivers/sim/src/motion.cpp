@@ -411,7 +411,8 @@ RawRecording RawRecording::load_csv(const std::string& path, int sensor_count, i
       const auto v = common::parse_int(cell);
       if (!v || *v < 1 || *v > max_count(bits)) {
         throw std::runtime_error(where + "sensor " + std::to_string(i + 1) + " = '" +
-                                 std::string(cell) + "': not a " + std::to_string(bits) +
+                                 std::string(cell) + "': not " +
+                                 std::string(bits == 8 ? "an " : "a ") + std::to_string(bits) +
                                  "-bit raw count (1.." + std::to_string(max_count(bits)) + ")");
       }
       rec[i] = static_cast<std::uint16_t>(*v);
@@ -443,7 +444,8 @@ void RawRecording::validate(const std::string& source) const {
       const int v = records[k][i];
       if (v < 1 || v > max_count(bits)) {
         throw std::invalid_argument(where + "sensor " + std::to_string(i + 1) + " = " +
-                                    std::to_string(v) + ": not a " + std::to_string(bits) +
+                                    std::to_string(v) + ": not " +
+                                    std::string(bits == 8 ? "an " : "a ") + std::to_string(bits) +
                                     "-bit raw count (1.." + std::to_string(max_count(bits)) + ")");
       }
     }
