@@ -36,4 +36,4 @@ find_package(SQLite3 REQUIRED)
 hapticd_add_test(NAME record_test SOURCES record_test.cpp LABELS integration TIMEOUT 180
   LIBS SQLite::SQLite3 hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
     hapticd::hand_model)
-add_dependencies(record_test hapticd hapticd-mesh-import hapticd-record hapticd-replay)
+add_dependencies(record_test hapticd hapticd-mesh-import hapticd-record hapticd-replay hapticd-glove-sim)

@@ -7,6 +7,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -407,6 +408,102 @@ TEST_F(Record, ReplayPublishesTheRecordedSequenceWithItsTiming) {
   // (Paced, not dumped; at --rate 2, not 1: a starved machine only makes it later.)
   EXPECT_GT(played, span_ns * 1e-9 / 2 * 0.75);
   EXPECT_LT(played, span_ns * 1e-9 / 2 * 1.6);
+}
+
+/// The raw counts of one hapticd/msg/GloveRaw message (daemon/dds/idl/hapticd_msgs.idl: seq,
+/// sample_time_ns, publish_time_ns, uint8 sensor_count, uint16 raw[22], ...).
+std::array<std::uint16_t, 22> glove_raw_counts(const std::vector<std::uint8_t>& cdr) {
+  rosbag2_test::Cdr c(cdr);
+  c.u64();
+  c.u64();
+  c.u64();
+  std::array<std::uint8_t, 1> n{};
+  std::array<std::uint16_t, 22> raw{};
+  // uint8 at offset 24 then uint16s aligned to 2 (from the end of the 4-byte header).
+  if (cdr.size() < 4 + 26 + 44) throw std::runtime_error("glove_raw: short message");
+  std::memcpy(n.data(), cdr.data() + 4 + 24, 1);
+  std::memcpy(raw.data(), cdr.data() + 4 + 26, 44);
+  if (n[0] != 22) throw std::runtime_error("glove_raw: sensor_count " + std::to_string(n[0]));
+  return raw;
+}
+
+TEST_F(Record, ABagsRawGloveServedIntoASecondDaemonGivesTheRecordedCounts) {
+  auto rec = record({"--topics", "glove_raw,hand_state", "--duration", "5"});
+  ASSERT_TRUE(hand_states_arrive(60s))
+      << read_file(record_log()) << read_file(dir_.path() / "hapticd.err");
+  ASSERT_EQ(rec->wait_exit(30s), std::optional<int>(0)) << read_file(record_log());
+  daemon_->signal(SIGTERM);
+  ASSERT_TRUE(daemon_->wait_exit(10s).has_value());
+  daemon_.reset();
+
+  std::vector<std::array<std::uint16_t, 22>> recorded;
+  {
+    rosbag2_test::Bag b(bag());
+    for (const auto& m : b.messages(b.topics().at("/hapticd/glove_raw").id))
+      recorded.push_back(glove_raw_counts(m.data));
+  }
+  ASSERT_GT(recorded.size(), 300U);  // 5 s at about 100 Hz
+
+  // The bag's glove_raw served by the simulator into a second daemon (same calibration).
+  const std::string link2 = (dir_.path() / "glove2").string();
+  ChildProcess sim(HAPTICD_BIN_DIR "/hapticd-glove-sim",
+                   {"--pty", "--link", link2, "--sensors", "22", "--motion", "bag:" + bag()}, {},
+                   (dir_.path() / "sim.err").string());
+  ASSERT_TRUE(eventually([&] { return std::filesystem::exists(link2); }, 10s))
+      << read_file(dir_.path() / "sim.err");
+  dds::ParticipantConfig pc;
+  pc.domain_id = dds::test::test_domain_id();
+  pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+  dds::Participant participant(pc);
+  auto topic = dds::make_topic<dds::GloveRawMsg>(participant, dds::kGloveRawTopic);
+  dds::Reader<dds::GloveRawMsg> reader(participant, topic,
+                                       dds::Qos().best_effort().keep_last(4096));
+  const std::string cal = (dir_.path() / "calibration.ini").string();
+  ChildProcess second(
+      HAPTICD_BIN_DIR "/hapticd",
+      {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link2, "--set",
+       "glove.calibration_file=" + cal, "--set", "dds.domain_id=" + domain(), "--set",
+       "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
+       "realtime.policy=ignore"},
+      {}, (dir_.path() / "hapticd2.err").string());
+  struct Got {
+    std::uint64_t seq;
+    std::array<std::uint16_t, 22> raw;
+  };
+  std::vector<Got> got;
+  const auto end = std::chrono::steady_clock::now() + scaled(40s);
+  while (got.size() < recorded.size() && std::chrono::steady_clock::now() < end) {
+    if (!reader.wait(50ms)) continue;
+    reader.take(
+        [&](const dds::GloveRawMsg& m, const dds_sample_info_t&) {
+          Got g{m.seq, {}};
+          std::copy(std::begin(m.raw), std::begin(m.raw) + 22, g.raw.begin());
+          got.push_back(g);
+        },
+        256);
+  }
+  second.signal(SIGTERM);
+  second.wait_exit(10s);
+  ASSERT_GT(got.size(), recorded.size() / 2) << read_file(dir_.path() / "hapticd2.err");
+  // Where in the bag the second daemon's first record is: the first 8 received match there.
+  const std::size_t n = recorded.size();
+  auto at = [&](std::size_t j0, const Got& g) {
+    return recorded[(j0 + (g.seq - got.front().seq)) % n];
+  };
+  std::optional<std::size_t> start;
+  for (std::size_t j0 = 0; j0 < n && !start; ++j0) {
+    bool all = true;
+    for (std::size_t k = 0; k < 8 && all; ++k)
+      all = at(j0, got[k]) == got[k].raw;
+    if (all) start = j0;
+  }
+  ASSERT_TRUE(start.has_value()) << "the second daemon's first records are not in the bag";
+  EXPECT_LT(*start, n / 5) << "more than the first second missed";
+  // Sequence for sequence (the second daemon's seq gaps are samples DDS lost, not records).
+  std::size_t mismatched = 0;
+  for (const auto& g : got)
+    mismatched += at(*start, g) == g.raw ? 0 : 1;
+  EXPECT_EQ(mismatched, 0U) << got.size() << " records compared, from bag record " << *start;
 }
 
 TEST(RecordUsage, AnUnknownTopicIsAUsageErrorAndAnOccupiedFolderIsRefused) {

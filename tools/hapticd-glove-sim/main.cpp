@@ -1,13 +1,14 @@
 // hapticd-glove-sim: a simulated CyberGlove speaking the real protocol on a pty or over TCP.
 //
 //   hapticd-glove-sim [--pty [--link PATH] | --tcp PORT] [--sensors 18|22] [--left] [--cg3]
-//                     [--motion random|still|poses:FILE|script:FILE|csv:FILE|raw:FILE.csv]
+//                     [--motion random|still|poses:FILE|script:FILE|csv:FILE|raw:FILE.csv|bag:DIR]
 //                     [--seed N]
 //                     [--duration S] [--write-calibration FILE]
 // --write-calibration writes the calibration that exactly inverts this glove's hidden sensor
 // model (the simulator's ground truth for --seed/--sensors/--cg3) before serving, so the daemon
 // runs calibrated on it (tools/run-sim uses it). raw:FILE.csv serves recorded raw counts exactly
-// (no sensor model, no noise; docs/DRIVERS.md), at the file's times or the glove's rate.
+// (no sensor model, no noise; docs/DRIVERS.md), at the file's times or the glove's rate; bag:DIR
+// the /hapticd/glove_raw records of a bag hapticd-record wrote, at the times the daemon got them.
 // Pty mode prints the pty path on its first line. Faults are typed on stdin, one per line:
 //   garbage N | drop N | stall MS | unplug | replug | quit
 #include <poll.h>
@@ -18,6 +19,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "bag_glove_raw.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
@@ -45,7 +47,32 @@ std::shared_ptr<const hapticd::sim::MotionSource> make_motion(const std::string&
     return std::make_shared<CsvReplayMotion>(CsvReplayMotion::load(spec.substr(4)));
   throw std::invalid_argument(
       "--motion '" + spec +
-      "': expected random, still, poses:FILE, script:FILE, csv:FILE or raw:FILE.csv");
+      "': expected random, still, poses:FILE, script:FILE, csv:FILE, raw:FILE.csv or bag:DIR");
+}
+
+/// The raw records of a bag's /hapticd/glove_raw topic, at the times the daemon received them
+/// (a record read in the same burst as the one before, at the same time, 1 us after it).
+hapticd::sim::RawRecording bag_recording(const std::string& dir, int sensor_count, int bits) {
+  const auto msgs = hapticd::tools::bag::read_glove_raw(dir);
+  if (msgs.empty()) throw std::runtime_error(dir + ": /hapticd/glove_raw has no messages");
+  hapticd::sim::RawRecording r;
+  r.sensor_count = sensor_count;
+  r.bits = bits;
+  for (const auto& m : msgs) {
+    if (m.sensor_count != sensor_count) {
+      throw std::runtime_error(dir + ": glove_raw seq " + std::to_string(m.seq) + ": " +
+                               std::to_string(m.sensor_count) + " sensors, the glove " +
+                               std::to_string(sensor_count) + " (--sensors)");
+    }
+    double t = static_cast<double>(m.sample_time_ns - msgs.front().sample_time_ns) * 1e-9;
+    if (!r.times_s.empty() && !(t > r.times_s.back())) t = r.times_s.back() + 1e-6;
+    r.times_s.push_back(t);
+    hapticd::hand::RawCounts c{};
+    std::copy(m.raw.begin(), m.raw.begin() + sensor_count, c.begin());
+    r.records.push_back(c);
+  }
+  r.validate(dir + " (/hapticd/glove_raw)");
+  return r;
 }
 
 }  // namespace
@@ -68,7 +95,7 @@ int main(int argc, char** argv) {
   app.add_flag("--cg3", cg3, "a CyberGlove III (also accepts the 16-bit streaming commands)");
   app.add_option("--motion", motion,
                  "random | still | poses:FILE | script:FILE | csv:FILE | raw:FILE.csv (recorded "
-                 "raw counts served exactly)");
+                 "raw counts served exactly) | bag:DIR (a bag's glove_raw records)");
   app.add_option("--seed", seed, "seed of the sensor model, noise and motion");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until quit/SIGTERM)");
   app.add_option("--realtime-priority", realtime_priority,
@@ -91,6 +118,10 @@ int main(int argc, char** argv) {
           cfg,
           std::make_shared<const hapticd::sim::RawRecording>(hapticd::sim::RawRecording::load_csv(
               motion.substr(4), cfg.sensor_count, cfg.cg3 ? 12 : 8)));
+    } else if (motion.starts_with("bag:")) {
+      server_ptr = std::make_unique<hapticd::sim::SimGloveServer>(
+          cfg, std::make_shared<const hapticd::sim::RawRecording>(
+                   bag_recording(motion.substr(4), cfg.sensor_count, cfg.cg3 ? 12 : 8)));
     } else {
       server_ptr = std::make_unique<hapticd::sim::SimGloveServer>(cfg, make_motion(motion, seed));
     }

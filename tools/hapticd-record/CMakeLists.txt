@@ -2,7 +2,7 @@
 # wire). hapticd_bag (the topic table and the bag writer) is shared with hapticd-replay.
 find_package(CLI11 REQUIRED)
 find_package(SQLite3 REQUIRED)
-add_library(hapticd_bag STATIC bag_topics.cpp bag_writer.cpp)
+add_library(hapticd_bag STATIC bag_topics.cpp bag_writer.cpp bag_glove_raw.cpp)
 target_include_directories(hapticd_bag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hapticd_bag PUBLIC hapticd::daemon_dds SQLite::SQLite3 PRIVATE hapticd_warnings)
 add_executable(hapticd-record main.cpp)
