@@ -9,10 +9,15 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 
+#include "bag_glove_raw.hpp"
+#include "bag_topics.hpp"
+#include "bag_writer.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "test_files.hpp"
 
@@ -270,4 +275,89 @@ TEST(GloveSimTool, BadRawCsvIsAnErrorAtStartNamingFileLineAndValue) {
   EXPECT_NE(out.find(path + ":2: sensor 4 = '300': not an 8-bit raw count"), std::string::npos)
       << out;
   EXPECT_EQ(out.find("/dev/pts/"), std::string::npos) << "served despite the error: " << out;
+}
+
+namespace {
+
+/// A hapticd/msg/GloveRaw sample as XCDR1 little-endian (daemon/dds/idl/hapticd_msgs.idl: three
+/// uint64, uint8 sensor_count, uint16 raw[22], two uint8, four uint64), as the daemon writes it.
+std::vector<std::uint8_t> glove_raw_cdr(std::uint64_t seq, std::uint64_t t_ns,
+                                        const std::array<std::uint16_t, 22>& raw) {
+  std::vector<std::uint8_t> b(4 + 104, 0);
+  b[1] = 0x01;
+  auto put = [&](std::size_t off, const void* v, std::size_t n) { std::memcpy(&b[4 + off], v, n); };
+  put(0, &seq, 8);
+  put(8, &t_ns, 8);
+  put(16, &t_ns, 8);
+  b[4 + 24] = 22;
+  put(26, raw.data(), 44);
+  b[4 + 70] = 1;
+  b[4 + 71] = 1;
+  put(72, &seq, 8);
+  return b;
+}
+
+}  // namespace
+
+TEST(GloveSimTool, BagGloveRawServedExactlyThroughTheRealDriver) {
+  namespace bag = hapticd::tools::bag;
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("hapticd_tools_test_bag_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::vector<std::array<std::uint16_t, 22>> recs;
+  {
+    bag::BagWriter w(dir, {bag::find_topic("glove_raw")}, {});
+    for (int k = 0; k < 50; ++k) {
+      std::array<std::uint16_t, 22> r{};
+      for (int i = 0; i < 22; ++i)
+        r[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>(raw_count(k, i));
+      recs.push_back(r);
+      // 10 ms apart, but records 20 and 21 read in one burst (the same arrival time).
+      const std::uint64_t t =
+          5'000'000'000ull + 10'000'000ull * static_cast<std::uint64_t>(k == 21 ? 20 : k);
+      const auto cdr = glove_raw_cdr(static_cast<std::uint64_t>(100 + k), t, r);
+      ASSERT_TRUE(w.write(0, static_cast<std::int64_t>(t), cdr)) << w.error();
+    }
+    w.close();
+  }
+  const auto decoded = bag::read_glove_raw(dir);  // the library's own decoder
+  ASSERT_EQ(decoded.size(), 50u);
+  EXPECT_EQ(decoded[7].seq, 107u);
+  EXPECT_EQ(decoded[7].raw, recs[7]);
+  Child sim;
+  spawn(sim, {kBin + "/hapticd-glove-sim", "--pty", "--motion", "bag:" + dir.string()});
+  const auto pty = first_line(sim.out);
+  ASSERT_EQ(pty.rfind("/dev/pts/", 0), 0u) << pty;
+  const auto got = read_session(pty, 70);  // past the end: it loops
+  ASSERT_EQ(got.size(), 70u);
+  for (std::size_t j = 0; j < got.size(); ++j) {
+    for (int i = 0; i < 22; ++i) {
+      ASSERT_EQ(got[j].raw[static_cast<std::size_t>(i)], recs[j % 50][static_cast<std::size_t>(i)])
+          << "record " << j << " sensor " << i;
+    }
+  }
+  const double span = static_cast<double>(got[49].host_time_ns - got[0].host_time_ns) * 1e-9;
+  EXPECT_GT(span, 0.4);  // at the recorded times (0.49 s), not in a burst
+  std::filesystem::remove_all(dir);
+}
+
+TEST(GloveSimTool, ABagWithoutGloveRawIsAnErrorAtStart) {
+  namespace bag = hapticd::tools::bag;
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("hapticd_tools_test_nobag_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  { bag::BagWriter(dir, {bag::find_topic("hand_state")}, {}).close(); }
+  const std::string cmd = kBin +
+                          "/hapticd-glove-sim --pty --duration 5 --motion bag:" + dir.string() +
+                          " 2>&1 </dev/null";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p) != nullptr)
+    out += buf;
+  const int st = ::pclose(p);
+  EXPECT_EQ(WEXITSTATUS(st), 2) << out;
+  EXPECT_NE(out.find("no /hapticd/glove_raw topic"), std::string::npos) << out;
+  std::filesystem::remove_all(dir);
 }
