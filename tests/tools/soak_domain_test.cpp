@@ -33,7 +33,13 @@ dds::Participant participant(std::uint32_t domain) {
 }
 
 TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
-  const std::uint32_t busy = soak::pid_soak_domain();
+  // Publish only on a soak domain claimed first, so that a soak running beside this test (the
+  // ctest -j suite runs soak_test at the same time) never reads these fake samples; the claim is
+  // given up just before the choice, which must then see the traffic itself.
+  hapticd::tools::DomainClaim mine =
+      hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
+  ASSERT_TRUE(mine.held()) << "every soak domain is held";
+  const std::uint32_t busy = mine.id();
   auto p = participant(busy);
   const auto topic = dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic);
   dds::Writer<dds::DaemonStatusMsg> w(p, topic, dds::qos::latched());
@@ -47,13 +53,20 @@ TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
   m.glove_info = empty.data();
   m.glove_version = empty.data();
   ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
+  mine.release();
   const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
   EXPECT_NE(d, busy) << "chose the domain a daemon's status is latched on";
   EXPECT_TRUE(in_soak_range(d)) << d;
 }
 
 TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
-  const std::uint32_t busy = soak::pid_soak_domain();
+  // Publish only on a soak domain claimed first, so that a soak running beside this test (the
+  // ctest -j suite runs soak_test at the same time) never reads these fake samples; the claim is
+  // given up just before the choice, which must then see the traffic itself.
+  hapticd::tools::DomainClaim mine =
+      hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
+  ASSERT_TRUE(mine.held()) << "every soak domain is held";
+  const std::uint32_t busy = mine.id();
   auto p = participant(busy);
   const auto topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
   dds::Writer<dds::HandStateMsg> w(p, topic, dds::qos::state());
@@ -66,6 +79,7 @@ TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
       std::this_thread::sleep_for(5ms);
     }
   });
+  mine.release();
   const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
   stop.store(true);
   pub.join();
