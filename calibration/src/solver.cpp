@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <numbers>
 
+#include "hapticd/common/names.hpp"
+
 namespace hapticd::calib {
 namespace {
 
@@ -73,23 +75,20 @@ std::string fmt(double v, int prec) {
 
 }  // namespace
 
+constexpr std::array<common::Named<Method>, 3> kMethodNames{{
+    {Method::kTwoPoint, "two-point"},
+    {Method::kLeastSquares, "least-squares"},
+    {Method::kWeighted, "weighted"},
+}};
+static_assert(common::names_each(kMethodNames, Method::kWeighted));
+
 const char* method_name(Method m) noexcept {
-  switch (m) {
-    case Method::kTwoPoint:
-      return "two-point";
-    case Method::kLeastSquares:
-      return "least-squares";
-    case Method::kWeighted:
-      return "weighted";
-  }
-  return "unknown";
+  // The names are literals, so data() is NUL-terminated.
+  return common::name_of(kMethodNames, m).data();
 }
 
 std::optional<Method> method_from_name(std::string_view name) noexcept {
-  for (Method m : {Method::kTwoPoint, Method::kLeastSquares, Method::kWeighted}) {
-    if (name == method_name(m)) return m;
-  }
-  return std::nullopt;
+  return common::from_name(kMethodNames, name);
 }
 
 SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,

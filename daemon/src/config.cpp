@@ -15,6 +15,7 @@
 
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/common/ini.hpp"
+#include "hapticd/common/names.hpp"
 #include "hapticd/common/text.hpp"
 
 namespace hapticd::daemon {
@@ -51,13 +52,39 @@ bool parse_bool(const std::string& v) {
   throw BadValue{"not a boolean (true/false)"};
 }
 
-template <typename E>
-E parse_enum(const std::string& v, std::initializer_list<std::pair<std::string_view, E>> options) {
+constexpr std::array<common::Named<RtPolicy>, 2> kRtPolicyNames{{
+    {RtPolicy::kEnforce, "enforce"},
+    {RtPolicy::kIgnore, "ignore"},
+}};
+constexpr std::array<common::Named<GloveTransport>, 4> kGloveTransportNames{{
+    {GloveTransport::kNone, "none"},
+    {GloveTransport::kSerial, "serial"},
+    {GloveTransport::kTcp, "tcp"},
+    {GloveTransport::kUsb, "usb"},
+}};
+static_assert(common::names_each(kGloveTransportNames, GloveTransport::kUsb));
+constexpr std::array<common::Named<ForceDeviceSource>, 3> kForceDeviceSourceNames{{
+    {ForceDeviceSource::kNone, "none"},
+    {ForceDeviceSource::kSim, "sim"},
+    {ForceDeviceSource::kHardware, "hardware"},
+}};
+static_assert(common::names_each(kForceDeviceSourceNames, ForceDeviceSource::kHardware));
+// syslog's numbers (3..7), so no names_each: every value is listed once by hand.
+constexpr std::array<common::Named<LogLevel>, 5> kLogLevelNames{{
+    {LogLevel::kError, "error"},
+    {LogLevel::kWarning, "warning"},
+    {LogLevel::kNotice, "notice"},
+    {LogLevel::kInfo, "info"},
+    {LogLevel::kDebug, "debug"},
+}};
+
+template <typename E, std::size_t N>
+E parse_enum(const std::string& v, const std::array<common::Named<E>, N>& table) {
+  if (const auto e = common::from_name(table, v)) return *e;
   std::string names;
-  for (const auto& [name, value] : options) {
-    if (v == name) return value;
+  for (const auto& n : table) {
     names += names.empty() ? "" : "|";
-    names += name;
+    names += n.name;
   }
   throw BadValue{"not one of " + names};
 }
@@ -125,8 +152,7 @@ void add_setters(Parser& p) {
   };
   // [realtime]
   s["realtime.policy"] = [](DaemonConfig& c, const std::string& v) {
-    c.realtime.policy =
-        parse_enum<RtPolicy>(v, {{"enforce", RtPolicy::kEnforce}, {"ignore", RtPolicy::kIgnore}});
+    c.realtime.policy = parse_enum(v, kRtPolicyNames);
   };
   s["realtime.servo_priority"] = [](DaemonConfig& c, const std::string& v) {
     c.realtime.servo_priority = static_cast<int>(parse_int(v, 0, 99));
@@ -148,10 +174,7 @@ void add_setters(Parser& p) {
   };
   // [glove]
   s["glove.transport"] = [](DaemonConfig& c, const std::string& v) {
-    c.glove.transport = parse_enum<GloveTransport>(v, {{"none", GloveTransport::kNone},
-                                                       {"serial", GloveTransport::kSerial},
-                                                       {"tcp", GloveTransport::kTcp},
-                                                       {"usb", GloveTransport::kUsb}});
+    c.glove.transport = parse_enum(v, kGloveTransportNames);
   };
   s["glove.device"] = [](DaemonConfig& c, const std::string& v) { c.glove.device = v; };
   s["glove.profile"] = [&p](DaemonConfig& c, const std::string& v) {
@@ -200,10 +223,7 @@ void add_setters(Parser& p) {
       return std::strcmp(dev, "wrist") == 0 ? c.wrist : c.fingers;
     };
     s[std::string(dev) + ".kind"] = [field](DaemonConfig& c, const std::string& v) {
-      field(c).kind =
-          parse_enum<ForceDeviceSource>(v, {{"none", ForceDeviceSource::kNone},
-                                            {"sim", ForceDeviceSource::kSim},
-                                            {"hardware", ForceDeviceSource::kHardware}});
+      field(c).kind = parse_enum(v, kForceDeviceSourceNames);
     };
     s[std::string(dev) + ".profile"] = [field, &p](DaemonConfig& c, const std::string& v) {
       field(c).profile = p.path_value(v);
@@ -255,11 +275,7 @@ void add_setters(Parser& p) {
   };
   // [log]
   s["log.level"] = [](DaemonConfig& c, const std::string& v) {
-    c.log.level = parse_enum<LogLevel>(v, {{"error", LogLevel::kError},
-                                           {"warning", LogLevel::kWarning},
-                                           {"notice", LogLevel::kNotice},
-                                           {"info", LogLevel::kInfo},
-                                           {"debug", LogLevel::kDebug}});
+    c.log.level = parse_enum(v, kLogLevelNames);
   };
   for (const auto& [key, setter] : s)
     p.sections.insert(key.substr(0, key.find('.')));
@@ -386,31 +402,13 @@ DaemonConfig load_config(const std::filesystem::path& path,
 }
 
 std::string_view to_string(RtPolicy p) noexcept {
-  return p == RtPolicy::kEnforce ? "enforce" : "ignore";
+  return common::name_of(kRtPolicyNames, p, "?");
 }
 std::string_view to_string(GloveTransport t) noexcept {
-  switch (t) {
-    case GloveTransport::kNone:
-      return "none";
-    case GloveTransport::kSerial:
-      return "serial";
-    case GloveTransport::kTcp:
-      return "tcp";
-    case GloveTransport::kUsb:
-      return "usb";
-  }
-  return "?";
+  return common::name_of(kGloveTransportNames, t, "?");
 }
 std::string_view to_string(ForceDeviceSource k) noexcept {
-  switch (k) {
-    case ForceDeviceSource::kNone:
-      return "none";
-    case ForceDeviceSource::kSim:
-      return "sim";
-    case ForceDeviceSource::kHardware:
-      return "hardware";
-  }
-  return "?";
+  return common::name_of(kForceDeviceSourceNames, k, "?");
 }
 
 }  // namespace hapticd::daemon

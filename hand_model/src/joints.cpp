@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "hapticd/common/names.hpp"
+
 namespace hapticd::hand {
 namespace {
 
@@ -60,15 +62,11 @@ constexpr std::array<std::array<Sensor, 2>, 4> kPipDip = {{
 }  // namespace
 
 std::string_view joint_name(Joint j) noexcept {
-  const auto i = static_cast<std::size_t>(j);
-  return i < kNames.size() ? kNames[i] : std::string_view{"unknown"};
+  return common::name_at(kNames, j);
 }
 
 std::optional<Joint> joint_from_name(std::string_view name) noexcept {
-  for (std::size_t i = 0; i < kNames.size(); ++i) {
-    if (kNames[i] == name) return static_cast<Joint>(i);
-  }
-  return std::nullopt;
+  return common::from_name_at<Joint>(kNames, name);
 }
 
 JointSource joint_source(Joint j) noexcept {

@@ -1,5 +1,7 @@
 #include "hapticd/hand_model/sensors.hpp"
 
+#include "hapticd/common/names.hpp"
+
 namespace hapticd::hand {
 namespace {
 
@@ -49,15 +51,11 @@ static_assert(kLayout18.count == 18 && kLayout22.count == 22);
 }  // namespace
 
 std::string_view sensor_name(Sensor s) noexcept {
-  const auto i = static_cast<std::size_t>(s);
-  return i < kNames.size() ? kNames[i] : std::string_view{"unknown"};
+  return common::name_at(kNames, s);
 }
 
 std::optional<Sensor> sensor_from_name(std::string_view name) noexcept {
-  for (std::size_t i = 0; i < kNames.size(); ++i) {
-    if (kNames[i] == name) return static_cast<Sensor>(i);
-  }
-  return std::nullopt;
+  return common::from_name_at<Sensor>(kNames, name);
 }
 
 int SensorLayout::index_of(Sensor s) const noexcept {
