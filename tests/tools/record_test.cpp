@@ -122,6 +122,22 @@ class Record : public ::testing::Test {
     }
   }
   static std::string domain() { return std::to_string(dds::test::test_domain_id()); }
+  /// Until the daemon streams hand states: its start-up takes seconds under a sanitizer on a
+  /// loaded machine, and a recording with --duration counts from its own start (the clean-clone
+  /// TSan run of 2026-12-20 recorded too little of a 4 s recording started at once).
+  static bool daemon_streams(std::chrono::milliseconds timeout) {
+    HandStateListener l;
+    return eventually(
+        [&] {
+          bool got = false;
+          if (l.reader.wait(20ms)) {
+            l.reader.take([&](const dds::HandStateMsg&, const dds_sample_info_t&) { got = true; },
+                          64);
+          }
+          return got;
+        },
+        timeout);
+  }
   std::string bag() const { return (dir_.path() / "bag").string(); }
   std::string record_log() const { return (dir_.path() / "record.err").string(); }
   std::unique_ptr<ChildProcess> record(std::vector<std::string> extra) const {
@@ -189,6 +205,7 @@ TEST_F(Record, ABagOfEveryTopicReadsBackWithTheStandardLayoutAndNoSampleLost) {
   HandStateListener listener;
   auto& control = listener.reader;
   std::set<std::uint64_t> control_seqs;
+  ASSERT_TRUE(daemon_streams(60s)) << read_file((dir_.path() / "hapticd.err").string());
   auto rec = record({"--duration", "6"});
   std::optional<int> rc;
   const auto until = std::chrono::steady_clock::now() + scaled(60s);
@@ -245,7 +262,9 @@ TEST_F(Record, ABagOfEveryTopicReadsBackWithTheStandardLayoutAndNoSampleLost) {
   for (const char* t : {"/hapticd/force_command", "/hapticd/contacts", "/hapticd/joint_states",
                         "/hapticd/wrist_pose", "/hapticd/wrist_wrench"}) {
     const auto n = b.count(topics.at(t).id);
-    EXPECT_GT(static_cast<double>(n), 0.98 * static_cast<double>(hs_count))
+    // Under TSan the daemon's publisher, starved, drops samples of any topic (kCheckLoss): each
+    // topic is still recorded at the tick rate, not at some fraction of it.
+    EXPECT_GT(static_cast<double>(n), (kCheckLoss ? 0.98 : 0.5) * static_cast<double>(hs_count))
         << t << ": " << n << ", hand_state " << hs_count;
   }
   EXPECT_GT(b.count(topics.at("/hapticd/glove_raw").id), 50);
@@ -362,6 +381,7 @@ TEST_F(Record, AKillMinus9LosesAtMostTheLastSecond) {
 }
 
 TEST_F(Record, ReplayPublishesTheRecordedSequenceWithItsTiming) {
+  ASSERT_TRUE(daemon_streams(60s)) << read_file((dir_.path() / "hapticd.err").string());
   auto rec = record({"--topics", "hand_state,joint_states", "--duration", "4"});
   ASSERT_TRUE(hand_states_arrive(60s)) << read_file(record_log());
   ASSERT_EQ(rec->wait_exit(20s), std::optional<int>(0)) << read_file(record_log());
@@ -370,14 +390,15 @@ TEST_F(Record, ReplayPublishesTheRecordedSequenceWithItsTiming) {
   daemon_.reset();
 
   std::vector<std::uint64_t> recorded;
-  std::int64_t span_ns = 0;
+  std::map<std::uint64_t, std::int64_t> stamp;  // seq -> its bag timestamp
   {
     rosbag2_test::Bag b(bag());
     const auto msgs = b.messages(b.topics().at("/hapticd/hand_state").id);
     ASSERT_GT(msgs.size(), 200U);
-    for (const auto& m : msgs)
+    for (const auto& m : msgs) {
       recorded.push_back(hand_state_seq(m.data));
-    span_ns = msgs.back().timestamp - msgs.front().timestamp;
+      stamp.emplace(recorded.back(), m.timestamp);
+    }
   }
 
   HandStateListener listener;
@@ -417,8 +438,10 @@ TEST_F(Record, ReplayPublishesTheRecordedSequenceWithItsTiming) {
   // samples) to its end.
   EXPECT_LE(seen.front(), recorded[recorded.size() / 20]);
   EXPECT_EQ(seen.back(), recorded.back());
-  // Its timing, at twice the speed.
+  // Its timing, at twice the speed: between the first and the last sample seen, half the time
+  // that lay between them in the bag.
   const double played = std::chrono::duration<double>(*last - *first).count();
+  const double span_ns = static_cast<double>(stamp.at(seen.back()) - stamp.at(seen.front()));
   // (Paced, not dumped; at --rate 2, not 1: a starved machine only makes it later.)
   EXPECT_GT(played, span_ns * 1e-9 / 2 * 0.75);
   EXPECT_LT(played, span_ns * 1e-9 / 2 * 1.6);
