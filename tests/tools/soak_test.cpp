@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -121,3 +122,29 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
 }
 
 }  // namespace
+
+// A soak without the generated demo scene renders no force, so every force check would see zeros
+// for the whole run and fail at its end (an hour lost on 2026-12-23): it refuses at start, naming
+// the build target.
+TEST(Soak, WithoutTheDemoSceneItRefusesAtStartNamingTheBuildTarget) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("hapticd-soak-noscene-" + std::to_string(::getpid()));
+  // The daemon through a folder with no generated config/ beside it, and the source config/ (no
+  // generated meshes there).
+  std::filesystem::create_directories(dir / "bin");
+  std::filesystem::create_symlink(std::string(HAPTICD_BIN_DIR) + "/hapticd", dir / "bin/hapticd");
+  const std::string out = (dir / "out.txt").string();
+  const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration 60s" +
+                          " --config-dir " + HAPTICD_CONFIG_DIR + " --hapticd " +
+                          (dir / "bin/hapticd").string() + " > " + out + " 2>&1";
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = std::system(cmd.c_str());
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string text = read_file(out);
+  std::filesystem::remove_all(dir);
+  // A set-up error is a failed run (exit 1) whose report says why.
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << text;
+  EXPECT_NE(text.find("no generated demo scene"), std::string::npos) << text;
+  EXPECT_NE(text.find("demo-scene"), std::string::npos) << text;
+  EXPECT_LT(took, 30.0) << "it ran instead of refusing:\n" << text;
+}

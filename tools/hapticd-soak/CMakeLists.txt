@@ -15,5 +15,7 @@ target_link_libraries(hapticd_soak_core PUBLIC hapticd::tools_common hapticd::da
   hapticd_warnings)
 add_executable(hapticd-soak main.cpp)
 target_link_libraries(hapticd-soak PRIVATE hapticd::tools_common hapticd_soak_core CLI11::CLI11 hapticd_warnings)
+# The soak touches the generated demo scene (and refuses to start without it).
+add_dependencies(hapticd-soak demo-scene)
 target_compile_definitions(hapticd-soak PRIVATE
   HAPTICD_DEFAULT_CONFIG_DIR="${HAPTICD_DATA_DIR}")

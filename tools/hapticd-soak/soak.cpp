@@ -84,13 +84,18 @@ void Soak::set_up() {
       {"dds.domain_id", std::to_string(opt_.domain_id)},
       {"dds.config_file", dds_xml},
   };
+  // Without a scene nothing is touched, no force is rendered, and every force check would look
+  // at zeros for the whole run (and fail at its end): refuse at once.
   const std::string scene = demo_scene(config_dir, opt_.hapticd_path);
-  if (!scene.empty()) {
-    set["touch.scene"] = scene;
-  } else {
-    report_.notes.emplace_back(
-        "no generated demo scene (build target demo-scene): running without touch");
+  if (scene.empty()) {
+    throw std::runtime_error(
+        "no generated demo scene (scenes/demo.ini with meshes/demo-sculpture.ply) in " +
+        (fs::absolute(opt_.hapticd_path).parent_path().parent_path() / "config").string() + " or " +
+        config_dir.string() +
+        ": build the target demo-scene (cmake --build --preset ci --target demo-scene); a soak "
+        "without touch renders no force, so its force checks cannot pass");
   }
+  set["touch.scene"] = scene;
   write_text(work_ / "hapticd.ini", soak_config(config_dir, set));
 
   pcfg_.domain_id = opt_.domain_id;
