@@ -18,6 +18,7 @@ hapticd_add_module(NAME daemon
     src/diagnostics.cpp
     src/watchdog.cpp
     src/dds_bridge.cpp
+    src/scene_view.cpp
   DEPS hapticd::hand_model hapticd::calibration hapticd::drivers hapticd::drivers_sim
     hapticd::collision hapticd::force_control
   LIBS hapticd::daemon_dds PkgConfig::SYSTEMD Threads::Threads

@@ -140,6 +140,8 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
                                        (scene_in_force_.empty() ? "none" : scene_in_force_) +
                                        "): " + e.what());
   }
+  // Described here, while the stage is still the control thread's (the servo owns it after).
+  const dds::SceneView view = describe_scene(stage->scene(), file);
   // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
   for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -155,6 +157,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
   scene_in_force_ = file;     // touch.scene in the file stays what a restart loads
   log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
   publish_status(status_.stale ? "stale" : "running");
+  publish_scene(view);
   return dds::CommandResult::success("scene in force: " + file +
                                      (status_.forces_enabled ? " (forces re-arming)" : ""));
 }

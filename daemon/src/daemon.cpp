@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <future>
 #include <stdexcept>
 
@@ -30,6 +31,10 @@ void Daemon::start_threads() {
              "hand state, no forces");
   }
   dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority);
+  publish_scene(describe_scene(modules_.touch ? modules_.touch->scene() : nullptr,
+                               scene_in_force_.empty()
+                                   ? std::string()
+                                   : std::filesystem::absolute(scene_in_force_).string()));
   ServoStages stages;
   stages.sink = dds_.get();
   if (cfg_.glove.transport != GloveTransport::kNone) {

@@ -22,6 +22,7 @@
 #include "notify.hpp"
 #include "restart_only.hpp"
 #include "rt.hpp"
+#include "scene_view.hpp"
 #include "servo.hpp"
 
 namespace hapticd::daemon::detail {
@@ -68,6 +69,9 @@ class Daemon final : public dds::CommandHandler {
   void diagnostics(std::uint64_t now_ns);
   void stop_threads();
   void publish_status(const char* state);
+  /// hapticd/scene from `scene` (a described scene, or none): the control thread, at start and
+  /// after each accepted load_scene.
+  void publish_scene(const dds::SceneView& scene);
 
   RunOptions opts_;
   DaemonConfig cfg_;

@@ -50,6 +50,7 @@ class DdsBridge final : public StateSink, public RawSink {
   /// Control thread.
   void publish(const dds::LoopDiagnosticsSample& d) noexcept { (void)publisher_->try_publish(d); }
   bool publish_status(const dds::DaemonStatus& s) { return publisher_->publish_status(s); }
+  bool publish_scene(const dds::SceneView& s) { return publisher_->publish_scene(s); }
 
   [[nodiscard]] const dds::Participant& participant() const noexcept { return *participant_; }
   [[nodiscard]] dds::PublisherStats stats() const noexcept { return publisher_->stats(); }

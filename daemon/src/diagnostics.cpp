@@ -75,6 +75,19 @@ void Daemon::publish_status(const char* state) {
   status_published_ = true;
 }
 
+void Daemon::publish_scene(const dds::SceneView& scene) {
+  if (!dds_) return;
+  std::size_t triangles = 0;
+  for (const auto& o : scene.objects)
+    triangles += o.triangles.size() / 3;
+  if (!dds_->publish_scene(scene)) {
+    log_line(LogLevel::kWarning, "scene: DDS write failed");
+    return;
+  }
+  log_line(LogLevel::kInfo, "scene published: %zu objects, %zu display triangles",
+           scene.objects.size(), triangles);
+}
+
 void Daemon::diagnostics(std::uint64_t now_ns) {
   // The glove's identity changes only at a connect: looked at once a period, republished on change.
   if (acquisition_) {

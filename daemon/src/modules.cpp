@@ -150,6 +150,7 @@ class CollisionTouch final : public TouchStage {
     out.contacts = world_.contacts().count;
     out.fingers = world_.proxies();
   }
+  [[nodiscard]] const collision::Scene* scene() const noexcept override { return &scene_; }
 
  private:
   collision::Scene scene_;

@@ -85,6 +85,9 @@ class TouchStage {
  public:
   virtual ~TouchStage() = default;
   virtual void update(const HandOutput& hand, TouchOutput& out) noexcept = 0;
+  /// The scene this stage touches (for hapticd/scene, read on the control thread before the
+  /// stage goes to the servo thread; the scene is immutable); null when it has none.
+  [[nodiscard]] virtual const collision::Scene* scene() const noexcept { return nullptr; }
 };
 
 /// Force output of a tick: the controller's command (newtons; the wrist force in the world frame,

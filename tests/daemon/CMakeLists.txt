@@ -59,3 +59,9 @@ hapticd_add_test(NAME daemon_reload_test
   SOURCES reload_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_reload_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# hapticd/scene's content: display budget and decimation, ids, poses, materials.
+hapticd_add_test(NAME daemon_scene_view_test
+  SOURCES scene_view_test.cpp
+  LIBS hapticd::daemon)
+target_include_directories(daemon_scene_view_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

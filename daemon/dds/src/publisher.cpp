@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <semaphore>
+#include <vector>
 
 #include "convert.hpp"
 #include "hapticd/daemon/dds/spsc_ring.hpp"
@@ -56,12 +58,14 @@ struct Publisher::Impl {
         contacts_topic(make_topic<ContactsMsg>(p, kContactsTopic)),
         diagnostics_topic(make_topic<LoopDiagnosticsMsg>(p, kDiagnosticsTopic)),
         status_topic(make_topic<DaemonStatusMsg>(p, kStatusTopic)),
+        scene_topic(make_topic<SceneMsg>(p, kSceneTopic)),
         glove_writer(p, glove_topic, qos_for_topic(kGloveRawTopic)),
         hand_writer(p, hand_topic, qos_for_topic(kHandStateTopic)),
         force_writer(p, force_topic, qos_for_topic(kForceCommandTopic)),
         contacts_writer(p, contacts_topic, qos_for_topic(kContactsTopic)),
         diagnostics_writer(p, diagnostics_topic, qos_for_topic(kDiagnosticsTopic)),
-        status_writer(p, status_topic, qos_for_topic(kStatusTopic)) {
+        status_writer(p, status_topic, qos_for_topic(kStatusTopic)),
+        scene_writer(p, scene_topic, qos_for_topic(kSceneTopic)) {
     for (std::size_t i = 0; i < kJoints; ++i) {
       const std::string& n = config.joint_names[i];
       if (n.empty() || n.size() >= sizeof(hand_msg.joint_names[0])) {
@@ -84,13 +88,15 @@ struct Publisher::Impl {
   }
 
   PublisherConfig config;
-  Topic glove_topic, hand_topic, force_topic, contacts_topic, diagnostics_topic, status_topic;
+  Topic glove_topic, hand_topic, force_topic, contacts_topic, diagnostics_topic, status_topic,
+      scene_topic;
   Writer<GloveRawMsg> glove_writer;
   Writer<HandStateMsg> hand_writer;
   Writer<ForceCommandMsg> force_writer;
   Writer<ContactsMsg> contacts_writer;
   Writer<LoopDiagnosticsMsg> diagnostics_writer;
   Writer<DaemonStatusMsg> status_writer;
+  Writer<SceneMsg> scene_writer;
   std::optional<Topic> ros_joints_topic, ros_pose_topic, ros_wrench_topic;
   std::optional<Writer<RosJointStateMsg>> ros_joints_writer;
   std::optional<Writer<RosPoseStampedMsg>> ros_pose_writer;
@@ -115,6 +121,7 @@ struct Publisher::Impl {
   LoopDiagnosticsMsg diagnostics_msg{};
   RosViews ros{};
   std::uint64_t status_seq = 0;
+  std::uint64_t scene_seq = 0;
 };
 
 Publisher::Publisher(const Participant& participant, PublisherConfig config)
@@ -269,6 +276,50 @@ bool Publisher::publish_status(const DaemonStatus& s) {
   msg.glove_info = const_cast<char*>(s.glove_info.c_str());
   msg.glove_version = const_cast<char*>(s.glove_version.c_str());
   return m.status_writer.write(msg) == DDS_RETCODE_OK;
+}
+
+bool Publisher::publish_scene(const SceneView& s) {
+  Impl& m = *impl_;
+  constexpr std::size_t kMaxSeq = std::numeric_limits<std::uint32_t>::max() / 4;
+  if (s.objects.size() > kMaxSeq) return false;
+  // The sequences point into `s` (no copy): the message lives only for the write below.
+  std::vector<hapticd_msg_SceneObject> objects(s.objects.size());
+  for (std::size_t i = 0; i < s.objects.size(); ++i) {
+    const SceneObjectView& o = s.objects[i];
+    if (o.vertices_m.size() > kMaxSeq || o.triangles.size() > kMaxSeq) return false;
+    hapticd_msg_SceneObject& w = objects[i];
+    w.id = o.id;
+    w.name = const_cast<char*>(o.name.c_str());
+    w.pose.position_m = {o.position_m[0], o.position_m[1], o.position_m[2]};
+    w.pose.orientation = {o.orientation_xyzw[0], o.orientation_xyzw[1], o.orientation_xyzw[2],
+                          o.orientation_xyzw[3]};
+    w.material.stiffness_n_per_m = o.stiffness_n_per_m;
+    w.material.damping_n_s_per_m = o.damping_n_s_per_m;
+    w.material.friction = o.friction;
+    std::copy(o.colour_rgba.begin(), o.colour_rgba.end(), w.material.colour_rgba);
+    w.world_min_m = {o.world_min_m[0], o.world_min_m[1], o.world_min_m[2]};
+    w.world_max_m = {o.world_max_m[0], o.world_max_m[1], o.world_max_m[2]};
+    w.mesh.vertices_m._length = w.mesh.vertices_m._maximum =
+        static_cast<std::uint32_t>(o.vertices_m.size());
+    w.mesh.vertices_m._buffer = const_cast<float*>(o.vertices_m.data());
+    w.mesh.vertices_m._release = false;
+    w.mesh.triangles._length = w.mesh.triangles._maximum =
+        static_cast<std::uint32_t>(o.triangles.size());
+    w.mesh.triangles._buffer = const_cast<std::uint32_t*>(o.triangles.data());
+    w.mesh.triangles._release = false;
+    w.mesh.touch_triangles = o.touch_triangles;
+    w.mesh.decimated = o.decimated;
+  }
+  SceneMsg msg{};
+  msg.seq = ++m.scene_seq;
+  msg.publish_time_ns = monotonic_now_ns();
+  msg.name = const_cast<char*>(s.name.c_str());
+  msg.source_file = const_cast<char*>(s.source_file.c_str());
+  msg.triangle_budget = s.triangle_budget;
+  msg.objects._length = msg.objects._maximum = static_cast<std::uint32_t>(objects.size());
+  msg.objects._buffer = objects.data();
+  msg.objects._release = false;
+  return m.scene_writer.write(msg) == DDS_RETCODE_OK;
 }
 
 PublisherStats Publisher::stats() const noexcept {

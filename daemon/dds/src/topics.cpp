@@ -23,7 +23,8 @@ Qos qos_for_topic(std::string_view topic) {
     return qos::state();
   }
   if (topic == kCommandRequestTopic || topic == kCommandReplyTopic) return qos::command();
-  if (topic == kDiagnosticsTopic || topic == kStatusTopic) return qos::latched();
+  if (topic == kDiagnosticsTopic || topic == kStatusTopic || topic == kSceneTopic)
+    return qos::latched();
   throw DdsError("dds: unknown hapticd topic '" + std::string(topic) + "'");
 }
 

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/samples.hpp"
@@ -47,6 +48,32 @@ struct DaemonStatus {
   std::string glove_hand;     ///< "right", "left" or "" (not connected yet, or it did not say)
   std::string glove_info;     ///< the glove's ?i reply
   std::string glove_version;  ///< its ?V reply
+};
+
+/// One object of hapticd/scene (idl: hapticd::msg::SceneObject), as the control thread fills it.
+struct SceneObjectView {
+  std::int32_t id = 0;  ///< object_index in hapticd/contacts
+  std::string name;
+  Vec3 position_m{};
+  std::array<double, 4> orientation_xyzw{0.0, 0.0, 0.0, 1.0};
+  double stiffness_n_per_m = 0.0;
+  double damping_n_s_per_m = 0.0;
+  double friction = 0.0;
+  std::array<float, 4> colour_rgba{1.0F, 1.0F, 1.0F, 1.0F};
+  Vec3 world_min_m{};
+  Vec3 world_max_m{};
+  std::vector<float> vertices_m;         ///< x, y, z per vertex, object frame
+  std::vector<std::uint32_t> triangles;  ///< three indices per triangle
+  std::uint32_t touch_triangles = 0;     ///< of the touch world's mesh
+  bool decimated = false;
+};
+
+/// The scene in force for hapticd/scene: no objects = no scene.
+struct SceneView {
+  std::string name;
+  std::string source_file;
+  std::uint32_t triangle_budget = 0;
+  std::vector<SceneObjectView> objects;
 };
 
 /// Counters of one topic's path (ring -> writer).
@@ -92,6 +119,11 @@ class Publisher {
   /// Writes hapticd/status now (reliable, transient-local). Control thread; may block up to the
   /// reliable max-blocking time. Returns false when the write failed.
   bool publish_status(const DaemonStatus& status);
+
+  /// Writes hapticd/scene now (reliable, transient-local, keep-last 1: a late joiner gets it at
+  /// once). Control thread, never the servo thread; may block up to the reliable max-blocking
+  /// time. Returns false when the write failed (or the scene is too large for the wire types).
+  bool publish_scene(const SceneView& scene);
 
   /// Counters (any thread; each counter is read atomically, the set is not a snapshot).
   [[nodiscard]] PublisherStats stats() const noexcept;

@@ -17,6 +17,7 @@ inline constexpr std::string_view kForceCommandTopic = "hapticd/force_command";
 inline constexpr std::string_view kContactsTopic = "hapticd/contacts";
 inline constexpr std::string_view kDiagnosticsTopic = "hapticd/diagnostics";
 inline constexpr std::string_view kStatusTopic = "hapticd/status";
+inline constexpr std::string_view kSceneTopic = "hapticd/scene";
 inline constexpr std::string_view kCommandRequestTopic = "hapticd/command/request";
 inline constexpr std::string_view kCommandReplyTopic = "hapticd/command/reply";
 // ROS 2 mirrors (rmw_cyclonedds naming: ROS topic /hapticd/x is DDS topic rt/hapticd/x).
@@ -31,6 +32,7 @@ using ForceCommandMsg = hapticd_msg_ForceCommand;
 using ContactsMsg = hapticd_msg_Contacts;
 using LoopDiagnosticsMsg = hapticd_msg_LoopDiagnostics;
 using DaemonStatusMsg = hapticd_msg_DaemonStatus;
+using SceneMsg = hapticd_msg_Scene;
 using CommandRequestMsg = hapticd_msg_CommandRequest;
 using CommandReplyMsg = hapticd_msg_CommandReply;
 using RosJointStateMsg = sensor_msgs_msg_dds__JointState_;
@@ -65,6 +67,10 @@ inline const dds_topic_descriptor_t* descriptor<DaemonStatusMsg>() noexcept {
   return &hapticd_msg_DaemonStatus_desc;
 }
 template <>
+inline const dds_topic_descriptor_t* descriptor<SceneMsg>() noexcept {
+  return &hapticd_msg_Scene_desc;
+}
+template <>
 inline const dds_topic_descriptor_t* descriptor<CommandRequestMsg>() noexcept {
   return &hapticd_msg_CommandRequest_desc;
 }
@@ -93,8 +99,8 @@ namespace qos {
 Qos state();
 /// Commands and replies: reliable, keep-last 32, volatile.
 Qos command();
-/// Current-value topics (status, diagnostics): reliable, keep-last 1, transient-local, so a late
-/// joiner gets the last sample at once.
+/// Current-value topics (status, diagnostics, scene): reliable, keep-last 1, transient-local, so a
+/// late joiner gets the last sample at once.
 Qos latched();
 }  // namespace qos
 
