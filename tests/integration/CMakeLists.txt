@@ -38,3 +38,15 @@ hapticd_add_test(NAME integration_shipped_configs_test
 target_compile_definitions(integration_shipped_configs_test PRIVATE
   HAPTICD_INSTALLED_CONFIG_HERE="${HAPTICD_INSTALLED_CONFIG_HERE}")
 add_dependencies(integration_shipped_configs_test hapticd hapticd-mesh-import)
+
+# hapticd/scene and hapticd-view: a late joiner gets the scene, headless Chromium against the
+# daemon on simulated devices with the demo scene (self-check from the page, screenshot written to
+# the build folder and checked pixel by pixel), slow/vanishing browsers and a killed viewer.
+find_package(PNG REQUIRED)
+hapticd_add_test(NAME integration_viewer_test
+  SOURCES viewer_test.cpp
+  LIBS nlohmann_json::nlohmann_json hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
+    hapticd::hand_model PNG::PNG
+  LABELS integration
+  TIMEOUT 400)
+add_dependencies(integration_viewer_test hapticd hapticd-mesh-import demo-scene hapticd-view)

@@ -1,0 +1,411 @@
+// The scene on DDS and hapticd-view, against hapticd on simulated devices with the demo scene (its
+// own DDS domain, loopback): hapticd/scene reaches a late joiner at once and follows load_scene;
+// headless Chromium (Debian chromium) opens hapticd-view's page, which checks from inside that the
+// scene, the hand and its contacts arrived and reports where it drew the fingertips; the
+// screenshot (written to the build folder, viewer-screenshot.png) is checked pixel by pixel
+// there; and browsers that never read, vanish, or the viewer killed change nothing in the daemon.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <png.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <regex>
+#include <thread>
+#include <vector>
+
+#include "daemon_process.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/command.hpp"
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/drivers/sim/motion.hpp"
+#include "test_domain.hpp"
+#include "time_scale.hpp"
+
+namespace hapticd::test {
+namespace {
+
+using namespace std::chrono_literals;
+namespace dds = daemon::dds;
+
+constexpr std::uint64_t kSeed = 18;
+const std::uint32_t kDomain = dds::test::test_domain_id();
+const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
+const std::string kScreenshot = HAPTICD_BIN_DIR "/../viewer-screenshot.png";
+constexpr const char* kChromium = "/usr/bin/chromium";
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+  [[nodiscard]] std::array<int, 3> at(int x, int y) const {
+    const std::size_t i = (static_cast<std::size_t>(y) * width + x) * 3;
+    return {rgb[i], rgb[i + 1], rgb[i + 2]};
+  }
+};
+
+std::optional<Image> read_png(const std::string& path) {
+  png_image img{};
+  img.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_file(&img, path.c_str())) return std::nullopt;
+  img.format = PNG_FORMAT_RGB;
+  Image out;
+  out.width = static_cast<int>(img.width);
+  out.height = static_cast<int>(img.height);
+  out.rgb.resize(PNG_IMAGE_SIZE(img));
+  if (!png_image_finish_read(&img, nullptr, out.rgb.data(), 0, nullptr)) return std::nullopt;
+  return out;
+}
+
+bool near_colour(const std::array<int, 3>& c, std::uint32_t hex, int tol) {
+  return std::abs(c[0] - static_cast<int>((hex >> 16) & 0xFF)) <= tol &&
+         std::abs(c[1] - static_cast<int>((hex >> 8) & 0xFF)) <= tol &&
+         std::abs(c[2] - static_cast<int>(hex & 0xFF)) <= tol;
+}
+
+/// A browser that never reads: a WebSocket handshake by hand on a TCP socket, then nothing.
+class SilentBrowser {
+ public:
+  explicit SilentBrowser(int port) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    int small = 4096;  // a small receive buffer: the backlog builds up in the viewer
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return;
+    const std::string req =
+        "GET /live HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    connected_ =
+        ::send(fd_, req.data(), req.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(req.size());
+    char buf[12] = {};
+    timeval tv{10, 0};
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    upgraded_ = connected_ && ::recv(fd_, buf, sizeof buf, MSG_WAITALL) == sizeof buf &&
+                std::string(buf, sizeof buf) == "HTTP/1.1 101";
+  }
+  ~SilentBrowser() { vanish(); }
+  /// Gone without a close handshake (a reset, as when a browser is killed).
+  void vanish() {
+    if (fd_ < 0) return;
+    linger l{1, 0};
+    ::setsockopt(fd_, SOL_SOCKET, SO_LINGER, &l, sizeof l);
+    ::close(fd_);
+    fd_ = -1;
+  }
+  [[nodiscard]] bool upgraded() const { return upgraded_; }
+
+ private:
+  int fd_ = -1;
+  bool connected_ = false, upgraded_ = false;
+};
+
+class Viewer : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(std::filesystem::exists(kBuildScene)) << "no demo scene (target demo-scene)";
+    sim::GloveSimConfig gc;
+    gc.realtime_priority = 60;
+    gc.sensor_count = 22;
+    gc.seed = kSeed;
+    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(kSeed));
+    link_ = (dir_.path() / "glove").string();
+    glove_->serve_pty(link_);
+    cal_path_ = (dir_.path() / "calibration.ini").string();
+    calib::save_calibration(
+        cal_path_, sim::truth_calibration(sim::GloveSensorModel::random_glove(kSeed, 22, 8)));
+    dds::ParticipantConfig pc;
+    pc.domain_id = kDomain;
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    participant_ = std::make_unique<dds::Participant>(pc);
+    hand_topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
+    status_topic_.emplace(dds::make_topic<dds::DaemonStatusMsg>(*participant_, dds::kStatusTopic));
+    scene_topic_.emplace(dds::make_topic<dds::SceneMsg>(*participant_, dds::kSceneTopic));
+    hand_reader_.emplace(*participant_, *hand_topic_, dds::qos_for_topic(dds::kHandStateTopic));
+    status_reader_.emplace(*participant_, *status_topic_, dds::qos_for_topic(dds::kStatusTopic));
+  }
+
+  void start_daemon() {
+    daemon_ = std::make_unique<ChildProcess>(
+        HAPTICD_BIN_DIR "/hapticd",
+        std::vector<std::string>{
+            "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
+            "--set", "glove.calibration_file=" + cal_path_, "--set", "touch.scene=" + kBuildScene,
+            "--set", "dds.domain_id=" + std::to_string(kDomain)},
+        std::vector<std::string>{}, daemon_err());
+    // Running: hand states arrive (the scene is published before the loop starts).
+    ASSERT_TRUE(eventually([&] { return take_hands() > 0; }, 30s)) << read_file(daemon_err());
+  }
+
+  /// hapticd-view on a free port; returns the port it printed.
+  int start_viewer(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args{
+        "--port",       "0",
+        "--domain",     std::to_string(kDomain),
+        "--dds-config", HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    viewer_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd-view", args,
+                                             std::vector<std::string>{}, viewer_out());
+    int port = 0;
+    const std::regex re("serving http://127\\.0\\.0\\.1:([0-9]+)/");
+    (void)eventually(
+        [&] {
+          std::smatch m;
+          const std::string out = read_file(viewer_out());
+          if (std::regex_search(out, m, re)) port = std::stoi(m[1]);
+          return port > 0;
+        },
+        20s);
+    return port;
+  }
+
+  std::size_t take_hands() {
+    std::size_t n = 0;
+    hand_reader_->take([&](const dds::HandStateMsg&, const dds_sample_info_t&) { ++n; });
+    return n;
+  }
+  std::size_t take_status() {
+    std::size_t n = 0;
+    status_reader_->take([&](const dds::DaemonStatusMsg&, const dds_sample_info_t&) { ++n; });
+    return n;
+  }
+
+  std::string daemon_err() const { return (dir_.path() / "hapticd.err").string(); }
+  std::string viewer_out() const { return (dir_.path() / "viewer.out").string(); }
+
+  TempDir dir_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::string link_, cal_path_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::optional<dds::Topic> hand_topic_, status_topic_, scene_topic_;
+  std::optional<dds::Reader<dds::HandStateMsg>> hand_reader_;
+  std::optional<dds::Reader<dds::DaemonStatusMsg>> status_reader_;
+  std::unique_ptr<ChildProcess> daemon_, viewer_;
+};
+
+struct SceneSeen {
+  std::uint64_t seq = 0;
+  std::vector<std::string> names;
+  std::vector<std::uint32_t> triangles, touch_triangles;
+  std::vector<double> stiffness, y;
+  std::vector<bool> decimated;
+};
+
+std::optional<SceneSeen> wait_scene(dds::Reader<dds::SceneMsg>& r, std::chrono::milliseconds t) {
+  std::optional<SceneSeen> seen;
+  (void)eventually(
+      [&] {
+        r.take([&](const dds::SceneMsg& m, const dds_sample_info_t&) {
+          SceneSeen s;
+          s.seq = m.seq;
+          for (std::uint32_t i = 0; i < m.objects._length; ++i) {
+            const auto& o = m.objects._buffer[i];
+            s.names.emplace_back(o.name);
+            s.triangles.push_back(o.mesh.triangles._length / 3);
+            s.touch_triangles.push_back(o.mesh.touch_triangles);
+            s.stiffness.push_back(o.material.stiffness_n_per_m);
+            s.y.push_back(o.pose.position_m.y);
+            s.decimated.push_back(o.mesh.decimated);
+            EXPECT_EQ(o.id, static_cast<std::int32_t>(i));
+            EXPECT_EQ(o.mesh.vertices_m._length % 3, 0U);
+          }
+          seen = s;
+        });
+        return seen.has_value();
+      },
+      t);
+  return seen;
+}
+
+TEST_F(Viewer, SceneReachesALateJoinerAtOnceAndFollowsLoadScene) {
+  start_daemon();
+  // Joins after the daemon published: transient-local gives it the scene at once.
+  dds::Reader<dds::SceneMsg> late(*participant_, *scene_topic_,
+                                  dds::qos_for_topic(dds::kSceneTopic));
+  const auto s = wait_scene(late, 5s);
+  ASSERT_TRUE(s) << "no scene for a late joiner";
+  EXPECT_EQ(s->seq, 1U);
+  ASSERT_EQ(s->names, (std::vector<std::string>{"sculpture", "shell"}));
+  EXPECT_EQ(s->stiffness, (std::vector<double>{600, 400}));
+  EXPECT_DOUBLE_EQ(s->y[0], 0.45);
+  // The ~100k-triangle sculpture is within the display budget: sent whole.
+  EXPECT_GT(s->triangles[0], 90'000U);
+  EXPECT_EQ(s->triangles[0], s->touch_triangles[0]);
+  EXPECT_FALSE(s->decimated[0]);
+
+  // A scene loaded live is republished: the new one, and seq counts it.
+  const std::string one = dir_.write(
+      "one.ini",
+      "[scene]\nname = one\n[object.shell]\nmesh = " +
+          (std::filesystem::path(kBuildScene).parent_path() / "meshes/demo-shell.ply").string() +
+          "\nunits = mm\nstiffness_n_per_m = 300\n");
+  dds::CommandClient client(*participant_);
+  const auto r = client.call(std::string(dds::kCmdLoadScene), one, 30s);
+  ASSERT_TRUE(r && r->ok) << (r ? r->message : "no reply");
+  const auto s2 = wait_scene(late, 5s);
+  ASSERT_TRUE(s2) << "load_scene not republished";
+  EXPECT_EQ(s2->seq, 2U);
+  EXPECT_EQ(s2->names, (std::vector<std::string>{"shell"}));
+  EXPECT_EQ(s2->stiffness, (std::vector<double>{300}));
+  // And another late joiner gets the new scene, not the first.
+  dds::Reader<dds::SceneMsg> later(*participant_, *scene_topic_,
+                                   dds::qos_for_topic(dds::kSceneTopic));
+  const auto s3 = wait_scene(later, 5s);
+  ASSERT_TRUE(s3);
+  EXPECT_EQ(s3->seq, 2U);
+}
+
+TEST_F(Viewer, ChromiumShowsTheSceneTheHandAndItsContacts) {
+  ASSERT_TRUE(std::filesystem::exists(kChromium))
+      << kChromium << " is missing: tools/setup-deps installs Debian's chromium";
+  start_daemon();
+  const std::string report = (dir_.path() / "report.json").string();
+  const int port = start_viewer({"--report", report});
+  ASSERT_GT(port, 0) << read_file(viewer_out());
+  std::filesystem::remove(kScreenshot);
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?selftest";
+  ChildProcess browser(
+      kChromium,
+      {"--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+       "--hide-scrollbars", "--user-data-dir=" + (dir_.path() / "chromium").string(),
+       "--window-size=960,640", "--virtual-time-budget=120000", "--screenshot=" + kScreenshot, url},
+      {"HOME=" + dir_.path().string()}, (dir_.path() / "chromium.log").string());
+  const auto rc = browser.wait_exit(180s);
+  ASSERT_TRUE(rc.has_value()) << "chromium did not finish";
+  EXPECT_EQ(*rc, 0) << read_file((dir_.path() / "chromium.log").string());
+  ASSERT_TRUE(std::filesystem::exists(report)) << "the page sent no self-check report\n"
+                                               << read_file(viewer_out());
+  const auto j = nlohmann::json::parse(read_file(report));
+  // From the page itself: the scene, the hand and the contacts arrived, and what it says.
+  ASSERT_EQ(j["scene"]["objects"].size(), 2U) << j.dump(1);
+  EXPECT_EQ(j["scene"]["objects"][0]["name"], "sculpture");
+  EXPECT_GT(j["scene"]["triangles"].get<int>(), 90'000);
+  EXPECT_GE(j["hand_frames"].get<int>(), 5);
+  EXPECT_GE(j["contact_frames"].get<int>(), 5);
+  EXPECT_GE(j["touching_frames"].get<int>(), 1) << "no contact seen by the page: " << j.dump();
+  EXPECT_TRUE(j["calibrated"].get<bool>());
+  EXPECT_EQ(j["aria_live"], "polite");
+  const std::string said = j["status_text"];
+  EXPECT_NE(said.find("Hand calibrated."), std::string::npos) << said;
+  EXPECT_NE(said.find("Forces off."), std::string::npos) << said;
+
+  // The screenshot: the fingertips are drawn where the page says they are.
+  const auto img = read_png(kScreenshot);
+  ASSERT_TRUE(img) << "no readable screenshot at " << kScreenshot;
+  ASSERT_EQ(img->width, j["canvas"]["width"].get<int>());
+  ASSERT_EQ(img->height, j["canvas"]["height"].get<int>());
+  const auto tip = j["tip_colour"].get<std::uint32_t>();
+  const auto background = j["background"].get<std::uint32_t>();
+  int tips_checked = 0;
+  for (const auto& t : j["fingertips_px"]) {
+    const int x = static_cast<int>(std::lround(t["x"].get<double>()));
+    const int y = static_cast<int>(std::lround(t["y"].get<double>()));
+    if (!t["visible"].get<bool>() || x < 0 || y < 0 || x >= img->width || y >= img->height)
+      continue;
+    const int r = std::max(1, static_cast<int>(t["radius"].get<double>() * 0.5));
+    int hits = 0;
+    for (int dy = -r; dy <= r; ++dy) {
+      for (int dx = -r; dx <= r; ++dx) {
+        const int px = std::clamp(x + dx, 0, img->width - 1);
+        const int py = std::clamp(y + dy, 0, img->height - 1);
+        hits += near_colour(img->at(px, py), tip, 40) ? 1 : 0;
+      }
+    }
+    EXPECT_GT(hits, 0) << "no fingertip colour at " << x << "," << y;
+    ++tips_checked;
+  }
+  EXPECT_GE(tips_checked, 3) << "fingertips off screen: " << j["fingertips_px"].dump();
+  // Not a picture of fingertips only: the background, the scene and the fingertips all show.
+  std::size_t tip_px = 0, bg_px = 0, other = 0;
+  for (int y = 0; y < img->height; y += 2) {
+    for (int x = 0; x < img->width; x += 2) {
+      const auto c = img->at(x, y);
+      if (near_colour(c, tip, 40)) {
+        ++tip_px;
+      } else if (near_colour(c, background, 6)) {
+        ++bg_px;
+      } else {
+        ++other;
+      }
+    }
+  }
+  const std::size_t total = tip_px + bg_px + other;
+  EXPECT_GT(bg_px, total / 10);
+  EXPECT_GT(other, total / 20) << "the scene and the hand are not drawn";
+  EXPECT_LT(tip_px, total / 10);
+  std::printf("screenshot: %s\n", kScreenshot.c_str());
+}
+
+TEST_F(Viewer, SilentVanishingBrowsersAndAKilledViewerChangeNothingInTheDaemon) {
+  start_daemon();
+  const int port = start_viewer();
+  ASSERT_GT(port, 0) << read_file(viewer_out());
+  (void)take_status();
+  const std::string err_before = read_file(daemon_err());
+  {
+    // Three browsers that never read: the viewer drops their live frames rather than queueing.
+    std::vector<std::unique_ptr<SilentBrowser>> browsers;
+    for (int i = 0; i < 3; ++i)
+      browsers.push_back(std::make_unique<SilentBrowser>(port));
+    for (const auto& b : browsers)
+      ASSERT_TRUE(b->upgraded());
+    std::this_thread::sleep_for(scaled(2s));
+    browsers[0]->vanish();  // gone without a close handshake
+    std::this_thread::sleep_for(scaled(1s));
+    // The viewer still serves a new browser.
+    SilentBrowser again(port);
+    EXPECT_TRUE(again.upgraded());
+    viewer_->signal(SIGKILL);  // the viewer crashes with browsers connected
+    (void)viewer_->wait_exit(10s);
+  }
+  // The daemon goes on as before: running, streaming, no new status, nothing new in its log.
+  ASSERT_FALSE(daemon_->wait_exit(0ms).has_value()) << read_file(daemon_err());
+  (void)take_hands();
+  std::this_thread::sleep_for(scaled(1s));
+  EXPECT_GT(take_hands(), 50U) << "hand states stopped after the viewer died";
+  EXPECT_EQ(take_status(), 0U) << "the daemon's status changed";
+  EXPECT_EQ(read_file(daemon_err()), err_before);
+}
+
+TEST_F(Viewer, ViewerDropsFramesForABrowserThatDoesNotRead) {
+  start_daemon();
+  const int port = start_viewer();
+  ASSERT_GT(port, 0) << read_file(viewer_out());
+  SilentBrowser slow(port);
+  ASSERT_TRUE(slow.upgraded());
+  std::this_thread::sleep_for(scaled(3s));
+  viewer_->signal(SIGTERM);
+  const auto rc = viewer_->wait_exit(10s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0);
+  const std::string out = read_file(viewer_out());
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("([0-9]+) frames sent, ([0-9]+) dropped")))
+      << out;
+  EXPECT_GT(std::stoull(m[2]), 0U) << "frames queued for a browser that reads nothing: " << out;
+}
+
+TEST(ViewerCli, BadArgumentsAreUsageErrorsAndABusyPortIsNamed) {
+  TempDir dir;
+  const auto out = (dir.path() / "out").string();
+  ChildProcess bad(HAPTICD_BIN_DIR "/hapticd-view", {"--port", "70000"}, {}, out);
+  EXPECT_EQ(bad.wait_exit(20s), 2) << read_file(out);
+  ChildProcess bind(HAPTICD_BIN_DIR "/hapticd-view", {"--bind", "not-an-address", "--port", "0"},
+                    {}, out);
+  EXPECT_EQ(bind.wait_exit(20s), 1);
+  EXPECT_NE(read_file(out).find("--bind 'not-an-address'"), std::string::npos) << read_file(out);
+}
+
+}  // namespace
+}  // namespace hapticd::test

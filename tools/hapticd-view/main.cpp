@@ -1,0 +1,368 @@
+// hapticd-view [--bind 127.0.0.1] [--port 8765]: a DDS subscriber that serves one local page
+// (web/: three.js from npm, served from here, so it works offline) and streams the hand, the
+// scene, the contacts, the forces, the daemon's status and its loop figures to every browser
+// over a WebSocket. It only reads DDS: a browser, or this process, coming and going changes
+// nothing in the daemon. Exit status: 0 after SIGINT/SIGTERM, 1 on a set-up error, 2 on usage.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/profiles.hpp"
+#include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/stop_signal.hpp"
+#include "web_server.hpp"
+
+namespace hapticd::view {
+namespace {
+
+namespace dds = daemon::dds;
+
+/// Appends numbers as a JSON array body (shortest round-trip text: floats for the meshes).
+template <class T>
+void append_number(std::string& out, T v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+template <class T>
+void append_array(std::string& out, const T* v, std::size_t n) {
+  out += '[';
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i) out += ',';
+    append_number(out, v[i]);
+  }
+  out += ']';
+}
+
+nlohmann::json vec(const hapticd_msg_Vector3& v) {
+  return {v.x, v.y, v.z};
+}
+
+/// The scene message of the page: the meshes written by hand (hundreds of thousands of numbers).
+std::string scene_json(const dds::SceneMsg& s) {
+  nlohmann::json head = {{"type", "scene"},
+                         {"seq", s.seq},
+                         {"name", s.name ? s.name : ""},
+                         {"source", s.source_file ? s.source_file : ""},
+                         {"triangle_budget", s.triangle_budget}};
+  std::string out = head.dump();
+  out.pop_back();  // reopen the object for the objects
+  out += ",\"objects\":[";
+  for (std::uint32_t i = 0; i < s.objects._length; ++i) {
+    const hapticd_msg_SceneObject& o = s.objects._buffer[i];
+    const auto& p = o.pose;
+    nlohmann::json meta = {
+        {"id", o.id},
+        {"name", o.name ? o.name : ""},
+        {"position", vec(p.position_m)},
+        {"orientation", {p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w}},
+        {"stiffness_n_per_m", o.material.stiffness_n_per_m},
+        {"damping_n_s_per_m", o.material.damping_n_s_per_m},
+        {"friction", o.material.friction},
+        {"colour",
+         {o.material.colour_rgba[0], o.material.colour_rgba[1], o.material.colour_rgba[2],
+          o.material.colour_rgba[3]}},
+        {"world_min", vec(o.world_min_m)},
+        {"world_max", vec(o.world_max_m)},
+        {"touch_triangles", o.mesh.touch_triangles},
+        {"decimated", o.mesh.decimated}};
+    std::string m = meta.dump();
+    m.pop_back();
+    if (i) out += ',';
+    out += m;
+    out += ",\"vertices\":";
+    append_array(out, o.mesh.vertices_m._buffer, o.mesh.vertices_m._length);
+    out += ",\"triangles\":";
+    append_array(out, o.mesh.triangles._buffer, o.mesh.triangles._length);
+    out += '}';
+  }
+  out += "]}";
+  return out;
+}
+
+struct Limits {
+  double wrist_n = 0.0;
+  double finger_n = 0.0;
+};
+
+std::string frame_json(const dds::HandStateMsg& h, const dds::ContactsMsg* c,
+                       const dds::ForceCommandMsg* f, const Limits& limits) {
+  nlohmann::json tips = nlohmann::json::array();
+  for (const auto& t : h.fingertips_m)
+    tips.push_back(vec(t));
+  nlohmann::json caps = nlohmann::json::array();
+  for (const auto& p : h.phalanges)
+    caps.push_back({p.a_m.x, p.a_m.y, p.a_m.z, p.b_m.x, p.b_m.y, p.b_m.z, p.radius_m});
+  const auto& w = h.wrist_pose;
+  nlohmann::json j = {{"type", "frame"},
+                      {"seq", h.seq},
+                      {"hand",
+                       {{"stale", h.stale},
+                        {"calibrated", h.calibrated},
+                        {"fingertips", tips},
+                        {"phalanges", caps},
+                        {"wrist",
+                         {w.position_m.x, w.position_m.y, w.position_m.z, w.orientation.x,
+                          w.orientation.y, w.orientation.z, w.orientation.w}}}},
+                      {"limits", {{"wrist_n", limits.wrist_n}, {"finger_n", limits.finger_n}}}};
+  if (c != nullptr) {
+    nlohmann::json fingers = nlohmann::json::array();
+    for (const auto& x : c->fingers) {
+      fingers.push_back({{"in_contact", x.in_contact},
+                         {"proxy", vec(x.proxy_m)},
+                         {"tracked", vec(x.tracked_m)},
+                         {"point", vec(x.point_m)},
+                         {"normal", vec(x.normal)},
+                         {"depth_m", x.depth_m},
+                         {"object", x.object_index},
+                         {"segment", x.segment}});
+    }
+    j["contacts"] = fingers;
+  }
+  if (f != nullptr) {
+    nlohmann::json sat = nlohmann::json::array();
+    for (bool s : f->finger_saturated)
+      sat.push_back(s);
+    j["force"] = {{"wrist_n", vec(f->wrist_force_n)},
+                  {"tension_n",
+                   {f->finger_tension_n[0], f->finger_tension_n[1], f->finger_tension_n[2],
+                    f->finger_tension_n[3], f->finger_tension_n[4]}},
+                  {"wrist_saturated", f->wrist_saturated},
+                  {"finger_saturated", sat},
+                  {"enabled", f->enabled},
+                  {"ramp", f->ramp}};
+  }
+  return j.dump();
+}
+
+std::string status_json(const dds::DaemonStatusMsg& s) {
+  return nlohmann::json{{"type", "status"},
+                        {"state", s.state ? s.state : ""},
+                        {"calibrated", s.calibrated},
+                        {"forces_enabled", s.forces_enabled},
+                        {"stale", s.stale},
+                        {"scene_file", s.scene_file ? s.scene_file : ""},
+                        {"glove_hand", s.glove_hand ? s.glove_hand : ""}}
+      .dump();
+}
+
+std::string loop_json(const dds::LoopDiagnosticsMsg& d) {
+  const double window_s = static_cast<double>(d.window_ns) * 1e-9;
+  return nlohmann::json{{"type", "loop"},
+                        {"rate_hz", window_s > 0 ? static_cast<double>(d.ticks) / window_s : 0.0},
+                        {"configured_rate_hz", d.rate_hz},
+                        {"overruns", d.overruns},
+                        {"overruns_total", d.overruns_total},
+                        {"wakeup_p50_us", static_cast<double>(d.wakeup_latency.p50_ns) * 1e-3},
+                        {"wakeup_p99_us", static_cast<double>(d.wakeup_latency.p99_ns) * 1e-3},
+                        {"compute_p99_us", static_cast<double>(d.compute_time.p99_ns) * 1e-3},
+                        {"publish_drops", d.publish_drops},
+                        {"rt_sched_fifo", d.rt_sched_fifo}}
+      .dump();
+}
+
+/// Writes `text` to `path` atomically (temp file + rename): the test reads whole reports only.
+void write_report(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text << '\n';
+    if (!out) {
+      std::fprintf(stderr, "hapticd-view: cannot write %s\n", tmp.c_str());
+      return;
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec)
+    std::fprintf(stderr, "hapticd-view: cannot write %s: %s\n", path.c_str(), ec.message().c_str());
+}
+
+std::filesystem::path exe_dir() {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path(".") : exe.parent_path();
+}
+
+struct Options {
+  std::string bind = "127.0.0.1";
+  std::uint16_t port = 8765;
+  std::uint32_t domain = 0;
+  std::string dds_config;
+  std::string web_root;
+  double rate_hz = 60.0;
+  std::string wrist_profile, finger_profile;
+  std::string report;
+  std::size_t max_backlog_kib = 256;
+};
+
+int run(const Options& o) {
+  const std::filesystem::path root = o.web_root.empty()
+                                         ? exe_dir() / ".." / "share" / "hapticd-view"
+                                         : std::filesystem::path(o.web_root);
+  const auto profile = [](const std::string& given, const char* name) {
+    if (!given.empty()) return drivers::load_force_device_profile(given).max_force_n;
+    // The source tree's config/ (a build) or the package's data folder (an install).
+    for (const char* dir : {HAPTICD_VIEW_SOURCE_CONFIG, HAPTICD_VIEW_INSTALLED_CONFIG}) {
+      const auto p = std::filesystem::path(dir) / "devices" / name;
+      if (std::filesystem::is_regular_file(p)) {
+        return drivers::load_force_device_profile(p.string()).max_force_n;
+      }
+    }
+    throw std::runtime_error(std::string("no devices/") + name + " in " +
+                             HAPTICD_VIEW_SOURCE_CONFIG + " or " + HAPTICD_VIEW_INSTALLED_CONFIG +
+                             ": name the profile (--wrist-profile, --finger-profile)");
+  };
+  Limits limits;
+  limits.wrist_n = profile(o.wrist_profile, "cyberforce.ini");
+  limits.finger_n = profile(o.finger_profile, "cybergrasp.ini");
+
+  WebServerOptions wo;
+  wo.bind = o.bind;
+  wo.port = o.port;
+  wo.max_backlog_bytes = o.max_backlog_kib * 1024;
+  wo.files = {{"/", root / "index.html"},
+              {"/viewer.js", root / "viewer.js"},
+              {"/three/three.module.js", root / "three" / "three.module.js"},
+              {"/three/three.core.js", root / "three" / "three.core.js"}};
+  for (const auto& [url, path] : wo.files) {
+    if (!std::filesystem::is_regular_file(path)) {
+      throw std::runtime_error(path.string() +
+                               ": missing (the page's files: --web-root; three.js " +
+                               "is installed by tools/setup-deps, npm ci)");
+    }
+  }
+  const std::string report = o.report;
+  wo.on_message = [report](const std::string& text) {
+    const auto j = nlohmann::json::parse(text, nullptr, false);
+    if (j.is_discarded() || !j.is_object() || j.value("type", "") != "report") return false;
+    if (!report.empty()) write_report(report, j.dump());
+    return true;
+  };
+
+  dds::ParticipantConfig pc;
+  pc.domain_id = o.domain;
+  pc.config = o.dds_config;
+  pc.name = "hapticd-view";
+  dds::Participant participant(pc);
+  auto hand_topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
+  auto contacts_topic = dds::make_topic<dds::ContactsMsg>(participant, dds::kContactsTopic);
+  auto force_topic = dds::make_topic<dds::ForceCommandMsg>(participant, dds::kForceCommandTopic);
+  auto status_topic = dds::make_topic<dds::DaemonStatusMsg>(participant, dds::kStatusTopic);
+  auto diag_topic = dds::make_topic<dds::LoopDiagnosticsMsg>(participant, dds::kDiagnosticsTopic);
+  auto scene_topic = dds::make_topic<dds::SceneMsg>(participant, dds::kSceneTopic);
+  dds::Reader<dds::HandStateMsg> hand(participant, hand_topic,
+                                      dds::qos_for_topic(dds::kHandStateTopic));
+  dds::Reader<dds::ContactsMsg> contacts(participant, contacts_topic,
+                                         dds::qos_for_topic(dds::kContactsTopic));
+  dds::Reader<dds::ForceCommandMsg> force(participant, force_topic,
+                                          dds::qos_for_topic(dds::kForceCommandTopic));
+  dds::Reader<dds::DaemonStatusMsg> status(participant, status_topic,
+                                           dds::qos_for_topic(dds::kStatusTopic));
+  dds::Reader<dds::LoopDiagnosticsMsg> diag(participant, diag_topic,
+                                            dds::qos_for_topic(dds::kDiagnosticsTopic));
+  dds::Reader<dds::SceneMsg> scene(participant, scene_topic, dds::qos_for_topic(dds::kSceneTopic));
+  // One waitset over every reader's data-available status: the loop sleeps until a sample.
+  dds::Entity waitset(dds::check(dds_create_waitset(participant.handle()), "create waitset"));
+  for (dds_entity_t r : {hand.handle(), contacts.handle(), force.handle(), status.handle(),
+                         diag.handle(), scene.handle()}) {
+    dds::check(dds_set_status_mask(r, DDS_DATA_AVAILABLE_STATUS), "set status mask");
+    dds::check(dds_waitset_attach(waitset.handle(), r, r), "attach reader");
+  }
+
+  WebServer server(wo);
+  server.start();
+  std::printf("hapticd-view: serving http://%s:%u/ (DDS domain %u)\n", o.bind.c_str(),
+              static_cast<unsigned>(server.port()), o.domain);
+  std::fflush(stdout);
+
+  const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / o.rate_hz));
+  auto next_frame = std::chrono::steady_clock::now();
+  dds::HandStateMsg last_hand{};
+  dds::ContactsMsg last_contacts{};
+  dds::ForceCommandMsg last_force{};
+  bool have_hand = false, have_contacts = false, have_force = false, hand_new = false;
+  while (!tools::stop_requested()) {
+    (void)dds_waitset_wait(waitset.handle(), nullptr, 0, DDS_MSECS(50));
+    hand.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+      last_hand = m;
+      have_hand = hand_new = true;
+    });
+    contacts.take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
+      last_contacts = m;
+      have_contacts = true;
+    });
+    force.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
+      last_force = m;
+      have_force = true;
+    });
+    status.take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
+      server.send(Channel::kStatus, status_json(m));
+    });
+    diag.take([&](const dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
+      server.send(Channel::kLoop, loop_json(m));
+    });
+    scene.take([&](const dds::SceneMsg& m, const dds_sample_info_t&) {
+      server.send(Channel::kScene, scene_json(m));
+    });
+    const auto now = std::chrono::steady_clock::now();
+    if (have_hand && hand_new && now >= next_frame) {
+      server.send(Channel::kFrame, frame_json(last_hand, have_contacts ? &last_contacts : nullptr,
+                                              have_force ? &last_force : nullptr, limits));
+      hand_new = false;
+      next_frame = std::max(next_frame + period, now);
+    }
+  }
+  const auto st = server.stats();
+  server.stop();
+  std::printf("hapticd-view: stopped (%llu browsers served, %llu frames sent, %llu dropped)\n",
+              static_cast<unsigned long long>(st.connections_total),
+              static_cast<unsigned long long>(st.frames_sent),
+              static_cast<unsigned long long>(st.frames_dropped));
+  return 0;
+}
+
+}  // namespace
+}  // namespace hapticd::view
+
+int main(int argc, char** argv) {
+  hapticd::view::Options o;
+  CLI::App app{"hapticd-view: the hand, the scene, contacts and forces live in a browser"};
+  app.add_option("--bind", o.bind, "address to listen on (default: loopback only)");
+  app.add_option("--port", o.port, "TCP port of the page and its WebSocket (0: any free port)");
+  app.add_option("--domain", o.domain, "DDS domain id (the daemon's [dds] domain_id)")
+      ->check(CLI::Range(0, 232));
+  app.add_option("--dds-config", o.dds_config,
+                 "Cyclone DDS configuration (default: $CYCLONEDDS_URI)");
+  app.add_option("--web-root", o.web_root, "folder of the page (default: ../share/hapticd-view)");
+  app.add_option("--rate-hz", o.rate_hz, "live frames per second sent to each browser")
+      ->check(CLI::Range(1.0, 240.0));
+  app.add_option("--wrist-profile", o.wrist_profile,
+                 "CyberForce profile: force arrows scaled by its max_force_n");
+  app.add_option("--finger-profile", o.finger_profile,
+                 "CyberGrasp profile: tension arrows scaled by its max_force_n");
+  app.add_option("--report", o.report, "write the page's self-check reports to this file");
+  app.add_option("--max-backlog-kib", o.max_backlog_kib,
+                 "a browser with more unsent data than this misses live frames")
+      ->check(CLI::Range(16, 65536));
+  if (auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
+  hapticd::tools::install_stop_signals();
+  try {
+    return hapticd::view::run(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hapticd-view: %s\n", e.what());
+    return 1;
+  }
+}

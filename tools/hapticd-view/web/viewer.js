@@ -1,0 +1,391 @@
+// The page of hapticd-view: the scene and the hand live (three.js), proxies beside the tracked
+// fingertips, contacts, force arrows scaled by the device limits, the stale/calibrated state, the
+// loop figures, a fading trail of the fingertips, and a status sentence for screen readers.
+// With ?selftest the page checks itself: once the scene, the hand and the contacts have arrived it
+// freezes the picture, reports what it drew (and where the fingertips are on the screen) to
+// hapticd-view, and closes its WebSocket.
+import * as THREE from 'three';
+
+const FINGERS = ['thumb', 'index finger', 'middle finger', 'ring finger', 'little finger'];
+const TRAIL = 90;  // points per fingertip trail (1.5 s at 60 frames/s)
+const SKIN = new THREE.Color(0xd9a77e), STALE = new THREE.Color(0x7a7a7a);
+const TIP = 0xff7a00, BACKGROUND = new THREE.Color(0x15181c);
+const selftest = new URLSearchParams(location.search).has('selftest');
+
+const view = document.getElementById('view');
+const statusEl = document.getElementById('status');
+const figuresEl = document.getElementById('figures');
+const badgesEl = document.getElementById('badges');
+
+const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: selftest });
+renderer.setPixelRatio(window.devicePixelRatio || 1);
+renderer.setSize(window.innerWidth, window.innerHeight);
+view.appendChild(renderer.domElement);
+const scene3 = new THREE.Scene();
+scene3.background = BACKGROUND;
+const camera = new THREE.PerspectiveCamera(45, window.innerWidth / window.innerHeight, 0.01, 20);
+camera.up.set(0, 0, 1);  // the daemon's world frame is z-up
+camera.position.set(0, -0.9, 0.7);
+camera.lookAt(0, 0.3, 0);
+scene3.add(new THREE.HemisphereLight(0xffffff, 0x303040, 1.6));
+const sun = new THREE.DirectionalLight(0xffffff, 1.8);
+sun.position.set(0.5, -1, 1.5);
+scene3.add(sun);
+const grid = new THREE.GridHelper(1.2, 12, 0x3a4048, 0x262b31);
+grid.rotation.x = Math.PI / 2;
+scene3.add(grid);
+
+// ---- scene objects ------------------------------------------------------------------------
+const sceneGroup = new THREE.Group();
+scene3.add(sceneGroup);
+let sceneInfo = null;   // the last scene message (without its meshes)
+let sceneBox = null;    // world bounds
+
+function showScene(msg) {
+  for (const c of [...sceneGroup.children]) {
+    sceneGroup.remove(c);
+    c.geometry.dispose();
+    c.material.dispose();
+  }
+  sceneBox = new THREE.Box3();
+  let triangles = 0;
+  for (const o of msg.objects) {
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(o.vertices, 3));
+    g.setIndex(o.triangles);
+    g.computeVertexNormals();
+    const [r, gr, b, a] = o.colour;
+    const m = new THREE.MeshStandardMaterial({ color: new THREE.Color(r, gr, b), roughness: 0.75,
+      metalness: 0.05, side: THREE.DoubleSide, transparent: a < 1, opacity: a });
+    const mesh = new THREE.Mesh(g, m);
+    mesh.position.set(...o.position);
+    mesh.quaternion.set(...o.orientation);
+    mesh.name = o.name;
+    sceneGroup.add(mesh);
+    sceneBox.expandByPoint(new THREE.Vector3(...o.world_min));
+    sceneBox.expandByPoint(new THREE.Vector3(...o.world_max));
+    triangles += o.triangles.length / 3;
+  }
+  sceneInfo = { name: msg.name, objects: msg.objects.map(o => ({ id: o.id, name: o.name,
+    triangles: o.triangles.length / 3, touch_triangles: o.touch_triangles,
+    decimated: o.decimated, stiffness_n_per_m: o.stiffness_n_per_m })), triangles };
+  framed = false;
+}
+
+// ---- the hand -----------------------------------------------------------------------------
+const handGroup = new THREE.Group();
+scene3.add(handGroup);
+const skinMat = new THREE.MeshStandardMaterial({ color: SKIN, roughness: 0.6 });
+const unit = new THREE.CapsuleGeometry(1, 1, 4, 12);  // scaled per phalanx
+const phalanges = [];
+for (let i = 0; i < 15; ++i) {
+  const m = new THREE.Mesh(unit, skinMat);
+  handGroup.add(m);
+  phalanges.push(m);
+}
+// The palm: a fan over the wrist's two sides and the bases of the fingers (and the thumb's web).
+const palmGeo = new THREE.BufferGeometry();
+palmGeo.setAttribute('position', new THREE.BufferAttribute(new Float32Array(8 * 3), 3));
+palmGeo.setIndex([0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5, 0, 5, 6, 0, 6, 1, 1, 7, 2]);
+const palmMat = new THREE.MeshStandardMaterial({ color: SKIN, roughness: 0.6, side: THREE.DoubleSide });
+const palm = new THREE.Mesh(palmGeo, palmMat);
+palm.frustumCulled = false;
+handGroup.add(palm);
+function placePalm(h) {
+  const v = (p) => new THREE.Vector3(p[0], p[1], p[2]);
+  const wrist = v(h.wrist), thumb = v(h.phalanges[0]), index = v(h.phalanges[3]);
+  const middle = v(h.phalanges[6]), ring = v(h.phalanges[9]), little = v(h.phalanges[12]);
+  const across = index.clone().sub(little).multiplyScalar(0.45);
+  const radial = wrist.clone().add(across), ulnar = wrist.clone().sub(across);
+  const pts = [radial, index, middle, ring, little, ulnar];
+  const centre = pts.reduce((a, b) => a.add(b), new THREE.Vector3()).multiplyScalar(1 / pts.length);
+  const pos = palmGeo.attributes.position;
+  [centre, ...pts, thumb].forEach((p, i) => pos.setXYZ(i, p.x, p.y, p.z));
+  pos.needsUpdate = true;
+  palmGeo.computeVertexNormals();
+}
+// Drawn over everything (no depth test): a fingertip stays visible behind the palm or an object.
+const tipMat = new THREE.MeshBasicMaterial({ color: TIP, depthTest: false });
+const tips = [], proxies = [], links = [], contactDots = [], normals = [], tensions = [], trails = [];
+const proxyMat = new THREE.MeshBasicMaterial({ color: 0x3ddc84, wireframe: true, transparent: true,
+  opacity: 0.6 });
+const contactMat = new THREE.MeshBasicMaterial({ color: 0xff3040 });
+for (let f = 0; f < 5; ++f) {
+  const t = new THREE.Mesh(new THREE.SphereGeometry(1, 16, 12), tipMat);
+  t.renderOrder = 10;
+  handGroup.add(t);
+  tips.push(t);
+  const p = new THREE.Mesh(new THREE.SphereGeometry(1, 12, 8), proxyMat);
+  scene3.add(p);
+  proxies.push(p);
+  const l = new THREE.Line(new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(),
+    new THREE.Vector3()]), new THREE.LineBasicMaterial({ color: 0x3ddc84 }));
+  scene3.add(l);
+  links.push(l);
+  const c = new THREE.Mesh(new THREE.SphereGeometry(0.003, 10, 8), contactMat);
+  scene3.add(c);
+  contactDots.push(c);
+  const n = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 0.03, 0xffe14d);
+  scene3.add(n);
+  normals.push(n);
+  const a = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 0.01, 0x4dc3ff);
+  scene3.add(a);
+  tensions.push(a);
+  const tg = new THREE.BufferGeometry();
+  tg.setAttribute('position', new THREE.BufferAttribute(new Float32Array(TRAIL * 3), 3));
+  tg.setAttribute('color', new THREE.BufferAttribute(new Float32Array(TRAIL * 3), 3));
+  tg.setDrawRange(0, 0);
+  const tl = new THREE.Line(tg, new THREE.LineBasicMaterial({ vertexColors: true }));
+  tl.frustumCulled = false;
+  scene3.add(tl);
+  trails.push({ line: tl, points: [] });
+}
+const wristArrow = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 0.01,
+  0xff4dd2, 0.02, 0.012);
+scene3.add(wristArrow);
+
+const up = new THREE.Vector3(0, 1, 0);
+function placeCapsule(mesh, a, b, r) {
+  const va = new THREE.Vector3(...a), vb = new THREE.Vector3(...b);
+  const len = va.distanceTo(vb);
+  mesh.position.copy(va).add(vb).multiplyScalar(0.5);
+  // CapsuleGeometry(1, 1) is 3 long along y (two caps of radius 1 and 1 between): x and z scale
+  // to the radius, y to the phalanx's whole length (the caps flatten a little).
+  mesh.scale.set(r, (len + 2 * r) / 3, r);
+  if (len > 1e-9) mesh.quaternion.setFromUnitVectors(up, vb.sub(va).normalize());
+}
+
+function setArrow(arrow, from, vec, scale, maxLen) {
+  const v = new THREE.Vector3(...vec);
+  const len = Math.min(v.length() * scale, maxLen);
+  arrow.visible = len > 1e-4;
+  if (!arrow.visible) return;
+  arrow.position.copy(from);
+  arrow.setDirection(v.normalize());
+  arrow.setLength(len, Math.min(0.02, len * 0.3), Math.min(0.012, len * 0.2));
+}
+
+function pushTrail(trail, p) {
+  trail.points.push(p.clone());
+  if (trail.points.length > TRAIL) trail.points.shift();
+  const pos = trail.line.geometry.attributes.position, col = trail.line.geometry.attributes.color;
+  const n = trail.points.length;
+  for (let i = 0; i < n; ++i) {
+    pos.setXYZ(i, trail.points[i].x, trail.points[i].y, trail.points[i].z);
+    const k = (i + 1) / n;  // older points fade into the background
+    const c = BACKGROUND.clone().lerp(new THREE.Color(TIP), k);
+    col.setXYZ(i, c.r, c.g, c.b);
+  }
+  pos.needsUpdate = col.needsUpdate = true;
+  trail.line.geometry.setDrawRange(0, n);
+}
+
+let framed = false;
+function frameView(hand) {
+  const box = sceneBox ? sceneBox.clone() : new THREE.Box3();
+  for (const t of hand.fingertips) box.expandByPoint(new THREE.Vector3(...t));
+  box.expandByPoint(new THREE.Vector3(hand.wrist[0], hand.wrist[1], hand.wrist[2]));
+  const c = box.getCenter(new THREE.Vector3());
+  const r = Math.max(box.getSize(new THREE.Vector3()).length() * 0.5, 0.1);
+  const d = r / Math.sin(THREE.MathUtils.degToRad(camera.fov * 0.5)) * 0.95;
+  camera.position.copy(c).add(new THREE.Vector3(0.25, -1, 0.75).normalize().multiplyScalar(d));
+  camera.lookAt(c);
+  camera.near = d / 50;
+  camera.far = d * 10;
+  camera.updateProjectionMatrix();
+  framed = true;
+}
+
+// ---- state, status sentence ---------------------------------------------------------------
+let lastFrame = null, status = null, loop = null;
+const counts = { frames: 0, contactFrames: 0, touching: 0, scenes: 0 };
+let spoken = '';
+
+function objectName(id) {
+  const o = sceneInfo && sceneInfo.objects.find(x => x.id === id);
+  return o ? o.name : `object ${id}`;
+}
+
+function sentence() {
+  if (!socketOpen && !frozen) return 'Not connected to hapticd-view: retrying.';
+  if (!lastFrame) return 'Connected. Waiting for the hand from the daemon.';
+  const h = lastFrame.hand, parts = [];
+  parts.push(h.calibrated ? 'Hand calibrated.' : 'Hand not calibrated.');
+  if (h.stale) parts.push('Hand data stale: forces are off.');
+  const f = lastFrame.force;
+  if (!h.stale) parts.push(f && f.enabled ? 'Forces on.' : 'Forces off.');
+  const touching = {};
+  for (const [i, c] of (lastFrame.contacts || []).entries()) {
+    if (!c.in_contact) continue;
+    (touching[objectName(c.object)] ??= []).push(FINGERS[i]);
+  }
+  const t = Object.entries(touching);
+  if (t.length === 0) parts.push('No finger touches anything.');
+  for (const [obj, fingers] of t) {
+    const list = fingers.length > 1 ? fingers.slice(0, -1).join(', ') + ' and ' + fingers.at(-1)
+      : fingers[0];
+    parts.push(`${list[0].toUpperCase()}${list.slice(1)} ${fingers.length > 1 ? 'touch' : 'touches'} ${obj}.`);
+  }
+  if (!sceneInfo || sceneInfo.objects.length === 0) parts.push('No scene loaded.');
+  return parts.join(' ');
+}
+
+function updateText() {
+  const s = sentence();
+  if (s !== spoken) {  // aria-live: only a change is announced
+    statusEl.textContent = s;
+    spoken = s;
+  }
+  const b = [];
+  if (lastFrame) {
+    b.push(lastFrame.hand.calibrated ? '<span class="ok">calibrated</span>'
+      : '<span class="warn">not calibrated</span>');
+    b.push(lastFrame.hand.stale ? '<span class="bad">stale</span>' : '<span class="ok">live</span>');
+    const f = lastFrame.force;
+    b.push(f && f.enabled ? '<span class="ok">forces on</span>' : '<span class="warn">forces off</span>');
+  }
+  badgesEl.innerHTML = b.join('');
+  const lines = [];
+  if (loop) {
+    lines.push(`servo ${loop.rate_hz.toFixed(0)} Hz  wake-up p50 ${loop.wakeup_p50_us.toFixed(0)} us` +
+      `  p99 ${loop.wakeup_p99_us.toFixed(0)} us  compute p99 ${loop.compute_p99_us.toFixed(0)} us` +
+      `  overruns ${loop.overruns} (${loop.overruns_total} total)  drops ${loop.publish_drops}`);
+  }
+  if (lastFrame && lastFrame.force) {
+    const f = lastFrame.force, w = Math.hypot(...f.wrist_n);
+    lines.push(`wrist ${w.toFixed(2)} N  fingers ${f.tension_n.map(t => t.toFixed(2)).join(' ')} N` +
+      `  ramp ${f.ramp.toFixed(2)}`);
+  }
+  if (sceneInfo) {
+    lines.push(`scene ${sceneInfo.name}: ${sceneInfo.objects.map(o =>
+      `${o.name} ${o.triangles}${o.decimated ? ` of ${o.touch_triangles}` : ''} triangles`).join(', ')}`);
+  }
+  figuresEl.textContent = lines.join('\n');
+}
+
+function showFrame(fr) {
+  lastFrame = fr;
+  ++counts.frames;
+  const h = fr.hand;
+  skinMat.color.copy(h.stale ? STALE : SKIN);
+  palmMat.color.copy(h.stale ? STALE : SKIN);
+  placePalm(h);
+  for (let i = 0; i < 15; ++i) {
+    const p = h.phalanges[i];
+    placeCapsule(phalanges[i], p.slice(0, 3), p.slice(3, 6), p[6]);
+  }
+  for (let f = 0; f < 5; ++f) {
+    const r = h.phalanges[f * 3 + 2][6] * 1.15;
+    tips[f].position.set(...h.fingertips[f]);
+    tips[f].scale.setScalar(r);
+    pushTrail(trails[f], tips[f].position);
+  }
+  const limits = fr.limits || { wrist_n: 10, finger_n: 10 };
+  if (fr.contacts) {
+    ++counts.contactFrames;
+    let any = false;
+    for (let f = 0; f < 5; ++f) {
+      const c = fr.contacts[f];
+      proxies[f].position.set(...c.proxy);
+      proxies[f].scale.setScalar(h.phalanges[f * 3 + 2][6] * 1.15);
+      const g = links[f].geometry.attributes.position;
+      g.setXYZ(0, ...c.proxy);
+      g.setXYZ(1, ...c.tracked);
+      g.needsUpdate = true;
+      contactDots[f].visible = normals[f].visible = c.in_contact;
+      if (c.in_contact) {
+        any = true;
+        contactDots[f].position.set(...c.point);
+        normals[f].position.set(...c.point);
+        normals[f].setDirection(new THREE.Vector3(...c.normal).normalize());
+      }
+    }
+    if (any) ++counts.touching;
+  }
+  if (fr.force) {
+    const wrist = new THREE.Vector3(h.wrist[0], h.wrist[1], h.wrist[2]);
+    setArrow(wristArrow, wrist, fr.force.wrist_n, 0.15 / Math.max(limits.wrist_n, 1e-3), 0.2);
+    for (let f = 0; f < 5; ++f) {
+      // The CyberGrasp pulls the fingertip back along the finger: drawn from the tip to the wrist.
+      const dir = wrist.clone().sub(tips[f].position).normalize();
+      setArrow(tensions[f], tips[f].position, dir.multiplyScalar(fr.force.tension_n[f]),
+        0.06 / Math.max(limits.finger_n, 1e-3), 0.08);
+    }
+  }
+  if (!framed && sceneInfo) frameView(h);
+}
+
+// ---- the WebSocket ------------------------------------------------------------------------
+let socket = null, socketOpen = false, frozen = false;
+function connect() {
+  socket = new WebSocket(`ws://${location.host}/live`);
+  socket.onopen = () => { socketOpen = true; updateText(); };
+  socket.onclose = () => {
+    socketOpen = false;
+    updateText();
+    if (!frozen) setTimeout(connect, 1000);
+  };
+  socket.onmessage = (ev) => {
+    if (frozen) return;
+    const msg = JSON.parse(ev.data);
+    if (msg.type === 'scene') { ++counts.scenes; showScene(msg); }
+    else if (msg.type === 'frame') showFrame(msg);
+    else if (msg.type === 'status') status = msg;
+    else if (msg.type === 'loop') loop = msg;
+    dirty = true;
+    if (selftest) {
+      // Headless Chromium may not run animation frames while its virtual time waits: check and
+      // draw from here too.
+      updateText();
+      selfCheck();
+    }
+  };
+}
+
+function selfCheck() {
+  if (!selftest || frozen || !sceneInfo || !lastFrame || counts.contactFrames < 5) return;
+  // Wait (up to 1200 frames, 20 s at 60 frames/s: counted in frames because a headless browser's
+  // clocks may run on virtual time) for a finger touching, so that the picture shows a contact.
+  if (counts.touching === 0 && counts.frames < 1200) return;
+  frozen = true;
+  renderer.render(scene3, camera);
+  const w = renderer.domElement.clientWidth, hgt = renderer.domElement.clientHeight;
+  const tipsPx = tips.map(t => {
+    const p = t.position.clone().project(camera);
+    const edge = t.position.clone().add(camera.up.clone().multiplyScalar(t.scale.x)).project(camera);
+    return { x: (p.x + 1) / 2 * w, y: (1 - p.y) / 2 * hgt,
+             radius: Math.abs(edge.y - p.y) / 2 * hgt, visible: Math.abs(p.z) <= 1 };
+  });
+  const report = { type: 'report', scene: sceneInfo, hand_frames: counts.frames,
+    contact_frames: counts.contactFrames, touching_frames: counts.touching,
+    calibrated: lastFrame.hand.calibrated, stale: lastFrame.hand.stale,
+    touching_now: (lastFrame.contacts || []).map(c => c.in_contact),
+    fingertips_px: tipsPx, canvas: { width: w, height: hgt }, device_pixel_ratio: window.devicePixelRatio,
+    status_text: statusEl.textContent, aria_live: statusEl.getAttribute('aria-live'),
+    loop_seen: loop !== null, status_seen: status !== null, tip_colour: TIP,
+    background: BACKGROUND.getHex() };
+  socket.send(JSON.stringify(report));
+  socket.close();
+  document.title = 'hapticd-view: self-check sent';
+}
+
+let dirty = true;
+function animate() {
+  requestAnimationFrame(animate);
+  if (!frozen) selfCheck();
+  if (frozen) return;
+  if (dirty) {
+    updateText();
+    renderer.render(scene3, camera);
+    dirty = false;
+  }
+}
+window.addEventListener('resize', () => {
+  camera.aspect = window.innerWidth / window.innerHeight;
+  camera.updateProjectionMatrix();
+  renderer.setSize(window.innerWidth, window.innerHeight);
+  dirty = true;
+});
+if (selftest) fetch('/hold').catch(() => {});  // see WebServerOptions::hold_path
+connect();
+animate();
