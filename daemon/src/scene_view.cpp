@@ -102,14 +102,15 @@ DisplayMesh display_mesh(const collision::Mesh& mesh, std::size_t budget) {
 }
 
 std::array<float, 4> display_colour(std::size_t index) noexcept {
-  // Stone, bronze, slate, sage, clay, sand: distinct on a dark background and from the hand.
+  // Stone, slate, sage, lilac, teal, sand: distinct on a dark background and from the hand's
+  // skin tone and orange fingertips.
   static constexpr std::array<std::array<float, 4>, 6> kPalette{{
-      {0.78F, 0.74F, 0.68F, 1.0F},
-      {0.72F, 0.52F, 0.30F, 1.0F},
-      {0.45F, 0.55F, 0.65F, 1.0F},
-      {0.55F, 0.66F, 0.50F, 1.0F},
-      {0.70F, 0.45F, 0.40F, 1.0F},
-      {0.85F, 0.78F, 0.55F, 1.0F},
+      {0.78F, 0.76F, 0.72F, 1.0F},
+      {0.42F, 0.56F, 0.72F, 1.0F},
+      {0.55F, 0.68F, 0.50F, 1.0F},
+      {0.66F, 0.58F, 0.76F, 1.0F},
+      {0.36F, 0.66F, 0.66F, 1.0F},
+      {0.85F, 0.80F, 0.60F, 1.0F},
   }};
   return kPalette[index % kPalette.size()];
 }
