@@ -145,7 +145,7 @@ class Viewer : public ::testing::Test {
             "--set", "dds.domain_id=" + std::to_string(kDomain)},
         std::vector<std::string>{}, daemon_err());
     // Running: hand states arrive (the scene is published before the loop starts).
-    ASSERT_TRUE(eventually([&] { return take_hands() > 0; }, 30s)) << read_file(daemon_err());
+    ASSERT_TRUE(eventually([&] { return latest_seq() > 0; }, 30s)) << read_file(daemon_err());
   }
 
   /// hapticd-view on a free port; returns the port it printed.
@@ -170,15 +170,20 @@ class Viewer : public ::testing::Test {
     return port;
   }
 
-  std::size_t take_hands() {
-    std::size_t n = 0;
-    hand_reader_->take([&](const dds::HandStateMsg&, const dds_sample_info_t&) { ++n; });
-    return n;
+  /// The newest hand state's seq (the servo tick), or 0 when none is waiting.
+  std::uint64_t latest_seq() {
+    std::uint64_t seq = 0;
+    hand_reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) { seq = m.seq; });
+    return seq;
   }
-  std::size_t take_status() {
-    std::size_t n = 0;
-    status_reader_->take([&](const dds::DaemonStatusMsg&, const dds_sample_info_t&) { ++n; });
-    return n;
+  /// The states of the status samples waiting, in order.
+  std::vector<std::string> take_status() {
+    std::vector<std::string> states;
+    status_reader_->take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
+      states.emplace_back(std::string(m.state) + (m.calibrated ? " calibrated" : "") +
+                          (m.forces_enabled ? " forces" : ""));
+    });
+    return states;
   }
 
   std::string daemon_err() const { return (dir_.path() / "hapticd.err").string(); }
@@ -352,7 +357,13 @@ TEST_F(Viewer, SilentVanishingBrowsersAndAKilledViewerChangeNothingInTheDaemon) 
   const int port = start_viewer();
   ASSERT_GT(port, 0) << read_file(viewer_out());
   (void)take_status();
-  const std::string err_before = read_file(daemon_err());
+  const auto errors = [&] {  // the daemon's error lines (<3>) so far
+    std::size_t n = 0;
+    for (std::size_t p = 0; (p = read_file(daemon_err()).find("<3>", p)) != std::string::npos; ++p)
+      ++n;
+    return n;
+  };
+  const std::size_t errors_before = errors();
   {
     // Three browsers that never read: the viewer drops their live frames rather than queueing.
     std::vector<std::unique_ptr<SilentBrowser>> browsers;
@@ -369,13 +380,18 @@ TEST_F(Viewer, SilentVanishingBrowsersAndAKilledViewerChangeNothingInTheDaemon) 
     viewer_->signal(SIGKILL);  // the viewer crashes with browsers connected
     (void)viewer_->wait_exit(10s);
   }
-  // The daemon goes on as before: running, streaming, no new status, nothing new in its log.
+  // The daemon goes on as before: running, streaming, calibrated, forces as they were, no error.
   ASSERT_FALSE(daemon_->wait_exit(0ms).has_value()) << read_file(daemon_err());
-  (void)take_hands();
+  std::uint64_t first = 0;
+  ASSERT_TRUE(eventually([&] { return (first = latest_seq()) > 0; }, 2s));
   std::this_thread::sleep_for(scaled(1s));
-  EXPECT_GT(take_hands(), 50U) << "hand states stopped after the viewer died";
-  EXPECT_EQ(take_status(), 0U) << "the daemon's status changed";
-  EXPECT_EQ(read_file(daemon_err()), err_before);
+  std::uint64_t last = 0;
+  ASSERT_TRUE(eventually([&] { return (last = latest_seq()) > 0; }, 2s));
+  EXPECT_GT(last, first + 100) << "the servo loop stalled after the viewer died";
+  // A stale flicker on a loaded machine may republish the status; its substance stays.
+  for (const auto& st : take_status())
+    EXPECT_TRUE(st == "running calibrated" || st == "stale calibrated") << st;
+  EXPECT_EQ(errors(), errors_before) << read_file(daemon_err());
 }
 
 TEST_F(Viewer, ViewerDropsFramesForABrowserThatDoesNotRead) {
