@@ -27,6 +27,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "sim_glove_fixture.hpp"
 #include "test_domain.hpp"
 #include "time_scale.hpp"
 
@@ -91,17 +92,8 @@ class DaemonForces : public ::testing::Test {
     if (!std::filesystem::exists(kBuildScene)) GTEST_SKIP() << "no demo scene (target demo-scene)";
     wrist_ = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cyberforce.ini");
     fingers_ = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cybergrasp.ini");
-    sim::GloveSimConfig gc;
-    gc.realtime_priority = 60;  // streams like hardware on a loaded machine
-    gc.sensor_count = 22;
-    gc.seed = kSeed;
     // The simulated user curls and opens the fingers while the wrist explores.
-    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(kSeed));
-    link_ = (dir_.path() / "glove").string();
-    glove_->serve_pty(link_);
-    cal_path_ = (dir_.path() / "calibration.ini").string();
-    calib::save_calibration(
-        cal_path_, sim::truth_calibration(sim::GloveSensorModel::random_glove(kSeed, 22, 8)));
+    glove_ = std::make_unique<SimGloveForDaemon>(dir_.path(), kSeed);
 
     dds::ParticipantConfig pc;
     pc.domain_id = kDomain;
@@ -123,9 +115,9 @@ class DaemonForces : public ::testing::Test {
 
   void start_daemon(bool forces_on_start, std::vector<std::string> env = {}) {
     std::vector<std::string> args{
-        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
-        "--set", "glove.calibration_file=" + cal_path_, "--set", "touch.scene=" + kBuildScene,
-        "--set", "dds.domain_id=" + std::to_string(kDomain),
+        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + glove_->link,
+        "--set", "glove.calibration_file=" + glove_->calibration, "--set",
+        "touch.scene=" + kBuildScene, "--set", "dds.domain_id=" + std::to_string(kDomain),
         // Short, so that the hanging mesh below is refused quickly; still long enough for the
         // demo sculpture (1.9 MB PLY) under a sanitizer (TSan took over 3 s).
         "--set", "touch.mesh_import_timeout_s=" + std::to_string(import_timeout_s_)};
@@ -197,8 +189,7 @@ class DaemonForces : public ::testing::Test {
   double import_timeout_s_ = 3 * kTimeScale;
   TempDir dir_;
   drivers::ForceDeviceProfile wrist_, fingers_;
-  std::unique_ptr<sim::SimGloveServer> glove_;
-  std::string link_, cal_path_;
+  std::unique_ptr<SimGloveForDaemon> glove_;
   std::unique_ptr<dds::Participant> participant_;
   std::optional<dds::Topic> hand_topic_, force_topic_, contacts_topic_, status_topic_;
   std::optional<dds::Reader<dds::HandStateMsg>> hand_reader_;

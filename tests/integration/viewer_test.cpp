@@ -23,12 +23,10 @@
 #include <vector>
 
 #include "daemon_process.hpp"
-#include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
-#include "hapticd/drivers/sim/glove_sim.hpp"
-#include "hapticd/drivers/sim/motion.hpp"
+#include "sim_glove_fixture.hpp"
 #include "test_domain.hpp"
 #include "time_scale.hpp"
 
@@ -115,20 +113,9 @@ class Viewer : public ::testing::Test {
  protected:
   void SetUp() override {
     ASSERT_TRUE(std::filesystem::exists(kBuildScene)) << "no demo scene (target demo-scene)";
-    sim::GloveSimConfig gc;
-    gc.realtime_priority = 60;
-    gc.sensor_count = 22;
-    gc.seed = kSeed;
-    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(kSeed));
-    link_ = (dir_.path() / "glove").string();
-    glove_->serve_pty(link_);
-    cal_path_ = (dir_.path() / "calibration.ini").string();
-    calib::save_calibration(
-        cal_path_, sim::truth_calibration(sim::GloveSensorModel::random_glove(kSeed, 22, 8)));
-    dds::ParticipantConfig pc;
-    pc.domain_id = kDomain;
-    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-    participant_ = std::make_unique<dds::Participant>(pc);
+    glove_ = std::make_unique<SimGloveForDaemon>(dir_.path(), kSeed);
+    participant_ = std::make_unique<dds::Participant>(
+        dds::ParticipantConfig{kDomain, dds::test::loopback_config(), "viewer-test"});
     hand_topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
     status_topic_.emplace(dds::make_topic<dds::DaemonStatusMsg>(*participant_, dds::kStatusTopic));
     scene_topic_.emplace(dds::make_topic<dds::SceneMsg>(*participant_, dds::kSceneTopic));
@@ -139,10 +126,11 @@ class Viewer : public ::testing::Test {
   void start_daemon() {
     daemon_ = std::make_unique<ChildProcess>(
         HAPTICD_BIN_DIR "/hapticd",
-        std::vector<std::string>{
-            "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
-            "--set", "glove.calibration_file=" + cal_path_, "--set", "touch.scene=" + kBuildScene,
-            "--set", "dds.domain_id=" + std::to_string(kDomain)},
+        std::vector<std::string>{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set",
+                                 "glove.device=" + glove_->link, "--set",
+                                 "glove.calibration_file=" + glove_->calibration, "--set",
+                                 "touch.scene=" + kBuildScene, "--set",
+                                 "dds.domain_id=" + std::to_string(kDomain)},
         std::vector<std::string>{}, daemon_err());
     // Running: hand states arrive (the scene is published before the loop starts).
     ASSERT_TRUE(eventually([&] { return latest_seq() > 0; }, 30s)) << read_file(daemon_err());
@@ -190,8 +178,7 @@ class Viewer : public ::testing::Test {
   std::string viewer_out() const { return (dir_.path() / "viewer.out").string(); }
 
   TempDir dir_;
-  std::unique_ptr<sim::SimGloveServer> glove_;
-  std::string link_, cal_path_;
+  std::unique_ptr<SimGloveForDaemon> glove_;
   std::unique_ptr<dds::Participant> participant_;
   std::optional<dds::Topic> hand_topic_, status_topic_, scene_topic_;
   std::optional<dds::Reader<dds::HandStateMsg>> hand_reader_;
@@ -308,8 +295,11 @@ TEST_F(Viewer, ChromiumShowsTheSceneTheHandAndItsContacts) {
   // The screenshot: the fingertips are drawn where the page says they are.
   const auto img = read_png(kScreenshot);
   ASSERT_TRUE(img) << "no readable screenshot at " << kScreenshot;
-  ASSERT_EQ(img->width, j["canvas"]["width"].get<int>());
-  ASSERT_EQ(img->height, j["canvas"]["height"].get<int>());
+  // The canvas sits at the page's top left, in CSS pixels (device pixel ratio 1); headless
+  // Chromium may size the page for the screenshot after the page sized its canvas.
+  ASSERT_EQ(j["device_pixel_ratio"].get<double>(), 1.0);
+  ASSERT_LE(j["canvas"]["width"].get<int>(), img->width);
+  ASSERT_LE(j["canvas"]["height"].get<int>(), img->height);
   const auto tip = j["tip_colour"].get<std::uint32_t>();
   const auto background = j["background"].get<std::uint32_t>();
   int tips_checked = 0;

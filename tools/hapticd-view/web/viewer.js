@@ -105,7 +105,8 @@ function placePalm(h) {
   palmGeo.computeVertexNormals();
 }
 // Drawn over everything (no depth test): a fingertip stays visible behind the palm or an object.
-const tipMat = new THREE.MeshBasicMaterial({ color: TIP, depthTest: false });
+// Transparent (at opacity 1) so that it is drawn in the last pass, after the see-through proxies.
+const tipMat = new THREE.MeshBasicMaterial({ color: TIP, depthTest: false, transparent: true });
 const tips = [], proxies = [], links = [], contactDots = [], normals = [], tensions = [], trails = [];
 const proxyMat = new THREE.MeshBasicMaterial({ color: 0x3ddc84, wireframe: true, transparent: true,
   opacity: 0.6 });
@@ -348,6 +349,7 @@ function selfCheck() {
   // clocks may run on virtual time) for a finger touching, so that the picture shows a contact.
   if (counts.touching === 0 && counts.frames < 1200) return;
   frozen = true;
+  fitToWindow();
   renderer.render(scene3, camera);
   const w = renderer.domElement.clientWidth, hgt = renderer.domElement.clientHeight;
   const tipsPx = tips.map(t => {
@@ -380,12 +382,13 @@ function animate() {
     dirty = false;
   }
 }
-window.addEventListener('resize', () => {
+function fitToWindow() {
   camera.aspect = window.innerWidth / window.innerHeight;
   camera.updateProjectionMatrix();
   renderer.setSize(window.innerWidth, window.innerHeight);
   dirty = true;
-});
+}
+window.addEventListener('resize', fitToWindow);
 if (selftest) fetch('/hold').catch(() => {});  // see WebServerOptions::hold_path
 connect();
 animate();
