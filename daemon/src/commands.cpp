@@ -141,7 +141,9 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
                                        "): " + e.what());
   }
   // Described here, while the stage is still the control thread's (the servo owns it after).
-  const dds::SceneView view = describe_scene(stage->scene(), file);
+  // Decimating a large mesh takes several passes over it: the watchdog is fed in between.
+  const dds::SceneView view =
+      describe_scene(stage->scene(), file, kSceneTriangleBudget, [this] { (void)keep_alive(); });
   // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
   for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));

@@ -63,7 +63,8 @@ DisplayMesh cluster(const collision::Mesh& mesh, const Eigen::AlignedBox3d& box,
 
 }  // namespace
 
-DisplayMesh display_mesh(const collision::Mesh& mesh, std::size_t budget) {
+DisplayMesh display_mesh(const collision::Mesh& mesh, std::size_t budget,
+                         const std::function<void()>& between_passes) {
   budget = std::max<std::size_t>(budget, 1);
   if (mesh.triangles.size() <= budget) {
     DisplayMesh out;
@@ -89,6 +90,7 @@ DisplayMesh display_mesh(const collision::Mesh& mesh, std::size_t budget) {
       std::min(4.0 * std::sqrt(static_cast<double>(mesh.triangles.size())) + 2.0, 1048575.0));
   DisplayMesh best = cluster(mesh, box, lo);
   while (hi - lo > 1) {
+    if (between_passes) between_passes();
     const std::uint32_t mid = lo + (hi - lo) / 2;
     DisplayMesh m = cluster(mesh, box, mid);
     if (m.triangles.size() / 3 <= budget) {
@@ -116,7 +118,7 @@ std::array<float, 4> display_colour(std::size_t index) noexcept {
 }
 
 dds::SceneView describe_scene(const collision::Scene* scene, const std::string& file,
-                              std::uint32_t budget) {
+                              std::uint32_t budget, const std::function<void()>& between_passes) {
   dds::SceneView view;
   view.source_file = file;
   view.triangle_budget = budget;
@@ -140,7 +142,7 @@ dds::SceneView describe_scene(const collision::Scene* scene, const std::string& 
     const auto& wmax = o.world_bounds_m.max();
     v.world_min_m = {wmin.x(), wmin.y(), wmin.z()};
     v.world_max_m = {wmax.x(), wmax.y(), wmax.z()};
-    DisplayMesh m = display_mesh(o.mesh, budget);
+    DisplayMesh m = display_mesh(o.mesh, budget, between_passes);
     v.vertices_m = std::move(m.vertices_m);
     v.triangles = std::move(m.triangles);
     v.decimated = m.decimated;

@@ -46,7 +46,9 @@ TEST(SceneView, LargerMeshIsDecimatedBelowTheBudgetKeepingItsShape) {
   const collision::Mesh m = sphere(300, 0.05);  // ~180k triangles
   ASSERT_GT(m.triangles.size(), 150'000U);
   const std::size_t budget = 20'000;
-  const DisplayMesh d = display_mesh(m, budget);
+  int passes = 0;
+  const DisplayMesh d = display_mesh(m, budget, [&] { ++passes; });
+  EXPECT_GT(passes, 3) << "the caller's hook runs between the clustering passes";
   EXPECT_TRUE(d.decimated);
   const std::size_t tris = d.triangles.size() / 3;
   EXPECT_LE(tris, budget);
