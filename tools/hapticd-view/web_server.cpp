@@ -90,6 +90,9 @@ WebServer::WebServer(WebServerOptions options) : impl_(std::make_unique<Impl>())
   m.server.init_asio();
   m.server.set_reuse_addr(true);
   m.server.set_max_message_size(64 * 1024);  // the page sends only small reports
+  // websocketpp closes a request still unanswered after its open-handshake timeout (5 s by
+  // default), which would end a held request early: two minutes, for held ones as for others.
+  m.server.set_open_handshake_timeout(120'000);
 
   m.server.set_http_handler([&m](Hdl hdl) {
     m.http.fetch_add(1, std::memory_order_relaxed);

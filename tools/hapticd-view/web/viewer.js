@@ -345,9 +345,9 @@ function connect() {
 
 function selfCheck() {
   if (!selftest || frozen || !sceneInfo || !lastFrame || counts.contactFrames < 5) return;
-  // Wait (up to 1200 frames, 20 s at 60 frames/s: counted in frames because a headless browser's
+  // Wait (up to 2400 frames, 40 s at 60 frames/s: counted in frames because a headless browser's
   // clocks may run on virtual time) for a finger touching, so that the picture shows a contact.
-  if (counts.touching === 0 && counts.frames < 1200) return;
+  if (counts.touching === 0 && counts.frames < 2400) return;
   frozen = true;
   fitToWindow();
   renderer.render(scene3, camera);
@@ -375,8 +375,9 @@ let dirty = true;
 function animate() {
   requestAnimationFrame(animate);
   if (!frozen) selfCheck();
-  if (frozen) return;
-  if (dirty) {
+  // Frozen, the picture is drawn again each animation frame, unchanged: the browser composites
+  // (and a headless one screenshots) the frozen picture, not an older one.
+  if (dirty || frozen) {
     updateText();
     renderer.render(scene3, camera);
     dirty = false;
@@ -388,7 +389,14 @@ function fitToWindow() {
   renderer.setSize(window.innerWidth, window.innerHeight);
   dirty = true;
 }
-window.addEventListener('resize', fitToWindow);
-if (selftest) fetch('/hold').catch(() => {});  // see WebServerOptions::hold_path
+// Frozen (self-check), the picture keeps its size: the reported fingertip positions stay true even
+// when headless Chromium resizes the page for its screenshot.
+window.addEventListener('resize', () => { if (!frozen) fitToWindow(); });
+// See WebServerOptions::hold_path: one request always pending until the report is sent.
+function hold() {
+  const again = () => { if (!frozen) hold(); };
+  fetch('/hold').then(again, again);
+}
+if (selftest) hold();
 connect();
 animate();
