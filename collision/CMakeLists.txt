@@ -13,11 +13,14 @@ target_compile_definitions(hapticd_bullet64 INTERFACE BT_USE_DOUBLE_PRECISION)
 target_link_libraries(hapticd_bullet64 INTERFACE ${HAPTICD_BULLET_COLLISION} ${HAPTICD_BULLET_LINEARMATH})
 
 find_package(assimp REQUIRED)
+# Levels of detail generated at load (meshopt_simplify, edge collapse): Debian libmeshoptimizer-dev.
+find_package(meshoptimizer REQUIRED)
 
 hapticd_add_module(NAME collision
   SOURCES
     src/scene_parser.cpp
     src/scene_loader.cpp
+    src/scene_levels.cpp
     src/mesh_isolation.cpp
     src/touch_world.cpp
     src/touch_bvh.cpp
@@ -25,7 +28,7 @@ hapticd_add_module(NAME collision
     src/touch_proxy.cpp
     src/touch_phalanx.cpp
   DEPS hapticd::hand_model
-  LIBS hapticd_bullet64 assimp::assimp Eigen3::Eigen)
+  LIBS hapticd_bullet64 assimp::assimp meshoptimizer::meshoptimizer Eigen3::Eigen)
 
 # hapticd-mesh-import: assimp in a process of its own, bounded in memory and CPU (load_mesh with
 # MeshLimits::importer_path). assimp 5.2.5's PLY importer hangs on some malformed files and leaks

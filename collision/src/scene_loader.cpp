@@ -79,6 +79,13 @@ void check_counts(const std::filesystem::path& path, std::size_t triangles, std:
   }
 }
 
+/// The scene-file key that gave an object's levels of detail.
+std::string level_key(const ObjectSpec& o) {
+  if (o.levels.empty()) return "";
+  if (!o.levels.front().mesh_path.empty()) return "lod_meshes";
+  return o.levels.front().target_triangles != 0 ? "lod_triangles" : "lod_error_m";
+}
+
 }  // namespace
 
 namespace detail {
@@ -222,6 +229,24 @@ Scene make_scene(std::string name, std::vector<SceneObject> objects) {
         !(o.spec.damping_n_s_per_m >= 0.0 && o.spec.damping_n_s_per_m <= kMaxDampingNsPerM)) {
       throw SceneError(name + ": object '" + o.spec.name + "': stiffness/damping out of range");
     }
+    for (std::size_t k = 0; k < o.levels.size(); ++k) {
+      const Mesh& m = o.levels[k];
+      bool ok = !m.triangles.empty();
+      for (const auto& t : m.triangles) {
+        for (auto i : t)
+          ok = ok && i < m.vertices_m.size();
+      }
+      for (const auto& v : m.vertices_m)
+        ok = ok && v.allFinite();
+      if (!ok) {
+        throw SceneError(name + ": object '" + o.spec.name + "': level " + std::to_string(k + 1) +
+                         " is empty, has an index out of range or a vertex NaN");
+      }
+    }
+    if (o.levels.size() > kMaxDetailLevels) {
+      throw SceneError(name + ": object '" + o.spec.name + "': more than " +
+                       std::to_string(kMaxDetailLevels) + " levels of detail");
+    }
     o.local_bounds_m = bounds_of(o.mesh.vertices_m, Eigen::Isometry3d::Identity());
     o.world_bounds_m = bounds_of(o.mesh.vertices_m, o.spec.pose_in_world);
     s.objects.push_back(std::move(o));
@@ -253,6 +278,20 @@ Scene load_scene(const std::filesystem::path& path, const MeshLimits& limits) {
     } catch (const SceneError& e) {
       throw SceneError(source + ":" + std::to_string(o.mesh_line) + ": key 'mesh' of [object." +
                        o.name + "]: " + e.what());
+    }
+    const std::string levels_where = source + ":" + std::to_string(o.levels_line) + ": key '" +
+                                     level_key(o) + "' of [object." + o.name + "], level ";
+    for (std::size_t k = 0; k < o.levels.size(); ++k) {
+      const LevelSpec& level = o.levels[k];
+      const std::string where = levels_where + std::to_string(k + 1) + ": ";
+      try {
+        so.levels.push_back(
+            level.mesh_path.empty()
+                ? simplify_mesh(so.mesh, level.target_triangles, level.target_error_m, o.name)
+                : load_mesh(level.mesh_path, o.units, o.scale, limits));
+      } catch (const SceneError& e) {
+        throw SceneError(where + e.what());
+      }
     }
     so.spec = std::move(o);
     const auto world = bounds_of(so.mesh.vertices_m, so.spec.pose_in_world);

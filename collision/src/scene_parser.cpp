@@ -176,9 +176,51 @@ class Parser {
       has_stiffness_ = true;
     } else if (key == "damping_ns_per_m") {
       current_.damping_n_s_per_m = number(line, key, value, 0.0, kMaxDampingNsPerM);
+    } else if (key == "lod_meshes" || key == "lod_triangles" || key == "lod_error_m") {
+      levels(line, key, value);
     } else {
       fail(line, "unknown key " + quoted(key) + " in [object." + current_.name + "]");
     }
+  }
+
+  /// lod_meshes = FILE..., lod_triangles = N..., lod_error_m = E...: levels 1..n, coarser each.
+  void levels(int line, std::string_view key, std::string_view value) {
+    if (current_.levels_line != 0) {
+      fail_key(line, key, value,
+               "levels of detail already given on line " + std::to_string(current_.levels_line) +
+                   " (one of lod_meshes, lod_triangles, lod_error_m per object)");
+    }
+    const std::vector<std::string_view> items = common::split_ws(value);
+    if (items.empty() || items.size() > kMaxDetailLevels) {
+      fail_key(line, key, value,
+               "expected 1.." + std::to_string(kMaxDetailLevels) + " values separated by spaces");
+    }
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      LevelSpec level;
+      const std::string_view item = items[i];
+      if (key == "lod_meshes") {
+        if (item.size() > 1024) fail_key(line, key, item, "path too long");
+        const std::filesystem::path p{std::string(item)};
+        level.mesh_path = p.is_absolute() ? p : base_dir_ / p;
+      } else if (key == "lod_triangles") {
+        const auto n = common::parse_uint(item);
+        if (!n || *n < 1 || *n > 2'000'000) {
+          fail_key(line, key, item, "not a triangle count in 1..2000000");
+        }
+        level.target_triangles = static_cast<std::size_t>(*n);
+        if (i > 0 && level.target_triangles >= current_.levels.back().target_triangles) {
+          fail_key(line, key, item, "each level must have fewer triangles than the one before");
+        }
+      } else {
+        level.target_error_m = number(line, key, item, 0.0, 0.1);
+        if (level.target_error_m <= 0.0) fail_key(line, key, item, "must be > 0");
+        if (i > 0 && level.target_error_m <= current_.levels.back().target_error_m) {
+          fail_key(line, key, item, "each level must allow a larger error than the one before");
+        }
+      }
+      current_.levels.push_back(std::move(level));
+    }
+    current_.levels_line = line;
   }
 
   void close_object() {

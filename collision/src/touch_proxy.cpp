@@ -148,3 +148,68 @@ TouchStatus TouchWorld::Impl::step_proxy(std::size_t finger, ProxyState& s,
 }
 
 }  // namespace hapticd::collision
+
+namespace hapticd::collision {
+
+std::size_t TouchWorld::reseat(const std::array<ProxyState, kFingers>& previous,
+                               const Eigen::Affine3d& old_to_new) noexcept {
+  static constexpr double kProbe_mm = 1e-3;  // 1 um: a probe move toward a surface
+  static const btVector3 kProbes[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                       {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
+  const double limit = impl_->config.max_abs_coordinate_m;
+  const double skin = impl_->config.skin_m * kMm;
+  std::size_t moved = 0;
+  for (std::size_t f = 0; f < kFingers; ++f) {
+    const ProxyState& old = previous[f];
+    const Eigen::Vector3d p_m = old_to_new * old.proxy_m;
+    if (!(old.radius_m > 0.0 && old.radius_m <= 0.1) || !finite_within(p_m, limit) ||
+        !finite_within(old.tracked_m, limit)) {
+      continue;  // not placed there: the first update places it on its tracked point
+    }
+    ProxyState& s = impl_->proxies[f];
+    s = ProxyState{};
+    s.tracked_m = old.tracked_m;
+    s.radius_m = old.radius_m;
+    const double r = old.radius_m * kMm;
+    const btVector3 p = to_bt(p_m);
+    // The side the proxy must stay on: its old contact's normal, or (free before) the normal of a
+    // surface its sphere overlaps here (a sphere within r of a triangle hits it at t = 0 when it
+    // moves toward it, and only then).
+    btVector3 n(0, 0, 0);
+    if (old.in_contact && old.contact.normal.allFinite() &&
+        std::abs(old.contact.normal.norm() - 1.0) < 1e-6) {
+      n = to_bt(old.contact.normal) / kMm;
+    } else {
+      for (const btVector3& d : kProbes) {
+        const Impl::WorldHit h = impl_->sweep_world(p, p + d * kProbe_mm, r);
+        if (h.hit && h.t <= 0.0) {
+          n = h.normal.dot(d) > 0.0 ? -h.normal : h.normal;
+          break;
+        }
+      }
+    }
+    btVector3 seat = p;
+    if (n.length2() > 0.5) {
+      // Lower the sphere onto this world's surface along n from above: where it first touches.
+      for (int i = 0; i < 4; ++i) {
+        const double lift = (kReseatLift_m * kMm + r) * static_cast<double>(1 << i);
+        const btVector3 q = p + n * lift;
+        if (!finite_within(metres(q), limit)) break;
+        const Impl::WorldHit h = impl_->sweep_world(q, p, r);
+        if (!h.hit) break;  // nothing between: p itself is free
+        if (h.t > 0.0) {
+          seat = q + (p - q) * std::max(0.0, h.t - skin / lift);
+          break;
+        }
+        // The lifted point overlaps something too: lift further.
+      }
+    }
+    if ((seat - p).length2() > 0.0) ++moved;
+    s.proxy_m = metres(seat);
+    impl_->placed[f] = true;
+  }
+  impl_->contacts.count = 0;
+  return moved;
+}
+
+}  // namespace hapticd::collision

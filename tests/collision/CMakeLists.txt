@@ -21,3 +21,6 @@ hapticd_add_test(NAME collision_mesh_import_test
   SOURCES mesh_import_test.cpp
   LIBS hapticd::collision)
 add_dependencies(collision_mesh_import_test hapticd-mesh-import)
+hapticd_add_test(NAME collision_levels_test
+  SOURCES levels_test.cpp
+  LIBS hapticd::collision)

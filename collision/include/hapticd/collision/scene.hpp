@@ -69,6 +69,18 @@ struct Mesh {
   std::size_t dropped_degenerate = 0;  ///< zero-area triangles removed while loading
 };
 
+/// One coarser level of detail of an object as its scene file gives it: a mesh file of its own
+/// (lod_meshes), or a target the simplifier reaches from the full mesh (lod_triangles: at most
+/// this many triangles; lod_error_m: the largest surface deviation allowed, metres).
+struct LevelSpec {
+  std::filesystem::path mesh_path;   ///< empty: generated from the full mesh
+  std::size_t target_triangles = 0;  ///< generated to at most this many triangles (0: by error)
+  double target_error_m = 0.0;       ///< generated within this error (0: by triangle count)
+};
+
+/// Most levels of detail an object may have besides its full mesh (level 0).
+inline constexpr std::size_t kMaxDetailLevels = 8;
+
 /// One object as written in a scene file (no mesh data yet).
 struct ObjectSpec {
   std::string name;                 ///< [object.NAME]: letters, digits, '_' and '-'
@@ -80,6 +92,9 @@ struct ObjectSpec {
   double damping_n_s_per_m = 0.0;  ///< damping of the proxy coupling while touching it
   int line = 0;                    ///< line of the [object.NAME] header in the scene file
   int mesh_line = 0;               ///< line of its 'mesh' key
+  /// Levels 1..n, each coarser than the one before (level 0 is 'mesh'); empty: one level.
+  std::vector<LevelSpec> levels;
+  int levels_line = 0;  ///< line of its lod_meshes / lod_triangles / lod_error_m key
 };
 
 /// A parsed scene file.
@@ -108,10 +123,24 @@ SceneSpec parse_scene(std::string_view text, const std::string& source,
 Mesh load_mesh(const std::filesystem::path& path, LengthUnit units, double scale,
                const MeshLimits& limits = {});
 
+/// Simplifies `full` by edge collapse (meshoptimizer's meshopt_simplify) to at most
+/// `target_triangles` triangles (0: no count target) and within `target_error_m` of its surface
+/// (0: no error bound; as far as the count target needs). The result keeps only the vertices it
+/// uses and has no degenerate triangle. Throws SceneError (naming `what`) when nothing is left.
+Mesh simplify_mesh(const Mesh& full, std::size_t target_triangles, double target_error_m,
+                   const std::string& what);
+
 /// A scene object with its mesh.
 struct SceneObject {
   ObjectSpec spec;
-  Mesh mesh;
+  Mesh mesh;                 ///< level 0: the full mesh
+  std::vector<Mesh> levels;  ///< levels 1..n (levels[k - 1] is level k), each coarser
+  /// Number of levels of detail, the full mesh included.
+  [[nodiscard]] std::size_t level_count() const noexcept { return 1 + levels.size(); }
+  /// The mesh of level `k` (0: the full mesh); k must be < level_count().
+  [[nodiscard]] const Mesh& level(std::size_t k) const noexcept {
+    return k == 0 ? mesh : levels[k - 1];
+  }
   Eigen::AlignedBox3d local_bounds_m;  ///< of the mesh, object frame
   Eigen::AlignedBox3d world_bounds_m;  ///< of the transformed vertices, world frame
 };
@@ -131,5 +160,41 @@ Scene load_scene(const std::filesystem::path& path, const MeshLimits& limits = {
 
 /// Builds a scene from meshes already in memory (tests, generated content); checks like load_scene.
 Scene make_scene(std::string name, std::vector<SceneObject> objects);
+
+/// Range of SceneView::scale.
+inline constexpr double kMinViewScale = 0.1;
+inline constexpr double kMaxViewScale = 10.0;
+
+/// What of a loaded scene is in force: a level of detail per object and a uniform scale of the
+/// whole scene (world = scale * scene + offset_m). The hand is never scaled: a larger scene makes
+/// the fingertip relatively smaller.
+struct SceneView {
+  std::vector<std::size_t> levels;  ///< per object; empty or short: level 0 for the rest
+  double scale = 1.0;               ///< [kMinViewScale, kMaxViewScale]
+  Eigen::Vector3d offset_m = Eigen::Vector3d::Zero();
+
+  /// The world point where scene point `p_m` lies in this view.
+  [[nodiscard]] Eigen::Vector3d apply(const Eigen::Vector3d& p_m) const noexcept {
+    return scale * p_m + offset_m;
+  }
+  /// The level in force for object `i`.
+  [[nodiscard]] std::size_t level(std::size_t i) const noexcept {
+    return i < levels.size() ? levels[i] : 0;
+  }
+};
+
+/// `from` at scale `scale` about `centre_m` (a world point as `from` shows it, which stays put).
+/// Throws SceneError when `scale` is not in [kMinViewScale, kMaxViewScale] or not finite.
+SceneView rescaled(const SceneView& from, double scale, const Eigen::Vector3d& centre_m);
+
+/// The map from world points as `from` shows them to where `to` shows them (a uniform scale and
+/// a translation): the proxies of a touch world follow it when the view changes.
+Eigen::Affine3d view_change(const SceneView& from, const SceneView& to) noexcept;
+
+/// `base` as `view` shows it: each object's level in force as its mesh (no other levels), meshes
+/// and positions scaled. Throws SceneError (naming the object and the level) on a level an object
+/// does not have, a scale out of range, or an object that ends beyond `max_abs_coordinate_m` of
+/// the world origin.
+Scene scene_at(const Scene& base, const SceneView& view, double max_abs_coordinate_m = 100.0);
 
 }  // namespace hapticd::collision

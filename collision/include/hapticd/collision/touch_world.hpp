@@ -4,7 +4,7 @@
 // Per tick: noexcept, no heap allocation, a status code.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -117,6 +117,19 @@ class TouchWorld {
 
   /// Puts every proxy on its tracked point (start-up, re-enable). Call it where the hand is free.
   void reset(const HandInput& in) noexcept;
+
+  /// Continues the proxies of another world of the same hand (a level of detail or scale switch):
+  /// each placed proxy of `previous` moves by `old_to_new` (where the old world's points lie in
+  /// this one) and is re-seated outside this world's surfaces: a proxy that was in contact is
+  /// lowered onto this surface along its old contact normal from up to kReseatLift_m above, one
+  /// that overlaps a surface here is lifted off it the same way; its tracked point is kept (the
+  /// hand did not move). The next update() moves it toward the tracked point as usual. Servo
+  /// thread: noexcept, no allocation, a bounded number of sweeps (at most 6 probes and 4 lifts a
+  /// proxy). Returns how many proxies had to be lifted or lowered.
+  std::size_t reseat(const std::array<ProxyState, kFingers>& previous,
+                     const Eigen::Affine3d& old_to_new) noexcept;
+  /// The first lift of reseat(); it doubles up to three times when the lifted point overlaps.
+  static constexpr double kReseatLift_m = 0.02;
 
   /// One tick: moves every fingertip proxy, then finds the phalanx contacts.
   TouchStatus update(const HandInput& in) noexcept;
