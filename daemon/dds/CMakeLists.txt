@@ -23,4 +23,4 @@ target_include_directories(hapticd_daemon_dds
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(hapticd_daemon_dds
   PUBLIC hapticd_dds_msgs CycloneDDS::ddsc Threads::Threads
-  PRIVATE hapticd_warnings)
+  PRIVATE hapticd_warnings hapticd::common)

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -56,6 +57,16 @@ dds::CommandResult Daemon::status() {
   reply["overruns"] = st.overruns.load();
   reply["wakeup_p99_us"] = std::round(st.wakeup_latency.quantile_ns(0.99) * 1e-2) / 10.0;
   reply["rt"] = grant_.describe();
+  if (modules_.scene) {
+    nlohmann::ordered_json detail = nlohmann::ordered_json::object();
+    for (std::size_t i = 0; i < modules_.scene->objects.size(); ++i) {
+      const auto& o = modules_.scene->objects[i];
+      detail[o.spec.name] = {{"level", view_.level(i)}, {"levels", o.level_count()}};
+    }
+    reply["detail"] = detail;
+    reply["scale"] = view_.scale;
+  }
+  reply["announcement"] = announcement_;
   // A glove's info string is raw bytes: invalid UTF-8 is replaced, never a throw.
   return dds::CommandResult::success(
       reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
@@ -128,35 +139,125 @@ dds::CommandResult Daemon::set_calibration(const std::string& text) {
 dds::CommandResult Daemon::load_scene(const std::string& path) {
   const std::string file = std::filesystem::absolute(path).lexically_normal().string();
   std::unique_ptr<TouchStage> stage;
+  SharedScene loaded;
   try {
     // Loads the meshes and builds the touch world here, on the control thread.
     // The import may take up to touch.mesh_import_timeout_s per mesh: meanwhile keep feeding the
     // systemd watchdog (WatchdogSec is far shorter) while the servo loop ticks, drain its log, and
     // give up at SIGTERM (systemd's stop timeout, and the user, would not wait for the import).
-    stage = build_touch_stage(file, cfg_.touch, [this] { return keep_alive(); });
+    loaded = load_touch_scene(file, cfg_.touch, [this] { return keep_alive(); });
+    stage = build_touch_stage(loaded, {});
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
     return dds::CommandResult::failure(std::string("scene in force stays (") +
                                        (scene_in_force_.empty() ? "none" : scene_in_force_) +
                                        "): " + e.what());
   }
-  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
-  for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  if (stage) {
+  SharedScene scene = std::move(loaded);
+  if (!hand_over_touch(stage)) {
     return dds::CommandResult::failure("scene in force stays: the servo thread did not take " +
                                        file + " (a previous swap is pending)");
   }
-  for (int i = 0; i < 500 && !servo_->touch_swap_done(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
-  scene_in_force_ = file;     // touch.scene in the file stays what a restart loads
+  modules_.scene = std::move(scene);
+  view_ = {};
+  scene_in_force_ = file;  // touch.scene in the file stays what a restart loads
+  announcement_ = "scene " + modules_.scene->name + " loaded, full detail, scale 1";
   log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
   publish_status(status_.stale ? "stale" : "running");
   return dds::CommandResult::success("scene in force: " + file +
                                      (status_.forces_enabled ? " (forces re-arming)" : ""));
+}
+
+bool Daemon::hand_over_touch(std::unique_ptr<TouchStage>& stage) {
+  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
+  for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (stage) return false;
+  for (int i = 0; i < 500 && !servo_->touch_swap_done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
+  return true;
+}
+
+dds::CommandResult Daemon::show_view(const collision::SceneView& view, const std::string& words,
+                                     const char* command) {
+  std::unique_ptr<TouchStage> stage;
+  try {
+    stage = build_touch_stage(modules_.scene, view);  // here, on the control thread
+  } catch (const std::exception& e) {
+    log_line(LogLevel::kError, "%s refused, the view in force stays: %s", command, e.what());
+    return dds::CommandResult::failure(std::string(command) + " refused: " + e.what());
+  }
+  if (!hand_over_touch(stage)) {
+    return dds::CommandResult::failure(std::string(command) +
+                                       ": the servo thread did not take it (a swap is pending)");
+  }
+  view_ = view;
+  announcement_ = words;
+  log_line(LogLevel::kNotice, "%s: %s", command, words.c_str());
+  publish_status(status_.stale ? "stale" : "running");
+  return dds::CommandResult::success(words);
+}
+
+dds::CommandResult Daemon::set_detail(std::uint32_t level, const std::string& object) {
+  if (!modules_.scene) return dds::CommandResult::failure("set_detail: no scene loaded");
+  const collision::Scene& scene = *modules_.scene;
+  collision::SceneView view = view_;
+  view.levels.resize(scene.objects.size(), 0);
+  std::string words;
+  if (object.empty()) {
+    // Every object: one with fewer levels shows its coarsest.
+    std::size_t clamped = 0;
+    for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+      const std::size_t top = scene.objects[i].level_count() - 1;
+      view.levels[i] = std::min<std::size_t>(level, top);
+      clamped += view.levels[i] != level ? 1 : 0;
+    }
+    words = "level of detail " + std::to_string(level) + (level == 0 ? " (full)" : " (coarser)") +
+            " for every object";
+    if (clamped != 0) words += ", " + std::to_string(clamped) + " at their coarsest";
+  } else {
+    const int i = scene.find(object);
+    if (i < 0) {
+      return dds::CommandResult::failure("set_detail: the scene has no object '" + object + "'");
+    }
+    const std::size_t count = scene.objects[static_cast<std::size_t>(i)].level_count();
+    if (level >= count) {
+      return dds::CommandResult::failure("set_detail: object '" + object + "' has levels 0.." +
+                                         std::to_string(count - 1) + ", not " +
+                                         std::to_string(level));
+    }
+    view.levels[static_cast<std::size_t>(i)] = level;
+    words = "level of detail " + std::to_string(level) + (level == 0 ? " (full)" : " (coarser)") +
+            " for " + object;
+  }
+  return show_view(view, words, "set_detail");
+}
+
+dds::CommandResult Daemon::set_scale(double factor) {
+  if (!modules_.scene) return dds::CommandResult::failure("set_scale: no scene loaded");
+  // About the point the hand explores; without a hand, the middle of the scene as shown.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  if (status_.exploring) {
+    centre = {status_.explore_point_m[0], status_.explore_point_m[1], status_.explore_point_m[2]};
+  } else {
+    Eigen::AlignedBox3d box;
+    for (const auto& o : modules_.scene->objects)
+      box.extend(o.world_bounds_m);
+    centre = view_.apply(box.center());
+  }
+  collision::SceneView view;
+  try {
+    view = collision::rescaled(view_, factor, centre);
+  } catch (const std::exception& e) {
+    return dds::CommandResult::failure(std::string("set_scale refused: ") + e.what());
+  }
+  char words[160];
+  std::snprintf(words, sizeof words, "scene scaled to %.2f times%s", factor,
+                status_.exploring ? " around the explored point" : " around its middle");
+  return show_view(view, words, "set_scale");
 }
 
 dds::CommandResult Daemon::set_forces_enabled(bool enabled) {

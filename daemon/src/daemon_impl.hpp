@@ -65,6 +65,16 @@ class Daemon final : public dds::CommandHandler {
   dds::CommandResult load_scene(const std::string& path) override;
   dds::CommandResult set_forces_enabled(bool enabled) override;
   dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
+  dds::CommandResult set_detail(std::uint32_t level, const std::string& object) override;
+  dds::CommandResult set_scale(double factor) override;
+  /// Builds the touch stage of `view` of the scene in force and hands it to the servo thread (which
+  /// continues the proxies in it); on success `view` is in force and `words` announced on
+  /// hapticd/status. The reply of `command`.
+  dds::CommandResult show_view(const collision::SceneView& view, const std::string& words,
+                               const char* command);
+  /// Hands a prepared touch stage to the servo thread and waits (bounded) until it is in force;
+  /// false when the servo thread did not take it.
+  bool hand_over_touch(std::unique_ptr<TouchStage>& stage);
   void diagnostics(std::uint64_t now_ns);
   void stop_threads();
   void publish_status(const char* state);
@@ -72,6 +82,8 @@ class Daemon final : public dds::CommandHandler {
   RunOptions opts_;
   DaemonConfig cfg_;
   std::string scene_in_force_;  ///< touch.scene at start, then what load_scene loaded
+  collision::SceneView view_;   ///< the level of each object and the scale in force
+  std::string announcement_;    ///< the last change in words, for a spoken client (hapticd/status)
   Notifier notifier_;
   TripleBuffer<GloveInput> glove_buffer_;
   ModuleSet modules_;

@@ -69,6 +69,7 @@ void Daemon::publish_status(const char* state) {
   ds.glove_hand = glove_id_.hand;
   ds.glove_info = glove_id_.info;
   ds.glove_version = glove_id_.version;
+  ds.announcement = announcement_;
   if (!dds_->publish_status(ds)) log_line(LogLevel::kWarning, "status: DDS write failed");
   published_ = status_;
   published_calibration_file_ = cfg_.glove.calibration_file;

@@ -136,10 +136,11 @@ class HandModelStage final : public HandStage {
 };
 
 // ---- touch: collision::TouchWorld ---------------------------------------------------------------
+// One view (levels, scale) of a loaded scene, which the stages of every view share (immutable).
 class CollisionTouch final : public TouchStage {
  public:
-  CollisionTouch(const std::string& scene, const collision::MeshLimits& limits)
-      : scene_(collision::load_scene(scene, limits)), world_(scene_) {}
+  CollisionTouch(SharedScene scene, const collision::SceneView& view)
+      : scene_(std::move(scene)), view_(view), world_(collision::scene_at(*scene_, view_)) {}
   void update(const HandOutput& hand, TouchOutput& out) noexcept override {
     collision::hand_input_from_pose(hand.pose, in_);
     if (!primed_) {
@@ -150,9 +151,20 @@ class CollisionTouch final : public TouchStage {
     out.contacts = world_.contacts().count;
     out.fingers = world_.proxies();
   }
+  /// Another view of the same scene: its proxies follow the view change and are re-seated outside
+  /// this world's surfaces (collision::TouchWorld::reseat). Another scene: false (start afresh).
+  bool continue_from(const TouchStage& previous) noexcept override {
+    const auto* p = dynamic_cast<const CollisionTouch*>(&previous);
+    if (p == nullptr || p->scene_ != scene_ || !p->primed_) return false;
+    (void)world_.reseat(p->world_.proxies(), collision::view_change(p->view_, view_));
+    in_ = p->in_;
+    primed_ = true;
+    return true;
+  }
 
  private:
-  collision::Scene scene_;
+  SharedScene scene_;
+  collision::SceneView view_;
   collision::TouchWorld world_;
   collision::HandInput in_{};
   bool primed_ = false;
@@ -466,13 +478,15 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     m.force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
   }
   // Touch.
-  if (!cfg.touch.scene.empty()) m.touch = build_touch_stage(cfg.touch.scene, cfg.touch);
+  if (!cfg.touch.scene.empty()) {
+    m.scene = load_touch_scene(cfg.touch.scene, cfg.touch);
+    m.touch = build_touch_stage(m.scene, {});
+  }
   return m;
 }
 
-std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
-                                              const TouchSceneConfig& touch,
-                                              std::function<bool()> while_waiting) {
+SharedScene load_touch_scene(const std::string& scene_file, const TouchSceneConfig& touch,
+                             std::function<bool()> while_waiting) {
   // Never assimp in the daemon: a hostile mesh could hang or crash it (docs/TOUCH.md, "Loading
   // meshes").
   collision::MeshLimits limits = touch.mesh;
@@ -483,7 +497,18 @@ std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
                              "touch.mesh_importer");
   }
   limits.on_wait = std::move(while_waiting);
-  return std::make_unique<CollisionTouch>(scene_file, limits);
+  return std::make_shared<const collision::Scene>(collision::load_scene(scene_file, limits));
+}
+
+std::unique_ptr<TouchStage> build_touch_stage(SharedScene scene, const collision::SceneView& view) {
+  if (!scene) throw std::runtime_error("no scene loaded");
+  return std::make_unique<CollisionTouch>(std::move(scene), view);
+}
+
+std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
+                                              const TouchSceneConfig& touch,
+                                              std::function<bool()> while_waiting) {
+  return build_touch_stage(load_touch_scene(scene_file, touch, std::move(while_waiting)), {});
 }
 
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count) {

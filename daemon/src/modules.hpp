@@ -11,10 +11,15 @@
 #include <vector>
 
 #include "acquisition.hpp"
+#include "hapticd/collision/scene.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "stages.hpp"
 
 namespace hapticd::daemon {
+
+/// A loaded scene with all its levels of detail, shared (read-only) by the touch stages that show
+/// it at one level and scale each.
+using SharedScene = std::shared_ptr<const collision::Scene>;
 
 struct ModuleSet {
   std::unique_ptr<GloveSource> glove;
@@ -22,6 +27,7 @@ struct ModuleSet {
   std::unique_ptr<FingerLink> fingers;
   std::unique_ptr<HandStage> hand;
   std::unique_ptr<TouchStage> touch;
+  SharedScene scene;  ///< the scene `touch` shows (at level 0, scale 1); null without one
   std::unique_ptr<ForceStage> force;
   std::uint8_t glove_sensor_count = 0;  ///< from the glove profile (0: no glove)
   double fault_ramp_s = 0.02;           ///< the force stage's fault ramp (the tick's hard stop)
@@ -57,6 +63,17 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
                                               const TouchSceneConfig& touch,
                                               std::function<bool()> while_waiting = {});
+
+/// Loads a scene file and all its levels of detail (what build_touch_stage(file, ...) does before
+/// it builds the world; same limits and errors).
+SharedScene load_touch_scene(const std::string& scene_file, const TouchSceneConfig& touch,
+                             std::function<bool()> while_waiting = {});
+
+/// The touch stage of `scene` as `view` shows it (levels, scale): builds its world here (slow,
+/// allocates; never on the servo thread). Offered to the servo in place of a stage of the same
+/// scene, it continues that stage's proxies (TouchStage::continue_from). Throws SceneError on a
+/// level an object lacks or a scale out of range.
+std::unique_ptr<TouchStage> build_touch_stage(SharedScene scene, const collision::SceneView& view);
 
 /// Names of the hand's joints in model order (hand_model), for the DDS messages.
 std::array<std::string, kJointCount> joint_names();

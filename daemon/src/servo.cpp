@@ -64,9 +64,17 @@ void Servo::take_swaps() noexcept {
     log_.log(LogLevel::kNotice, "new calibration in force");
   }
   TouchStage* touch = stages_.touch.release();
-  const bool new_scene = touch_slot_.swap(touch);
+  bool continued = false;
+  const bool new_scene = touch_slot_.swap(touch, [&continued](TouchStage& next, TouchStage* old) {
+    continued = old != nullptr && next.continue_from(*old);
+  });
   stages_.touch.reset(touch);  // nothing to delete: released above, the old one went to the slot
-  if (new_scene) {
+  if (new_scene && continued) {
+    // Another level or scale of the same scene: the proxies were re-seated outside the new
+    // surfaces; the force follows them within the force stage's rate limits.
+    log_.log(LogLevel::kNotice, "new view of the scene in force (proxies re-seated, forces %lld)",
+             forces_enabled_ ? 1 : 0);
+  } else if (new_scene) {
     // The new world starts its proxies on the tracked fingertips (no force jump); enabled forces
     // ramp to zero, re-arm (output zero until every spring is near zero) and ramp back in.
     if (forces_enabled_ && stages_.force) {
@@ -209,6 +217,16 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   const Eigen::Vector3d& w = st.force.command.wrist_force_n;
   s.wrist_force_n = {w.x(), w.y(), w.z()};
   s.finger_tension_n = st.force.command.finger_tension_n;
+  if (stages_.touch) {
+    const auto& fingers = st.touch.fingers;
+    const collision::ProxyState* touching = nullptr;
+    for (const auto& p : fingers) {
+      if (p.in_contact && touching == nullptr) touching = &p;
+    }
+    const Eigen::Vector3d at = touching != nullptr ? touching->contact.point_m : fingers[1].proxy_m;
+    s.exploring = (touching != nullptr || fingers[1].radius_m > 0.0) && at.allFinite();
+    s.explore_point_m = {at.x(), at.y(), at.z()};
+  }
   status_out_.write(s);
   stats_.ticks.store(st.seq, std::memory_order_relaxed);
 }

@@ -48,8 +48,15 @@ class HandoverSlot {
   /// Servo thread: puts a pending object in `current` and hands the old one back; false (and
   /// `current` untouched) when nothing is pending or the retired slot is still full.
   bool swap(T*& current) noexcept {
+    return swap(current, [](T& /*next*/, T* /*current*/) noexcept {});
+  }
+  /// The same, calling `before(next, current)` (noexcept) first, while `current` is still the
+  /// servo thread's own (once retired, the set-up side may free it at any time).
+  template <typename Before>
+  bool swap(T*& current, Before&& before) noexcept {
     T* next = pending_.load(std::memory_order_acquire);
     if (next == nullptr || retired_.load(std::memory_order_acquire) != nullptr) return false;
+    before(*next, current);
     retired_.store(current, std::memory_order_release);
     current = next;
     pending_.store(nullptr, std::memory_order_release);
@@ -94,6 +101,11 @@ struct ServoStatus {
   /// trivially copyable data only (an Eigen vector is not).
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
+  /// The point the hand explores (a scale change keeps it in place): the contact point of the
+  /// first fingertip in contact, else the index fingertip's proxy; `exploring` false when there
+  /// is neither (no touch stage, no hand yet).
+  bool exploring = false;
+  std::array<double, 3> explore_point_m{};
 };
 
 class Servo {
@@ -121,8 +133,11 @@ class Servo {
   [[nodiscard]] bool sensor_swap_done() const noexcept;
   /// Offers a prepared touch stage (a new scene). The servo thread takes it at its next tick:
   /// the new world's proxies start on the tracked fingertips (no force jump) and enabled forces
-  /// ramp down, re-arm and ramp back in. Returns false (and hands the stage back) while a
-  /// previous offer is pending or the previous stage is not collected yet.
+  /// ramp down, re-arm and ramp back in. A stage that continues the one in force
+  /// (TouchStage::continue_from: another level or scale of the same scene) keeps its proxies,
+  /// re-seated, and the forces on, changing no faster than the force stage's rate limits. Returns
+  /// false (and hands the stage back) while a previous offer is pending or the previous stage is
+  /// not collected yet.
   bool offer_touch_stage(std::unique_ptr<TouchStage>& stage) noexcept;
   /// True once the last offered touch stage is in force (nothing pending).
   [[nodiscard]] bool touch_swap_done() const noexcept;

@@ -85,6 +85,15 @@ class TouchStage {
  public:
   virtual ~TouchStage() = default;
   virtual void update(const HandOutput& hand, TouchOutput& out) noexcept = 0;
+  /// Called on the servo thread when this stage replaces `previous` (between two ticks, before
+  /// `previous` is handed back): true when it continues previous's proxies (another level or scale
+  /// of the same scene: the proxies are re-seated outside the new surfaces and the forces follow
+  /// their rate limits), false when it starts afresh (another scene: forces re-arm). noexcept, no
+  /// allocation.
+  virtual bool continue_from(const TouchStage& previous) noexcept {
+    (void)previous;
+    return false;
+  }
 };
 
 /// Force output of a tick: the controller's command (newtons; the wrist force in the world frame,

@@ -59,3 +59,10 @@ hapticd_add_test(NAME daemon_reload_test
   SOURCES reload_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_reload_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# Level of detail and scale switches while touching, through the servo tick with the real touch
+# and force stages: the proxy stays outside, the force follows its rate limits.
+hapticd_add_test(NAME daemon_view_switch_test
+  SOURCES view_switch_test.cpp
+  LIBS hapticd::daemon hapticd::test_support)
+target_include_directories(daemon_view_switch_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

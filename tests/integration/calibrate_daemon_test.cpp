@@ -119,6 +119,7 @@ class FakeDaemon final : public dds::CommandHandler {
     st.glove_hand = scene.data();  // (empty strings: a string member must not be null)
     st.glove_info = scene.data();
     st.glove_version = scene.data();
+    st.announcement = scene.data();
     status_.write(st);
     thread_ = std::thread([this] { run(); });
   }

@@ -52,6 +52,7 @@ TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
   m.glove_hand = empty.data();
   m.glove_info = empty.data();
   m.glove_version = empty.data();
+  m.announcement = empty.data();
   ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
   mine.release();
   const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();

@@ -5,6 +5,9 @@
 //   hapticd-ctl load-scene config/scenes/demo.ini
 //   hapticd-ctl enable-forces | disable-forces
 //   hapticd-ctl sim-fault "wrist 200"           (simulated devices: a 200 ms device fault)
+//   hapticd-ctl detail 2 [OBJECT]               (set_detail: level 2, every object or one)
+//   hapticd-ctl scale 2.5                       (set_scale: the scene 2.5x about the explored
+//   point)
 // Exit status: 0 the daemon did it, 1 the daemon refused or failed (message on stderr),
 // 2 usage or set-up error, 3 no reply within --timeout (is hapticd running?).
 #include <CLI/CLI.hpp>
@@ -28,9 +31,12 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Sends a command to hapticd and prints the reply.\n"
       "Commands: status, reload-calibration, set-calibration-file PATH, load-scene PATH, "
-      "enable-forces, disable-forces, sim-fault \"wrist|fingers MS\""};
+      "enable-forces, disable-forces, sim-fault \"wrist|fingers MS\", detail LEVEL [OBJECT] "
+      "(set-detail), scale FACTOR (set-scale)"};
   app.add_option("command", command, "the command")->required();
-  app.add_option("argument", argument, "its argument (a file path), if it takes one");
+  std::string object;
+  app.add_option("argument", argument, "its argument (a file path, a level, a factor), if any");
+  app.add_option("object", object, "detail: the object (default: every object)");
   app.add_option("-t,--timeout", timeout_s, "seconds to wait for the reply")
       ->check(CLI::Range(0.05, 3600.0));
   app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
@@ -39,6 +45,15 @@ int main(int argc, char** argv) {
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   for (char& c : command) {
     if (c == '-') c = '_';
+  }
+  if (command == "detail") command = kCmdSetDetail;
+  if (command == "scale") command = kCmdSetScale;
+  if (!object.empty()) {
+    if (command != kCmdSetDetail) {
+      std::fprintf(stderr, "hapticd-ctl: '%s' takes one argument at most\n", command.c_str());
+      return 2;
+    }
+    argument += " " + object;
   }
   // The daemon runs elsewhere (another working directory): send absolute paths.
   if ((command == kCmdSetCalibrationFile || command == kCmdLoadScene) && !argument.empty()) {

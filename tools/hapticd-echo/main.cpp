@@ -171,6 +171,7 @@ void print(Printer& p, const DaemonStatusMsg& m) {
   p.field("glove_hand", str(m.glove_hand));
   p.field("glove_info", str(m.glove_info));
   p.field("glove_version", str(m.glove_version));
+  p.field("announcement", str(m.announcement));
 }
 
 void print(Printer& p, const CommandRequestMsg& m) {

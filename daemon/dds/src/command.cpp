@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "hapticd/common/text.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 
 namespace hapticd::daemon::dds {
@@ -78,13 +79,14 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
     const bool takes_path = command == kCmdSetCalibrationFile || command == kCmdLoadScene;
     const bool known = takes_path || command == kCmdStatus || command == kCmdReloadCalibration ||
                        command == kCmdEnableForces || command == kCmdDisableForces ||
-                       command == kCmdSimFault;
+                       command == kCmdSimFault || command == kCmdSetDetail ||
+                       command == kCmdSetScale;
     if (!known) {
       return reply(CommandCode::kUnknownCommand,
                    "unknown command " + quoted(command) +
                        " (status, reload_calibration, set_calibration TEXT, set_calibration_file "
                        "PATH, load_scene PATH, enable_forces, disable_forces, sim_fault "
-                       "wrist|fingers MS)");
+                       "wrist|fingers MS, set_detail LEVEL [OBJECT], set_scale FACTOR)");
     }
     if (command == kCmdSimFault) {
       const auto sp = argument.find(' ');
@@ -101,6 +103,35 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
                                                     std::to_string(kMaxSimFaultMs));
       }
       return from_result(handler.sim_fault(std::string(device), ms));
+    }
+    if (command == kCmdSetDetail) {
+      const auto sp = argument.find(' ');
+      const std::string_view level_text = argument.substr(0, sp);
+      const std::string_view object =
+          sp == std::string_view::npos ? std::string_view{} : argument.substr(sp + 1);
+      const auto level = common::parse_uint(level_text);
+      const bool name_ok = (sp == std::string_view::npos || !object.empty()) &&
+                           object.size() <= 64 &&
+                           std::all_of(object.begin(), object.end(), [](char c) {
+                             return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+                                    (c >= '0' && c <= '9') || c == '_' || c == '-';
+                           });
+      if (!level || *level > kMaxDetailLevel || !name_ok) {
+        return reply(CommandCode::kBadArgument,
+                     "set_detail " + quoted(argument) + ": expected 'LEVEL' or 'LEVEL OBJECT', " +
+                         "LEVEL in 0.." + std::to_string(kMaxDetailLevel) +
+                         ", OBJECT a scene object's name");
+      }
+      return from_result(
+          handler.set_detail(static_cast<std::uint32_t>(*level), std::string(object)));
+    }
+    if (command == kCmdSetScale) {
+      const auto factor = common::parse_double(argument);
+      if (!factor || !(*factor > 0.0)) {
+        return reply(CommandCode::kBadArgument,
+                     "set_scale " + quoted(argument) + ": expected a factor in 0.1..10");
+      }
+      return from_result(handler.set_scale(*factor));
     }
     if (takes_path) {
       const std::string why = check_path(argument);

@@ -268,6 +268,7 @@ bool Publisher::publish_status(const DaemonStatus& s) {
   msg.glove_hand = const_cast<char*>(s.glove_hand.c_str());
   msg.glove_info = const_cast<char*>(s.glove_info.c_str());
   msg.glove_version = const_cast<char*>(s.glove_version.c_str());
+  msg.announcement = const_cast<char*>(s.announcement.c_str());
   return m.status_writer.write(msg) == DDS_RETCODE_OK;
 }
 

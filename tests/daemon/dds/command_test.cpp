@@ -48,7 +48,18 @@ class FakeHandler : public CommandHandler {
     forces = enabled;
     return CommandResult::success(enabled ? "forces enabled" : "forces disabled");
   }
+  CommandResult set_detail(std::uint32_t level, const std::string& object) override {
+    ++calls;
+    last_path = std::to_string(level) + "/" + object;
+    return CommandResult::success("detail");
+  }
+  CommandResult set_scale(double factor) override {
+    ++calls;
+    last_scale = factor;
+    return CommandResult::success("scale");
+  }
   std::atomic<int> calls{0};
+  double last_scale = 0.0;
   std::string last_path;
   bool forces = false;
   bool throw_on_reload = false;
@@ -151,6 +162,26 @@ TEST(ExecuteCommand, SetCalibrationTakesTheFilesTextAndRefusesWhatCannotBeOne) {
   r = execute_command(plain, "set_calibration", text);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.code, CommandCode::kFailed);
+}
+
+TEST(ExecuteCommand, DetailAndScaleArgumentsAreCheckedBeforeTheHandler) {
+  FakeHandler h;
+  EXPECT_TRUE(execute_command(h, "set_detail", "2").ok);
+  EXPECT_EQ(h.last_path, "2/");
+  EXPECT_TRUE(execute_command(h, "set_detail", "0 sculpture_1-a").ok);
+  EXPECT_EQ(h.last_path, "0/sculpture_1-a");
+  EXPECT_TRUE(execute_command(h, "set_scale", "2.5").ok);
+  EXPECT_DOUBLE_EQ(h.last_scale, 2.5);
+  const int calls = h.calls;
+  for (const char* bad : {"", "-1", "9", "x", "1 ", "1 a b", "1 a/b", "0x1", "1e0"}) {
+    const auto r = execute_command(h, "set_detail", bad);
+    EXPECT_EQ(r.code, CommandCode::kBadArgument) << bad;
+    EXPECT_NE(r.message.find("set_detail"), std::string::npos) << r.message;
+  }
+  for (const char* bad : {"", "0", "-2", "nan", "inf", "2x", "0x1p1"}) {
+    EXPECT_EQ(execute_command(h, "set_scale", bad).code, CommandCode::kBadArgument) << bad;
+  }
+  EXPECT_EQ(h.calls, calls);
 }
 
 TEST(ExecuteCommand, HostileRequestsGetErrorRepliesAndNeverReachTheHandler) {

@@ -32,6 +32,12 @@ inline constexpr std::string_view kCmdDisableForces = "disable_forces";
 /// faults (like an e-stop) for MS milliseconds; the daemon sends zero force and recovers after.
 inline constexpr std::string_view kCmdSimFault = "sim_fault";
 inline constexpr std::uint32_t kMaxSimFaultMs = 10000;
+/// "LEVEL" (every object; one with fewer levels takes its coarsest) or "LEVEL OBJECT": the level
+/// of detail in force, 0 the full mesh, each higher one coarser (docs/EXPLORATION.md).
+inline constexpr std::string_view kCmdSetDetail = "set_detail";
+inline constexpr std::uint32_t kMaxDetailLevel = 8;
+/// "FACTOR", 0.1..10: the scene's scale, about the point the hand explores (docs/EXPLORATION.md).
+inline constexpr std::string_view kCmdSetScale = "set_scale";
 
 /// Longest accepted command name and argument (bytes); longer ones get kBadArgument.
 inline constexpr std::size_t kMaxCommandName = 64;
@@ -70,6 +76,17 @@ class CommandHandler {
   virtual CommandResult set_calibration(const std::string& text) {
     return CommandResult::failure("set_calibration (" + std::to_string(text.size()) +
                                   " bytes): no calibration is kept here");
+  }
+  /// set_detail: `level` in 0..kMaxDetailLevel; `object` empty (every object) or a name of
+  /// 1..64 of [A-Za-z0-9_-] (already checked). Default: refused (no scene).
+  virtual CommandResult set_detail(std::uint32_t level, const std::string& object) {
+    return CommandResult::failure("set_detail " + std::to_string(level) + " " + object +
+                                  ": no scene here");
+  }
+  /// set_scale: `factor` finite and > 0 (already checked; the handler checks its range).
+  /// Default: refused (no scene).
+  virtual CommandResult set_scale(double factor) {
+    return CommandResult::failure("set_scale " + std::to_string(factor) + ": no scene here");
   }
   /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs (already checked).
   /// Default: refused (no simulated devices).

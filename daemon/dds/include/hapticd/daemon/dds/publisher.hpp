@@ -47,6 +47,7 @@ struct DaemonStatus {
   std::string glove_hand;     ///< "right", "left" or "" (not connected yet, or it did not say)
   std::string glove_info;     ///< the glove's ?i reply
   std::string glove_version;  ///< its ?V reply
+  std::string announcement;   ///< the last change of level, scale or scene, in words
 };
 
 /// Counters of one topic's path (ring -> writer).
