@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "ball_scene.hpp"
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/drivers/profiles.hpp"
@@ -28,47 +29,9 @@ constexpr double kTipRadius = 0.008;
 const Eigen::Vector3d kCentre(0.0, 0.3, 0.1);  // the ball's centre
 constexpr double kBall = 0.05;
 
-collision::Mesh ball(int rings, int segments) {
-  collision::Mesh m;
-  for (int i = 1; i < rings; ++i) {  // no pole copies: the poles are single vertices
-    const double theta = M_PI * i / rings;
-    for (int j = 0; j < segments; ++j) {
-      const double phi = 2.0 * M_PI * j / segments;
-      m.vertices_m.emplace_back(kBall * std::sin(theta) * std::cos(phi),
-                                kBall * std::sin(theta) * std::sin(phi), kBall * std::cos(theta));
-    }
-  }
-  const auto top = static_cast<std::uint32_t>(m.vertices_m.size());
-  m.vertices_m.emplace_back(0.0, 0.0, kBall);
-  m.vertices_m.emplace_back(0.0, 0.0, -kBall);
-  auto idx = [segments](int i, int j) {
-    return static_cast<std::uint32_t>((i - 1) * segments + (j % segments));
-  };
-  for (int j = 0; j < segments; ++j) {
-    m.triangles.push_back({top, idx(1, j), idx(1, j + 1)});
-    m.triangles.push_back({top + 1, idx(rings - 1, j + 1), idx(rings - 1, j)});
-  }
-  for (int i = 1; i + 1 < rings; ++i) {
-    for (int j = 0; j < segments; ++j) {
-      m.triangles.push_back({idx(i, j), idx(i + 1, j), idx(i, j + 1)});
-      m.triangles.push_back({idx(i, j + 1), idx(i + 1, j), idx(i + 1, j + 1)});
-    }
-  }
-  return m;
-}
-
 SharedScene scene_with_levels() {
-  collision::SceneObject o;
-  o.spec.name = "ball";
-  o.spec.stiffness_n_per_m = 500.0;
-  o.spec.damping_n_s_per_m = 0.0;
-  o.spec.pose_in_world.translation() = kCentre;
-  o.mesh = ball(48, 96);
-  o.levels.push_back(collision::simplify_mesh(o.mesh, 1000, 0.0, "ball"));
-  o.levels.push_back(collision::simplify_mesh(o.mesh, 150, 0.0, "ball"));
-  std::vector<collision::SceneObject> v;
-  v.push_back(std::move(o));
-  return std::make_shared<const collision::Scene>(collision::make_scene("ball", std::move(v)));
+  return std::make_shared<const collision::Scene>(
+      test::ball_scene(kCentre, kBall, 48, 96, {1000, 150}));
 }
 
 struct OkSensor final : SensorStage {

@@ -9,3 +9,11 @@ hapticd_add_bench(NAME bench_loop
     hapticd::tools_common)
 target_include_directories(bench_loop PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src
   ${PROJECT_SOURCE_DIR}/tests/support)
+
+# A level of detail or scale switch as the servo pays for it (docs/BENCHMARKS.md, "Levels of
+# detail and scale"). Run: build/ci/bin/bench_view_switch
+hapticd_add_bench(NAME bench_view_switch
+  SOURCES bench_view_switch.cpp
+  LIBS hapticd::daemon)
+target_include_directories(bench_view_switch PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src
+  ${PROJECT_SOURCE_DIR}/tests/support)
