@@ -70,4 +70,24 @@ TEST(DemoScene, SculptureIsClosedAndShellIsOpen) {
   EXPECT_EQ(edges(shell).non_manifold, 0u);
   hc::TouchWorld world(scene);  // builds the BVHs
   EXPECT_EQ(world.object_count(), 2u);
+
+  // Its levels of detail (demo.ini: lod_triangles = 20000 4000): closed like level 0,
+  // their volume within 2% of it, and a world at the coarsest level of both objects.
+  const hc::SceneObject& so = scene.objects[static_cast<std::size_t>(s)];
+  ASSERT_EQ(so.level_count(), 3u);
+  EXPECT_LE(so.level(1).triangles.size(), 20'000u);
+  EXPECT_GT(so.level(1).triangles.size(), 10'000u);
+  EXPECT_LE(so.level(2).triangles.size(), 4'000u);
+  for (std::size_t k = 1; k < 3; ++k) {
+    const EdgeCounts le = edges(so.level(k));
+    EXPECT_EQ(le.boundary, 0u) << "level " << k;
+    // The simplifier may fold a triangle or two over (2 misoriented edges seen at 4000
+    // triangles); the touch world's surfaces are two-sided, so only a few are allowed.
+    EXPECT_LE(le.misoriented, 8u) << "level " << k;
+    EXPECT_NEAR(signed_volume(so.level(k)) / signed_volume(sculpture), 1.0, 0.02) << "level " << k;
+  }
+  hc::SceneView coarse;
+  coarse.levels = {2, 0};
+  hc::TouchWorld coarse_world(hc::scene_at(scene, coarse));
+  EXPECT_EQ(coarse_world.object_count(), 2u);
 }
