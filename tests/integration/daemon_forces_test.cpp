@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -162,6 +163,7 @@ class DaemonForces : public ::testing::Test {
           [&](const dds::HandStateMsg& m, const dds_sample_info_t&) { hands_.push_back(m); });
       status_reader_->take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
         last_scene_ = m.scene_file != nullptr ? m.scene_file : "";
+        last_announcement_ = m.announcement != nullptr ? m.announcement : "";
       });
       if (until()) return true;
     }
@@ -211,6 +213,7 @@ class DaemonForces : public ::testing::Test {
   std::vector<dds::ContactsMsg> contacts_;
   std::vector<dds::HandStateMsg> hands_;
   std::string last_scene_;
+  std::string last_announcement_;
 };
 
 TEST_F(DaemonForces, SimWristBringsContactsAndForcesWithinTheDeviceLimits) {
@@ -370,6 +373,63 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
       EXPECT_GT(f.point_m.x, 0.15) << "contact where the sculpture was";
     }
   }
+  expect_within_limits();
+}
+
+// Levels of detail and scale switched while the simulated user explores the demo scene with the
+// forces on: each switch is answered, announced on hapticd/status, shown in the status reply, and
+// the forces stay on (no re-arm) and within the device limits; bad levels and factors are refused.
+TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForcesOn) {
+  start_daemon(true);
+  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  const auto status = [&] {
+    const auto r = call(std::string(dds::kCmdStatus), "");
+    EXPECT_TRUE(r.ok) << r.message;
+    return nlohmann::json::parse(r.message, nullptr, false);
+  };
+  auto j = status();
+  ASSERT_TRUE(j.contains("detail")) << j.dump();
+  EXPECT_EQ(j["detail"]["sculpture"]["levels"], 3);
+  EXPECT_EQ(j["detail"]["shell"]["levels"], 1);
+  EXPECT_EQ(j["scale"], 1.0);
+
+  auto r = call(std::string(dds::kCmdSetDetail), "2");
+  ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
+  EXPECT_EQ(r.message, "level of detail 2 (coarser) for every object, 1 at their coarsest");
+  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == r.message; })) << last_announcement_;
+  j = status();
+  EXPECT_EQ(j["detail"]["sculpture"]["level"], 2);
+  EXPECT_EQ(j["detail"]["shell"]["level"], 0);
+  EXPECT_EQ(j["announcement"], r.message);
+
+  r = call(std::string(dds::kCmdSetDetail), "3 sculpture");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("object 'sculpture' has levels 0..2, not 3"), std::string::npos)
+      << r.message;
+  r = call(std::string(dds::kCmdSetDetail), "1 statue");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("no object 'statue'"), std::string::npos) << r.message;
+  r = call(std::string(dds::kCmdSetScale), "20");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("out of range [0.1, 10]"), std::string::npos) << r.message;
+
+  forces_.clear();
+  r = call(std::string(dds::kCmdSetScale), "2");
+  ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
+  EXPECT_EQ(r.message.rfind("scene scaled to 2.00 times around ", 0), 0u) << r.message;
+  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == r.message; })) << last_announcement_;
+  j = status();
+  EXPECT_EQ(j["scale"], 2.0);
+  EXPECT_EQ(j["detail"]["sculpture"]["level"], 2);  // the level stays
+  r = call(std::string(dds::kCmdSetDetail), "0 sculpture");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.message, "level of detail 0 (full) for sculpture");
+  (void)collect(2s, [] { return false; });
+  // The forces stayed enabled through the switches (a view switch does not re-arm them) and
+  // within the device limits.
+  ASSERT_FALSE(forces_.empty());
+  for (const auto& f : forces_)
+    EXPECT_TRUE(f.enabled);
   expect_within_limits();
 }
 
