@@ -200,6 +200,12 @@ class Handler : public CommandHandler {
   CommandResult set_forces_enabled(bool e) override {
     return CommandResult::success(e ? "forces enabled" : "forces disabled");
   }
+  CommandResult set_detail(std::uint32_t level, const std::string& object) override {
+    return CommandResult::success("detail " + std::to_string(level) + " [" + object + "]");
+  }
+  CommandResult set_scale(double factor) override {
+    return CommandResult::success("scale " + std::to_string(factor));
+  }
   /// Written on the server's polling thread, read by the test body.
   std::string last_path() const {
     const std::lock_guard lock(mu_);
@@ -242,6 +248,23 @@ TEST_F(CtlTest, RepliesAndExitCodes) {
   r = test::run_tool("hapticd-ctl", with({"load-scene", "/nonexistent/scene.ini"}, dds_args()));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no such file"), std::string::npos) << r.err;
+}
+
+TEST_F(CtlTest, DetailAndScaleAreSetDetailAndSetScale) {
+  auto r = test::run_tool("hapticd-ctl", with({"detail", "2"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "detail 2 []\n");
+  r = test::run_tool("hapticd-ctl", with({"detail", "1", "sculpture"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "detail 1 [sculpture]\n");
+  r = test::run_tool("hapticd-ctl", with({"scale", "2.5"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "scale 2.500000\n");
+  r = test::run_tool("hapticd-ctl", with({"scale", "big"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("set_scale 'big'"), std::string::npos) << r.err;
+  r = test::run_tool("hapticd-ctl", with({"scale", "2", "extra"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 2);
 }
 
 TEST_F(CtlTest, RelativePathsAreSentAbsolute) {
