@@ -23,4 +23,5 @@ hapticd_add_test(NAME collision_mesh_import_test
 add_dependencies(collision_mesh_import_test hapticd-mesh-import)
 hapticd_add_test(NAME collision_levels_test
   SOURCES levels_test.cpp
-  LIBS hapticd::collision)
+  LIBS hapticd::collision hapticd_bullet64)
+target_include_directories(collision_levels_test PRIVATE ${PROJECT_SOURCE_DIR}/collision/src)

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "geometry.hpp"  // the exact closest point on a triangle (Ericson)
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/collision/touch_world.hpp"
 #include "test_meshes.hpp"
@@ -32,30 +33,6 @@ std::string object_with(const std::string& lod_line) {
   return "[object.a]\nmesh = a.obj\nunits = m\nstiffness_n_per_m = 500\n" + lod_line + "\n";
 }
 
-/// Closest point to p on triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
-Vector3d closest_on_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
-                             const Vector3d& c) {
-  const Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
-  const Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-  }
-  const double denom = 1.0 / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
-
 /// Distance of `x` outside the closed convex mesh `m` (placed by `pose`); negative inside.
 double outside_convex(const hc::Mesh& m, const Eigen::Isometry3d& pose, const Vector3d& x) {
   double plane = -1e9;
@@ -66,7 +43,10 @@ double outside_convex(const hc::Mesh& m, const Eigen::Isometry3d& pose, const Ve
     const Vector3d c = pose * m.vertices_m[t[2]];
     const Vector3d n = (b - a).cross(c - a).normalized();
     plane = std::max(plane, n.dot(x - a));
-    nearest = std::min(nearest, (x - closest_on_triangle(x, a, b, c)).norm());
+    const auto bt = [](const Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); };
+    nearest = std::min(
+        nearest,
+        (bt(x) - hc::detail::closest_point_on_triangle(bt(x), bt(a), bt(b), bt(c))).length());
   }
   return plane > 0.0 ? nearest : -nearest;
 }
