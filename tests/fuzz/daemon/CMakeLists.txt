@@ -14,6 +14,7 @@ target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daem
 hapticd_add_fuzzer(NAME fuzz_command
   SOURCES fuzz_command.cpp ${PROJECT_SOURCE_DIR}/daemon/dds/src/command.cpp
     ${PROJECT_SOURCE_DIR}/daemon/dds/src/entity.cpp ${PROJECT_SOURCE_DIR}/daemon/dds/src/topics.cpp
+    ${PROJECT_SOURCE_DIR}/common/src/text.cpp
   LIBS hapticd_dds_msgs Threads::Threads)
 target_include_directories(fuzz_command PRIVATE ${PROJECT_SOURCE_DIR}/daemon/dds/include
-  ${PROJECT_SOURCE_DIR}/daemon/dds/src)
+  ${PROJECT_SOURCE_DIR}/daemon/dds/src ${PROJECT_SOURCE_DIR}/common/include)

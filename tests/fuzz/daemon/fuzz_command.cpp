@@ -3,6 +3,7 @@
 // split at the first NUL byte (command, then argument). Checks that it never throws or crashes,
 // that the handler is reached only for a known command with an acceptable argument, and that the
 // reply's code agrees with ok.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -39,6 +40,19 @@ class CheckingHandler final : public dds::CommandHandler {
       std::abort();  // the server promised a checked device and duration
     }
     return hit(dds::kCmdSimFault);
+  }
+  dds::CommandResult set_detail(std::uint32_t level, const std::string& object) override {
+    if (level > dds::kMaxDetailLevel || object.size() > 64) std::abort();  // checked, promised
+    for (char c : object) {
+      const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                      c == '_' || c == '-';
+      if (!ok) std::abort();
+    }
+    return hit(dds::kCmdSetDetail);
+  }
+  dds::CommandResult set_scale(double factor) override {
+    if (!std::isfinite(factor) || !(factor > 0.0)) std::abort();  // the server promised it
+    return hit(dds::kCmdSetScale);
   }
 
  private:
