@@ -117,9 +117,10 @@ std::array<float, 4> display_colour(std::size_t index) noexcept {
   return kPalette[index % kPalette.size()];
 }
 
-dds::SceneView describe_scene(const collision::Scene* scene, const std::string& file,
-                              std::uint32_t budget, const std::function<void()>& between_passes) {
-  dds::SceneView view;
+dds::SceneDescription describe_scene(const collision::Scene* scene, const std::string& file,
+                                     std::uint32_t budget,
+                                     const std::function<void()>& between_passes) {
+  dds::SceneDescription view;
   view.source_file = file;
   view.triangle_budget = budget;
   if (scene == nullptr) return view;

@@ -36,8 +36,8 @@ std::array<float, 4> display_colour(std::size_t index) noexcept;
 
 /// What hapticd/scene carries for `scene`, loaded from `file`; `scene` may be null (no scene:
 /// no objects). `between_passes` as for display_mesh.
-dds::SceneView describe_scene(const collision::Scene* scene, const std::string& file,
-                              std::uint32_t budget = kSceneTriangleBudget,
-                              const std::function<void()>& between_passes = {});
+dds::SceneDescription describe_scene(const collision::Scene* scene, const std::string& file,
+                                     std::uint32_t budget = kSceneTriangleBudget,
+                                     const std::function<void()>& between_passes = {});
 
 }  // namespace hapticd::daemon

@@ -88,6 +88,15 @@ class TouchStage {
   /// The scene this stage touches (for hapticd/scene, read on the control thread before the
   /// stage goes to the servo thread; the scene is immutable); null when it has none.
   [[nodiscard]] virtual const collision::Scene* scene() const noexcept { return nullptr; }
+  /// Called on the servo thread when this stage replaces `previous` (between two ticks, before
+  /// `previous` is handed back): true when it continues previous's proxies (another level or scale
+  /// of the same scene: the proxies are re-seated outside the new surfaces and the forces follow
+  /// their rate limits), false when it starts afresh (another scene: forces re-arm). noexcept, no
+  /// allocation.
+  virtual bool continue_from(const TouchStage& previous) noexcept {
+    (void)previous;
+    return false;
+  }
 };
 
 /// Force output of a tick: the controller's command (newtons; the wrist force in the world frame,

@@ -65,3 +65,9 @@ hapticd_add_test(NAME daemon_scene_view_test
   SOURCES scene_view_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_scene_view_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+# Level of detail and scale switches while touching, through the servo tick with the real touch
+# and force stages: the proxy stays outside, the force follows its rate limits.
+hapticd_add_test(NAME daemon_view_switch_test
+  SOURCES view_switch_test.cpp
+  LIBS hapticd::daemon hapticd::test_support)
+target_include_directories(daemon_view_switch_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

@@ -81,7 +81,7 @@ TEST(SceneView, ObjectsCarryIdNamePoseMaterialAndColour) {
   objects[1].spec.stiffness_n_per_m = 400;
   objects[1].mesh = sphere(10, 0.02);
   const collision::Scene scene = collision::make_scene("test", std::move(objects));
-  const dds::SceneView v = describe_scene(&scene, "/x/test.ini", 10'000);
+  const dds::SceneDescription v = describe_scene(&scene, "/x/test.ini", 10'000);
   EXPECT_EQ(v.name, "test");
   EXPECT_EQ(v.source_file, "/x/test.ini");
   EXPECT_EQ(v.triangle_budget, 10'000U);

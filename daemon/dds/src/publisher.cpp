@@ -275,10 +275,11 @@ bool Publisher::publish_status(const DaemonStatus& s) {
   msg.glove_hand = const_cast<char*>(s.glove_hand.c_str());
   msg.glove_info = const_cast<char*>(s.glove_info.c_str());
   msg.glove_version = const_cast<char*>(s.glove_version.c_str());
+  msg.announcement = const_cast<char*>(s.announcement.c_str());
   return m.status_writer.write(msg) == DDS_RETCODE_OK;
 }
 
-bool Publisher::publish_scene(const SceneView& s) {
+bool Publisher::publish_scene(const SceneDescription& s) {
   Impl& m = *impl_;
   constexpr std::size_t kMaxSeq = std::numeric_limits<std::uint32_t>::max() / 4;
   if (s.objects.size() > kMaxSeq) return false;

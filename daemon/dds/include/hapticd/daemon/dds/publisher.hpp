@@ -48,6 +48,7 @@ struct DaemonStatus {
   std::string glove_hand;     ///< "right", "left" or "" (not connected yet, or it did not say)
   std::string glove_info;     ///< the glove's ?i reply
   std::string glove_version;  ///< its ?V reply
+  std::string announcement;   ///< the last change of level, scale or scene, in words
 };
 
 /// One object of hapticd/scene (idl: hapticd::msg::SceneObject), as the control thread fills it.
@@ -69,7 +70,7 @@ struct SceneObjectView {
 };
 
 /// The scene in force for hapticd/scene: no objects = no scene.
-struct SceneView {
+struct SceneDescription {
   std::string name;
   std::string source_file;
   std::uint32_t triangle_budget = 0;
@@ -123,7 +124,7 @@ class Publisher {
   /// Writes hapticd/scene now (reliable, transient-local, keep-last 1: a late joiner gets it at
   /// once). Control thread, never the servo thread; may block up to the reliable max-blocking
   /// time. Returns false when the write failed (or the scene is too large for the wire types).
-  bool publish_scene(const SceneView& scene);
+  bool publish_scene(const SceneDescription& scene);
 
   /// Counters (any thread; each counter is read atomically, the set is not a snapshot).
   [[nodiscard]] PublisherStats stats() const noexcept;
