@@ -2,15 +2,18 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <numbers>
 #include <random>
 #include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "calib_sim.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
@@ -75,8 +78,8 @@ double rms_error_deg(const calib::Calibration& cal, std::uint64_t seed) {
 TEST(Calibrate, CompliantUserFinishesUnder80SecondsWithAnAccurateFile) {
   const auto dir = temp_dir();
   const auto path = (dir / "alice.ini").string();
-  const ToolRun r =
-      calibrate("--user alice --hand left --simulate compliant --sim-seed 7 --out " + path);
+  const ToolRun r = calibrate(
+      "--user alice --hand left --simulate compliant --sim-seed 7 --no-opposition --out " + path);
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_LT(seconds_taken(r.out), 77.0) << r.out;  // the closing line, 2.2 s, follows
   EXPECT_EQ(count_of(r.out, "Done."), 7) << r.out;
@@ -119,13 +122,15 @@ TEST(Calibrate, OppositionStepAddsThreeTouchesUnder20SecondsAndSavesTheOppositio
   const auto dir = temp_dir();
   const auto plain = (dir / "w.ini").string();
   const auto opp = (dir / "o.ini").string();
-  const ToolRun w = calibrate("--user w --simulate compliant --sim-seed 7 --out " + plain);
+  const ToolRun w =
+      calibrate("--user w --simulate compliant --sim-seed 7 --no-opposition --out " + plain);
   const ToolRun o =
       calibrate("--user o --simulate compliant --sim-seed 7 --opposition --out " + opp);
   ASSERT_EQ(w.status, 0) << w.out;
   ASSERT_EQ(o.status, 0) << o.out;
   // A touch's prompt is short: the opening sentence has said what a touch is.
-  EXPECT_EQ(count_of(o.out, "Now three touches, thumb tip to fingertip, pad to pad."), 1) << o.out;
+  EXPECT_EQ(count_of(o.out, "7 poses, then 3 touches."), 1) << o.out;
+  EXPECT_EQ(count_of(o.out, "Now the touches, pad to pad."), 1) << o.out;
   for (const char* f : {"index", "middle", "ring"}) {
     EXPECT_EQ(count_of(o.out, std::string("\nThumb to ") + f + ".\nHold still.\n"), 1) << o.out;
   }
@@ -150,7 +155,8 @@ TEST(Calibrate, OppositionStepAddsThreeTouchesUnder20SecondsAndSavesTheOppositio
 TEST(Calibrate, MoverIsAskedToRepeatThePoseWithTheReason) {
   const auto dir = temp_dir();
   const auto path = (dir / "m.ini").string();
-  const ToolRun r = calibrate("--user m --simulate mover --sim-pose b1 --out " + path);
+  const ToolRun r =
+      calibrate("--user m --simulate mover --sim-pose b1 --no-opposition --out " + path);
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("Your hand did not keep still within 10 seconds: the index finger's "
                        "knuckle kept moving. Let's do this pose again.\nPose 2 of 7, fist."),
@@ -165,8 +171,8 @@ TEST(Calibrate, MoverIsAskedToRepeatThePoseWithTheReason) {
 TEST(Calibrate, SkipperGetsTheSensorThatDidNotMoveAndRepeatsThatPose) {
   const auto dir = temp_dir();
   const auto path = (dir / "s.ini").string();
-  const ToolRun r =
-      calibrate("--user s --simulate skipper --sim-pose e1 --sim-seed 3 --out " + path);
+  const ToolRun r = calibrate(
+      "--user s --simulate skipper --sim-pose e1 --sim-seed 3 --no-opposition --out " + path);
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("The thumb's turn under the palm did not move between d1 and e1: "
                        "repeat e1.\nPose 5 of 7, thumb rotated."),
@@ -191,9 +197,9 @@ TEST(Calibrate, SkipperWithoutRepeatsSavesNothingAndKeepsTheOldFile) {
 
 TEST(Calibrate, SpeechUnavailableIsSaidOnceAndTextGoesOn) {
   const auto dir = temp_dir();
-  const ToolRun r =
-      calibrate("--user b --simulate compliant --speak --out " + (dir / "b.ini").string(),
-                "PATH=/nonexistent");
+  const ToolRun r = calibrate(
+      "--user b --simulate compliant --speak --no-opposition --out " + (dir / "b.ini").string(),
+      "PATH=/nonexistent");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_EQ(count_of(r.out, "Speech is not available"), 1) << r.out;
   EXPECT_EQ(r.out.rfind("Speech is not available", 0), 0u);  // the first thing said
@@ -219,7 +225,8 @@ std::string fake_espeak(const fs::path& dir, bool renders) {
 TEST(Calibrate, SpeakSpeaksEveryPrompt) {
   const auto dir = temp_dir();
   const ToolRun r = calibrate(
-      "--user b --simulate compliant --speak --rate 200 --out " + (dir / "b.ini").string(),
+      "--user b --simulate compliant --speak --sim-cues words --no-opposition --rate 200 --out " +
+          (dir / "b.ini").string(),
       fake_espeak(dir, true));
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;
@@ -233,9 +240,9 @@ TEST(Calibrate, SpeakSpeaksEveryPrompt) {
 
 TEST(Calibrate, SpeechThatRendersNothingIsSaidOnce) {
   const auto dir = temp_dir();
-  const ToolRun r =
-      calibrate("--user b --simulate compliant --speak --out " + (dir / "b.ini").string(),
-                fake_espeak(dir, false));
+  const ToolRun r = calibrate(
+      "--user b --simulate compliant --speak --no-opposition --out " + (dir / "b.ini").string(),
+      fake_espeak(dir, false));
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_EQ(count_of(r.out, "Speech failed (espeak-ng rendered no sound); continuing in text."), 1)
       << r.out;
@@ -249,8 +256,9 @@ TEST(Calibrate, SpeechThatRendersNothingIsSaidOnce) {
 TEST(Calibrate, EveryReactionTimeFromAFifthToOneSecondPassesFirstTimeAtTheRealVoiceLength) {
   const auto dir = temp_dir();
   for (const char* reaction : {"0.2", "0.4", "0.6", "0.8", "1.0"}) {
-    const ToolRun r = calibrate("--user r --simulate compliant --speak --sim-reaction " +
-                                std::string(reaction) + " --out " + (dir / "r.ini").string());
+    const ToolRun r =
+        calibrate("--user r --simulate compliant --speak --no-opposition --sim-reaction " +
+                  std::string(reaction) + " --out " + (dir / "r.ini").string());
     ASSERT_EQ(r.status, 0) << reaction << "\n" << r.out;
     EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;  // rendered by espeak-ng, not estimated
     EXPECT_EQ(count_of(r.out, "Done."), 7) << reaction << "\n" << r.out;
@@ -259,7 +267,7 @@ TEST(Calibrate, EveryReactionTimeFromAFifthToOneSecondPassesFirstTimeAtTheRealVo
     EXPECT_LT(seconds_taken(r.out), 77.0) << reaction << "\n" << r.out;
   }
   const ToolRun b = calibrate(
-      "--user r --simulate compliant --speak --brief --sim-reaction 1.0 "
+      "--user r --simulate compliant --speak --no-opposition --brief --sim-reaction 1.0 "
       "--out " +
       (dir / "b.ini").string());
   ASSERT_EQ(b.status, 0) << b.out;
@@ -268,6 +276,144 @@ TEST(Calibrate, EveryReactionTimeFromAFifthToOneSecondPassesFirstTimeAtTheRealVo
   EXPECT_EQ(count_of(b.out, "Pose 3, thumb bent.\n"), 1) << b.out;
   EXPECT_EQ(count_of(b.out, "Bend your thumb"), 0) << b.out;
   EXPECT_LT(seconds_taken(b.out), 47.0) << b.out;
+}
+
+// One part of the run as the tool's --timing-log gives it (sample time from the first sample).
+struct TimedPart {
+  double start_s = 0.0;
+  double end_s = 0.0;
+  std::string kind;  // say, cue, allow, capture
+  std::string what;
+};
+
+// Reads a --timing-log: the parts, and the last line's whole-run length into total_s.
+std::vector<TimedPart> read_timing_log(const fs::path& path, double& total_s) {
+  std::vector<TimedPart> parts;
+  total_s = -1.0;
+  std::istringstream in(read_file(path));
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::size_t at = 0;
+    for (std::size_t tab = 0; (tab = line.find('\t', at)) != std::string::npos; at = tab + 1)
+      f.push_back(line.substr(at, tab - at));
+    f.push_back(line.substr(at));
+    if (f.size() == 3 && f[1] == "end" && f[2] == "total") {
+      total_s = std::stod(f[0]);
+    } else if (f.size() == 4) {
+      parts.push_back({std::stod(f[0]), std::stod(f[1]), f[2], f[3]});
+    } else {
+      ADD_FAILURE() << path << ": not a timing line: '" << line << "'";
+    }
+  }
+  return parts;
+}
+
+// The bound: the guided tool's whole run, seven poses and the three touches (on by default
+// on a 22-sensor glove), under 80 s for the compliant simulated user, every prompt spoken. The
+// time is the tool's own, in sample time: each part of its --timing-log (what is said at the
+// length espeak-ng renders it, the tones, the reaction allowances, the captures) begins where the
+// one before ended, from 0 to the closing line's end, so their sum is the whole run.
+TEST(Calibrate, WholeRunWithTheTouchesIsUnder80SecondsAndEveryPromptIsSpoken) {
+  const auto dir = temp_dir();
+  const auto log = dir / "timing.tsv";
+  const ToolRun r = calibrate("--user al --simulate compliant --sim-seed 7 --speak --timing-log " +
+                                  log.string() + " --out " + (dir / "al.ini").string(),
+                              fake_espeak(dir, true));
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;  // rendered by espeak-ng, not estimated
+  EXPECT_EQ(count_of(r.out, "again"), 0) << r.out;
+  EXPECT_EQ(count_of(r.out, "repeat"), 0) << r.out;
+  EXPECT_EQ(calib::load_calibration(dir / "al.ini").meta.method, "opposition");
+  double total_s = -1.0;
+  const auto parts = read_timing_log(log, total_s);
+  ASSERT_FALSE(parts.empty());
+  EXPECT_DOUBLE_EQ(parts.front().start_s, 0.0);
+  for (std::size_t i = 1; i < parts.size(); ++i) {
+    EXPECT_NEAR(parts[i].start_s, parts[i - 1].end_s, 0.0105) << parts[i].what;  // one sample
+    EXPECT_GE(parts[i].end_s, parts[i].start_s) << parts[i].what;
+  }
+  EXPECT_NEAR(total_s, parts.back().end_s, 1e-9);
+  EXPECT_LT(total_s, 80.0) << read_file(log);
+  EXPECT_GT(total_s, 60.0) << read_file(log);  // ten captures and their prompts do take time
+  // Ten captures held, each after its prompt, its hold tone and its allowance.
+  int held = 0;
+  int tones = 0;
+  const std::string spoken = read_file(dir / "spoken.txt");
+  for (const auto& p : parts) {
+    if (p.kind == "capture" && p.what.ends_with(" held")) ++held;
+    if (p.kind == "cue") {
+      EXPECT_TRUE(p.what == "(hold tone)" || p.what == "(captured tone)") << p.what;
+      ++tones;
+    }
+    // Every line of the log that was said went to espeak-ng, word for word.
+    if (p.kind == "say") {
+      EXPECT_NE(spoken.find("-- " + p.what + "\n"), std::string::npos) << p.what;
+    }
+  }
+  EXPECT_EQ(held, 10);
+  EXPECT_EQ(tones, 20);
+  // The hand starts flat, in a1: a hand that has not moved gets the whole reaction allowance
+  // (1.0 s) before its stillness window counts, as the guided tool always did.
+  const auto a1 = std::find_if(parts.begin(), parts.end(),
+                               [](const TimedPart& p) { return p.kind == "allow"; });
+  ASSERT_NE(a1, parts.end());
+  EXPECT_EQ(a1->what, "a1");
+  EXPECT_NEAR(a1->end_s - a1->start_s, 1.0, 0.0105);
+  EXPECT_GE(std::next(a1)->end_s - std::next(a1)->start_s, 1.5 - 0.0105);  // window + stretch
+  for (const char* line :
+       {"Pose 1 of 7, flat.", "Pose 7 of 7, cupped.", "Now the touches, pad to pad.",
+        "Thumb to index.", "Thumb to middle.", "Thumb to ring.", "Calibration saved."}) {
+    EXPECT_NE(spoken.find(std::string("-- ") + line), std::string::npos) << line << "\n" << spoken;
+  }
+  std::cout << "whole guided run with the touches: " << total_s << " s (sample time)\n";
+}
+
+// Opposition on where it beats weighted: by default on a 22-sensor glove with the weighted method
+// and the seven poses; off on an 18-sensor glove (said on screen), with another method, or with
+// --no-opposition; --opposition still asks for it where it is off.
+TEST(Calibrate, OppositionIsOnByDefaultOnTwentyTwoSensorsAndOffOnEighteen) {
+  const auto dir = temp_dir();
+  auto run = [&](const std::string& extra, const std::string& name) {
+    const ToolRun r = calibrate("--user d --simulate compliant --sim-seed 2 " + extra + " --out " +
+                                (dir / name).string());
+    EXPECT_EQ(r.status, 0) << extra << "\n" << r.out;
+    return std::pair{r, r.status == 0 ? calib::load_calibration(dir / name) : calib::Calibration{}};
+  };
+  const auto [d22, c22] = run("", "d22.ini");
+  EXPECT_EQ(c22.meta.method, "opposition");
+  EXPECT_EQ(count_of(d22.out, "7 poses, then 3 touches."), 1) << d22.out;
+  EXPECT_EQ(count_of(d22.out, "\nThumb to ring.\n"), 1) << d22.out;
+  EXPECT_EQ(count_of(d22.out, "Done."), 10) << d22.out;
+
+  const auto [n22, cn22] = run("--no-opposition", "n22.ini");
+  EXPECT_EQ(cn22.meta.method, "weighted");
+  EXPECT_EQ(count_of(n22.out, "touches"), 0) << n22.out;
+  EXPECT_EQ(count_of(n22.out, "Thumb to"), 0) << n22.out;
+  EXPECT_EQ(count_of(n22.out, "Done."), 7) << n22.out;
+
+  const auto [d18, c18] = run("--sim-sensors 18", "d18.ini");
+  EXPECT_EQ(c18.meta.method, "weighted");
+  EXPECT_EQ(c18.sensor_count, 18);
+  EXPECT_EQ(count_of(d18.out,
+                     "No thumb-to-fingertip touches: on an 18-sensor glove they do not "
+                     "improve the calibration (--opposition does them anyway)."),
+            1)
+      << d18.out;
+  EXPECT_EQ(count_of(d18.out, "Thumb to"), 0) << d18.out;
+
+  const auto [o18, co18] = run("--sim-sensors 18 --opposition", "o18.ini");
+  EXPECT_EQ(co18.meta.method, "opposition");
+  EXPECT_EQ(count_of(o18.out, "\nThumb to index.\n"), 1) << o18.out;
+  EXPECT_EQ(count_of(o18.out, "No thumb-to-fingertip"), 0) << o18.out;
+
+  const auto [ls, cls] = run("--method least-squares", "ls.ini");
+  EXPECT_EQ(cls.meta.method, "least-squares");
+  EXPECT_EQ(count_of(ls.out, "Thumb to"), 0) << ls.out;
+
+  const ToolRun both = calibrate("--user d --simulate compliant --opposition --no-opposition");
+  EXPECT_EQ(both.status, 2) << both.out;
+  EXPECT_NE(both.out.find("--no-opposition"), std::string::npos) << both.out;
 }
 
 TEST(Calibrate, EighteenSensorGloveAndOtherProfiles) {

@@ -138,7 +138,8 @@ class CalibrateVoice : public ::testing::Test {
     out_path_ = (dir_ / "u.ini").string();
     const std::string cmd = "PATH=" + (dir_ / "bin").string() + ":/usr/bin:/bin " +
                             std::string(HAPTICD_BIN_DIR) + "/hapticd-calibrate --user u --device " +
-                            "serial:" + link + " --glove-profile cyberglove2-22 --speak --out " +
+                            "serial:" + link +
+                            " --glove-profile cyberglove2-22 --speak --no-opposition --out " +
                             out_path_ + " " + extra + " </dev/null 2>&1";
     Run r;
     const auto t0 = Clock::now();

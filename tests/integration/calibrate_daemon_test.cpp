@@ -239,8 +239,10 @@ class CalibrateDaemon : public ::testing::Test {
 
   std::vector<std::string> tool_args(std::vector<std::string> extra) const {
     std::vector<std::string> a{
-        "--user",         "e2e", "--daemon", "--domain", std::to_string(domain_), "--dds-config",
-        loopback_config()};
+        "--user", "e2e", "--daemon", "--domain", std::to_string(domain_), "--dds-config",
+        loopback_config(),
+        // This user does the poses only (the "Pose i of n" lines), not the opposition touches.
+        "--no-opposition"};
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   }

@@ -20,6 +20,8 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -70,13 +72,31 @@ class Session {
     return first_ns_ == 0 ? 0.0 : static_cast<double>(now_ns_ - first_ns_) / 1e9;
   }
 
+  /// The timing log (--timing-log): one line per part the user waits through, in sample time
+  /// from the first sample: "START\tEND\tKIND\tWHAT" (KIND say, cue, allow or capture).
+  void set_timing_log(std::FILE* f) { log_ = f; }
+  /// The log's last line, "END\tend\ttotal": the whole run in sample time.
+  void log_end() {
+    if (log_ != nullptr) std::fprintf(log_, "%.3f\tend\ttotal\n", elapsed_s());
+  }
+
   calibrate::RawSample sample() {
     calibrate::RawSample s;
     std::string err;
     if (!src_.next(s, err)) throw SourceError{err};
     if (first_ns_ == 0) first_ns_ = s.t_ns;
     now_ns_ = std::max(now_ns_, s.t_ns);
+    if (watching_) watch(s.raw);
     return s;
+  }
+
+  /// From the next sample on, whether the hand leaves where it is now: a watched sensor (all
+  /// but the wrist's two, as the capture) moving more than the capture's moved_spread_counts.
+  void watch_from_here() {
+    lo_.fill(std::numeric_limits<int>::max());
+    hi_.fill(std::numeric_limits<int>::min());
+    moved_ = false;
+    watching_ = true;
   }
 
   /// Lets `seconds` of sample time pass (the user listens, or moves).
@@ -88,9 +108,11 @@ class Session {
   }
 
   /// Reads the glove until the part the voice started last has been heard.
-  void until_heard() {
+  void until_heard(const char* kind = nullptr, const std::string& what = {}) {
+    const double t0 = elapsed_s();
     while (voice_.busy(now_ns_))
       sample();
+    log(t0, kind, what);
     const std::string notice = voice_.take_notice();
     if (!notice.empty()) p_.line(notice);
   }
@@ -99,8 +121,9 @@ class Session {
   void say(const std::string& shown, const std::string& spoken = {}) {
     if (now_ns_ == 0) sample();
     p_.line(shown);
-    voice_.say(spoken.empty() ? shown : spoken, now_ns_);
-    until_heard();
+    const std::string& words = spoken.empty() ? shown : spoken;
+    voice_.say(words, now_ns_);
+    until_heard("say", words);
   }
 
   /// A cue: its earcon when the voice plays them, else its words; the words are printed either
@@ -108,8 +131,10 @@ class Session {
   void cue(calibrate::Earcon e, const std::string& words) {
     if (now_ns_ == 0) sample();
     p_.line(words);
-    if (!voice_.earcon(e, now_ns_)) voice_.say(words, now_ns_);
-    until_heard();
+    const bool tone = voice_.earcon(e, now_ns_);
+    if (!tone) voice_.say(words, now_ns_);
+    until_heard("cue",
+                tone ? (e == calibrate::Earcon::kHold ? "(hold tone)" : "(captured tone)") : words);
   }
 
   /// One pose: the instruction, the hold cue, the reaction allowance, then the capture window,
@@ -128,12 +153,38 @@ class Session {
             pose.name + (pose.say.empty() ? "." : ". " + pose.say));
       }
       src_.cue(pose.id, Cue::kInstruction);  // heard: a person starts to move now
+      watch_from_here();
       cue(calibrate::Earcon::kHold, "Hold still.");
       src_.cue(pose.id, Cue::kHold);
-      wait(pacing_.reaction_s);
-      const std::uint64_t close_ns = now_ns_ + static_cast<std::uint64_t>(pacing_.give_up_s * 1e9);
+      // The reaction allowance. A hand that has left where it was when the instruction had been
+      // heard, and is still over the stillness window after the hold cue, is in its new pose:
+      // its stretch may begin within the allowance. A hand that has not moved gets the whole
+      // allowance first (it may not have started yet), and the window only counts after it.
+      const double allow_t0 = elapsed_s();
+      const std::uint64_t allow_end_ns =
+          now_ns_ + static_cast<std::uint64_t>(pacing_.reaction_s * 1e9);
       calib::PoseCapture cap(capture_, src_.sensor_count());
       cap.start(now_ns_);
+      while (now_ns_ < allow_end_ns) {
+        const auto s = sample();
+        const auto st = cap.feed(s.t_ns, s.raw);
+        if (st == calib::CaptureStatus::kCapturing && moved_) break;
+        if (st != calib::CaptureStatus::kSettling) {
+          cap = calib::PoseCapture(capture_, src_.sensor_count());
+          cap.start(now_ns_);
+        }
+      }
+      const bool early = cap.status() == calib::CaptureStatus::kCapturing;
+      watching_ = false;
+      log(allow_t0, "allow", pose.id + (early ? " moved, still" : ""));
+      if (!moved_) {
+        cap = calib::PoseCapture(capture_, src_.sensor_count());
+        cap.start(now_ns_);
+      }
+      const double capture_t0 = elapsed_s();
+      const std::uint64_t close_ns =
+          allow_end_ns + static_cast<std::uint64_t>(pacing_.give_up_s * 1e9);
+      if (early) p_.progress(cap.progress());
       for (;;) {
         const auto s = sample();
         cap.feed(s.t_ns, s.raw);
@@ -150,6 +201,8 @@ class Session {
           cap.start(now_ns_);
         }
       }
+      log(capture_t0, "capture",
+          pose.id + (cap.status() == calib::CaptureStatus::kDone ? " held" : " not held"));
       if (cap.status() == calib::CaptureStatus::kDone) {
         p_.progress(1.0);
         p_.bell();
@@ -171,6 +224,28 @@ class Session {
   const calib::GloveProfile* glove_ = nullptr;
 
  private:
+  void log(double t0, const char* kind, const std::string& what) {
+    if (log_ == nullptr || kind == nullptr) return;
+    std::fprintf(log_, "%.3f\t%.3f\t%s\t%s\n", t0, elapsed_s(), kind, what.c_str());
+  }
+
+  void watch(const hand::RawCounts& raw) {
+    const hand::SensorLayout* layout = hand::layout_for(src_.sensor_count());
+    for (int i = 0; layout != nullptr && i < layout->count; ++i) {
+      const hand::Sensor sensor = layout->order[static_cast<std::size_t>(i)];
+      if (sensor == hand::Sensor::kWristPitch || sensor == hand::Sensor::kWristYaw) continue;
+      const auto k = static_cast<std::size_t>(i);
+      lo_[k] = std::min<int>(lo_[k], raw[k]);
+      hi_[k] = std::max<int>(hi_[k], raw[k]);
+      if (hi_[k] - lo_[k] > capture_.moved_spread_counts) moved_ = true;
+    }
+  }
+
+  std::FILE* log_ = nullptr;
+  bool watching_ = false;
+  bool moved_ = false;
+  std::array<int, hand::kMaxSensors> lo_{};
+  std::array<int, hand::kMaxSensors> hi_{};
   calibrate::SampleSource& src_;
   calibrate::Prompter& p_;
   calibrate::Voice& voice_;
@@ -377,18 +452,35 @@ int main(int argc, char** argv) {
   app.add_option("--sim-reaction", sim_reaction_s,
                  "seconds the simulated person takes to start moving after hearing a pose")
       ->check(CLI::Range(0.0, 5.0));
-  bool opposition = false;
+  bool opposition_flag = false;
+  bool no_opposition = false;
   double hand_length_m = 0.19;
   double hand_breadth_m = 0.085;
-  app.add_flag("--opposition", opposition,
-               "after the poses, the thumb tip on the index, middle and ring fingertips: the "
-               "opposition method (with --method weighted; about 15 s more)");
+  auto* opp_on = app.add_flag(
+      "--opposition", opposition_flag,
+      "the opposition step even where it is not on by default (an 18-sensor glove, where it "
+      "does not beat weighted); needs --method weighted");
+  app.add_flag("--no-opposition", no_opposition,
+               "skip the opposition step (by default on with --method weighted, a 22-sensor "
+               "glove and a profile of seven or more poses: after the poses, the thumb tip on "
+               "the index, middle and ring fingertips, about 13 s)")
+      ->excludes(opp_on);
   app.add_option("--hand-length", hand_length_m,
                  "the user's hand, wrist crease to middle fingertip (m; --opposition)")
       ->check(CLI::Range(0.10, 0.30));
   app.add_option("--hand-breadth", hand_breadth_m,
                  "the user's hand across the knuckles (m; --opposition)")
       ->check(CLI::Range(0.05, 0.15));
+  std::string sim_cues = "tones";
+  app.add_option("--sim-cues", sim_cues,
+                 "--speak with --simulate: the cues as tones (a sound card and aplay, as anyone "
+                 "who hears espeak-ng has) or in words (no aplay)")
+      ->check(CLI::IsMember({"tones", "words"}));
+  std::string timing_log;
+  app.add_option("--timing-log", timing_log,
+                 "write each part the user waits through (what is said, the cues, the reaction "
+                 "allowance, the captures) with its start and end in sample time, and the whole "
+                 "run's length, to this file");
   app.add_flag("--speak", speak, "speak every prompt through espeak-ng");
   app.add_flag("--brief", brief, "a returning user's short run: pose names only, no instructions");
   app.add_option("--reaction", reaction_s,
@@ -429,7 +521,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   const auto method = *calib::method_from_name(method_arg);
-  if (opposition && method != calib::Method::kWeighted) {
+  if (opposition_flag && method != calib::Method::kWeighted) {
     std::cerr << "hapticd-calibrate: --opposition refines the weighted method: give --method "
                  "weighted (the default)\n";
     return kExitUsage;
@@ -448,7 +540,7 @@ int main(int argc, char** argv) {
   so.sim.sensor_count = sim_sensors;
   so.reaction_s = sim_reaction_s;
   so.geometry = geometry;
-  if (opposition && !simulate.empty()) {
+  if (!no_opposition && !simulate.empty()) {
     try {
       so.poser = std::make_shared<calib_sim::OppositionPoser>(
           hand::ConstraintSet::load(config_dir + "/hand/constraints.ini"), glove);
@@ -496,6 +588,14 @@ int main(int argc, char** argv) {
   }
 
   if (out_path.empty()) out_path = calibrate::default_calibration_file(user, hand, *source);
+  // The opposition step where it beats weighted (docs/CALIBRATION.md, "The opposition method"):
+  // a 22-sensor glove, the weighted method, the seven poses as its prior. On an 18-sensor glove
+  // it does not win, so it is off unless asked for.
+  const bool opposition =
+      opposition_flag || (!no_opposition && method == calib::Method::kWeighted &&
+                          source->sensor_count() == 22 && profile.poses.size() >= 7);
+  const bool no_touches_18 = !opposition && !no_opposition && source->sensor_count() == 18 &&
+                             method == calib::Method::kWeighted && profile.poses.size() >= 7;
 
   calibrate::Prompter prompter(stdout);
   // The voice: a reader's time in text; with --speak, the rendered length for a simulated glove
@@ -508,7 +608,7 @@ int main(int argc, char** argv) {
   if (!speak) {
     voice = calibrate::make_reading_voice(rate_wpm);
   } else if (!simulate.empty()) {
-    voice = calibrate::make_rendered_voice(rate_wpm);
+    voice = calibrate::make_rendered_voice(rate_wpm, sim_cues == "tones");
   } else {
     voice = calibrate::make_playing_voice(rate_wpm);
   }
@@ -519,6 +619,15 @@ int main(int argc, char** argv) {
   pacing.give_up_s = capture.timeout_s;
   Session session(*source, prompter, *voice, capture, pacing, max_attempts);
   session.glove_ = &glove;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> timing(nullptr, &std::fclose);
+  if (!timing_log.empty()) {
+    timing.reset(std::fopen(timing_log.c_str(), "w"));
+    if (!timing) {
+      std::cerr << "hapticd-calibrate: --timing-log " << timing_log << ": cannot write it\n";
+      return kExitUsage;
+    }
+    session.set_timing_log(timing.get());
+  }
   const int n = static_cast<int>(profile.poses.size());
   // A line after the glove reading is over (the hand-off, an error): printed, said, waited for.
   auto tell = [&](const std::string& line) {
@@ -527,15 +636,21 @@ int main(int argc, char** argv) {
     voice->finish();
   };
   try {
-    const std::string hold_words =
-        voice->plays_earcons() ? "at the rising tone" : "at \"hold still\"";
+    const std::string hold_words = voice->plays_earcons() ? "at the rising tone" : "at \"hold still\"";
     const std::string done_words = voice->plays_earcons() ? "the bell" : "\"done\"";
+    const std::string what =
+        std::to_string(n) + " poses" + (opposition ? ", then 3 touches" : "") + ".";
     if (brief) {
-      session.say("Calibrating " + user + "'s " + hand + " hand: " + std::to_string(n) + " poses.");
+      session.say("Calibrating " + user + "'s " + hand + " hand: " + what);
     } else {
-      session.say("Calibrating " + user + "'s " + hand + " hand: " + std::to_string(n) +
-                  " poses. Get into each pose as it is described; " + hold_words +
-                  ", keep still until " + done_words + ".");
+      session.say("Calibrating " + user + "'s " + hand + " hand: " + what +
+                  " Get into each pose as described; " + hold_words + ", keep still until " +
+                  done_words + ".");
+    }
+    if (no_touches_18) {
+      prompter.line(
+          "No thumb-to-fingertip touches: on an 18-sensor glove they do not improve the "
+          "calibration (--opposition does them anyway).");
     }
     std::vector<calib::PoseRaw> caps;
     auto do_pose = [&](const calib::Pose& pose, int index) {
@@ -599,8 +714,8 @@ int main(int argc, char** argv) {
     if (opposition) {
       // The opposition step: contacts the poses do not give (docs/CALIBRATION.md). Not the
       // little finger: the hand model mostly cannot reach it, so that contact would mislead.
-      session.say(brief ? "Three touches."
-                        : "Now three touches, thumb tip to fingertip, pad to pad.");
+      // The opening sentence has given their count.
+      session.say(brief ? "Now the touches." : "Now the touches, pad to pad.");
       const std::array<std::pair<const char*, hand::Finger>, 3> touches = {{
           {"index", hand::Finger::kIndex},
           {"middle", hand::Finger::kMiddle},
@@ -646,11 +761,10 @@ int main(int argc, char** argv) {
                   "Calibration done in %.0f seconds. Largest fit residual %.1f degrees, %s.",
                   session.elapsed_s(), worst * 180.0 / 3.14159265358979323846,
                   glove.sensors[worst_i].say.c_str());
-    // The residual and the path are for the screen; the ear gets the facts that matter to it.
-    char spoken[64];
-    std::snprintf(spoken, sizeof spoken, "Calibration done in %.0f seconds, and saved.",
-                  session.elapsed_s());
-    session.say(buf, spoken);
+    // The residual, the time and the path are for the screen; the ear gets the fact that
+    // matters to it, that the calibration is done and kept.
+    session.say(buf, "Calibration saved.");
+    session.log_end();
     prompter.line("Saved to " + out_path);
     const std::string link = source->link_report();
     if (!link.empty()) prompter.line(link);

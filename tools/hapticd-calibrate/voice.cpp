@@ -155,8 +155,8 @@ std::filesystem::path make_temp_dir() {
 
 class RenderedVoice final : public Voice {
  public:
-  RenderedVoice(int wpm, std::string espeak)
-      : wpm_(wpm), espeak_(std::move(espeak)), dir_(make_temp_dir()) {}
+  RenderedVoice(int wpm, std::string espeak, bool tones)
+      : wpm_(wpm), espeak_(std::move(espeak)), dir_(make_temp_dir()), tones_(tones) {}
   ~RenderedVoice() override {
     std::error_code ec;
     if (!dir_.empty()) std::filesystem::remove_all(dir_, ec);
@@ -179,7 +179,14 @@ class RenderedVoice final : public Voice {
     if (s < 0.0) s = reading_seconds(line, wpm_);
     until_ns_ = now_ns + ns_of(s);
   }
-  bool earcon(Earcon, std::uint64_t) override { return false; }
+  bool earcon(Earcon e, std::uint64_t now_ns) override {
+    if (!tones_) return false;
+    // As long as the tone the playing voice plays (its WAV's audio).
+    const std::string wav = earcon_wav(e);
+    until_ns_ = now_ns + ns_of(static_cast<double>(wav.size() - 44) / (2.0 * kWavRate));
+    return true;
+  }
+  [[nodiscard]] bool plays_earcons() const override { return tones_; }
   bool busy(std::uint64_t now_ns) override { return now_ns < until_ns_; }
   std::string take_notice() override { return std::exchange(notice_, std::string()); }
 
@@ -187,6 +194,7 @@ class RenderedVoice final : public Voice {
   int wpm_;
   std::string espeak_;
   std::filesystem::path dir_;
+  bool tones_;
   bool ok_ = true;
   std::string notice_;
   std::uint64_t until_ns_ = 0;
@@ -317,8 +325,8 @@ class PlayingVoice final : public Voice {
 std::unique_ptr<Voice> make_reading_voice(int words_per_minute) {
   return std::make_unique<ReadingVoice>(words_per_minute);
 }
-std::unique_ptr<Voice> make_rendered_voice(int words_per_minute, std::string espeak) {
-  return std::make_unique<RenderedVoice>(words_per_minute, std::move(espeak));
+std::unique_ptr<Voice> make_rendered_voice(int words_per_minute, bool tones, std::string espeak) {
+  return std::make_unique<RenderedVoice>(words_per_minute, std::move(espeak), tones);
 }
 std::unique_ptr<Voice> make_playing_voice(int words_per_minute, std::string espeak,
                                           std::string player) {

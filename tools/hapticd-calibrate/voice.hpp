@@ -48,7 +48,10 @@ std::unique_ptr<Voice> make_reading_voice(int words_per_minute);
 
 /// espeak-ng -w renders each line; its length is the line's sample time. On a failure (espeak-ng
 /// missing, no WAV written) the voice says so once (take_notice) and falls back to reading time.
-std::unique_ptr<Voice> make_rendered_voice(int words_per_minute, std::string espeak = "espeak-ng");
+/// tones: earcons take their tone's length (a sound card with aplay, as the playing voice finds
+/// it); otherwise earcon() returns false and the cues are words (no aplay).
+std::unique_ptr<Voice> make_rendered_voice(int words_per_minute, bool tones,
+                                           std::string espeak = "espeak-ng");
 
 /// espeak-ng speaks each line as its own process; heard when it exits. Earcons through `player`
 /// (aplay), probed once at start with a short silent sound: no player or no sound card, and
