@@ -487,7 +487,20 @@ std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
 }
 
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count) {
-  auto cal = calib::load_calibration(glove.calibration_file);
+  calib::Calibration cal;
+  try {
+    cal = calib::load_calibration(glove.calibration_file);
+  } catch (const std::exception& e) {
+    // Another CyberGlove software's calibration given as it is: say how to convert it.
+    const std::string& f = glove.calibration_file;
+    const bool yaml = f.ends_with(".yaml") || f.ends_with(".yml");
+    if (!yaml && !f.ends_with(".cal")) throw;
+    throw std::runtime_error(std::string(e.what()) + " (" + f + " looks like " +
+                             (yaml ? "a Shadow Robot YAML" : "an asr .cal") +
+                             " calibration: hapticd reads its own format; convert it with "
+                             "hapticd-calibrate import " +
+                             f + " --out USER.ini and name that file)");
+  }
   if (sensor_count != 0 && cal.sensor_count != sensor_count) {
     throw std::runtime_error(glove.calibration_file + ": calibration for " +
                              std::to_string(cal.sensor_count) + " sensors, the glove has " +

@@ -59,3 +59,11 @@ hapticd_add_test(NAME daemon_reload_test
   SOURCES reload_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_reload_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# The daemon's calibration loader on files hapticd-calibrate import wrote, and on foreign files.
+hapticd_add_test(NAME daemon_calibration_import_test
+  SOURCES calibration_import_test.cpp
+  LIBS hapticd::daemon hapticd::test_support
+  LABELS tool)
+target_include_directories(daemon_calibration_import_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+add_dependencies(daemon_calibration_import_test hapticd-calibrate)
