@@ -1,7 +1,8 @@
 // hapticd-calibrate: the guided seven-pose calibration, done by ear.
 //
 // Walks the user through the poses of a profile: says what to do, gives the hold cue, waits the
-// reaction allowance, then captures once the hand is still (progress shown), confirms each pose
+// reaction allowance (a hand that has moved since the instruction and keeps still may begin its
+// stretch within it), then captures once the hand is still (progress shown), confirms each pose
 // with the captured cue, repeats a pose with what kept moving when it was never held or when the
 // solver finds a sensor that did not move, then writes the calibration file atomically. Every
 // wait counts from the end of what the user has heard (voice.hpp) and runs in sample time, so a
@@ -636,7 +637,8 @@ int main(int argc, char** argv) {
     voice->finish();
   };
   try {
-    const std::string hold_words = voice->plays_earcons() ? "at the rising tone" : "at \"hold still\"";
+    const std::string hold_words =
+        voice->plays_earcons() ? "at the rising tone" : "at \"hold still\"";
     const std::string done_words = voice->plays_earcons() ? "the bell" : "\"done\"";
     const std::string what =
         std::to_string(n) + " poses" + (opposition ? ", then 3 touches" : "") + ".";
