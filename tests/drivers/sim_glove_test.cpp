@@ -418,6 +418,58 @@ TEST(RawRecording, ValidateAndTheGloveRefuseAMismatch) {
   EXPECT_NO_THROW(sim::GloveProtocolSim(cfg, rec));
 }
 
+TEST(GloveProtocolSim, ARestartedStreamResumesTheRawRecordingWhereItWas) {
+  // A host that reconnects (stop, then S again) gets the next record not yet served, one period
+  // after its S, and the rest at their spacing: nothing of the recording is skipped or repeated.
+  auto rec = std::make_shared<sim::RawRecording>();
+  rec->sensor_count = 22;
+  for (int k = 0; k < 4; ++k) {
+    hand::RawCounts r{};
+    std::fill(r.begin(), r.begin() + 22, static_cast<std::uint16_t>(10 + k));
+    rec->records.push_back(r);
+  }
+  rec->times_s = {0.0, 0.1, 0.2, 0.3};  // a lap lasts 0.4 s
+  sim::GloveSimConfig cfg;
+  sim::GloveProtocolSim g(cfg, rec);
+  send(g, {'F', 0}, 0);  // filter off: the rate is the period's
+  const std::uint64_t t0 = 1'000'000'000;
+  const auto period = static_cast<std::uint64_t>(1e9 / g.rate_hz());
+  cg::Binary8Parser p({22, false, false});
+  auto served = [&](std::uint64_t from, std::uint64_t to, std::uint64_t origin) {
+    std::vector<std::pair<int, double>> got;  // first count, ms after origin
+    for (std::uint64_t t = from; t <= to; t += 1'000'000) {
+      Bytes out;
+      g.tick(t, out);
+      std::span<const std::uint8_t> rest(out);
+      while (!rest.empty()) {
+        cg::Record r;
+        cg::ParseEvent ev;
+        rest = rest.subspan(p.parse(rest, r, ev));
+        if (ev == cg::ParseEvent::kRecord)
+          got.emplace_back(r.raw[0], static_cast<double>(t - origin) * 1e-6);
+      }
+    }
+    return got;
+  };
+  send(g, {'S'}, t0);
+  auto a = served(t0, t0 + period + 150'000'000, t0 + period);
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(a[0].first, 10);
+  EXPECT_EQ(a[1].first, 11);
+  send(g, {cg::kStop}, t0 + 500'000'000);
+  const std::uint64_t t1 = t0 + 2'000'000'000;  // away 1.5 s: nothing served meanwhile
+  EXPECT_TRUE(served(t0 + 500'000'000, t1 - 1'000'000, t0).empty());
+  send(g, {'S'}, t1);
+  auto b = served(t1, t1 + period + 250'000'000, t1 + period);
+  ASSERT_EQ(b.size(), 3u);
+  const int expect_count[] = {12, 13, 10};  // then the next lap begins
+  const double expect_ms[] = {0, 100, 200};
+  for (std::size_t j = 0; j < b.size(); ++j) {
+    EXPECT_EQ(b[j].first, expect_count[j]) << j;
+    EXPECT_NEAR(b[j].second, expect_ms[j], 1.0) << j;
+  }
+}
+
 TEST(GloveProtocolSim, ServesRawRecordsExactlyAtTheirTimesAndLoops) {
   auto rec = std::make_shared<sim::RawRecording>();
   rec->sensor_count = 22;

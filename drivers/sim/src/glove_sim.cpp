@@ -214,6 +214,21 @@ void GloveProtocolSim::tick(std::uint64_t now_ns, std::vector<std::uint8_t>& out
   }
 }
 
+void GloveProtocolSim::start_stream(std::uint64_t now_ns) noexcept {
+  streaming_ = true;
+  next_ns_ = now_ns + static_cast<std::uint64_t>(1e9 / rate_hz());
+  if (raw_ && !raw_->times_s.empty()) {
+    // A recording resumes where it was: the next record not yet served goes out one period from
+    // now and the rest keep their spacing (the recording's time is shifted by the pause). A host
+    // that reconnects restarts the stream: it misses nothing of the recording, and a recorded
+    // gap (say the recording daemon's own reconnect) is served as the gap it was. Untimed
+    // records go on from raw_index_ at the rate's period. (Unsigned arithmetic: the shifted start
+    // may wrap; raw_due_ns adds the offset back.)
+    const std::uint64_t offset_ns = raw_due_ns(raw_index_) - raw_start_ns_;
+    raw_start_ns_ = next_ns_ - offset_ns;
+  }
+}
+
 void GloveProtocolSim::on_input(const std::uint8_t* data, std::size_t n, std::uint64_t now_ns,
                                 std::vector<std::uint8_t>& out) {
   if (start_ns_ == 0) start_ns_ = now_ns;
@@ -248,10 +263,7 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
       emit_record('G', now_ns, out);
       return consume(1, "G");
     case 'S':
-      streaming_ = true;
-      next_ns_ = now_ns + static_cast<std::uint64_t>(1e9 / rate_hz());
-      raw_start_ns_ = next_ns_;
-      raw_index_ = 0;
+      start_stream(now_ns);
       return consume(1, "S");
     case '?': {
       if (in_.size() < 2) return false;
@@ -310,11 +322,8 @@ bool GloveProtocolSim::handle_one(std::uint64_t now_ns, std::vector<std::uint8_t
       if (!cfg_.cg3) break;
       if (in_.size() < 2) return false;
       if (in_[1] == 'S') {
-        streaming_ = true;
         cg3_stream_ = true;
-        next_ns_ = now_ns + static_cast<std::uint64_t>(1e9 / rate_hz());
-        raw_start_ns_ = next_ns_;
-        raw_index_ = 0;
+        start_stream(now_ns);
         return consume(2, "1S");
       }
       if (in_[1] == 'e') {

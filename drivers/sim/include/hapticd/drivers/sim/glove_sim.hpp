@@ -82,9 +82,10 @@ class GloveProtocolSim {
   GloveSimConfig cfg_;
   std::shared_ptr<const MotionSource> motion_;
   std::shared_ptr<const RawRecording> raw_;
-  std::uint64_t raw_index_ = 0;  // records of raw_ served since streaming started (not wrapped)
-  std::uint64_t raw_start_ns_ = 0;
+  std::uint64_t raw_index_ = 0;     // records of raw_ served (or lost to a stall), not wrapped
+  std::uint64_t raw_start_ns_ = 0;  // when raw_index_ 0 was (or would have been) due
   [[nodiscard]] std::uint64_t raw_due_ns(std::uint64_t index) const noexcept;
+  void start_stream(std::uint64_t now_ns) noexcept;  // S / 1S
   GloveSensorModel model_;
   std::mt19937_64 rng_;
   std::vector<std::uint8_t> in_;
