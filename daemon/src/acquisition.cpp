@@ -35,6 +35,11 @@ void Acquisition::run() noexcept {
     const DeviceHealth h = rs == ReadStatus::kError ? DeviceHealth::kError : source_->health();
     if (rs == ReadStatus::kRecord) {
       in.health = h;
+      if (in.bits != deadband_bits_) {
+        deadband_ = calib::Deadband(calib::Deadband::half_width_for_bits(1, in.bits));
+        deadband_bits_ = in.bits;
+      }
+      deadband_.filter(in.raw, in.sensor_count, in.held);
       records_.store(records_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
       out_.write(in);
       if (raw_ != nullptr) raw_->push(in);

@@ -8,6 +8,7 @@
 #include <string>
 #include <thread>
 
+#include "hapticd/calibration/calibration.hpp"
 #include "stages.hpp"
 #include "triple_buffer.hpp"
 
@@ -78,6 +79,8 @@ class Acquisition {
   RawSink* raw_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> records_{0};
+  calib::Deadband deadband_{1};  // the acquisition thread's: every record, in arrival order
+  std::uint8_t deadband_bits_ = 8;
   std::thread thread_;
 };
 

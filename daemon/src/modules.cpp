@@ -29,7 +29,8 @@ namespace {
 class SessionGlove final : public GloveSource {
  public:
   SessionGlove(drivers::GloveSession::TransportFactory factory, drivers::GloveSessionConfig c)
-      : session_(std::move(factory), c) {}
+      : session_(std::move(factory), c),
+        bits_(c.protocol == drivers::GloveProtocol::kBinary8 ? 8 : 12) {}
   ReadStatus read(GloveInput& out, std::int64_t timeout_ns) noexcept override {
     if (stopped_.load(std::memory_order_acquire)) return ReadStatus::kClosed;
     drivers::GloveSample s;
@@ -45,6 +46,7 @@ class SessionGlove final : public GloveSource {
       out.seq = s.seq;
       out.sensor_count = s.sensor_count;
       out.raw = s.raw;
+      out.bits = bits_;
       out.has_status = s.has_status;
       out.status = s.status;
       return ReadStatus::kRecord;
@@ -82,6 +84,7 @@ class SessionGlove final : public GloveSource {
 
  private:
   drivers::GloveSession session_;
+  std::uint8_t bits_;
   std::atomic<bool> stopped_{false};
 };
 
@@ -89,19 +92,16 @@ class SessionGlove final : public GloveSource {
 class CalibrationStage final : public SensorStage {
  public:
   CalibrationStage(calib::Calibration cal, bool deadband)
-      : cal_(std::move(cal)),
-        deadband_(deadband ? calib::Deadband::half_width_for_bits(1, cal_.bits) : 0) {}
+      : cal_(std::move(cal)), deadband_(deadband) {}
   bool apply(const GloveInput& in, hand::SensorAngles& out) noexcept override {
     if (in.sensor_count != cal_.sensor_count) return false;
-    deadband_.filter(in.raw, in.sensor_count, filtered_);
-    cal_.apply(filtered_, out);
+    cal_.apply(deadband_ ? in.held : in.raw, out);  // the hold: filtered on acquisition
     return true;
   }
 
  private:
   calib::Calibration cal_;
-  calib::Deadband deadband_;
-  hand::RawCounts filtered_{};
+  bool deadband_;
 };
 
 // ---- projection, joints, forward kinematics -----------------------------------------------------

@@ -39,13 +39,20 @@ struct GloveInput {
   std::uint64_t seq = 0;           ///< record sequence number (0: none yet)
   std::uint8_t sensor_count = 0;   ///< 18 or 22
   hand::RawCounts raw{};           ///< record order
-  bool has_status = false;         ///< the record carried the glove's status byte
+  std::uint8_t bits = 8;           ///< resolution of raw: 8, or 12 (a CyberGlove III's records)
+  /// raw through the +/-1 count deadband (calib::Deadband at this resolution), which the
+  /// acquisition thread runs on every record in arrival order: the filter's state follows the
+  /// glove's record stream, not which records the servo's ticks happened to take (a recorded
+  /// session replayed through a second daemon filters the same).
+  hand::RawCounts held{};
+  bool has_status = false;  ///< the record carried the glove's status byte
   std::uint8_t status = 0;
   DeviceHealth health = DeviceHealth::kAbsent;
   std::uint64_t records = 0, dropped_frames = 0, resyncs = 0, reconnects = 0;
 };
 
-/// Deadband and calibration: raw counts (record order) to angles (Sensor order, rad).
+/// Deadband and calibration: raw counts (record order), or their deadband hold (GloveInput::held),
+/// to angles (Sensor order, rad).
 class SensorStage {
  public:
   virtual ~SensorStage() = default;

@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
@@ -144,6 +146,65 @@ TEST(Acquisition, AThreadHeldUpThreeHundredMillisecondsLosesNoRecordAndNeverReco
   std::filesystem::remove_all(dir);
   EXPECT_GE(last_seq, first_seq + 100) << "records stopped";
   EXPECT_EQ(reconnects, 0u);
+}
+
+// Delivers the scripted counts of sensor 0 (the others constant) as fast as asked: a burst the
+// servo's ticks could never take one by one. Then times out.
+class ScriptGlove final : public GloveSource {
+ public:
+  explicit ScriptGlove(std::vector<std::uint16_t> counts) : counts_(std::move(counts)) {}
+  ReadStatus read(GloveInput& out, std::int64_t /*timeout_ns*/) noexcept override {
+    if (stopped_.load()) return ReadStatus::kClosed;
+    if (next_ >= counts_.size()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      return ReadStatus::kTimeout;
+    }
+    out.seq = next_ + 1;
+    out.host_time_ns = 1000 + next_;
+    out.sensor_count = 22;
+    out.raw.fill(50);
+    out.raw[0] = counts_[next_++];
+    return ReadStatus::kRecord;
+  }
+  [[nodiscard]] DeviceHealth health() const noexcept override { return DeviceHealth::kOk; }
+  void stop() noexcept override { stopped_.store(true); }
+
+ private:
+  std::vector<std::uint16_t> counts_;
+  std::size_t next_ = 0;
+  std::atomic<bool> stopped_{false};
+};
+
+struct HeldSink final : RawSink {
+  void push(const GloveInput& in) noexcept override {
+    if (n < held.size()) held[n++] = in.held[0];
+  }
+  std::array<std::uint16_t, 16> held{};
+  std::atomic<std::size_t> n{0};
+};
+
+TEST(Acquisition, TheDeadbandHoldsEveryRecordInArrivalOrderWhateverTheServoTakes) {
+  // +/-1 count: a move of 2 or more replaces the hold, a move of 1 from it is held.
+  const std::vector<std::uint16_t> counts{100, 101, 102, 101, 100, 99, 101, 103, 104, 102};
+  const std::vector<std::uint16_t> held{100, 100, 102, 102, 100, 100, 100, 103, 103, 103};
+  TripleBuffer<GloveInput> buf;
+  HeldSink sink;
+  Acquisition acq(std::make_unique<ScriptGlove>(counts), buf, 10'000'000, &sink);
+  EXPECT_EQ(acq.start(0), "");
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (sink.n.load() < counts.size() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  acq.stop();
+  ASSERT_EQ(sink.n.load(), counts.size());
+  for (std::size_t k = 0; k < counts.size(); ++k)
+    EXPECT_EQ(sink.held[k], held[k]) << "record " << k + 1;
+  // The servo's buffer holds the newest record and the hold of the whole stream (filtering only
+  // the records ticks took, say records 1, 6 and 10: 100, 99, 102, would hold 102, not 103).
+  GloveInput in;
+  ASSERT_TRUE(buf.read(in));
+  EXPECT_EQ(in.seq, counts.size());
+  EXPECT_EQ(in.held[0], 103);
+  EXPECT_EQ(in.held[1], 50);
 }
 
 }  // namespace

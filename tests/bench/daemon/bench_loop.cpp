@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "hapticd/calibration/calibration.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
@@ -63,8 +64,10 @@ struct Rig {
     in.host_time_ns = now_ns;
     in.sensor_count = 22;
     in.health = hd::DeviceHealth::kOk;
+    deadband.filter(in.raw, 22, in.held);  // as the acquisition thread does, before the servo
     glove.write(in);
   }
+  hapticd::calib::Deadband deadband{1};
   hapticd::test::TempDir dir;
   std::string cal;
   hd::DaemonConfig cfg;
@@ -76,7 +79,8 @@ struct Rig {
   std::uint64_t seq = 0;
 };
 
-// One tick: deadband, calibration, projection, joints, FK, force controller, sim devices.
+// One tick: calibration (the deadband ran on "acquisition", in record()), projection, joints, FK,
+// force controller, sim devices.
 void BM_TickWithoutTouch(benchmark::State& state) {
   Rig rig;
   std::uint64_t now = hd::monotonic_ns();
