@@ -99,7 +99,7 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
     glove_stale = now_ns - glove_in_.host_time_ns > params_.stale_timeout_ns;
   }
 
-  // 2. Deadband + calibration, once per new record.
+  // 2. Calibration of the deadband hold (filtered on acquisition), once per new record.
   if (fresh_record) {
     last_glove_seq_ = glove_in_.seq;
     st.glove_seq = glove_in_.seq;

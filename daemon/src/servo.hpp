@@ -1,5 +1,6 @@
-// The servo thread's loop and its tick: latest glove sample -> deadband/calibration -> mapping,
-// projection, FK with the wrist pose -> touch -> force -> devices -> hand state to the publisher.
+// The servo thread's loop and its tick: latest glove sample (its deadband hold) -> calibration ->
+// mapping, projection, FK with the wrist pose -> touch -> force -> devices -> hand state to the
+// publisher.
 #pragma once
 
 #include <atomic>
