@@ -3,11 +3,15 @@
 #include <benchmark/benchmark.h>
 #include <pthread.h>
 #include <sched.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <fstream>
+#include <memory>
 #include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,6 +25,7 @@
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "hapticd/tools/domain_claim.hpp"
 #include "modules.hpp"
 #include "rt.hpp"
 #include "servo.hpp"
@@ -282,6 +287,112 @@ BENCHMARK(BM_GloveToDdsSubscriber)
     ->Args({1, 10})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
+
+/// utime + stime of a process, in clock ticks (/proc/PID/stat fields 14 and 15).
+double cpu_ticks(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(f, line);
+  const auto close = line.rfind(')');
+  if (close == std::string::npos) return 0.0;
+  std::istringstream rest(line.substr(close + 2));
+  std::string field;
+  double ut = 0, st = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) ut = std::stod(field);
+    if (i == 15) st = std::stod(field);
+  }
+  return ut + st;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The recorder's cost (issue 19): hapticd as a process on the simulated glove, 1 kHz loop, with
+// and without hapticd-record subscribed to every topic, alternated in the same run (rounds of
+// `state.range(0)` seconds each, `state.range(1)` rounds of each). Reported: the servo's wake-up
+// p99 (the median over the rounds of the median of the daemon's per-second diagnostics p99), the
+// recorder's CPU (% of one core) and the daemon's CPU with and without it.
+void BM_RecorderCost(benchmark::State& state) {
+  namespace dds = hd::dds;
+  const int seconds = static_cast<int>(state.range(0));
+  const int rounds = static_cast<int>(state.range(1));
+  const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
+  for (auto _ : state) {
+    auto claim = hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()));
+    const std::string domain = std::to_string(claim.id());
+    hapticd::test::TempDir dir;
+    const auto cal = write_sim_calibration(dir, 5);
+    hapticd::sim::GloveSimConfig gc;
+    gc.seed = 5;
+    hapticd::sim::SimGloveServer glove(gc, std::make_shared<hapticd::sim::RandomMotion>(5));
+    const auto link = (dir.path() / "glove").string();
+    glove.serve_pty(link);
+    dds::ParticipantConfig pc;
+    pc.domain_id = claim.id();
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    dds::Participant part(pc);
+    auto topic = dds::make_topic<dds::LoopDiagnosticsMsg>(part, dds::kDiagnosticsTopic);
+    dds::Reader<dds::LoopDiagnosticsMsg> reader(part, topic,
+                                                dds::qos_for_topic(dds::kDiagnosticsTopic));
+    hapticd::test::ChildProcess d(
+        HAPTICD_BIN_DIR "/hapticd",
+        {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link,
+         "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore", "--set",
+         "dds.domain_id=" + domain, "--set",
+         "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"},
+        {}, (dir.path() / "err").string());
+    std::this_thread::sleep_for(std::chrono::seconds(3));  // started, streaming
+    std::vector<double> p99_off, p99_on, daemon_off, daemon_on, recorder;
+    for (int r = 0; r < 2 * rounds; ++r) {
+      const bool on = r % 2 == 1;
+      std::unique_ptr<hapticd::test::ChildProcess> rec;
+      if (on) {
+        const std::string out = (dir.path() / ("bag" + std::to_string(r))).string();
+        rec = std::make_unique<hapticd::test::ChildProcess>(
+            HAPTICD_BIN_DIR "/hapticd-record",
+            std::vector<std::string>{"--out", out, "--domain", domain},
+            std::vector<std::string>{"CYCLONEDDS_URI=file://" HAPTICD_CONFIG_DIR
+                                     "/dds/cyclonedds-loopback.xml"},
+            (dir.path() / "rec.err").string());
+        std::this_thread::sleep_for(std::chrono::seconds(2));  // matched, past its start-up
+      }
+      (void)reader.take([](const dds::LoopDiagnosticsMsg&, const dds_sample_info_t&) {});
+      const double d0 = cpu_ticks(d.pid());
+      const double r0 = on ? cpu_ticks(rec->pid()) : 0.0;
+      const auto t0 = std::chrono::steady_clock::now();
+      std::vector<double> p99s;
+      while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
+        if (!reader.wait(std::chrono::milliseconds(200))) continue;
+        reader.take([&](const dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
+          p99s.push_back(static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
+        });
+      }
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double dcpu = (cpu_ticks(d.pid()) - d0) / hz / el * 100.0;
+      if (on) {
+        recorder.push_back((cpu_ticks(rec->pid()) - r0) / hz / el * 100.0);
+        rec->signal(SIGTERM);
+        (void)rec->wait_exit(std::chrono::seconds(20));
+      }
+      (on ? p99_on : p99_off).push_back(median(p99s));
+      (on ? daemon_on : daemon_off).push_back(dcpu);
+    }
+    d.signal(SIGTERM);
+    (void)d.wait_exit(std::chrono::seconds(3));
+    state.counters["wakeup_p99_off_us"] = median(p99_off);
+    state.counters["wakeup_p99_on_us"] = median(p99_on);
+    state.counters["p99_ratio_on_off"] = median(p99_off) > 0 ? median(p99_on) / median(p99_off) : 0;
+    state.counters["recorder_cpu_pct"] = median(recorder);
+    state.counters["daemon_cpu_off_pct"] = median(daemon_off);
+    state.counters["daemon_cpu_on_pct"] = median(daemon_on);
+  }
+}
+BENCHMARK(BM_RecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 
