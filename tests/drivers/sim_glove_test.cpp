@@ -418,6 +418,27 @@ TEST(RawRecording, ValidateAndTheGloveRefuseAMismatch) {
   EXPECT_NO_THROW(sim::GloveProtocolSim(cfg, rec));
 }
 
+/// The records `g` sends on ticks every 1 ms from `from` to `to`, parsed by `p`, each with the time
+/// of the tick that sent it.
+template <class Parser>
+std::vector<std::pair<hand::RawCounts, std::uint64_t>> ticked_records(sim::GloveProtocolSim& g,
+                                                                      Parser& p, std::uint64_t from,
+                                                                      std::uint64_t to) {
+  std::vector<std::pair<hand::RawCounts, std::uint64_t>> got;
+  for (std::uint64_t t = from; t <= to; t += 1'000'000) {
+    Bytes out;
+    g.tick(t, out);
+    std::span<const std::uint8_t> rest(out);
+    while (!rest.empty()) {
+      cg::Record r;
+      cg::ParseEvent ev;
+      rest = rest.subspan(p.parse(rest, r, ev));
+      if (ev == cg::ParseEvent::kRecord) got.emplace_back(r.raw, t);
+    }
+  }
+  return got;
+}
+
 TEST(GloveProtocolSim, ARestartedStreamResumesTheRawRecordingWhereItWas) {
   // A host that reconnects (stop, then S again) gets the next record not yet served, one period
   // after its S, and the rest at their spacing: nothing of the recording is skipped or repeated.
@@ -437,18 +458,8 @@ TEST(GloveProtocolSim, ARestartedStreamResumesTheRawRecordingWhereItWas) {
   cg::Binary8Parser p({22, false, false});
   auto served = [&](std::uint64_t from, std::uint64_t to, std::uint64_t origin) {
     std::vector<std::pair<int, double>> got;  // first count, ms after origin
-    for (std::uint64_t t = from; t <= to; t += 1'000'000) {
-      Bytes out;
-      g.tick(t, out);
-      std::span<const std::uint8_t> rest(out);
-      while (!rest.empty()) {
-        cg::Record r;
-        cg::ParseEvent ev;
-        rest = rest.subspan(p.parse(rest, r, ev));
-        if (ev == cg::ParseEvent::kRecord)
-          got.emplace_back(r.raw[0], static_cast<double>(t - origin) * 1e-6);
-      }
-    }
+    for (const auto& [raw, t] : ticked_records(g, p, from, to))
+      got.emplace_back(raw[0], static_cast<double>(t - origin) * 1e-6);
     return got;
   };
   send(g, {'S'}, t0);
@@ -490,19 +501,9 @@ TEST(GloveProtocolSim, ServesRawRecordsExactlyAtTheirTimesAndLoops) {
   cg::Cg3Parser p;
   std::vector<hand::RawCounts> got;
   std::vector<std::uint64_t> when;
-  for (std::uint64_t t = t0; t <= start + 1'300'000'000; t += 1'000'000) {
-    Bytes out;
-    g.tick(t, out);
-    std::span<const std::uint8_t> rest(out);
-    while (!rest.empty()) {
-      cg::Record r;
-      cg::ParseEvent ev;
-      rest = rest.subspan(p.parse(rest, r, ev));
-      if (ev == cg::ParseEvent::kRecord) {
-        got.push_back(r.raw);
-        when.push_back(t - start);
-      }
-    }
+  for (const auto& [raw, t] : ticked_records(g, p, t0, start + 1'300'000'000)) {
+    got.push_back(raw);
+    when.push_back(t - start);
   }
   // Laps at 0, 0.6 and 1.2 s: records at 0, .1, .15, .45, .6, .7, .75, 1.05, 1.2 s.
   ASSERT_EQ(got.size(), 9u);

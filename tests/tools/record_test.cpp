@@ -576,10 +576,11 @@ TEST_F(Record, ABagServedIntoASecondDaemonGivesTheRecordedHandStates) {
   ASSERT_TRUE(eventually([&] { return std::filesystem::exists(link2); }, 10s))
       << read_file(dir_.path() / "sim.err");
   const std::string bag2 = (dir_.path() / "bag2").string();
-  ChildProcess rec2(kRecord,
-                    {"--out", bag2, "--domain", domain(), "--topics", "glove_raw,hand_state",
-                     "--duration", std::to_string(static_cast<int>(span_s) + 6)},
-                    {}, (dir_.path() / "record2.err").string());
+  ChildProcess rec2(
+      kRecord,
+      {"--out", bag2, "--domain", domain(), "--topics", "glove_raw,hand_state", "--duration",
+       std::to_string(static_cast<long>(span_s) + scaled(std::chrono::seconds(6)).count())},
+      {}, (dir_.path() / "record2.err").string());
   const std::string cal = (dir_.path() / "calibration.ini").string();
   ChildProcess second(
       HAPTICD_BIN_DIR "/hapticd",
@@ -663,7 +664,9 @@ TEST_F(Record, ABagServedIntoASecondDaemonGivesTheRecordedHandStates) {
   }
   std::printf("round trip: %zu bag records, %zu served, %zu hand states compared, worst %.3g rad\n",
               n, again.glove.size(), compared, worst);
-  EXPECT_GT(compared, n / 4) << h1.size() << " and " << h2.size() << " hand states by record";
+  // (Under ThreadSanitizer the recorders lose most hand states: a few dozen compared still check.)
+  EXPECT_GT(compared, kCheckLoss ? n / 4 : 20)
+      << h1.size() << " and " << h2.size() << " hand states by record";
   EXPECT_EQ(differing, 0U) << compared << " records compared, worst " << worst << " rad, first "
                            << first_diff;
 }
