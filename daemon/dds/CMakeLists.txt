@@ -16,7 +16,8 @@ add_library(hapticd_daemon_dds STATIC
   src/entity.cpp
   src/topics.cpp
   src/publisher.cpp
-  src/command.cpp)
+  src/command.cpp
+  src/security.cpp)
 add_library(hapticd::daemon_dds ALIAS hapticd_daemon_dds)
 target_include_directories(hapticd_daemon_dds
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

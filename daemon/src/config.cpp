@@ -253,6 +253,21 @@ void add_setters(Parser& p) {
   s["dds.ros2_mirrors"] = [](DaemonConfig& c, const std::string& v) {
     c.dds.ros2_mirrors = parse_bool(v);
   };
+  s["dds.security"] = [](DaemonConfig& c, const std::string& v) {
+    c.dds.security_enforce = parse_enum<bool>(v, {{"off", false}, {"enforce", true}});
+  };
+  s["dds.keystore"] = [&p](DaemonConfig& c, const std::string& v) {
+    c.dds.keystore = p.path_value(v);
+  };
+  s["dds.enclave"] = [](DaemonConfig& c, const std::string& v) {
+    if (v.size() < 2 || v.front() != '/' || v.find("..") != std::string::npos) {
+      throw BadValue{"expected an enclave path such as /hapticd/daemon"};
+    }
+    c.dds.enclave = v;
+  };
+  s["dds.allow_insecure_network"] = [](DaemonConfig& c, const std::string& v) {
+    c.dds.allow_insecure_network = parse_bool(v);
+  };
   // [log]
   s["log.level"] = [](DaemonConfig& c, const std::string& v) {
     c.log.level = parse_enum<LogLevel>(v, {{"error", LogLevel::kError},
@@ -327,6 +342,9 @@ void validate(const DaemonConfig& c) {
   const double period_ms = 1000.0 / c.loop.rate_hz;
   require(c.loop.stale_timeout_ms >= 2.0 * period_ms, c,
           "key 'loop.stale_timeout_ms' must be at least two servo periods");
+  require(!c.dds.security_enforce || !c.dds.keystore.empty(), c,
+          "key 'dds.keystore' is required with dds.security = enforce (make one with "
+          "hapticd-keystore, docs/SECURITY.md)");
 }
 
 }  // namespace

@@ -145,6 +145,19 @@ DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointC
   pc.domain_id = cfg.domain_id;
   pc.config = cfg.config_file;
   pc.name = "hapticd";
+  if (cfg.security_enforce) {
+    pc.security = {dds::SecurityMode::enforce, cfg.keystore, cfg.enclave};
+  } else if (!cfg.allow_insecure_network) {
+    const std::string exposure = dds::network_exposure(cfg.config_file);
+    if (!exposure.empty()) {
+      throw dds::DdsError(
+          "dds: refusing to start with dds.security = off on a network beyond this host (" +
+          exposure +
+          "): anyone on that network could enable forces or load scenes. Set dds.security = "
+          "enforce with a keystore (docs/SECURITY.md), bind Cyclone to the loopback interface "
+          "(config/dds/cyclonedds-loopback.xml), or set dds.allow_insecure_network = true");
+    }
+  }
   participant_ = std::make_unique<dds::Participant>(pc);
   dds::PublisherConfig pub;
   std::copy(joint_names.begin(), joint_names.end(), pub.joint_names.begin());

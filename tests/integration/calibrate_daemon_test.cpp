@@ -102,7 +102,7 @@ class FakeDaemon final : public dds::CommandHandler {
       : motion_(std::move(motion)),
         model_(sim::GloveSensorModel::random_glove(kSeed, 22, 8)),
         cal_file_(std::move(cal_file)),
-        participant_(dds::ParticipantConfig{domain, loopback_config(), "fake-hapticd"}),
+        participant_(dds::ParticipantConfig{domain, loopback_config(), "fake-hapticd", {}}),
         glove_topic_(dds::make_topic<dds::GloveRawMsg>(participant_, dds::kGloveRawTopic)),
         status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
         glove_(participant_, glove_topic_, dds::qos_for_topic(dds::kGloveRawTopic)),

@@ -31,7 +31,8 @@ class DaemonSourceImpl final : public DaemonSource {
  public:
   explicit DaemonSourceImpl(const DaemonSourceOptions& o)
       : o_(o),
-        participant_(dds::ParticipantConfig{o.domain_id, o.dds_config, "hapticd-calibrate"}),
+        participant_(
+            dds::ParticipantConfig{o.domain_id, o.dds_config, "hapticd-calibrate", o.security}),
         glove_topic_(dds::make_topic<dds::GloveRawMsg>(participant_, dds::kGloveRawTopic)),
         status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
         // Best-effort like the writer; a deeper history than the writer's keep-last 1 so that a

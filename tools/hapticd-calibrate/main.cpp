@@ -31,6 +31,7 @@
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/dds_security.hpp"
 #include "hapticd/tools/utc.hpp"
 #include "prompter.hpp"
 #include "sources.hpp"
@@ -358,6 +359,8 @@ int main(int argc, char** argv) {
   app.add_option("--dds-config", dds_config,
                  "Cyclone DDS config file (--daemon; default: $CYCLONEDDS_URI)")
       ->needs(dmn);
+  hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/operator"};
+  hapticd::tools::add_dds_security_options(app, security);
   app.add_option("--connect-timeout", connect_timeout_s,
                  "seconds to wait for the daemon's first glove record (--daemon)")
       ->check(CLI::Range(0.1, 120.0))
@@ -469,6 +472,8 @@ int main(int argc, char** argv) {
         calibrate::DaemonSourceOptions d;
         d.domain_id = domain;
         d.dds_config = dds_config;
+        d.security = daemon::dds::security_for_tool(security.keystore, security.enclave,
+                                                    security.default_enclave);
         d.bits = dp.resolution_bits;
         d.connect_timeout_s = connect_timeout_s;
         d.no_data_timeout_s = no_data_timeout_s;

@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "calib_sim.hpp"
+#include "hapticd/daemon/dds/security.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/hand_model/sensors.hpp"
 
@@ -86,8 +87,10 @@ std::unique_ptr<SampleSource> make_device_source(const std::string& device,
 
 /// Where to find the running daemon (its [dds] settings) and how long to wait for it.
 struct DaemonSourceOptions {
-  std::uint32_t domain_id = 0;     ///< hapticd's dds.domain_id
-  std::string dds_config;          ///< Cyclone config file; empty = $CYCLONEDDS_URI
+  std::uint32_t domain_id = 0;  ///< hapticd's dds.domain_id
+  std::string dds_config;       ///< Cyclone config file; empty = $CYCLONEDDS_URI
+  /// DDS Security: off, or the operator enclave (--keystore/--enclave or ROS_SECURITY_*).
+  daemon::dds::SecurityConfig security;
   int bits = 8;                    ///< record resolution of the daemon's glove (its device profile)
   double connect_timeout_s = 5.0;  ///< no glove record within this long at start: no daemon
   double no_data_timeout_s = 5.0;  ///< no glove record for this long later: the daemon vanished

@@ -16,6 +16,7 @@
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/dds_security.hpp"
 
 int main(int argc, char** argv) {
   using namespace hapticd::daemon::dds;
@@ -35,6 +36,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 3600.0));
   app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", dds_config, "Cyclone DDS config file (default: $CYCLONEDDS_URI)");
+  hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/operator"};
+  hapticd::tools::add_dds_security_options(app, security);
   app.add_flag("--json", json, "print the reply as a JSON object {ok, code, message}");
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   for (char& c : command) {
@@ -47,7 +50,8 @@ int main(int argc, char** argv) {
     if (!ec) argument = abs.lexically_normal().string();
   }
   try {
-    const Participant participant({domain, dds_config, "hapticd-ctl"});
+    const Participant participant(
+        hapticd::tools::tool_participant(domain, dds_config, "hapticd-ctl", security));
     CommandClient client(participant);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(timeout_s * 1000));
     const auto reply = client.call(command, argument, timeout);

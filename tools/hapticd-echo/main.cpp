@@ -14,6 +14,7 @@
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/dds_security.hpp"
 #include "printer.hpp"
 
 namespace hapticd::tools {
@@ -241,6 +242,7 @@ struct Options {
   double timeout_s = 0;     // 0 = none
   std::uint32_t domain = 0;
   std::string dds_config;
+  DdsSecurityOptions security{"", "", "/hapticd/viewer"};
 };
 
 // Rate and gap statistics over the whole run and per one-second window.
@@ -329,7 +331,8 @@ std::string canonical(std::string t) {
 int run(const Options& o) {
   const std::string t = canonical(o.topic);
   qos_for_topic(t);  // throws for an unknown topic, before joining DDS
-  const Participant participant({o.domain, o.dds_config, "hapticd-echo"});
+  const Participant participant(
+      tool_participant(o.domain, o.dds_config, "hapticd-echo", o.security));
   if (t == kGloveRawTopic) return echo<GloveRawMsg>(participant, t, o);
   if (t == kHandStateTopic) return echo<HandStateMsg>(participant, t, o);
   if (t == kForceCommandTopic) return echo<ForceCommandMsg>(participant, t, o);
@@ -361,6 +364,7 @@ int main(int argc, char** argv) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", o.dds_config,
                  "Cyclone DDS config file (default: $CYCLONEDDS_URI)");
+  add_dds_security_options(app, o.security);
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

@@ -223,7 +223,7 @@ void append_topics(std::ostringstream& x, const char* element, const std::vector
 }
 
 constexpr const char* kDomains =
-    "<domains>\n          <id_range>\n            <min>0</min>\n            <max>232</max>\n"
+    "<domains>\n          <id_range>\n            <min>0</min>\n            <max>230</max>\n"
     "          </id_range>\n        </domains>";
 
 }  // namespace
@@ -289,10 +289,6 @@ std::string governance_xml(const CreateOptions& options) {
   const std::string_view data = protection_name(options.data);
   std::ostringstream x;
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-       "<!-- hapticd governance (hapticd-keystore): unauthenticated participants refused, join\n"
-       "     access control, discovery and liveliness encrypted, RTPS messages signed, topic data "
-    << data
-    << ". -->\n"
        "<dds xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
        "xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/20170901/"
        "omg_shared_ca_governance.xsd\">\n"
@@ -332,9 +328,6 @@ std::string permissions_xml(std::string_view enclave, Role role, int valid_days)
   const Grant g = grant_for(role);
   std::ostringstream x;
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-       "<!-- hapticd permissions of enclave "
-    << enclave << ", role " << role_name(role)
-    << " (hapticd-keystore); anything not allowed here is denied. -->\n"
        "<dds xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
        "xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/20170901/"
        "omg_shared_ca_permissions.xsd\">\n"

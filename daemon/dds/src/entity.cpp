@@ -75,11 +75,25 @@ Participant::Participant(const ParticipantConfig& config) : domain_id_(config.do
 
   dds_qos_t* qos = dds_create_qos();
   dds_qset_userdata(qos, config.name.data(), config.name.size());
+  try {
+    apply_security(qos, config.security);
+  } catch (...) {
+    dds_delete_qos(qos);
+    release_domain();
+    throw;
+  }
   const dds_entity_t p = dds_create_participant(config.domain_id, qos, nullptr);
   dds_delete_qos(qos);
   if (p < 0) {
     release_domain();
-    check(p, "create participant on domain " + std::to_string(config.domain_id));
+    std::string what = "create participant on domain " + std::to_string(config.domain_id);
+    if (config.security.mode == SecurityMode::enforce) {
+      what += " as enclave '" + config.security.enclave + "' of keystore '" +
+              config.security.keystore +
+              "' (a certificate, permissions or governance not signed by the keystore's CA, "
+              "expired, or not matching the enclave)";
+    }
+    check(p, what);
   }
   participant_ = Entity(p);
 }

@@ -104,6 +104,12 @@ struct DdsConfig {
   std::uint32_t domain_id = 0;  ///< DDS domain (0..232)
   std::string config_file;      ///< Cyclone XML config (absolute); empty: CYCLONEDDS_URI/defaults
   bool ros2_mirrors = true;     ///< also publish rt/hapticd/joint_states, wrist_pose, wrist_wrench
+  /// dds.security: off | enforce (DDS Security with the enclave below, docs/SECURITY.md).
+  bool security_enforce = false;
+  std::string keystore;                     ///< dds.keystore: the keystore folder (absolute)
+  std::string enclave = "/hapticd/daemon";  ///< dds.enclave: the daemon's enclave in it
+  /// dds.allow_insecure_network: start with security off on a non-loopback interface.
+  bool allow_insecure_network = false;
 };
 
 enum class LogLevel : std::uint8_t { kError = 3, kWarning = 4, kNotice = 5, kInfo = 6, kDebug = 7 };

@@ -12,6 +12,8 @@
 #include <string_view>
 #include <utility>
 
+#include "hapticd/daemon/dds/security.hpp"
+
 namespace hapticd::daemon::dds {
 
 /// A DDS set-up step failed; the message names the step, the entity and Cyclone's reason.
@@ -57,6 +59,8 @@ struct ParticipantConfig {
   std::string config;
   /// Participant name shown in discovery data (user data), e.g. "hapticd".
   std::string name = "hapticd";
+  /// DDS Security (security.hpp): off, or the keystore enclave this participant authenticates as.
+  SecurityConfig security;
 };
 
 /// A domain participant. When ParticipantConfig::config is set, the domain is created with that
