@@ -4,6 +4,10 @@ hapticd_add_test(NAME hapticd_hand_cli_test
 add_dependencies(hapticd_hand_cli_test hapticd-hand)
 
 
+# hapticd-keystore: the layout, keys and signatures (verified with the openssl tool), bad input.
+hapticd_add_test(NAME keystore_test SOURCES keystore_test.cpp LABELS tool)
+add_dependencies(keystore_test hapticd-keystore)
+
 # A 60 s soak of the daemon on simulated devices under injected faults (tools/hapticd-soak).
 hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150
   LIBS nlohmann_json::nlohmann_json)
@@ -22,7 +26,7 @@ set_tests_properties(tools_bench_test PROPERTIES LABELS tool TIMEOUT 30)
 
 # Every command-line program: a usage error exits 2 (with CLI11's message), --help exits 0.
 foreach(tool hapticd hapticd-ctl hapticd-echo hapticd-hand hapticd-glove-probe hapticd-glove-sim
-             hapticd-calib-eval hapticd-calibrate hapticd-soak hapticd-touch hapticd-record hapticd-replay make-demo-scene)
+             hapticd-calib-eval hapticd-calibrate hapticd-soak hapticd-touch hapticd-record hapticd-replay hapticd-keystore make-demo-scene)
   add_test(NAME cli_usage_${tool}
     COMMAND sh -c "\"$0\" --no-such-option >/dev/null 2>&1; rc=$?; if [ $rc -ne 2 ]; then echo \"$0 --no-such-option: exit $rc, expected 2\"; exit 1; fi; \"$0\" --help >/dev/null"
       $<TARGET_FILE:${tool}>)
