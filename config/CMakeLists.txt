@@ -29,7 +29,7 @@ endif()
 # comments included, as shipped. force_control.ini sits beside it (settings, a conffile too).
 function(hapticd_installed_config in out datadir)
   file(READ ${in} text)
-  string(REGEX REPLACE "\n(profile|constraints_file) = ([^/\n][^\n]*)" "\n\\1 = ${datadir}/\\2"
+  string(REGEX REPLACE "\n(profile|constraints_file|config_file) = ([^/\n][^\n]*)" "\n\\1 = ${datadir}/\\2"
     text "${text}")
   string(REPLACE "; Relative paths are resolved against the folder of this file."
     "; Relative paths are resolved against the folder of this file (/etc/hapticd); the shipped\n; data is in ${datadir}." text "${text}")

@@ -17,10 +17,10 @@ target_include_directories(daemon_servo_test PRIVATE ${PROJECT_SOURCE_DIR}/daemo
 # Runs the hapticd executable.
 hapticd_add_test(NAME daemon_process_test
   SOURCES daemon_test.cpp
-  LIBS hapticd::daemon
+  LIBS hapticd::daemon hapticd_keystore
   LABELS integration
-  TIMEOUT 60)
-add_dependencies(daemon_process_test hapticd)
+  TIMEOUT 120)
+add_dependencies(daemon_process_test hapticd hapticd-ctl)
 
 hapticd_add_test(NAME daemon_acquisition_test
   SOURCES acquisition_test.cpp

@@ -8,6 +8,8 @@
 #include <map>
 
 #include "daemon_process.hpp"
+#include "keystore.hpp"
+#include "run_tool.hpp"
 #include "test_domain.hpp"
 
 namespace hapticd::test {
@@ -183,6 +185,98 @@ TEST(Daemon, ServoAndPublisherThreadsRunAtTheirConfiguredPriorities) {
     if (name == "hapticd-servo" || name == "hapticd-pub") continue;
     EXPECT_EQ(pol.first, SCHED_OTHER) << name;
   }
+}
+
+// The [dds] section of a bare daemon on this test's domain, with `extra` lines.
+std::string with_dds(const std::string& extra) {
+  return kBare +
+         "[dds]\ndomain_id = " + std::to_string(hapticd::daemon::dds::test::test_domain_id()) +
+         "\n" + extra;
+}
+
+TEST(Daemon, SecurityOffOnANonLoopbackInterfaceIsRefusedAtStart) {
+  TempDir dir;
+  // The shipped workstation config binds Cyclone to eth0: refused before DDS is touched.
+  const auto cfg = dir.write(
+      "h.ini", with_dds("config_file = " HAPTICD_CONFIG_DIR "/dds/cyclonedds-workstation.xml\n"));
+  ChildProcess d(kExe, {"--config", cfg}, {}, (dir.path() / "err").string());
+  EXPECT_EQ(d.wait_exit(10s).value_or(-1), 1);
+  const auto err = read_file(dir.path() / "err");
+  EXPECT_NE(err.find("refusing to start with dds.security = off on a network beyond this host"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("interface 'eth0' is not a loopback interface"), std::string::npos) << err;
+  EXPECT_NE(err.find("dds.allow_insecure_network = true"), std::string::npos) << err;
+}
+
+TEST(Daemon, SecurityOffWithNoCycloneConfigIsRefusedAtStart) {
+  TempDir dir;
+  const auto cfg = dir.write("h.ini", with_dds(""));
+  // No dds.config_file and an empty CYCLONEDDS_URI: Cyclone would pick an interface itself.
+  ChildProcess d(kExe, {"--config", cfg}, {"CYCLONEDDS_URI="}, (dir.path() / "err").string());
+  EXPECT_EQ(d.wait_exit(10s).value_or(-1), 1);
+  const auto err = read_file(dir.path() / "err");
+  EXPECT_NE(err.find("Cyclone picks a network interface itself"), std::string::npos) << err;
+}
+
+TEST(Daemon, SecurityEnforceNeedsTheEnclavesFiles) {
+  TempDir dir;
+  const auto cfg = dir.write(
+      "h.ini", with_dds("security = enforce\nkeystore = " + (dir.path() / "none").string() +
+                        "\nconfig_file = " HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml\n"));
+  ChildProcess d(kExe, {"--config", cfg}, {}, (dir.path() / "err").string());
+  EXPECT_EQ(d.wait_exit(10s).value_or(-1), 1);
+  const auto err = read_file(dir.path() / "err");
+  EXPECT_NE(err.find((dir.path() / "none/enclaves/hapticd/daemon/identity_ca.cert.pem").string() +
+                     ": missing or not readable"),
+            std::string::npos)
+      << err;
+  const auto no_keystore = dir.write("k.ini", with_dds("security = enforce\n"));
+  ChildProcess k(kExe, {"--config", no_keystore}, {}, (dir.path() / "err2").string());
+  EXPECT_EQ(k.wait_exit(10s).value_or(-1), 1);
+  EXPECT_NE(read_file(dir.path() / "err2").find("key 'dds.keystore' is required"),
+            std::string::npos)
+      << read_file(dir.path() / "err2");
+}
+
+TEST(Daemon, WithSecurityTheOperatorCommandsAndTheViewerIsRefused) {
+  namespace ks = hapticd::tools::keystore;
+  TempDir dir;
+  const auto keystore = dir.path() / "ks";
+  ks::create(keystore);
+  ks::add_enclave(keystore, "/hapticd/daemon", {ks::Role::daemon});
+  ks::add_enclave(keystore, "/hapticd/operator", {ks::Role::op});
+  ks::add_enclave(keystore, "/hapticd/viewer", {ks::Role::viewer});
+  const std::string loopback = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+  const auto cfg =
+      dir.write("h.ini", with_dds("security = enforce\nkeystore = " + keystore.string() +
+                                  "\nconfig_file = " + loopback + "\n"));
+  const auto sock = (dir.path() / "notify").string();
+  NotifySocket notify(sock);
+  ChildProcess d(kExe, {"--config", cfg}, {"NOTIFY_SOCKET=" + sock}, (dir.path() / "err").string());
+  ASSERT_TRUE(notify.wait_for("READY=1", 10s)) << read_file(dir.path() / "err");
+  const std::vector<std::string> common{
+      "--domain",     std::to_string(hapticd::daemon::dds::test::test_domain_id()),
+      "--dds-config", loopback,
+      "--keystore",   keystore.string(),
+      "-t",           "30"};
+  auto args = [&](const std::string& command, const std::string& enclave) {
+    std::vector<std::string> a{command, "--enclave", enclave, "--json"};
+    a.insert(a.end(), common.begin(), common.end());
+    return a;
+  };
+  const auto viewer = hapticd::daemon::dds::test::run_tool(
+      "hapticd-ctl", args("status", "/hapticd/viewer"), scaled(60s));
+  EXPECT_EQ(viewer.exit_code, 2) << viewer.out << viewer.err;
+  // The viewer's permissions do not grant the command topics: refused by its own participant.
+  EXPECT_NE(viewer.err.find("'hapticd/command/request'"), std::string::npos) << viewer.err;
+  EXPECT_NE(viewer.err.find("Not Allowed By Security"), std::string::npos) << viewer.err;
+  const auto op = hapticd::daemon::dds::test::run_tool(
+      "hapticd-ctl", args("status", "/hapticd/operator"), scaled(60s));
+  EXPECT_EQ(op.exit_code, 0) << op.out << op.err;
+  EXPECT_NE(op.out.find("\"ok\":true"), std::string::npos) << op.out;
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait_exit(5s).value_or(-1), 0);
 }
 
 }  // namespace

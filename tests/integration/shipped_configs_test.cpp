@@ -1,7 +1,8 @@
 // Every daemon configuration shipped in config/ (hapticd*.ini): `hapticd --check` passes on it and
 // the daemon started on it runs (READY, a fresh calibrated hand state over DDS from the simulated
 // glove, a clean stop). Only what a workstation's files cannot know is overridden: the glove's tty
-// (a pty here), the calibration, the DDS domain and loopback config, the real-time policy. A
+// (a pty here), the calibration, the DDS domain and loopback config (security off: the site makes
+// its own keystore), the real-time policy. A
 // shipped config that --check passes but the start refuses (issue 15: kind = hardware) fails here.
 // And --check refuses what the start refuses, with the same message.
 #include <gtest/gtest.h>
@@ -74,6 +75,7 @@ class ShippedConfig : public ::testing::TestWithParam<std::string> {
             "--set",    "glove.calibration_file=" + cal_path_,
             "--set",    "dds.domain_id=" + std::to_string(dds::test::test_domain_id()),
             "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml",
+            "--set",    "dds.security=off",
             "--set",    "realtime.policy=ignore"};
   }
   bool fresh_hand_state(std::chrono::milliseconds timeout) {
@@ -177,7 +179,7 @@ TEST(ShippedConfigs, TheWorkstationConfigRunsGloveOnlyAndSaysSo) {
                   "glove.calibration_file=" + (dir.path() / "none.ini").string(), "--set",
                   "dds.domain_id=" + std::to_string(dds::test::test_domain_id()), "--set",
                   "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
-                  "realtime.policy=ignore"},
+                  "dds.security=off", "--set", "realtime.policy=ignore"},
                  {"NOTIFY_SOCKET=" + sock}, log);
   ASSERT_TRUE(notify.wait_for("READY=1", 10s)) << read_file(log);
   d.signal(SIGTERM);
