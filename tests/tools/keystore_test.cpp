@@ -30,13 +30,6 @@ std::pair<int, std::string> sh(const std::string& command) {
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 class Keystore : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -62,7 +55,7 @@ TEST_F(Keystore, CreateMakesTheSros2Layout) {
   EXPECT_EQ(fs::status(k / "private").permissions() & fs::perms::all, fs::perms::owner_all);
   EXPECT_EQ(fs::status(k / "private/ca.key.pem").permissions() & fs::perms::all,
             fs::perms::owner_read | fs::perms::owner_write);
-  const std::string gov = slurp(k / "enclaves/governance.xml");
+  const std::string gov = read_file(k / "enclaves/governance.xml");
   for (const char* want :
        {"<allow_unauthenticated_participants>false</allow_unauthenticated_participants>",
         "<enable_join_access_control>true</enable_join_access_control>",
@@ -87,7 +80,7 @@ TEST_F(Keystore, SignProtectionIsWrittenToTheGovernance) {
   const std::string other = (dir_.path() / "signed").string();
   const auto c = run_tool("hapticd-keystore", {"create", other, "--protection", "sign"});
   ASSERT_EQ(c.exit_code, 0) << c.err;
-  const std::string gov = slurp(fs::path(other) / "enclaves/governance.xml");
+  const std::string gov = read_file(fs::path(other) / "enclaves/governance.xml");
   EXPECT_NE(gov.find("<data_protection_kind>SIGN</data_protection_kind>"), std::string::npos);
   EXPECT_NE(gov.find("<discovery_protection_kind>ENCRYPT</discovery_protection_kind>"),
             std::string::npos);
@@ -113,14 +106,14 @@ TEST_F(Keystore, EnclaveHasCertificateKeyAndSignedDefaultDenyPermissions) {
                          "/permissions_ca.cert.pem");
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("<subject_name>CN=/hapticd/viewer</subject_name>"), std::string::npos) << out;
-  const std::string perm = slurp(e + "/permissions.xml");
+  const std::string perm = read_file(e + "/permissions.xml");
   EXPECT_NE(perm.find("<grant name=\"/hapticd/viewer\">"), std::string::npos);
   EXPECT_NE(perm.find("<default>DENY</default>"), std::string::npos);
   EXPECT_EQ(perm.find("<publish>"), std::string::npos) << "a viewer publishes nothing";
   EXPECT_NE(perm.find("<topic>hapticd/hand_state</topic>"), std::string::npos);
   EXPECT_EQ(perm.find("hapticd/command"), std::string::npos) << perm;
   // A permissions file edited after signing fails verification.
-  std::string p7s = slurp(e + "/permissions.p7s");
+  std::string p7s = read_file(e + "/permissions.p7s");
   p7s.replace(p7s.find("DENY"), 4, "ALLO");
   std::ofstream(dir_.path() / "edited.p7s") << p7s;
   std::tie(rc, out) =
@@ -136,7 +129,7 @@ TEST_F(Keystore, RolesGrantWhatTheyShould) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   const auto perm = [&](const char* role) {
-    return slurp(ks_ + "/enclaves/hapticd/" + role + "/permissions.xml");
+    return read_file(ks_ + "/enclaves/hapticd/" + role + "/permissions.xml");
   };
   const std::string op = perm("operator");
   EXPECT_NE(op.find("<publish>\n          <topics>\n            <topic>hapticd/command/request"),
@@ -182,12 +175,12 @@ TEST_F(Keystore, BadInputIsRefusedAndChangesNothing) {
   // An enclave that exists already keeps its files.
   r = run_tool("hapticd-keystore", {"enclave", ks_, "/hapticd/v", "--role", "viewer"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string cert = slurp(ks_ + "/enclaves/hapticd/v/cert.pem");
+  const std::string cert = read_file(ks_ + "/enclaves/hapticd/v/cert.pem");
   r = run_tool("hapticd-keystore", {"enclave", ks_, "/hapticd/v", "--role", "operator"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("exists already"), std::string::npos) << r.err;
-  EXPECT_EQ(slurp(ks_ + "/enclaves/hapticd/v/cert.pem"), cert);
-  EXPECT_EQ(slurp(ks_ + "/enclaves/hapticd/v/permissions.xml").find("hapticd/command"),
+  EXPECT_EQ(read_file(ks_ + "/enclaves/hapticd/v/cert.pem"), cert);
+  EXPECT_EQ(read_file(ks_ + "/enclaves/hapticd/v/permissions.xml").find("hapticd/command"),
             std::string::npos);
   // Out-of-range validity.
   r = run_tool("hapticd-keystore",

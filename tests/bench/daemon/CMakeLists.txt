@@ -9,3 +9,9 @@ hapticd_add_bench(NAME bench_loop
     hapticd::tools_common)
 target_include_directories(bench_loop PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src
   ${PROJECT_SOURCE_DIR}/tests/support)
+
+# DDS Security's cost on the hand-state hop: off, data signed, data encrypted, in the same run
+# (docs/BENCHMARKS.md, "DDS Security").
+hapticd_add_bench(NAME bench_dds_security
+  SOURCES bench_dds_security.cpp
+  LIBS hapticd::daemon_dds hapticd_keystore hapticd::tools_common)

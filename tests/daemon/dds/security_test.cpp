@@ -57,13 +57,6 @@ class RecordingHandler : public CommandHandler {
   std::atomic<bool> forces_enabled{false};
 };
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 class SecureDaemon : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -79,7 +72,7 @@ class SecureDaemon : public ::testing::Test {
     ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
     // Tampered: the signed viewer permissions edited to allow everything by default.
     const auto p7s = a / "enclaves/hapticd/tampered/permissions.p7s";
-    std::string text = slurp(p7s);
+    std::string text = hapticd::test::read_file(p7s);
     const auto at = text.find("<default>DENY</default>");
     ASSERT_NE(at, std::string::npos);
     text.replace(at, 23, "<default>ALLOW</default>");
