@@ -21,6 +21,7 @@
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/dds_security.hpp"
 #include "hapticd/tools/stop_signal.hpp"
 
 namespace hapticd::tools {
@@ -72,7 +73,7 @@ struct Subscription {
 };
 
 int run(const std::string& out, const std::vector<std::string>& names, double duration_s,
-        std::optional<std::uint32_t> domain) {
+        std::optional<std::uint32_t> domain, const hapticd::tools::DdsSecurityOptions& security) {
   std::vector<const bag::BagTopic*> topics;
   if (names.empty()) {
     for (const auto& t : bag::all_topics())
@@ -96,6 +97,7 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
   pc.name = "hapticd-record";
   if (domain) pc.domain_id = *domain;
   pc.config = dds_config();
+  pc.security = security_for_tool(security.keystore, security.enclave, security.default_enclave);
   Participant participant(pc);
   Entity waitset(check(dds_create_waitset(participant.handle()), "create waitset"));
   std::vector<Subscription> subs;
@@ -209,10 +211,12 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
       ->check(CLI::Range(0, 232));
+  hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/recorder"};
+  hapticd::tools::add_dds_security_options(app, security);
   if (auto rc = parse_args(app, argc, argv)) return *rc;
   install_stop_signals();
   try {
-    return run(out, topics, duration, domain);
+    return run(out, topics, duration, domain, security);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hapticd-record: %s\n", e.what());
     return 1;

@@ -22,6 +22,7 @@
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/dds_security.hpp"
 #include "hapticd/tools/stop_signal.hpp"
 
 namespace hapticd::tools {
@@ -121,11 +122,12 @@ std::string column_text(sqlite3_stmt* st, int c) {
 }
 
 int run(const std::string& dir, double rate, double start_s, bool loop, double wait_s,
-        std::optional<std::uint32_t> domain) {
+        std::optional<std::uint32_t> domain, const hapticd::tools::DdsSecurityOptions& security) {
   Db db(dir);
   ParticipantConfig pc;
   pc.name = "hapticd-replay";
   if (domain) pc.domain_id = *domain;
+  pc.security = security_for_tool(security.keystore, security.enclave, security.default_enclave);
   Participant participant(pc);
 
   std::map<std::int64_t, Output> outputs;
@@ -250,10 +252,13 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
       ->check(CLI::Range(0, 232));
+  // A replay publishes what the daemon published: it needs an enclave with the daemon role.
+  hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/daemon"};
+  hapticd::tools::add_dds_security_options(app, security);
   if (auto rc = parse_args(app, argc, argv)) return *rc;
   install_stop_signals();
   try {
-    return run(dir, rate, start, loop, wait, domain);
+    return run(dir, rate, start, loop, wait, domain, security);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hapticd-replay: %s\n", e.what());
     return 1;
