@@ -52,6 +52,15 @@ class Entity {
 
 /// Where and how to join DDS: the daemon's [dds] settings.
 struct ParticipantConfig {
+  ParticipantConfig() = default;
+  /// {domain, config, name} as the tools and tests write it; security off unless given.
+  ParticipantConfig(std::uint32_t domain, std::string cfg, std::string participant_name,
+                    SecurityConfig sec = {})
+      : domain_id(domain),
+        config(std::move(cfg)),
+        name(std::move(participant_name)),
+        security(std::move(sec)) {}
+
   /// DDS domain id, 0..232 (the DDSI port mapping limit).
   std::uint32_t domain_id = 0;
   /// Cyclone configuration: empty = CYCLONEDDS_URI (or Cyclone's defaults); otherwise a file path
