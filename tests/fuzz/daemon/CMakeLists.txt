@@ -13,7 +13,7 @@ target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daem
 # hapticd/command/request: command name and argument as a client may send them.
 hapticd_add_fuzzer(NAME fuzz_command
   SOURCES fuzz_command.cpp ${PROJECT_SOURCE_DIR}/daemon/dds/src/command.cpp
-    ${PROJECT_SOURCE_DIR}/daemon/dds/src/entity.cpp ${PROJECT_SOURCE_DIR}/daemon/dds/src/topics.cpp
+    ${PROJECT_SOURCE_DIR}/daemon/dds/src/entity.cpp ${PROJECT_SOURCE_DIR}/daemon/dds/src/security.cpp ${PROJECT_SOURCE_DIR}/daemon/dds/src/topics.cpp
   LIBS hapticd_dds_msgs Threads::Threads)
 target_include_directories(fuzz_command PRIVATE ${PROJECT_SOURCE_DIR}/daemon/dds/include
   ${PROJECT_SOURCE_DIR}/daemon/dds/src)
