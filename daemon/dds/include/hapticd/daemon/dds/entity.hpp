@@ -12,6 +12,8 @@
 #include <string_view>
 #include <utility>
 
+#include "hapticd/daemon/dds/security.hpp"
+
 namespace hapticd::daemon::dds {
 
 /// A DDS set-up step failed; the message names the step, the entity and Cyclone's reason.
@@ -50,6 +52,15 @@ class Entity {
 
 /// Where and how to join DDS: the daemon's [dds] settings.
 struct ParticipantConfig {
+  ParticipantConfig() = default;
+  /// {domain, config, name} as the tools and tests write it; security off unless given.
+  ParticipantConfig(std::uint32_t domain, std::string cfg, std::string participant_name,
+                    SecurityConfig sec = {})
+      : domain_id(domain),
+        config(std::move(cfg)),
+        name(std::move(participant_name)),
+        security(std::move(sec)) {}
+
   /// DDS domain id, 0..232 (the DDSI port mapping limit).
   std::uint32_t domain_id = 0;
   /// Cyclone configuration: empty = CYCLONEDDS_URI (or Cyclone's defaults); otherwise a file path
@@ -57,6 +68,8 @@ struct ParticipantConfig {
   std::string config;
   /// Participant name shown in discovery data (user data), e.g. "hapticd".
   std::string name = "hapticd";
+  /// DDS Security (security.hpp): off, or the keystore enclave this participant authenticates as.
+  SecurityConfig security;
 };
 
 /// A domain participant. When ParticipantConfig::config is set, the domain is created with that
