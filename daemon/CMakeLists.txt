@@ -18,10 +18,15 @@ hapticd_add_module(NAME daemon
     src/diagnostics.cpp
     src/watchdog.cpp
     src/dds_bridge.cpp
-  DEPS hapticd::hand_model hapticd::calibration hapticd::drivers hapticd::drivers_sim
+    src/force_plugin.cpp
+  DEPS hapticd::hand_model hapticd::calibration hapticd::drivers
     hapticd::collision hapticd::force_control
   LIBS hapticd::daemon_dds PkgConfig::SYSTEMD Threads::Threads
-    PRIVATE nlohmann_json::nlohmann_json)
+    PRIVATE nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+# The force devices are plug-ins (force_plugin.cpp, dlopen): the shipped ones are built whenever the
+# daemon is, next to the executables, where a bare `plugin = NAME` is looked for first.
+add_dependencies(hapticd_daemon hapticd-force-sim)
+target_compile_definitions(hapticd_daemon PRIVATE HAPTICD_PLUGIN_DIR="${HAPTICD_PLUGIN_DIR}")
 
 # The daemon reports the project's version (hapticd/status).
 target_compile_definitions(hapticd_daemon PRIVATE HAPTICD_VERSION="${PROJECT_VERSION}")

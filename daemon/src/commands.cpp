@@ -170,7 +170,7 @@ dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms
   const auto& inject = device == "wrist" ? modules_.wrist_sim_fault : modules_.fingers_sim_fault;
   if (!inject) {
     return dds::CommandResult::failure("sim_fault " + device + ": the " + device +
-                                       " device is not simulated");
+                                       " device's plug-in has no fault hook");
   }
   inject(std::uint64_t{ms} * 1'000'000);
   log_line(LogLevel::kWarning, "sim_fault: simulated %s device fault for %u ms", device.c_str(),

@@ -199,11 +199,25 @@ void add_setters(Parser& p) {
     auto field = [dev](DaemonConfig& c) -> ForceDeviceConfig& {
       return std::strcmp(dev, "wrist") == 0 ? c.wrist : c.fingers;
     };
-    s[std::string(dev) + ".kind"] = [field](DaemonConfig& c, const std::string& v) {
+    s[std::string(dev) + ".kind"] = [field, &p](DaemonConfig& c, const std::string& v) {
       field(c).kind =
           parse_enum<ForceDeviceSource>(v, {{"none", ForceDeviceSource::kNone},
                                             {"sim", ForceDeviceSource::kSim},
+                                            {"plugin", ForceDeviceSource::kPlugin},
                                             {"hardware", ForceDeviceSource::kHardware}});
+      field(c).config_dir = p.base_dir.string();
+    };
+    s[std::string(dev) + ".plugin"] = [field, &p](DaemonConfig& c, const std::string& v) {
+      // A bare NAME is a shipped plug-in (the loader finds it); anything else is a path.
+      const bool bare = v.find('/') == std::string::npos && !v.ends_with(".so");
+      field(c).plugin = bare || v.empty() ? v : p.path_value(v);
+    };
+    s[std::string(dev) + ".plugin_config"] = [field](DaemonConfig& c, const std::string& v) {
+      field(c).plugin_config = v;
+    };
+    s[std::string(dev) + ".plugin_call_budget_us"] = [field](DaemonConfig& c,
+                                                             const std::string& v) {
+      field(c).plugin_call_budget_us = static_cast<std::uint32_t>(parse_int(v, 10, 100000));
     };
     s[std::string(dev) + ".profile"] = [field, &p](DaemonConfig& c, const std::string& v) {
       field(c).profile = p.path_value(v);
@@ -313,6 +327,16 @@ void validate(const DaemonConfig& c) {
       require(!d->profile.empty(), c,
               std::string("key '") + n + ".profile' is required when " + n + ".kind is not none");
     }
+    require(d->kind == ForceDeviceSource::kPlugin || d->plugin.empty(), c,
+            std::string("key '") + n + ".plugin' = '" + d->plugin + "': only with " + n +
+                ".kind = plugin");
+    require(d->kind == ForceDeviceSource::kPlugin || d->plugin_config.empty(), c,
+            std::string("key '") + n + ".plugin_config' = '" + d->plugin_config + "': only with " +
+                n + ".kind = plugin");
+    if (d->kind == ForceDeviceSource::kPlugin) {
+      require(!d->plugin.empty(), c,
+              std::string("key '") + n + ".plugin' is required when " + n + ".kind is plugin");
+    }
     if (d->kind == ForceDeviceSource::kHardware) {
       require(!d->device.empty(), c,
               std::string("key '") + n + ".device' is required when " + n + ".kind is hardware");
@@ -409,6 +433,8 @@ std::string_view to_string(ForceDeviceSource k) noexcept {
       return "sim";
     case ForceDeviceSource::kHardware:
       return "hardware";
+    case ForceDeviceSource::kPlugin:
+      return "plugin";
   }
   return "?";
 }

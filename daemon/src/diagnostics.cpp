@@ -90,6 +90,17 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
       glove_error_ = std::move(why);
     }
   }
+  // What a force device's plug-in did wrong, or why it is in error, naming the plug-in.
+  if (modules_.wrist) {
+    if (const std::string r = modules_.wrist->take_report(); !r.empty()) {
+      log_line(LogLevel::kWarning, "%s", r.c_str());
+    }
+  }
+  if (modules_.fingers) {
+    if (const std::string r = modules_.fingers->take_report(); !r.empty()) {
+      log_line(LogLevel::kWarning, "%s", r.c_str());
+    }
+  }
   const auto& st = servo_->stats();
   const std::uint64_t ticks = st.ticks.load(std::memory_order_relaxed);
   const double window_s = static_cast<double>(now_ns - window_start_ns_) * 1e-9;

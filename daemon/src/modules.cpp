@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "force_plugin.hpp"
 #include "hapticd/calibration/calibration.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/collision/hand_input.hpp"
@@ -12,7 +13,6 @@
 #include "hapticd/collision/touch_world.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
-#include "hapticd/drivers/sim/force_sim.hpp"
 #include "hapticd/drivers/transport.hpp"
 #include "hapticd/force_control/controller.hpp"
 #include "hapticd/force_control/profiles.hpp"
@@ -262,97 +262,10 @@ class ControllerForce final : public ForceStage {
   bool wanted_ = false;  ///< forces requested on (kept through faults)
 };
 
-// ---- force devices: drivers::WristDevice / FingerDevice behind the tick's links -------------
-DeviceStatus map(drivers::Status s) noexcept {
-  switch (s) {
-    case drivers::Status::kOk:
-      return DeviceStatus::kOk;
-    case drivers::Status::kNotActive:
-      return DeviceStatus::kNotActive;
-    default:
-      return DeviceStatus::kError;
-  }
+/// Every force device the daemon drives goes through a plug-in (the simulator too).
+bool uses_plugin(const ForceDeviceConfig& d) noexcept {
+  return d.kind == ForceDeviceSource::kSim || d.kind == ForceDeviceSource::kPlugin;
 }
-
-DeviceHealth health_of(const drivers::ForceDevice& d) noexcept {
-  switch (d.state()) {
-    case drivers::DeviceState::kActive:
-      return DeviceHealth::kOk;
-    case drivers::DeviceState::kError:
-      return DeviceHealth::kError;
-    case drivers::DeviceState::kUnconfigured:
-    case drivers::DeviceState::kInactive:
-      return DeviceHealth::kConnecting;
-  }
-  return DeviceHealth::kError;
-}
-
-void bring_up(drivers::ForceDevice& d, const std::string& what) {
-  if (d.configure() != drivers::Status::kOk || d.activate() != drivers::Status::kOk) {
-    throw std::runtime_error(what + ": configure/activate failed");
-  }
-}
-
-/// Brings a device in error back (reset -> configure -> activate) once its fault has cleared,
-/// trying every kRetryNs. On the servo thread: the simulated devices' lifecycle calls are
-/// non-blocking; a hardware adapter must keep them so or recover on its own thread.
-class Recovery {
- public:
-  static constexpr std::uint64_t kRetryNs = 20'000'000;
-  void attempt(drivers::ForceDevice& d) noexcept {
-    if (d.state() != drivers::DeviceState::kError) return;
-    const std::uint64_t now = monotonic_ns();
-    if (now - last_ns_ < kRetryNs) return;
-    last_ns_ = now;
-    if (d.reset() == drivers::Status::kOk) {
-      (void)d.configure();
-      (void)d.activate();
-    }
-  }
-
- private:
-  std::uint64_t last_ns_ = 0;
-};
-
-class WristAdapter final : public WristLink {
- public:
-  explicit WristAdapter(std::unique_ptr<drivers::WristDevice> d) : dev_(std::move(d)) {}
-  DeviceStatus read_pose(WristSample& w) noexcept override {
-    recovery_.attempt(*dev_);
-    const auto st = dev_->read(state_);
-    if (st != drivers::Status::kOk) return map(st);
-    w.pose = Eigen::Isometry3d::Identity();
-    w.pose.translation() = state_.position_m;
-    w.pose.linear() = state_.orientation.normalized().toRotationMatrix();
-    w.time_ns = state_.host_time_ns;
-    return DeviceStatus::kOk;
-  }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return health_of(*dev_); }
-  DeviceStatus write_force(const Eigen::Vector3d& f) noexcept override {
-    return map(dev_->write(f));
-  }
-  void close() noexcept override { (void)dev_->deactivate(); }
-
- private:
-  std::unique_ptr<drivers::WristDevice> dev_;
-  drivers::WristState state_{};
-  Recovery recovery_;
-};
-
-class FingerAdapter final : public FingerLink {
- public:
-  explicit FingerAdapter(std::unique_ptr<drivers::FingerDevice> d) : dev_(std::move(d)) {}
-  DeviceStatus write_tensions(const std::array<double, kFingerCount>& t) noexcept override {
-    recovery_.attempt(*dev_);
-    return map(dev_->write(t));
-  }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return health_of(*dev_); }
-  void close() noexcept override { (void)dev_->deactivate(); }
-
- private:
-  std::unique_ptr<drivers::FingerDevice> dev_;
-  Recovery recovery_;
-};
 
 }  // namespace
 
@@ -363,7 +276,7 @@ void check_device_kinds(const DaemonConfig& cfg) {
     // here.
     throw std::runtime_error(cfg.source + ": key '" + (d == &cfg.wrist ? "wrist" : "fingers") +
                              ".kind' = 'hardware': no force-device driver in this build (use "
-                             "sim or none)");
+                             "plugin, sim or none)");
   }
 }
 
@@ -374,12 +287,13 @@ void check_modules(const DaemonConfig& cfg) {
     (void)hand::ConstraintSet::load(cfg.hand.constraints_file);
   }
   std::optional<drivers::ForceDeviceProfile> wp, fp;
-  if (cfg.wrist.kind == ForceDeviceSource::kSim) {
+  if (uses_plugin(cfg.wrist)) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
-    if (!cfg.wrist.sim_motion.empty()) (void)sim::load_wrist_motion(cfg.wrist.sim_motion, *wp);
+    check_force_plugin(plugin_spec(cfg, cfg.wrist), *wp);
   }
-  if (cfg.fingers.kind == ForceDeviceSource::kSim) {
+  if (uses_plugin(cfg.fingers)) {
     fp = drivers::load_force_device_profile(cfg.fingers.profile);
+    check_force_plugin(plugin_spec(cfg, cfg.fingers), *fp);
   }
   if (wp || fp) {
     (void)force::limits_from_profiles(wp ? &*wp : nullptr, fp ? &*fp : nullptr,
@@ -430,33 +344,17 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   // Force devices.
   std::optional<drivers::ForceDeviceProfile> wp, fp;
   check_device_kinds(cfg);
-  if (cfg.wrist.kind == ForceDeviceSource::kSim) {
+  if (uses_plugin(cfg.wrist)) {
     wp = drivers::load_force_device_profile(cfg.wrist.profile);
-    sim::WristPath path;
-    Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
-    if (!cfg.wrist.sim_motion.empty()) {
-      const auto motion = sim::load_wrist_motion(cfg.wrist.sim_motion, *wp);
-      path = sim::wrist_motion_path(motion.waypoints);
-      orientation = motion.orientation;
-    } else {
-      Eigen::Vector3d centre;
-      for (int i = 0; i < 3; ++i)
-        centre[i] = 0.5 * (wp->workspace_min_m[i] + wp->workspace_max_m[i]);
-      path = [centre](double) { return centre; };
-    }
-    auto dev =
-        std::make_unique<sim::SimCyberForce>(*wp, std::move(path), [] { return monotonic_ns(); });
-    dev->set_orientation(orientation);
-    bring_up(*dev, cfg.wrist.profile);
-    m.wrist_sim_fault = [d = dev.get()](std::uint64_t ns) { d->request_fault(ns); };
-    m.wrist = std::make_unique<WristAdapter>(std::move(dev));
+    auto opened = open_wrist_plugin(plugin_spec(cfg, cfg.wrist), *wp);
+    m.wrist = std::move(opened.link);
+    m.wrist_sim_fault = std::move(opened.inject_fault);
   }
-  if (cfg.fingers.kind == ForceDeviceSource::kSim) {
+  if (uses_plugin(cfg.fingers)) {
     fp = drivers::load_force_device_profile(cfg.fingers.profile);
-    auto dev = std::make_unique<sim::SimCyberGrasp>(*fp, [] { return monotonic_ns(); });
-    bring_up(*dev, cfg.fingers.profile);
-    m.fingers_sim_fault = [d = dev.get()](std::uint64_t ns) { d->request_fault(ns); };
-    m.fingers = std::make_unique<FingerAdapter>(std::move(dev));
+    auto opened = open_finger_plugin(plugin_spec(cfg, cfg.fingers), *fp);
+    m.fingers = std::move(opened.link);
+    m.fingers_sim_fault = std::move(opened.inject_fault);
   }
   if (wp || fp) {
     const auto settings = force::load_settings(cfg.force.settings_file);

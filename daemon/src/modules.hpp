@@ -26,8 +26,9 @@ struct ModuleSet {
   std::uint8_t glove_sensor_count = 0;  ///< from the glove profile (0: no glove)
   double fault_ramp_s = 0.02;           ///< the force stage's fault ramp (the tick's hard stop)
   std::vector<std::string> missing;     ///< configured parts this build cannot provide
-  /// Simulated devices only (else empty): fault the device for the given time (ns), from any
-  /// thread (the sim_fault command). The adapters recover the device once the fault clears.
+  /// Plug-ins with a fault hook only (the `sim` plug-in's inject_fault; else empty): fault the
+  /// device for the given time (ns), from any thread (the sim_fault command). The link recovers
+  /// the device once the fault clears (force_plugin.cpp).
   std::function<void(std::uint64_t)> wrist_sim_fault, fingers_sim_fault;
 };
 

@@ -44,10 +44,12 @@ constexpr auto glove_connection = [](auto& c) {
   return std::tie(g.transport, g.device, g.profile, g.host, g.port);
 };
 constexpr auto wrist_settings = [](auto& c) {
-  return std::tie(c.wrist.kind, c.wrist.profile, c.wrist.device, c.wrist.sim_motion);
+  return std::tie(c.wrist.kind, c.wrist.profile, c.wrist.device, c.wrist.sim_motion, c.wrist.plugin,
+                  c.wrist.plugin_config, c.wrist.plugin_call_budget_us);
 };
 constexpr auto fingers_settings = [](auto& c) {
-  return std::tie(c.fingers.kind, c.fingers.profile, c.fingers.device);
+  return std::tie(c.fingers.kind, c.fingers.profile, c.fingers.device, c.fingers.plugin,
+                  c.fingers.plugin_config, c.fingers.plugin_call_budget_us);
 };
 constexpr auto hand_settings = [](auto& c) {
   return std::tie(c.hand.constraints_file, c.hand.length_m, c.hand.breadth_m, c.hand.project);

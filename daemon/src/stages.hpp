@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <string>
 
 #include "hapticd/collision/touch_world.hpp"
 #include "hapticd/force_control/command.hpp"
@@ -148,6 +149,9 @@ class WristLink {
   /// brought (back) up.
   [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;
   virtual void close() noexcept = 0;
+  /// Control thread: what went wrong since the last call, one line naming the device's source
+  /// (a plug-in's misbehaviour or fault reason, force_plugin.hpp); empty when nothing did.
+  [[nodiscard]] virtual std::string take_report() { return {}; }
 };
 
 /// The tick's link to the finger device (drivers::FingerDevice behind it): five pull-only
@@ -159,6 +163,7 @@ class FingerLink {
       const std::array<double, kFingerCount>& tension_n) noexcept = 0;
   [[nodiscard]] virtual DeviceHealth health() const noexcept = 0;  ///< as WristLink::health
   virtual void close() noexcept = 0;
+  [[nodiscard]] virtual std::string take_report() { return {}; }  ///< as WristLink::take_report
 };
 
 }  // namespace hapticd::daemon

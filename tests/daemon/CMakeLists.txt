@@ -59,3 +59,23 @@ hapticd_add_test(NAME daemon_reload_test
   SOURCES reload_test.cpp
   LIBS hapticd::daemon)
 target_include_directories(daemon_reload_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# The force-device plug-in loader (daemon/src/force_plugin.cpp) on the sim plug-in and on small
+# test plug-ins in C (plugins/test_plugin.c): a good one with knobs for misbehaviour, and the
+# variants the loader must refuse.
+hapticd_add_force_plugin(NAME test-good SOURCES plugins/test_plugin.c)
+hapticd_add_force_plugin(NAME test-wrong-version SOURCES plugins/test_plugin.c
+  DEFINITIONS TP_WRONG_VERSION)
+hapticd_add_force_plugin(NAME test-refuses SOURCES plugins/test_plugin.c DEFINITIONS TP_REFUSES)
+hapticd_add_force_plugin(NAME test-no-entry SOURCES plugins/test_plugin.c DEFINITIONS TP_NO_ENTRY)
+hapticd_add_force_plugin(NAME test-null-write SOURCES plugins/test_plugin.c
+  DEFINITIONS TP_NULL_WRITE)
+set(_test_plugin_targets hapticd-force-test-good hapticd-force-test-wrong-version
+  hapticd-force-test-refuses hapticd-force-test-no-entry hapticd-force-test-null-write)
+hapticd_add_test(NAME daemon_force_plugin_test
+  SOURCES force_plugin_test.cpp
+  LIBS hapticd::daemon hapticd::test_support ${CMAKE_DL_LIBS})
+if(TARGET daemon_force_plugin_test)
+  target_include_directories(daemon_force_plugin_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+  add_dependencies(daemon_force_plugin_test ${_test_plugin_targets})
+endif()

@@ -30,10 +30,13 @@ TEST(Config, ShippedFilesLoad) {
 
   const auto sim = load_config(HAPTICD_CONFIG_DIR "/hapticd-sim.ini");
   EXPECT_EQ(sim.realtime.policy, RtPolicy::kIgnore);
-  EXPECT_EQ(sim.wrist.kind, ForceDeviceSource::kSim);
-  EXPECT_EQ(sim.fingers.kind, ForceDeviceSource::kSim);
-  EXPECT_EQ(sim.wrist.sim_motion,
-            std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini");
+  // The simulated force devices are the `sim` plug-in, loaded as a hardware plug-in would be.
+  EXPECT_EQ(sim.wrist.kind, ForceDeviceSource::kPlugin);
+  EXPECT_EQ(sim.fingers.kind, ForceDeviceSource::kPlugin);
+  EXPECT_EQ(sim.wrist.plugin, "sim");
+  EXPECT_EQ(sim.fingers.plugin, "sim");
+  EXPECT_EQ(sim.wrist.plugin_config, "motion=motions/wrist-explore-demo.ini");
+  EXPECT_EQ(sim.wrist.config_dir, std::string(HAPTICD_CONFIG_DIR));
   EXPECT_EQ(cfg.wrist.sim_motion, "");
   EXPECT_EQ(sim.dds.config_file, std::string(HAPTICD_CONFIG_DIR) + "/dds/cyclonedds-loopback.xml");
 }

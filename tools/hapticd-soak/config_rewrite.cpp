@@ -6,6 +6,29 @@
 namespace hapticd::soak::detail {
 namespace fs = std::filesystem;
 
+namespace {
+/// `value`'s blank-separated KEY=PATH items with a relative PATH naming a file in `config_dir`
+/// made absolute; the rest as it was.
+std::string absolute_items(const fs::path& config_dir, const std::string& value) {
+  std::string out;
+  std::size_t pos = 0;
+  while (pos <= value.size()) {
+    std::size_t end = value.find(' ', pos);
+    if (end == std::string::npos) end = value.size();
+    std::string item = value.substr(pos, end - pos);
+    const auto eq = item.find('=');
+    if (eq != std::string::npos && eq + 1 < item.size() && item[eq + 1] != '/') {
+      const fs::path rel = config_dir / item.substr(eq + 1);
+      std::error_code ec;
+      if (fs::is_regular_file(rel, ec)) item = item.substr(0, eq + 1) + rel.string();
+    }
+    out += (out.empty() ? "" : " ") + item;
+    pos = end + 1;
+  }
+  return out;
+}
+}  // namespace
+
 std::string soak_config(const fs::path& config_dir, const std::map<std::string, std::string>& set) {
   common::IniFile ini = common::IniFile::load((config_dir / "hapticd-sim.ini").string());
   std::map<std::string, std::string> changes = set;
@@ -16,6 +39,9 @@ std::string soak_config(const fs::path& config_dir, const std::map<std::string, 
       if (!set.contains(full) && !e.value.empty() && e.value.front() != '/' && fs::exists(rel) &&
           fs::is_regular_file(rel)) {
         changes[full] = rel.string();
+      } else if (e.key == "plugin_config" && !set.contains(full)) {
+        // A plug-in's KEY=PATH items (the sim plug-in's motion=) are relative to the config too.
+        if (std::string v = absolute_items(config_dir, e.value); v != e.value) changes[full] = v;
       }
     }
   }

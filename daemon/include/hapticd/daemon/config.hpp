@@ -32,8 +32,9 @@ enum class GloveTransport : std::uint8_t { kNone, kSerial, kTcp, kUsb };
 /// from its profile).
 enum class ForceDeviceSource : std::uint8_t {
   kNone,      ///< not present: no force is sent, the wrist pose is the configured fixed pose
-  kSim,       ///< simulated device (drivers_sim)
-  kHardware,  ///< the real device
+  kSim,       ///< the `sim` plug-in (kind = plugin, plugin = sim; sim_motion its motion=)
+  kHardware,  ///< a real device driven in-process: none in this build (a plug-in drives one)
+  kPlugin,    ///< a force-device plug-in (`plugin`, `plugin_config`; docs/FORCE_DEVICES.md)
 };
 
 struct LoopConfig {
@@ -75,12 +76,19 @@ struct HandConfig {
 };
 
 struct ForceDeviceConfig {
-  ForceDeviceSource kind = ForceDeviceSource::kNone;  ///< key `kind`: none, sim or hardware
+  ForceDeviceSource kind = ForceDeviceSource::kNone;  ///< key `kind`: none, sim, plugin, hardware
   std::string profile;  ///< absolute path to the capability profile (config/devices/*.ini)
   std::string device;   ///< hardware: connection (device path or host:port); sim: unused
   /// wrist, kind sim only: scripted motion of the simulated user's wrist (config/motions/*.ini,
   /// absolute); empty: the wrist rests at the centre of the profile's workspace.
   std::string sim_motion;
+  /// kind plugin: the plug-in, a bare NAME (hapticd-force-NAME.so next to hapticd, then the
+  /// install's plug-in folder) or a path (relative to the configuration file's folder).
+  std::string plugin;
+  std::string plugin_config;  ///< kind plugin: handed to the plug-in's open as it is
+  std::string config_dir;     ///< the configuration file's folder (the plug-in's relative paths)
+  /// A plug-in's servo-side call may take this long (us); three overruns in a row fault it.
+  std::uint32_t plugin_call_budget_us = 500;
 };
 
 struct ForceConfig {

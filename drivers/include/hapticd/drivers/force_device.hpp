@@ -1,9 +1,9 @@
 // Force devices: the wrist device (CyberForce-like) and the finger device (CyberGrasp-like).
 //
-// Adapter slot for the real Force Control Unit: the vendor's wire protocol is not public, so no
-// driver for it is shipped. A real unit is supported by implementing WristDevice / FingerDevice
-// in an adapter (e.g. over the vendor SDK where it is licensed), constructed from the same
-// ForceDeviceProfile; nothing else in hapticd changes. See docs/DRIVERS.md, "Force devices".
+// The daemon reaches a force device through a plug-in (the C ABI of
+// hapticd/force_control/force_device_abi.h, docs/FORCE_DEVICES.md): the simulators implement
+// these interfaces and are served by the `sim` plug-in; a real unit's plug-in may implement them
+// too, constructed from the same ForceDeviceProfile. See docs/DRIVERS.md, "Force devices".
 #pragma once
 
 #include <Eigen/Geometry>

@@ -1,0 +1,339 @@
+// The force-device plug-in loader (daemon/src/force_plugin.cpp) on the `sim` plug-in and on the
+// small test plug-ins of tests/daemon/plugins (plain C): refusals at set-up name the key, the
+// value and the file; misbehaviour on the servo side is an error status, reported naming the
+// plug-in; the daemon's limits apply to whatever goes to the plug-in.
+#include "force_plugin.hpp"
+
+#include <dlfcn.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "alloc_counter.hpp"
+#include "hapticd/daemon/config.hpp"
+#include "hapticd/drivers/profiles.hpp"
+#include "hapticd/force_control/force_device_abi.h"
+#include "modules.hpp"
+#include "time_scale.hpp"
+
+namespace hapticd::daemon {
+namespace {
+
+/// The test plug-in's knobs (tests/daemon/plugins/test_plugin.c, the same layout).
+struct TestPluginState {
+  int opens, closes, recovers;
+  int health;
+  int status;
+  int pose;
+  long call_us;
+  double force_n[3];
+  double tension_n[5];
+  int writes;
+  char config[128];
+  char config_dir[256];
+};
+
+std::string bin_path(const std::string& name) {
+  return std::string(HAPTICD_BIN_DIR) + "/hapticd-force-" + name + ".so";
+}
+
+/// Keeps the test plug-in loaded for the whole test (so its state outlives the daemon's
+/// dlclose) and resets its knobs.
+class TestPlugin {
+ public:
+  TestPlugin() : dl_(dlopen(bin_path("test-good").c_str(), RTLD_NOW | RTLD_LOCAL)) {
+    if (dl_ == nullptr) throw std::runtime_error(dlerror());
+    auto get = reinterpret_cast<TestPluginState* (*)()>(dlsym(dl_, "test_plugin_state_get"));
+    if (get == nullptr) throw std::runtime_error("test_plugin_state_get missing");
+    s_ = get();
+    *s_ = TestPluginState{};
+    s_->health = HAPTICD_FORCE_HEALTH_OK;
+    s_->status = HAPTICD_FORCE_OK;
+  }
+  ~TestPlugin() { dlclose(dl_); }
+  TestPlugin(const TestPlugin&) = delete;
+  TestPlugin& operator=(const TestPlugin&) = delete;
+  TestPluginState& operator*() const { return *s_; }
+  TestPluginState* operator->() const { return s_; }
+
+ private:
+  void* dl_;
+  TestPluginState* s_ = nullptr;
+};
+
+DaemonConfig config(const std::string& devices) {
+  return parse_config(devices + "[force]\nsettings_file = force_control.ini\n", "plugin_test.ini",
+                      HAPTICD_CONFIG_DIR);
+}
+
+std::string wrist_plugin(const std::string& plugin, const std::string& extra = "") {
+  return "[wrist]\nkind = plugin\nplugin = " + plugin + "\nprofile = devices/cyberforce.ini\n" +
+         extra;
+}
+std::string finger_plugin(const std::string& plugin, const std::string& extra = "") {
+  return "[fingers]\nkind = plugin\nplugin = " + plugin + "\nprofile = devices/cybergrasp.ini\n" +
+         extra;
+}
+
+/// The message build_modules (and check_modules) throws for `cfg`; "" when it builds.
+std::string refusal(const DaemonConfig& cfg) {
+  try {
+    check_modules(cfg);
+  } catch (const std::exception& e) {
+    const std::string checked = e.what();
+    try {
+      (void)build_modules(cfg);
+    } catch (const std::exception& e2) {
+      // --check and the start refuse alike: the same key and value (the start may say open
+      // failed where the check said the configuration was refused).
+      const std::string started = e2.what();
+      const auto key_end = checked.find("': ");
+      EXPECT_EQ(checked.substr(0, key_end), started.substr(0, key_end)) << started;
+      EXPECT_EQ(checked.substr(checked.rfind(": ")), started.substr(started.rfind(": ")));
+      return checked;
+    }
+    ADD_FAILURE() << "build_modules accepted what check_modules refused: " << checked;
+    return checked;
+  }
+  try {
+    (void)build_modules(cfg);
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "check_modules passed what build_modules refuses: " << e.what();
+    return e.what();
+  }
+  return {};
+}
+
+void expect_has(const std::string& msg, const std::string& part) {
+  EXPECT_NE(msg.find(part), std::string::npos) << "'" << part << "' not in: " << msg;
+}
+
+TEST(ForcePlugin, TheSimPluginServesBothDevicesThroughTheLoader) {
+  const auto cfg =
+      config(wrist_plugin("sim", "plugin_config = motion=motions/wrist-explore-demo.ini\n") +
+             finger_plugin("sim"));
+  EXPECT_EQ(refusal(cfg), "");
+  ModuleSet m = build_modules(cfg);
+  ASSERT_TRUE(m.wrist && m.fingers && m.force);
+  const auto profile =
+      drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cyberforce.ini");
+  WristSample w;
+  ASSERT_EQ(m.wrist->read_pose(w), DeviceStatus::kOk);
+  EXPECT_EQ(m.wrist->health(), DeviceHealth::kOk);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GE(w.pose.translation()[i], profile.workspace_min_m[static_cast<std::size_t>(i)]);
+    EXPECT_LE(w.pose.translation()[i], profile.workspace_max_m[static_cast<std::size_t>(i)]);
+  }
+  EXPECT_GT(w.time_ns, 0u);
+  EXPECT_EQ(m.wrist->write_force({1.0, 0.0, 0.0}), DeviceStatus::kOk);
+  EXPECT_EQ(m.fingers->write_tensions({1, 1, 1, 1, 1}), DeviceStatus::kOk);
+  EXPECT_EQ(m.wrist->take_report(), "");
+  m.wrist->close();
+  m.fingers->close();
+  EXPECT_EQ(m.wrist->read_pose(w), DeviceStatus::kNotActive);
+}
+
+// The servo side of the loader and the sim plug-in allocates nothing (the plug-in's operator new
+// is the test binary's counting one: libstdc++ is shared).
+TEST(ForcePlugin, TheServoCallsAllocateNothing) {
+  ModuleSet m = build_modules(
+      config(wrist_plugin("sim", "plugin_config = motion=motions/wrist-explore-demo.ini\n") +
+             finger_plugin("sim")));
+  WristSample w;
+  (void)m.wrist->read_pose(w);
+  const test::ThreadAllocationScope scope;
+  for (int i = 0; i < 200; ++i) {
+    (void)m.wrist->read_pose(w);
+    (void)m.wrist->write_force({0.1 * (i % 10), 0.0, 0.0});
+    (void)m.fingers->write_tensions({0.01 * (i % 10), 0, 0, 0, 0});
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  // A counted allocation, so the count above could have failed.
+  const test::ThreadAllocationScope probe;
+  (void)m.wrist->take_report();
+  auto p = std::make_unique<int>(1);
+  EXPECT_GE(probe.count(), 1u);
+}
+
+// The soak's device faults (sim_fault) reach the simulator through the plug-in's fault hook: the
+// device reports its error, the link recovers it once the fault has passed.
+TEST(ForcePlugin, SimFaultGoesThroughThePluginAndRecovers) {
+  for (const bool wrist : {true, false}) {
+    ModuleSet m = build_modules(config(wrist ? wrist_plugin("sim") : finger_plugin("sim")));
+    auto& inject = wrist ? m.wrist_sim_fault : m.fingers_sim_fault;
+    ASSERT_TRUE(inject);
+    auto tick = [&] {
+      WristSample w;
+      return wrist ? m.wrist->read_pose(w) : m.fingers->write_tensions({0, 0, 0, 0, 0});
+    };
+    auto health = [&] { return wrist ? m.wrist->health() : m.fingers->health(); };
+    inject(50'000'000);  // 50 ms
+    EXPECT_EQ(tick(), DeviceStatus::kError);
+    (void)tick();
+    EXPECT_EQ(health(), DeviceHealth::kError);
+    const std::string report = wrist ? m.wrist->take_report() : m.fingers->take_report();
+    expect_has(report, "plug-in 'sim'");
+    expect_has(report, "sim_fault");
+    const auto deadline = std::chrono::steady_clock::now() + test::scaled(std::chrono::seconds(5));
+    while (health() != DeviceHealth::kOk && std::chrono::steady_clock::now() < deadline) {
+      (void)tick();
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    EXPECT_EQ(health(), DeviceHealth::kOk) << "recovered after the fault";
+    EXPECT_EQ(tick(), DeviceStatus::kOk);
+  }
+}
+
+TEST(ForcePlugin, AMissingPluginIsRefusedNamingIt) {
+  const std::string msg = refusal(config(wrist_plugin("/nonexistent/hapticd-force-x.so")));
+  expect_has(msg, "plugin_test.ini: key 'wrist.plugin' = '/nonexistent/hapticd-force-x.so'");
+  expect_has(msg, "cannot load");
+  const std::string bare = refusal(config(finger_plugin("nosuch")));
+  expect_has(bare, "key 'fingers.plugin' = 'nosuch'");
+  expect_has(bare, "no hapticd-force-nosuch.so");
+}
+
+TEST(ForcePlugin, AWrongAbiVersionIsRefused) {
+  const std::string msg = refusal(config(wrist_plugin("test-wrong-version")));
+  expect_has(msg, "key 'wrist.plugin' = 'test-wrong-version'");
+  expect_has(msg, "built for force-device ABI version 99, this hapticd speaks version 1");
+  expect_has(refusal(config(wrist_plugin("test-refuses"))),
+             "does not serve force-device ABI version 1");
+}
+
+TEST(ForcePlugin, ASharedObjectThatIsNoPluginIsRefused) {
+  expect_has(refusal(config(wrist_plugin("test-no-entry"))),
+             "exports no hapticd_force_plugin(): not a hapticd force-device plug-in");
+  expect_has(refusal(config(wrist_plugin("test-null-write"))),
+             "the call write_wrist is NULL (a wrist device needs it)");
+  expect_has(refusal(config(finger_plugin("test-null-write"))),
+             "the call write_fingers is NULL (a fingers device needs it)");
+}
+
+TEST(ForcePlugin, ThePluginChecksItsConfigAndTheProfileKindIsTheDaemons) {
+  const TestPlugin tp;
+  const std::string msg = refusal(config(wrist_plugin("test-good", "plugin_config = bad\n")));
+  expect_has(msg, "plugin_config 'bad' refused: the test plug-in refuses 'bad'");
+  const std::string sim_msg =
+      refusal(config(wrist_plugin("sim", "plugin_config = motion=motions/none-such.ini\n")));
+  expect_has(sim_msg, "key 'wrist.plugin' = 'sim'");
+  expect_has(sim_msg, "none-such.ini");
+  const std::string kind = refusal(
+      config("[wrist]\nkind = plugin\nplugin = test-good\nprofile = devices/cybergrasp.ini\n"));
+  expect_has(kind, "key 'wrist.profile'");
+  expect_has(kind, "cybergrasp.ini: not a wrist device profile");
+  EXPECT_EQ(tp->opens, 0) << "nothing opened for a refused configuration";
+}
+
+TEST(ForcePlugin, TheConfigStringAndFolderReachThePlugin) {
+  const TestPlugin tp;
+  ModuleSet m =
+      build_modules(config(wrist_plugin("test-good", "plugin_config = host=10.0.0.2 port=7\n")));
+  EXPECT_EQ(tp->opens, 1);
+  EXPECT_STREQ(tp->config, "host=10.0.0.2 port=7");
+  EXPECT_STREQ(tp->config_dir, HAPTICD_CONFIG_DIR);
+  m.wrist->close();
+  EXPECT_EQ(tp->closes, 1);
+  m.wrist->close();
+  EXPECT_EQ(tp->closes, 1) << "closed once";
+}
+
+// Safety stays with the daemon: what reaches the plug-in is finite and inside the profile.
+TEST(ForcePlugin, TheDaemonsLimitsApplyBeforeThePlugin) {
+  const TestPlugin tp;
+  ModuleSet m = build_modules(config(wrist_plugin("test-good") + finger_plugin("test-good")));
+  const auto wp = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cyberforce.ini");
+  const auto fp = drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cybergrasp.ini");
+  EXPECT_EQ(m.wrist->write_force({1000.0, 0.0, 0.0}), DeviceStatus::kOk);
+  const Eigen::Vector3d got(tp->force_n[0], tp->force_n[1], tp->force_n[2]);
+  EXPECT_NEAR(got.norm(), wp.max_force_n, 1e-9);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(m.wrist->write_force({nan, 1.0, 1.0}), DeviceStatus::kError);
+  EXPECT_EQ(tp->force_n[0], 0.0);
+  EXPECT_EQ(tp->force_n[1], 0.0);
+  EXPECT_EQ(tp->force_n[2], 0.0);
+  EXPECT_EQ(m.fingers->write_tensions({-3.0, 1000.0, 1.0, 2.0, 0.5}), DeviceStatus::kOk);
+  EXPECT_EQ(tp->tension_n[0], 0.0);
+  EXPECT_EQ(tp->tension_n[1], fp.max_force_n);
+  EXPECT_EQ(tp->tension_n[2], 1.0);
+  EXPECT_EQ(m.fingers->write_tensions({1.0, 1.0, nan, 1.0, 1.0}), DeviceStatus::kError);
+  for (double t : tp->tension_n)
+    EXPECT_EQ(t, 0.0);
+}
+
+TEST(ForcePlugin, ABadPoseIsAnErrorReportedNamingThePlugin) {
+  const TestPlugin tp;
+  ModuleSet m = build_modules(config(wrist_plugin("test-good")));
+  WristSample w;
+  ASSERT_EQ(m.wrist->read_pose(w), DeviceStatus::kOk);
+  EXPECT_NEAR(w.pose.translation().x(), 0.1, 1e-12);
+  const struct {
+    int pose;
+    const char* text;
+  } cases[] = {{1, "non-finite pose"},
+               {2, "sample time 0 or in the future"},
+               {3, "orientation not a unit quaternion"}};
+  for (const auto& c : cases) {
+    tp->pose = c.pose;
+    EXPECT_EQ(m.wrist->read_pose(w), DeviceStatus::kError) << c.text;
+    const std::string r = m.wrist->take_report();
+    expect_has(r, "wrist plug-in 'test' (" + bin_path("test-good") + ")");
+    expect_has(r, std::string("1 x ") + c.text);
+  }
+  tp->pose = 0;
+  EXPECT_EQ(m.wrist->read_pose(w), DeviceStatus::kOk);
+  EXPECT_EQ(m.wrist->take_report(), "") << "reported once";
+}
+
+TEST(ForcePlugin, AReturnCodeOutsideTheAbiIsAnError) {
+  const TestPlugin tp;
+  ModuleSet m = build_modules(config(finger_plugin("test-good")));
+  tp->status = 7;
+  EXPECT_EQ(m.fingers->write_tensions({1, 1, 1, 1, 1}), DeviceStatus::kError);
+  expect_has(m.fingers->take_report(), "return values outside the ABI's codes");
+}
+
+TEST(ForcePlugin, AnUnhealthyUnitIsRecoveredAndItsReasonReported) {
+  const TestPlugin tp;
+  ModuleSet m = build_modules(config(wrist_plugin("test-good")));
+  tp->health = HAPTICD_FORCE_HEALTH_ERROR;
+  WristSample w;
+  (void)m.wrist->read_pose(w);
+  EXPECT_EQ(m.wrist->health(), DeviceHealth::kError);
+  EXPECT_EQ(tp->recovers, 1);
+  expect_has(m.wrist->take_report(), "in error: test e-stop");
+  tp->health = HAPTICD_FORCE_HEALTH_OK;
+  (void)m.wrist->read_pose(w);
+  EXPECT_EQ(m.wrist->health(), DeviceHealth::kOk);
+}
+
+// A call that overruns its budget: the third in a row is an error and the device's health says
+// error, until a call is in time again.
+TEST(ForcePlugin, OverrunningCallsFaultTheDevice) {
+  const TestPlugin tp;
+  ModuleSet m = build_modules(config(wrist_plugin("test-good", "plugin_call_budget_us = 100\n")));
+  tp->call_us = 2000;  // 2 ms: far over 100 us on any machine
+  EXPECT_EQ(m.wrist->write_force({0, 0, 0}), DeviceStatus::kOk);
+  EXPECT_EQ(m.wrist->write_force({0, 0, 0}), DeviceStatus::kOk);
+  EXPECT_EQ(m.wrist->write_force({0, 0, 0}), DeviceStatus::kError);
+  EXPECT_EQ(m.wrist->health(), DeviceHealth::kError);
+  WristSample w;
+  EXPECT_EQ(m.wrist->read_pose(w), DeviceStatus::kError);
+  const std::string r = m.wrist->take_report();
+  expect_has(r, "2 x calls overran the call budget");
+  expect_has(r, "budget 100 us");
+  tp->call_us = 0;
+  // In time again (a loaded machine may still preempt one call: a few tries).
+  DeviceStatus st = DeviceStatus::kError;
+  for (int i = 0; i < 50 && st != DeviceStatus::kOk; ++i)
+    st = m.wrist->read_pose(w);
+  EXPECT_EQ(st, DeviceStatus::kOk);
+}
+
+}  // namespace
+}  // namespace hapticd::daemon
