@@ -193,7 +193,8 @@ class Device {
   /// Servo: the end of it. A third overrunning link call in a row, and every one after it until
   /// one is in time again, is an error whatever the plug-in returned, and so is the health.
   DeviceStatus end(DeviceStatus st) noexcept {
-    const std::uint64_t dt = monotonic_ns() - t0_ns_;
+    end_ns_ = monotonic_ns();
+    const std::uint64_t dt = end_ns_ - t0_ns_;
     if (dt > longest_ns_.load(std::memory_order_relaxed)) {
       longest_ns_.store(dt, std::memory_order_relaxed);
     }
@@ -253,6 +254,8 @@ class Device {
   [[nodiscard]] DeviceHealth health() const noexcept {
     return health_.load(std::memory_order_relaxed);
   }
+  /// Servo: when the last link call ended (CLOCK_MONOTONIC), for the sample-time check.
+  [[nodiscard]] std::uint64_t end_ns() const noexcept { return end_ns_; }
 
   void count(Misbehaviour m) noexcept { counts_[m].fetch_add(1, std::memory_order_relaxed); }
 
@@ -305,6 +308,7 @@ class Device {
   void* handle_ = nullptr;
   std::uint32_t overrun_streak_ = 0;
   std::uint64_t t0_ns_ = 0;
+  std::uint64_t end_ns_ = 0;
   std::uint64_t last_recover_ns_ = 0;
   std::atomic<DeviceHealth> health_{DeviceHealth::kConnecting};
   std::atomic<std::uint64_t> longest_ns_{0};
@@ -334,7 +338,7 @@ class PluginWrist final : public WristLink {
       dev_->count(kNonUnitOrientation);
       return DeviceStatus::kError;
     }
-    if (s.time_ns == 0 || s.time_ns > monotonic_ns()) {
+    if (s.time_ns == 0 || s.time_ns > dev_->end_ns()) {
       dev_->count(kBadSampleTime);
       return DeviceStatus::kError;
     }
