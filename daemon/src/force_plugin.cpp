@@ -317,9 +317,22 @@ class Device {
   DeviceHealth reported_health_ = DeviceHealth::kOk;
 };
 
-class PluginWrist final : public WristLink {
+/// What the two links share: the device, its health, close and report.
+template <class Link>
+class PluginLink : public Link {
  public:
-  explicit PluginWrist(std::unique_ptr<Device> d) : dev_(std::move(d)) {}
+  explicit PluginLink(std::unique_ptr<Device> d) : dev_(std::move(d)) {}
+  [[nodiscard]] DeviceHealth health() const noexcept override { return dev_->health(); }
+  void close() noexcept override { dev_->close(); }
+  [[nodiscard]] std::string take_report() override { return dev_->take_report(); }
+
+ protected:
+  std::unique_ptr<Device> dev_;
+};
+
+class PluginWrist final : public PluginLink<WristLink> {
+ public:
+  using PluginLink::PluginLink;
   DeviceStatus read_pose(WristSample& w) noexcept override {
     if (!dev_->open()) return DeviceStatus::kNotActive;
     dev_->begin();
@@ -362,17 +375,11 @@ class PluginWrist final : public WristLink {
     const DeviceStatus st = dev_->end(dev_->status(dev_->table().write_wrist(dev_->handle(), a)));
     return refused ? DeviceStatus::kError : st;
   }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return dev_->health(); }
-  void close() noexcept override { dev_->close(); }
-  [[nodiscard]] std::string take_report() override { return dev_->take_report(); }
-
- private:
-  std::unique_ptr<Device> dev_;
 };
 
-class PluginFingers final : public FingerLink {
+class PluginFingers final : public PluginLink<FingerLink> {
  public:
-  explicit PluginFingers(std::unique_ptr<Device> d) : dev_(std::move(d)) {}
+  using PluginLink::PluginLink;
   DeviceStatus write_tensions(const std::array<double, kFingerCount>& tension_n) noexcept override {
     if (!dev_->open()) return DeviceStatus::kNotActive;
     dev_->begin();
@@ -389,12 +396,6 @@ class PluginFingers final : public FingerLink {
         dev_->end(dev_->status(dev_->table().write_fingers(dev_->handle(), t.data())));
     return refused ? DeviceStatus::kError : st;
   }
-  [[nodiscard]] DeviceHealth health() const noexcept override { return dev_->health(); }
-  void close() noexcept override { dev_->close(); }
-  [[nodiscard]] std::string take_report() override { return dev_->take_report(); }
-
- private:
-  std::unique_ptr<Device> dev_;
 };
 
 std::unique_ptr<Device> open_device(const PluginSpec& spec,
