@@ -63,12 +63,13 @@ constexpr std::array<common::Named<GloveTransport>, 4> kGloveTransportNames{{
     {GloveTransport::kUsb, "usb"},
 }};
 static_assert(common::names_each(kGloveTransportNames, GloveTransport::kUsb));
-constexpr std::array<common::Named<ForceDeviceSource>, 3> kForceDeviceSourceNames{{
+constexpr std::array<common::Named<ForceDeviceSource>, 4> kForceDeviceSourceNames{{
     {ForceDeviceSource::kNone, "none"},
     {ForceDeviceSource::kSim, "sim"},
+    {ForceDeviceSource::kPlugin, "plugin"},
     {ForceDeviceSource::kHardware, "hardware"},
 }};
-static_assert(common::names_each(kForceDeviceSourceNames, ForceDeviceSource::kHardware));
+static_assert(common::names_each(kForceDeviceSourceNames, ForceDeviceSource::kPlugin));
 // syslog's numbers (3..7), so no names_each: every value is listed once by hand.
 constexpr std::array<common::Named<LogLevel>, 5> kLogLevelNames{{
     {LogLevel::kError, "error"},
@@ -222,8 +223,21 @@ void add_setters(Parser& p) {
     auto field = [dev](DaemonConfig& c) -> ForceDeviceConfig& {
       return std::strcmp(dev, "wrist") == 0 ? c.wrist : c.fingers;
     };
-    s[std::string(dev) + ".kind"] = [field](DaemonConfig& c, const std::string& v) {
+    s[std::string(dev) + ".kind"] = [field, &p](DaemonConfig& c, const std::string& v) {
       field(c).kind = parse_enum(v, kForceDeviceSourceNames);
+      field(c).config_dir = p.base_dir.string();
+    };
+    s[std::string(dev) + ".plugin"] = [field, &p](DaemonConfig& c, const std::string& v) {
+      // A bare NAME is a shipped plug-in (the loader finds it); anything else is a path.
+      const bool bare = v.find('/') == std::string::npos && !v.ends_with(".so");
+      field(c).plugin = bare || v.empty() ? v : p.path_value(v);
+    };
+    s[std::string(dev) + ".plugin_config"] = [field](DaemonConfig& c, const std::string& v) {
+      field(c).plugin_config = v;
+    };
+    s[std::string(dev) + ".plugin_call_budget_us"] = [field](DaemonConfig& c,
+                                                             const std::string& v) {
+      field(c).plugin_call_budget_us = static_cast<std::uint32_t>(parse_int(v, 10, 100000));
     };
     s[std::string(dev) + ".profile"] = [field, &p](DaemonConfig& c, const std::string& v) {
       field(c).profile = p.path_value(v);
@@ -343,6 +357,16 @@ void validate(const DaemonConfig& c) {
     if (d->kind != ForceDeviceSource::kNone) {
       require(!d->profile.empty(), c,
               std::string("key '") + n + ".profile' is required when " + n + ".kind is not none");
+    }
+    require(d->kind == ForceDeviceSource::kPlugin || d->plugin.empty(), c,
+            std::string("key '") + n + ".plugin' = '" + d->plugin + "': only with " + n +
+                ".kind = plugin");
+    require(d->kind == ForceDeviceSource::kPlugin || d->plugin_config.empty(), c,
+            std::string("key '") + n + ".plugin_config' = '" + d->plugin_config + "': only with " +
+                n + ".kind = plugin");
+    if (d->kind == ForceDeviceSource::kPlugin) {
+      require(!d->plugin.empty(), c,
+              std::string("key '") + n + ".plugin' is required when " + n + ".kind is plugin");
     }
     if (d->kind == ForceDeviceSource::kHardware) {
       require(!d->device.empty(), c,

@@ -22,3 +22,10 @@ target_include_directories(bench_view_switch PRIVATE ${PROJECT_SOURCE_DIR}/daemo
 hapticd_add_bench(NAME bench_dds_security
   SOURCES bench_dds_security.cpp
   LIBS hapticd::daemon_dds hapticd_keystore hapticd::tools_common)
+# A tick's force-device calls through the sim plug-in against the same devices in-process
+# (docs/BENCHMARKS.md, "Force-device plug-ins"). Run: build/ci/bin/bench_force_plugin
+hapticd_add_bench(NAME bench_force_plugin
+  SOURCES bench_force_plugin.cpp
+  LIBS hapticd::daemon hapticd::drivers_sim ${CMAKE_DL_LIBS})
+add_dependencies(bench_force_plugin hapticd-force-sim)
+target_include_directories(bench_force_plugin PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
