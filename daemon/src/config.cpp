@@ -70,6 +70,8 @@ constexpr std::array<common::Named<ForceDeviceSource>, 4> kForceDeviceSourceName
     {ForceDeviceSource::kHardware, "hardware"},
 }};
 static_assert(common::names_each(kForceDeviceSourceNames, ForceDeviceSource::kPlugin));
+// [dds] security: off or enforce (the daemon has no permissive mode).
+constexpr std::array<common::Named<bool>, 2> kSecurityNames{{{false, "off"}, {true, "enforce"}}};
 // syslog's numbers (3..7), so no names_each: every value is listed once by hand.
 constexpr std::array<common::Named<LogLevel>, 5> kLogLevelNames{{
     {LogLevel::kError, "error"},
@@ -288,7 +290,7 @@ void add_setters(Parser& p) {
     c.dds.ros2_mirrors = parse_bool(v);
   };
   s["dds.security"] = [](DaemonConfig& c, const std::string& v) {
-    c.dds.security_enforce = parse_enum<bool>(v, {{"off", false}, {"enforce", true}});
+    c.dds.security_enforce = parse_enum(v, kSecurityNames);
   };
   s["dds.keystore"] = [&p](DaemonConfig& c, const std::string& v) {
     c.dds.keystore = p.path_value(v);
