@@ -5,13 +5,14 @@
 #include <net/if.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <vector>
 
+#include "hapticd/common/text.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 
 namespace hapticd::daemon::dds {
@@ -145,22 +146,58 @@ bool is_loopback_address(const std::string& text) {
   return false;
 }
 
-std::string attribute(const std::string& attrs, const char* name) {
-  const std::regex re(std::string("\\b") + name + "\\s*=\\s*\"([^\"]*)\"");
-  std::smatch m;
-  return std::regex_search(attrs, m, re) ? m[1].str() : std::string();
+bool word_char(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_';
+}
+
+// The value of attribute `name` ("name = \"value\"") in an element's attribute text; "" if absent.
+// Plain scanning, no std::regex (GCC 12's <regex> does not build warning-free at -O1 under ASan).
+std::string attribute(const std::string& attrs, const std::string& name) {
+  for (std::size_t at = attrs.find(name); at != std::string::npos; at = attrs.find(name, at + 1)) {
+    if (at > 0 && word_char(attrs[at - 1])) continue;
+    std::size_t k = at + name.size();
+    if (k < attrs.size() && word_char(attrs[k])) continue;
+    while (k < attrs.size() && std::isspace(static_cast<unsigned char>(attrs[k])) != 0)
+      ++k;
+    if (k >= attrs.size() || attrs[k] != '=') continue;
+    ++k;
+    while (k < attrs.size() && std::isspace(static_cast<unsigned char>(attrs[k])) != 0)
+      ++k;
+    if (k >= attrs.size() || attrs[k] != '"') continue;
+    const std::size_t end = attrs.find('"', k + 1);
+    if (end == std::string::npos) return {};
+    return attrs.substr(k + 1, end - k - 1);
+  }
+  return {};
+}
+
+// `xml` without its <!-- comments --> (an unterminated one runs to the end).
+std::string without_comments(const std::string& xml) {
+  std::string out;
+  std::size_t from = 0;
+  for (std::size_t open = xml.find("<!--"); open != std::string::npos;
+       open = xml.find("<!--", from)) {
+    out.append(xml, from, open - from);
+    const std::size_t close = xml.find("-->", open + 4);
+    if (close == std::string::npos) return out;
+    from = close + 3;
+  }
+  out.append(xml, from, std::string::npos);
+  return out;
 }
 
 // What one XML document's interfaces expose ("" none beyond loopback).
-std::string xml_exposure(std::string xml, const std::string& where) {
-  xml = std::regex_replace(xml, std::regex("<!--[\\s\\S]*?-->"), "");
+std::string xml_exposure(const std::string& document, const std::string& where) {
+  const std::string xml = without_comments(document);
   std::vector<std::string> reasons;
   int named = 0;
-  const std::regex iface("<NetworkInterface\\b([^>]*)>");
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), iface); it != std::sregex_iterator();
-       ++it) {
+  const std::string iface = "<NetworkInterface";
+  for (std::size_t at = xml.find(iface); at != std::string::npos; at = xml.find(iface, at + 1)) {
+    const std::size_t k = at + iface.size();
+    if (k < xml.size() && word_char(xml[k])) continue;  // <NetworkInterfaceAddress>, below
+    const std::size_t gt = xml.find('>', k);
+    const std::string attrs = xml.substr(k, gt == std::string::npos ? std::string::npos : gt - k);
     ++named;
-    const std::string attrs = (*it)[1].str();
     const std::string name = attribute(attrs, "name");
     const std::string address = attribute(attrs, "address");
     if (attribute(attrs, "autodetermine") == "true") {
@@ -171,13 +208,15 @@ std::string xml_exposure(std::string xml, const std::string& where) {
       reasons.push_back("interface address '" + address + "' is not a loopback address");
     }
   }
-  const std::regex old("<NetworkInterfaceAddress>\\s*([^<]*?)\\s*</NetworkInterfaceAddress>");
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), old); it != std::sregex_iterator();
-       ++it) {
+  const std::string open = "<NetworkInterfaceAddress>", close = "</NetworkInterfaceAddress>";
+  for (std::size_t at = xml.find(open); at != std::string::npos; at = xml.find(open, at + 1)) {
+    const std::size_t end = xml.find(close, at);
+    if (end == std::string::npos) break;
     ++named;
-    std::stringstream items((*it)[1].str());
+    std::stringstream items(xml.substr(at + open.size(), end - at - open.size()));
     std::string item;
     while (std::getline(items, item, ',')) {
+      item = std::string(common::trim(item));
       if (!is_loopback_interface(item) && !is_loopback_address(item)) {
         reasons.push_back("interface '" + item + "' is not a loopback interface of this host");
       }

@@ -120,6 +120,14 @@ TEST(NetworkExposure, NoConfigOrNoInterfaceOrANonLoopbackOneIsExposed) {
                 .find("names no network interface"),
             std::string::npos);
   EXPECT_NE(network_exposure("/nonexistent.xml").find("cannot be read"), std::string::npos);
+  // Cyclone's older element: a list, each item trimmed.
+  EXPECT_EQ(network_exposure("<CycloneDDS><Domain><General><NetworkInterfaceAddress> lo "
+                             "</NetworkInterfaceAddress></General></Domain></CycloneDDS>"),
+            "");
+  EXPECT_NE(network_exposure("<CycloneDDS><Domain><General><NetworkInterfaceAddress>lo, eth9"
+                             "</NetworkInterfaceAddress></General></Domain></CycloneDDS>")
+                .find("interface 'eth9' is not a loopback interface"),
+            std::string::npos);
 }
 
 }  // namespace
