@@ -12,6 +12,11 @@ target_compile_definitions(hapticd_view_web PRIVATE ASIO_STANDALONE)
 target_include_directories(hapticd_view_web SYSTEM PRIVATE ${HAPTICD_ASIO_INCLUDE})
 target_link_libraries(hapticd_view_web PRIVATE websocketpp::websocketpp Threads::Threads
   hapticd_warnings)
+# asio's atomic_thread_fence is not modelled by ThreadSanitizer; GCC warns on each (-Wtsan), which
+# -Werror would make an error in a file whose only fences are asio's. TSan still instruments it.
+if("thread" IN_LIST HAPTICD_SANITIZE)
+  target_compile_options(hapticd_view_web PRIVATE -Wno-tsan)
+endif()
 
 add_executable(hapticd-view main.cpp)
 target_link_libraries(hapticd-view PRIVATE hapticd_view_web hapticd::tools_common hapticd::drivers
