@@ -192,7 +192,8 @@ std::vector<hapticd::drivers::GloveSample> read_session(const std::string& pty, 
   while (static_cast<int>(got.size()) < n && monotonic_ns() < end) {
     if (s.read(smp, 50'000'000) == Status::kOk) got.push_back(smp);
   }
-  EXPECT_EQ(s.counters().reconnects, 0u) << "a reconnect loses the records served while the session was away";
+  EXPECT_EQ(s.counters().reconnects, 0u)
+      << "a reconnect loses the records served while the session was away";
   return got;
 }
 
