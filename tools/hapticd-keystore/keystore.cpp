@@ -10,11 +10,14 @@
 #include <openssl/x509v3.h>
 #include <sys/stat.h>
 
+#include <array>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <memory>
 #include <sstream>
+
+#include "hapticd/common/names.hpp"
 
 namespace hapticd::tools::keystore {
 
@@ -226,29 +229,25 @@ constexpr const char* kDomains =
     "<domains>\n          <id_range>\n            <min>0</min>\n            <max>230</max>\n"
     "          </id_range>\n        </domains>";
 
+// Each role's name, written into enclaves and read from --role.
+constexpr std::array<common::Named<Role>, 4> kRoleNames{{
+    {Role::daemon, "daemon"},
+    {Role::op, "operator"},
+    {Role::viewer, "viewer"},
+    {Role::recorder, "recorder"},
+}};
+static_assert(common::names_each(kRoleNames, Role::recorder));
+
 }  // namespace
 
 Role parse_role(std::string_view name) {
-  if (name == "daemon") return Role::daemon;
-  if (name == "operator") return Role::op;
-  if (name == "viewer") return Role::viewer;
-  if (name == "recorder") return Role::recorder;
+  if (const auto r = common::from_name(kRoleNames, name)) return *r;
   throw KeystoreError("hapticd-keystore: role '" + std::string(name) +
                       "': unknown (daemon, operator, viewer or recorder)");
 }
 
 std::string_view role_name(Role role) {
-  switch (role) {
-    case Role::daemon:
-      return "daemon";
-    case Role::op:
-      return "operator";
-    case Role::viewer:
-      return "viewer";
-    case Role::recorder:
-      return "recorder";
-  }
-  return "?";
+  return common::name_of(kRoleNames, role, "?");
 }
 
 Grant grant_for(Role role) {
