@@ -302,13 +302,23 @@ TEST_F(Viewer, ChromiumShowsTheSceneTheHandAndItsContacts) {
   ASSERT_LE(j["canvas"]["height"].get<int>(), img->height);
   const auto tip = j["tip_colour"].get<std::uint32_t>();
   const auto background = j["background"].get<std::uint32_t>();
-  int tips_checked = 0;
+  int tips_checked = 0, tips_under_panel = 0;
+  ASSERT_TRUE(j.contains("panel")) << "the page did not say where its status panel is";
   for (const auto& t : j["fingertips_px"]) {
     const int x = static_cast<int>(std::lround(t["x"].get<double>()));
     const int y = static_cast<int>(std::lround(t["y"].get<double>()));
     if (!t["visible"].get<bool>() || x < 0 || y < 0 || x >= img->width || y >= img->height)
       continue;
     const int r = std::max(1, static_cast<int>(t["radius"].get<double>() * 0.5));
+    // Under the translucent status panel a fingertip is darkened: not checked there (the panel
+    // grows when the status wraps, as it does when the run is slow and more is said).
+    const auto& panel = j["panel"];
+    const double px0 = panel["x"].get<double>(), py0 = panel["y"].get<double>();
+    if (x + r >= px0 && x - r <= px0 + panel["width"].get<double>() && y + r >= py0 &&
+        y - r <= py0 + panel["height"].get<double>()) {
+      ++tips_under_panel;
+      continue;
+    }
     int hits = 0;
     for (int dy = -r; dy <= r; ++dy) {
       for (int dx = -r; dx <= r; ++dx) {
@@ -320,7 +330,9 @@ TEST_F(Viewer, ChromiumShowsTheSceneTheHandAndItsContacts) {
     EXPECT_GT(hits, 0) << "no fingertip colour at " << x << "," << y;
     ++tips_checked;
   }
-  EXPECT_GE(tips_checked, 3) << "fingertips off screen: " << j["fingertips_px"].dump();
+  EXPECT_GE(tips_checked, 3) << "fingertips off screen or under the panel (" << tips_under_panel
+                             << "): " << j["fingertips_px"].dump() << " panel "
+                             << j["panel"].dump();
   // Not a picture of fingertips only: the background, the scene and the fingertips all show.
   std::size_t tip_px = 0, bg_px = 0, other = 0;
   for (int y = 0; y < img->height; y += 2) {

@@ -363,6 +363,9 @@ function selfCheck() {
     calibrated: lastFrame.hand.calibrated, stale: lastFrame.hand.stale,
     touching_now: (lastFrame.contacts || []).map(c => c.in_contact),
     fingertips_px: tipsPx, canvas: { width: w, height: hgt }, device_pixel_ratio: window.devicePixelRatio,
+    // The translucent status panel darkens what is under it: a fingertip there is not its colour.
+    panel: (({ left, top, width, height }) => ({ x: left, y: top, width, height }))(
+      document.getElementById('panel').getBoundingClientRect()),
     status_text: statusEl.textContent, aria_live: statusEl.getAttribute('aria-live'),
     loop_seen: loop !== null, status_seen: status !== null, tip_colour: TIP,
     background: BACKGROUND.getHex() };
