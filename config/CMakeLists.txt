@@ -1,7 +1,7 @@
 # Install rules of the shipped data, configuration and system integration (docs/DEPLOY.md). With
 # CMAKE_INSTALL_PREFIX=/usr (tools/package):
 #   /etc/hapticd/hapticd.ini, force_control.ini     configuration (the package's conffiles)
-#   /usr/share/hapticd/                             profiles, constraints, poses, motions, DDS
+#   /usr/share/hapticd/                             profiles, constraints, poses, motions, paths, DDS
 #                                                   config, calibration template, the demo scene,
 #                                                   hapticd-sim.ini (runs on simulated devices)
 #   /usr/lib/systemd/system/hapticd.service         the unit
@@ -14,7 +14,7 @@ set(HAPTICD_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/hapticd)
 set(HAPTICD_INSTALL_FULL_DATADIR ${CMAKE_INSTALL_FULL_DATADIR}/hapticd)
 set(HAPTICD_INSTALL_FULL_CONFDIR ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hapticd)
 
-foreach(dir calibration devices dds hand motions poses)
+foreach(dir calibration devices dds hand motions paths poses)
   install(DIRECTORY ${dir}/ DESTINATION ${HAPTICD_INSTALL_DATADIR}/${dir})
 endforeach()
 install(FILES hapticd-sim.ini force_control.ini DESTINATION ${HAPTICD_INSTALL_DATADIR})

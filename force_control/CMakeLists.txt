@@ -4,6 +4,7 @@ hapticd_add_module(NAME force_control
   SOURCES
     src/adaptation.cpp
     src/controller.cpp
+    src/guidance.cpp
     src/ideal.cpp
     src/limits.cpp
     src/passivity.cpp

@@ -78,7 +78,7 @@ void Adapter::fingertip_forces(const std::array<FingertipInput, kFingerCount>& t
 void Adapter::command(const std::array<Eigen::Vector3d, kFingerCount>& forces_n,
                       const std::array<Eigen::Vector3d, kFingerCount>& tendon_directions,
                       double scale, const std::array<std::uint16_t, kFingerCount>& tip_flags,
-                      ForceCommand& out) const noexcept {
+                      ForceCommand& out, const Eigen::Vector3d& wrist_extra_n) const noexcept {
   if (!std::isfinite(scale)) scale = 0.0;
   scale = std::clamp(scale, 0.0, 1.0);
   const std::uint16_t ramp_flag = scale < 1.0 ? kSatRamp : 0;
@@ -90,6 +90,7 @@ void Adapter::command(const std::array<Eigen::Vector3d, kFingerCount>& forces_n,
     if (forces_n[i].allFinite()) sum += forces_n[i];
     wflags |= tip_flags[i] & (kSatStiffness | kSatDamping);
   }
+  if (wrist_extra_n.allFinite()) sum += wrist_extra_n;
   if (!sum.allFinite()) sum.setZero();
   const double wrist_allow =
       thermal_allowance(wrist_heat_n2_, limits_.wrist_continuous_force_n, limits_.wrist_max_force_n,

@@ -229,6 +229,7 @@ void ForceController::send_zero(ForceCommand& out) noexcept {
 
 StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexcept {
   ++diag_.tick;
+  advance_guide_ramp(in.now_ns);
   const FaultReason input_fault = check_input(in);
   diag_.input_fault = input_fault;
 
@@ -310,8 +311,11 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
   std::array<Eigen::Vector3d, kFingerCount> tendons;
   for (std::size_t i = 0; i < kFingerCount; ++i)
     tendons[i] = in.fingertips[i].tendon_direction;
+  std::uint16_t guide_flags = 0;
+  const Eigen::Vector3d guide = guidance_force(in, forces, guide_flags);
   ForceCommand cmd;
-  adapter_.command(forces, tendons, fraction, tip_flags, cmd);
+  adapter_.command(forces, tendons, fraction, tip_flags, cmd, guide);
+  cmd.wrist_flags |= guide_flags;
 
   if (settings_.passivity.enabled) {
     const double T = adapter_.period_s();
@@ -391,6 +395,67 @@ void ForceController::trip(FaultReason reason) noexcept {
   enter_fault(reason);
   if (!output_on) diag_.state = State::kFaulted;  // nothing to ramp
   update_diagnostics();
+}
+
+void ForceController::advance_guide_ramp(std::uint64_t now_ns) noexcept {
+  // Timed by the clock like the enable ramp: up to 1 over ramp_in_s while on, down to 0 off.
+  if (guide_ == nullptr) return;
+  const double dt_s =
+      last_now_ns_ != 0 && now_ns > last_now_ns_
+          ? std::min(static_cast<double>(now_ns - last_now_ns_) * 1e-9, settings_.ramp_in_s)
+          : adapter_.period_s();
+  const double step = settings_.ramp_in_s > 0.0 ? dt_s / settings_.ramp_in_s : 1.0;
+  diag_.guide_fraction =
+      std::clamp(diag_.guide_fraction + (diag_.guide_on ? step : -step), 0.0, 1.0);
+}
+
+void ForceController::set_guidance(const Guidance* guidance) noexcept {
+  const bool continues =
+      guidance != nullptr && guidance->on && guidance->continues && diag_.guide_on;
+  guide_ = guidance;
+  diag_.guide_on = guidance != nullptr && guidance->on;
+  if (diag_.guide_on && !continues) diag_.guide_fraction = 0.0;
+  if (guidance == nullptr) diag_.guide_fraction = 0.0;
+  if (guidance != nullptr) {
+    guide_limited_ = guidance->settings;
+    const double k_max = adapter_.max_stiffness_n_per_m();
+    const double b_max = adapter_.limits().max_damping_n_s_per_m;
+    guide_stiffness_limited_ =
+        guide_limited_.stiffness_n_per_m > k_max || guide_limited_.damping_n_s_per_m > b_max;
+    guide_limited_.stiffness_n_per_m = std::min(guide_limited_.stiffness_n_per_m, k_max);
+    guide_limited_.damping_n_s_per_m = std::min(guide_limited_.damping_n_s_per_m, b_max);
+  }
+}
+
+Eigen::Vector3d ForceController::guidance_force(
+    const ForceInput& in, const std::array<Eigen::Vector3d, kFingerCount>& tip_forces,
+    std::uint16_t& wrist_flags) noexcept {
+  diag_.guide_distance_m = 0.0;
+  diag_.guide_inside = false;
+  diag_.guide_force_n = 0.0;
+  if (guide_ == nullptr) return Eigen::Vector3d::Zero();
+  const FingertipInput& tip = in.fingertips[kGuidedFinger];
+  const GuideForce g =
+      guide_force(guide_->path, guide_limited_, tip.tracked_m, tip.tracked_velocity_m_s);
+  diag_.guide_distance_m = g.distance_m;
+  diag_.guide_inside = g.inside;
+  if (diag_.guide_fraction <= 0.0) return Eigen::Vector3d::Zero();
+  if (guide_stiffness_limited_) wrist_flags |= kSatStiffness;
+  if (diag_.guide_fraction < 1.0) wrist_flags |= kSatRamp;
+  // Contact wins: no part of the guidance may press the hand into a surface it touches (the
+  // direction each surface pushes is its contact force's).
+  std::array<Eigen::Vector3d, kFingerCount> normals;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < kFingerCount; ++i) {
+    const double n = tip_forces[i].norm();
+    if (in.fingertips[i].in_contact && n > 1e-9 && std::isfinite(n)) {
+      normals[count++] = tip_forces[i] / n;
+    }
+  }
+  const Eigen::Vector3d f =
+      without_push_into(g.force_n * diag_.guide_fraction, normals.data(), count);
+  diag_.guide_force_n = f.norm();
+  return f;
 }
 
 void ForceController::finish_step(std::uint64_t now_ns) noexcept {

@@ -48,11 +48,13 @@ class Adapter {
   /// its force along its tendon direction; clamped to the peak and the thermal allowance, scaled by
   /// `scale` (enable ramp, in [0, 1]), then rate-limited against the last committed command.
   /// `tendon_directions` need not be unit length; a zero or non-finite one gives zero tension.
-  /// `tip_flags` (from fingertip_forces) are merged into the command's flags.
+  /// `tip_flags` (from fingertip_forces) are merged into the command's flags. `wrist_extra_n`
+  /// (the guidance fixture's force) is added to the wrist's sum before its limits; a non-finite
+  /// one is ignored.
   void command(const std::array<Eigen::Vector3d, kFingerCount>& forces_n,
                const std::array<Eigen::Vector3d, kFingerCount>& tendon_directions, double scale,
-               const std::array<std::uint16_t, kFingerCount>& tip_flags,
-               ForceCommand& out) const noexcept;
+               const std::array<std::uint16_t, kFingerCount>& tip_flags, ForceCommand& out,
+               const Eigen::Vector3d& wrist_extra_n = Eigen::Vector3d::Zero()) const noexcept;
 
   /// Records what was actually sent: the rate limit and the heat model continue from it.
   void commit(const ForceCommand& sent) noexcept;

@@ -12,6 +12,7 @@
 
 #include "hapticd/force_control/adaptation.hpp"
 #include "hapticd/force_control/command.hpp"
+#include "hapticd/force_control/guidance.hpp"
 #include "hapticd/force_control/ideal.hpp"
 #include "hapticd/force_control/limits.hpp"
 #include "hapticd/force_control/passivity.hpp"
@@ -42,6 +43,10 @@ struct ForceInput {
 /// be preempted in between (1 ms tripped stale_wrist twice in 25 minutes of a soak on a VM with
 /// steal time); a stamp further ahead is garbage.
 inline constexpr std::uint64_t kSampleTimeSlack_ns = 20'000'000;
+
+/// The fingertip guidance steers: the index (the exploring finger; the CyberForce moves the whole
+/// hand, so every fingertip follows).
+inline constexpr std::size_t kGuidedFinger = 1;
 
 enum class State : std::uint8_t {
   kDisabled,       ///< output zero
@@ -99,6 +104,12 @@ struct Diagnostics {
   double wrist_heat_fraction{0.0};  ///< heat / continuous budget (1 = at the continuous rating)
   std::array<double, kFingerCount> finger_heat_fraction{};
   std::uint64_t fault_count{0};  ///< faults latched since construction
+  // Guidance (set_guidance): how far it is ramped in, and what it did this tick.
+  double guide_fraction{0.0};    ///< 0..1: guidance ramping in, on (1), ramping out, off (0)
+  bool guide_on{false};          ///< guidance requested on
+  double guide_distance_m{0.0};  ///< the guided point's distance from the path (0 when off)
+  bool guide_inside{false};      ///< ... within the corridor
+  double guide_force_n{0.0};     ///< |guidance force| added to the wrist's sum (before limits)
   /// The current fault's time zero (0 when none): the step before the one that latched it, when
   /// the last command before the fault left. The fault ramp reaches zero fault_ramp_s after it.
   std::uint64_t fault_time_ns{0};
@@ -123,6 +134,13 @@ class ForceController {
   bool clear_fault() noexcept;
   /// Latches a fault from outside the input (e.g. a device write failed).
   void trip(FaultReason reason) noexcept;
+  /// Guidance in force from the next step (null: none). The object must outlive its use: until
+  /// the next set_guidance call. One that is `on` ramps in over ramp_in_s from zero (or from where
+  /// the ramp is, when it `continues` the one in force); one that is off ramps the guidance out
+  /// over ramp_in_s along its path. The fixture's stiffness and damping are limited to the
+  /// device's (as an object's). The guided point is the index fingertip's tracked point
+  /// (kGuidedFinger).
+  void set_guidance(const Guidance* guidance) noexcept;
 
   [[nodiscard]] State state() const noexcept { return diag_.state; }
   [[nodiscard]] const Diagnostics& diagnostics() const noexcept { return diag_; }
@@ -142,6 +160,10 @@ class ForceController {
   void send_zero(ForceCommand& out) noexcept;
   void finish_step(std::uint64_t now_ns) noexcept;
   void update_diagnostics() noexcept;
+  void advance_guide_ramp(std::uint64_t now_ns) noexcept;
+  Eigen::Vector3d guidance_force(const ForceInput& in,
+                                 const std::array<Eigen::Vector3d, kFingerCount>& tip_forces,
+                                 std::uint16_t& wrist_flags) noexcept;
 
   Settings settings_;
   Adapter adapter_;
@@ -157,6 +179,9 @@ class ForceController {
   std::uint64_t ramp_origin_ns_{0};  ///< the enable ramp's time zero
   std::uint64_t down_origin_ns_{0};  ///< the stop/fault ramp's time zero
   bool enable_pending_{false};
+  const Guidance* guide_{nullptr};
+  GuideSettings guide_limited_{};  ///< guide_'s settings within the device's limits
+  bool guide_stiffness_limited_{false};
   ForceCommand down_start_{};
   Diagnostics diag_{};
 };
