@@ -14,6 +14,7 @@ hapticd_add_module(NAME daemon
     src/modules.cpp
     src/daemon.cpp
     src/commands.cpp
+    src/guidance.cpp
     src/reload.cpp
     src/diagnostics.cpp
     src/watchdog.cpp

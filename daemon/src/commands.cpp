@@ -66,6 +66,17 @@ dds::CommandResult Daemon::status() {
     reply["detail"] = detail;
     reply["scale"] = view_.scale;
   }
+  nlohmann::ordered_json guidance = {{"on", guide_file_ != nullptr && guide_file_->on}};
+  if (guide_file_ != nullptr) {
+    guidance["path"] = guide_file_->path.source();
+    guidance["stiffness_n_per_m"] = guide_file_->settings.stiffness_n_per_m;
+    guidance["pull_n"] = guide_file_->settings.pull_n;
+    guidance["corridor_radius_m"] = guide_file_->path.corridor_radius_m();
+  }
+  guidance["ramp"] = status_.guide_ramp;
+  guidance["distance_m"] = status_.guide_distance_m;
+  guidance["inside"] = status_.guide_inside;
+  reply["guidance"] = guidance;
   reply["announcement"] = announcement_;
   // A glove's info string is raw bytes: invalid UTF-8 is replaced, never a throw.
   return dds::CommandResult::success(
@@ -169,6 +180,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
   log_line(LogLevel::kNotice, "scene %s handed to the servo thread", file.c_str());
   publish_status(status_.stale ? "stale" : "running");
   publish_scene(view);
+  follow_view_with_guidance();  // the guide path in the new scene's (unscaled) view
   return dds::CommandResult::success("scene in force: " + file +
                                      (status_.forces_enabled ? " (forces re-arming)" : ""));
 }
@@ -262,7 +274,9 @@ dds::CommandResult Daemon::set_scale(double factor) {
   char words[160];
   std::snprintf(words, sizeof words, "scene scaled to %.2f times%s", factor,
                 status_.exploring ? " around the explored point" : " around its middle");
-  return show_view(view, words, "set_scale");
+  dds::CommandResult r = show_view(view, words, "set_scale");
+  if (r.ok) follow_view_with_guidance();
+  return r;
 }
 
 dds::CommandResult Daemon::set_forces_enabled(bool enabled) {

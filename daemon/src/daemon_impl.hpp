@@ -68,6 +68,13 @@ class Daemon final : public dds::CommandHandler {
   dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
   dds::CommandResult set_detail(std::uint32_t level, const std::string& object) override;
   dds::CommandResult set_scale(double factor) override;
+  dds::CommandResult guide(const std::string& path, double stiffness_n_per_m,
+                           double pull_n) override;
+  /// Hands `g` to the servo thread and waits (bounded) until it is in force (guidance.cpp).
+  bool hand_over_guidance(std::unique_ptr<force::Guidance>& g);
+  /// After a scale change: the guidance in force again, its path through the new view (its ramp
+  /// continues). Logged, never throws.
+  void follow_view_with_guidance();
   /// Builds the touch stage of `view` of the scene in force and hands it to the servo thread (which
   /// continues the proxies in it); on success `view` is in force and `words` announced on
   /// hapticd/status. The reply of `command`.
@@ -88,6 +95,8 @@ class Daemon final : public dds::CommandHandler {
   std::string scene_in_force_;  ///< touch.scene at start, then what load_scene loaded
   collision::SceneView view_;   ///< the level of each object and the scale in force
   std::string announcement_;    ///< the last change in words, for a spoken client (hapticd/status)
+  /// The guidance in force as the file gave it (scene coordinates, before the view), or none.
+  std::unique_ptr<force::Guidance> guide_file_;
   Notifier notifier_;
   TripleBuffer<GloveInput> glove_buffer_;
   ModuleSet modules_;

@@ -190,6 +190,9 @@ class ControllerForce final : public ForceStage {
       ctl_.disable();
     }
   }
+  void set_guidance(const force::Guidance* guidance) noexcept override {
+    ctl_.set_guidance(guidance);
+  }
   void compute(const HandOutput& hand, const TouchOutput& touch, const ForceSignals& sig,
                ForceOutput& out) noexcept override {
     const double dt_s = last_now_ns_ != 0 && sig.now_ns > last_now_ns_
@@ -241,6 +244,9 @@ class ControllerForce final : public ForceStage {
     out.fault = d.state == force::State::kFaultStopping || d.state == force::State::kFaulted;
     out.fault_reason = out.fault ? d.fault : force::FaultReason::kNone;
     out.fault_time_ns = out.fault ? d.fault_time_ns : 0;
+    out.guide_ramp = d.guide_fraction;
+    out.guide_distance_m = d.guide_distance_m;
+    out.guide_inside = d.guide_inside;
   }
 
  private:

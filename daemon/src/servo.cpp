@@ -44,9 +44,18 @@ bool Servo::touch_swap_done() const noexcept {
   return touch_slot_.done();
 }
 
+bool Servo::offer_guidance(std::unique_ptr<force::Guidance>& g) noexcept {
+  return guide_slot_.offer(g);
+}
+
+bool Servo::guidance_swap_done() const noexcept {
+  return guide_slot_.done();
+}
+
 void Servo::collect_retired() noexcept {
   sensor_slot_.collect();
   touch_slot_.collect();
+  guide_slot_.collect();
 }
 
 void Servo::request_forces(bool enabled) noexcept {
@@ -83,6 +92,15 @@ void Servo::take_swaps() noexcept {
     }
     log_.log(LogLevel::kNotice, "new scene in force (forces re-arming: %lld)",
              forces_enabled_ ? 1 : 0);
+  }
+  // A new guidance: the force stage points at it before the old one is handed back.
+  force::Guidance* guide = guide_.release();
+  const bool new_guide = guide_slot_.swap(guide, [this](force::Guidance& next, force::Guidance*) {
+    if (stages_.force) stages_.force->set_guidance(&next);
+  });
+  guide_.reset(guide);
+  if (new_guide) {
+    log_.log(LogLevel::kNotice, "guidance %lld (1 = on)", guide_ && guide_->on ? 1 : 0);
   }
   (void)params_in_.read(params_);
   const int req = force_request_.exchange(-1, std::memory_order_acq_rel);
@@ -217,6 +235,9 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   const Eigen::Vector3d& w = st.force.command.wrist_force_n;
   s.wrist_force_n = {w.x(), w.y(), w.z()};
   s.finger_tension_n = st.force.command.finger_tension_n;
+  s.guide_ramp = st.force.guide_ramp;
+  s.guide_distance_m = st.force.guide_distance_m;
+  s.guide_inside = st.force.guide_inside;
   if (stages_.touch) {
     const auto& fingers = st.touch.fingers;
     const collision::ProxyState* touching = nullptr;

@@ -102,6 +102,11 @@ struct ServoStatus {
   /// trivially copyable data only (an Eigen vector is not).
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
+  /// Guidance: its ramp (0 off .. 1 on), the index fingertip's distance from the path, inside the
+  /// corridor (ForceOutput's guide_*).
+  double guide_ramp = 0.0;
+  double guide_distance_m = 0.0;
+  bool guide_inside = false;
   /// The point the hand explores (a scale change keeps it in place): the contact point of the
   /// first fingertip in contact, else the index fingertip's proxy; `exploring` false when there
   /// is neither (no touch stage, no hand yet).
@@ -142,6 +147,12 @@ class Servo {
   bool offer_touch_stage(std::unique_ptr<TouchStage>& stage) noexcept;
   /// True once the last offered touch stage is in force (nothing pending).
   [[nodiscard]] bool touch_swap_done() const noexcept;
+  /// Offers a guidance (a path and its settings, or one that is off) for the force stage; the
+  /// servo thread takes it at its next tick and keeps it until the next one. False (and `g`
+  /// handed back) while a previous offer is pending.
+  bool offer_guidance(std::unique_ptr<force::Guidance>& g) noexcept;
+  /// True once the last offered guidance is in force.
+  [[nodiscard]] bool guidance_swap_done() const noexcept;
   /// Frees the stages the servo thread swapped out, if any (never on the servo thread).
   void collect_retired() noexcept;
   void set_params(const ServoParams& p) noexcept { params_in_.write(p); }
@@ -160,6 +171,8 @@ class Servo {
   ServoStages stages_;
   HandoverSlot<SensorStage> sensor_slot_;  // stages_.sensor is the one in force
   HandoverSlot<TouchStage> touch_slot_;    // stages_.touch is the one in force
+  HandoverSlot<force::Guidance> guide_slot_;
+  std::unique_ptr<force::Guidance> guide_;  // the guidance in force (the force stage points at it)
   TripleBuffer<GloveInput>& glove_;
   TripleBuffer<ServoParams> params_in_;
   TripleBuffer<ServoStatus> status_out_;

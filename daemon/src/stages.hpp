@@ -15,6 +15,7 @@
 #include "hapticd/collision/touch_world.hpp"
 #include "hapticd/force_control/command.hpp"
 #include "hapticd/force_control/controller.hpp"
+#include "hapticd/force_control/guidance.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
 #include "hapticd/hand_model/sensors.hpp"
@@ -119,6 +120,11 @@ struct ForceOutput {
   bool fault = false;
   force::FaultReason fault_reason = force::FaultReason::kNone;
   std::uint64_t fault_time_ns = 0;
+  /// Guidance (force::Diagnostics' guide_*): its ramp (0 off .. 1 on), the guided fingertip's
+  /// distance from the path, and whether it is inside the corridor.
+  double guide_ramp = 0.0;
+  double guide_distance_m = 0.0;
+  bool guide_inside = false;
 };
 
 /// Everything the force stage's fault checks read besides the hand and touch, as the tick measured
@@ -141,6 +147,9 @@ class ForceStage {
  public:
   virtual ~ForceStage() = default;
   virtual void set_enabled(bool on) noexcept = 0;
+  /// The guidance in force from the next compute (null: none; `off` ramps the last one out). The
+  /// object stays valid until the next call (the servo owns it). noexcept, no allocation.
+  virtual void set_guidance(const force::Guidance* guidance) noexcept { (void)guidance; }
   /// One tick: `hand` gives the fingers' tendon directions (HandOutput::pose,
   /// fingertip_dorsal_world), `signals` the fault checks' inputs. Sets out.fault (and the reason)
   /// when a fault is latched.

@@ -424,6 +424,70 @@ TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForc
   expect_within_limits();
 }
 
+TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) {
+  start_daemon(true);
+  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  const auto status = [&] {
+    const auto r = call(std::string(dds::kCmdStatus), "");
+    EXPECT_TRUE(r.ok) << r.message;
+    return nlohmann::json::parse(r.message, nullptr, false);
+  };
+  auto j = status();
+  ASSERT_TRUE(j.contains("guidance")) << j.dump();
+  EXPECT_EQ(j["guidance"]["on"], false);
+  EXPECT_EQ(j["guidance"]["ramp"], 0.0);
+
+  // A hostile file: refused with its line and column, nothing changes.
+  const std::string bad =
+      dir_.write("bad.csv", "corridor_radius_m,0.02\nx_m,y_m,z_m\n0,0.3,0.2\n0,zz,0.2\n");
+  auto r = call(std::string(dds::kCmdGuide), bad);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("bad.csv:4:3: y_m = 'zz'"), std::string::npos) << r.message;
+  EXPECT_EQ(status()["guidance"]["on"], false);
+
+  const std::string tour = HAPTICD_CONFIG_DIR "/paths/demo-tour.csv";
+  r = call(std::string(dds::kCmdGuide), tour + " --stiffness 250 --pull 0.3");
+  ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
+  EXPECT_EQ(r.message.rfind("guidance on along demo-tour: 48 points, 0.61 metres, corridor 2.0 "
+                            "centimetres, stiffness 250 newtons per metre, pull 0.3 newtons",
+                            0),
+            0u)
+      << r.message;
+  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == r.message; })) << last_announcement_;
+  // The controller has it: its ramp rises to 1 (ramp_in_s 0.5 s) and it measures the distance.
+  double ramp = 0.0;
+  const auto until = std::chrono::steady_clock::now() + scaled(10s);
+  while (std::chrono::steady_clock::now() < until && ramp < 1.0) {
+    (void)collect(100ms, [] { return false; });
+    j = status();
+    ramp = j["guidance"]["ramp"].get<double>();
+  }
+  EXPECT_EQ(ramp, 1.0) << j.dump();
+  EXPECT_EQ(j["guidance"]["on"], true);
+  EXPECT_EQ(j["guidance"]["path"], tour);
+  EXPECT_EQ(j["guidance"]["stiffness_n_per_m"], 250.0);
+  EXPECT_GT(j["guidance"]["distance_m"].get<double>(), 0.0);
+  EXPECT_LT(j["guidance"]["distance_m"].get<double>(), 1.0);
+
+  r = call(std::string(dds::kCmdGuide), "off");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.message, "guidance off (ramping out)");
+  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == "guidance off"; }))
+      << last_announcement_;
+  const auto until_off = std::chrono::steady_clock::now() + scaled(10s);
+  while (std::chrono::steady_clock::now() < until_off && ramp > 0.0) {
+    (void)collect(100ms, [] { return false; });
+    j = status();
+    ramp = j["guidance"]["ramp"].get<double>();
+  }
+  EXPECT_EQ(ramp, 0.0) << j.dump();
+  EXPECT_EQ(j["guidance"]["on"], false);
+  // Forces stayed on and within the device limits throughout.
+  ASSERT_FALSE(forces_.empty());
+  expect_within_limits();
+  EXPECT_EQ(status()["force_fault"], "none");
+}
+
 TEST_F(DaemonForces, SigtermDuringASlowMeshImportStopsTheDaemonPromptly) {
   // A mesh that hangs assimp, under the shipped 20 s import timeout (here 60 s): SIGTERM must not
   // wait for it. The daemon abandons the import, kills the importer and exits cleanly.

@@ -8,6 +8,8 @@
 //   hapticd-ctl detail 2 [OBJECT]               (set_detail: level 2, every object or one)
 //   hapticd-ctl scale 2.5                       (set_scale: the scene 2.5x about the explored
 //   point)
+//   hapticd-ctl guide config/paths/demo-tour.csv [--stiffness 300] [--pull 0.3]
+//   hapticd-ctl guide off                       (guidance toward a path, ramped in / out)
 // Exit status: 0 the daemon did it, 1 the daemon refused or failed (message on stderr),
 // 2 usage or set-up error, 3 no reply within --timeout (is hapticd running?).
 #include <CLI/CLI.hpp>
@@ -33,11 +35,17 @@ int main(int argc, char** argv) {
       "Sends a command to hapticd and prints the reply.\n"
       "Commands: status, reload-calibration, set-calibration-file PATH, load-scene PATH, "
       "enable-forces, disable-forces, sim-fault \"wrist|fingers MS\", detail LEVEL [OBJECT] "
-      "(set-detail), scale FACTOR (set-scale)"};
+      "(set-detail), scale FACTOR (set-scale), guide PATH.csv [--stiffness K] [--pull N], guide "
+      "off"};
   app.add_option("command", command, "the command")->required();
   std::string object;
   app.add_option("argument", argument, "its argument (a file path, a level, a factor), if any");
   app.add_option("object", object, "detail: the object (default: every object)");
+  double stiffness = -1.0;
+  double pull = -1.0;
+  app.add_option("--stiffness", stiffness, "guide: the corridor wall's stiffness, N/m")
+      ->check(CLI::Range(0.0, 2000.0));
+  app.add_option("--pull", pull, "guide: the pull along the path, N")->check(CLI::Range(0.0, 2.0));
   app.add_option("-t,--timeout", timeout_s, "seconds to wait for the reply")
       ->check(CLI::Range(0.05, 3600.0));
   app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
@@ -51,6 +59,10 @@ int main(int argc, char** argv) {
   }
   if (command == "detail") command = kCmdSetDetail;
   if (command == "scale") command = kCmdSetScale;
+  if ((stiffness >= 0.0 || pull >= 0.0) && (command != kCmdGuide || argument == "off")) {
+    std::fprintf(stderr, "hapticd-ctl: --stiffness and --pull go with 'guide PATH.csv'\n");
+    return 2;
+  }
   if (!object.empty()) {
     if (command != kCmdSetDetail) {
       std::fprintf(stderr, "hapticd-ctl: '%s' takes one argument at most\n", command.c_str());
@@ -59,10 +71,23 @@ int main(int argc, char** argv) {
     argument += " " + object;
   }
   // The daemon runs elsewhere (another working directory): send absolute paths.
-  if ((command == kCmdSetCalibrationFile || command == kCmdLoadScene) && !argument.empty()) {
+  if ((command == kCmdSetCalibrationFile || command == kCmdLoadScene ||
+       (command == kCmdGuide && argument != "off")) &&
+      !argument.empty()) {
     std::error_code ec;
     const auto abs = std::filesystem::absolute(argument, ec);
     if (!ec) argument = abs.lexically_normal().string();
+  }
+  if (command == kCmdGuide) {
+    char opt[96];
+    if (stiffness >= 0.0) {
+      std::snprintf(opt, sizeof opt, " --stiffness %.17g", stiffness);
+      argument += opt;
+    }
+    if (pull >= 0.0) {
+      std::snprintf(opt, sizeof opt, " --pull %.17g", pull);
+      argument += opt;
+    }
   }
   try {
     const Participant participant(

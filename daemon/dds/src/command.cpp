@@ -80,13 +80,15 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
     const bool known = takes_path || command == kCmdStatus || command == kCmdReloadCalibration ||
                        command == kCmdEnableForces || command == kCmdDisableForces ||
                        command == kCmdSimFault || command == kCmdSetDetail ||
-                       command == kCmdSetScale;
+                       command == kCmdSetScale || command == kCmdGuide;
     if (!known) {
       return reply(CommandCode::kUnknownCommand,
                    "unknown command " + quoted(command) +
                        " (status, reload_calibration, set_calibration TEXT, set_calibration_file "
                        "PATH, load_scene PATH, enable_forces, disable_forces, sim_fault "
-                       "wrist|fingers MS, set_detail LEVEL [OBJECT], set_scale FACTOR)");
+                       "wrist|fingers MS, set_detail LEVEL [OBJECT], set_scale FACTOR, guide PATH "
+                       "[--stiffness K] [--pull N] | "
+                       "off)");
     }
     if (command == kCmdSimFault) {
       const auto sp = argument.find(' ');
@@ -132,6 +134,45 @@ CommandReply execute_command(CommandHandler& handler, std::string_view command,
                      "set_scale " + quoted(argument) + ": expected a factor in 0.1..10");
       }
       return from_result(handler.set_scale(*factor));
+    }
+    if (command == kCmdGuide) {
+      // Options from the end (a path may hold blanks): "--stiffness K", "--pull N".
+      std::string_view path = common::trim(argument);
+      double values[2] = {-1.0, -1.0};  // stiffness, pull
+      bool seen[2] = {false, false};
+      while (true) {
+        const auto sp = path.rfind(' ');
+        if (sp == std::string_view::npos) break;
+        const std::string_view value = path.substr(sp + 1);
+        const std::string_view rest = common::trim(path.substr(0, sp));
+        const auto sp2 = rest.rfind(' ');
+        const std::string_view flag = sp2 == std::string_view::npos ? rest : rest.substr(sp2 + 1);
+        const int which = flag == "--stiffness" ? 0 : flag == "--pull" ? 1 : -1;
+        if (which < 0) break;
+        const auto v = common::parse_double(value);
+        if (!v || *v < 0.0 || seen[which]) {
+          return reply(CommandCode::kBadArgument,
+                       "guide " + quoted(argument) + ": " + std::string(flag) +
+                           " takes one number >= 0, given once; got " + quoted(value));
+        }
+        seen[which] = true;
+        values[which] = *v;
+        path =
+            sp2 == std::string_view::npos ? std::string_view{} : common::trim(rest.substr(0, sp2));
+      }
+      if (path == "off") {
+        if (seen[0] || seen[1]) {
+          return reply(CommandCode::kBadArgument, "guide off takes no option");
+        }
+        return from_result(handler.guide({}, -1.0, -1.0));
+      }
+      const std::string why = path.empty() ? std::string("no path given") : check_path(path);
+      if (!why.empty()) {
+        return reply(CommandCode::kBadArgument,
+                     "guide " + quoted(argument) + ": " + why +
+                         " (expected 'PATH.csv [--stiffness K] [--pull N]' or 'off')");
+      }
+      return from_result(handler.guide(std::string(path), values[0], values[1]));
     }
     if (takes_path) {
       const std::string why = check_path(argument);

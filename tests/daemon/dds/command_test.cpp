@@ -58,7 +58,14 @@ class FakeHandler : public CommandHandler {
     last_scale = factor;
     return CommandResult::success("scale");
   }
+  CommandResult guide(const std::string& path, double k, double pull) override {
+    ++calls;
+    last_path = path;
+    last_guide = {k, pull};
+    return CommandResult::success("guide");
+  }
   std::atomic<int> calls{0};
+  std::pair<double, double> last_guide{0.0, 0.0};
   double last_scale = 0.0;
   std::string last_path;
   bool forces = false;
@@ -180,6 +187,31 @@ TEST(ExecuteCommand, DetailAndScaleArgumentsAreCheckedBeforeTheHandler) {
   }
   for (const char* bad : {"", "0", "-2", "nan", "inf", "2x", "0x1p1"}) {
     EXPECT_EQ(execute_command(h, "set_scale", bad).code, CommandCode::kBadArgument) << bad;
+  }
+  EXPECT_EQ(h.calls, calls);
+}
+
+TEST(ExecuteCommand, GuideTakesAPathWithOptionsOrOff) {
+  FakeHandler h;
+  const std::string file = temp_file();
+  EXPECT_TRUE(execute_command(h, "guide", file).ok);
+  EXPECT_EQ(h.last_path, file);
+  EXPECT_EQ(h.last_guide, std::make_pair(-1.0, -1.0));
+  EXPECT_TRUE(execute_command(h, "guide", file + " --stiffness 250 --pull 0.3").ok);
+  EXPECT_EQ(h.last_path, file);
+  EXPECT_EQ(h.last_guide, std::make_pair(250.0, 0.3));
+  EXPECT_TRUE(execute_command(h, "guide", file + " --pull 0.5").ok);
+  EXPECT_EQ(h.last_guide, std::make_pair(-1.0, 0.5));
+  EXPECT_TRUE(execute_command(h, "guide", "off").ok);
+  EXPECT_EQ(h.last_path, "");
+  const int calls = h.calls;
+  for (const std::string& bad :
+       {std::string(), std::string("off --pull 1"), file + " --pull", file + " --pull -1",
+        file + " --pull nan", file + " --pull 1 --pull 2", std::string("/nonexistent.csv"),
+        std::string("/tmp")}) {
+    const auto r = execute_command(h, "guide", bad);
+    EXPECT_EQ(r.code, CommandCode::kBadArgument) << bad;
+    EXPECT_NE(r.message.find("guide"), std::string::npos) << r.message;
   }
   EXPECT_EQ(h.calls, calls);
 }

@@ -38,6 +38,9 @@ inline constexpr std::string_view kCmdSetDetail = "set_detail";
 inline constexpr std::uint32_t kMaxDetailLevel = 8;
 /// "FACTOR", 0.1..10: the scene's scale, about the point the hand explores (docs/EXPLORATION.md).
 inline constexpr std::string_view kCmdSetScale = "set_scale";
+/// "PATH [--stiffness K] [--pull N]" (a guide path CSV, config/paths/README.md; K in N/m, N in
+/// newtons) or "off": guidance toward the path, ramped in, or ramped out (docs/EXPLORATION.md).
+inline constexpr std::string_view kCmdGuide = "guide";
 
 /// Longest accepted command name and argument (bytes); longer ones get kBadArgument.
 inline constexpr std::size_t kMaxCommandName = 64;
@@ -87,6 +90,14 @@ class CommandHandler {
   /// Default: refused (no scene).
   virtual CommandResult set_scale(double factor) {
     return CommandResult::failure("set_scale " + std::to_string(factor) + ": no scene here");
+  }
+  /// guide: `path` names a readable regular file, or is empty for "guide off"; `stiffness_n_per_m`
+  /// and `pull_n` are finite and >= 0, or negative for the default (already checked). Default:
+  /// refused (no force stage).
+  virtual CommandResult guide(const std::string& path, double stiffness_n_per_m, double pull_n) {
+    (void)stiffness_n_per_m;
+    (void)pull_n;
+    return CommandResult::failure("guide " + path + ": no force stage here");
   }
   /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs (already checked).
   /// Default: refused (no simulated devices).
