@@ -236,13 +236,14 @@ GuideForce guide_force(const GuidePath& path, const GuideSettings& s, const Eige
   out.distance_m = near.distance_m;
   out.inside = near.distance_m <= r;
   Eigen::Vector3d f = Eigen::Vector3d::Zero();
-  if (!out.inside) {
-    const Eigen::Vector3d toward = (near.point_m - p_m) / near.distance_m;  // d > r > 0
+  const double free_m = kGuideFreeFraction * r;
+  if (near.distance_m > free_m) {
+    const Eigen::Vector3d toward = (near.point_m - p_m) / near.distance_m;  // d > free_m > 0
     // A unilateral wall: the spring on the excess plus damping of the radial speed (moving
     // away adds, moving back takes off), never pushing outward.
     const double away_speed = -v_m_s.dot(toward);
     const double push =
-        s.stiffness_n_per_m * (near.distance_m - r) + s.damping_n_s_per_m * away_speed;
+        s.stiffness_n_per_m * (near.distance_m - free_m) + s.damping_n_s_per_m * away_speed;
     f = std::max(0.0, push) * toward;
   }
   if (s.pull_n > 0.0) {

@@ -11,3 +11,9 @@ hapticd_add_test(NAME force_control_test
   LIBS hapticd::force_control hapticd::test_support
   # The property and wall tests run 100 000+ ticks: minutes under the sanitizers.
   TIMEOUT 600)
+
+# A simulated user on the simulated CyberForce (drivers_sim), guided along the demo tour.
+hapticd_add_test(NAME force_control_guided_user_test
+  SOURCES guided_user_test.cpp
+  LIBS hapticd::force_control hapticd::drivers_sim hapticd::test_support
+  TIMEOUT 600)

@@ -141,20 +141,24 @@ TEST(GuidePathGeometry, NearestAllocatesNothing) {
 
 // ---- the fixture's force ---------------------------------------------------------------------
 
-TEST(GuideForce, ZeroInsideSpringPastTheEdgeTowardThePath) {
+TEST(GuideForce, ZeroInTheFreeHalfSpringFromThereTowardThePath) {
   const GuidePath p = ell();
   GuideSettings s;
-  s.stiffness_n_per_m = 200.0;
+  s.stiffness_n_per_m = 100.0;
   s.damping_n_s_per_m = 0.0;
-  GuideForce g = guide_force(p, s, {0.05, 0.015, 0}, Eigen::Vector3d::Zero());
+  ASSERT_EQ(kGuideFreeFraction, 0.5);  // the wall starts at 1 cm of the 2 cm corridor
+  GuideForce g = guide_force(p, s, {0.05, 0.009, 0}, Eigen::Vector3d::Zero());
   EXPECT_TRUE(g.inside);
   EXPECT_EQ(g.force_n.norm(), 0.0);
+  g = guide_force(p, s, {0.05, 0.015, 0}, Eigen::Vector3d::Zero());
+  EXPECT_TRUE(g.inside);
+  EXPECT_NEAR(g.force_n.y(), -100.0 * 0.005, 1e-12);
   g = guide_force(p, s, {0.05, 0.03, 0}, Eigen::Vector3d::Zero());
   EXPECT_FALSE(g.inside);
-  EXPECT_NEAR(g.force_n.y(), -200.0 * 0.01, 1e-12);  // 1 cm past the edge, toward -y
+  EXPECT_NEAR(g.force_n.y(), -100.0 * 0.02, 1e-12);  // 2 cm past the free half, toward -y
   EXPECT_NEAR(g.force_n.x(), 0.0, 1e-12);
   g = guide_force(p, s, {0.05, 0.0, -0.03}, Eigen::Vector3d::Zero());
-  EXPECT_NEAR(g.force_n.z(), 200.0 * 0.01, 1e-12);
+  EXPECT_NEAR(g.force_n.z(), 100.0 * 0.02, 1e-12);
 }
 
 TEST(GuideForce, DampingActsOnTheRadialSpeedAndNeverPushesOut) {
@@ -162,6 +166,7 @@ TEST(GuideForce, DampingActsOnTheRadialSpeedAndNeverPushesOut) {
   GuideSettings s;
   s.stiffness_n_per_m = 200.0;
   s.damping_n_s_per_m = 5.0;
+  s.max_force_n = 8.0;
   const Eigen::Vector3d at(0.05, 0.03, 0);
   const double rest = guide_force(p, s, at, Eigen::Vector3d::Zero()).force_n.y();
   const double leaving = guide_force(p, s, at, {0, 0.1, 0}).force_n.y();
@@ -293,7 +298,7 @@ Guidance guidance(double k, double pull = 0.0) {
 TEST(GuidedController, RampsInAndOutOverTheRampTimeAndAddsToTheWrist) {
   GuidedRig r;
   r.active();
-  r.index_at({0.05, 0.03, 0});  // 1 cm past the edge
+  r.index_at({0.05, 0.02, 0});  // 1 cm past the free half
   const Guidance on = guidance(200.0);
   r.ctl.set_guidance(&on);
   r.step(50);
@@ -302,8 +307,8 @@ TEST(GuidedController, RampsInAndOutOverTheRampTimeAndAddsToTheWrist) {
   r.step(60);
   EXPECT_DOUBLE_EQ(r.ctl.diagnostics().guide_fraction, 1.0);
   EXPECT_NEAR(r.out.wrist_force_n.y(), -2.0, 1e-9);
-  EXPECT_NEAR(r.ctl.diagnostics().guide_distance_m, 0.03, 1e-12);
-  EXPECT_FALSE(r.ctl.diagnostics().guide_inside);
+  EXPECT_NEAR(r.ctl.diagnostics().guide_distance_m, 0.02, 1e-12);
+  EXPECT_TRUE(r.ctl.diagnostics().guide_inside);
   Guidance off = on;
   off.on = false;
   r.ctl.set_guidance(&off);
@@ -338,7 +343,7 @@ TEST(GuidedController, WithinTheDeviceLimitsAndRateLimited) {
   soft.max_stiffness_n_per_m = 500.0;
   GuidedRig r2(soft);
   r2.active();
-  r2.index_at({0.05, 0.021, 0});  // 1 mm past the edge
+  r2.index_at({0.05, 0.011, 0});  // 1 mm past the free half
   GuideSettings stiff;
   stiff.stiffness_n_per_m = 2000.0;
   stiff.damping_n_s_per_m = 0.0;

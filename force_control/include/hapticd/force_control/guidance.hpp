@@ -1,8 +1,8 @@
 // Guidance: a virtual fixture that keeps the hand near a guide path (docs/EXPLORATION.md,
 // "Guidance"). A guide path is an ordered polyline in scene coordinates with a corridor radius,
 // loaded from a CSV file (config/paths/README.md). While guidance is on, the force controller adds
-// to the wrist force a soft wall at the corridor's edge (zero inside the corridor; outside, a
-// spring-damper on the distance past the edge, toward the nearest point of the path) and an
+// to the wrist force a soft wall holding the corridor (zero within half its radius; from there a
+// spring-damper on the distance, toward the nearest point of the path) and an
 // optional gentle pull along the path. The sum goes through the same peak, thermal, ramp, rate
 // and passivity limits and fault-to-zero as the contact forces.
 //
@@ -89,8 +89,8 @@ class GuidePath {
 /// How strongly the fixture acts. Defaults: gentle enough to resist (a user pushing 3 N leaves the
 /// corridor by 1 cm), stiff enough to lead a relaxed hand.
 struct GuideSettings {
-  double stiffness_n_per_m{300.0};  ///< wall spring past the corridor's edge, [0, device limit]
-  double damping_n_s_per_m{3.0};    ///< on the radial speed, outside the corridor only
+  double stiffness_n_per_m{300.0};  ///< wall spring past the corridor's free half
+  double damping_n_s_per_m{3.0};    ///< on the radial speed, where the spring acts
   double pull_n{0.0};               ///< along the path's tangent, in [0, kMaxGuidePull_n]
   double max_force_n{3.0};          ///< the fixture's own cap (the device's peak applies too)
 };
@@ -113,6 +113,12 @@ struct Guidance {
   bool continues{false};
 };
 
+/// The fixture leaves the hand free within this fraction of the corridor's radius; from there the
+/// wall's spring acts, so that at the corridor's edge it already holds k (1 - f) r against a hand
+/// pushing out (3 N at the default 300 N/m and a 2 cm corridor). A spring starting only at the
+/// edge would let any steady push take the hand out of the corridor.
+inline constexpr double kGuideFreeFraction = 0.5;
+
 /// What the fixture does at one point, before the controller's limits.
 struct GuideForce {
   Eigen::Vector3d force_n{Eigen::Vector3d::Zero()};
@@ -121,10 +127,10 @@ struct GuideForce {
 };
 
 /// The fixture's force on the guided point at `p` moving at `v`:
-///   outside the corridor (d > r): k (d - r) + b v_away toward the nearest point, v_away the
-///   speed away from the path (negative when coming back), never outward (the wall is
-///   unilateral);
-///   inside: nothing from the wall;
+///   past the free part of the corridor (d > f r, f = kGuideFreeFraction): k (d - f r) + b v_away
+///   toward the nearest point, v_away the speed away from the path (negative when coming back),
+///   never outward (the wall is unilateral);
+///   within f r: nothing from the wall;
 ///   plus `pull_n` along the tangent, faded out over the last corridor radius of the path (the
 ///   tour ends at its last point) and over the corridor's width outside it (a hand far off is
 ///   brought back first, not dragged along);
