@@ -413,6 +413,7 @@ void ForceController::set_guidance(const Guidance* guidance) noexcept {
   const bool continues =
       guidance != nullptr && guidance->on && guidance->continues && diag_.guide_on;
   guide_ = guidance;
+  guide_segment_ = 0;
   diag_.guide_on = guidance != nullptr && guidance->on;
   if (diag_.guide_on && !continues) diag_.guide_fraction = 0.0;
   if (guidance == nullptr) diag_.guide_fraction = 0.0;
@@ -435,8 +436,9 @@ Eigen::Vector3d ForceController::guidance_force(
   diag_.guide_force_n = 0.0;
   if (guide_ == nullptr) return Eigen::Vector3d::Zero();
   const FingertipInput& tip = in.fingertips[kGuidedFinger];
-  const GuideForce g =
-      guide_force(guide_->path, guide_limited_, tip.tracked_m, tip.tracked_velocity_m_s);
+  const GuideForce g = guide_force(guide_->path, guide_limited_, tip.tracked_m,
+                                   tip.tracked_velocity_m_s, guide_segment_);
+  guide_segment_ = g.segment;
   diag_.guide_distance_m = g.distance_m;
   diag_.guide_inside = g.inside;
   if (diag_.guide_fraction <= 0.0) return Eigen::Vector3d::Zero();

@@ -98,12 +98,27 @@ GuidePath::GuidePath(std::vector<Eigen::Vector3d> points_m, double corridor_radi
     segments_.push_back({points_[i], d / len, len, length_m_});
     length_m_ += len;
   }
+  // A bounding sphere per group: the centre of the group's points' box, the farthest point.
+  for (std::size_t first = 0; first < segments_.size(); first += kGuideGroupSize) {
+    const std::size_t end = std::min(segments_.size(), first + kGuideGroupSize);
+    Eigen::Vector3d lo = points_[first];
+    Eigen::Vector3d hi = points_[first];
+    for (std::size_t k = first; k <= end; ++k) {
+      lo = lo.cwiseMin(points_[k]);
+      hi = hi.cwiseMax(points_[k]);
+    }
+    const Eigen::Vector3d c = 0.5 * (lo + hi);
+    double r = 0.0;
+    for (std::size_t k = first; k <= end; ++k)
+      r = std::max(r, (points_[k] - c).norm());
+    groups_.push_back({c, r});
+  }
 }
 
-PathPoint GuidePath::nearest(const Eigen::Vector3d& p) const noexcept {
+PathPoint GuidePath::nearest(const Eigen::Vector3d& p, std::size_t hint) const noexcept {
   PathPoint best;
   double best_d2 = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < segments_.size(); ++i) {
+  const auto visit = [&](std::size_t i) noexcept {
     const GuideSegment& s = segments_[i];
     const double t = std::clamp((p - s.start_m).dot(s.direction), 0.0, s.length_m);
     const Eigen::Vector3d q = s.start_m + t * s.direction;
@@ -115,6 +130,15 @@ PathPoint GuidePath::nearest(const Eigen::Vector3d& p) const noexcept {
       best.arc_m = s.arc_m + t;
       best.segment = i;
     }
+  };
+  visit(hint < segments_.size() ? hint : 0);
+  for (std::size_t g = 0; g < groups_.size(); ++g) {
+    // Every point of the group's segments is at least |p - c| - R from p.
+    const double lower = (p - groups_[g].centre_m).norm() - groups_[g].radius_m;
+    if (lower > 0.0 && lower * lower > best_d2) continue;
+    const std::size_t end = std::min(segments_.size(), (g + 1) * kGuideGroupSize);
+    for (std::size_t i = g * kGuideGroupSize; i < end; ++i)
+      visit(i);
   }
   if (!std::isfinite(best_d2)) {
     best.distance_m = std::numeric_limits<double>::quiet_NaN();
@@ -224,16 +248,17 @@ void validate_guide_settings(const GuideSettings& s) {
 }
 
 GuideForce guide_force(const GuidePath& path, const GuideSettings& s, const Eigen::Vector3d& p_m,
-                       const Eigen::Vector3d& v_m_s) noexcept {
+                       const Eigen::Vector3d& v_m_s, std::size_t hint) noexcept {
   GuideForce out;
   if (!p_m.allFinite() || !v_m_s.allFinite()) {
     out.distance_m = std::numeric_limits<double>::quiet_NaN();
     out.inside = false;
     return out;
   }
-  const PathPoint near = path.nearest(p_m);
+  const PathPoint near = path.nearest(p_m, hint);
   const double r = path.corridor_radius_m();
   out.distance_m = near.distance_m;
+  out.segment = near.segment;
   out.inside = near.distance_m <= r;
   Eigen::Vector3d f = Eigen::Vector3d::Zero();
   const double free_m = kGuideFreeFraction * r;

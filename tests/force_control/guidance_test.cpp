@@ -126,6 +126,29 @@ TEST(GuidePathGeometry, NearestAgreesWithDenseSampling) {
   }
 }
 
+TEST(GuidePathGeometry, GroupPruningAndHintsGiveTheExhaustiveNearest) {
+  // A long random walk (crossing itself), groups of 16 segments pruned by their spheres.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> step(0.0, 0.01);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  std::vector<Eigen::Vector3d> pts{Eigen::Vector3d::Zero()};
+  for (int i = 0; i < 999; ++i)
+    pts.push_back(pts.back() + Eigen::Vector3d(step(rng), step(rng), step(rng)) +
+                  Eigen::Vector3d(1e-3, 0, 0));
+  const GuidePath p(pts, 0.02, "walk");
+  ASSERT_EQ(p.segments().size(), 999U);
+  for (int q = 0; q < 500; ++q) {
+    const Eigen::Vector3d x(u(rng) + 0.5, u(rng), u(rng));
+    double best = 1e9;
+    for (const GuideSegment& s : p.segments()) {
+      const double t = std::clamp((x - s.start_m).dot(s.direction), 0.0, s.length_m);
+      best = std::min(best, (x - (s.start_m + t * s.direction)).norm());
+    }
+    for (std::size_t hint : {std::size_t{0}, static_cast<std::size_t>(q) * 2, std::size_t{5000}})
+      EXPECT_DOUBLE_EQ(p.nearest(x, hint).distance_m, best) << q << " " << hint;
+  }
+}
+
 TEST(GuidePathGeometry, NearestAllocatesNothing) {
   const GuidePath p = ell();
   const GuideSettings s;

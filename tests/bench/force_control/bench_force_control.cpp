@@ -4,6 +4,11 @@
 //                       (what a renderer without adaptation, passivity or safety would do)
 //   BM_ControllerStep   ForceController::step, all five fingertips in contact, forces on
 //   BM_ControllerFaulted ForceController::step with a latched fault (the zero path)
+//   BM_ControllerGuidedBaseline/N  BM_ControllerStep's ticks, without guidance (the same-run
+//                                  baseline of:)
+//   BM_ControllerGuided/N          the same ticks with guidance on along an N-point path (48: the
+//                                  demo tour's size; 1000): the nearest point over every segment,
+//                                  the wall, the pull, the contact projection
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -104,6 +109,41 @@ void BM_ControllerFaulted(benchmark::State& state) {
   step_per_iteration(state, c, now_ns);
 }
 BENCHMARK(BM_ControllerFaulted);
+
+/// A helix of `n` points 1 cm apart, 5 cm in radius, 1 mm of rise per point, centred on the
+/// inputs' fingertips (z 0.9 +/- 5 cm): the 48-point one lies wholly within their reach, of the
+/// 1000-point one (1 m tall) a tenth.
+GuidePath helix(std::size_t n) {
+  std::vector<Eigen::Vector3d> pts;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = 0.2 * static_cast<double>(k);
+    pts.emplace_back(0.3 + 0.05 * std::cos(a), 0.05 * std::sin(a),
+                     0.9 + 0.001 * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
+  }
+  return GuidePath(std::move(pts), 0.02, "helix");
+}
+
+void guided(benchmark::State& state, bool on) {
+  std::uint64_t now_ns = 1'000'000'000;
+  ForceController c = active_controller(now_ns);
+  GuideSettings s;
+  s.pull_n = 0.3;
+  const Guidance g{helix(static_cast<std::size_t>(state.range(0))), s, true, false};
+  if (on) c.set_guidance(&g);
+  step_per_iteration(state, c, now_ns);
+  if (c.state() != State::kActive) state.SkipWithError("controller left the active state");
+  if (on && c.diagnostics().guide_fraction <= 0.0) state.SkipWithError("guidance not in force");
+}
+
+void BM_ControllerGuidedBaseline(benchmark::State& state) {
+  guided(state, false);
+}
+BENCHMARK(BM_ControllerGuidedBaseline)->Arg(48)->Arg(1000);
+
+void BM_ControllerGuided(benchmark::State& state) {
+  guided(state, true);
+}
+BENCHMARK(BM_ControllerGuided)->Arg(48)->Arg(1000);
 
 }  // namespace
 

@@ -182,6 +182,7 @@ class ForceController {
   const Guidance* guide_{nullptr};
   GuideSettings guide_limited_{};  ///< guide_'s settings within the device's limits
   bool guide_stiffness_limited_{false};
+  std::size_t guide_segment_{0};  ///< the last tick's nearest segment (GuidePath::nearest's hint)
   ForceCommand down_start_{};
   Diagnostics diag_{};
 };

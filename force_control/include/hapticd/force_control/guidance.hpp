@@ -25,6 +25,9 @@ inline constexpr double kMinGuideSegment_m = 1e-4;  ///< consecutive points clos
 inline constexpr double kMaxGuideCoordinate_m = 5.0;
 inline constexpr std::size_t kMaxGuideFileBytes = 1 << 20;
 
+/// Segments per bounding sphere of GuidePath::nearest.
+inline constexpr std::size_t kGuideGroupSize = 16;
+
 /// One precomputed segment of a path: from `start` along the unit `direction` for `length_m`;
 /// `arc_m` is the path length before it.
 struct GuideSegment {
@@ -50,9 +53,12 @@ class GuidePath {
   /// kMinGuideSegment_m, or a radius outside [kMinCorridorRadius_m, kMaxCorridorRadius_m].
   GuidePath(std::vector<Eigen::Vector3d> points_m, double corridor_radius_m, std::string source);
 
-  /// The nearest point of the polyline to `p` (the first segment's on a tie). noexcept, no
-  /// allocation, O(segments). A non-finite `p` gives a non-finite distance.
-  [[nodiscard]] PathPoint nearest(const Eigen::Vector3d& p) const noexcept;
+  /// The nearest point of the polyline to `p`. Exact: segments are visited in groups of
+  /// kGuideGroupSize, each bounded by a sphere; a group whose sphere is farther than the best so
+  /// far is skipped. `hint` (a segment index, e.g. the last tick's) is tried first, which makes the
+  /// bound tight at once for a hand that moves little per tick; any hint gives the same distance.
+  /// noexcept, no allocation. A non-finite `p` gives a non-finite distance.
+  [[nodiscard]] PathPoint nearest(const Eigen::Vector3d& p, std::size_t hint = 0) const noexcept;
 
   [[nodiscard]] const std::vector<Eigen::Vector3d>& points_m() const noexcept { return points_; }
   [[nodiscard]] const std::vector<GuideSegment>& segments() const noexcept { return segments_; }
@@ -75,6 +81,12 @@ class GuidePath {
  private:
   std::vector<Eigen::Vector3d> points_;
   std::vector<GuideSegment> segments_;
+  /// Bounding spheres of consecutive runs of kGuideGroupSize segments (the last one shorter).
+  struct Group {
+    Eigen::Vector3d centre_m;
+    double radius_m;
+  };
+  std::vector<Group> groups_;
   double radius_m_;
   double length_m_{0.0};
   std::string source_;
@@ -124,6 +136,7 @@ struct GuideForce {
   Eigen::Vector3d force_n{Eigen::Vector3d::Zero()};
   double distance_m{0.0};  ///< from the path
   bool inside{true};       ///< within the corridor
+  std::size_t segment{0};  ///< the nearest segment (the next call's hint)
 };
 
 /// The fixture's force on the guided point at `p` moving at `v`:
@@ -137,8 +150,8 @@ struct GuideForce {
 ///   the whole capped at max_force_n. A non-finite p or v gives zero (the controller faults on
 ///   non-finite input). noexcept, no allocation.
 [[nodiscard]] GuideForce guide_force(const GuidePath& path, const GuideSettings& settings,
-                                     const Eigen::Vector3d& p_m,
-                                     const Eigen::Vector3d& v_m_s) noexcept;
+                                     const Eigen::Vector3d& p_m, const Eigen::Vector3d& v_m_s,
+                                     std::size_t hint = 0) noexcept;
 
 /// Removes from `force` every component that pushes into a surface in contact: for each unit
 /// `normal` (the direction the surface pushes, from its contact force) with force . normal < 0,
