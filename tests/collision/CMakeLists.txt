@@ -6,7 +6,9 @@ hapticd_add_test(NAME collision_touch_test
   LIBS hapticd::collision hapticd::test_support)
 hapticd_add_test(NAME collision_demo_scene_test
   SOURCES demo_scene_test.cpp
-  LIBS hapticd::collision)
+  LIBS hapticd::collision hapticd::force_control)
+# The demo tour's clearance by the exact closest point on a triangle (collision/src/geometry.hpp).
+target_include_directories(collision_demo_scene_test PRIVATE ${PROJECT_SOURCE_DIR}/collision/src)
 target_compile_definitions(collision_demo_scene_test PRIVATE HAPTICD_DEMO_SCENE="${HAPTICD_DEMO_SCENE}")
 add_dependencies(collision_demo_scene_test demo-scene)
 

@@ -5,8 +5,10 @@
 #include <map>
 #include <utility>
 
+#include "geometry.hpp"  // the exact closest point on a triangle (Ericson)
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/collision/touch_world.hpp"
+#include "hapticd/force_control/guidance.hpp"
 
 namespace hc = hapticd::collision;
 
@@ -90,4 +92,41 @@ TEST(DemoScene, SculptureIsClosedAndShellIsOpen) {
   coarse.levels = {2, 0};
   hc::TouchWorld coarse_world(hc::scene_at(scene, coarse));
   EXPECT_EQ(coarse_world.object_count(), 2u);
+}
+
+// config/paths/demo-tour.csv tours the sculpture: every point 28 mm from its surface (the 2 cm
+// corridor plus the default fingertip's 8 mm radius, config/paths/README.md), by the exact
+// point-triangle distance to the generated mesh, and outside it (the mesh is star-shaped about its
+// centre: the point is farther from the centre than the surface point nearest to it).
+TEST(DemoTour, EveryPointIsTheCorridorPlusAFingertipFromTheSculpture) {
+  const hc::Scene scene = hc::load_scene(HAPTICD_DEMO_SCENE);
+  const int s = scene.find("sculpture");
+  ASSERT_GE(s, 0);
+  const hc::SceneObject& o = scene.objects[static_cast<std::size_t>(s)];
+  const Eigen::Isometry3d& pose = o.spec.pose_in_world;
+  std::vector<Eigen::Vector3d> v;
+  for (const auto& p : o.mesh.vertices_m)
+    v.push_back(pose * p);
+  const hapticd::force::GuidePath tour =
+      hapticd::force::load_guide_path(HAPTICD_CONFIG_DIR "/paths/demo-tour.csv");
+  EXPECT_DOUBLE_EQ(tour.corridor_radius_m(), 0.020);
+  const Eigen::Vector3d centre = pose.translation();
+  const auto bt = [](const Eigen::Vector3d& x) { return btVector3(x.x(), x.y(), x.z()); };
+  for (const Eigen::Vector3d& p : tour.points_m()) {
+    double best = 1e9;
+    btVector3 nearest(0.0, 0.0, 0.0);
+    for (const auto& t : o.mesh.triangles) {
+      const btVector3 q =
+          hc::detail::closest_point_on_triangle(bt(p), bt(v[t[0]]), bt(v[t[1]]), bt(v[t[2]]));
+      const double d = (bt(p) - q).length();
+      if (d < best) {
+        best = d;
+        nearest = q;
+      }
+    }
+    EXPECT_GE(best, 0.027) << p.transpose();
+    EXPECT_LE(best, 0.029) << p.transpose();
+    const Eigen::Vector3d n(nearest.x(), nearest.y(), nearest.z());
+    EXPECT_GT((p - centre).norm(), (n - centre).norm()) << p.transpose();
+  }
 }

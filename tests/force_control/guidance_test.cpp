@@ -25,6 +25,16 @@ GuidePath ell() {
   return GuidePath({{0, 0, 0}, {0.1, 0, 0}, {0.1, 0.1, 0}}, 0.02, "ell");
 }
 
+/// Fixture settings: wall stiffness, damping, pull, cap.
+GuideSettings fixture(double k, double b, double pull = 0.0, double cap = 3.0) {
+  GuideSettings s;
+  s.stiffness_n_per_m = k;
+  s.damping_n_s_per_m = b;
+  s.pull_n = pull;
+  s.max_force_n = cap;
+  return s;
+}
+
 std::string parse_error(const std::string& text) {
   try {
     (void)parse_guide_path(text, "p.csv");
@@ -166,9 +176,7 @@ TEST(GuidePathGeometry, NearestAllocatesNothing) {
 
 TEST(GuideForce, ZeroInTheFreeHalfSpringFromThereTowardThePath) {
   const GuidePath p = ell();
-  GuideSettings s;
-  s.stiffness_n_per_m = 100.0;
-  s.damping_n_s_per_m = 0.0;
+  const GuideSettings s = fixture(100.0, 0.0);
   ASSERT_EQ(kGuideFreeFraction, 0.5);  // the wall starts at 1 cm of the 2 cm corridor
   GuideForce g = guide_force(p, s, {0.05, 0.009, 0}, Eigen::Vector3d::Zero());
   EXPECT_TRUE(g.inside);
@@ -186,10 +194,7 @@ TEST(GuideForce, ZeroInTheFreeHalfSpringFromThereTowardThePath) {
 
 TEST(GuideForce, DampingActsOnTheRadialSpeedAndNeverPushesOut) {
   const GuidePath p = ell();
-  GuideSettings s;
-  s.stiffness_n_per_m = 200.0;
-  s.damping_n_s_per_m = 5.0;
-  s.max_force_n = 8.0;
+  const GuideSettings s = fixture(200.0, 5.0, 0.0, 8.0);
   const Eigen::Vector3d at(0.05, 0.03, 0);
   const double rest = guide_force(p, s, at, Eigen::Vector3d::Zero()).force_n.y();
   const double leaving = guide_force(p, s, at, {0, 0.1, 0}).force_n.y();
@@ -203,10 +208,7 @@ TEST(GuideForce, DampingActsOnTheRadialSpeedAndNeverPushesOut) {
 
 TEST(GuideForce, PullAlongTheTangentFadesAtTheEndAndFarOff) {
   const GuidePath p = ell();
-  GuideSettings s;
-  s.stiffness_n_per_m = 0.0;
-  s.damping_n_s_per_m = 0.0;
-  s.pull_n = 0.5;
+  const GuideSettings s = fixture(0.0, 0.0, 0.5);
   EXPECT_TRUE(guide_force(p, s, {0.05, 0.01, 0}, {}).force_n.isApprox(Eigen::Vector3d(0.5, 0, 0)));
   EXPECT_TRUE(guide_force(p, s, {0.11, 0.05, 0}, {}).force_n.isApprox(Eigen::Vector3d(0, 0.5, 0)));
   // Half a radius before the end: half the pull; at the end: none.
@@ -311,11 +313,7 @@ struct GuidedRig {
 };
 
 Guidance guidance(double k, double pull = 0.0) {
-  GuideSettings s;
-  s.stiffness_n_per_m = k;
-  s.damping_n_s_per_m = 0.0;
-  s.pull_n = pull;
-  return Guidance{ell(), s, true, false};
+  return Guidance{ell(), fixture(k, 0.0, pull), true, false};
 }
 
 TEST(GuidedController, RampsInAndOutOverTheRampTimeAndAddsToTheWrist) {
@@ -367,10 +365,7 @@ TEST(GuidedController, WithinTheDeviceLimitsAndRateLimited) {
   GuidedRig r2(soft);
   r2.active();
   r2.index_at({0.05, 0.011, 0});  // 1 mm past the free half
-  GuideSettings stiff;
-  stiff.stiffness_n_per_m = 2000.0;
-  stiff.damping_n_s_per_m = 0.0;
-  const Guidance g2{ell(), stiff, true, false};
+  const Guidance g2{ell(), fixture(2000.0, 0.0), true, false};
   r2.ctl.set_guidance(&g2);
   r2.step(200);
   EXPECT_NEAR(r2.out.wrist_force_n.norm(), 0.5, 1e-9);
@@ -385,10 +380,8 @@ TEST(GuidedController, NeverPushesIntoATouchedSurface) {
   r.in.fingertips[kGuidedFinger] = pressed_tip(0.001, 1000.0, Eigen::Vector3d::UnitZ());
   r.in.fingertips[kGuidedFinger].tracked_m += Eigen::Vector3d(0.05, 0.0, 0.0);
   r.in.fingertips[kGuidedFinger].proxy_m += Eigen::Vector3d(0.05, 0.0, 0.0);
-  GuideSettings s;
-  s.stiffness_n_per_m = 500.0;
-  s.damping_n_s_per_m = 0.0;
-  const Guidance below{GuidePath({{0, 0, -0.1}, {0.1, 0, -0.1}}, 0.02, "below"), s, true, false};
+  const Guidance below{GuidePath({{0, 0, -0.1}, {0.1, 0, -0.1}}, 0.02, "below"),
+                       fixture(500.0, 0.0), true, false};
   r.ctl.set_guidance(&below);
   r.step(300);
   // The contact's 1 N up stays; the guidance's pull down into the floor is gone.

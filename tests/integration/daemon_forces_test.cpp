@@ -188,6 +188,13 @@ class DaemonForces : public ::testing::Test {
     return *r;
   }
 
+  /// The daemon's `status` reply, parsed.
+  nlohmann::json status() {
+    const auto r = call(std::string(dds::kCmdStatus), "");
+    EXPECT_TRUE(r.ok) << r.message;
+    return nlohmann::json::parse(r.message, nullptr, false);
+  }
+
   double import_timeout_s_ = 3 * kTimeScale;
   TempDir dir_;
   drivers::ForceDeviceProfile wrist_, fingers_;
@@ -373,11 +380,6 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
 TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForcesOn) {
   start_daemon(true);
   ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
-  const auto status = [&] {
-    const auto r = call(std::string(dds::kCmdStatus), "");
-    EXPECT_TRUE(r.ok) << r.message;
-    return nlohmann::json::parse(r.message, nullptr, false);
-  };
   auto j = status();
   ASSERT_TRUE(j.contains("detail")) << j.dump();
   EXPECT_EQ(j["detail"]["sculpture"]["levels"], 3);
@@ -427,11 +429,6 @@ TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForc
 TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) {
   start_daemon(true);
   ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
-  const auto status = [&] {
-    const auto r = call(std::string(dds::kCmdStatus), "");
-    EXPECT_TRUE(r.ok) << r.message;
-    return nlohmann::json::parse(r.message, nullptr, false);
-  };
   auto j = status();
   ASSERT_TRUE(j.contains("guidance")) << j.dump();
   EXPECT_EQ(j["guidance"]["on"], false);

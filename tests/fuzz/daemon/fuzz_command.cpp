@@ -54,6 +54,14 @@ class CheckingHandler final : public dds::CommandHandler {
     if (!std::isfinite(factor) || !(factor > 0.0)) std::abort();  // the server promised it
     return hit(dds::kCmdSetScale);
   }
+  dds::CommandResult guide(const std::string& path, double stiffness, double pull) override {
+    if (!path.empty()) check_path(path);  // empty: guide off
+    for (double v : {stiffness, pull}) {
+      if (!std::isfinite(v) || (v < 0.0 && v != -1.0)) std::abort();  // >= 0, or -1 (default)
+    }
+    if (path.empty() && (stiffness != -1.0 || pull != -1.0)) std::abort();  // off takes none
+    return hit(dds::kCmdGuide);
+  }
 
  private:
   dds::CommandResult hit(std::string_view expected, std::string msg = "ok") {
