@@ -1,0 +1,119 @@
+// hapticd-explore analyse BAG --scene SCENE [--json] [--radius-m R]: how a recorded session
+// explored a scene. Per object and per face (triangles grouped by normal), the fraction of the
+// surface the fingertip contacts came within the contact radius of; per object the contact time
+// and the time to first touch (definitions: docs/EXPLORATION.md, "Analysing a session").
+// BAG is a bag hapticd-record (or the daemon's [record]) wrote with /hapticd/contacts in it; SCENE
+// the scene file the session touched. Meshes are imported by hapticd-mesh-import (next to this
+// program, or --mesh-importer), as in the daemon.
+// Exit status: 0 done, 1 a bag or scene that cannot be read (the message names it), 2 usage.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "bag_contacts.hpp"
+#include "coverage.hpp"
+#include "hapticd/collision/scene.hpp"
+#include "hapticd/tools/cli.hpp"
+
+namespace {
+
+namespace hc = hapticd::collision;
+namespace ex = hapticd::tools::explore;
+
+nlohmann::json to_json(const ex::SessionCoverage& s, const std::string& bag,
+                       const std::string& scene, const ex::CoverageOptions& o) {
+  nlohmann::json j;
+  j["bag"] = bag;
+  j["scene"] = scene;
+  j["contact_radius_m"] = o.contact_radius_m;
+  j["sample_spacing_m"] = s.sample_spacing_m;
+  j["messages"] = s.messages;
+  j["duration_s"] = s.duration_s;
+  j["objects"] = nlohmann::json::array();
+  for (const auto& obj : s.objects) {
+    nlohmann::json jo;
+    jo["name"] = obj.name;
+    jo["area_m2"] = obj.area_m2;
+    jo["covered_m2"] = obj.covered_m2;
+    jo["coverage"] = obj.fraction();
+    jo["contact_points"] = obj.contact_points;
+    jo["contact_time_s"] = obj.contact_time_s;
+    jo["first_touch_s"] =
+        obj.first_touch_s < 0 ? nlohmann::json() : nlohmann::json(obj.first_touch_s);
+    jo["faces"] = nlohmann::json::array();
+    for (const auto& f : obj.faces) {
+      jo["faces"].push_back({{"triangles", f.triangles},
+                             {"area_m2", f.area_m2},
+                             {"covered_m2", f.covered_m2},
+                             {"coverage", f.fraction()},
+                             {"normal", {f.normal[0], f.normal[1], f.normal[2]}},
+                             {"centre_m", {f.centre_m[0], f.centre_m[1], f.centre_m[2]}}});
+    }
+    j["objects"].push_back(std::move(jo));
+  }
+  return j;
+}
+
+void print_text(const ex::SessionCoverage& s, const ex::CoverageOptions& o) {
+  std::printf(
+      "session: %.3f s, %zu contacts messages; contact radius %.4f m, sampled every %.5f m\n",
+      s.duration_s, s.messages, o.contact_radius_m, s.sample_spacing_m);
+  for (const auto& obj : s.objects) {
+    std::printf("object %s: coverage %.2f %% of %.6f m2, contact %.3f s, first touch ",
+                obj.name.c_str(), 100.0 * obj.fraction(), obj.area_m2, obj.contact_time_s);
+    if (obj.first_touch_s < 0) {
+      std::printf("never\n");
+    } else {
+      std::printf("%.3f s\n", obj.first_touch_s);
+    }
+    for (std::size_t i = 0; i < obj.faces.size(); ++i) {
+      const auto& f = obj.faces[i];
+      std::printf(
+          "  face %zu: coverage %6.2f %% of %.6f m2 (%zu triangles, normal %+.2f %+.2f %+.2f, "
+          "centre %.4f %.4f %.4f)\n",
+          i, 100.0 * f.fraction(), f.area_m2, f.triangles, f.normal[0], f.normal[1], f.normal[2],
+          f.centre_m[0], f.centre_m[1], f.centre_m[2]);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"hapticd-explore: how a recorded session explored its scene"};
+  app.require_subcommand(1);
+  auto* analyse = app.add_subcommand("analyse", "coverage of the scene's objects and faces");
+  std::string bag_dir, scene_path;
+  bool json = false;
+  ex::CoverageOptions options;
+  hc::MeshLimits limits;
+  std::string importer = hc::default_mesh_importer().string();
+  analyse->add_option("BAG", bag_dir, "bag folder (with /hapticd/contacts)")->required();
+  analyse->add_option("--scene", scene_path, "the scene file the session touched")->required();
+  analyse->add_flag("--json", json, "one JSON object");
+  analyse->add_option("--radius-m", options.contact_radius_m, "contact radius (m)")
+      ->check(CLI::Range(0.0005, 0.05));
+  analyse->add_option("--mesh-importer", importer,
+                      "hapticd-mesh-import to import meshes with (default: next to this program)");
+  if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
+  if (importer.empty()) {
+    std::fprintf(stderr, "hapticd-explore: cannot find hapticd-mesh-import; use --mesh-importer\n");
+    return 2;
+  }
+  limits.importer_path = importer;
+  try {
+    const auto contacts = hapticd::tools::bag::read_contacts(bag_dir);
+    const hc::Scene scene = hc::load_scene(scene_path, limits);
+    const auto result = ex::analyse(scene, contacts, options);
+    if (json) {
+      std::printf("%s\n", to_json(result, bag_dir, scene_path, options).dump().c_str());
+    } else {
+      print_text(result, options);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hapticd-explore: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

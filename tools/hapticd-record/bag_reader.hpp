@@ -1,0 +1,62 @@
+// Reading a bag hapticd-record wrote (or any rosbag2 sqlite3 bag): the stored messages of one
+// topic, and a little-endian CDR reader for decoding them. Shared by bag_glove_raw.cpp (the glove
+// simulator's bag: motion) and hapticd-explore (the contacts).
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace hapticd::tools::bag {
+
+/// One stored message: its row id (named in errors), its timestamp (ns since the epoch) and its
+/// CDR bytes with the 4-byte encapsulation header.
+struct StoredMessage {
+  std::int64_t id = 0;
+  std::int64_t timestamp_ns = 0;
+  std::vector<std::uint8_t> data;
+};
+
+/// The .db3 file of the bag in `dir`. Throws std::runtime_error naming `dir` (missing, not a
+/// folder, no .db3 file).
+std::filesystem::path bag_database(const std::filesystem::path& dir);
+
+/// Every message of the topic `bag_name` in the bag in `dir`, ordered by timestamp (then row id).
+/// The topic must be of type `type` in serialisation "cdr". Throws std::runtime_error naming the
+/// file: no such topic (`hint` appended, e.g. how to record it), another type, a file that is not
+/// a readable database.
+std::vector<StoredMessage> read_topic(const std::filesystem::path& dir, std::string_view bag_name,
+                                      std::string_view type, std::string_view hint = {});
+
+/// A little-endian CDR reader: primitives aligned to their size (at most 8 in XCDR1, 4 in XCDR2)
+/// from the end of the encapsulation header. Throws std::runtime_error saying what is wrong.
+class CdrIn {
+ public:
+  explicit CdrIn(std::span<const std::uint8_t> b);
+  template <class T>
+  T get() {
+    const std::size_t a = sizeof(T) < max_align_ ? sizeof(T) : max_align_;
+    pos_ = 4 + (pos_ - 4 + a - 1) / a * a;
+    if (pos_ + sizeof(T) > b_.size()) {
+      throw std::runtime_error("cdr: " + std::to_string(b_.size()) + " bytes: ends inside a field");
+    }
+    T v{};
+    std::memcpy(&v, b_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return v;
+  }
+  /// Bytes not read yet.
+  [[nodiscard]] std::size_t remaining() const noexcept { return b_.size() - pos_; }
+
+ private:
+  std::span<const std::uint8_t> b_;
+  std::size_t max_align_ = 8;
+  std::size_t pos_ = 4;
+};
+
+}  // namespace hapticd::tools::bag
