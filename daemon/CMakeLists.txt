@@ -20,9 +20,10 @@ hapticd_add_module(NAME daemon
     src/dds_bridge.cpp
     src/scene_view.cpp
     src/force_plugin.cpp
+    src/recording.cpp
   DEPS hapticd::hand_model hapticd::calibration hapticd::drivers
     hapticd::collision hapticd::force_control
-  LIBS hapticd::daemon_dds PkgConfig::SYSTEMD Threads::Threads
+  LIBS hapticd::daemon_dds hapticd::daemon_bag PkgConfig::SYSTEMD Threads::Threads
     PRIVATE nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 # The force devices are plug-ins (force_plugin.cpp, dlopen): the shipped ones are built whenever the
 # daemon is, next to the executables, where a bare `plugin = NAME` is looked for first.
@@ -40,3 +41,4 @@ target_include_directories(hapticd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 add_dependencies(hapticd hapticd-mesh-import)
 
 add_subdirectory(dds)
+add_subdirectory(bag)

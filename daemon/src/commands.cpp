@@ -67,6 +67,12 @@ dds::CommandResult Daemon::status() {
     reply["scale"] = view_.scale;
   }
   reply["announcement"] = announcement_;
+  if (recorder_) {
+    reply["recording"] = {{"state", recorder_->state()},
+                          {"bag", recorder_->current_bag()},
+                          {"bags", recorder_->bags()},
+                          {"messages", recorder_->messages()}};
+  }
   // A glove's info string is raw bytes: invalid UTF-8 is replaced, never a throw.
   return dds::CommandResult::success(
       reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));

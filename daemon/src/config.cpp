@@ -17,6 +17,7 @@
 #include "hapticd/common/ini.hpp"
 #include "hapticd/common/names.hpp"
 #include "hapticd/common/text.hpp"
+#include "hapticd/daemon/bag/topics.hpp"
 
 namespace hapticd::daemon {
 namespace {
@@ -304,6 +305,38 @@ void add_setters(Parser& p) {
   s["dds.allow_insecure_network"] = [](DaemonConfig& c, const std::string& v) {
     c.dds.allow_insecure_network = parse_bool(v);
   };
+  // [record]
+  s["record.enabled"] = [](DaemonConfig& c, const std::string& v) {
+    c.record.enabled = parse_bool(v);
+  };
+  s["record.folder"] = [&p](DaemonConfig& c, const std::string& v) {
+    if (v.empty()) throw BadValue{"empty folder"};
+    c.record.folder = p.path_value(v);
+  };
+  s["record.topics"] = [](DaemonConfig& c, const std::string& v) {
+    c.record.topics.clear();
+    std::string item;
+    std::istringstream is(v);
+    while (std::getline(is, item, ',')) {
+      item = std::string(common::trim(item));
+      if (item.empty()) continue;
+      if (bag::find_topic(item) == nullptr) {
+        std::string names;
+        for (const auto& t : bag::all_topics()) {
+          names += names.empty() ? "" : " ";
+          names += t.dds_name.substr(t.dds_name.find("hapticd/") + 8);
+        }
+        throw BadValue{"unknown topic '" + item + "' (topics: " + names + ")"};
+      }
+      c.record.topics.push_back(item);
+    }
+  };
+  s["record.bag_size_mib"] = [](DaemonConfig& c, const std::string& v) {
+    c.record.bag_size_mib = parse_double(v, 0.0625, 1048576.0);
+  };
+  s["record.total_size_mib"] = [](DaemonConfig& c, const std::string& v) {
+    c.record.total_size_mib = parse_double(v, 0.0625, 1048576.0 * 64);
+  };
   // [log]
   s["log.level"] = [](DaemonConfig& c, const std::string& v) {
     c.log.level = parse_enum(v, kLogLevelNames);
@@ -384,6 +417,8 @@ void validate(const DaemonConfig& c) {
   const double period_ms = 1000.0 / c.loop.rate_hz;
   require(c.loop.stale_timeout_ms >= 2.0 * period_ms, c,
           "key 'loop.stale_timeout_ms' must be at least two servo periods");
+  require(c.record.total_size_mib >= c.record.bag_size_mib, c,
+          "key 'record.total_size_mib' must be at least record.bag_size_mib");
   require(!c.dds.security_enforce || !c.dds.keystore.empty(), c,
           "key 'dds.keystore' is required with dds.security = enforce (make one with "
           "hapticd-keystore, docs/SECURITY.md)");

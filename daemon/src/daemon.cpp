@@ -31,6 +31,11 @@ void Daemon::start_threads() {
              "hand state, no forces");
   }
   dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority);
+  if (cfg_.record.enabled) {
+    // Its readers before anything is published: the bag holds the session from its first sample.
+    recorder_ = std::make_unique<SelfRecorder>(cfg_.record, dds_->participant());
+    recorder_->start();
+  }
   publish_scene(describe_scene(modules_.touch ? modules_.touch->scene() : nullptr,
                                scene_in_force_.empty()
                                    ? std::string()
@@ -120,6 +125,8 @@ void Daemon::stop_threads() {
     publish_status("stopping");
     dds_->stop();
   }
+  // After the publisher: the recorder takes what it wrote last, then closes its bag.
+  if (recorder_) recorder_->stop();
   if (modules_.wrist) modules_.wrist->close();
   if (modules_.fingers) modules_.fingers->close();
   if (servo_) {

@@ -20,6 +20,7 @@
 #include "log.hpp"
 #include "modules.hpp"
 #include "notify.hpp"
+#include "recording.hpp"
 #include "restart_only.hpp"
 #include "rt.hpp"
 #include "scene_view.hpp"
@@ -93,6 +94,7 @@ class Daemon final : public dds::CommandHandler {
   ModuleSet modules_;
   std::unique_ptr<DdsBridge> dds_;
   std::unique_ptr<dds::CommandServer> commands_;
+  std::unique_ptr<SelfRecorder> recorder_;  ///< [record] enabled: the daemon's own bags
   std::unique_ptr<Servo> servo_;
   std::unique_ptr<Acquisition> acquisition_;
   std::thread servo_thread_;

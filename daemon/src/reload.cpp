@@ -70,6 +70,7 @@ constexpr std::array kRestartOnly{
     restart_only<hand_settings, whole<&DaemonConfig::hand>>("[hand]"),
     restart_only<touch_scene, whole<&DaemonConfig::touch>>("touch.scene"),
     restart_only<dds_settings, whole<&DaemonConfig::dds>>("[dds]"),
+    restart_only<whole<&DaemonConfig::record>, whole<&DaemonConfig::record>>("[record]"),
 };
 
 }  // namespace

@@ -174,6 +174,35 @@ TEST(Config, MeshImportKeys) {
             "test.ini:2: key 'touch.mesh_import_memory_mib' = '8': out of range [64, 1048576]");
 }
 
+TEST(Config, RecordKeys) {
+  const auto def = parse_config("", "t.ini", "/etc/hapticd");
+  EXPECT_FALSE(def.record.enabled);  // off by default
+  EXPECT_EQ(def.record.folder, "/var/lib/hapticd/sessions");
+  EXPECT_TRUE(def.record.topics.empty());  // every topic
+  const auto cfg = parse_config(
+      "[record]\nenabled = true\nfolder = sessions\ntopics = hand_state, rt/hapticd/joint_states,"
+      "/hapticd/contacts\nbag_size_mib = 0.5\ntotal_size_mib = 2\n",
+      "t.ini", "/etc/hapticd");
+  EXPECT_TRUE(cfg.record.enabled);
+  EXPECT_EQ(cfg.record.folder, "/etc/hapticd/sessions");
+  EXPECT_EQ(cfg.record.topics, (std::vector<std::string>{"hand_state", "rt/hapticd/joint_states",
+                                                         "/hapticd/contacts"}));
+  EXPECT_DOUBLE_EQ(cfg.record.bag_size_mib, 0.5);
+  EXPECT_DOUBLE_EQ(cfg.record.total_size_mib, 2.0);
+
+  EXPECT_EQ(error_of("[record]\ntopics = hand_state,forces\n"),
+            "test.ini:2: key 'record.topics' = 'hand_state,forces': unknown topic 'forces' "
+            "(topics: glove_raw hand_state force_command contacts diagnostics status "
+            "command/request command/reply joint_states wrist_pose wrist_wrench)");
+  EXPECT_EQ(error_of("[record]\nfolder =\n"), "test.ini:2: key 'record.folder' = '': empty folder");
+  EXPECT_EQ(error_of("[record]\nbag_size_mib = 0\n"),
+            "test.ini:2: key 'record.bag_size_mib' = '0': out of range [0.0625, 1.04858e+06]");
+  EXPECT_EQ(error_of("[record]\nenabled = maybe\n"),
+            "test.ini:2: key 'record.enabled' = 'maybe': not a boolean (true/false)");
+  EXPECT_EQ(error_of("[record]\nbag_size_mib = 100\ntotal_size_mib = 10\n"),
+            "test.ini: key 'record.total_size_mib' must be at least record.bag_size_mib");
+}
+
 TEST(Config, MissingFileIsAnError) {
   try {
     (void)load_config("/nonexistent/hapticd.ini");

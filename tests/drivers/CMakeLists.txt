@@ -26,7 +26,7 @@ hapticd_add_test(NAME drivers_sim_glove_test
 
 hapticd_add_test(NAME drivers_tools_test
   SOURCES tools_test.cpp
-  LIBS nlohmann_json::nlohmann_json hapticd::drivers hapticd::test_support hapticd_bag
+  LIBS nlohmann_json::nlohmann_json hapticd::drivers hapticd::test_support hapticd::daemon_bag
   LABELS integration
   TIMEOUT 90)
 add_dependencies(drivers_tools_test hapticd-glove-sim hapticd-glove-probe)

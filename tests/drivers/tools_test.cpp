@@ -15,9 +15,9 @@
 #include <regex>
 #include <string>
 
-#include "bag_glove_raw.hpp"
-#include "bag_topics.hpp"
-#include "bag_writer.hpp"
+#include "hapticd/daemon/bag/glove_raw.hpp"
+#include "hapticd/daemon/bag/topics.hpp"
+#include "hapticd/daemon/bag/writer.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "test_files.hpp"
 
@@ -301,7 +301,7 @@ std::vector<std::uint8_t> glove_raw_cdr(std::uint64_t seq, std::uint64_t t_ns,
 }  // namespace
 
 TEST(GloveSimTool, BagGloveRawServedExactlyThroughTheRealDriver) {
-  namespace bag = hapticd::tools::bag;
+  namespace bag = hapticd::daemon::bag;
   const auto dir = std::filesystem::temp_directory_path() /
                    ("hapticd_tools_test_bag_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
@@ -343,7 +343,7 @@ TEST(GloveSimTool, BagGloveRawServedExactlyThroughTheRealDriver) {
 }
 
 TEST(GloveSimTool, ABagWithoutGloveRawIsAnErrorAtStart) {
-  namespace bag = hapticd::tools::bag;
+  namespace bag = hapticd::daemon::bag;
   const auto dir = std::filesystem::temp_directory_path() /
                    ("hapticd_tools_test_nobag_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);

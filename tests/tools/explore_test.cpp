@@ -13,14 +13,14 @@
 #include <string>
 #include <vector>
 
-#include "bag_topics.hpp"
-#include "bag_writer.hpp"
+#include "hapticd/daemon/bag/topics.hpp"
+#include "hapticd/daemon/bag/writer.hpp"
 #include "run_tool.hpp"
 #include "test_files.hpp"
 
 namespace {
 
-namespace bag = hapticd::tools::bag;
+namespace bag = hapticd::daemon::bag;
 using hapticd::daemon::dds::test::run_tool;
 using hapticd::daemon::dds::test::ToolResult;
 

@@ -106,14 +106,24 @@ class Record : public ::testing::Test {
     const std::string cal = (dir_.path() / "calibration.ini").string();
     calib::save_calibration(cal,
                             sim::truth_calibration(sim::GloveSensorModel::random_glove(19, 22, 8)));
-    daemon_ = std::make_unique<ChildProcess>(
-        HAPTICD_BIN_DIR "/hapticd",
-        std::vector<std::string>{
-            "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link_,
-            "--set", "glove.calibration_file=" + cal, "--set", "dds.domain_id=" + domain(), "--set",
-            "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
-            "realtime.policy=ignore"},
-        std::vector<std::string>{}, (dir_.path() / "hapticd.err").string());
+    if (start_daemon_in_setup_) start_daemon({});
+  }
+  /// hapticd on the simulated glove, on the test's domain, with `extra` --set settings.
+  void start_daemon(const std::vector<std::string>& extra) {
+    std::vector<std::string> args{
+        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+        "--set",    "glove.device=" + link_,
+        "--set",    "glove.calibration_file=" + (dir_.path() / "calibration.ini").string(),
+        "--set",    "dds.domain_id=" + domain(),
+        "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml",
+        "--set",    "realtime.policy=ignore"};
+    for (const auto& e : extra) {
+      args.push_back("--set");
+      args.push_back(e);
+    }
+    daemon_ =
+        std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args, std::vector<std::string>{},
+                                       (dir_.path() / "hapticd.err").string());
   }
   void TearDown() override {
     if (daemon_) {
@@ -160,6 +170,7 @@ class Record : public ::testing::Test {
         timeout);
   }
 
+  bool start_daemon_in_setup_ = true;
   TempDir dir_;
   std::unique_ptr<sim::SimGloveServer> glove_;
   std::string link_;
@@ -711,6 +722,151 @@ TEST(RecordUsage, AnUnknownTopicIsAUsageErrorAndAnOccupiedFolderIsRefused) {
     EXPECT_EQ(p.wait_exit(10s), std::optional<int>(1));
     EXPECT_NE(read_file(log).find("not an empty folder"), std::string::npos) << read_file(log);
   }
+}
+
+/// The daemon's own [record] (docs/RECORDING.md, "The daemon records itself"): the daemon is
+/// started by each test with its [record] settings.
+class SelfRecord : public Record {
+ protected:
+  SelfRecord() { start_daemon_in_setup_ = false; }
+  [[nodiscard]] std::filesystem::path sessions() const { return dir_.path() / "sessions"; }
+  [[nodiscard]] std::string daemon_log() const { return read_file(dir_.path() / "hapticd.err"); }
+  /// The bag folders in sessions(), in their order (SESSION_0, SESSION_1, ...).
+  [[nodiscard]] std::vector<std::filesystem::path> bags() const {
+    std::vector<std::filesystem::path> out;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(sessions(), ec)) {
+      if (e.is_directory()) out.push_back(e.path());
+    }
+    auto part = [](const std::filesystem::path& p) {
+      const std::string n = p.filename().string();
+      return std::stoul(n.substr(n.rfind('_') + 1));
+    };
+    std::sort(out.begin(), out.end(),
+              [&](const auto& a, const auto& b) { return part(a) < part(b); });
+    return out;
+  }
+  [[nodiscard]] std::uintmax_t sessions_bytes() const {
+    std::uintmax_t n = 0;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(sessions())) {
+      if (e.is_regular_file()) n += e.file_size();
+    }
+    return n;
+  }
+  bool stop_daemon() {
+    daemon_->signal(SIGTERM);
+    const auto rc = daemon_->wait_exit(30s);
+    daemon_.reset();
+    return rc == std::optional<int>(0);
+  }
+};
+
+TEST_F(SelfRecord, ADaemonWithRecordOnLeavesReadableBagsRotatedAtTheSizeLimit) {
+  start_daemon({"record.enabled=true", "record.folder=" + sessions().string(),
+                "record.topics=hand_state, glove_raw ,contacts", "record.bag_size_mib=1"});
+  ASSERT_TRUE(daemon_streams(60s)) << daemon_log();
+  // hand_state alone is about 2 MB/s: three bags in a few seconds.
+  ASSERT_TRUE(eventually([&] { return bags().size() >= 3; }, scaled(60s)))
+      << bags().size() << " bags\n"
+      << daemon_log();
+  ASSERT_TRUE(stop_daemon()) << daemon_log();
+  const auto all = bags();
+  ASSERT_GE(all.size(), 3U);
+  std::set<std::uint64_t> seqs;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    SCOPED_TRACE(all[k].string());
+    EXPECT_TRUE(std::filesystem::exists(all[k] / "metadata.yaml"));
+    EXPECT_FALSE(wal_left(all[k])) << "WAL left after close";
+    rosbag2_test::Bag b(all[k]);
+    const auto topics = b.topics();
+    ASSERT_EQ(topics.size(), 3U);
+    EXPECT_EQ(topics.at("/hapticd/hand_state").type, "hapticd/msg/HandState");
+    EXPECT_EQ(topics.at("/hapticd/glove_raw").type, "hapticd/msg/GloveRaw");
+    EXPECT_EQ(topics.at("/hapticd/contacts").type, "hapticd/msg/Contacts");
+    const auto id = topics.at("/hapticd/hand_state").id;
+    EXPECT_GT(b.count(id), 0);
+    std::uint64_t lo = ~0ULL, hi = 0;
+    for (const auto& m : b.messages(id)) {
+      const auto q = hand_state_seq(m.data);
+      seqs.insert(q);
+      lo = std::min(lo, q);
+      hi = std::max(hi, q);
+    }
+    std::printf("bag %zu: %lld hand states (seq %llu..%llu), %ju bytes\n", k,
+                static_cast<long long>(b.count(id)), static_cast<unsigned long long>(lo),
+                static_cast<unsigned long long>(hi),
+                static_cast<std::uintmax_t>(std::filesystem::file_size(b.db_path())));
+    // metadata.yaml has the final counts (a clean close of every bag, the rotated ones too).
+    const std::string yaml = read_file(all[k] / "metadata.yaml");
+    EXPECT_NE(yaml.find("message_count: " + std::to_string(b.count(id))), std::string::npos)
+        << yaml;
+    if (k + 1 < all.size()) {
+      // Rotated at the limit (database and WAL together reach 1 MiB: the closed bag holds about
+      // that, plus at most one 10 ms pass).
+      const auto bytes = std::filesystem::file_size(b.db_path());
+      EXPECT_GT(bytes, 256U * 1024) << "rotated long before the limit";
+      EXPECT_LT(bytes, 1536U * 1024) << "rotated long after the limit";
+    }
+  }
+  // The bags follow each other: nothing lost at a rotation (the readers queue meanwhile).
+  ASSERT_FALSE(seqs.empty());
+  const std::uint64_t span = *seqs.rbegin() - *seqs.begin() + 1;
+  if (kCheckLoss) {
+    EXPECT_LE(span - seqs.size(), span / 20) << "of " << span << " hand states";
+  }
+  // From the daemon's first hand state: the recorder's readers exist before it publishes.
+  EXPECT_LE(*seqs.begin(), 50U) << "the first recorded hand state";
+}
+
+TEST_F(SelfRecord, TheTotalLimitStopsTheRecordingAndTheDaemonGoesOn) {
+  start_daemon({"record.enabled=true", "record.folder=" + sessions().string(),
+                "record.topics=hand_state", "record.bag_size_mib=0.5",
+                "record.total_size_mib=1.5"});
+  ASSERT_TRUE(daemon_streams(60s)) << daemon_log();
+  ASSERT_TRUE(eventually([&] { return daemon_log().find("record: stopped:") != std::string::npos; },
+                         scaled(60s)))
+      << daemon_log();
+  EXPECT_NE(daemon_log().find("record.total_size_mib = 1.5 reached"), std::string::npos)
+      << daemon_log();
+  const auto stopped_at = sessions_bytes();
+  std::printf("stopped at %ju bytes in %zu bags\n", static_cast<std::uintmax_t>(stopped_at),
+              bags().size());
+  // The limit holds to within one pass (10 ms of hand states, about 20 kB).
+  EXPECT_LE(stopped_at, 1536U * 1024 + 128U * 1024);
+  EXPECT_GE(stopped_at, 1024U * 1024);
+  // The daemon goes on: still streaming, and nothing more written.
+  std::this_thread::sleep_for(1s);
+  EXPECT_TRUE(daemon_streams(30s)) << daemon_log();
+  EXPECT_EQ(sessions_bytes(), stopped_at);
+  ASSERT_TRUE(stop_daemon()) << daemon_log();
+  for (const auto& bag : bags()) {
+    EXPECT_FALSE(wal_left(bag)) << bag;
+    EXPECT_NE(read_file(bag / "metadata.yaml").find("message_count"), std::string::npos) << bag;
+  }
+
+  // A daemon started on the full folder records nothing, and says so; it runs.
+  start_daemon({"record.enabled=true", "record.folder=" + sessions().string(),
+                "record.topics=hand_state", "record.bag_size_mib=0.5",
+                "record.total_size_mib=1.5"});
+  ASSERT_TRUE(daemon_streams(60s)) << daemon_log();
+  EXPECT_NE(daemon_log().find("record: stopped: the folder holds 1 MiB"), std::string::npos)
+      << daemon_log();
+  EXPECT_EQ(sessions_bytes(), stopped_at);
+}
+
+TEST_F(SelfRecord, AFolderThatCannotBeWrittenIsAnErrorAtStartNamingIt) {
+  // Under a regular file: no folder can be made there (even as root).
+  dir_.write("plain", "x");
+  const std::string folder = (dir_.path() / "plain" / "sessions").string();
+  start_daemon({"record.enabled=true", "record.folder=" + folder});
+  EXPECT_EQ(daemon_->wait_exit(60s), std::optional<int>(1)) << daemon_log();
+  EXPECT_NE(daemon_log().find("record.folder = '" + folder + "': cannot create the folder"),
+            std::string::npos)
+      << daemon_log();
+  daemon_.reset();
+  // Recording off (the default): no folder is looked at.
+  start_daemon({"record.folder=" + folder});
+  EXPECT_TRUE(daemon_streams(60s)) << daemon_log();
 }
 
 }  // namespace

@@ -3,7 +3,7 @@
 find_package(CLI11 REQUIRED)
 add_library(hapticd_explore STATIC coverage.cpp)
 target_include_directories(hapticd_explore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(hapticd_explore PUBLIC hapticd_bag hapticd::collision PRIVATE hapticd_warnings)
+target_link_libraries(hapticd_explore PUBLIC hapticd::daemon_bag hapticd::collision PRIVATE hapticd_warnings)
 add_executable(hapticd-explore main.cpp)
 target_link_libraries(hapticd-explore PRIVATE hapticd_explore hapticd::tools_common
   nlohmann_json::nlohmann_json CLI11::CLI11 hapticd_warnings)

@@ -9,10 +9,12 @@
 #include <string>
 #include <vector>
 
-#include "bag_contacts.hpp"
 #include "hapticd/collision/scene.hpp"
+#include "hapticd/daemon/bag/contacts.hpp"
 
 namespace hapticd::tools::explore {
+
+namespace bag = hapticd::daemon::bag;
 
 struct CoverageOptions {
   double contact_radius_m = 0.008;  ///< a surface point within this of a contact point is covered

@@ -11,9 +11,9 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "bag_contacts.hpp"
 #include "coverage.hpp"
 #include "hapticd/collision/scene.hpp"
+#include "hapticd/daemon/bag/contacts.hpp"
 #include "hapticd/tools/cli.hpp"
 
 namespace {
@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
   }
   limits.importer_path = importer;
   try {
-    const auto contacts = hapticd::tools::bag::read_contacts(bag_dir);
+    const auto contacts = hapticd::daemon::bag::read_contacts(bag_dir);
     const hc::Scene scene = hc::load_scene(scene_path, limits);
     const auto result = ex::analyse(scene, contacts, options);
     if (json) {

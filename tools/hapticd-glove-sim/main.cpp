@@ -19,8 +19,8 @@
 #include <cstdio>
 #include <sstream>
 
-#include "bag_glove_raw.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/bag/glove_raw.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/tools/cli.hpp"
@@ -53,7 +53,7 @@ std::shared_ptr<const hapticd::sim::MotionSource> make_motion(const std::string&
 /// The raw records of a bag's /hapticd/glove_raw topic, at the times the daemon received them
 /// (a record read in the same burst as the one before, at the same time, 1 us after it).
 hapticd::sim::RawRecording bag_recording(const std::string& dir, int sensor_count, int bits) {
-  const auto msgs = hapticd::tools::bag::read_glove_raw(dir);
+  const auto msgs = hapticd::daemon::bag::read_glove_raw(dir);
   if (msgs.empty()) throw std::runtime_error(dir + ": /hapticd/glove_raw has no messages");
   hapticd::sim::RawRecording r;
   r.sensor_count = sensor_count;

@@ -18,7 +18,7 @@
 #include <thread>
 #include <vector>
 
-#include "bag_topics.hpp"
+#include "hapticd/daemon/bag/topics.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/cli.hpp"
@@ -29,6 +29,7 @@ namespace hapticd::tools {
 namespace {
 
 using namespace daemon::dds;
+namespace bag = hapticd::daemon::bag;
 
 /// The Cyclone type (sertype) of `topic` in this participant's domain. The C API of Cyclone 0.10
 /// has no call that returns it, but every sample carries it: a writer and a reader of the topic in

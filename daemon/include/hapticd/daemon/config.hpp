@@ -120,6 +120,19 @@ struct DdsConfig {
   bool allow_insecure_network = false;
 };
 
+/// The [record] section: the daemon records its own topics into rosbag2 bags (docs/RECORDING.md,
+/// "The daemon records itself"), in a thread of its own, off the servo.
+struct RecordConfig {
+  bool enabled = false;                              ///< record.enabled (off by default)
+  std::string folder = "/var/lib/hapticd/sessions";  ///< where the session bags go, absolute
+  std::vector<std::string> topics;  ///< short names (glove_raw, hand_state, ...); empty: every one
+  double bag_size_mib = 1024;       ///< a bag this large is closed and the next one begun
+  /// The folder's whole size (earlier sessions included) at which recording stops (the daemon
+  /// goes on): a workstation's disk never fills with sessions.
+  double total_size_mib = 10240;
+  bool operator==(const RecordConfig&) const = default;
+};
+
 enum class LogLevel : std::uint8_t { kError = 3, kWarning = 4, kNotice = 5, kInfo = 6, kDebug = 7 };
 
 struct LogConfig {
@@ -138,6 +151,7 @@ struct DaemonConfig {
   ForceConfig force;
   TouchSceneConfig touch;
   DdsConfig dds;
+  RecordConfig record;
   LogConfig log;
 };
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 
 /// Which of hapticd's QoS profiles (daemon/dds/src/topics.cpp) the daemon's writer offers.
 enum class QosKind { kState, kLatched, kCommand };
@@ -39,4 +39,4 @@ const BagTopic* find_bag_topic(std::string_view bag_name) noexcept;
 /// daemon's writer on this topic.
 std::string offered_qos_yaml(const BagTopic& topic);
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

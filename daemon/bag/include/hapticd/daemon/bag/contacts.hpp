@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 
 struct FingerContactRecord {
   bool in_contact = false;
@@ -35,4 +35,4 @@ ContactsRecord decode_contacts(std::span<const std::uint8_t> cdr);
 /// a message that does not decode.
 std::vector<ContactsRecord> read_contacts(const std::filesystem::path& dir);
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -1,10 +1,10 @@
-#include "bag_topics.hpp"
+#include "hapticd/daemon/bag/topics.hpp"
 
 #include <array>
 
 #include "hapticd/daemon/dds/topics.hpp"
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 namespace {
 
 namespace d = daemon::dds;
@@ -85,4 +85,4 @@ std::string offered_qos_yaml(const BagTopic& topic) {
          "\n  avoid_ros_namespace_conventions: " + (topic.raw_dds_name ? "true" : "false");
 }
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -1,12 +1,12 @@
-#include "bag_glove_raw.hpp"
+#include "hapticd/daemon/bag/glove_raw.hpp"
 
 #include <algorithm>
 #include <stdexcept>
 #include <string>
 
-#include "bag_reader.hpp"
+#include "hapticd/daemon/bag/reader.hpp"
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 
 GloveRawRecord decode_glove_raw(std::span<const std::uint8_t> cdr) {
   CdrIn c(cdr);
@@ -42,4 +42,4 @@ std::vector<GloveRawRecord> read_glove_raw(const std::filesystem::path& dir) {
   return out;
 }
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "bag_topics.hpp"
+#include "hapticd/daemon/bag/topics.hpp"
 
 struct sqlite3;
 struct sqlite3_stmt;
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 
 /// A set-up or storage error; the message names the file and sqlite's reason.
 class BagError : public std::runtime_error {
@@ -79,4 +79,4 @@ class BagWriter {
   std::string error_;
 };
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -1,12 +1,12 @@
-#include "bag_contacts.hpp"
+#include "hapticd/daemon/bag/contacts.hpp"
 
 #include <algorithm>
 #include <stdexcept>
 #include <string>
 
-#include "bag_reader.hpp"
+#include "hapticd/daemon/bag/reader.hpp"
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 namespace {
 
 std::array<double, 3> vector3(CdrIn& c) {
@@ -68,4 +68,4 @@ std::vector<ContactsRecord> read_contacts(const std::filesystem::path& dir) {
   return out;
 }
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -1,5 +1,5 @@
 // Reading a bag hapticd-record wrote (or any rosbag2 sqlite3 bag): the stored messages of one
-// topic, and a little-endian CDR reader for decoding them. Shared by bag_glove_raw.cpp (the glove
+// topic, and a little-endian CDR reader for decoding them. Shared by glove_raw.cpp (the glove
 // simulator's bag: motion) and hapticd-explore (the contacts).
 #pragma once
 
@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 
 /// One stored message: its row id (named in errors), its timestamp (ns since the epoch) and its
 /// CDR bytes with the 4-byte encapsulation header.
@@ -59,4 +59,4 @@ class CdrIn {
   std::size_t pos_ = 4;
 };
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 
 struct GloveRawRecord {
   std::uint64_t seq = 0;             ///< the driver's record number
@@ -27,4 +27,4 @@ GloveRawRecord decode_glove_raw(std::span<const std::uint8_t> cdr);
 /// of another type or serialisation, or a message that does not decode.
 std::vector<GloveRawRecord> read_glove_raw(const std::filesystem::path& dir);
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -1,10 +1,10 @@
-#include "bag_reader.hpp"
+#include "hapticd/daemon/bag/reader.hpp"
 
 #include <sqlite3.h>
 
 #include <memory>
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 namespace {
 
 struct DbClose {
@@ -101,4 +101,4 @@ std::vector<StoredMessage> read_topic(const std::filesystem::path& dir, std::str
   return out;
 }
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag

@@ -1,11 +1,11 @@
-#include "bag_writer.hpp"
+#include "hapticd/daemon/bag/writer.hpp"
 
 #include <sqlite3.h>
 
 #include <fstream>
 #include <system_error>
 
-namespace hapticd::tools::bag {
+namespace hapticd::daemon::bag {
 namespace {
 
 std::string yaml_quoted(const std::string& s) {
@@ -237,4 +237,4 @@ void BagWriter::close() {
   if (!failure.empty()) throw BagError(failure);
 }
 
-}  // namespace hapticd::tools::bag
+}  // namespace hapticd::daemon::bag
