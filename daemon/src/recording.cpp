@@ -67,10 +67,10 @@ struct SelfRecorder::Impl {
     const fs::path dir = session + "_" + std::to_string(part);
     writer = std::make_unique<bag::BagWriter>(dir, topics, bag::BagWriter::Options{});
   }
+  /// The open bag as it will be on disk: its database (the open transaction's pages included;
+  /// the WAL is transient) and metadata.yaml.
   [[nodiscard]] std::uintmax_t open_bytes() const {
-    const auto& db = writer->db_path();
-    return file_bytes(db) + file_bytes(db.string() + "-wal") +
-           file_bytes(db.parent_path() / "metadata.yaml");
+    return writer->database_bytes() + file_bytes(writer->db_path().parent_path() / "metadata.yaml");
   }
 };
 

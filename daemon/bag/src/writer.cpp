@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <fstream>
 #include <system_error>
 
@@ -50,7 +51,19 @@ BagWriter::BagWriter(const std::filesystem::path& dir, std::vector<const BagTopi
   // a moment: wait for it rather than fail.
   sqlite3_busy_timeout(db_, 2000);
   try {
+    // The page size before anything is written (it cannot change in WAL mode afterwards); a
+    // cache that holds a whole batch (100 ms at full rate is about 600 kB) so that a transaction
+    // never spills pages to the WAL before its commit.
+    const int ps = options_.page_size;
+    if (ps < 512 || ps > 65536 || (ps & (ps - 1)) != 0) {
+      throw BagError(db_path_.string() + ": page size " + std::to_string(ps) +
+                     ": not a power of two in 512..65536");
+    }
+    exec(("PRAGMA page_size=" + std::to_string(ps)).c_str());
+    exec("PRAGMA cache_size=-16384");
     exec("PRAGMA journal_mode=WAL");
+    // Checkpoint every 4 MiB of WAL whatever the page size (sqlite's default is 1000 pages).
+    exec(("PRAGMA wal_autocheckpoint=" + std::to_string(std::max(1, (4 << 20) / ps))).c_str());
     exec("PRAGMA synchronous=NORMAL");
     exec("CREATE TABLE schema(schema_version INTEGER PRIMARY KEY,ros_distro TEXT NOT NULL)");
     exec("INSERT INTO schema VALUES(3,'humble')");
@@ -91,9 +104,14 @@ BagWriter::BagWriter(const std::filesystem::path& dir, std::vector<const BagTopi
                            &insert_, nullptr) != SQLITE_OK) {
       throw BagError(db_path_.string() + ": prepare messages insert: " + sqlite3_errmsg(db_));
     }
+    if (sqlite3_prepare_v2(db_, "PRAGMA page_count", -1, &page_count_, nullptr) != SQLITE_OK) {
+      throw BagError(db_path_.string() + ": prepare page_count: " + sqlite3_errmsg(db_));
+    }
+    page_size_ = static_cast<std::uint64_t>(ps);
     write_metadata_file();
   } catch (...) {
     sqlite3_finalize(insert_);
+    sqlite3_finalize(page_count_);
     sqlite3_close(db_);
     db_ = nullptr;
     throw;
@@ -160,6 +178,16 @@ bool BagWriter::write(std::size_t index, std::int64_t timestamp_ns,
   return flush_if_due();
 }
 
+std::uint64_t BagWriter::database_bytes() const noexcept {
+  if (page_count_ == nullptr) return 0;
+  std::uint64_t pages = 0;
+  if (sqlite3_step(page_count_) == SQLITE_ROW) {
+    pages = static_cast<std::uint64_t>(sqlite3_column_int64(page_count_, 0));
+  }
+  sqlite3_reset(page_count_);
+  return pages * page_size_;
+}
+
 bool BagWriter::flush_if_due() {
   if (!in_transaction_) return true;
   if (std::chrono::steady_clock::now() - batch_start_ < options_.batch_age) return true;
@@ -216,6 +244,8 @@ void BagWriter::close() {
   const bool committed = commit();
   sqlite3_finalize(insert_);
   insert_ = nullptr;
+  sqlite3_finalize(page_count_);
+  page_count_ = nullptr;
   std::string failure = committed ? "" : error_;
   if (committed) {
     const std::string meta = metadata_yaml();

@@ -29,3 +29,7 @@ hapticd_add_bench(NAME bench_force_plugin
   LIBS hapticd::daemon hapticd::drivers_sim ${CMAKE_DL_LIBS})
 add_dependencies(bench_force_plugin hapticd-force-sim)
 target_include_directories(bench_force_plugin PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
+# The bag writer's sqlite cost per second of session, by page size (docs/BENCHMARKS.md,
+# "Recording"). Run: build/ci/bin/bench_bag
+hapticd_add_bench(NAME bench_bag SOURCES bench_bag.cpp LIBS hapticd::daemon_bag)

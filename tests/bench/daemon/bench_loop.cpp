@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <random>
@@ -311,6 +312,33 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+/// One measured round against a running daemon: its CPU (% of one core, /proc/PID/stat) over
+/// `seconds`, and the median of its per-second diagnostics' servo wake-up p99.
+struct Round {
+  double seconds = 0;
+  double cpu_pct = 0;
+  double wakeup_p99_us = 0;
+};
+Round measure_round(hd::dds::Reader<hd::dds::LoopDiagnosticsMsg>& reader, pid_t daemon,
+                    int seconds) {
+  const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
+  (void)reader.take([](const hd::dds::LoopDiagnosticsMsg&, const dds_sample_info_t&) {});
+  const double d0 = cpu_ticks(daemon);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<double> p99s;
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
+    if (!reader.wait(std::chrono::milliseconds(200))) continue;
+    reader.take([&](const hd::dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
+      p99s.push_back(static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
+    });
+  }
+  Round r;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.cpu_pct = (cpu_ticks(daemon) - d0) / hz / r.seconds * 100.0;
+  r.wakeup_p99_us = median(p99s);
+  return r;
+}
+
 // The recorder's cost (issue 19): hapticd as a process on the simulated glove, 1 kHz loop, with
 // and without hapticd-record subscribed to every topic, alternated in the same run (rounds of
 // `state.range(0)` seconds each, `state.range(1)` rounds of each). Reported: the servo's wake-up
@@ -360,27 +388,15 @@ void BM_RecorderCost(benchmark::State& state) {
             (dir.path() / "rec.err").string());
         std::this_thread::sleep_for(std::chrono::seconds(2));  // matched, past its start-up
       }
-      (void)reader.take([](const dds::LoopDiagnosticsMsg&, const dds_sample_info_t&) {});
-      const double d0 = cpu_ticks(d.pid());
       const double r0 = on ? cpu_ticks(rec->pid()) : 0.0;
-      const auto t0 = std::chrono::steady_clock::now();
-      std::vector<double> p99s;
-      while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
-        if (!reader.wait(std::chrono::milliseconds(200))) continue;
-        reader.take([&](const dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
-          p99s.push_back(static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
-        });
-      }
-      const double el =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const double dcpu = (cpu_ticks(d.pid()) - d0) / hz / el * 100.0;
+      const Round m = measure_round(reader, d.pid(), seconds);
       if (on) {
-        recorder.push_back((cpu_ticks(rec->pid()) - r0) / hz / el * 100.0);
+        recorder.push_back((cpu_ticks(rec->pid()) - r0) / hz / m.seconds * 100.0);
         rec->signal(SIGTERM);
         (void)rec->wait_exit(std::chrono::seconds(20));
       }
-      (on ? p99_on : p99_off).push_back(median(p99s));
-      (on ? daemon_on : daemon_off).push_back(dcpu);
+      (on ? p99_on : p99_off).push_back(m.wakeup_p99_us);
+      (on ? daemon_on : daemon_off).push_back(m.cpu_pct);
     }
     d.signal(SIGTERM);
     (void)d.wait_exit(std::chrono::seconds(3));
@@ -393,6 +409,62 @@ void BM_RecorderCost(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_RecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
+
+// The daemon recording itself ([record], every topic): daemons with and without it, alternated
+// in the same run (`state.range(1)` rounds of each, `state.range(0)` s measured after 3 s of
+// start-up). Its recorder is a thread of the daemon, so its cost is the daemon's CPU with it less
+// without it; no second process, no loopback traffic, no receive thread.
+void BM_SelfRecorderCost(benchmark::State& state) {
+  namespace dds = hd::dds;
+  const int seconds = static_cast<int>(state.range(0));
+  const int rounds = static_cast<int>(state.range(1));
+  for (auto _ : state) {
+    auto claim = hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()));
+    const std::string domain = std::to_string(claim.id());
+    hapticd::test::TempDir dir;
+    const auto cal = write_sim_calibration(dir, 5);
+    hapticd::sim::GloveSimConfig gc;
+    gc.seed = 5;
+    hapticd::sim::SimGloveServer glove(gc, std::make_shared<hapticd::sim::RandomMotion>(5));
+    const auto link = (dir.path() / "glove").string();
+    glove.serve_pty(link);
+    dds::ParticipantConfig pc;
+    pc.domain_id = claim.id();
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    dds::Participant part(pc);
+    auto topic = dds::make_topic<dds::LoopDiagnosticsMsg>(part, dds::kDiagnosticsTopic);
+    dds::Reader<dds::LoopDiagnosticsMsg> reader(part, topic,
+                                                dds::qos_for_topic(dds::kDiagnosticsTopic));
+    std::vector<double> p99_off, p99_on, cpu_off, cpu_on;
+    for (int r = 0; r < 2 * rounds; ++r) {
+      const bool on = r % 2 == 1;
+      const std::string sessions = (dir.path() / ("sessions" + std::to_string(r))).string();
+      hapticd::test::ChildProcess d(
+          HAPTICD_BIN_DIR "/hapticd",
+          {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link,
+           "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore", "--set",
+           "dds.domain_id=" + domain, "--set",
+           "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
+           std::string("record.enabled=") + (on ? "true" : "false"), "--set",
+           "record.folder=" + sessions},
+          {}, (dir.path() / "err").string());
+      std::this_thread::sleep_for(std::chrono::seconds(3));  // started, streaming
+      const Round m = measure_round(reader, d.pid(), seconds);
+      d.signal(SIGTERM);
+      (void)d.wait_exit(std::chrono::seconds(20));
+      std::filesystem::remove_all(sessions);
+      (on ? p99_on : p99_off).push_back(m.wakeup_p99_us);
+      (on ? cpu_on : cpu_off).push_back(m.cpu_pct);
+    }
+    state.counters["wakeup_p99_off_us"] = median(p99_off);
+    state.counters["wakeup_p99_on_us"] = median(p99_on);
+    state.counters["p99_ratio_on_off"] = median(p99_off) > 0 ? median(p99_on) / median(p99_off) : 0;
+    state.counters["daemon_cpu_off_pct"] = median(cpu_off);
+    state.counters["daemon_cpu_on_pct"] = median(cpu_on);
+    state.counters["recording_cpu_pct"] = median(cpu_on) - median(cpu_off);
+  }
+}
+BENCHMARK(BM_SelfRecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -30,6 +30,10 @@ class BagWriter {
     /// Commit the open transaction when it is this old or holds this many messages.
     std::chrono::milliseconds batch_age{100};
     std::size_t batch_messages = 1000;
+    /// sqlite page size (bytes, a power of two 512..65536). 64 KiB: a 2.1 kB hand state takes a
+    /// 4 KiB page of its own, and each page is a write(2) into the WAL and another at the
+    /// checkpoint; at 64 KiB about thirty share one (docs/BENCHMARKS.md, "Recording").
+    int page_size = 65536;
   };
 
   /// Creates the bag folder `dir` (it must not exist, or be an empty folder), the database with
@@ -53,6 +57,11 @@ class BagWriter {
   /// BagError.
   void close();
 
+  /// The database's size once its write-ahead log is checkpointed (pages in use, the open
+  /// transaction's included: what the bag file will hold), bytes; 0 when closed or on error. The
+  /// WAL itself takes up to about 4 MiB more while the bag is open.
+  [[nodiscard]] std::uint64_t database_bytes() const noexcept;
+
   [[nodiscard]] std::uint64_t message_count() const noexcept { return total_; }
   [[nodiscard]] std::uint64_t message_count(std::size_t index) const { return counts_.at(index); }
   [[nodiscard]] const std::string& error() const noexcept { return error_; }
@@ -70,6 +79,8 @@ class BagWriter {
   Options options_;
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;
+  sqlite3_stmt* page_count_ = nullptr;
+  std::uint64_t page_size_ = 0;
   bool in_transaction_ = false;
   std::size_t batch_count_ = 0;
   std::chrono::steady_clock::time_point batch_start_{};
