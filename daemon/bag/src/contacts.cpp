@@ -50,19 +50,13 @@ ContactsRecord decode_contacts(std::span<const std::uint8_t> cdr) {
 }
 
 std::vector<ContactsRecord> read_contacts(const std::filesystem::path& dir) {
-  const auto messages = read_topic(dir, "/hapticd/contacts", "hapticd/msg/Contacts",
-                                   "record it with hapticd-record --topics contacts");
-  std::vector<ContactsRecord> out;
-  out.reserve(messages.size());
-  for (const auto& m : messages) {
-    try {
-      out.push_back(decode_contacts(m.data));
-      out.back().row_id = m.id;
-    } catch (const std::exception& e) {
-      throw std::runtime_error(bag_database(dir).string() + ": message id " + std::to_string(m.id) +
-                               ": " + e.what());
-    }
-  }
+  auto out =
+      decode_topic(dir, "/hapticd/contacts", "hapticd/msg/Contacts",
+                   "record it with hapticd-record --topics contacts", [](const StoredMessage& m) {
+                     ContactsRecord r = decode_contacts(m.data);
+                     r.row_id = m.id;
+                     return r;
+                   });
   std::stable_sort(out.begin(), out.end(),
                    [](const ContactsRecord& a, const ContactsRecord& b) { return a.seq < b.seq; });
   return out;

@@ -25,18 +25,9 @@ GloveRawRecord decode_glove_raw(std::span<const std::uint8_t> cdr) {
 }
 
 std::vector<GloveRawRecord> read_glove_raw(const std::filesystem::path& dir) {
-  const auto messages = read_topic(dir, "/hapticd/glove_raw", "hapticd/msg/GloveRaw",
-                                   "record it with hapticd-record --topics glove_raw");
-  std::vector<GloveRawRecord> out;
-  out.reserve(messages.size());
-  for (const auto& m : messages) {
-    try {
-      out.push_back(decode_glove_raw(m.data));
-    } catch (const std::exception& e) {
-      throw std::runtime_error(bag_database(dir).string() + ": message id " + std::to_string(m.id) +
-                               ": " + e.what());
-    }
-  }
+  auto out = decode_topic(dir, "/hapticd/glove_raw", "hapticd/msg/GloveRaw",
+                          "record it with hapticd-record --topics glove_raw",
+                          [](const StoredMessage& m) { return decode_glove_raw(m.data); });
   std::stable_sort(out.begin(), out.end(),
                    [](const GloveRawRecord& a, const GloveRawRecord& b) { return a.seq < b.seq; });
   return out;

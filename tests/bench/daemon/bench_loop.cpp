@@ -312,6 +312,52 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+/// What both recorder benchmarks run against: a claimed domain, the simulated pty glove, a
+/// calibration, and a reader of the daemon's loop diagnostics on that domain.
+struct RecorderRig {
+  hapticd::tools::DomainClaim claim =
+      hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()));
+  std::string domain = std::to_string(claim.id());
+  hapticd::test::TempDir dir;
+  std::string cal = write_sim_calibration(dir, 5);
+  hapticd::sim::SimGloveServer glove{glove_config(),
+                                     std::make_shared<hapticd::sim::RandomMotion>(5)};
+  std::string link = (dir.path() / "glove").string();
+  hd::dds::Participant part{participant_config(claim.id())};
+  hd::dds::Topic topic =
+      hd::dds::make_topic<hd::dds::LoopDiagnosticsMsg>(part, hd::dds::kDiagnosticsTopic);
+  hd::dds::Reader<hd::dds::LoopDiagnosticsMsg> reader{
+      part, topic, hd::dds::qos_for_topic(hd::dds::kDiagnosticsTopic)};
+
+  RecorderRig() { glove.serve_pty(link); }
+  static hapticd::sim::GloveSimConfig glove_config() {
+    hapticd::sim::GloveSimConfig gc;
+    gc.seed = 5;
+    return gc;
+  }
+  static hd::dds::ParticipantConfig participant_config(std::uint32_t id) {
+    hd::dds::ParticipantConfig pc;
+    pc.domain_id = id;
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    return pc;
+  }
+  /// hapticd on the glove and the domain, normal priority, with `extra` --set settings.
+  [[nodiscard]] std::vector<std::string> daemon_args(const std::vector<std::string>& extra) const {
+    std::vector<std::string> a{
+        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+        "--set",    "glove.device=" + link,
+        "--set",    "glove.calibration_file=" + cal,
+        "--set",    "realtime.policy=ignore",
+        "--set",    "dds.domain_id=" + domain,
+        "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"};
+    for (const auto& e : extra) {
+      a.push_back("--set");
+      a.push_back(e);
+    }
+    return a;
+  }
+};
+
 /// One measured round against a running daemon: its CPU (% of one core, /proc/PID/stat) over
 /// `seconds`, and the median of its per-second diagnostics' servo wake-up p99.
 struct Round {
@@ -350,29 +396,12 @@ void BM_RecorderCost(benchmark::State& state) {
   const int rounds = static_cast<int>(state.range(1));
   const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
   for (auto _ : state) {
-    auto claim = hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()));
-    const std::string domain = std::to_string(claim.id());
-    hapticd::test::TempDir dir;
-    const auto cal = write_sim_calibration(dir, 5);
-    hapticd::sim::GloveSimConfig gc;
-    gc.seed = 5;
-    hapticd::sim::SimGloveServer glove(gc, std::make_shared<hapticd::sim::RandomMotion>(5));
-    const auto link = (dir.path() / "glove").string();
-    glove.serve_pty(link);
-    dds::ParticipantConfig pc;
-    pc.domain_id = claim.id();
-    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-    dds::Participant part(pc);
-    auto topic = dds::make_topic<dds::LoopDiagnosticsMsg>(part, dds::kDiagnosticsTopic);
-    dds::Reader<dds::LoopDiagnosticsMsg> reader(part, topic,
-                                                dds::qos_for_topic(dds::kDiagnosticsTopic));
-    hapticd::test::ChildProcess d(
-        HAPTICD_BIN_DIR "/hapticd",
-        {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link,
-         "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore", "--set",
-         "dds.domain_id=" + domain, "--set",
-         "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"},
-        {}, (dir.path() / "err").string());
+    RecorderRig rig;
+    const std::string& domain = rig.domain;
+    auto& dir = rig.dir;
+    auto& reader = rig.reader;
+    hapticd::test::ChildProcess d(HAPTICD_BIN_DIR "/hapticd", rig.daemon_args({}), {},
+                                  (dir.path() / "err").string());
     std::this_thread::sleep_for(std::chrono::seconds(3));  // started, streaming
     std::vector<double> p99_off, p99_on, daemon_off, daemon_on, recorder;
     for (int r = 0; r < 2 * rounds; ++r) {
@@ -419,34 +448,17 @@ void BM_SelfRecorderCost(benchmark::State& state) {
   const int seconds = static_cast<int>(state.range(0));
   const int rounds = static_cast<int>(state.range(1));
   for (auto _ : state) {
-    auto claim = hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()));
-    const std::string domain = std::to_string(claim.id());
-    hapticd::test::TempDir dir;
-    const auto cal = write_sim_calibration(dir, 5);
-    hapticd::sim::GloveSimConfig gc;
-    gc.seed = 5;
-    hapticd::sim::SimGloveServer glove(gc, std::make_shared<hapticd::sim::RandomMotion>(5));
-    const auto link = (dir.path() / "glove").string();
-    glove.serve_pty(link);
-    dds::ParticipantConfig pc;
-    pc.domain_id = claim.id();
-    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-    dds::Participant part(pc);
-    auto topic = dds::make_topic<dds::LoopDiagnosticsMsg>(part, dds::kDiagnosticsTopic);
-    dds::Reader<dds::LoopDiagnosticsMsg> reader(part, topic,
-                                                dds::qos_for_topic(dds::kDiagnosticsTopic));
+    RecorderRig rig;
+    auto& dir = rig.dir;
+    auto& reader = rig.reader;
     std::vector<double> p99_off, p99_on, cpu_off, cpu_on;
     for (int r = 0; r < 2 * rounds; ++r) {
       const bool on = r % 2 == 1;
       const std::string sessions = (dir.path() / ("sessions" + std::to_string(r))).string();
       hapticd::test::ChildProcess d(
           HAPTICD_BIN_DIR "/hapticd",
-          {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link,
-           "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore", "--set",
-           "dds.domain_id=" + domain, "--set",
-           "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml", "--set",
-           std::string("record.enabled=") + (on ? "true" : "false"), "--set",
-           "record.folder=" + sessions},
+          rig.daemon_args({std::string("record.enabled=") + (on ? "true" : "false"),
+                           "record.folder=" + sessions}),
           {}, (dir.path() / "err").string());
       std::this_thread::sleep_for(std::chrono::seconds(3));  // started, streaming
       const Round m = measure_round(reader, d.pid(), seconds);

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace hapticd::daemon::bag {
@@ -32,6 +33,27 @@ std::filesystem::path bag_database(const std::filesystem::path& dir);
 /// a readable database.
 std::vector<StoredMessage> read_topic(const std::filesystem::path& dir, std::string_view bag_name,
                                       std::string_view type, std::string_view hint = {});
+
+/// Every message of the topic `bag_name` (read_topic's checks), each turned into a record by
+/// `decode(const StoredMessage&)`; a message it throws on is an error naming the file and the
+/// message's row id.
+template <class Decode>
+auto decode_topic(const std::filesystem::path& dir, std::string_view bag_name,
+                  std::string_view type, std::string_view hint, Decode decode) {
+  using Record = decltype(decode(std::declval<const StoredMessage&>()));
+  const auto messages = read_topic(dir, bag_name, type, hint);
+  std::vector<Record> out;
+  out.reserve(messages.size());
+  for (const auto& m : messages) {
+    try {
+      out.push_back(decode(m));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(bag_database(dir).string() + ": message id " + std::to_string(m.id) +
+                               ": " + e.what());
+    }
+  }
+  return out;
+}
 
 /// A little-endian CDR reader: primitives aligned to their size (at most 8 in XCDR1, 4 in XCDR2)
 /// from the end of the encapsulation header. Throws std::runtime_error saying what is wrong.
