@@ -5,8 +5,9 @@
 hapticd_add_fuzzer(NAME fuzz_daemon_config
   SOURCES fuzz_daemon_config.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp
     ${PROJECT_SOURCE_DIR}/common/src/ini.cpp ${PROJECT_SOURCE_DIR}/common/src/text.cpp
-  LIBS Eigen3::Eigen)
-# collision's header for the mesh-import ranges (constants only: nothing of collision is linked).
+  LIBS Eigen3::Eigen hapticd::daemon_bag)
+# collision's header for the mesh-import ranges (constants only: nothing of collision is linked);
+# daemon_bag for record.topics' names (its topic table, not instrumented).
 target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include
   ${PROJECT_SOURCE_DIR}/collision/include ${PROJECT_SOURCE_DIR}/common/include)
 
