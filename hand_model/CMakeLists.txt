@@ -1,5 +1,6 @@
 hapticd_add_module(NAME hand_model
   SOURCES
+    src/side.cpp
     src/sensors.cpp
     src/joints.cpp
     src/constraints.cpp

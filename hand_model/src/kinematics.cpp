@@ -32,26 +32,26 @@ constexpr std::array<std::array<double, kSegmentsPerFinger>, kFingerCount> kRadi
     {0.090, 0.080, 0.072},
 }};
 constexpr double kThumbPronationRad = -std::numbers::pi / 2.0;
-// Palm arch share per finger: the ring metacarpal rolls half as far as the little one.
-constexpr std::array<double, kFingerCount> kArchShare = {0.0, 0.0, 0.0, 0.5, 1.0};
 
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 
-Mat3 rot_x(double a) {
-  return Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix();
+Mat3 rot(const Vec3& axis, double a) {
+  return Eigen::AngleAxisd(a, axis).toRotationMatrix();
 }
-Mat3 rot_y(double a) {
-  return Eigen::AngleAxisd(a, Vec3::UnitY()).toRotationMatrix();
+
+/// Reflection across the sagittal plane x = 0: a position or direction.
+Vec3 mirror_vector(const Vec3& v) {
+  return {-v.x(), v.y(), v.z()};
 }
-Mat3 rot_z(double a) {
-  return Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatrix();
+/// The same reflection of an axis of rotation (a pseudovector: -M a).
+Vec3 mirror_axis(const Vec3& a) {
+  return {a.x(), -a.y(), -a.z()};
 }
 
 }  // namespace
 
-HandGeometry HandGeometry::from_hand_size(double hand_length_m, double hand_breadth_m,
-                                          Handedness handedness) {
+HandGeometry HandGeometry::from_hand_size(double hand_length_m, double hand_breadth_m, Side side) {
   if (!std::isfinite(hand_length_m) || hand_length_m < 0.10 || hand_length_m > 0.30)
     throw std::invalid_argument("hand_length_m = " + std::to_string(hand_length_m) +
                                 ": expected 0.10..0.30 m");
@@ -61,7 +61,6 @@ HandGeometry HandGeometry::from_hand_size(double hand_length_m, double hand_brea
   HandGeometry g;
   g.hand_length_m = hand_length_m;
   g.hand_breadth_m = hand_breadth_m;
-  g.handedness = handedness;
   for (std::size_t f = 0; f < kFingerCount; ++f) {
     for (std::size_t s = 0; s < kSegmentsPerFinger; ++s) {
       g.length_m[f][s] = kLengthPerHandLength[f][s + 1] * hand_length_m;
@@ -70,9 +69,28 @@ HandGeometry HandGeometry::from_hand_size(double hand_length_m, double hand_brea
     g.base_m[f] =
         Vec3(kBaseXPerBreadth[f] * hand_breadth_m, kLengthPerHandLength[f][0] * hand_length_m, 0.0);
   }
-  g.palm_arch_pivot_x_m = 0.5 * (g.base_m[2].x() + g.base_m[3].x());
+  g.palm_arch_pivot_m = Vec3(0.5 * (g.base_m[2].x() + g.base_m[3].x()), 0.0, 0.0);
   g.thumb_pronation_rad = kThumbPronationRad;
-  return g;
+  // The defaults of JointAxes, segment_direction, dorsal_direction and palm_arch_share are the
+  // right hand's.
+  return side == Side::kLeft ? g.mirrored() : g;
+}
+
+HandGeometry HandGeometry::mirrored() const {
+  HandGeometry m = *this;
+  m.side = other_side(side);
+  for (std::size_t f = 0; f < kFingerCount; ++f) {
+    m.base_m[f] = mirror_vector(base_m[f]);
+    m.axes.finger_abduction[f] = mirror_axis(axes.finger_abduction[f]);
+  }
+  m.segment_direction = mirror_vector(segment_direction);
+  m.dorsal_direction = mirror_vector(dorsal_direction);
+  m.palm_arch_pivot_m = mirror_vector(palm_arch_pivot_m);
+  m.axes.flexion = mirror_axis(axes.flexion);
+  m.axes.thumb_abduction = mirror_axis(axes.thumb_abduction);
+  m.axes.thumb_roll = mirror_axis(axes.thumb_roll);
+  m.axes.palm_arch = mirror_axis(axes.palm_arch);
+  return m;
 }
 
 bool forward_kinematics(const HandGeometry& g, const JointAngles& joints,
@@ -85,54 +103,47 @@ bool forward_kinematics(const HandGeometry& g, const JointAngles& joints,
     return 0.0;
   };
   const double arch = q(Joint::kPalmArch);
-  const double mirror = g.handedness == Handedness::kLeft ? -1.0 : 1.0;
+  const JointAxes& ax = g.axes;
 
-  // The distal segment's frame: local -z is the back of the finger (flexion turns +y toward +z).
-  auto dorsal = [&](std::size_t finger, const Mat3& distal) {
-    const Vec3 d = distal * Vec3(0.0, 0.0, -1.0);
-    pose.fingertip_dorsal_wrist[finger] = Vec3(mirror * d.x(), d.y(), d.z());
-  };
   auto emit = [&](std::size_t finger, std::size_t seg, const Vec3& a, const Vec3& b) {
     Capsule& c = pose.phalanges_wrist[finger * kSegmentsPerFinger + seg];
-    c.a_m = Vec3(mirror * a.x(), a.y(), a.z());
-    c.b_m = Vec3(mirror * b.x(), b.y(), b.z());
+    c.a_m = a;
+    c.b_m = b;
     c.radius_m = g.radius_m[finger][seg];
   };
 
-  // Thumb: abduction about -z at the TM joint, then the column's roll (pronation + TM rotation)
-  // about its long axis, then MP and IP flexion about the local x axis.
+  // Thumb: abduction at the TM joint, then the column's roll (pronation + TM rotation) about its
+  // long axis, then MP and IP flexion.
   {
-    Mat3 r = rot_z(-q(Joint::kThumbIndexAbduction)) *
-             rot_y(g.thumb_pronation_rad + q(Joint::kThumbTmRotation));
+    Mat3 r = rot(ax.thumb_abduction, q(Joint::kThumbIndexAbduction)) *
+             rot(ax.thumb_roll, g.thumb_pronation_rad + q(Joint::kThumbTmRotation));
     Vec3 p = g.base_m[0];
     const double flex[3] = {0.0, q(Joint::kThumbMpFlexion), q(Joint::kThumbIpFlexion)};
     for (std::size_t s = 0; s < kSegmentsPerFinger; ++s) {
-      r = r * rot_x(flex[s]);
-      const Vec3 next = p + r * Vec3(0.0, g.length_m[0][s], 0.0);
+      r = r * rot(ax.flexion, flex[s]);
+      const Vec3 next = p + r * (g.length_m[0][s] * g.segment_direction);
       emit(0, s, p, next);
       p = next;
     }
-    dorsal(0, r);
+    pose.fingertip_dorsal_wrist[0] = r * g.dorsal_direction;
   }
-  // Fingers: palm arch roll about the pivot line, abduction about z at the MP joint (outward from
-  // the middle finger), then MP, PIP and DIP flexion about the local x axis.
+  // Fingers: palm arch roll about the pivot line, abduction at the MP joint (outward from the
+  // middle finger), then MP, PIP and DIP flexion.
   constexpr std::array<Joint, 4> kFirst = {Joint::kIndexMpAbduction, Joint::kMiddleMpAbduction,
                                            Joint::kRingMpAbduction, Joint::kLittleMpAbduction};
   for (std::size_t f = 1; f < kFingerCount; ++f) {
     const auto first = static_cast<std::size_t>(kFirst[f - 1]);
-    const double abduction = q(static_cast<Joint>(first));
-    const double outward_sign = f == 1 ? -1.0 : 1.0;  // index: radial (+x); ring, little: -x
-    const Mat3 arch_r = rot_y(kArchShare[f] * arch);
-    const Vec3 pivot(g.palm_arch_pivot_x_m, 0.0, 0.0);
+    const Mat3 arch_r = rot(ax.palm_arch, g.palm_arch_share[f] * arch);
+    const Vec3& pivot = g.palm_arch_pivot_m;
     Vec3 p = pivot + arch_r * (g.base_m[f] - pivot);
-    Mat3 r = arch_r * rot_z(outward_sign * abduction);
+    Mat3 r = arch_r * rot(ax.finger_abduction[f], q(static_cast<Joint>(first)));
     for (std::size_t s = 0; s < kSegmentsPerFinger; ++s) {
-      r = r * rot_x(q(static_cast<Joint>(first + 1 + s)));
-      const Vec3 next = p + r * Vec3(0.0, g.length_m[f][s], 0.0);
+      r = r * rot(ax.flexion, q(static_cast<Joint>(first + 1 + s)));
+      const Vec3 next = p + r * (g.length_m[f][s] * g.segment_direction);
       emit(f, s, p, next);
       p = next;
     }
-    dorsal(f, r);
+    pose.fingertip_dorsal_wrist[f] = r * g.dorsal_direction;
   }
   for (std::size_t i = 0; i < kPhalanxCount; ++i) {
     const Capsule& w = pose.phalanges_wrist[i];

@@ -189,7 +189,7 @@ TEST_F(Kinematics, DorsalNormalIsTheBackOfTheDistalPhalanx) {
   pose();
   expect_vec(pose_.fingertip_dorsal_wrist[1], {0.0, -1.0, 0.0});
   // Any pose, either hand: unit length, perpendicular to the distal segment, the mirror image.
-  const HandGeometry left = HandGeometry::from_hand_size(0.19, 0.085, Handedness::kLeft);
+  const HandGeometry left = HandGeometry::from_hand_size(0.19, 0.085, Side::kLeft);
   std::mt19937_64 rng(12);
   std::uniform_real_distribution<double> u(-1.0, 1.5);
   for (int trial = 0; trial < 50; ++trial) {
@@ -236,7 +236,7 @@ TEST_F(Kinematics, WorldIsTheWristTransformApplied) {
 }
 
 TEST_F(Kinematics, LeftHandIsTheMirrorImage) {
-  const HandGeometry left = HandGeometry::from_hand_size(0.19, 0.085, Handedness::kLeft);
+  const HandGeometry left = HandGeometry::from_hand_size(0.19, 0.085, Side::kLeft);
   std::mt19937_64 rng(4);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (double& v : q_)

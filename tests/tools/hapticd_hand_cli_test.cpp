@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -199,6 +200,54 @@ TEST(HapticdHandCli, FkWritesFingertipsOfTheFlatHand) {
   ASSERT_EQ(p.status, 0);
   ASSERT_EQ(q.status, 0);
   EXPECT_NE(lines(p.out)[1], lines(q.out)[1]);
+}
+
+// --side left: the left hand's model (not a mirrored pose) gives, for the same angles, each
+// fingertip the mirror image of the right's across the sagittal plane (x negated), row by row.
+TEST(HapticdHandCli, FkSideLeftMirrorsTheRightHandForTheSameAngles) {
+  std::string input = header22() + "\n";
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-30.0, 120.0);
+  for (int n = 0; n < 20; ++n) {
+    std::vector<double> deg(22);
+    for (double& v : deg)
+      v = n == 0 ? 0.0 : u(rng);
+    input += row(deg) + "\n";
+  }
+  for (const std::string extra : {"", " --no-project"}) {
+    const Result right = run("fk --side right" + extra, input);
+    const Result dflt = run("fk" + extra, input);
+    const Result left = run("fk --side left" + extra, input);
+    const Result old_flag = run("fk --left" + extra, input);
+    ASSERT_EQ(right.status, 0) << right.err;
+    ASSERT_EQ(left.status, 0) << left.err;
+    EXPECT_EQ(right.out, dflt.out);     // right is the default
+    EXPECT_EQ(left.out, old_flag.out);  // --left is --side left
+    const auto rl = lines(right.out);
+    const auto ll = lines(left.out);
+    ASSERT_EQ(rl.size(), 21u);
+    ASSERT_EQ(ll.size(), rl.size());
+    EXPECT_EQ(ll[0], rl[0]);
+    for (std::size_t i = 1; i < rl.size(); ++i) {
+      const auto r = numbers(rl[i]);
+      const auto l = numbers(ll[i]);
+      ASSERT_EQ(r.size(), 15u);
+      ASSERT_EQ(l.size(), 15u);
+      bool any_x = false;
+      for (std::size_t k = 0; k < 15; ++k) {
+        // x: negated; y, z: equal (to the 9 significant digits written)
+        const double want = k % 3 == 0 ? -r[k] : r[k];
+        EXPECT_NEAR(l[k], want, 1e-9) << "row " << i << " column " << k;
+        any_x = any_x || (k % 3 == 0 && std::abs(r[k]) > 1e-3);
+      }
+      EXPECT_TRUE(any_x);  // the rows do test the mirror
+    }
+  }
+  const Result bad = run("fk --side both", input);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("expected right or left"));
+  const Result both = run("fk --side right --left", input);
+  EXPECT_EQ(both.status, 2);
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "hapticd/hand_model/side.hpp"
 #include "hapticd/tools/cli.hpp"
 
 namespace {
@@ -135,6 +136,7 @@ struct Options {
   bool strict = false;
   double hand_length_m = 0.19;
   double hand_breadth_m = 0.085;
+  std::string side = "right";  ///< --side (--left: the same as --side left)
   bool left = false;
   bool no_project = false;
 };
@@ -221,8 +223,10 @@ int cmd_project(const Options& opt) {
 
 int cmd_fk(const Options& opt) {
   const Projector proj(ConstraintSet::load(opt.constraints));
-  const HandGeometry geo = HandGeometry::from_hand_size(
-      opt.hand_length_m, opt.hand_breadth_m, opt.left ? Handedness::kLeft : Handedness::kRight);
+  // --side was checked against side_from_name when parsed.
+  const Side side = opt.left ? Side::kLeft : side_from_name(opt.side).value_or(Side::kRight);
+  const HandGeometry geo =
+      HandGeometry::from_hand_size(opt.hand_length_m, opt.hand_breadth_m, side);
   const char* names[] = {"thumb", "index", "middle", "ring", "little"};
   std::string header;
   for (const char* n : names)
@@ -277,7 +281,8 @@ int run(int argc, char** argv) {
           csv_help);
   auto* fk = app.add_subcommand(
       "fk",
-      "Fingertip positions (m, wrist frame: +x radial, +y distal, +z palmar) per row, after "
+      "Fingertip positions (m, wrist frame: +y distal, +z palmar, +x radial on a right hand and "
+      "ulnar on a left one) per row, after "
       "projection unless --no-project. " +
           csv_help);
   for (auto* sub : {joints, project, fk})
@@ -290,7 +295,14 @@ int run(int argc, char** argv) {
       ->capture_default_str();
   fk->add_option("--hand-breadth", opt.hand_breadth_m, "Hand breadth at the knuckles (m)")
       ->capture_default_str();
-  fk->add_flag("--left", opt.left, "Left hand (mirror image of the right)");
+  auto* side_opt = fk->add_option("--side", opt.side,
+                                  "right or left: which hand's model poses the angles (a left hand "
+                                  "is the right one's mirror image as a model, docs/HAND_MODEL.md)")
+                       ->capture_default_str()
+                       ->check([](const std::string& v) {
+                         return side_from_name(v) ? std::string() : "expected right or left";
+                       });
+  fk->add_flag("--left", opt.left, "The same as --side left")->excludes(side_opt);
   fk->add_flag("--no-project", opt.no_project, "Pose the raw angles, not their projection");
 
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
