@@ -49,6 +49,7 @@ dds::CommandResult Daemon::status() {
   reply["forces_enabled"] = status_.forces_enabled;
   reply["force_fault"] = status_.force_fault;
   reply["glove"] = health_name(status_.glove);
+  reply["side"] = hand::side_name(cfg_.glove.side);  // glove.side: the hand it is bound to
   reply["glove_hand"] = id.hand;
   reply["glove_info"] = id.info;
   reply["glove_version"] = id.version;
@@ -125,6 +126,7 @@ dds::CommandResult Daemon::set_calibration(const std::string& text) {
                                std::to_string(cal.sensor_count) + " sensors, the glove has " +
                                std::to_string(modules_.glove_sensor_count));
     }
+    check_calibration_side(cal, cfg_.glove, "set_calibration");
     g.calibration_file =
         (std::filesystem::path(cfg_.glove.calibration_dir) / (user + "-" + cal.meta.hand + ".ini"))
             .string();

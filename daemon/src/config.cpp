@@ -17,6 +17,7 @@
 #include "hapticd/common/ini.hpp"
 #include "hapticd/common/names.hpp"
 #include "hapticd/common/text.hpp"
+#include "hapticd/hand_model/side.hpp"
 
 namespace hapticd::daemon {
 namespace {
@@ -134,9 +135,15 @@ struct Parser {
     return p.lexically_normal().string();
   }
 
+  /// Where a value was set: "FILE:LINE: key 'K' = 'V'", or for a --set override (line 0)
+  /// "--set K: key 'K' = 'V'".
   std::string where(const std::string& key, const std::string& value) const {
     std::ostringstream os;
-    os << *name << ":" << line << ": key '" << key << "' = '" << value << "'";
+    if (line == 0)
+      os << "--set " << key;
+    else
+      os << *name << ":" << line;
+    os << ": key '" << key << "' = '" << value << "'";
     return os.str();
   }
 };
@@ -202,6 +209,12 @@ void add_setters(Parser& p) {
   };
   s["glove.expected_version"] = [](DaemonConfig& c, const std::string& v) {
     c.glove.expected_version = v;
+  };
+  s["glove.side"] = [&p](DaemonConfig& c, const std::string& v) {
+    const auto side = hand::side_from_name(v);
+    if (!side) throw BadValue{"not one of right|left"};
+    c.glove.side = *side;
+    c.glove.side_source = p.where("glove.side", v);
   };
   s["glove.deadband"] = [](DaemonConfig& c, const std::string& v) {
     c.glove.deadband = parse_bool(v);
@@ -415,6 +428,7 @@ DaemonConfig parse_config(std::string_view text, const std::string& name,
   }
   // Command-line overrides: "section.key=value", paths relative to the working directory.
   p.base_dir = std::filesystem::current_path();
+  p.line = 0;  // where(): "--set KEY"
   for (const auto& o : overrides) {
     const auto eq = o.find('=');
     const std::string key(common::trim(o.substr(0, eq)));
@@ -429,6 +443,9 @@ DaemonConfig parse_config(std::string_view text, const std::string& name,
     } catch (const BadValue& e) {
       throw ConfigError(where + ": " + e.reason);
     }
+  }
+  if (p.cfg.glove.side_source.empty()) {
+    p.cfg.glove.side_source = name + ": key 'glove.side' = 'right' (not set: the default)";
   }
   validate(p.cfg);
   return std::move(p.cfg);

@@ -20,6 +20,7 @@
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "hapticd/hand_model/side.hpp"
 #include "log.hpp"
 
 namespace hapticd::daemon {
@@ -75,8 +76,7 @@ class SessionGlove final : public GloveSource {
     const drivers::GloveInfo gi = session_.info();
     GloveIdentity id;
     if (gi.sensor_count == 0) return id;  // never connected
-    // ?R: 1 = right hand; any other answer is a left glove (-1: it gave none).
-    if (gi.right_hand >= 0) id.hand = gi.right_hand == 1 ? "right" : "left";
+    if (const auto side = drivers::glove_side(gi)) id.hand = hand::side_name(*side);
     id.info = gi.info.data();
     id.version = gi.version.data();
     return id;
@@ -107,11 +107,12 @@ class CalibrationStage final : public SensorStage {
 // ---- projection, joints, forward kinematics -----------------------------------------------------
 class HandModelStage final : public HandStage {
  public:
-  HandModelStage(const HandConfig& cfg)
+  /// The hand model of `side` (the glove's, glove.side): a left glove poses a left hand.
+  HandModelStage(const HandConfig& cfg, hand::Side side)
       : set_(hand::ConstraintSet::load(cfg.constraints_file)),
         projector_(set_),
         project_(cfg.project),
-        geometry_(hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m)) {}
+        geometry_(hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m, side)) {}
   void update(const hand::SensorAngles& measured, const Eigen::Isometry3d& wrist,
               HandOutput& out) noexcept override {
     if (project_) {
@@ -325,6 +326,8 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
     sc.expected_sensor_count = profile.sensor_count;
     sc.expected_info = cfg.glove.expected_info;
     sc.expected_version = cfg.glove.expected_version;
+    sc.expected_side = cfg.glove.side;
+    sc.expected_side_source = cfg.glove.side_source;
     drivers::GloveSession::TransportFactory factory;
     switch (cfg.glove.transport) {
       case GloveTransport::kSerial:
@@ -353,7 +356,7 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
   }
   // Hand model.
   if (cfg.glove.transport != GloveTransport::kNone) {
-    m.hand = std::make_unique<HandModelStage>(cfg.hand);
+    m.hand = std::make_unique<HandModelStage>(cfg.hand, cfg.glove.side);
   }
   // Force devices.
   std::optional<drivers::ForceDeviceProfile> wp, fp;
@@ -411,6 +414,15 @@ std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
   return build_touch_stage(load_touch_scene(scene_file, touch, std::move(while_waiting)), {});
 }
 
+void check_calibration_side(const calib::Calibration& cal, const GloveConfig& glove,
+                            const std::string& origin) {
+  if (cal.meta.hand == hand::side_name(glove.side)) return;
+  throw std::runtime_error(
+      origin + ": key 'calibration.hand' = '" + cal.meta.hand + "': a calibration of the " +
+      cal.meta.hand + " hand, but the glove is bound as " +
+      std::string(hand::side_name(glove.side)) + " (" + glove.side_source + ")");
+}
+
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count) {
   calib::Calibration cal;
   try {
@@ -426,6 +438,7 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
                              "hapticd-calibrate import " +
                              f + " --out USER.ini and name that file)");
   }
+  check_calibration_side(cal, glove, glove.calibration_file);
   if (sensor_count != 0 && cal.sensor_count != sensor_count) {
     throw std::runtime_error(glove.calibration_file + ": calibration for " +
                              std::to_string(cal.sensor_count) + " sensors, the glove has " +

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "acquisition.hpp"
+#include "hapticd/calibration/calibration.hpp"
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "stages.hpp"
@@ -52,8 +53,13 @@ void check_modules(const DaemonConfig& cfg);
 /// Everything but the sensor stage (that one is rebuilt on every calibration reload).
 ModuleSet build_modules(const DaemonConfig& cfg);
 
-/// Deadband + calibration from the calibration file. Throws on a bad file or a calibration for
-/// another sensor count.
+/// A calibration is for one hand (its `hand`): throws naming `origin`, the file's hand and where
+/// glove.side binds the glove to the other one.
+void check_calibration_side(const calib::Calibration& cal, const GloveConfig& glove,
+                            const std::string& origin);
+
+/// Deadband + calibration from the calibration file (check_calibration_side included). Throws on a
+/// bad file or a calibration for another sensor count.
 std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int sensor_count);
 
 /// The touch stage of a scene file (loads the meshes and builds the touch world: slow, allocates;

@@ -43,6 +43,10 @@ constexpr auto glove_connection = [](auto& c) {
   auto& g = c.glove;
   return std::tie(g.transport, g.device, g.profile, g.host, g.port);
 };
+constexpr auto glove_side = [](auto& c) { return std::tie(c.glove.side); };
+constexpr auto glove_side_kept = [](auto& c) {
+  return std::tie(c.glove.side, c.glove.side_source);
+};
 constexpr auto wrist_settings = [](auto& c) {
   return std::tie(c.wrist.kind, c.wrist.profile, c.wrist.device, c.wrist.sim_motion, c.wrist.plugin,
                   c.wrist.plugin_config, c.wrist.plugin_call_budget_us);
@@ -65,6 +69,7 @@ constexpr std::array kRestartOnly{
     restart_only<loop_rate, loop_rate>("loop.rate_hz"),
     restart_only<realtime_settings, whole<&DaemonConfig::realtime>>("[realtime]"),
     restart_only<glove_connection, glove_connection>("glove connection"),
+    restart_only<glove_side, glove_side_kept>("glove.side"),
     restart_only<wrist_settings, whole<&DaemonConfig::wrist>>("[wrist]"),
     restart_only<fingers_settings, whole<&DaemonConfig::fingers>>("[fingers]"),
     restart_only<hand_settings, whole<&DaemonConfig::hand>>("[hand]"),

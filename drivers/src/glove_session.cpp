@@ -17,6 +17,11 @@ std::uint64_t monotonic_ns() noexcept {
          static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
+std::optional<hand::Side> glove_side(const GloveInfo& info) noexcept {
+  if (info.right_hand < 0) return std::nullopt;
+  return info.right_hand == 1 ? hand::Side::kRight : hand::Side::kLeft;
+}
+
 std::string_view session_state_name(SessionState s) noexcept {
   switch (s) {
     case SessionState::kIdle:
@@ -211,6 +216,15 @@ struct GloveSession::Impl {
     // ?R: 1 = right. A left glove's 0 would end the reply, so an empty answer means left.
     if (transact(cg::query('R'), 'R', true, d, len) == Status::kOk) {
       gi.right_hand = len == 0 ? 0 : cg::reply_number({d.data(), len});
+    }
+    // The side it is bound to against the side it says it is for: a left glove is not posed as a
+    // right hand (nor the other way round).
+    if (const auto said = glove_side(gi); cfg.expected_side && said && *said != cfg.expected_side) {
+      why = "glove ?R = " + std::to_string(gi.right_hand) + ": a " +
+            std::string(hand::side_name(*said)) + " glove, bound as " +
+            std::string(hand::side_name(*cfg.expected_side)) +
+            (cfg.expected_side_source.empty() ? "" : " (" + cfg.expected_side_source + ")");
+      return Status::kProtocolError;
     }
     if (transact(cg::query('i'), 'i', true, d, len) == Status::kOk)
       copy_text(gi.info, {d.data(), len});

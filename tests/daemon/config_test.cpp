@@ -147,6 +147,24 @@ TEST(Config, UsbGloveIsBoundBySerialNumberOrTakesTheFirstBridge) {
   EXPECT_EQ(error_of(usb), "no error");
 }
 
+// glove.side: the hand the glove is bound to, right unless set; where it was set travels with it
+// for the messages that refuse a glove or a calibration of the other hand.
+TEST(Config, GloveSideDefaultsToRightAndSaysWhereItWasSet) {
+  const auto def = parse_config("[glove]\ntransport = none\n", "t.ini", "/etc/hapticd");
+  EXPECT_EQ(def.glove.side, hand::Side::kRight);
+  EXPECT_EQ(def.glove.side_source, "t.ini: key 'glove.side' = 'right' (not set: the default)");
+  EXPECT_EQ(load_config(HAPTICD_CONFIG_DIR "/hapticd.ini").glove.side, hand::Side::kRight);
+  EXPECT_EQ(load_config(HAPTICD_CONFIG_DIR "/hapticd-sim.ini").glove.side, hand::Side::kRight);
+  const auto left = parse_config("[glove]\ntransport = none\nside = left\n", "t.ini", "/x");
+  EXPECT_EQ(left.glove.side, hand::Side::kLeft);
+  EXPECT_EQ(left.glove.side_source, "t.ini:3: key 'glove.side' = 'left'");
+  const auto set = parse_config("[glove]\nside = left\n", "t.ini", "/x", {"glove.side=right"});
+  EXPECT_EQ(set.glove.side, hand::Side::kRight);
+  EXPECT_EQ(set.glove.side_source, "--set glove.side: key 'glove.side' = 'right'");
+  EXPECT_EQ(error_of("[glove]\nside = Left\n"),
+            "test.ini:2: key 'glove.side' = 'Left': not one of right|left");
+}
+
 TEST(Config, MeshImportKeys) {
   const auto def = parse_config("", "t.ini", "/etc/hapticd");
   EXPECT_EQ(def.touch.mesh.importer_path, "");  // the hapticd-mesh-import next to hapticd

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <string>
 
+#include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/config.hpp"
 
 namespace hapticd::daemon {
@@ -160,6 +161,48 @@ TEST(ModulesForce, CheckRefusesAProfileOfTheWrongKind) {
     EXPECT_NE(msg.find("cybergrasp.ini"), std::string::npos) << msg;
     EXPECT_NE(msg.find("not a wrist device profile"), std::string::npos) << msg;
   }
+}
+
+// glove.side and the calibration's hand: the sensor stage (start, reload, set_calibration_file)
+// takes only a calibration of the glove's side, and the refusal names the file, its hand and
+// where glove.side was set.
+TEST(ModulesCalibration, OnlyACalibrationOfTheGlovesSideIsTaken) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("hapticd_modules_side_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  calib::Calibration cal;
+  cal.sensor_count = 22;
+  for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
+    cal.gain_rad_per_count[i] = 0.01;
+    cal.offset_counts[i] = 50.0;
+  }
+  cal.meta = {"alice", "left", "sim", "default-seven", "weighted", "2026-12-23T00:00:00Z"};
+  const std::string left = (dir / "alice-left.ini").string();
+  calib::save_calibration(left, cal);
+  cal.meta.hand = "right";
+  const std::string right = (dir / "alice-right.ini").string();
+  calib::save_calibration(right, cal);
+
+  auto cfg = parse_config("[glove]\ntransport = none\nside = left\n", "m.ini", "/x");
+  cfg.glove.calibration_file = left;
+  EXPECT_NE(build_sensor_stage(cfg.glove, 22), nullptr);
+  cfg.glove.calibration_file = right;
+  try {
+    (void)build_sensor_stage(cfg.glove, 22);
+    ADD_FAILURE() << "a right hand's calibration taken for a left glove";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              right +
+                  ": key 'calibration.hand' = 'right': a calibration of the right hand, but "
+                  "the glove is bound as left (m.ini:3: key 'glove.side' = 'left')");
+  }
+  // Today's one-hand configs (no glove.side) are right-handed and keep taking right-hand files.
+  auto dflt = parse_config("[glove]\ntransport = none\n", "d.ini", "/x");
+  dflt.glove.calibration_file = right;
+  EXPECT_NE(build_sensor_stage(dflt.glove, 22), nullptr);
+  dflt.glove.calibration_file = left;
+  EXPECT_THROW((void)build_sensor_stage(dflt.glove, 22), std::runtime_error);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

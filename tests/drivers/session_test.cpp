@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <optional>
 #include <thread>
 
 #include "alloc_counter.hpp"
@@ -13,6 +14,7 @@
 #include "hapticd/drivers/sim/glove_sim.hpp"
 
 using namespace hapticd::drivers;
+namespace hand = hapticd::hand;
 using hapticd::sim::GloveSimConfig;
 using hapticd::sim::RandomMotion;
 using hapticd::sim::SimGloveServer;
@@ -306,6 +308,55 @@ TEST(GloveSessionPty, AGloveThatIdentifiesAsAnotherIsRefusedNamingBoth) {
              : "glove version ?V = '2.1', expected '3.0'";
     EXPECT_NE(s.last_error().find(want), std::string::npos) << s.last_error();
     EXPECT_EQ(s.counters().records, 0u);
+  }
+}
+
+// glove.side: a glove is bound to a hand; one whose ?R names the other hand is refused at connect
+// with what it said and where the binding comes from, and keeps being refused. A glove of the
+// bound side, or an unbound session, streams; glove_side() reads ?R as the daemon does.
+TEST(GloveSessionPty, AGloveOfTheOtherHandIsRefusedNamingWhatItSaidAndTheBinding) {
+  for (const bool sim_right : {false, true}) {
+    GloveSimConfig gc;
+    gc.right_hand = sim_right;
+    PtyRig rig(gc, sim_right ? "glove_side_r" : "glove_side_l");
+    const hand::Side actual = sim_right ? hand::Side::kRight : hand::Side::kLeft;
+    for (const std::optional<hand::Side> bound :
+         {std::optional<hand::Side>{}, std::optional{actual}}) {
+      auto c = fast_config();
+      c.expected_side = bound;
+      c.expected_side_source = "test.ini:7: key 'glove.side' = 'x'";
+      GloveSession s(make_serial_transport(rig.link_path), c);
+      ASSERT_EQ(read_records(s, 3, 3'000'000'000), 3) << s.last_error();
+      EXPECT_EQ(glove_side(s.info()), actual);
+    }
+    auto c = fast_config();
+    c.expected_side = hand::other_side(actual);
+    c.expected_side_source = "test.ini:7: key 'glove.side' = 'x'";
+    GloveSession s(make_serial_transport(rig.link_path), c);
+    GloveSample smp;
+    for (int attempt = 0; attempt < 2; ++attempt) {  // refused again on the reconnect
+      Status st = Status::kTimeout;
+      for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
+        st = s.read(smp, 100'000'000);
+      EXPECT_EQ(st, Status::kProtocolError);
+    }
+    const std::string want = sim_right ? "glove ?R = 1: a right glove, bound as left "
+                                         "(test.ini:7: key 'glove.side' = 'x')"
+                                       : "glove ?R = 2: a left glove, bound as right "
+                                         "(test.ini:7: key 'glove.side' = 'x')";
+    EXPECT_NE(s.last_error().find(want), std::string::npos) << s.last_error();
+    EXPECT_EQ(s.counters().records, 0u);
+  }
+}
+
+TEST(GloveSide, QueryRAnswerOneIsRightAnyOtherLeftNoneUnknown) {
+  GloveInfo gi;
+  EXPECT_FALSE(glove_side(gi).has_value());  // -1: no answer
+  gi.right_hand = 1;
+  EXPECT_EQ(glove_side(gi), hand::Side::kRight);
+  for (const int v : {0, 2, 255}) {
+    gi.right_hand = v;
+    EXPECT_EQ(glove_side(gi), hand::Side::kLeft) << v;
   }
 }
 

@@ -7,6 +7,7 @@
 // And --check refuses what the start refuses, with the same message.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -21,6 +22,7 @@
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "hapticd/hand_model/kinematics.hpp"
 #include "test_domain.hpp"
 
 namespace hapticd::test {
@@ -136,6 +138,86 @@ TEST_P(ShippedConfig, AGloveWithAnotherIdentityIsRefusedNamingBoth) {
   EXPECT_FALSE(fresh_hand_state(500ms));
   d.signal(SIGTERM);
   EXPECT_EQ(d.wait_exit(3s).value_or(-1), 0) << read_file(log);
+}
+
+// glove.side (issue 17), through a simulated left glove (its ?R answers left): bound as right it
+// is refused at connect, the log naming what the glove said and the key; bound as left with a
+// right hand's calibration the hand stays uncalibrated, the log naming the file's hand and the
+// key; bound as left with a left hand's calibration the daemon poses a left hand (its thumb's
+// TM joint on the -x side of the wrist frame, where the left model puts it).
+TEST_P(ShippedConfig, ALeftGloveIsCheckedAgainstTheSideItIsBoundTo) {
+  sim::GloveSimConfig gc;
+  gc.right_hand = false;
+  gc.seed = 12;
+  sim::SimGloveServer left_glove(gc, std::make_shared<sim::RandomMotion>(12));
+  const auto left_link = (dir_.path() / "left-glove").string();
+  left_glove.serve_pty(left_link);
+  const auto left_cal = (dir_.path() / "left-calibration.ini").string();
+  {
+    calib::Calibration cal = calib::load_calibration(cal_path_);
+    cal.meta.hand = "left";
+    calib::save_calibration(left_cal, cal);
+  }
+  auto run = [&](const std::string& side, const std::string& cal, const std::string& log) {
+    auto a = args();
+    a.insert(a.end(), {"--set", "glove.device=" + left_link, "--set", "glove.side=" + side, "--set",
+                       "glove.calibration_file=" + cal});
+    return std::make_unique<ChildProcess>(kExe, a, std::vector<std::string>{}, log);
+  };
+  {
+    const auto log = (dir_.path() / "as-right.err").string();
+    auto d = run("right", cal_path_, log);
+    const std::string want =
+        "glove ?R = 2: a left glove, bound as right (--set glove.side: key 'glove.side' = "
+        "'right')";
+    EXPECT_TRUE(eventually([&] { return read_file(log).find(want) != std::string::npos; }, 10s))
+        << read_file(log);
+    EXPECT_FALSE(fresh_hand_state(500ms));
+    d->signal(SIGTERM);
+    EXPECT_EQ(d->wait_exit(3s).value_or(-1), 0) << read_file(log);
+  }
+  {
+    const auto log = (dir_.path() / "right-cal.err").string();
+    auto d = run("left", cal_path_, log);
+    const std::string want = cal_path_ +
+                             ": key 'calibration.hand' = 'right': a calibration of the right "
+                             "hand, but the glove is bound as left (--set glove.side: key "
+                             "'glove.side' = 'left')";
+    EXPECT_TRUE(eventually([&] { return read_file(log).find(want) != std::string::npos; }, 10s))
+        << read_file(log);
+    EXPECT_FALSE(fresh_hand_state(500ms));  // uncalibrated
+    d->signal(SIGTERM);
+    EXPECT_EQ(d->wait_exit(3s).value_or(-1), 0) << read_file(log);
+  }
+  {
+    const auto log = (dir_.path() / "left.err").string();
+    auto d = run("left", left_cal, log);
+    ASSERT_TRUE(fresh_hand_state(10s)) << read_file(log);
+    const hand::HandGeometry lg =
+        hand::HandGeometry::from_hand_size(0.19, 0.085, hand::Side::kLeft);
+    bool seen = false;
+    const auto end = std::chrono::steady_clock::now() + scaled(5s);
+    while (!seen && std::chrono::steady_clock::now() < end) {
+      if (!reader_->wait(50ms)) continue;
+      reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+        if (m.stale || !m.calibrated || seen) return;
+        const auto& o = m.wrist_pose.orientation;
+        const auto& p = m.wrist_pose.position_m;
+        const Eigen::Quaterniond q(o.w, o.x, o.y, o.z);
+        const auto& a = m.phalanges[0].a_m;  // the thumb's TM joint
+        const Eigen::Vector3d tm =
+            q.conjugate() * (Eigen::Vector3d(a.x, a.y, a.z) - Eigen::Vector3d(p.x, p.y, p.z));
+        EXPECT_LT(tm.x(), 0.0);
+        EXPECT_NEAR((tm - lg.base_m[0]).norm(), 0.0, 1e-6) << tm.transpose();
+        seen = true;
+      });
+    }
+    EXPECT_TRUE(seen);
+    d->signal(SIGTERM);
+    EXPECT_EQ(d->wait_exit(3s).value_or(-1), 0) << read_file(log);
+    EXPECT_EQ(read_file(log).find("<3>"), std::string::npos) << read_file(log);
+  }
+  left_glove.stop();
 }
 
 INSTANTIATE_TEST_SUITE_P(Each, ShippedConfig, ::testing::ValuesIn(shipped_configs()),

@@ -5,10 +5,13 @@
 hapticd_add_fuzzer(NAME fuzz_daemon_config
   SOURCES fuzz_daemon_config.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp
     ${PROJECT_SOURCE_DIR}/common/src/ini.cpp ${PROJECT_SOURCE_DIR}/common/src/text.cpp
+    ${PROJECT_SOURCE_DIR}/hand_model/src/side.cpp
   LIBS Eigen3::Eigen)
-# collision's header for the mesh-import ranges (constants only: nothing of collision is linked).
+# collision's header for the mesh-import ranges (constants only: nothing of collision is linked);
+# hand_model's side.hpp for glove.side (its one source file above).
 target_include_directories(fuzz_daemon_config PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include
-  ${PROJECT_SOURCE_DIR}/collision/include ${PROJECT_SOURCE_DIR}/common/include)
+  ${PROJECT_SOURCE_DIR}/collision/include ${PROJECT_SOURCE_DIR}/common/include
+  ${PROJECT_SOURCE_DIR}/hand_model/include)
 
 # hapticd/command/request: command name and argument as a client may send them.
 hapticd_add_fuzzer(NAME fuzz_command

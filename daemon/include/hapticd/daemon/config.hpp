@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hapticd/collision/scene.hpp"
+#include "hapticd/hand_model/side.hpp"
 
 namespace hapticd::daemon {
 
@@ -62,8 +63,14 @@ struct GloveConfig {
   std::string calibration_file;    ///< absolute (resolved against the config file's folder)
   /// Where set_calibration writes the calibrations handed over (USER-HAND.ini), absolute.
   std::string calibration_dir = "/var/lib/hapticd/calibrations";
-  std::string expected_info;           ///< the glove's ?i must answer this (empty: not checked)
-  std::string expected_version;        ///< the glove's ?V must answer this (empty: not checked)
+  std::string expected_info;     ///< the glove's ?i must answer this (empty: not checked)
+  std::string expected_version;  ///< the glove's ?V must answer this (empty: not checked)
+  /// glove.side: the hand this glove is bound to (restart). Its ?R must not name the other hand;
+  /// the hand model is this side's; the calibration must be this side's (its `hand`).
+  hand::Side side = hand::Side::kRight;
+  /// Where `side` was set, for messages: "FILE:LINE: key 'glove.side' = 'left'", "--set
+  /// glove.side: ...", or "FILE: key 'glove.side' = 'right' (not set: the default)".
+  std::string side_source;
   bool deadband = true;                ///< +/-1 count hold filter on raw counts
   std::uint32_t read_timeout_ms = 50;  ///< acquisition read timeout
 };

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "hapticd/drivers/cyberglove_protocol.hpp"
@@ -13,6 +14,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/status.hpp"
 #include "hapticd/drivers/transport.hpp"
+#include "hapticd/hand_model/side.hpp"
 
 namespace hapticd::drivers {
 
@@ -29,6 +31,14 @@ struct GloveSessionConfig {
   /// another glove on this port is not streamed as if it were this one. Empty: not checked.
   std::string expected_info;
   std::string expected_version;
+  /// The hand the glove is bound to: a glove whose ?R names the other hand is refused at connect
+  /// (kProtocolError, last_error() naming what the glove said and expected_side_source) and not
+  /// streamed, so a left glove is never posed as a right hand. A glove that does not answer ?R
+  /// cannot be checked and is taken. nullopt: not checked.
+  std::optional<hand::Side> expected_side;
+  /// Where expected_side comes from, for that message ("hapticd.ini:40: key 'glove.side' =
+  /// 'right'"); empty: "bound as right".
+  std::string expected_side_source;
   int stall_periods = 5;  ///< no record for this many periods = stall -> reconnect
   std::int64_t reply_timeout_ns = 200'000'000;  ///< per probe/config reply
   std::int64_t backoff_min_ns = 50'000'000;     ///< first reconnect delay
@@ -48,6 +58,11 @@ struct GloveInfo {
   std::array<char, 32> version{};  ///< ?V, NUL-terminated
   double configured_rate_hz = 0.0;
 };
+
+/// The hand a glove says it is for: ?R answers 1 for a right glove; any other answer is a left
+/// glove (its 0 would end the reply, so it arrives empty; the simulator sends 2). nullopt when it
+/// gave no answer (right_hand -1).
+std::optional<hand::Side> glove_side(const GloveInfo& info) noexcept;
 
 /// Session state, readable from any thread.
 enum class SessionState : std::uint8_t {
