@@ -10,6 +10,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
@@ -125,6 +126,45 @@ TEST(CalibrateDevice, SpeechThatHangsIsGivenUp) {
   EXPECT_NE(out.find(notice), std::string::npos) << out;
   EXPECT_EQ(out.find(notice), out.rfind(notice)) << out;
   EXPECT_NE(out.find("Done."), std::string::npos) << out;
+}
+
+// --hand binds the glove: a left glove (its ?R answers left) calibrated with the default --hand
+// right is refused at connect, the message naming what the glove said and --hand, and nothing is
+// saved; with --hand left the file is a left hand's, under the per-user, per-side name.
+TEST(CalibrateDevice, AGloveOfTheOtherHandIsRefusedAndALeftOneCalibratesAsLeft) {
+  hand::SensorAngles pose{};  // a flat hand
+  sim::GloveSimConfig cfg;
+  cfg.seed = 13;
+  cfg.right_hand = false;
+  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
+  server.serve_pty();
+  const std::string pty = server.pty_path();
+  ASSERT_FALSE(pty.empty());
+  const auto dir =
+      fs::temp_directory_path() / ("hapticd_calibrate_side_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string args = "--device serial:" + pty + " --glove-profile cyberglove2-22 --profile " +
+                           std::string(HAPTICD_SOURCE_DIR) + "/tests/calibration/data/one-pose.ini";
+  const std::string env = "XDG_CONFIG_HOME=" + dir.string();
+  int status = -1;
+  std::string out = run("--user d " + args, status, env);
+  EXPECT_EQ(status, 3) << out;
+  EXPECT_NE(out.find("glove ?R = 2: a left glove, bound as right (--hand right)"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Nothing was saved"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "hapticd" / "calibration")) << out;
+
+  out = run("--user d --hand left " + args, status, env);
+  ASSERT_EQ(status, 0) << out;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir / "hapticd" / "calibration"))
+    files.push_back(e.path());
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_TRUE(files[0].filename().string().starts_with("d-left-")) << files[0];
+  EXPECT_EQ(calib::load_calibration(files[0].string()).meta.hand, "left");
+  server.stop();
+  fs::remove_all(dir);
 }
 
 TEST(CalibrateDevice, BadDeviceStringIsAUsageError) {

@@ -97,11 +97,13 @@ double max_error(const double* got, const hand::SensorAngles& want, Sensor* wors
 /// monotonic time) and hapticd/status, and, if asked, serves commands refusing every calibration.
 class FakeDaemon final : public dds::CommandHandler {
  public:
+  /// `glove_hand`: what its status says the glove answered ?R ("" not said).
   FakeDaemon(std::uint32_t domain, std::shared_ptr<FollowMotion> motion, std::string cal_file,
-             bool serve_commands)
+             bool serve_commands, std::string glove_hand = "")
       : motion_(std::move(motion)),
         model_(sim::GloveSensorModel::random_glove(kSeed, 22, 8)),
         cal_file_(std::move(cal_file)),
+        glove_hand_(std::move(glove_hand)),
         participant_(dds::ParticipantConfig{domain, loopback_config(), "fake-hapticd", {}}),
         glove_topic_(dds::make_topic<dds::GloveRawMsg>(participant_, dds::kGloveRawTopic)),
         status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
@@ -116,7 +118,7 @@ class FakeDaemon final : public dds::CommandHandler {
     st.calibration_file = cal_file_.data();
     st.scene_file = scene.data();
     st.glove_sensor_count = 22;
-    st.glove_hand = scene.data();  // (empty strings: a string member must not be null)
+    st.glove_hand = glove_hand_.data();  // (empty strings: a string member must not be null)
     st.glove_info = scene.data();
     st.glove_version = scene.data();
     st.announcement = scene.data();
@@ -174,6 +176,7 @@ class FakeDaemon final : public dds::CommandHandler {
   std::shared_ptr<FollowMotion> motion_;
   sim::GloveSensorModel model_;
   std::string cal_file_;
+  std::string glove_hand_;
   dds::Participant participant_;
   dds::Topic glove_topic_, status_topic_;
   dds::Writer<dds::GloveRawMsg> glove_;
@@ -577,6 +580,24 @@ TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
             std::string::npos)
       << out;
   EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
+}
+
+// --hand against the daemon's glove: a daemon whose glove said left (hapticd/status glove_hand)
+// is refused when --hand says right (the default), naming both, before anything is saved (at
+// connect, or at the first sample when the status comes later).
+TEST_F(CalibrateDaemon, ADaemonWhoseGloveIsTheOtherHandIsRefusedBeforeThePoses) {
+  FakeDaemon fake(domain_, motion_, cal_path_, /*serve_commands=*/true, "left");
+  start_tool({"--connect-timeout", "5"});
+  const auto rc = tool_->wait_exit(scaled(20s));
+  ASSERT_TRUE(rc.has_value()) << logs();
+  EXPECT_EQ(*rc, 3) << logs();
+  const std::string out = read_file(tool_out());
+  EXPECT_NE(out.find("hapticd's glove is a left glove (its ?R answer, in hapticd/status), but "
+                     "--hand right calibrates the right hand: give --hand left"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+  EXPECT_EQ(read_file(cal_path_), old_text_);
 }
 
 TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {

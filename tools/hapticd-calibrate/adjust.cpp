@@ -240,7 +240,8 @@ int run_adjust(int argc, char** argv) {
           device_profile.find('/') != std::string::npos || device_profile.ends_with(".ini");
       const auto dp = drivers::load_glove_profile(
           is_path ? device_profile : config_dir + "/devices/" + device_profile + ".ini");
-      source = make_device_source(device, dp);
+      source =
+          make_device_source(device, dp, hand::side_from_name(hand).value_or(hand::Side::kRight));
     } else {
       dflt = calib::load_pose_profile(config_dir + "/poses/default-seven.ini");
       vendor = calib::load_pose_profile(config_dir + "/poses/vendor-two-pose.ini");

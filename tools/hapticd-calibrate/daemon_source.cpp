@@ -48,6 +48,12 @@ class DaemonSourceImpl final : public DaemonSource {
   [[nodiscard]] std::string glove_id() const override { return glove_id_; }
 
   bool next(RawSample& out, std::string& error) override {
+    // A status that arrived after connect() (it follows discovery) is checked here too.
+    if (status_reader_.wait(0ms)) poll_status();
+    if (std::string why = other_hand(); !why.empty()) {
+      error = std::move(why);
+      return false;
+    }
     const auto deadline =
         Clock::now() + std::chrono::milliseconds(static_cast<long>(o_.no_data_timeout_s * 1000));
     while (queue_.empty()) {
@@ -101,7 +107,18 @@ class DaemonSourceImpl final : public DaemonSource {
     std::string calibration_file;
     bool stale = false;
     int sensor_count = 0;
+    std::string glove_hand;  ///< what the daemon's glove answered ?R ("" not known)
   };
+
+  /// Why the daemon's glove is not the hand being calibrated ("" when it is, or not known): the
+  /// status's glove_hand (what its ?R said) against --hand.
+  [[nodiscard]] std::string other_hand() const {
+    const std::string want(hand::side_name(o_.side));
+    if (!status_ || status_->glove_hand.empty() || status_->glove_hand == want) return {};
+    return "hapticd's glove is a " + status_->glove_hand +
+           " glove (its ?R answer, in hapticd/status), but --hand " + want + " calibrates the " +
+           want + " hand: give --hand " + status_->glove_hand;
+  }
 
   void poll_status() {
     status_reader_.take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
@@ -110,6 +127,7 @@ class DaemonSourceImpl final : public DaemonSource {
       s.calibration_file = m.calibration_file != nullptr ? m.calibration_file : "";
       s.stale = m.stale;
       s.sensor_count = m.glove_sensor_count;
+      s.glove_hand = m.glove_hand != nullptr ? m.glove_hand : "";
       status_ = s;
     });
   }
@@ -176,6 +194,9 @@ class DaemonSourceImpl final : public DaemonSource {
       if (status_ && status_->stale) why += " (it reports the glove stale: is it connected?)";
       throw std::runtime_error(why);
     }
+    // The hand being calibrated against the daemon's glove: a left glove's calibration is not
+    // made as a right hand's (the daemon would refuse it after all the poses).
+    if (const std::string why = other_hand(); !why.empty()) throw std::runtime_error(why);
     // The new file's glove identity: the one of the calibration the daemon has in force.
     glove_id_ = "hapticd-glove";
     if (status_ && !status_->calibration_file.empty()) {

@@ -9,9 +9,17 @@
 namespace hapticd::calibrate {
 namespace {
 
+/// The profile's session settings, the glove bound to the hand being calibrated.
+drivers::GloveSessionConfig bound_config(const drivers::GloveProfile& profile, hand::Side side) {
+  drivers::GloveSessionConfig c = drivers::session_config_from(profile);
+  c.expected_side = side;
+  c.expected_side_source = "--hand " + std::string(hand::side_name(side));
+  return c;
+}
+
 class DeviceSource final : public SampleSource {
  public:
-  DeviceSource(const std::string& device, const drivers::GloveProfile& profile,
+  DeviceSource(const std::string& device, const drivers::GloveProfile& profile, hand::Side side,
                double no_data_timeout_s)
       : device_(device),
         profile_(profile),
@@ -20,7 +28,7 @@ class DeviceSource final : public SampleSource {
             [device] {
               return drivers::make_transport(device, /*accept_timeout_ns=*/30'000'000'000LL);
             },
-            drivers::session_config_from(profile)) {
+            bound_config(profile, side)) {
     // Parse the device string now, so a typo is reported before any prompt.
     (void)drivers::make_transport(device, 1);
   }
@@ -87,8 +95,8 @@ class DeviceSource final : public SampleSource {
 
 std::unique_ptr<SampleSource> make_device_source(const std::string& device,
                                                  const drivers::GloveProfile& profile,
-                                                 double no_data_timeout_s) {
-  return std::make_unique<DeviceSource>(device, profile, no_data_timeout_s);
+                                                 hand::Side side, double no_data_timeout_s) {
+  return std::make_unique<DeviceSource>(device, profile, side, no_data_timeout_s);
 }
 
 }  // namespace hapticd::calibrate

@@ -530,8 +530,10 @@ int main(int argc, char** argv) {
                  "weighted (the default)\n";
     return kExitUsage;
   }
+  // --hand was checked against the two side names: the side's own hand model (opposition).
+  const hand::Side side = hand::side_from_name(hand).value_or(hand::Side::kRight);
   const hand::HandGeometry geometry =
-      hand::HandGeometry::from_hand_size(hand_length_m, hand_breadth_m);
+      hand::HandGeometry::from_hand_size(hand_length_m, hand_breadth_m, side);
 
   const calib_sim::PoseTruth truth({&dflt, &vendor});
   calibrate::SimSourceOptions so;
@@ -570,6 +572,7 @@ int main(int argc, char** argv) {
         d.bits = dp.resolution_bits;
         d.connect_timeout_s = connect_timeout_s;
         d.no_data_timeout_s = no_data_timeout_s;
+        d.side = side;
         std::unique_ptr<calibrate::DaemonSource> ds;
         try {
           ds = calibrate::make_daemon_source(d);
@@ -583,7 +586,7 @@ int main(int argc, char** argv) {
         daemon = ds.get();
         source = std::move(ds);
       } else {
-        source = calibrate::make_device_source(device, dp);
+        source = calibrate::make_device_source(device, dp, side);
       }
     } else {
       source = calibrate::make_sim_source(so, glove, truth);

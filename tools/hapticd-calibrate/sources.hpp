@@ -12,6 +12,7 @@
 #include "hapticd/daemon/dds/security.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/hand_model/sensors.hpp"
+#include "hapticd/hand_model/side.hpp"
 
 namespace hapticd::calibrate {
 
@@ -81,9 +82,11 @@ std::unique_ptr<SampleSource> make_sim_source(const SimSourceOptions& options,
 /// A real glove through the drivers: device is "serial:/dev/ttyUSB0", "usb:0403:6001",
 /// "tcp:49500" or "tcp:127.0.0.1:49500"; the profile is one of config/devices/*.ini. next() fails
 /// after no_data_timeout_s without a record. Throws std::invalid_argument on a bad device string.
+/// The glove is bound to `side` (--hand): one whose ?R names the other hand is refused at connect
+/// and next() fails naming what it said and --hand (drivers::GloveSessionConfig::expected_side).
 std::unique_ptr<SampleSource> make_device_source(const std::string& device,
                                                  const drivers::GloveProfile& profile,
-                                                 double no_data_timeout_s = 5.0);
+                                                 hand::Side side, double no_data_timeout_s = 5.0);
 
 /// Where to find the running daemon (its [dds] settings) and how long to wait for it.
 struct DaemonSourceOptions {
@@ -94,6 +97,9 @@ struct DaemonSourceOptions {
   int bits = 8;                    ///< record resolution of the daemon's glove (its device profile)
   double connect_timeout_s = 5.0;  ///< no glove record within this long at start: no daemon
   double no_data_timeout_s = 5.0;  ///< no glove record for this long later: the daemon vanished
+  /// The hand being calibrated (--hand): a daemon whose glove said it is the other hand
+  /// (hapticd/status glove_hand) is refused before the first pose.
+  hand::Side side = hand::Side::kRight;
 };
 
 /// What the daemon answered when handed the new calibration.
