@@ -12,6 +12,7 @@
 
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "hapticd/hand_model/side.hpp"
 
 namespace {
 
@@ -139,8 +140,11 @@ void BM_Projection_Baseline(benchmark::State& state) {
   state.counters["inputs_needing_projection_frac"] = moved / n;
 }
 
+/// Forward kinematics of one side's model over the projected inputs (range(0): 0 right, 1 left;
+/// the left wrist pose is the right's mirrored, so both pose mirror-image hands).
 void BM_ForwardKinematics(benchmark::State& state) {
-  const HandGeometry g = HandGeometry::from_hand_size(0.19, 0.085);
+  const Side side = state.range(0) == 0 ? Side::kRight : Side::kLeft;
+  const HandGeometry g = HandGeometry::from_hand_size(0.19, 0.085, side);
   const Projector& p = projector();
   std::vector<JointAngles> joints;
   for (const SensorAngles& s : inputs()) {
@@ -151,8 +155,9 @@ void BM_ForwardKinematics(benchmark::State& state) {
     joints_from_sensor_angles(out, q);
     joints.push_back(q);
   }
-  const Eigen::Isometry3d wrist(Eigen::Translation3d(0.1, -0.2, 0.3) *
-                                Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
+  const double mirror = side == Side::kLeft ? -1.0 : 1.0;
+  const Eigen::Isometry3d wrist(Eigen::Translation3d(mirror * 0.1, -0.2, 0.3) *
+                                Eigen::AngleAxisd(mirror * 0.3, Eigen::Vector3d::UnitZ()));
   HandPose pose;
   std::size_t i = 0;
   for (auto _ : state) {
@@ -160,11 +165,12 @@ void BM_ForwardKinematics(benchmark::State& state) {
     benchmark::DoNotOptimize(pose);
     i = (i + 1) % joints.size();
   }
+  state.SetLabel(std::string(side_name(side)));
 }
 
 BENCHMARK(BM_Projection)->Repetitions(10)->ReportAggregatesOnly(true);
 BENCHMARK(BM_Projection_Baseline)->Repetitions(10)->ReportAggregatesOnly(true);
-BENCHMARK(BM_ForwardKinematics)->Repetitions(10)->ReportAggregatesOnly(true);
+BENCHMARK(BM_ForwardKinematics)->Arg(0)->Arg(1)->Repetitions(10)->ReportAggregatesOnly(true);
 
 }  // namespace
 
