@@ -139,6 +139,7 @@ void Daemon::control_loop(int sfd) {
     const int pr = ::poll(&pfd, 1, commands_ ? 0 : 20);
     servo_->log().drain();
     servo_->collect_retired();
+    publish_faults();
     (void)servo_->status(status_);
     if (!status_published_ || status_.stale != published_.stale ||
         status_.calibrated != published_.calibrated ||

@@ -82,6 +82,8 @@ class Daemon final : public dds::CommandHandler {
   /// hapticd/scene from `scene` (a described scene, or none): the control thread, at start and
   /// after each accepted load_scene.
   void publish_scene(const dds::SceneDescription& scene);
+  /// Publishes (hapticd/fault) and logs each fault episode the servo has timed to its zero.
+  void publish_faults();
 
   RunOptions opts_;
   DaemonConfig cfg_;

@@ -10,6 +10,42 @@ std::array<double, 3> wire(const Eigen::Vector3d& v) noexcept {
 }
 }  // namespace
 
+dds::FaultEvent to_fault_event(const FaultEpisode& e, std::uint64_t dropped) {
+  using force::FaultReason;
+  dds::FaultEvent ev;
+  ev.seq = e.seq;
+  ev.reason = force::fault_name(e.reason);
+  switch (e.reason) {
+    case FaultReason::kStaleInput:
+    case FaultReason::kGloveError:
+      ev.input = "glove";
+      break;
+    case FaultReason::kStaleWrist:
+    case FaultReason::kWristDeviceError:
+      ev.input = "wrist";
+      break;
+    default:
+      ev.input = "tick";
+      break;
+  }
+  ev.last_input_time_ns = e.input_ns;
+  ev.fault_time_ns = e.fault_time_ns;
+  ev.latch_tick_ns = e.latch_ns;
+  ev.zero_tick_ns = e.zero_ns;
+  auto ms = [](std::uint64_t from, std::uint64_t to) {
+    return to >= from ? static_cast<double>(to - from) * 1e-6
+                      : -static_cast<double>(from - to) * 1e-6;
+  };
+  const bool zero = e.zero_ns != 0;
+  ev.last_record_to_zero_ms = zero ? ms(e.input_ns, e.zero_ns) : -1.0;
+  ev.latch_to_zero_ms = zero ? ms(e.latch_ns, e.zero_ns) : -1.0;
+  ev.bound_ms = static_cast<double>(e.bound_ns) * 1e-6;
+  ev.within_bound = zero && e.zero_ns >= e.input_ns && e.zero_ns - e.input_ns <= e.bound_ns;
+  ev.force_before_n = e.force_n;
+  ev.dropped = dropped;
+  return ev;
+}
+
 void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
                 dds::ForceCommandSample& force, dds::ContactsSample& contacts) noexcept {
   hand.seq = s.seq;

@@ -20,6 +20,10 @@ namespace hapticd::daemon {
 void to_samples(const HandStateRecord& s, dds::HandStateSample& hand,
                 dds::ForceCommandSample& force, dds::ContactsSample& contacts) noexcept;
 
+/// Converts one fault episode the servo timed into its hapticd/fault event (`dropped`: episodes
+/// the servo's ring lost so far). An episode that never reached zero (zero_ns 0) is over its bound.
+dds::FaultEvent to_fault_event(const FaultEpisode& e, std::uint64_t dropped);
+
 /// Re-bins a loop histogram into the 32 edges of the diagnostics message.
 template <std::uint32_t W, std::size_t N>
 void to_histogram(const Histogram<W, N>& h, const std::array<std::uint64_t, 32>& edges_ns,
@@ -51,6 +55,7 @@ class DdsBridge final : public StateSink, public RawSink {
   void publish(const dds::LoopDiagnosticsSample& d) noexcept { (void)publisher_->try_publish(d); }
   bool publish_status(const dds::DaemonStatus& s) { return publisher_->publish_status(s); }
   bool publish_scene(const dds::SceneDescription& s) { return publisher_->publish_scene(s); }
+  bool publish_fault(const dds::FaultEvent& e) { return publisher_->publish_fault(e); }
 
   [[nodiscard]] const dds::Participant& participant() const noexcept { return *participant_; }
   [[nodiscard]] dds::PublisherStats stats() const noexcept { return publisher_->stats(); }

@@ -89,6 +89,20 @@ void Daemon::publish_scene(const dds::SceneDescription& scene) {
            scene.objects.size(), triangles);
 }
 
+void Daemon::publish_faults() {
+  FaultEpisode e;
+  while (servo_->take_fault(e)) {
+    const dds::FaultEvent ev = to_fault_event(e, servo_->faults_dropped());
+    log_line(ev.within_bound ? LogLevel::kNotice : LogLevel::kWarning,
+             "fault %llu %s: last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
+             "%.2f ms, force before %.3f N%s",
+             static_cast<unsigned long long>(ev.seq), ev.reason.c_str(), ev.input.c_str(),
+             ev.last_record_to_zero_ms, ev.bound_ms, ev.latch_to_zero_ms, ev.force_before_n,
+             ev.within_bound ? "" : ": OVER THE BOUND");
+    if (dds_ && !dds_->publish_fault(ev)) log_line(LogLevel::kWarning, "fault: DDS write failed");
+  }
+}
+
 void Daemon::diagnostics(std::uint64_t now_ns) {
   // The glove's identity changes only at a connect: looked at once a period, republished on change.
   if (acquisition_) {

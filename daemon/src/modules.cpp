@@ -241,6 +241,11 @@ class ControllerForce final : public ForceStage {
     out.fault = d.state == force::State::kFaultStopping || d.state == force::State::kFaulted;
     out.fault_reason = out.fault ? d.fault : force::FaultReason::kNone;
     out.fault_time_ns = out.fault ? d.fault_time_ns : 0;
+    out.fault_seq = d.fault_count;
+    out.fault_latch_ns = d.fault_latch_ns;
+    out.fault_input_ns = d.fault_input_ns;
+    out.fault_bound_ns = d.fault_bound_ns;
+    out.fault_force_n = d.fault_force_n;
   }
 
  private:

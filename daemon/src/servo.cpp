@@ -15,6 +15,14 @@ bool finite_force(const ForceOutput& f) noexcept {
   return true;
 }
 
+bool all_zero(const ForceOutput& f) noexcept {
+  if (!(f.command.wrist_force_n.array() == 0.0).all()) return false;
+  for (double v : f.command.finger_tension_n) {
+    if (v != 0.0) return false;
+  }
+  return true;
+}
+
 void zero(ForceOutput& f) noexcept {
   f.command.wrist_force_n.setZero();
   f.command.finger_tension_n.fill(0.0);
@@ -193,6 +201,7 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
     zero(st.force);
   }
   st.force.enabled = forces_enabled_;
+  time_fault(now_ns);
 
   // 7. Devices.
   wrist_write_fault_ =
@@ -229,6 +238,30 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   }
   status_out_.write(s);
   stats_.ticks.store(st.seq, std::memory_order_relaxed);
+}
+
+void Servo::time_fault(std::uint64_t now_ns) noexcept {
+  const ForceOutput& f = state_.force;
+  if (f.fault && f.fault_seq != 0 && f.fault_seq != episode_.seq) {
+    if (episode_open_) (void)faults_.try_push(episode_);  // superseded before its zero (zero_ns 0)
+    episode_ = FaultEpisode{f.fault_seq,
+                            f.fault_reason,
+                            f.fault_time_ns,
+                            f.fault_latch_ns,
+                            f.fault_input_ns,
+                            f.fault_bound_ns,
+                            0,
+                            f.fault_force_n};
+    episode_open_ = true;
+  }
+  if (!episode_open_ || !all_zero(f)) return;
+  // This tick's command to the devices (after the hard stop) is the first all-zero one.
+  episode_.zero_ns = now_ns;
+  episode_open_ = false;
+  if (!faults_.try_push(episode_)) {
+    log_.log(LogLevel::kWarning, "fault episode %lld not reported: its ring is full",
+             static_cast<long long>(episode_.seq));
+  }
 }
 
 void Servo::run(const std::atomic<bool>& stop) noexcept {

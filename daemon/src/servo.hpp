@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "hand_state.hpp"
+#include "hapticd/daemon/dds/spsc_ring.hpp"
 #include "log.hpp"
 #include "loop_stats.hpp"
 #include "stages.hpp"
@@ -148,6 +149,12 @@ class Servo {
   void request_forces(bool enabled) noexcept;
   /// Latest status (false: nothing new since the last call).
   bool status(ServoStatus& out) noexcept { return status_out_.read(out); }
+  /// The oldest fault episode whose force has reached zero and that was not taken yet (false:
+  /// none). The servo thread queues them in a lock-free ring of kFaultRing; one more than that
+  /// untaken is dropped and counted (faults_dropped()).
+  bool take_fault(FaultEpisode& out) noexcept { return faults_.try_pop(out); }
+  [[nodiscard]] std::uint64_t faults_dropped() const noexcept { return faults_.dropped(); }
+  static constexpr std::size_t kFaultRing = 64;
 
   // ---- any thread -----------------------------------------------------------------------------
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
@@ -156,6 +163,7 @@ class Servo {
 
  private:
   void take_swaps() noexcept;
+  void time_fault(std::uint64_t now_ns) noexcept;
 
   ServoStages stages_;
   HandoverSlot<SensorStage> sensor_slot_;  // stages_.sensor is the one in force
@@ -168,6 +176,7 @@ class Servo {
   std::uint64_t period_ns_;
   LoopStats stats_;
   RtLog log_;
+  dds::SpscRing<FaultEpisode, kFaultRing> faults_;
 
   // Tick state (servo thread only).
   GloveInput glove_in_{};
@@ -181,6 +190,8 @@ class Servo {
   bool calibrated_ = false;
   bool forces_enabled_ = false;
   HandStateRecord state_{};
+  FaultEpisode episode_{};     ///< the fault episode being timed (episode_open_)
+  bool episode_open_ = false;  ///< latched, its zero not sent yet
 };
 
 }  // namespace hapticd::daemon

@@ -119,6 +119,29 @@ struct ForceOutput {
   bool fault = false;
   force::FaultReason fault_reason = force::FaultReason::kNone;
   std::uint64_t fault_time_ns = 0;
+  /// The latest fault episode as the force stage timed it (force::Diagnostics), kept after it
+  /// clears: its number (0: none yet), the tick that latched it, the sample time of the last
+  /// good input its check reads, the bound from that to zero force, and the force it ramps from.
+  std::uint64_t fault_seq = 0;
+  std::uint64_t fault_latch_ns = 0;
+  std::uint64_t fault_input_ns = 0;
+  std::uint64_t fault_bound_ns = 0;
+  double fault_force_n = 0.0;
+};
+
+/// One fault episode of the force stage, timed by the daemon: what the force stage knew when it
+/// latched the fault, and the tick whose command to the devices was first all zero after it. The
+/// servo thread hands it to the control thread (which publishes it on hapticd/fault) once that
+/// zero is sent. Plain data.
+struct FaultEpisode {
+  std::uint64_t seq = 0;  ///< the force stage's fault count
+  force::FaultReason reason = force::FaultReason::kNone;
+  std::uint64_t fault_time_ns = 0;  ///< the fault's time zero (the last command before it left)
+  std::uint64_t latch_ns = 0;       ///< the tick that latched it
+  std::uint64_t input_ns = 0;       ///< the sample time of the last good input its check reads
+  std::uint64_t bound_ns = 0;       ///< from input_ns to zero force
+  std::uint64_t zero_ns = 0;        ///< the first tick that sent all-zero force (0: none)
+  double force_n = 0.0;             ///< the largest force the fault ramped down from
 };
 
 /// Everything the force stage's fault checks read besides the hand and touch, as the tick measured

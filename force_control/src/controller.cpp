@@ -161,14 +161,38 @@ void ForceController::start_ramp_down() noexcept {
   diag_.ramp_fraction = 1.0;
 }
 
-void ForceController::enter_fault(FaultReason reason) noexcept {
+void ForceController::enter_fault(FaultReason reason, std::uint64_t now_ns) noexcept {
   diag_.fault = reason;
   diag_.last_fault = reason;
   ++diag_.fault_count;
   enable_pending_ = false;
   diag_.fault_time_ns = last_now_ns_;
+  diag_.fault_latch_ns = now_ns;
+  switch (reason) {
+    case FaultReason::kStaleInput:
+    case FaultReason::kGloveError:
+      diag_.fault_input_ns = diag_.last_good_glove_ns;
+      diag_.fault_bound_ns = stale_ns_ + kFaultToZero_ns;
+      break;
+    case FaultReason::kStaleWrist:
+    case FaultReason::kWristDeviceError:
+      diag_.fault_input_ns = diag_.last_good_wrist_ns;
+      diag_.fault_bound_ns =
+          (reason == FaultReason::kStaleWrist ? wrist_stale_ns_ : 0) + kFaultToZero_ns;
+      break;
+    default:
+      diag_.fault_input_ns = diag_.fault_time_ns;
+      diag_.fault_bound_ns = kFaultToZero_ns;
+      break;
+  }
+  // None good yet (a fault before any good input): from the fault's time zero.
+  if (diag_.fault_input_ns == 0) diag_.fault_input_ns = diag_.fault_time_ns;
   // From whatever is being sent now (a stop ramp in progress restarts from its current value).
   start_ramp_down();
+  double force_n = down_start_.wrist_force_n.norm();
+  for (double t : down_start_.finger_tension_n)
+    force_n = std::max(force_n, t);
+  diag_.fault_force_n = force_n;
   diag_.state = fault_ramp_ticks_ == 0 ? State::kFaulted : State::kFaultStopping;
 }
 
@@ -209,6 +233,10 @@ void ForceController::send(const ForceCommand& cmd, ForceCommand& out) noexcept 
     out = ForceCommand{};
     if (diag_.state != State::kFaulted) {
       diag_.fault_time_ns = last_now_ns_;
+      diag_.fault_latch_ns = step_now_ns_;
+      diag_.fault_input_ns = last_now_ns_;
+      diag_.fault_bound_ns = kFaultToZero_ns;
+      diag_.fault_force_n = 0.0;  // the failed command is never sent
       diag_.fault = FaultReason::kOutputCheckFailed;
       diag_.last_fault = FaultReason::kOutputCheckFailed;
       ++diag_.fault_count;
@@ -229,8 +257,13 @@ void ForceController::send_zero(ForceCommand& out) noexcept {
 
 StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexcept {
   ++diag_.tick;
+  step_now_ns_ = in.now_ns;
   const FaultReason input_fault = check_input(in);
   diag_.input_fault = input_fault;
+  if (input_fault == FaultReason::kNone) {
+    diag_.last_good_glove_ns = in.glove_time_ns;
+    if (in.wrist_tracked) diag_.last_good_wrist_ns = in.wrist_time_ns;
+  }
 
   if (diag_.state == State::kFaultStopping || diag_.state == State::kFaulted) {
     ramp_down(in.now_ns, out);
@@ -239,7 +272,7 @@ StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexce
   }
   if (input_fault != FaultReason::kNone) {
     if (forces_flow(diag_.state) || diag_.state == State::kStopping) {
-      enter_fault(input_fault);
+      enter_fault(input_fault, in.now_ns);
       ramp_down(in.now_ns, out);
       finish_step(in.now_ns);
       return StepStatus::kFault;
@@ -388,7 +421,7 @@ void ForceController::trip(FaultReason reason) noexcept {
   if (diag_.state == State::kFaultStopping || diag_.state == State::kFaulted) return;
   if (reason == FaultReason::kNone) reason = FaultReason::kExternal;
   const bool output_on = forces_flow(diag_.state) || diag_.state == State::kStopping;
-  enter_fault(reason);
+  enter_fault(reason, step_now_ns_);
   if (!output_on) diag_.state = State::kFaulted;  // nothing to ramp
   update_diagnostics();
 }

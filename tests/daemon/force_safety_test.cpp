@@ -23,6 +23,7 @@
 #include <utility>
 #include <vector>
 
+#include "dds_bridge.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/force_control/settings.hpp"
 #include "modules.hpp"
@@ -232,6 +233,63 @@ TEST(ForceSafety, ASilentGloveZeroesTheForceWithinItsDetectionTimeOfTheLastRecor
   EXPECT_EQ(r.fault(), std::string("none"));
   EXPECT_EQ(r.fingers.tension_n[1], 0.0);
   r.press_with_forces_on();
+}
+
+// The daemon times each fault episode itself (hapticd/fault): the force stage's last good input
+// and the servo's first all-zero command, one episode each, in order, whatever the subscribers.
+TEST(ForceSafety, EachFaultEpisodeIsTimedFromItsLastGoodInputToTheFirstZeroCommand) {
+  Rig r;
+  r.press_with_forces_on();
+  FaultEpisode e;
+  EXPECT_FALSE(r.servo->take_fault(e));  // no fault yet
+  // 1. The glove falls silent: from its last record (the sample time the tick handed on).
+  r.glove_streams = false;
+  const std::uint64_t last = r.last_record_ns;
+  const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
+  ASSERT_TRUE(r.servo->take_fault(e));
+  EXPECT_EQ(e.reason, force::FaultReason::kStaleInput);
+  EXPECT_EQ(e.input_ns, last);
+  EXPECT_EQ(e.zero_ns, zero_at);
+  EXPECT_GT(e.latch_ns, last);
+  EXPECT_LE(e.latch_ns, e.zero_ns);
+  EXPECT_LT(e.fault_time_ns, e.latch_ns);
+  const auto detection_ns = static_cast<std::uint64_t>(r.settings.stale_input_s * 1e9);
+  EXPECT_EQ(e.bound_ns, detection_ns + kBoundSlackNs);
+  EXPECT_NEAR(e.force_n, 1.0, 0.05);  // the 1 N it ramped down from
+  dds::FaultEvent ev = to_fault_event(e, r.servo->faults_dropped());
+  EXPECT_EQ(ev.reason, "stale_input");
+  EXPECT_EQ(ev.input, "glove");
+  EXPECT_EQ(ev.last_input_time_ns, last);
+  EXPECT_DOUBLE_EQ(ev.last_record_to_zero_ms, static_cast<double>(zero_at - last) * 1e-6);
+  EXPECT_DOUBLE_EQ(ev.latch_to_zero_ms, static_cast<double>(zero_at - e.latch_ns) * 1e-6);
+  EXPECT_DOUBLE_EQ(ev.bound_ms, static_cast<double>(detection_ns + kBoundSlackNs) * 1e-6);
+  EXPECT_TRUE(ev.within_bound);
+  EXPECT_EQ(ev.dropped, 0u);
+  for (int i = 0; i < 50; ++i)
+    r.tick();
+  EXPECT_FALSE(r.servo->take_fault(e));  // one event per episode, not one per zero tick
+  const std::uint64_t first_seq = e.seq;
+
+  // 2. Back, forces on again; then the wrist tracker freezes: from its last sample.
+  r.glove_streams = true;
+  for (int i = 0; i < 100; ++i)
+    r.tick();
+  r.press_with_forces_on();
+  r.wrist.frozen_time_ns = r.t - kMs;
+  const std::uint64_t wrist_zero = r.ticks_until_zero(500 * kMs);
+  ASSERT_TRUE(r.servo->take_fault(e));
+  EXPECT_EQ(e.seq, first_seq + 1);
+  EXPECT_EQ(e.reason, force::FaultReason::kStaleWrist);
+  EXPECT_EQ(e.input_ns, r.wrist.frozen_time_ns);
+  EXPECT_EQ(e.zero_ns, wrist_zero);
+  ev = to_fault_event(e, 0);
+  EXPECT_EQ(ev.input, "wrist");
+  EXPECT_TRUE(ev.within_bound);
+  // 3. An episode that never reached zero is over its bound, whatever its times say.
+  e.zero_ns = 0;
+  ev = to_fault_event(e, 0);
+  EXPECT_FALSE(ev.within_bound);
+  EXPECT_LT(ev.last_record_to_zero_ms, 0.0);
 }
 
 TEST(ForceSafety, AGloveInErrorZeroesTheForceWithinTheFaultRamp) {

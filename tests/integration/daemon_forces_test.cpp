@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -516,6 +517,99 @@ TEST_F(DaemonForces, ForceDeviceFaultZeroesTheForceThenRecovers) {
     EXPECT_TRUE(collect(40s, [&] { return forces_seen(); })) << read_file(err_path());
   }
   expect_within_limits();
+}
+
+// The daemon times each fault itself (hapticd/fault, reliable): a glove unplugged while the
+// forces are on and touching gives one event, whose last good record is the last record the
+// daemon received from the simulator (its glove_raw sample) and whose force reached zero within
+// the glove's detection time + 10 ms of it.
+TEST_F(DaemonForces, GloveUnplugWhileTouchingIsReportedWithItsLastRecordToZeroTime) {
+  std::optional<dds::Topic> raw_topic, fault_topic;
+  raw_topic.emplace(dds::make_topic<dds::GloveRawMsg>(*participant_, dds::kGloveRawTopic));
+  fault_topic.emplace(dds::make_topic<dds::FaultEventMsg>(*participant_, dds::kFaultTopic));
+  dds::Reader<dds::GloveRawMsg> raw_reader(*participant_, *raw_topic,
+                                           dds::qos_for_topic(dds::kGloveRawTopic));
+  dds::Reader<dds::FaultEventMsg> fault_reader(*participant_, *fault_topic,
+                                               dds::qos_for_topic(dds::kFaultTopic));
+  struct Raw {
+    std::uint64_t seq, sample_time_ns;
+  };
+  std::vector<Raw> raws;
+  struct Event {
+    std::uint64_t seq;
+    std::string reason, input;
+    std::uint64_t last_input_ns, latch_ns, zero_ns;
+    double last_to_zero_ms, latch_to_zero_ms, bound_ms, force_before_n;
+    bool within;
+  };
+  std::vector<Event> events;
+  auto take = [&] {
+    raw_reader.take([&](const dds::GloveRawMsg& m, const dds_sample_info_t&) {
+      raws.push_back({m.seq, m.sample_time_ns});
+    });
+    fault_reader.take([&](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
+      events.push_back({m.seq, m.reason, m.input, m.last_input_time_ns, m.latch_tick_ns,
+                        m.zero_tick_ns, m.last_record_to_zero_ms, m.latch_to_zero_ms, m.bound_ms,
+                        m.force_before_n, m.within_bound});
+    });
+  };
+  start_daemon(true);
+  // Forces on and a fingertip touching the scene.
+  ASSERT_TRUE(collect(45s, [&] {
+    take();
+    bool touching = false;
+    for (const auto& c : contacts_) {
+      for (const auto& f : c.fingers)
+        touching = touching || f.in_contact;
+    }
+    return touching && !forces_.empty() && any_force(forces_.back());
+  })) << read_file(err_path());
+  take();
+  const std::size_t events_before = events.size();  // earlier faults (none expected) left aside
+  const std::uint64_t unplug_ns = drivers::monotonic_ns();
+  glove_->server->unplug();
+  const std::uint64_t sent_at_unplug = glove_->server->records_sent();
+  ASSERT_TRUE(collect(5s, [&] {
+    take();
+    return events.size() > events_before;
+  })) << read_file(err_path());
+  collect(200ms, [&] {
+    take();
+    return false;
+  });
+  EXPECT_EQ(glove_->server->records_sent(), sent_at_unplug);  // the simulator is silent
+  ASSERT_EQ(events.size(), events_before + 1) << "one event for one fault";
+  const Event& e = events.back();
+  std::printf("fault %s: last record to zero %.2f ms (bound %.0f), latch to zero %.2f ms\n",
+              e.reason.c_str(), e.last_to_zero_ms, e.bound_ms, e.latch_to_zero_ms);
+  EXPECT_TRUE(e.reason == "glove_error" || e.reason == "stale_input") << e.reason;
+  EXPECT_EQ(e.input, "glove");
+  EXPECT_GT(e.force_before_n, 0.0);
+  // The bound: config/force_control.ini's stale_input_s (50 ms) + 10 ms.
+  EXPECT_DOUBLE_EQ(e.bound_ms, 60.0);
+  EXPECT_TRUE(e.within) << e.last_to_zero_ms << " ms";
+  EXPECT_LE(e.last_to_zero_ms, e.bound_ms);
+  EXPECT_NEAR(e.last_to_zero_ms, static_cast<double>(e.zero_ns - e.last_input_ns) * 1e-6, 1e-9);
+  EXPECT_NEAR(e.latch_to_zero_ms, static_cast<double>(e.zero_ns - e.latch_ns) * 1e-6, 1e-9);
+  EXPECT_LE(e.latch_ns, e.zero_ns);
+  // The last good record is the last record the daemon received from the simulator: the newest
+  // glove_raw sample (the daemon's own copy of each record, with its sample time), which came
+  // before the unplug and no more than a few record periods before it.
+  ASSERT_FALSE(raws.empty());
+  const Raw* newest = &raws.front();
+  for (const auto& r : raws) {
+    if (r.seq > newest->seq) newest = &r;
+  }
+  EXPECT_EQ(e.last_input_ns, newest->sample_time_ns);
+  EXPECT_LE(newest->sample_time_ns, unplug_ns);
+  EXPECT_LT(unplug_ns - newest->sample_time_ns, scaled(100ms).count() * kMsNs);
+  // Its zero: no force command after the event's zero tick is nonzero while the glove is away.
+  for (const auto& f : forces_) {
+    if (f.tick_time_ns >= e.zero_ns) {
+      EXPECT_TRUE(all_zero(f)) << "force " << (f.tick_time_ns - e.zero_ns) / kMsNs
+                               << " ms after the reported zero";
+    }
+  }
 }
 
 }  // namespace

@@ -142,6 +142,8 @@ TEST_F(Keystore, RolesGrantWhatTheyShould) {
   EXPECT_NE(d.find("<subscribe>\n          <topics>\n            <topic>hapticd/command/request"),
             std::string::npos)
       << d;
+  // The daemon writes its fault events (hapticd/fault): without the grant its writer is refused.
+  EXPECT_NE(d.find("<topic>hapticd/fault</topic>"), std::string::npos) << d;
 }
 
 TEST_F(Keystore, BadInputIsRefusedAndChangesNothing) {

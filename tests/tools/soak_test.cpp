@@ -104,12 +104,31 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   EXPECT_LE(device.at("to_zero_max_s").get<double>(), stale.at("goal_s").get<double>());
   // The bound the user's fingers feel: zero force within the detection time + 10 ms of the last
   // good glove record (or the device's last good tick), per glove silence and device fault.
+  // Timed by the daemon itself (hapticd/fault), every fault with force present has its event.
   const auto& last = report.at("last_record_to_zero");
   EXPECT_GT(last.at("faults").get<double>(), 0)
       << "no glove silence or device fault with force present";
+  EXPECT_EQ(last.at("source"), "daemon");
   EXPECT_EQ(last.at("over_bound"), 0);
+  EXPECT_EQ(last.at("events_missing"), 0);
   EXPECT_LE(report.at("last_record_to_zero_ms_max").get<double>(),
             last.at("glove_detection_ms").get<double>() + 10.0);
+  const auto& events = report.at("daemon_fault_events");
+  EXPECT_GE(events.at("events").get<double>(), last.at("faults").get<double>());
+  // The episodes nobody injected (an overrun streak on a loaded machine) are reported, not
+  // judged here: without real-time scheduling a starved servo misses any bound.
+  EXPECT_TRUE(events.contains("over_bound"));
+  EXPECT_EQ(events.at("dropped"), 0);
+  for (const auto& f : report.at("faults")) {
+    if (f.contains("last_record_to_zero_ms")) {
+      EXPECT_GT(f.at("daemon_event").get<double>(), 0) << f;
+      EXPECT_LE(f.at("last_record_to_zero_ms").get<double>(),
+                f.at("last_record_bound_ms").get<double>())
+          << f;
+    }
+  }
+  // The soak's own cross-check is reported beside it.
+  EXPECT_TRUE(report.contains("dds_last_record_to_zero_ms_max"));
 
   // The process: no descriptor or thread leak, bounded memory growth.
   const auto& start = report.at("process").at("start");

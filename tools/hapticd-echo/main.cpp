@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdio>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "hapticd/daemon/dds/entity.hpp"
@@ -173,6 +174,23 @@ void print(Printer& p, const DaemonStatusMsg& m) {
   p.field("glove_info", str(m.glove_info));
   p.field("glove_version", str(m.glove_version));
   p.field("announcement", str(m.announcement));
+}
+
+void print(Printer& p, const FaultEventMsg& m) {
+  p.field("seq", uint64_t{m.seq});
+  p.field("publish_time_ns", uint64_t{m.publish_time_ns});
+  p.field("reason", str(m.reason));
+  p.field("input", str(m.input));
+  p.field("last_input_time_ns", uint64_t{m.last_input_time_ns});
+  p.field("fault_time_ns", uint64_t{m.fault_time_ns});
+  p.field("latch_tick_ns", uint64_t{m.latch_tick_ns});
+  p.field("zero_tick_ns", uint64_t{m.zero_tick_ns});
+  p.field("last_record_to_zero_ms", m.last_record_to_zero_ms);
+  p.field("latch_to_zero_ms", m.latch_to_zero_ms);
+  p.field("bound_ms", m.bound_ms);
+  p.field("within_bound", m.within_bound);
+  p.field("force_before_n", m.force_before_n);
+  p.field("dropped", uint64_t{m.dropped});
 }
 
 void print(Printer& p, const CommandRequestMsg& m) {
@@ -344,7 +362,9 @@ int run(const Options& o) {
   if (t == kCommandReplyTopic) return echo<CommandReplyMsg>(participant, t, o);
   if (t == kRosJointStatesTopic) return echo<RosJointStateMsg>(participant, t, o);
   if (t == kRosWristPoseTopic) return echo<RosPoseStampedMsg>(participant, t, o);
-  return echo<RosWrenchStampedMsg>(participant, t, o);
+  if (t == kFaultTopic) return echo<FaultEventMsg>(participant, t, o);
+  if (t == kRosWristWrenchTopic) return echo<RosWrenchStampedMsg>(participant, t, o);
+  throw std::invalid_argument("hapticd-echo: topic '" + t + "' is not printed (see --help)");
 }
 
 }  // namespace
@@ -355,7 +375,8 @@ int main(int argc, char** argv) {
   Options o;
   CLI::App app{
       "Prints the samples of a hapticd DDS topic (like ros2 topic echo).\n"
-      "Topics: glove_raw hand_state force_command contacts diagnostics status command/request "
+      "Topics: glove_raw hand_state force_command contacts diagnostics status fault "
+      "command/request "
       "command/reply /hapticd/joint_states /hapticd/wrist_pose /hapticd/wrist_wrench"};
   app.add_option("topic", o.topic, "topic, e.g. hand_state or /hapticd/joint_states")->required();
   app.add_flag("--json", o.json, "one JSON object per line instead of YAML-like text");

@@ -28,9 +28,9 @@ namespace {
 // The DDS topics of hapticd (daemon/dds/include/hapticd/daemon/dds/topics.hpp). Patterns use
 // DDS Security's fnmatch syntax; "hapticd/scene*" covers the scene topics.
 const std::vector<std::string> kDaemonPublishes = {
-    "hapticd/glove_raw", "hapticd/hand_state",    "hapticd/force_command",
-    "hapticd/contacts",  "hapticd/diagnostics",   "hapticd/status",
-    "hapticd/scene*",    "hapticd/command/reply", "rt/hapticd/*"};
+    "hapticd/glove_raw",     "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts",
+    "hapticd/diagnostics",   "hapticd/status",     "hapticd/fault",         "hapticd/scene*",
+    "hapticd/command/reply", "rt/hapticd/*"};
 const std::vector<std::string> kViewerReads = {
     "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts", "hapticd/scene*",
     "hapticd/status",     "hapticd/diagnostics",   "rt/hapticd/*"};

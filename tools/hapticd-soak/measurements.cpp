@@ -149,58 +149,101 @@ void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
 void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
                                        double detection_ms) {
   constexpr double kSlackMs = 10.0;  // zero force within detection time + 10 ms
-  std::lock_guard lk(obs_.mu);
-  double before = 0.0;
-  std::optional<std::uint64_t> zero_at;
-  for (const auto& p : obs_.forces) {
-    if (p.tick_ns < start_ns) {
-      before = p.magnitude_n;
-    } else if (p.magnitude_n == 0.0) {
-      zero_at = p.tick_ns;
-      break;
+  // 1. The cross-check from the soak's own best-effort samples (a lost one moves an end).
+  bool force_before = false;
+  {
+    std::lock_guard lk(obs_.mu);
+    double before = 0.0;
+    std::optional<std::uint64_t> zero_at;
+    for (const auto& p : obs_.forces) {
+      if (p.tick_ns < start_ns) {
+        before = p.magnitude_n;
+      } else if (p.magnitude_n == 0.0) {
+        zero_at = p.tick_ns;
+        break;
+      }
+    }
+    force_before = before > 0.0;
+    if (force_before) {
+      std::optional<std::uint64_t> last_good;
+      if (zero_at) {
+        if (glove) {
+          for (const auto& h : obs_.hands) {
+            if (h.tick_ns > *zero_at) break;
+            // A sample time of 0 is "no record" (the glove link between a loss and its next
+            // record), not a record at the clock's origin: the last real record stays.
+            if (h.sample_ns != 0) last_good = h.sample_ns;
+          }
+        } else {
+          std::uint64_t first_stale = *zero_at;
+          for (const auto& e : obs_.episodes) {
+            if (e.start_tick_ns >= start_ns) {
+              first_stale = std::min(first_stale, e.start_tick_ns);
+              break;
+            }
+          }
+          for (const auto& h : obs_.hands) {
+            if (h.tick_ns >= first_stale) break;
+            if (!h.stale) last_good = h.tick_ns;
+          }
+          // The device was healthy until the fault was injected (start_ns, before the daemon
+          // can have acted on it): its last good tick is no earlier.
+          if (!last_good || *last_good < start_ns) last_good = start_ns;
+        }
+      }
+      f.dds_last_record_to_zero_ms = zero_at && last_good && *zero_at >= *last_good
+                                         ? static_cast<double>(*zero_at - *last_good) * 1e-6
+                                         : 1e9;
+      ++report_.dds_last_record_to_zero_count;
+      report_.dds_last_record_to_zero_ms_max =
+          std::max(report_.dds_last_record_to_zero_ms_max, f.dds_last_record_to_zero_ms);
+      if (f.dds_last_record_to_zero_ms > detection_ms + kSlackMs) {
+        ++report_.dds_last_record_over_bound;
+      }
     }
   }
-  if (!(before > 0.0)) return;  // nothing rendered: nothing to zero
-  f.last_record_bound_ms = detection_ms + kSlackMs;
-  std::optional<std::uint64_t> last_good;
-  if (zero_at) {
-    if (glove) {
-      for (const auto& h : obs_.hands) {
-        if (h.tick_ns > *zero_at) break;
-        // A sample time of 0 is "no record" (the glove link between a loss and its next
-        // record), not a record at the clock's origin: the last real record stays.
-        if (h.sample_ns != 0) last_good = h.sample_ns;
-      }
-    } else {
-      std::uint64_t first_stale = *zero_at;
-      for (const auto& e : obs_.episodes) {
-        if (e.start_tick_ns >= start_ns) {
-          first_stale = std::min(first_stale, e.start_tick_ns);
+  // 2. The verdict: the daemon's own timing, its first fault episode latched after the injection
+  // (reliable, so it arrives; the wait covers a loaded machine).
+  std::optional<DaemonFault> ev;
+  const std::uint64_t wait_end = now_ns() + (force_before ? 3'000'000'000ULL : 0);
+  for (;;) {
+    {
+      std::lock_guard lk(obs_.mu);
+      for (std::size_t i = next_event_; i < obs_.daemon_faults.size(); ++i) {
+        if (obs_.daemon_faults[i].latch_ns >= start_ns) {
+          ev = obs_.daemon_faults[i];
+          next_event_ = i + 1;
           break;
         }
       }
-      for (const auto& h : obs_.hands) {
-        if (h.tick_ns >= first_stale) break;
-        if (!h.stale) last_good = h.tick_ns;
-      }
-      // The device was healthy until the fault was injected (start_ns, before the daemon can
-      // have acted on it): its last good tick is no earlier. Hand states the best-effort
-      // subscriber lost before the injection must not move the last good sample back (the 1 h
-      // soak saw 100 ms from such a gap).
-      if (!last_good || *last_good < start_ns) last_good = start_ns;
     }
+    if (ev || now_ns() >= wait_end || dead_) break;
+    pause(0.02);
+  }
+  char buf[192];
+  if (!ev) {
+    if (force_before) {
+      ++report_.events_missing;
+      f.ok = false;
+      add_note(f, "force present but no hapticd/fault event from the daemon");
+    }
+    return;
   }
   ++report_.last_record_to_zero_count;
-  f.last_record_to_zero_ms = zero_at && last_good && *zero_at >= *last_good
-                                 ? static_cast<double>(*zero_at - *last_good) * 1e-6
-                                 : 1e9;
+  f.daemon_event = ev->seq;
+  f.daemon_reason = ev->reason;
+  f.last_record_to_zero_ms = ev->zero_ns != 0 ? ev->last_record_to_zero_ms : 1e9;
+  f.last_record_bound_ms = ev->bound_ms;
+  f.latch_to_zero_ms = ev->latch_to_zero_ms;
   report_.last_record_to_zero_ms_max =
       std::max(report_.last_record_to_zero_ms_max, f.last_record_to_zero_ms);
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "last good sample to zero force %.1f ms (bound %.0f ms)",
-                f.last_record_to_zero_ms, f.last_record_bound_ms);
-  f.note += (f.note.empty() ? "" : "; ") + std::string(buf);
-  if (f.last_record_to_zero_ms > f.last_record_bound_ms) {
+  std::snprintf(buf, sizeof buf,
+                "daemon: %s, last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
+                "%.2f ms; soak's samples: %.1f ms",
+                ev->reason.c_str(), ev->input.c_str(), f.last_record_to_zero_ms, ev->bound_ms,
+                ev->latch_to_zero_ms, f.dds_last_record_to_zero_ms);
+  add_note(f, buf);
+  if (!ev->within_bound || f.last_record_to_zero_ms > f.last_record_bound_ms) {
     ++report_.last_record_over_bound;
     f.ok = false;
     f.note += ": over the bound";

@@ -67,6 +67,12 @@ std::string format_json(const SoakReport& r) {
     if (f.last_record_to_zero_ms >= 0.0) {
       j["last_record_to_zero_ms"] = num(f.last_record_to_zero_ms);
       j["last_record_bound_ms"] = num(f.last_record_bound_ms);
+      j["latch_to_zero_ms"] = num(f.latch_to_zero_ms);
+      j["daemon_event"] = f.daemon_event;
+      j["daemon_reason"] = f.daemon_reason;
+    }
+    if (f.dds_last_record_to_zero_ms >= 0.0) {
+      j["dds_last_record_to_zero_ms"] = num(f.dds_last_record_to_zero_ms);
     }
     j["ok"] = f.ok;
     j["note"] = f.note;
@@ -93,9 +99,21 @@ std::string format_json(const SoakReport& r) {
                             {"with_force", r.device_faults_with_force},
                             {"to_zero_max_s", num(r.device_fault_to_zero_max_s)}};
   o["last_record_to_zero"] = Json{{"faults", r.last_record_to_zero_count},
+                                  {"source", "daemon"},
                                   {"glove_detection_ms", num(r.glove_detection_ms)},
-                                  {"over_bound", r.last_record_over_bound}};
+                                  {"over_bound", r.last_record_over_bound},
+                                  {"events_missing", r.events_missing}};
   o["last_record_to_zero_ms_max"] = num(r.last_record_to_zero_ms_max);
+  o["dds_last_record_to_zero"] = Json{{"faults", r.dds_last_record_to_zero_count},
+                                      {"max_ms", num(r.dds_last_record_to_zero_ms_max)},
+                                      {"over_bound", r.dds_last_record_over_bound}};
+  o["dds_last_record_to_zero_ms_max"] = num(r.dds_last_record_to_zero_ms_max);
+  o["daemon_fault_events"] =
+      Json{{"events", r.daemon_fault_events},
+           {"over_bound", r.daemon_events_over_bound},
+           {"over_bound_with_force", r.daemon_events_over_bound_with_force},
+           {"last_record_to_zero_ms_max", num(r.daemon_events_last_record_to_zero_ms_max)},
+           {"dropped", r.daemon_events_dropped}};
   o["nan_samples"] = r.nan_samples;
   Json topics = Json::object();
   for (const auto& t : r.topics) {
@@ -162,11 +180,30 @@ std::string format_text(const SoakReport& r) {
                 r.device_fault_to_zero_max_s * 1e3);
   o << buf;
   std::snprintf(buf, sizeof buf,
-                "last good sample -> zero force: %llu faults with force present, max %.1f ms "
-                "(bound: glove %.0f ms detection + 10 ms, device 10 ms), %llu over\n",
+                "last good sample -> zero force, by the daemon (hapticd/fault): %llu faults, max "
+                "%.2f ms (bound: glove %.0f ms detection + 10 ms, device 10 ms), %llu over, %llu "
+                "without an event\n",
                 static_cast<unsigned long long>(r.last_record_to_zero_count),
                 r.last_record_to_zero_ms_max, r.glove_detection_ms,
-                static_cast<unsigned long long>(r.last_record_over_bound));
+                static_cast<unsigned long long>(r.last_record_over_bound),
+                static_cast<unsigned long long>(r.events_missing));
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "  cross-check from the soak's own samples: %llu faults with force present, max "
+                "%.1f ms, %llu over (a lost sample lengthens it)\n",
+                static_cast<unsigned long long>(r.dds_last_record_to_zero_count),
+                r.dds_last_record_to_zero_ms_max,
+                static_cast<unsigned long long>(r.dds_last_record_over_bound));
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "  every fault episode the daemon timed: %llu, max %.2f ms from its last good "
+                "input, %llu over their bound (%llu with force present; reported only), %llu "
+                "unreported\n",
+                static_cast<unsigned long long>(r.daemon_fault_events),
+                r.daemon_events_last_record_to_zero_ms_max,
+                static_cast<unsigned long long>(r.daemon_events_over_bound),
+                static_cast<unsigned long long>(r.daemon_events_over_bound_with_force),
+                static_cast<unsigned long long>(r.daemon_events_dropped));
   o << buf;
   for (const auto& t : r.topics) {
     std::snprintf(buf, sizeof buf, "topic %-22s received %9llu  gaps %6llu  lost %7llu\n",

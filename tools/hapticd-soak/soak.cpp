@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <deque>
 #include <fstream>
 #include <map>
@@ -294,6 +295,37 @@ void Soak::conclude() {
     report_.publish_drops = obs_.publish_drops;
     report_.wakeup_p99_max_us = obs_.wakeup_p99_max_us;
     if (!obs_.first_violation.empty()) report_.notes.push_back(obs_.first_violation);
+    // Every fault episode the daemon timed, injected or not (a stale glove under load, an
+    // overrun streak): each within its bound, none lost on the way (the events are numbered).
+    std::uint64_t expected_seq = 0;
+    std::uint64_t missing = 0;
+    for (const auto& e : obs_.daemon_faults) {
+      ++report_.daemon_fault_events;
+      const double ms = e.zero_ns != 0 ? e.last_record_to_zero_ms : 1e9;
+      report_.daemon_events_last_record_to_zero_ms_max =
+          std::max(report_.daemon_events_last_record_to_zero_ms_max, ms);
+      if (!e.within_bound) {
+        ++report_.daemon_events_over_bound;
+        if (e.force_before_n > 0.0) ++report_.daemon_events_over_bound_with_force;
+        if (report_.daemon_events_over_bound <= 5) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf,
+                        "fault episode %llu (%s, not injected or not the injected one's first): "
+                        "last good %s to zero force %.2f ms (bound %.0f ms), latch to zero %.2f "
+                        "ms, force before %.3f N",
+                        static_cast<unsigned long long>(e.seq), e.reason.c_str(), e.input.c_str(),
+                        ms, e.bound_ms, e.latch_to_zero_ms, e.force_before_n);
+          report_.notes.emplace_back(buf);
+        }
+      }
+      report_.daemon_events_dropped = std::max(report_.daemon_events_dropped, e.dropped);
+      if (expected_seq != 0 && e.seq > expected_seq) missing += e.seq - expected_seq;
+      expected_seq = e.seq + 1;
+    }
+    if (missing > 0) {
+      report_.failures.push_back(std::to_string(missing) +
+                                 " hapticd/fault events missing between the ones received");
+    }
   }
   if (!stale_to_zero_s_.empty()) {
     report_.stale_to_zero_max_s =
@@ -319,8 +351,15 @@ void Soak::conclude() {
          " ms (goal " + std::to_string(opt_.stale_to_zero_goal_s * 1e3) + " ms)");
   if (report_.last_record_over_bound > 0)
     fail(std::to_string(report_.last_record_over_bound) +
-         " faults took longer from the last good sample to zero force than the bound (max " +
+         " faults took longer from the last good sample to zero force than the bound, by the "
+         "daemon's own timing (max " +
          std::to_string(report_.last_record_to_zero_ms_max) + " ms)");
+  if (report_.events_missing > 0)
+    fail(std::to_string(report_.events_missing) +
+         " faults with force present had no hapticd/fault event from the daemon");
+  if (report_.daemon_events_dropped > 0)
+    fail(std::to_string(report_.daemon_events_dropped) +
+         " fault episodes the daemon could not report (its servo ring was full)");
   if (!report_.topics.empty() && report_.topics[0].received > 0) {
     const auto& h = report_.topics[0];
     const double frac = static_cast<double>(h.lost) / static_cast<double>(h.received + h.lost);

@@ -40,11 +40,21 @@ struct FaultRecord {
   bool stale_at_start = false;   ///< the hand was already stale when the fault was injected
   double force_before_n = -1.0;  ///< force_device_fault: force just before it went stale
   double to_zero_s = -1.0;       ///< force_device_fault: first stale tick to the first zero force
-  /// glove_stall, glove_unplug, force_device_fault with force present: from the last good sample
-  /// (the glove record in use at the zero; for a device, its last good tick) to the first zero
-  /// force command (ms; < 0: not measured), and its bound (detection time + 10 ms).
+  /// glove_stall, glove_unplug, force_device_fault: the daemon's own timing of the fault episode
+  /// it latched (its hapticd/fault event, number daemon_event; 0: none arrived): from the last
+  /// good input (glove record, wrist sample, or for a finger device the fault's time zero) to
+  /// the first all-zero force command (ms; < 0: no event), its bound (detection time + 10 ms),
+  /// the latch-to-zero time and the daemon's reason.
   double last_record_to_zero_ms = -1.0;
   double last_record_bound_ms = -1.0;
+  double latch_to_zero_ms = -1.0;
+  std::uint64_t daemon_event = 0;
+  std::string daemon_reason;
+  /// The soak's own cross-check of the same interval from its best-effort samples (the last
+  /// hand state's record before the zero, the first zero force command it received; for a
+  /// device, its last good tick), when a force was present before the fault (ms; < 0: not
+  /// measured). A lost sample moves an end: reported, not a verdict.
+  double dds_last_record_to_zero_ms = -1.0;
   bool ok = true;    ///< the per-kind expectation held
   std::string note;  ///< why not ok, or what was observed
 };
@@ -94,11 +104,25 @@ struct SoakReport {
   std::uint64_t device_faults = 0;             ///< force_device_fault injections
   std::uint64_t device_faults_with_force = 0;  ///< of which with force present before
   double device_fault_to_zero_max_s = 0.0;
-  // Last good sample -> zero force, per glove silence and device fault with force present.
-  std::uint64_t last_record_to_zero_count = 0;
+  // Last good input -> zero force, per glove silence and device fault, from the daemon's own
+  // hapticd/fault events (the verdict), and from the soak's samples (the cross-check).
+  std::uint64_t last_record_to_zero_count = 0;  ///< injected faults with the daemon's event
   double last_record_to_zero_ms_max = 0.0;
   double glove_detection_ms = 0.0;  ///< force_control.ini [fault] stale_input_s
   std::uint64_t last_record_over_bound = 0;
+  std::uint64_t events_missing = 0;  ///< faults with force present but no daemon event
+  std::uint64_t dds_last_record_to_zero_count = 0;
+  double dds_last_record_to_zero_ms_max = 0.0;
+  std::uint64_t dds_last_record_over_bound = 0;
+  // Every hapticd/fault event of the run (injected or not: load, overruns), by the daemon.
+  // Reported, not judged: on a loaded machine without real-time scheduling an overrun streak or
+  // a stale glove from a starved servo can miss its bound (the servo did not run); the verdict
+  // is on the injected faults above.
+  std::uint64_t daemon_fault_events = 0;
+  std::uint64_t daemon_events_over_bound = 0;
+  std::uint64_t daemon_events_over_bound_with_force = 0;
+  double daemon_events_last_record_to_zero_ms_max = 0.0;
+  std::uint64_t daemon_events_dropped = 0;  ///< episodes the daemon's servo ring lost
   std::vector<TopicReport> topics;
   // Loop.
   std::uint64_t ticks_total = 0;

@@ -33,13 +33,15 @@ Subscribers::Subscribers(const dds::Participant& p, Observations& obs, double wr
       glove_topic_(dds::make_topic<dds::GloveRawMsg>(p, dds::kGloveRawTopic)),
       diag_topic_(dds::make_topic<dds::LoopDiagnosticsMsg>(p, dds::kDiagnosticsTopic)),
       status_topic_(dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic)),
+      fault_topic_(dds::make_topic<dds::FaultEventMsg>(p, dds::kFaultTopic)),
       // Best-effort like the writers, but a deep history so that a busy soak process does not
       // lose samples in its own reader (gaps then mean the daemon or the network lost them).
       hand_(p, hand_topic_, dds::qos::state().keep_last(2048)),
       force_(p, force_topic_, dds::qos::state().keep_last(2048)),
       glove_(p, glove_topic_, dds::qos::state().keep_last(512)),
       diag_(p, diag_topic_, dds::qos::latched().keep_last(16)),
-      status_(p, status_topic_, dds::qos::latched()) {
+      status_(p, status_topic_, dds::qos::latched()),
+      fault_(p, fault_topic_, dds::qos_for_topic(dds::kFaultTopic)) {
   threads_.emplace_back([this] { loop_hand(); });
   threads_.emplace_back([this] { loop_force(); });
   threads_.emplace_back([this] { loop_other(); });
@@ -159,6 +161,23 @@ void Subscribers::loop_other() {
       obs_.publish_drops = m.publish_drops;
       obs_.wakeup_p99_max_us =
           std::max(obs_.wakeup_p99_max_us, static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
+    });
+    fault_.take([this](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
+      DaemonFault f;
+      f.seq = m.seq;
+      f.reason = m.reason != nullptr ? m.reason : "";
+      f.input = m.input != nullptr ? m.input : "";
+      f.last_input_ns = m.last_input_time_ns;
+      f.latch_ns = m.latch_tick_ns;
+      f.zero_ns = m.zero_tick_ns;
+      f.last_record_to_zero_ms = m.last_record_to_zero_ms;
+      f.latch_to_zero_ms = m.latch_to_zero_ms;
+      f.bound_ms = m.bound_ms;
+      f.within_bound = m.within_bound;
+      f.force_before_n = m.force_before_n;
+      f.dropped = m.dropped;
+      std::lock_guard lk(obs_.mu);
+      obs_.daemon_faults.push_back(std::move(f));
     });
     status_.take([this](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
       std::lock_guard lk(obs_.mu);

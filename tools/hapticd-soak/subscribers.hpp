@@ -58,6 +58,17 @@ struct HandPoint {
   bool stale;
 };
 
+/// One hapticd/fault event: the daemon's own timing of a fault episode.
+struct DaemonFault {
+  std::uint64_t seq = 0;
+  std::string reason, input;
+  std::uint64_t last_input_ns = 0, latch_ns = 0, zero_ns = 0;
+  double last_record_to_zero_ms = 0.0, latch_to_zero_ms = 0.0, bound_ms = 0.0;
+  bool within_bound = false;
+  double force_before_n = 0.0;
+  std::uint64_t dropped = 0;
+};
+
 struct StaleEpisode {
   std::uint64_t start_tick_ns = 0;
   bool evaluated = false;
@@ -92,6 +103,8 @@ struct Observations {
   // glove_raw
   SeqCounter glove_seq;
   std::uint64_t dropped_frames = 0, resyncs = 0, reconnects = 0;
+  // fault (reliable: every episode the daemon timed, in order)
+  std::vector<DaemonFault> daemon_faults;
   // diagnostics / status
   SeqCounter diag_seq;
   std::uint64_t ticks_total = 0, overruns_total = 0, publish_drops = 0;
@@ -122,12 +135,13 @@ class Subscribers {
   Observations& obs_;
   double wrist_limit_n_;
   double finger_limit_n_;
-  dds::Topic hand_topic_, force_topic_, glove_topic_, diag_topic_, status_topic_;
+  dds::Topic hand_topic_, force_topic_, glove_topic_, diag_topic_, status_topic_, fault_topic_;
   dds::Reader<dds::HandStateMsg> hand_;
   dds::Reader<dds::ForceCommandMsg> force_;
   dds::Reader<dds::GloveRawMsg> glove_;
   dds::Reader<dds::LoopDiagnosticsMsg> diag_;
   dds::Reader<dds::DaemonStatusMsg> status_;
+  dds::Reader<dds::FaultEventMsg> fault_;
   std::atomic<bool> stop_{false};
   std::vector<std::thread> threads_;
 };

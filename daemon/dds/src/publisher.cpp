@@ -59,13 +59,15 @@ struct Publisher::Impl {
         diagnostics_topic(make_topic<LoopDiagnosticsMsg>(p, kDiagnosticsTopic)),
         status_topic(make_topic<DaemonStatusMsg>(p, kStatusTopic)),
         scene_topic(make_topic<SceneMsg>(p, kSceneTopic)),
+        fault_topic(make_topic<FaultEventMsg>(p, kFaultTopic)),
         glove_writer(p, glove_topic, qos_for_topic(kGloveRawTopic)),
         hand_writer(p, hand_topic, qos_for_topic(kHandStateTopic)),
         force_writer(p, force_topic, qos_for_topic(kForceCommandTopic)),
         contacts_writer(p, contacts_topic, qos_for_topic(kContactsTopic)),
         diagnostics_writer(p, diagnostics_topic, qos_for_topic(kDiagnosticsTopic)),
         status_writer(p, status_topic, qos_for_topic(kStatusTopic)),
-        scene_writer(p, scene_topic, qos_for_topic(kSceneTopic)) {
+        scene_writer(p, scene_topic, qos_for_topic(kSceneTopic)),
+        fault_writer(p, fault_topic, qos_for_topic(kFaultTopic)) {
     for (std::size_t i = 0; i < kJoints; ++i) {
       const std::string& n = config.joint_names[i];
       if (n.empty() || n.size() >= sizeof(hand_msg.joint_names[0])) {
@@ -89,7 +91,7 @@ struct Publisher::Impl {
 
   PublisherConfig config;
   Topic glove_topic, hand_topic, force_topic, contacts_topic, diagnostics_topic, status_topic,
-      scene_topic;
+      scene_topic, fault_topic;
   Writer<GloveRawMsg> glove_writer;
   Writer<HandStateMsg> hand_writer;
   Writer<ForceCommandMsg> force_writer;
@@ -97,6 +99,7 @@ struct Publisher::Impl {
   Writer<LoopDiagnosticsMsg> diagnostics_writer;
   Writer<DaemonStatusMsg> status_writer;
   Writer<SceneMsg> scene_writer;
+  Writer<FaultEventMsg> fault_writer;
   std::optional<Topic> ros_joints_topic, ros_pose_topic, ros_wrench_topic;
   std::optional<Writer<RosJointStateMsg>> ros_joints_writer;
   std::optional<Writer<RosPoseStampedMsg>> ros_pose_writer;
@@ -321,6 +324,26 @@ bool Publisher::publish_scene(const SceneDescription& s) {
   msg.objects._buffer = objects.data();
   msg.objects._release = false;
   return m.scene_writer.write(msg) == DDS_RETCODE_OK;
+}
+
+bool Publisher::publish_fault(const FaultEvent& e) {
+  Impl& m = *impl_;
+  FaultEventMsg msg{};
+  msg.seq = e.seq;
+  msg.publish_time_ns = monotonic_now_ns();
+  msg.reason = const_cast<char*>(e.reason.c_str());
+  msg.input = const_cast<char*>(e.input.c_str());
+  msg.last_input_time_ns = e.last_input_time_ns;
+  msg.fault_time_ns = e.fault_time_ns;
+  msg.latch_tick_ns = e.latch_tick_ns;
+  msg.zero_tick_ns = e.zero_tick_ns;
+  msg.last_record_to_zero_ms = e.last_record_to_zero_ms;
+  msg.latch_to_zero_ms = e.latch_to_zero_ms;
+  msg.bound_ms = e.bound_ms;
+  msg.within_bound = e.within_bound;
+  msg.force_before_n = e.force_before_n;
+  msg.dropped = e.dropped;
+  return m.fault_writer.write(msg) == DDS_RETCODE_OK;
 }
 
 PublisherStats Publisher::stats() const noexcept {

@@ -14,6 +14,9 @@ Qos command() {
 Qos latched() {
   return Qos().reliable().keep_last(1).transient_local();
 }
+Qos events() {
+  return Qos().reliable().keep_last(256).transient_local();
+}
 }  // namespace qos
 
 Qos qos_for_topic(std::string_view topic) {
@@ -25,6 +28,7 @@ Qos qos_for_topic(std::string_view topic) {
   if (topic == kCommandRequestTopic || topic == kCommandReplyTopic) return qos::command();
   if (topic == kDiagnosticsTopic || topic == kStatusTopic || topic == kSceneTopic)
     return qos::latched();
+  if (topic == kFaultTopic) return qos::events();
   throw DdsError("dds: unknown hapticd topic '" + std::string(topic) + "'");
 }
 

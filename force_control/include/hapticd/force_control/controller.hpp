@@ -43,6 +43,12 @@ struct ForceInput {
 /// steal time); a stamp further ahead is garbage.
 inline constexpr std::uint64_t kSampleTimeSlack_ns = 20'000'000;
 
+/// Zero force follows within this of a fault's first sign: the fault ramp (fault_ramp_s, half of
+/// it) and the servo's hard stop one period after the ramp. For a silent input the first sign is
+/// its last good sample, and the bound is its detection time (stale_input_s, wrist_stale_input_s)
+/// plus this (docs/FORCE_CONTROL.md, "Faults").
+inline constexpr std::uint64_t kFaultToZero_ns = 10'000'000;
+
 enum class State : std::uint8_t {
   kDisabled,       ///< output zero
   kArming,         ///< enabled; output zero until every fingertip spring is near zero
@@ -102,6 +108,21 @@ struct Diagnostics {
   /// The current fault's time zero (0 when none): the step before the one that latched it, when
   /// the last command before the fault left. The fault ramp reaches zero fault_ramp_s after it.
   std::uint64_t fault_time_ns{0};
+  /// The timing of the latest fault episode (number fault_count), kept after clearing it: the
+  /// daemon reports each episode with the tick at which its command first reached zero.
+  std::uint64_t fault_latch_ns{0};  ///< the step (ForceInput::now_ns) that latched it
+  /// The sample time of the last good input the fault's check reads, its first sign: the glove
+  /// record (stale_input, glove_error) or the wrist sample (stale_wrist, wrist_device_error) in
+  /// use at the last step whose input passed every check; for the other faults fault_time_ns.
+  std::uint64_t fault_input_ns{0};
+  /// The bound from fault_input_ns to zero force: the check's detection time (stale_input_s or
+  /// wrist_stale_input_s; 0 for the others) plus kFaultToZero_ns.
+  std::uint64_t fault_bound_ns{0};
+  double fault_force_n{0.0};  ///< the largest force of the command the fault ramps down from
+  /// The glove record's and wrist sample's times at the last step whose input passed every check
+  /// (0: none yet).
+  std::uint64_t last_good_glove_ns{0};
+  std::uint64_t last_good_wrist_ns{0};
 };
 
 /// The final check every command passes before it leaves: finite, wrist |F| <= peak, each tension
@@ -135,7 +156,7 @@ class ForceController {
 
  private:
   FaultReason check_input(const ForceInput& in) const noexcept;
-  void enter_fault(FaultReason reason) noexcept;
+  void enter_fault(FaultReason reason, std::uint64_t now_ns) noexcept;
   void start_ramp_down() noexcept;
   void ramp_down(std::uint64_t now_ns, ForceCommand& out) noexcept;
   void send(const ForceCommand& cmd, ForceCommand& out) noexcept;
@@ -154,6 +175,7 @@ class ForceController {
   std::uint64_t ramp_in_ns_;
   std::uint64_t fault_ramp_ns_;
   std::uint64_t last_now_ns_{0};     ///< the previous step's time: when the last command left
+  std::uint64_t step_now_ns_{0};     ///< this step's time (the last step's, between steps)
   std::uint64_t ramp_origin_ns_{0};  ///< the enable ramp's time zero
   std::uint64_t down_origin_ns_{0};  ///< the stop/fault ramp's time zero
   bool enable_pending_{false};

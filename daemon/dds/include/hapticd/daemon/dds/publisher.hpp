@@ -51,6 +51,23 @@ struct DaemonStatus {
   std::string announcement;   ///< the last change of level, scale or scene, in words
 };
 
+/// One fault episode for hapticd/fault (idl: hapticd::msg::FaultEvent), control thread.
+struct FaultEvent {
+  std::uint64_t seq = 0;
+  std::string reason;
+  std::string input;  ///< "glove", "wrist" or "tick"
+  std::uint64_t last_input_time_ns = 0;
+  std::uint64_t fault_time_ns = 0;
+  std::uint64_t latch_tick_ns = 0;
+  std::uint64_t zero_tick_ns = 0;
+  double last_record_to_zero_ms = 0.0;
+  double latch_to_zero_ms = 0.0;
+  double bound_ms = 0.0;
+  bool within_bound = false;
+  double force_before_n = 0.0;
+  std::uint64_t dropped = 0;
+};
+
 /// One object of hapticd/scene (idl: hapticd::msg::SceneObject), as the control thread fills it.
 struct SceneObjectView {
   std::int32_t id = 0;  ///< object_index in hapticd/contacts
@@ -125,6 +142,10 @@ class Publisher {
   /// once). Control thread, never the servo thread; may block up to the reliable max-blocking
   /// time. Returns false when the write failed (or the scene is too large for the wire types).
   bool publish_scene(const SceneDescription& scene);
+
+  /// Writes one hapticd/fault event now (reliable, keep-last 256). Control thread, never the
+  /// servo thread; may block up to the reliable max-blocking time. False when the write failed.
+  bool publish_fault(const FaultEvent& event);
 
   /// Counters (any thread; each counter is read atomically, the set is not a snapshot).
   [[nodiscard]] PublisherStats stats() const noexcept;

@@ -18,6 +18,7 @@ inline constexpr std::string_view kContactsTopic = "hapticd/contacts";
 inline constexpr std::string_view kDiagnosticsTopic = "hapticd/diagnostics";
 inline constexpr std::string_view kStatusTopic = "hapticd/status";
 inline constexpr std::string_view kSceneTopic = "hapticd/scene";
+inline constexpr std::string_view kFaultTopic = "hapticd/fault";
 inline constexpr std::string_view kCommandRequestTopic = "hapticd/command/request";
 inline constexpr std::string_view kCommandReplyTopic = "hapticd/command/reply";
 // ROS 2 mirrors (rmw_cyclonedds naming: ROS topic /hapticd/x is DDS topic rt/hapticd/x).
@@ -33,6 +34,7 @@ using ContactsMsg = hapticd_msg_Contacts;
 using LoopDiagnosticsMsg = hapticd_msg_LoopDiagnostics;
 using DaemonStatusMsg = hapticd_msg_DaemonStatus;
 using SceneMsg = hapticd_msg_Scene;
+using FaultEventMsg = hapticd_msg_FaultEvent;
 using CommandRequestMsg = hapticd_msg_CommandRequest;
 using CommandReplyMsg = hapticd_msg_CommandReply;
 using RosJointStateMsg = sensor_msgs_msg_dds__JointState_;
@@ -71,6 +73,10 @@ inline const dds_topic_descriptor_t* descriptor<SceneMsg>() noexcept {
   return &hapticd_msg_Scene_desc;
 }
 template <>
+inline const dds_topic_descriptor_t* descriptor<FaultEventMsg>() noexcept {
+  return &hapticd_msg_FaultEvent_desc;
+}
+template <>
 inline const dds_topic_descriptor_t* descriptor<CommandRequestMsg>() noexcept {
   return &hapticd_msg_CommandRequest_desc;
 }
@@ -102,6 +108,9 @@ Qos command();
 /// Current-value topics (status, diagnostics, scene): reliable, keep-last 1, transient-local, so a
 /// late joiner gets the last sample at once.
 Qos latched();
+/// Events every one of which matters (hapticd/fault): reliable, keep-last 256, transient-local,
+/// so neither a slow reader nor one that joins late within 256 events misses one.
+Qos events();
 }  // namespace qos
 
 /// The QoS hapticd uses for a topic name above (readers should use the same); throws DdsError for
