@@ -149,6 +149,12 @@ Qos& Qos::transient_local() {
   dds_qset_durability(qos_, DDS_DURABILITY_TRANSIENT_LOCAL);
   return *this;
 }
+Qos& Qos::transient_local_history(std::int32_t depth) {
+  dds_qset_durability(qos_, DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_durability_service(qos_, 0, DDS_HISTORY_KEEP_LAST, depth, DDS_LENGTH_UNLIMITED,
+                              DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  return *this;
+}
 
 Topic::Topic(const Participant& participant, std::string name,
              const dds_topic_descriptor_t* descriptor, const Qos& qos)

@@ -15,7 +15,7 @@ Qos latched() {
   return Qos().reliable().keep_last(1).transient_local();
 }
 Qos events() {
-  return Qos().reliable().keep_last(256).transient_local();
+  return Qos().reliable().keep_last(256).transient_local_history(256);
 }
 }  // namespace qos
 

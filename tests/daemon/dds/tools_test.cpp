@@ -171,6 +171,38 @@ TEST_F(EchoTest, LatchedStatusReachesALateEcho) {
   EXPECT_NE(r.out.find(R"("scene_file":"/scenes/bust.ini")"), std::string::npos) << r.out;
 }
 
+// hapticd/fault keeps its events for a late reader (transient-local, keep-last 256): an echo that
+// starts after two faults still gets both, in order, every field printed.
+TEST_F(EchoTest, FaultEventsReachALateEchoInOrder) {
+  FaultEvent e;
+  e.seq = 1;
+  e.reason = "stale_input";
+  e.input = "glove";
+  e.last_input_time_ns = 1'000'000'000;
+  e.latch_tick_ns = 1'051'000'000;
+  e.zero_tick_ns = 1'055'500'000;
+  e.last_record_to_zero_ms = 55.5;
+  e.latch_to_zero_ms = 4.5;
+  e.bound_ms = 60.0;
+  e.within_bound = true;
+  e.force_before_n = 1.25;
+  ASSERT_TRUE(publisher_.publish_fault(e));
+  e.seq = 2;
+  e.reason = "finger_device_error";
+  e.input = "tick";
+  ASSERT_TRUE(publisher_.publish_fault(e));
+  const auto r = test::run_tool("hapticd-echo", with({"fault", "--json", "-n", "2"}, dds_args()));
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const auto first = r.out.find(R"("reason":"stale_input")");
+  const auto second = r.out.find(R"("reason":"finger_device_error")");
+  ASSERT_NE(first, std::string::npos) << r.out;
+  ASSERT_NE(second, std::string::npos) << r.out;
+  EXPECT_LT(first, second) << r.out;
+  EXPECT_NE(r.out.find(R"("last_input_time_ns":1000000000)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(R"("zero_tick_ns":1055500000)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(R"("within_bound":true)"), std::string::npos) << r.out;
+}
+
 TEST(EchoTool, NoPublisherTimesOutWithStatusOne) {
   const auto r = test::run_tool("hapticd-echo", with({"hand_state", "-t", "0.3"}, dds_args()));
   EXPECT_EQ(r.exit_code, 1);

@@ -107,6 +107,9 @@ class Qos {
   Qos& keep_all();
   Qos& volatile_durability();
   Qos& transient_local();
+  /// Transient-local, and a late joiner gets the writer's last `depth` samples (the durability
+  /// service's history; Cyclone keeps only the last one for it by default).
+  Qos& transient_local_history(std::int32_t depth);
 
   [[nodiscard]] const dds_qos_t* get() const noexcept { return qos_; }
 
