@@ -117,6 +117,7 @@ void Daemon::stop_threads() {
   if (acquisition_) acquisition_->stop();
   commands_.reset();
   if (dds_) {
+    if (servo_) publish_faults();  // the episodes the loop timed before it stopped
     publish_status("stopping");
     dds_->stop();
   }

@@ -202,15 +202,18 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
       }
     }
   }
-  // 2. The verdict: the daemon's own timing, its first fault episode latched after the injection
-  // (reliable, so it arrives; the wait covers a loaded machine).
+  // 2. The verdict: the daemon's own timing of the episode that zeroed the force after the
+  // injection: the first latched after it, or one latched just before it (the hand went stale
+  // under load between the wait for a force and the injection) whose zero came after it.
+  // Reliable, so it arrives; the wait covers a loaded machine.
   std::optional<DaemonFault> ev;
   const std::uint64_t wait_end = now_ns() + (force_before ? 3'000'000'000ULL : 0);
   for (;;) {
     {
       std::lock_guard lk(obs_.mu);
       for (std::size_t i = next_event_; i < obs_.daemon_faults.size(); ++i) {
-        if (obs_.daemon_faults[i].latch_ns >= start_ns) {
+        const DaemonFault& d = obs_.daemon_faults[i];
+        if (d.latch_ns >= start_ns || d.zero_ns >= start_ns) {
           ev = obs_.daemon_faults[i];
           next_event_ = i + 1;
           break;

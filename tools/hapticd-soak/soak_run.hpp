@@ -70,10 +70,10 @@ class Soak {
   std::uint64_t fault_stale_since_ns_ = 0;
   void measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns);
   /// The daemon's hapticd/fault event for the fault injected at `start_ns` (its first episode
-  /// latched after it): last good input to zero force against the event's bound; a fault with a
-  /// force present before it and no event within 3 s fails. Beside it, the soak's cross-check
-  /// from its own samples (glove: the record in use at the zero; device: the last fresh tick
-  /// before it went stale) against detection_ms + 10 ms, reported only.
+  /// latched after it, or zeroed after it): last good input to zero force against the event's
+  /// bound; a fault with a force present before it and no event within 3 s fails. Beside it, the
+  /// soak's cross-check from its own samples (glove: the record in use at the zero; device: the
+  /// last fresh tick before it went stale) against detection_ms + 10 ms, reported only.
   void measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
                                    double detection_ms);
   /// Waits (up to 10 s) until a force is rendered, so that a fault has a force to zero.
