@@ -122,6 +122,7 @@ void Daemon::stop_threads() {
   if (acquisition_) acquisition_->stop();
   commands_.reset();
   if (dds_) {
+    if (servo_) publish_faults();  // the episodes the loop timed before it stopped
     publish_status("stopping");
     dds_->stop();
   }
@@ -146,6 +147,7 @@ void Daemon::control_loop(int sfd) {
     const int pr = ::poll(&pfd, 1, commands_ ? 0 : 20);
     servo_->log().drain();
     servo_->collect_retired();
+    publish_faults();
     (void)servo_->status(status_);
     if (!status_published_ || status_.stale != published_.stale ||
         status_.calibrated != published_.calibrated ||

@@ -248,6 +248,11 @@ class ControllerForce final : public ForceStage {
     out.guide_ramp = d.guide_fraction;
     out.guide_distance_m = d.guide_distance_m;
     out.guide_inside = d.guide_inside;
+    out.fault_seq = d.fault_count;
+    out.fault_latch_ns = d.fault_latch_ns;
+    out.fault_input_ns = d.fault_input_ns;
+    out.fault_bound_ns = d.fault_bound_ns;
+    out.fault_force_n = d.fault_force_n;
   }
 
  private:
