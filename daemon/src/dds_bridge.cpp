@@ -139,6 +139,17 @@ template void to_histogram(const Histogram<1000, 5000>&, const std::array<std::u
 template void to_histogram(const Histogram<100, 5000>&, const std::array<std::uint64_t, 32>&,
                            dds::HistogramSample&) noexcept;
 
+std::string insecure_network_refusal(const DdsConfig& cfg) {
+  if (cfg.security_enforce || cfg.allow_insecure_network) return {};
+  const std::string exposure = dds::network_exposure(cfg.config_file);
+  if (exposure.empty()) return {};
+  return "dds: refusing to start with dds.security = off on a network beyond this host (" +
+         exposure +
+         "): anyone on that network could enable forces or load scenes. Set dds.security = "
+         "enforce with a keystore (docs/SECURITY.md), bind Cyclone to the loopback interface "
+         "(config/dds/cyclonedds-loopback.xml), or set dds.allow_insecure_network = true";
+}
+
 DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
                      int publisher_priority) {
   dds::ParticipantConfig pc;
@@ -147,16 +158,8 @@ DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointC
   pc.name = "hapticd";
   if (cfg.security_enforce) {
     pc.security = {dds::SecurityMode::enforce, cfg.keystore, cfg.enclave};
-  } else if (!cfg.allow_insecure_network) {
-    const std::string exposure = dds::network_exposure(cfg.config_file);
-    if (!exposure.empty()) {
-      throw dds::DdsError(
-          "dds: refusing to start with dds.security = off on a network beyond this host (" +
-          exposure +
-          "): anyone on that network could enable forces or load scenes. Set dds.security = "
-          "enforce with a keystore (docs/SECURITY.md), bind Cyclone to the loopback interface "
-          "(config/dds/cyclonedds-loopback.xml), or set dds.allow_insecure_network = true");
-    }
+  } else if (const std::string refusal = insecure_network_refusal(cfg); !refusal.empty()) {
+    throw dds::DdsError(refusal);
   }
   participant_ = std::make_unique<dds::Participant>(pc);
   dds::PublisherConfig pub;

@@ -1,8 +1,10 @@
 // hapticd: the haptic runtime daemon. See config/hapticd.ini and docs/ARCHITECTURE.md.
 #include <CLI/CLI.hpp>
 #include <exception>
+#include <stdexcept>
 #include <string>
 
+#include "dds_bridge.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/daemon/daemon.hpp"
 #include "log.hpp"
@@ -30,6 +32,11 @@ int run_main(int argc, char** argv) {
     try {
       const auto cfg = hapticd::daemon::load_config(opts.config_path, opts.overrides);
       hapticd::daemon::check_modules(cfg);  // the start's own device-kind and profile checks
+      // The start's network rule: security off on an interface beyond loopback is refused.
+      if (const auto refusal = hapticd::daemon::insecure_network_refusal(cfg.dds);
+          !refusal.empty()) {
+        throw std::runtime_error(cfg.source + ": " + refusal);
+      }
       hapticd::daemon::log_line(LogLevel::kInfo, "%s: configuration valid", cfg.source.c_str());
       return 0;
     } catch (const std::exception& e) {

@@ -58,3 +58,14 @@ hapticd_add_test(NAME integration_netns_test
   LIBS hapticd::test_netns
   LABELS integration
   TIMEOUT 60)
+
+# DDS Security between two network namespaces: hapticd on simulated devices in one, its clients in
+# the other (docs/SECURITY.md, "Tests"); skipped with the reason where namespaces cannot be made.
+hapticd_add_test(NAME integration_secure_network_test
+  SOURCES secure_network_test.cpp
+  LIBS hapticd::test_netns hapticd_keystore hapticd::daemon_dds hapticd::drivers_sim
+    hapticd::calibration hapticd::hand_model
+  LABELS integration
+  TIMEOUT 120)
+add_dependencies(integration_secure_network_test hapticd hapticd-ctl hapticd-echo
+  hapticd-mesh-import)

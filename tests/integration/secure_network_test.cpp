@@ -1,0 +1,347 @@
+// DDS Security over a network this machine builds for itself (tests/support/netns.hpp): hapticd on
+// simulated devices in one network namespace, its Cyclone config the shipped workstation one
+// bound to that namespace's veth end with the other end as its unicast peer; the clients
+// (hapticd-echo, hapticd-ctl, an in-process scene reader) in the other namespace. A viewer reads
+// hand state and the scene but cannot command; an operator enables forces; a participant without a
+// certificate, one from another CA, one with tampered and one with expired permissions receive
+// nothing and change nothing. With security off, the veth is refused by --check and at start.
+// Skipped, with the reason, where network namespaces cannot be made.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "daemon_process.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/entity.hpp"
+#include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/sim/glove_sensor_model.hpp"
+#include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/drivers/sim/motion.hpp"
+#include "keystore.hpp"
+#include "netns.hpp"
+#include "test_domain.hpp"
+
+namespace hapticd::test {
+namespace {
+
+using namespace std::chrono_literals;
+namespace dds = daemon::dds;
+namespace ks = hapticd::tools::keystore;
+
+const std::string kExe = HAPTICD_BIN_DIR "/hapticd";
+constexpr const char* kDaemonAddress = "10.200.20.1";
+constexpr const char* kClientAddress = "10.200.20.2";
+
+// The shipped workstation config with its two marked places edited as a site would: the
+// interface (the veth end of `self`) and the peers (both ends' addresses).
+std::string workstation_config_for(const NetnsSide& self, const std::string& peer) {
+  std::string xml = read_file(HAPTICD_CONFIG_DIR "/dds/cyclonedds-workstation.xml");
+  const std::string iface = "<NetworkInterface name=\"eth0\" />";
+  const std::string local = "<Peer Address=\"127.0.0.1\" />";
+  const auto i = xml.find(iface);
+  const auto p = xml.find(local);
+  if (i == std::string::npos || p == std::string::npos) {
+    ADD_FAILURE() << "cyclonedds-workstation.xml no longer has its marked interface and peer";
+    return {};
+  }
+  xml.replace(p, local.size(),
+              "<Peer Address=\"" + self.address + "\" /><Peer Address=\"" + peer + "\" />");
+  xml.replace(i, iface.size(), "<NetworkInterface name=\"" + self.ifname + "\" />");
+  return xml;
+}
+
+// A small closed tetrahedron scene, so the scene topic has an object without the demo's 100k
+// triangles.
+std::string write_scene(const TempDir& dir) {
+  dir.write("tetra.obj",
+            "v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\n"
+            "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  return dir.write("tetra.ini",
+                   "[scene]\nname = tetra\n[object.tetra]\nmesh = tetra.obj\nunits = m\n"
+                   "position_m = 0.0 0.6 0.3\nstiffness_n_per_m = 500\n");
+}
+
+// An outsider's tools against the secured daemon across the veth.
+struct Outsider {
+  const char* what;
+  bool other_ca;  ///< else: this keystore, or no security when `enclave` is empty
+  const char* enclave;
+  int echo_exit;
+  int ctl_exit;
+};
+
+class SecureNetwork : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    keys_ = new TempDir();
+    const auto a = keys_->path() / "ks";
+    const auto b = keys_->path() / "other-ca";
+    ks::create(a);
+    ks::add_enclave(a, "/hapticd/daemon", {ks::Role::daemon});
+    ks::add_enclave(a, "/hapticd/operator", {ks::Role::op});
+    ks::add_enclave(a, "/hapticd/viewer", {ks::Role::viewer});
+    ks::add_enclave(a, "/hapticd/tampered", {ks::Role::viewer});
+    ks::add_enclave(a, "/hapticd/expired", {ks::Role::op});
+    ks::create(b);
+    ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
+    // Tampered: the signed viewer permissions edited to allow everything by default.
+    const auto p7s = a / "enclaves/hapticd/tampered/permissions.p7s";
+    std::string text = read_file(p7s);
+    const auto at = text.find("<default>DENY</default>");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 23, "<default>ALLOW</default>");
+    std::filesystem::remove(p7s);
+    std::ofstream(p7s) << text;
+    // Expired: an operator's permissions whose validity ended in 2020, properly signed by the CA
+    // (openssl smime, as docs/SECURITY.md and the spec sign them).
+    const auto dir = a / "enclaves/hapticd/expired";
+    std::string xml = read_file(dir / "permissions.xml");
+    xml = std::regex_replace(xml, std::regex("<not_before>[^<]*</not_before>"),
+                             "<not_before>2019-01-01T00:00:00</not_before>");
+    xml = std::regex_replace(xml, std::regex("<not_after>[^<]*</not_after>"),
+                             "<not_after>2020-01-01T00:00:00</not_after>");
+    std::filesystem::remove(dir / "permissions.xml");
+    std::ofstream(dir / "permissions.xml") << xml;
+    std::filesystem::remove(dir / "permissions.p7s");
+    const auto r = dds::test::run_command(
+        {"/usr/bin/openssl", "smime", "-sign", "-text", "-md", "sha256", "-in",
+         (dir / "permissions.xml").string(), "-out", (dir / "permissions.p7s").string(), "-signer",
+         (a / "public/ca.cert.pem").string(), "-inkey", (a / "private/ca.key.pem").string()},
+        20s);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    delete keys_;
+    keys_ = nullptr;
+  }
+  static std::string keystore() { return (keys_->path() / "ks").string(); }
+  static std::string other_keystore() { return (keys_->path() / "other-ca").string(); }
+
+  void SetUp() override {
+    std::string why;
+    net_ = NetnsPair::create({kDaemonAddress, kClientAddress}, why);
+    if (!net_) GTEST_SKIP() << why;
+    daemon_xml_ = dir_.write("daemon.xml", workstation_config_for(net_->a(), kClientAddress));
+    client_xml_ = dir_.write("client.xml", workstation_config_for(net_->b(), kDaemonAddress));
+    sim::GloveSimConfig gc;
+    gc.realtime_priority = 60;
+    gc.seed = 21;
+    hand::SensorAngles still{};
+    glove_ =
+        std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::ConstantMotion>(still));
+    link_ = (dir_.path() / "glove").string();
+    glove_->serve_pty(link_);
+    cal_ = (dir_.path() / "calibration.ini").string();
+    calib::save_calibration(cal_,
+                            sim::truth_calibration(sim::GloveSensorModel::random_glove(21, 22, 8)));
+  }
+
+  void TearDown() override {
+    if (daemon_) {
+      daemon_->signal(SIGTERM);
+      (void)daemon_->wait_exit(10s);
+    }
+  }
+
+  /// hapticd-sim.ini on this test's glove, domain and scene, in the daemon's namespace.
+  std::vector<std::string> daemon_args(const std::vector<std::string>& dds_sets) const {
+    std::vector<std::string> a{
+        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+        "--set",    "glove.device=" + link_,
+        "--set",    "glove.calibration_file=" + cal_,
+        "--set",    "glove.calibration_dir=" + (dir_.path() / "state").string(),
+        "--set",    "touch.scene=" + write_scene(dir_),
+        "--set",    "dds.domain_id=" + std::to_string(dds::test::test_domain_id()),
+        "--set",    "dds.config_file=" + daemon_xml_};
+    for (const auto& s : dds_sets)
+      a.insert(a.end(), {"--set", s});
+    return a;
+  }
+
+  void start_secure_daemon() {
+    const auto sock = (dir_.path() / "notify").string();
+    notify_ = std::make_unique<NotifySocket>(sock);
+    daemon_ = net_->spawn(net_->a(), kExe,
+                          daemon_args({"dds.security=enforce", "dds.keystore=" + keystore(),
+                                       "dds.enclave=/hapticd/daemon"}),
+                          {"NOTIFY_SOCKET=" + sock}, err_path());
+    ASSERT_TRUE(notify_->wait_for("READY=1", 30s)) << read_file(err_path());
+  }
+
+  std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
+
+  /// A hapticd tool in the clients' namespace; `keystore` empty: without security.
+  dds::test::ToolResult client(const std::string& tool, std::vector<std::string> args,
+                               const std::string& keystore, const std::string& enclave,
+                               std::chrono::seconds timeout) const {
+    args.insert(args.end(), {"--domain", std::to_string(dds::test::test_domain_id()),
+                             "--dds-config", client_xml_});
+    if (!keystore.empty()) args.insert(args.end(), {"--keystore", keystore, "--enclave", enclave});
+    return net_->run(net_->b(), HAPTICD_BIN_DIR "/" + tool, args, scaled(timeout) + 30s);
+  }
+
+  /// The daemon's status JSON as the operator reads it over the veth (hapticd-ctl status).
+  std::string operator_status() const {
+    const auto r =
+        client("hapticd-ctl", {"status", "-t", "30"}, keystore(), "/hapticd/operator", 30s);
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    return r.out;
+  }
+
+  /// How many commands of `what` the daemon's log says it ran.
+  int daemon_logged(const std::string& what) const {
+    const std::string log = read_file(err_path());
+    int n = 0;
+    for (auto at = log.find(what); at != std::string::npos; at = log.find(what, at + 1))
+      ++n;
+    return n;
+  }
+
+  void expect_nothing_received_nothing_changed(const std::vector<Outsider>& outsiders);
+
+  static inline TempDir* keys_ = nullptr;
+  TempDir dir_;
+  std::unique_ptr<NetnsPair> net_;
+  std::string daemon_xml_, client_xml_, link_, cal_;
+  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::unique_ptr<NotifySocket> notify_;
+  std::unique_ptr<ChildProcess> daemon_;
+};
+
+TEST_F(SecureNetwork, ViewerReadsHandStateAndSceneButItsCommandIsRefused) {
+  start_secure_daemon();
+  const auto echo = client("hapticd-echo", {"hand_state", "-n", "3", "-t", "30"}, keystore(),
+                           "/hapticd/viewer", 30s);
+  ASSERT_EQ(echo.exit_code, 0) << echo.err << read_file(err_path());
+  EXPECT_NE(echo.out.find("sensor_count: 22"), std::string::npos) << echo.out;
+
+  {
+    // The scene, read in-process by a viewer participant made inside the clients' namespace.
+    std::unique_ptr<dds::Participant> viewer;
+    {
+      const NetnsPair::Enter in_b(*net_, net_->b());
+      dds::ParticipantConfig pc;
+      pc.domain_id = dds::test::test_domain_id();
+      pc.config = client_xml_;
+      pc.name = "scene-viewer";
+      pc.security = {dds::SecurityMode::enforce, keystore(), "/hapticd/viewer"};
+      viewer = std::make_unique<dds::Participant>(pc);
+    }
+    const auto topic = dds::make_topic<dds::SceneMsg>(*viewer, dds::kSceneTopic);
+    dds::Reader<dds::SceneMsg> reader(*viewer, topic, dds::qos_for_topic(dds::kSceneTopic));
+    std::vector<std::string> names;
+    EXPECT_TRUE(eventually(
+        [&] {
+          reader.take([&](const dds::SceneMsg& m, const dds_sample_info_t&) {
+            names.clear();
+            for (std::uint32_t i = 0; i < m.objects._length; ++i)
+              names.emplace_back(m.objects._buffer[i].name);
+          });
+          return !names.empty();
+        },
+        30s))
+        << "no scene over the veth";
+    EXPECT_EQ(names, std::vector<std::string>{"tetra"});
+  }
+
+  const auto ctl =
+      client("hapticd-ctl", {"enable-forces", "-t", "5"}, keystore(), "/hapticd/viewer", 5s);
+  EXPECT_EQ(ctl.exit_code, 2) << ctl.out << ctl.err;
+  EXPECT_NE(ctl.err.find("hapticd/command/request"), std::string::npos) << ctl.err;
+  EXPECT_NE(ctl.err.find("Not Allowed By Security"), std::string::npos) << ctl.err;
+  // No effect on the daemon.
+  const std::string status = operator_status();
+  EXPECT_NE(status.find("\"forces_enabled\":false"), std::string::npos) << status;
+  EXPECT_EQ(daemon_logged("forces enabled by command"), 0) << read_file(err_path());
+}
+
+TEST_F(SecureNetwork, OperatorEnablesForcesOverTheVeth) {
+  start_secure_daemon();
+  const auto ctl =
+      client("hapticd-ctl", {"enable-forces", "-t", "30"}, keystore(), "/hapticd/operator", 30s);
+  ASSERT_EQ(ctl.exit_code, 0) << ctl.out << ctl.err << read_file(err_path());
+  const std::string status = operator_status();
+  EXPECT_NE(status.find("\"forces_enabled\":true"), std::string::npos) << status;
+  EXPECT_EQ(daemon_logged("forces enabled by command"), 1) << read_file(err_path());
+}
+
+void SecureNetwork::expect_nothing_received_nothing_changed(
+    const std::vector<Outsider>& outsiders) {
+  for (const Outsider& o : outsiders) {
+    SCOPED_TRACE(o.what);
+    const std::string ks = o.other_ca ? other_keystore() : (*o.enclave ? keystore() : "");
+    const auto echo =
+        client("hapticd-echo", {"hand_state", "-n", "1", "-t", "4"}, ks, o.enclave, 4s);
+    EXPECT_EQ(echo.exit_code, o.echo_exit) << echo.out << echo.err;
+    EXPECT_EQ(echo.out, "");
+    const auto ctl = client("hapticd-ctl", {"enable-forces", "-t", "4"}, ks, o.enclave, 4s);
+    EXPECT_EQ(ctl.exit_code, o.ctl_exit) << ctl.out << ctl.err;
+    EXPECT_EQ(ctl.out, "");
+    if (o.ctl_exit == 2) {
+      EXPECT_NE(ctl.err.find("create participant"), std::string::npos) << ctl.err;
+      EXPECT_NE(ctl.err.find(o.enclave), std::string::npos) << ctl.err;
+    }
+  }
+  const std::string status = operator_status();
+  EXPECT_NE(status.find("\"forces_enabled\":false"), std::string::npos) << status;
+  EXPECT_EQ(daemon_logged("by command"), 0) << read_file(err_path());
+}
+
+// Joined but not trusted: nothing arrives (hapticd-echo exits 1), no reply (hapticd-ctl 3).
+TEST_F(SecureNetwork, UntrustedParticipantsReceiveNothingAndChangeNothing) {
+  start_secure_daemon();
+  expect_nothing_received_nothing_changed(
+      {{"no certificate", false, "", 1, 3}, {"another CA", true, "/hapticd/operator", 1, 3}});
+}
+
+// Bad permissions: their own participant is not created (2), and the tool says which enclave.
+TEST_F(SecureNetwork, TamperedOrExpiredPermissionsReceiveNothingAndChangeNothing) {
+  start_secure_daemon();
+  expect_nothing_received_nothing_changed(
+      {{"tampered permissions", false, "/hapticd/tampered", 2, 2},
+       {"expired permissions", false, "/hapticd/expired", 2, 2}});
+}
+
+TEST_F(SecureNetwork, SecurityOffOnTheVethIsRefusedByCheckAndAtStart) {
+  const std::vector<std::string> off{"dds.security=off"};
+  const auto check = net_->run(
+      net_->a(), kExe,
+      [&] {
+        auto a = daemon_args(off);
+        a.push_back("--check");
+        return a;
+      }(),
+      scaled(30s));
+  EXPECT_EQ(check.exit_code, 1) << check.out << check.err;
+  const std::string iface = "interface '" + net_->a().ifname + "' is not a loopback interface";
+  EXPECT_NE(check.err.find(iface), std::string::npos) << check.err;
+  EXPECT_NE(check.err.find("dds.allow_insecure_network = true"), std::string::npos) << check.err;
+  EXPECT_NE(check.err.find("hapticd-sim.ini"), std::string::npos) << check.err;
+
+  const auto start = net_->run(net_->a(), kExe, daemon_args(off), scaled(30s));
+  EXPECT_EQ(start.exit_code, 1) << start.out << start.err;
+  EXPECT_NE(start.err.find("refusing to start with dds.security = off"), std::string::npos)
+      << start.err;
+  EXPECT_NE(start.err.find(iface), std::string::npos) << start.err;
+
+  // The key named lets it through --check (the site's choice, said out loud).
+  const auto allowed = net_->run(
+      net_->a(), kExe,
+      [&] {
+        auto a = daemon_args({"dds.security=off", "dds.allow_insecure_network=true"});
+        a.push_back("--check");
+        return a;
+      }(),
+      scaled(30s));
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.err;
+}
+
+}  // namespace
+}  // namespace hapticd::test
