@@ -125,25 +125,88 @@ TEST(Netns, RefusesAddressesThatCouldBeRouted) {
   }
 }
 
-TEST(Netns, NetemDelaysWhatAnEndSends) {
+// Datagrams from b's end to a's, the receiver bound in a, the sender in b.
+struct Link {
+  explicit Link(const NetnsPair& net) : net_(net) {
+    const NetnsPair::Enter in_a(net, net.a());
+    rx = std::make_unique<Udp>(net.a().address, kPort);
+  }
+  bool send(const std::string& text) const {
+    const NetnsPair::Enter in_b(net_, net_.b());
+    const Udp tx(net_.b().address, 0);
+    return tx.send(net_.a().address, kPort, text);
+  }
+  const NetnsPair& net_;
+  std::unique_ptr<Udp> rx;
+};
+
+void expect_delay_loss_and_reordering(const NetnsPair& net) {
+  const Link link(net);
+  ASSERT_TRUE(link.rx->bound());
+  const auto sent = std::chrono::steady_clock::now();
+  ASSERT_TRUE(link.send("late"));
+  EXPECT_EQ(link.rx->receive(scaled(5000ms)), "late");
+  // A lower bound only: the impairment holds the datagram at least its delay.
+  EXPECT_GE(std::chrono::steady_clock::now() - sent, 190ms);
+
+  // All lost: nothing arrives.
+  net.impair(net.b(), Netem{100, 0, 0, 0});
+  ASSERT_TRUE(link.send("lost"));
+  EXPECT_EQ(link.rx->receive(500ms), "");
+
+  // Half sent at once, half delayed: the order of arrival differs from the order of sending.
+  net.impair(net.b(), Netem{0, 100, 0, 50});
+  std::string order;
+  for (char c = 'a'; c <= 't'; ++c)
+    ASSERT_TRUE(link.send(std::string(1, c)));
+  for (int i = 0; i < 20; ++i)
+    order += link.rx->receive(scaled(5000ms));
+  EXPECT_EQ(order.size(), 20U) << order;
+  EXPECT_NE(order, "abcdefghijklmnopqrst");
+  net.clear_impairment(net.b());
+  ASSERT_TRUE(link.send("clear"));
+  EXPECT_EQ(link.rx->receive(scaled(5000ms)), "clear");
+}
+
+TEST(Netns, NetemOnTheVethDelaysDropsAndReorders) {
   std::string why;
   const auto net = NetnsPair::create({"10.200.5.1", "10.200.5.2"}, why);
   if (!net) GTEST_SKIP() << why;
   const std::string no_netem = net->try_impair(net->b(), Netem{0, 200, 0, 0});
   if (!no_netem.empty()) GTEST_SKIP() << no_netem;
-  std::unique_ptr<Udp> rx;
+  expect_delay_loss_and_reordering(*net);
+}
+
+TEST(Netns, TheRelayLinkCarriesAndImpairsLikeNetem) {
+  std::string why;
+  const auto net = NetnsPair::create({"10.200.6.1", "10.200.6.2"}, why, NetnsLink::relay);
+  if (!net) GTEST_SKIP() << why;
+  EXPECT_EQ(net->link(), NetnsLink::relay);
   {
-    const NetnsPair::Enter in_a(*net, net->a());
-    rx = std::make_unique<Udp>("10.200.5.1", kPort);
+    const Link link(*net);
+    ASSERT_TRUE(link.rx->bound());
+    ASSERT_TRUE(link.send("through the relay"));
+    EXPECT_EQ(link.rx->receive(scaled(5000ms)), "through the relay");
   }
-  const NetnsPair::Enter in_b(*net, net->b());
-  const Udp tx("10.200.5.2", 0);
+  net->impair(net->b(), Netem{0, 200, 0, 0});
+  expect_delay_loss_and_reordering(*net);
+  const RelayCounts c = net->relay_counts(net->b());
+  EXPECT_GE(c.dropped, 1U);
+  EXPECT_GE(c.reordered, 1U);
+  EXPECT_GE(c.carried, 22U);
+}
+
+TEST(Netns, AnImpairedPairIsMadeWithOrWithoutNetem) {
+  std::string why, why_relay;
+  const auto net =
+      NetnsPair::create_impaired({"10.200.7.1", "10.200.7.2"}, Netem{0, 200, 0, 0}, why, why_relay);
+  if (!net) GTEST_SKIP() << why;
+  EXPECT_EQ(net->link() == NetnsLink::relay, !why_relay.empty()) << why_relay;
+  const Link link(*net);
   const auto sent = std::chrono::steady_clock::now();
-  ASSERT_TRUE(tx.send("10.200.5.1", kPort, "late"));
-  EXPECT_EQ(rx->receive(scaled(5000ms)), "late");
-  // A lower bound only: netem holds the datagram at least its delay.
+  ASSERT_TRUE(link.send("late"));
+  EXPECT_EQ(link.rx->receive(scaled(5000ms)), "late");
   EXPECT_GE(std::chrono::steady_clock::now() - sent, 190ms);
-  net->clear_impairment(net->b());
 }
 
 }  // namespace

@@ -3,15 +3,24 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <linux/if.h>
+#include <linux/if_tun.h>
+#include <poll.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <map>
+#include <mutex>
+#include <random>
 #include <sstream>
+#include <thread>
 
 namespace hapticd::test {
 namespace {
@@ -94,6 +103,122 @@ void sweep_stale_namespaces() {
 
 }  // namespace
 
+// The relay link's thread: reads each IP packet one tun device sends, and after the sender's
+// impairment (netem's model: loss, then a delay of delay +/- jitter, or none for a reordered one)
+// writes it into the other tun device.
+class NetnsPair::Relay {
+ public:
+  Relay(int fd_a, int fd_b) : fds_{fd_a, fd_b} {
+    if (::pipe2(wake_, O_CLOEXEC | O_NONBLOCK) != 0) {
+      ::close(fd_a);
+      ::close(fd_b);
+      throw NetnsError("netns: relay: pipe: " + std::string(std::strerror(errno)));
+    }
+    thread_ = std::thread([this] { run(); });
+  }
+  ~Relay() {
+    stop_ = true;
+    const char c = 0;
+    (void)!::write(wake_[1], &c, 1);
+    thread_.join();
+    for (int fd : {fds_[0], fds_[1], wake_[0], wake_[1]})
+      ::close(fd);
+  }
+  Relay(const Relay&) = delete;
+  Relay& operator=(const Relay&) = delete;
+
+  void set(int from, const Netem& netem) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    netem_[from] = netem;
+  }
+  RelayCounts counts(int from) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return counts_[from];
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct Pending {
+    int to;
+    std::vector<char> packet;
+  };
+
+  void run() {
+    std::mt19937_64 rng(20);  // seeded: the same impairment pattern every run
+    std::multimap<Clock::time_point, Pending> queue;  // stable: equal times keep their order
+    std::vector<char> buf(65536);
+    while (!stop_) {
+      int timeout_ms = 100;
+      if (!queue.empty()) {
+        const auto left = queue.begin()->first - Clock::now();
+        timeout_ms = static_cast<int>(
+            std::max<std::int64_t>(0, std::chrono::ceil<std::chrono::milliseconds>(left).count()));
+      }
+      pollfd p[3] = {{fds_[0], POLLIN, 0}, {fds_[1], POLLIN, 0}, {wake_[0], POLLIN, 0}};
+      (void)::poll(p, 3, timeout_ms);
+      for (int from = 0; from < 2; ++from) {
+        if ((p[from].revents & POLLIN) == 0) continue;
+        for (;;) {
+          const ssize_t n = ::read(fds_[from], buf.data(), buf.size());
+          if (n <= 0) break;
+          carry(from, buf.data(), static_cast<std::size_t>(n), rng, queue);
+        }
+      }
+      const auto now = Clock::now();
+      while (!queue.empty() && queue.begin()->first <= now) {
+        const Pending& q = queue.begin()->second;
+        (void)!::write(fds_[q.to], q.packet.data(), q.packet.size());
+        queue.erase(queue.begin());
+      }
+    }
+  }
+
+  void carry(int from, const char* data, std::size_t size, std::mt19937_64& rng,
+             std::multimap<Clock::time_point, Pending>& queue) {
+    Netem n;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      n = netem_[from];
+    }
+    std::uniform_real_distribution<double> percent(0.0, 100.0);
+    const int to = 1 - from;
+    if (n.loss_percent > 0 && percent(rng) < n.loss_percent) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++counts_[from].dropped;
+      return;
+    }
+    double delay_ms = n.delay_ms;
+    if (n.jitter_ms > 0) {
+      delay_ms += std::uniform_real_distribution<double>(-n.jitter_ms, n.jitter_ms)(rng);
+    }
+    bool reordered = false;
+    if (n.reorder_percent > 0 && percent(rng) < n.reorder_percent) {
+      delay_ms = 0;
+      reordered = true;
+    }
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ++counts_[from].carried;
+      if (reordered && !queue.empty()) ++counts_[from].reordered;
+    }
+    if (delay_ms <= 0) {
+      (void)!::write(fds_[to], data, size);
+      return;
+    }
+    const auto due = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double, std::milli>(delay_ms));
+    queue.emplace(due, Pending{to, std::vector<char>(data, data + size)});
+  }
+
+  std::array<int, 2> fds_;
+  int wake_[2] = {-1, -1};
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;
+  std::array<Netem, 2> netem_{};
+  std::array<RelayCounts, 2> counts_{};
+  std::thread thread_;
+};
+
 std::string run_iproute(const std::vector<std::string>& argv) {
   if (argv.empty() || argv[0].empty()) throw NetnsError("netns: iproute2 (ip, tc) not installed");
   const auto r = daemon::dds::test::run_command(argv, kCommandTimeout);
@@ -109,20 +234,37 @@ std::string run_iproute(const std::vector<std::string>& argv) {
   return r.out;
 }
 
-std::unique_ptr<NetnsPair> NetnsPair::create(const NetnsAddresses& addresses, std::string& why) {
+std::unique_ptr<NetnsPair> NetnsPair::create(const NetnsAddresses& addresses, std::string& why,
+                                             NetnsLink link) {
   if (ip_program().empty()) {
     why = "network namespaces unavailable: iproute2's 'ip' is not installed (tools/setup-deps)";
     return nullptr;
   }
   try {
-    return std::make_unique<NetnsPair>(addresses);
+    return std::make_unique<NetnsPair>(addresses, link);
   } catch (const NetnsError& e) {
     why = std::string("network namespaces unavailable (needs root or CAP_NET_ADMIN): ") + e.what();
     return nullptr;
   }
 }
 
-NetnsPair::NetnsPair(const NetnsAddresses& addresses) {
+std::unique_ptr<NetnsPair> NetnsPair::create_impaired(const NetnsAddresses& addresses,
+                                                      const Netem& netem, std::string& why,
+                                                      std::string& why_relay) {
+  auto pair = create(addresses, why, NetnsLink::veth);
+  if (!pair) return nullptr;
+  why_relay = pair->try_impair(pair->a(), netem);
+  if (why_relay.empty()) why_relay = pair->try_impair(pair->b(), netem);
+  if (why_relay.empty()) return pair;
+  pair.reset();
+  pair = create(addresses, why, NetnsLink::relay);
+  if (!pair) return nullptr;
+  pair->impair(pair->a(), netem);
+  pair->impair(pair->b(), netem);
+  return pair;
+}
+
+NetnsPair::NetnsPair(const NetnsAddresses& addresses, NetnsLink link) : link_(link) {
   require_private_address(addresses.a);
   require_private_address(addresses.b);
   if (addresses.prefix < 8 || addresses.prefix > 30) {
@@ -141,9 +283,22 @@ NetnsPair::NetnsPair(const NetnsAddresses& addresses) {
     made_a_ = true;
     run_iproute({ip, "netns", "add", b_.ns});
     made_b_ = true;
-    // Both ends made straight inside their namespaces: nothing appears in the host's.
-    run_iproute({ip, "link", "add", a_.ifname, "netns", a_.ns, "type", "veth", "peer", "name",
-                 b_.ifname, "netns", b_.ns});
+    if (link_ == NetnsLink::veth) {
+      // Both ends made straight inside their namespaces: nothing appears in the host's.
+      run_iproute({ip, "link", "add", a_.ifname, "netns", a_.ns, "type", "veth", "peer", "name",
+                   b_.ifname, "netns", b_.ns});
+    } else {
+      // Each tun device made by this thread inside its namespace; it lives while its fd is open.
+      const int fa = open_tun(a_);
+      int fb = -1;
+      try {
+        fb = open_tun(b_);
+      } catch (...) {
+        ::close(fa);
+        throw;
+      }
+      relay_ = std::make_unique<Relay>(fa, fb);
+    }
     for (const NetnsSide* s : {&a_, &b_}) {
       run_iproute({ip, "-n", s->ns, "addr", "add", s->address + prefix, "dev", s->ifname});
       run_iproute({ip, "-n", s->ns, "link", "set", s->ifname, "up"});
@@ -159,7 +314,23 @@ NetnsPair::~NetnsPair() {
   teardown();
 }
 
+int NetnsPair::open_tun(const NetnsSide& side) const {
+  const Enter in(*this, side);
+  const int fd = ::open("/dev/net/tun", O_RDWR | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw NetnsError("netns: open /dev/net/tun: " + std::string(std::strerror(errno)));
+  ifreq ifr{};
+  ifr.ifr_flags = IFF_TUN | IFF_NO_PI;
+  side.ifname.copy(ifr.ifr_name, IFNAMSIZ - 1);
+  if (::ioctl(fd, TUNSETIFF, &ifr) != 0) {
+    const std::string err = std::strerror(errno);
+    ::close(fd);
+    throw NetnsError("netns: TUNSETIFF " + side.ifname + " in " + side.ns + ": " + err);
+  }
+  return fd;
+}
+
 void NetnsPair::teardown() noexcept {
+  relay_.reset();  // closes the tun devices
   // Deleting a namespace deletes the veth end inside it, and with it the peer.
   for (auto [made, side] : {std::pair{&made_a_, &a_}, std::pair{&made_b_, &b_}}) {
     if (!*made) continue;
@@ -173,6 +344,13 @@ void NetnsPair::teardown() noexcept {
 }
 
 void NetnsPair::impair(const NetnsSide& side, const Netem& netem) const {
+  if (netem.reorder_percent > 0 && netem.delay_ms <= 0) {
+    throw NetnsError("netns: netem reordering needs a delay");
+  }
+  if (relay_) {
+    relay_->set(side.ns == b_.ns ? 1 : 0, netem);
+    return;
+  }
   std::vector<std::string> argv{tc_program(), "-n",        side.ns, "qdisc", "replace",
                                 "dev",        side.ifname, "root",  "netem"};
   if (netem.loss_percent > 0) argv.insert(argv.end(), {"loss", number(netem.loss_percent) + "%"});
@@ -181,7 +359,6 @@ void NetnsPair::impair(const NetnsSide& side, const Netem& netem) const {
     if (netem.jitter_ms > 0) argv.push_back(std::to_string(netem.jitter_ms) + "ms");
   }
   if (netem.reorder_percent > 0) {
-    if (netem.delay_ms <= 0) throw NetnsError("netns: netem reordering needs a delay");
     argv.insert(argv.end(), {"reorder", number(netem.reorder_percent) + "%", "50%"});
   }
   if (tc_program().empty()) throw NetnsError("netns: iproute2's 'tc' is not installed");
@@ -197,7 +374,15 @@ std::string NetnsPair::try_impair(const NetnsSide& side, const Netem& netem) con
   }
 }
 
+RelayCounts NetnsPair::relay_counts(const NetnsSide& side) const {
+  return relay_ ? relay_->counts(side.ns == b_.ns ? 1 : 0) : RelayCounts{};
+}
+
 void NetnsPair::clear_impairment(const NetnsSide& side) const {
+  if (relay_) {
+    relay_->set(side.ns == b_.ns ? 1 : 0, Netem{});
+    return;
+  }
   try {
     run_iproute({tc_program(), "-n", side.ns, "qdisc", "del", "dev", side.ifname, "root"});
   } catch (const NetnsError&) {

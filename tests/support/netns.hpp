@@ -2,9 +2,11 @@
 // test assigns (private 10.200.x.y/30 addresses: nothing is routed, nothing leaves the machine),
 // child processes run inside either namespace (`ip netns exec`), an optional `tc netem` impairment
 // (loss, delay, reordering) on either end, and everything deleted when the object goes, even when
-// the test fails. Names carry the test process's id and a counter, so parallel tests never meet;
-// namespaces left by a test process that was killed (its id no longer running) are deleted by the
-// next one that makes a pair.
+// the test fails. Where the kernel has no sch_netem, a relay link (a tun device in each namespace
+// and a thread carrying the packets between them) applies the same impairments in user space. Names
+// carry the test process's id and a counter, so parallel tests never meet; namespaces left by a
+// test process that was killed (its id no longer running) are deleted by the next one that makes a
+// pair.
 //
 // Needs root or CAP_NET_ADMIN and iproute2's `ip` (and `tc` for netem). Where a namespace cannot
 // be made, NetnsPair::create returns null with the reason, for GTEST_SKIP:
@@ -17,6 +19,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -56,12 +59,36 @@ struct Netem {
   double reorder_percent = 0;
 };
 
+/// What a relay link has carried so far, per direction (a -> b, b -> a).
+struct RelayCounts {
+  std::uint64_t carried = 0;
+  std::uint64_t dropped = 0;
+  std::uint64_t reordered = 0;  ///< sent at once, ahead of delayed ones
+};
+
+/// What joins the two namespaces.
+enum class NetnsLink {
+  /// A veth pair; impair() puts tc netem on it.
+  veth,
+  /// One tun device in each namespace, and a thread of the test process that carries every IP
+  /// packet from one to the other: impair() applies the same loss, delay, jitter and reordering
+  /// there (netem's model, from a seeded generator). For kernels without sch_netem.
+  relay,
+};
+
 class NetnsPair {
  public:
   /// The pair, or null with `why` saying what could not be done (no `ip`, not permitted, ...).
-  static std::unique_ptr<NetnsPair> create(const NetnsAddresses& addresses, std::string& why);
+  static std::unique_ptr<NetnsPair> create(const NetnsAddresses& addresses, std::string& why,
+                                           NetnsLink link = NetnsLink::veth);
+  /// A pair with `netem` applied to what each end sends: a veth pair with tc netem where the
+  /// kernel has it, else a relay link (`why_relay` then says why); null with `why` where no
+  /// namespace can be made.
+  static std::unique_ptr<NetnsPair> create_impaired(const NetnsAddresses& addresses,
+                                                    const Netem& netem, std::string& why,
+                                                    std::string& why_relay);
   /// Throws NetnsError where create would return null.
-  explicit NetnsPair(const NetnsAddresses& addresses);
+  explicit NetnsPair(const NetnsAddresses& addresses, NetnsLink link = NetnsLink::veth);
   ~NetnsPair();
   NetnsPair(const NetnsPair&) = delete;
   NetnsPair& operator=(const NetnsPair&) = delete;
@@ -69,14 +96,18 @@ class NetnsPair {
   [[nodiscard]] const NetnsSide& a() const noexcept { return a_; }
   [[nodiscard]] const NetnsSide& b() const noexcept { return b_; }
 
-  /// Applies `netem` to what `side`'s interface sends (replacing an earlier one); throws
-  /// NetnsError with tc's message when it cannot (a kernel without sch_netem says "Specified
-  /// qdisc kind is unknown").
+  [[nodiscard]] NetnsLink link() const noexcept { return link_; }
+
+  /// Applies `netem` to what `side`'s interface sends (replacing an earlier one). On a veth link
+  /// through tc: throws NetnsError with tc's message when it cannot (a kernel without sch_netem
+  /// says "Specified qdisc kind is unknown"); on a relay link, in the relay.
   void impair(const NetnsSide& side, const Netem& netem) const;
   /// impair, or the reason it cannot be done ("" when applied), for GTEST_SKIP.
   std::string try_impair(const NetnsSide& side, const Netem& netem) const;
   /// Removes an impairment of `side` (nothing when there is none).
   void clear_impairment(const NetnsSide& side) const;
+  /// A relay link's counts of what `side` sent (zeros on a veth link).
+  [[nodiscard]] RelayCounts relay_counts(const NetnsSide& side) const;
 
   /// The command line that runs `exe args...` inside `side`'s namespace.
   [[nodiscard]] std::vector<std::string> command_in(const NetnsSide& side, const std::string& exe,
@@ -106,12 +137,16 @@ class NetnsPair {
   };
 
  private:
+  class Relay;
+  int open_tun(const NetnsSide& side) const;
   void teardown() noexcept;
 
+  NetnsLink link_;
   NetnsSide a_;
   NetnsSide b_;
   bool made_a_ = false;
   bool made_b_ = false;
+  std::unique_ptr<Relay> relay_;
 };
 
 /// Runs `ip ARGS...` (or another iproute2 program by full argv), returns its output; throws
