@@ -8,7 +8,9 @@
 // Skipped, with the reason, where network namespaces cannot be made.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -19,6 +21,7 @@
 
 #include "daemon_process.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
@@ -126,7 +129,16 @@ class SecureNetwork : public ::testing::Test {
 
   void SetUp() override {
     std::string why;
-    net_ = NetnsPair::create({kDaemonAddress, kClientAddress}, why);
+    if (impairment_) {
+      std::string why_relay;
+      net_ = NetnsPair::create_impaired({kDaemonAddress, kClientAddress}, *impairment_, why,
+                                        why_relay);
+      if (net_ && !why_relay.empty()) {
+        std::printf("impairment applied by the relay link, not tc netem: %s\n", why_relay.c_str());
+      }
+    } else {
+      net_ = NetnsPair::create({kDaemonAddress, kClientAddress}, why);
+    }
     if (!net_) GTEST_SKIP() << why;
     daemon_xml_ = dir_.write("daemon.xml", workstation_config_for(net_->a(), kClientAddress));
     client_xml_ = dir_.write("client.xml", workstation_config_for(net_->b(), kDaemonAddress));
@@ -207,6 +219,8 @@ class SecureNetwork : public ::testing::Test {
   void expect_nothing_received_nothing_changed(const std::vector<Outsider>& outsiders);
 
   static inline TempDir* keys_ = nullptr;
+  /// Set by a derived fixture: both ends impaired so (tc netem, or the relay link without it).
+  std::optional<Netem> impairment_;
   TempDir dir_;
   std::unique_ptr<NetnsPair> net_;
   std::string daemon_xml_, client_xml_, link_, cal_;
@@ -341,6 +355,86 @@ TEST_F(SecureNetwork, SecurityOffOnTheVethIsRefusedByCheckAndAtStart) {
       }(),
       scaled(30s));
   EXPECT_EQ(allowed.exit_code, 0) << allowed.err;
+}
+
+// The network: 5 % loss, 20 +/- 5 ms delay, a quarter of the packets reordered, on what
+// each end sends; security on.
+class SecureImpairedNetwork : public SecureNetwork {
+ protected:
+  SecureImpairedNetwork() { impairment_ = Netem{5, 20, 5, 25}; }
+};
+
+// "window: 1000.0 Hz over 1.00 s, 1000 samples, ..." lines of hapticd-echo --rate: their counts.
+std::vector<long> window_samples(const std::string& out) {
+  std::vector<long> n;
+  const std::regex line("window: [0-9.]+ Hz over [0-9.]+ s, ([0-9]+) samples");
+  for (auto it = std::sregex_iterator(out.begin(), out.end(), line); it != std::sregex_iterator();
+       ++it)
+    n.push_back(std::stol((*it)[1]));
+  return n;
+}
+
+TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
+  start_secure_daemon();
+  // Hand state keeps arriving: once the first samples are in (the secure handshake over the
+  // impaired link takes a few round trips), every later one-second window of the watch has some.
+  // (Best-effort hand state: a sample overtaken by a newer one is dropped by the reader, so
+  // reordering costs more samples than the loss does.)
+  const auto rate = client("hapticd-echo", {"hand_state", "--rate", "-t", "12"}, keystore(),
+                           "/hapticd/viewer", 12s);
+  EXPECT_EQ(rate.exit_code, 0) << rate.err;
+  std::printf("hapticd-echo over the impaired link:\n%s", rate.out.c_str());
+  const auto windows = window_samples(rate.out);
+  const auto first = std::find_if(windows.begin(), windows.end(), [](long n) { return n > 0; });
+  ASSERT_NE(first, windows.end()) << "no hand state over the impaired link\n" << rate.out;
+  EXPECT_GE(windows.end() - first, 3) << "hand state only at the end\n" << rate.out;
+  for (auto it = first; it != windows.end(); ++it)
+    EXPECT_GT(*it, 0) << "an empty window after samples arrived:\n" << rate.out;
+
+  // Commands exactly once: an operator client re-sending every 5 ms, far below the round trip
+  // (2 x 20 ms), so each request goes out many times; the daemon runs each once (request ids).
+  std::unique_ptr<dds::Participant> op;
+  {
+    const NetnsPair::Enter in_b(*net_, net_->b());
+    dds::ParticipantConfig pc;
+    pc.domain_id = dds::test::test_domain_id();
+    pc.config = client_xml_;
+    pc.name = "impaired-operator";
+    pc.security = {dds::SecurityMode::enforce, keystore(), "/hapticd/operator"};
+    op = std::make_unique<dds::Participant>(pc);
+  }
+  const auto request_topic =
+      dds::make_topic<dds::CommandRequestMsg>(*op, dds::kCommandRequestTopic);
+  dds::Reader<dds::CommandRequestMsg> sent(*op, request_topic,
+                                           dds::qos_for_topic(dds::kCommandRequestTopic));
+  dds::CommandClient client(*op, "impaired-operator");
+  constexpr int kRounds = 3;
+  for (int i = 0; i < kRounds; ++i) {
+    for (const auto cmd : {dds::kCmdEnableForces, dds::kCmdDisableForces}) {
+      const auto reply = client.call(cmd, "", scaled(60s), 5ms);
+      ASSERT_TRUE(reply) << cmd << ": no reply\n" << read_file(err_path());
+      EXPECT_TRUE(reply->ok) << cmd << ": " << reply->message;
+    }
+  }
+  std::size_t copies = 0;
+  sent.take([&](const dds::CommandRequestMsg&, const dds_sample_info_t&) { ++copies; }, 4096);
+  EXPECT_GT(copies, static_cast<std::size_t>(2 * kRounds)) << "no request was re-sent";
+  EXPECT_EQ(daemon_logged("forces enabled by command"), kRounds) << read_file(err_path());
+  EXPECT_EQ(daemon_logged("forces disabled by command"), kRounds) << read_file(err_path());
+
+  // The servo's figures (overruns, wake-up p99) are load-dependent, not asserted here: the
+  // same-run comparison with the network clean is in docs/BENCHMARKS.md. Printed for the log.
+  std::printf("status over the impaired link: %s", operator_status().c_str());
+  if (net_->link() == NetnsLink::relay) {
+    for (const NetnsSide* side : {&net_->a(), &net_->b()}) {
+      const RelayCounts c = net_->relay_counts(*side);
+      std::printf("relay, from %s: %llu carried, %llu dropped, %llu reordered\n", side->ns.c_str(),
+                  static_cast<unsigned long long>(c.carried),
+                  static_cast<unsigned long long>(c.dropped),
+                  static_cast<unsigned long long>(c.reordered));
+      EXPECT_GT(c.dropped, 0U);  // the impairment was there
+    }
+  }
 }
 
 }  // namespace
