@@ -28,7 +28,9 @@
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "keystore.hpp"
+#include "keystore_edit.hpp"
 #include "netns.hpp"
+#include "netns_dds.hpp"
 #include "test_domain.hpp"
 
 namespace hapticd::test {
@@ -41,24 +43,6 @@ namespace ks = hapticd::tools::keystore;
 const std::string kExe = HAPTICD_BIN_DIR "/hapticd";
 constexpr const char* kDaemonAddress = "10.200.20.1";
 constexpr const char* kClientAddress = "10.200.20.2";
-
-// The shipped workstation config with its two marked places edited as a site would: the
-// interface (the veth end of `self`) and the peers (both ends' addresses).
-std::string workstation_config_for(const NetnsSide& self, const std::string& peer) {
-  std::string xml = read_file(HAPTICD_CONFIG_DIR "/dds/cyclonedds-workstation.xml");
-  const std::string iface = "<NetworkInterface name=\"eth0\" />";
-  const std::string local = "<Peer Address=\"127.0.0.1\" />";
-  const auto i = xml.find(iface);
-  const auto p = xml.find(local);
-  if (i == std::string::npos || p == std::string::npos) {
-    ADD_FAILURE() << "cyclonedds-workstation.xml no longer has its marked interface and peer";
-    return {};
-  }
-  xml.replace(p, local.size(),
-              "<Peer Address=\"" + self.address + "\" /><Peer Address=\"" + peer + "\" />");
-  xml.replace(i, iface.size(), "<NetworkInterface name=\"" + self.ifname + "\" />");
-  return xml;
-}
 
 // A small closed tetrahedron scene, so the scene topic has an object without the demo's 100k
 // triangles.
@@ -95,30 +79,15 @@ class SecureNetwork : public ::testing::Test {
     ks::create(b);
     ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
     // Tampered: the signed viewer permissions edited to allow everything by default.
-    const auto p7s = a / "enclaves/hapticd/tampered/permissions.p7s";
-    std::string text = read_file(p7s);
-    const auto at = text.find("<default>DENY</default>");
-    ASSERT_NE(at, std::string::npos);
-    text.replace(at, 23, "<default>ALLOW</default>");
-    std::filesystem::remove(p7s);
-    std::ofstream(p7s) << text;
-    // Expired: an operator's permissions whose validity ended in 2020, properly signed by the CA
-    // (openssl smime, as docs/SECURITY.md and the spec sign them).
+    tamper_permissions(a / "enclaves/hapticd/tampered");
+    // Expired: an operator's permissions whose validity ended in 2020, properly signed by the CA.
     const auto dir = a / "enclaves/hapticd/expired";
-    std::string xml = read_file(dir / "permissions.xml");
+    std::string xml = read_text(dir / "permissions.xml");
     xml = std::regex_replace(xml, std::regex("<not_before>[^<]*</not_before>"),
                              "<not_before>2019-01-01T00:00:00</not_before>");
     xml = std::regex_replace(xml, std::regex("<not_after>[^<]*</not_after>"),
                              "<not_after>2020-01-01T00:00:00</not_after>");
-    std::filesystem::remove(dir / "permissions.xml");
-    std::ofstream(dir / "permissions.xml") << xml;
-    std::filesystem::remove(dir / "permissions.p7s");
-    const auto r = dds::test::run_command(
-        {"/usr/bin/openssl", "smime", "-sign", "-text", "-md", "sha256", "-in",
-         (dir / "permissions.xml").string(), "-out", (dir / "permissions.p7s").string(), "-signer",
-         (a / "public/ca.cert.pem").string(), "-inkey", (a / "private/ca.key.pem").string()},
-        20s);
-    ASSERT_EQ(r.exit_code, 0) << r.err;
+    resign_permissions(a, dir, xml);
   }
   static void TearDownTestSuite() {
     delete keys_;

@@ -19,9 +19,13 @@ target_include_directories(bench_view_switch PRIVATE ${PROJECT_SOURCE_DIR}/daemo
   ${PROJECT_SOURCE_DIR}/tests/support)
 # DDS Security's cost on the hand-state hop: off, data signed, data encrypted, in the same run
 # (docs/BENCHMARKS.md, "DDS Security").
+# Also across a veth pair between two network namespaces, with ddsperf's figures in the same run.
 hapticd_add_bench(NAME bench_dds_security
   SOURCES bench_dds_security.cpp
-  LIBS hapticd::daemon_dds hapticd_keystore hapticd::tools_common)
+  LIBS hapticd::daemon_dds hapticd_keystore hapticd::tools_common hapticd::test_netns
+    hapticd::drivers_sim hapticd::calibration hapticd::hand_model)
+add_dependencies(bench_dds_security hapticd hapticd-echo)
+target_include_directories(bench_dds_security PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 # A tick's force-device calls through the sim plug-in against the same devices in-process
 # (docs/BENCHMARKS.md, "Force-device plug-ins"). Run: build/ci/bin/bench_force_plugin
 hapticd_add_bench(NAME bench_force_plugin

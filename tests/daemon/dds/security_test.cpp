@@ -21,6 +21,7 @@
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/publisher.hpp"
 #include "keystore.hpp"
+#include "keystore_edit.hpp"
 #include "run_tool.hpp"
 #include "test_domain.hpp"
 
@@ -71,13 +72,7 @@ class SecureDaemon : public ::testing::Test {
     ks::create(b);
     ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
     // Tampered: the signed viewer permissions edited to allow everything by default.
-    const auto p7s = a / "enclaves/hapticd/tampered/permissions.p7s";
-    std::string text = hapticd::test::read_file(p7s);
-    const auto at = text.find("<default>DENY</default>");
-    ASSERT_NE(at, std::string::npos);
-    text.replace(at, 23, "<default>ALLOW</default>");
-    std::filesystem::remove(p7s);
-    std::ofstream(p7s) << text;
+    hapticd::test::tamper_permissions(a / "enclaves/hapticd/tampered");
   }
   static void TearDownTestSuite() {
     delete dir_;
