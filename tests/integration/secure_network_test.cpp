@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <optional>
 #include <regex>
@@ -260,11 +261,14 @@ void SecureNetwork::expect_nothing_received_nothing_changed(
   for (const Outsider& o : outsiders) {
     SCOPED_TRACE(o.what);
     const std::string ks = o.other_ca ? other_keystore() : (*o.enclave ? keystore() : "");
-    const auto echo =
-        client("hapticd-echo", {"hand_state", "-n", "1", "-t", "4"}, ks, o.enclave, 4s);
+    // The reader and the commander at once (each waits its 4 s out when refused).
+    auto reading = std::async(std::launch::async, [&] {
+      return client("hapticd-echo", {"hand_state", "-n", "1", "-t", "4"}, ks, o.enclave, 4s);
+    });
+    const auto ctl = client("hapticd-ctl", {"enable-forces", "-t", "4"}, ks, o.enclave, 4s);
+    const auto echo = reading.get();
     EXPECT_EQ(echo.exit_code, o.echo_exit) << echo.out << echo.err;
     EXPECT_EQ(echo.out, "");
-    const auto ctl = client("hapticd-ctl", {"enable-forces", "-t", "4"}, ks, o.enclave, 4s);
     EXPECT_EQ(ctl.exit_code, o.ctl_exit) << ctl.out << ctl.err;
     EXPECT_EQ(ctl.out, "");
     if (o.ctl_exit == 2) {
