@@ -19,7 +19,7 @@ namespace hapticd::daemon {
 /// Why the daemon must not start with `cfg`'s DDS settings: with dds.security = off and
 /// dds.allow_insecure_network = false, a Cyclone config that may reach beyond this host
 /// (dds::network_exposure) gives the message naming the interface and the keys; "" otherwise.
-/// The start (DdsBridge) and hapticd --check (check_modules) apply the same rule.
+/// The start (DdsBridge) and hapticd --check (main.cpp, after check_modules) apply it alike.
 std::string insecure_network_refusal(const DdsConfig& cfg);
 
 /// Converts one servo tick into the DDS samples (hand state, force command, contacts).

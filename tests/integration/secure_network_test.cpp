@@ -83,7 +83,7 @@ class SecureNetwork : public ::testing::Test {
     tamper_permissions(a / "enclaves/hapticd/tampered");
     // Expired: an operator's permissions whose validity ended in 2020, properly signed by the CA.
     const auto dir = a / "enclaves/hapticd/expired";
-    std::string xml = read_text(dir / "permissions.xml");
+    std::string xml = read_file(dir / "permissions.xml");
     xml = std::regex_replace(xml, std::regex("<not_before>[^<]*</not_before>"),
                              "<not_before>2019-01-01T00:00:00</not_before>");
     xml = std::regex_replace(xml, std::regex("<not_after>[^<]*</not_after>"),
@@ -178,13 +178,7 @@ class SecureNetwork : public ::testing::Test {
   }
 
   /// How many commands of `what` the daemon's log says it ran.
-  int daemon_logged(const std::string& what) const {
-    const std::string log = read_file(err_path());
-    int n = 0;
-    for (auto at = log.find(what); at != std::string::npos; at = log.find(what, at + 1))
-      ++n;
-    return n;
-  }
+  int daemon_logged(const std::string& what) const { return count_of(read_file(err_path()), what); }
 
   void expect_nothing_received_nothing_changed(const std::vector<Outsider>& outsiders);
 

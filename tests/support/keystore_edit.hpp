@@ -5,20 +5,13 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include "run_tool.hpp"
+#include "test_files.hpp"
 
 namespace hapticd::test {
-
-inline std::string read_text(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 /// Replaces a file (the keystore writes its files read-only for others, and links some).
 inline void replace_file(const std::filesystem::path& p, const std::string& text) {
@@ -29,7 +22,7 @@ inline void replace_file(const std::filesystem::path& p, const std::string& text
 /// Edits `enclave_dir`'s signed permissions.p7s to allow everything by default: tampered.
 inline void tamper_permissions(const std::filesystem::path& enclave_dir) {
   const auto p7s = enclave_dir / "permissions.p7s";
-  std::string text = read_text(p7s);
+  std::string text = read_file(p7s);
   const std::string deny = "<default>DENY</default>";
   const auto at = text.find(deny);
   if (at == std::string::npos) throw std::runtime_error(p7s.string() + ": no " + deny);

@@ -3,22 +3,18 @@
 // end's veth or tun device) and the unicast peers (both ends' addresses).
 #pragma once
 
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include "netns.hpp"
+#include "test_files.hpp"
 
 namespace hapticd::test {
 
 /// The edited XML; throws NetnsError when the shipped file lost its marked lines.
 inline std::string workstation_config_for(const NetnsSide& self, const std::string& peer) {
   const std::string path = HAPTICD_CONFIG_DIR "/dds/cyclonedds-workstation.xml";
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string xml = text.str();
+  std::string xml = read_file(path);
   const std::string iface = "<NetworkInterface name=\"eth0\" />";
   const std::string local = "<Peer Address=\"127.0.0.1\" />";
   const auto i = xml.find(iface);

@@ -212,6 +212,14 @@ void three_setups(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_HandStateHop)->Apply(three_setups);
 BENCHMARK(BM_HandStateHopVeth)->Apply(three_setups);
 
+// Labels a veth benchmark; false (skipped with the reason) when the pair could not be made.
+bool veth_ready(benchmark::State& state, int mode, const char* what) {
+  state.SetLabel(std::string(label_of(mode)) + what);
+  if (g_net) return true;
+  state.SkipWithError(g_no_net.c_str());
+  return false;
+}
+
 // ddsperf's Cyclone config for one end in set-up `mode`: the end's hapticd config plus a
 // Security element naming the "/bench/ddsperf" enclave (whose permissions allow every topic:
 // ddsperf's are not hapticd's) and the keystore's governance.
@@ -261,11 +269,7 @@ double median(std::vector<double> v) {
 // the per-second lines after the first two (the handshake) give the round-trip figures.
 void BM_DdsperfVeth(benchmark::State& state) {
   const int mode = static_cast<int>(state.range(0));
-  state.SetLabel(std::string(label_of(mode)) + ", ddsperf across a veth pair");
-  if (!g_net) {
-    state.SkipWithError(g_no_net.c_str());
-    return;
-  }
+  if (!veth_ready(state, mode, ", ddsperf across a veth pair")) return;
   const std::string ddsperf = "/usr/bin/ddsperf";
   if (::access(ddsperf.c_str(), X_OK) != 0) {
     state.SkipWithError("no /usr/bin/ddsperf (Debian's cyclonedds-tools)");
@@ -319,11 +323,7 @@ BENCHMARK(BM_DdsperfVeth)->Apply(three_setups);
 // (mode 0, allow_insecure_network) or ENCRYPT (mode 2): hapticd-sim.ini on this run's glove.
 void BM_ServoWakeupVeth(benchmark::State& state) {
   const int mode = static_cast<int>(state.range(0));
-  state.SetLabel(std::string(label_of(mode)) + ", hapticd servo, viewer across a veth pair");
-  if (!g_net) {
-    state.SkipWithError(g_no_net.c_str());
-    return;
-  }
+  if (!veth_ready(state, mode, ", hapticd servo, viewer across a veth pair")) return;
   for (auto _ : state) {
     state.PauseTiming();
     hapticd::sim::GloveSimConfig gc;
@@ -420,7 +420,7 @@ int main(int argc, char** argv) {
     // re-signed by the keystore's CA with the openssl tool.
     const fs::path e = g_dir / name / "enclaves/bench/ddsperf";
     const std::string all = std::regex_replace(
-        hapticd::test::read_text(e / "permissions.xml"),
+        hapticd::test::read_file(e / "permissions.xml"),
         std::regex("<topics>(\\s*<topic>[^<]*</topic>)*\\s*</topics>"),
         "<topics><topic>*</topic></topics><partitions><partition>*</partition></partitions>");
     hapticd::test::resign_permissions(g_dir / name, e, all);
