@@ -86,7 +86,7 @@ add_subdirectory(config)
 # the configuration and the system integration.
 set(HAPTICD_INSTALLED_PROGRAMS hapticd hapticd-mesh-import hapticd-calibrate hapticd-ctl
   hapticd-echo hapticd-glove-probe hapticd-glove-sim hapticd-hand hapticd-touch hapticd-record
-  hapticd-replay hapticd-keystore)
+  hapticd-replay hapticd-keystore hapticd-force-bridge)
 foreach(p IN LISTS HAPTICD_INSTALLED_PROGRAMS)
   if(TARGET ${p})
     install(TARGETS ${p} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

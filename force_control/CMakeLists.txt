@@ -9,6 +9,7 @@ hapticd_add_module(NAME force_control
     src/passivity.cpp
     src/profiles.cpp
     src/settings.cpp
+    src/udp_protocol.cpp
   DEPS hapticd::hand_model hapticd::drivers
   LIBS Eigen3::Eigen)
 
@@ -36,3 +37,7 @@ endfunction()
 # sim: drivers_sim's CyberForce and CyberGrasp behind the ABI (what hapticd-sim.ini loads).
 hapticd_add_force_plugin(NAME sim SOURCES plugins/sim_plugin.cpp LIBS hapticd::drivers_sim)
 install(TARGETS hapticd-force-sim LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hapticd)
+
+# udp: the device is served by hapticd-force-bridge over the protocol of udp_protocol.hpp.
+hapticd_add_force_plugin(NAME udp SOURCES plugins/udp_plugin.cpp LIBS hapticd::force_control)
+install(TARGETS hapticd-force-udp LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hapticd)

@@ -9,7 +9,7 @@ if(HAPTICD_SANITIZE STREQUAL "thread")
 endif()
 foreach(tool calib-sim hapticd-hand hapticd-glove-sim hapticd-glove-probe hapticd-calibrate hapticd-calib-eval
              hapticd-touch hapticd-echo hapticd-ctl hapticd-soak hapticd-record hapticd-replay hapticd-keystore make-demo-scene
-             hapticd-view)
+             hapticd-view hapticd-force-bridge)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${tool}/CMakeLists.txt)
     add_subdirectory(${tool} ${_hapticd_tools_excluded})
   endif()

@@ -26,7 +26,7 @@ set_tests_properties(tools_bench_test PROPERTIES LABELS tool TIMEOUT 30)
 
 # Every command-line program: a usage error exits 2 (with CLI11's message), --help exits 0.
 foreach(tool hapticd hapticd-ctl hapticd-echo hapticd-hand hapticd-glove-probe hapticd-glove-sim
-             hapticd-calib-eval hapticd-calibrate hapticd-soak hapticd-touch hapticd-record hapticd-replay hapticd-keystore make-demo-scene)
+             hapticd-calib-eval hapticd-calibrate hapticd-soak hapticd-touch hapticd-record hapticd-replay hapticd-keystore hapticd-force-bridge make-demo-scene)
   add_test(NAME cli_usage_${tool}
     COMMAND sh -c "\"$0\" --no-such-option >/dev/null 2>&1; rc=$?; if [ $rc -ne 2 ]; then echo \"$0 --no-such-option: exit $rc, expected 2\"; exit 1; fi; \"$0\" --help >/dev/null"
       $<TARGET_FILE:${tool}>)
