@@ -97,3 +97,12 @@ if(TARGET daemon_force_plugin_test)
   target_include_directories(daemon_force_plugin_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
   add_dependencies(daemon_force_plugin_test ${_test_plugin_targets})
 endif()
+# The udp force-device plug-in and hapticd-force-bridge on loopback (docs/FORCE_DEVICES.md).
+hapticd_add_test(NAME daemon_force_udp_test
+  SOURCES force_udp_test.cpp
+  LIBS hapticd::daemon hapticd::force_control hapticd::test_support ${CMAKE_DL_LIBS}
+  LABELS threads TIMEOUT 300)
+if(TARGET daemon_force_udp_test)
+  target_include_directories(daemon_force_udp_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+  add_dependencies(daemon_force_udp_test hapticd-force-udp hapticd-force-sim hapticd-force-bridge)
+endif()

@@ -198,6 +198,8 @@ TEST(UdpProtocol, TheSequenceOnlyGoesForward) {
   EXPECT_FALSE(s.take(1, lost));  // older
   EXPECT_TRUE(s.take(5, lost));
   EXPECT_EQ(lost, 2u);
+  EXPECT_FALSE(s.take(5 + kMaxSequenceJump + 1, lost));  // a jump no live session makes
+  EXPECT_TRUE(s.take(5 + kMaxSequenceJump, lost));
   s.reset();
   EXPECT_TRUE(s.take(1, lost));
 }

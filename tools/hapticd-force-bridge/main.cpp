@@ -181,7 +181,7 @@ class Bridge {
       command_ = udp::Command{};
       zero_device();
       event(
-          "watchdog: no command in session %08x for %u periods (last %.1f ms before this "
+          "watchdog: no command in session %08x for %u periods (last %.3f ms before this "
           "zero; was %.3f %.3f %.3f %.3f %.3f N): device commanded zero, session over",
           session_, static_cast<unsigned>(opt_.watchdog_periods),
           static_cast<double>(t - last_command_ns_) / 1e6, was[0], was[1], was[2], was[3], was[4]);

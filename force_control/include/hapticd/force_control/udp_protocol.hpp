@@ -146,14 +146,19 @@ void put_text(std::array<char, N>& field, std::string_view text) noexcept {
                           double max_force_n, Command& b, Reject& why) noexcept;
 [[nodiscard]] bool decode(std::span<const std::uint8_t> bytes, State& b, Reject& why) noexcept;
 
+/// The most a sequence number may jump in one session: a live session loses fewer packets than its
+/// watchdog allows in a row, so a far larger jump is a corrupt or forged packet (taken, it would
+/// make every later packet of the session "going back").
+inline constexpr std::uint32_t kMaxSequenceJump = 65536;
+
 /// The receiving side of one session's sequence: a packet is taken only when its seq is greater
-/// than the last taken one.
+/// than the last taken one, and by at most kMaxSequenceJump.
 class SequenceCheck {
  public:
   void reset() noexcept { last_ = 0; }
   /// True (and remembered) when `seq` is newer; `lost` gets the packets skipped over.
   [[nodiscard]] bool take(std::uint32_t seq, std::uint64_t& lost) noexcept {
-    if (seq <= last_) return false;
+    if (seq <= last_ || seq - last_ > kMaxSequenceJump) return false;
     if (last_ != 0) lost += seq - last_ - 1;
     last_ = seq;
     return true;

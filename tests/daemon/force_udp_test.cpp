@@ -1,0 +1,541 @@
+// The udp force-device plug-in and hapticd-force-bridge on loopback (docs/FORCE_DEVICES.md, "The
+// UDP protocol"): forces reach the bridge's device and the wrist pose comes back; a killed bridge
+// faults the daemon's device within the watchdog's bound; a bridge whose daemon vanishes zeroes
+// its device within its own; malformed packets are counted and never applied, on both sides; a
+// version mismatch is refused with a message naming both versions; the servo calls allocate
+// nothing.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include "alloc_counter.hpp"
+#include "force_plugin.hpp"
+#include "time_scale.hpp"
+#include "udp_support.hpp"
+
+namespace hapticd::test::udp_test {
+namespace {
+
+using namespace std::chrono_literals;
+using daemon::DeviceHealth;
+using daemon::DeviceStatus;
+
+const std::string kWristProfile = HAPTICD_CONFIG_DIR "/devices/cyberforce.ini";
+const std::string kFingerProfile = HAPTICD_CONFIG_DIR "/devices/cybergrasp.ini";
+const std::string kMotion = "motion=" HAPTICD_CONFIG_DIR "/motions/wrist-explore-demo.ini";
+constexpr unsigned kWatchdog = 10;              ///< periods, both sides
+constexpr std::uint64_t kPeriodNs = 1'000'000;  ///< the profiles' 1 kHz
+
+std::string bridge_config(std::uint16_t port, unsigned watchdog = kWatchdog) {
+  return "bridge=127.0.0.1:" + std::to_string(port) +
+         " watchdog_periods=" + std::to_string(watchdog);
+}
+
+daemon::PluginSpec udp_spec(const std::string& section, const std::string& config) {
+  daemon::PluginSpec s;
+  s.section = section;
+  s.source = "force_udp_test.ini";
+  s.plugin = "udp";
+  s.path = plugin_path("udp");
+  s.config = config;
+  s.config_dir = HAPTICD_CONFIG_DIR;
+  return s;
+}
+
+/// Ticks at 1 kHz (absolute sleeps) until `done(tick_time_ns)` or `limit` passes; returns the
+/// longest gap between two ticks (a loaded machine's preemption, for the bounds below).
+template <typename Done>
+std::uint64_t tick_until(Done done, std::chrono::milliseconds limit) {
+  const std::uint64_t end =
+      now_ns() + static_cast<std::uint64_t>(scaled(limit).count()) * 1'000'000;
+  std::uint64_t last = now_ns(), longest = 0;
+  auto next = std::chrono::steady_clock::now();
+  while (now_ns() < end) {
+    next += 1ms;
+    std::this_thread::sleep_until(next);
+    const std::uint64_t t = now_ns();
+    longest = std::max(longest, t - last);
+    last = t;
+    if (done(t)) break;
+  }
+  return longest;
+}
+
+TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
+  TempDir dir;
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  UdpPlugin p;
+  ASSERT_EQ(p.open(bridge_config(bridge.port()), drivers::load_force_device_profile(kWristProfile)),
+            "");
+  EXPECT_TRUE(bridge.wait_for("session ", 5000ms)) << bridge.output();
+  const double f[3] = {1.5, -0.5, 0.25};
+  hapticd_force_wrist_sample s{};
+  int reads_ok = 0;
+  std::uint64_t first_time = 0;
+  (void)tick_until(
+      [&](std::uint64_t t) {
+        EXPECT_NE(p.t().health(p.h()), HAPTICD_FORCE_HEALTH_ERROR);
+        if (p.t().read_wrist(p.h(), &s) == HAPTICD_FORCE_OK) {
+          ++reads_ok;
+          EXPECT_GT(s.time_ns, 0u);
+          EXPECT_LE(s.time_ns, t + 1'000'000);
+          if (first_time == 0) first_time = s.time_ns;
+        }
+        EXPECT_EQ(p.t().write_wrist(p.h(), f), HAPTICD_FORCE_OK);
+        const auto st = p.stats();
+        return reads_ok > 300 && st.last_applied_n[0] == f[0];
+      },
+      3000ms);
+  const auto st = p.stats();
+  // The bridge's device was given exactly the force sent (within its limits), and echoed it.
+  EXPECT_EQ(st.last_applied_n[0], f[0]);
+  EXPECT_EQ(st.last_applied_n[1], f[1]);
+  EXPECT_EQ(st.last_applied_n[2], f[2]);
+  EXPECT_GT(st.last_echo_seq, 0u);
+  EXPECT_LE(st.last_echo_seq, st.last_sent_seq);
+  EXPECT_GT(reads_ok, 300);
+  // The pose is the simulator's: inside the profile's workspace, a unit quaternion, and its time
+  // moves on.
+  const auto prof = drivers::load_force_device_profile(kWristProfile);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_GE(s.position_m[i], prof.workspace_min_m[i] - 0.05);
+    EXPECT_LE(s.position_m[i], prof.workspace_max_m[i] + 0.05);
+  }
+  const double* q = s.orientation_wxyz;
+  EXPECT_NEAR(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3], 1.0, 1e-6);
+  EXPECT_GT(s.time_ns, first_time);
+  EXPECT_EQ(st.sessions, 1u);
+  for (auto r : st.rejected)
+    EXPECT_EQ(r, 0u);
+  EXPECT_GT(st.last_rtt_ns, 0u);
+  p.close();  // a bye: the bridge zeroes at once
+  EXPECT_TRUE(bridge.wait_for("bye: session", 5000ms)) << bridge.output();
+}
+
+TEST(ForceUdp, FingerTensionsReachTheBridge) {
+  TempDir dir;
+  BridgeProcess bridge(dir, kFingerProfile, "sim", "", kWatchdog);
+  UdpPlugin p;
+  ASSERT_EQ(
+      p.open(bridge_config(bridge.port()), drivers::load_force_device_profile(kFingerProfile)), "");
+  const double t5[5] = {0.5, 1.0, 1.5, 2.0, 2.5};
+  (void)tick_until(
+      [&](std::uint64_t) {
+        (void)p.t().health(p.h());
+        EXPECT_EQ(p.t().write_fingers(p.h(), t5), HAPTICD_FORCE_OK);
+        return p.stats().last_applied_n[4] == t5[4];
+      },
+      3000ms);
+  const auto st = p.stats();
+  for (std::size_t i = 0; i < 5; ++i)
+    EXPECT_EQ(st.last_applied_n[i], t5[i]);
+}
+
+// Through hapticd's loader, as the daemon runs it: a killed bridge is a device error at the first
+// tick after watchdog_periods periods without a state (the force controller then ramps to zero
+// in fault_ramp_s), reported naming the plug-in and the bridge. The bound is checked against the
+// ticks' own timeline: a tick delayed by the loaded machine delays the decision by as much.
+TEST(ForceUdp, AKilledBridgeFaultsTheDeviceWithinTheWatchdogBound) {
+  TempDir dir;
+  auto bridge = std::make_unique<BridgeProcess>(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  const auto prof = drivers::load_force_device_profile(kWristProfile);
+  auto opened = daemon::open_wrist_plugin(udp_spec("wrist", bridge_config(bridge->port())), prof);
+  auto& link = *opened.link;
+  daemon::WristSample w;
+  int ok = 0;
+  (void)tick_until(
+      [&](std::uint64_t) {
+        if (link.read_pose(w) == DeviceStatus::kOk) ++ok;
+        (void)link.write_force({1.0, 0.0, 0.0});
+        return ok >= 200;
+      },
+      5000ms);
+  ASSERT_GE(ok, 200);
+  EXPECT_EQ(link.health(), DeviceHealth::kOk);
+  const std::uint64_t killed = now_ns();
+  bridge->kill();
+  std::uint64_t faulted = 0;
+  const std::uint64_t gap = tick_until(
+      [&](std::uint64_t t) {
+        const DeviceStatus st = link.read_pose(w);
+        (void)link.write_force({1.0, 0.0, 0.0});
+        if (st == DeviceStatus::kError && link.health() == DeviceHealth::kError) faulted = t;
+        return faulted != 0;
+      },
+      5000ms);
+  ASSERT_NE(faulted, 0u) << "the device never faulted after the bridge was killed";
+  const std::uint64_t bound = kWatchdog * kPeriodNs + kPeriodNs + gap;
+  EXPECT_LE(faulted - killed, bound)
+      << "faulted " << (faulted - killed) / 1e6 << " ms after the kill";
+  const std::string report = link.take_report();
+  EXPECT_NE(report.find("plug-in 'udp'"), std::string::npos) << report;
+  EXPECT_NE(report.find("no state from the bridge at 127.0.0.1:"), std::string::npos) << report;
+  // A new bridge on the same port: the loader's recover() brings the device back.
+  const std::uint16_t port = bridge->port();
+  bridge.reset();
+  BridgeProcess again(dir, kWristProfile, "sim", kMotion, kWatchdog,
+                      "127.0.0.1:" + std::to_string(port));
+  (void)tick_until(
+      [&](std::uint64_t) {
+        (void)link.read_pose(w);
+        return link.health() == DeviceHealth::kOk;
+      },
+      5000ms);
+  EXPECT_EQ(link.health(), DeviceHealth::kOk) << again.output();
+  EXPECT_EQ(link.read_pose(w), DeviceStatus::kOk);
+  link.close();
+}
+
+// The daemon stops sending (it vanished: no bye): the bridge commands zero after its watchdog and
+// says how long after the last command.
+TEST(ForceUdp, ABridgeWhoseDaemonVanishesZeroesItsDevice) {
+  TempDir dir;
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  {
+    UdpPlugin p;
+    ASSERT_EQ(
+        p.open(bridge_config(bridge.port()), drivers::load_force_device_profile(kWristProfile)),
+        "");
+    const double f[3] = {2.0, 0.0, 0.0};
+    (void)tick_until(
+        [&](std::uint64_t) {
+          (void)p.t().health(p.h());
+          (void)p.t().write_wrist(p.h(), f);
+          return p.stats().last_applied_n[0] == 2.0;
+        },
+        3000ms);
+    ASSERT_EQ(p.stats().last_applied_n[0], 2.0);
+    // Vanish: the handle is dropped without its close (no bye); the socket goes with the
+    // process in real life, here it simply stops sending.
+    ASSERT_TRUE(bridge.wait_for("watchdog: no command", 5000ms)) << bridge.output();
+  }
+  const std::string out = bridge.output();
+  const auto at = out.find("(last ");
+  const auto was = out.find("; was ", at);
+  ASSERT_TRUE(at != std::string::npos && was != std::string::npos) << out;
+  const double after_ms = std::stod(out.substr(at + 6));
+  EXPECT_EQ(std::stod(out.substr(was + 6)), 2.0) << "the force it was holding";
+  // Its bound: watchdog_periods periods plus one (the loop's check), and what the machine's load
+  // added to the bridge's own loop (its period lateness is not visible here: generous, scaled).
+  EXPECT_GE(after_ms, kWatchdog - 0.001) << "not before its watchdog";
+  EXPECT_LE(after_ms, kWatchdog + 1.0 + scaled(50ms).count()) << out;
+}
+
+// Malformed packets to the bridge, from a raw client that speaks the protocol: every kind is
+// counted by reason and none changes what the device is given.
+TEST(ForceUdp, TheBridgeCountsAndIgnoresMalformedPackets) {
+  TempDir dir;
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  RawSocket c;
+  const sockaddr_in to = RawSocket::address("127.0.0.1", bridge.port());
+  udp::Buffer b{}, r{};
+  udp::Header h;
+  h.session = 77;
+  h.seq = 1;
+  h.type = udp::Type::kHello;
+  udp::Hello hello;
+  hello.max_force_n = 8.8;
+  c.send_to(to, b.data(), udp::encode(h, hello, b));
+  udp::Header rh;
+  ASSERT_GT(recv_type(c, udp::Type::kWelcome, r, rh, 5000), 0u) << bridge.output();
+  std::uint32_t seq = 1;
+  auto command = [&](std::array<double, 5> f, std::uint32_t s, std::uint32_t session = 77) {
+    udp::Header ch;
+    ch.type = udp::Type::kCommand;
+    ch.session = session;
+    ch.seq = s;
+    ch.send_time_ns = now_ns();
+    udp::Command cmd;
+    cmd.force_n = f;
+    const std::size_t n = udp::encode(ch, cmd, b);
+    c.send_to(to, b.data(), n);
+    return n;
+  };
+  // The applied force as the bridge's states echo it, once it is `want`.
+  auto applied_becomes = [&](double want) {
+    const std::uint64_t end = now_ns() + scaled(5000ms).count() * 1'000'000ull;
+    while (now_ns() < end) {
+      command({want, 0, 0, 0, 0}, ++seq);
+      udp::State s;
+      udp::Reject why{};
+      const std::size_t n = recv_type(c, udp::Type::kState, r, rh, 50);
+      if (n > 0 && udp::decode({r.data(), n}, s, why) && s.applied_n[0] == want) return true;
+      std::this_thread::sleep_for(1ms);
+    }
+    return false;
+  };
+  ASSERT_TRUE(applied_becomes(1.0));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Each malformed packet, then a check that the device still holds 1.0 N.
+  const std::size_t n = command({0.5, 0, 0, 0, 0}, ++seq);
+  const std::uint32_t good_seq = seq;
+  c.send_to(to, b.data(), n - 8);  // wrong size (and seq already used: size is checked first)
+  b[0] ^= 0xff;
+  c.send_to(to, b.data(), n);           // bad magic
+  command({3.0, 0, 0, 0, 0}, seq);      // sequence going back (repeated)
+  command({3.0, 0, 0, 0, 0}, seq - 1);  // older
+  command({nan, 0, 0, 0, 0}, ++seq);    // NaN
+  command({0, std::numeric_limits<double>::infinity(), 0, 0, 0}, ++seq);
+  command({50.0, 0, 0, 0, 0}, ++seq);     // beyond the CyberForce's 8.8 N
+  command({1.0, 0, 0, 0, 0}, ++seq, 78);  // another session
+  {
+    udp::Header vh;
+    vh.type = udp::Type::kCommand;
+    vh.session = 77;
+    vh.seq = ++seq;
+    vh.version = 2;
+    c.send_to(to, b.data(), udp::encode(vh, udp::Command{}, b));  // other version
+    vh.version = udp::kProtocolVersion;
+    vh.type = udp::Type::kState;
+    c.send_to(to, b.data(), udp::encode(vh, udp::State{}, b));  // a type the bridge does not take
+  }
+  // The last good command was 0.5 N: the states keep echoing it, not 3, 50 or NaN.
+  // (States sent before it arrived are still queued: only those echoing it or later count.)
+  int after = 0;
+  for (int i = 0; i < 200; ++i) {
+    udp::State s;
+    udp::Reject why{};
+    const std::size_t got = recv_type(c, udp::Type::kState, r, rh, 50);
+    if (got == 0) break;  // the bridge's watchdog ended the session: no more states
+    if (udp::decode({r.data(), got}, s, why) && s.echo_seq >= good_seq) {
+      ++after;
+      EXPECT_EQ(s.echo_seq, good_seq);
+      EXPECT_EQ(s.applied_n[0], 0.5);
+    }
+  }
+  EXPECT_GT(after, 0);
+  ASSERT_TRUE(bridge.wait_for("wrong size", 5000ms)) << bridge.output();
+  const std::string needle =
+      "1 wrong size, 1 bad magic, 1 other protocol version, 1 unexpected "
+      "type, 1 other session, 2 sequence going back, 2 NaN or infinity, 1 "
+      "value out of range";
+  EXPECT_TRUE(bridge.wait_for(needle, 5000ms)) << bridge.output();
+}
+
+/// A stand-in bridge on loopback for the plug-in's side: welcomes a hello, then sends a state
+/// each millisecond from its own thread; inject() sends a crafted packet to the plug-in.
+class FakeBridge {
+ public:
+  explicit FakeBridge(std::uint16_t refuse_version = 0) : refuse_version_(refuse_version) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~FakeBridge() {
+    stop_ = true;
+    thread_.join();
+  }
+  FakeBridge(const FakeBridge&) = delete;
+  FakeBridge& operator=(const FakeBridge&) = delete;
+  [[nodiscard]] std::uint16_t port() const { return sock_.port(); }
+
+  /// Sends `edit(header, state)` to the plug-in (after its hello); `seq_back` reuses an old seq.
+  template <typename Edit>
+  void inject(Edit edit, std::size_t cut = 0, std::uint8_t type_byte = 0) {
+    std::lock_guard<std::mutex> l(m_);
+    udp::Header h = next_header();
+    udp::State s = good_state();
+    edit(h, s);
+    udp::Buffer b{};
+    const std::size_t n = udp::encode(h, s, b);
+    if (type_byte != 0) b[6] = type_byte;
+    sock_.send_to(peer_, b.data(), n - cut);
+  }
+  [[nodiscard]] bool welcomed() const { return welcomed_; }
+
+ private:
+  udp::Header next_header() {
+    udp::Header h;
+    h.type = udp::Type::kState;
+    h.session = session_;
+    h.seq = ++seq_;
+    h.send_time_ns = now_ns();
+    return h;
+  }
+  static udp::State good_state() {
+    udp::State s;
+    s.health = udp::kHealthOk;
+    s.position_m = {0.1, 0.0, 0.1};
+    return s;
+  }
+  void run() {
+    udp::Buffer b{};
+    while (!stop_) {
+      sockaddr_in from{};
+      const std::size_t n = sock_.recv(b, from, 1);
+      std::lock_guard<std::mutex> l(m_);
+      udp::Header h;
+      udp::Reject why{};
+      if (n > 0 && udp::decode_header({b.data(), n}, h, why) && h.type == udp::Type::kHello) {
+        peer_ = from;
+        session_ = h.session;
+        if (refuse_version_ != 0) {
+          udp::Header rh;
+          rh.version = refuse_version_;
+          rh.type = udp::Type::kRefuse;
+          rh.session = h.session;
+          rh.seq = 1;
+          udp::Refuse rf;
+          udp::put_text(rf.reason, "a newer bridge");
+          udp::Buffer o{};
+          sock_.send_to(peer_, o.data(), udp::encode(rh, rf, o));
+          continue;
+        }
+        udp::Welcome w;
+        w.max_force_n = 8.8;
+        udp::Buffer o{};
+        sock_.send_to(peer_, o.data(), udp::encode(next_header_of(udp::Type::kWelcome), w, o));
+        welcomed_ = true;
+      }
+      if (welcomed_) {
+        udp::Buffer o{};
+        sock_.send_to(peer_, o.data(), udp::encode(next_header(), good_state(), o));
+      }
+    }
+  }
+  udp::Header next_header_of(udp::Type t) {
+    udp::Header h = next_header();
+    h.type = t;
+    return h;
+  }
+
+  RawSocket sock_;
+  std::uint16_t refuse_version_;
+  std::mutex m_;
+  sockaddr_in peer_{};
+  std::uint32_t session_ = 0;
+  std::uint32_t seq_ = 0;
+  std::atomic<bool> welcomed_{false};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+TEST(ForceUdp, ThePluginCountsAndIgnoresMalformedStates) {
+  FakeBridge fake;
+  UdpPlugin p;
+  ASSERT_EQ(p.open(bridge_config(fake.port()), drivers::load_force_device_profile(kWristProfile)),
+            "");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  fake.inject([](udp::Header&, udp::State&) {}, 8);                  // size
+  fake.inject([](udp::Header& h, udp::State&) { h.version = 9; });   // version
+  fake.inject([](udp::Header& h, udp::State&) { h.session ^= 1; });  // session
+  (void)p.t().health(p.h());
+  fake.inject([](udp::Header& h, udp::State&) { h.seq = 1; });  // sequence: the welcome's, taken
+  fake.inject([&](udp::Header&, udp::State& s) { s.position_m[0] = nan; });             // NaN
+  fake.inject([](udp::Header&, udp::State& s) { s.orientation_wxyz = {2, 0, 0, 0}; });  // range
+  fake.inject([](udp::Header&, udp::State& s) { s.health = 0; });                       // range
+  fake.inject([](udp::Header&, udp::State&) {}, 0, 1);  // a hello's type: size (a hello is 48)
+  hapticd_force_wrist_sample s{};
+  udp::Stats st;
+  const auto end = std::chrono::steady_clock::now() + scaled(3000ms);
+  while (std::chrono::steady_clock::now() < end) {
+    (void)p.t().health(p.h());
+    ASSERT_EQ(p.t().read_wrist(p.h(), &s), HAPTICD_FORCE_OK);
+    EXPECT_EQ(s.position_m[0], 0.1) << "a rejected state was applied";
+    st = p.stats();
+    if (st.rejected[static_cast<std::size_t>(udp::Reject::kRange)] >= 2) break;
+    std::this_thread::sleep_for(1ms);
+  }
+  auto n = [&](udp::Reject r) { return st.rejected[static_cast<std::size_t>(r)]; };
+  EXPECT_EQ(n(udp::Reject::kSize), 2u);
+  EXPECT_EQ(n(udp::Reject::kVersion), 1u);
+  EXPECT_EQ(n(udp::Reject::kSession), 1u);
+  EXPECT_EQ(n(udp::Reject::kSequence), 1u);
+  EXPECT_EQ(n(udp::Reject::kNonFinite), 1u);
+  EXPECT_EQ(n(udp::Reject::kRange), 2u);
+  EXPECT_EQ(p.t().health(p.h()), HAPTICD_FORCE_HEALTH_OK);
+}
+
+TEST(ForceUdp, AVersionMismatchIsRefusedWithAClearMessage) {
+  {  // the plug-in meets a bridge of version 2
+    FakeBridge fake(2);
+    UdpPlugin p;
+    const std::string msg = p.open(bridge_config(fake.port()) + " handshake_ms=2000",
+                                   drivers::load_force_device_profile(kWristProfile));
+    EXPECT_NE(msg.find("refused: it speaks UDP protocol version 2, this plug-in version 1"),
+              std::string::npos)
+        << msg;
+  }
+  {  // the bridge meets a plug-in of version 2
+    TempDir dir;
+    BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+    RawSocket c;
+    udp::Buffer b{}, r{};
+    udp::Header h;
+    h.version = 2;
+    h.session = 5;
+    h.seq = 1;
+    h.type = udp::Type::kHello;
+    c.send_to(RawSocket::address("127.0.0.1", bridge.port()), b.data(),
+              udp::encode(h, udp::Hello{}, b));
+    udp::Header rh;
+    const std::size_t n = recv_type(c, udp::Type::kRefuse, r, rh, 5000);
+    ASSERT_GT(n, 0u);
+    udp::Refuse rf;
+    udp::Reject why{};
+    ASSERT_TRUE(udp::decode({r.data(), n}, rf, why));
+    EXPECT_STREQ(rf.reason.data(),
+                 "this bridge speaks UDP protocol version 1, the plug-in sent version 2");
+    EXPECT_EQ(rh.version, udp::kProtocolVersion);
+  }
+  {  // no bridge at all: open fails in handshake_ms, naming the address
+    RawSocket silent;
+    UdpPlugin p;
+    const std::string msg = p.open(bridge_config(silent.port()) + " handshake_ms=200",
+                                   drivers::load_force_device_profile(kWristProfile));
+    EXPECT_NE(msg.find("no welcome from a bridge at 127.0.0.1:"), std::string::npos) << msg;
+  }
+}
+
+TEST(ForceUdp, BadConfigurationIsRefusedNamingTheItem) {
+  const auto prof = drivers::load_force_device_profile(kWristProfile);
+  auto refusal = [&](const std::string& cfg) {
+    try {
+      daemon::check_force_plugin(udp_spec("wrist", cfg), prof);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refusal("").find("no bridge=HOST:PORT"), std::string::npos);
+  EXPECT_NE(refusal("bridge=127.0.0.1").find("item 'bridge=127.0.0.1'"), std::string::npos);
+  EXPECT_NE(refusal("bridge=h:1 watchdog_periods=0")
+                .find("'watchdog_periods=0': must be a whole number in 1..1000"),
+            std::string::npos);
+  EXPECT_NE(refusal("bridge=h:1 speed=3").find("item 'speed=3'"), std::string::npos);
+  EXPECT_NE(refusal("bridge=h:1 x").find("force_udp_test.ini: key 'wrist.plugin' = 'udp'"),
+            std::string::npos);
+  EXPECT_EQ(refusal("bridge=127.0.0.1:7510 watchdog_periods=20 handshake_ms=500"), "");
+}
+
+// The plug-in's servo calls, through hapticd's loader, allocate nothing per packet.
+TEST(ForceUdp, TheServoCallsAllocateNothing) {
+  TempDir dir;
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  const auto prof = drivers::load_force_device_profile(kWristProfile);
+  auto opened = daemon::open_wrist_plugin(udp_spec("wrist", bridge_config(bridge.port())), prof);
+  daemon::WristSample w;
+  (void)opened.link->read_pose(w);
+  std::size_t allocations = 0;
+  int ok = 0;
+  {
+    const ThreadAllocationScope scope;
+    for (int i = 0; i < 300; ++i) {
+      if (opened.link->read_pose(w) == DeviceStatus::kOk) ++ok;
+      (void)opened.link->write_force({0.01 * (i % 10), 0.0, 0.0});
+      std::this_thread::sleep_for(1ms);
+    }
+    allocations = scope.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(ok, 100) << "packets did flow";
+  const ThreadAllocationScope probe;
+  auto q = std::make_unique<int>(1);
+  EXPECT_GE(probe.count(), 1u);
+}
+
+}  // namespace
+}  // namespace hapticd::test::udp_test
