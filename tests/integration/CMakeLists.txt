@@ -50,3 +50,11 @@ hapticd_add_test(NAME integration_viewer_test
   LABELS integration
   TIMEOUT 400)
 add_dependencies(integration_viewer_test hapticd hapticd-mesh-import demo-scene hapticd-view)
+
+# tests/support/netns.hpp: two network namespaces joined by a veth pair, netem (skipped with the
+# reason where namespaces cannot be made).
+hapticd_add_test(NAME integration_netns_test
+  SOURCES netns_test.cpp
+  LIBS hapticd::test_netns
+  LABELS integration
+  TIMEOUT 60)

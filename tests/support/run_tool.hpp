@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace hapticd::daemon::dds::test {
@@ -19,11 +20,9 @@ struct ToolResult {
   std::string err;
 };
 
-inline ToolResult run_tool(const std::string& tool, const std::vector<std::string>& args,
-                           std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
-  const std::string path = std::string(HAPTICD_BIN_DIR) + "/" + tool;
-  std::vector<std::string> all{path};
-  all.insert(all.end(), args.begin(), args.end());
+/// Runs `command` (command[0] an executable's path, the rest its arguments) to its end, killed
+/// (exit_code -1) after `timeout`; stdout and stderr captured.
+inline ToolResult run_command(std::vector<std::string> all, std::chrono::milliseconds timeout) {
   std::vector<char*> argv;
   for (auto& a : all)
     argv.push_back(a.data());
@@ -76,6 +75,14 @@ inline ToolResult run_tool(const std::string& tool, const std::vector<std::strin
   ::waitpid(pid, &status, 0);
   r.exit_code = (!killed && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+/// Runs the built tool `tool` (HAPTICD_BIN_DIR) with `args` (run_command).
+inline ToolResult run_tool(const std::string& tool, const std::vector<std::string>& args,
+                           std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
+  std::vector<std::string> all{std::string(HAPTICD_BIN_DIR) + "/" + tool};
+  all.insert(all.end(), args.begin(), args.end());
+  return run_command(std::move(all), timeout);
 }
 
 }  // namespace hapticd::daemon::dds::test

@@ -1,0 +1,121 @@
+// A network of the test's own: two network namespaces joined by a veth pair, with addresses the
+// test assigns (private 10.200.x.y/30 addresses: nothing is routed, nothing leaves the machine),
+// child processes run inside either namespace (`ip netns exec`), an optional `tc netem` impairment
+// (loss, delay, reordering) on either end, and everything deleted when the object goes, even when
+// the test fails. Names carry the test process's id and a counter, so parallel tests never meet;
+// namespaces left by a test process that was killed (its id no longer running) are deleted by the
+// next one that makes a pair.
+//
+// Needs root or CAP_NET_ADMIN and iproute2's `ip` (and `tc` for netem). Where a namespace cannot
+// be made, NetnsPair::create returns null with the reason, for GTEST_SKIP:
+//
+//   std::string why;
+//   const auto net = hapticd::test::NetnsPair::create({"10.200.1.1", "10.200.1.2"}, why);
+//   if (!net) GTEST_SKIP() << why;
+//   auto d = net->spawn(net->a(), exe, args, env, out_path);        // runs in namespace a
+//   const auto r = net->run(net->b(), HAPTICD_BIN_DIR "/hapticd-echo", {...}, 30s);
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "daemon_process.hpp"
+#include "run_tool.hpp"
+
+namespace hapticd::test {
+
+/// A namespace command that failed: the command line and what it printed.
+class NetnsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The two addresses of the pair (IPv4, dotted) and their prefix length.
+struct NetnsAddresses {
+  std::string a;
+  std::string b;
+  int prefix = 30;
+};
+
+/// One end: its namespace, its veth interface (inside that namespace) and its address.
+struct NetnsSide {
+  std::string ns;
+  std::string ifname;
+  std::string address;
+};
+
+/// tc netem's impairment of the packets an interface sends. Zero = that impairment off.
+struct Netem {
+  double loss_percent = 0;
+  int delay_ms = 0;
+  int jitter_ms = 0;
+  /// Packets sent at once (not delayed) out of order; needs delay_ms > 0.
+  double reorder_percent = 0;
+};
+
+class NetnsPair {
+ public:
+  /// The pair, or null with `why` saying what could not be done (no `ip`, not permitted, ...).
+  static std::unique_ptr<NetnsPair> create(const NetnsAddresses& addresses, std::string& why);
+  /// Throws NetnsError where create would return null.
+  explicit NetnsPair(const NetnsAddresses& addresses);
+  ~NetnsPair();
+  NetnsPair(const NetnsPair&) = delete;
+  NetnsPair& operator=(const NetnsPair&) = delete;
+
+  [[nodiscard]] const NetnsSide& a() const noexcept { return a_; }
+  [[nodiscard]] const NetnsSide& b() const noexcept { return b_; }
+
+  /// Applies `netem` to what `side`'s interface sends (replacing an earlier one); throws
+  /// NetnsError with tc's message when it cannot (a kernel without sch_netem says "Specified
+  /// qdisc kind is unknown").
+  void impair(const NetnsSide& side, const Netem& netem) const;
+  /// impair, or the reason it cannot be done ("" when applied), for GTEST_SKIP.
+  std::string try_impair(const NetnsSide& side, const Netem& netem) const;
+  /// Removes an impairment of `side` (nothing when there is none).
+  void clear_impairment(const NetnsSide& side) const;
+
+  /// The command line that runs `exe args...` inside `side`'s namespace.
+  [[nodiscard]] std::vector<std::string> command_in(const NetnsSide& side, const std::string& exe,
+                                                    const std::vector<std::string>& args) const;
+  /// Starts `exe` inside `side`'s namespace, its output to `output_path` (ChildProcess: killed if
+  /// the test leaves it running). `ip netns exec` execs the program, so the pid is the program's.
+  std::unique_ptr<ChildProcess> spawn(const NetnsSide& side, const std::string& exe,
+                                      const std::vector<std::string>& args,
+                                      const std::vector<std::string>& env,
+                                      const std::string& output_path) const;
+  /// Runs `exe` inside `side`'s namespace to its end (killed after `timeout`), capturing output.
+  daemon::dds::test::ToolResult run(const NetnsSide& side, const std::string& exe,
+                                    const std::vector<std::string>& args,
+                                    std::chrono::milliseconds timeout) const;
+
+  /// Moves the calling thread into `side`'s network namespace for the scope's life (setns):
+  /// sockets and threads made meanwhile (a DDS participant's) stay in that namespace after it.
+  class Enter {
+   public:
+    Enter(const NetnsPair& pair, const NetnsSide& side);
+    ~Enter();
+    Enter(const Enter&) = delete;
+    Enter& operator=(const Enter&) = delete;
+
+   private:
+    int previous_ = -1;
+  };
+
+ private:
+  void teardown() noexcept;
+
+  NetnsSide a_;
+  NetnsSide b_;
+  bool made_a_ = false;
+  bool made_b_ = false;
+};
+
+/// Runs `ip ARGS...` (or another iproute2 program by full argv), returns its output; throws
+/// NetnsError naming the command and its output when it fails or takes over 20 s.
+std::string run_iproute(const std::vector<std::string>& argv);
+
+}  // namespace hapticd::test
