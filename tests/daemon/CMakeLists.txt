@@ -106,3 +106,14 @@ if(TARGET daemon_force_udp_test)
   target_include_directories(daemon_force_udp_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
   add_dependencies(daemon_force_udp_test hapticd-force-udp hapticd-force-sim hapticd-force-bridge)
 endif()
+# The same across two network namespaces joined by a veth, with netem (tests/support/netns.hpp;
+# skipped with the reason where namespaces or sch_netem are unavailable).
+hapticd_add_test(NAME daemon_force_udp_netns_test
+  SOURCES force_udp_netns_test.cpp
+  LIBS hapticd::daemon hapticd::force_control hapticd::test_support hapticd::test_netns
+    ${CMAKE_DL_LIBS}
+  LABELS integration TIMEOUT 300)
+if(TARGET daemon_force_udp_netns_test)
+  add_dependencies(daemon_force_udp_netns_test hapticd-force-udp hapticd-force-sim
+    hapticd-force-bridge)
+endif()

@@ -47,23 +47,20 @@ inline std::string slurp(const std::string& path) {
   return s.str();
 }
 
-/// hapticd-force-bridge serving `profile` through `plugin` on ADDR:0, the port it took read
-/// back from its --port-file; its stdout in output().
+inline const std::string kBridgeExe = HAPTICD_BIN_DIR "/hapticd-force-bridge";
+
+/// hapticd-force-bridge serving `profile` through `plugin` on `listen` (port 0: the port it took
+/// is read back from its --port-file); its stdout in output(). `launcher` is the command line
+/// that starts it (another, e.g. NetnsPair::command_in, runs it inside a namespace).
 class BridgeProcess {
  public:
   BridgeProcess(const TempDir& dir, const std::string& profile, const std::string& plugin,
                 const std::string& plugin_config, unsigned watchdog_periods,
                 const std::string& listen = "127.0.0.1:0",
-                const std::vector<std::string>& prefix = {})
+                const std::vector<std::string>& launcher = {kBridgeExe})
       : out_((dir.path() / ("bridge-" + std::to_string(++count_) + ".out")).string()),
         port_file_((dir.path() / ("bridge-" + std::to_string(count_) + ".port")).string()) {
-    std::vector<std::string> args = prefix;
-    std::string exe = HAPTICD_BIN_DIR "/hapticd-force-bridge";
-    if (!prefix.empty()) {
-      args.push_back(exe);
-      exe = prefix.front();
-      args.erase(args.begin());
-    }
+    std::vector<std::string> args(launcher.begin() + 1, launcher.end());
     for (const std::string& a :
          {std::string("--plugin"), plugin, std::string("--profile"), profile,
           std::string("--listen"), listen, std::string("--port-file"), port_file_,
@@ -73,7 +70,8 @@ class BridgeProcess {
       args.emplace_back("--plugin-config");
       args.push_back(plugin_config);
     }
-    child_ = std::make_unique<ChildProcess>(exe, args, std::vector<std::string>{}, out_);
+    child_ =
+        std::make_unique<ChildProcess>(launcher.front(), args, std::vector<std::string>{}, out_);
     const bool up = eventually(
         [&] {
           std::ifstream in(port_file_);

@@ -1,0 +1,190 @@
+// The udp force-device plug-in and hapticd-force-bridge across a pair of network namespaces
+// joined by a veth (tests/support/netns.hpp): the bridge (sim devices) in one, the plug-in in the
+// other (this process, its socket made inside that namespace). Forces reach the bridge's device,
+// the wrist pose comes back; a cut link (the veth set down, or netem loss 100 %) faults the
+// plug-in's device and zeroes the bridge's within their watchdogs; with netem loss and delay the
+// forces still arrive and the pose still comes back. Skipped, with the reason, where namespaces
+// (or, for the netem cases, the kernel's sch_netem) are not available.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "netns.hpp"
+#include "time_scale.hpp"
+#include "udp_support.hpp"
+
+namespace hapticd::test::udp_test {
+namespace {
+
+using namespace std::chrono_literals;
+
+const std::string kWristProfile = HAPTICD_CONFIG_DIR "/devices/cyberforce.ini";
+const std::string kMotion = "motion=" HAPTICD_CONFIG_DIR "/motions/wrist-explore-demo.ini";
+constexpr std::uint64_t kPeriodNs = 1'000'000;
+constexpr std::uint16_t kPort = 7510;  ///< the bridge's default; the namespaces are the test's own
+
+std::string ip_program() {
+  for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"}) {
+    if (std::filesystem::exists(p)) return p;
+  }
+  return "ip";
+}
+
+void set_link(const NetnsSide& side, bool up) {
+  (void)run_iproute({ip_program(), "-n", side.ns, "link", "set", side.ifname, up ? "up" : "down"});
+}
+
+/// The bridge in namespace a, the plug-in opened in namespace b.
+class Across {
+ public:
+  Across(const NetnsPair& net, unsigned watchdog)
+      : watchdog_(watchdog),
+        bridge_(dir_, kWristProfile, "sim", kMotion, watchdog,
+                net.a().address + ":" + std::to_string(kPort),
+                net.command_in(net.a(), kBridgeExe, {})) {
+    const NetnsPair::Enter in_b(net, net.b());
+    msg_ = plugin_.open("bridge=" + net.a().address + ":" + std::to_string(kPort) +
+                            " watchdog_periods=" + std::to_string(watchdog) + " handshake_ms=5000",
+                        drivers::load_force_device_profile(kWristProfile));
+  }
+  [[nodiscard]] const std::string& open_error() const { return msg_; }
+  UdpPlugin& plugin() { return plugin_; }
+  BridgeProcess& bridge() { return bridge_; }
+  [[nodiscard]] unsigned watchdog() const { return watchdog_; }
+
+  /// Ticks at 1 kHz, writing `f` and reading the pose, for `n` ticks; the reads that were OK.
+  int tick(int n, const double f[3]) {
+    int ok = 0;
+    auto next = std::chrono::steady_clock::now();
+    hapticd_force_wrist_sample s{};
+    for (int i = 0; i < n; ++i) {
+      next += 1ms;
+      std::this_thread::sleep_until(next);
+      (void)plugin_.t().health(plugin_.h());
+      if (plugin_.t().read_wrist(plugin_.h(), &s) == HAPTICD_FORCE_OK) {
+        ++ok;
+        last_ = s;
+      }
+      (void)plugin_.t().write_wrist(plugin_.h(), f);
+    }
+    return ok;
+  }
+  [[nodiscard]] const hapticd_force_wrist_sample& last_sample() const { return last_; }
+
+  /// Ticks until the plug-in's health is ERROR; the time from `since` to that tick, and the
+  /// longest gap between two ticks in `gap` (the bound is checked on the ticks' timeline).
+  std::uint64_t until_fault(std::uint64_t since, std::uint64_t& gap, const double f[3]) {
+    const std::uint64_t end = now_ns() + scaled(10s).count() * 1'000'000'000ull;
+    std::uint64_t last = now_ns();
+    gap = 0;
+    auto next = std::chrono::steady_clock::now();
+    while (now_ns() < end) {
+      next += 1ms;
+      std::this_thread::sleep_until(next);
+      const std::uint64_t t = now_ns();
+      gap = std::max(gap, t - last);
+      last = t;
+      (void)plugin_.t().write_wrist(plugin_.h(), f);
+      if (plugin_.t().health(plugin_.h()) == HAPTICD_FORCE_HEALTH_ERROR) return t - since;
+    }
+    return UINT64_MAX;
+  }
+
+  /// The bridge's watchdog line's "last X ms before this zero" (negative: no such line).
+  double bridge_zero_after_ms() {
+    if (!bridge_.wait_for("watchdog: no command", 10000ms)) return -1;
+    const std::string out = bridge_.output();
+    const auto at = out.find("(last ", out.find("watchdog: no command"));
+    return at == std::string::npos ? -1 : std::stod(out.substr(at + 6));
+  }
+
+ private:
+  unsigned watchdog_;
+  TempDir dir_;
+  BridgeProcess bridge_;
+  UdpPlugin plugin_;
+  std::string msg_;
+  hapticd_force_wrist_sample last_{};
+};
+
+void expect_forces_and_pose(Across& x, int ticks, int min_ok) {
+  const double f[3] = {1.25, 0.0, -0.5};
+  const int ok = x.tick(ticks, f);
+  EXPECT_GE(ok, min_ok) << x.bridge().output();
+  const auto st = x.plugin().stats();
+  EXPECT_EQ(st.last_applied_n[0], f[0]) << "the force reached the bridge's device";
+  EXPECT_EQ(st.last_applied_n[2], f[2]);
+  const auto prof = drivers::load_force_device_profile(kWristProfile);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_GE(x.last_sample().position_m[i], prof.workspace_min_m[i] - 0.05);
+    EXPECT_LE(x.last_sample().position_m[i], prof.workspace_max_m[i] + 0.05);
+  }
+  EXPECT_GT(x.last_sample().time_ns, 0u);
+}
+
+/// The cut: both sides zero within their watchdogs (plus one period; the plug-in's on the
+/// ticks' timeline, the bridge's as it measured it, with a scaled margin for its own lateness).
+void expect_cut_zeroes_both(Across& x, const std::function<void()>& cut) {
+  const double f[3] = {1.0, 0.0, 0.0};
+  cut();  // `ip` or `tc` in a child: the link is cut somewhere in there, surely by its end
+  const std::uint64_t at = now_ns();
+  std::uint64_t gap = 0;
+  const std::uint64_t fault = x.until_fault(at, gap, f);
+  const std::uint64_t bound = x.watchdog() * kPeriodNs + kPeriodNs + gap;
+  EXPECT_LE(fault, bound) << "plug-in faulted " << fault / 1e6 << " ms after the cut";
+  EXPECT_NE(x.plugin().reason().find("no state from the bridge"), std::string::npos)
+      << x.plugin().reason();
+  const double zero_ms = x.bridge_zero_after_ms();
+  EXPECT_GE(zero_ms, x.watchdog() - 0.001) << x.bridge().output();
+  EXPECT_LE(zero_ms, x.watchdog() + 1.0 + scaled(50ms).count()) << x.bridge().output();
+}
+
+TEST(ForceUdpNetns, ForcesCrossTheVethAndACutLinkZeroesBothSides) {
+  std::string why;
+  const auto net = NetnsPair::create({"10.200.16.1", "10.200.16.2"}, why);
+  if (!net) GTEST_SKIP() << why;
+  Across x(*net, 20);
+  ASSERT_EQ(x.open_error(), "") << x.bridge().output();
+  expect_forces_and_pose(x, 500, 400);
+  EXPECT_GT(x.plugin().stats().last_rtt_ns, 0u);
+  expect_cut_zeroes_both(x, [&] { set_link(net->b(), false); });
+  // The link back: the plug-in's recover() opens a new session.
+  set_link(net->b(), true);
+  const double f[3] = {0.5, 0.0, 0.0};
+  bool back = false;
+  for (int i = 0; i < 200 * kTimeScale && !back; ++i) {
+    (void)x.plugin().t().recover(x.plugin().h());
+    back = x.tick(25, f) > 0 && x.plugin().t().health(x.plugin().h()) == HAPTICD_FORCE_HEALTH_OK;
+  }
+  EXPECT_TRUE(back) << x.bridge().output();
+  EXPECT_EQ(x.plugin().stats().sessions, 2u);
+}
+
+TEST(ForceUdpNetns, WithNetemLossAndDelayForcesArriveAndLoss100ZeroesBothSides) {
+  std::string why;
+  const auto net = NetnsPair::create({"10.200.17.1", "10.200.17.2"}, why);
+  if (!net) GTEST_SKIP() << why;
+  Netem lossy;
+  lossy.loss_percent = 10;
+  lossy.delay_ms = 2;
+  why = net->try_impair(net->a(), lossy);
+  if (!why.empty()) GTEST_SKIP() << "tc netem unavailable: " << why;
+  net->impair(net->b(), lossy);
+  Across x(*net, 50);
+  ASSERT_EQ(x.open_error(), "") << x.bridge().output();
+  expect_forces_and_pose(x, 1000, 700);
+  const auto st = x.plugin().stats();
+  EXPECT_GT(st.lost, 0u) << "netem lost no state in 1000";
+  EXPECT_GE(st.last_rtt_ns, 3'500'000u) << "netem's 2 ms each way";
+  Netem cut;
+  cut.loss_percent = 100;
+  expect_cut_zeroes_both(x, [&] {
+    net->impair(net->a(), cut);
+    net->impair(net->b(), cut);
+  });
+}
+
+}  // namespace
+}  // namespace hapticd::test::udp_test
