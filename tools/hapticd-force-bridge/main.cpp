@@ -5,12 +5,14 @@
 //
 // The device is opened with hapticd's own loader (daemon/src/force_plugin.cpp), so the bridge
 // applies the same refusals and the same per-call checks: forces clamped to the profile, a bad
-// pose or an overrunning call an error. One loop at the profile's rate: read what has arrived,
-// run the watchdog (no command for --watchdog-periods periods: the device is commanded zero and
-// the session is over), write the device, read its pose, send the STATE. Events go to stdout,
+// pose or an overrunning call an error. Each COMMAND is answered when it arrives (device written,
+// pose read, STATE sent); each period of the profile's rate the watchdog runs (no command for
+// --watchdog-periods periods: the device is commanded zero and the session is over) and a period
+// without a command still writes the device and sends a STATE. Events go to stdout,
 // one line each, prefixed "bridge: ".
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -122,22 +124,40 @@ class Bridge {
   Bridge(const Bridge&) = delete;
   Bridge& operator=(const Bridge&) = delete;
 
+  /// Waits on the socket until the next period's deadline: a COMMAND is applied and answered
+  /// at once (the device written, its pose read, the STATE sent: the transport delay is the
+  /// network's, not the loop's phase); at each deadline the watchdog runs and, when no command
+  /// came in that period, the device is written (the held force, or zero) and a STATE sent anyway
+  /// (so a lost command does not also starve the plug-in's watchdog).
   void run() {
-    std::uint64_t next = now_ns();
+    std::uint64_t next = now_ns() + period_ns_;
     std::uint64_t next_report = next + 1'000'000'000;
     while (!hapticd::tools::stop_requested()) {
-      next += period_ns_;
-      const timespec ts{static_cast<time_t>(next / 1'000'000'000),
-                        static_cast<long>(next % 1'000'000'000)};
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-        if (hapticd::tools::stop_requested()) return;
+      std::uint64_t t = now_ns();
+      if (t >= next) {
+        periodic(t);
+        next += period_ns_;
+        if (t > next + 10 * period_ns_) next = t + period_ns_;  // far behind: resync
+        if (t >= next_report) {
+          next_report = t + 1'000'000'000;
+          report();
+        }
+        continue;
       }
-      const std::uint64_t t = now_ns();
-      if (t > next + 10 * period_ns_) next = t;  // far behind (stopped, preempted): resync
-      tick(t);
-      if (t >= next_report) {
-        next_report = t + 1'000'000'000;
-        report();
+      const std::uint64_t wait = next - t;
+      const timespec ts{static_cast<time_t>(wait / 1'000'000'000),
+                        static_cast<long>(wait % 1'000'000'000)};
+      pollfd pfd{fd_, POLLIN, 0};
+      if (ppoll(&pfd, 1, &ts, nullptr) > 0) {
+        t = now_ns();
+        answer_ = false;
+        drain(t);
+        if (answer_) {
+          write_device();
+          read_device();
+          if (session_ != 0) send_state();
+          answered_ = true;
+        }
       }
     }
     report();
@@ -174,8 +194,7 @@ class Bridge {
     }
   }
 
-  void tick(std::uint64_t t) {
-    drain(t);
+  void periodic(std::uint64_t t) {
     if (session_ != 0 && t - last_command_ns_ > watchdog_ns()) {
       const std::array<double, 5> was = command_.force_n;
       command_ = udp::Command{};
@@ -188,9 +207,12 @@ class Bridge {
       ++watchdog_trips_;
       session_ = 0;
     }
-    write_device();
-    read_device();
-    if (session_ != 0) send_state();
+    if (!answered_) {
+      write_device();
+      read_device();
+      if (session_ != 0) send_state();
+    }
+    answered_ = false;
   }
 
   [[nodiscard]] std::uint64_t watchdog_ns() const noexcept {
@@ -329,7 +351,8 @@ class Bridge {
         last_command_ns_ = t;
         echo_seq_ = h.seq;
         echo_send_ns_ = h.send_time_ns;
-        echo_arrival_ns_ = now_ns();
+        echo_arrival_ns_ = t;
+        answer_ = true;
         return;
       }
       case udp::Type::kBye:
@@ -454,6 +477,8 @@ class Bridge {
   std::uint64_t received_ = 0, taken_ = 0, lost_ = 0, send_failed_ = 0, sessions_ = 0,
                 watchdog_trips_ = 0;
   std::string last_report_;
+  bool answer_ = false;    ///< a command was taken in this drain: answer it now
+  bool answered_ = false;  ///< a command was answered in this period
 };
 
 }  // namespace
