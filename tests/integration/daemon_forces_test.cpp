@@ -31,6 +31,7 @@
 #include "sim_glove_fixture.hpp"
 #include "test_domain.hpp"
 #include "time_scale.hpp"
+#include "udp_support.hpp"
 
 namespace hapticd::test {
 namespace {
@@ -126,6 +127,7 @@ class DaemonForces : public ::testing::Test {
       args.emplace_back("--set");
       args.emplace_back("force.enable_on_start=true");
     }
+    args.insert(args.end(), extra_args_.begin(), extra_args_.end());
     daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args, std::move(env),
                                              err_path());
   }
@@ -189,6 +191,7 @@ class DaemonForces : public ::testing::Test {
   }
 
   double import_timeout_s_ = 3 * kTimeScale;
+  std::vector<std::string> extra_args_;  ///< more of hapticd's arguments (--set ...)
   TempDir dir_;
   drivers::ForceDeviceProfile wrist_, fingers_;
   std::unique_ptr<SimGloveForDaemon> glove_;
@@ -516,6 +519,57 @@ TEST_F(DaemonForces, ForceDeviceFaultZeroesTheForceThenRecovers) {
     EXPECT_TRUE(collect(40s, [&] { return forces_seen(); })) << read_file(err_path());
   }
   expect_within_limits();
+}
+
+// The wrist through the udp plug-in to hapticd-force-bridge (serving the sim wrist, the same
+// motion): forces render; the bridge killed, the daemon's force is exact zero within the bound
+// docs/FORCE_DEVICES.md states: the plug-in's watchdog (10 periods) and the next tick, the fault
+// ramp (10 ms) and one period, checked on the daemon's own tick times (a late tick on the loaded
+// machine moves its decision by as much: the largest gap between published ticks is added).
+TEST_F(DaemonForces, AKilledUdpBridgeZeroesTheForceWithinTheBound) {
+  udp_test::BridgeProcess bridge(dir_, HAPTICD_CONFIG_DIR "/devices/cyberforce.ini", "sim",
+                                 "motion=" HAPTICD_CONFIG_DIR "/motions/wrist-explore-demo.ini",
+                                 10);
+  extra_args_ = {"--set", "wrist.plugin=udp", "--set",
+                 "wrist.plugin_config=bridge=127.0.0.1:" + std::to_string(bridge.port()) +
+                     " watchdog_periods=10"};
+  start_daemon(true);
+  ASSERT_TRUE(collect(45s,
+                      [&] {
+                        for (const auto& f : forces_) {
+                          if (norm3(f) > 0.05) return true;
+                        }
+                        return false;
+                      }))
+      << read_file(err_path()) << bridge.output();
+  forces_.clear();
+  bridge.kill();
+  const std::uint64_t dead = drivers::monotonic_ns();
+  (void)collect(1500ms, [] { return false; });
+  ASSERT_FALSE(forces_.empty());
+  std::uint64_t gap = 0, last = dead;
+  for (const auto& f : forces_) {
+    if (f.tick_time_ns < dead) continue;
+    gap = std::max(gap, f.tick_time_ns - last);
+    last = f.tick_time_ns;
+  }
+  const std::uint64_t bound = (10 + 1 + 10 + 1) * kMsNs + gap;
+  std::size_t checked = 0;
+  for (const auto& f : forces_) {
+    if (f.tick_time_ns >= dead + bound) {
+      EXPECT_TRUE(all_zero(f)) << "force " << norm3(f) << " N at " << (f.tick_time_ns - dead) / 1e6
+                               << " ms after the kill";
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 10u);
+  EXPECT_TRUE(eventually(
+      [&] {
+        return read_file(err_path()).find("no state from the bridge at 127.0.0.1:") !=
+               std::string::npos;
+      },
+      5000ms))
+      << read_file(err_path());
 }
 
 }  // namespace
