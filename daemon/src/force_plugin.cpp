@@ -50,26 +50,6 @@ drivers::ForceDeviceKind expected_kind(const PluginSpec& s) {
                               : drivers::ForceDeviceKind::kFinger;
 }
 
-/// The profile as the ABI carries it (its strings point into `p`, which must outlive it).
-hapticd_force_profile to_abi(const drivers::ForceDeviceProfile& p) {
-  hapticd_force_profile a{};
-  a.file = p.file.c_str();
-  a.model = p.model.c_str();
-  a.kind = p.kind == drivers::ForceDeviceKind::kWrist ? HAPTICD_FORCE_WRIST : HAPTICD_FORCE_FINGERS;
-  a.channels = static_cast<std::uint32_t>(p.channels);
-  a.max_force_n = p.max_force_n;
-  a.continuous_force_n = p.continuous_force_n;
-  a.max_stiffness_n_per_m = p.max_stiffness_n_per_m;
-  a.loop_rate_hz = p.loop_rate_hz;
-  for (std::size_t i = 0; i < 3; ++i) {
-    a.workspace_min_m[i] = p.workspace_min_m[i];
-    a.workspace_max_m[i] = p.workspace_max_m[i];
-    a.actuated_axes[i] = p.actuated_axes[i] ? 1 : 0;
-  }
-  a.pull_only = p.pull_only ? 1 : 0;
-  return a;
-}
-
 /// One dlopen'ed plug-in and its checked table of calls.
 class Library {
  public:
@@ -169,7 +149,7 @@ class Device {
         profile_(profile),
         budget_ns_(std::uint64_t{spec.call_budget_us} * 1000) {
     what_ = spec.section + " plug-in '" + lib_->name() + "' (" + spec.path + ")";
-    const hapticd_force_profile abi = to_abi(profile_);
+    const hapticd_force_profile abi = abi_profile(profile_);
     std::array<char, 512> err{};
     handle_ = t_.open(spec.config.c_str(), spec.config_dir.c_str(), &abi, err.data(), err.size());
     if (handle_ == nullptr) {
@@ -410,6 +390,25 @@ std::function<void(std::uint64_t)> fault_hook(Device* d) {
 
 }  // namespace
 
+hapticd_force_profile abi_profile(const drivers::ForceDeviceProfile& p) {
+  hapticd_force_profile a{};
+  a.file = p.file.c_str();
+  a.model = p.model.c_str();
+  a.kind = p.kind == drivers::ForceDeviceKind::kWrist ? HAPTICD_FORCE_WRIST : HAPTICD_FORCE_FINGERS;
+  a.channels = static_cast<std::uint32_t>(p.channels);
+  a.max_force_n = p.max_force_n;
+  a.continuous_force_n = p.continuous_force_n;
+  a.max_stiffness_n_per_m = p.max_stiffness_n_per_m;
+  a.loop_rate_hz = p.loop_rate_hz;
+  for (std::size_t i = 0; i < 3; ++i) {
+    a.workspace_min_m[i] = p.workspace_min_m[i];
+    a.workspace_max_m[i] = p.workspace_max_m[i];
+    a.actuated_axes[i] = p.actuated_axes[i] ? 1 : 0;
+  }
+  a.pull_only = p.pull_only ? 1 : 0;
+  return a;
+}
+
 std::string resolve_plugin_path(const std::string& name) {
   const std::string file = file_name_of(name);
   for (const std::filesystem::path& dir : {exe_dir(), std::filesystem::path(HAPTICD_PLUGIN_DIR)}) {
@@ -449,7 +448,7 @@ PluginSpec plugin_spec(const DaemonConfig& cfg, const ForceDeviceConfig& dev) {
 void check_force_plugin(const PluginSpec& spec, const drivers::ForceDeviceProfile& profile) {
   const Library lib(spec, profile);
   if (lib.table().check == nullptr) return;
-  const hapticd_force_profile abi = to_abi(profile);
+  const hapticd_force_profile abi = abi_profile(profile);
   std::array<char, 512> err{};
   if (lib.table().check(spec.config.c_str(), spec.config_dir.c_str(), &abi, err.data(),
                         err.size()) != 0) {

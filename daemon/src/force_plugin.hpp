@@ -15,6 +15,7 @@
 
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/drivers/profiles.hpp"
+#include "hapticd/force_control/force_device_abi.h"
 #include "stages.hpp"
 
 namespace hapticd::daemon {
@@ -29,6 +30,9 @@ struct PluginSpec {
   std::string config_dir;  ///< the configuration file's folder
   std::uint32_t call_budget_us = 500;  ///< `plugin_call_budget_us`
 };
+
+/// The profile as the ABI carries it (its strings point into `p`, which must outlive it).
+hapticd_force_profile abi_profile(const drivers::ForceDeviceProfile& p);
 
 /// Where the bare plug-in NAME is looked for: next to the running executable
 /// (hapticd-force-NAME.so, the build tree), then the install's plug-in folder.

@@ -33,6 +33,7 @@
 #include <string>
 
 #include "hapticd/common/text.hpp"
+#include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/force_control/force_device_abi.h"
 #include "hapticd/force_control/udp_protocol.hpp"
 
@@ -45,12 +46,7 @@ void put(char* buf, std::size_t len, const std::string& what) noexcept {
   std::snprintf(buf, len, "%s", what.c_str());
 }
 
-std::uint64_t now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull +
-         static_cast<std::uint64_t>(ts.tv_nsec);
-}
+using hapticd::drivers::monotonic_ns;
 
 struct UdpConfig {
   std::string bridge;
@@ -158,10 +154,10 @@ class Handle {
   /// Control thread, at open: hello until welcomed and the first state arrived, or the
   /// handshake's time is up (then throws with what the bridge said or did not).
   void handshake() {
-    const std::uint64_t end = now_ns() + std::uint64_t{cfg_.handshake_ms} * 1'000'000;
+    const std::uint64_t end = monotonic_ns() + std::uint64_t{cfg_.handshake_ms} * 1'000'000;
     std::uint64_t next_hello = 0;
     while (true) {
-      const std::uint64_t t = now_ns();
+      const std::uint64_t t = monotonic_ns();
       if (refused_[0] != '\0') {
         throw std::runtime_error("the bridge at " + cfg_.bridge + " refused: " + refused_.data());
       }
@@ -186,7 +182,7 @@ class Handle {
   /// Servo: what has arrived, then the watchdog; the health code.
   int health() noexcept {
     drain();
-    const std::uint64_t t = now_ns();
+    const std::uint64_t t = monotonic_ns();
     if (phase_ == Phase::kLive && t - last_state_ns_ > watchdog_ns()) {
       phase_ = Phase::kLost;
       stats_watchdog_.fetch_add(1, std::memory_order_relaxed);
@@ -215,7 +211,7 @@ class Handle {
     if (phase_ == Phase::kLive) {
       return state_.health == udp::kHealthOk ? HAPTICD_FORCE_OK : HAPTICD_FORCE_NOT_ACTIVE;
     }
-    const std::uint64_t t = now_ns();
+    const std::uint64_t t = monotonic_ns();
     if (phase_ == Phase::kLost) {
       new_session();
     } else if (t - last_hello_ns_ < kHelloRetryNs) {
@@ -286,7 +282,7 @@ class Handle {
 
   void new_session() noexcept {
     // Any non-zero id that differs from the last: the bridge drops a session it no longer knows.
-    session_ = static_cast<std::uint32_t>(now_ns() ^ (now_ns() >> 32) ^
+    session_ = static_cast<std::uint32_t>(monotonic_ns() ^ (monotonic_ns() >> 32) ^
                                           reinterpret_cast<std::uintptr_t>(this));
     if (session_ == 0 || session_ == old_session_) session_ = old_session_ + 1;
     if (session_ == 0) session_ = 1;
@@ -315,7 +311,7 @@ class Handle {
     h.type = t;
     h.session = session_;
     h.seq = ++tx_seq_;
-    h.send_time_ns = now_ns();
+    h.send_time_ns = monotonic_ns();
     return h;
   }
 
@@ -331,7 +327,7 @@ class Handle {
 
   void send_hello() noexcept {
     if (session_ == 0) new_session();
-    last_hello_ns_ = now_ns();
+    last_hello_ns_ = monotonic_ns();
     udp::Hello b;
     b.kind = kind_;
     b.period_us = static_cast<std::uint32_t>(period_ns_ / 1000);
@@ -420,7 +416,7 @@ class Handle {
         if (!rx_seq_.take(h.seq, lost)) return reject(udp::Reject::kSequence);
         if (phase_ == Phase::kLive) lost_.fetch_add(lost, std::memory_order_relaxed);
         taken_.fetch_add(1, std::memory_order_relaxed);
-        const std::uint64_t t = now_ns();
+        const std::uint64_t t = monotonic_ns();
         if (s.health == udp::kHealthError &&
             (state_.health != udp::kHealthError ||
              std::strcmp(s.reason.data(), state_.reason.data()) != 0)) {

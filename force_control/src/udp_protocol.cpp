@@ -104,6 +104,28 @@ bool timing_ok(std::uint32_t kind, std::uint32_t period_us, std::uint32_t watchd
          watchdog >= 1 && watchdog <= 10'000;
 }
 
+/// The fields a HELLO and a WELCOME share: kind, period, watchdog, a reserved u32, the force limit.
+template <typename Terms>
+void put_terms(Out& o, const Terms& b) noexcept {
+  o.u32(b.kind);
+  o.u32(b.period_us);
+  o.u32(b.watchdog_periods);
+  o.u32(0);
+  o.f64(b.max_force_n);
+}
+template <typename Terms>
+bool get_terms(In& in, Terms& b, Reject& why) noexcept {
+  b.kind = in.u32();
+  b.period_us = in.u32();
+  b.watchdog_periods = in.u32();
+  (void)in.u32();
+  b.max_force_n = in.f64();
+  if (!std::isfinite(b.max_force_n)) return fail(why, Reject::kNonFinite);
+  if (!timing_ok(b.kind, b.period_us, b.watchdog_periods) || b.max_force_n < 0.0)
+    return fail(why, Reject::kRange);
+  return true;
+}
+
 }  // namespace
 
 std::string_view reject_name(Reject r) noexcept {
@@ -151,22 +173,14 @@ std::size_t packet_size(Type t) noexcept {
 std::size_t encode(const Header& h, const Hello& b, Buffer& out) noexcept {
   Out o(out);
   o.header(h, Type::kHello);
-  o.u32(b.kind);
-  o.u32(b.period_us);
-  o.u32(b.watchdog_periods);
-  o.u32(0);
-  o.f64(b.max_force_n);
+  put_terms(o, b);
   return o.size();
 }
 
 std::size_t encode(const Header& h, const Welcome& b, Buffer& out) noexcept {
   Out o(out);
   o.header(h, Type::kWelcome);
-  o.u32(b.kind);
-  o.u32(b.period_us);
-  o.u32(b.watchdog_periods);
-  o.u32(0);
-  o.f64(b.max_force_n);
+  put_terms(o, b);
   o.text(b.model);
   return o.size();
 }
@@ -234,30 +248,15 @@ bool decode_header(std::span<const std::uint8_t> bytes, Header& h, Reject& why) 
 bool decode(std::span<const std::uint8_t> bytes, Hello& b, Reject& why) noexcept {
   if (bytes.size() != kHelloSize) return fail(why, Reject::kSize);
   In in(bytes);
-  b.kind = in.u32();
-  b.period_us = in.u32();
-  b.watchdog_periods = in.u32();
-  (void)in.u32();
-  b.max_force_n = in.f64();
-  if (!std::isfinite(b.max_force_n)) return fail(why, Reject::kNonFinite);
-  if (!timing_ok(b.kind, b.period_us, b.watchdog_periods) || b.max_force_n < 0.0)
-    return fail(why, Reject::kRange);
-  return true;
+  return get_terms(in, b, why);
 }
 
 bool decode(std::span<const std::uint8_t> bytes, Welcome& b, Reject& why) noexcept {
   if (bytes.size() != kWelcomeSize) return fail(why, Reject::kSize);
   In in(bytes);
-  b.kind = in.u32();
-  b.period_us = in.u32();
-  b.watchdog_periods = in.u32();
-  (void)in.u32();
-  b.max_force_n = in.f64();
+  const bool ok = get_terms(in, b, why);
   in.text(b.model);
-  if (!std::isfinite(b.max_force_n)) return fail(why, Reject::kNonFinite);
-  if (!timing_ok(b.kind, b.period_us, b.watchdog_periods) || b.max_force_n < 0.0)
-    return fail(why, Reject::kRange);
-  return true;
+  return ok;
 }
 
 bool decode(std::span<const std::uint8_t> bytes, Refuse& b, Reject& why) noexcept {

@@ -114,6 +114,7 @@ hapticd_add_test(NAME daemon_force_udp_netns_test
     ${CMAKE_DL_LIBS}
   LABELS integration TIMEOUT 300)
 if(TARGET daemon_force_udp_netns_test)
+  target_include_directories(daemon_force_udp_netns_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
   add_dependencies(daemon_force_udp_netns_test hapticd-force-udp hapticd-force-sim
     hapticd-force-bridge)
 endif()

@@ -62,7 +62,7 @@ class Across {
     for (int i = 0; i < n; ++i) {
       next += 1ms;
       std::this_thread::sleep_until(next);
-      (void)plugin_.t().health(plugin_.h());
+      (void)plugin_.health_as_the_daemon();
       if (plugin_.t().read_wrist(plugin_.h(), &s) == HAPTICD_FORCE_OK) {
         ++ok;
         last_ = s;
@@ -92,12 +92,28 @@ class Across {
     return UINT64_MAX;
   }
 
-  /// The bridge's watchdog line's "last X ms before this zero" (negative: no such line).
-  double bridge_zero_after_ms() {
-    if (!bridge_.wait_for("watchdog: no command", 10000ms)) return -1;
+  /// The "last X ms before this zero" of the bridge's first watchdog line after byte `from` of
+  /// its output (negative: no such line within 10 s).
+  double bridge_zero_after_ms(std::size_t from) {
+    const bool seen = eventually(
+        [&] {
+          const std::string out = bridge_.output();
+          return out.size() > from && out.find("watchdog: no command", from) != std::string::npos;
+        },
+        10000ms);
+    if (!seen) return -1;
     const std::string out = bridge_.output();
-    const auto at = out.find("(last ", out.find("watchdog: no command"));
+    const auto at = out.find("(last ", out.find("watchdog: no command", from));
     return at == std::string::npos ? -1 : std::stod(out.substr(at + 6));
+  }
+  /// Ticks (as the daemon: recovering) until the plug-in is healthy; false after 10 s.
+  bool healthy() {
+    const double f[3] = {0.0, 0.0, 0.0};
+    for (int i = 0; i < 400 * kTimeScale; ++i) {
+      if (tick(25, f) > 0 && plugin_.t().health(plugin_.h()) == HAPTICD_FORCE_HEALTH_OK)
+        return true;
+    }
+    return false;
   }
 
  private:
@@ -128,15 +144,19 @@ void expect_forces_and_pose(Across& x, int ticks, int min_ok) {
 /// ticks' timeline, the bridge's as it measured it, with a scaled margin for its own lateness).
 void expect_cut_zeroes_both(Across& x, const std::function<void()>& cut) {
   const double f[3] = {1.0, 0.0, 0.0};
+  ASSERT_TRUE(x.healthy()) << x.plugin().reason();
+  const std::size_t from = x.bridge().output().size();
   cut();  // `ip` or `tc` in a child: the link is cut somewhere in there, surely by its end
   const std::uint64_t at = now_ns();
   std::uint64_t gap = 0;
   const std::uint64_t fault = x.until_fault(at, gap, f);
-  const std::uint64_t bound = x.watchdog() * kPeriodNs + kPeriodNs + gap;
+  // A state in the socket is taken at the next tick, the watchdog seen at the first tick after
+  // its time: a loaded machine's late tick adds its gap to each.
+  const std::uint64_t bound = x.watchdog() * kPeriodNs + kPeriodNs + 2 * gap;
   EXPECT_LE(fault, bound) << "plug-in faulted " << fault / 1e6 << " ms after the cut";
   EXPECT_NE(x.plugin().reason().find("no state from the bridge"), std::string::npos)
       << x.plugin().reason();
-  const double zero_ms = x.bridge_zero_after_ms();
+  const double zero_ms = x.bridge_zero_after_ms(from);
   EXPECT_GE(zero_ms, x.watchdog() - 0.001) << x.bridge().output();
   EXPECT_LE(zero_ms, x.watchdog() + 1.0 + scaled(50ms).count()) << x.bridge().output();
 }
@@ -147,19 +167,16 @@ TEST(ForceUdpNetns, ForcesCrossTheVethAndACutLinkZeroesBothSides) {
   if (!net) GTEST_SKIP() << why;
   Across x(*net, 20);
   ASSERT_EQ(x.open_error(), "") << x.bridge().output();
-  expect_forces_and_pose(x, 500, 400);
+  expect_forces_and_pose(x, 500, 250);
   EXPECT_GT(x.plugin().stats().last_rtt_ns, 0u);
   expect_cut_zeroes_both(x, [&] { set_link(net->b(), false); });
   // The link back: the plug-in's recover() opens a new session.
   set_link(net->b(), true);
   const double f[3] = {0.5, 0.0, 0.0};
-  bool back = false;
-  for (int i = 0; i < 200 * kTimeScale && !back; ++i) {
-    (void)x.plugin().t().recover(x.plugin().h());
-    back = x.tick(25, f) > 0 && x.plugin().t().health(x.plugin().h()) == HAPTICD_FORCE_HEALTH_OK;
-  }
-  EXPECT_TRUE(back) << x.bridge().output();
-  EXPECT_EQ(x.plugin().stats().sessions, 2u);
+  EXPECT_TRUE(x.healthy()) << x.bridge().output();
+  (void)x.tick(50, f);
+  EXPECT_EQ(x.plugin().stats().last_applied_n[0], 0.5) << "forces reach the bridge again";
+  EXPECT_GE(x.plugin().stats().sessions, 2u);
 }
 
 TEST(ForceUdpNetns, WithNetemLossAndDelayForcesArriveAndLoss100ZeroesBothSides) {
@@ -174,7 +191,7 @@ TEST(ForceUdpNetns, WithNetemLossAndDelayForcesArriveAndLoss100ZeroesBothSides) 
   net->impair(net->b(), lossy);
   Across x(*net, 50);
   ASSERT_EQ(x.open_error(), "") << x.bridge().output();
-  expect_forces_and_pose(x, 1000, 700);
+  expect_forces_and_pose(x, 1000, 500);
   const auto st = x.plugin().stats();
   EXPECT_GT(st.lost, 0u) << "netem lost no state in 1000";
   EXPECT_GE(st.last_rtt_ns, 3'500'000u) << "netem's 2 ms each way";

@@ -28,7 +28,10 @@ using daemon::DeviceStatus;
 const std::string kWristProfile = HAPTICD_CONFIG_DIR "/devices/cyberforce.ini";
 const std::string kFingerProfile = HAPTICD_CONFIG_DIR "/devices/cybergrasp.ini";
 const std::string kMotion = "motion=" HAPTICD_CONFIG_DIR "/motions/wrist-explore-demo.ini";
-constexpr unsigned kWatchdog = 10;              ///< periods, both sides
+constexpr unsigned kWatchdog = 10;  ///< periods: the watchdog under test
+/// The watchdog where it is not what is tested (1 s): a stall of the loaded machine must not end
+/// the session in the middle of another test.
+constexpr unsigned kCalm = 1000;
 constexpr std::uint64_t kPeriodNs = 1'000'000;  ///< the profiles' 1 kHz
 
 std::string bridge_config(std::uint16_t port, unsigned watchdog = kWatchdog) {
@@ -68,9 +71,10 @@ std::uint64_t tick_until(Done done, std::chrono::milliseconds limit) {
 
 TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
   TempDir dir;
-  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kCalm);
   UdpPlugin p;
-  ASSERT_EQ(p.open(bridge_config(bridge.port()), drivers::load_force_device_profile(kWristProfile)),
+  ASSERT_EQ(p.open(bridge_config(bridge.port(), kCalm),
+                   drivers::load_force_device_profile(kWristProfile)),
             "");
   EXPECT_TRUE(bridge.wait_for("session ", 5000ms)) << bridge.output();
   const double f[3] = {1.5, -0.5, 0.25};
@@ -79,7 +83,7 @@ TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
   std::uint64_t first_time = 0;
   (void)tick_until(
       [&](std::uint64_t t) {
-        EXPECT_NE(p.t().health(p.h()), HAPTICD_FORCE_HEALTH_ERROR);
+        EXPECT_NE(p.health_as_the_daemon(), HAPTICD_FORCE_HEALTH_ERROR) << p.reason();
         if (p.t().read_wrist(p.h(), &s) == HAPTICD_FORCE_OK) {
           ++reads_ok;
           EXPECT_GT(s.time_ns, 0u);
@@ -119,10 +123,11 @@ TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
 
 TEST(ForceUdp, FingerTensionsReachTheBridge) {
   TempDir dir;
-  BridgeProcess bridge(dir, kFingerProfile, "sim", "", kWatchdog);
+  BridgeProcess bridge(dir, kFingerProfile, "sim", "", kCalm);
   UdpPlugin p;
-  ASSERT_EQ(
-      p.open(bridge_config(bridge.port()), drivers::load_force_device_profile(kFingerProfile)), "");
+  ASSERT_EQ(p.open(bridge_config(bridge.port(), kCalm),
+                   drivers::load_force_device_profile(kFingerProfile)),
+            "");
   const double t5[5] = {0.5, 1.0, 1.5, 2.0, 2.5};
   (void)tick_until(
       [&](std::uint64_t) {
@@ -140,9 +145,10 @@ TEST(ForceUdp, FingerTensionsReachTheBridge) {
 // tick after watchdog_periods periods without a state (the force controller then ramps to zero
 // in fault_ramp_s), reported naming the plug-in and the bridge. The bound is checked against the
 // ticks' own timeline: a tick delayed by the loaded machine delays the decision by as much.
+// (The daemon-level figure, force zero, is integration_daemon_forces_test's.)
 TEST(ForceUdp, AKilledBridgeFaultsTheDeviceWithinTheWatchdogBound) {
   TempDir dir;
-  auto bridge = std::make_unique<BridgeProcess>(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  auto bridge = std::make_unique<BridgeProcess>(dir, kWristProfile, "sim", kMotion, kCalm);
   const auto prof = drivers::load_force_device_profile(kWristProfile);
   auto opened = daemon::open_wrist_plugin(udp_spec("wrist", bridge_config(bridge->port())), prof);
   auto& link = *opened.link;
@@ -152,13 +158,13 @@ TEST(ForceUdp, AKilledBridgeFaultsTheDeviceWithinTheWatchdogBound) {
       [&](std::uint64_t) {
         if (link.read_pose(w) == DeviceStatus::kOk) ++ok;
         (void)link.write_force({1.0, 0.0, 0.0});
-        return ok >= 200;
+        return ok >= 200 && link.health() == DeviceHealth::kOk;
       },
-      5000ms);
+      scaled(5000ms));
   ASSERT_GE(ok, 200);
-  EXPECT_EQ(link.health(), DeviceHealth::kOk);
+  ASSERT_EQ(link.health(), DeviceHealth::kOk);
+  bridge->kill();  // SIGKILL and reaped: no state is sent after this
   const std::uint64_t killed = now_ns();
-  bridge->kill();
   std::uint64_t faulted = 0;
   const std::uint64_t gap = tick_until(
       [&](std::uint64_t t) {
@@ -169,7 +175,9 @@ TEST(ForceUdp, AKilledBridgeFaultsTheDeviceWithinTheWatchdogBound) {
       },
       5000ms);
   ASSERT_NE(faulted, 0u) << "the device never faulted after the bridge was killed";
-  const std::uint64_t bound = kWatchdog * kPeriodNs + kPeriodNs + gap;
+  // The last state may sit in the socket until the next tick takes it (one gap), the watchdog
+  // then runs from that take and is seen by the first tick after it (another gap at most).
+  const std::uint64_t bound = kWatchdog * kPeriodNs + kPeriodNs + 2 * gap;
   EXPECT_LE(faulted - killed, bound)
       << "faulted " << (faulted - killed) / 1e6 << " ms after the kill";
   const std::string report = link.take_report();
@@ -178,7 +186,7 @@ TEST(ForceUdp, AKilledBridgeFaultsTheDeviceWithinTheWatchdogBound) {
   // A new bridge on the same port: the loader's recover() brings the device back.
   const std::uint16_t port = bridge->port();
   bridge.reset();
-  BridgeProcess again(dir, kWristProfile, "sim", kMotion, kWatchdog,
+  BridgeProcess again(dir, kWristProfile, "sim", kMotion, kCalm,
                       "127.0.0.1:" + std::to_string(port));
   (void)tick_until(
       [&](std::uint64_t) {
@@ -198,9 +206,9 @@ TEST(ForceUdp, ABridgeWhoseDaemonVanishesZeroesItsDevice) {
   BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
   {
     UdpPlugin p;
-    ASSERT_EQ(
-        p.open(bridge_config(bridge.port()), drivers::load_force_device_profile(kWristProfile)),
-        "");
+    ASSERT_EQ(p.open(bridge_config(bridge.port(), kCalm),
+                     drivers::load_force_device_profile(kWristProfile)),
+              "");
     const double f[3] = {2.0, 0.0, 0.0};
     (void)tick_until(
         [&](std::uint64_t) {
@@ -214,7 +222,10 @@ TEST(ForceUdp, ABridgeWhoseDaemonVanishesZeroesItsDevice) {
     // process in real life, here it simply stops sending.
     ASSERT_TRUE(bridge.wait_for("watchdog: no command", 5000ms)) << bridge.output();
   }
-  const std::string out = bridge.output();
+  // The last watchdog line (a stall of this loaded machine before the force arrived may have
+  // ended an earlier session the same way).
+  std::string out = bridge.output();
+  out = out.substr(out.rfind("watchdog: no command"));
   const auto at = out.find("(last ");
   const auto was = out.find("; was ", at);
   ASSERT_TRUE(at != std::string::npos && was != std::string::npos) << out;
@@ -230,7 +241,7 @@ TEST(ForceUdp, ABridgeWhoseDaemonVanishesZeroesItsDevice) {
 // counted by reason and none changes what the device is given.
 TEST(ForceUdp, TheBridgeCountsAndIgnoresMalformedPackets) {
   TempDir dir;
-  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kCalm);
   RawSocket c;
   const sockaddr_in to = RawSocket::address("127.0.0.1", bridge.port());
   udp::Buffer b{}, r{};
@@ -416,8 +427,9 @@ class FakeBridge {
 TEST(ForceUdp, ThePluginCountsAndIgnoresMalformedStates) {
   FakeBridge fake;
   UdpPlugin p;
-  ASSERT_EQ(p.open(bridge_config(fake.port()), drivers::load_force_device_profile(kWristProfile)),
-            "");
+  ASSERT_EQ(
+      p.open(bridge_config(fake.port(), kCalm), drivers::load_force_device_profile(kWristProfile)),
+      "");
   const double nan = std::numeric_limits<double>::quiet_NaN();
   fake.inject([](udp::Header&, udp::State&) {}, 8);                  // size
   fake.inject([](udp::Header& h, udp::State&) { h.version = 9; });   // version
@@ -514,9 +526,10 @@ TEST(ForceUdp, BadConfigurationIsRefusedNamingTheItem) {
 // The plug-in's servo calls, through hapticd's loader, allocate nothing per packet.
 TEST(ForceUdp, TheServoCallsAllocateNothing) {
   TempDir dir;
-  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kCalm);
   const auto prof = drivers::load_force_device_profile(kWristProfile);
-  auto opened = daemon::open_wrist_plugin(udp_spec("wrist", bridge_config(bridge.port())), prof);
+  auto opened =
+      daemon::open_wrist_plugin(udp_spec("wrist", bridge_config(bridge.port(), kCalm)), prof);
   daemon::WristSample w;
   (void)opened.link->read_pose(w);
   std::size_t allocations = 0;

@@ -21,6 +21,8 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "force_plugin.hpp"
+#include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/force_control/force_device_abi.h"
 #include "hapticd/force_control/udp_protocol.hpp"
@@ -30,10 +32,7 @@ namespace hapticd::test::udp_test {
 namespace udp = force::udp;
 
 inline std::uint64_t now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull +
-         static_cast<std::uint64_t>(ts.tv_nsec);
+  return drivers::monotonic_ns();
 }
 
 inline std::string plugin_path(const std::string& name) {
@@ -103,18 +102,6 @@ class BridgeProcess {
   std::uint16_t port_ = 0;
 };
 
-/// The profile as the ABI carries it (the strings point into `p`).
-inline hapticd_force_profile abi_profile(const drivers::ForceDeviceProfile& p) {
-  hapticd_force_profile a{};
-  a.file = p.file.c_str();
-  a.model = p.model.c_str();
-  a.kind = p.kind == drivers::ForceDeviceKind::kWrist ? HAPTICD_FORCE_WRIST : HAPTICD_FORCE_FINGERS;
-  a.channels = static_cast<std::uint32_t>(p.channels);
-  a.max_force_n = p.max_force_n;
-  a.loop_rate_hz = p.loop_rate_hz;
-  return a;
-}
-
 /// The udp plug-in opened through its own C table (not the daemon's loader), with its stats.
 class UdpPlugin {
  public:
@@ -134,7 +121,7 @@ class UdpPlugin {
 
   /// Opens; "" on success, else the plug-in's message.
   std::string open(const std::string& config, const drivers::ForceDeviceProfile& p) {
-    const hapticd_force_profile a = abi_profile(p);
+    const hapticd_force_profile a = daemon::abi_profile(p);
     char err[512] = "";
     h_ = t_->open(config.c_str(), "/", &a, err, sizeof err);
     return h_ != nullptr ? "" : std::string(err);
@@ -150,6 +137,17 @@ class UdpPlugin {
     stats_(h_, &s);
     return s;
   }
+  /// What the daemon's loader does each tick: health, and recover() at most every 20 ms while
+  /// in error (a loaded machine's stall may trip a watchdog; the session then starts again).
+  int health_as_the_daemon() {
+    const int h = t_->health(h_);
+    if (h == HAPTICD_FORCE_HEALTH_ERROR &&
+        drivers::monotonic_ns() - last_recover_ns_ >= 20'000'000) {
+      last_recover_ns_ = drivers::monotonic_ns();
+      (void)t_->recover(h_);
+    }
+    return h;
+  }
   [[nodiscard]] std::string reason() const {
     char b[256] = "";
     t_->fault_reason(h_, b, sizeof b);
@@ -161,6 +159,7 @@ class UdpPlugin {
   const hapticd_force_calls* t_ = nullptr;
   udp::StatsFn stats_ = nullptr;
   void* h_ = nullptr;
+  std::uint64_t last_recover_ns_ = 0;
 };
 
 /// A UDP socket on 127.0.0.1 (or `addr`) for raw packets.

@@ -27,7 +27,8 @@ hapticd_add_test(NAME integration_daemon_forces_test
 add_dependencies(integration_daemon_forces_test hapticd hapticd-mesh-import demo-scene
   hapticd-force-udp hapticd-force-bridge)
 # udp_support.hpp: the bridge as a child process (AKilledUdpBridgeZeroesTheForceWithinTheBound).
-target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
+target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon
+  ${PROJECT_SOURCE_DIR}/daemon/src)
 
 # Every shipped daemon config (config/hapticd*.ini): --check passes and a short start on the
 # simulated glove streams and stops cleanly; --check refuses what the start refuses.

@@ -32,6 +32,7 @@
 #include <string>
 
 #include "force_plugin.hpp"
+#include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/force_control/udp_protocol.hpp"
 #include "hapticd/tools/cli.hpp"
@@ -43,12 +44,7 @@ namespace udp = hapticd::force::udp;
 using hapticd::daemon::DeviceHealth;
 using hapticd::daemon::DeviceStatus;
 
-std::uint64_t now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull +
-         static_cast<std::uint64_t>(ts.tv_nsec);
-}
+using hapticd::drivers::monotonic_ns;
 
 void event(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 void event(const char* fmt, ...) {
@@ -130,10 +126,10 @@ class Bridge {
   /// came in that period, the device is written (the held force, or zero) and a STATE sent anyway
   /// (so a lost command does not also starve the plug-in's watchdog).
   void run() {
-    std::uint64_t next = now_ns() + period_ns_;
+    std::uint64_t next = monotonic_ns() + period_ns_;
     std::uint64_t next_report = next + 1'000'000'000;
     while (!hapticd::tools::stop_requested()) {
-      std::uint64_t t = now_ns();
+      std::uint64_t t = monotonic_ns();
       if (t >= next) {
         periodic(t);
         next += period_ns_;
@@ -149,7 +145,7 @@ class Bridge {
                         static_cast<long>(wait % 1'000'000'000)};
       pollfd pfd{fd_, POLLIN, 0};
       if (ppoll(&pfd, 1, &ts, nullptr) > 0) {
-        t = now_ns();
+        t = monotonic_ns();
         answer_ = false;
         drain(t);
         if (answer_) {
@@ -279,7 +275,7 @@ class Bridge {
     h.type = t;
     h.session = session_;
     h.seq = ++tx_seq_;
-    h.send_time_ns = now_ns();
+    h.send_time_ns = monotonic_ns();
     return h;
   }
 
@@ -297,7 +293,7 @@ class Bridge {
     h.type = udp::Type::kRefuse;
     h.session = session;
     h.seq = 1;
-    h.send_time_ns = now_ns();
+    h.send_time_ns = monotonic_ns();
     udp::Refuse r;
     udp::put_text(r.reason, why);
     sendto_addr(from, udp::encode(h, r, tx_));

@@ -33,8 +33,8 @@ target_include_directories(bench_force_plugin PRIVATE ${PROJECT_SOURCE_DIR}/daem
 # run (docs/BENCHMARKS.md, "The udp force-device path"). Run: build/ci/bin/bench_force_udp
 hapticd_add_bench(NAME bench_force_udp
   SOURCES bench_force_udp.cpp
-  LIBS hapticd::force_control hapticd::drivers hapticd::test_netns ${CMAKE_DL_LIBS})
+  LIBS hapticd::daemon hapticd::force_control hapticd::drivers hapticd::test_netns ${CMAKE_DL_LIBS})
 add_dependencies(bench_force_udp hapticd-force-udp hapticd-force-sim hapticd-force-bridge)
 target_include_directories(bench_force_udp PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon
-  ${PROJECT_SOURCE_DIR}/tests/support)
+  ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/daemon/src)
 target_compile_definitions(bench_force_udp PRIVATE HAPTICD_TEST_TIME_SCALE=1)
