@@ -307,12 +307,7 @@ class Handle {
   }
 
   udp::Header header(udp::Type t) noexcept {
-    udp::Header h;
-    h.type = t;
-    h.session = session_;
-    h.seq = ++tx_seq_;
-    h.send_time_ns = monotonic_ns();
-    return h;
+    return udp::next_header(t, session_, tx_seq_, monotonic_ns());
   }
 
   void send(std::size_t len) noexcept {

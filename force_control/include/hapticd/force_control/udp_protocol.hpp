@@ -109,6 +109,17 @@ struct State {
 
 using Buffer = std::array<std::uint8_t, kMaxPacket>;
 
+/// The header of a sender's next packet of `session`: `seq` is its counter, incremented.
+[[nodiscard]] inline Header next_header(Type t, std::uint32_t session, std::uint32_t& seq,
+                                        std::uint64_t now_ns) noexcept {
+  Header h;
+  h.type = t;
+  h.session = session;
+  h.seq = ++seq;
+  h.send_time_ns = now_ns;
+  return h;
+}
+
 /// The size of a packet of `t`.
 [[nodiscard]] std::size_t packet_size(Type t) noexcept;
 
