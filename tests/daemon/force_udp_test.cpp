@@ -9,8 +9,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include "alloc_counter.hpp"
@@ -235,6 +237,135 @@ TEST(ForceUdp, ABridgeWhoseDaemonVanishesZeroesItsDevice) {
   // added to the bridge's own loop (its period lateness is not visible here: generous, scaled).
   EXPECT_GE(after_ms, kWatchdog - 0.001) << "not before its watchdog";
   EXPECT_LE(after_ms, kWatchdog + 1.0 + scaled(50ms).count()) << out;
+}
+
+/// A relay between the plug-in and the bridge that loses and delays datagrams both ways, in user
+/// space: what netem does, for where the kernel has no sch_netem (the namespace test's netem case
+/// then skips). Seeded, so a run's losses are the same every time.
+class LossyRelay {
+ public:
+  LossyRelay(std::uint16_t bridge_port, double loss, std::uint64_t delay_ns, std::uint64_t seed)
+      : bridge_(RawSocket::address("127.0.0.1", bridge_port)),
+        delay_ns_(delay_ns),
+        rng_(seed),
+        loss_(loss) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~LossyRelay() {
+    stop_ = true;
+    thread_.join();
+  }
+  LossyRelay(const LossyRelay&) = delete;
+  LossyRelay& operator=(const LossyRelay&) = delete;
+  [[nodiscard]] std::uint16_t port() const { return front_.port(); }
+  void set_loss(double l) { loss_ = l; }
+
+ private:
+  struct Item {
+    std::uint64_t release_ns;
+    bool to_bridge;
+    std::size_t n;
+    udp::Buffer b;
+  };
+  void take(const RawSocket& from_sock, bool to_bridge) {
+    Item it{};
+    sockaddr_in from{};
+    it.n = from_sock.recv(it.b, from, 0);
+    if (it.n == 0) return;
+    if (to_bridge) {
+      plugin_ = from;
+      have_plugin_ = true;
+    }
+    if (std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < loss_.load()) return;
+    it.to_bridge = to_bridge;
+    it.release_ns = now_ns() + delay_ns_;
+    queue_.push_back(it);
+  }
+  void run() {
+    while (!stop_) {
+      take(front_, true);
+      take(back_, false);
+      const std::uint64_t t = now_ns();
+      while (!queue_.empty() && queue_.front().release_ns <= t) {
+        const Item& it = queue_.front();
+        if (it.to_bridge) {
+          back_.send_to(bridge_, it.b.data(), it.n);
+        } else if (have_plugin_) {
+          front_.send_to(plugin_, it.b.data(), it.n);
+        }
+        queue_.pop_front();
+      }
+      std::this_thread::sleep_for(50us);
+    }
+  }
+
+  RawSocket front_;  ///< the plug-in's side
+  RawSocket back_;   ///< the bridge's side
+  sockaddr_in bridge_;
+  sockaddr_in plugin_{};
+  bool have_plugin_ = false;
+  std::uint64_t delay_ns_;
+  std::mt19937_64 rng_;
+  std::atomic<double> loss_;
+  std::deque<Item> queue_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// Loss (10 % each way) and delay (2 ms each way) between the two: forces arrive, the pose comes
+// back, the round trip shows the delay; then everything lost: the plug-in faults within its
+// watchdog and the bridge zeroes after its own.
+TEST(ForceUdp, ThroughALossyDelayingRelayForcesArriveAndTotalLossZeroesBothSides) {
+  constexpr unsigned kW = 50;
+  TempDir dir;
+  BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kW);
+  LossyRelay relay(bridge.port(), 0.10, 2'000'000, 7);
+  UdpPlugin p;
+  ASSERT_EQ(p.open(bridge_config(relay.port(), kW) + " handshake_ms=5000",
+                   drivers::load_force_device_profile(kWristProfile)),
+            "");
+  const double f[3] = {1.25, 0.0, -0.5};
+  hapticd_force_wrist_sample s{};
+  int ok = 0, ticks = 0;
+  (void)tick_until(
+      [&](std::uint64_t) {
+        (void)p.health_as_the_daemon();
+        if (p.t().read_wrist(p.h(), &s) == HAPTICD_FORCE_OK) ++ok;
+        (void)p.t().write_wrist(p.h(), f);
+        return ++ticks >= 1000;
+      },
+      10000ms);
+  auto st = p.stats();
+  EXPECT_GE(ok, ticks / 2) << bridge.output();
+  EXPECT_EQ(st.last_applied_n[0], f[0]) << "the force reached the bridge's device";
+  EXPECT_EQ(st.last_applied_n[2], f[2]);
+  EXPECT_GT(st.lost, 0u) << "the relay lost no state";
+  EXPECT_GE(st.last_rtt_ns, 3'500'000u) << "2 ms each way";
+  EXPECT_GT(s.time_ns, 0u);
+  // Everything lost from now on.
+  const std::size_t from = bridge.output().size();
+  relay.set_loss(1.0);
+  const std::uint64_t cut = now_ns();
+  std::uint64_t faulted = 0;
+  const std::uint64_t gap = tick_until(
+      [&](std::uint64_t t) {
+        (void)p.t().write_wrist(p.h(), f);
+        if (p.t().health(p.h()) == HAPTICD_FORCE_HEALTH_ERROR) faulted = t;
+        return faulted != 0;
+      },
+      5000ms);
+  ASSERT_NE(faulted, 0u);
+  // Packets already in the relay's 2 ms queue still arrive after the cut.
+  EXPECT_LE(faulted - cut, kW * kPeriodNs + kPeriodNs + 2'000'000 + 2 * gap);
+  EXPECT_NE(p.reason().find("no state from the bridge"), std::string::npos) << p.reason();
+  ASSERT_TRUE(eventually(
+      [&] { return bridge.output().find("watchdog: no command", from) != std::string::npos; },
+      5000ms))
+      << bridge.output();
+  const std::string out = bridge.output().substr(from);
+  const double after_ms = std::stod(out.substr(out.find("(last ") + 6));
+  EXPECT_GE(after_ms, kW - 0.001);
+  EXPECT_LE(after_ms, kW + 1.0 + scaled(50ms).count()) << out;
 }
 
 // Malformed packets to the bridge, from a raw client that speaks the protocol: every kind is
