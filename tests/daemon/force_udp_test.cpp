@@ -474,7 +474,8 @@ class FakeBridge {
   FakeBridge& operator=(const FakeBridge&) = delete;
   [[nodiscard]] std::uint16_t port() const { return sock_.port(); }
 
-  /// Sends `edit(header, state)` to the plug-in (after its hello); `seq_back` reuses an old seq.
+  /// Sends `edit(header, state)` to the plug-in (after its hello), `cut` bytes short, its type
+  /// byte replaced by `type_byte` when non-zero.
   template <typename Edit>
   void inject(Edit edit, std::size_t cut = 0, std::uint8_t type_byte = 0) {
     std::lock_guard<std::mutex> l(m_);
