@@ -37,3 +37,12 @@ target_include_directories(bench_force_plugin PRIVATE ${PROJECT_SOURCE_DIR}/daem
 # The bag writer's sqlite cost per second of session, by page size (docs/BENCHMARKS.md,
 # "Recording"). Run: build/ci/bin/bench_bag
 hapticd_add_bench(NAME bench_bag SOURCES bench_bag.cpp LIBS hapticd::daemon_bag)
+# The udp force-device path's round trip on loopback and across a veth, beside ping's in the same
+# run (docs/BENCHMARKS.md, "The udp force-device path"). Run: build/ci/bin/bench_force_udp
+hapticd_add_bench(NAME bench_force_udp
+  SOURCES bench_force_udp.cpp
+  LIBS hapticd::daemon hapticd::force_control hapticd::drivers hapticd::test_netns ${CMAKE_DL_LIBS})
+add_dependencies(bench_force_udp hapticd-force-udp hapticd-force-sim hapticd-force-bridge)
+target_include_directories(bench_force_udp PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon
+  ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/daemon/src)
+target_compile_definitions(bench_force_udp PRIVATE HAPTICD_TEST_TIME_SCALE=1)
