@@ -5,5 +5,6 @@ hapticd_add_module(NAME hand_model
     src/constraints.cpp
     src/projector.cpp
     src/kinematics.cpp
+    src/links.cpp
   DEPS hapticd::common
   LIBS Eigen3::Eigen)

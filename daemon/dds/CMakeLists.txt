@@ -17,11 +17,12 @@ add_library(hapticd_daemon_dds STATIC
   src/topics.cpp
   src/publisher.cpp
   src/command.cpp
-  src/security.cpp)
+  src/security.cpp
+  src/rviz.cpp)
 add_library(hapticd::daemon_dds ALIAS hapticd_daemon_dds)
 target_include_directories(hapticd_daemon_dds
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(hapticd_daemon_dds
-  PUBLIC hapticd_dds_msgs CycloneDDS::ddsc Threads::Threads
+  PUBLIC hapticd_dds_msgs CycloneDDS::ddsc Threads::Threads hapticd::hand_model
   PRIVATE hapticd_warnings hapticd::common)

@@ -30,7 +30,11 @@ void Daemon::start_threads() {
              "glove only: no force device configured (wrist.kind = none, fingers.kind = none): "
              "hand state, no forces");
   }
-  dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority);
+  // The hand for RViz (rt/robot_description, TF) when there is a hand to pose.
+  RobotModel robot;
+  if (cfg_.glove.transport != GloveTransport::kNone) robot = robot_model(cfg_.hand);
+  dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority,
+                                     std::move(robot.links), std::move(robot.urdf));
   publish_scene(describe_scene(modules_.touch ? modules_.touch->scene() : nullptr,
                                scene_in_force_.empty()
                                    ? std::string()

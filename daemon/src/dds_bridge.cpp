@@ -140,7 +140,7 @@ template void to_histogram(const Histogram<100, 5000>&, const std::array<std::ui
                            dds::HistogramSample&) noexcept;
 
 DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
-                     int publisher_priority) {
+                     int publisher_priority, hand::HandLinks links, std::string urdf) {
   dds::ParticipantConfig pc;
   pc.domain_id = cfg.domain_id;
   pc.config = cfg.config_file;
@@ -163,6 +163,8 @@ DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointC
   std::copy(joint_names.begin(), joint_names.end(), pub.joint_names.begin());
   pub.ros_mirrors = cfg.ros2_mirrors;
   pub.sched_fifo_priority = publisher_priority;
+  pub.hand_links = std::move(links);
+  pub.robot_description = std::move(urdf);
   publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(pub));
 }
 

@@ -35,8 +35,9 @@ class DdsBridge final : public StateSink, public RawSink {
  public:
   /// Joins the domain and creates the writers (throws DdsError / std::runtime_error).
   /// publisher_priority: SCHED_FIFO priority of the publisher thread, 0 = normal scheduling.
+  /// robot: the hand's links and URDF for rt/robot_description and TF (none: no links).
   DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
-            int publisher_priority);
+            int publisher_priority, hand::HandLinks links = {}, std::string urdf = {});
   ~DdsBridge() override;
 
   /// Starts the publisher thread; returns what real-time request was refused, or "".

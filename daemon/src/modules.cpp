@@ -20,6 +20,7 @@
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "hapticd/hand_model/links.hpp"
 #include "log.hpp"
 
 namespace hapticd::daemon {
@@ -437,9 +438,22 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
 std::array<std::string, kJointCount> joint_names() {
   std::array<std::string, kJointCount> names;
   for (std::size_t i = 0; i < kJointCount; ++i) {
-    names[i] = std::string(hand::joint_name(static_cast<hand::Joint>(i)));
+    names[i] =
+        hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), hand::Handedness::kRight);
   }
   return names;
+}
+
+RobotModel robot_model(const HandConfig& cfg) {
+  const hand::HandGeometry g = hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m);
+  const hand::ConstraintSet set = hand::ConstraintSet::load(cfg.constraints_file);
+  hand::JointLimits limits{};
+  for (std::size_t j = 0; j < kJointCount; ++j)
+    limits[j] = set.joint_range_rad(static_cast<hand::Joint>(j));
+  RobotModel m;
+  m.links = hand::hand_links(g);
+  m.urdf = hand::urdf(m.links, g, limits);
+  return m;
 }
 
 }  // namespace hapticd::daemon

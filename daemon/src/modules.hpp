@@ -13,6 +13,7 @@
 #include "acquisition.hpp"
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/daemon/config.hpp"
+#include "hapticd/hand_model/links.hpp"
 #include "stages.hpp"
 
 namespace hapticd::daemon {
@@ -76,7 +77,16 @@ SharedScene load_touch_scene(const std::string& scene_file, const TouchSceneConf
 /// level an object lacks or a scale out of range.
 std::unique_ptr<TouchStage> build_touch_stage(SharedScene scene, const collision::SceneView& view);
 
-/// Names of the hand's joints in model order (hand_model), for the DDS messages.
+/// Names of the hand's joints in model order on the wire (hand::ros_name), for the DDS messages.
 std::array<std::string, kJointCount> joint_names();
+
+/// The hand the daemon poses (the [hand] size, right-handed) as a link tree and its URDF, joint
+/// limits from the constraint file's ranges: for rt/robot_description, rt/tf and rt/tf_static.
+/// Throws what the constraint file's load throws.
+struct RobotModel {
+  hand::HandLinks links;
+  std::string urdf;
+};
+RobotModel robot_model(const HandConfig& cfg);
 
 }  // namespace hapticd::daemon

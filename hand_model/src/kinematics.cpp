@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "palm_arch.hpp"
+
 namespace hapticd::hand {
 namespace {
 
@@ -32,8 +34,7 @@ constexpr std::array<std::array<double, kSegmentsPerFinger>, kFingerCount> kRadi
     {0.090, 0.080, 0.072},
 }};
 constexpr double kThumbPronationRad = -std::numbers::pi / 2.0;
-// Palm arch share per finger: the ring metacarpal rolls half as far as the little one.
-constexpr std::array<double, kFingerCount> kArchShare = {0.0, 0.0, 0.0, 0.5, 1.0};
+using detail::kArchShare;
 
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;

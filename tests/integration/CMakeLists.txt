@@ -50,3 +50,20 @@ hapticd_add_test(NAME integration_viewer_test
   LABELS integration
   TIMEOUT 400)
 add_dependencies(integration_viewer_test hapticd hapticd-mesh-import demo-scene hapticd-view)
+
+# What RViz2 reads (rt/robot_description, rt/tf, rt/tf_static, rt/hapticd/markers,
+# rt/hapticd/scene_markers), read by a subscriber whose types are generated from its own IDL,
+# written from the standard ROS 2 message definitions (ros_msgs/ros_standard.idl), never from
+# daemon/dds/idl: this binary links none of daemon/dds. The URDF is parsed by libxml2.
+find_package(LibXml2 REQUIRED)
+find_package(CycloneDDS REQUIRED)
+idlc_generate(TARGET hapticd_test_ros_standard_idl
+  FILES ros_msgs/ros_standard.idl
+  DEFAULT_EXTENSIBILITY final)
+hapticd_add_test(NAME integration_rviz_test
+  SOURCES rviz_test.cpp
+  LIBS hapticd_test_ros_standard_idl CycloneDDS::ddsc LibXml2::LibXml2 hapticd::collision
+    hapticd::drivers_sim hapticd::calibration
+  LABELS integration
+  TIMEOUT 300)
+add_dependencies(integration_rviz_test hapticd hapticd-mesh-import demo-scene)

@@ -13,6 +13,7 @@
 #include "convert.hpp"
 #include "hapticd/daemon/dds/spsc_ring.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
+#include "rviz.hpp"
 
 namespace hapticd::daemon::dds {
 
@@ -85,6 +86,29 @@ struct Publisher::Impl {
       ros_wrench_writer.emplace(p, *ros_wrench_topic, qos_for_topic(kRosWristWrenchTopic));
     }
     RosViews::init(ros, joint_name_ptrs, config.world_frame);
+    if (config.ros_mirrors) {
+      markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosMarkersTopic));
+      scene_markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosSceneMarkersTopic));
+      markers_writer.emplace(p, *markers_topic, qos_for_topic(kRosMarkersTopic));
+      scene_markers_writer.emplace(p, *scene_markers_topic, qos_for_topic(kRosSceneMarkersTopic));
+      marker_views = std::make_unique<MarkerViews>(config.world_frame);
+    }
+    if (config.ros_mirrors && !config.hand_links.links.empty()) {
+      tf_views =
+          std::make_unique<TfViews>(config.hand_links, config.joint_names, config.world_frame);
+      robot_topic.emplace(make_topic<RosStringMsg>(p, kRosRobotDescriptionTopic));
+      tf_topic.emplace(make_topic<RosTfMsg>(p, kRosTfTopic));
+      tf_static_topic.emplace(make_topic<RosTfMsg>(p, kRosTfStaticTopic));
+      robot_writer.emplace(p, *robot_topic, qos_for_topic(kRosRobotDescriptionTopic));
+      tf_writer.emplace(p, *tf_topic, qos_for_topic(kRosTfTopic));
+      tf_static_writer.emplace(p, *tf_static_topic, qos_for_topic(kRosTfStaticTopic));
+      // Latched: written once, a late joiner (RViz started later) gets both at once.
+      RosStringMsg description{const_cast<char*>(config.robot_description.c_str())};
+      if (robot_writer->write(description) != DDS_RETCODE_OK)
+        throw DdsError("dds: write rt/robot_description failed");
+      if (tf_static_writer->write(tf_views->fixed(ros_time(realtime_now_ns()))) != DDS_RETCODE_OK)
+        throw DdsError("dds: write rt/tf_static failed");
+    }
   }
 
   PublisherConfig config;
@@ -101,6 +125,19 @@ struct Publisher::Impl {
   std::optional<Writer<RosJointStateMsg>> ros_joints_writer;
   std::optional<Writer<RosPoseStampedMsg>> ros_pose_writer;
   std::optional<Writer<RosWrenchStampedMsg>> ros_wrench_writer;
+  std::optional<Topic> robot_topic, tf_topic, tf_static_topic, markers_topic, scene_markers_topic;
+  std::optional<Writer<RosStringMsg>> robot_writer;
+  std::optional<Writer<RosTfMsg>> tf_writer, tf_static_writer;
+  std::optional<Writer<RosMarkerArrayMsg>> markers_writer, scene_markers_writer;
+  std::unique_ptr<TfViews> tf_views;
+  std::unique_ptr<MarkerViews> marker_views;
+  // The latest hand and force samples (publisher thread), for the markers.
+  HandStateSample last_hand{};
+  ForceCommandSample last_force{};
+  std::array<Vec3, kFingers> dorsal{};
+  std::uint64_t last_tf_ns = 0, last_markers_ns = 0;
+  bool tf_once = false, markers_once = false;
+  std::atomic<std::uint64_t> tf_written{0}, markers_written{0};
 
   SpscRing<GloveRawSample, kGloveRing> glove_ring;
   SpscRing<HandStateSample, kStateRing> hand_ring;
@@ -215,6 +252,46 @@ std::size_t drain_ring(SpscRing<T, C>& ring, Msg& msg, Writer& writer, Counter& 
   return n;
 }
 
+/// rt/tf from a hand sample, at most once per tf_period of tick time.
+template <class Impl>
+void publish_tf(Impl& m, const HandStateSample& hand,
+                builtin_interfaces_msg_dds__Time_ stamp) noexcept {
+  if (!m.tf_views) return;
+  const auto period = static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(m.config.tf_period).count());
+  if (m.tf_once && hand.tick_time_ns - m.last_tf_ns < period) return;
+  m.tf_once = true;
+  m.last_tf_ns = hand.tick_time_ns;
+  if (m.tf_writer->write(m.tf_views->moving(hand, stamp)) == DDS_RETCODE_OK) {
+    m.tf_written.store(m.tf_written.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  }
+  // The back of each distal phalanx in the world: where a tension arrow points.
+  const auto& poses = m.tf_views->world_poses();
+  for (std::size_t f = 0; f < kFingers; ++f) {
+    const Eigen::Vector3d d = poses[m.config.hand_links.phalanx_link[f * 3 + 2]].linear() *
+                              Eigen::Vector3d(0.0, 0.0, -1.0);
+    m.dorsal[f] = {d.x(), d.y(), d.z()};
+  }
+}
+
+/// rt/hapticd/markers from a contacts sample and the latest hand and force, at most once per
+/// markers_period of tick time.
+template <class Impl>
+void publish_markers(Impl& m, const ContactsSample& contacts,
+                     builtin_interfaces_msg_dds__Time_ stamp) noexcept {
+  if (!m.marker_views) return;
+  const auto period = static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(m.config.markers_period).count());
+  if (m.markers_once && contacts.tick_time_ns - m.last_markers_ns < period) return;
+  m.markers_once = true;
+  m.last_markers_ns = contacts.tick_time_ns;
+  if (m.markers_writer->write(m.marker_views->fill(contacts, m.last_hand, m.last_force, m.dorsal,
+                                                   stamp)) == DDS_RETCODE_OK) {
+    m.markers_written.store(m.markers_written.load(std::memory_order_relaxed) + 1,
+                            std::memory_order_relaxed);
+  }
+}
+
 }  // namespace
 
 std::size_t Publisher::drain() noexcept {
@@ -236,6 +313,8 @@ std::size_t Publisher::drain() noexcept {
                       m.ros_joints_writer->write(m.ros.joints);
                       m.ros_pose_writer->write(m.ros.pose);
                     }
+                    m.last_hand = hand;
+                    publish_tf(m, hand, dds::ros_time(ros_time(hand.tick_time_ns)));
                   });
   n += drain_ring(m.force_ring, m.force_msg, m.force_writer, m.force_c,
                   [&](const ForceCommandSample& force) {
@@ -243,8 +322,12 @@ std::size_t Publisher::drain() noexcept {
                       RosViews::fill(m.ros, force, ros_time(force.tick_time_ns));
                       m.ros_wrench_writer->write(m.ros.wrench);
                     }
+                    m.last_force = force;
                   });
-  n += drain_ring(m.contacts_ring, m.contacts_msg, m.contacts_writer, m.contacts_c, none);
+  n += drain_ring(m.contacts_ring, m.contacts_msg, m.contacts_writer, m.contacts_c,
+                  [&](const ContactsSample& contacts) {
+                    publish_markers(m, contacts, dds::ros_time(ros_time(contacts.tick_time_ns)));
+                  });
   LoopDiagnosticsSample diagnostics;
   while (m.diagnostics_ring.try_pop(diagnostics)) {
     to_msg(diagnostics, m.diagnostics_msg);
@@ -320,14 +403,23 @@ bool Publisher::publish_scene(const SceneDescription& s) {
   msg.objects._length = msg.objects._maximum = static_cast<std::uint32_t>(objects.size());
   msg.objects._buffer = objects.data();
   msg.objects._release = false;
-  return m.scene_writer.write(msg) == DDS_RETCODE_OK;
+  const bool ok = m.scene_writer.write(msg) == DDS_RETCODE_OK;
+  if (!m.scene_markers_writer) return ok;
+  // The same meshes for RViz (latched, like the scene).
+  SceneMarkers markers;
+  scene_markers(s, m.config.world_frame, ros_time(realtime_now_ns()), markers);
+  return m.scene_markers_writer->write(markers.msg) == DDS_RETCODE_OK && ok;
 }
 
 PublisherStats Publisher::stats() const noexcept {
   const Impl& m = *impl_;
-  return {counters(m.glove_ring, m.glove_c), counters(m.hand_ring, m.hand_c),
-          counters(m.force_ring, m.force_c), counters(m.contacts_ring, m.contacts_c),
-          counters(m.diagnostics_ring, m.diagnostics_c)};
+  return {counters(m.glove_ring, m.glove_c),
+          counters(m.hand_ring, m.hand_c),
+          counters(m.force_ring, m.force_c),
+          counters(m.contacts_ring, m.contacts_c),
+          counters(m.diagnostics_ring, m.diagnostics_c),
+          m.tf_written.load(std::memory_order_relaxed),
+          m.markers_written.load(std::memory_order_relaxed)};
 }
 
 }  // namespace hapticd::daemon::dds

@@ -14,6 +14,12 @@ Qos command() {
 Qos latched() {
   return Qos().reliable().keep_last(1).transient_local();
 }
+Qos tf() {
+  return Qos().reliable(std::chrono::milliseconds(5)).keep_last(100).volatile_durability();
+}
+Qos markers() {
+  return Qos().reliable(std::chrono::milliseconds(5)).keep_last(5).volatile_durability();
+}
 }  // namespace qos
 
 Qos qos_for_topic(std::string_view topic) {
@@ -23,8 +29,13 @@ Qos qos_for_topic(std::string_view topic) {
     return qos::state();
   }
   if (topic == kCommandRequestTopic || topic == kCommandReplyTopic) return qos::command();
-  if (topic == kDiagnosticsTopic || topic == kStatusTopic || topic == kSceneTopic)
+  // robot_description and tf_static as robot_state_publisher writes them; the scene's meshes too.
+  if (topic == kDiagnosticsTopic || topic == kStatusTopic || topic == kSceneTopic ||
+      topic == kRosRobotDescriptionTopic || topic == kRosTfStaticTopic ||
+      topic == kRosSceneMarkersTopic)
     return qos::latched();
+  if (topic == kRosTfTopic) return qos::tf();
+  if (topic == kRosMarkersTopic) return qos::markers();
   throw DdsError("dds: unknown hapticd topic '" + std::string(topic) + "'");
 }
 

@@ -15,6 +15,7 @@
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/samples.hpp"
+#include "hapticd/hand_model/links.hpp"
 
 namespace hapticd::daemon::dds {
 
@@ -24,8 +25,20 @@ struct PublisherConfig {
   std::array<std::string, kJoints> joint_names;
   /// frame_id of the ROS mirrors' headers.
   std::string world_frame = "world";
-  /// Also publish rt/hapticd/joint_states, wrist_pose, wrist_wrench.
+  /// Also publish rt/hapticd/joint_states, wrist_pose, wrist_wrench, markers, scene_markers and,
+  /// with hand_links below, rt/robot_description, rt/tf and rt/tf_static.
   bool ros_mirrors = true;
+  /// The hand's link tree (hand::hand_links of the geometry the daemon poses) and its URDF. With
+  /// links: rt/robot_description (the URDF, latched), rt/tf_static (the fixed links, latched,
+  /// written once at construction) and rt/tf (the wrist in world_frame from the hand sample's
+  /// wrist pose, and every moving link from its joint angles). Its joint names must be the
+  /// joint_names above (checked: DdsError otherwise).
+  hand::HandLinks hand_links;
+  std::string robot_description;
+  /// rt/tf at most once per tf_period of the hand samples' tick times (100 Hz).
+  std::chrono::milliseconds tf_period{10};
+  /// rt/hapticd/markers at most once per markers_period of the contacts' tick times (30 Hz).
+  std::chrono::milliseconds markers_period{33};
   /// The publisher thread wakes at least this often even without data (status of stop()).
   std::chrono::milliseconds idle_wakeup{50};
   /// SCHED_FIFO priority for the publisher thread (below the servo's), 0 = normal scheduling.
@@ -87,6 +100,8 @@ struct TopicCounters {
 
 struct PublisherStats {
   TopicCounters glove_raw, hand_state, force_command, contacts, diagnostics;
+  std::uint64_t tf_written = 0;       ///< rt/tf samples written
+  std::uint64_t markers_written = 0;  ///< rt/hapticd/markers samples written
 };
 
 class Publisher {

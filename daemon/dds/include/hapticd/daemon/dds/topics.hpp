@@ -24,6 +24,12 @@ inline constexpr std::string_view kCommandReplyTopic = "hapticd/command/reply";
 inline constexpr std::string_view kRosJointStatesTopic = "rt/hapticd/joint_states";
 inline constexpr std::string_view kRosWristPoseTopic = "rt/hapticd/wrist_pose";
 inline constexpr std::string_view kRosWristWrenchTopic = "rt/hapticd/wrist_wrench";
+// What RViz2 needs to draw the hand and the scene with nothing else running (docs/DDS.md, "RViz").
+inline constexpr std::string_view kRosRobotDescriptionTopic = "rt/robot_description";
+inline constexpr std::string_view kRosTfTopic = "rt/tf";
+inline constexpr std::string_view kRosTfStaticTopic = "rt/tf_static";
+inline constexpr std::string_view kRosMarkersTopic = "rt/hapticd/markers";
+inline constexpr std::string_view kRosSceneMarkersTopic = "rt/hapticd/scene_markers";
 
 // ---- generated types, by their C++ names ------------------------------------------------------
 using GloveRawMsg = hapticd_msg_GloveRaw;
@@ -38,6 +44,11 @@ using CommandReplyMsg = hapticd_msg_CommandReply;
 using RosJointStateMsg = sensor_msgs_msg_dds__JointState_;
 using RosPoseStampedMsg = geometry_msgs_msg_dds__PoseStamped_;
 using RosWrenchStampedMsg = geometry_msgs_msg_dds__WrenchStamped_;
+using RosStringMsg = std_msgs_msg_dds__String_;
+using RosTfMsg = tf2_msgs_msg_dds__TFMessage_;
+using RosTransformStampedMsg = geometry_msgs_msg_dds__TransformStamped_;
+using RosMarkerMsg = visualization_msgs_msg_dds__Marker_;
+using RosMarkerArrayMsg = visualization_msgs_msg_dds__MarkerArray_;
 
 /// The idlc descriptor of a generated type.
 template <class T>
@@ -90,6 +101,18 @@ template <>
 inline const dds_topic_descriptor_t* descriptor<RosWrenchStampedMsg>() noexcept {
   return &geometry_msgs_msg_dds__WrenchStamped__desc;
 }
+template <>
+inline const dds_topic_descriptor_t* descriptor<RosStringMsg>() noexcept {
+  return &std_msgs_msg_dds__String__desc;
+}
+template <>
+inline const dds_topic_descriptor_t* descriptor<RosTfMsg>() noexcept {
+  return &tf2_msgs_msg_dds__TFMessage__desc;
+}
+template <>
+inline const dds_topic_descriptor_t* descriptor<RosMarkerArrayMsg>() noexcept {
+  return &visualization_msgs_msg_dds__MarkerArray__desc;
+}
 
 // ---- QoS profiles -----------------------------------------------------------------------------
 namespace qos {
@@ -102,6 +125,12 @@ Qos command();
 /// Current-value topics (status, diagnostics, scene): reliable, keep-last 1, transient-local, so a
 /// late joiner gets the last sample at once.
 Qos latched();
+/// rt/tf: reliable, keep-last 100, volatile (tf2's listener and broadcaster). The writer blocks
+/// at most 5 ms on a reader that does not acknowledge (the publisher thread must keep draining).
+Qos tf();
+/// rt/hapticd/markers: reliable, keep-last 5, volatile (RViz's Marker display default), with the
+/// same 5 ms bound on blocking.
+Qos markers();
 }  // namespace qos
 
 /// The QoS hapticd uses for a topic name above (readers should use the same); throws DdsError for
