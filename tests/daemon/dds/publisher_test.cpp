@@ -66,6 +66,12 @@ TEST_F(PublisherTest, RosMirrorsUseTheStandardTypeNames) {
                "geometry_msgs::msg::dds_::PoseStamped_");
   EXPECT_STREQ(descriptor<RosWrenchStampedMsg>()->m_typename,
                "geometry_msgs::msg::dds_::WrenchStamped_");
+  EXPECT_STREQ(descriptor<RosStringMsg>()->m_typename, "std_msgs::msg::dds_::String_");
+  EXPECT_STREQ(descriptor<RosTfMsg>()->m_typename, "tf2_msgs::msg::dds_::TFMessage_");
+  EXPECT_STREQ(descriptor<RosMarkerArrayMsg>()->m_typename,
+               "visualization_msgs::msg::dds_::MarkerArray_");
+  EXPECT_EQ(descriptor<RosTfMsg>()->m_nkeys, 0U);
+  EXPECT_EQ(descriptor<RosMarkerArrayMsg>()->m_nkeys, 0U);
   EXPECT_EQ(descriptor<RosJointStateMsg>()->m_nkeys, 0U);
   EXPECT_EQ(descriptor<RosPoseStampedMsg>()->m_nkeys, 0U);
   EXPECT_EQ(descriptor<RosWrenchStampedMsg>()->m_nkeys, 0U);
@@ -298,6 +304,68 @@ TEST_F(PublisherTest, BadJointNameIsRejectedAtSetUp) {
   } catch (const DdsError& e) {
     EXPECT_NE(std::string(e.what()).find("joint_names[4]"), std::string::npos) << e.what();
   }
+}
+
+PublisherConfig hand_config() {
+  PublisherConfig c;
+  for (std::size_t i = 0; i < kJoints; ++i)
+    c.joint_names[i] =
+        hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), hand::Handedness::kRight);
+  c.hand_links = hand::hand_links(hand::HandGeometry::from_hand_size(0.19, 0.085));
+  c.robot_description = "<robot name=\"t\"/>";
+  return c;
+}
+
+TEST_F(PublisherTest, HandLinksWhoseJointsAreNotTheJointStatesAreRefused) {
+  PublisherConfig c = hand_config();
+  c.joint_names[6] = "index_pip";
+  try {
+    Publisher pub(participant_, c);
+    FAIL() << "no exception";
+  } catch (const DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("joint 6 is 'index_pip' in joint_states but "
+                                         "'index_pip_flexion' in the link tree"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// rt/tf and rt/hapticd/markers follow the samples' tick times (100 Hz, 30 Hz), not the wall
+// clock: 40 ticks of 1 ms give tf at 0, 10, 20, 30 ms and markers at 0 and 33 ms.
+TEST_F(PublisherTest, TfAndMarkersAtTheirRatesWithEveryMovingLink) {
+  const PublisherConfig c = hand_config();
+  auto tf_r = reader<RosTfMsg>(kRosTfTopic);
+  auto desc_r = reader<RosStringMsg>(kRosRobotDescriptionTopic);
+  Publisher pub(participant_, c);
+  ASSERT_TRUE(wait_matched(tf_r));
+  pub.start();
+  for (std::uint64_t t = 0; t < 40; ++t) {
+    HandStateSample h{};
+    h.tick_time_ns = 1'000'000'000ULL + t * 1'000'000ULL;
+    h.wrist_orientation_xyzw = {0.0, 0.0, 0.0, 1.0};
+    h.wrist_position_m = {0.1, 0.2, 0.3};
+    ContactsSample k{};
+    k.tick_time_ns = h.tick_time_ns;
+    while (!pub.try_publish(h))
+      std::this_thread::sleep_for(1ms);
+    while (!pub.try_publish(k))
+      std::this_thread::sleep_for(1ms);
+  }
+  pub.stop();
+  EXPECT_EQ(pub.stats().tf_written, 4U);
+  EXPECT_EQ(pub.stats().markers_written, 2U);
+  std::size_t moving = 0;
+  for (const auto& l : c.hand_links.links)
+    moving += l.parent >= 0 && l.type != hand::LinkJointType::kFixed ? 1 : 0;
+  ASSERT_TRUE(take_one(tf_r, [&](const RosTfMsg& m) {
+    ASSERT_EQ(m.transforms._length, moving + 1);  // world -> wrist, then the moving links
+    EXPECT_STREQ(m.transforms._buffer[0].header.frame_id, "world");
+    EXPECT_STREQ(m.transforms._buffer[0].child_frame_id, "wrist");
+    EXPECT_DOUBLE_EQ(m.transforms._buffer[0].transform.translation.z, 0.3);
+  }));
+  ASSERT_TRUE(take_one(desc_r, [&](const RosStringMsg& m) {
+    EXPECT_STREQ(m.data, "<robot name=\"t\"/>");  // latched: read after it was written
+  }));
 }
 
 }  // namespace
