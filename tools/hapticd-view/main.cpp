@@ -6,8 +6,10 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <charconv>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +17,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
@@ -196,6 +199,37 @@ std::filesystem::path exe_dir() {
   return ec ? std::filesystem::path(".") : exe.parent_path();
 }
 
+std::int64_t steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+/// A latency histogram: 10 us bins up to 100 ms, the rest in the last bin.
+struct SendLatency {
+  static constexpr std::int64_t kBinNs = 10'000;
+  std::vector<std::uint64_t> bins = std::vector<std::uint64_t>(10'001, 0);
+  std::uint64_t count = 0;
+  std::int64_t max_ns = 0;
+  void add(std::int64_t ns) {
+    if (ns < 0) ns = 0;
+    bins[std::min<std::size_t>(static_cast<std::size_t>(ns / kBinNs), bins.size() - 1)]++;
+    ++count;
+    max_ns = std::max(max_ns, ns);
+  }
+  /// The upper edge of the bin holding quantile q, microseconds.
+  [[nodiscard]] double quantile_us(double q) const {
+    const auto target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count)));
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i < bins.size(); ++i) {
+      seen += bins[i];
+      if (seen >= target) return static_cast<double>((i + 1) * kBinNs) / 1e3;
+    }
+    return max_us();
+  }
+  [[nodiscard]] double max_us() const { return static_cast<double>(max_ns) / 1e3; }
+};
+
 struct Options {
   std::string bind = "127.0.0.1";
   std::uint16_t port = 8765;
@@ -283,6 +317,14 @@ int run(const Options& o) {
   }
 
   WebServer server(wo);
+  // DDS sample to WebSocket send: from the hand state's publish_time_ns (the daemon's
+  // CLOCK_MONOTONIC, the steady clock here: the same host) to the frame handed to the sockets,
+  // in 10 us bins up to 100 ms; on the server's thread, read after it is joined.
+  SendLatency latency;
+  server.on_sent = [&latency](Channel c, std::int64_t, std::int64_t publish_ns) {
+    if (c != Channel::kFrame || publish_ns <= 0) return;
+    latency.add(steady_now_ns() - publish_ns);
+  };
   server.start();
   std::printf("hapticd-view: serving http://%s:%u/ (DDS domain %u)\n", o.bind.c_str(),
               static_cast<unsigned>(server.port()), o.domain);
@@ -319,8 +361,10 @@ int run(const Options& o) {
     });
     const auto now = std::chrono::steady_clock::now();
     if (have_hand && hand_new && now >= next_frame) {
-      server.send(Channel::kFrame, frame_json(last_hand, have_contacts ? &last_contacts : nullptr,
-                                              have_force ? &last_force : nullptr, limits));
+      server.send(Channel::kFrame,
+                  frame_json(last_hand, have_contacts ? &last_contacts : nullptr,
+                             have_force ? &last_force : nullptr, limits),
+                  static_cast<std::int64_t>(last_hand.publish_time_ns));
       hand_new = false;
       next_frame = std::max(next_frame + period, now);
     }
@@ -331,6 +375,13 @@ int run(const Options& o) {
               static_cast<unsigned long long>(st.connections_total),
               static_cast<unsigned long long>(st.frames_sent),
               static_cast<unsigned long long>(st.frames_dropped));
+  if (latency.count > 0) {
+    std::printf(
+        "hapticd-view: DDS sample to WebSocket send: %llu frames, p50 %.0f us, p99 %.0f us, max "
+        "%.0f us\n",
+        static_cast<unsigned long long>(latency.count), latency.quantile_us(0.5),
+        latency.quantile_us(0.99), latency.max_us());
+  }
   return 0;
 }
 

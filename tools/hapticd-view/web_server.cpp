@@ -56,6 +56,7 @@ struct WebServer::Impl {
   std::array<std::string, kChannels> pending;
   std::array<bool, kChannels> has_pending{};
   std::array<std::int64_t, kChannels> pending_since{};
+  std::array<std::int64_t, kChannels> pending_tag{};
   bool flush_posted = false;
   std::atomic<std::uint64_t> open{0}, total{0}, sent{0}, dropped{0}, http{0};
   bool started = false;
@@ -191,7 +192,7 @@ std::uint16_t WebServer::port() const noexcept {
   return ec ? 0 : ep.port();
 }
 
-void WebServer::send(Channel channel, std::string text) {
+void WebServer::send(Channel channel, std::string text, std::int64_t tag) {
   Impl& m = *impl_;
   const auto c = static_cast<std::size_t>(channel);
   bool post = false;
@@ -199,6 +200,7 @@ void WebServer::send(Channel channel, std::string text) {
     std::lock_guard<std::mutex> lock(m.pending_mutex);
     m.pending[c] = std::move(text);
     if (!m.has_pending[c]) m.pending_since[c] = steady_ns();
+    m.pending_tag[c] = tag;
     m.has_pending[c] = true;
     post = !m.flush_posted;
     m.flush_posted = true;
@@ -209,6 +211,7 @@ void WebServer::send(Channel channel, std::string text) {
     std::array<std::string, kChannels> frames;
     std::array<bool, kChannels> has{};
     std::array<std::int64_t, kChannels> since{};
+    std::array<std::int64_t, kChannels> tags{};
     {
       std::lock_guard<std::mutex> lock(s.pending_mutex);
       for (std::size_t i = 0; i < kChannels; ++i) {
@@ -216,6 +219,7 @@ void WebServer::send(Channel channel, std::string text) {
         frames[i] = std::move(s.pending[i]);
         has[i] = true;
         since[i] = s.pending_since[i];
+        tags[i] = s.pending_tag[i];
         s.has_pending[i] = false;
       }
       s.flush_posted = false;
@@ -234,7 +238,7 @@ void WebServer::send(Channel channel, std::string text) {
         con->send(frames[i], websocketpp::frame::opcode::text);
         s.sent.fetch_add(1, std::memory_order_relaxed);
       }
-      if (on_sent) on_sent(static_cast<Channel>(i), since[i]);
+      if (on_sent) on_sent(static_cast<Channel>(i), since[i], tags[i]);
       if (!live) s.current[i] = std::move(frames[i]);
     }
   });

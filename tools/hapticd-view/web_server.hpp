@@ -61,14 +61,16 @@ class WebServer {
   [[nodiscard]] std::uint16_t port() const noexcept;
 
   /// Hands `text` to every open browser on `channel` (any thread; never blocks on a browser:
-  /// it replaces the channel's pending frame and wakes the server's thread once).
-  void send(Channel channel, std::string text);
+  /// it replaces the channel's pending frame and wakes the server's thread once). `tag` comes
+  /// back with on_sent (the frame that was sent: the newest given).
+  void send(Channel channel, std::string text, std::int64_t tag = 0);
 
   [[nodiscard]] WebServerStats stats() const noexcept;
 
-  /// Called on the server's thread after each frame is handed to the sockets: channel and the
-  /// time the frame was given to send() (steady clock, ns); for the benchmark. May be empty.
-  std::function<void(Channel, std::int64_t)> on_sent;
+  /// Called on the server's thread after each frame is handed to the sockets: channel, the time
+  /// the oldest frame it replaced was given to send() (steady clock, ns) and the sent frame's
+  /// tag; for the sample-to-send latency. May be empty.
+  std::function<void(Channel, std::int64_t, std::int64_t)> on_sent;
 
  private:
   struct Impl;

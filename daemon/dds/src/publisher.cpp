@@ -42,6 +42,22 @@ struct AtomicCounters {
   }
 };
 
+/// Lets one sample through per period of the samples' own tick times (the first at once).
+struct RateGate {
+  explicit RateGate(std::chrono::milliseconds period)
+      : period_ns(static_cast<std::uint64_t>(
+            std::chrono::duration_cast<std::chrono::nanoseconds>(period).count())) {}
+  bool due(std::uint64_t tick_ns) noexcept {
+    if (passed && tick_ns - last_ns < period_ns) return false;
+    passed = true;
+    last_ns = tick_ns;
+    return true;
+  }
+  std::uint64_t period_ns;
+  std::uint64_t last_ns = 0;
+  bool passed = false;
+};
+
 template <class Ring>
 TopicCounters counters(const Ring& ring, const AtomicCounters& c) noexcept {
   return {ring.pushed(), ring.dropped(), c.written.load(std::memory_order_relaxed),
@@ -135,9 +151,8 @@ struct Publisher::Impl {
   HandStateSample last_hand{};
   ForceCommandSample last_force{};
   std::array<Vec3, kFingers> dorsal{};
-  std::uint64_t last_tf_ns = 0, last_markers_ns = 0;
-  bool tf_once = false, markers_once = false;
-  std::atomic<std::uint64_t> tf_written{0}, markers_written{0};
+  RateGate tf_gate{config.tf_period}, markers_gate{config.markers_period};
+  AtomicCounters tf_written, markers_written;
 
   SpscRing<GloveRawSample, kGloveRing> glove_ring;
   SpscRing<HandStateSample, kStateRing> hand_ring;
@@ -256,15 +271,8 @@ std::size_t drain_ring(SpscRing<T, C>& ring, Msg& msg, Writer& writer, Counter& 
 template <class Impl>
 void publish_tf(Impl& m, const HandStateSample& hand,
                 builtin_interfaces_msg_dds__Time_ stamp) noexcept {
-  if (!m.tf_views) return;
-  const auto period = static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(m.config.tf_period).count());
-  if (m.tf_once && hand.tick_time_ns - m.last_tf_ns < period) return;
-  m.tf_once = true;
-  m.last_tf_ns = hand.tick_time_ns;
-  if (m.tf_writer->write(m.tf_views->moving(hand, stamp)) == DDS_RETCODE_OK) {
-    m.tf_written.store(m.tf_written.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  }
+  if (!m.tf_views || !m.tf_gate.due(hand.tick_time_ns)) return;
+  m.tf_written.count(m.tf_writer->write(m.tf_views->moving(hand, stamp)));
   // The back of each distal phalanx in the world: where a tension arrow points.
   const auto& poses = m.tf_views->world_poses();
   for (std::size_t f = 0; f < kFingers; ++f) {
@@ -279,17 +287,9 @@ void publish_tf(Impl& m, const HandStateSample& hand,
 template <class Impl>
 void publish_markers(Impl& m, const ContactsSample& contacts,
                      builtin_interfaces_msg_dds__Time_ stamp) noexcept {
-  if (!m.marker_views) return;
-  const auto period = static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(m.config.markers_period).count());
-  if (m.markers_once && contacts.tick_time_ns - m.last_markers_ns < period) return;
-  m.markers_once = true;
-  m.last_markers_ns = contacts.tick_time_ns;
-  if (m.markers_writer->write(m.marker_views->fill(contacts, m.last_hand, m.last_force, m.dorsal,
-                                                   stamp)) == DDS_RETCODE_OK) {
-    m.markers_written.store(m.markers_written.load(std::memory_order_relaxed) + 1,
-                            std::memory_order_relaxed);
-  }
+  if (!m.marker_views || !m.markers_gate.due(contacts.tick_time_ns)) return;
+  m.markers_written.count(m.markers_writer->write(
+      m.marker_views->fill(contacts, m.last_hand, m.last_force, m.dorsal, stamp)));
 }
 
 }  // namespace
@@ -418,8 +418,8 @@ PublisherStats Publisher::stats() const noexcept {
           counters(m.force_ring, m.force_c),
           counters(m.contacts_ring, m.contacts_c),
           counters(m.diagnostics_ring, m.diagnostics_c),
-          m.tf_written.load(std::memory_order_relaxed),
-          m.markers_written.load(std::memory_order_relaxed)};
+          m.tf_written.written.load(std::memory_order_relaxed),
+          m.markers_written.written.load(std::memory_order_relaxed)};
 }
 
 }  // namespace hapticd::daemon::dds

@@ -6,7 +6,7 @@ hapticd_add_bench(NAME bench_dds
 hapticd_add_bench(NAME bench_loop
   SOURCES bench_loop.cpp
   LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
-    hapticd::tools_common)
+    hapticd::tools_common nlohmann_json::nlohmann_json)
 target_include_directories(bench_loop PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src
   ${PROJECT_SOURCE_DIR}/tests/support)
 

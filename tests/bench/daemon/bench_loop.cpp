@@ -1,15 +1,20 @@
 // The daemon's loop: tick compute time (real modules, no touch stage), servo wake-up latency
 // against cyclictest in the same run, and glove record arrival -> hand state at a DDS subscriber.
+#include <arpa/inet.h>
 #include <benchmark/benchmark.h>
+#include <netinet/in.h>
 #include <pthread.h>
 #include <sched.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
@@ -311,88 +316,333 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// The recorder's cost (issue 19): hapticd as a process on the simulated glove, 1 kHz loop, with
-// and without hapticd-record subscribed to every topic, alternated in the same run (rounds of
-// `state.range(0)` seconds each, `state.range(1)` rounds of each). Reported: the servo's wake-up
-// p99 (the median over the rounds of the median of the daemon's per-second diagnostics p99), the
-// recorder's CPU (% of one core) and the daemon's CPU with and without it.
-void BM_RecorderCost(benchmark::State& state) {
-  namespace dds = hd::dds;
-  const int seconds = static_cast<int>(state.range(0));
-  const int rounds = static_cast<int>(state.range(1));
-  const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
-  for (auto _ : state) {
-    auto claim = hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()));
-    const std::string domain = std::to_string(claim.id());
-    hapticd::test::TempDir dir;
+/// One "on" round of an alternated run: the process whose CPU is measured, and how to end it.
+struct OnRound {
+  std::unique_ptr<hapticd::test::ChildProcess> process;
+  std::function<void()> finish;  ///< after the round's measurement (may be empty)
+};
+
+struct AlternatedResult {
+  double p99_off_us = 0, p99_on_us = 0, process_cpu_pct = 0, daemon_cpu_off_pct = 0,
+         daemon_cpu_on_pct = 0;
+};
+
+/// hapticd as a process on the simulated glove, 1 kHz loop, on a claimed domain (plus
+/// `daemon_extra` settings), measured in `rounds` alternated pairs of rounds of `seconds`
+/// without and with what `start_on(dir, domain)` starts (2 s before its round's measurement).
+/// The servo's wake-up p99 is the median over the rounds of the median of the daemon's
+/// per-second diagnostics p99; CPU from /proc/PID/stat over each round.
+/// hapticd as a process on the simulated pty glove (hapticd-sim.ini, realtime.policy=ignore) on a
+/// claimed DDS domain, plus `extra` settings, with a reader of its diagnostics; streaming when
+/// constructed (3 s after the start).
+struct SimDaemon {
+  explicit SimDaemon(const std::vector<std::string>& extra)
+      : claim(hapticd::tools::claim_domain(20, 200, static_cast<std::uint32_t>(::getpid()))),
+        domain(std::to_string(claim.id())),
+        glove(glove_config(), std::make_shared<hapticd::sim::RandomMotion>(5)),
+        part(participant_config(claim.id())),
+        topic(hd::dds::make_topic<hd::dds::LoopDiagnosticsMsg>(part, hd::dds::kDiagnosticsTopic)),
+        reader(part, topic, hd::dds::qos_for_topic(hd::dds::kDiagnosticsTopic)) {
     const auto cal = write_sim_calibration(dir, 5);
-    hapticd::sim::GloveSimConfig gc;
-    gc.seed = 5;
-    hapticd::sim::SimGloveServer glove(gc, std::make_shared<hapticd::sim::RandomMotion>(5));
     const auto link = (dir.path() / "glove").string();
     glove.serve_pty(link);
-    dds::ParticipantConfig pc;
-    pc.domain_id = claim.id();
-    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-    dds::Participant part(pc);
-    auto topic = dds::make_topic<dds::LoopDiagnosticsMsg>(part, dds::kDiagnosticsTopic);
-    dds::Reader<dds::LoopDiagnosticsMsg> reader(part, topic,
-                                                dds::qos_for_topic(dds::kDiagnosticsTopic));
-    hapticd::test::ChildProcess d(
-        HAPTICD_BIN_DIR "/hapticd",
-        {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set", "glove.device=" + link,
-         "--set", "glove.calibration_file=" + cal, "--set", "realtime.policy=ignore", "--set",
-         "dds.domain_id=" + domain, "--set",
-         "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"},
-        {}, (dir.path() / "err").string());
-    std::this_thread::sleep_for(std::chrono::seconds(3));  // started, streaming
-    std::vector<double> p99_off, p99_on, daemon_off, daemon_on, recorder;
-    for (int r = 0; r < 2 * rounds; ++r) {
-      const bool on = r % 2 == 1;
-      std::unique_ptr<hapticd::test::ChildProcess> rec;
-      if (on) {
-        const std::string out = (dir.path() / ("bag" + std::to_string(r))).string();
-        rec = std::make_unique<hapticd::test::ChildProcess>(
-            HAPTICD_BIN_DIR "/hapticd-record",
-            std::vector<std::string>{"--out", out, "--domain", domain},
-            std::vector<std::string>{"CYCLONEDDS_URI=file://" HAPTICD_CONFIG_DIR
-                                     "/dds/cyclonedds-loopback.xml"},
-            (dir.path() / "rec.err").string());
-        std::this_thread::sleep_for(std::chrono::seconds(2));  // matched, past its start-up
-      }
-      (void)reader.take([](const dds::LoopDiagnosticsMsg&, const dds_sample_info_t&) {});
-      const double d0 = cpu_ticks(d.pid());
-      const double r0 = on ? cpu_ticks(rec->pid()) : 0.0;
-      const auto t0 = std::chrono::steady_clock::now();
-      std::vector<double> p99s;
-      while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
-        if (!reader.wait(std::chrono::milliseconds(200))) continue;
-        reader.take([&](const dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
-          p99s.push_back(static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
-        });
-      }
-      const double el =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const double dcpu = (cpu_ticks(d.pid()) - d0) / hz / el * 100.0;
-      if (on) {
-        recorder.push_back((cpu_ticks(rec->pid()) - r0) / hz / el * 100.0);
-        rec->signal(SIGTERM);
-        (void)rec->wait_exit(std::chrono::seconds(20));
-      }
-      (on ? p99_on : p99_off).push_back(median(p99s));
-      (on ? daemon_on : daemon_off).push_back(dcpu);
+    std::vector<std::string> args{
+        "--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+        "--set",    "glove.device=" + link,
+        "--set",    "glove.calibration_file=" + cal,
+        "--set",    "realtime.policy=ignore",
+        "--set",    "dds.domain_id=" + domain,
+        "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"};
+    for (const auto& e : extra) {
+      args.push_back("--set");
+      args.push_back(e);
     }
-    d.signal(SIGTERM);
-    (void)d.wait_exit(std::chrono::seconds(3));
-    state.counters["wakeup_p99_off_us"] = median(p99_off);
-    state.counters["wakeup_p99_on_us"] = median(p99_on);
-    state.counters["p99_ratio_on_off"] = median(p99_off) > 0 ? median(p99_on) / median(p99_off) : 0;
-    state.counters["recorder_cpu_pct"] = median(recorder);
-    state.counters["daemon_cpu_off_pct"] = median(daemon_off);
-    state.counters["daemon_cpu_on_pct"] = median(daemon_on);
+    daemon = std::make_unique<hapticd::test::ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args,
+                                                           std::vector<std::string>{},
+                                                           (dir.path() / "err").string());
+    std::this_thread::sleep_for(std::chrono::seconds(3));  // started, streaming
+  }
+  ~SimDaemon() {
+    daemon->signal(SIGTERM);
+    (void)daemon->wait_exit(std::chrono::seconds(3));
+  }
+  static hapticd::sim::GloveSimConfig glove_config() {
+    hapticd::sim::GloveSimConfig gc;
+    gc.seed = 5;
+    return gc;
+  }
+  static hd::dds::ParticipantConfig participant_config(std::uint32_t id) {
+    hd::dds::ParticipantConfig pc;
+    pc.domain_id = id;
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    return pc;
+  }
+
+  hapticd::tools::DomainClaim claim;
+  std::string domain;
+  hapticd::test::TempDir dir;
+  hapticd::sim::SimGloveServer glove;
+  hd::dds::Participant part;
+  hd::dds::Topic topic;
+  hd::dds::Reader<hd::dds::LoopDiagnosticsMsg> reader;
+  std::unique_ptr<hapticd::test::ChildProcess> daemon;
+};
+
+AlternatedResult alternated_rounds(
+    int seconds, int rounds, const std::vector<std::string>& daemon_extra,
+    const std::function<OnRound(const hapticd::test::TempDir&, const std::string&)>& start_on) {
+  namespace dds = hd::dds;
+  const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
+  SimDaemon sim(daemon_extra);
+  const hapticd::test::TempDir& dir = sim.dir;
+  const std::string& domain = sim.domain;
+  auto& reader = sim.reader;
+  hapticd::test::ChildProcess& d = *sim.daemon;
+  std::vector<double> p99_off, p99_on, daemon_off, daemon_on, process;
+  for (int r = 0; r < 2 * rounds; ++r) {
+    const bool on = r % 2 == 1;
+    OnRound round;
+    if (on) {
+      round = start_on(dir, domain);
+      std::this_thread::sleep_for(std::chrono::seconds(2));  // matched, past its start-up
+    }
+    (void)reader.take([](const dds::LoopDiagnosticsMsg&, const dds_sample_info_t&) {});
+    const double d0 = cpu_ticks(d.pid());
+    const double r0 = on ? cpu_ticks(round.process->pid()) : 0.0;
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<double> p99s;
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
+      if (!reader.wait(std::chrono::milliseconds(200))) continue;
+      reader.take([&](const dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
+        p99s.push_back(static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
+      });
+    }
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double dcpu = (cpu_ticks(d.pid()) - d0) / hz / el * 100.0;
+    if (on) {
+      process.push_back((cpu_ticks(round.process->pid()) - r0) / hz / el * 100.0);
+      if (round.finish) round.finish();
+      round.process->signal(SIGTERM);
+      (void)round.process->wait_exit(std::chrono::seconds(20));
+    }
+    (on ? p99_on : p99_off).push_back(median(p99s));
+    (on ? daemon_on : daemon_off).push_back(dcpu);
+  }
+  return {median(p99_off), median(p99_on), median(process), median(daemon_off), median(daemon_on)};
+}
+
+// The recorder's cost (issue 19): with and without hapticd-record subscribed to every topic,
+// alternated in the same run (rounds of `state.range(0)` seconds each, `state.range(1)` rounds of
+// each). Reported: the servo's wake-up p99, the recorder's CPU (% of one core) and the daemon's
+// CPU with and without it.
+void BM_RecorderCost(benchmark::State& state) {
+  for (auto _ : state) {
+    int r = 0;
+    const AlternatedResult res = alternated_rounds(
+        static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), {},
+        [&r](const hapticd::test::TempDir& dir, const std::string& domain) {
+          const std::string out = (dir.path() / ("bag" + std::to_string(++r))).string();
+          return OnRound{std::make_unique<hapticd::test::ChildProcess>(
+                             HAPTICD_BIN_DIR "/hapticd-record",
+                             std::vector<std::string>{"--out", out, "--domain", domain},
+                             std::vector<std::string>{"CYCLONEDDS_URI=file://" HAPTICD_CONFIG_DIR
+                                                      "/dds/cyclonedds-loopback.xml"},
+                             (dir.path() / "rec.err").string()),
+                         {}};
+        });
+    state.counters["wakeup_p99_off_us"] = res.p99_off_us;
+    state.counters["wakeup_p99_on_us"] = res.p99_on_us;
+    state.counters["p99_ratio_on_off"] = res.p99_off_us > 0 ? res.p99_on_us / res.p99_off_us : 0;
+    state.counters["recorder_cpu_pct"] = res.process_cpu_pct;
+    state.counters["daemon_cpu_off_pct"] = res.daemon_cpu_off_pct;
+    state.counters["daemon_cpu_on_pct"] = res.daemon_cpu_on_pct;
   }
 }
 BENCHMARK(BM_RecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
+
+/// A browser that reads everything hapticd-view sends and throws it away: the WebSocket opening
+/// handshake on a TCP socket, then reads until the server closes (no frame parsing needed: the
+/// point is a reader that keeps up, as a browser on the same machine does).
+class ReadingBrowser {
+ public:
+  explicit ReadingBrowser(int port) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return;
+    const std::string req =
+        "GET /live HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: "
+        "Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: "
+        "13\r\n\r\n";
+    if (::send(fd_, req.data(), req.size(), MSG_NOSIGNAL) < 0) return;
+    reader_ = std::thread([this] {
+      std::vector<char> buf(1 << 16);
+      while (true) {
+        const ssize_t n = ::recv(fd_, buf.data(), buf.size(), 0);
+        if (n <= 0) break;
+        bytes_ += static_cast<std::uint64_t>(n);
+      }
+    });
+  }
+  ~ReadingBrowser() {
+    ::shutdown(fd_, SHUT_RDWR);
+    if (reader_.joinable()) reader_.join();
+    ::close(fd_);
+  }
+  ReadingBrowser(const ReadingBrowser&) = delete;
+  ReadingBrowser& operator=(const ReadingBrowser&) = delete;
+
+ private:
+  int fd_ = -1;
+  std::thread reader_;
+  std::atomic<std::uint64_t> bytes_{0};
+};
+
+/// hapticd-view on a free port of the loopback interface, its output to `out`; `port` is the one
+/// it printed (0 if it did not within 20 s).
+std::unique_ptr<hapticd::test::ChildProcess> start_viewer(const std::string& domain,
+                                                          const std::string& out,
+                                                          std::vector<std::string> extra,
+                                                          int& port) {
+  std::vector<std::string> args{"--port",       "0",
+                                "--domain",     domain,
+                                "--dds-config", HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto view = std::make_unique<hapticd::test::ChildProcess>(HAPTICD_BIN_DIR "/hapticd-view", args,
+                                                            std::vector<std::string>{}, out);
+  port = 0;
+  for (int i = 0; i < 400 && port == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::ifstream f(out);
+    const std::string text((std::istreambuf_iterator<char>(f)), {});
+    const auto at = text.find("serving http://127.0.0.1:");
+    if (at != std::string::npos) port = std::atoi(text.c_str() + at + 25);
+  }
+  return view;
+}
+
+// hapticd-view's cost to the daemon and its own latency (issue 18): the daemon with the demo
+// scene (99 372 + 5 400 triangles, sent to each browser on connect), alternated rounds without
+// and with hapticd-view serving `state.range(2)` browsers that read everything. Reported: the
+// servo's wake-up p99 without / with (same run), the viewer's CPU, and its DDS sample to
+// WebSocket send p50/p99 (hand state publish_time_ns to the frame handed to the sockets, as
+// hapticd-view prints it at exit; median over the rounds).
+void BM_ViewerCost(benchmark::State& state) {
+  const int browsers = static_cast<int>(state.range(2));
+  for (auto _ : state) {
+    std::vector<double> p50s, p99s;
+    int r = 0;
+    const AlternatedResult res = alternated_rounds(
+        static_cast<int>(state.range(0)), static_cast<int>(state.range(1)),
+        {"touch.scene=" HAPTICD_BIN_DIR "/../config/scenes/demo.ini"},
+        [&](const hapticd::test::TempDir& dir, const std::string& domain) {
+          const std::string out = (dir.path() / ("view" + std::to_string(++r) + ".out")).string();
+          int port = 0;
+          auto view = start_viewer(domain, out, {}, port);
+          auto clients = std::make_shared<std::vector<std::unique_ptr<ReadingBrowser>>>();
+          for (int b = 0; b < browsers && port > 0; ++b)
+            clients->push_back(std::make_unique<ReadingBrowser>(port));
+          OnRound round{std::move(view), {}};
+          hapticd::test::ChildProcess* proc = round.process.get();
+          round.finish = [clients, proc, out, &p50s, &p99s] {
+            clients->clear();
+            proc->signal(SIGTERM);
+            (void)proc->wait_exit(std::chrono::seconds(20));
+            std::ifstream f(out);
+            std::string line;
+            while (std::getline(f, line)) {
+              double p50 = 0, p99 = 0;
+              const auto at = line.find("WebSocket send:");
+              if (at == std::string::npos) continue;
+              if (std::sscanf(line.c_str() + at, "WebSocket send: %*u frames, p50 %lf us, p99 %lf",
+                              &p50, &p99) == 2) {
+                p50s.push_back(p50);
+                p99s.push_back(p99);
+              }
+            }
+          };
+          return round;
+        });
+    state.counters["wakeup_p99_off_us"] = res.p99_off_us;
+    state.counters["wakeup_p99_on_us"] = res.p99_on_us;
+    state.counters["p99_ratio_on_off"] = res.p99_off_us > 0 ? res.p99_on_us / res.p99_off_us : 0;
+    state.counters["viewer_cpu_pct"] = res.process_cpu_pct;
+    state.counters["daemon_cpu_off_pct"] = res.daemon_cpu_off_pct;
+    state.counters["daemon_cpu_on_pct"] = res.daemon_cpu_on_pct;
+    state.counters["sample_to_send_p50_us"] = median(p50s);
+    state.counters["sample_to_send_p99_us"] = median(p99s);
+  }
+}
+BENCHMARK(BM_ViewerCost)->Args({10, 3, 3})->Iterations(1)->Unit(benchmark::kSecond);
+
+// The page's frame times (issue 18) drawing the demo scene (104 772 triangles: the 99 372-triangle
+// sculpture and its base) and the live hand in Debian's headless Chromium (SwiftShader: WebGL on
+// the CPU), in real time (no virtual-time budget): ?selftest&minframes=N makes the page report,
+// through hapticd-view --report, the interval between its animation frames and the time to draw
+// one (render + a one-pixel read that waits for it) over N drawn frames.
+// Baseline in the same run (range(1) = 0): the demo's base alone (5 400 triangles), the same page.
+void BM_PageFrameTimes(benchmark::State& state) {
+  const int frames = static_cast<int>(state.range(0));
+  const bool full = state.range(1) != 0;
+  const std::string demo = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
+  for (auto _ : state) {
+    hapticd::test::TempDir scenes;
+    const std::string base_only = scenes.write(
+        "base.ini", "[scene]\nname = base\n\n[object.shell]\nmesh = " HAPTICD_BIN_DIR
+                    "/../config/scenes/meshes/demo-shell.ply\nunits = mm\nposition_m = 0.3 0.45 "
+                    "0.05\nstiffness_n_per_m = 400\ndamping_ns_per_m = 0.3\n");
+    SimDaemon sim({"touch.scene=" + (full ? demo : base_only)});
+    const std::string report = (sim.dir.path() / "report.json").string();
+    int port = 0;
+    auto view = start_viewer(sim.domain, (sim.dir.path() / "view.out").string(),
+                             {"--report", report}, port);
+    if (port == 0) {
+      state.SkipWithError("hapticd-view did not start");
+      return;
+    }
+    hapticd::test::ChildProcess chromium(
+        "/usr/bin/chromium",
+        {"--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--hide-scrollbars", "--user-data-dir=" + (sim.dir.path() / "chromium").string(),
+         "--window-size=960,640", "--remote-debugging-port=0",
+         "http://127.0.0.1:" + std::to_string(port) +
+             "/?selftest&minframes=" + std::to_string(frames)},
+        {"HOME=" + sim.dir.path().string()}, (sim.dir.path() / "chromium.log").string());
+    nlohmann::json j;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+    while (std::chrono::steady_clock::now() < end && j.is_null()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      std::ifstream f(report);
+      const std::string text((std::istreambuf_iterator<char>(f)), {});
+      if (!text.empty()) j = nlohmann::json::parse(text, nullptr, false);
+      if (j.is_discarded()) j = nullptr;
+    }
+    chromium.signal(SIGTERM);
+    (void)chromium.wait_exit(std::chrono::seconds(20));
+    view->signal(SIGTERM);
+    (void)view->wait_exit(std::chrono::seconds(20));
+    if (j.is_null()) {
+      state.SkipWithError("no report from the page within 300 s");
+      return;
+    }
+    const auto& fi = j["frame_interval_ms"];
+    const auto& rm = j["render_ms"];
+    state.counters["scene_triangles"] = j.value("scene_triangles", 0.0);
+    state.counters["frames"] = rm.value("count", 0.0);
+    state.counters["interval_p50_ms"] = fi.value("p50", 0.0);
+    state.counters["interval_p99_ms"] = fi.value("p99", 0.0);
+    state.counters["render_p50_ms"] = rm.value("p50", 0.0);
+    state.counters["render_p99_ms"] = rm.value("p99", 0.0);
+    state.counters["render_max_ms"] = rm.value("max", 0.0);
+  }
+}
+BENCHMARK(BM_PageFrameTimes)
+    ->Args({100, 0})
+    ->Args({100, 1})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -11,6 +11,8 @@ const TRAIL = 90;  // points per fingertip trail (1.5 s at 60 frames/s)
 const SKIN = new THREE.Color(0xd9a77e), STALE = new THREE.Color(0x7a7a7a);
 const TIP = 0xff7a00, BACKGROUND = new THREE.Color(0x15181c);
 const selftest = new URLSearchParams(location.search).has('selftest');
+// ?selftest&minframes=N: the report waits for N timed frames of the scene (the benchmark's).
+const minFrames = Number(new URLSearchParams(location.search).get('minframes') || 0);
 
 const view = document.getElementById('view');
 const statusEl = document.getElementById('status');
@@ -348,6 +350,7 @@ function selfCheck() {
   // Wait (up to 2400 frames, 40 s at 60 frames/s: counted in frames because a headless browser's
   // clocks may run on virtual time) for a finger touching, so that the picture shows a contact.
   if (counts.touching === 0 && counts.frames < 2400) return;
+  if (frameTimes.render_ms.length < minFrames) return;
   frozen = true;
   fitToWindow();
   renderer.render(scene3, camera);
@@ -368,21 +371,52 @@ function selfCheck() {
       document.getElementById('panel').getBoundingClientRect()),
     status_text: statusEl.textContent, aria_live: statusEl.getAttribute('aria-live'),
     loop_seen: loop !== null, status_seen: status !== null, tip_colour: TIP,
-    background: BACKGROUND.getHex() };
+    background: BACKGROUND.getHex(),
+    frame_interval_ms: timeStats(frameTimes.interval_ms), render_ms: timeStats(frameTimes.render_ms),
+    scene_triangles: sceneInfo.triangles };
   socket.send(JSON.stringify(report));
   socket.close();
   document.title = 'hapticd-view: self-check sent';
 }
 
+// Frame times once the scene is drawn (for the self-check report and docs/BENCHMARKS.md): the
+// interval between animation frames, and the time to draw one (render plus a one-pixel read,
+// which waits for the GPU, SwiftShader's CPU rasteriser in headless Chromium, to finish it).
+const frameTimes = { interval_ms: [], render_ms: [], last: 0 };
+function timeStats(v) {
+  if (v.length === 0) return { count: 0 };
+  const s = [...v].sort((a, b) => a - b);
+  const q = f => s[Math.min(s.length - 1, Math.floor(f * s.length))];
+  return { count: s.length, p50: q(0.5), p99: q(0.99), max: s[s.length - 1],
+           mean: s.reduce((a, b) => a + b, 0) / s.length };
+}
+const onePixel = new Uint8Array(4);
+function timedRender() {
+  if (!sceneInfo || frameTimes.render_ms.length >= 100000) {
+    renderer.render(scene3, camera);
+    return;
+  }
+  const t0 = performance.now();
+  renderer.render(scene3, camera);
+  const gl = renderer.getContext();
+  gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, onePixel);
+  frameTimes.render_ms.push(performance.now() - t0);
+}
+
 let dirty = true;
-function animate() {
+function animate(now) {
   requestAnimationFrame(animate);
+  if (sceneInfo && !frozen && now !== undefined) {
+    if (frameTimes.last > 0) frameTimes.interval_ms.push(now - frameTimes.last);
+    frameTimes.last = now;
+  }
   if (!frozen) selfCheck();
   // Frozen, the picture is drawn again each animation frame, unchanged: the browser composites
   // (and a headless one screenshots) the frozen picture, not an older one.
   if (dirty || frozen) {
     updateText();
-    renderer.render(scene3, camera);
+    if (frozen) renderer.render(scene3, camera);
+    else timedRender();
     dirty = false;
   }
 }
