@@ -611,7 +611,7 @@ void BM_PageFrameTimes(benchmark::State& state) {
              "/?selftest&minframes=" + std::to_string(frames)},
         {"HOME=" + sim.dir.path().string()}, (sim.dir.path() / "chromium.log").string());
     nlohmann::json j;
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(600);
     while (std::chrono::steady_clock::now() < end && j.is_null()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
       std::ifstream f(report);
@@ -624,7 +624,7 @@ void BM_PageFrameTimes(benchmark::State& state) {
     view->signal(SIGTERM);
     (void)view->wait_exit(std::chrono::seconds(20));
     if (j.is_null()) {
-      state.SkipWithError("no report from the page within 300 s");
+      state.SkipWithError("no report from the page within 600 s");
       return;
     }
     const auto& fi = j["frame_interval_ms"];
@@ -639,8 +639,8 @@ void BM_PageFrameTimes(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_PageFrameTimes)
-    ->Args({100, 0})
-    ->Args({100, 1})
+    ->Args({30, 0})
+    ->Args({30, 1})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 

@@ -349,7 +349,8 @@ function selfCheck() {
   if (!selftest || frozen || !sceneInfo || !lastFrame || counts.contactFrames < 5) return;
   // Wait (up to 2400 frames, 40 s at 60 frames/s: counted in frames because a headless browser's
   // clocks may run on virtual time) for a finger touching, so that the picture shows a contact.
-  if (counts.touching === 0 && counts.frames < 2400) return;
+  // (The benchmark, minframes, times frames and needs no touch.)
+  if (minFrames === 0 && counts.touching === 0 && counts.frames < 2400) return;
   if (frameTimes.render_ms.length < minFrames) return;
   frozen = true;
   fitToWindow();
