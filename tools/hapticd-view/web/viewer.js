@@ -381,8 +381,8 @@ function selfCheck() {
 }
 
 // Frame times once the scene is drawn (for the self-check report and docs/BENCHMARKS.md): the
-// interval between animation frames, and the time to draw one (render plus a one-pixel read,
-// which waits for the GPU, SwiftShader's CPU rasteriser in headless Chromium, to finish it).
+// interval between animation frames, and with ?minframes the time to draw one (render plus a
+// one-pixel read, which waits for the GPU, SwiftShader's CPU rasteriser in headless Chromium).
 const frameTimes = { interval_ms: [], render_ms: [], last: 0 };
 function timeStats(v) {
   if (v.length === 0) return { count: 0 };
@@ -393,7 +393,8 @@ function timeStats(v) {
 }
 const onePixel = new Uint8Array(4);
 function timedRender() {
-  if (!sceneInfo || frameTimes.render_ms.length >= 100000) {
+  // Only the benchmark (minframes) waits for each frame: the page itself keeps the GPU pipelined.
+  if (minFrames === 0 || !sceneInfo || frameTimes.render_ms.length >= 100000) {
     renderer.render(scene3, camera);
     return;
   }
