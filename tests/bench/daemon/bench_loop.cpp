@@ -431,6 +431,16 @@ AlternatedResult alternated_rounds(
   return {median(p99_off), median(p99_on), median(process), median(daemon_off), median(daemon_on)};
 }
 
+/// The counters of an alternated run; `process_cpu` names the measured process's CPU counter.
+void set_counters(benchmark::State& state, const AlternatedResult& res, const char* process_cpu) {
+  state.counters["wakeup_p99_off_us"] = res.p99_off_us;
+  state.counters["wakeup_p99_on_us"] = res.p99_on_us;
+  state.counters["p99_ratio_on_off"] = res.p99_off_us > 0 ? res.p99_on_us / res.p99_off_us : 0;
+  state.counters[process_cpu] = res.process_cpu_pct;
+  state.counters["daemon_cpu_off_pct"] = res.daemon_cpu_off_pct;
+  state.counters["daemon_cpu_on_pct"] = res.daemon_cpu_on_pct;
+}
+
 // The recorder's cost (issue 19): with and without hapticd-record subscribed to every topic,
 // alternated in the same run (rounds of `state.range(0)` seconds each, `state.range(1)` rounds of
 // each). Reported: the servo's wake-up p99, the recorder's CPU (% of one core) and the daemon's
@@ -450,12 +460,7 @@ void BM_RecorderCost(benchmark::State& state) {
                              (dir.path() / "rec.err").string()),
                          {}};
         });
-    state.counters["wakeup_p99_off_us"] = res.p99_off_us;
-    state.counters["wakeup_p99_on_us"] = res.p99_on_us;
-    state.counters["p99_ratio_on_off"] = res.p99_off_us > 0 ? res.p99_on_us / res.p99_off_us : 0;
-    state.counters["recorder_cpu_pct"] = res.process_cpu_pct;
-    state.counters["daemon_cpu_off_pct"] = res.daemon_cpu_off_pct;
-    state.counters["daemon_cpu_on_pct"] = res.daemon_cpu_on_pct;
+    set_counters(state, res, "recorder_cpu_pct");
   }
 }
 BENCHMARK(BM_RecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
@@ -565,12 +570,7 @@ void BM_ViewerCost(benchmark::State& state) {
           };
           return round;
         });
-    state.counters["wakeup_p99_off_us"] = res.p99_off_us;
-    state.counters["wakeup_p99_on_us"] = res.p99_on_us;
-    state.counters["p99_ratio_on_off"] = res.p99_off_us > 0 ? res.p99_on_us / res.p99_off_us : 0;
-    state.counters["viewer_cpu_pct"] = res.process_cpu_pct;
-    state.counters["daemon_cpu_off_pct"] = res.daemon_cpu_off_pct;
-    state.counters["daemon_cpu_on_pct"] = res.daemon_cpu_on_pct;
+    set_counters(state, res, "viewer_cpu_pct");
     state.counters["sample_to_send_p50_us"] = median(p50s);
     state.counters["sample_to_send_p99_us"] = median(p99s);
   }
@@ -638,11 +638,7 @@ void BM_PageFrameTimes(benchmark::State& state) {
     state.counters["render_max_ms"] = rm.value("max", 0.0);
   }
 }
-BENCHMARK(BM_PageFrameTimes)
-    ->Args({30, 0})
-    ->Args({30, 1})
-    ->Iterations(1)
-    ->Unit(benchmark::kSecond);
+BENCHMARK(BM_PageFrameTimes)->Args({30, 0})->Args({30, 1})->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 
