@@ -30,7 +30,11 @@ void Daemon::start_threads() {
              "glove only: no force device configured (wrist.kind = none, fingers.kind = none): "
              "hand state, no forces");
   }
-  dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority);
+  // The hand for RViz (rt/robot_description, TF) when there is a hand to pose.
+  RobotModel robot;
+  if (cfg_.glove.transport != GloveTransport::kNone) robot = robot_model(cfg_.hand, cfg_.glove.side);
+  dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority,
+                                     std::move(robot.links), std::move(robot.urdf));
   if (cfg_.record.enabled) {
     // Its readers before anything is published: the bag holds the session from its first sample.
     recorder_ = std::make_unique<SelfRecorder>(cfg_.record, dds_->participant());

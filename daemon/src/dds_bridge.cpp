@@ -187,7 +187,7 @@ std::string insecure_network_refusal(const DdsConfig& cfg) {
 }
 
 DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
-                     int publisher_priority) {
+                     int publisher_priority, hand::HandLinks links, std::string urdf) {
   dds::ParticipantConfig pc;
   pc.domain_id = cfg.domain_id;
   pc.config = cfg.config_file;
@@ -202,6 +202,8 @@ DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointC
   std::copy(joint_names.begin(), joint_names.end(), pub.joint_names.begin());
   pub.ros_mirrors = cfg.ros2_mirrors;
   pub.sched_fifo_priority = publisher_priority;
+  pub.hand_links = std::move(links);
+  pub.robot_description = std::move(urdf);
   publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(pub));
 }
 

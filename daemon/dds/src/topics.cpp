@@ -17,6 +17,12 @@ Qos latched() {
 Qos events() {
   return Qos().reliable().keep_last(256).transient_local_history(256);
 }
+Qos tf() {
+  return Qos().reliable(std::chrono::milliseconds(5)).keep_last(100).volatile_durability();
+}
+Qos markers() {
+  return Qos().reliable(std::chrono::milliseconds(5)).keep_last(5).volatile_durability();
+}
 }  // namespace qos
 
 Qos qos_for_topic(std::string_view topic) {
@@ -26,9 +32,14 @@ Qos qos_for_topic(std::string_view topic) {
     return qos::state();
   }
   if (topic == kCommandRequestTopic || topic == kCommandReplyTopic) return qos::command();
-  if (topic == kDiagnosticsTopic || topic == kStatusTopic || topic == kSceneTopic)
+  // robot_description and tf_static as robot_state_publisher writes them; the scene's meshes too.
+  if (topic == kDiagnosticsTopic || topic == kStatusTopic || topic == kSceneTopic ||
+      topic == kRosRobotDescriptionTopic || topic == kRosTfStaticTopic ||
+      topic == kRosSceneMarkersTopic)
     return qos::latched();
   if (topic == kFaultTopic) return qos::events();
+  if (topic == kRosTfTopic) return qos::tf();
+  if (topic == kRosMarkersTopic) return qos::markers();
   throw DdsError("dds: unknown hapticd topic '" + std::string(topic) + "'");
 }
 
