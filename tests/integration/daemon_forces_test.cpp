@@ -692,6 +692,8 @@ TEST_F(DaemonForces, GloveUnplugWhileTouchingIsReportedWithItsLastRecordToZeroTi
                                << " ms after the reported zero";
     }
   }
+}
+
 // The wrist through the udp plug-in to hapticd-force-bridge (serving the sim wrist, the same
 // motion): forces render; the bridge killed, the daemon's force is exact zero within the bound
 // docs/FORCE_DEVICES.md states: the plug-in's watchdog (10 periods) and the next tick, the fault
