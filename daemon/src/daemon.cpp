@@ -32,7 +32,8 @@ void Daemon::start_threads() {
   }
   // The hand for RViz (rt/robot_description, TF) when there is a hand to pose.
   RobotModel robot;
-  if (cfg_.glove.transport != GloveTransport::kNone) robot = robot_model(cfg_.hand, cfg_.glove.side);
+  if (cfg_.glove.transport != GloveTransport::kNone)
+    robot = robot_model(cfg_.hand, cfg_.glove.side);
   dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority,
                                      std::move(robot.links), std::move(robot.urdf));
   if (cfg_.record.enabled) {

@@ -20,8 +20,8 @@
 #include "hapticd/hand_model/constraints.hpp"
 #include "hapticd/hand_model/joints.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
-#include "hapticd/hand_model/side.hpp"
 #include "hapticd/hand_model/links.hpp"
+#include "hapticd/hand_model/side.hpp"
 #include "log.hpp"
 
 namespace hapticd::daemon {
@@ -462,8 +462,7 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
 std::array<std::string, kJointCount> joint_names() {
   std::array<std::string, kJointCount> names;
   for (std::size_t i = 0; i < kJointCount; ++i) {
-    names[i] =
-        hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), hand::Side::kRight);
+    names[i] = hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), hand::Side::kRight);
   }
   return names;
 }
