@@ -15,6 +15,9 @@
 namespace hapticd::force {
 namespace {
 
+// A still point (an Eigen vector from {} is uninitialised, not zero).
+const Eigen::Vector3d kStill = Eigen::Vector3d::Zero();
+
 using testing::pressed_tip;
 using testing::test_limits;
 
@@ -209,14 +212,16 @@ TEST(GuideForce, DampingActsOnTheRadialSpeedAndNeverPushesOut) {
 TEST(GuideForce, PullAlongTheTangentFadesAtTheEndAndFarOff) {
   const GuidePath p = ell();
   const GuideSettings s = fixture(0.0, 0.0, 0.5);
-  EXPECT_TRUE(guide_force(p, s, {0.05, 0.01, 0}, {}).force_n.isApprox(Eigen::Vector3d(0.5, 0, 0)));
-  EXPECT_TRUE(guide_force(p, s, {0.11, 0.05, 0}, {}).force_n.isApprox(Eigen::Vector3d(0, 0.5, 0)));
+  EXPECT_TRUE(
+      guide_force(p, s, {0.05, 0.01, 0}, kStill).force_n.isApprox(Eigen::Vector3d(0.5, 0, 0)));
+  EXPECT_TRUE(
+      guide_force(p, s, {0.11, 0.05, 0}, kStill).force_n.isApprox(Eigen::Vector3d(0, 0.5, 0)));
   // Half a radius before the end: half the pull; at the end: none.
-  EXPECT_NEAR(guide_force(p, s, {0.1, 0.09, 0}, {}).force_n.norm(), 0.25, 1e-9);
-  EXPECT_NEAR(guide_force(p, s, {0.1, 0.12, 0}, {}).force_n.norm(), 0.0, 1e-12);
+  EXPECT_NEAR(guide_force(p, s, {0.1, 0.09, 0}, kStill).force_n.norm(), 0.25, 1e-9);
+  EXPECT_NEAR(guide_force(p, s, {0.1, 0.12, 0}, kStill).force_n.norm(), 0.0, 1e-12);
   // 1.5 radii off: half; 2 radii off: none.
-  EXPECT_NEAR(guide_force(p, s, {0.05, 0.03, 0}, {}).force_n.norm(), 0.25, 1e-9);
-  EXPECT_NEAR(guide_force(p, s, {0.05, 0.05, 0}, {}).force_n.norm(), 0.0, 1e-12);
+  EXPECT_NEAR(guide_force(p, s, {0.05, 0.03, 0}, kStill).force_n.norm(), 0.25, 1e-9);
+  EXPECT_NEAR(guide_force(p, s, {0.05, 0.05, 0}, kStill).force_n.norm(), 0.0, 1e-12);
 }
 
 TEST(GuideForce, CappedAndNonFiniteInputGivesZero) {
@@ -224,11 +229,11 @@ TEST(GuideForce, CappedAndNonFiniteInputGivesZero) {
   GuideSettings s;
   s.stiffness_n_per_m = 2000.0;
   s.max_force_n = 1.5;
-  EXPECT_NEAR(guide_force(p, s, {0.05, 0.5, 0}, {}).force_n.norm(), 1.5, 1e-12);
+  EXPECT_NEAR(guide_force(p, s, {0.05, 0.5, 0}, kStill).force_n.norm(), 1.5, 1e-12);
   for (const Eigen::Vector3d& bad :
        {Eigen::Vector3d(kNaN, 0, 0),
         Eigen::Vector3d(0, std::numeric_limits<double>::infinity(), 0)}) {
-    EXPECT_EQ(guide_force(p, s, bad, {}).force_n.norm(), 0.0);
+    EXPECT_EQ(guide_force(p, s, bad, kStill).force_n.norm(), 0.0);
     EXPECT_EQ(guide_force(p, s, {0.05, 0.5, 0}, bad).force_n.norm(), 0.0);
   }
 }

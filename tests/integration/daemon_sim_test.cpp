@@ -300,12 +300,12 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
   ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
   calib::Calibration doubled = sim::truth_calibration(model_, 2.0);
   doubled.meta.user = "ann";
-  doubled.meta.hand = "left";
+  doubled.meta.hand = "right";
   const std::string text = calib::format_calibration(doubled);
   dds::CommandClient client(*participant_);
   auto r = client.call(std::string(dds::kCmdSetCalibration), text, 10s);
   ASSERT_TRUE(r.has_value()) << "no reply to set_calibration";
-  const std::string written = state_dir() + "/ann-left.ini";
+  const std::string written = state_dir() + "/ann-right.ini";
   ASSERT_TRUE(r->ok) << r->message;
   EXPECT_EQ(r->message, "calibration in force: " + written);
   EXPECT_EQ(read_file(written), text);
@@ -334,10 +334,14 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
   calib::Calibration eighteen =
       sim::truth_calibration(sim::GloveSensorModel::random_glove(3, 18, 8));
   eighteen.meta.user = "bob";
+  calib::Calibration left = doubled;  // the glove is bound as right (glove.side's default)
+  left.meta.hand = "left";
   const std::vector<std::pair<std::string, std::string>> refused = {
       {text.substr(0, text.size() / 2), "set_calibration:"},  // truncated: no [end]
       {escape, "key 'calibration.user' = '../../etc/x'"},
       {calib::format_calibration(eighteen), "a calibration for 18 sensors, the glove has 22"},
+      {calib::format_calibration(left),
+       "a calibration of the left hand, but the glove is bound as right"},
   };
   for (const auto& [bad, why] : refused) {
     r = client.call(std::string(dds::kCmdSetCalibration), bad, 10s);
@@ -349,7 +353,7 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
   std::vector<std::string> files;
   for (const auto& e : std::filesystem::directory_iterator(state_dir()))
     files.push_back(e.path().filename().string());
-  EXPECT_EQ(files, std::vector<std::string>{"ann-left.ini"});
+  EXPECT_EQ(files, std::vector<std::string>{"ann-right.ini"});
   EXPECT_FALSE(std::filesystem::exists(dir_.path() / "etc"));
   const auto still = hand_state(fresh, 5s);
   ASSERT_TRUE(still.has_value());
