@@ -144,6 +144,9 @@ TEST_F(Keystore, RolesGrantWhatTheyShould) {
       << d;
   // The daemon writes its fault events (hapticd/fault): without the grant its writer is refused.
   EXPECT_NE(d.find("<topic>hapticd/fault</topic>"), std::string::npos) << d;
+  // And the RViz-facing topics outside rt/hapticd/ (the URDF and TF): the daemon writes them.
+  for (const char* t : {"rt/robot_description", "rt/tf", "rt/tf_static"})
+    EXPECT_NE(d.find(std::string("<topic>") + t + "</topic>"), std::string::npos) << t << "\n" << d;
 }
 
 TEST_F(Keystore, BadInputIsRefusedAndChangesNothing) {

@@ -26,15 +26,20 @@ namespace fs = std::filesystem;
 namespace {
 
 // The DDS topics of hapticd (daemon/dds/include/hapticd/daemon/dds/topics.hpp). Patterns use
-// DDS Security's fnmatch syntax; "hapticd/scene*" covers the scene topics.
+// DDS Security's fnmatch syntax; "hapticd/scene*" covers the scene topics. The RViz-facing topics
+// outside rt/hapticd/ (the robot description and TF) are the ROS names, listed by name.
 const std::vector<std::string> kDaemonPublishes = {
     "hapticd/glove_raw",     "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts",
     "hapticd/diagnostics",   "hapticd/status",     "hapticd/fault",         "hapticd/scene*",
-    "hapticd/command/reply", "rt/hapticd/*"};
+    "hapticd/command/reply", "rt/hapticd/*",       "rt/robot_description",  "rt/tf",
+    "rt/tf_static"};
 const std::vector<std::string> kViewerReads = {
-    "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts", "hapticd/scene*",
-    "hapticd/status",     "hapticd/diagnostics",   "rt/hapticd/*"};
-const std::vector<std::string> kEverything = {"hapticd/*", "rt/hapticd/*"};
+    "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts",
+    "hapticd/scene*",     "hapticd/status",        "hapticd/diagnostics",
+    "rt/hapticd/*",       "rt/robot_description",  "rt/tf",
+    "rt/tf_static"};
+const std::vector<std::string> kEverything = {"hapticd/*", "rt/hapticd/*", "rt/robot_description",
+                                              "rt/tf", "rt/tf_static"};
 
 std::string openssl_error() {
   std::string out;
