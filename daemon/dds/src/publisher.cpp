@@ -5,9 +5,13 @@
 #include <time.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <cstring>
 #include <limits>
+#include <mutex>
+#include <optional>
 #include <semaphore>
+#include <thread>
 #include <vector>
 
 #include "convert.hpp"
@@ -177,6 +181,51 @@ struct Publisher::Impl {
   RosViews ros{};
   std::uint64_t status_seq = 0;
   std::uint64_t scene_seq = 0;
+
+  // The scene's meshes for RViz (rt/hapticd/scene_markers) are written by a thread of their own:
+  // the MarkerArray of a 100k-triangle scene is megabytes, which Cyclone serialises by growing its
+  // buffer step by step (seconds under a sanitizer). Neither the daemon's start nor a load_scene
+  // command waits for it; a newer scene replaces one not yet written.
+  std::mutex scene_markers_mu;
+  std::condition_variable scene_markers_cv;
+  std::optional<SceneDescription> scene_markers_pending;
+  bool scene_markers_stop = false;
+  std::thread scene_markers_thread;
+
+  ~Impl() {
+    {
+      const std::lock_guard lock(scene_markers_mu);
+      scene_markers_stop = true;
+    }
+    scene_markers_cv.notify_all();
+    if (scene_markers_thread.joinable()) scene_markers_thread.join();
+  }
+  void write_scene_markers(const SceneDescription& s) {
+    {
+      const std::lock_guard lock(scene_markers_mu);
+      scene_markers_pending = s;
+    }
+    scene_markers_cv.notify_all();
+    if (!scene_markers_thread.joinable()) {
+      scene_markers_thread = std::thread([this] { scene_markers_loop(); });
+      pthread_setname_np(scene_markers_thread.native_handle(), "hapticd-meshes");
+    }
+  }
+  void scene_markers_loop() {
+    for (;;) {
+      SceneDescription s;
+      {
+        std::unique_lock lock(scene_markers_mu);
+        scene_markers_cv.wait(lock, [this] { return scene_markers_stop || scene_markers_pending; });
+        if (scene_markers_stop) return;
+        s = std::move(*scene_markers_pending);
+        scene_markers_pending.reset();
+      }
+      SceneMarkers markers;
+      scene_markers(s, config.world_frame, ros_time(realtime_now_ns()), markers);
+      (void)scene_markers_writer->write(markers.msg);
+    }
+  }
 };
 
 Publisher::Publisher(const Participant& participant, PublisherConfig config)
@@ -407,11 +456,9 @@ bool Publisher::publish_scene(const SceneDescription& s) {
   msg.objects._buffer = objects.data();
   msg.objects._release = false;
   const bool ok = m.scene_writer.write(msg) == DDS_RETCODE_OK;
-  if (!m.scene_markers_writer) return ok;
-  // The same meshes for RViz (latched, like the scene).
-  SceneMarkers markers;
-  scene_markers(s, m.config.world_frame, ros_time(realtime_now_ns()), markers);
-  return m.scene_markers_writer->write(markers.msg) == DDS_RETCODE_OK && ok;
+  // The same meshes for RViz (latched, like the scene), written off this thread (Impl).
+  if (m.scene_markers_writer) m.write_scene_markers(s);
+  return ok;
 }
 
 bool Publisher::publish_fault(const FaultEvent& e) {
