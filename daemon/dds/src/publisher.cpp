@@ -185,7 +185,8 @@ struct Publisher::Impl {
   // The scene's meshes for RViz (rt/hapticd/scene_markers) are written by a thread of their own:
   // the MarkerArray of a 100k-triangle scene is megabytes, which Cyclone serialises by growing its
   // buffer step by step (seconds under a sanitizer). Neither the daemon's start nor a load_scene
-  // command waits for it; a newer scene replaces one not yet written.
+  // command waits for it; a newer scene replaces one not yet written; and it is written only once
+  // a reader has matched (transient-local keeps it for later ones).
   std::mutex scene_markers_mu;
   std::condition_variable scene_markers_cv;
   std::optional<SceneDescription> scene_markers_pending;
@@ -217,6 +218,11 @@ struct Publisher::Impl {
       {
         std::unique_lock lock(scene_markers_mu);
         scene_markers_cv.wait(lock, [this] { return scene_markers_stop || scene_markers_pending; });
+        if (scene_markers_stop) return;
+        // Serialised only once someone reads it (RViz): a scene no one displays costs nothing,
+        // and stopping never waits for a write nobody asked for. A newer scene replaces it.
+        while (!scene_markers_stop && scene_markers_writer->matched() == 0)
+          scene_markers_cv.wait_for(lock, std::chrono::milliseconds(100));
         if (scene_markers_stop) return;
         s = std::move(*scene_markers_pending);
         scene_markers_pending.reset();
