@@ -157,12 +157,7 @@ class Rviz : public ::testing::Test {
 
   void start_daemon() {
     daemon_ = std::make_unique<ChildProcess>(
-        HAPTICD_BIN_DIR "/hapticd",
-        std::vector<std::string>{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set",
-                                 "glove.device=" + glove_->link, "--set",
-                                 "glove.calibration_file=" + glove_->calibration, "--set",
-                                 "touch.scene=" + kBuildScene, "--set",
-                                 "dds.domain_id=" + std::to_string(domain_)},
+        HAPTICD_BIN_DIR "/hapticd", glove_->daemon_args(kBuildScene, domain_),
         std::vector<std::string>{}, (dir_.path() / "hapticd.err").string());
   }
   std::string daemon_err() const { return read_file((dir_.path() / "hapticd.err").string()); }

@@ -124,14 +124,9 @@ class Viewer : public ::testing::Test {
   }
 
   void start_daemon() {
-    daemon_ = std::make_unique<ChildProcess>(
-        HAPTICD_BIN_DIR "/hapticd",
-        std::vector<std::string>{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini", "--set",
-                                 "glove.device=" + glove_->link, "--set",
-                                 "glove.calibration_file=" + glove_->calibration, "--set",
-                                 "touch.scene=" + kBuildScene, "--set",
-                                 "dds.domain_id=" + std::to_string(kDomain)},
-        std::vector<std::string>{}, daemon_err());
+    daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd",
+                                             glove_->daemon_args(kBuildScene, kDomain),
+                                             std::vector<std::string>{}, daemon_err());
     // Running: hand states arrive (the scene is published before the loop starts).
     ASSERT_TRUE(eventually([&] { return latest_seq() > 0; }, 30s)) << read_file(daemon_err());
   }

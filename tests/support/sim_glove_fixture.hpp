@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
@@ -26,6 +27,14 @@ struct SimGloveForDaemon {
     server->serve_pty(link);
     calib::save_calibration(
         calibration, sim::truth_calibration(sim::GloveSensorModel::random_glove(seed, 22, 8)));
+  }
+
+  /// hapticd's arguments for config/hapticd-sim.ini on this glove, with `scene` and `domain`.
+  [[nodiscard]] std::vector<std::string> daemon_args(const std::string& scene,
+                                                     std::uint32_t domain) const {
+    return {"--config", HAPTICD_CONFIG_DIR "/hapticd-sim.ini",    "--set", "glove.device=" + link,
+            "--set",    "glove.calibration_file=" + calibration,  "--set", "touch.scene=" + scene,
+            "--set",    "dds.domain_id=" + std::to_string(domain)};
   }
 
   std::string link;         ///< glove.device
