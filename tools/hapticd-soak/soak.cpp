@@ -308,7 +308,9 @@ void Soak::conclude() {
         ++report_.daemon_events_over_bound;
         if (e.force_before_n > 0.0) ++report_.daemon_events_over_bound_with_force;
         if (report_.daemon_events_over_bound <= 5) {
-          char buf[160];
+          // Sized for the longest reason and input names: the force at the end must not be cut
+          // (a 160-byte buffer cut the hour of 2026-12-24's note after "for").
+          char buf[320];
           std::snprintf(buf, sizeof buf,
                         "fault episode %llu (%s, not injected or not the injected one's first): "
                         "last good %s to zero force %.2f ms (bound %.0f ms), latch to zero %.2f "
