@@ -116,6 +116,7 @@ class Daemon final : public dds::CommandHandler {
   std::uint64_t window_start_ns_ = 0;
   std::uint64_t window_ticks_ = 0;
   std::uint64_t window_overruns_ = 0;
+  std::uint64_t diagnostics_seq_ = 0;  ///< hapticd/diagnostics' seq, one per published window
   std::uint64_t start_ns_ = monotonic_ns();
   ServoStatus published_{};
   std::string published_calibration_file_;

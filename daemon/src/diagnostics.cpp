@@ -135,9 +135,11 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
   const double rate = window_s > 0 ? static_cast<double>(ticks - window_ticks_) / window_s : 0.0;
   const std::uint64_t overruns = st.overruns.load(std::memory_order_relaxed);
   if (dds_) {
-    dds_->publish(make_diagnostics(st, grant_, cfg_.realtime.policy == RtPolicy::kEnforce,
-                                   now_ns - window_start_ns_, ticks - window_ticks_,
-                                   overruns - window_overruns_));
+    auto d = make_diagnostics(st, grant_, cfg_.realtime.policy == RtPolicy::kEnforce,
+                              now_ns - window_start_ns_, ticks - window_ticks_,
+                              overruns - window_overruns_);
+    d.seq = ++diagnostics_seq_;  // numbered from 1, so a subscriber can count what it lost
+    dds_->publish(d);
   }
   window_start_ns_ = now_ns;
   window_ticks_ = ticks;

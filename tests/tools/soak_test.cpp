@@ -95,6 +95,12 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   EXPECT_LE(force.at("max_wrist_n").get<double>(), force.at("wrist_limit_n").get<double>());
   EXPECT_LE(force.at("max_finger_n").get<double>(), force.at("finger_limit_n").get<double>());
   EXPECT_EQ(report.at("nan_samples"), 0);
+  // The diagnostics are numbered: one per window, none out of order (they were all seq 0 once,
+  // and every one after the first counted as out of order).
+  const auto& diag = report.at("topics").at("hapticd/diagnostics");
+  EXPECT_GT(diag.at("received").get<double>(), 10);
+  EXPECT_EQ(diag.at("out_of_order"), 0) << diag;
+  EXPECT_GT(report.at("loop").at("wakeup_max_us").get<double>(), 0.0);
   const auto& stale = report.at("stale_to_zero");
   EXPECT_GT(stale.at("episodes").get<double>(), 0);
   EXPECT_EQ(stale.at("never_zero"), 0);

@@ -126,7 +126,8 @@ std::string format_json(const SoakReport& r) {
   o["loop"] = Json{{"ticks_total", r.ticks_total},
                    {"overruns_total", r.overruns_total},
                    {"publish_drops", r.publish_drops},
-                   {"wakeup_p99_max_us", num(r.wakeup_p99_max_us)}};
+                   {"wakeup_p99_max_us", num(r.wakeup_p99_max_us)},
+                   {"wakeup_max_us", num(r.wakeup_max_us)}};
   o["process"] = Json{{"start", snapshot_json(r.start)}, {"end", snapshot_json(r.end)}};
   o["failures"] = r.failures;
   o["notes"] = r.notes;
@@ -212,10 +213,12 @@ std::string format_text(const SoakReport& r) {
     o << buf;
   }
   std::snprintf(buf, sizeof buf,
-                "loop: %llu ticks, %llu overruns, %llu publish drops, worst wake-up p99 %.1f us\n",
+                "loop: %llu ticks, %llu overruns, %llu publish drops, worst wake-up p99 %.1f us, "
+                "longest wake-up %.1f us\n",
                 static_cast<unsigned long long>(r.ticks_total),
                 static_cast<unsigned long long>(r.overruns_total),
-                static_cast<unsigned long long>(r.publish_drops), r.wakeup_p99_max_us);
+                static_cast<unsigned long long>(r.publish_drops), r.wakeup_p99_max_us,
+                r.wakeup_max_us);
   o << buf;
   std::snprintf(buf, sizeof buf, "process: RSS %llu -> %llu KiB, fds %d -> %d, threads %d -> %d\n",
                 static_cast<unsigned long long>(r.start.rss_kib),

@@ -294,6 +294,7 @@ void Soak::conclude() {
     report_.overruns_total = obs_.overruns_total;
     report_.publish_drops = obs_.publish_drops;
     report_.wakeup_p99_max_us = obs_.wakeup_p99_max_us;
+    report_.wakeup_max_us = obs_.wakeup_max_us;
     if (!obs_.first_violation.empty()) report_.notes.push_back(obs_.first_violation);
     // Every fault episode the daemon timed, injected or not (a stale glove under load, an
     // overrun streak): each within its bound, none lost on the way (the events are numbered).

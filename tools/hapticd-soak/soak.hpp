@@ -129,6 +129,7 @@ struct SoakReport {
   std::uint64_t overruns_total = 0;
   std::uint64_t publish_drops = 0;
   double wakeup_p99_max_us = 0.0;
+  double wakeup_max_us = 0.0;  ///< the longest wake-up latency any diagnostics window saw
   // Process.
   ProcessSnapshot start, end;
   std::vector<std::string> failures;

@@ -161,6 +161,10 @@ void Subscribers::loop_other() {
       obs_.publish_drops = m.publish_drops;
       obs_.wakeup_p99_max_us =
           std::max(obs_.wakeup_p99_max_us, static_cast<double>(m.wakeup_latency.p99_ns) * 1e-3);
+      // The longest a tick came late: a servo (or a whole CPU) that stopped for tens of ms shows
+      // here even when it happens once an hour and leaves the p99 untouched.
+      obs_.wakeup_max_us =
+          std::max(obs_.wakeup_max_us, static_cast<double>(m.wakeup_latency.max_ns) * 1e-3);
     });
     fault_.take([this](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
       DaemonFault f;

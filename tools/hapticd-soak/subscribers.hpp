@@ -109,6 +109,7 @@ struct Observations {
   SeqCounter diag_seq;
   std::uint64_t ticks_total = 0, overruns_total = 0, publish_drops = 0;
   double wakeup_p99_max_us = 0.0;
+  double wakeup_max_us = 0.0;
   bool status_seen = false;
   bool status_calibrated = false;
   bool status_forces = false;
