@@ -19,6 +19,7 @@
 #include "hapticd/daemon/bag/topics.hpp"
 #include "hapticd/daemon/bag/writer.hpp"
 #include "hapticd/drivers/glove_session.hpp"
+#include "shell_output.hpp"
 #include "test_files.hpp"
 
 namespace {
@@ -81,15 +82,7 @@ double json_field(const std::string& json, const std::string& key) {
 }
 
 std::string run_probe(const std::string& args) {
-  const std::string cmd = kBin + "/hapticd-glove-probe " + args + " 2>/dev/null";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (p == nullptr) return "";
-  std::string out;
-  char buf[512];
-  while (std::fgets(buf, sizeof buf, p) != nullptr)
-    out += buf;
-  ::pclose(p);
-  return out;
+  return hapticd::test::shell_output(kBin + "/hapticd-glove-probe " + args + " 2>/dev/null").out;
 }
 
 std::uint16_t free_port() {
@@ -265,14 +258,8 @@ TEST(GloveSimTool, BadRawCsvIsAnErrorAtStartNamingFileLineAndValue) {
   const auto path = hapticd::test::write_tmp("hapticd_tools_test", "raw_bad.csv", csv);
   const std::string cmd =
       kBin + "/hapticd-glove-sim --pty --duration 5 --motion raw:" + path + " 2>&1 </dev/null";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[512];
-  while (std::fgets(buf, sizeof buf, p) != nullptr)
-    out += buf;
-  const int st = ::pclose(p);
-  EXPECT_EQ(WEXITSTATUS(st), 2) << out;
+  const auto [status, out] = hapticd::test::shell_output(cmd);
+  EXPECT_EQ(status, 2) << out;
   EXPECT_NE(out.find(path + ":2: sensor 4 = '300': not an 8-bit raw count"), std::string::npos)
       << out;
   EXPECT_EQ(out.find("/dev/pts/"), std::string::npos) << "served despite the error: " << out;
@@ -351,14 +338,8 @@ TEST(GloveSimTool, ABagWithoutGloveRawIsAnErrorAtStart) {
   const std::string cmd = kBin +
                           "/hapticd-glove-sim --pty --duration 5 --motion bag:" + dir.string() +
                           " 2>&1 </dev/null";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[512];
-  while (std::fgets(buf, sizeof buf, p) != nullptr)
-    out += buf;
-  const int st = ::pclose(p);
-  EXPECT_EQ(WEXITSTATUS(st), 2) << out;
+  const auto [status, out] = hapticd::test::shell_output(cmd);
+  EXPECT_EQ(status, 2) << out;
   EXPECT_NE(out.find("no /hapticd/glove_raw topic"), std::string::npos) << out;
   std::filesystem::remove_all(dir);
 }
