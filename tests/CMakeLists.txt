@@ -86,11 +86,20 @@ if(HAPTICD_BUILD_TESTS)
   endfunction()
 endif()
 
-foreach(dir common hand_model calibration drivers collision force_control daemon tools integration)
-  if(HAPTICD_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+# hapticd_add_subdirs(DIR...): each named folder below the calling one that has a CMakeLists.txt,
+# in the order given (the module order, for the tests, the benchmarks and the fuzz targets).
+function(hapticd_add_subdirs)
+  foreach(dir ${ARGN})
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+      add_subdirectory(${dir})
+    endif()
+  endforeach()
+endfunction()
+
+if(HAPTICD_BUILD_TESTS)
+  hapticd_add_subdirs(common hand_model calibration drivers collision force_control daemon tools
+    integration)
+endif()
 
 if(HAPTICD_BUILD_TESTS AND HAPTICD_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
