@@ -1,6 +1,7 @@
 hapticd_add_bench(NAME bench_dds
   SOURCES bench_dds.cpp
-  LIBS hapticd::daemon_dds)
+  LIBS hapticd::daemon_dds hapticd::tools_common)
+target_include_directories(bench_dds PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 # The servo loop (docs/BENCHMARKS.md, "Daemon"). Run: build/release/bin/bench_loop
 hapticd_add_bench(NAME bench_loop

@@ -31,6 +31,7 @@
 
 #include "hapticd/daemon/dds/publisher.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
+#include "test_domain.hpp"
 
 namespace {
 
@@ -295,9 +296,7 @@ BENCHMARK(BM_DdsperfPingPong)
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string uri =
-      std::string("file://") + HAPTICD_CONFIG_DIR + "/dds/cyclonedds-loopback.xml";
-  setenv("CYCLONEDDS_URI", uri.c_str(), 1);  // loopback only, for us and for ddsperf
+  hapticd::daemon::dds::test::use_loopback_config();  // loopback only, for us and for ddsperf
   g_domain = 20 + static_cast<std::uint32_t>(getpid()) % 200;
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

@@ -50,6 +50,7 @@
 #include "keystore_edit.hpp"
 #include "netns.hpp"
 #include "netns_dds.hpp"
+#include "test_domain.hpp"
 
 namespace {
 
@@ -395,9 +396,7 @@ BENCHMARK(BM_ServoWakeupVeth)
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string uri =
-      std::string("file://") + HAPTICD_CONFIG_DIR + "/dds/cyclonedds-loopback.xml";
-  setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+  hapticd::daemon::dds::test::use_loopback_config();
   g_self = fs::read_symlink("/proc/self/exe").string();
   if (argc == 6 && std::string(argv[1]) == "--reader") {
     g_dir = argv[3];
