@@ -76,26 +76,18 @@ RtGrant apply_servo_realtime(const RealtimeConfig& cfg) {
     }
     g.refused.push_back(msg);
   };
-  if (cfg.lock_memory) {
-    const auto r = lock_all_memory();
-    g.memory_locked = r.ok;
+  // One request's outcome: granted or not into the grant's flag, a refusal to the policy.
+  auto take = [&](const RtResult& r, bool& granted) {
+    granted = r.ok;
     if (!r.ok) refuse(r.message);
+    return r.ok;
+  };
+  if (cfg.lock_memory) take(lock_all_memory(), g.memory_locked);
+  if (!cfg.servo_cpus.empty() && take(set_affinity(pthread_self(), cfg.servo_cpus), g.affinity)) {
+    g.cpus = cfg.servo_cpus;
   }
-  if (!cfg.servo_cpus.empty()) {
-    const auto r = set_affinity(pthread_self(), cfg.servo_cpus);
-    g.affinity = r.ok;
-    if (r.ok)
-      g.cpus = cfg.servo_cpus;
-    else
-      refuse(r.message);
-  }
-  if (cfg.servo_priority > 0) {
-    const auto r = set_fifo(pthread_self(), cfg.servo_priority);
-    g.fifo = r.ok;
-    if (r.ok)
-      g.priority = cfg.servo_priority;
-    else
-      refuse(r.message);
+  if (cfg.servo_priority > 0 && take(set_fifo(pthread_self(), cfg.servo_priority), g.fifo)) {
+    g.priority = cfg.servo_priority;
   }
   prefault_stack(cfg.stack_prefault_kib);
   return g;
