@@ -5,7 +5,6 @@
 #include <unistd.h>
 
 #include <cstdint>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -38,12 +37,6 @@ inline std::uint32_t test_domain_id() {
 /// The shipped loopback configuration (the product's file, not a test copy).
 inline std::string loopback_config() {
   return std::string(HAPTICD_CONFIG_DIR) + "/dds/cyclonedds-loopback.xml";
-}
-
-/// Points this process's Cyclone, and the children it starts, at loopback_config() (for a
-/// benchmark's main: ctest's environment does not reach a benchmark).
-inline void use_loopback_config() {
-  ::setenv("CYCLONEDDS_URI", ("file://" + loopback_config()).c_str(), 1);
 }
 
 }  // namespace hapticd::daemon::dds::test

@@ -31,7 +31,7 @@
 
 #include "hapticd/daemon/dds/publisher.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
-#include "test_domain.hpp"
+#include "loopback_dds.hpp"
 
 namespace {
 

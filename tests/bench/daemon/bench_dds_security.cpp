@@ -48,9 +48,9 @@
 #include "hapticd/tools/domain_claim.hpp"
 #include "keystore.hpp"
 #include "keystore_edit.hpp"
+#include "loopback_dds.hpp"
 #include "netns.hpp"
 #include "netns_dds.hpp"
-#include "test_domain.hpp"
 
 namespace {
 
