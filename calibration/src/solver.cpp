@@ -91,17 +91,13 @@ std::optional<Method> method_from_name(std::string_view name) noexcept {
   return common::from_name(kMethodNames, name);
 }
 
-SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,
-                  const std::vector<PoseRaw>& captures, Method method, int sensor_count, int bits) {
-  SolveResult res;
-  res.calibration = glove.factory(sensor_count, bits);
-  Calibration& cal = res.calibration;
-  cal.meta.profile = profile.name;
-  cal.meta.method = method_name(method);
-  const hand::SensorLayout* layout = hand::layout_for(sensor_count);
-  const double k = GloveProfile::counts_scale(bits);
+namespace {
 
-  // Raw values per pose of the profile, in profile order.
+// The capture of each pose of the profile, in profile order (nullptr where none), and a
+// kMissingPose issue for each pose that has none.
+std::vector<const PoseRaw*> captures_in_profile_order(const PoseProfile& profile,
+                                                      const std::vector<PoseRaw>& captures,
+                                                      std::vector<SolveIssue>& issues) {
   std::vector<const PoseRaw*> raw_of(profile.poses.size(), nullptr);
   for (std::size_t p = 0; p < profile.poses.size(); ++p) {
     for (const auto& c : captures) {
@@ -114,9 +110,118 @@ SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,
       is.repeat_pose = profile.poses[p].id;
       is.message = "pose " + profile.poses[p].id + " (" + profile.poses[p].name +
                    ") was not captured: do " + profile.poses[p].id;
-      res.issues.push_back(is);
+      issues.push_back(is);
     }
   }
+  return raw_of;
+}
+
+// The primary observations with the lowest and the highest target (nullptr when none).
+struct Extremes {
+  const Obs* lo = nullptr;
+  const Obs* hi = nullptr;
+};
+
+Extremes primary_extremes(const std::vector<Obs>& obs) {
+  Extremes e;
+  for (const auto& o : obs) {
+    if (!o.primary) continue;
+    if (e.lo == nullptr || o.angle_rad < e.lo->angle_rad) e.lo = &o;
+    if (e.hi == nullptr || o.angle_rad > e.hi->angle_rad) e.hi = &o;
+  }
+  return e;
+}
+
+// The least-squares fit `method` asks for: weighted with the gain prior, or unweighted.
+bool fit_for(const std::vector<Obs>& obs, Method method, const GloveProfile& glove, double g0,
+             Line& out) {
+  return method == Method::kWeighted
+             ? fit(obs, true, g0, glove.gain_prior_sd_ratio * std::abs(g0), out)
+             : fit(obs, false, g0, 0.0, out);
+}
+
+// The line through `obs` by `method`: with one target angle only the factory gain `g0` and the
+// mean offset, two points exactly for kTwoPoint, else least squares. False when no fit.
+bool fit_line(const std::vector<Obs>& obs, Method method, const GloveProfile& glove, double g0,
+              Line& line) {
+  if (method == Method::kWeighted) return fit_for(obs, method, glove, g0, line);
+  bool distinct = false;
+  for (const auto& o : obs)
+    distinct = distinct || o.angle_rad != obs.front().angle_rad;
+  if (!distinct) {
+    // One target angle only: keep the factory gain, take the offset (mean of raw - A/g).
+    double sum = 0.0;
+    for (const auto& o : obs)
+      sum += o.raw - o.angle_rad / g0;
+    line.gain = g0;
+    line.intercept = -g0 * sum / static_cast<double>(obs.size());
+    return true;
+  }
+  if (method == Method::kTwoPoint && obs.size() == 2) {
+    const Obs& a = obs[0];
+    const Obs& b = obs[1];
+    line.gain = (b.angle_rad - a.angle_rad) / (b.raw - a.raw);
+    const double offset = a.raw - a.angle_rad / line.gain;
+    line.intercept = -line.gain * offset;
+    return true;
+  }
+  return fit_for(obs, method, glove, g0, line);
+}
+
+bool plausible_gain(const GloveProfile& glove, double gain, double g0) {
+  const double ratio = gain / g0;
+  return ratio >= glove.gain_ratio_min && ratio <= glove.gain_ratio_max;
+}
+
+// The pose that is an outlier: the one whose removal leaves a plausible line that fits the
+// others best (ties: the one farthest from that line); nullptr when no removal does. Its
+// residual (radians) into `residual_rad`.
+const Obs* find_outlier(const std::vector<Obs>& obs, Method method, const GloveProfile& glove,
+                        double g0, double& residual_rad) {
+  const Obs* culprit = nullptr;
+  double best_cost = 0.0;
+  double culprit_z = -1.0;
+  std::vector<Obs> rest;
+  for (std::size_t out_i = 0; out_i < obs.size(); ++out_i) {
+    rest.clear();
+    for (std::size_t j = 0; j < obs.size(); ++j) {
+      if (j != out_i) rest.push_back(obs[j]);
+    }
+    Line l{g0, 0.0};
+    if (!fit_for(rest, method, glove, g0, l) || !plausible_gain(glove, l.gain, g0)) continue;
+    double cost = 0.0;
+    for (const auto& o : rest) {
+      const double z = (l.gain * o.raw + l.intercept - o.angle_rad) / o.sd_rad;
+      cost += z * z;
+    }
+    const Obs& o = obs[out_i];
+    const double r = l.gain * o.raw + l.intercept - o.angle_rad;
+    const double z = std::abs(r) / o.sd_rad;
+    const bool better = culprit == nullptr || cost < best_cost - 1e-9 ||
+                        (std::abs(cost - best_cost) <= 1e-9 && z > culprit_z);
+    if (better) {
+      best_cost = cost;
+      culprit_z = z;
+      residual_rad = r;
+      culprit = &o;
+    }
+  }
+  return culprit;
+}
+
+}  // namespace
+
+SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,
+                  const std::vector<PoseRaw>& captures, Method method, int sensor_count, int bits) {
+  SolveResult res;
+  res.calibration = glove.factory(sensor_count, bits);
+  Calibration& cal = res.calibration;
+  cal.meta.profile = profile.name;
+  cal.meta.method = method_name(method);
+  const hand::SensorLayout* layout = hand::layout_for(sensor_count);
+  const double k = GloveProfile::counts_scale(bits);
+  const std::vector<const PoseRaw*> raw_of =
+      captures_in_profile_order(profile, captures, res.issues);
 
   std::vector<Obs> obs;
   for (std::size_t si = 0; si < hand::kMaxSensors; ++si) {
@@ -135,13 +240,7 @@ SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,
     const double g0 = cal.gain_rad_per_count[si];
 
     // Span check over the primary poses with the lowest and highest target.
-    const Obs* lo = nullptr;
-    const Obs* hi = nullptr;
-    for (const auto& o : obs) {
-      if (!o.primary) continue;
-      if (lo == nullptr || o.angle_rad < lo->angle_rad) lo = &o;
-      if (hi == nullptr || o.angle_rad > hi->angle_rad) hi = &o;
-    }
+    const auto [lo, hi] = primary_extremes(obs);
     const bool has_pair = lo != nullptr && hi != nullptr && hi->angle_rad > lo->angle_rad;
     if (has_pair && std::abs(hi->raw - lo->raw) < glove.min_span_counts * k) {
       SolveIssue is;
@@ -158,30 +257,9 @@ SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,
     }
 
     Line line{g0, 0.0};
-    bool distinct = false;
-    for (const auto& o : obs)
-      distinct = distinct || o.angle_rad != obs.front().angle_rad;
-    if (method == Method::kWeighted) {
-      if (!fit(obs, true, g0, glove.gain_prior_sd_ratio * std::abs(g0), line)) continue;
-    } else if (!distinct) {
-      // One target angle only: keep the factory gain, take the offset (mean of raw - A/g).
-      double sum = 0.0;
-      for (const auto& o : obs)
-        sum += o.raw - o.angle_rad / g0;
-      line.gain = g0;
-      line.intercept = -g0 * sum / static_cast<double>(obs.size());
-    } else if (method == Method::kTwoPoint && obs.size() == 2) {
-      const Obs& a = obs[0];
-      const Obs& b = obs[1];
-      line.gain = (b.angle_rad - a.angle_rad) / (b.raw - a.raw);
-      const double offset = a.raw - a.angle_rad / line.gain;
-      line.intercept = -line.gain * offset;
-    } else if (!fit(obs, false, g0, 0.0, line)) {
-      continue;
-    }
-
-    const double ratio = line.gain / g0;
-    if (!(ratio >= glove.gain_ratio_min && ratio <= glove.gain_ratio_max)) {
+    if (!fit_line(obs, method, glove, g0, line)) continue;
+    if (!plausible_gain(glove, line.gain, g0)) {
+      const double ratio = line.gain / g0;
       SolveIssue is;
       is.kind = SolveIssue::Kind::kImplausibleGain;
       is.sensor = s;
@@ -202,56 +280,22 @@ SolveResult solve(const PoseProfile& profile, const GloveProfile& glove,
       ss += r * r;
       worst_z = std::max(worst_z, std::abs(r) / o.sd_rad);
     }
-    if (obs.size() > 2 && worst_z > glove.outlier_sd) {
-      // Which pose is it? The one whose removal leaves a plausible line that fits the others
-      // best (ties: the one farthest from that line).
-      const Obs* culprit = nullptr;
-      double best_cost = 0.0;
-      double culprit_z = -1.0;
-      double culprit_r = 0.0;
-      std::vector<Obs> rest;
-      for (std::size_t out_i = 0; out_i < obs.size(); ++out_i) {
-        rest.clear();
-        for (std::size_t j = 0; j < obs.size(); ++j) {
-          if (j != out_i) rest.push_back(obs[j]);
-        }
-        Line l{g0, 0.0};
-        const bool ok = method == Method::kWeighted
-                            ? fit(rest, true, g0, glove.gain_prior_sd_ratio * std::abs(g0), l)
-                            : fit(rest, false, g0, 0.0, l);
-        if (!ok) continue;
-        const double ratio_l = l.gain / g0;
-        if (!(ratio_l >= glove.gain_ratio_min && ratio_l <= glove.gain_ratio_max)) continue;
-        double cost = 0.0;
-        for (const auto& o : rest) {
-          const double z = (l.gain * o.raw + l.intercept - o.angle_rad) / o.sd_rad;
-          cost += z * z;
-        }
-        const Obs& o = obs[out_i];
-        const double r = l.gain * o.raw + l.intercept - o.angle_rad;
-        const double z = std::abs(r) / o.sd_rad;
-        const bool better = culprit == nullptr || cost < best_cost - 1e-9 ||
-                            (std::abs(cost - best_cost) <= 1e-9 && z > culprit_z);
-        if (better) {
-          best_cost = cost;
-          culprit_z = z;
-          culprit_r = r;
-          culprit = &o;
-        }
-      }
-      if (culprit != nullptr) {
-        SolveIssue is;
-        is.kind = SolveIssue::Kind::kOutlier;
-        is.sensor = s;
-        is.pose_a = *culprit->pose;
-        is.pose_b = *culprit->pose;
-        is.repeat_pose = *culprit->pose;
-        is.message = sp.say + " was " + fmt(std::abs(culprit_r) / kDeg, 0) +
-                     " degrees from where pose " + *culprit->pose + " puts it: repeat " +
-                     *culprit->pose;
-        res.issues.push_back(is);
-        continue;
-      }
+    double culprit_r = 0.0;
+    const Obs* culprit = obs.size() > 2 && worst_z > glove.outlier_sd
+                             ? find_outlier(obs, method, glove, g0, culprit_r)
+                             : nullptr;
+    if (culprit != nullptr) {
+      SolveIssue is;
+      is.kind = SolveIssue::Kind::kOutlier;
+      is.sensor = s;
+      is.pose_a = *culprit->pose;
+      is.pose_b = *culprit->pose;
+      is.repeat_pose = *culprit->pose;
+      is.message = sp.say + " was " + fmt(std::abs(culprit_r) / kDeg, 0) +
+                   " degrees from where pose " + *culprit->pose + " puts it: repeat " +
+                   *culprit->pose;
+      res.issues.push_back(is);
+      continue;
     }
     cal.gain_rad_per_count[si] = line.gain;
     cal.offset_counts[si] = -line.intercept / line.gain;
