@@ -114,6 +114,51 @@ void jacobian(const Problem& pb, const std::vector<Param>& x, const Eigen::Vecto
   }
 }
 
+// Levenberg-Marquardt on the MAP cost of `pb`, from its parameters: at most `max_iterations`
+// steps, each taken only when it lowers the cost.
+std::vector<Param> levenberg_marquardt(const Problem& pb, int max_iterations) {
+  std::vector<Param> x = pb.params;
+  Eigen::VectorXd r;
+  Eigen::MatrixXd jac;
+  residuals(pb, x, r);
+  double cost = r.squaredNorm();
+  double lambda = 1e-3;
+  for (int it = 0; it < max_iterations; ++it) {
+    jacobian(pb, x, r, jac);
+    const Eigen::MatrixXd h = jac.transpose() * jac;
+    const Eigen::VectorXd g = jac.transpose() * r;
+    bool improved = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      Eigen::MatrixXd hl = h;
+      for (Eigen::Index d = 0; d < hl.rows(); ++d)
+        hl(d, d) += lambda * std::max(h(d, d), 1e-12);
+      const Eigen::VectorXd dx = hl.ldlt().solve(-g);
+      if (!dx.allFinite()) break;
+      std::vector<Param> xn = x;
+      for (std::size_t j = 0; j < xn.size(); ++j) {
+        xn[j].a += dx[static_cast<Eigen::Index>(2 * j)];
+        xn[j].c += dx[static_cast<Eigen::Index>(2 * j + 1)];
+      }
+      Eigen::VectorXd rn;
+      residuals(pb, xn, rn);
+      const double cn = rn.squaredNorm();
+      if (std::isfinite(cn) && cn < cost) {
+        const bool converged = cost - cn < 1e-10 * cost;
+        x = std::move(xn);
+        r = std::move(rn);
+        cost = cn;
+        lambda = std::max(lambda / 3.0, 1e-9);
+        improved = true;
+        if (converged) it = max_iterations;
+      } else {
+        lambda *= 4.0;
+      }
+    }
+    if (!improved) break;
+  }
+  return x;
+}
+
 }  // namespace
 
 double opposition_gap_m(const hand::HandGeometry& geometry, const hand::SensorAngles& angles,
@@ -193,46 +238,7 @@ SolveResult solve_opposition(const PoseProfile& profile, const GloveProfile& glo
     pb.contact_finger.push_back(c.finger);
   }
 
-  // Levenberg-Marquardt on the MAP cost.
-  std::vector<Param> x = pb.params;
-  Eigen::VectorXd r;
-  Eigen::MatrixXd jac;
-  residuals(pb, x, r);
-  double cost = r.squaredNorm();
-  double lambda = 1e-3;
-  for (int it = 0; it < settings.max_iterations; ++it) {
-    jacobian(pb, x, r, jac);
-    const Eigen::MatrixXd h = jac.transpose() * jac;
-    const Eigen::VectorXd g = jac.transpose() * r;
-    bool improved = false;
-    for (int tries = 0; tries < 10 && !improved; ++tries) {
-      Eigen::MatrixXd hl = h;
-      for (Eigen::Index d = 0; d < hl.rows(); ++d)
-        hl(d, d) += lambda * std::max(h(d, d), 1e-12);
-      const Eigen::VectorXd dx = hl.ldlt().solve(-g);
-      if (!dx.allFinite()) break;
-      std::vector<Param> xn = x;
-      for (std::size_t j = 0; j < xn.size(); ++j) {
-        xn[j].a += dx[static_cast<Eigen::Index>(2 * j)];
-        xn[j].c += dx[static_cast<Eigen::Index>(2 * j + 1)];
-      }
-      Eigen::VectorXd rn;
-      residuals(pb, xn, rn);
-      const double cn = rn.squaredNorm();
-      if (std::isfinite(cn) && cn < cost) {
-        const bool converged = cost - cn < 1e-10 * cost;
-        x = std::move(xn);
-        r = std::move(rn);
-        cost = cn;
-        lambda = std::max(lambda / 3.0, 1e-9);
-        improved = true;
-        if (converged) it = settings.max_iterations;
-      } else {
-        lambda *= 4.0;
-      }
-    }
-    if (!improved) break;
-  }
+  const std::vector<Param> x = levenberg_marquardt(pb, settings.max_iterations);
 
   for (std::size_t j = 0; j < x.size(); ++j) {
     const std::size_t i = x[j].sensor;
