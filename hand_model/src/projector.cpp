@@ -237,9 +237,11 @@ struct Projector::Impl {
   }
 };
 
-Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>()) {
+namespace {
+
+// Step 1 of the set-up: every row of `set` with a unit normal, sparse.
+std::vector<SparseRow> unit_rows(const ConstraintSet& set) {
   const std::string& origin = set.origin();
-  // 1. Normalise every row to a unit normal.
   std::vector<SparseRow> rows;
   for (const ConstraintRow& cr : set.rows()) {
     double norm2 = 0.0;
@@ -261,8 +263,12 @@ Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>())
     r.mask = std::uint32_t{1} << (cr.constraint - 1);
     rows.push_back(r);
   }
-  // 2. Canonical order (dense coefficient vector, then bound), duplicates merged: nothing below
-  //    depends on the order of the file.
+  return rows;
+}
+
+// Step 2: the rows in a canonical order (dense coefficient vector, then bound), duplicates
+// merged: nothing after it depends on the order of the file.
+std::vector<SparseRow> canonical_rows(std::vector<SparseRow> rows) {
   auto dense = [](const SparseRow& r) {
     std::array<double, kMaxSensors> d{};
     for (std::uint8_t t = 0; t < r.terms; ++t)
@@ -292,9 +298,13 @@ Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>())
     }
     merged.push_back(r);
   }
-  impl_->rows = merged;
+  return merged;
+}
 
-  // 3. Blocks: sensors joined by rows with two or more terms (union-find).
+// Step 3: the blocks, sensors joined by rows with two or more terms (union-find); a sensor in
+// no such row is an interval.
+void build_blocks(const std::vector<SparseRow>& merged, const std::string& origin,
+                  std::vector<Interval>& intervals, std::vector<Block>& blocks) {
   std::array<int, kMaxSensors> parent{};
   std::iota(parent.begin(), parent.end(), 0);
   auto find = [&parent](int v) {
@@ -337,21 +347,21 @@ Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>())
         else
           iv.lo = std::max(iv.lo, v);
       }
-      if (iv.lo > iv.hi + kFeasTolRad)
+      if (iv.lo > iv.hi + Projector::kFeasTolRad)
         throw std::runtime_error(origin + ": constraints " + constraint_list(mask) +
                                  ": infeasible (empty range for sensor '" +
                                  std::string(sensor_name(static_cast<Sensor>(iv.var))) + "')");
       if (iv.lo > iv.hi) iv.lo = iv.hi = 0.5 * (iv.lo + iv.hi);
-      impl_->intervals.push_back(iv);
+      intervals.push_back(iv);
       continue;
     }
-    if (static_cast<int>(vars.size()) > kMaxBlockVars ||
-        static_cast<int>(block_rows.size()) > kMaxBlockRows)
+    if (static_cast<int>(vars.size()) > Projector::kMaxBlockVars ||
+        static_cast<int>(block_rows.size()) > Projector::kMaxBlockRows)
       throw std::runtime_error(
           origin + ": constraints " + constraint_list(mask) + " couple " +
           std::to_string(vars.size()) + " sensors in " + std::to_string(block_rows.size()) +
-          " rows; the projector handles at most " + std::to_string(kMaxBlockVars) +
-          " sensors and " + std::to_string(kMaxBlockRows) + " rows per coupled block");
+          " rows; the projector handles at most " + std::to_string(Projector::kMaxBlockVars) +
+          " sensors and " + std::to_string(Projector::kMaxBlockRows) + " rows per coupled block");
     Block blk;
     blk.n = static_cast<int>(vars.size());
     blk.m = static_cast<int>(block_rows.size());
@@ -368,10 +378,18 @@ Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>())
       blk.terms[si] = r.terms;
       blk.b[si] = r.b;
     }
-    impl_->blocks.push_back(blk);
+    blocks.push_back(blk);
   }
+}
 
-  // 4. The rest pose: projection of 0. Its failure is an empty polytope.
+}  // namespace
+
+Projector::Projector(const ConstraintSet& set) : impl_(std::make_unique<Impl>()) {
+  const std::string& origin = set.origin();
+  impl_->rows = canonical_rows(unit_rows(set));
+  build_blocks(impl_->rows, origin, impl_->intervals, impl_->blocks);
+
+  // Step 4: the rest pose, the projection of 0. Its failure is an empty polytope.
   SensorAngles zero{};
   std::uint16_t iters = 0;
   SolveStatus bad = SolveStatus::kOk;
