@@ -171,7 +171,8 @@ struct GloveSession::Impl {
     return out < 0 ? Status::kProtocolError : Status::kOk;
   }
 
-  Status connect(std::string& why) {
+  // Connect, step 1: the transport made (once) and opened, and any stream left running stopped.
+  Status open_link(std::string& why) {
     if (!link) {
       try {
         link = factory ? factory() : nullptr;
@@ -194,11 +195,15 @@ struct GloveSession::Impl {
     drain(20'000'000, 300'000'000);
     send(cg::stop_streaming());
     drain(10'000'000, 100'000'000);
+    return Status::kOk;
+  }
 
-    GloveInfo gi{};
+  // Connect, step 2: the glove's sensor count, status, side, identity and version into `gi`,
+  // each checked against what the session was configured to expect.
+  Status probe(GloveInfo& gi, std::string& why) {
     std::array<std::uint8_t, 128> d{};
     std::size_t len = 0;
-    s = query_number('S', gi.sensor_count);
+    const Status s = query_number('S', gi.sensor_count);
     if (s != Status::kOk) {
       why = "probe ?S: " + std::string(status_name(s));
       return s;
@@ -242,8 +247,14 @@ struct GloveSession::Impl {
             cfg.expected_version + "'";
       return Status::kProtocolError;
     }
+    return Status::kOk;
+  }
 
-    // Configure.
+  // Connect, step 3: the record format and rate configured, the stream started.
+  Status start_stream(GloveInfo& gi, std::string& why) {
+    std::array<std::uint8_t, 128> d{};
+    std::size_t len = 0;
+    Status s = Status::kOk;
     if (cfg.protocol == GloveProtocol::kBinary8) {
       const auto w = cg::period_words(cfg.rate_hz);
       gi.configured_rate_hz = cg::rate_from_period_words(w[0], w[1]);
@@ -286,6 +297,15 @@ struct GloveSession::Impl {
       p16.reset();
       if ((s = send(cg::cg3_start())) != Status::kOk) return s;
     }
+    return Status::kOk;
+  }
+
+  Status connect(std::string& why) {
+    GloveInfo gi{};
+    Status s = open_link(why);
+    if (s == Status::kOk) s = probe(gi, why);
+    if (s == Status::kOk) s = start_stream(gi, why);
+    if (s != Status::kOk) return s;
     period_ns = static_cast<std::int64_t>(1e9 / std::max(gi.configured_rate_hz, 1.0));
     head = tail = 0;
     {
