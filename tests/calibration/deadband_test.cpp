@@ -28,31 +28,30 @@ TEST(Deadband, FirstSampleIsTakenAsIs) {
   EXPECT_EQ(step(d2, 1), 1);
 }
 
+// Feeds each input of `steps` to `d` in turn and checks the value it holds after it.
+void expect_holds(Deadband& d,
+                  std::initializer_list<std::pair<std::uint16_t, std::uint16_t>> steps) {
+  int i = 0;
+  for (const auto& [in, held] : steps) {
+    EXPECT_EQ(step(d, in), held) << "step " << i << ": input " << in;
+    ++i;
+  }
+}
+
 TEST(Deadband, PlusMinusOneIgnored) {
   Deadband d(1);
-  step(d, 100);
-  EXPECT_EQ(step(d, 101), 100);
-  EXPECT_EQ(step(d, 99), 100);
-  EXPECT_EQ(step(d, 101), 100);
-  EXPECT_EQ(step(d, 100), 100);
+  expect_holds(d, {{100, 100}, {101, 100}, {99, 100}, {101, 100}, {100, 100}});
 }
 
 TEST(Deadband, PlusMinusTwoAccepted) {
   Deadband d(1);
-  step(d, 100);
-  EXPECT_EQ(step(d, 102), 102);
-  EXPECT_EQ(step(d, 100), 100);
-  EXPECT_EQ(step(d, 98), 98);
+  expect_holds(d, {{100, 100}, {102, 102}, {100, 100}, {98, 98}});
 }
 
 TEST(Deadband, SlowRampFollowsInStepsOfTwo) {
   // A ramp of +1 per sample: the held value lags and moves in steps of 2.
   Deadband d(1);
-  EXPECT_EQ(step(d, 50), 50);
-  EXPECT_EQ(step(d, 51), 50);
-  EXPECT_EQ(step(d, 52), 52);
-  EXPECT_EQ(step(d, 53), 52);
-  EXPECT_EQ(step(d, 54), 54);
+  expect_holds(d, {{50, 50}, {51, 50}, {52, 52}, {53, 52}, {54, 54}});
   // and it never lags by more than the half-width.
   for (std::uint16_t v = 55; v < 120; ++v) {
     const int h = step(d, v);
@@ -84,10 +83,7 @@ TEST(Deadband, HalfWidthScalesBy16For12Bit) {
   EXPECT_EQ(Deadband::half_width_for_bits(1, 8), 1);
   EXPECT_EQ(Deadband::half_width_for_bits(1, 12), 16);
   Deadband d(Deadband::half_width_for_bits(1, 12));
-  step(d, 2000);
-  EXPECT_EQ(step(d, 2016), 2000);
-  EXPECT_EQ(step(d, 1984), 2000);
-  EXPECT_EQ(step(d, 2017), 2017);
+  expect_holds(d, {{2000, 2000}, {2016, 2000}, {1984, 2000}, {2017, 2017}});
 }
 
 TEST(Deadband, ZeroHalfWidthPassesThrough) {
