@@ -37,6 +37,33 @@ GloveSessionConfig fast_config() {
   return c;
 }
 
+// fast_config() with the shipped profiles' stall verdict: 5 periods, 50 ms at 100 Hz.
+GloveSessionConfig stall_config() {
+  GloveSessionConfig c = fast_config();
+  c.stall_periods = 5;
+  return c;
+}
+
+// Reads, 10 ms at a time, until `s` has counted a stall or 1 s has passed; the milliseconds that
+// took.
+double ms_until_a_stall(GloveSession& s) {
+  const auto t0 = monotonic_ns();
+  GloveSample smp;
+  while (s.counters().stalls == 0 && monotonic_ns() - t0 < 1'000'000'000)
+    s.read(smp, 10'000'000);
+  return static_cast<double>(monotonic_ns() - t0) * 1e-6;
+}
+
+// The first read of `s` that is not a timeout (at most 20 reads of 100 ms): a refused glove's
+// kProtocolError.
+Status first_verdict(GloveSession& s) {
+  GloveSample smp;
+  Status st = Status::kTimeout;
+  for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
+    st = s.read(smp, 100'000'000);
+  return st;
+}
+
 // Read until n records arrived or the time is up; returns records read.
 int read_records(GloveSession& s, int n, std::int64_t budget_ns, GloveSample* last = nullptr) {
   const auto end = monotonic_ns() + static_cast<std::uint64_t>(budget_ns);
@@ -138,16 +165,10 @@ TEST(GloveSessionPty, ResynchronisesAfterGarbageAndDroppedBytes) {
 
 TEST(GloveSessionPty, DetectsAStallAndRecovers) {
   PtyRig rig({}, "glove_stall");
-  auto cfg = fast_config();
-  cfg.stall_periods = 5;
-  GloveSession s(make_serial_transport(rig.link_path), cfg);
+  GloveSession s(make_serial_transport(rig.link_path), stall_config());
   ASSERT_EQ(read_records(s, 5, 3'000'000'000), 5) << s.last_error();
   rig.server.stall_for(400'000'000);
-  const auto t0 = monotonic_ns();
-  GloveSample smp;
-  while (s.counters().stalls == 0 && monotonic_ns() - t0 < 1'000'000'000)
-    s.read(smp, 10'000'000);
-  const auto detect_ms = static_cast<double>(monotonic_ns() - t0) * 1e-6;
+  const double detect_ms = ms_until_a_stall(s);
   EXPECT_EQ(s.counters().stalls, 1u);
   EXPECT_LT(detect_ms, 300.0);  // 5 periods of 10 ms, plus slack for a loaded machine
   ASSERT_EQ(read_records(s, 10, 5'000'000'000), 10) << s.last_error();
@@ -160,9 +181,7 @@ TEST(GloveSessionPty, DetectsAStallAndRecovers) {
 // no stall verdict: the session reads what is waiting before it judges the glove.
 TEST(GloveSessionPty, AReaderThreeHundredMillisecondsLateGetsTheBufferedRecords) {
   PtyRig rig({}, "glove_late");
-  auto cfg = fast_config();
-  cfg.stall_periods = 5;  // the shipped profiles' value: 50 ms at 100 Hz
-  GloveSession s(make_serial_transport(rig.link_path), cfg);
+  GloveSession s(make_serial_transport(rig.link_path), stall_config());
   GloveSample smp;
   ASSERT_EQ(read_records(s, 5, 3'000'000'000, &smp), 5) << s.last_error();
   std::uint64_t prev_seq = smp.seq;
@@ -186,19 +205,14 @@ TEST(GloveSessionPty, AReaderThreeHundredMillisecondsLateGetsTheBufferedRecords)
 // A glove that stops while the caller is away is still found stalled when the caller returns.
 TEST(GloveSessionPty, AStallDuringTheCallersAbsenceIsStillFound) {
   PtyRig rig({}, "glove_late_stall");
-  auto cfg = fast_config();
-  cfg.stall_periods = 5;
-  GloveSession s(make_serial_transport(rig.link_path), cfg);
+  GloveSession s(make_serial_transport(rig.link_path), stall_config());
   ASSERT_EQ(read_records(s, 5, 3'000'000'000), 5) << s.last_error();
   rig.server.stall_for(1'500'000'000);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const auto t0 = monotonic_ns();
-  GloveSample smp;
-  while (s.counters().stalls == 0 && monotonic_ns() - t0 < 1'000'000'000)
-    s.read(smp, 10'000'000);
+  const double detect_ms = ms_until_a_stall(s);
   EXPECT_EQ(s.counters().stalls, 1u);
   // What was buffered before the stall, then 5 periods: well under the 300 ms absence again.
-  EXPECT_LT(static_cast<double>(monotonic_ns() - t0) * 1e-6, 300.0);
+  EXPECT_LT(detect_ms, 300.0);
 }
 
 TEST(GloveSessionPty, UnplugReplugReconnects) {
@@ -269,11 +283,7 @@ TEST(GloveSessionPty, EighteenSensorGloveAndProfileMismatch) {
   auto cfg22 = fast_config();
   cfg22.expected_sensor_count = 22;
   GloveSession s(make_serial_transport(rig.link_path), cfg22);
-  GloveSample smp;
-  Status st = Status::kTimeout;
-  for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
-    st = s.read(smp, 100'000'000);
-  EXPECT_EQ(st, Status::kProtocolError);
+  EXPECT_EQ(first_verdict(s), Status::kProtocolError);
   EXPECT_NE(s.last_error().find("18 sensors"), std::string::npos) << s.last_error();
 }
 
@@ -298,11 +308,7 @@ TEST(GloveSessionPty, AGloveThatIdentifiesAsAnotherIsRefusedNamingBoth) {
     else
       c.expected_version = "3.0";
     GloveSession s(make_serial_transport(rig.link_path), c);
-    GloveSample smp;
-    Status st = Status::kTimeout;
-    for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
-      st = s.read(smp, 100'000'000);
-    EXPECT_EQ(st, Status::kProtocolError);
+    EXPECT_EQ(first_verdict(s), Status::kProtocolError);
     const std::string want =
         info ? "glove identity ?i = 'CyberGlove II s/n 1234', expected 'CyberGlove II s/n 9999'"
              : "glove version ?V = '2.1', expected '3.0'";
@@ -333,13 +339,8 @@ TEST(GloveSessionPty, AGloveOfTheOtherHandIsRefusedNamingWhatItSaidAndTheBinding
     c.expected_side = hand::other_side(actual);
     c.expected_side_source = "test.ini:7: key 'glove.side' = 'x'";
     GloveSession s(make_serial_transport(rig.link_path), c);
-    GloveSample smp;
-    for (int attempt = 0; attempt < 2; ++attempt) {  // refused again on the reconnect
-      Status st = Status::kTimeout;
-      for (int i = 0; i < 20 && st == Status::kTimeout; ++i)
-        st = s.read(smp, 100'000'000);
-      EXPECT_EQ(st, Status::kProtocolError);
-    }
+    for (int attempt = 0; attempt < 2; ++attempt)  // refused again on the reconnect
+      EXPECT_EQ(first_verdict(s), Status::kProtocolError) << "attempt " << attempt;
     const std::string want = sim_right ? "glove ?R = 1: a right glove, bound as left "
                                          "(test.ini:7: key 'glove.side' = 'x')"
                                        : "glove ?R = 2: a left glove, bound as right "
