@@ -4,42 +4,12 @@
 #include <cmath>
 #include <numbers>
 
+#include "sensor_ranges.hpp"
+
 namespace hapticd::sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-// Anatomical range (degrees) each sensor sweeps, used to size a random glove's spans.
-double sensor_range_deg(hand::Sensor s) {
-  using hand::Sensor;
-  switch (s) {
-    case Sensor::kThumbRotation:
-      return 30.0;
-    case Sensor::kThumbMp:
-      return 45.0;
-    case Sensor::kThumbIp:
-      return 135.0;
-    case Sensor::kThumbIndexAbduction:
-      return 90.0;
-    case Sensor::kIndexPip:
-    case Sensor::kMiddlePip:
-    case Sensor::kRingPip:
-    case Sensor::kLittlePip:
-      return 110.0;
-    case Sensor::kMiddleIndexAbduction:
-    case Sensor::kRingMiddleAbduction:
-    case Sensor::kLittleRingAbduction:
-      return 30.0;
-    case Sensor::kPalmArch:
-      return 25.0;
-    case Sensor::kWristPitch:
-      return 140.0;
-    case Sensor::kWristYaw:
-      return 50.0;
-    default:
-      return 90.0;  // MP and DIP flexion
-  }
-}
 
 }  // namespace
 
@@ -51,7 +21,7 @@ GloveSensorModel GloveSensorModel::random_glove(std::uint64_t seed, int sensor_c
   std::uniform_real_distribution<double> span_counts(60.0, 230.0);
   const double scale = bits == 12 ? 16.0 : 1.0;
   for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
-    const double range_rad = sensor_range_deg(static_cast<hand::Sensor>(i)) * kDeg;
+    const double range_rad = detail::sensor_range_deg(static_cast<hand::Sensor>(i)).sweep * kDeg;
     const double span = span_counts(rng) * scale;
     m.gain_rad[i] = range_rad / span;
     // Angle 0 sits low enough that the whole span stays inside 40..220 (x16 for 12-bit).

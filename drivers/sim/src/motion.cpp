@@ -10,6 +10,7 @@
 
 #include "hapticd/common/ini.hpp"
 #include "hapticd/common/text.hpp"
+#include "sensor_ranges.hpp"
 
 namespace hapticd::sim {
 namespace {
@@ -21,44 +22,16 @@ std::size_t idx(Sensor s) {
   return static_cast<std::size_t>(s);
 }
 
-// Anatomical range per sensor (degrees) used by the random motion.
-void sensor_range_deg(Sensor s, double& lo, double& hi) {
-  lo = 0.0;
-  switch (s) {
-    case Sensor::kThumbRotation:
-      hi = 30.0;
-      return;
-    case Sensor::kThumbMp:
-      hi = 45.0;
-      return;
-    case Sensor::kThumbIp:
-    case Sensor::kThumbIndexAbduction:
-      hi = 90.0;
-      return;
-    case Sensor::kIndexPip:
-    case Sensor::kMiddlePip:
-    case Sensor::kRingPip:
-    case Sensor::kLittlePip:
-      hi = 110.0;
-      return;
-    case Sensor::kMiddleIndexAbduction:
-    case Sensor::kRingMiddleAbduction:
-    case Sensor::kLittleRingAbduction:
-      hi = 15.0;
-      return;
-    case Sensor::kPalmArch:
-      hi = 25.0;
-      return;
-    case Sensor::kWristPitch:
-      lo = -60.0;
-      hi = 60.0;
-      return;
-    case Sensor::kWristYaw:
-      lo = -20.0;
-      hi = 30.0;
-      return;
-    default:
-      hi = 90.0;  // MP flexion (DIPs are derived)
+// Calls fn(where, line) for each line of the text file at `path`, its '#' comment cut; `where`
+// is "path:N: ", the start of any error fn throws about that line.
+template <class F>
+void for_each_line(const std::string& path, F&& fn) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open for reading");
+  std::string line;
+  for (int no = 1; std::getline(in, line); ++no) {
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    fn(path + ":" + std::to_string(no) + ": ", line);
   }
 }
 
@@ -165,20 +138,12 @@ std::vector<Keyframe> load_pose_keyframes(const std::string& path, double move_s
 }
 
 std::vector<Keyframe> load_motion_script(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open for reading");
   std::vector<Keyframe> out;
   hand::SensorAngles cur{};
-  std::string line;
-  int no = 0;
-  while (std::getline(in, line)) {
-    ++no;
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
+  for_each_line(path, [&](const std::string& where, const std::string& line) {
     std::istringstream ss(line);
     std::string move, hold, name;
-    if (!(ss >> move)) continue;
-    const auto where = path + ":" + std::to_string(no) + ": ";
+    if (!(ss >> move)) return;
     if (!(ss >> hold >> name))
       throw std::runtime_error(where + "expected 'move_s hold_s name ...'");
     const auto m = common::parse_double(move);
@@ -197,7 +162,7 @@ std::vector<Keyframe> load_motion_script(const std::string& path) {
       cur[idx(*s)] = *v * kDeg;
     }
     out.push_back(Keyframe{name, cur, *m, *h});
-  }
+  });
   if (out.empty()) throw std::runtime_error(path + ": no keyframes");
   return out;
 }
@@ -210,10 +175,9 @@ RandomMotion::RandomMotion(std::uint64_t seed) {
   std::uniform_real_distribution<double> phase(0.0, 2.0 * std::numbers::pi);
   std::uniform_real_distribution<double> amp(0.2, 1.0);
   for (std::size_t i = 0; i < hand::kMaxSensors; ++i) {
-    double lo = 0, hi = 0;
-    sensor_range_deg(static_cast<Sensor>(i), lo, hi);
-    lo_[i] = lo * kDeg;
-    hi_[i] = hi * kDeg;
+    const detail::SensorRangeDeg r = detail::sensor_range_deg(static_cast<Sensor>(i));
+    lo_[i] = r.motion_lo * kDeg;
+    hi_[i] = r.motion_hi * kDeg;
     double total = 0.0;
     for (auto& w : waves_[i]) {
       w = Wave{amp(rng), freq(rng), phase(rng)};
@@ -360,22 +324,14 @@ void check_shape(int sensor_count, int bits, const std::string& source) {
 
 RawRecording RawRecording::load_csv(const std::string& path, int sensor_count, int bits) {
   check_shape(sensor_count, bits, path);
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open for reading");
   RawRecording r;
   r.sensor_count = sensor_count;
   r.bits = bits;
   const auto n = static_cast<std::size_t>(sensor_count);
   int has_time = -1;  // unknown until the first record line
-  std::string line;
-  int no = 0;
-  while (std::getline(in, line)) {
-    ++no;
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
-    if (common::trim(line).empty()) continue;
+  for_each_line(path, [&](const std::string& where, const std::string& line) {
+    if (common::trim(line).empty()) return;
     const auto cells = common::split_trimmed(line, ',');
-    const auto where = path + ":" + std::to_string(no) + ": ";
     if (has_time < 0) {
       if (cells.size() != n && cells.size() != n + 1) {
         throw std::runtime_error(where + std::to_string(cells.size()) + " values: expected " +
@@ -418,7 +374,7 @@ RawRecording RawRecording::load_csv(const std::string& path, int sensor_count, i
       rec[i] = static_cast<std::uint16_t>(*v);
     }
     r.records.push_back(rec);
-  }
+  });
   if (r.records.empty()) throw std::runtime_error(path + ": no records");
   return r;
 }
