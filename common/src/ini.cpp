@@ -37,6 +37,17 @@ std::string full_key(std::string_view section, std::string_view key) {
   return section.empty() ? std::string(key) : std::string(section) + "." + std::string(key);
 }
 
+// The first of `items` (entries or sections) whose `Field` is `name`, marked used; nullptr if
+// none.
+template <auto Field, class T>
+const T* find_marking_used(const std::vector<T>& items, std::string_view name) noexcept {
+  const auto it =
+      std::find_if(items.begin(), items.end(), [&](const T& item) { return item.*Field == name; });
+  if (it == items.end()) return nullptr;
+  it->used = true;
+  return &*it;
+}
+
 std::string range_text(double min, double max) {
   std::ostringstream ss;
   ss << "out of range [" << min << ", " << max << "]";
@@ -46,13 +57,7 @@ std::string range_text(double min, double max) {
 }  // namespace
 
 const IniEntry* IniSection::find(std::string_view key) const noexcept {
-  for (const auto& e : entries) {
-    if (e.key == key) {
-      e.used = true;
-      return &e;
-    }
-  }
-  return nullptr;
+  return find_marking_used<&IniEntry::key>(entries, key);
 }
 
 IniFile IniFile::load(const std::string& path, const IniOptions& options) {
@@ -144,13 +149,7 @@ bool IniFile::has_section(std::string_view name) const noexcept {
 }
 
 const IniSection* IniFile::find_section(std::string_view name) const noexcept {
-  for (const auto& s : sections_) {
-    if (s.name == name) {
-      s.used = true;
-      return &s;
-    }
-  }
-  return nullptr;
+  return find_marking_used<&IniSection::name>(sections_, name);
 }
 
 IniSection* IniFile::section_mut(std::string_view name) noexcept {
