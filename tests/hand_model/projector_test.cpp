@@ -128,10 +128,7 @@ TEST_F(ProjectorTest, KktConditionsHoldOnRandomInputs) {
   std::mt19937_64 rng(20240601);
   int moved = 0;
   for (int trial = 0; trial < 5000; ++trial) {
-    const SensorAngles in = test::random_input(rng);
-    SensorAngles out;
-    ProjectionReport rep;
-    proj_.project(in, out, rep);
+    const auto [in, out, rep] = test::project_random(proj_, rng);
     ASSERT_EQ(rep.status, ProjectionStatus::kOk);
     const Eigen::VectorXd x = vec(in);
     const Eigen::VectorXd y = vec(out);
@@ -173,10 +170,7 @@ TEST_F(ProjectorTest, AgreesWithDykstraAndIsNearest) {
   std::mt19937_64 rng(99);
   int compared = 0;
   for (int trial = 0; trial < 100; ++trial) {
-    const SensorAngles in = test::random_input(rng);
-    SensorAngles out;
-    ProjectionReport rep;
-    proj_.project(in, out, rep);
+    const auto [in, out, rep] = test::project_random(proj_, rng);
     bool converged = false;
     const Eigen::VectorXd ref = dykstra(rows_, vec(in), converged);
     if (!converged) continue;  // Dykstra converges slowly near degenerate vertices
@@ -193,17 +187,10 @@ TEST_F(ProjectorTest, NotFartherThanAnyFeasiblePoint) {
   std::mt19937_64 rng(5);
   std::vector<SensorAngles> feasible;
   while (feasible.size() < 200) {
-    const SensorAngles s = test::random_input(rng);
-    SensorAngles p;
-    ProjectionReport r;
-    proj_.project(s, p, r);
-    feasible.push_back(p);
+    feasible.push_back(test::project_random(proj_, rng).out);
   }
   for (int trial = 0; trial < 500; ++trial) {
-    const SensorAngles in = test::random_input(rng);
-    SensorAngles out;
-    ProjectionReport rep;
-    proj_.project(in, out, rep);
+    const auto [in, out, rep] = test::project_random(proj_, rng);
     for (const SensorAngles& f : feasible)
       ASSERT_LE(rep.distance_rad, (vec(f) - vec(in)).norm() + 1e-12);
   }

@@ -191,10 +191,7 @@ TEST(LeftHand, ConstraintsAreTheSameInAngleTermsAndPoseMirrorImages) {
   const HandGeometry l = HandGeometry::from_hand_size(0.18, 0.08, Side::kLeft);
   std::mt19937_64 rng(29);
   for (int trial = 0; trial < 300; ++trial) {
-    const SensorAngles in = test::random_input(rng);
-    SensorAngles s;
-    ProjectionReport rep;
-    proj.project(in, s, rep);
+    const auto [in, s, rep] = test::project_random(proj, rng);
     ASSERT_EQ(rep.status, ProjectionStatus::kOk);
     ASSERT_LE(proj.max_violation_rad(s), 1e-9);
     JointAngles q;

@@ -41,4 +41,18 @@ inline SensorAngles random_input(std::mt19937_64& rng) {
   return s;
 }
 
+/// A random input (random_input) and what `proj` made of it.
+struct Projected {
+  SensorAngles in{};
+  SensorAngles out{};
+  ProjectionReport rep;
+};
+
+inline Projected project_random(const Projector& proj, std::mt19937_64& rng) {
+  Projected p;
+  p.in = random_input(rng);
+  proj.project(p.in, p.out, p.rep);
+  return p;
+}
+
 }  // namespace hapticd::hand::test
