@@ -30,29 +30,51 @@ std::string run(const std::string& args, int& status, const std::string& env = "
   return std::move(r.out);
 }
 
-TEST(CalibrateDevice, SerialGloveOnAPty) {
-  hand::SensorAngles pose{};  // a flat hand
+sim::GloveSimConfig glove_config(std::uint64_t seed, bool right_hand) {
   sim::GloveSimConfig cfg;
-  cfg.seed = 11;
-  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
-  server.serve_pty();
-  const std::string pty = server.pty_path();
-  ASSERT_FALSE(pty.empty());
+  cfg.seed = seed;
+  cfg.right_hand = right_hand;
+  return cfg;
+}
 
-  const auto dir =
-      fs::temp_directory_path() / ("hapticd_calibrate_dev_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const std::string out_path = (dir / "d.ini").string();
+/// A flat hand on a simulated glove (seed `seed`) served on a pty, and a temporary folder named
+/// after `tag`; the glove stopped and the folder removed at the end.
+struct FlatHandOnAPty {
+  FlatHandOnAPty(std::uint64_t seed, const std::string& tag, bool right_hand = true)
+      : server(glove_config(seed, right_hand),
+               std::make_shared<sim::ConstantMotion>(hand::SensorAngles{})),
+        dir(fs::temp_directory_path() /
+            ("hapticd_calibrate_" + tag + "_" + std::to_string(::getpid()))) {
+    server.serve_pty();
+    pty = server.pty_path();
+    fs::create_directories(dir);
+  }
+  ~FlatHandOnAPty() {
+    server.stop();
+    fs::remove_all(dir);
+  }
+  FlatHandOnAPty(const FlatHandOnAPty&) = delete;
+  FlatHandOnAPty& operator=(const FlatHandOnAPty&) = delete;
+
+  sim::SimGloveServer server;
+  fs::path dir;
+  std::string pty;
+};
+
+TEST(CalibrateDevice, SerialGloveOnAPty) {
+  FlatHandOnAPty glove(11, "dev");
+  ASSERT_FALSE(glove.pty.empty());
+  const std::string out_path = (glove.dir / "d.ini").string();
   int status = -1;
   const std::string out =
-      run("--user d --device serial:" + pty + " --glove-profile cyberglove2-22 --profile " +
+      run("--user d --device serial:" + glove.pty + " --glove-profile cyberglove2-22 --profile " +
               std::string(HAPTICD_SOURCE_DIR) + "/tests/calibration/data/one-pose.ini --out " +
               out_path,
           status);
   ASSERT_EQ(status, 0) << out;
   EXPECT_NE(out.find("Pose 1 of 1, flat. Hand flat."), std::string::npos) << out;
   EXPECT_NE(out.find("Done."), std::string::npos);
-  server.stop();
+  glove.server.stop();
 
   const calib::Calibration cal = calib::load_calibration(out_path);
   EXPECT_EQ(cal.sensor_count, 22);
@@ -71,32 +93,21 @@ TEST(CalibrateDevice, SerialGloveOnAPty) {
         << hand::sensor_name(s);
     EXPECT_EQ(cal.source[static_cast<std::size_t>(s)], calib::SensorSource::kFitted);
   }
-  fs::remove_all(dir);
 }
 
 /// A one-pose spoken calibration on a simulated glove (seed `seed`) with `espeak_script` as the
 /// espeak-ng on PATH: its output, `status` its exit status.
 std::string run_with_fake_espeak(std::uint64_t seed, const std::string& tag,
                                  const std::string& espeak_script, int& status) {
-  hand::SensorAngles pose{};
-  sim::GloveSimConfig cfg;
-  cfg.seed = seed;
-  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
-  server.serve_pty();
-  const auto dir =
-      fs::temp_directory_path() / ("hapticd_calibrate_" + tag + "_" + std::to_string(::getpid()));
-  fs::create_directories(dir / "bin");
-  const auto script = dir / "bin" / "espeak-ng";
+  const FlatHandOnAPty glove(seed, tag);
+  fs::create_directories(glove.dir / "bin");
+  const auto script = glove.dir / "bin" / "espeak-ng";
   std::ofstream(script) << espeak_script;
   fs::permissions(script, fs::perms::owner_all);
-  std::string out =
-      run("--user d --speak --device serial:" + server.pty_path() +
-              " --glove-profile cyberglove2-22 --profile " + std::string(HAPTICD_SOURCE_DIR) +
-              "/tests/calibration/data/one-pose.ini --out " + (dir / "d.ini").string(),
-          status, "PATH=" + (dir / "bin").string() + ":/usr/bin:/bin");
-  server.stop();
-  fs::remove_all(dir);
-  return out;
+  return run("--user d --speak --device serial:" + glove.pty +
+                 " --glove-profile cyberglove2-22 --profile " + std::string(HAPTICD_SOURCE_DIR) +
+                 "/tests/calibration/data/one-pose.ini --out " + (glove.dir / "d.ini").string(),
+             status, "PATH=" + (glove.dir / "bin").string() + ":/usr/bin:/bin");
 }
 
 // Speech on a real-time source is played by espeak-ng as its own process; one that complains
@@ -132,18 +143,11 @@ TEST(CalibrateDevice, SpeechThatHangsIsGivenUp) {
 // right is refused at connect, the message naming what the glove said and --hand, and nothing is
 // saved; with --hand left the file is a left hand's, under the per-user, per-side name.
 TEST(CalibrateDevice, AGloveOfTheOtherHandIsRefusedAndALeftOneCalibratesAsLeft) {
-  hand::SensorAngles pose{};  // a flat hand
-  sim::GloveSimConfig cfg;
-  cfg.seed = 13;
-  cfg.right_hand = false;
-  sim::SimGloveServer server(cfg, std::make_shared<sim::ConstantMotion>(pose));
-  server.serve_pty();
-  const std::string pty = server.pty_path();
-  ASSERT_FALSE(pty.empty());
-  const auto dir =
-      fs::temp_directory_path() / ("hapticd_calibrate_side_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const std::string args = "--device serial:" + pty + " --glove-profile cyberglove2-22 --profile " +
+  const FlatHandOnAPty glove(13, "side", false);
+  ASSERT_FALSE(glove.pty.empty());
+  const fs::path& dir = glove.dir;
+  const std::string args = "--device serial:" + glove.pty +
+                           " --glove-profile cyberglove2-22 --profile " +
                            std::string(HAPTICD_SOURCE_DIR) + "/tests/calibration/data/one-pose.ini";
   const std::string env = "XDG_CONFIG_HOME=" + dir.string();
   int status = -1;
@@ -163,8 +167,6 @@ TEST(CalibrateDevice, AGloveOfTheOtherHandIsRefusedAndALeftOneCalibratesAsLeft) 
   ASSERT_EQ(files.size(), 1u);
   EXPECT_TRUE(files[0].filename().string().starts_with("d-left-")) << files[0];
   EXPECT_EQ(calib::load_calibration(files[0].string()).meta.hand, "left");
-  server.stop();
-  fs::remove_all(dir);
 }
 
 TEST(CalibrateDevice, BadDeviceStringIsAUsageError) {
