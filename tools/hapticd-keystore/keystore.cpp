@@ -110,20 +110,23 @@ std::string cert_pem(X509* cert) {
   return bio_text(bio.get());
 }
 
-Key load_key(const fs::path& path) {
+// The PEM object in the file at `path`, read by `read` (a PEM_read_bio_* function) into its
+// owner `Owned`; `what` names it in the error.
+template <class Owned, class Read>
+Owned load_pem(const fs::path& path, Read read, const std::string& what) {
   const std::string text = read_text(path);
   Bio bio(BIO_new_mem_buf(text.data(), static_cast<int>(text.size())));
-  Key key(PEM_read_bio_PrivateKey(bio.get(), nullptr, nullptr, nullptr));
-  if (!key) fail_openssl("read the private key " + path.string());
-  return key;
+  Owned o(read(bio.get(), nullptr, nullptr, nullptr));
+  if (!o) fail_openssl("read " + what + " " + path.string());
+  return o;
+}
+
+Key load_key(const fs::path& path) {
+  return load_pem<Key>(path, PEM_read_bio_PrivateKey, "the private key");
 }
 
 Cert load_cert(const fs::path& path) {
-  const std::string text = read_text(path);
-  Bio bio(BIO_new_mem_buf(text.data(), static_cast<int>(text.size())));
-  Cert cert(PEM_read_bio_X509(bio.get(), nullptr, nullptr, nullptr));
-  if (!cert) fail_openssl("read the certificate " + path.string());
-  return cert;
+  return load_pem<Cert>(path, PEM_read_bio_X509, "the certificate");
 }
 
 void add_extension(X509* cert, X509* issuer, int nid, const char* value) {
