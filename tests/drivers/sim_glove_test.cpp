@@ -27,6 +27,11 @@ std::string write_tmp(const std::string& name, const std::string& text) {
 
 using hapticd::test::error_of;
 
+// Keyframe `k`'s angle of sensor `s` (radians).
+double angle(const sim::Keyframe& k, hand::Sensor s) {
+  return k.angles_rad[static_cast<std::size_t>(s)];
+}
+
 Bytes send(sim::GloveProtocolSim& g, std::initializer_list<std::uint8_t> cmd, std::uint64_t t) {
   Bytes in(cmd), out;
   g.on_input(in.data(), in.size(), t, out);
@@ -186,10 +191,8 @@ TEST(Motion, PoseProfileKeyframes) {
   const auto frames = sim::load_pose_keyframes(path, 0.5, 2.0);
   ASSERT_EQ(frames.size(), 2u);
   EXPECT_EQ(frames[1].name, "b1");
-  EXPECT_NEAR(frames[0].angles_rad[static_cast<std::size_t>(hand::Sensor::kThumbMp)], 5 * kDeg,
-              1e-12);
-  EXPECT_NEAR(frames[1].angles_rad[static_cast<std::size_t>(hand::Sensor::kIndexDip)], 73.3 * kDeg,
-              1e-12);
+  EXPECT_NEAR(angle(frames[0], hand::Sensor::kThumbMp), 5 * kDeg, 1e-12);
+  EXPECT_NEAR(angle(frames[1], hand::Sensor::kIndexDip), 73.3 * kDeg, 1e-12);
   sim::KeyframeMotion m(frames, true);
   hand::SensorAngles a{};
   m.angles_at(1.0, a);  // holding a1 (move 0.5 then hold 2)
@@ -213,10 +216,8 @@ TEST(Motion, ScriptedSequence) {
                               "1 1 bend index_pip=50  # keeps index_mp\n");
   const auto frames = sim::load_motion_script(path);
   ASSERT_EQ(frames.size(), 2u);
-  EXPECT_NEAR(frames[1].angles_rad[static_cast<std::size_t>(hand::Sensor::kIndexMp)], 10 * kDeg,
-              1e-12);
-  EXPECT_NEAR(frames[1].angles_rad[static_cast<std::size_t>(hand::Sensor::kIndexPip)], 50 * kDeg,
-              1e-12);
+  EXPECT_NEAR(angle(frames[1], hand::Sensor::kIndexMp), 10 * kDeg, 1e-12);
+  EXPECT_NEAR(angle(frames[1], hand::Sensor::kIndexPip), 50 * kDeg, 1e-12);
   const auto bad = write_tmp("script_bad.txt", "0 1 a index_mp=ten\n");
   EXPECT_NE(error_of([&] { sim::load_motion_script(bad); }).find("script_bad.txt:1"),
             std::string::npos);
@@ -274,12 +275,9 @@ TEST(Motion, ShippedPoseProfilesPlayAsKeyframes) {
   const auto seven = sim::load_pose_keyframes(dir + "default-seven.ini", 0.8, 3.0);
   ASSERT_EQ(seven.size(), 7u);
   EXPECT_EQ(seven[1].name, "b1");
-  EXPECT_NEAR(seven[1].angles_rad[static_cast<std::size_t>(hand::Sensor::kIndexPip)], 110 * kDeg,
-              1e-12);
-  EXPECT_NEAR(seven[2].angles_rad[static_cast<std::size_t>(hand::Sensor::kThumbIp)], 90 * kDeg,
-              1e-12);
-  EXPECT_NEAR(seven[6].angles_rad[static_cast<std::size_t>(hand::Sensor::kPalmArch)], 25 * kDeg,
-              1e-12);
+  EXPECT_NEAR(angle(seven[1], hand::Sensor::kIndexPip), 110 * kDeg, 1e-12);
+  EXPECT_NEAR(angle(seven[2], hand::Sensor::kThumbIp), 90 * kDeg, 1e-12);
+  EXPECT_NEAR(angle(seven[6], hand::Sensor::kPalmArch), 25 * kDeg, 1e-12);
   EXPECT_EQ(sim::load_pose_keyframes(dir + "paper-strict.ini", 0.8, 3.0).size(), 7u);
   EXPECT_EQ(sim::load_pose_keyframes(dir + "vendor-two-pose.ini", 0.8, 3.0).size(), 2u);
 }
