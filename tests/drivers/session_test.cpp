@@ -479,6 +479,12 @@ TEST(GloveSessionPty, StopFromAnotherThreadUnblocksRead) {
   GloveSession s(make_serial_transport(rig.link_path), fast_config());
   ASSERT_EQ(read_records(s, 2, 3'000'000'000), 2) << s.last_error();
   rig.server.stall_for(3'000'000'000);  // nothing will arrive
+  // A record on its way before the stall is read here, not by the blocked read below (which
+  // then returned kOk before stop(), on a loaded machine one run in two).
+  ::usleep(30'000);
+  GloveSample pending;
+  while (s.read(pending, 0) == Status::kOk) {
+  }
   std::atomic<std::uint64_t> returned_ns{0};
   std::atomic<int> status{-1};
   std::thread reader([&] {
