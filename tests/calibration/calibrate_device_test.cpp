@@ -84,7 +84,7 @@ TEST(CalibrateDevice, SerialGloveOnAPty) {
   model.noise_counts = 0;
   std::mt19937_64 rng(1);
   hand::RawCounts raw{};
-  model.sample(pose, rng, raw);
+  model.sample(hand::SensorAngles{}, rng, raw);  // the flat hand the glove serves
   hand::SensorAngles angles{};
   cal.apply(raw, angles);
   for (hand::Sensor s :
