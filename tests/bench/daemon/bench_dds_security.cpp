@@ -48,6 +48,7 @@
 #include "hapticd/tools/domain_claim.hpp"
 #include "keystore.hpp"
 #include "keystore_edit.hpp"
+#include "loopback_dds.hpp"
 #include "netns.hpp"
 #include "netns_dds.hpp"
 
@@ -395,9 +396,7 @@ BENCHMARK(BM_ServoWakeupVeth)
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string uri =
-      std::string("file://") + HAPTICD_CONFIG_DIR + "/dds/cyclonedds-loopback.xml";
-  setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+  hapticd::daemon::dds::test::use_loopback_config();
   g_self = fs::read_symlink("/proc/self/exe").string();
   if (argc == 6 && std::string(argv[1]) == "--reader") {
     g_dir = argv[3];
