@@ -118,3 +118,19 @@ if(TARGET daemon_force_udp_netns_test)
   add_dependencies(daemon_force_udp_netns_test hapticd-force-udp hapticd-force-sim
     hapticd-force-bridge)
 endif()
+# The vht plug-in (force_control/plugins/vht_plugin.cpp) built against a clean-room stand-in of
+# the vendor SDK (vht_standin/: headers and a library written from the spec's facts, recording
+# every call), so the adapter's call order, clamping, modes and faults are tested where no SDK is.
+add_library(vht_standin SHARED vht_standin/standin.cpp)
+target_include_directories(vht_standin PUBLIC vht_standin/include)
+set_target_properties(vht_standin PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+target_link_libraries(vht_standin PRIVATE hapticd_warnings)
+hapticd_add_vht_plugin(NAME vht-standin HEADERS vht_standin/vht.hpp LIBS vht_standin)
+hapticd_add_test(NAME daemon_vht_plugin_test
+  SOURCES vht_plugin_test.cpp
+  LIBS hapticd::daemon hapticd::test_support vht_standin ${CMAKE_DL_LIBS}
+  LABELS threads TIMEOUT 300)
+if(TARGET daemon_vht_plugin_test)
+  target_include_directories(daemon_vht_plugin_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+  add_dependencies(daemon_vht_plugin_test hapticd-force-vht-standin)
+endif()
