@@ -11,7 +11,8 @@ add_dependencies(keystore_test hapticd-keystore)
 # A 60 s soak of the daemon on simulated devices under injected faults (tools/hapticd-soak).
 hapticd_add_test(NAME soak_test SOURCES soak_test.cpp LABELS soak TIMEOUT 150
   LIBS nlohmann_json::nlohmann_json)
-add_dependencies(soak_test hapticd hapticd-mesh-import hapticd-soak demo-scene)
+add_dependencies(soak_test hapticd hapticd-mesh-import hapticd-soak demo-scene
+  hapticd-force-bridge hapticd-force-sim hapticd-force-udp)
 # Its choice of a DDS domain no daemon is on, and its refusal of a second daemon's samples (a
 # short soak with an intruding writer).
 hapticd_add_test(NAME soak_domain_test SOURCES soak_domain_test.cpp LABELS dds

@@ -43,37 +43,93 @@ constexpr double kMaxRssGrowthKib = 16 * 1024;
 constexpr double kStopBoundS = 1.0;
 #endif
 
-TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
+/// Runs a 60 s soak with `extra` options; its JSON report, and its text in `text`.
+nlohmann::json run_soak(const std::string& extra, std::string& text) {
   const std::string dir =
       (std::filesystem::temp_directory_path() / ("hapticd-soak-test-" + std::to_string(::getpid())))
           .string();
   std::filesystem::create_directories(dir);
   const std::string json_path = dir + "/report.json";
   const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration 60s --seed 7" +
-                          kGapBound + " --config-dir " + HAPTICD_CONFIG_DIR + " --hapticd " +
-                          HAPTICD_BIN_DIR + "/hapticd --json-file " + json_path + " > " + dir +
-                          "/report.txt 2>&1";
+                          kGapBound + extra + " --config-dir " + HAPTICD_CONFIG_DIR +
+                          " --hapticd " + HAPTICD_BIN_DIR + "/hapticd --json-file " + json_path +
+                          " > " + dir + "/report.txt 2>&1";
   const int rc = std::system(cmd.c_str());
-  const std::string text = read_file(dir + "/report.txt");
+  text = read_file(dir + "/report.txt");
   const std::string json = read_file(json_path);
   std::filesystem::remove_all(dir);
-  ASSERT_FALSE(json.empty()) << "no JSON report; output:\n" << text;
+  EXPECT_FALSE(json.empty()) << "no JSON report; output:\n" << text;
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << text;
-  const auto report = nlohmann::json::parse(json, nullptr, false);
-  ASSERT_TRUE(report.is_object()) << "the report is not one JSON object:\n" << json;
-  EXPECT_EQ(report.at("ok"), true) << text;
+  auto report = nlohmann::json::parse(json, nullptr, false);
+  EXPECT_TRUE(report.is_object()) << "the report is not one JSON object:\n" << json;
+  return report.is_object() ? report : nlohmann::json::object();
+}
 
+/// The daemon's health, safety and fault timing in a soak's report, as for every soak.
+void expect_healthy(const nlohmann::json& report, const std::string& text);
+
+TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
+  std::string text;
+  const auto report = run_soak("", text);
+  ASSERT_TRUE(report.contains("ok")) << text;
+  EXPECT_EQ(report.at("ok"), true) << text;
+  EXPECT_EQ(report.at("force_via"), "sim");
+  std::set<std::string> kinds;
+  for (const auto& f : report.at("faults"))
+    kinds.insert(f.at("kind").get<std::string>());
+  for (const char* k : {"glove_unplug", "glove_garbage", "glove_dropped_bytes", "glove_stall",
+                        "subscriber_burst", "sighup_corrupt_calibration", "calibration_replaced",
+                        "slow_subscriber", "force_device_fault"}) {
+    EXPECT_EQ(kinds.count(k), 1U) << k << " never injected\n" << text;
+  }
+  expect_healthy(report, text);
+}
+
+// The force devices behind one hapticd-force-bridge each, over the udp plug-in on loopback: the
+// device faults go through the bridges (killed, stopped, its device faulted, for the wrist and
+// the fingers by turns), with the same fault timing and bounds as in-process.
+TEST(Soak, SixtySecondsWithTheForceDevicesBehindUdpBridges) {
+  std::string text;
+  // Only the device faults, a second apart: each bridge fault on each device twice or more in
+  // 60 s. Watchdogs of 100 periods (100 ms): this 2-core machine, loaded, starves the servo and
+  // the bridges for over 10 ms often enough (hundreds of times a minute, measured) that the
+  // shipped 10 would trip without a fault and leave little force to see go to zero.
+  const auto report = run_soak(
+      " --force-via udp --udp-watchdog-periods 100 --kinds force_device_fault --fault-gap 1", text);
+  ASSERT_TRUE(report.contains("ok")) << text;
+  EXPECT_EQ(report.at("ok"), true) << text;
+  EXPECT_EQ(report.at("force_via"), "udp");
+  // Each fault waits up to 10 s for a force: a loaded machine leaves room for few. Three hold
+  // every bridge fault (the devices alternate, the kinds cycle by threes); six, each on both.
+  std::set<std::string> hows, devices;
+  for (const auto& f : report.at("faults")) {
+    EXPECT_EQ(f.at("kind"), "force_device_fault") << f;
+    const auto note = f.at("note").get<std::string>();
+    for (const char* device : {"wrist", "fingers"}) {
+      for (const char* how :
+           {"bridge killed", "bridge replies stopped", "bridge's device faulted"}) {
+        if (note.rfind(std::string(device) + " via udp: " + how, 0) == 0) {
+          hows.insert(how);
+          devices.insert(device);
+        }
+      }
+    }
+  }
+  EXPECT_EQ(hows.size(), 3U) << "not every bridge fault:\n" << text;
+  EXPECT_EQ(devices.size(), 2U) << "not both devices:\n" << text;
+  expect_healthy(report, text);
+}
+
+void expect_healthy(const nlohmann::json& report, const std::string& text) {
   const auto& daemon = report.at("daemon");
-  EXPECT_EQ(daemon.at("crashed"), false);
-  EXPECT_EQ(daemon.at("hangs"), 0);
+  EXPECT_EQ(daemon.at("crashed"), false) << text;
+  EXPECT_EQ(daemon.at("hangs"), 0) << text;
   EXPECT_EQ(daemon.at("exit_status"), 0);
   EXPECT_LT(daemon.at("stop_s").get<double>(), kStopBoundS);
 
-  // Every fault kind ran at least once and each one recovered within the goal.
-  std::set<std::string> kinds;
+  // Each fault recovered within the goal.
   for (const auto& f : report.at("faults")) {
     const auto kind = f.at("kind").get<std::string>();
-    kinds.insert(kind);
     EXPECT_EQ(f.at("recovered"), true) << f;
     EXPECT_LT(f.at("recovery_s").get<double>(), 1.0) << f;
     EXPECT_EQ(f.at("ok"), true) << f;
@@ -81,12 +137,6 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
       EXPECT_EQ(f.at("stale_seen"), true) << f;
     }
   }
-  for (const char* k : {"glove_unplug", "glove_garbage", "glove_dropped_bytes", "glove_stall",
-                        "subscriber_burst", "sighup_corrupt_calibration", "calibration_replaced",
-                        "slow_subscriber", "force_device_fault"}) {
-    EXPECT_EQ(kinds.count(k), 1U) << k << " never injected\n" << text;
-  }
-
   // Safety: nothing above the device profiles, no NaN, the force reaches zero when stale.
   const auto& force = report.at("force");
   EXPECT_GT(force.at("samples").get<double>(), 30'000);

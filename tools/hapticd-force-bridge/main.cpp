@@ -13,6 +13,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -28,6 +29,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -45,6 +47,12 @@ using hapticd::daemon::DeviceHealth;
 using hapticd::daemon::DeviceStatus;
 
 using hapticd::drivers::monotonic_ns;
+
+/// SIGUSR1 (--sigusr1-fault-ms): a device fault is asked for; the loop injects it.
+volatile sig_atomic_t g_fault_asked = 0;
+extern "C" void on_sigusr1(int /*sig*/) {
+  g_fault_asked = 1;
+}
 
 void event(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 void event(const char* fmt, ...) {
@@ -75,6 +83,7 @@ struct Options {
   std::string port_file;
   std::uint32_t watchdog_periods = 10;
   std::uint32_t call_budget_us = 500;
+  std::uint32_t sigusr1_fault_ms = 0;  ///< 0: SIGUSR1 is not taken
 };
 
 class Bridge {
@@ -103,9 +112,17 @@ class Bridge {
                                ".so next to this executable or in the plug-in folder");
     }
     if (wrist_) {
-      wrist_link_ = hapticd::daemon::open_wrist_plugin(spec, profile_).link;
+      auto opened = hapticd::daemon::open_wrist_plugin(spec, profile_);
+      wrist_link_ = std::move(opened.link);
+      inject_fault_ = std::move(opened.inject_fault);
     } else {
-      finger_link_ = hapticd::daemon::open_finger_plugin(spec, profile_).link;
+      auto opened = hapticd::daemon::open_finger_plugin(spec, profile_);
+      finger_link_ = std::move(opened.link);
+      inject_fault_ = std::move(opened.inject_fault);
+    }
+    if (o.sigusr1_fault_ms > 0 && !inject_fault_) {
+      throw std::runtime_error("--sigusr1-fault-ms: the plug-in '" + o.plugin +
+                               "' has no fault hook (inject_fault is NULL)");
     }
     open_socket();
   }
@@ -130,6 +147,12 @@ class Bridge {
     std::uint64_t next_report = next + 1'000'000'000;
     while (!hapticd::tools::stop_requested()) {
       std::uint64_t t = monotonic_ns();
+      if (g_fault_asked != 0) {
+        g_fault_asked = 0;
+        inject_fault_(static_cast<std::uint64_t>(opt_.sigusr1_fault_ms) * 1'000'000);
+        event("device: fault injected (SIGUSR1) for %u ms",
+              static_cast<unsigned>(opt_.sigusr1_fault_ms));
+      }
       if (t >= next) {
         periodic(t);
         next += period_ns_;
@@ -468,6 +491,7 @@ class Bridge {
   std::uint64_t received_ = 0, taken_ = 0, lost_ = 0, send_failed_ = 0, sessions_ = 0,
                 watchdog_trips_ = 0;
   std::string last_report_;
+  std::function<void(std::uint64_t)> inject_fault_;  ///< the plug-in's hook (may be empty)
   bool answer_ = false;    ///< a command was taken in this drain: answer it now
   bool answered_ = false;  ///< a command was answered in this period
 };
@@ -497,9 +521,20 @@ int main(int argc, char** argv) {
   app.add_option("--call-budget-us", o.call_budget_us, "the device's per-call budget (us)")
       ->check(CLI::Range(10u, 100000u))
       ->capture_default_str();
+  app.add_option("--sigusr1-fault-ms", o.sigusr1_fault_ms,
+                 "SIGUSR1 faults the device for this long through its plug-in's fault hook (a "
+                 "test hook: hapticd-soak's device faults; 0: SIGUSR1 not taken)")
+      ->check(CLI::Range(0u, 60000u))
+      ->capture_default_str();
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {
     hapticd::tools::install_stop_signals();
+    if (o.sigusr1_fault_ms > 0) {
+      struct sigaction sa {};
+      sa.sa_handler = on_sigusr1;
+      sigemptyset(&sa.sa_mask);
+      sigaction(SIGUSR1, &sa, nullptr);  // no SA_RESTART: ppoll returns at once
+    }
     Bridge b(o);
     b.run();
     event("stopped");

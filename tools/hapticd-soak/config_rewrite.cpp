@@ -6,9 +6,6 @@
 namespace hapticd::soak::detail {
 namespace fs = std::filesystem;
 
-namespace {
-/// `value`'s blank-separated KEY=PATH items with a relative PATH naming a file in `config_dir`
-/// made absolute; the rest as it was.
 std::string absolute_items(const fs::path& config_dir, const std::string& value) {
   std::string out;
   std::size_t pos = 0;
@@ -27,7 +24,6 @@ std::string absolute_items(const fs::path& config_dir, const std::string& value)
   }
   return out;
 }
-}  // namespace
 
 std::string soak_config(const fs::path& config_dir, const std::map<std::string, std::string>& set) {
   common::IniFile ini = common::IniFile::load((config_dir / "hapticd-sim.ini").string());
@@ -45,11 +41,28 @@ std::string soak_config(const fs::path& config_dir, const std::map<std::string, 
       }
     }
   }
+  std::map<std::string, std::string> added;  // keys the file lacks (fingers.plugin_config)
   for (const auto& [full, value] : changes) {
     const auto dot = full.rfind('.');
-    ini.set(full.substr(0, dot), full.substr(dot + 1), value);
+    const std::string section = full.substr(0, dot);
+    const std::string key = full.substr(dot + 1);
+    if (ini.find(section, key) != nullptr) {
+      ini.set(section, key, value);
+    } else {
+      added[section] += key + " = " + value + "\n";
+    }
   }
-  return ini.format();
+  std::string text = ini.format();
+  for (const auto& [section, lines] : added) {
+    const std::string header = "[" + section + "]\n";
+    const auto at = text.find(header);
+    if (at == std::string::npos) {
+      text += "\n" + header + lines;
+    } else {
+      text.insert(at + header.size(), lines);
+    }
+  }
+  return text;
 }
 
 void write_text(const fs::path& p, const std::string& text) {

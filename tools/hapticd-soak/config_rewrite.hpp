@@ -10,10 +10,14 @@ namespace hapticd::soak::detail {
 
 /// config/hapticd-sim.ini with the soak's settings: every relative path made absolute (the copy
 /// lives elsewhere), then `set` ("section.key" -> value: the glove link, the calibration file, the
-/// DDS domain, the demo scene). Read and written with the daemon's own INI reader (comments are
-/// dropped).
+/// DDS domain, the demo scene; a key the file lacks is added to its section). Read and written
+/// with the daemon's own INI reader (comments are dropped).
 std::string soak_config(const std::filesystem::path& config_dir,
                         const std::map<std::string, std::string>& set);
+
+/// A plugin_config `value` with its blank-separated KEY=PATH items whose relative PATH names a
+/// file in `config_dir` made absolute; the rest as it was.
+std::string absolute_items(const std::filesystem::path& config_dir, const std::string& value);
 
 /// Writes `text` to `p` atomically (the daemon may read it at any time).
 void write_text(const std::filesystem::path& p, const std::string& text);

@@ -191,26 +191,37 @@ void Soak::calibration_replaced(FaultRecord& f, std::uint64_t start_ns) {
 }
 
 void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
-  // A simulated CyberForce or CyberGrasp fault (like an e-stop) for 0.1..0.4 s, through the
-  // daemon's sim_fault command: the hand goes stale, the force to zero, then back.
-  const std::string device = device_fault_count_++ % 2 == 0 ? "wrist" : "fingers";
+  // A CyberForce or CyberGrasp fault (like an e-stop) for 0.1..0.4 s: the hand goes stale, the
+  // force to zero, then back. In the daemon's process (force_via sim) through its sim_fault
+  // command; behind a bridge (force_via udp) the bridge is killed, stopped or its device faulted.
+  const std::size_t device_index = device_fault_count_++ % 2;
+  const std::string device = device_index == 0 ? "wrist" : "fingers";
+  const bool via_udp = opt_.force_via == "udp";
   f.detail = uniform(0.1, 0.4);
   // Injected while a force is rendered (waiting up to 10 s for one: the wrist's scripted
   // motion touches the scene for about half its loop), so the to-zero check has a force to
   // see go to zero.
   const std::uint64_t start = start_with_force(f);
-  const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
   ++report_.device_faults;
-  const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);
   f.note = device;
   std::uint64_t end = 0;
-  if (!reply || !reply->ok) {
-    f.ok = false;
-    f.note += ": sim_fault " + (reply ? reply->message : std::string("no reply"));
+  double detection_ms = 0.0;  // the device's fault is seen on the tick it happens
+  if (via_udp) {
+    // A killed or stopped bridge is seen by the plug-in's watchdog (1 ms periods).
+    detection_ms = bridge_fault_kind() == 2 ? 0.0 : static_cast<double>(opt_.udp_watchdog_periods);
+    if (!bridge_fault(f, device_index)) f.ok = false;
     end = now_ns();
   } else {
-    pause(f.detail);
-    end = now_ns();  // the fault ended by now (it started before the reply)
+    const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
+    const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);
+    if (!reply || !reply->ok) {
+      f.ok = false;
+      f.note += ": sim_fault " + (reply ? reply->message : std::string("no reply"));
+      end = now_ns();
+    } else {
+      pause(f.detail);
+      end = now_ns();  // the fault ended by now (it started before the reply)
+    }
   }
   const bool ok_before = f.ok;
   finish_fault(f, start, end);
@@ -225,8 +236,41 @@ void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
     std::snprintf(buf, sizeof buf, "; force before %.2f N, zero after %.1f ms", f.force_before_n,
                   f.to_zero_s * 1e3);
     f.note += buf;
-    // The device's fault is seen on the tick it happens: its detection time is nil.
-    measure_last_record_to_zero(f, start, false, 0.0);
+    measure_last_record_to_zero(f, start, false, detection_ms);
+  }
+}
+
+bool Soak::bridge_fault(FaultRecord& f, std::size_t device) {
+  BridgeProcess& b = bridges_[device];
+  switch (bridge_fault_kind()) {
+    case 0:
+      // The bridge dies (its host or its program): the plug-in's watchdog faults the device;
+      // a new bridge on the same port, and the daemon's recover() starts a new session.
+      f.note += " via udp: bridge killed";
+      (void)b.proc->kill_and_reap();
+      pause(f.detail);
+      try {
+        start_bridge(device, b.port);
+      } catch (const std::exception& e) {
+        add_note(f, std::string("restart failed: ") + e.what());
+        return false;
+      }
+      return true;
+    case 1:
+      // The bridge stops answering (stopped, its link blocked): both watchdogs; on SIGCONT the
+      // bridge has ended the session, the plug-in's next HELLO starts a new one.
+      f.note += " via udp: bridge replies stopped";
+      b.proc->signal(SIGSTOP);
+      pause(f.detail);
+      b.proc->signal(SIGCONT);
+      return true;
+    default:
+      // The bridge's device faults (its plug-in's fault hook): STATE health error, at once.
+      f.detail = kBridgeDeviceFaultMs * 1e-3;
+      f.note += " via udp: bridge's device faulted";
+      b.proc->signal(SIGUSR1);
+      pause(f.detail);
+      return true;
   }
 }
 

@@ -78,6 +78,19 @@ int main(int argc, char** argv) {
   app.add_option("--max-rss-growth-mib", opt.max_rss_growth_mib, "resident memory growth bound");
   app.add_option("--max-gap-fraction", opt.max_gap_fraction,
                  "hand_state samples lost before the soak's reader, bound (0.05)");
+  app.add_option("--force-via", opt.force_via,
+                 "sim: the force devices in the daemon's process (the sim plug-in); udp: behind "
+                 "one hapticd-force-bridge each on loopback (the udp plug-in), faults through the "
+                 "bridges (default sim)")
+      ->check(CLI::IsMember({"sim", "udp"}));
+  app.add_option("--udp-watchdog-periods", opt.udp_watchdog_periods,
+                 "--force-via udp: watchdog_periods of the plug-in and the bridges (default 10)")
+      ->check(CLI::Range(1u, 1000u));
+  app.add_option("--bridge", opt.bridge_path,
+                 "hapticd-force-bridge for --force-via udp (default: next to the daemon)");
+  app.add_option("--kinds", opt.kinds,
+                 "inject only these fault kinds (comma-separated; default: every kind)")
+      ->delimiter(',');
   app.add_flag("-v,--verbose", opt.verbose, "print each fault as it is injected (stderr)");
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {

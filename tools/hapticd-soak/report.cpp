@@ -44,6 +44,7 @@ std::string format_json(const SoakReport& r) {
   o["ran_s"] = num(r.ran_s);
   o["seed"] = r.options.seed;
   o["domain_id"] = r.options.domain_id;
+  o["force_via"] = r.options.force_via;
   o["daemon"] = Json{{"started", r.daemon_started},
                      {"crashed", r.crashed},
                      {"exit_status", r.exit_status},
@@ -136,9 +137,12 @@ std::string format_json(const SoakReport& r) {
 std::string format_text(const SoakReport& r) {
   std::ostringstream o;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "hapticd-soak: %s, %.0f s (of %.0f), seed %llu, DDS domain %u\n",
+  std::snprintf(buf, sizeof buf,
+                "hapticd-soak: %s, %.0f s (of %.0f), seed %llu, DDS domain %u, force devices via "
+                "%s\n",
                 r.started_utc.c_str(), r.ran_s, r.options.duration_s,
-                static_cast<unsigned long long>(r.options.seed), r.options.domain_id);
+                static_cast<unsigned long long>(r.options.seed), r.options.domain_id,
+                r.options.force_via.c_str());
   o << buf;
   std::snprintf(buf, sizeof buf,
                 "daemon: %s, exit status %d, SIGTERM to exit %.3f s, hangs %llu (longest "

@@ -13,6 +13,7 @@
 
 #include "config_rewrite.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/common/ini.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
@@ -97,6 +98,39 @@ void Soak::set_up() {
         "without touch renders no force, so its force checks cannot pass");
   }
   set["touch.scene"] = scene;
+  if (opt_.force_via == "udp") {
+    // The same simulated units behind one bridge each, reached over loopback by the udp plug-in.
+    bridge_exe_ =
+        !opt_.bridge_path.empty()
+            ? opt_.bridge_path
+            : (fs::absolute(opt_.hapticd_path).parent_path() / "hapticd-force-bridge").string();
+    if (!fs::exists(bridge_exe_)) {
+      throw std::runtime_error(bridge_exe_ +
+                               ": no hapticd-force-bridge (build target hapticd-force-bridge, "
+                               "or --bridge PATH)");
+    }
+    const common::IniFile sim_ini =
+        common::IniFile::load((config_dir / "hapticd-sim.ini").string());
+    const char* sections[2] = {"wrist", "fingers"};
+    for (std::size_t i = 0; i < 2; ++i) {
+      const std::string profile =
+          (config_dir / sim_ini.get_string(sections[i], "profile")).lexically_normal().string();
+      const std::string items =
+          absolute_items(config_dir, sim_ini.opt_string(sections[i], "plugin_config").value_or(""));
+      bridges_[i].args = {"--plugin",           "sim",
+                          "--profile",          profile,
+                          "--plugin-config",    items,
+                          "--sigusr1-fault-ms", std::to_string(kBridgeDeviceFaultMs),
+                          "--watchdog-periods", std::to_string(opt_.udp_watchdog_periods)};
+      start_bridge(i, 0);
+      set[std::string(sections[i]) + ".plugin"] = "udp";
+      set[std::string(sections[i]) + ".plugin_config"] =
+          "bridge=127.0.0.1:" + std::to_string(bridges_[i].port) +
+          " watchdog_periods=" + std::to_string(opt_.udp_watchdog_periods);
+    }
+  } else if (opt_.force_via != "sim") {
+    throw std::runtime_error("force_via '" + opt_.force_via + "': sim or udp");
+  }
   write_text(work_ / "hapticd.ini", soak_config(config_dir, set));
 
   pcfg_.domain_id = opt_.domain_id;
@@ -113,6 +147,38 @@ void Soak::set_up() {
                                                   "--status-file", (work_ / "status").string()},
                          (work_ / "hapticd.log").string(), "file://" + dds_xml);
   report_.daemon_started = true;
+}
+
+void Soak::start_bridge(std::size_t device, std::uint16_t port) {
+  BridgeProcess& b = bridges_[device];
+  const std::string name = device == 0 ? "wrist" : "fingers";
+  const fs::path port_file = work_ / ("bridge-" + name + ".port");
+  std::error_code ec;
+  fs::remove(port_file, ec);
+  std::vector<std::string> args = b.args;
+  args.insert(args.end(),
+              {"--listen", "127.0.0.1:" + std::to_string(port), "--port-file", port_file.string()});
+  const std::string log =
+      (work_ / ("bridge-" + name + "-" + std::to_string(++b.starts) + ".log")).string();
+  tools::SpawnOptions o;
+  o.output_path = log;
+  o.die_with_parent = true;  // never outlives the soak
+  b.proc = std::make_unique<tools::ChildProcess>(bridge_exe_, args, o);
+  const auto end = now_ns() + 10'000'000'000ULL;
+  while (now_ns() < end) {
+    std::ifstream in(port_file);
+    unsigned p = 0;
+    if (in >> p && p > 0 && p < 65536) {
+      b.port = static_cast<std::uint16_t>(p);
+      return;
+    }
+    if (auto st = b.proc->poll_exit()) {
+      throw std::runtime_error("the " + name + " bridge exited (status " + std::to_string(*st) +
+                               ") before serving: see " + log);
+    }
+    std::this_thread::sleep_for(5ms);
+  }
+  throw std::runtime_error("the " + name + " bridge wrote no port within 10 s: see " + log);
 }
 
 void Soak::watch_daemon() {
@@ -198,6 +264,13 @@ void Soak::tear_down() {
       }
     }
   }
+  for (auto& b : bridges_) {
+    if (!b.proc) continue;
+    b.proc->signal(SIGCONT);  // one stopped by a fault that was cut short
+    b.proc->signal(SIGTERM);
+    if (!b.proc->wait_exit(3s)) (void)b.proc->kill_and_reap();
+    b.proc.reset();
+  }
   if (subs_) subs_->stop();
   client_.reset();
   subs_.reset();
@@ -227,6 +300,15 @@ void Soak::tear_down() {
 SoakReport Soak::run() {
   report_.started_utc = utc_now();
   try {
+    for (const auto& k : opt_.kinds) {
+      if (std::none_of(kFaultKinds.begin(), kFaultKinds.end(),
+                       [&](const FaultKind& fk) { return fk.name == k; })) {
+        std::string all;
+        for (const auto& fk : kFaultKinds)
+          all += (all.empty() ? "" : ", ") + std::string(fk.name);
+        throw std::runtime_error("--kinds: no fault kind '" + k + "' (kinds: " + all + ")");
+      }
+    }
     set_up();
     if (wait_running()) {
       const auto reply = client_->call(dds::kCmdEnableForces, "", 5s);
@@ -238,8 +320,11 @@ SoakReport Soak::run() {
       report_.start = snapshot(daemon_->pid());
       // The schedule: every kind once per round, rounds shuffled by the seed.
       std::vector<const FaultKind*> kinds;
-      for (const auto& k : kFaultKinds)
-        kinds.push_back(&k);
+      for (const auto& k : kFaultKinds) {
+        if (opt_.kinds.empty() ||
+            std::find(opt_.kinds.begin(), opt_.kinds.end(), k.name) != opt_.kinds.end())
+          kinds.push_back(&k);
+      }
       std::vector<const FaultKind*> bag;
       const double kTail = 3.0;
       std::uniform_real_distribution<double> gap(0.5 * opt_.fault_gap_s, 1.5 * opt_.fault_gap_s);

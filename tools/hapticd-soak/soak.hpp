@@ -26,6 +26,16 @@ struct SoakOptions {
   double max_rss_growth_mib = 16.0;
   double max_gap_fraction = 0.05;  ///< hand_state samples lost between daemon and us
   bool verbose = false;
+  /// Where the daemon's force devices are: "sim", the `sim` plug-in in its process; "udp", the
+  /// `udp` plug-in to one hapticd-force-bridge per device (serving the `sim` plug-in) on
+  /// loopback, and force_device_fault then kills a bridge, stops its replies (SIGSTOP) or faults
+  /// its device (SIGUSR1).
+  std::string force_via = "sim";
+  std::string bridge_path;  ///< hapticd-force-bridge; empty: next to the daemon executable
+  /// force_via udp: watchdog_periods of the plug-in and of the bridges (10 as shipped; a loaded
+  /// machine that starves the servo for longer trips them without a fault).
+  std::uint32_t udp_watchdog_periods = 10;
+  std::vector<std::string> kinds;  ///< the fault kinds injected; empty: every kind
 };
 
 /// One injected fault and what followed.

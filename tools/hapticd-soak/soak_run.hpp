@@ -20,6 +20,9 @@
 
 namespace hapticd::soak::detail {
 
+/// force_via udp: how long a bridge's device stays faulted after its SIGUSR1.
+inline constexpr unsigned kBridgeDeviceFaultMs = 250;
+
 /// The value at quantile `q` (0..1, nearest rank) of `v`; 0 when empty.
 double percentile(std::vector<double> v, double q);
 
@@ -54,6 +57,19 @@ class Soak {
   void calibration_replaced(FaultRecord& f, std::uint64_t start_ns);
   void slow_subscriber(FaultRecord& f, std::uint64_t start_ns);
   void force_device_fault(FaultRecord& f, std::uint64_t start_ns);
+  /// force_device_fault through a bridge (force_via udp): kills it (and starts a new one on the
+  /// same port), stops its replies (SIGSTOP, SIGCONT) or faults its device (SIGUSR1), by turns.
+  /// Returns false (with the note) when the bridge could not be restarted.
+  bool bridge_fault(FaultRecord& f, std::size_t device);
+  /// The current device fault's kind through a bridge: 0 killed, 1 stopped, 2 device faulted.
+  /// The devices alternate and the kinds cycle by threes, so three faults hold every kind and
+  /// six every kind on both devices.
+  [[nodiscard]] std::uint64_t bridge_fault_kind() const noexcept {
+    return (device_fault_count_ - 1) % 3;
+  }
+  /// Starts the bridge of `device` (0 wrist, 1 fingers) on 127.0.0.1:port (0: a free one) and
+  /// waits for its port; throws naming its log when it does not come up.
+  void start_bridge(std::size_t device, std::uint16_t port);
   /// A uniform draw in [a, b) from the seeded generator.
   double uniform(double a, double b);
   /// Waits for a force (wait_for_force), then starts the fault anew: its time and stale state.
@@ -109,8 +125,17 @@ class Soak {
   std::uint64_t t0_ns_ = 0;
   std::vector<double> stale_to_zero_s_;
   std::uint64_t device_fault_count_ = 0;  // alternates the wrist and the fingers
-  std::size_t next_event_ = 0;            // obs_.daemon_faults not yet matched to a fault
-  bool silent_ = false;                   // inside a silence counted as a hang
+  /// force_via udp: one hapticd-force-bridge per device (0 wrist, 1 fingers).
+  struct BridgeProcess {
+    std::unique_ptr<tools::ChildProcess> proc;
+    std::uint16_t port = 0;
+    std::vector<std::string> args;  ///< without --listen and --port-file
+    int starts = 0;
+  };
+  std::array<BridgeProcess, 2> bridges_;
+  std::string bridge_exe_;
+  std::size_t next_event_ = 0;  // obs_.daemon_faults not yet matched to a fault
+  bool silent_ = false;         // inside a silence counted as a hang
   bool dead_ = false;
 };
 
