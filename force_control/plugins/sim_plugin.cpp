@@ -20,6 +20,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/force_sim.hpp"
 #include "hapticd/force_control/force_device_abi.h"
+#include "plugin_items.hpp"
 
 namespace {
 
@@ -27,10 +28,7 @@ using hapticd::drivers::DeviceState;
 using hapticd::drivers::Status;
 namespace sim = hapticd::sim;
 
-void put(char* buf, std::size_t len, const std::string& what) noexcept {
-  if (buf == nullptr || len == 0) return;
-  std::snprintf(buf, len, "%s", what.c_str());
-}
+using hapticd::force::plugins::put;
 
 /// What plugin_config says, with relative paths resolved against `config_dir`.
 struct SimConfig {

@@ -36,15 +36,13 @@
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/force_control/force_device_abi.h"
 #include "hapticd/force_control/udp_protocol.hpp"
+#include "plugin_items.hpp"
 
 namespace {
 
 namespace udp = hapticd::force::udp;
 
-void put(char* buf, std::size_t len, const std::string& what) noexcept {
-  if (buf == nullptr || len == 0) return;
-  std::snprintf(buf, len, "%s", what.c_str());
-}
+using hapticd::force::plugins::put;
 
 using hapticd::drivers::monotonic_ns;
 
@@ -55,15 +53,7 @@ struct UdpConfig {
   std::uint32_t handshake_ms = 2000;
 };
 
-std::uint32_t number(const std::string& item, std::string_view value, unsigned long long lo,
-                     unsigned long long hi) {
-  const auto v = hapticd::common::parse_uint(value);
-  if (!v || *v < lo || *v > hi) {
-    throw std::runtime_error("plugin_config item '" + item + "': must be a whole number in " +
-                             std::to_string(lo) + ".." + std::to_string(hi));
-  }
-  return static_cast<std::uint32_t>(*v);
-}
+using hapticd::force::plugins::number;
 
 UdpConfig parse_config(const char* config) {
   UdpConfig c;

@@ -42,16 +42,14 @@
 
 #include "hapticd/common/text.hpp"
 #include "hapticd/force_control/force_device_abi.h"
+#include "plugin_items.hpp"
 #include "vht_sdk_includes.hpp"  // generated: the SDK's headers (HAPTICD_VHT_HEADERS)
 
 namespace {
 
 using Clock = std::chrono::steady_clock;  // CLOCK_MONOTONIC
 
-void put(char* buf, std::size_t len, const std::string& what) noexcept {
-  if (buf == nullptr || len == 0) return;
-  std::snprintf(buf, len, "%s", what.c_str());
-}
+using hapticd::force::plugins::put;
 
 std::int64_t now_ns() noexcept {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
@@ -67,15 +65,7 @@ struct VhtConfig {
   std::uint32_t stale_periods = 50;
 };
 
-std::uint32_t number(const std::string& item, std::string_view value, unsigned long long lo,
-                     unsigned long long hi) {
-  const auto v = hapticd::common::parse_uint(value);
-  if (!v || *v < lo || *v > hi) {
-    throw std::runtime_error("plugin_config item '" + item + "': must be a whole number in " +
-                             std::to_string(lo) + ".." + std::to_string(hi));
-  }
-  return static_cast<std::uint32_t>(*v);
-}
+using hapticd::force::plugins::number;
 
 int mode_of(const std::string& item, std::string_view value) {
   if (value == "idle") return GR_CONTROL_IDLE;
