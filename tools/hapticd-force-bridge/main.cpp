@@ -433,6 +433,12 @@ class Bridge {
           address(from).c_str(), wrist_ ? "wrist" : "fingers",
           static_cast<unsigned>(hello.period_us), static_cast<unsigned>(hello.watchdog_periods));
     send_welcome();
+    // The first STATE with the welcome: the plug-in's open waits for one and, welcomed, sends
+    // no more hellos. A bridge starved for its watchdog's periods right after the welcome (a
+    // loaded host) would otherwise end the session before any periodic STATE, and open would
+    // fail after handshake_ms (seen in hapticd-soak --force-via udp at load 17).
+    read_device();
+    send_state();
   }
 
   void send_welcome() {
