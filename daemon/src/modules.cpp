@@ -307,7 +307,54 @@ void check_device_kinds(const DaemonConfig& cfg) {
   }
 }
 
+namespace {
+
+/// One hand of a two-hand configuration as a one-hand configuration (its glove, model and devices
+/// in glove, hand, wrist and fingers), for the checks that read those.
+DaemonConfig one_hand_of(const DaemonConfig& cfg, const HandUnitConfig& unit) {
+  DaemonConfig one = cfg;
+  one.hands.clear();
+  one.glove = unit.glove;
+  one.hand = unit.hand;
+  one.wrist = unit.wrist;
+  one.fingers = unit.fingers;
+  return one;
+}
+
+void check_one_hand(const DaemonConfig& cfg);
+
+}  // namespace
+
+void refuse_two_hands(const DaemonConfig& cfg) {
+  if (cfg.hands.empty()) return;
+  throw std::runtime_error(
+      cfg.source +
+      ": [hand.right] and [hand.left]: two hands configured, and this hapticd drives one (the "
+      "two-hand servo, issue 17, is not built yet); configure one hand in [glove] (glove.side), "
+      "[hand], [wrist] and [fingers]");
+}
+
 void check_modules(const DaemonConfig& cfg) {
+  if (cfg.hands.empty()) {
+    check_one_hand(cfg);
+    return;
+  }
+  // Each hand's parts as a one-hand start would load them, the hand named in the message; then
+  // the refusal a start would give.
+  for (const auto& unit : cfg.hands) {
+    try {
+      check_one_hand(one_hand_of(cfg, unit));
+    } catch (const std::exception& e) {
+      throw std::runtime_error("[hand." + std::string(hand::side_name(unit.side)) +
+                               "]: " + e.what());
+    }
+  }
+  refuse_two_hands(cfg);
+}
+
+namespace {
+
+void check_one_hand(const DaemonConfig& cfg) {
   check_device_kinds(cfg);
   if (cfg.glove.transport != GloveTransport::kNone) {
     (void)drivers::load_glove_profile(cfg.glove.profile);
@@ -328,7 +375,10 @@ void check_modules(const DaemonConfig& cfg) {
   }
 }
 
+}  // namespace
+
 ModuleSet build_modules(const DaemonConfig& cfg) {
+  refuse_two_hands(cfg);
   ModuleSet m;
   // Glove.
   if (cfg.glove.transport != GloveTransport::kNone) {

@@ -45,10 +45,16 @@ struct ModuleSet {
 /// --check` calls it so that a configuration it passes also starts.
 void check_device_kinds(const DaemonConfig& cfg);
 
+/// A two-hand configuration ([hand.right], [hand.left]) is read and checked, but this daemon's
+/// servo drives one hand: throws naming the file and the sections (build_modules and check_modules
+/// call it, so that --check and a start agree).
+void refuse_two_hands(const DaemonConfig& cfg);
+
 /// What `hapticd --check` resolves of the modules without opening a device or importing a mesh:
 /// check_device_kinds, then the glove profile, the constraints, the force-device profiles, the
 /// wrist motion and the force settings and limits, each loaded as build_modules loads it (same
-/// errors).
+/// errors). Of a two-hand configuration, each hand's (the message names its section), then
+/// refuse_two_hands.
 void check_modules(const DaemonConfig& cfg);
 
 /// Everything but the sensor stage (that one is rebuilt on every calibration reload).

@@ -58,6 +58,10 @@ constexpr auto fingers_settings = [](auto& c) {
 constexpr auto hand_settings = [](auto& c) {
   return std::tie(c.hand.constraints_file, c.hand.length_m, c.hand.breadth_m, c.hand.project);
 };
+// A reload never changes how many hands the daemon drives (this build runs one: a two-hand file
+// is refused at start, modules.cpp refuse_two_hands).
+constexpr auto hand_count = [](auto& c) { return std::make_tuple(c.hands.size()); };
+constexpr auto fault_zeroes = [](auto& c) { return std::tie(c.force.fault_zeroes); };
 constexpr auto touch_scene = [](auto& c) { return std::tie(c.touch.scene); };
 constexpr auto dds_settings = [](auto& c) {
   return std::tie(c.dds.domain_id, c.dds.config_file, c.dds.ros2_mirrors, c.dds.security_enforce,
@@ -73,6 +77,8 @@ constexpr std::array kRestartOnly{
     restart_only<wrist_settings, whole<&DaemonConfig::wrist>>("[wrist]"),
     restart_only<fingers_settings, whole<&DaemonConfig::fingers>>("[fingers]"),
     restart_only<hand_settings, whole<&DaemonConfig::hand>>("[hand]"),
+    restart_only<hand_count, whole<&DaemonConfig::hands>>("[hand.right] and [hand.left]"),
+    restart_only<fault_zeroes, fault_zeroes>("force.fault_zeroes"),
     restart_only<touch_scene, whole<&DaemonConfig::touch>>("touch.scene"),
     restart_only<dds_settings, whole<&DaemonConfig::dds>>("[dds]"),
     restart_only<whole<&DaemonConfig::record>, whole<&DaemonConfig::record>>("[record]"),

@@ -256,3 +256,211 @@ TEST(Config, CommandLineOverridesApplyAfterTheFile) {
 
 }  // namespace
 }  // namespace hapticd::daemon
+
+namespace hapticd::daemon {
+namespace {
+
+// A two-hand configuration: each hand's glove, model and devices in its own section, keyed as the
+// one-hand sections' keys (hand.SIDE.glove.*, hand.SIDE.wrist.*, hand.SIDE.fingers.*, and the
+// [hand] keys directly). Lines: [hand.right] 3, right_extra 15, [hand.left] 15 (+ the extra's
+// lines), left_extra 25 (with no right_extra).
+std::string two_hands(const std::string& right_extra = "", const std::string& left_extra = "") {
+  return "[force]\nsettings_file = f.ini\n"
+         "[hand.right]\n"
+         "glove.transport = serial\nglove.device = /dev/serial/by-id/usb-FTDI_A1-if00-port0\n"
+         "glove.profile = p.ini\nglove.calibration_file = r.ini\n"
+         "length_m = 0.2\nwrist.kind = plugin\nwrist.plugin = sim\nwrist.profile = w.ini\n"
+         "fingers.kind = plugin\nfingers.plugin = sim\nfingers.profile = g.ini\n" +
+         right_extra +
+         "[hand.left]\n"
+         "glove.transport = serial\nglove.device = /dev/serial/by-id/usb-FTDI_B2-if00-port0\n"
+         "glove.profile = p.ini\nglove.calibration_file = l.ini\n"
+         "breadth_m = 0.08\nwrist.kind = plugin\nwrist.plugin = sim\nwrist.profile = w.ini\n"
+         "wrist.plugin_config = motion=m.ini\n" +
+         left_extra;
+}
+
+/// `text` with its first `from` replaced by `to`.
+std::string with(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+const std::string kBesideTwoHands =
+    ": a one-hand section beside [hand.right] and [hand.left]: in a two-hand configuration each "
+    "hand's glove, model and force devices are keys of its own section (hand.right.glove.device, "
+    "hand.left.wrist.kind, ...)";
+
+TEST(ConfigTwoHands, EachHandIsReadIntoItsUnitBoundToItsSide) {
+  const auto cfg = parse_config(two_hands(), "t.ini", "/etc/hapticd");
+  ASSERT_EQ(cfg.hands.size(), 2u);
+  const auto& r = cfg.hands[0];
+  const auto& l = cfg.hands[1];
+  EXPECT_EQ(r.side, hand::Side::kRight);
+  EXPECT_EQ(l.side, hand::Side::kLeft);
+  EXPECT_EQ(r.glove.side, hand::Side::kRight);
+  EXPECT_EQ(l.glove.side, hand::Side::kLeft);
+  EXPECT_EQ(r.glove.side_source, "t.ini:3: [hand.right]");
+  EXPECT_EQ(l.glove.side_source, "t.ini:15: [hand.left]");
+  EXPECT_EQ(r.glove.device, "/dev/serial/by-id/usb-FTDI_A1-if00-port0");
+  EXPECT_EQ(l.glove.device, "/dev/serial/by-id/usb-FTDI_B2-if00-port0");
+  EXPECT_EQ(r.glove.calibration_file, "/etc/hapticd/r.ini");
+  EXPECT_EQ(l.glove.calibration_file, "/etc/hapticd/l.ini");
+  EXPECT_DOUBLE_EQ(r.hand.length_m, 0.2);
+  EXPECT_DOUBLE_EQ(l.hand.length_m, HandConfig{}.length_m);
+  EXPECT_DOUBLE_EQ(l.hand.breadth_m, 0.08);
+  EXPECT_EQ(r.wrist.kind, ForceDeviceSource::kPlugin);
+  EXPECT_EQ(r.fingers.kind, ForceDeviceSource::kPlugin);
+  EXPECT_EQ(l.fingers.kind, ForceDeviceSource::kNone);
+  EXPECT_EQ(l.wrist.plugin_config, "motion=m.ini");
+  EXPECT_EQ(l.wrist.config_dir, "/etc/hapticd");
+  // The one-hand fields stay at their defaults: no glove, no device outside the hands.
+  EXPECT_EQ(cfg.glove.transport, GloveTransport::kNone);
+  EXPECT_EQ(cfg.wrist.kind, ForceDeviceSource::kNone);
+  // The default: a fault in one hand zeroes both.
+  EXPECT_EQ(cfg.force.fault_zeroes, FaultScope::kBoth);
+  const auto own = parse_config(with(two_hands(), "[force]\n", "[force]\nfault_zeroes = own\n"),
+                                "t.ini", "/etc/hapticd");
+  EXPECT_EQ(own.force.fault_zeroes, FaultScope::kOwn);
+  EXPECT_EQ(error_of("[force]\nfault_zeroes = left\n"),
+            "test.ini:2: key 'force.fault_zeroes' = 'left': not one of both|own");
+  // A --set reaches a hand's key by its full name.
+  const auto set =
+      parse_config(two_hands(), "t.ini", "/etc/hapticd", {"hand.left.glove.read_timeout_ms=20"});
+  EXPECT_EQ(set.hands[1].glove.read_timeout_ms, 20u);
+  EXPECT_EQ(set.hands[0].glove.read_timeout_ms, GloveConfig{}.read_timeout_ms);
+}
+
+TEST(ConfigTwoHands, AOneHandConfigurationStaysOneHand) {
+  for (const char* file : {"/hapticd.ini", "/hapticd-sim.ini"}) {
+    const auto cfg = load_config(std::string(HAPTICD_CONFIG_DIR) + file);
+    EXPECT_TRUE(cfg.hands.empty()) << file;
+  }
+  const auto left = parse_config("[glove]\ntransport = none\nside = left\n", "t.ini", "/x");
+  EXPECT_TRUE(left.hands.empty());
+  EXPECT_EQ(left.glove.side, hand::Side::kLeft);
+}
+
+TEST(ConfigTwoHands, BadValuesNameTheHandsKey) {
+  EXPECT_EQ(error_of(two_hands("breadth_m = 2\n")),
+            "test.ini:15: key 'hand.right.breadth_m' = '2': out of range [0.05, 0.15]");
+  EXPECT_EQ(error_of(two_hands("", "glove.port = 0\n")),
+            "test.ini:25: key 'hand.left.glove.port' = '0': out of range [1, 65535]");
+  EXPECT_EQ(error_of(two_hands("glove.side = right\n")),
+            "test.ini:15: key 'hand.right.glove.side' = 'right': a hand's side is its section's: "
+            "[hand.right] binds its glove to that hand (drop this key)");
+  EXPECT_EQ(error_of(two_hands("colour = red\n")),
+            "test.ini:15: key 'hand.right.colour' = 'red': unknown key");
+  // [hand] right.length_m is not a key of [hand.right].
+  EXPECT_EQ(error_of("[hand]\nright.length_m = 0.2\n"),
+            "test.ini:2: key 'hand.right.length_m' = '0.2': unknown key");
+  EXPECT_EQ(error_of("[hand.middle]\nlength_m = 0.2\n"),
+            "test.ini:1: unknown section [hand.middle]");
+  // The one-hand cross-key checks, by the hand's key names.
+  EXPECT_EQ(error_of(two_hands("", "fingers.kind = plugin\nfingers.profile = g.ini\n")),
+            "test.ini: key 'hand.left.fingers.plugin' is required when hand.left.fingers.kind is "
+            "plugin");
+  EXPECT_EQ(error_of("[hand.right]\nglove.transport = tcp\nglove.port = 1\n"
+                     "glove.calibration_file = c.ini\n[hand.left]\n"),
+            "test.ini: key 'hand.right.glove.profile' is required when a glove is configured");
+}
+
+TEST(ConfigTwoHands, BothHandsOrOneInTheOneHandSections) {
+  EXPECT_EQ(error_of("[hand.left]\nlength_m = 0.2\n"),
+            "test.ini:1: [hand.left] without [hand.right]: a two-hand configuration names both "
+            "hands; one hand is configured in [glove] (glove.side = left for a left one), [hand], "
+            "[wrist] and [fingers]");
+  try {
+    (void)parse_config("", "t.ini", "/etc/hapticd", {"hand.left.length_m=0.2"});
+    ADD_FAILURE() << "half a two-hand configuration from --set was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("--set hand.left.length_m: key 'hand.left.length_m' = "
+                                          "'0.2': [hand.left] without [hand.right]: ",
+                                          0),
+              0u)
+        << e.what();
+  }
+  EXPECT_EQ(error_of(two_hands() + "[glove]\ndeadband = false\n"),
+            "test.ini:25: [glove]" + kBesideTwoHands);
+  EXPECT_EQ(error_of("[wrist]\nkind = none\n" + two_hands()),
+            "test.ini:1: [wrist]" + kBesideTwoHands);
+  try {
+    (void)parse_config(two_hands(), "t.ini", "/etc/hapticd", {"glove.deadband=false"});
+    ADD_FAILURE() << "a one-hand --set beside two hands was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "--set glove.deadband: key 'glove.deadband' = 'false'" + kBesideTwoHands);
+  }
+  // Each hand has its glove.
+  EXPECT_EQ(error_of(with(two_hands(), "serial\nglove.device = /dev/serial/by-id/usb-FTDI_B2",
+                          "none\nglove.device = /dev/serial/by-id/usb-FTDI_B2")),
+            "test.ini: key 'hand.left.glove.transport' = 'none': each hand of a two-hand "
+            "configuration has its glove (serial, tcp or usb)");
+}
+
+// Devices are bound to their hand by identity, never by the order they were found in, and no
+// device serves both hands.
+TEST(ConfigTwoHands, DevicesAreBoundByIdentityAndNeverShared) {
+  const std::string left_tty = "/dev/serial/by-id/usb-FTDI_B2-if00-port0";
+  EXPECT_EQ(
+      error_of(with(two_hands(), left_tty, "/dev/ttyUSB1")),
+      "test.ini: key 'hand.left.glove.device' = '/dev/ttyUSB1': names the port by discovery order "
+      "(the kernel numbers ttyUSB/ttyACM as they appear), so the gloves could swap hands: bind it "
+      "by identity, /dev/serial/by-id/... (or /dev/serial/by-path/...)");
+  EXPECT_NE(error_of(with(two_hands(), left_tty, "/dev/ttyACM0")), "no error");
+  EXPECT_EQ(error_of(with(two_hands(), left_tty, "/dev/ttyUSB1-left")), "no error");
+  EXPECT_EQ(
+      error_of(with(two_hands(), left_tty, "/dev/serial/by-path/pci-0000:00:14.0-usb-0:2:1.0")),
+      "no error");
+  // A one-hand configuration may still name /dev/ttyUSB0 (one glove cannot swap).
+  EXPECT_EQ(error_of("[glove]\ntransport = serial\ndevice = /dev/ttyUSB0\nprofile = p\n"
+                     "calibration_file = c\n"),
+            "no error");
+  // The same tty, USB bridge, TCP port or calibration file for both hands.
+  EXPECT_EQ(error_of(with(two_hands(), "FTDI_B2", "FTDI_A1")),
+            "test.ini: key 'hand.right.glove.device' and key 'hand.left.glove.device' = "
+            "'/dev/serial/by-id/usb-FTDI_A1-if00-port0': one glove cannot be both hands");
+  const std::string usb = "glove.transport = usb\nglove.profile = p\n";
+  EXPECT_EQ(
+      error_of("[hand.right]\n" + usb + "glove.device = serial:A\nglove.calibration_file = r\n" +
+               "[hand.left]\n" + usb + "glove.calibration_file = l\n"),
+      "test.ini: key 'hand.left.glove.device' = '': with two hands each USB glove is bound "
+      "by its FTDI serial number (serial:SERIAL), never the first bridge found");
+  EXPECT_EQ(
+      error_of("[hand.right]\n" + usb + "glove.device = serial:A\nglove.calibration_file = r\n" +
+               "[hand.left]\n" + usb + "glove.device = serial:A\nglove.calibration_file = l\n"),
+      "test.ini: key 'hand.right.glove.device' and key 'hand.left.glove.device' = "
+      "'serial:A': one glove cannot be both hands");
+  EXPECT_EQ(
+      error_of("[hand.right]\n" + usb + "glove.device = serial:A\nglove.calibration_file = r\n" +
+               "[hand.left]\n" + usb + "glove.device = serial:B\nglove.calibration_file = l\n"),
+      "no error");
+  const std::string tcp = "glove.transport = tcp\nglove.profile = p\n";
+  EXPECT_EQ(error_of("[hand.right]\n" + tcp + "glove.port = 7000\nglove.calibration_file = r\n" +
+                     "[hand.left]\n" + tcp + "glove.port = 7000\nglove.calibration_file = l\n"),
+            "test.ini: key 'hand.right.glove.port' and key 'hand.left.glove.port' = '7000': both "
+            "hands' gloves on one address: each glove has its own port");
+  EXPECT_EQ(error_of("[hand.right]\n" + tcp + "glove.port = 7000\nglove.calibration_file = r\n" +
+                     "[hand.left]\n" + tcp + "glove.port = 7001\nglove.calibration_file = l\n"),
+            "no error");
+  EXPECT_EQ(error_of(with(two_hands(), "calibration_file = l.ini", "calibration_file = r.ini")),
+            "test.ini: key 'hand.right.glove.calibration_file' and key "
+            "'hand.left.glove.calibration_file' = '/etc/hapticd/r.ini': a calibration is of one "
+            "hand (its `hand`): each hand has its own file");
+  // Two sims are two devices; any other plug-in with one configuration twice is one device.
+  const std::string sim = "wrist.plugin = sim\n";
+  const std::string both_udp =
+      with(with(with(two_hands(), sim, "wrist.plugin = udp\nwrist.plugin_config = host=h1\n"), sim,
+                "wrist.plugin = udp\n"),
+           "motion=m.ini", "host=h1");
+  EXPECT_EQ(error_of(both_udp),
+            "test.ini: key 'hand.right.wrist.plugin_config' and key "
+            "'hand.left.wrist.plugin_config' = 'host=h1': the same plug-in (udp) with the same "
+            "configuration would drive one device from both hands");
+  EXPECT_EQ(error_of(with(both_udp, "host=h1", "host=h2")), "no error");
+}
+
+}  // namespace
+}  // namespace hapticd::daemon

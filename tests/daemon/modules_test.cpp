@@ -163,6 +163,47 @@ TEST(ModulesForce, CheckRefusesAProfileOfTheWrongKind) {
   }
 }
 
+// A two-hand configuration: hapticd --check loads each hand's parts as a one-hand start would,
+// naming the hand's section in an error, and then refuses as the start does (this daemon drives
+// one hand); build_modules refuses before it opens anything.
+TEST(ModulesTwoHands, CheckLoadsEachHandThenRefusesAsTheStartDoes) {
+  const std::string hand =
+      "glove.transport = tcp\nglove.profile = devices/cyberglove2-22.ini\n"
+      "constraints_file = hand/constraints.ini\n"
+      "wrist.kind = plugin\nwrist.plugin = sim\n"
+      "wrist.profile = devices/cyberforce.ini\n";
+  const std::string text = "[force]\nsettings_file = force_control.ini\n[hand.right]\n" + hand +
+                           "glove.port = 7000\nglove.calibration_file = r.ini\n[hand.left]\n" +
+                           hand + "glove.port = 7001\nglove.calibration_file = l.ini\n";
+  const auto refused = [](const DaemonConfig& cfg, bool check) {
+    try {
+      if (check) {
+        check_modules(cfg);
+      } else {
+        (void)build_modules(cfg);
+      }
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const auto cfg = parse_config(text, "modules_test.ini", HAPTICD_CONFIG_DIR);
+  const std::string two =
+      "modules_test.ini: [hand.right] and [hand.left]: two hands configured, and this hapticd "
+      "drives one (the two-hand servo, issue 17, is not built yet); configure one hand in [glove] "
+      "(glove.side), [hand], [wrist] and [fingers]";
+  EXPECT_EQ(refused(cfg, true), two);
+  EXPECT_EQ(refused(cfg, false), two);
+  // The left hand's wrist profile is a finger device's: named with its hand before the refusal.
+  const auto bad =
+      parse_config(text.substr(0, text.rfind("devices/cyberforce.ini")) + "devices/cybergrasp.ini" +
+                       text.substr(text.rfind("devices/cyberforce.ini") + 22),
+                   "modules_test.ini", HAPTICD_CONFIG_DIR);
+  const std::string msg = refused(bad, true);
+  EXPECT_EQ(msg.rfind("[hand.left]: ", 0), 0u) << msg;
+  EXPECT_NE(msg.find("not a wrist device profile"), std::string::npos) << msg;
+}
+
 // glove.side and the calibration's hand: the sensor stage (start, reload, set_calibration_file)
 // takes only a calibration of the glove's side, and the refusal names the file, its hand and
 // where glove.side was set.

@@ -94,6 +94,18 @@ std::vector<Case> cases() {
        {"[dds]"},
        true,
        same<&DaemonConfig::dds, &DdsConfig::domain_id>},
+      {"force.fault_zeroes",
+       [](auto& c) { c.force.fault_zeroes = FaultScope::kOwn; },
+       {"force.fault_zeroes"},
+       true,
+       same<&DaemonConfig::force, &ForceConfig::fault_zeroes>},
+      {"two hands",
+       [](auto& c) { c.hands.resize(2); },
+       {"[hand.right] and [hand.left]"},
+       true,
+       [](const DaemonConfig& a, const DaemonConfig& b) {
+         return a.hands.size() == b.hands.size();
+       }},
       // Reloadable: applied, never warned about.
       {"loop.stale_timeout_ms",
        [](auto& c) { c.loop.stale_timeout_ms = 30; },

@@ -98,9 +98,18 @@ struct ForceDeviceConfig {
   std::uint32_t plugin_call_budget_us = 500;
 };
 
+/// force.fault_zeroes, two hands only: what a fault in one hand zeroes. That hand's forces ramp to
+/// zero whatever this says (its own force controller latched the fault).
+enum class FaultScope : std::uint8_t {
+  kBoth,  ///< both hands' forces (the default: a user holding an object with both hands should not
+          ///< feel one side vanish while the other still pushes)
+  kOwn,   ///< only the faulted hand's; the other hand's forces go on
+};
+
 struct ForceConfig {
   bool enable_on_start = false;  ///< forces on without an explicit enable command
   std::string settings_file;     ///< force_control settings (ramps, fault handling), absolute
+  FaultScope fault_zeroes = FaultScope::kBoth;  ///< force.fault_zeroes: both | own (two hands)
 };
 
 /// The [touch] section: the scene, and how its meshes are imported, as collision's MeshLimits
@@ -146,7 +155,25 @@ struct LogConfig {
   LogLevel level = LogLevel::kInfo;
 };
 
+/// One hand of a two-hand configuration, section [hand.right] or [hand.left]: its glove
+/// (hand.SIDE.glove.*, the [glove] keys but side, which the section gives), its model
+/// (hand.SIDE.constraints_file, length_m, breadth_m, project: the [hand] keys) and its force
+/// devices (hand.SIDE.wrist.*, hand.SIDE.fingers.*: the [wrist] and [fingers] keys). Each device is
+/// bound to its side by identity (a by-id or by-path tty, a USB serial number, its own TCP port,
+/// its own plug-in configuration), never by discovery order (config.cpp checks).
+struct HandUnitConfig {
+  hand::Side side = hand::Side::kRight;
+  GloveConfig glove;  ///< glove.side = side, glove.side_source names the section
+  HandConfig hand;
+  ForceDeviceConfig wrist;
+  ForceDeviceConfig fingers;
+};
+
 /// The whole configuration. Relative paths in the file are resolved against the file's folder.
+/// A one-hand configuration has its hand in glove, hand, wrist and fingers ([glove], [hand],
+/// [wrist], [fingers]) and `hands` empty; a two-hand one has both in `hands` (sections
+/// [hand.right] and [hand.left]; the one-hand sections are then refused and glove, hand, wrist and
+/// fingers stay at their defaults: no glove, no force device).
 struct DaemonConfig {
   std::string source;  ///< the file this came from
   LoopConfig loop;
@@ -156,6 +183,8 @@ struct DaemonConfig {
   ForceDeviceConfig wrist;
   ForceDeviceConfig fingers;
   ForceConfig force;
+  /// [hand.right] and [hand.left], right first; empty in a one-hand configuration.
+  std::vector<HandUnitConfig> hands;
   TouchSceneConfig touch;
   DdsConfig dds;
   RecordConfig record;
@@ -176,5 +205,6 @@ DaemonConfig parse_config(std::string_view text, const std::string& name,
 std::string_view to_string(RtPolicy p) noexcept;
 std::string_view to_string(GloveTransport t) noexcept;
 std::string_view to_string(ForceDeviceSource k) noexcept;
+std::string_view to_string(FaultScope s) noexcept;
 
 }  // namespace hapticd::daemon
