@@ -1,6 +1,7 @@
 // The servo thread's loop and its tick: latest glove sample (its deadband hold) -> calibration ->
 // mapping, projection, FK with the wrist pose -> touch -> force -> devices -> hand state to the
-// publisher.
+// publisher, for one hand or for two in the same tick (each hand its own stages and devices; the
+// cross-hand fault rule, force.fault_zeroes, in one place: Servo::couple_hands).
 #pragma once
 
 #include <atomic>
@@ -8,6 +9,7 @@
 #include <memory>
 
 #include "hand_state.hpp"
+#include "hapticd/daemon/config.hpp"
 #include "hapticd/daemon/dds/spsc_ring.hpp"
 #include "log.hpp"
 #include "loop_stats.hpp"
@@ -88,6 +90,12 @@ struct ServoStages {
   StateSink* sink = nullptr;      ///< not owned
 };
 
+/// One hand of a servo: its stages and the glove buffer its acquisition thread writes (not owned).
+struct ServoHand {
+  ServoStages stages;
+  TripleBuffer<GloveInput>* glove = nullptr;
+};
+
 /// A small summary for the control thread (status line, status command, watchdog decisions).
 struct ServoStatus {
   std::uint64_t ticks = 0;
@@ -113,12 +121,23 @@ struct ServoStatus {
   /// is neither (no touch stage, no hand yet).
   bool exploring = false;
   std::array<double, 3> explore_point_m{};
+  /// Two hands, force.fault_zeroes = both: this hand's forces are held at zero because the other
+  /// hand's force stage has latched a fault (they re-arm once it clears).
+  bool held_by_other_hand = false;
 };
 
 class Servo {
  public:
+  /// One hand.
   Servo(ServoStages stages, TripleBuffer<GloveInput>& glove, const ServoParams& params,
         std::uint64_t period_ns);
+  /// Two hands (kMaxHands) in one tick, in this order (hand index 0 and 1 below): each its own
+  /// glove, calibration, pose, touch, force stage and devices; `fault_zeroes` says whether a fault
+  /// latched by one hand's force stage zeroes the other hand's forces too.
+  Servo(std::array<ServoHand, 2> hands, FaultScope fault_zeroes, const ServoParams& params,
+        std::uint64_t period_ns);
+  static constexpr std::size_t kMaxHands = 2;
+  [[nodiscard]] std::size_t hand_count() const noexcept { return hand_count_; }
   ~Servo();
   Servo(const Servo&) = delete;
   Servo& operator=(const Servo&) = delete;
@@ -135,9 +154,10 @@ class Servo {
   // ---- control thread (any one non-RT thread) -------------------------------------------------
   /// Offers a prepared sensor stage (a new calibration). The servo thread takes it at its next
   /// tick. Returns false (and hands the stage back) while a previous offer is still pending.
-  bool offer_sensor_stage(std::unique_ptr<SensorStage>& stage) noexcept;
+  /// `hand`: which hand's (0 with one hand), below too.
+  bool offer_sensor_stage(std::unique_ptr<SensorStage>& stage, std::size_t hand = 0) noexcept;
   /// True once the last offered stage is in force (nothing pending).
-  [[nodiscard]] bool sensor_swap_done() const noexcept;
+  [[nodiscard]] bool sensor_swap_done(std::size_t hand = 0) const noexcept;
   /// Offers a prepared touch stage (a new scene). The servo thread takes it at its next tick:
   /// the new world's proxies start on the tracked fingertips (no force jump) and enabled forces
   /// ramp down, re-arm and ramp back in. A stage that continues the one in force
@@ -145,24 +165,27 @@ class Servo {
   /// re-seated, and the forces on, changing no faster than the force stage's rate limits. Returns
   /// false (and hands the stage back) while a previous offer is pending or the previous stage is
   /// not collected yet.
-  bool offer_touch_stage(std::unique_ptr<TouchStage>& stage) noexcept;
+  bool offer_touch_stage(std::unique_ptr<TouchStage>& stage, std::size_t hand = 0) noexcept;
   /// True once the last offered touch stage is in force (nothing pending).
-  [[nodiscard]] bool touch_swap_done() const noexcept;
-  /// Offers a guidance (a path and its settings, or one that is off) for the force stage; the
-  /// servo thread takes it at its next tick and keeps it until the next one. False (and `g`
-  /// handed back) while a previous offer is pending.
+  [[nodiscard]] bool touch_swap_done(std::size_t hand = 0) const noexcept;
+  /// Offers a guidance (a path and its settings, or one that is off) for the force stage (of
+  /// hand 0); the servo thread takes it at its next tick and keeps it until the next one. False
+  /// (and `g` handed back) while a previous offer is pending.
   bool offer_guidance(std::unique_ptr<force::Guidance>& g) noexcept;
   /// True once the last offered guidance is in force.
   [[nodiscard]] bool guidance_swap_done() const noexcept;
   /// Frees the stages the servo thread swapped out, if any (never on the servo thread).
   void collect_retired() noexcept;
   void set_params(const ServoParams& p) noexcept { params_in_.write(p); }
+  /// Every hand's forces.
   void request_forces(bool enabled) noexcept;
-  /// Latest status (false: nothing new since the last call).
-  bool status(ServoStatus& out) noexcept { return status_out_.read(out); }
-  /// The oldest fault episode whose force has reached zero and that was not taken yet (false:
-  /// none). The servo thread queues them in a lock-free ring of kFaultRing; one more than that
-  /// untaken is dropped and counted (faults_dropped()).
+  /// Latest status of `hand` (false: nothing new since the last call).
+  bool status(ServoStatus& out, std::size_t hand = 0) noexcept {
+    return hand < hand_count_ && lanes_[hand].status_out.read(out);
+  }
+  /// The oldest fault episode (of either hand: FaultEpisode::hand) whose force has reached zero
+  /// and that was not taken yet (false: none). The servo thread queues them in a lock-free ring of
+  /// kFaultRing; one more than that untaken is dropped and counted (faults_dropped()).
   bool take_fault(FaultEpisode& out) noexcept { return faults_.try_pop(out); }
   [[nodiscard]] std::uint64_t faults_dropped() const noexcept { return faults_.dropped(); }
   static constexpr std::size_t kFaultRing = 64;
@@ -173,38 +196,59 @@ class Servo {
   [[nodiscard]] std::uint64_t period_ns() const noexcept { return period_ns_; }
 
  private:
-  void take_swaps() noexcept;
-  void time_fault(std::uint64_t now_ns) noexcept;
+  /// One hand's part of the servo: its stages, slots and tick state.
+  struct Lane {
+    ServoStages stages;
+    TripleBuffer<GloveInput>* glove = nullptr;
+    HandoverSlot<SensorStage> sensor_slot;  // stages.sensor is the one in force
+    HandoverSlot<TouchStage> touch_slot;    // stages.touch is the one in force
+    TripleBuffer<ServoStatus> status_out;
+    // Tick state (servo thread only).
+    GloveInput glove_in{};
+    std::uint64_t last_glove_seq = 0;
+    std::uint64_t wrist_time_ns = 0;  ///< sample time of the last good wrist reading
+    Eigen::Vector3d wrist_position_m{Eigen::Vector3d::Zero()};  ///< and its position
+    force::FaultReason force_fault = force::FaultReason::kNone;
+    bool was_stale = true;
+    bool stale = true;  ///< this tick's verdict
+    bool wrist_fault = false;
+    bool wrist_write_fault = false;
+    bool fingers_write_fault = false;
+    bool calibrated = false;
+    bool held = false;  ///< its forces held at zero by the other hand's fault (couple_hands)
+    HandStateRecord state{};
+    FaultEpisode episode{};     ///< the fault episode being timed (episode_open)
+    bool episode_open = false;  ///< latched, its zero not sent yet
+  };
 
-  ServoStages stages_;
-  HandoverSlot<SensorStage> sensor_slot_;  // stages_.sensor is the one in force
-  HandoverSlot<TouchStage> touch_slot_;    // stages_.touch is the one in force
+  void take_swaps() noexcept;
+  /// Steps 1 to 6 of the tick for one hand: glove, calibration, wrist, pose, touch, force (with
+  /// its own hard stop).
+  void compute_hand(Lane& lane, std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept;
+  /// The cross-hand rule (force.fault_zeroes = both), the one place that reads both force stages'
+  /// fault latches: while one hand's stage has a fault latched, the other hand's forces are
+  /// switched off in its force stage (so that they re-arm and ramp in once the fault clears) and
+  /// its command is held under the faulted hand's fault ramp (1 at the fault's time zero, 0 at
+  /// fault_ramp_s), then zero from the same hard stop on. The force stages alone decide faults.
+  void couple_hands(std::uint64_t now_ns) noexcept;
+  /// Steps 7 and 8 for one hand: the fault timing, the devices, the hand state and status out.
+  void output_hand(Lane& lane, std::size_t index, std::uint64_t now_ns) noexcept;
+  void time_fault(Lane& lane, std::size_t index, std::uint64_t now_ns) noexcept;
+  [[nodiscard]] std::uint64_t hard_stop_ns() const noexcept;
+
+  std::array<Lane, kMaxHands> lanes_;
+  std::size_t hand_count_ = 1;
+  FaultScope fault_zeroes_ = FaultScope::kBoth;
   HandoverSlot<force::Guidance> guide_slot_;
   std::unique_ptr<force::Guidance> guide_;  // the guidance in force (the force stage points at it)
-  TripleBuffer<GloveInput>& glove_;
   TripleBuffer<ServoParams> params_in_;
-  TripleBuffer<ServoStatus> status_out_;
   std::atomic<int> force_request_{-1};  // -1 none, 0 disable, 1 enable
   ServoParams params_;
   std::uint64_t period_ns_;
   LoopStats stats_;
   RtLog log_;
   dds::SpscRing<FaultEpisode, kFaultRing> faults_;
-
-  // Tick state (servo thread only).
-  GloveInput glove_in_{};
-  std::uint64_t last_glove_seq_ = 0;
-  std::uint64_t wrist_time_ns_ = 0;  ///< sample time of the last good wrist reading
-  Eigen::Vector3d wrist_position_m_{Eigen::Vector3d::Zero()};  ///< and its position
-  force::FaultReason force_fault_ = force::FaultReason::kNone;
-  bool was_stale_ = true;
-  bool wrist_write_fault_ = false;
-  bool fingers_write_fault_ = false;
-  bool calibrated_ = false;
-  bool forces_enabled_ = false;
-  HandStateRecord state_{};
-  FaultEpisode episode_{};     ///< the fault episode being timed (episode_open_)
-  bool episode_open_ = false;  ///< latched, its zero not sent yet
+  bool forces_enabled_ = false;  // servo thread only
 };
 
 }  // namespace hapticd::daemon

@@ -148,6 +148,7 @@ struct FaultEpisode {
   std::uint64_t bound_ns = 0;       ///< from input_ns to zero force
   std::uint64_t zero_ns = 0;        ///< the first tick that sent all-zero force (0: none)
   double force_n = 0.0;             ///< the largest force the fault ramped down from
+  std::uint8_t hand = 0;  ///< which hand's force stage (the servo's hand index; 0 with one hand)
 };
 
 /// Everything the force stage's fault checks read besides the hand and touch, as the tick measured

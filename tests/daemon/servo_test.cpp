@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <alloc_counter.hpp>
 #include <atomic>
 #include <servo_fakes.hpp>
@@ -76,10 +77,12 @@ struct FakeForce final : ForceStage {
     out.fault = fault_time_ns != 0 && sig.now_ns >= fault_time_ns;
     out.fault_time_ns = out.fault ? fault_time_ns : 0;
     out.fault_reason = out.fault ? force::FaultReason::kExternal : force::FaultReason::kNone;
+    out.fault_seq = out.fault ? fault_seq : 0;
   }
   bool enabled = false;
   int disables = 0;
   std::uint64_t fault_time_ns = 0;
+  std::uint64_t fault_seq = 0;  ///< reported with a fault (0: no episode to time)
   double value = 2.0;
   ForceSignals signals{};
 };
@@ -106,10 +109,19 @@ struct FakeSink final : StateSink {
   int pushes = 0;
 };
 
-struct Rig {
-  Rig() {
+ServoParams test_params() {
+  ServoParams p;
+  p.stale_timeout_ns = 100 * kMs;
+  p.fault_ramp_s = 0.02;
+  return p;
+}
+
+/// One hand's fakes: its glove buffer, its devices and sink, and the stages built on them.
+struct FakeHandSet {
+  /// The stages on these fakes (the sensor stage's gain `gain_rad` per count).
+  ServoStages stages(double gain_rad) {
     ServoStages st;
-    auto s = std::make_unique<FakeSensor>(0.01);
+    auto s = std::make_unique<FakeSensor>(gain_rad);
     sensor = s.get();
     st.sensor = std::move(s);
     st.hand = std::make_unique<FakeHand>();
@@ -120,10 +132,7 @@ struct Rig {
     st.wrist = &wrist;
     st.fingers = &fingers;
     st.sink = &sink;
-    ServoParams p;
-    p.stale_timeout_ns = 100 * kMs;
-    p.fault_ramp_s = 0.02;
-    servo = std::make_unique<Servo>(std::move(st), glove, p, kMs);
+    return st;
   }
   void record(std::uint64_t t_ns, std::uint16_t value = 100, DeviceHealth h = DeviceHealth::kOk) {
     GloveInput in;
@@ -141,8 +150,12 @@ struct Rig {
   FakeSink sink;
   FakeSensor* sensor = nullptr;
   FakeForce* force = nullptr;
-  std::unique_ptr<Servo> servo;
   std::uint64_t seq = 0;
+};
+
+struct Rig : FakeHandSet {
+  Rig() : servo(std::make_unique<Servo>(stages(0.01), glove, test_params(), kMs)) {}
+  std::unique_ptr<Servo> servo;
 };
 
 TEST(Servo, OneTickCarriesTheSampleThroughEveryStage) {
@@ -433,6 +446,149 @@ TEST(Servo, ThreadedLoopWithAcquisitionAndControlThreads) {
   EXPECT_EQ(stats.compute.count(), stats.ticks.load());
   EXPECT_EQ(stats.wakeup_latency.count(), stats.ticks.load());
   EXPECT_EQ(r.sink.pushes, static_cast<int>(stats.ticks.load()));
+}
+
+// Two hands in one servo (Servo(std::array<ServoHand, 2>, ...)): each hand its own glove, stages
+// and devices in the same tick; force.fault_zeroes decides whether one hand's fault zeroes both.
+struct TwoHandRig {
+  explicit TwoHandRig(FaultScope scope) {
+    std::array<ServoHand, 2> hands;
+    for (std::size_t i = 0; i < 2; ++i) {
+      hands[i].stages = hand[i].stages(0.01 * static_cast<double>(i + 1));
+      hands[i].glove = &hand[i].glove;
+    }
+    servo = std::make_unique<Servo>(std::move(hands), scope, test_params(), kMs);
+  }
+  void record(std::size_t i, std::uint64_t t_ns, std::uint16_t value = 100) {
+    hand[i].record(t_ns, value);
+  }
+  void tick(std::uint64_t t_ns) {
+    record(0, t_ns);
+    record(1, t_ns);
+    servo->tick(t_ns);
+  }
+  std::array<FakeHandSet, 2> hand;
+  std::unique_ptr<Servo> servo;
+};
+
+TEST(ServoTwoHands, EachHandTicksItsOwnGloveStagesAndDevicesInOneTick) {
+  TwoHandRig r(FaultScope::kBoth);
+  EXPECT_EQ(r.servo->hand_count(), 2u);
+  r.servo->request_forces(true);
+  r.record(0, kMs, 100);
+  r.record(1, kMs, 50);
+  r.servo->tick(kMs);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& h = r.hand[i];
+    EXPECT_EQ(h.sink.pushes, 1) << i;
+    EXPECT_EQ(h.sensor->calls, 1) << i;
+    EXPECT_EQ(h.sink.last.raw[0], i == 0 ? 100 : 50) << i;
+    EXPECT_DOUBLE_EQ(h.wrist.force_n[0], 2.0) << i;
+    ServoStatus s;
+    ASSERT_TRUE(r.servo->status(s, i)) << i;
+    EXPECT_FALSE(s.stale) << i;
+    EXPECT_FALSE(s.held_by_other_hand) << i;
+  }
+  // Each hand's own calibration of its own record: 100 x 0.01 and 50 x 0.02.
+  EXPECT_DOUBLE_EQ(r.hand[0].sink.last.measured_rad[0], 1.0);
+  EXPECT_DOUBLE_EQ(r.hand[1].sink.last.measured_rad[0], 1.0);
+  // A hand whose glove stops goes stale alone.
+  std::uint64_t t = 2 * kMs;
+  for (; t < 150 * kMs; t += kMs) {
+    r.record(0, t);
+    r.servo->tick(t);
+  }
+  EXPECT_FALSE(r.hand[0].sink.last.stale);
+  EXPECT_TRUE(r.hand[1].sink.last.stale);
+  ServoStatus s;
+  EXPECT_FALSE(r.servo->status(s, 2));  // no third hand
+}
+
+TEST(ServoTwoHands, AFaultInOneHandZeroesBothWithinItsBoundAndTheOtherComesBackAfterIt) {
+  TwoHandRig r(FaultScope::kBoth);  // fault ramp 20 ms, period 1 ms
+  r.servo->request_forces(true);
+  std::uint64_t t = kMs;
+  for (; t < 10 * kMs; t += kMs)
+    r.tick(t);
+  EXPECT_DOUBLE_EQ(r.hand[0].wrist.force_n[0], 2.0);
+  r.hand[1].force->fault_time_ns = 10 * kMs;
+  r.hand[1].force->fault_seq = 1;
+  for (; t < 31 * kMs; t += kMs) {
+    r.tick(t);
+    // The other hand under the faulted hand's ramp: 1 at its time zero, 0 at fault_ramp_s.
+    const double k = std::max(0.0, 1.0 - static_cast<double>(t - 10 * kMs) / (20.0 * kMs));
+    ASSERT_NEAR(r.hand[0].wrist.force_n[0], 2.0 * k, 1e-12) << t;
+    ASSERT_NEAR(r.hand[0].fingers.tension_n[0], 2.0 * k, 1e-12) << t;
+    ASSERT_FALSE(r.hand[0].force->enabled) << t;  // switched off in its own force stage
+  }
+  r.tick(t);  // the hard stop: 21 ms after the fault's time zero, both hands exactly zero
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(r.hand[i].wrist.force_n, Eigen::Vector3d::Zero()) << i;
+    EXPECT_EQ(r.hand[i].fingers.tension_n, (std::array<double, 5>{})) << i;
+  }
+  ServoStatus s;
+  ASSERT_TRUE(r.servo->status(s, 0));
+  EXPECT_TRUE(s.held_by_other_hand);
+  EXPECT_STREQ(s.force_fault, "none");  // hand 0's own stage has no fault
+  ASSERT_TRUE(r.servo->status(s, 1));
+  EXPECT_FALSE(s.held_by_other_hand);
+  // A forces request while held does not release the held hand.
+  r.servo->request_forces(true);
+  r.tick(t += kMs);
+  EXPECT_FALSE(r.hand[0].force->enabled);
+  // The faulted hand's episode, timed to its zero, names its hand.
+  FaultEpisode e;
+  ASSERT_TRUE(r.servo->take_fault(e));
+  EXPECT_EQ(e.hand, 1);
+  EXPECT_EQ(e.fault_time_ns, 10 * kMs);
+  EXPECT_EQ(e.zero_ns, 31 * kMs);
+  // The fault clears: the held hand is switched on again (its stage re-arms and ramps in).
+  r.hand[1].force->fault_time_ns = 0;
+  r.tick(t += kMs);
+  EXPECT_TRUE(r.hand[0].force->enabled);
+  EXPECT_DOUBLE_EQ(r.hand[0].wrist.force_n[0], 2.0);
+  ASSERT_TRUE(r.servo->status(s, 0));
+  EXPECT_FALSE(s.held_by_other_hand);
+}
+
+TEST(ServoTwoHands, WithFaultZeroesOwnTheOtherHandsForcesGoOn) {
+  TwoHandRig r(FaultScope::kOwn);
+  r.servo->request_forces(true);
+  r.hand[0].force->fault_time_ns = 10 * kMs;
+  std::uint64_t t = kMs;
+  for (; t < 40 * kMs; t += kMs) {
+    r.tick(t);
+    ASSERT_DOUBLE_EQ(r.hand[1].wrist.force_n[0], 2.0) << t;
+    ASSERT_TRUE(r.hand[1].force->enabled) << t;
+  }
+  EXPECT_EQ(r.hand[0].wrist.force_n, Eigen::Vector3d::Zero());
+  ServoStatus s;
+  ASSERT_TRUE(r.servo->status(s, 1));
+  EXPECT_FALSE(s.held_by_other_hand);
+}
+
+TEST(ServoTwoHands, TicksAllocateNothing) {
+  TwoHandRig r(FaultScope::kBoth);
+  r.servo->request_forces(true);
+  r.servo->tick(0);  // first tick outside the count
+  test::ThreadAllocationScope scope;
+  std::uint64_t t = kMs;
+  for (int k = 0; k < 20'000; ++k, t += kMs) {
+    if (k % 10 == 0) {
+      r.record(0, t, static_cast<std::uint16_t>(k % 200));
+      r.record(1, t, static_cast<std::uint16_t>(k % 150));
+    }
+    // A fault in each hand in turn, held and released.
+    if (k % 4000 == 0) {
+      const std::size_t h = static_cast<std::size_t>(k / 4000) % 2;
+      r.hand[h].force->fault_time_ns = t;
+      r.hand[1 - h].force->fault_time_ns = 0;
+    }
+    r.servo->tick(t);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(r.hand[0].sink.pushes, 20'001);
+  EXPECT_EQ(r.hand[1].sink.pushes, 20'001);
 }
 
 }  // namespace
