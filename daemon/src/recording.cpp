@@ -62,15 +62,32 @@ struct SelfRecorder::Impl {
   unsigned part = 0;            ///< of the open bag
   std::uintmax_t closed_bytes;  ///< the folder's bytes outside the open bag (earlier ones too)
   std::uintmax_t bag_limit, total_limit;
+  std::uintmax_t measured = 0;  ///< open_bytes() when last asked
+  std::uintmax_t pending = 0;   ///< sample bytes inserted since
 
   void open_bag() {
     const fs::path dir = session + "_" + std::to_string(part);
     writer = std::make_unique<bag::BagWriter>(dir, topics, bag::BagWriter::Options{});
+    measured = open_bytes();
+    pending = 0;
   }
   /// The open bag as it will be on disk: its database (the open transaction's pages included;
   /// the WAL is transient) and metadata.yaml.
   [[nodiscard]] std::uintmax_t open_bytes() const {
     return writer->database_bytes() + file_bytes(writer->db_path().parent_path() / "metadata.yaml");
+  }
+  /// Whether the open bag holds `room` bytes or more, checked before each sample. The database is
+  /// asked (PRAGMA page_count) only when an upper bound of its growth since it was last asked
+  /// could reach `room`: the inserts of N sample bytes add at most 2 N bytes of pages (table
+  /// leaves fill to ~97 % when appended, the timestamp index's entries are 20 bytes) plus the
+  /// pages that one insert's b-tree splits can take (a leaf of the table, one of the index, an
+  /// interior page: 3 pages). So far from a limit it costs an addition; within about 200 kB of
+  /// it, a page_count per sample.
+  [[nodiscard]] bool holds(std::uintmax_t room) {
+    if (measured + 2 * pending + 3 * bag::BagWriter::Options{}.page_size < room) return false;
+    measured = open_bytes();
+    pending = 0;
+    return measured >= room;
   }
 };
 
@@ -170,12 +187,52 @@ void SelfRecorder::set_state(std::string s) {
   state_ = std::move(s);
 }
 
+void SelfRecorder::close_bag() {
+  Impl& m = *impl_;
+  m.writer->close();
+  m.closed_bytes = folder_bytes(m.config.folder);
+}
+
+void SelfRecorder::rotate() {
+  Impl& m = *impl_;
+  close_bag();
+  ++m.part;
+  m.open_bag();
+  {
+    const std::lock_guard<std::mutex> lock(state_mutex_);
+    current_bag_ = m.writer->db_path().parent_path().string();
+  }
+  bags_.fetch_add(1, std::memory_order_relaxed);
+  log_line(LogLevel::kInfo, "record: bag %u: %s", bags(), current_bag().c_str());
+}
+
 void SelfRecorder::run() noexcept {
   Impl& m = *impl_;
   std::uint64_t count = 0;
+  // The limits are checked before each sample, not once per pass: a pass may take thousands of
+  // queued samples (a recorder thread the machine starved; TSan), megabytes that would all go
+  // past a limit checked after it. So the folder passes record.total_size_mib by at most what
+  // the last sample's insert added, and a bag record.bag_size_mib likewise.
+  bool limit_reached = false;
   const bag::MessageSink sink = [&](std::size_t i, std::int64_t ts,
                                     std::span<const std::uint8_t> cdr) {
+    const auto total_room = [&] {
+      return m.total_limit > m.closed_bytes ? m.total_limit - m.closed_bytes : 0;
+    };
+    if (m.holds(total_room())) {
+      limit_reached = true;
+      return false;
+    }
+    // A new bag before this sample (an empty bag is never rotated: it takes any one sample).
+    if (m.writer->message_count() > 0 && m.holds(m.bag_limit)) {
+      rotate();
+      if (m.holds(total_room())) {
+        limit_reached = true;
+        return false;
+      }
+    }
     if (!m.writer->write(i, ts, cdr)) return false;
+    m.pending += cdr.size();
     ++count;
     return true;
   };
@@ -188,21 +245,12 @@ void SelfRecorder::run() noexcept {
     // After stop is asked for, one more pass takes what is still queued.
     for (bool last = false; !last;) {
       last = stop_.load(std::memory_order_acquire);
-      if (m.tap->pass(sink) < 0) {
-        fail(m.tap->error().empty() ? m.writer->error() : m.tap->error());
-        break;
-      }
+      const long taken = m.tap->pass(sink);
       messages_.store(count, std::memory_order_relaxed);
-      if (!m.writer->flush_if_due()) {
-        fail(m.writer->error());
-        break;
-      }
-      const std::uintmax_t open = m.open_bytes();
-      if (m.closed_bytes + open >= m.total_limit) {
-        m.writer->close();
+      if (limit_reached) {
+        close_bag();
         const std::string bag = m.writer->db_path().parent_path().string();
         m.writer.reset();
-        m.closed_bytes = folder_bytes(m.config.folder);
         set_state("stopped: the folder holds " + std::to_string(m.closed_bytes >> 20) +
                   " MiB, record.total_size_mib reached");
         log_line(LogLevel::kWarning,
@@ -212,17 +260,13 @@ void SelfRecorder::run() noexcept {
                  m.config.total_size_mib, bag.c_str());
         break;
       }
-      if (open >= m.bag_limit) {
-        m.writer->close();
-        m.closed_bytes = folder_bytes(m.config.folder);
-        ++m.part;
-        m.open_bag();
-        {
-          const std::lock_guard<std::mutex> lock(state_mutex_);
-          current_bag_ = m.writer->db_path().parent_path().string();
-        }
-        bags_.fetch_add(1, std::memory_order_relaxed);
-        log_line(LogLevel::kInfo, "record: bag %u: %s", bags(), current_bag().c_str());
+      if (taken < 0) {
+        fail(m.tap->error().empty() ? m.writer->error() : m.tap->error());
+        break;
+      }
+      if (!m.writer->flush_if_due()) {
+        fail(m.writer->error());
+        break;
       }
     }
   } catch (const std::exception& e) {

@@ -45,6 +45,10 @@ class SelfRecorder {
  private:
   struct Impl;
   void run() noexcept;
+  /// Closes the open bag (metadata written) and takes the folder's size again.
+  void close_bag();
+  /// close_bag(), then the session's next bag.
+  void rotate();
   void set_state(std::string s);
 
   std::unique_ptr<Impl> impl_;

@@ -118,3 +118,11 @@ if(TARGET daemon_force_udp_netns_test)
   add_dependencies(daemon_force_udp_netns_test hapticd-force-udp hapticd-force-sim
     hapticd-force-bridge)
 endif()
+
+# The daemon's own [record] (daemon/src/recording.cpp) on a participant of the test's own: its
+# size limits hold within one sample when one pass takes thousands of queued samples.
+hapticd_add_test(NAME daemon_recording_test
+  SOURCES recording_test.cpp
+  LIBS hapticd::daemon
+  LABELS dds)
+target_include_directories(daemon_recording_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

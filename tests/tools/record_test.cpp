@@ -831,7 +831,8 @@ TEST_F(SelfRecord, TheTotalLimitStopsTheRecordingAndTheDaemonGoesOn) {
   const auto stopped_at = sessions_bytes();
   std::printf("stopped at %ju bytes in %zu bags\n", static_cast<std::uintmax_t>(stopped_at),
               bags().size());
-  // The limit holds to within one pass (10 ms of hand states, about 20 kB).
+  // The limit holds to within one sample (checked before each: its insert's pages, 64 KiB each;
+  // a pass that took a starved recorder's queue once went 68 KiB past this under TSan).
   EXPECT_LE(stopped_at, 1536U * 1024 + 128U * 1024);
   EXPECT_GE(stopped_at, 1024U * 1024);
   // The daemon goes on: still streaming, and nothing more written.
