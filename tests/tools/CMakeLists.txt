@@ -47,3 +47,13 @@ add_dependencies(record_test hapticd hapticd-mesh-import hapticd-record hapticd-
 hapticd_add_test(NAME explore_test SOURCES explore_test.cpp LABELS tool
   LIBS hapticd::daemon_bag SQLite::SQLite3 nlohmann_json::nlohmann_json)
 add_dependencies(explore_test hapticd-explore hapticd-mesh-import)
+
+# The round trip over 60 s of the demo session (the daemon recording itself, a second daemon fed
+# the bag's glove records, the bag replayed on DDS to hapticd-echo). Label tool: three minutes of
+# wall time, so it is left out of the TSan pass (record_test's 10 s round trip runs there).
+hapticd_add_test(NAME record_round_trip_test SOURCES record_round_trip_test.cpp LABELS tool
+  TIMEOUT 600 LIBS SQLite::SQLite3 hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
+    nlohmann_json::nlohmann_json)
+target_compile_definitions(record_round_trip_test PRIVATE HAPTICD_DEMO_SCENE="${HAPTICD_DEMO_SCENE}")
+add_dependencies(record_round_trip_test hapticd hapticd-mesh-import hapticd-replay hapticd-echo
+  hapticd-glove-sim demo-scene)

@@ -258,6 +258,7 @@ struct Options {
   bool json = false;
   bool rate = false;
   std::uint64_t count = 0;  // 0 = unlimited
+  std::int32_t depth = 0;   // the reader's keep-last history; 0 = the topic's own (state topics: 1)
   double timeout_s = 0;     // 0 = none
   std::uint32_t domain = 0;
   std::string dds_config;
@@ -299,7 +300,9 @@ void print_rate(const char* label, const RateStats& s, double seconds, bool has_
 template <class T>
 int echo(const Participant& participant, std::string_view topic_name, const Options& o) {
   const Topic topic = make_topic<T>(participant, topic_name);
-  Reader<T> reader(participant, topic, qos_for_topic(topic_name));
+  Qos qos = qos_for_topic(topic_name);
+  if (o.depth > 0) qos.keep_last(o.depth);
+  Reader<T> reader(participant, topic, qos);
   Printer printer(stdout, o.json);
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
@@ -383,6 +386,12 @@ int main(int argc, char** argv) {
   app.add_flag("--rate", o.rate, "print rate and sequence-gap statistics instead of samples");
   app.add_option("-n,--count", o.count, "stop after N samples");
   app.add_option("-t,--timeout", o.timeout_s, "stop after S seconds");
+  app.add_option(
+         "--depth", o.depth,
+         "keep the last N samples in the reader (like ros2 topic echo --qos-depth; default: "
+         "the topic's history, 1 for the 1 kHz state topics: the newest only, so a slow "
+         "terminal skips samples)")
+      ->check(CLI::Range(1, 100000));
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", o.dds_config,
                  "Cyclone DDS config file (default: $CYCLONEDDS_URI)");
