@@ -82,15 +82,21 @@ bool eventually_stopped(const daemon::detail::SelfRecorder& r) {
 
 constexpr std::uintmax_t kPage = 65536;  // BagWriter's page size
 
-TEST(SelfRecorderLimits, APassOfThousandsOfSamplesStopsAtTheTotalLimitWithinOneSample) {
-  TempDir dir;
-  Burst burst;
+/// [record] of hand_state alone into `dir`/sessions.
+daemon::RecordConfig hand_states_into(const TempDir& dir, double bag_mib, double total_mib) {
   daemon::RecordConfig rc;
   rc.enabled = true;
   rc.folder = (dir.path() / "sessions").string();
   rc.topics = {"hand_state"};
-  rc.total_size_mib = 1.0;
-  rc.bag_size_mib = 100;
+  rc.bag_size_mib = bag_mib;
+  rc.total_size_mib = total_mib;
+  return rc;
+}
+
+TEST(SelfRecorderLimits, APassOfThousandsOfSamplesStopsAtTheTotalLimitWithinOneSample) {
+  TempDir dir;
+  Burst burst;
+  const auto rc = hand_states_into(dir, 100, 1.0);
   daemon::detail::SelfRecorder recorder(rc, burst.participant);
   // About 3 000 x 1.2 kB: 3.5 MB queued, 3.5 times the limit, taken by the first pass.
   burst.write(1, 3000);
@@ -120,12 +126,7 @@ TEST(SelfRecorderLimits, APassOfThousandsOfSamplesStopsAtTheTotalLimitWithinOneS
 TEST(SelfRecorderLimits, APassOfThousandsOfSamplesRotatesEachBagAtItsLimit) {
   TempDir dir;
   Burst burst;
-  daemon::RecordConfig rc;
-  rc.enabled = true;
-  rc.folder = (dir.path() / "sessions").string();
-  rc.topics = {"hand_state"};
-  rc.total_size_mib = 100;
-  rc.bag_size_mib = 0.75;
+  const auto rc = hand_states_into(dir, 0.75, 100);
   daemon::detail::SelfRecorder recorder(rc, burst.participant);
   burst.write(1, 3000);
   recorder.start();

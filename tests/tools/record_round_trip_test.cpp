@@ -156,11 +156,7 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   // either glove stream; docs/RECORDING.md). Contacts are not compared: the simulated CyberForce
   // follows its own wrist motion in each daemon, from each daemon's start, not the recorded poses.
   const RoundTrip r = compare_round_trip(first, again);
-  ASSERT_TRUE(r.error.empty()) << r.error;
-  EXPECT_EQ(r.pos.front(), (again.glove.front().seq - 1) % n);
-  EXPECT_EQ(r.skipped_without_reconnect, 0U);
-  std::printf("round trip: %zu bag records, %zu served, %zu hand states compared, worst %.3g rad\n",
-              n, again.glove.size(), r.compared, r.worst);
+  ASSERT_EQ(check_served(r, first, again), "");
   // Left out too: records no servo tick took (a tick takes the newest) and records read in one
   // burst (the same arrival time: which one a tick took is not known), both many on a loaded
   // machine (4 030 and 1 979 of about 5 800 compared in two runs at load 13-16, the servo at

@@ -503,12 +503,7 @@ TEST_F(Record, ABagServedIntoASecondDaemonGivesTheRecordedHandStates) {
   ASSERT_GT(again.glove.size(), n / 2) << read_file(dir_.path() / "hapticd2.err");
 
   const RoundTrip r = compare_round_trip(first, again);
-  ASSERT_TRUE(r.error.empty()) << r.error;
-  // Served from the bag's first record: the second daemon's record seq (from 1) is there.
-  EXPECT_EQ(r.pos.front(), (again.glove.front().seq - 1) % n);
-  EXPECT_EQ(r.skipped_without_reconnect, 0U);
-  std::printf("round trip: %zu bag records, %zu served, %zu hand states compared, worst %.3g rad\n",
-              n, again.glove.size(), r.compared, r.worst);
+  ASSERT_EQ(check_served(r, first, again), "");
   // (Under ThreadSanitizer the recorders lose most hand states: a few dozen compared still check.)
   EXPECT_GT(r.compared, kCheckLoss ? n / 4 : 20);
   EXPECT_EQ(r.differing, 0U) << r.compared << " records compared, worst " << r.worst

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <set>
@@ -230,6 +231,23 @@ inline RoundTrip compare_round_trip(const Session& first, const Session& again) 
     }
   }
   return r;
+}
+
+/// "" when `again` was served the bag's records from its first, in order, skipping records only
+/// across its own reconnects; else what is wrong. Prints the comparison's figures either way.
+inline std::string check_served(const RoundTrip& r, const Session& first, const Session& again) {
+  const std::size_t n = first.glove.size();
+  std::printf("round trip: %zu bag records, %zu served, %zu hand states compared, worst %.3g rad\n",
+              n, again.glove.size(), r.compared, r.worst);
+  if (!r.error.empty()) return r.error;
+  if (r.pos.empty()) return "no record served";
+  // Served from the bag's first record: the second daemon's record seq (from 1) is there.
+  if (r.pos.front() != (again.glove.front().seq - 1) % n)
+    return "the second daemon's record seq " + std::to_string(again.glove.front().seq) +
+           " is the bag's record " + std::to_string(r.pos.front());
+  if (r.skipped_without_reconnect != 0)
+    return std::to_string(r.skipped_without_reconnect) + " records skipped without a reconnect";
+  return "";
 }
 
 }  // namespace hapticd::test
