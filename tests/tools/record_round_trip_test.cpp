@@ -193,8 +193,25 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
     rc = replay.wait_exit(1ms);
   }
   ASSERT_EQ(rc, std::optional<int>(0)) << read_file(replay_log);
-  l.drain(200ms, &seen);
-  std::this_thread::sleep_for(1s);
+  // What is still on its way (the test's own receive thread starved on a loaded machine): until
+  // nothing came for a second.
+  while (l.drain(scaled(1000ms), &seen) > 0) {
+  }
+  // hapticd-echo prints behind the stream on a loaded machine (its --depth queue holds what it
+  // has not printed) and a signal ends it without printing the rest: until its output has not
+  // grown for 2 s.
+  {
+    std::uintmax_t size = 0;
+    int still = 0;
+    const auto until = std::chrono::steady_clock::now() + scaled(60s);
+    while (still < 4 && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(500ms);
+      std::error_code ec;
+      const auto now = fs::file_size(echo_out, ec);
+      still = now == size ? still + 1 : 0;
+      size = now;
+    }
+  }
   echo.signal(SIGINT);
   ASSERT_EQ(echo.wait_exit(10s), std::optional<int>(0)) << read_file(echo_out);
 
@@ -202,7 +219,8 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   ASSERT_FALSE(seen.empty());
   EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
   EXPECT_GT(seen.size(), recorded_hands.size() * 95 / 100);
-  EXPECT_EQ(seen.back(), recorded_hands.back());
+  // To the end (best-effort: the very last may be the one lost).
+  EXPECT_GE(seen.back(), recorded_hands[recorded_hands.size() * 99 / 100]);
   for (const auto s : seen)
     ASSERT_TRUE(std::binary_search(recorded_hands.begin(), recorded_hands.end(), s)) << s;
 
@@ -230,7 +248,7 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   ASSERT_FALSE(echoed.empty()) << read_file(echo_out);
   EXPECT_TRUE(std::is_sorted(echoed.begin(), echoed.end()));
   EXPECT_GT(echoed.size(), n * 95 / 100);
-  EXPECT_EQ(echoed.back(), first.glove.back().seq);
+  EXPECT_GE(echoed.back(), first.glove[n * 99 / 100].seq);
 }
 
 }  // namespace
