@@ -110,6 +110,12 @@ void run_session(const std::vector<std::string>& args, const std::string& log,
 }
 
 TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds) {
+#if defined(__SANITIZE_ADDRESS__)
+  // Three minutes and more of two daemons, a replay and an echo; under ASan it would cost CI
+  // several more. The release pass runs it; the 10 s round trip (Record.ABagServedIntoASecond
+  // DaemonGivesTheRecordedHandStates) runs here and under TSan, through the same code.
+  GTEST_SKIP() << "the 60 s round trip runs in the release pass (CI time); the 10 s one runs here";
+#endif
   TempDir dir;
   SimGloveForDaemon glove(dir.path(), 19);
   const fs::path s1 = dir.path() / "s1", s2 = dir.path() / "s2";

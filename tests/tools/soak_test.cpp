@@ -89,6 +89,12 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
 // device faults go through the bridges (killed, stopped, its device faulted, for the wrist and
 // the fingers by turns), with the same fault timing and bounds as in-process.
 TEST(Soak, SixtySecondsWithTheForceDevicesBehindUdpBridges) {
+#if defined(__SANITIZE_THREAD__)
+  // Under TSan the bridges' and the daemon's threads run 5-15x slower and their watchdogs trip
+  // with no fault injected; the udp plug-in's behaviour under TSan is held by
+  // daemon_force_udp_test, and the in-process soak above runs here.
+  GTEST_SKIP() << "the udp soak runs in the release and ASan passes; daemon_force_udp_test here";
+#endif
   std::string text;
   // Only the device faults, a second apart: each bridge fault on each device twice or more in
   // 60 s. Watchdogs of 100 periods (100 ms): this 2-core machine, loaded, starves the servo and
