@@ -2,6 +2,7 @@
 // millimetre world; the proxies and phalanges query the BVH with exact sphere/capsule-triangle
 // narrow phases (geometry.hpp), so a tick is allocation-free and its cost bounded by the
 // triangles near each finger.
+#include <BulletCollision/CollisionShapes/btOptimizedBvh.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
 
 #include <cmath>
@@ -24,8 +25,9 @@ std::string_view touch_status_name(TouchStatus s) noexcept {
   return "unknown";
 }
 
-TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
-    : impl_(std::make_unique<Impl>()) {
+namespace {
+
+void check_config(const TouchConfig& config) {
   if (!(config.skin_m >= 0.0 && config.skin_m < 1e-3) || config.max_sweeps < 1 ||
       config.max_sweeps > 16 || !(config.max_abs_coordinate_m > 0.0) ||
       !(config.candidate_cache_margin_m >= 0.0 && config.candidate_cache_margin_m <= 0.1)) {
@@ -33,15 +35,25 @@ TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
         "TouchConfig: skin_m must be in [0, 1 mm), max_sweeps in 1..16, "
         "max_abs_coordinate_m > 0, candidate_cache_margin_m in [0, 0.1 m]");
   }
+}
+
+}  // namespace
+
+TouchScene::TouchScene() : impl_(std::make_unique<Impl>()) {}
+TouchScene::~TouchScene() = default;
+
+std::shared_ptr<const TouchScene> TouchScene::build(const Scene& scene) {
   if (scene.objects.empty() || scene.objects.size() > kMaxSceneObjects) {
     throw SceneError(scene.source + ": a touch world needs 1.." + std::to_string(kMaxSceneObjects) +
                      " objects");
   }
-  impl_->config = config;
-  impl_->objects.reserve(scene.objects.size());
+  std::shared_ptr<TouchScene> out(new TouchScene());
+  Impl& impl = *out->impl_;
+  impl.source = scene.source;
+  impl.objects.reserve(scene.objects.size());
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& so = scene.objects[i];
-    Impl::Object o;
+    TouchObject o;
     o.name = so.spec.name;
     o.stiffness_n_per_m = so.spec.stiffness_n_per_m;
     o.damping_n_s_per_m = so.spec.damping_n_s_per_m;
@@ -77,19 +89,55 @@ TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
     o.inverse = o.pose.inverse();
     o.body->setWorldTransform(o.pose);
     o.shape->getAabb(o.pose, o.aabb_min, o.aabb_max);
-    impl_->objects.push_back(std::move(o));
+    impl.triangle_count += o.triangles.size();
+    impl.objects.push_back(std::move(o));
   }
-  for (auto& o : impl_->objects)
-    impl_->world.addCollisionObject(o.body.get());
-  impl_->world.updateAabbs();
+  for (auto& o : impl.objects)
+    impl.world.addCollisionObject(o.body.get());
+  impl.world.updateAabbs();
+  return out;
 }
 
-TouchWorld::~TouchWorld() {
-  if (impl_) {
-    for (auto& o : impl_->objects)
-      impl_->world.removeCollisionObject(o.body.get());
-  }
+std::size_t TouchScene::object_count() const noexcept {
+  return impl_->objects.size();
 }
+const std::string& TouchScene::object_name(std::size_t i) const {
+  return impl_->objects.at(i).name;
+}
+std::size_t TouchScene::triangle_count() const noexcept {
+  return impl_->triangle_count;
+}
+std::size_t TouchScene::memory_bytes() const noexcept {
+  std::size_t bytes = sizeof(Impl) + impl_->objects.capacity() * sizeof(TouchObject);
+  for (const TouchObject& o : impl_->objects) {
+    bytes += o.vertices_mm.capacity() * sizeof(btScalar) + o.indices.capacity() * sizeof(int) +
+             o.nodes.capacity() * sizeof(BvhNode) + o.triangles.capacity() * sizeof(Triangle) +
+             sizeof(btTriangleIndexVertexArray) + sizeof(btBvhTriangleMeshShape) +
+             sizeof(btCollisionObject);
+    if (btOptimizedBvh* bvh = o.shape->getOptimizedBvh()) {
+      bytes += sizeof(btOptimizedBvh) +
+               static_cast<std::size_t>(bvh->getQuantizedNodeArray().capacity()) *
+                   sizeof(btQuantizedBvhNode) +
+               static_cast<std::size_t>(bvh->getLeafNodeArray().capacity()) *
+                   sizeof(btQuantizedBvhNode) +
+               static_cast<std::size_t>(bvh->getSubtreeInfoArray().capacity()) *
+                   sizeof(btBvhSubtreeInfo);
+    }
+  }
+  return bytes;
+}
+
+TouchWorld::TouchWorld(const Scene& scene, const TouchConfig& config)
+    : TouchWorld((check_config(config), TouchScene::build(scene)), config) {}
+
+TouchWorld::TouchWorld(std::shared_ptr<const TouchScene> scene, const TouchConfig& config) {
+  check_config(config);
+  if (scene == nullptr) throw SceneError("TouchWorld: no scene (a null TouchScene)");
+  const std::vector<TouchObject>& objects = scene->impl_->objects;
+  impl_ = std::make_unique<Impl>(std::move(scene), objects, config);
+}
+
+TouchWorld::~TouchWorld() = default;
 
 void TouchWorld::reset(const HandInput& in) noexcept {
   for (std::size_t f = 0; f < kFingers; ++f) {
@@ -191,6 +239,12 @@ const std::string& TouchWorld::object_name(std::size_t i) const {
 const TouchConfig& TouchWorld::config() const noexcept {
   return impl_->config;
 }
+const std::shared_ptr<const TouchScene>& TouchWorld::scene() const noexcept {
+  return impl_->scene;
+}
+std::size_t TouchWorld::hand_state_bytes() noexcept {
+  return sizeof(Impl);
+}
 
 SweepHit TouchWorld::sweep(const Eigen::Vector3d& from_m, const Eigen::Vector3d& to_m,
                            double radius_m) const noexcept {
@@ -215,7 +269,7 @@ SweepHit TouchWorld::reference_sweep(const Eigen::Vector3d& from_m, const Eigen:
   from.setOrigin(to_bt(from_m));
   to.setOrigin(to_bt(to_m));
   btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
-  impl_->world.convexSweepTest(&sphere, from, to, cb, 0.0);
+  impl_->scene->impl_->world.convexSweepTest(&sphere, from, to, cb, 0.0);
   if (!cb.hasHit()) return out;
   out.hit = true;
   out.fraction = cb.m_closestHitFraction;

@@ -1,7 +1,8 @@
 // The touch world's internals, shared by its translation units: the query BVH (BvhNode,
-// Triangle, built once per object), the Impl that holds the objects, the proxies and the
-// candidate caches, and the millimetre conversions. Which file holds what:
-//   touch_world.cpp    the public TouchWorld API and the world's construction
+// Triangle, built once per object), the TouchScene's Impl that holds the objects (shared by the
+// worlds of both hands, immutable once built), the TouchWorld's Impl that holds one hand's
+// proxies and candidate caches, and the millimetre conversions. Which file holds what:
+//   touch_world.cpp    the public TouchScene and TouchWorld API, the scene's construction
 //   touch_bvh.cpp      the query BVH: its build and check, the sphere sweep through it
 //   touch_cache.cpp    the candidate caches: gather, cover, the sweep over the candidates
 //   touch_proxy.cpp    the god-object proxy solver (sweeps, planes, the 3-plane projection)
@@ -20,6 +21,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "geometry.hpp"
@@ -123,32 +125,54 @@ void build_query_bvh(btBvhTriangleMeshShape& shape, const std::vector<btScalar>&
                      const std::vector<int>& indices, const std::string& name,
                      std::vector<BvhNode>& nodes, std::vector<Triangle>& triangles);
 
-struct TouchWorld::Impl {
-  struct Object {
-    std::string name;
-    double stiffness_n_per_m = 0.0;
-    double damping_n_s_per_m = 0.0;
-    std::vector<btScalar> vertices_mm;  // object frame
-    std::vector<int> indices;
-    std::unique_ptr<btTriangleIndexVertexArray> mesh;
-    std::unique_ptr<btBvhTriangleMeshShape> shape;
-    std::unique_ptr<btCollisionObject> body;
-    btTransform pose;              // object in world, mm
-    btTransform inverse;           // world in object
-    btVector3 aabb_min, aabb_max;  // world, mm
-    // Bullet's quantized BVH of the shape, unquantized once (object frame, mm), in Bullet's
-    // depth-first order: the left child of internal node i is i + 1, the right one follows the
-    // left child's subtree. The queries below walk it front to back with their own bounds.
-    std::vector<BvhNode> nodes;
-    std::vector<Triangle> triangles;  // per triangle index: vertices, normal, bounding sphere
-  };
+/// One scene object as the touch queries see it: built once with its TouchScene, then read only.
+struct TouchObject {
+  std::string name;
+  double stiffness_n_per_m = 0.0;
+  double damping_n_s_per_m = 0.0;
+  std::vector<btScalar> vertices_mm;  // object frame
+  std::vector<int> indices;
+  std::unique_ptr<btTriangleIndexVertexArray> mesh;
+  std::unique_ptr<btBvhTriangleMeshShape> shape;
+  std::unique_ptr<btCollisionObject> body;
+  btTransform pose;              // object in world, mm
+  btTransform inverse;           // world in object
+  btVector3 aabb_min, aabb_max;  // world, mm
+  // Bullet's quantized BVH of the shape, unquantized once (object frame, mm), in Bullet's
+  // depth-first order: the left child of internal node i is i + 1, the right one follows the
+  // left child's subtree. The queries below walk it front to back with their own bounds.
+  std::vector<BvhNode> nodes;
+  std::vector<Triangle> triangles;  // per triangle index: vertices, normal, bounding sphere
+};
 
-  TouchConfig config;
+/// The shared, immutable part: the objects and the Bullet world that holds them (for
+/// reference_sweep only; the per-tick queries walk the objects' query BVHs themselves).
+struct TouchScene::Impl {
+  Impl() = default;
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+  ~Impl() {
+    for (auto& o : objects)
+      world.removeCollisionObject(o.body.get());
+  }
+  std::string source;
   btDefaultCollisionConfiguration bt_config;
   btCollisionDispatcher dispatcher{&bt_config};
   btDbvtBroadphase broadphase;
   btCollisionWorld world{&dispatcher, &broadphase, &bt_config};
-  std::vector<Object> objects;
+  std::vector<TouchObject> objects;
+  std::size_t triangle_count = 0;
+};
+
+/// One hand's state over a shared TouchScene: its proxies, contacts and candidate caches.
+struct TouchWorld::Impl {
+  using Object = TouchObject;
+  Impl(std::shared_ptr<const TouchScene> s, const std::vector<TouchObject>& o, const TouchConfig& c)
+      : scene(std::move(s)), objects(o), config(c) {}
+
+  std::shared_ptr<const TouchScene> scene;
+  const std::vector<TouchObject>& objects;  // the scene's, which `scene` keeps alive
+  TouchConfig config;
   std::array<ProxyState, kFingers> proxies{};
   std::array<bool, kFingers> placed{};
   ContactSet contacts{};

@@ -2,7 +2,7 @@ hapticd_add_test(NAME collision_scene_test
   SOURCES scene_test.cpp
   LIBS hapticd::collision)
 hapticd_add_test(NAME collision_touch_test
-  SOURCES touch_test.cpp
+  SOURCES touch_test.cpp touch_two_hands_test.cpp
   LIBS hapticd::collision hapticd::test_support)
 hapticd_add_test(NAME collision_demo_scene_test
   SOURCES demo_scene_test.cpp

@@ -106,11 +106,46 @@ struct SweepHit {
   int object = -1;
 };
 
-/// The touch world of one scene. Build it off the servo thread (allocates, throws); then
-/// update() each tick.
+/// The immutable part of a touch world, built once per scene (or per view of one, scene_at) and
+/// shared by the touch worlds of both hands: each object's vertices in millimetres, its Bullet
+/// shape (quantized BVH) and collision object, the query BVH copied out of it with each
+/// triangle's normal and bounding sphere, its pose and world box. Nothing in it changes after
+/// the build, so any number of TouchWorlds on any threads query it at once (reference_sweep
+/// excepted, see there); it lives as long as the last of them (shared_ptr<const>).
+class TouchScene {
+ public:
+  /// Builds it (allocates, throws SceneError naming the scene or the object: no objects or more
+  /// than kMaxSceneObjects, a BVH Bullet could not build or that fails its checks).
+  static std::shared_ptr<const TouchScene> build(const Scene& scene);
+  ~TouchScene();
+  TouchScene(const TouchScene&) = delete;
+  TouchScene& operator=(const TouchScene&) = delete;
+
+  [[nodiscard]] std::size_t object_count() const noexcept;
+  [[nodiscard]] const std::string& object_name(std::size_t i) const;  ///< throws out_of_range
+  [[nodiscard]] std::size_t triangle_count() const noexcept;          ///< of every object
+  /// Bytes held: the vertex and index copies, the query BVH and per-triangle data (capacities),
+  /// and Bullet's quantized BVH nodes and subtree headers (the objects' fixed parts not counted).
+  [[nodiscard]] std::size_t memory_bytes() const noexcept;
+
+ private:
+  struct Impl;
+  TouchScene();
+  std::unique_ptr<Impl> impl_;
+  friend class TouchWorld;
+};
+
+/// The touch world of one hand in one scene: the hand's proxies, candidate caches, contacts and
+/// counters over a TouchScene it shares (both hands in one scene: two TouchWorlds on one
+/// TouchScene, docs/TOUCH.md "Two hands"). Build it off the servo thread (allocates, throws);
+/// then update() each tick.
 class TouchWorld {
  public:
+  /// One hand's world with a TouchScene of its own (TouchScene::build(scene)).
   explicit TouchWorld(const Scene& scene, const TouchConfig& config = {});
+  /// One hand's world over a shared scene (the other hand's world may hold the same); throws
+  /// SceneError on a null scene or a bad config.
+  explicit TouchWorld(std::shared_ptr<const TouchScene> scene, const TouchConfig& config = {});
   ~TouchWorld();
   TouchWorld(const TouchWorld&) = delete;
   TouchWorld& operator=(const TouchWorld&) = delete;
@@ -146,6 +181,7 @@ class TouchWorld {
                                double radius_m) const noexcept;
   /// The same sweep through Bullet's btCollisionWorld::convexSweepTest (reference for tests and
   /// benchmarks; GJK conservative advancement, stops within 1 um in this millimetre world).
+  /// Bullet's broadphase keeps a scratch stack for it: not from two threads on one TouchScene.
   [[nodiscard]] SweepHit reference_sweep(const Eigen::Vector3d& from_m, const Eigen::Vector3d& to_m,
                                          double radius_m) const;
 
@@ -157,6 +193,10 @@ class TouchWorld {
   [[nodiscard]] std::size_t object_count() const noexcept;
   [[nodiscard]] const std::string& object_name(std::size_t i) const;
   [[nodiscard]] const TouchConfig& config() const noexcept;
+  /// The scene this world queries (shared with every other world built on it).
+  [[nodiscard]] const std::shared_ptr<const TouchScene>& scene() const noexcept;
+  /// Bytes of this hand's own state (proxies, 20 candidate caches, contacts), besides its scene.
+  [[nodiscard]] static std::size_t hand_state_bytes() noexcept;
 
  private:
   struct Impl;
