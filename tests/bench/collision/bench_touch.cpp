@@ -1,6 +1,7 @@
 // Touch stage benchmark: the whole hand (5 fingertip proxies + 15 phalanx capsules) against the
-// demo scene's 100k-triangle sculpture; the same contact queries done with hapticd's BVH walk and
-// with FCL (baseline, BM_Queries_Baseline); FCL's and Bullet's own sphere casts for reference.
+// demo scene's 100k-triangle sculpture, and both hands over one shared scene
+// (BM_TouchStage_TwoHands); the same contact queries done with hapticd's BVH walk and with FCL
+// (baseline, BM_Queries_Baseline); FCL's and Bullet's own sphere casts for reference.
 // What each measures: docs/BENCHMARKS.md, Touch.
 //
 // Per-tick latencies are collected inside each benchmark and reported as counters median_us and
@@ -20,6 +21,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 #include "hapticd/collision/scene.hpp"
@@ -64,15 +66,17 @@ void press_on(hc::TouchWorld& world, const Script& s) {
     (void)world.update(s.ticks[0]);
 }
 
-/// The script building: `slide_m` is the amplitude of the tangential slide (4 cycles in 2 s).
-Script make_script(double slide_m) {
+/// The script building: `slide_m` is the amplitude of the tangential slide (4 cycles in 2 s);
+/// `elevation_rad` moves the hand's five contact points up or down the front (the second hand of
+/// the two-hand benchmarks presses 0.4 rad below the first).
+Script make_script(double slide_m, double elevation_rad = 0.0) {
   const hc::Scene& scene = sculpture_scene();
   const hc::TouchWorld probe(scene);
   const Vector3d centre = scene.objects[0].world_bounds_m.center();
   std::array<Vector3d, hc::kFingers> surface{}, normal{}, tangent{};
   for (std::size_t f = 0; f < hc::kFingers; ++f) {
     const double az = -std::numbers::pi / 2 - 0.45 + 0.22 * static_cast<double>(f);
-    const double el = 0.15 + 0.05 * static_cast<double>(f % 2);
+    const double el = elevation_rad + 0.15 + 0.05 * static_cast<double>(f % 2);
     const Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
     const hc::SweepHit hit = probe.sweep(centre + 0.5 * dir, centre, 1e-5);
     if (!hit.hit) std::abort();
@@ -132,6 +136,16 @@ const Script& fast_script() {
   return s;
 }
 
+/// The second hand of the two-hand benchmarks: the same press and slide 0.4 rad lower on the front.
+const Script& second_hand_script() {
+  static const Script s = make_script(0.002, -0.4);
+  return s;
+}
+const Script& second_hand_fast_script() {
+  static const Script s = make_script(0.020, -0.4);
+  return s;
+}
+
 /// Runs `tick(i)` once per iteration and reports per-tick median and p99 (microseconds).
 template <typename F>
 void timed_ticks(benchmark::State& state, F&& tick) {
@@ -158,49 +172,71 @@ void timed_ticks(benchmark::State& state, F&& tick) {
 
 // ---- the touch stage as the servo loop runs it -------------------------------------------------
 
-void touch_stage(benchmark::State& state, bool cache, const Script& s = script()) {
-  hc::TouchConfig config;
-  config.candidate_cache = cache;
-  hc::TouchWorld world(sculpture_scene(), config);
-  press_on(world, s);
-  hc::ProxyCacheStats before[hc::kFingers];
-  for (std::size_t f = 0; f < hc::kFingers; ++f)
-    before[f] = world.cache_stats(f);
-  hc::ProxyCacheStats phalanx_before[hc::kPhalanges];
-  for (std::size_t k = 0; k < hc::kPhalanges; ++k)
-    phalanx_before[k] = world.phalanx_cache_stats(k);
+/// Hands pressed on and ticked in turn each iteration (world, script), with the cache counters
+/// over the timed ticks (per tick: all hands together; per proxy: averaged over the hands).
+void touch_stage(benchmark::State& state,
+                 const std::vector<std::pair<hc::TouchWorld*, const Script*>>& hands) {
+  struct Before {
+    hc::ProxyCacheStats tips[hc::kFingers];
+    hc::ProxyCacheStats phalanges[hc::kPhalanges];
+  };
+  std::vector<Before> before(hands.size());
+  for (std::size_t h = 0; h < hands.size(); ++h) {
+    press_on(*hands[h].first, *hands[h].second);
+    for (std::size_t f = 0; f < hc::kFingers; ++f)
+      before[h].tips[f] = hands[h].first->cache_stats(f);
+    for (std::size_t k = 0; k < hc::kPhalanges; ++k)
+      before[h].phalanges[k] = hands[h].first->phalanx_cache_stats(k);
+  }
   timed_ticks(state, [&](std::size_t i) {
-    const hc::TouchStatus st = world.update(s.ticks[i]);
-    benchmark::DoNotOptimize(st);
-    return static_cast<double>(world.contacts().count);
+    double contacts = 0.0;
+    for (const auto& [world, s] : hands) {
+      const hc::TouchStatus st = world->update(s->ticks[i]);
+      benchmark::DoNotOptimize(st);
+      contacts += world->contacts().count;
+    }
+    return contacts;
   });
   double refills = 0.0;
   double cached = 0.0;
   double sweeps = 0.0;
   double candidates = 0.0;
-  for (std::size_t f = 0; f < hc::kFingers; ++f) {
-    const hc::ProxyCacheStats c = world.cache_stats(f);
-    refills += static_cast<double>(c.refills - before[f].refills);
-    cached += static_cast<double>(c.cached_sweeps - before[f].cached_sweeps);
-    sweeps += static_cast<double>(c.cached_sweeps + c.uncached_sweeps - before[f].cached_sweeps -
-                                  before[f].uncached_sweeps);
-    candidates += c.candidates;
+  double phalanx_refills = 0.0;
+  double phalanx_walks = 0.0;
+  for (std::size_t h = 0; h < hands.size(); ++h) {
+    const hc::TouchWorld& world = *hands[h].first;
+    for (std::size_t f = 0; f < hc::kFingers; ++f) {
+      const hc::ProxyCacheStats c = world.cache_stats(f);
+      const hc::ProxyCacheStats& b = before[h].tips[f];
+      refills += static_cast<double>(c.refills - b.refills);
+      cached += static_cast<double>(c.cached_sweeps - b.cached_sweeps);
+      sweeps += static_cast<double>(c.cached_sweeps + c.uncached_sweeps - b.cached_sweeps -
+                                    b.uncached_sweeps);
+      candidates += c.candidates;
+    }
+    for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
+      const hc::ProxyCacheStats c = world.phalanx_cache_stats(k);
+      const hc::ProxyCacheStats& b = before[h].phalanges[k];
+      phalanx_refills += static_cast<double>(c.refills - b.refills);
+      phalanx_walks += static_cast<double>(c.uncached_sweeps - b.uncached_sweeps);
+    }
   }
   const double ticks =
       static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
   state.counters["sweeps_per_tick"] = sweeps / ticks;
   state.counters["refills_per_tick"] = refills / ticks;
   state.counters["cached_share"] = sweeps > 0.0 ? cached / sweeps : 0.0;
-  state.counters["candidates_per_proxy"] = candidates / hc::kFingers;
-  double phalanx_refills = 0.0;
-  double phalanx_walks = 0.0;
-  for (std::size_t k = 0; k < hc::kPhalanges; ++k) {
-    const hc::ProxyCacheStats c = world.phalanx_cache_stats(k);
-    phalanx_refills += static_cast<double>(c.refills - phalanx_before[k].refills);
-    phalanx_walks += static_cast<double>(c.uncached_sweeps - phalanx_before[k].uncached_sweeps);
-  }
+  state.counters["candidates_per_proxy"] =
+      candidates / static_cast<double>(hc::kFingers * hands.size());
   state.counters["phalanx_refills_per_tick"] = phalanx_refills / ticks;
   state.counters["phalanx_walks_per_tick"] = phalanx_walks / ticks;
+}
+
+void touch_stage(benchmark::State& state, bool cache, const Script& s = script()) {
+  hc::TouchConfig config;
+  config.candidate_cache = cache;
+  hc::TouchWorld world(sculpture_scene(), config);
+  touch_stage(state, {{&world, &s}});
 }
 
 /// The touch stage as the servo loop runs it: 5 proxies (each tick ~2 sweeps, up to 3 planes,
@@ -221,6 +257,73 @@ void BM_TouchStage_WholeHand_NoCache(benchmark::State& state) {
   touch_stage(state, false);
 }
 BENCHMARK(BM_TouchStage_WholeHand_NoCache)->Iterations(20000)->Unit(benchmark::kMicrosecond);
+
+// ---- both hands in one scene: one TouchScene, a TouchWorld per hand (docs/TOUCH.md) ----------
+
+/// Both hands each tick, the right on `right`'s script and the left on `left`'s, over one shared
+/// TouchScene (`shared`) or each over a scene of its own (two one-hand worlds side by side).
+/// Counters: the memory the configuration holds (scenes and hand states), in MB.
+void two_hands(benchmark::State& state, bool shared, const Script& right, const Script& left) {
+  std::unique_ptr<hc::TouchWorld> r;
+  std::unique_ptr<hc::TouchWorld> l;
+  if (shared) {
+    const std::shared_ptr<const hc::TouchScene> scene = hc::TouchScene::build(sculpture_scene());
+    r = std::make_unique<hc::TouchWorld>(scene);
+    l = std::make_unique<hc::TouchWorld>(scene);
+  } else {
+    r = std::make_unique<hc::TouchWorld>(sculpture_scene());
+    l = std::make_unique<hc::TouchWorld>(sculpture_scene());
+  }
+  touch_stage(state, {{r.get(), &right}, {l.get(), &left}});
+  const double scenes = static_cast<double>(r->scene()->memory_bytes()) +
+                        (shared ? 0.0 : static_cast<double>(l->scene()->memory_bytes()));
+  state.counters["scene_MB"] = scenes / 1e6;
+  state.counters["hands_MB"] = 2.0 * static_cast<double>(hc::TouchWorld::hand_state_bytes()) / 1e6;
+}
+
+/// Both hands pressed on the sculpture (10 fingertip proxies, 30 phalanx capsules) each tick,
+/// one shared scene: the figure of issue 17 (median under 50 us, p99 under 150 us per tick).
+void BM_TouchStage_TwoHands(benchmark::State& state) {
+  two_hands(state, true, script(), second_hand_script());
+}
+/// Its baseline in the same run: the first hand alone (as BM_TouchStage_WholeHand).
+void BM_TouchStage_TwoHands_Baseline(benchmark::State& state) {
+  hc::TouchWorld world(hc::TouchScene::build(sculpture_scene()));
+  touch_stage(state, {{&world, &script()}});
+  state.counters["scene_MB"] = static_cast<double>(world.scene()->memory_bytes()) / 1e6;
+  state.counters["hands_MB"] = static_cast<double>(hc::TouchWorld::hand_state_bytes()) / 1e6;
+}
+/// Both hands, each world with a scene of its own (what two independent one-hand worlds cost).
+void BM_TouchStage_TwoHands_SeparateScenes(benchmark::State& state) {
+  two_hands(state, false, script(), second_hand_script());
+}
+/// Both hands sliding +-20 mm (the brisk stroke), one shared scene.
+void BM_TouchStage_TwoHands_FastSlide(benchmark::State& state) {
+  two_hands(state, true, fast_script(), second_hand_fast_script());
+}
+BENCHMARK(BM_TouchStage_TwoHands)->Iterations(20000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TouchStage_TwoHands_Baseline)->Iterations(20000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TouchStage_TwoHands_SeparateScenes)->Iterations(20000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TouchStage_TwoHands_FastSlide)->Iterations(20000)->Unit(benchmark::kMicrosecond);
+
+/// What a view switch builds for the second hand: a hand's world over the scene already built for
+/// the first (one allocation) vs (baseline) a one-hand world that builds a scene of its own
+/// (Bullet's BVH, the query BVH and per-triangle data of the 100k triangles).
+void BM_BuildHandWorld(benchmark::State& state) {
+  const std::shared_ptr<const hc::TouchScene> scene = hc::TouchScene::build(sculpture_scene());
+  for (auto _ : state) {
+    hc::TouchWorld world(scene);
+    benchmark::DoNotOptimize(world.proxies());
+  }
+}
+void BM_BuildHandWorld_Baseline(benchmark::State& state) {
+  for (auto _ : state) {
+    hc::TouchWorld world(sculpture_scene());
+    benchmark::DoNotOptimize(world.proxies());
+  }
+}
+BENCHMARK(BM_BuildHandWorld)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BuildHandWorld_Baseline)->Iterations(3)->Unit(benchmark::kMillisecond);
 
 // ---- the same contact queries in both libraries. Per tick: for each of the 5 fingertips, the
 // ---- proxy's first sweep of that tick (from where the proxy was, recorded in a run of the touch
