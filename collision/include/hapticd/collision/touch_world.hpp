@@ -125,7 +125,7 @@ class TouchScene {
   [[nodiscard]] const std::string& object_name(std::size_t i) const;  ///< throws out_of_range
   [[nodiscard]] std::size_t triangle_count() const noexcept;          ///< of every object
   /// Bytes held: the vertex and index copies, the query BVH and per-triangle data (capacities),
-  /// and Bullet's quantized BVH nodes and subtree headers (the objects' fixed parts not counted).
+  /// Bullet's quantized BVH nodes and subtree headers, the objects' fixed-size records.
   [[nodiscard]] std::size_t memory_bytes() const noexcept;
 
  private:
