@@ -1,6 +1,7 @@
 #include "hapticd/force_control/guidance.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -98,56 +99,149 @@ GuidePath::GuidePath(std::vector<Eigen::Vector3d> points_m, double corridor_radi
     segments_.push_back({points_[i], d / len, len, length_m_});
     length_m_ += len;
   }
-  // A bounding sphere per group: the centre of the group's points' box, the farthest point.
-  for (std::size_t first = 0; first < segments_.size(); first += kGuideGroupSize) {
-    const std::size_t end = std::min(segments_.size(), first + kGuideGroupSize);
-    Eigen::Vector3d lo = points_[first];
-    Eigen::Vector3d hi = points_[first];
-    for (std::size_t k = first; k <= end; ++k) {
-      lo = lo.cwiseMin(points_[k]);
-      hi = hi.cwiseMax(points_[k]);
-    }
-    const Eigen::Vector3d c = 0.5 * (lo + hi);
-    double r = 0.0;
-    for (std::size_t k = first; k <= end; ++k)
-      r = std::max(r, (points_[k] - c).norm());
-    groups_.push_back({c, r});
-  }
+  order_.resize(segments_.size());
+  for (std::size_t i = 0; i < order_.size(); ++i)
+    order_[i] = static_cast<std::uint32_t>(i);
+  nodes_.reserve(2 * (segments_.size() / kGuideLeafSegments + 1));
+  nodes_.push_back({});
+  build(0, 0, static_cast<std::uint32_t>(order_.size()), 1);
+  if (depth_ > kSearchStack / 2) fail("segment hierarchy too deep");  // median splits: ~log2 n
 }
 
-PathPoint GuidePath::nearest(const Eigen::Vector3d& p, std::size_t hint) const noexcept {
-  PathPoint best;
-  double best_d2 = std::numeric_limits<double>::infinity();
-  const auto visit = [&](std::size_t i) noexcept {
-    const GuideSegment& s = segments_[i];
+void GuidePath::build(std::uint32_t self, std::uint32_t begin, std::uint32_t end,
+                      std::size_t depth) {
+  depth_ = std::max(depth_, depth);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  Eigen::Vector3d mid_lo = lo;
+  Eigen::Vector3d mid_hi = hi;
+  for (std::uint32_t k = begin; k < end; ++k) {
+    const std::uint32_t i = order_[k];
+    lo = lo.cwiseMin(points_[i]).cwiseMin(points_[i + 1]);
+    hi = hi.cwiseMax(points_[i]).cwiseMax(points_[i + 1]);
+    const Eigen::Vector3d mid = 0.5 * (points_[i] + points_[i + 1]);
+    mid_lo = mid_lo.cwiseMin(mid);
+    mid_hi = mid_hi.cwiseMax(mid);
+  }
+  // Padded by far more than a rounding error of a point on a segment (the box must hold every
+  // point visit() can compute, or a tie could be lost), far less than anything felt.
+  nodes_[self].lo_m = lo.array() - kBoxPad_m;
+  nodes_[self].hi_m = hi.array() + kBoxPad_m;
+  if (end - begin <= kGuideLeafSegments) {
+    nodes_[self].first = begin;
+    nodes_[self].count = end - begin;
+    return;
+  }
+  int axis = 0;
+  (mid_hi - mid_lo).maxCoeff(&axis);
+  const std::uint32_t half = begin + (end - begin) / 2;
+  const auto key = [&](std::uint32_t i) { return points_[i][axis] + points_[i + 1][axis]; };
+  std::nth_element(order_.begin() + begin, order_.begin() + half, order_.begin() + end,
+                   [&](std::uint32_t a, std::uint32_t b) {
+                     return key(a) < key(b) || (key(a) == key(b) && a < b);
+                   });
+  const auto left = static_cast<std::uint32_t>(nodes_.size());
+  nodes_[self].first = left;
+  nodes_[self].count = 0;
+  nodes_.push_back({});  // the two children side by side; their subtrees after them
+  nodes_.push_back({});
+  build(left, begin, half, depth + 1);
+  build(left + 1, half, end, depth + 1);
+}
+
+namespace {
+
+/// Squared distance from `p` to the box [lo, hi] (0 inside); NaN for a non-finite p.
+double box_distance2(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                     const Eigen::Vector3d& hi) noexcept {
+  const Eigen::Vector3d below = (lo - p).cwiseMax(0.0);
+  const Eigen::Vector3d above = (p - hi).cwiseMax(0.0);
+  return (below + above).squaredNorm();
+}
+
+/// The nearest point of the segments visited, kept in `best` when nearer than it (or as near and
+/// earlier in the path: the exhaustive search's tie rule).
+struct Nearest {
+  const Eigen::Vector3d& p;
+  PathPoint best{};
+  double best_d2{std::numeric_limits<double>::infinity()};
+  std::size_t visited{0};
+
+  void visit(const GuideSegment& s, std::size_t i) noexcept {
+    ++visited;
     const double t = std::clamp((p - s.start_m).dot(s.direction), 0.0, s.length_m);
     const Eigen::Vector3d q = s.start_m + t * s.direction;
     const double d2 = (p - q).squaredNorm();
-    if (d2 < best_d2) {
+    if (d2 < best_d2 || (d2 == best_d2 && i < best.segment)) {
       best_d2 = d2;
       best.point_m = q;
       best.tangent = s.direction;
       best.arc_m = s.arc_m + t;
       best.segment = i;
     }
-  };
-  visit(hint < segments_.size() ? hint : 0);
-  for (std::size_t g = 0; g < groups_.size(); ++g) {
-    // Every point of the group's segments is at least |p - c| - R from p.
-    const double lower = (p - groups_[g].centre_m).norm() - groups_[g].radius_m;
-    if (lower > 0.0 && lower * lower > best_d2) continue;
-    const std::size_t end = std::min(segments_.size(), (g + 1) * kGuideGroupSize);
-    for (std::size_t i = g * kGuideGroupSize; i < end; ++i)
-      visit(i);
   }
-  if (!std::isfinite(best_d2)) {
-    best.distance_m = std::numeric_limits<double>::quiet_NaN();
-    best.point_m = segments_.front().start_m;
-    best.tangent = segments_.front().direction;
+
+  PathPoint finish(const std::vector<GuideSegment>& segments) noexcept {
+    if (!std::isfinite(best_d2)) {
+      best.distance_m = std::numeric_limits<double>::quiet_NaN();
+      best.point_m = segments.front().start_m;
+      best.tangent = segments.front().direction;
+      best.arc_m = 0.0;
+      best.segment = 0;
+      return best;
+    }
+    best.distance_m = std::sqrt(best_d2);
     return best;
   }
-  best.distance_m = std::sqrt(best_d2);
-  return best;
+};
+
+}  // namespace
+
+PathPoint GuidePath::nearest(const Eigen::Vector3d& p, std::size_t hint,
+                             std::size_t* visited) const noexcept {
+  Nearest n{p};
+  const std::size_t first = hint < segments_.size() ? hint : 0;
+  n.visit(segments_[first], first);
+  // Depth first, the nearer child first; each entry keeps the bound it was pushed with (the
+  // best may have improved since). The stack holds at most one entry per level plus one.
+  struct Entry {
+    std::uint32_t node;
+    double d2;
+  };
+  std::array<Entry, kSearchStack> stack;
+  std::size_t top = 0;
+  stack[top++] = {0, box_distance2(p, nodes_[0].lo_m, nodes_[0].hi_m)};
+  while (top > 0) {
+    const Entry e = stack[--top];
+    if (e.d2 > n.best_d2) continue;
+    const Node& node = nodes_[e.node];
+    if (node.count > 0) {
+      for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
+        const std::uint32_t i = order_[k];
+        if (i != first) n.visit(segments_[i], i);
+      }
+      continue;
+    }
+    const std::uint32_t a = node.first;
+    const std::uint32_t b = node.first + 1;
+    const double da = box_distance2(p, nodes_[a].lo_m, nodes_[a].hi_m);
+    const double db = box_distance2(p, nodes_[b].lo_m, nodes_[b].hi_m);
+    // A NaN bound (a non-finite p) is pushed too: every segment is then visited, none is kept.
+    const bool a_first = !(db < da);
+    const Entry near{a_first ? a : b, a_first ? da : db};
+    const Entry far{a_first ? b : a, a_first ? db : da};
+    if (!(far.d2 > n.best_d2)) stack[top++] = far;
+    if (!(near.d2 > n.best_d2)) stack[top++] = near;
+  }
+  if (visited != nullptr) *visited = n.visited;
+  return n.finish(segments_);
+}
+
+PathPoint GuidePath::nearest_exhaustive(const Eigen::Vector3d& p) const noexcept {
+  Nearest n{p};
+  for (std::size_t i = 0; i < segments_.size(); ++i)
+    n.visit(segments_[i], i);
+  return n.finish(segments_);
 }
 
 GuidePath parse_guide_path(std::string_view text, const std::string& source) {
@@ -259,6 +353,7 @@ GuideForce guide_force(const GuidePath& path, const GuideSettings& s, const Eige
   const double r = path.corridor_radius_m();
   out.distance_m = near.distance_m;
   out.segment = near.segment;
+  out.arc_m = near.arc_m;
   out.inside = near.distance_m <= r;
   Eigen::Vector3d f = Eigen::Vector3d::Zero();
   const double free_m = kGuideFreeFraction * r;

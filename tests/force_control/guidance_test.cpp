@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
@@ -139,8 +141,32 @@ TEST(GuidePathGeometry, NearestAgreesWithDenseSampling) {
   }
 }
 
-TEST(GuidePathGeometry, GroupPruningAndHintsGiveTheExhaustiveNearest) {
-  // A long random walk (crossing itself), groups of 16 segments pruned by their spheres.
+/// The hierarchy's answer is the exhaustive search's, bit for bit (point, segment, arc), with
+/// any hint.
+void expect_same_as_exhaustive(const GuidePath& p, const Eigen::Vector3d& x, std::size_t hint) {
+  const PathPoint want = p.nearest_exhaustive(x);
+  const PathPoint got = p.nearest(x, hint);
+  ASSERT_EQ(got.segment, want.segment) << x.transpose() << " hint " << hint;
+  ASSERT_EQ(got.distance_m, want.distance_m) << x.transpose() << " hint " << hint;
+  ASSERT_EQ(got.point_m, want.point_m) << x.transpose() << " hint " << hint;
+  ASSERT_EQ(got.arc_m, want.arc_m);
+  ASSERT_EQ(got.tangent, want.tangent);
+}
+
+/// The benchmark's coil (tests/bench/force_control): `n` points 0.2 rad apart on a 5 cm radius,
+/// `rise_m` per point, centred on (0.3, 0, 0.9).
+GuidePath coil(std::size_t n, double rise_m) {
+  std::vector<Eigen::Vector3d> pts;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = 0.2 * static_cast<double>(k);
+    pts.emplace_back(0.3 + 0.05 * std::cos(a), 0.05 * std::sin(a),
+                     0.9 + rise_m * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
+  }
+  return GuidePath(std::move(pts), 0.02, "coil");
+}
+
+TEST(GuidePathGeometry, TheHierarchyGivesTheExhaustiveNearestOnRandomQueries) {
+  // A long random walk (crossing itself), queries all around it, hints good and bad.
   std::mt19937 rng(11);
   std::normal_distribution<double> step(0.0, 0.01);
   std::uniform_real_distribution<double> u(-0.3, 0.3);
@@ -150,16 +176,79 @@ TEST(GuidePathGeometry, GroupPruningAndHintsGiveTheExhaustiveNearest) {
                   Eigen::Vector3d(1e-3, 0, 0));
   const GuidePath p(pts, 0.02, "walk");
   ASSERT_EQ(p.segments().size(), 999U);
-  for (int q = 0; q < 500; ++q) {
+  for (int q = 0; q < 2000; ++q) {
     const Eigen::Vector3d x(u(rng) + 0.5, u(rng), u(rng));
-    double best = 1e9;
-    for (const GuideSegment& s : p.segments()) {
-      const double t = std::clamp((x - s.start_m).dot(s.direction), 0.0, s.length_m);
-      best = std::min(best, (x - (s.start_m + t * s.direction)).norm());
-    }
-    for (std::size_t hint : {std::size_t{0}, static_cast<std::size_t>(q) * 2, std::size_t{5000}})
-      EXPECT_DOUBLE_EQ(p.nearest(x, hint).distance_m, best) << q << " " << hint;
+    for (std::size_t hint : {std::size_t{0}, static_cast<std::size_t>(q) % 999, std::size_t{5000}})
+      expect_same_as_exhaustive(p, x, hint);
   }
+  // Points on the path and at its vertices (ties between two segments at a corner).
+  for (std::size_t i = 0; i < pts.size(); i += 7) {
+    expect_same_as_exhaustive(p, pts[i], 0);
+    expect_same_as_exhaustive(p, pts[i], i);
+  }
+}
+
+TEST(GuidePathGeometry, TheHierarchyGivesTheExhaustiveNearestOnTheCoil) {
+  // The worst case of the old search: 1000 points winding 32 times about the queries, every
+  // segment about as near; and a flat circle (every segment exactly as near to its centre).
+  const GuidePath c = coil(1000, 1e-4);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int q = 0; q < 2000; ++q) {
+    const Eigen::Vector3d x(0.3 + 0.05 * u(rng), 0.1 * u(rng), 0.9 + 0.05 * u(rng));
+    expect_same_as_exhaustive(c, x, static_cast<std::size_t>(q) % 999);
+  }
+  std::vector<Eigen::Vector3d> ring;
+  for (int k = 0; k < 64; ++k) {
+    const double a = 2.0 * M_PI * k / 64.0;
+    ring.emplace_back(0.05 * std::cos(a), 0.05 * std::sin(a), 0.0);
+  }
+  ring.push_back(ring.front());
+  const GuidePath r(ring, 0.02, "ring");
+  for (std::size_t hint : {0, 10, 63})
+    expect_same_as_exhaustive(r, Eigen::Vector3d::Zero(), hint);
+  // A single segment (the hierarchy is one leaf).
+  const GuidePath one({{0, 0, 0}, {0.1, 0, 0}}, 0.02, "one");
+  expect_same_as_exhaustive(one, {0.05, 0.2, 0}, 0);
+}
+
+TEST(GuidePathGeometry, TheSearchIsNotLinearInThePathsLength) {
+  // A hand near a long tour visits a few leaves of it, not every segment: on a 10000-point
+  // wandering tour, queries near it cost a few dozen segments (the exhaustive search: 9999).
+  std::mt19937 rng(3);
+  std::normal_distribution<double> step(0.0, 0.002);
+  std::vector<Eigen::Vector3d> pts{Eigen::Vector3d(-1.5, 0, 0)};
+  for (int i = 0; i < 9999; ++i)
+    pts.push_back(pts.back() + Eigen::Vector3d(3e-4, step(rng), step(rng)));
+  const GuidePath p(pts, 0.02, "long");
+  std::uniform_int_distribution<std::size_t> at(0, pts.size() - 1);
+  std::normal_distribution<double> off(0.0, 0.02);
+  std::size_t worst = 0;
+  std::size_t total = 0;
+  for (int q = 0; q < 1000; ++q) {
+    const Eigen::Vector3d x = pts[at(rng)] + Eigen::Vector3d(off(rng), off(rng), off(rng));
+    std::size_t visited = 0;
+    (void)p.nearest(x, 0, &visited);
+    worst = std::max(worst, visited);
+    total += visited;
+  }
+  const std::size_t tour_mean = total / 1000;
+  EXPECT_LT(tour_mean, 50U) << "mean segments visited";
+  EXPECT_LT(worst, 300U);
+  // The coil: the hand inside it sees many turns about as near; still a fraction of them.
+  const GuidePath c = coil(1000, 1e-4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  total = 0;
+  for (int q = 0; q < 1000; ++q) {
+    const Eigen::Vector3d x(0.3 + 0.05 * u(rng), 0.1 * u(rng), 0.9 + 0.05 * u(rng));
+    std::size_t visited = 0;
+    (void)c.nearest(x, 0, &visited);
+    total += visited;
+  }
+  const std::size_t coil_mean = total / 1000;
+  EXPECT_LT(coil_mean, 100U) << "mean segments visited on the coil";
+  std::printf("visited per query: long tour mean %zu worst %zu of 9999; coil mean %zu of 999\n",
+              tour_mean, worst, coil_mean);
 }
 
 TEST(GuidePathGeometry, NearestAllocatesNothing) {

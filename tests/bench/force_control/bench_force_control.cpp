@@ -9,6 +9,11 @@
 //   BM_ControllerGuided/N          the same ticks with guidance on along an N-point path (48: the
 //                                  demo tour's size; 1000): the nearest point over every segment,
 //                                  the wall, the pull, the contact projection
+//   BM_ControllerGuidedCoil        the same with a 1000-point coil only 10 cm tall wound about
+//                                  the fingertips (every turn about as near: the worst case of a
+//                                  search bounded per group of segments)
+//   BM_GuideNearest/N/coil         GuidePath::nearest alone (the segment hierarchy) on the
+//   BM_GuideNearestExhaustive/N/coil  same queries, and its same-run baseline: every segment
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -110,25 +115,26 @@ void BM_ControllerFaulted(benchmark::State& state) {
 }
 BENCHMARK(BM_ControllerFaulted);
 
-/// A helix of `n` points 1 cm apart, 5 cm in radius, 1 mm of rise per point, centred on the
-/// inputs' fingertips (z 0.9 +/- 5 cm): the 48-point one lies wholly within their reach, of the
-/// 1000-point one (1 m tall) a tenth.
-GuidePath helix(std::size_t n) {
+/// A helix of `n` points 1 cm apart, 5 cm in radius, `rise_m` per point (1 mm: the 48-point one
+/// lies wholly within the fingertips' reach, of the 1000-point one, 1 m tall, a tenth; 0.1 mm:
+/// the coil, 10 cm tall, 32 turns all about as near), centred on the inputs' fingertips (z 0.9
+/// +/- 5 cm).
+GuidePath helix(std::size_t n, double rise_m = 0.001) {
   std::vector<Eigen::Vector3d> pts;
   for (std::size_t k = 0; k < n; ++k) {
     const double a = 0.2 * static_cast<double>(k);
     pts.emplace_back(0.3 + 0.05 * std::cos(a), 0.05 * std::sin(a),
-                     0.9 + 0.001 * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
+                     0.9 + rise_m * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
   }
   return GuidePath(std::move(pts), 0.02, "helix");
 }
 
-void guided(benchmark::State& state, bool on) {
+void guided(benchmark::State& state, bool on, double rise_m = 0.001) {
   std::uint64_t now_ns = 1'000'000'000;
   ForceController c = active_controller(now_ns);
   GuideSettings s;
   s.pull_n = 0.3;
-  const Guidance g{helix(static_cast<std::size_t>(state.range(0))), s, true, false};
+  const Guidance g{helix(static_cast<std::size_t>(state.range(0)), rise_m), s, true, false};
   if (on) c.set_guidance(&g);
   step_per_iteration(state, c, now_ns);
   if (c.state() != State::kActive) state.SkipWithError("controller left the active state");
@@ -144,6 +150,51 @@ void BM_ControllerGuided(benchmark::State& state) {
   guided(state, true);
 }
 BENCHMARK(BM_ControllerGuided)->Arg(48)->Arg(1000);
+
+void BM_ControllerGuidedCoil(benchmark::State& state) {
+  guided(state, true, 0.0001);
+}
+BENCHMARK(BM_ControllerGuidedCoil)->Arg(1000);
+
+/// The index fingertips of the inputs: the queries of the nearest-point benchmarks.
+std::vector<Eigen::Vector3d> queries() {
+  std::vector<Eigen::Vector3d> q;
+  for (const ForceInput& in : inputs())
+    q.push_back(in.fingertips[kGuidedFinger].tracked_m);
+  return q;
+}
+
+void nearest(benchmark::State& state, bool exhaustive) {
+  const GuidePath path =
+      helix(static_cast<std::size_t>(state.range(0)), state.range(1) != 0 ? 0.0001 : 0.001);
+  const std::vector<Eigen::Vector3d> q = queries();
+  std::size_t i = 0;
+  std::size_t hint = 0;
+  for (auto _ : state) {
+    const PathPoint p =
+        exhaustive ? path.nearest_exhaustive(q[i++ & 1023]) : path.nearest(q[i++ & 1023], hint);
+    hint = p.segment;
+    benchmark::DoNotOptimize(p);
+  }
+}
+
+void BM_GuideNearest(benchmark::State& state) {
+  nearest(state, false);
+}
+BENCHMARK(BM_GuideNearest)
+    ->ArgNames({"n", "coil"})
+    ->Args({48, 0})
+    ->Args({1000, 0})
+    ->Args({1000, 1});
+
+void BM_GuideNearestExhaustive(benchmark::State& state) {
+  nearest(state, true);
+}
+BENCHMARK(BM_GuideNearestExhaustive)
+    ->ArgNames({"n", "coil"})
+    ->Args({48, 0})
+    ->Args({1000, 0})
+    ->Args({1000, 1});
 
 }  // namespace
 

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -25,8 +26,8 @@ inline constexpr double kMinGuideSegment_m = 1e-4;  ///< consecutive points clos
 inline constexpr double kMaxGuideCoordinate_m = 5.0;
 inline constexpr std::size_t kMaxGuideFileBytes = 1 << 20;
 
-/// Segments per bounding sphere of GuidePath::nearest.
-inline constexpr std::size_t kGuideGroupSize = 16;
+/// At most this many segments in a leaf of GuidePath's segment hierarchy.
+inline constexpr std::size_t kGuideLeafSegments = 4;
 
 /// One precomputed segment of a path: from `start` along the unit `direction` for `length_m`;
 /// `arc_m` is the path length before it.
@@ -53,12 +54,20 @@ class GuidePath {
   /// kMinGuideSegment_m, or a radius outside [kMinCorridorRadius_m, kMaxCorridorRadius_m].
   GuidePath(std::vector<Eigen::Vector3d> points_m, double corridor_radius_m, std::string source);
 
-  /// The nearest point of the polyline to `p`. Exact: segments are visited in groups of
-  /// kGuideGroupSize, each bounded by a sphere; a group whose sphere is farther than the best so
-  /// far is skipped. `hint` (a segment index, e.g. the last tick's) is tried first, which makes the
-  /// bound tight at once for a hand that moves little per tick; any hint gives the same distance.
-  /// noexcept, no allocation. A non-finite `p` gives a non-finite distance.
-  [[nodiscard]] PathPoint nearest(const Eigen::Vector3d& p, std::size_t hint = 0) const noexcept;
+  /// The nearest point of the polyline to `p`. Exact, and the same point a search of every
+  /// segment in order finds (of equally near segments, the first). The segments are in a bounding
+  /// volume hierarchy built here (axis-aligned boxes, split at the median of the segments'
+  /// middles along the longest side, at most kGuideLeafSegments per leaf); a box farther than
+  /// the best so far is skipped, the nearer child visited first. `hint` (a segment index, e.g.
+  /// the last tick's) is tried first, which makes the bound tight at once for a hand that moves
+  /// little per tick; any hint gives the same point. `visited`, if given, receives the number of
+  /// segments whose distance was computed (the cost). noexcept, no allocation. A non-finite `p`
+  /// gives a non-finite distance.
+  [[nodiscard]] PathPoint nearest(const Eigen::Vector3d& p, std::size_t hint = 0,
+                                  std::size_t* visited = nullptr) const noexcept;
+  /// The same, by visiting every segment in order (the reference the hierarchy is tested
+  /// against; linear in the segments).
+  [[nodiscard]] PathPoint nearest_exhaustive(const Eigen::Vector3d& p) const noexcept;
 
   [[nodiscard]] const std::vector<Eigen::Vector3d>& points_m() const noexcept { return points_; }
   [[nodiscard]] const std::vector<GuideSegment>& segments() const noexcept { return segments_; }
@@ -81,12 +90,20 @@ class GuidePath {
  private:
   std::vector<Eigen::Vector3d> points_;
   std::vector<GuideSegment> segments_;
-  /// Bounding spheres of consecutive runs of kGuideGroupSize segments (the last one shorter).
-  struct Group {
-    Eigen::Vector3d centre_m;
-    double radius_m;
+  /// A node of the segment hierarchy: a box holding its segments; a leaf holds
+  /// order_[first, first + count), an inner node (count 0) has its children at first, first + 1.
+  struct Node {
+    Eigen::Vector3d lo_m;
+    Eigen::Vector3d hi_m;
+    std::uint32_t first;
+    std::uint32_t count;
   };
-  std::vector<Group> groups_;
+  void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end, std::size_t depth);
+  std::vector<Node> nodes_;
+  std::vector<std::uint32_t> order_;  ///< segment indices, grouped by leaf
+  std::size_t depth_{0};              ///< of the hierarchy (the search's stack is fixed)
+  static constexpr std::size_t kSearchStack = 128;
+  static constexpr double kBoxPad_m = 1e-9;
   double radius_m_;
   double length_m_{0.0};
   std::string source_;
@@ -136,6 +153,7 @@ struct GuideForce {
   Eigen::Vector3d force_n{Eigen::Vector3d::Zero()};
   double distance_m{0.0};  ///< from the path
   bool inside{true};       ///< within the corridor
+  double arc_m{0.0};       ///< path length up to the nearest point: where along the path it is
   std::size_t segment{0};  ///< the nearest segment (the next call's hint)
 };
 
