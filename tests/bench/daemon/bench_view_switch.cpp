@@ -1,7 +1,7 @@
 // A level of detail or scale switch while touching, as the servo pays for it (docs/BENCHMARKS.md,
 // "Levels of detail and scale"): the tick that takes the new touch stage (swap, continue_from,
 // the proxies re-seated) against an ordinary touching tick, the stage's build off the servo
-// thread, and the 1 kHz loop's overruns with a switch every 100 ms against the same loop without.
+// thread, and the 1 kHz loop's overruns with a switch every 250 ms against the same loop without.
 // Scene: a closed ball of 102,400 triangles (the demo sculpture's size) with levels of 20,000 and
 // 2,000 triangles; the index fingertip pressed 4 mm into its top; the force stage of the
 // simulated CyberForce and CyberGrasp (build_modules).
