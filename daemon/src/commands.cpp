@@ -77,6 +77,8 @@ dds::CommandResult Daemon::status() {
   guidance["ramp"] = status_.guide_ramp;
   guidance["distance_m"] = status_.guide_distance_m;
   guidance["inside"] = status_.guide_inside;
+  guidance["arc_m"] = status_.guide_arc_m;
+  guidance["length_m"] = status_.guide_length_m;
   reply["guidance"] = guidance;
   reply["announcement"] = announcement_;
   if (recorder_) {

@@ -147,23 +147,24 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
     max_tension = std::max(max_tension, t);
   const auto& w = status_.wrist_force_n;
   const double wrist_n = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-  char line[512];
-  std::snprintf(line, sizeof line,
-                "rate_hz=%.1f ticks=%llu overruns=%llu skipped=%llu wakeup_p50_us=%.1f "
-                "wakeup_p99_us=%.1f compute_p50_us=%.1f stale=%d calibrated=%d glove=%s "
-                "glove_records=%llu forces=%d force_fault=%s wrist_force_n=%.2f max_finger_n=%.2f "
-                "contacts=%u guide_ramp=%.2f guide_mm=%.1f guide_inside=%d "
-                "rt=\"%s\"",
-                rate, static_cast<unsigned long long>(ticks),
-                static_cast<unsigned long long>(st.overruns.load()),
-                static_cast<unsigned long long>(st.skipped_periods.load()),
-                st.wakeup_latency.quantile_ns(0.5) * 1e-3,
-                st.wakeup_latency.quantile_ns(0.99) * 1e-3, st.compute.quantile_ns(0.5) * 1e-3,
-                status_.stale ? 1 : 0, status_.calibrated ? 1 : 0, health_name(status_.glove),
-                static_cast<unsigned long long>(status_.glove_records),
-                status_.forces_enabled ? 1 : 0, status_.force_fault, wrist_n, max_tension,
-                status_.contacts, status_.guide_ramp, status_.guide_distance_m * 1e3,
-                status_.guide_inside ? 1 : 0, grant_.describe().c_str());
+  char line[768];
+  std::snprintf(
+      line, sizeof line,
+      "rate_hz=%.1f ticks=%llu overruns=%llu skipped=%llu wakeup_p50_us=%.1f "
+      "wakeup_p99_us=%.1f compute_p50_us=%.1f stale=%d calibrated=%d glove=%s "
+      "glove_records=%llu forces=%d force_fault=%s wrist_force_n=%.2f max_finger_n=%.2f "
+      "contacts=%u guide_ramp=%.2f guide_mm=%.1f guide_inside=%d guide_arc_m=%.3f "
+      "guide_length_m=%.3f "
+      "rt=\"%s\"",
+      rate, static_cast<unsigned long long>(ticks),
+      static_cast<unsigned long long>(st.overruns.load()),
+      static_cast<unsigned long long>(st.skipped_periods.load()),
+      st.wakeup_latency.quantile_ns(0.5) * 1e-3, st.wakeup_latency.quantile_ns(0.99) * 1e-3,
+      st.compute.quantile_ns(0.5) * 1e-3, status_.stale ? 1 : 0, status_.calibrated ? 1 : 0,
+      health_name(status_.glove), static_cast<unsigned long long>(status_.glove_records),
+      status_.forces_enabled ? 1 : 0, status_.force_fault, wrist_n, max_tension, status_.contacts,
+      status_.guide_ramp, status_.guide_distance_m * 1e3, status_.guide_inside ? 1 : 0,
+      status_.guide_arc_m, status_.guide_length_m, grant_.describe().c_str());
   log_line(LogLevel::kDebug, "%s", line);
   if (!opts_.status_file.empty()) {
     try {

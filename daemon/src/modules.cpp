@@ -249,6 +249,8 @@ class ControllerForce final : public ForceStage {
     out.guide_ramp = d.guide_fraction;
     out.guide_distance_m = d.guide_distance_m;
     out.guide_inside = d.guide_inside;
+    out.guide_arc_m = d.guide_arc_m;
+    out.guide_length_m = d.guide_length_m;
     out.fault_seq = d.fault_count;
     out.fault_latch_ns = d.fault_latch_ns;
     out.fault_input_ns = d.fault_input_ns;

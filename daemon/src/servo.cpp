@@ -247,6 +247,8 @@ void Servo::tick(std::uint64_t now_ns, std::uint32_t overrun_streak) noexcept {
   s.guide_ramp = st.force.guide_ramp;
   s.guide_distance_m = st.force.guide_distance_m;
   s.guide_inside = st.force.guide_inside;
+  s.guide_arc_m = st.force.guide_arc_m;
+  s.guide_length_m = st.force.guide_length_m;
   if (stages_.touch) {
     const auto& fingers = st.touch.fingers;
     const collision::ProxyState* touching = nullptr;

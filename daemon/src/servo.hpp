@@ -104,10 +104,12 @@ struct ServoStatus {
   std::array<double, 3> wrist_force_n{};
   std::array<double, kFingerCount> finger_tension_n{};
   /// Guidance: its ramp (0 off .. 1 on), the index fingertip's distance from the path, inside the
-  /// corridor (ForceOutput's guide_*).
+  /// corridor, how far along the path, the path's length (ForceOutput's guide_*).
   double guide_ramp = 0.0;
   double guide_distance_m = 0.0;
   bool guide_inside = false;
+  double guide_arc_m = 0.0;
+  double guide_length_m = 0.0;
   /// The point the hand explores (a scale change keeps it in place): the contact point of the
   /// first fingertip in contact, else the index fingertip's proxy; `exploring` false when there
   /// is neither (no touch stage, no hand yet).

@@ -121,10 +121,13 @@ struct ForceOutput {
   force::FaultReason fault_reason = force::FaultReason::kNone;
   std::uint64_t fault_time_ns = 0;
   /// Guidance (force::Diagnostics' guide_*): its ramp (0 off .. 1 on), the guided fingertip's
-  /// distance from the path, and whether it is inside the corridor.
+  /// distance from the path, whether it is inside the corridor, how far along the path it is
+  /// and the path's length (in the scene's view in force).
   double guide_ramp = 0.0;
   double guide_distance_m = 0.0;
   bool guide_inside = false;
+  double guide_arc_m = 0.0;
+  double guide_length_m = 0.0;
   /// The latest fault episode as the force stage timed it (force::Diagnostics), kept after it
   /// clears: its number (0: none yet), the tick that latched it, the sample time of the last
   /// good input its check reads, the bound from that to zero force, and the force it ramps from.

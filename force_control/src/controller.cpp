@@ -467,6 +467,8 @@ Eigen::Vector3d ForceController::guidance_force(
   diag_.guide_distance_m = 0.0;
   diag_.guide_inside = false;
   diag_.guide_force_n = 0.0;
+  diag_.guide_arc_m = 0.0;
+  diag_.guide_length_m = guide_ != nullptr ? guide_->path.length_m() : 0.0;
   if (guide_ == nullptr) return Eigen::Vector3d::Zero();
   const FingertipInput& tip = in.fingertips[kGuidedFinger];
   const GuideForce g = guide_force(guide_->path, guide_limited_, tip.tracked_m,
@@ -474,6 +476,7 @@ Eigen::Vector3d ForceController::guidance_force(
   guide_segment_ = g.segment;
   diag_.guide_distance_m = g.distance_m;
   diag_.guide_inside = g.inside;
+  diag_.guide_arc_m = std::isfinite(g.arc_m) ? g.arc_m : 0.0;
   if (diag_.guide_fraction <= 0.0) return Eigen::Vector3d::Zero();
   if (guide_stiffness_limited_) wrist_flags |= kSatStiffness;
   if (diag_.guide_fraction < 1.0) wrist_flags |= kSatRamp;

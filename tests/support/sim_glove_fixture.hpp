@@ -16,14 +16,17 @@
 namespace hapticd::test {
 
 struct SimGloveForDaemon {
-  /// Serves the glove on `dir`/glove and writes `dir`/calibration.ini (seeded by `seed`).
-  SimGloveForDaemon(const std::filesystem::path& dir, std::uint64_t seed)
+  /// Serves the glove on `dir`/glove and writes `dir`/calibration.ini (seeded by `seed`). The
+  /// simulated user's fingers follow `motion` (default: curling and opening at random).
+  SimGloveForDaemon(const std::filesystem::path& dir, std::uint64_t seed,
+                    std::shared_ptr<const sim::MotionSource> motion = nullptr)
       : link((dir / "glove").string()), calibration((dir / "calibration.ini").string()) {
     sim::GloveSimConfig gc;
     gc.realtime_priority = 60;  // streams like hardware on a loaded machine
     gc.sensor_count = 22;
     gc.seed = seed;
-    server = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(seed));
+    if (!motion) motion = std::make_shared<sim::RandomMotion>(seed);
+    server = std::make_unique<sim::SimGloveServer>(gc, std::move(motion));
     server->serve_pty(link);
     calib::save_calibration(
         calibration, sim::truth_calibration(sim::GloveSensorModel::random_glove(seed, 22, 8)));

@@ -115,6 +115,8 @@ struct Diagnostics {
   bool guide_on{false};          ///< guidance requested on
   double guide_distance_m{0.0};  ///< the guided point's distance from the path (0 when off)
   bool guide_inside{false};      ///< ... within the corridor
+  double guide_arc_m{0.0};       ///< ... how far along the path its nearest point is (0 when off)
+  double guide_length_m{0.0};    ///< the path's length (0 without a path)
   double guide_force_n{0.0};     ///< |guidance force| added to the wrist's sum (before limits)
   /// The current fault's time zero (0 when none): the step before the one that latched it, when
   /// the last command before the fault left. The fault ramp reaches zero fault_ramp_s after it.
