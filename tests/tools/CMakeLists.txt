@@ -45,5 +45,5 @@ add_dependencies(record_test hapticd hapticd-mesh-import hapticd-record hapticd-
 # hapticd-explore analyse on scripted sessions (bags written with BagWriter) against coverage
 # computed analytically, and bad bags and scenes.
 hapticd_add_test(NAME explore_test SOURCES explore_test.cpp LABELS tool
-  LIBS hapticd::daemon_bag SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  LIBS hapticd::daemon_bag hapticd::force_control SQLite::SQLite3 nlohmann_json::nlohmann_json)
 add_dependencies(explore_test hapticd-explore hapticd-mesh-import)

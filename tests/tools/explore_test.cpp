@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +18,7 @@
 
 #include "hapticd/daemon/bag/topics.hpp"
 #include "hapticd/daemon/bag/writer.hpp"
+#include "hapticd/force_control/guidance.hpp"
 #include "run_tool.hpp"
 #include "test_files.hpp"
 
@@ -292,6 +296,150 @@ TEST(Explore, BadBagsAndScenesAreClearErrorsNamingThem) {
   // Usage: no scene, no subcommand.
   EXPECT_EQ(analyse({(dir / "good").string()}).exit_code, 2);
   EXPECT_EQ(run_tool("hapticd-explore", {}).exit_code, 2);
+}
+
+// ---- hapticd-explore path ----------------------------------------------------------------------
+
+/// The scripted index fingertip: a curve over and around an object, s in [0, 1] (0.32 m long).
+Eigen::Vector3d scripted(double s) {
+  return {0.1 * std::cos(std::numbers::pi * s), 0.3 + 0.05 * std::sin(2 * std::numbers::pi * s),
+          0.15 + 0.1 * s};
+}
+
+/// A session of the index fingertip along scripted(s) for s in [s0, s1] at 1 kHz, about 5 cm/s,
+/// with a tremor of up to 1.5 mm on each axis (7, 5 and 3 Hz) and the other fingers still.
+void write_track(const std::filesystem::path& dir, double s0, double s1) {
+  bag::BagWriter w(dir, {bag::find_topic("contacts")}, {});
+  const int n = static_cast<int>(std::lround((s1 - s0) * 9000));
+  std::uint64_t t = 1'700'000'000'000'000'000ULL;
+  for (int i = 0; i <= n; ++i) {
+    const double ts = i * 0.001;
+    const Eigen::Vector3d p = scripted(s0 + (s1 - s0) * i / n) +
+                              0.0015 * Eigen::Vector3d(std::sin(2 * std::numbers::pi * 7 * ts),
+                                                       std::cos(2 * std::numbers::pi * 5 * ts),
+                                                       std::sin(2 * std::numbers::pi * 3 * ts));
+    std::array<Tip, 5> tips{};
+    for (auto& tip : tips)
+      tip.p[1] = 0.3;
+    for (int k = 0; k < 3; ++k)
+      tips[1].p[k] = p[k];
+    EXPECT_TRUE(w.write(0, static_cast<std::int64_t>(t), contacts_cdr(1000 + i, t, tips)))
+        << w.error();
+    t += 1'000'000;
+  }
+  w.close();
+}
+
+ToolResult path_tool(const std::vector<std::string>& args) {
+  std::vector<std::string> all{"path"};
+  all.insert(all.end(), args.begin(), args.end());
+  return run_tool("hapticd-explore", all, std::chrono::seconds(120));
+}
+
+/// The distance from `p` to the scripted curve (dense samples, 0.05 mm apart).
+double from_scripted(const Eigen::Vector3d& p) {
+  double best = 1e9;
+  for (int k = 0; k <= 10000; ++k)
+    best = std::min(best, (p - scripted(k / 10000.0)).norm());
+  return best;
+}
+
+TEST(ExplorePath, TwoRecordedSessionsMakeAPathTheDaemonLoadsThatFollowsTheTrack) {
+  const auto dir = hapticd::test::fresh_test_dir("hapticd_explore_path");
+  // The tour recorded in two sessions, the second where the first stopped.
+  write_track(dir / "first", 0.0, 0.55);
+  write_track(dir / "second", 0.55, 1.0);
+  const auto out = dir / "tour.csv";
+  const auto r = path_tool({(dir / "first").string(), (dir / "second").string(), "--out",
+                            out.string(), "--spacing-m", "0.01", "--smooth-m", "0.02"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find(out.string() + ": "), std::string::npos) << r.out;
+  // The daemon's loader takes it.
+  const hapticd::force::GuidePath path = hapticd::force::load_guide_path(out.string());
+  EXPECT_EQ(path.corridor_radius_m(), 0.02);
+  // Points 1 cm apart along the track (0.32 m).
+  double track_m = 0.0;
+  for (int k = 1; k <= 10000; ++k)
+    track_m += (scripted(k / 10000.0) - scripted((k - 1) / 10000.0)).norm();
+  EXPECT_NEAR(path.length_m(), track_m, 0.01);
+  EXPECT_NEAR(static_cast<double>(path.points_m().size()), track_m / 0.01 + 1.0, 2.0);
+  for (const auto& s : path.segments())
+    EXPECT_LT(s.length_m, 0.0151);
+  // Within 2.2 mm (measured 1.7) of the scripted track everywhere (the tremor averaged out, the
+  // curve's own bend shortened by the smoothing by under a millimetre) ...
+  double worst = 0.0;
+  for (const auto& p : path.points_m())
+    worst = std::max(worst, from_scripted(p));
+  EXPECT_LT(worst, 0.0022);
+  // ... and the whole track within 2.2 mm of the path: nothing of it left out, ends included.
+  double uncovered = 0.0;
+  for (int k = 0; k <= 1000; ++k)
+    uncovered = std::max(uncovered, path.nearest(scripted(k / 1000.0)).distance_m);
+  EXPECT_LT(uncovered, 0.0022);
+  std::printf("path: %zu points, %.3f m; farthest from the track %.2f mm, track from it %.2f mm\n",
+              path.points_m().size(), path.length_m(), worst * 1e3, uncovered * 1e3);
+  // The file says where it came from.
+  const std::string text = hapticd::test::read_file(out);
+  EXPECT_NE(text.find("# A guide path made by hapticd-explore path"), std::string::npos);
+  EXPECT_NE(text.find((dir / "second").string()), std::string::npos);
+}
+
+TEST(ExplorePath, HostileBagsAreClearErrorsAndWriteNothing) {
+  const auto dir = hapticd::test::fresh_test_dir("hapticd_explore_path_bad");
+  write_track(dir / "good", 0.0, 0.3);
+  const auto out = dir / "out.csv";
+  const auto expect_refused = [&](const std::vector<std::string>& args, const std::string& what) {
+    std::vector<std::string> all = args;
+    all.insert(all.end(), {"--out", out.string()});
+    const auto r = path_tool(all);
+    EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << "expected '" << what << "' in: " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out)) << what;
+  };
+  expect_refused({(dir / "none").string()}, (dir / "none").string() + ": not a bag folder");
+  expect_refused({(dir / "good").string(), (dir / "none").string()}, (dir / "none").string());
+  {  // a fingertip that is not a number, and one that jumps 1 m (a bag of another session)
+    std::filesystem::copy(dir / "good", dir / "nan");
+    const auto db = dir / "nan" / "good_0.db3";
+    // The index finger's proxy x: at 4 (header) + 24 + 136 + 8 bytes; a NaN's 8 bytes.
+    sql(db,
+        "UPDATE messages SET data = substr(data, 1, 172) || x'000000000000F87F' || "
+        "substr(data, 181) WHERE id = 50");
+    expect_refused({(dir / "nan").string()},
+                   (dir / "nan").string() + ": message id 50 (seq 1049): fingertip at nan");
+    std::filesystem::copy(dir / "good", dir / "jump");
+    sql(dir / "jump" / "good_0.db3",
+        "UPDATE messages SET data = substr(data, 1, 172) || x'000000000000F03F' || "
+        "substr(data, 181) WHERE id = 50");
+    expect_refused({(dir / "jump").string()},
+                   (dir / "jump").string() + ": message id 50 (seq 1049): the fingertip jumps");
+  }
+  {  // a hand that never moves
+    bag::BagWriter w(dir / "still", {bag::find_topic("contacts")}, {});
+    std::array<Tip, 5> tips{};
+    tips[1].p[1] = 0.3;
+    for (int i = 0; i < 100; ++i)
+      EXPECT_TRUE(w.write(0, i, contacts_cdr(i, static_cast<std::uint64_t>(i), tips)));
+    w.close();
+    expect_refused({(dir / "still").string()},
+                   (dir / "still").string() + ": the fingertip never moved");
+  }
+  {  // a bag without contacts, a truncated database
+    bag::BagWriter(dir / "nocontacts", {bag::find_topic("hand_state")}, {}).close();
+    expect_refused({(dir / "nocontacts").string()}, "no /hapticd/contacts topic");
+    std::filesystem::create_directories(dir / "cut");
+    const std::string all = hapticd::test::read_file(dir / "good" / "good_0.db3");
+    std::ofstream(dir / "cut" / "cut_0.db3", std::ios::binary) << all.substr(0, 1000);
+    expect_refused({(dir / "cut").string()}, (dir / "cut" / "cut_0.db3").string() + ": ");
+  }
+  // An output folder that does not exist: named.
+  const auto r = path_tool({(dir / "good").string(), "--out", (dir / "no" / "x.csv").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find((dir / "no" / "x.csv").string()), std::string::npos) << r.err;
+  // Usage: no --out, a spacing out of range.
+  EXPECT_EQ(path_tool({(dir / "good").string()}).exit_code, 2);
+  EXPECT_EQ(
+      path_tool({(dir / "good").string(), "--out", out.string(), "--spacing-m", "0"}).exit_code, 2);
 }
 
 }  // namespace

@@ -5,6 +5,12 @@
 // BAG is a bag hapticd-record (or the daemon's [record]) wrote with /hapticd/contacts in it; SCENE
 // the scene file the session touched. Meshes are imported by hapticd-mesh-import (next to this
 // program, or --mesh-importer), as in the daemon.
+//
+// hapticd-explore path BAG... --out PATH.csv [--finger N] [--spacing-m S] [--smooth-m W]
+//   [--radius-m R]: a guide path from recorded sessions (docs/EXPLORATION.md, "Guide paths from
+//   sessions"): the fingertip's track through the bags, joined in the order given, resampled
+//   every S, smoothed over W either side, written (atomically) in the format the daemon's
+//   `guide` loads, after loading it back with the daemon's own parser.
 // Exit status: 0 done, 1 a bag or scene that cannot be read (the message names it), 2 usage.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -12,9 +18,12 @@
 #include <string>
 
 #include "coverage.hpp"
+#include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/daemon/bag/contacts.hpp"
+#include "hapticd/force_control/guidance.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "path.hpp"
 
 namespace {
 
@@ -96,7 +105,54 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0005, 0.05));
   analyse->add_option("--mesh-importer", importer,
                       "hapticd-mesh-import to import meshes with (default: next to this program)");
+  auto* path = app.add_subcommand("path", "a guide path from the fingertip's track in sessions");
+  std::vector<std::string> path_bags;
+  std::string out_path;
+  ex::PathOptions path_options;
+  path->add_option("BAG", path_bags, "bag folders (with /hapticd/contacts), joined in this order")
+      ->required();
+  path->add_option("--out", out_path, "the guide path file to write (CSV)")->required();
+  path->add_option("--finger", path_options.finger, "0 thumb .. 4 little (default 1, the index)")
+      ->check(CLI::Range(0, 4));
+  path->add_option("--spacing-m", path_options.spacing_m, "between points (m, default 0.01)")
+      ->check(CLI::Range(0.001, 0.1));
+  path->add_option("--smooth-m", path_options.smooth_m,
+                   "moving average half-width along the track (m, default 0.02; 0: none)")
+      ->check(CLI::Range(0.0, 0.5));
+  path->add_option("--radius-m", path_options.corridor_radius_m,
+                   "the corridor radius written (m, default 0.02)")
+      ->check(
+          CLI::Range(hapticd::force::kMinCorridorRadius_m, hapticd::force::kMaxCorridorRadius_m));
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
+  if (path->parsed()) {
+    try {
+      std::vector<std::vector<Eigen::Vector3d>> tracks;
+      std::vector<std::string> comment{"A guide path made by hapticd-explore path from the " +
+                                       std::to_string(path_bags.size()) + " session(s):"};
+      for (const auto& b : path_bags) {
+        tracks.push_back(
+            ex::fingertip_track(hapticd::daemon::bag::read_contacts(b), b, path_options));
+        comment.push_back("  " + b + " (" + std::to_string(tracks.back().size()) + " samples)");
+      }
+      char how[160];
+      std::snprintf(how, sizeof how,
+                    "finger %zu's proxy, joined in that order, every %g m, smoothed over %g m "
+                    "either side",
+                    path_options.finger, path_options.spacing_m, path_options.smooth_m);
+      comment.emplace_back(how);
+      const auto points = ex::guide_path_points(tracks, path_options);
+      const std::string csv = ex::guide_path_csv(points, path_options.corridor_radius_m, comment);
+      // What the daemon will read: loaded back with its parser before it is written.
+      const auto loaded = hapticd::force::parse_guide_path(csv, out_path);
+      hapticd::calib::write_file_atomically(out_path, csv);
+      std::printf("%s: %zu points, %.3f m, corridor %.3f m\n", out_path.c_str(),
+                  loaded.points_m().size(), loaded.length_m(), loaded.corridor_radius_m());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "hapticd-explore: %s\n", e.what());
+      return 1;
+    }
+    return 0;
+  }
   if (importer.empty()) {
     std::fprintf(stderr, "hapticd-explore: cannot find hapticd-mesh-import; use --mesh-importer\n");
     return 2;

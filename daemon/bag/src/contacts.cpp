@@ -31,8 +31,8 @@ ContactsRecord decode_contacts(std::span<const std::uint8_t> cdr) {
                                ": not a boolean (not a Contacts message?)");
     }
     f.in_contact = in_contact == 1;
-    (void)vector3(c);  // proxy_m
-    (void)vector3(c);  // tracked_m
+    f.proxy_m = vector3(c);
+    f.tracked_m = vector3(c);
     f.point_m = vector3(c);
     f.normal = vector3(c);
     (void)c.get<double>();  // depth_m

@@ -13,9 +13,11 @@ namespace hapticd::daemon::bag {
 
 struct FingerContactRecord {
   bool in_contact = false;
-  std::array<double, 3> point_m{};  ///< contact point, world (valid when in_contact)
-  std::array<double, 3> normal{};   ///< unit surface normal at the contact
-  std::int32_t object_index = -1;   ///< scene object, -1 = none
+  std::array<double, 3> proxy_m{};    ///< where the fingertip is rendered (never inside a surface)
+  std::array<double, 3> tracked_m{};  ///< where the hand puts it
+  std::array<double, 3> point_m{};    ///< contact point, world (valid when in_contact)
+  std::array<double, 3> normal{};     ///< unit surface normal at the contact
+  std::int32_t object_index = -1;     ///< scene object, -1 = none
 };
 
 struct ContactsRecord {
