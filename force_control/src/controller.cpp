@@ -258,6 +258,13 @@ void ForceController::send_zero(ForceCommand& out) noexcept {
 StepStatus ForceController::step(const ForceInput& in, ForceCommand& out) noexcept {
   ++diag_.tick;
   advance_guide_ramp(in.now_ns);
+  // Measured only on a tick that computes the guidance (forces flowing): otherwise none, not the
+  // last tick's that did.
+  diag_.guide_distance_m = 0.0;
+  diag_.guide_inside = false;
+  diag_.guide_force_n = 0.0;
+  diag_.guide_arc_m = 0.0;
+  diag_.guide_length_m = 0.0;
   step_now_ns_ = in.now_ns;
   const FaultReason input_fault = check_input(in);
   diag_.input_fault = input_fault;

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -467,8 +468,17 @@ TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) 
   EXPECT_EQ(j["guidance"]["on"], true);
   EXPECT_EQ(j["guidance"]["path"], tour);
   EXPECT_EQ(j["guidance"]["stiffness_n_per_m"], 250.0);
-  EXPECT_GT(j["guidance"]["distance_m"].get<double>(), 0.0);
+  // The distance is measured on ticks whose forces flow (0 otherwise: a fault of stale input on
+  // a loaded machine, re-arming): wait for one.
+  const auto until_measured = std::chrono::steady_clock::now() + scaled(20s);
+  while (std::chrono::steady_clock::now() < until_measured &&
+         !(j["guidance"]["distance_m"].get<double>() > 0.0)) {
+    (void)collect(100ms, [] { return false; });
+    j = status();
+  }
+  EXPECT_GT(j["guidance"]["distance_m"].get<double>(), 0.0) << j.dump();
   EXPECT_LT(j["guidance"]["distance_m"].get<double>(), 1.0);
+  EXPECT_GT(j["guidance"]["length_m"].get<double>(), 0.6) << j.dump();
 
   r = call(std::string(dds::kCmdGuide), "off");
   ASSERT_TRUE(r.ok) << r.message;
@@ -487,6 +497,75 @@ TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) 
   ASSERT_FALSE(forces_.empty());
   expect_within_limits();
   EXPECT_EQ(status()["force_fault"], "none");
+}
+
+// What `tools/run-sim --guide config/paths/demo-tour.csv --pull 0.3` runs, without its terminal:
+// config/hapticd-sim.ini with forces on at start, the glove holding the hand open (--motion
+// still), the simulated wrist scripted along the tour (config/motions/wrist-tour-demo.ini) as an
+// admittance, and once the daemon answers, `guide` with the tour. The status file the script
+// reads says guidance is on, how far the index fingertip is from the path and how far along it;
+// over the tour the fingertip is led along most of the path, near it.
+TEST_F(DaemonForces, RunSimGuidedTourLeadsTheFingertipAlongTheTour) {
+  glove_.reset();  // the same pty link, the hand held open
+  glove_ = std::make_unique<SimGloveForDaemon>(
+      dir_.path(), kSeed, std::make_shared<sim::ConstantMotion>(hand::SensorAngles{}));
+  const std::string status_file = (dir_.path() / "status").string();
+  extra_args_ = {"--set", "wrist.plugin_config=motion=motions/wrist-tour-demo.ini", "--status-file",
+                 status_file};
+  start_daemon(true);
+  ASSERT_TRUE(collect(45s, [&] { return std::filesystem::exists(status_file); }))
+      << read_file(err_path());
+  const std::string tour = HAPTICD_CONFIG_DIR "/paths/demo-tour.csv";
+  const auto r = call(std::string(dds::kCmdGuide), tour + " --pull 0.3");
+  ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
+  // One pass of the scripted tour is 22.5 s; watch the status file as the script does.
+  const auto field = [](const std::string& line, const std::string& key) {
+    const auto at = line.find(" " + key + "=");
+    return at == std::string::npos ? std::nan("")
+                                   : std::strtod(line.c_str() + at + key.size() + 2, nullptr);
+  };
+  // Guidance is measured only while forces flow (guide_length_m 0 otherwise): on a loaded
+  // machine the glove's records can come late enough to be stale, which faults the forces to
+  // zero until they recover; those samples are counted apart.
+  std::size_t samples = 0, flowing = 0, inside = 0;
+  double sum_mm = 0.0, max_arc = 0.0, min_arc = 1e9, length = 0.0, ramp = 0.0;
+  const auto until = std::chrono::steady_clock::now() + scaled(40s);
+  std::string line;
+  while (std::chrono::steady_clock::now() < until) {
+    (void)collect(250ms, [] { return false; });
+    line = read_file(status_file);
+    ++samples;
+    ramp = std::max(ramp, field(line, "guide_ramp"));
+    if (!(field(line, "guide_length_m") > 0.0)) continue;
+    ++flowing;
+    const double mm = field(line, "guide_mm");
+    ASSERT_TRUE(std::isfinite(mm)) << line;
+    sum_mm += mm;
+    inside += field(line, "guide_inside") == 1.0 ? 1 : 0;
+    const double arc = field(line, "guide_arc_m");
+    max_arc = std::max(max_arc, arc);
+    min_arc = std::min(min_arc, arc);
+    length = field(line, "guide_length_m");
+  }
+  std::printf(
+      "guided tour: %zu samples, %zu with forces flowing: mean %.1f mm from the path, %.0f %% "
+      "inside, arc %.3f to %.3f of %.3f m\n",
+      samples, flowing, flowing ? sum_mm / flowing : 0.0, flowing ? 100.0 * inside / flowing : 0.0,
+      min_arc, max_arc, length);
+  EXPECT_EQ(ramp, 1.0) << line;
+  ASSERT_GE(flowing, 12U) << "forces flowed in " << flowing << " of " << samples
+                          << " samples (stale input on a starved machine?): " << line;
+  const double mean_mm = sum_mm / static_cast<double>(flowing);
+  EXPECT_NEAR(length, 0.612, 0.005) << line;
+  // Led along the tour: its nearest point travels over most of the path ...
+  EXPECT_GT(max_arc - min_arc, 0.5 * length) << line;
+  EXPECT_LE(max_arc, length + 1e-3) << line;
+  // ... and the fingertip stays near it (on this VM, beside seven builds at normal priority,
+  // the glove's records go stale often enough that forces fault and re-arm many times a pass:
+  // mean 41 mm, 16 % inside; a relaxed user on the controller alone stays inside 96-100 %,
+  // GuidedUser.*).
+  EXPECT_LT(mean_mm, 60.0) << line;
+  expect_within_limits();
 }
 
 TEST_F(DaemonForces, SigtermDuringASlowMeshImportStopsTheDaemonPromptly) {
