@@ -410,6 +410,26 @@ Guidance guidance(double k, double pull = 0.0) {
   return Guidance{ell(), fixture(k, 0.0, pull), true, false};
 }
 
+TEST(GuidedController, MeasuresWhereAlongThePathOnlyWhileForcesFlow) {
+  GuidedRig r;
+  r.active();
+  r.index_at({0.05, 0.02, 0});
+  const Guidance on = guidance(200.0);
+  r.ctl.set_guidance(&on);
+  r.step(10);
+  EXPECT_NEAR(r.ctl.diagnostics().guide_distance_m, 0.02, 1e-12);
+  EXPECT_NEAR(r.ctl.diagnostics().guide_arc_m, 0.05, 1e-12);
+  EXPECT_NEAR(r.ctl.diagnostics().guide_length_m, 0.2, 1e-12);
+  // Forces faulted: guidance is not computed, and nothing of the last guided tick is kept.
+  r.ctl.trip(FaultReason::kExternal);
+  r.step(20);
+  EXPECT_EQ(r.ctl.diagnostics().guide_distance_m, 0.0);
+  EXPECT_EQ(r.ctl.diagnostics().guide_arc_m, 0.0);
+  EXPECT_EQ(r.ctl.diagnostics().guide_length_m, 0.0);
+  EXPECT_FALSE(r.ctl.diagnostics().guide_inside);
+  EXPECT_EQ(r.ctl.diagnostics().guide_force_n, 0.0);
+}
+
 TEST(GuidedController, RampsInAndOutOverTheRampTimeAndAddsToTheWrist) {
   GuidedRig r;
   r.active();
