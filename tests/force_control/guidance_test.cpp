@@ -153,16 +153,9 @@ void expect_same_as_exhaustive(const GuidePath& p, const Eigen::Vector3d& x, std
   ASSERT_EQ(got.tangent, want.tangent);
 }
 
-/// The benchmark's coil (tests/bench/force_control): `n` points 0.2 rad apart on a 5 cm radius,
-/// `rise_m` per point, centred on (0.3, 0, 0.9).
+/// The benchmark's coil (tests/bench/force_control): 0.1 mm of rise per point.
 GuidePath coil(std::size_t n, double rise_m) {
-  std::vector<Eigen::Vector3d> pts;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double a = 0.2 * static_cast<double>(k);
-    pts.emplace_back(0.3 + 0.05 * std::cos(a), 0.05 * std::sin(a),
-                     0.9 + rise_m * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
-  }
-  return GuidePath(std::move(pts), 0.02, "coil");
+  return testing::helix_path(n, rise_m, "coil");
 }
 
 TEST(GuidePathGeometry, TheHierarchyGivesTheExhaustiveNearestOnRandomQueries) {

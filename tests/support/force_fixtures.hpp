@@ -3,7 +3,11 @@
 #pragma once
 
 #include <array>
+#include <cmath>
+#include <string>
+#include <vector>
 
+#include "hapticd/force_control/guidance.hpp"
 #include "hapticd/force_control/ideal.hpp"
 #include "hapticd/force_control/limits.hpp"
 
@@ -43,6 +47,19 @@ inline std::array<Eigen::Vector3d, kFingerCount> tendons_of(
   for (std::size_t i = 0; i < kFingerCount; ++i)
     d[i] = tips[i].tendon_direction;
   return d;
+}
+
+/// A helix of `n` points 0.2 rad apart on a 5 cm radius (1 cm between points), `rise_m` per point,
+/// centred on (0.3, 0, 0.9), corridor 2 cm: with 1 mm of rise 1000 points make a 1 m helix; with
+/// 0.1 mm, a coil 10 cm tall whose 32 turns are all about as near to a point inside it.
+inline GuidePath helix_path(std::size_t n, double rise_m, const std::string& name) {
+  std::vector<Eigen::Vector3d> pts;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = 0.2 * static_cast<double>(k);
+    pts.emplace_back(0.3 + 0.05 * std::cos(a), 0.05 * std::sin(a),
+                     0.9 + rise_m * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
+  }
+  return GuidePath(std::move(pts), 0.02, name);
 }
 
 }  // namespace hapticd::force::testing

@@ -120,13 +120,7 @@ BENCHMARK(BM_ControllerFaulted);
 /// the coil, 10 cm tall, 32 turns all about as near), centred on the inputs' fingertips (z 0.9
 /// +/- 5 cm).
 GuidePath helix(std::size_t n, double rise_m = 0.001) {
-  std::vector<Eigen::Vector3d> pts;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double a = 0.2 * static_cast<double>(k);
-    pts.emplace_back(0.3 + 0.05 * std::cos(a), 0.05 * std::sin(a),
-                     0.9 + rise_m * (static_cast<double>(k) - 0.5 * static_cast<double>(n)));
-  }
-  return GuidePath(std::move(pts), 0.02, "helix");
+  return testing::helix_path(n, rise_m, "helix");
 }
 
 void guided(benchmark::State& state, bool on, double rise_m = 0.001) {
