@@ -341,6 +341,8 @@ void Servo::output_hand(Lane& lane, std::size_t index, std::uint64_t now_ns) noe
   s.guide_ramp = st.force.guide_ramp;
   s.guide_distance_m = st.force.guide_distance_m;
   s.guide_inside = st.force.guide_inside;
+  s.guide_arc_m = st.force.guide_arc_m;
+  s.guide_length_m = st.force.guide_length_m;
   s.held_by_other_hand = lane.held;
   if (stages.touch) {
     const auto& fingers = st.touch.fingers;
