@@ -11,10 +11,12 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -107,6 +109,85 @@ class SilentBrowser {
  private:
   int fd_ = -1;
   bool connected_ = false, upgraded_ = false;
+};
+
+/// A browser that reads: the WebSocket handshake by hand, then the server's (unmasked) text
+/// frames, parsed by RFC 6455's framing, on a thread of its own, until stopped.
+class ReadingBrowser {
+ public:
+  explicit ReadingBrowser(int port) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return;
+    const std::string req =
+        "GET /live HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    if (::send(fd_, req.data(), req.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(req.size()))
+      return;
+    timeval tv{0, 200'000};  // recv returns now and then: stop() is seen
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    thread_ = std::thread([this] { run(); });
+  }
+  ~ReadingBrowser() { stop(); }
+  ReadingBrowser(const ReadingBrowser&) = delete;
+  ReadingBrowser& operator=(const ReadingBrowser&) = delete;
+  /// Stops reading; messages() is complete after it.
+  void stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  /// The text messages received, in order (after stop()).
+  [[nodiscard]] const std::vector<std::string>& messages() const { return messages_; }
+
+ private:
+  void run() {
+    std::string in;
+    char buf[1 << 16];
+    bool upgraded = false;
+    while (!stop_) {
+      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      if (n == 0) break;
+      if (n < 0) continue;  // the timeout
+      in.append(buf, static_cast<std::size_t>(n));
+      if (!upgraded) {
+        const auto end = in.find("\r\n\r\n");
+        if (end == std::string::npos) continue;
+        if (in.rfind("HTTP/1.1 101", 0) != 0) break;
+        in.erase(0, end + 4);
+        upgraded = true;
+      }
+      // Whole frames: FIN + opcode, length (7 bits, or 126 + 16 bits, or 127 + 64 bits), payload.
+      while (in.size() >= 2) {
+        const auto b = [&](std::size_t i) { return static_cast<std::uint8_t>(in[i]); };
+        std::uint64_t len = b(1) & 0x7F;
+        std::size_t head = 2;
+        if (len == 126) {
+          if (in.size() < 4) break;
+          len = (std::uint64_t{b(2)} << 8) | b(3);
+          head = 4;
+        } else if (len == 127) {
+          if (in.size() < 10) break;
+          len = 0;
+          for (std::size_t i = 2; i < 10; ++i)
+            len = (len << 8) | b(i);
+          head = 10;
+        }
+        if (in.size() < head + len) break;
+        if ((b(0) & 0x0F) == 0x1) messages_.emplace_back(in.substr(head, len));
+        in.erase(0, head + len);
+      }
+    }
+  }
+
+  int fd_ = -1;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::vector<std::string> messages_;
 };
 
 class Viewer : public ::testing::Test {
@@ -389,6 +470,72 @@ TEST_F(Viewer, SilentVanishingBrowsersAndAKilledViewerChangeNothingInTheDaemon) 
   for (const auto& st : take_status())
     EXPECT_TRUE(st == "running calibrated" || st == "stale calibrated") << st;
   EXPECT_EQ(errors(), errors_before) << read_file(daemon_err());
+}
+
+// Every browser gets the live frames at --rate-hz, each the newest hand state when it was sent
+// (seq rising), whole (5 fingertips, 15 capsules, the contacts and forces as the page reads them),
+// and the same bytes for all: a frame is encoded and framed once for every browser.
+TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
+  start_daemon();
+  const int port = start_viewer({"--rate-hz", "30"});
+  ASSERT_GT(port, 0) << read_file(viewer_out());
+  ReadingBrowser a(port), b(port);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(scaled(3s));
+  a.stop();
+  b.stop();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::map<std::uint64_t, std::string> frames_a;
+  std::size_t scenes = 0;
+  for (const auto* browser : {&a, &b}) {
+    std::uint64_t last_seq = 0;
+    std::size_t frames = 0;
+    for (const std::string& text : browser->messages()) {
+      const auto j = nlohmann::json::parse(text, nullptr, false);
+      ASSERT_FALSE(j.is_discarded()) << "not JSON: " << text.substr(0, 200);
+      if (j["type"] == "scene") ++scenes;
+      if (j["type"] != "frame") continue;
+      ++frames;
+      const auto seq = j["seq"].get<std::uint64_t>();
+      EXPECT_GT(seq, last_seq) << "frames out of order or repeated";
+      last_seq = seq;
+      const auto& h = j["hand"];
+      ASSERT_EQ(h["fingertips"].size(), 5U) << text;
+      for (const auto& t : h["fingertips"]) {
+        ASSERT_EQ(t.size(), 3U);
+        for (const auto& x : t)
+          EXPECT_TRUE(x.is_number() && std::abs(x.get<double>()) < 10.0) << t;
+      }
+      ASSERT_EQ(h["phalanges"].size(), 15U);
+      for (const auto& p : h["phalanges"]) {
+        ASSERT_EQ(p.size(), 7U);
+        EXPECT_GT(p[6].get<double>(), 0.0) << "capsule radius";
+      }
+      EXPECT_EQ(h["wrist"].size(), 7U);
+      EXPECT_TRUE(h["calibrated"].get<bool>());
+      EXPECT_GT(j["limits"]["wrist_n"].get<double>(), 0.0);
+      ASSERT_EQ(j["contacts"].size(), 5U) << text;
+      for (const auto& c : j["contacts"]) {
+        for (const char* k : {"proxy", "tracked", "point", "normal"})
+          EXPECT_EQ(c[k].size(), 3U) << k;
+        EXPECT_TRUE(c["in_contact"].is_boolean());
+        EXPECT_TRUE(c["object"].is_number_integer());
+      }
+      EXPECT_EQ(j["force"]["tension_n"].size(), 5U);
+      EXPECT_EQ(j["force"]["finger_saturated"].size(), 5U);
+      EXPECT_TRUE(j["force"]["enabled"].is_boolean());
+      if (browser == &a) {
+        frames_a[seq] = text;
+      } else if (const auto it = frames_a.find(seq); it != frames_a.end()) {
+        EXPECT_EQ(it->second, text) << "the same frame differs between two browsers";
+      }
+    }
+    // At most --rate-hz (30) a second, with a margin for timer slack; and some at all.
+    EXPECT_GE(frames, 5U) << "browser received " << browser->messages().size() << " messages";
+    EXPECT_LE(static_cast<double>(frames), 30.0 * seconds * 1.2 + 5.0);
+  }
+  EXPECT_EQ(scenes, 2U) << "each browser gets the scene once on connect";
 }
 
 TEST_F(Viewer, ViewerDropsFramesForABrowserThatDoesNotRead) {

@@ -13,10 +13,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "hapticd/daemon/dds/entity.hpp"
@@ -31,9 +33,16 @@ namespace {
 
 namespace dds = daemon::dds;
 
-/// Appends numbers as a JSON array body (shortest round-trip text: floats for the meshes).
+/// Appends a number as JSON text (shortest round-trip digits); a non-finite one as null, as
+/// nlohmann::json writes it.
 template <class T>
 void append_number(std::string& out, T v) {
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!std::isfinite(v)) {
+      out += "null";
+      return;
+    }
+  }
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   out.append(buf, r.ptr);
@@ -47,6 +56,15 @@ void append_array(std::string& out, const T* v, std::size_t n) {
     append_number(out, v[i]);
   }
   out += ']';
+}
+
+void append_vec(std::string& out, const hapticd_msg_Vector3& v) {
+  const double xyz[3] = {v.x, v.y, v.z};
+  append_array(out, xyz, 3);
+}
+
+void append_bool(std::string& out, bool b) {
+  out += b ? "true" : "false";
 }
 
 nlohmann::json vec(const hapticd_msg_Vector3& v) {
@@ -100,54 +118,88 @@ struct Limits {
   double finger_n = 0.0;
 };
 
-std::string frame_json(const dds::HandStateMsg& h, const dds::ContactsMsg* c,
-                       const dds::ForceCommandMsg* f, const Limits& limits) {
-  nlohmann::json tips = nlohmann::json::array();
-  for (const auto& t : h.fingertips_m)
-    tips.push_back(vec(t));
-  nlohmann::json caps = nlohmann::json::array();
-  for (const auto& p : h.phalanges)
-    caps.push_back({p.a_m.x, p.a_m.y, p.a_m.z, p.b_m.x, p.b_m.y, p.b_m.z, p.radius_m});
+/// The live frame (60 a second) written straight into `out`, which is reused (no JSON tree of
+/// some 300 nodes per frame, as nlohmann::json built it). The page reads
+/// {"type":"frame","seq","hand":{"stale", "calibrated","fingertips":[[x,y,z]
+/// x5],"phalanges":[[ax,ay,az,bx,by,bz,r] x15],"wrist":[x,y,
+/// z,qx,qy,qz,qw]},"limits":{"wrist_n","finger_n"},"contacts":[{"in_contact","proxy","tracked",
+/// "point","normal","depth_m","object","segment"} x5]?,"force":{"wrist_n","tension_n",
+/// "wrist_saturated","finger_saturated","enabled","ramp"}?}.
+void frame_json(std::string& out, const dds::HandStateMsg& h, const dds::ContactsMsg* c,
+                const dds::ForceCommandMsg* f, const Limits& limits) {
+  out.clear();
+  out += R"({"type":"frame","seq":)";
+  append_number(out, h.seq);
+  out += R"(,"hand":{"stale":)";
+  append_bool(out, h.stale);
+  out += R"(,"calibrated":)";
+  append_bool(out, h.calibrated);
+  out += R"(,"fingertips":[)";
+  for (std::size_t i = 0; i < std::size(h.fingertips_m); ++i) {
+    if (i) out += ',';
+    append_vec(out, h.fingertips_m[i]);
+  }
+  out += R"(],"phalanges":[)";
+  for (std::size_t i = 0; i < std::size(h.phalanges); ++i) {
+    const auto& p = h.phalanges[i];
+    const double cap[7] = {p.a_m.x, p.a_m.y, p.a_m.z, p.b_m.x, p.b_m.y, p.b_m.z, p.radius_m};
+    if (i) out += ',';
+    append_array(out, cap, 7);
+  }
   const auto& w = h.wrist_pose;
-  nlohmann::json j = {{"type", "frame"},
-                      {"seq", h.seq},
-                      {"hand",
-                       {{"stale", h.stale},
-                        {"calibrated", h.calibrated},
-                        {"fingertips", tips},
-                        {"phalanges", caps},
-                        {"wrist",
-                         {w.position_m.x, w.position_m.y, w.position_m.z, w.orientation.x,
-                          w.orientation.y, w.orientation.z, w.orientation.w}}}},
-                      {"limits", {{"wrist_n", limits.wrist_n}, {"finger_n", limits.finger_n}}}};
+  const double wrist[7] = {w.position_m.x,  w.position_m.y,  w.position_m.z, w.orientation.x,
+                           w.orientation.y, w.orientation.z, w.orientation.w};
+  out += R"(],"wrist":)";
+  append_array(out, wrist, 7);
+  out += R"(},"limits":{"wrist_n":)";
+  append_number(out, limits.wrist_n);
+  out += R"(,"finger_n":)";
+  append_number(out, limits.finger_n);
+  out += '}';
   if (c != nullptr) {
-    nlohmann::json fingers = nlohmann::json::array();
-    for (const auto& x : c->fingers) {
-      fingers.push_back({{"in_contact", x.in_contact},
-                         {"proxy", vec(x.proxy_m)},
-                         {"tracked", vec(x.tracked_m)},
-                         {"point", vec(x.point_m)},
-                         {"normal", vec(x.normal)},
-                         {"depth_m", x.depth_m},
-                         {"object", x.object_index},
-                         {"segment", x.segment}});
+    out += R"(,"contacts":[)";
+    for (std::size_t i = 0; i < std::size(c->fingers); ++i) {
+      const auto& x = c->fingers[i];
+      if (i) out += ',';
+      out += R"({"in_contact":)";
+      append_bool(out, x.in_contact);
+      out += R"(,"proxy":)";
+      append_vec(out, x.proxy_m);
+      out += R"(,"tracked":)";
+      append_vec(out, x.tracked_m);
+      out += R"(,"point":)";
+      append_vec(out, x.point_m);
+      out += R"(,"normal":)";
+      append_vec(out, x.normal);
+      out += R"(,"depth_m":)";
+      append_number(out, x.depth_m);
+      out += R"(,"object":)";
+      append_number(out, x.object_index);
+      out += R"(,"segment":)";
+      append_number(out, static_cast<unsigned>(x.segment));
+      out += '}';
     }
-    j["contacts"] = fingers;
+    out += ']';
   }
   if (f != nullptr) {
-    nlohmann::json sat = nlohmann::json::array();
-    for (bool s : f->finger_saturated)
-      sat.push_back(s);
-    j["force"] = {{"wrist_n", vec(f->wrist_force_n)},
-                  {"tension_n",
-                   {f->finger_tension_n[0], f->finger_tension_n[1], f->finger_tension_n[2],
-                    f->finger_tension_n[3], f->finger_tension_n[4]}},
-                  {"wrist_saturated", f->wrist_saturated},
-                  {"finger_saturated", sat},
-                  {"enabled", f->enabled},
-                  {"ramp", f->ramp}};
+    out += R"(,"force":{"wrist_n":)";
+    append_vec(out, f->wrist_force_n);
+    out += R"(,"tension_n":)";
+    append_array(out, f->finger_tension_n, std::size(f->finger_tension_n));
+    out += R"(,"wrist_saturated":)";
+    append_bool(out, f->wrist_saturated);
+    out += R"(,"finger_saturated":[)";
+    for (std::size_t i = 0; i < std::size(f->finger_saturated); ++i) {
+      if (i) out += ',';
+      append_bool(out, f->finger_saturated[i]);
+    }
+    out += R"(],"enabled":)";
+    append_bool(out, f->enabled);
+    out += R"(,"ramp":)";
+    append_number(out, f->ramp);
+    out += '}';
   }
-  return j.dump();
+  out += '}';
 }
 
 std::string status_json(const dds::DaemonStatusMsg& s) {
@@ -308,15 +360,49 @@ int run(const Options& o) {
   dds::Reader<dds::LoopDiagnosticsMsg> diag(participant, diag_topic,
                                             dds::qos_for_topic(dds::kDiagnosticsTopic));
   dds::Reader<dds::SceneMsg> scene(participant, scene_topic, dds::qos_for_topic(dds::kSceneTopic));
-  // One waitset over every reader's data-available status: the loop sleeps until a sample.
+  // The live frame is taken and sent on the web server's thread, --rate-hz times a second
+  // (WebServerOptions::on_tick): the newest hand state (keep-last 1) at the moment of sending,
+  // so a frame never waits for this thread's nor another's wake-up after its sample arrived.
+  struct Live {
+    dds::HandStateMsg hand{};
+    dds::ContactsMsg contacts{};
+    dds::ForceCommandMsg force{};
+    bool have_contacts = false, have_force = false;
+    std::string text;  // the frame's JSON, reused
+  } live;
+  live.text.reserve(16 * 1024);
+  WebServer* server_ptr = nullptr;
+  wo.tick_hz = o.rate_hz;
+  wo.on_tick = [&] {
+    bool hand_new = false;
+    hand.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+      live.hand = m;
+      hand_new = true;
+    });
+    contacts.take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
+      live.contacts = m;
+      live.have_contacts = true;
+    });
+    force.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
+      live.force = m;
+      live.have_force = true;
+    });
+    if (!hand_new) return;
+    frame_json(live.text, live.hand, live.have_contacts ? &live.contacts : nullptr,
+               live.have_force ? &live.force : nullptr, limits);
+    server_ptr->send(Channel::kFrame, live.text,
+                     static_cast<std::int64_t>(live.hand.publish_time_ns));
+  };
+  // One waitset over the other readers' data-available status (a few samples a second): this
+  // thread sleeps until one.
   dds::Entity waitset(dds::check(dds_create_waitset(participant.handle()), "create waitset"));
-  for (dds_entity_t r : {hand.handle(), contacts.handle(), force.handle(), status.handle(),
-                         diag.handle(), scene.handle()}) {
+  for (dds_entity_t r : {status.handle(), diag.handle(), scene.handle()}) {
     dds::check(dds_set_status_mask(r, DDS_DATA_AVAILABLE_STATUS), "set status mask");
     dds::check(dds_waitset_attach(waitset.handle(), r, r), "attach reader");
   }
 
   WebServer server(wo);
+  server_ptr = &server;
   // DDS sample to WebSocket send: from the hand state's publish_time_ns (the daemon's
   // CLOCK_MONOTONIC, the steady clock here: the same host) to the frame handed to the sockets,
   // in 10 us bins up to 100 ms; on the server's thread, read after it is joined.
@@ -330,26 +416,8 @@ int run(const Options& o) {
               static_cast<unsigned>(server.port()), o.domain);
   std::fflush(stdout);
 
-  const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / o.rate_hz));
-  auto next_frame = std::chrono::steady_clock::now();
-  dds::HandStateMsg last_hand{};
-  dds::ContactsMsg last_contacts{};
-  dds::ForceCommandMsg last_force{};
-  bool have_hand = false, have_contacts = false, have_force = false, hand_new = false;
   while (!tools::stop_requested()) {
     (void)dds_waitset_wait(waitset.handle(), nullptr, 0, DDS_MSECS(50));
-    hand.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
-      last_hand = m;
-      have_hand = hand_new = true;
-    });
-    contacts.take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
-      last_contacts = m;
-      have_contacts = true;
-    });
-    force.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
-      last_force = m;
-      have_force = true;
-    });
     status.take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
       server.send(Channel::kStatus, status_json(m));
     });
@@ -359,15 +427,6 @@ int run(const Options& o) {
     scene.take([&](const dds::SceneMsg& m, const dds_sample_info_t&) {
       server.send(Channel::kScene, scene_json(m));
     });
-    const auto now = std::chrono::steady_clock::now();
-    if (have_hand && hand_new && now >= next_frame) {
-      server.send(Channel::kFrame,
-                  frame_json(last_hand, have_contacts ? &last_contacts : nullptr,
-                             have_force ? &last_force : nullptr, limits),
-                  static_cast<std::int64_t>(last_hand.publish_time_ns));
-      hand_new = false;
-      next_frame = std::max(next_frame + period, now);
-    }
   }
   const auto st = server.stats();
   server.stop();

@@ -1,7 +1,9 @@
 // C++17 (see web_server.hpp): websocketpp's server and asio, on one thread of their own.
 #include "web_server.hpp"
 
+#include <algorithm>
 #include <array>
+#include <asio/steady_timer.hpp>
 #include <chrono>
 #include <fstream>
 #include <mutex>
@@ -12,13 +14,17 @@
 #include <utility>
 #include <vector>
 #include <websocketpp/config/asio_no_tls.hpp>
+#include <websocketpp/frame.hpp>
 #include <websocketpp/server.hpp>
+#include <websocketpp/utf8_validator.hpp>
 
 namespace hapticd::view {
 namespace {
 
 using Server = websocketpp::server<websocketpp::config::asio>;
 using Hdl = websocketpp::connection_hdl;
+using MessagePtr = Server::message_ptr;
+using Message = websocketpp::config::asio::message_type;
 constexpr std::size_t kChannels = static_cast<std::size_t>(Channel::kCount);
 
 std::int64_t steady_ns() {
@@ -40,6 +46,25 @@ struct File {
   std::string type;
 };
 
+/// One text frame, framed for the wire once (a server's frames are not masked, so the same
+/// bytes go to every browser) and queued as it is on each connection: websocketpp sends a
+/// prepared message without copying or re-framing it. Empty when `text` is not UTF-8 (a
+/// browser would close the connection on it).
+MessagePtr prepared_text(std::string text) {
+  if (!websocketpp::utf8_validator::validate(text)) return {};
+  namespace frame = websocketpp::frame;
+  auto msg = std::make_shared<Message>(nullptr, frame::opcode::text, 0);
+  msg->set_header(frame::prepare_header(
+      frame::basic_header(frame::opcode::text, text.size(), /*fin=*/true, /*mask=*/false),
+      frame::extended_header(text.size())));
+  msg->set_payload(std::move(text));
+  msg->set_prepared(true);
+  return msg;
+}
+
+// The WebServer whose thread this is (set on its thread only): send() from it sends at once.
+thread_local const void* t_server_thread_of = nullptr;
+
 }  // namespace
 
 struct WebServer::Impl {
@@ -50,7 +75,7 @@ struct WebServer::Impl {
   std::set<Hdl, std::owner_less<Hdl>> connections;  // the server's thread only
   std::vector<Hdl> held;                            // requests on hold_path, not answered yet
   // Current values a new browser gets at once (scene, status, loop figures); server's thread.
-  std::array<std::string, kChannels> current;
+  std::array<MessagePtr, kChannels> current;
   // Pending frames: any thread -> the server's thread.
   std::mutex pending_mutex;
   std::array<std::string, kChannels> pending;
@@ -61,6 +86,60 @@ struct WebServer::Impl {
   std::atomic<std::uint64_t> open{0}, total{0}, sent{0}, dropped{0}, http{0};
   bool started = false;
   bool stopped = false;
+  std::unique_ptr<asio::steady_timer> tick_timer;  // on_tick's (server's thread)
+  std::chrono::steady_clock::time_point next_tick;
+  std::function<void(Channel, std::int64_t, std::int64_t)>* on_sent = nullptr;
+
+  /// Sends every pending frame to every open browser (server's thread).
+  void flush() {
+    std::array<std::string, kChannels> frames;
+    std::array<bool, kChannels> has{};
+    std::array<std::int64_t, kChannels> since{};
+    std::array<std::int64_t, kChannels> tags{};
+    {
+      std::lock_guard<std::mutex> lock(pending_mutex);
+      for (std::size_t i = 0; i < kChannels; ++i) {
+        if (!has_pending[i]) continue;
+        frames[i] = std::move(pending[i]);
+        has[i] = true;
+        since[i] = pending_since[i];
+        tags[i] = pending_tag[i];
+        has_pending[i] = false;
+      }
+      flush_posted = false;
+    }
+    for (std::size_t i = 0; i < kChannels; ++i) {
+      if (!has[i]) continue;
+      const bool live = static_cast<Channel>(i) == Channel::kFrame;
+      MessagePtr msg = prepared_text(std::move(frames[i]));
+      if (!msg) continue;
+      for (const auto& hdl : connections) {
+        websocketpp::lib::error_code ec;
+        Server::connection_ptr con = server.get_con_from_hdl(hdl, ec);
+        if (ec) continue;
+        if (live && con->get_buffered_amount() > options.max_backlog_bytes) {
+          dropped.fetch_add(1, std::memory_order_relaxed);
+          continue;
+        }
+        if (!con->send(msg)) sent.fetch_add(1, std::memory_order_relaxed);
+      }
+      if (on_sent && *on_sent) (*on_sent)(static_cast<Channel>(i), since[i], tags[i]);
+      if (!live) current[i] = std::move(msg);
+    }
+  }
+
+  /// Runs on_tick, then waits for the next tick (server's thread).
+  void schedule_tick() {
+    const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(1.0 / options.tick_hz));
+    next_tick = std::max(next_tick + period, std::chrono::steady_clock::now());
+    tick_timer->expires_at(next_tick);
+    tick_timer->async_wait([this](const std::error_code& ec) {
+      if (ec) return;  // cancelled: the server stops
+      options.on_tick();
+      schedule_tick();
+    });
+  }
 
   /// Answers every request held on hold_path (server's thread).
   void release_holds() {
@@ -120,10 +199,11 @@ WebServer::WebServer(WebServerOptions options) : impl_(std::make_unique<Impl>())
     m.connections.insert(hdl);
     m.open.fetch_add(1, std::memory_order_relaxed);
     m.total.fetch_add(1, std::memory_order_relaxed);
+    websocketpp::lib::error_code ec;
+    Server::connection_ptr con = m.server.get_con_from_hdl(hdl, ec);
+    if (ec) return;
     for (std::size_t c = 0; c < kChannels; ++c) {
-      if (m.current[c].empty()) continue;
-      websocketpp::lib::error_code ec;
-      m.server.send(hdl, m.current[c], websocketpp::frame::opcode::text, ec);
+      if (m.current[c]) (void)con->send(m.current[c]);
     }
   });
   const auto closed = [&m](Hdl hdl) {
@@ -161,7 +241,14 @@ void WebServer::start() {
   Impl& m = *impl_;
   if (m.started) return;
   m.started = true;
+  m.on_sent = &on_sent;
+  if (m.options.tick_hz > 0 && m.options.on_tick) {
+    m.tick_timer = std::make_unique<asio::steady_timer>(m.server.get_io_service());
+    m.next_tick = std::chrono::steady_clock::now();
+    m.schedule_tick();
+  }
   m.thread = std::thread([&m] {
+    t_server_thread_of = &m;
     try {
       m.server.run();
     } catch (const std::exception&) {
@@ -177,6 +264,7 @@ void WebServer::stop() {
   asio::post(m.server.get_io_service(), [&m] {
     websocketpp::lib::error_code ec;
     m.server.stop_listening(ec);
+    if (m.tick_timer) m.tick_timer->cancel();
     m.release_holds();
     for (const auto& hdl : m.connections) {
       m.server.close(hdl, websocketpp::close::status::going_away, "hapticd-view stops", ec);
@@ -195,6 +283,7 @@ std::uint16_t WebServer::port() const noexcept {
 void WebServer::send(Channel channel, std::string text, std::int64_t tag) {
   Impl& m = *impl_;
   const auto c = static_cast<std::size_t>(channel);
+  const bool here = t_server_thread_of == &m;
   bool post = false;
   {
     std::lock_guard<std::mutex> lock(m.pending_mutex);
@@ -202,46 +291,14 @@ void WebServer::send(Channel channel, std::string text, std::int64_t tag) {
     if (!m.has_pending[c]) m.pending_since[c] = steady_ns();
     m.pending_tag[c] = tag;
     m.has_pending[c] = true;
-    post = !m.flush_posted;
-    m.flush_posted = true;
+    post = !here && !m.flush_posted;
+    if (post) m.flush_posted = true;
   }
-  if (!post) return;
-  asio::post(m.server.get_io_service(), [this] {
-    Impl& s = *impl_;
-    std::array<std::string, kChannels> frames;
-    std::array<bool, kChannels> has{};
-    std::array<std::int64_t, kChannels> since{};
-    std::array<std::int64_t, kChannels> tags{};
-    {
-      std::lock_guard<std::mutex> lock(s.pending_mutex);
-      for (std::size_t i = 0; i < kChannels; ++i) {
-        if (!s.has_pending[i]) continue;
-        frames[i] = std::move(s.pending[i]);
-        has[i] = true;
-        since[i] = s.pending_since[i];
-        tags[i] = s.pending_tag[i];
-        s.has_pending[i] = false;
-      }
-      s.flush_posted = false;
-    }
-    for (std::size_t i = 0; i < kChannels; ++i) {
-      if (!has[i]) continue;
-      const bool live = static_cast<Channel>(i) == Channel::kFrame;
-      for (const auto& hdl : s.connections) {
-        websocketpp::lib::error_code ec;
-        Server::connection_ptr con = s.server.get_con_from_hdl(hdl, ec);
-        if (ec) continue;
-        if (live && con->get_buffered_amount() > s.options.max_backlog_bytes) {
-          s.dropped.fetch_add(1, std::memory_order_relaxed);
-          continue;
-        }
-        con->send(frames[i], websocketpp::frame::opcode::text);
-        s.sent.fetch_add(1, std::memory_order_relaxed);
-      }
-      if (on_sent) on_sent(static_cast<Channel>(i), since[i], tags[i]);
-      if (!live) s.current[i] = std::move(frames[i]);
-    }
-  });
+  if (here) {
+    m.flush();
+    return;
+  }
+  if (post) asio::post(m.server.get_io_service(), [&m] { m.flush(); });
 }
 
 WebServerStats WebServer::stats() const noexcept {
