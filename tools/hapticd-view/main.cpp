@@ -360,40 +360,7 @@ int run(const Options& o) {
   dds::Reader<dds::LoopDiagnosticsMsg> diag(participant, diag_topic,
                                             dds::qos_for_topic(dds::kDiagnosticsTopic));
   dds::Reader<dds::SceneMsg> scene(participant, scene_topic, dds::qos_for_topic(dds::kSceneTopic));
-  // The live frame is taken and sent on the web server's thread, --rate-hz times a second
-  // (WebServerOptions::on_tick): the newest hand state (keep-last 1) at the moment of sending,
-  // so a frame never waits for this thread's nor another's wake-up after its sample arrived.
-  struct Live {
-    dds::HandStateMsg hand{};
-    dds::ContactsMsg contacts{};
-    dds::ForceCommandMsg force{};
-    bool have_contacts = false, have_force = false;
-    std::string text;  // the frame's JSON, reused
-  } live;
-  live.text.reserve(16 * 1024);
-  WebServer* server_ptr = nullptr;
-  wo.tick_hz = o.rate_hz;
-  wo.on_tick = [&] {
-    bool hand_new = false;
-    hand.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
-      live.hand = m;
-      hand_new = true;
-    });
-    contacts.take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
-      live.contacts = m;
-      live.have_contacts = true;
-    });
-    force.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
-      live.force = m;
-      live.have_force = true;
-    });
-    if (!hand_new) return;
-    frame_json(live.text, live.hand, live.have_contacts ? &live.contacts : nullptr,
-               live.have_force ? &live.force : nullptr, limits);
-    server_ptr->send(Channel::kFrame, live.text,
-                     static_cast<std::int64_t>(live.hand.publish_time_ns));
-  };
-  // One waitset over the other readers' data-available status (a few samples a second): this
+  // One waitset over the low-rate readers' data-available status (a few samples a second): this
   // thread sleeps until one.
   dds::Entity waitset(dds::check(dds_create_waitset(participant.handle()), "create waitset"));
   for (dds_entity_t r : {status.handle(), diag.handle(), scene.handle()}) {
@@ -402,16 +369,82 @@ int run(const Options& o) {
   }
 
   WebServer server(wo);
-  server_ptr = &server;
   // DDS sample to WebSocket send: from the hand state's publish_time_ns (the daemon's
   // CLOCK_MONOTONIC, the steady clock here: the same host) to the frame handed to the sockets,
-  // in 10 us bins up to 100 ms; on the server's thread, read after it is joined.
-  SendLatency latency;
-  server.on_sent = [&latency](Channel c, std::int64_t, std::int64_t publish_ns) {
+  // in 10 us bins up to 100 ms; on the server's thread, read after it is joined. In two parts:
+  // publish to send() (DDS delivery, take, encoding) and send() to the sockets (the hand-over to
+  // asio's thread).
+  SendLatency latency, to_send, to_sockets;
+  server.on_sent = [&](Channel c, std::int64_t given_ns, std::int64_t publish_ns) {
     if (c != Channel::kFrame || publish_ns <= 0) return;
-    latency.add(steady_now_ns() - publish_ns);
+    const std::int64_t now = steady_now_ns();
+    latency.add(now - publish_ns);
+    to_send.add(given_ns - publish_ns);
+    to_sockets.add(now - given_ns);
   };
+
+  // The live frame is made on Cyclone's thread that delivers the hand state (a data-available
+  // listener: no thread of ours wakes for a sample), at most --rate-hz a second, from the newest
+  // hand state with the newest contacts and force command, and handed to asio's thread, the one
+  // hop left. The first version's DDS thread woke for each of 3000 samples a second and then
+  // handed over: two wake-ups per frame (docs/BENCHMARKS.md, "Viewer").
+  struct Live {
+    dds::Reader<dds::HandStateMsg>* hand = nullptr;
+    dds::Reader<dds::ContactsMsg>* contacts = nullptr;
+    dds::Reader<dds::ForceCommandMsg>* force = nullptr;
+    WebServer* server = nullptr;
+    const Limits* limits = nullptr;
+    std::chrono::nanoseconds period{};
+    std::chrono::steady_clock::time_point next_frame{};
+    dds::HandStateMsg last_hand{};
+    dds::ContactsMsg last_contacts{};
+    dds::ForceCommandMsg last_force{};
+    bool have_contacts = false, have_force = false;
+    std::string text;  // the frame's JSON, reused
+    // Listener callbacks of one reader do not overlap (Cyclone serialises them): no lock.
+    void on_hand() {
+      bool hand_new = false;
+      hand->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+        last_hand = m;
+        hand_new = true;
+      });
+      contacts->take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
+        last_contacts = m;
+        have_contacts = true;
+      });
+      force->take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
+        last_force = m;
+        have_force = true;
+      });
+      const auto now = std::chrono::steady_clock::now();
+      if (!hand_new || now < next_frame) return;
+      frame_json(text, last_hand, have_contacts ? &last_contacts : nullptr,
+                 have_force ? &last_force : nullptr, *limits);
+      server->send(Channel::kFrame, text, static_cast<std::int64_t>(last_hand.publish_time_ns));
+      next_frame = std::max(next_frame + period, now);
+    }
+  } live;
+  live.hand = &hand;
+  live.contacts = &contacts;
+  live.force = &force;
+  live.server = &server;
+  live.limits = &limits;
+  live.period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / o.rate_hz));
+  live.text.reserve(16 * 1024);
   server.start();
+  {
+    dds_listener_t* l = dds_create_listener(&live);
+    dds_lset_data_available(l, [](dds_entity_t, void* arg) { static_cast<Live*>(arg)->on_hand(); });
+    const dds_return_t rc = dds_set_listener(hand.handle(), l);
+    dds_delete_listener(l);
+    dds::check(rc, "set the hand state reader's listener");
+  }
+  // Removes the listener (waiting for a callback in progress) before `live` and the server go,
+  // however run() ends.
+  struct ListenerOff {
+    dds_entity_t reader;
+    ~ListenerOff() { (void)dds_set_listener(reader, nullptr); }
+  } listener_off{hand.handle()};
   std::printf("hapticd-view: serving http://%s:%u/ (DDS domain %u)\n", o.bind.c_str(),
               static_cast<unsigned>(server.port()), o.domain);
   std::fflush(stdout);
@@ -428,6 +461,7 @@ int run(const Options& o) {
       server.send(Channel::kScene, scene_json(m));
     });
   }
+  (void)dds_set_listener(hand.handle(), nullptr);  // no frame after this (as ListenerOff)
   const auto st = server.stats();
   server.stop();
   std::printf("hapticd-view: stopped (%llu browsers served, %llu frames sent, %llu dropped)\n",
@@ -437,9 +471,11 @@ int run(const Options& o) {
   if (latency.count > 0) {
     std::printf(
         "hapticd-view: DDS sample to WebSocket send: %llu frames, p50 %.0f us, p99 %.0f us, max "
-        "%.0f us\n",
+        "%.0f us (publish to send() p50 %.0f us, p99 %.0f us; send() to the sockets p50 %.0f us, "
+        "p99 %.0f us)\n",
         static_cast<unsigned long long>(latency.count), latency.quantile_us(0.5),
-        latency.quantile_us(0.99), latency.max_us());
+        latency.quantile_us(0.99), latency.max_us(), to_send.quantile_us(0.5),
+        to_send.quantile_us(0.99), to_sockets.quantile_us(0.5), to_sockets.quantile_us(0.99));
   }
   return 0;
 }

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <array>
-#include <asio/steady_timer.hpp>
 #include <chrono>
 #include <fstream>
 #include <mutex>
@@ -62,9 +61,6 @@ MessagePtr prepared_text(std::string text) {
   return msg;
 }
 
-// The WebServer whose thread this is (set on its thread only): send() from it sends at once.
-thread_local const void* t_server_thread_of = nullptr;
-
 }  // namespace
 
 struct WebServer::Impl {
@@ -86,8 +82,6 @@ struct WebServer::Impl {
   std::atomic<std::uint64_t> open{0}, total{0}, sent{0}, dropped{0}, http{0};
   bool started = false;
   bool stopped = false;
-  std::unique_ptr<asio::steady_timer> tick_timer;  // on_tick's (server's thread)
-  std::chrono::steady_clock::time_point next_tick;
   std::function<void(Channel, std::int64_t, std::int64_t)>* on_sent = nullptr;
 
   /// Sends every pending frame to every open browser (server's thread).
@@ -126,19 +120,6 @@ struct WebServer::Impl {
       if (on_sent && *on_sent) (*on_sent)(static_cast<Channel>(i), since[i], tags[i]);
       if (!live) current[i] = std::move(msg);
     }
-  }
-
-  /// Runs on_tick, then waits for the next tick (server's thread).
-  void schedule_tick() {
-    const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(1.0 / options.tick_hz));
-    next_tick = std::max(next_tick + period, std::chrono::steady_clock::now());
-    tick_timer->expires_at(next_tick);
-    tick_timer->async_wait([this](const std::error_code& ec) {
-      if (ec) return;  // cancelled: the server stops
-      options.on_tick();
-      schedule_tick();
-    });
   }
 
   /// Answers every request held on hold_path (server's thread).
@@ -242,13 +223,7 @@ void WebServer::start() {
   if (m.started) return;
   m.started = true;
   m.on_sent = &on_sent;
-  if (m.options.tick_hz > 0 && m.options.on_tick) {
-    m.tick_timer = std::make_unique<asio::steady_timer>(m.server.get_io_service());
-    m.next_tick = std::chrono::steady_clock::now();
-    m.schedule_tick();
-  }
   m.thread = std::thread([&m] {
-    t_server_thread_of = &m;
     try {
       m.server.run();
     } catch (const std::exception&) {
@@ -264,7 +239,6 @@ void WebServer::stop() {
   asio::post(m.server.get_io_service(), [&m] {
     websocketpp::lib::error_code ec;
     m.server.stop_listening(ec);
-    if (m.tick_timer) m.tick_timer->cancel();
     m.release_holds();
     for (const auto& hdl : m.connections) {
       m.server.close(hdl, websocketpp::close::status::going_away, "hapticd-view stops", ec);
@@ -283,7 +257,6 @@ std::uint16_t WebServer::port() const noexcept {
 void WebServer::send(Channel channel, std::string text, std::int64_t tag) {
   Impl& m = *impl_;
   const auto c = static_cast<std::size_t>(channel);
-  const bool here = t_server_thread_of == &m;
   bool post = false;
   {
     std::lock_guard<std::mutex> lock(m.pending_mutex);
@@ -291,12 +264,8 @@ void WebServer::send(Channel channel, std::string text, std::int64_t tag) {
     if (!m.has_pending[c]) m.pending_since[c] = steady_ns();
     m.pending_tag[c] = tag;
     m.has_pending[c] = true;
-    post = !here && !m.flush_posted;
-    if (post) m.flush_posted = true;
-  }
-  if (here) {
-    m.flush();
-    return;
+    post = !m.flush_posted;
+    m.flush_posted = true;
   }
   if (post) asio::post(m.server.get_io_service(), [&m] { m.flush(); });
 }

@@ -34,12 +34,6 @@ struct WebServerOptions {
   /// the self-checking page keeps one open so that headless Chromium's virtual time (which
   /// pauses while a fetch is pending) does not run out, and the screenshot wait for its report.
   std::string hold_path = "/hold";
-  /// Called on the server's thread tick_hz times a second (0: never), from an asio timer. The
-  /// live frames are taken from DDS and sent from here: the newest sample at the moment of
-  /// sending, with no hand-over to another thread whose wake-up it would wait for. A late tick
-  /// is not made up for (the next one is a period after it).
-  double tick_hz = 0.0;
-  std::function<void()> on_tick;
 };
 
 struct WebServerStats {
@@ -66,11 +60,10 @@ class WebServer {
   /// The port listened on.
   [[nodiscard]] std::uint16_t port() const noexcept;
 
-  /// Hands `text` to every open browser on `channel` (any thread; never blocks on a browser).
-  /// From another thread it replaces the channel's pending frame and wakes the server's thread
-  /// once; on the server's thread (on_tick) it is sent at once. Each frame is framed once and the
-  /// same buffer queued on every connection. `tag` comes back with on_sent (the frame that was
-  /// sent: the newest given).
+  /// Hands `text` to every open browser on `channel` (any thread; never blocks on a browser:
+  /// it replaces the channel's pending frame and wakes the server's thread once). There each
+  /// frame is framed once and the same buffer queued on every connection. `tag` comes back with
+  /// on_sent (the frame that was sent: the newest given).
   void send(Channel channel, std::string text, std::int64_t tag = 0);
 
   [[nodiscard]] WebServerStats stats() const noexcept;
