@@ -31,6 +31,7 @@
 #include "sim_glove_fixture.hpp"
 #include "test_domain.hpp"
 #include "time_scale.hpp"
+#include "websocket_client.hpp"
 
 namespace hapticd::test {
 namespace {
@@ -76,19 +77,9 @@ bool near_colour(const std::array<int, 3>& c, std::uint32_t hex, int tol) {
 class SilentBrowser {
  public:
   explicit SilentBrowser(int port) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    int small = 4096;  // a small receive buffer: the backlog builds up in the viewer
-    ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return;
-    const std::string req =
-        "GET /live HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
-    connected_ =
-        ::send(fd_, req.data(), req.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(req.size());
+    // A small receive buffer: the backlog builds up in the viewer.
+    fd_ = open_websocket(port, 4096);
+    connected_ = fd_ >= 0;
     char buf[12] = {};
     timeval tv{10, 0};
     ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
@@ -115,18 +106,8 @@ class SilentBrowser {
 /// frames, parsed by RFC 6455's framing, on a thread of its own, until stopped.
 class ReadingBrowser {
  public:
-  explicit ReadingBrowser(int port) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return;
-    const std::string req =
-        "GET /live HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
-    if (::send(fd_, req.data(), req.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(req.size()))
-      return;
+  explicit ReadingBrowser(int port) : fd_(open_websocket(port)) {
+    if (fd_ < 0) return;
     timeval tv{0, 200'000};  // recv returns now and then: stop() is seen
     ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     thread_ = std::thread([this] { run(); });

@@ -9,8 +9,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -34,6 +36,7 @@
 #include "modules.hpp"
 #include "rt.hpp"
 #include "servo.hpp"
+#include "websocket_client.hpp"
 
 namespace hd = hapticd::daemon;
 namespace {
@@ -513,18 +516,8 @@ BENCHMARK(BM_SelfRecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kS
 /// point is a reader that keeps up, as a browser on the same machine does).
 class ReadingBrowser {
  public:
-  explicit ReadingBrowser(int port) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return;
-    const std::string req =
-        "GET /live HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: "
-        "Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: "
-        "13\r\n\r\n";
-    if (::send(fd_, req.data(), req.size(), MSG_NOSIGNAL) < 0) return;
+  explicit ReadingBrowser(int port) : fd_(hapticd::test::open_websocket(port)) {
+    if (fd_ < 0) return;
     reader_ = std::thread([this] {
       std::vector<char> buf(1 << 16);
       while (true) {
@@ -550,16 +543,15 @@ class ReadingBrowser {
 
 /// hapticd-view on a free port of the loopback interface, its output to `out`; `port` is the one
 /// it printed (0 if it did not within 20 s).
-std::unique_ptr<hapticd::test::ChildProcess> start_viewer(const std::string& domain,
-                                                          const std::string& out,
-                                                          std::vector<std::string> extra,
-                                                          int& port) {
+std::unique_ptr<hapticd::test::ChildProcess> start_viewer(
+    const std::string& domain, const std::string& out, std::vector<std::string> extra, int& port,
+    const std::string& binary = HAPTICD_BIN_DIR "/hapticd-view") {
   std::vector<std::string> args{"--port",       "0",
                                 "--domain",     domain,
                                 "--dds-config", HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"};
   args.insert(args.end(), extra.begin(), extra.end());
-  auto view = std::make_unique<hapticd::test::ChildProcess>(HAPTICD_BIN_DIR "/hapticd-view", args,
-                                                            std::vector<std::string>{}, out);
+  auto view =
+      std::make_unique<hapticd::test::ChildProcess>(binary, args, std::vector<std::string>{}, out);
   port = 0;
   for (int i = 0; i < 400 && port == 0; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -569,6 +561,31 @@ std::unique_ptr<hapticd::test::ChildProcess> start_viewer(const std::string& dom
     if (at != std::string::npos) port = std::atoi(text.c_str() + at + 25);
   }
   return view;
+}
+
+/// The "DDS sample to WebSocket send" figures hapticd-view printed at exit into `out`.
+/// With `split`, also its parts (publish to send() p50/p99, send() to the sockets p50/p99), when
+/// printed.
+bool viewer_sample_to_send(const std::string& out, double& p50, double& p99,
+                           std::array<double, 4>* split = nullptr) {
+  std::ifstream f(out);
+  std::string line;
+  while (std::getline(f, line)) {
+    const auto at = line.find("WebSocket send:");
+    if (at == std::string::npos ||
+        std::sscanf(line.c_str() + at, "WebSocket send: %*u frames, p50 %lf us, p99 %lf", &p50,
+                    &p99) != 2)
+      continue;
+    const auto part = line.find("(publish to send()");
+    if (split != nullptr && part != std::string::npos &&
+        std::sscanf(
+            line.c_str() + part,
+            "(publish to send() p50 %lf us, p99 %lf us; send() to the sockets p50 %lf us, p99 %lf",
+            &(*split)[0], &(*split)[1], &(*split)[2], &(*split)[3]) != 4)
+      *split = {};
+    return true;
+  }
+  return false;
 }
 
 // hapticd-view's cost to the daemon and its own latency (issue 18): the daemon with the demo
@@ -598,17 +615,10 @@ void BM_ViewerCost(benchmark::State& state) {
             clients->clear();
             proc->signal(SIGTERM);
             (void)proc->wait_exit(std::chrono::seconds(20));
-            std::ifstream f(out);
-            std::string line;
-            while (std::getline(f, line)) {
-              double p50 = 0, p99 = 0;
-              const auto at = line.find("WebSocket send:");
-              if (at == std::string::npos) continue;
-              if (std::sscanf(line.c_str() + at, "WebSocket send: %*u frames, p50 %lf us, p99 %lf",
-                              &p50, &p99) == 2) {
-                p50s.push_back(p50);
-                p99s.push_back(p99);
-              }
+            double p50 = 0, p99 = 0;
+            if (viewer_sample_to_send(out, p50, p99)) {
+              p50s.push_back(p50);
+              p99s.push_back(p99);
             }
           };
           return round;
@@ -620,23 +630,120 @@ void BM_ViewerCost(benchmark::State& state) {
 }
 BENCHMARK(BM_ViewerCost)->Args({10, 3, 3})->Iterations(1)->Unit(benchmark::kSecond);
 
+// hapticd-view's DDS sample to WebSocket send against another hapticd-view binary in the same run
+// (issue 18): $HAPTICD_VIEW_BASELINE names it (e.g. a build of main; without it only this
+// build's is measured). One daemon with the demo scene; `state.range(1)` rounds, each running
+// both viewers one after the other (the order alternating) for `state.range(0)` s with three
+// browsers that read everything. Reported: the medians over the rounds of each viewer's p50/p99
+// as it prints them at exit, their ratios, each viewer's CPU (% of one core), this build's parts
+// (publish to send(), send() to the sockets), and the floor: a plain DDS subscriber's
+// publish-to-take p99 in this process over the same windows.
+void BM_ViewerSampleToSend(benchmark::State& state) {
+  const int seconds = static_cast<int>(state.range(0));
+  const int rounds = static_cast<int>(state.range(1));
+  const char* base_env = std::getenv("HAPTICD_VIEW_BASELINE");
+  const std::string baseline = base_env != nullptr ? base_env : "";
+  const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
+  for (auto _ : state) {
+    SimDaemon sim({"touch.scene=" HAPTICD_BIN_DIR "/../config/scenes/demo.ini"});
+    // The floor: a plain DDS subscriber in this process (a waitset, as hapticd-echo), its
+    // publish_time_ns to take over the same windows: what any reader on this machine sees.
+    auto hand_topic =
+        hd::dds::make_topic<hd::dds::HandStateMsg>(sim.part, hd::dds::kHandStateTopic);
+    hd::dds::Reader<hd::dds::HandStateMsg> hand(sim.part, hand_topic,
+                                                hd::dds::qos_for_topic(hd::dds::kHandStateTopic));
+    std::vector<double> floor_p99s;
+    std::array<std::vector<double>, 4> split_parts;  // this build's two parts, p50 and p99
+    // [0] this build, [1] the baseline
+    std::array<std::vector<double>, 2> p50s, p99s, cpus;
+    int n = 0;
+    for (int r = 0; r < rounds; ++r) {
+      for (int k = 0; k < 2; ++k) {
+        const int which = (r + k) % 2;
+        if (which == 1 && baseline.empty()) continue;
+        const std::string out = (sim.dir.path() / ("send" + std::to_string(++n) + ".out")).string();
+        int port = 0;
+        std::vector<std::string> extra;
+        if (which == 1) extra = {"--web-root", HAPTICD_BIN_DIR "/../share/hapticd-view"};
+        auto view = start_viewer(sim.domain, out, extra, port,
+                                 which == 1 ? baseline : HAPTICD_BIN_DIR "/hapticd-view");
+        if (port == 0) {
+          state.SkipWithError("hapticd-view did not start");
+          return;
+        }
+        {
+          std::vector<std::unique_ptr<ReadingBrowser>> clients;
+          for (int b = 0; b < 3; ++b)
+            clients.push_back(std::make_unique<ReadingBrowser>(port));
+          std::this_thread::sleep_for(std::chrono::seconds(2));  // past the scene on connect
+          const double c0 = cpu_ticks(view->pid());
+          const auto t0 = std::chrono::steady_clock::now();
+          std::vector<double> ages;
+          while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
+            if (!hand.wait(std::chrono::milliseconds(50))) continue;
+            hand.take([&](const hd::dds::HandStateMsg& m, const dds_sample_info_t&) {
+              const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                   std::chrono::steady_clock::now().time_since_epoch())
+                                   .count();
+              ages.push_back(
+                  static_cast<double>(now - static_cast<std::int64_t>(m.publish_time_ns)) * 1e-3);
+            });
+          }
+          std::sort(ages.begin(), ages.end());
+          if (!ages.empty()) floor_p99s.push_back(ages[ages.size() * 99 / 100]);
+          const double el =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          cpus[which].push_back((cpu_ticks(view->pid()) - c0) / hz / el * 100.0);
+        }
+        view->signal(SIGTERM);
+        (void)view->wait_exit(std::chrono::seconds(20));
+        double p50 = 0, p99 = 0;
+        std::array<double, 4> split{};
+        if (viewer_sample_to_send(out, p50, p99, &split)) {
+          p50s[which].push_back(p50);
+          p99s[which].push_back(p99);
+          if (which == 0)
+            for (std::size_t i = 0; i < 4; ++i)
+              split_parts[i].push_back(split[i]);
+        }
+      }
+    }
+    state.counters["plain_subscriber_p99_us"] = median(floor_p99s);
+    state.counters["publish_to_send_call_p50_us"] = median(split_parts[0]);
+    state.counters["publish_to_send_call_p99_us"] = median(split_parts[1]);
+    state.counters["send_call_to_sockets_p50_us"] = median(split_parts[2]);
+    state.counters["send_call_to_sockets_p99_us"] = median(split_parts[3]);
+    state.counters["p50_us"] = median(p50s[0]);
+    state.counters["p99_us"] = median(p99s[0]);
+    state.counters["viewer_cpu_pct"] = median(cpus[0]);
+    if (!baseline.empty()) {
+      state.counters["baseline_p50_us"] = median(p50s[1]);
+      state.counters["baseline_p99_us"] = median(p99s[1]);
+      state.counters["baseline_cpu_pct"] = median(cpus[1]);
+      state.counters["p99_ratio_vs_baseline"] =
+          median(p99s[1]) > 0 ? median(p99s[0]) / median(p99s[1]) : 0;
+    }
+  }
+}
+BENCHMARK(BM_ViewerSampleToSend)->Args({10, 4})->Iterations(1)->Unit(benchmark::kSecond);
+
 // The page's frame times (issue 18) drawing the demo scene (104 772 triangles: the 99 372-triangle
 // sculpture and its base) and the live hand in Debian's headless Chromium (SwiftShader: WebGL on
 // the CPU), in real time (no virtual-time budget): ?selftest&minframes=N makes the page report,
 // through hapticd-view --report, the interval between its animation frames and the time to draw
 // one (render + a one-pixel read that waits for it) over N drawn frames.
-// Baseline in the same run (range(1) = 0): the demo's base alone (5 400 triangles), the same page.
+// Args: frames; scene drawn (1) or not (0, ?scene=0: the hand alone, the same page and data: the
+// page's and SwiftShader's fixed cost, the baseline); quality (0 the page's choice, 1
+// ?quality=full: multisampled, physically based material, 2 ?quality=fast); window width (height
+// 2/3 of it).
 void BM_PageFrameTimes(benchmark::State& state) {
   const int frames = static_cast<int>(state.range(0));
-  const bool full = state.range(1) != 0;
+  const bool draw_scene = state.range(1) != 0;
+  const char* quality[] = {"", "&quality=full", "&quality=fast"};
+  const auto width = state.range(3);
   const std::string demo = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
   for (auto _ : state) {
-    hapticd::test::TempDir scenes;
-    const std::string base_only = scenes.write(
-        "base.ini", "[scene]\nname = base\n\n[object.shell]\nmesh = " HAPTICD_BIN_DIR
-                    "/../config/scenes/meshes/demo-shell.ply\nunits = mm\nposition_m = 0.3 0.45 "
-                    "0.05\nstiffness_n_per_m = 400\ndamping_ns_per_m = 0.3\n");
-    SimDaemon sim({"touch.scene=" + (full ? demo : base_only)});
+    SimDaemon sim({"touch.scene=" + demo});
     const std::string report = (sim.dir.path() / "report.json").string();
     int port = 0;
     auto view = start_viewer(sim.domain, (sim.dir.path() / "view.out").string(),
@@ -647,11 +754,14 @@ void BM_PageFrameTimes(benchmark::State& state) {
     }
     hapticd::test::ChildProcess chromium(
         "/usr/bin/chromium",
-        {"--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-         "--hide-scrollbars", "--user-data-dir=" + (sim.dir.path() / "chromium").string(),
-         "--window-size=960,640", "--remote-debugging-port=0",
+        {"--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader",
+         "--enable-unsafe-swiftshader", "--hide-scrollbars",
+         "--user-data-dir=" + (sim.dir.path() / "chromium").string(),
+         "--window-size=" + std::to_string(width) + "," + std::to_string(width * 2 / 3),
+         "--remote-debugging-port=0",
          "http://127.0.0.1:" + std::to_string(port) +
-             "/?selftest&minframes=" + std::to_string(frames)},
+             "/?selftest&minframes=" + std::to_string(frames) + (draw_scene ? "" : "&scene=0") +
+             quality[std::clamp<std::int64_t>(state.range(2), 0, 2)]},
         {"HOME=" + sim.dir.path().string()}, (sim.dir.path() / "chromium.log").string());
     nlohmann::json j;
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(600);
@@ -673,15 +783,28 @@ void BM_PageFrameTimes(benchmark::State& state) {
     const auto& fi = j["frame_interval_ms"];
     const auto& rm = j["render_ms"];
     state.counters["scene_triangles"] = j.value("scene_triangles", 0.0);
+    state.counters["scene_drawn"] = j.value("scene_drawn", false) ? 1 : 0;
+    state.counters["antialias"] = j.value("antialias", false) ? 1 : 0;
     state.counters["frames"] = rm.value("count", 0.0);
     state.counters["interval_p50_ms"] = fi.value("p50", 0.0);
     state.counters["interval_p99_ms"] = fi.value("p99", 0.0);
     state.counters["render_p50_ms"] = rm.value("p50", 0.0);
     state.counters["render_p99_ms"] = rm.value("p99", 0.0);
     state.counters["render_max_ms"] = rm.value("max", 0.0);
+    state.SetLabel(j.value("quality", std::string()) + " on " +
+                   j.value("gl_renderer", std::string()));
   }
 }
-BENCHMARK(BM_PageFrameTimes)->Args({30, 0})->Args({30, 1})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_PageFrameTimes)
+    ->ArgNames({"frames", "scene", "quality", "width"})
+    ->Args({60, 0, 2, 960})
+    ->Args({60, 1, 2, 960})
+    ->Args({60, 1, 1, 960})
+    ->Args({60, 0, 1, 960})
+    ->Args({60, 0, 2, 480})
+    ->Args({60, 1, 2, 480})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -10,17 +10,38 @@ const FINGERS = ['thumb', 'index finger', 'middle finger', 'ring finger', 'littl
 const TRAIL = 90;  // points per fingertip trail (1.5 s at 60 frames/s)
 const SKIN = new THREE.Color(0xd9a77e), STALE = new THREE.Color(0x7a7a7a);
 const TIP = 0xff7a00, BACKGROUND = new THREE.Color(0x15181c);
-const selftest = new URLSearchParams(location.search).has('selftest');
+const params = new URLSearchParams(location.search);
+const selftest = params.has('selftest');
 // ?selftest&minframes=N: the report waits for N timed frames of the scene (the benchmark's).
-const minFrames = Number(new URLSearchParams(location.search).get('minframes') || 0);
+const minFrames = Number(params.get('minframes') || 0);
 
 const view = document.getElementById('view');
 const statusEl = document.getElementById('status');
 const figuresEl = document.getElementById('figures');
 const badgesEl = document.getElementById('badges');
 
-const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: selftest });
-renderer.setPixelRatio(window.devicePixelRatio || 1);
+// WebGL rasterised on the CPU (SwiftShader in a GPU-less headless Chromium, llvmpipe) pays for
+// every pixel of every sample: there the page draws without multisampling, at one pixel per CSS
+// pixel, and lights the scene with a cheaper material (Lambert instead of the physically based
+// one): docs/BENCHMARKS.md, "The page's frame times". ?quality=full or ?quality=fast forces one.
+function glRendererName() {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  if (!gl) return '';
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  const lose = gl.getExtension('WEBGL_lose_context');
+  if (lose) lose.loseContext();
+  return name;
+}
+const glName = glRendererName();
+const quality = params.get('quality') ||
+  (/swiftshader|llvmpipe|softpipe|software/i.test(glName) ? 'fast' : 'full');
+const fast = quality === 'fast';
+// ?scene=0: the scene's meshes are not drawn (the benchmark's baseline: the page's own cost).
+const drawScene = params.get('scene') !== '0';
+
+const renderer = new THREE.WebGLRenderer({ antialias: !fast, preserveDrawingBuffer: selftest });
+renderer.setPixelRatio(fast ? 1 : (window.devicePixelRatio || 1));
 renderer.setSize(window.innerWidth, window.innerHeight);
 view.appendChild(renderer.domElement);
 const scene3 = new THREE.Scene();
@@ -57,12 +78,18 @@ function showScene(msg) {
     g.setIndex(o.triangles);
     g.computeVertexNormals();
     const [r, gr, b, a] = o.colour;
-    const m = new THREE.MeshStandardMaterial({ color: new THREE.Color(r, gr, b), roughness: 0.75,
-      metalness: 0.05, side: THREE.DoubleSide, transparent: a < 1, opacity: a });
+    const look = { color: new THREE.Color(r, gr, b), side: THREE.DoubleSide, transparent: a < 1,
+      opacity: a };
+    const m = fast ? new THREE.MeshLambertMaterial(look)
+      : new THREE.MeshStandardMaterial({ ...look, roughness: 0.75, metalness: 0.05 });
     const mesh = new THREE.Mesh(g, m);
+    mesh.visible = drawScene;
+    // Static: its matrix is computed once here, not every frame.
+    mesh.matrixAutoUpdate = false;
     mesh.position.set(...o.position);
     mesh.quaternion.set(...o.orientation);
     mesh.name = o.name;
+    mesh.updateMatrix();
     sceneGroup.add(mesh);
     sceneBox.expandByPoint(new THREE.Vector3(...o.world_min));
     sceneBox.expandByPoint(new THREE.Vector3(...o.world_max));
@@ -141,16 +168,17 @@ for (let f = 0; f < 5; ++f) {
   const tl = new THREE.Line(tg, new THREE.LineBasicMaterial({ vertexColors: true }));
   tl.frustumCulled = false;
   scene3.add(tl);
-  trails.push({ line: tl, points: [] });
+  trails.push({ line: tl, ring: [], next: 0, count: 0 });
 }
 const wristArrow = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 0.01,
   0xff4dd2, 0.02, 0.012);
 scene3.add(wristArrow);
 
-const up = new THREE.Vector3(0, 1, 0);
-function placeCapsule(mesh, a, b, r) {
-  const va = new THREE.Vector3(...a), vb = new THREE.Vector3(...b);
-  const len = va.distanceTo(vb);
+const up = new THREE.Vector3(0, 1, 0), va = new THREE.Vector3(), vb = new THREE.Vector3();
+function placeCapsule(mesh, p) {
+  va.set(p[0], p[1], p[2]);
+  vb.set(p[3], p[4], p[5]);
+  const r = p[6], len = va.distanceTo(vb);
   mesh.position.copy(va).add(vb).multiplyScalar(0.5);
   // CapsuleGeometry(1, 1) is 3 long along y (two caps of radius 1 and 1 between): x and z scale
   // to the radius, y to the phalanx's whole length (the caps flatten a little).
@@ -158,8 +186,9 @@ function placeCapsule(mesh, a, b, r) {
   if (len > 1e-9) mesh.quaternion.setFromUnitVectors(up, vb.sub(va).normalize());
 }
 
+const arrowVec = new THREE.Vector3();
 function setArrow(arrow, from, vec, scale, maxLen) {
-  const v = new THREE.Vector3(...vec);
+  const v = vec.isVector3 ? arrowVec.copy(vec) : arrowVec.set(vec[0], vec[1], vec[2]);
   const len = Math.min(v.length() * scale, maxLen);
   arrow.visible = len > 1e-4;
   if (!arrow.visible) return;
@@ -168,16 +197,21 @@ function setArrow(arrow, from, vec, scale, maxLen) {
   arrow.setLength(len, Math.min(0.02, len * 0.3), Math.min(0.012, len * 0.2));
 }
 
+// A trail is a ring of TRAIL points written into its line's buffers in order, oldest first; the
+// fade (older points into the background) is computed into a scratch colour: nothing allocated.
+const TIP_COLOUR = new THREE.Color(TIP), fade = new THREE.Color();
 function pushTrail(trail, p) {
-  trail.points.push(p.clone());
-  if (trail.points.length > TRAIL) trail.points.shift();
+  trail.ring[trail.next] = trail.ring[trail.next] || new THREE.Vector3();
+  trail.ring[trail.next].copy(p);
+  trail.next = (trail.next + 1) % TRAIL;
+  trail.count = Math.min(trail.count + 1, TRAIL);
   const pos = trail.line.geometry.attributes.position, col = trail.line.geometry.attributes.color;
-  const n = trail.points.length;
+  const n = trail.count, first = (trail.next - n + TRAIL) % TRAIL;
   for (let i = 0; i < n; ++i) {
-    pos.setXYZ(i, trail.points[i].x, trail.points[i].y, trail.points[i].z);
-    const k = (i + 1) / n;  // older points fade into the background
-    const c = BACKGROUND.clone().lerp(new THREE.Color(TIP), k);
-    col.setXYZ(i, c.r, c.g, c.b);
+    const q = trail.ring[(first + i) % TRAIL];
+    pos.setXYZ(i, q.x, q.y, q.z);
+    fade.copy(BACKGROUND).lerp(TIP_COLOUR, (i + 1) / n);
+    col.setXYZ(i, fade.r, fade.g, fade.b);
   }
   pos.needsUpdate = col.needsUpdate = true;
   trail.line.geometry.setDrawRange(0, n);
@@ -274,8 +308,7 @@ function showFrame(fr) {
   palmMat.color.copy(h.stale ? STALE : SKIN);
   placePalm(h);
   for (let i = 0; i < 15; ++i) {
-    const p = h.phalanges[i];
-    placeCapsule(phalanges[i], p.slice(0, 3), p.slice(3, 6), p[6]);
+    placeCapsule(phalanges[i], h.phalanges[i]);
   }
   for (let f = 0; f < 5; ++f) {
     const r = h.phalanges[f * 3 + 2][6] * 1.15;
@@ -374,7 +407,8 @@ function selfCheck() {
     loop_seen: loop !== null, status_seen: status !== null, tip_colour: TIP,
     background: BACKGROUND.getHex(),
     frame_interval_ms: timeStats(frameTimes.interval_ms), render_ms: timeStats(frameTimes.render_ms),
-    scene_triangles: sceneInfo.triangles };
+    scene_triangles: sceneInfo.triangles, scene_drawn: drawScene, gl_renderer: glName,
+    quality, antialias: !fast, pixel_ratio: renderer.getPixelRatio() };
   socket.send(JSON.stringify(report));
   socket.close();
   document.title = 'hapticd-view: self-check sent';
