@@ -13,10 +13,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "hapticd/daemon/dds/entity.hpp"
@@ -31,9 +33,16 @@ namespace {
 
 namespace dds = daemon::dds;
 
-/// Appends numbers as a JSON array body (shortest round-trip text: floats for the meshes).
+/// Appends a number as JSON text (shortest round-trip digits); a non-finite one as null, as
+/// nlohmann::json writes it.
 template <class T>
 void append_number(std::string& out, T v) {
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!std::isfinite(v)) {
+      out += "null";
+      return;
+    }
+  }
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   out.append(buf, r.ptr);
@@ -47,6 +56,15 @@ void append_array(std::string& out, const T* v, std::size_t n) {
     append_number(out, v[i]);
   }
   out += ']';
+}
+
+void append_vec(std::string& out, const hapticd_msg_Vector3& v) {
+  const double xyz[3] = {v.x, v.y, v.z};
+  append_array(out, xyz, 3);
+}
+
+void append_bool(std::string& out, bool b) {
+  out += b ? "true" : "false";
 }
 
 nlohmann::json vec(const hapticd_msg_Vector3& v) {
@@ -100,54 +118,88 @@ struct Limits {
   double finger_n = 0.0;
 };
 
-std::string frame_json(const dds::HandStateMsg& h, const dds::ContactsMsg* c,
-                       const dds::ForceCommandMsg* f, const Limits& limits) {
-  nlohmann::json tips = nlohmann::json::array();
-  for (const auto& t : h.fingertips_m)
-    tips.push_back(vec(t));
-  nlohmann::json caps = nlohmann::json::array();
-  for (const auto& p : h.phalanges)
-    caps.push_back({p.a_m.x, p.a_m.y, p.a_m.z, p.b_m.x, p.b_m.y, p.b_m.z, p.radius_m});
+/// The live frame (60 a second) written straight into `out`, which is reused (no JSON tree of
+/// some 300 nodes per frame, as nlohmann::json built it). The page reads
+/// {"type":"frame","seq","hand":{"stale", "calibrated","fingertips":[[x,y,z]
+/// x5],"phalanges":[[ax,ay,az,bx,by,bz,r] x15],"wrist":[x,y,
+/// z,qx,qy,qz,qw]},"limits":{"wrist_n","finger_n"},"contacts":[{"in_contact","proxy","tracked",
+/// "point","normal","depth_m","object","segment"} x5]?,"force":{"wrist_n","tension_n",
+/// "wrist_saturated","finger_saturated","enabled","ramp"}?}.
+void frame_json(std::string& out, const dds::HandStateMsg& h, const dds::ContactsMsg* c,
+                const dds::ForceCommandMsg* f, const Limits& limits) {
+  out.clear();
+  out += R"({"type":"frame","seq":)";
+  append_number(out, h.seq);
+  out += R"(,"hand":{"stale":)";
+  append_bool(out, h.stale);
+  out += R"(,"calibrated":)";
+  append_bool(out, h.calibrated);
+  out += R"(,"fingertips":[)";
+  for (std::size_t i = 0; i < std::size(h.fingertips_m); ++i) {
+    if (i) out += ',';
+    append_vec(out, h.fingertips_m[i]);
+  }
+  out += R"(],"phalanges":[)";
+  for (std::size_t i = 0; i < std::size(h.phalanges); ++i) {
+    const auto& p = h.phalanges[i];
+    const double cap[7] = {p.a_m.x, p.a_m.y, p.a_m.z, p.b_m.x, p.b_m.y, p.b_m.z, p.radius_m};
+    if (i) out += ',';
+    append_array(out, cap, 7);
+  }
   const auto& w = h.wrist_pose;
-  nlohmann::json j = {{"type", "frame"},
-                      {"seq", h.seq},
-                      {"hand",
-                       {{"stale", h.stale},
-                        {"calibrated", h.calibrated},
-                        {"fingertips", tips},
-                        {"phalanges", caps},
-                        {"wrist",
-                         {w.position_m.x, w.position_m.y, w.position_m.z, w.orientation.x,
-                          w.orientation.y, w.orientation.z, w.orientation.w}}}},
-                      {"limits", {{"wrist_n", limits.wrist_n}, {"finger_n", limits.finger_n}}}};
+  const double wrist[7] = {w.position_m.x,  w.position_m.y,  w.position_m.z, w.orientation.x,
+                           w.orientation.y, w.orientation.z, w.orientation.w};
+  out += R"(],"wrist":)";
+  append_array(out, wrist, 7);
+  out += R"(},"limits":{"wrist_n":)";
+  append_number(out, limits.wrist_n);
+  out += R"(,"finger_n":)";
+  append_number(out, limits.finger_n);
+  out += '}';
   if (c != nullptr) {
-    nlohmann::json fingers = nlohmann::json::array();
-    for (const auto& x : c->fingers) {
-      fingers.push_back({{"in_contact", x.in_contact},
-                         {"proxy", vec(x.proxy_m)},
-                         {"tracked", vec(x.tracked_m)},
-                         {"point", vec(x.point_m)},
-                         {"normal", vec(x.normal)},
-                         {"depth_m", x.depth_m},
-                         {"object", x.object_index},
-                         {"segment", x.segment}});
+    out += R"(,"contacts":[)";
+    for (std::size_t i = 0; i < std::size(c->fingers); ++i) {
+      const auto& x = c->fingers[i];
+      if (i) out += ',';
+      out += R"({"in_contact":)";
+      append_bool(out, x.in_contact);
+      out += R"(,"proxy":)";
+      append_vec(out, x.proxy_m);
+      out += R"(,"tracked":)";
+      append_vec(out, x.tracked_m);
+      out += R"(,"point":)";
+      append_vec(out, x.point_m);
+      out += R"(,"normal":)";
+      append_vec(out, x.normal);
+      out += R"(,"depth_m":)";
+      append_number(out, x.depth_m);
+      out += R"(,"object":)";
+      append_number(out, x.object_index);
+      out += R"(,"segment":)";
+      append_number(out, static_cast<unsigned>(x.segment));
+      out += '}';
     }
-    j["contacts"] = fingers;
+    out += ']';
   }
   if (f != nullptr) {
-    nlohmann::json sat = nlohmann::json::array();
-    for (bool s : f->finger_saturated)
-      sat.push_back(s);
-    j["force"] = {{"wrist_n", vec(f->wrist_force_n)},
-                  {"tension_n",
-                   {f->finger_tension_n[0], f->finger_tension_n[1], f->finger_tension_n[2],
-                    f->finger_tension_n[3], f->finger_tension_n[4]}},
-                  {"wrist_saturated", f->wrist_saturated},
-                  {"finger_saturated", sat},
-                  {"enabled", f->enabled},
-                  {"ramp", f->ramp}};
+    out += R"(,"force":{"wrist_n":)";
+    append_vec(out, f->wrist_force_n);
+    out += R"(,"tension_n":)";
+    append_array(out, f->finger_tension_n, std::size(f->finger_tension_n));
+    out += R"(,"wrist_saturated":)";
+    append_bool(out, f->wrist_saturated);
+    out += R"(,"finger_saturated":[)";
+    for (std::size_t i = 0; i < std::size(f->finger_saturated); ++i) {
+      if (i) out += ',';
+      append_bool(out, f->finger_saturated[i]);
+    }
+    out += R"(],"enabled":)";
+    append_bool(out, f->enabled);
+    out += R"(,"ramp":)";
+    append_number(out, f->ramp);
+    out += '}';
   }
-  return j.dump();
+  out += '}';
 }
 
 std::string status_json(const dds::DaemonStatusMsg& s) {
@@ -308,10 +360,10 @@ int run(const Options& o) {
   dds::Reader<dds::LoopDiagnosticsMsg> diag(participant, diag_topic,
                                             dds::qos_for_topic(dds::kDiagnosticsTopic));
   dds::Reader<dds::SceneMsg> scene(participant, scene_topic, dds::qos_for_topic(dds::kSceneTopic));
-  // One waitset over every reader's data-available status: the loop sleeps until a sample.
+  // One waitset over the low-rate readers' data-available status (a few samples a second): this
+  // thread sleeps until one.
   dds::Entity waitset(dds::check(dds_create_waitset(participant.handle()), "create waitset"));
-  for (dds_entity_t r : {hand.handle(), contacts.handle(), force.handle(), status.handle(),
-                         diag.handle(), scene.handle()}) {
+  for (dds_entity_t r : {status.handle(), diag.handle(), scene.handle()}) {
     dds::check(dds_set_status_mask(r, DDS_DATA_AVAILABLE_STATUS), "set status mask");
     dds::check(dds_waitset_attach(waitset.handle(), r, r), "attach reader");
   }
@@ -319,37 +371,86 @@ int run(const Options& o) {
   WebServer server(wo);
   // DDS sample to WebSocket send: from the hand state's publish_time_ns (the daemon's
   // CLOCK_MONOTONIC, the steady clock here: the same host) to the frame handed to the sockets,
-  // in 10 us bins up to 100 ms; on the server's thread, read after it is joined.
-  SendLatency latency;
-  server.on_sent = [&latency](Channel c, std::int64_t, std::int64_t publish_ns) {
+  // in 10 us bins up to 100 ms; on the server's thread, read after it is joined. In two parts:
+  // publish to send() (DDS delivery, take, encoding) and send() to the sockets (the hand-over to
+  // asio's thread).
+  SendLatency latency, to_send, to_sockets;
+  server.on_sent = [&](Channel c, std::int64_t given_ns, std::int64_t publish_ns) {
     if (c != Channel::kFrame || publish_ns <= 0) return;
-    latency.add(steady_now_ns() - publish_ns);
+    const std::int64_t now = steady_now_ns();
+    latency.add(now - publish_ns);
+    to_send.add(given_ns - publish_ns);
+    to_sockets.add(now - given_ns);
   };
+
+  // The live frame is made on Cyclone's thread that delivers the hand state (a data-available
+  // listener: no thread of ours wakes for a sample), at most --rate-hz a second, from the newest
+  // hand state with the newest contacts and force command, and handed to asio's thread, the one
+  // hop left. The first version's DDS thread woke for each of 3000 samples a second and then
+  // handed over: two wake-ups per frame (docs/BENCHMARKS.md, "Viewer").
+  struct Live {
+    dds::Reader<dds::HandStateMsg>* hand = nullptr;
+    dds::Reader<dds::ContactsMsg>* contacts = nullptr;
+    dds::Reader<dds::ForceCommandMsg>* force = nullptr;
+    WebServer* server = nullptr;
+    const Limits* limits = nullptr;
+    std::chrono::nanoseconds period{};
+    std::chrono::steady_clock::time_point next_frame{};
+    dds::HandStateMsg last_hand{};
+    dds::ContactsMsg last_contacts{};
+    dds::ForceCommandMsg last_force{};
+    bool have_contacts = false, have_force = false;
+    std::string text;  // the frame's JSON, reused
+    // Listener callbacks of one reader do not overlap (Cyclone serialises them): no lock.
+    void on_hand() {
+      bool hand_new = false;
+      hand->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+        last_hand = m;
+        hand_new = true;
+      });
+      contacts->take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
+        last_contacts = m;
+        have_contacts = true;
+      });
+      force->take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
+        last_force = m;
+        have_force = true;
+      });
+      const auto now = std::chrono::steady_clock::now();
+      if (!hand_new || now < next_frame) return;
+      frame_json(text, last_hand, have_contacts ? &last_contacts : nullptr,
+                 have_force ? &last_force : nullptr, *limits);
+      server->send(Channel::kFrame, text, static_cast<std::int64_t>(last_hand.publish_time_ns));
+      next_frame = std::max(next_frame + period, now);
+    }
+  } live;
+  live.hand = &hand;
+  live.contacts = &contacts;
+  live.force = &force;
+  live.server = &server;
+  live.limits = &limits;
+  live.period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / o.rate_hz));
+  live.text.reserve(16 * 1024);
   server.start();
+  {
+    dds_listener_t* l = dds_create_listener(&live);
+    dds_lset_data_available(l, [](dds_entity_t, void* arg) { static_cast<Live*>(arg)->on_hand(); });
+    const dds_return_t rc = dds_set_listener(hand.handle(), l);
+    dds_delete_listener(l);
+    dds::check(rc, "set the hand state reader's listener");
+  }
+  // Removes the listener (waiting for a callback in progress) before `live` and the server go,
+  // however run() ends.
+  struct ListenerOff {
+    dds_entity_t reader;
+    ~ListenerOff() { (void)dds_set_listener(reader, nullptr); }
+  } listener_off{hand.handle()};
   std::printf("hapticd-view: serving http://%s:%u/ (DDS domain %u)\n", o.bind.c_str(),
               static_cast<unsigned>(server.port()), o.domain);
   std::fflush(stdout);
 
-  const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / o.rate_hz));
-  auto next_frame = std::chrono::steady_clock::now();
-  dds::HandStateMsg last_hand{};
-  dds::ContactsMsg last_contacts{};
-  dds::ForceCommandMsg last_force{};
-  bool have_hand = false, have_contacts = false, have_force = false, hand_new = false;
   while (!tools::stop_requested()) {
     (void)dds_waitset_wait(waitset.handle(), nullptr, 0, DDS_MSECS(50));
-    hand.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
-      last_hand = m;
-      have_hand = hand_new = true;
-    });
-    contacts.take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
-      last_contacts = m;
-      have_contacts = true;
-    });
-    force.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
-      last_force = m;
-      have_force = true;
-    });
     status.take([&](const dds::DaemonStatusMsg& m, const dds_sample_info_t&) {
       server.send(Channel::kStatus, status_json(m));
     });
@@ -359,16 +460,8 @@ int run(const Options& o) {
     scene.take([&](const dds::SceneMsg& m, const dds_sample_info_t&) {
       server.send(Channel::kScene, scene_json(m));
     });
-    const auto now = std::chrono::steady_clock::now();
-    if (have_hand && hand_new && now >= next_frame) {
-      server.send(Channel::kFrame,
-                  frame_json(last_hand, have_contacts ? &last_contacts : nullptr,
-                             have_force ? &last_force : nullptr, limits),
-                  static_cast<std::int64_t>(last_hand.publish_time_ns));
-      hand_new = false;
-      next_frame = std::max(next_frame + period, now);
-    }
   }
+  (void)dds_set_listener(hand.handle(), nullptr);  // no frame after this (as ListenerOff)
   const auto st = server.stats();
   server.stop();
   std::printf("hapticd-view: stopped (%llu browsers served, %llu frames sent, %llu dropped)\n",
@@ -378,9 +471,11 @@ int run(const Options& o) {
   if (latency.count > 0) {
     std::printf(
         "hapticd-view: DDS sample to WebSocket send: %llu frames, p50 %.0f us, p99 %.0f us, max "
-        "%.0f us\n",
+        "%.0f us (publish to send() p50 %.0f us, p99 %.0f us; send() to the sockets p50 %.0f us, "
+        "p99 %.0f us)\n",
         static_cast<unsigned long long>(latency.count), latency.quantile_us(0.5),
-        latency.quantile_us(0.99), latency.max_us());
+        latency.quantile_us(0.99), latency.max_us(), to_send.quantile_us(0.5),
+        to_send.quantile_us(0.99), to_sockets.quantile_us(0.5), to_sockets.quantile_us(0.99));
   }
   return 0;
 }

@@ -61,8 +61,9 @@ class WebServer {
   [[nodiscard]] std::uint16_t port() const noexcept;
 
   /// Hands `text` to every open browser on `channel` (any thread; never blocks on a browser:
-  /// it replaces the channel's pending frame and wakes the server's thread once). `tag` comes
-  /// back with on_sent (the frame that was sent: the newest given).
+  /// it replaces the channel's pending frame and wakes the server's thread once). There each
+  /// frame is framed once and the same buffer queued on every connection. `tag` comes back with
+  /// on_sent (the frame that was sent: the newest given).
   void send(Channel channel, std::string text, std::int64_t tag = 0);
 
   [[nodiscard]] WebServerStats stats() const noexcept;
