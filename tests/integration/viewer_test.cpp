@@ -472,6 +472,9 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
   for (const auto* browser : {&a, &b}) {
     std::uint64_t last_seq = 0;
     std::size_t frames = 0;
+    // The first frames may come before the glove's first record is calibrated (a slow start under
+    // a sanitizer): uncalibrated until the first calibrated frame, calibrated from then on.
+    bool calibrated = false;
     for (const std::string& text : browser->messages()) {
       const auto j = nlohmann::json::parse(text, nullptr, false);
       ASSERT_FALSE(j.is_discarded()) << "not JSON: " << text.substr(0, 200);
@@ -494,7 +497,12 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
         EXPECT_GT(p[6].get<double>(), 0.0) << "capsule radius";
       }
       EXPECT_EQ(h["wrist"].size(), 7U);
-      EXPECT_TRUE(h["calibrated"].get<bool>());
+      if (h["calibrated"].get<bool>()) {
+        calibrated = true;
+      } else {
+        EXPECT_FALSE(calibrated) << "a calibrated hand became uncalibrated: "
+                                 << text.substr(0, 200);
+      }
       EXPECT_GT(j["limits"]["wrist_n"].get<double>(), 0.0);
       ASSERT_EQ(j["contacts"].size(), 5U) << text;
       for (const auto& c : j["contacts"]) {
@@ -514,6 +522,7 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
     }
     // At most --rate-hz (30) a second, with a margin for timer slack; and some at all.
     EXPECT_GE(frames, 5U) << "browser received " << browser->messages().size() << " messages";
+    EXPECT_TRUE(calibrated) << "no frame with a calibrated hand";
     EXPECT_LE(static_cast<double>(frames), 30.0 * seconds * 1.2 + 5.0);
   }
   EXPECT_EQ(scenes, 2U) << "each browser gets the scene once on connect";
