@@ -93,10 +93,10 @@ class GuidePath {
   /// A node of the segment hierarchy: a box holding its segments; a leaf holds
   /// order_[first, first + count), an inner node (count 0) has its children at first, first + 1.
   struct Node {
-    Eigen::Vector3d lo_m;
-    Eigen::Vector3d hi_m;
-    std::uint32_t first;
-    std::uint32_t count;
+    Eigen::Vector3d lo_m = Eigen::Vector3d::Zero();
+    Eigen::Vector3d hi_m = Eigen::Vector3d::Zero();
+    std::uint32_t first = 0;
+    std::uint32_t count = 0;
   };
   void build(std::uint32_t node, std::uint32_t begin, std::uint32_t end, std::size_t depth);
   std::vector<Node> nodes_;
