@@ -475,6 +475,7 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
     // The first frames may come before the glove's first record is calibrated (a slow start under
     // a sanitizer): uncalibrated until the first calibrated frame, calibrated from then on.
     bool calibrated = false;
+    std::size_t with_contacts = 0;
     for (const std::string& text : browser->messages()) {
       const auto j = nlohmann::json::parse(text, nullptr, false);
       ASSERT_FALSE(j.is_discarded()) << "not JSON: " << text.substr(0, 200);
@@ -504,7 +505,14 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
                                  << text.substr(0, 200);
       }
       EXPECT_GT(j["limits"]["wrist_n"].get<double>(), 0.0);
-      ASSERT_EQ(j["contacts"].size(), 5U) << text;
+      // No contacts or force sample yet in the first frames of a slow start (TSan): such a frame
+      // carries the hand alone; every later one is whole.
+      if (j["contacts"].empty() || j["force"].is_null()) {
+        EXPECT_EQ(with_contacts, 0U) << "a frame without contacts or force after whole ones";
+        continue;
+      }
+      ++with_contacts;
+      ASSERT_EQ(j["contacts"].size(), 5U) << text.substr(0, 300);
       for (const auto& c : j["contacts"]) {
         for (const char* k : {"proxy", "tracked", "point", "normal"})
           EXPECT_EQ(c[k].size(), 3U) << k;
@@ -523,6 +531,7 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
     // At most --rate-hz (30) a second, with a margin for timer slack; and some at all.
     EXPECT_GE(frames, 5U) << "browser received " << browser->messages().size() << " messages";
     EXPECT_TRUE(calibrated) << "no frame with a calibrated hand";
+    EXPECT_GT(with_contacts, 0U) << "no frame carried the five fingertips' contacts";
     EXPECT_LE(static_cast<double>(frames), 30.0 * seconds * 1.2 + 5.0);
   }
   EXPECT_EQ(scenes, 2U) << "each browser gets the scene once on connect";
