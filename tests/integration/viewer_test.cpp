@@ -124,6 +124,12 @@ class ReadingBrowser {
   }
   /// The text messages received, in order (after stop()).
   [[nodiscard]] const std::vector<std::string>& messages() const { return messages_; }
+  /// Frames so far with a calibrated hand, contacts and a force command (at any time).
+  [[nodiscard]] std::size_t whole_frames() const {
+    return whole_frames_.load(std::memory_order_relaxed);
+  }
+  /// Scene messages so far.
+  [[nodiscard]] std::size_t scenes() const { return scenes_.load(std::memory_order_relaxed); }
 
  private:
   void run() {
@@ -159,7 +165,17 @@ class ReadingBrowser {
           head = 10;
         }
         if (in.size() < head + len) break;
-        if ((b(0) & 0x0F) == 0x1) messages_.emplace_back(in.substr(head, len));
+        if ((b(0) & 0x0F) == 0x1) {
+          messages_.emplace_back(in.substr(head, len));
+          const std::string& m = messages_.back();
+          // A whole frame, told by its text (the test parses it after stop()).
+          if (m.find(R"("calibrated":true)") != std::string::npos &&
+              m.find(R"("contacts":[)") != std::string::npos &&
+              m.find(R"("force":{)") != std::string::npos)
+            whole_frames_.fetch_add(1, std::memory_order_relaxed);
+          if (m.find(R"("type":"scene")") != std::string::npos)
+            scenes_.fetch_add(1, std::memory_order_relaxed);
+        }
         in.erase(0, head + len);
       }
     }
@@ -169,6 +185,8 @@ class ReadingBrowser {
   std::atomic<bool> stop_{false};
   std::thread thread_;
   std::vector<std::string> messages_;
+  std::atomic<std::size_t> whole_frames_{0};
+  std::atomic<std::size_t> scenes_{0};
 };
 
 class Viewer : public ::testing::Test {
@@ -462,11 +480,31 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
   ASSERT_GT(port, 0) << read_file(viewer_out());
   ReadingBrowser a(port), b(port);
   const auto t0 = std::chrono::steady_clock::now();
-  std::this_thread::sleep_for(scaled(3s));
+  // Until both browsers have their scene and have had whole frames for a while: under TSan,
+  // beside another test on a 2-core machine, the scene's transient-local delivery to the viewer,
+  // the glove's calibration and the first contacts take longer than any fixed window (stop 26's
+  // CI run; here, no scene within 7 s).
+  constexpr std::size_t kWhole = 30;
+  const bool enough = eventually(
+      [&] {
+        return a.whole_frames() >= kWhole && b.whole_frames() >= kWhole && a.scenes() > 0 &&
+               b.scenes() > 0;
+      },
+      30s);
+  std::printf("scene and %zu whole frames in both browsers after %.1f s (%zu and %zu scenes)\n",
+              kWhole, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              a.scenes(), b.scenes());
+  // A second scene would come now if the viewer sent one twice.
+  std::this_thread::sleep_for(scaled(500ms));
   a.stop();
   b.stop();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(enough) << "after " << seconds << " s: whole frames " << a.whole_frames() << " and "
+                      << b.whole_frames() << ", scenes " << a.scenes() << " and " << b.scenes()
+                      << " (of " << a.messages().size() << " and " << b.messages().size()
+                      << " messages)\n"
+                      << read_file(viewer_out()) << read_file(daemon_err());
   std::map<std::uint64_t, std::string> frames_a;
   std::size_t scenes = 0;
   for (const auto* browser : {&a, &b}) {
