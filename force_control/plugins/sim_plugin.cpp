@@ -115,6 +115,9 @@ std::unique_ptr<Handle> make_handle(const char* config, const char* config_dir,
       const auto motion = sim::load_wrist_motion(cfg.motion, profile);
       path = sim::wrist_motion_path(motion.waypoints);
       orientation = motion.orientation;
+      if (motion.hand_stiffness_n_per_m) {
+        profile.sim_hand_stiffness_n_per_m = *motion.hand_stiffness_n_per_m;
+      }
     } else {
       Eigen::Vector3d centre;
       for (std::size_t i = 0; i < 3; ++i)

@@ -19,6 +19,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/force_control/force_device_abi.h"
 #include "modules.hpp"
+#include "test_files.hpp"
 #include "time_scale.hpp"
 
 namespace hapticd::daemon {
@@ -136,6 +137,34 @@ TEST(ForcePlugin, TheSimPluginServesBothDevicesThroughTheLoader) {
   m.wrist->close();
   m.fingers->close();
   EXPECT_EQ(m.wrist->read_pose(w), DeviceStatus::kNotActive);
+}
+
+// A motion's [motion] hand_stiffness_n_per_m is the simulated user's grip: the same steady push
+// moves a hand held at 60 N/m five times as far as one held by the profile's 300 N/m (F/k at
+// rest: 33 mm against 6.7 mm for 2 N).
+TEST(ForcePlugin, TheSimPluginTakesTheMotionsGrip) {
+  const auto displacement = [](const std::string& grip) {
+    const std::string motion =
+        test::write_tmp("hapticd-force-plugin-test", "still" + std::to_string(grip.size()) + ".ini",
+                        "[motion]\n" + grip +
+                            "[waypoint.a]\nt_s = 0\nposition_m = 0 0 0.1\n"
+                            "[waypoint.b]\nt_s = 1\nposition_m = 0 0 0.1\n");
+    ModuleSet m =
+        build_modules(config(wrist_plugin("sim", "plugin_config = motion=" + motion + "\n")));
+    WristSample w;
+    EXPECT_EQ(m.wrist->write_force({2.0, 0.0, 0.0}), DeviceStatus::kOk);
+    // The arm (1.5 kg, 8 N s/m) settles within about 1.5 s even on the soft grip.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+    while (std::chrono::steady_clock::now() < end) {
+      EXPECT_EQ(m.wrist->write_force({2.0, 0.0, 0.0}), DeviceStatus::kOk);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    EXPECT_EQ(m.wrist->read_pose(w), DeviceStatus::kOk);
+    m.wrist->close();
+    return w.pose.translation().x();
+  };
+  EXPECT_NEAR(displacement("hand_stiffness_n_per_m = 60\n"), 2.0 / 60.0, 0.004);
+  EXPECT_NEAR(displacement(""), 2.0 / 300.0, 0.002);
 }
 
 // The servo side of the loader and the sim plug-in allocates nothing (the plug-in's operator new

@@ -119,6 +119,17 @@ TEST(WristMotion, ShippedDemoMotionLoadsAndLoops) {
   EXPECT_TRUE(path(5.5).isApprox(path(5.5 + period), 1e-9));
 }
 
+TEST(WristMotion, TheTourDemosUserLetsTheArmLead) {
+  const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
+  const auto tour = sim::load_wrist_motion(
+      std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-tour-demo.ini", prof);
+  ASSERT_TRUE(tour.hand_stiffness_n_per_m.has_value());
+  EXPECT_LT(*tour.hand_stiffness_n_per_m, prof.sim_hand_stiffness_n_per_m);
+  const auto explore = sim::load_wrist_motion(
+      std::string(HAPTICD_CONFIG_DIR) + "/motions/wrist-explore-demo.ini", prof);
+  EXPECT_FALSE(explore.hand_stiffness_n_per_m.has_value()) << "the profile's grip";
+}
+
 TEST(WristMotion, InterpolatesLinearlyBetweenWaypoints) {
   const auto prof = drivers::load_force_device_profile(dev("cyberforce.ini"));
   const auto p = test::write_tmp("hapticd-force-sim-test", "good.ini", kGoodMotion);
@@ -167,6 +178,10 @@ TEST(WristMotion, BadFilesNameFileLineKeyAndValue) {
             f + ":2: key 'motion.orientation_rpy_deg' = '0 400 0': angles must be in [-360, 360]");
   EXPECT_EQ(motion_error("[motion]\norientation_rpy_deg = 0 180\n" + kGoodMotion),
             f + ":2: key 'motion.orientation_rpy_deg' = '0 180': expected 3 numbers, got 2");
+  EXPECT_EQ(motion_error("[motion]\nhand_stiffness_n_per_m = 0.5\n" + kGoodMotion),
+            f + ":2: key 'motion.hand_stiffness_n_per_m' = '0.5': out of range [1, 100000]");
+  EXPECT_EQ(motion_error("[motion]\nhand_stiffness_n_per_m = nan\n" + kGoodMotion),
+            f + ":2: key 'motion.hand_stiffness_n_per_m' = 'nan': not a finite number");
   EXPECT_EQ(motion_error("[motion]\nspin = 1\n" + kGoodMotion),
             f + ":2: key 'motion.spin' = '1': unknown key in [motion]");
   EXPECT_EQ(motion_error(kGoodMotion + "speed = 2\n"),

@@ -60,6 +60,10 @@ WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDevic
   for (const auto& sec : ini.sections()) {
     const std::string& section = sec.name;
     if (section == "motion") {
+      // The simulated user's grip for this motion (the profile's [sim] hand_stiffness_n_per_m
+      // otherwise): a guided tour's user lets the arm lead.
+      motion.hand_stiffness_n_per_m =
+          ini.opt_double(section, "hand_stiffness_n_per_m", 1.0, kMaxSimHandStiffness_n_per_m);
       if (ini.find(section, "orientation_rpy_deg") == nullptr) continue;
       const auto rpy = ini.get_doubles(section, "orientation_rpy_deg", 3);
       for (double a : rpy) {

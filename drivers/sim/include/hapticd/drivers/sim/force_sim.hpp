@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,15 +40,23 @@ struct WristMotion {
   std::vector<WristWaypoint> waypoints;
   /// Wrist in world (from [motion] orientation_rpy_deg, R = Rz Ry Rx; default identity: palm up).
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  /// How firmly the simulated user's hand follows this motion (N/m; [motion]
+  /// hand_stiffness_n_per_m, 1..kMaxSimHandStiffness_n_per_m): replaces the profile's [sim]
+  /// hand_stiffness_n_per_m when set.
+  std::optional<double> hand_stiffness_n_per_m;
 };
+
+/// The largest simulated grip a motion file may ask for (the profile's own [sim] bound).
+inline constexpr double kMaxSimHandStiffness_n_per_m = 1e5;
 
 /// Loads a scripted wrist motion (config/motions/*.ini; the format is documented in
 /// config/motions/wrist-explore-demo.ini): an optional [motion] section with
-/// `orientation_rpy_deg = r p y`, then sections [waypoint.NAME] in file order, each with `t_s`
-/// and `position_m = x y z`. Strict: at least two waypoints, the first at t_s = 0, times
-/// strictly increasing, the last waypoint at the first one's position (the motion loops), every
-/// position inside `profile`'s workspace, no segment faster than kMaxWristMotionSpeed_m_s, no
-/// other section or key. Throws std::runtime_error "file:line: key 'k' = 'v': what".
+/// `orientation_rpy_deg = r p y` and `hand_stiffness_n_per_m = k` (the user's grip), then sections
+/// [waypoint.NAME] in file order, each with `t_s` and `position_m = x y z`. Strict: at least two
+/// waypoints, the first at t_s = 0, times strictly increasing, the last waypoint at the first one's
+/// position (the motion loops), every position inside `profile`'s workspace, no segment faster than
+/// kMaxWristMotionSpeed_m_s, no other section or key. Throws std::runtime_error "file:line: key 'k'
+/// = 'v': what".
 WristMotion load_wrist_motion(const std::string& path, const drivers::ForceDeviceProfile& profile);
 
 /// The path of loaded waypoints (waypoint_path on their times and positions).
