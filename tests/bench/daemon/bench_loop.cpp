@@ -49,22 +49,21 @@ std::string write_sim_calibration(const hapticd::test::TempDir& dir, std::uint64
   return path;
 }
 
-/// A servo on the simulated devices with every stage but touch (hapticd-sim.ini, no scene).
-struct Rig {
-  Rig() {
-    cal = write_sim_calibration(dir, 3);
-    cfg = hd::load_config(HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
-                          {"glove.device=/nonexistent", "glove.calibration_file=" + cal});
-    mods = hd::build_modules(cfg);
+/// One hand's modules on the simulated devices (hapticd-sim.ini, no scene) and its glove input.
+struct RigHand {
+  RigHand(const hd::DaemonConfig& cfg, std::uint64_t seed)
+      : mods(hd::build_modules(cfg)),
+        model(hapticd::sim::GloveSensorModel::random_glove(3, 22, 8)),
+        rng(seed) {}
+  /// Every stage but touch; the modules move into it (once).
+  hd::ServoStages stages(const hd::DaemonConfig& cfg) {
     hd::ServoStages st;
     st.sensor = hd::build_sensor_stage(cfg.glove, 22);
     st.hand = std::move(mods.hand);
     st.force = std::move(mods.force);
     st.wrist = mods.wrist.get();
     st.fingers = mods.fingers.get();
-    servo = std::make_unique<hd::Servo>(std::move(st), glove, hd::ServoParams{}, 1'000'000);
-    servo->request_forces(true);
-    model = hapticd::sim::GloveSensorModel::random_glove(3, 22, 8);
+    return st;
   }
   void record(std::uint64_t now_ns) {
     hapticd::hand::SensorAngles a{};
@@ -80,16 +79,56 @@ struct Rig {
     deadband.filter(in.raw, 22, in.held);  // as the acquisition thread does, before the servo
     glove.write(in);
   }
+  hd::ModuleSet mods;
   hapticd::calib::Deadband deadband{1};
+  hd::TripleBuffer<hd::GloveInput> glove;
+  hapticd::sim::GloveSensorModel model;
+  std::mt19937_64 rng;
+  std::uint64_t seq = 0;
+};
+
+/// The simulated configuration with a calibration of the simulated glove.
+struct RigConfig {
+  RigConfig() {
+    cal = write_sim_calibration(dir, 3);
+    cfg = hd::load_config(HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+                          {"glove.device=/nonexistent", "glove.calibration_file=" + cal});
+  }
   hapticd::test::TempDir dir;
   std::string cal;
   hd::DaemonConfig cfg;
-  hd::ModuleSet mods;
-  hd::TripleBuffer<hd::GloveInput> glove;
+};
+
+/// A servo on the simulated devices with every stage but touch (hapticd-sim.ini, no scene).
+struct Rig : RigConfig {
+  Rig() : hand(cfg, 42) {
+    servo = std::make_unique<hd::Servo>(hand.stages(cfg), hand.glove, hd::ServoParams{}, 1'000'000);
+    servo->request_forces(true);
+  }
+  void record(std::uint64_t now_ns) { hand.record(now_ns); }
+  RigHand hand;
   std::unique_ptr<hd::Servo> servo;
-  hapticd::sim::GloveSensorModel model;
-  std::mt19937_64 rng{42};
-  std::uint64_t seq = 0;
+};
+
+/// Two hands in one servo (issue 17's lanes), each its own modules, glove and devices, the same
+/// configuration twice (the left hand's mirrored model costs the same arithmetic).
+struct TwoHandRig : RigConfig {
+  TwoHandRig() : left(cfg, 42), right(cfg, 43) {
+    std::array<hd::ServoHand, 2> hands;
+    hands[0].stages = right.stages(cfg);
+    hands[0].glove = &right.glove;
+    hands[1].stages = left.stages(cfg);
+    hands[1].glove = &left.glove;
+    servo = std::make_unique<hd::Servo>(std::move(hands), hd::FaultScope::kBoth, hd::ServoParams{},
+                                        1'000'000);
+    servo->request_forces(true);
+  }
+  void record(std::uint64_t now_ns) {
+    right.record(now_ns);
+    left.record(now_ns);
+  }
+  RigHand left, right;
+  std::unique_ptr<hd::Servo> servo;
 };
 
 // One tick: calibration (the deadband ran on "acquisition", in record()), projection, joints, FK,
@@ -107,6 +146,26 @@ void BM_TickWithoutTouch(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_TickWithoutTouch)->Iterations(20000)->Repetitions(5)->ReportAggregatesOnly(true);
+
+// The same tick with two hands in the servo (issue 17): both hands' calibration, projection,
+// joints, FK, force controller and devices, and the cross-hand fault rule, in one tick. Its
+// ratio to BM_TickWithoutTouch in the same run is the second hand's cost.
+void BM_TickWithoutTouchTwoHands(benchmark::State& state) {
+  TwoHandRig rig;
+  std::uint64_t now = hd::monotonic_ns();
+  std::uint64_t k = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    now += 1'000'000;
+    if (k++ % 10 == 0) rig.record(now);  // each glove a new record every 10 ticks
+    state.ResumeTiming();
+    rig.servo->tick(now);
+  }
+}
+BENCHMARK(BM_TickWithoutTouchTwoHands)
+    ->Iterations(20000)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
 
 // Same, every tick with a new record (the worst case: calibration + projection each tick).
 void BM_TickWithoutTouchNewRecordEachTick(benchmark::State& state) {
