@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hapticd/force_control/fault_bounds.hpp"
+
 namespace hapticd::force {
 namespace {
 
@@ -177,8 +179,11 @@ void ForceController::enter_fault(FaultReason reason, std::uint64_t now_ns) noex
     case FaultReason::kStaleWrist:
     case FaultReason::kWristDeviceError:
       diag_.fault_input_ns = diag_.last_good_wrist_ns;
-      diag_.fault_bound_ns =
-          (reason == FaultReason::kStaleWrist ? wrist_stale_ns_ : 0) + kFaultToZero_ns;
+      // A device error: the in-process bound (fault_bounds.hpp; hapticd-soak adds a bridge's
+      // link to it for a wrist behind the udp plug-in).
+      diag_.fault_bound_ns = reason == FaultReason::kStaleWrist
+                                 ? wrist_stale_ns_ + kFaultToZero_ns
+                                 : device_fault_bound_ns({.link = DeviceLink::kInProcess});
       break;
     default:
       diag_.fault_input_ns = diag_.fault_time_ns;

@@ -2,6 +2,7 @@ hapticd_add_test(NAME force_control_test
   SOURCES
     adaptation_test.cpp
     controller_test.cpp
+    fault_bounds_test.cpp
     guidance_test.cpp
     ideal_test.cpp
     limits_test.cpp

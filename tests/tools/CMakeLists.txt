@@ -19,6 +19,10 @@ hapticd_add_test(NAME soak_domain_test SOURCES soak_domain_test.cpp LABELS dds
   LIBS hapticd_soak_core)
 add_dependencies(soak_domain_test hapticd hapticd-mesh-import demo-scene)
 
+# The bound the soak judges each device fault against: in process, or through a bridge's link.
+hapticd_add_test(NAME soak_bounds_test SOURCES soak_bounds_test.cpp LABELS tool
+  LIBS hapticd_soak_core)
+
 # tools/bench's table and docs writer on canned reports (the benchmarks themselves never run in CI).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME tools_bench_test

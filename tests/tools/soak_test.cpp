@@ -68,6 +68,22 @@ nlohmann::json run_soak(const std::string& extra, std::string& text) {
 /// The daemon's health, safety and fault timing in a soak's report, as for every soak.
 void expect_healthy(const nlohmann::json& report, const std::string& text);
 
+/// Each device error the daemon timed was judged against the bound for where the devices are
+/// (force_control/fault_bounds.hpp, as shipped: 10 ms in process; behind a bridge 20 ms for the
+/// wrist, whose interval holds the link, 10 ms for the fingers, whose interval starts at the
+/// daemon's own tick). The bound's choice itself: soak_bounds_test.
+void expect_device_bounds(const nlohmann::json& report, double wrist_bound_ms) {
+  for (const auto& f : report.at("faults")) {
+    if (!f.contains("daemon_reason")) continue;
+    const auto reason = f.at("daemon_reason").get<std::string>();
+    if (reason == "wrist_device_error") {
+      EXPECT_DOUBLE_EQ(f.at("last_record_bound_ms").get<double>(), wrist_bound_ms) << f;
+    } else if (reason == "finger_device_error") {
+      EXPECT_DOUBLE_EQ(f.at("last_record_bound_ms").get<double>(), 10.0) << f;
+    }
+  }
+}
+
 TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
   std::string text;
   const auto report = run_soak("", text);
@@ -82,6 +98,7 @@ TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
                         "slow_subscriber", "force_device_fault"}) {
     EXPECT_EQ(kinds.count(k), 1U) << k << " never injected\n" << text;
   }
+  expect_device_bounds(report, 10.0);
   expect_healthy(report, text);
 }
 
@@ -123,6 +140,7 @@ TEST(Soak, SixtySecondsWithTheForceDevicesBehindUdpBridges) {
   }
   EXPECT_EQ(hows.size(), 3U) << "not every bridge fault:\n" << text;
   EXPECT_EQ(devices.size(), 2U) << "not both devices:\n" << text;
+  expect_device_bounds(report, 20.0);
   expect_healthy(report, text);
 }
 

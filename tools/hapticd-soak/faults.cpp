@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "config_rewrite.hpp"
+#include "hapticd/force_control/fault_bounds.hpp"
 #include "soak_run.hpp"
 
 namespace hapticd::soak::detail {
@@ -196,7 +197,7 @@ void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
   // command; behind a bridge (force_via udp) the bridge is killed, stopped or its device faulted.
   const std::size_t device_index = device_fault_count_++ % 2;
   const std::string device = device_index == 0 ? "wrist" : "fingers";
-  const bool via_udp = opt_.force_via == "udp";
+  const bool via_udp = devices_behind_bridges(opt_.force_via);
   f.detail = uniform(0.1, 0.4);
   // Injected while a force is rendered (waiting up to 10 s for one: the wrist's scripted
   // motion touches the scene for about half its loop), so the to-zero check has a force to
@@ -207,8 +208,16 @@ void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
   std::uint64_t end = 0;
   double detection_ms = 0.0;  // the device's fault is seen on the tick it happens
   if (via_udp) {
-    // A killed or stopped bridge is seen by the plug-in's watchdog (1 ms periods).
-    detection_ms = bridge_fault_kind() == 2 ? 0.0 : static_cast<double>(opt_.udp_watchdog_periods);
+    // A killed or stopped bridge is seen by the plug-in's watchdog (1 ms periods); the
+    // bridge's device error by the STATE that carries it (the link's detection time).
+    force::DeviceFaultTiming link;
+    link.link = force::DeviceLink::kUdp;
+    link.wrist = device_index == 0;
+    link.bridge_period_ns = bridge_period_ns_;
+    link.wrist_stale_ns = wrist_stale_ns_;
+    detection_ms = bridge_fault_kind() == 2
+                       ? static_cast<double>(force::device_fault_detection_ns(link)) * 1e-6
+                       : static_cast<double>(opt_.udp_watchdog_periods);
     if (!bridge_fault(f, device_index)) f.ok = false;
     end = now_ns();
   } else {

@@ -5,7 +5,31 @@
 #include <optional>
 #include <thread>
 
+#include "hapticd/force_control/fault_bounds.hpp"
 #include "soak_run.hpp"
+
+namespace hapticd::soak {
+
+bool devices_behind_bridges(const std::string& force_via) noexcept {
+  return force_via == "udp" || force_via == "udp-netns";
+}
+
+double judged_bound_ms(const std::string& force_via, const std::string& reason,
+                       double daemon_bound_ms, std::uint64_t bridge_period_ns,
+                       std::uint64_t wrist_stale_ns) {
+  const bool wrist = reason == force::fault_name(force::FaultReason::kWristDeviceError);
+  const bool fingers = reason == force::fault_name(force::FaultReason::kFingerDeviceError);
+  if (!wrist && !fingers) return daemon_bound_ms;
+  force::DeviceFaultTiming t;
+  t.link =
+      devices_behind_bridges(force_via) ? force::DeviceLink::kUdp : force::DeviceLink::kInProcess;
+  t.wrist = wrist;
+  t.bridge_period_ns = bridge_period_ns;
+  t.wrist_stale_ns = wrist_stale_ns;
+  return std::max(daemon_bound_ms, static_cast<double>(force::device_fault_bound_ns(t)) * 1e-6);
+}
+
+}  // namespace hapticd::soak
 
 namespace hapticd::soak::detail {
 using namespace std::chrono_literals;
@@ -223,7 +247,7 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
     if (ev || now_ns() >= wait_end || dead_) break;
     pause(0.02);
   }
-  char buf[192];
+  char buf[256];
   if (!ev) {
     if (force_before) {
       ++report_.events_missing;
@@ -236,17 +260,26 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
   f.daemon_event = ev->seq;
   f.daemon_reason = ev->reason;
   f.last_record_to_zero_ms = ev->zero_ns != 0 ? ev->last_record_to_zero_ms : 1e9;
-  f.last_record_bound_ms = ev->bound_ms;
+  // The daemon times a device error against the in-process bound; behind a bridge the link's
+  // detection time is in the interval too (force::device_fault_bound_ns).
+  f.last_record_bound_ms =
+      judged_bound_ms(opt_.force_via, ev->reason, ev->bound_ms, bridge_period_ns_, wrist_stale_ns_);
+  const bool own_bound = f.last_record_bound_ms > ev->bound_ms;
   f.latch_to_zero_ms = ev->latch_to_zero_ms;
   report_.last_record_to_zero_ms_max =
       std::max(report_.last_record_to_zero_ms_max, f.last_record_to_zero_ms);
+  char through[64] = "";
+  if (own_bound) {
+    std::snprintf(through, sizeof through, " through the link, the daemon's %.0f ms", ev->bound_ms);
+  }
   std::snprintf(buf, sizeof buf,
-                "daemon: %s, last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
+                "daemon: %s, last good %s to zero force %.2f ms (bound %.0f ms%s), latch to zero "
                 "%.2f ms; soak's samples: %.1f ms",
-                ev->reason.c_str(), ev->input.c_str(), f.last_record_to_zero_ms, ev->bound_ms,
-                ev->latch_to_zero_ms, f.dds_last_record_to_zero_ms);
+                ev->reason.c_str(), ev->input.c_str(), f.last_record_to_zero_ms,
+                f.last_record_bound_ms, through, ev->latch_to_zero_ms,
+                f.dds_last_record_to_zero_ms);
   add_note(f, buf);
-  if (!ev->within_bound || f.last_record_to_zero_ms > f.last_record_bound_ms) {
+  if ((!own_bound && !ev->within_bound) || f.last_record_to_zero_ms > f.last_record_bound_ms) {
     ++report_.last_record_over_bound;
     f.ok = false;
     f.note += ": over the bound";

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <deque>
 #include <fstream>
@@ -55,8 +56,12 @@ void Soak::set_up() {
   report_.wrist_limit_n = wrist.max_force_n;
   report_.finger_limit_n = fingers.max_force_n;
   // The glove's detection time, from the same force_control settings the daemon loads.
-  report_.glove_detection_ms =
-      force::load_settings(config_dir / "force_control.ini").stale_input_s * 1e3;
+  const auto force_settings = force::load_settings(config_dir / "force_control.ini");
+  report_.glove_detection_ms = force_settings.stale_input_s * 1e3;
+  // What a device error behind a bridge adds (judged_bound_ms): the bridges serve these profiles.
+  bridge_period_ns_ = static_cast<std::uint64_t>(std::llround(1e9 / wrist.loop_rate_hz));
+  wrist_stale_ns_ =
+      static_cast<std::uint64_t>(std::llround(force_settings.wrist_stale_input_s * 1e9));
 
   // The simulated glove and the calibration that fits it.
   sim::GloveSimConfig gcfg;

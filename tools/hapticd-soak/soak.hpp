@@ -162,6 +162,19 @@ std::uint32_t pid_soak_domain();
 /// `first`, not held. `dds_xml` is the Cyclone configuration (loopback).
 tools::DomainClaim unused_domain(std::uint32_t first, const std::string& dds_xml);
 
+/// force_via udp or udp-netns: the force devices behind bridges (force::DeviceLink::kUdp).
+[[nodiscard]] bool devices_behind_bridges(const std::string& force_via) noexcept;
+
+/// The bound (ms) the soak judges a fault episode of the daemon's against (its hapticd/fault
+/// event, reason `reason`, its own bound `daemon_bound_ms`): for a device error, the bound of
+/// force::device_fault_bound_ns where the devices are (force_via sim: in the daemon's process;
+/// udp, udp-netns: behind a bridge of period `bridge_period_ns`, the wrist's detection bounded by
+/// `wrist_stale_ns`); for the others, and never below it, the daemon's own (its reason's
+/// detection time is in it: stale_input, stale_wrist).
+[[nodiscard]] double judged_bound_ms(const std::string& force_via, const std::string& reason,
+                                     double daemon_bound_ms, std::uint64_t bridge_period_ns,
+                                     std::uint64_t wrist_stale_ns);
+
 /// Runs one soak; never throws for a daemon failure (that is a failed check in the report); throws
 /// std::runtime_error only when the soak itself cannot be set up (no daemon executable, ...).
 SoakReport run_soak(const SoakOptions& options);

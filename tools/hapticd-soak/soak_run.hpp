@@ -134,6 +134,10 @@ class Soak {
   };
   std::array<BridgeProcess, 2> bridges_;
   std::string bridge_exe_;
+  /// The bridges' period (the wrist profile's loop_rate_hz) and force_control.ini's
+  /// wrist_stale_input_s: the device bound behind a bridge (judged_bound_ms).
+  std::uint64_t bridge_period_ns_ = 1'000'000;
+  std::uint64_t wrist_stale_ns_ = 10'000'000;
   std::size_t next_event_ = 0;  // obs_.daemon_faults not yet matched to a fault
   bool silent_ = false;         // inside a silence counted as a hang
   bool dead_ = false;

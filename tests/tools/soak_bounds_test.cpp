@@ -1,0 +1,59 @@
+// hapticd-soak's choice of the bound it judges each fault episode of the daemon's against
+// (tools/hapticd-soak/soak.hpp, judged_bound_ms): the in-process device bound for force_via sim,
+// the bound through the link (force_control/fault_bounds.hpp) for udp and udp-netns, and the
+// daemon's own for every other reason.
+#include <gtest/gtest.h>
+
+#include "hapticd/force_control/fault_bounds.hpp"
+#include "soak.hpp"
+
+namespace hapticd::soak {
+namespace {
+
+constexpr std::uint64_t kBridgePeriodNs = 1'000'000;  // the shipped profiles' 1 kHz
+constexpr std::uint64_t kWristStaleNs = 10'000'000;   // force_control.ini as shipped
+constexpr double kDaemonDeviceBoundMs = 10.0;         // what the daemon's event says
+
+double judged(const std::string& via, const std::string& reason, double daemon_bound_ms,
+              std::uint64_t wrist_stale_ns = kWristStaleNs) {
+  return judged_bound_ms(via, reason, daemon_bound_ms, kBridgePeriodNs, wrist_stale_ns);
+}
+
+TEST(SoakBounds, SimDeviceFaultsAreJudgedAgainstTheInProcessBound) {
+  EXPECT_DOUBLE_EQ(judged("sim", "wrist_device_error", kDaemonDeviceBoundMs), 10.0);
+  EXPECT_DOUBLE_EQ(judged("sim", "finger_device_error", kDaemonDeviceBoundMs), 10.0);
+  EXPECT_FALSE(devices_behind_bridges("sim"));
+}
+
+TEST(SoakBounds, UdpWristDeviceFaultsAreJudgedAgainstTheBoundThroughTheLink) {
+  for (const char* via : {"udp", "udp-netns"}) {
+    EXPECT_TRUE(devices_behind_bridges(via));
+    // The daemon says 10 ms; the link's detection time (here the stale check's 10 ms, no hop
+    // being stated) is added.
+    EXPECT_DOUBLE_EQ(judged(via, "wrist_device_error", kDaemonDeviceBoundMs), 20.0) << via;
+    EXPECT_DOUBLE_EQ(judged(via, "wrist_device_error", kDaemonDeviceBoundMs, 5'000'000), 15.0)
+        << via;
+    force::DeviceFaultTiming t;
+    t.link = force::DeviceLink::kUdp;
+    EXPECT_DOUBLE_EQ(judged(via, "wrist_device_error", kDaemonDeviceBoundMs),
+                     static_cast<double>(force::device_fault_bound_ns(t)) * 1e-6);
+  }
+}
+
+TEST(SoakBounds, UdpFingerFaultsKeepTheDaemonsBound) {
+  // The fingers' interval starts at the daemon's own tick: the link adds nothing to it.
+  EXPECT_DOUBLE_EQ(judged("udp", "finger_device_error", kDaemonDeviceBoundMs), 10.0);
+  EXPECT_DOUBLE_EQ(judged("udp-netns", "finger_device_error", kDaemonDeviceBoundMs), 10.0);
+}
+
+TEST(SoakBounds, OtherReasonsKeepTheDaemonsBoundWhereverTheDevicesAre) {
+  for (const char* via : {"sim", "udp", "udp-netns"}) {
+    EXPECT_DOUBLE_EQ(judged(via, "stale_wrist", 20.0), 20.0) << via;
+    EXPECT_DOUBLE_EQ(judged(via, "stale_input", 60.0), 60.0) << via;
+    EXPECT_DOUBLE_EQ(judged(via, "glove_error", 60.0), 60.0) << via;
+    EXPECT_DOUBLE_EQ(judged(via, "overrun_streak", 10.0), 10.0) << via;
+  }
+}
+
+}  // namespace
+}  // namespace hapticd::soak
