@@ -18,14 +18,12 @@ if(HAPTICD_BUILD_TESTS)
     set(_hapticd_time_scale 2)
   endif()
 
-  # A network of a test's own (support/netns.hpp): two namespaces, a veth pair, netem.
-  add_library(hapticd_test_netns STATIC support/netns.cpp)
+  # A network of a test's own (support/netns.hpp over tools/common's netns): two namespaces, a
+  # veth pair, netem.
+  add_library(hapticd_test_netns INTERFACE)
   add_library(hapticd::test_netns ALIAS hapticd_test_netns)
-  target_include_directories(hapticd_test_netns PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(hapticd_test_netns PUBLIC hapticd::tools_common PRIVATE hapticd_warnings)
-  target_compile_definitions(hapticd_test_netns PRIVATE
-    HAPTICD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
-    HAPTICD_TEST_TIME_SCALE=${_hapticd_time_scale})
+  target_include_directories(hapticd_test_netns INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(hapticd_test_netns INTERFACE hapticd::tools_common)
 
   # hapticd_add_test(NAME name SOURCES ... LIBS ... [LABELS label] [TIMEOUT seconds])
   # Builds one GoogleTest binary and registers each of its tests with ctest.

@@ -150,10 +150,10 @@ class SecureNetwork : public ::testing::Test {
   void start_secure_daemon() {
     const auto sock = (dir_.path() / "notify").string();
     notify_ = std::make_unique<NotifySocket>(sock);
-    daemon_ = net_->spawn(net_->a(), kExe,
-                          daemon_args({"dds.security=enforce", "dds.keystore=" + keystore(),
-                                       "dds.enclave=/hapticd/daemon"}),
-                          {"NOTIFY_SOCKET=" + sock}, err_path());
+    daemon_ = spawn_in(*net_, net_->a(), kExe,
+                       daemon_args({"dds.security=enforce", "dds.keystore=" + keystore(),
+                                    "dds.enclave=/hapticd/daemon"}),
+                       {"NOTIFY_SOCKET=" + sock}, err_path());
     ASSERT_TRUE(notify_->wait_for("READY=1", 30s)) << read_file(err_path());
   }
 

@@ -283,9 +283,9 @@ void BM_DdsperfVeth(benchmark::State& state) {
     std::ofstream(pong_xml) << ddsperf_config(mode, 0);
     std::ofstream(ping_xml) << ddsperf_config(mode, 1);
     const std::string domain = std::to_string(g_domain);
-    auto pong = g_net->spawn(g_net->a(), ddsperf, {"-i", domain, "-D", "20", "pong"},
-                             {"CYCLONEDDS_URI=file://" + pong_xml.string()},
-                             (g_dir / "ddsperf-pong.out").string());
+    auto pong = hapticd::test::spawn_in(
+        *g_net, g_net->a(), ddsperf, {"-i", domain, "-D", "20", "pong"},
+        {"CYCLONEDDS_URI=file://" + pong_xml.string()}, (g_dir / "ddsperf-pong.out").string());
     state.ResumeTiming();
     const auto r = g_net->run(g_net->b(), "/usr/bin/env",
                               {"CYCLONEDDS_URI=file://" + ping_xml.string(), ddsperf, "-i", domain,
@@ -354,8 +354,8 @@ void BM_ServoWakeupVeth(benchmark::State& state) {
       args.insert(args.end(), {"--set", "dds.security=enforce", "--set", "dds.keystore=" + ks,
                                "--set", "dds.enclave=/hapticd/daemon"});
     }
-    auto daemon = g_net->spawn(g_net->a(), HAPTICD_BIN_DIR "/hapticd", args, {},
-                               (run / "hapticd.err").string());
+    auto daemon = hapticd::test::spawn_in(*g_net, g_net->a(), HAPTICD_BIN_DIR "/hapticd", args, {},
+                                          (run / "hapticd.err").string());
     std::vector<std::string> echo{"hand_state",   "--rate",   "-t",
                                   "12",           "--domain", std::to_string(g_domain),
                                   "--dds-config", g_xml[1]};

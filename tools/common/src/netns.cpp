@@ -1,5 +1,5 @@
-// tests/support/netns.hpp: namespaces, veth pair, netem, through iproute2's `ip` and `tc`.
-#include "netns.hpp"
+// hapticd/tools/netns.hpp: namespaces, veth pair, netem, through iproute2's `ip` and `tc`.
+#include "hapticd/tools/netns.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -22,7 +22,7 @@
 #include <sstream>
 #include <thread>
 
-namespace hapticd::test {
+namespace hapticd::tools {
 namespace {
 
 constexpr std::chrono::seconds kCommandTimeout{20};
@@ -221,7 +221,7 @@ class NetnsPair::Relay {
 
 std::string run_iproute(const std::vector<std::string>& argv) {
   if (argv.empty() || argv[0].empty()) throw NetnsError("netns: iproute2 (ip, tc) not installed");
-  const auto r = daemon::dds::test::run_command(argv, kCommandTimeout);
+  const auto r = run_command(argv, kCommandTimeout);
   if (r.exit_code != 0) {
     std::string msg = r.out + r.err;
     while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' '))
@@ -399,18 +399,17 @@ std::vector<std::string> NetnsPair::command_in(const NetnsSide& side, const std:
 
 std::unique_ptr<ChildProcess> NetnsPair::spawn(const NetnsSide& side, const std::string& exe,
                                                const std::vector<std::string>& args,
-                                               const std::vector<std::string>& env,
-                                               const std::string& output_path) const {
+                                               const SpawnOptions& options) const {
   auto argv = command_in(side, exe, args);
   const std::string ip = argv.front();
   argv.erase(argv.begin());
-  return std::make_unique<ChildProcess>(ip, argv, env, output_path);
+  return std::make_unique<ChildProcess>(ip, argv, options);
 }
 
-daemon::dds::test::ToolResult NetnsPair::run(const NetnsSide& side, const std::string& exe,
-                                             const std::vector<std::string>& args,
-                                             std::chrono::milliseconds timeout) const {
-  return daemon::dds::test::run_command(command_in(side, exe, args), timeout);
+ToolResult NetnsPair::run(const NetnsSide& side, const std::string& exe,
+                          const std::vector<std::string>& args,
+                          std::chrono::milliseconds timeout) const {
+  return run_command(command_in(side, exe, args), timeout);
 }
 
 NetnsPair::Enter::Enter(const NetnsPair& pair, const NetnsSide& side) {
@@ -434,4 +433,4 @@ NetnsPair::Enter::~Enter() {
   ::close(previous_);
 }
 
-}  // namespace hapticd::test
+}  // namespace hapticd::tools

@@ -1,21 +1,23 @@
-// A network of the test's own: two network namespaces joined by a veth pair, with addresses the
-// test assigns (private 10.200.x.y/30 addresses: nothing is routed, nothing leaves the machine),
-// child processes run inside either namespace (`ip netns exec`), an optional `tc netem` impairment
-// (loss, delay, reordering) on either end, and everything deleted when the object goes, even when
-// the test fails. Where the kernel has no sch_netem, a relay link (a tun device in each namespace
-// and a thread carrying the packets between them) applies the same impairments in user space. Names
-// carry the test process's id and a counter, so parallel tests never meet; namespaces left by a
-// test process that was killed (its id no longer running) are deleted by the next one that makes a
-// pair.
+// A network of a test's or a tool's own (hapticd-soak --force-via udp-netns): two network
+// namespaces joined by a veth pair, with addresses the caller assigns (private 10.200.x.y/30
+// addresses: nothing is routed, nothing leaves the machine), child processes run inside either
+// namespace (`ip netns exec`), an optional `tc netem` impairment (loss, delay, reordering) on
+// either end, and everything deleted when the object goes, even when the test fails. Where the
+// kernel has no sch_netem, a relay link (a tun device in each namespace and a thread carrying the
+// packets between them) applies the same impairments in user space. Names carry the test process's
+// id and a counter, so parallel tests never meet; namespaces left by a test process that was killed
+// (its id no longer running) are deleted by the next one that makes a pair.
 //
 // Needs root or CAP_NET_ADMIN and iproute2's `ip` (and `tc` for netem). Where a namespace cannot
-// be made, NetnsPair::create returns null with the reason, for GTEST_SKIP:
+// be made, NetnsPair::create returns null with the reason (a test's GTEST_SKIP, a tool's refusal):
 //
 //   std::string why;
-//   const auto net = hapticd::test::NetnsPair::create({"10.200.1.1", "10.200.1.2"}, why);
+//   const auto net = hapticd::tools::NetnsPair::create({"10.200.1.1", "10.200.1.2"}, why);
 //   if (!net) GTEST_SKIP() << why;
-//   auto d = net->spawn(net->a(), exe, args, env, out_path);        // runs in namespace a
+//   auto d = net->spawn(net->a(), exe, args, options);        // runs in namespace a
 //   const auto r = net->run(net->b(), HAPTICD_BIN_DIR "/hapticd-echo", {...}, 30s);
+// Tests include tests/support/netns.hpp (the same names in hapticd::test, and spawn_in for the
+// tests' ChildProcess).
 #pragma once
 
 #include <chrono>
@@ -25,10 +27,10 @@
 #include <string>
 #include <vector>
 
-#include "daemon_process.hpp"
-#include "run_tool.hpp"
+#include "hapticd/tools/process.hpp"
+#include "hapticd/tools/run_command.hpp"
 
-namespace hapticd::test {
+namespace hapticd::tools {
 
 /// A namespace command that failed: the command line and what it printed.
 class NetnsError : public std::runtime_error {
@@ -112,16 +114,14 @@ class NetnsPair {
   /// The command line that runs `exe args...` inside `side`'s namespace.
   [[nodiscard]] std::vector<std::string> command_in(const NetnsSide& side, const std::string& exe,
                                                     const std::vector<std::string>& args) const;
-  /// Starts `exe` inside `side`'s namespace, its output to `output_path` (ChildProcess: killed if
-  /// the test leaves it running). `ip netns exec` execs the program, so the pid is the program's.
+  /// Starts `exe` inside `side`'s namespace (ChildProcess: killed when the object goes). `ip
+  /// netns exec` execs the program, so the pid is the program's: a signal reaches it.
   std::unique_ptr<ChildProcess> spawn(const NetnsSide& side, const std::string& exe,
                                       const std::vector<std::string>& args,
-                                      const std::vector<std::string>& env,
-                                      const std::string& output_path) const;
+                                      const SpawnOptions& options) const;
   /// Runs `exe` inside `side`'s namespace to its end (killed after `timeout`), capturing output.
-  daemon::dds::test::ToolResult run(const NetnsSide& side, const std::string& exe,
-                                    const std::vector<std::string>& args,
-                                    std::chrono::milliseconds timeout) const;
+  ToolResult run(const NetnsSide& side, const std::string& exe,
+                 const std::vector<std::string>& args, std::chrono::milliseconds timeout) const;
 
   /// Moves the calling thread into `side`'s network namespace for the scope's life (setns):
   /// sockets and threads made meanwhile (a DDS participant's) stay in that namespace after it.
@@ -153,4 +153,4 @@ class NetnsPair {
 /// NetnsError naming the command and its output when it fails or takes over 20 s.
 std::string run_iproute(const std::vector<std::string>& argv);
 
-}  // namespace hapticd::test
+}  // namespace hapticd::tools
