@@ -43,8 +43,9 @@ constexpr double kMaxRssGrowthKib = 16 * 1024;
 constexpr double kStopBoundS = 1.0;
 #endif
 
-/// Runs a 60 s soak with `extra` options; its JSON report, and its text in `text`.
-nlohmann::json run_soak(const std::string& extra, std::string& text) {
+/// Runs a 60 s soak with `extra` options; its JSON report, and its text in `text`. With
+/// `exit_status`, the soak's exit status goes there instead of being expected 0.
+nlohmann::json run_soak(const std::string& extra, std::string& text, int* exit_status = nullptr) {
   const std::string dir =
       (std::filesystem::temp_directory_path() / ("hapticd-soak-test-" + std::to_string(::getpid())))
           .string();
@@ -58,6 +59,10 @@ nlohmann::json run_soak(const std::string& extra, std::string& text) {
   text = read_file(dir + "/report.txt");
   const std::string json = read_file(json_path);
   std::filesystem::remove_all(dir);
+  if (exit_status != nullptr) {
+    *exit_status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    if (*exit_status == 77) return nlohmann::json::object();  // cannot run here: no report
+  }
   EXPECT_FALSE(json.empty()) << "no JSON report; output:\n" << text;
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << text;
   auto report = nlohmann::json::parse(json, nullptr, false);
@@ -82,6 +87,27 @@ void expect_device_bounds(const nlohmann::json& report, double wrist_bound_ms) {
       EXPECT_DOUBLE_EQ(f.at("last_record_bound_ms").get<double>(), 10.0) << f;
     }
   }
+}
+
+/// Every bridge fault (killed, replies stopped, its device faulted) ran, on both devices, and
+/// only device faults were injected (force_via udp, udp-netns).
+void expect_every_bridge_fault(const nlohmann::json& report, const std::string& text) {
+  std::set<std::string> hows, devices;
+  for (const auto& f : report.at("faults")) {
+    EXPECT_EQ(f.at("kind"), "force_device_fault") << f;
+    const auto note = f.at("note").get<std::string>();
+    for (const char* device : {"wrist", "fingers"}) {
+      for (const char* how :
+           {"bridge killed", "bridge replies stopped", "bridge's device faulted"}) {
+        if (note.rfind(std::string(device) + " via udp: " + how, 0) == 0) {
+          hows.insert(how);
+          devices.insert(device);
+        }
+      }
+    }
+  }
+  EXPECT_EQ(hows.size(), 3U) << "not every bridge fault:\n" << text;
+  EXPECT_EQ(devices.size(), 2U) << "not both devices:\n" << text;
 }
 
 TEST(Soak, SixtySecondsOfFaultsLeaveTheDaemonHealthy) {
@@ -124,22 +150,39 @@ TEST(Soak, SixtySecondsWithTheForceDevicesBehindUdpBridges) {
   EXPECT_EQ(report.at("force_via"), "udp");
   // Each fault waits up to 10 s for a force: a loaded machine leaves room for few. Three hold
   // every bridge fault (the devices alternate, the kinds cycle by threes); six, each on both.
-  std::set<std::string> hows, devices;
-  for (const auto& f : report.at("faults")) {
-    EXPECT_EQ(f.at("kind"), "force_device_fault") << f;
-    const auto note = f.at("note").get<std::string>();
-    for (const char* device : {"wrist", "fingers"}) {
-      for (const char* how :
-           {"bridge killed", "bridge replies stopped", "bridge's device faulted"}) {
-        if (note.rfind(std::string(device) + " via udp: " + how, 0) == 0) {
-          hows.insert(how);
-          devices.insert(device);
-        }
-      }
-    }
+  expect_every_bridge_fault(report, text);
+  expect_device_bounds(report, 20.0);
+  expect_healthy(report, text);
+}
+
+// The same across a pair of network namespaces the soak makes itself: the bridges in one, the
+// daemon and the soak's DDS in the other, a veth between (hapticd-soak --force-via udp-netns).
+// Skipped, with the soak's reason, where namespaces cannot be made (it exits 77).
+TEST(Soak, SixtySecondsWithTheForceDevicesBehindBridgesAcrossANamespacePair) {
+#if defined(__SANITIZE_THREAD__)
+  // As the loopback udp soak above: under TSan the bridges' and the daemon's threads run 5-15x
+  // slower and their watchdogs trip with no fault injected; daemon_force_udp_netns_test holds
+  // the plug-in across the veth under TSan.
+  GTEST_SKIP() << "the udp-netns soak runs in the release and ASan passes; "
+                  "daemon_force_udp_netns_test here";
+#endif
+  std::string text;
+  int status = 0;
+  const auto report = run_soak(
+      " --force-via udp-netns --udp-watchdog-periods 100 --kinds "
+      "force_device_fault --fault-gap 1",
+      text, &status);
+  if (status == 77) GTEST_SKIP() << text;
+  ASSERT_TRUE(report.contains("ok")) << text;
+  EXPECT_EQ(report.at("ok"), true) << text;
+  EXPECT_EQ(report.at("force_via"), "udp-netns");
+  expect_every_bridge_fault(report, text);
+  // The run said where it ran: the bridges' namespace and the daemon's, a veth between.
+  bool across = false;
+  for (const auto& n : report.at("notes")) {
+    across = across || n.get<std::string>().find("a veth pair between") != std::string::npos;
   }
-  EXPECT_EQ(hows.size(), 3U) << "not every bridge fault:\n" << text;
-  EXPECT_EQ(devices.size(), 2U) << "not both devices:\n" << text;
+  EXPECT_TRUE(across) << text;
   expect_device_bounds(report, 20.0);
   expect_healthy(report, text);
 }
@@ -245,5 +288,30 @@ TEST(Soak, WithoutTheDemoSceneItRefusesAtStartNamingTheBuildTarget) {
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << text;
   EXPECT_NE(text.find("no generated demo scene"), std::string::npos) << text;
   EXPECT_NE(text.find("demo-scene"), std::string::npos) << text;
+  EXPECT_LT(took, 30.0) << "it ran instead of refusing:\n" << text;
+}
+
+// Where no network namespace can be made (here: CAP_NET_ADMIN and CAP_SYS_ADMIN dropped from the
+// bounding set by util-linux's setpriv), --force-via udp-netns refuses at once with exit 77 and
+// the reason, which the namespace soak above takes as its skip.
+TEST(Soak, AcrossNamespacesWithoutCapNetAdminItExits77NamingWhy) {
+  if (::access("/usr/bin/setpriv", X_OK) != 0) GTEST_SKIP() << "no /usr/bin/setpriv";
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("hapticd-soak-nocap-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string out = (dir / "out.txt").string();
+  const std::string cmd =
+      "/usr/bin/setpriv --bounding-set=-net_admin,-sys_admin " + std::string(HAPTICD_BIN_DIR) +
+      "/hapticd-soak --duration 60s --force-via udp-netns --config-dir " + HAPTICD_CONFIG_DIR +
+      " --hapticd " + HAPTICD_BIN_DIR + "/hapticd > " + out + " 2>&1";
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = std::system(cmd.c_str());
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string text = read_file(out);
+  std::filesystem::remove_all(dir);
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 77) << text;
+  EXPECT_NE(text.find("--force-via udp-netns: network namespaces unavailable"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("CAP_NET_ADMIN"), std::string::npos) << text;
   EXPECT_LT(took, 30.0) << "it ran instead of refusing:\n" << text;
 }

@@ -81,13 +81,17 @@ int main(int argc, char** argv) {
   app.add_option("--force-via", opt.force_via,
                  "sim: the force devices in the daemon's process (the sim plug-in); udp: behind "
                  "one hapticd-force-bridge each on loopback (the udp plug-in), faults through the "
-                 "bridges (default sim)")
-      ->check(CLI::IsMember({"sim", "udp"}));
-  app.add_option("--udp-watchdog-periods", opt.udp_watchdog_periods,
-                 "--force-via udp: watchdog_periods of the plug-in and the bridges (default 10)")
+                 "bridges; udp-netns: the same with the bridges in a network namespace of the "
+                 "soak's own, joined by a veth to the daemon's (needs CAP_NET_ADMIN; exit 77 "
+                 "where none can be made) (default sim)")
+      ->check(CLI::IsMember({"sim", "udp", "udp-netns"}));
+  app.add_option(
+         "--udp-watchdog-periods", opt.udp_watchdog_periods,
+         "--force-via udp, udp-netns: watchdog_periods of the plug-in and the bridges (default 10)")
       ->check(CLI::Range(1u, 1000u));
-  app.add_option("--bridge", opt.bridge_path,
-                 "hapticd-force-bridge for --force-via udp (default: next to the daemon)");
+  app.add_option(
+      "--bridge", opt.bridge_path,
+      "hapticd-force-bridge for --force-via udp, udp-netns (default: next to the daemon)");
   app.add_option("--kinds", opt.kinds,
                  "inject only these fault kinds (comma-separated; default: every kind)")
       ->delimiter(',');
@@ -120,6 +124,9 @@ int main(int argc, char** argv) {
     }
     std::cout << (json ? js : hapticd::soak::format_text(report)) << std::flush;
     return report.ok() ? 0 : 1;
+  } catch (const hapticd::soak::Unavailable& e) {
+    std::fprintf(stderr, "hapticd-soak: cannot run here: %s\n", e.what());
+    return hapticd::soak::kExitUnavailable;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hapticd-soak: %s\n", e.what());
     return 2;

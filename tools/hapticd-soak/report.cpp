@@ -137,7 +137,7 @@ std::string format_json(const SoakReport& r) {
 
 std::string format_text(const SoakReport& r) {
   std::ostringstream o;
-  char buf[256];
+  char buf[512];
   std::snprintf(buf, sizeof buf,
                 "hapticd-soak: %s, %.0f s (of %.0f), seed %llu, DDS domain %u, force devices via "
                 "%s\n",
@@ -186,10 +186,13 @@ std::string format_text(const SoakReport& r) {
   o << buf;
   std::snprintf(buf, sizeof buf,
                 "last good sample -> zero force, by the daemon (hapticd/fault): %llu faults, max "
-                "%.2f ms (bound: glove %.0f ms detection + 10 ms, device 10 ms), %llu over, %llu "
-                "without an event\n",
+                "%.2f ms (bound: glove %.0f ms detection + 10 ms, device 10 ms%s), %llu over, "
+                "%llu without an event\n",
                 static_cast<unsigned long long>(r.last_record_to_zero_count),
                 r.last_record_to_zero_ms_max, r.glove_detection_ms,
+                devices_behind_bridges(r.options.force_via)
+                    ? ", a wrist error through a bridge + the link's detection time"
+                    : "",
                 static_cast<unsigned long long>(r.last_record_over_bound),
                 static_cast<unsigned long long>(r.events_missing));
   o << buf;

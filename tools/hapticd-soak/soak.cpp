@@ -103,8 +103,17 @@ void Soak::set_up() {
         "without touch renders no force, so its force checks cannot pass");
   }
   set["touch.scene"] = scene;
-  if (opt_.force_via == "udp") {
-    // The same simulated units behind one bridge each, reached over loopback by the udp plug-in.
+  if (devices_behind_bridges(opt_.force_via)) {
+    // The same simulated units behind one bridge each, reached by the udp plug-in over loopback
+    // or (udp-netns) across the veth: this thread enters the daemon's side first, so the daemon
+    // it starts and the DDS participant it makes live there, on that namespace's own loopback.
+    if (net_) {
+      in_daemon_side_ = std::make_unique<tools::NetnsPair::Enter>(*net_, net_->b());
+      report_.notes.push_back("force devices behind bridges in network namespace " + net_->a().ns +
+                              " (" + net_->a().address + "), the daemon and the " +
+                              "soak's DDS in " + net_->b().ns + " (" + net_->b().address +
+                              "), a veth pair between");
+    }
     bridge_exe_ =
         !opt_.bridge_path.empty()
             ? opt_.bridge_path
@@ -130,11 +139,11 @@ void Soak::set_up() {
       start_bridge(i, 0);
       set[std::string(sections[i]) + ".plugin"] = "udp";
       set[std::string(sections[i]) + ".plugin_config"] =
-          "bridge=127.0.0.1:" + std::to_string(bridges_[i].port) +
+          "bridge=" + bridge_host() + ":" + std::to_string(bridges_[i].port) +
           " watchdog_periods=" + std::to_string(opt_.udp_watchdog_periods);
     }
   } else if (opt_.force_via != "sim") {
-    throw std::runtime_error("force_via '" + opt_.force_via + "': sim or udp");
+    throw std::runtime_error("force_via '" + opt_.force_via + "': sim, udp or udp-netns");
   }
   write_text(work_ / "hapticd.ini", soak_config(config_dir, set));
 
@@ -154,6 +163,10 @@ void Soak::set_up() {
   report_.daemon_started = true;
 }
 
+std::string Soak::bridge_host() const {
+  return net_ ? net_->a().address : std::string("127.0.0.1");
+}
+
 void Soak::start_bridge(std::size_t device, std::uint16_t port) {
   BridgeProcess& b = bridges_[device];
   const std::string name = device == 0 ? "wrist" : "fingers";
@@ -161,14 +174,15 @@ void Soak::start_bridge(std::size_t device, std::uint16_t port) {
   std::error_code ec;
   fs::remove(port_file, ec);
   std::vector<std::string> args = b.args;
-  args.insert(args.end(),
-              {"--listen", "127.0.0.1:" + std::to_string(port), "--port-file", port_file.string()});
+  args.insert(args.end(), {"--listen", bridge_host() + ":" + std::to_string(port), "--port-file",
+                           port_file.string()});
   const std::string log =
       (work_ / ("bridge-" + name + "-" + std::to_string(++b.starts) + ".log")).string();
   tools::SpawnOptions o;
   o.output_path = log;
   o.die_with_parent = true;  // never outlives the soak
-  b.proc = std::make_unique<tools::ChildProcess>(bridge_exe_, args, o);
+  b.proc = net_ ? net_->spawn(net_->a(), bridge_exe_, args, o)
+                : std::make_unique<tools::ChildProcess>(bridge_exe_, args, o);
   const auto end = now_ns() + 10'000'000'000ULL;
   while (now_ns() < end) {
     std::ifstream in(port_file);
@@ -294,6 +308,8 @@ void Soak::tear_down() {
       report_.notes.push_back("hapticd.log: " + l);
   }
   daemon_.reset();
+  in_daemon_side_.reset();
+  net_.reset();  // the namespaces and the veth deleted
   if (own_work_) {
     std::error_code ec;
     fs::remove_all(work_, ec);
@@ -480,7 +496,14 @@ void Soak::conclude() {
 }  // namespace detail
 
 SoakReport run_soak(const SoakOptions& options) {
-  detail::Soak s(options);
+  std::unique_ptr<tools::NetnsPair> net;
+  if (options.force_via == "udp-netns") {
+    // Private addresses on a /30 of their own (tools/netns.hpp): nothing is routed.
+    std::string why;
+    net = tools::NetnsPair::create({"10.200.16.1", "10.200.16.2"}, why);
+    if (!net) throw Unavailable("--force-via udp-netns: " + why);
+  }
+  detail::Soak s(options, std::move(net));
   return s.run();
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -29,7 +30,9 @@ struct SoakOptions {
   /// Where the daemon's force devices are: "sim", the `sim` plug-in in its process; "udp", the
   /// `udp` plug-in to one hapticd-force-bridge per device (serving the `sim` plug-in) on
   /// loopback, and force_device_fault then kills a bridge, stops its replies (SIGSTOP) or faults
-  /// its device (SIGUSR1).
+  /// its device (SIGUSR1); "udp-netns", the same with the bridges in a network namespace of the
+  /// soak's own and the daemon and the soak's DDS in a second one, joined by a veth pair
+  /// (tools/netns.hpp: no traffic leaves the two namespaces).
   std::string force_via = "sim";
   std::string bridge_path;  ///< hapticd-force-bridge; empty: next to the daemon executable
   /// force_via udp: watchdog_periods of the plug-in and of the bridges (10 as shipped; a loaded
@@ -175,8 +178,19 @@ tools::DomainClaim unused_domain(std::uint32_t first, const std::string& dds_xml
                                      double daemon_bound_ms, std::uint64_t bridge_period_ns,
                                      std::uint64_t wrist_stale_ns);
 
+/// The soak cannot run here at all (force_via udp-netns where no network namespace can be made:
+/// no CAP_NET_ADMIN, no iproute2); hapticd-soak exits 77 with the reason.
+class Unavailable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// hapticd-soak's exit status for Unavailable (automake's "skipped").
+inline constexpr int kExitUnavailable = 77;
+
 /// Runs one soak; never throws for a daemon failure (that is a failed check in the report); throws
-/// std::runtime_error only when the soak itself cannot be set up (no daemon executable, ...).
+/// Unavailable as above, and std::runtime_error only when the soak itself cannot be set up (no
+/// daemon executable, ...).
 SoakReport run_soak(const SoakOptions& options);
 
 std::string format_text(const SoakReport& r);

@@ -14,6 +14,7 @@
 
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
+#include "hapticd/tools/netns.hpp"
 #include "hapticd/tools/process.hpp"
 #include "soak.hpp"
 #include "subscribers.hpp"
@@ -31,7 +32,11 @@ void add_note(FaultRecord& f, const std::string& text);
 
 class Soak {
  public:
-  explicit Soak(const SoakOptions& o) : opt_(o), rng_(o.seed) { report_.options = o; }
+  /// `net`: force_via udp-netns, the namespace pair (made by run_soak), else null.
+  Soak(const SoakOptions& o, std::unique_ptr<tools::NetnsPair> net)
+      : net_(std::move(net)), opt_(o), rng_(o.seed) {
+    report_.options = o;
+  }
   SoakReport run();
 
  private:
@@ -70,6 +75,8 @@ class Soak {
   /// Starts the bridge of `device` (0 wrist, 1 fingers) on 127.0.0.1:port (0: a free one) and
   /// waits for its port; throws naming its log when it does not come up.
   void start_bridge(std::size_t device, std::uint16_t port);
+  /// The bridges' address: 127.0.0.1, or (udp-netns) the bridges' end of the veth.
+  [[nodiscard]] std::string bridge_host() const;
   /// A uniform draw in [a, b) from the seeded generator.
   double uniform(double a, double b);
   /// Waits for a force (wait_for_force), then starts the fault anew: its time and stale state.
@@ -106,6 +113,10 @@ class Soak {
     return since_start_s(now_ns()) + s < opt_.duration_s;
   }
 
+  // force_via udp-netns: the pair (bridges in a, the daemon and this thread's DDS in b), and
+  // this thread inside b from set-up to tear-down. First, so they go last.
+  std::unique_ptr<tools::NetnsPair> net_;
+  std::unique_ptr<tools::NetnsPair::Enter> in_daemon_side_;
   SoakOptions opt_;
   std::mt19937_64 rng_;
   SoakReport report_;
