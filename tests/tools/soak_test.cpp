@@ -265,6 +265,25 @@ void expect_healthy(const nlohmann::json& report, const std::string& text) {
 
 }  // namespace
 
+/// A command run to its end with its output in `dir` (then removed): how it exited (-1: by a
+/// signal), how long it took and what it printed.
+struct ShellRun {
+  int status = -1;
+  double took_s = 0.0;
+  std::string text;
+};
+ShellRun run_in(const std::filesystem::path& dir, const std::string& command) {
+  const std::string out = (dir / "out.txt").string();
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = std::system((command + " > " + out + " 2>&1").c_str());
+  ShellRun r;
+  r.took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  r.text = read_file(out);
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
 // A soak without the generated demo scene renders no force, so every force check would see zeros
 // for the whole run and fail at its end (an hour lost on 2026-12-23): it refuses at start, naming
 // the build target.
@@ -275,20 +294,14 @@ TEST(Soak, WithoutTheDemoSceneItRefusesAtStartNamingTheBuildTarget) {
   // generated meshes there).
   std::filesystem::create_directories(dir / "bin");
   std::filesystem::create_symlink(std::string(HAPTICD_BIN_DIR) + "/hapticd", dir / "bin/hapticd");
-  const std::string out = (dir / "out.txt").string();
-  const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration 60s" +
-                          " --config-dir " + HAPTICD_CONFIG_DIR + " --hapticd " +
-                          (dir / "bin/hapticd").string() + " > " + out + " 2>&1";
-  const auto t0 = std::chrono::steady_clock::now();
-  const int rc = std::system(cmd.c_str());
-  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::string text = read_file(out);
-  std::filesystem::remove_all(dir);
+  const auto r =
+      run_in(dir, std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration 60s" + " --config-dir " +
+                      HAPTICD_CONFIG_DIR + " --hapticd " + (dir / "bin/hapticd").string());
   // A set-up error is a failed run (exit 1) whose report says why.
-  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << text;
-  EXPECT_NE(text.find("no generated demo scene"), std::string::npos) << text;
-  EXPECT_NE(text.find("demo-scene"), std::string::npos) << text;
-  EXPECT_LT(took, 30.0) << "it ran instead of refusing:\n" << text;
+  EXPECT_EQ(r.status, 1) << r.text;
+  EXPECT_NE(r.text.find("no generated demo scene"), std::string::npos) << r.text;
+  EXPECT_NE(r.text.find("demo-scene"), std::string::npos) << r.text;
+  EXPECT_LT(r.took_s, 30.0) << "it ran instead of refusing:\n" << r.text;
 }
 
 // Where no network namespace can be made (here: CAP_NET_ADMIN and CAP_SYS_ADMIN dropped from the
@@ -299,19 +312,13 @@ TEST(Soak, AcrossNamespacesWithoutCapNetAdminItExits77NamingWhy) {
   const auto dir =
       std::filesystem::temp_directory_path() / ("hapticd-soak-nocap-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  const std::string out = (dir / "out.txt").string();
-  const std::string cmd =
-      "/usr/bin/setpriv --bounding-set=-net_admin,-sys_admin " + std::string(HAPTICD_BIN_DIR) +
-      "/hapticd-soak --duration 60s --force-via udp-netns --config-dir " + HAPTICD_CONFIG_DIR +
-      " --hapticd " + HAPTICD_BIN_DIR + "/hapticd > " + out + " 2>&1";
-  const auto t0 = std::chrono::steady_clock::now();
-  const int rc = std::system(cmd.c_str());
-  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::string text = read_file(out);
-  std::filesystem::remove_all(dir);
-  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 77) << text;
-  EXPECT_NE(text.find("--force-via udp-netns: network namespaces unavailable"), std::string::npos)
-      << text;
-  EXPECT_NE(text.find("CAP_NET_ADMIN"), std::string::npos) << text;
-  EXPECT_LT(took, 30.0) << "it ran instead of refusing:\n" << text;
+  const auto r = run_in(
+      dir, "/usr/bin/setpriv --bounding-set=-net_admin,-sys_admin " + std::string(HAPTICD_BIN_DIR) +
+               "/hapticd-soak --duration 60s --force-via udp-netns --config-dir " +
+               HAPTICD_CONFIG_DIR + " --hapticd " + HAPTICD_BIN_DIR + "/hapticd");
+  EXPECT_EQ(r.status, 77) << r.text;
+  EXPECT_NE(r.text.find("--force-via udp-netns: network namespaces unavailable"), std::string::npos)
+      << r.text;
+  EXPECT_NE(r.text.find("CAP_NET_ADMIN"), std::string::npos) << r.text;
+  EXPECT_LT(r.took_s, 30.0) << "it ran instead of refusing:\n" << r.text;
 }
