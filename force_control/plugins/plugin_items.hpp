@@ -1,14 +1,18 @@
 // What the force-device plug-ins of this tree share (internal to force_control/plugins): the
-// message copied into the ABI's err / reason buffers, and a whole-number plugin_config item.
+// message copied into the ABI's err / reason buffers, a whole-number plugin_config item, and the
+// ABI's C forwarders to a plug-in's handle class (AbiTable).
 #pragma once
 
 #include <cstdint>
 #include <cstdio>
+#include <exception>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 
 #include "hapticd/common/text.hpp"
+#include "hapticd/force_control/force_device_abi.h"
 
 namespace hapticd::force::plugins {
 
@@ -28,5 +32,82 @@ inline std::uint32_t number(const std::string& item, std::string_view value, uns
   }
   return static_cast<std::uint32_t>(*v);
 }
+
+/// The ABI's table (force_device_abi.h) for a plug-in whose handle class is `T`: every C call a
+/// one-line forwarder generated here. `T` has
+///   static void check_config(const char* config, const char* config_dir,
+///                            const hapticd_force_profile* profile);           // throws the reason
+///   static std::unique_ptr<T> create(const char* config, const char* config_dir,
+///                                    const hapticd_force_profile* profile);  // opened; throws
+///   int read_wrist(hapticd_force_wrist_sample* out) noexcept;
+///   int write_wrist(const double* force_n) noexcept;      // 3 values
+///   int write_fingers(const double* tension_n) noexcept;  // 5 values
+///   int health() noexcept;
+///   int recover() noexcept;
+///   void fault_reason(char* buf, std::size_t len) noexcept;
+///   void close() noexcept;  // before it is deleted (output to zero, the unit idle)
+/// A thrown check or open is the call's message in err (check non-zero, open NULL); a NULL out or
+/// command is HAPTICD_FORCE_ERROR before `T` sees it. inject_fault is NULL (a test hook these
+/// plug-ins do not have).
+template <class T>
+struct AbiTable {
+  static constexpr hapticd_force_calls calls(const char* name) noexcept {
+    return {HAPTICD_FORCE_ABI_VERSION,
+            sizeof(hapticd_force_calls),
+            name,
+            check,
+            open,
+            read_wrist,
+            write_wrist,
+            write_fingers,
+            health,
+            recover,
+            fault_reason,
+            close,
+            nullptr};
+  }
+
+  static int check(const char* config, const char* config_dir, const hapticd_force_profile* p,
+                   char* err, std::size_t len) noexcept {
+    try {
+      T::check_config(config, config_dir, p);
+      return 0;
+    } catch (const std::exception& e) {
+      put(err, len, e.what());
+      return 1;
+    }
+  }
+  static void* open(const char* config, const char* config_dir, const hapticd_force_profile* p,
+                    char* err, std::size_t len) noexcept {
+    try {
+      return T::create(config, config_dir, p).release();
+    } catch (const std::exception& e) {
+      put(err, len, e.what());
+      return nullptr;
+    }
+  }
+  static int read_wrist(void* h, hapticd_force_wrist_sample* out) noexcept {
+    return out == nullptr ? HAPTICD_FORCE_ERROR : of(h)->read_wrist(out);
+  }
+  static int write_wrist(void* h, const double force_n[3]) noexcept {
+    return force_n == nullptr ? HAPTICD_FORCE_ERROR : of(h)->write_wrist(force_n);
+  }
+  static int write_fingers(void* h, const double tension_n[5]) noexcept {
+    return tension_n == nullptr ? HAPTICD_FORCE_ERROR : of(h)->write_fingers(tension_n);
+  }
+  static int health(void* h) noexcept { return of(h)->health(); }
+  static int recover(void* h) noexcept { return of(h)->recover(); }
+  static void fault_reason(void* h, char* buf, std::size_t len) noexcept {
+    of(h)->fault_reason(buf, len);
+  }
+  static void close(void* h) noexcept {
+    if (h == nullptr) return;
+    of(h)->close();
+    delete of(h);
+  }
+
+ private:
+  static T* of(void* h) noexcept { return static_cast<T*>(h); }
+};
 
 }  // namespace hapticd::force::plugins

@@ -222,6 +222,8 @@ class Handle {
     return HAPTICD_FORCE_OK;
   }
 
+  int write_wrist(const double* force_n) noexcept { return write(force_n, 3); }
+  int write_fingers(const double* tension_n) noexcept { return write(tension_n, 5); }
   int write(const double* force, int n) noexcept {
     if (phase_ != Phase::kLive) return code_of(health());
     udp::Command c;
@@ -235,12 +237,20 @@ class Handle {
   }
 
   /// Control thread, servo stopped: tell the bridge the session is over (it zeroes at once).
+  /// Opens: the profile and the config checked (check_config), then the handshake.
+  static void check_config(const char* config, const char* config_dir,
+                           const hapticd_force_profile* p);
+  static std::unique_ptr<Handle> create(const char* config, const char* config_dir,
+                                        const hapticd_force_profile* p);
+
+  /// Control thread, at close: the bye (AbiTable deletes the handle after it).
+  void close() noexcept { bye(); }
   void bye() noexcept {
     if (phase_ == Phase::kHello && session_ == 0) return;
     send(udp::encode_bye(header(udp::Type::kBye), tx_));
   }
 
-  void reason(char* buf, std::size_t len) noexcept {
+  void fault_reason(char* buf, std::size_t len) noexcept {
     if (health_.load(std::memory_order_relaxed) != HAPTICD_FORCE_HEALTH_ERROR) {
       put(buf, len, "");
       return;
@@ -496,73 +506,21 @@ void check_profile(const hapticd_force_profile* p) {
   }
 }
 
-int udp_check(const char* config, const char*, const hapticd_force_profile* p, char* err,
-              std::size_t len) {
-  try {
-    check_profile(p);
-    (void)parse_config(config);
-    return 0;
-  } catch (const std::exception& e) {
-    put(err, len, e.what());
-    return 1;
-  }
+void Handle::check_config(const char* config, const char* /*config_dir*/,
+                          const hapticd_force_profile* p) {
+  check_profile(p);
+  (void)parse_config(config);
 }
 
-void* udp_open(const char* config, const char*, const hapticd_force_profile* p, char* err,
-               std::size_t len) {
-  try {
-    check_profile(p);
-    auto h = std::make_unique<Handle>(parse_config(config), *p);
-    h->handshake();
-    return h.release();
-  } catch (const std::exception& e) {
-    put(err, len, e.what());
-    return nullptr;
-  }
+std::unique_ptr<Handle> Handle::create(const char* config, const char* /*config_dir*/,
+                                       const hapticd_force_profile* p) {
+  check_profile(p);
+  auto h = std::make_unique<Handle>(parse_config(config), *p);
+  h->handshake();
+  return h;
 }
 
-int udp_read_wrist(void* h, hapticd_force_wrist_sample* out) {
-  if (out == nullptr) return HAPTICD_FORCE_ERROR;
-  return of(h)->read_wrist(out);
-}
-int udp_write_wrist(void* h, const double force_n[3]) {
-  if (force_n == nullptr) return HAPTICD_FORCE_ERROR;
-  return of(h)->write(force_n, 3);
-}
-int udp_write_fingers(void* h, const double tension_n[5]) {
-  if (tension_n == nullptr) return HAPTICD_FORCE_ERROR;
-  return of(h)->write(tension_n, 5);
-}
-int udp_health(void* h) {
-  return of(h)->health();
-}
-int udp_recover(void* h) {
-  return of(h)->recover();
-}
-void udp_fault_reason(void* h, char* buf, std::size_t len) {
-  of(h)->reason(buf, len);
-}
-void udp_close(void* h) {
-  if (h == nullptr) return;
-  of(h)->bye();
-  delete of(h);
-}
-
-constexpr hapticd_force_calls kTable = {
-    HAPTICD_FORCE_ABI_VERSION,
-    sizeof(hapticd_force_calls),
-    "udp",
-    udp_check,
-    udp_open,
-    udp_read_wrist,
-    udp_write_wrist,
-    udp_write_fingers,
-    udp_health,
-    udp_recover,
-    udp_fault_reason,
-    udp_close,
-    nullptr,
-};
+constexpr hapticd_force_calls kTable = hapticd::force::plugins::AbiTable<Handle>::calls("udp");
 
 }  // namespace
 

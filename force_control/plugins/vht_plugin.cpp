@@ -206,7 +206,24 @@ class Handle {
     thread_ = std::thread([this] { run(); });
   }
 
+  /// Opens (AbiTable): the config checked for the profile (parse_config), then open().
+  static void check_config(const char* config, const char* /*config_dir*/,
+                           const hapticd_force_profile* p) {
+    (void)parse_config(config, p);
+  }
+  static std::unique_ptr<Handle> create(const char* config, const char* /*config_dir*/,
+                                        const hapticd_force_profile* p) {
+    auto h = std::make_unique<Handle>(parse_config(config, p), *p);
+    h->open();
+    return h;
+  }
+
   // --- servo side: no SDK call, no lock, no allocation ---
+  // A wrist profile is refused by check and open (parse_config), with the reason: these exist
+  // so that the loader lets that reason through rather than refusing the NULL calls first.
+  int read_wrist(hapticd_force_wrist_sample* /*out*/) noexcept { return HAPTICD_FORCE_ERROR; }
+  int write_wrist(const double* /*force_n*/) noexcept { return HAPTICD_FORCE_ERROR; }
+  int write_fingers(const double* tension_n) noexcept { return write(tension_n); }
   int write(const double tension_n[5]) noexcept {
     for (std::size_t i = 0; i < 5; ++i)
       command_[i].store(tension_n[i], std::memory_order_relaxed);
@@ -231,6 +248,9 @@ class Handle {
   }
 
   // --- control side ---
+  /// At close (AbiTable deletes the handle after it): the destructor does it all (the I/O thread
+  /// stopped, zero, stop_mode, disconnect).
+  void close() noexcept {}
   void fault_reason(char* buf, std::size_t len) {
     std::lock_guard lk(reason_mu_);
     put(buf, len, health() == HAPTICD_FORCE_HEALTH_ERROR ? reason_ : std::string());
@@ -368,78 +388,8 @@ class Handle {
   std::uint32_t same_update_periods_ = 0;
 };
 
-Handle* of(void* h) noexcept {
-  return static_cast<Handle*>(h);
-}
-
-int vht_check(const char* config, const char* /*config_dir*/, const hapticd_force_profile* p,
-              char* err, std::size_t len) {
-  try {
-    (void)parse_config(config, p);
-    return 0;
-  } catch (const std::exception& e) {
-    put(err, len, e.what());
-    return 1;
-  }
-}
-
-void* vht_open(const char* config, const char* /*config_dir*/, const hapticd_force_profile* p,
-               char* err, std::size_t len) {
-  try {
-    auto h = std::make_unique<Handle>(parse_config(config, p), *p);
-    h->open();
-    return h.release();
-  } catch (const std::exception& e) {
-    put(err, len, e.what());
-    return nullptr;
-  }
-}
-
-// A wrist profile is refused by check and open (parse_config), with the reason: these exist so
-// that the loader lets that reason through rather than refusing the NULL calls first.
-int vht_read_wrist(void* /*handle*/, hapticd_force_wrist_sample* /*out*/) {
-  return HAPTICD_FORCE_ERROR;
-}
-int vht_write_wrist(void* /*handle*/, const double* /*force_n*/) {
-  return HAPTICD_FORCE_ERROR;
-}
-
-int vht_write_fingers(void* handle, const double tension_n[5]) {
-  if (tension_n == nullptr) return HAPTICD_FORCE_ERROR;
-  return of(handle)->write(tension_n);
-}
-
-int vht_health(void* handle) {
-  return of(handle)->health();
-}
-
-int vht_recover(void* handle) {
-  return of(handle)->recover();
-}
-
-void vht_fault_reason(void* handle, char* buf, std::size_t len) {
-  of(handle)->fault_reason(buf, len);
-}
-
-void vht_close(void* handle) {
-  delete of(handle);  // the I/O thread stopped, zero, stop_mode, disconnect
-}
-
-constexpr hapticd_force_calls kTable = {
-    HAPTICD_FORCE_ABI_VERSION,
-    sizeof(hapticd_force_calls),
-    "vht",
-    vht_check,
-    vht_open,
-    vht_read_wrist,
-    vht_write_wrist,
-    vht_write_fingers,
-    vht_health,
-    vht_recover,
-    vht_fault_reason,
-    vht_close,
-    nullptr,  // inject_fault: no test hook into a real unit
-};
+// inject_fault is NULL: no test hook into a real unit.
+constexpr hapticd_force_calls kTable = hapticd::force::plugins::AbiTable<Handle>::calls("vht");
 
 }  // namespace
 
