@@ -1,5 +1,6 @@
 // Runs the hapticd executable as a child process for tests: bounded waits everywhere, stderr
-// captured to a file, the child killed (SIGKILL) if a test leaves it running.
+// captured to a file, the child and what it starts killed (SIGKILL) if a test leaves them running
+// or the test process ends by any means.
 #pragma once
 
 #include <signal.h>
@@ -48,12 +49,22 @@ class TempDir {
 
 /// A child process running an executable with arguments and extra environment variables
 /// ("NAME=value"), its stdout and stderr to `output_path`: tools/common's spawner, with the waits
-/// scaled under a sanitizer. Killed (SIGKILL) and reaped if a test leaves it running.
+/// scaled under a sanitizer. It never outlives the test, even one that aborts (a fatal signal, a
+/// sanitizer's abort, ctest's SIGKILL at a timeout, where no destructor runs): it gets
+/// PR_SET_PDEATHSIG (SIGKILL) and a process group of its own, which the group guard
+/// (hapticd/tools/process.hpp) kills when the test process ends, so what it starts goes too
+/// unless it leaves the group (a grandchild that calls setsid, say; none of the project's do).
+/// Start it from a thread that outlives it (the death signal follows the starting thread).
+/// Killed (SIGKILL, its group with it) and reaped if a test leaves it running.
 class ChildProcess {
  public:
   ChildProcess(const std::string& exe, const std::vector<std::string>& args,
                const std::vector<std::string>& env, const std::string& output_path)
-      : process_(exe, args, tools::SpawnOptions{env, output_path, false}) {}
+      : process_(exe, args,
+                 tools::SpawnOptions{.env = env,
+                                     .output_path = output_path,
+                                     .die_with_parent = true,
+                                     .own_process_group = true}) {}
 
   [[nodiscard]] pid_t pid() const { return process_.pid(); }
   void signal(int sig) const { process_.signal(sig); }

@@ -58,3 +58,12 @@ hapticd_add_test(NAME record_round_trip_test SOURCES record_round_trip_test.cpp 
 target_compile_definitions(record_round_trip_test PRIVATE HAPTICD_DEMO_SCENE="${HAPTICD_DEMO_SCENE}")
 add_dependencies(record_round_trip_test hapticd hapticd-mesh-import hapticd-replay hapticd-echo
   hapticd-glove-sim demo-scene)
+
+# tests/support's ChildProcess leaves nothing running, not even when its parent is killed with
+# SIGKILL (child_orphan_helper is that parent: it starts a child and a grandchild through it).
+add_executable(child_orphan_helper child_orphan_helper.cpp)
+target_link_libraries(child_orphan_helper PRIVATE hapticd::tools_common GTest::gtest
+  hapticd_warnings)
+target_include_directories(child_orphan_helper PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+hapticd_add_test(NAME child_process_test SOURCES child_process_test.cpp LABELS threads)
+add_dependencies(child_process_test child_orphan_helper)
