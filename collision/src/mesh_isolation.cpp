@@ -188,9 +188,10 @@ Mesh decode_reply(const std::filesystem::path& path, std::string_view bytes,
   return m;
 }
 
-Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double scale,
-                     const MeshLimits& limits) {
-  const std::string importer = limits.importer_path.string();
+namespace {
+
+/// The limits the isolated import runs under, checked before anything starts.
+void check_import_limits(const std::filesystem::path& path, const MeshLimits& limits) {
   if (!(limits.import_timeout_s >= kMinImportTimeoutS &&
         limits.import_timeout_s <= kMaxImportTimeoutS)) {
     mesh_fail(path, "mesh import timeout " + format_seconds(limits.import_timeout_s) +
@@ -201,26 +202,31 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     mesh_fail(path, "mesh import memory limit " + std::to_string(limits.import_memory_bytes) +
                         " bytes is below " + std::to_string(kMinImportMemoryBytes));
   }
-  // The CPU limit backs the wall-clock deadline up: the importer dies on its own even if we do.
-  const auto cpu_s = static_cast<long long>(std::ceil(limits.import_timeout_s)) + 1;
-  std::vector<std::string> args{importer,
-                                path.string(),
-                                std::string(units_name(units)),
-                                format_double(scale),
-                                std::to_string(limits.max_file_bytes),
-                                std::to_string(limits.max_triangles),
-                                format_double(limits.max_abs_coordinate_m),
-                                std::to_string(limits.import_memory_bytes),
-                                std::to_string(cpu_s)};
+}
+
+/// hapticd-mesh-import's command line (argv[0] the importer), its CPU limit `cpu_s`.
+std::vector<std::string> importer_arguments(const std::filesystem::path& path, LengthUnit units,
+                                            double scale, const MeshLimits& limits,
+                                            long long cpu_s) {
+  return {limits.importer_path.string(),
+          path.string(),
+          std::string(units_name(units)),
+          format_double(scale),
+          std::to_string(limits.max_file_bytes),
+          std::to_string(limits.max_triangles),
+          format_double(limits.max_abs_coordinate_m),
+          std::to_string(limits.import_memory_bytes),
+          std::to_string(cpu_s)};
+}
+
+/// Starts the importer (`args`, argv[0] its path) into `child`: stdin /dev/null, stdout and
+/// stderr to the pipes' write ends, no other descriptor.
+void spawn_importer(const std::filesystem::path& path, std::vector<std::string>& args,
+                    const Fd& out_w, const Fd& err_w, Child& child) {
   std::vector<char*> argv;
   for (auto& a : args)
     argv.push_back(a.data());
   argv.push_back(nullptr);
-
-  Fd out_r, out_w, err_r, err_w;
-  make_pipe(path, out_r, out_w);
-  make_pipe(path, err_r, err_w);
-
   SpawnAttr sa;
   posix_spawn_file_actions_addopen(&sa.actions, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_adddup2(&sa.actions, out_w.fd, 1);
@@ -244,35 +250,46 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     flags |= POSIX_SPAWN_SETSCHEDULER;
   }
   posix_spawnattr_setflags(&sa.attr, flags);
-
-  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                           std::chrono::duration<double>(limits.import_timeout_s));
-  Child child;
   const int rc =
-      ::posix_spawn(&child.pid, importer.c_str(), &sa.actions, &sa.attr, argv.data(), environ);
+      ::posix_spawn(&child.pid, args.front().c_str(), &sa.actions, &sa.attr, argv.data(), environ);
   if (rc != 0) {
     child.pid = -1;
-    mesh_fail(path, "cannot start the mesh importer '" + importer + "': " + std::strerror(rc));
+    mesh_fail(path, "cannot start the mesh importer '" + args.front() + "': " + std::strerror(rc));
   }
-  out_w.close();
-  err_w.close();
+}
 
-  auto timed_out = [&]() {
+/// The running import's deadline and the loader's say: either ends it with the importer killed.
+struct ImportWatch {
+  const std::filesystem::path& path;
+  const MeshLimits& limits;
+  Clock::time_point deadline;
+  Child& child;
+
+  [[noreturn]] void timed_out() const {
     child.kill_and_reap();
     mesh_fail(path, "mesh import timed out after " + format_seconds(limits.import_timeout_s) +
                         " s (importer killed)");
-  };
-  auto keep_waiting = [&]() {
+  }
+  void keep_waiting() const {
     if (!limits.on_wait || limits.on_wait()) return;
     child.kill_and_reap();
     mesh_fail(path, "mesh import abandoned by the loader (importer killed)");
-  };
-  const std::uintmax_t max_out = max_reply_bytes(limits);
-  std::string out, err;
+  }
+};
+
+struct ImporterOutput {
+  std::string out;  ///< the reply, at most max_reply_bytes(limits)
+  std::string err;  ///< the first kMaxStderrBytes of stderr
+};
+
+/// Reads both streams to their ends against the deadline.
+ImporterOutput read_importer_output(const ImportWatch& watch, Fd& out_r, Fd& err_r) {
+  const std::uintmax_t max_out = max_reply_bytes(watch.limits);
+  ImporterOutput got_all;
   std::vector<char> buf(64 * 1024);
   while (out_r.fd >= 0 || err_r.fd >= 0) {
-    const auto left = deadline - Clock::now();
-    if (left <= Clock::duration::zero()) timed_out();
+    const auto left = watch.deadline - Clock::now();
+    if (left <= Clock::duration::zero()) watch.timed_out();
     const auto ms = std::chrono::ceil<std::chrono::milliseconds>(left).count();
     std::array<pollfd, 2> fds{};
     nfds_t n = 0;
@@ -280,10 +297,11 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
       if (fd >= 0) fds[n++] = pollfd{fd, POLLIN, 0};
     }
     const int r = ::poll(fds.data(), n, static_cast<int>(std::min<long long>(ms, kWaitSliceMs)));
-    keep_waiting();
+    watch.keep_waiting();
     if (r < 0) {
       if (errno == EINTR) continue;
-      mesh_fail(path, std::string("poll on the mesh importer failed: ") + std::strerror(errno));
+      mesh_fail(watch.path,
+                std::string("poll on the mesh importer failed: ") + std::strerror(errno));
     }
     for (nfds_t i = 0; i < n; ++i) {
       if (fds[i].revents == 0) continue;
@@ -296,34 +314,45 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
       }
       const auto g = static_cast<std::size_t>(got);
       if (&f == &out_r) {
-        if (out.size() + g > max_out) {
-          child.kill_and_reap();
-          mesh_fail(path, "mesh importer sent a malformed reply (more than the " +
-                              std::to_string(max_out) + " bytes a mesh within the limits needs)");
+        if (got_all.out.size() + g > max_out) {
+          watch.child.kill_and_reap();
+          mesh_fail(watch.path, "mesh importer sent a malformed reply (more than the " +
+                                    std::to_string(max_out) +
+                                    " bytes a mesh within the limits needs)");
         }
-        out.append(buf.data(), g);
-      } else if (err.size() < kMaxStderrBytes) {
-        err.append(buf.data(), std::min(g, kMaxStderrBytes - err.size()));
+        got_all.out.append(buf.data(), g);
+      } else if (got_all.err.size() < kMaxStderrBytes) {
+        got_all.err.append(buf.data(), std::min(g, kMaxStderrBytes - got_all.err.size()));
       }
     }
   }
-  // Both streams closed: wait for the exit, still against the deadline.
+  return got_all;
+}
+
+/// Both streams closed: waits for the exit, still against the deadline; the wait status.
+int wait_importer_exit(const ImportWatch& watch) {
   int status = 0;
   unsigned spins = 0;
   for (;;) {
-    const pid_t w = ::waitpid(child.pid, &status, WNOHANG);
-    if (w == child.pid) break;
+    const pid_t w = ::waitpid(watch.child.pid, &status, WNOHANG);
+    if (w == watch.child.pid) break;
     if (w < 0 && errno != EINTR) {
       const int e = errno;
-      child.pid = -1;  // not ours to reap any more (ECHILD)
-      mesh_fail(path, std::string("cannot wait for the mesh importer: ") + std::strerror(e));
+      watch.child.pid = -1;  // not ours to reap any more (ECHILD)
+      mesh_fail(watch.path, std::string("cannot wait for the mesh importer: ") + std::strerror(e));
     }
-    if (Clock::now() >= deadline) timed_out();
+    if (Clock::now() >= watch.deadline) watch.timed_out();
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    if (++spins % kWaitSliceMs == 0) keep_waiting();
+    if (++spins % kWaitSliceMs == 0) watch.keep_waiting();
   }
-  child.pid = -1;  // reaped
-  err = trimmed(std::move(err));
+  watch.child.pid = -1;  // reaped
+  return status;
+}
+
+/// Throws unless the importer exited 0: a signal (SIGXCPU: over its CPU limit), its own message
+/// (exit 1), or another exit status; `err` its stderr.
+void check_importer_status(const std::filesystem::path& path, const std::string& importer,
+                           int status, const std::string& err, long long cpu_s) {
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
     if (sig == SIGXCPU) {
@@ -343,7 +372,33 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
     mesh_fail(path, "mesh importer '" + importer + "' failed (exit status " + std::to_string(code) +
                         ")" + (err.empty() ? "" : ": " + err));
   }
-  Mesh mesh = decode_reply(path, out, limits);
+}
+
+}  // namespace
+
+Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double scale,
+                     const MeshLimits& limits) {
+  check_import_limits(path, limits);
+  // The CPU limit backs the wall-clock deadline up: the importer dies on its own even if we do.
+  const auto cpu_s = static_cast<long long>(std::ceil(limits.import_timeout_s)) + 1;
+  std::vector<std::string> args = importer_arguments(path, units, scale, limits, cpu_s);
+
+  Fd out_r, out_w, err_r, err_w;
+  make_pipe(path, out_r, out_w);
+  make_pipe(path, err_r, err_w);
+
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(limits.import_timeout_s));
+  Child child;
+  spawn_importer(path, args, out_w, err_w, child);
+  out_w.close();
+  err_w.close();
+
+  const ImportWatch watch{path, limits, deadline, child};
+  ImporterOutput output = read_importer_output(watch, out_r, err_r);
+  const int status = wait_importer_exit(watch);
+  check_importer_status(path, args.front(), status, trimmed(std::move(output.err)), cpu_s);
+  Mesh mesh = decode_reply(path, output.out, limits);
   check_mesh(path, mesh, limits);
   return mesh;
 }
