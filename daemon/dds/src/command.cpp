@@ -53,144 +53,170 @@ CommandReply from_result(CommandResult r) {
   return reply(r.ok ? CommandCode::kOk : CommandCode::kFailed, std::move(r.message));
 }
 
+bool known_command(std::string_view command) {
+  return command == kCmdSetCalibrationFile || command == kCmdLoadScene || command == kCmdStatus ||
+         command == kCmdReloadCalibration || command == kCmdEnableForces ||
+         command == kCmdDisableForces || command == kCmdSimFault || command == kCmdSetDetail ||
+         command == kCmdSetScale || command == kCmdGuide;
+}
+
+/// set_calibration TEXT: a calibration file's whole text (the one command past kMaxArgument).
+CommandReply set_calibration_command(CommandHandler& handler, std::string_view argument) {
+  if (argument.empty() || argument.size() > kMaxCalibrationText ||
+      argument.find('\0') != std::string_view::npos) {
+    return reply(CommandCode::kBadArgument,
+                 "set_calibration: the argument is a calibration file's text, 1.." +
+                     std::to_string(kMaxCalibrationText) + " bytes without NUL; got " +
+                     std::to_string(argument.size()) + " bytes");
+  }
+  return from_result(handler.set_calibration(std::string(argument)));
+}
+
+/// sim_fault wrist|fingers MS
+CommandReply sim_fault_command(CommandHandler& handler, std::string_view argument) {
+  const auto sp = argument.find(' ');
+  const std::string_view device = argument.substr(0, sp);
+  const std::string_view ms_text =
+      sp == std::string_view::npos ? std::string_view{} : argument.substr(sp + 1);
+  std::uint32_t ms = 0;
+  const auto [ptr, ec] = std::from_chars(ms_text.data(), ms_text.data() + ms_text.size(), ms);
+  if ((device != "wrist" && device != "fingers") || ms_text.empty() || ec != std::errc{} ||
+      ptr != ms_text.data() + ms_text.size() || ms < 1 || ms > kMaxSimFaultMs) {
+    return reply(CommandCode::kBadArgument, "sim_fault " + quoted(argument) +
+                                                ": expected 'wrist MS' or 'fingers MS', MS "
+                                                "in 1.." +
+                                                std::to_string(kMaxSimFaultMs));
+  }
+  return from_result(handler.sim_fault(std::string(device), ms));
+}
+
+/// set_detail LEVEL [OBJECT]
+CommandReply set_detail_command(CommandHandler& handler, std::string_view argument) {
+  const auto sp = argument.find(' ');
+  const std::string_view level_text = argument.substr(0, sp);
+  const std::string_view object =
+      sp == std::string_view::npos ? std::string_view{} : argument.substr(sp + 1);
+  const auto level = common::parse_uint(level_text);
+  const bool name_ok = (sp == std::string_view::npos || !object.empty()) && object.size() <= 64 &&
+                       std::all_of(object.begin(), object.end(), [](char c) {
+                         return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+                                (c >= '0' && c <= '9') || c == '_' || c == '-';
+                       });
+  if (!level || *level > kMaxDetailLevel || !name_ok) {
+    return reply(CommandCode::kBadArgument, "set_detail " + quoted(argument) +
+                                                ": expected 'LEVEL' or 'LEVEL OBJECT', " +
+                                                "LEVEL in 0.." + std::to_string(kMaxDetailLevel) +
+                                                ", OBJECT a scene object's name");
+  }
+  return from_result(handler.set_detail(static_cast<std::uint32_t>(*level), std::string(object)));
+}
+
+/// set_scale FACTOR (its range is the handler's to check)
+CommandReply set_scale_command(CommandHandler& handler, std::string_view argument) {
+  const auto factor = common::parse_double(argument);
+  if (!factor || !(*factor > 0.0)) {
+    return reply(CommandCode::kBadArgument,
+                 "set_scale " + quoted(argument) + ": expected a factor in 0.1..10");
+  }
+  return from_result(handler.set_scale(*factor));
+}
+
+/// guide PATH [--stiffness K] [--pull N] | off
+CommandReply guide_command(CommandHandler& handler, std::string_view argument) {
+  // Options from the end (a path may hold blanks): "--stiffness K", "--pull N".
+  std::string_view path = common::trim(argument);
+  double values[2] = {-1.0, -1.0};  // stiffness, pull
+  bool seen[2] = {false, false};
+  while (true) {
+    const auto sp = path.rfind(' ');
+    if (sp == std::string_view::npos) break;
+    const std::string_view value = path.substr(sp + 1);
+    const std::string_view rest = common::trim(path.substr(0, sp));
+    const auto sp2 = rest.rfind(' ');
+    const std::string_view flag = sp2 == std::string_view::npos ? rest : rest.substr(sp2 + 1);
+    const int which = flag == "--stiffness" ? 0 : flag == "--pull" ? 1 : -1;
+    if (which < 0) break;
+    const auto v = common::parse_double(value);
+    if (!v || *v < 0.0 || seen[which]) {
+      return reply(CommandCode::kBadArgument,
+                   "guide " + quoted(argument) + ": " + std::string(flag) +
+                       " takes one number >= 0, given once; got " + quoted(value));
+    }
+    seen[which] = true;
+    values[which] = *v;
+    path = sp2 == std::string_view::npos ? std::string_view{} : common::trim(rest.substr(0, sp2));
+  }
+  if (path == "off") {
+    if (seen[0] || seen[1]) {
+      return reply(CommandCode::kBadArgument, "guide off takes no option");
+    }
+    return from_result(handler.guide({}, -1.0, -1.0));
+  }
+  const std::string why = path.empty() ? std::string("no path given") : check_path(path);
+  if (!why.empty()) {
+    return reply(CommandCode::kBadArgument,
+                 "guide " + quoted(argument) + ": " + why +
+                     " (expected 'PATH.csv [--stiffness K] [--pull N]' or 'off')");
+  }
+  return from_result(handler.guide(std::string(path), values[0], values[1]));
+}
+
+/// load_scene PATH, set_calibration_file PATH
+CommandReply path_command(CommandHandler& handler, std::string_view command,
+                          std::string_view argument) {
+  const std::string why = check_path(argument);
+  if (!why.empty()) {
+    return reply(CommandCode::kBadArgument,
+                 std::string(command) + " " + quoted(argument) + ": " + why);
+  }
+  const std::string path(argument);
+  return from_result(command == kCmdLoadScene ? handler.load_scene(path)
+                                              : handler.set_calibration_file(path));
+}
+
+/// execute_command without its catch: the checks every command shares, then its own.
+CommandReply dispatch(CommandHandler& handler, std::string_view command,
+                      std::string_view argument) {
+  if (command.size() > kMaxCommandName) {
+    return reply(CommandCode::kUnknownCommand, "unknown command " + quoted(command));
+  }
+  if (command == kCmdSetCalibration) return set_calibration_command(handler, argument);
+  if (argument.size() > kMaxArgument) {
+    return reply(CommandCode::kBadArgument,
+                 "argument too long: " + std::to_string(argument.size()) + " bytes (max " +
+                     std::to_string(kMaxArgument) + ")");
+  }
+  if (!known_command(command)) {
+    return reply(CommandCode::kUnknownCommand,
+                 "unknown command " + quoted(command) +
+                     " (status, reload_calibration, set_calibration TEXT, set_calibration_file "
+                     "PATH, load_scene PATH, enable_forces, disable_forces, sim_fault "
+                     "wrist|fingers MS, set_detail LEVEL [OBJECT], set_scale FACTOR, guide PATH "
+                     "[--stiffness K] [--pull N] | "
+                     "off)");
+  }
+  if (command == kCmdSimFault) return sim_fault_command(handler, argument);
+  if (command == kCmdSetDetail) return set_detail_command(handler, argument);
+  if (command == kCmdSetScale) return set_scale_command(handler, argument);
+  if (command == kCmdGuide) return guide_command(handler, argument);
+  if (command == kCmdSetCalibrationFile || command == kCmdLoadScene) {
+    return path_command(handler, command, argument);
+  }
+  if (!argument.empty()) {
+    return reply(CommandCode::kBadArgument,
+                 std::string(command) + " takes no argument, got " + quoted(argument));
+  }
+  if (command == kCmdStatus) return from_result(handler.status());
+  if (command == kCmdReloadCalibration) return from_result(handler.reload_calibration());
+  return from_result(handler.set_forces_enabled(command == kCmdEnableForces));
+}
+
 }  // namespace
 
 CommandReply execute_command(CommandHandler& handler, std::string_view command,
                              std::string_view argument) noexcept {
   try {
-    if (command.size() > kMaxCommandName) {
-      return reply(CommandCode::kUnknownCommand, "unknown command " + quoted(command));
-    }
-    if (command == kCmdSetCalibration) {
-      if (argument.empty() || argument.size() > kMaxCalibrationText ||
-          argument.find('\0') != std::string_view::npos) {
-        return reply(CommandCode::kBadArgument,
-                     "set_calibration: the argument is a calibration file's text, 1.." +
-                         std::to_string(kMaxCalibrationText) + " bytes without NUL; got " +
-                         std::to_string(argument.size()) + " bytes");
-      }
-      return from_result(handler.set_calibration(std::string(argument)));
-    }
-    if (argument.size() > kMaxArgument) {
-      return reply(CommandCode::kBadArgument,
-                   "argument too long: " + std::to_string(argument.size()) + " bytes (max " +
-                       std::to_string(kMaxArgument) + ")");
-    }
-    const bool takes_path = command == kCmdSetCalibrationFile || command == kCmdLoadScene;
-    const bool known = takes_path || command == kCmdStatus || command == kCmdReloadCalibration ||
-                       command == kCmdEnableForces || command == kCmdDisableForces ||
-                       command == kCmdSimFault || command == kCmdSetDetail ||
-                       command == kCmdSetScale || command == kCmdGuide;
-    if (!known) {
-      return reply(CommandCode::kUnknownCommand,
-                   "unknown command " + quoted(command) +
-                       " (status, reload_calibration, set_calibration TEXT, set_calibration_file "
-                       "PATH, load_scene PATH, enable_forces, disable_forces, sim_fault "
-                       "wrist|fingers MS, set_detail LEVEL [OBJECT], set_scale FACTOR, guide PATH "
-                       "[--stiffness K] [--pull N] | "
-                       "off)");
-    }
-    if (command == kCmdSimFault) {
-      const auto sp = argument.find(' ');
-      const std::string_view device = argument.substr(0, sp);
-      const std::string_view ms_text =
-          sp == std::string_view::npos ? std::string_view{} : argument.substr(sp + 1);
-      std::uint32_t ms = 0;
-      const auto [ptr, ec] = std::from_chars(ms_text.data(), ms_text.data() + ms_text.size(), ms);
-      if ((device != "wrist" && device != "fingers") || ms_text.empty() || ec != std::errc{} ||
-          ptr != ms_text.data() + ms_text.size() || ms < 1 || ms > kMaxSimFaultMs) {
-        return reply(CommandCode::kBadArgument, "sim_fault " + quoted(argument) +
-                                                    ": expected 'wrist MS' or 'fingers MS', MS "
-                                                    "in 1.." +
-                                                    std::to_string(kMaxSimFaultMs));
-      }
-      return from_result(handler.sim_fault(std::string(device), ms));
-    }
-    if (command == kCmdSetDetail) {
-      const auto sp = argument.find(' ');
-      const std::string_view level_text = argument.substr(0, sp);
-      const std::string_view object =
-          sp == std::string_view::npos ? std::string_view{} : argument.substr(sp + 1);
-      const auto level = common::parse_uint(level_text);
-      const bool name_ok = (sp == std::string_view::npos || !object.empty()) &&
-                           object.size() <= 64 &&
-                           std::all_of(object.begin(), object.end(), [](char c) {
-                             return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
-                                    (c >= '0' && c <= '9') || c == '_' || c == '-';
-                           });
-      if (!level || *level > kMaxDetailLevel || !name_ok) {
-        return reply(CommandCode::kBadArgument,
-                     "set_detail " + quoted(argument) + ": expected 'LEVEL' or 'LEVEL OBJECT', " +
-                         "LEVEL in 0.." + std::to_string(kMaxDetailLevel) +
-                         ", OBJECT a scene object's name");
-      }
-      return from_result(
-          handler.set_detail(static_cast<std::uint32_t>(*level), std::string(object)));
-    }
-    if (command == kCmdSetScale) {
-      const auto factor = common::parse_double(argument);
-      if (!factor || !(*factor > 0.0)) {
-        return reply(CommandCode::kBadArgument,
-                     "set_scale " + quoted(argument) + ": expected a factor in 0.1..10");
-      }
-      return from_result(handler.set_scale(*factor));
-    }
-    if (command == kCmdGuide) {
-      // Options from the end (a path may hold blanks): "--stiffness K", "--pull N".
-      std::string_view path = common::trim(argument);
-      double values[2] = {-1.0, -1.0};  // stiffness, pull
-      bool seen[2] = {false, false};
-      while (true) {
-        const auto sp = path.rfind(' ');
-        if (sp == std::string_view::npos) break;
-        const std::string_view value = path.substr(sp + 1);
-        const std::string_view rest = common::trim(path.substr(0, sp));
-        const auto sp2 = rest.rfind(' ');
-        const std::string_view flag = sp2 == std::string_view::npos ? rest : rest.substr(sp2 + 1);
-        const int which = flag == "--stiffness" ? 0 : flag == "--pull" ? 1 : -1;
-        if (which < 0) break;
-        const auto v = common::parse_double(value);
-        if (!v || *v < 0.0 || seen[which]) {
-          return reply(CommandCode::kBadArgument,
-                       "guide " + quoted(argument) + ": " + std::string(flag) +
-                           " takes one number >= 0, given once; got " + quoted(value));
-        }
-        seen[which] = true;
-        values[which] = *v;
-        path =
-            sp2 == std::string_view::npos ? std::string_view{} : common::trim(rest.substr(0, sp2));
-      }
-      if (path == "off") {
-        if (seen[0] || seen[1]) {
-          return reply(CommandCode::kBadArgument, "guide off takes no option");
-        }
-        return from_result(handler.guide({}, -1.0, -1.0));
-      }
-      const std::string why = path.empty() ? std::string("no path given") : check_path(path);
-      if (!why.empty()) {
-        return reply(CommandCode::kBadArgument,
-                     "guide " + quoted(argument) + ": " + why +
-                         " (expected 'PATH.csv [--stiffness K] [--pull N]' or 'off')");
-      }
-      return from_result(handler.guide(std::string(path), values[0], values[1]));
-    }
-    if (takes_path) {
-      const std::string why = check_path(argument);
-      if (!why.empty()) {
-        return reply(CommandCode::kBadArgument,
-                     std::string(command) + " " + quoted(argument) + ": " + why);
-      }
-      const std::string path(argument);
-      return from_result(command == kCmdLoadScene ? handler.load_scene(path)
-                                                  : handler.set_calibration_file(path));
-    }
-    if (!argument.empty()) {
-      return reply(CommandCode::kBadArgument,
-                   std::string(command) + " takes no argument, got " + quoted(argument));
-    }
-    if (command == kCmdStatus) return from_result(handler.status());
-    if (command == kCmdReloadCalibration) return from_result(handler.reload_calibration());
-    return from_result(handler.set_forces_enabled(command == kCmdEnableForces));
+    return dispatch(handler, command, argument);
   } catch (const std::exception& e) {
     try {
       return reply(CommandCode::kFailed,
