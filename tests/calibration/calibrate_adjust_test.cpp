@@ -6,6 +6,7 @@
 #include <poll.h>
 #include <pty.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <termios.h>
 #include <unistd.h>
@@ -42,8 +43,12 @@ class PtyRun {
  public:
   explicit PtyRun(const std::vector<std::string>& args) {
     start_ = Clock::now();
+    const pid_t parent = ::getpid();
     pid_ = ::forkpty(&fd_, nullptr, nullptr, nullptr);
     if (pid_ == 0) {
+      // Never outlives an aborted test (the check closes the race with a parent already gone).
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (::getppid() != parent) ::_exit(127);
       std::vector<char*> argv;
       argv.push_back(const_cast<char*>(kTool.c_str()));
       for (const auto& a : args)

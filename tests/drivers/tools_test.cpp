@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -45,9 +46,13 @@ void spawn(Child& c, const std::vector<std::string>& args) {
   int to[2], from[2];
   ASSERT_EQ(::pipe(to), 0);
   ASSERT_EQ(::pipe(from), 0);
+  const pid_t parent = ::getpid();
   c.pid = ::fork();
   ASSERT_GE(c.pid, 0);
   if (c.pid == 0) {
+    // Never outlives an aborted test (the check closes the race with a parent already gone).
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(127);
     ::dup2(to[0], 0);
     ::dup2(from[1], 1);
     ::close(to[1]);

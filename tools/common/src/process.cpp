@@ -1,6 +1,7 @@
 #include "hapticd/tools/process.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/prctl.h>
@@ -84,6 +85,8 @@ int g_guard_fd = -1;  ///< this process's end (close-on-exec); -1 until the guar
   for (int s : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE, SIGTSTP, SIGTTIN, SIGTTOU})
     ::sigaction(s, &ign, nullptr);
   ::setsid();
+  const sched_param normal{};  // a real-time parent's priority is not the guard's
+  ::sched_setscheduler(0, SCHED_OTHER, &normal);
   pid_t groups[kGuardMaxGroups];
   int count = 0;
   for (;;) {

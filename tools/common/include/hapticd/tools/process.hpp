@@ -11,6 +11,8 @@
 // socket pair, sees end-of-file when this process ends however it ends (exit, abort, SIGKILL),
 // and then SIGKILLs every process group still registered. Not covered: a grandchild that leaves
 // the group (setsid, setpgid, a shell with job control) and was not given PR_SET_PDEATHSIG itself.
+// The guard stays a child of this process (waitpid(-1) or a count of children sees it); it holds
+// none of this process's descriptors but its socket.
 #pragma once
 
 #include <sys/types.h>
