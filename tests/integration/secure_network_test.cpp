@@ -69,18 +69,9 @@ class SecureNetwork : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     keys_ = new TempDir();
+    make_test_keystores(keys_->path());  // ks (with "tampered") and other-ca
     const auto a = keys_->path() / "ks";
-    const auto b = keys_->path() / "other-ca";
-    ks::create(a);
-    ks::add_enclave(a, "/hapticd/daemon", {ks::Role::daemon});
-    ks::add_enclave(a, "/hapticd/operator", {ks::Role::op});
-    ks::add_enclave(a, "/hapticd/viewer", {ks::Role::viewer});
-    ks::add_enclave(a, "/hapticd/tampered", {ks::Role::viewer});
     ks::add_enclave(a, "/hapticd/expired", {ks::Role::op});
-    ks::create(b);
-    ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
-    // Tampered: the signed viewer permissions edited to allow everything by default.
-    tamper_permissions(a / "enclaves/hapticd/tampered");
     // Expired: an operator's permissions whose validity ended in 2020, properly signed by the CA.
     const auto dir = a / "enclaves/hapticd/expired";
     std::string xml = read_file(dir / "permissions.xml");

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "keystore.hpp"
 #include "run_tool.hpp"
 #include "test_files.hpp"
 
@@ -48,6 +49,24 @@ inline void resign_permissions(const std::filesystem::path& keystore,
     throw std::runtime_error("openssl smime -sign " + (enclave_dir / "permissions.xml").string() +
                              ": " + r.err);
   }
+}
+
+/// The keystores the DDS Security tests run against, made below `dir`: `dir`/ks, a CA with the
+/// enclaves /hapticd/daemon, /hapticd/operator, /hapticd/viewer and /hapticd/tampered (a viewer
+/// whose signed permissions were edited after signing: tamper_permissions), and `dir`/other-ca,
+/// another CA with an operator of its own.
+inline void make_test_keystores(const std::filesystem::path& dir) {
+  namespace ks = tools::keystore;
+  const auto a = dir / "ks";
+  const auto b = dir / "other-ca";
+  ks::create(a);
+  ks::add_enclave(a, "/hapticd/daemon", {ks::Role::daemon});
+  ks::add_enclave(a, "/hapticd/operator", {ks::Role::op});
+  ks::add_enclave(a, "/hapticd/viewer", {ks::Role::viewer});
+  ks::add_enclave(a, "/hapticd/tampered", {ks::Role::viewer});
+  ks::create(b);
+  ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
+  tamper_permissions(a / "enclaves/hapticd/tampered");
 }
 
 }  // namespace hapticd::test

@@ -29,7 +29,6 @@ namespace hapticd::daemon::dds {
 namespace {
 
 using namespace std::chrono_literals;
-namespace ks = hapticd::tools::keystore;
 
 class RecordingHandler : public CommandHandler {
  public:
@@ -62,17 +61,7 @@ class SecureDaemon : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new hapticd::test::TempDir();
-    const auto a = dir_->path() / "ks";
-    const auto b = dir_->path() / "other-ca";
-    ks::create(a);
-    ks::add_enclave(a, "/hapticd/daemon", {ks::Role::daemon});
-    ks::add_enclave(a, "/hapticd/operator", {ks::Role::op});
-    ks::add_enclave(a, "/hapticd/viewer", {ks::Role::viewer});
-    ks::add_enclave(a, "/hapticd/tampered", {ks::Role::viewer});
-    ks::create(b);
-    ks::add_enclave(b, "/hapticd/operator", {ks::Role::op});
-    // Tampered: the signed viewer permissions edited to allow everything by default.
-    hapticd::test::tamper_permissions(a / "enclaves/hapticd/tampered");
+    hapticd::test::make_test_keystores(dir_->path());  // ks (with "tampered") and other-ca
   }
   static void TearDownTestSuite() {
     delete dir_;
