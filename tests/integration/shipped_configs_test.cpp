@@ -23,6 +23,7 @@
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
+#include "sim_glove_fixture.hpp"
 #include "test_domain.hpp"
 
 namespace hapticd::test {
@@ -54,15 +55,9 @@ TEST(ShippedConfigs, AtLeastTheWorkstationAndTheSimulatorConfigsAreShipped) {
 class ShippedConfig : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    sim::GloveSimConfig gc;
-    gc.sensor_count = 22;
-    gc.seed = 11;
-    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(11));
-    link_ = (dir_.path() / "glove").string();
-    glove_->serve_pty(link_);
-    cal_path_ = (dir_.path() / "calibration.ini").string();
-    calib::save_calibration(cal_path_,
-                            sim::truth_calibration(sim::GloveSensorModel::random_glove(11, 22, 8)));
+    glove_ = std::make_unique<SimGloveForDaemon>(dir_.path(), 11);
+    link_ = glove_->link;
+    cal_path_ = glove_->calibration;
     dds::ParticipantConfig pc;
     pc.domain_id = dds::test::test_domain_id();
     pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
@@ -94,7 +89,7 @@ class ShippedConfig : public ::testing::TestWithParam<std::string> {
   }
 
   TempDir dir_;
-  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::unique_ptr<SimGloveForDaemon> glove_;
   std::string link_, cal_path_;
   std::unique_ptr<dds::Participant> participant_;
   std::optional<dds::Topic> topic_;

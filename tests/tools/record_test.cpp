@@ -27,6 +27,7 @@
 #include "hapticd/hand_model/joints.hpp"
 #include "rosbag2_reader.hpp"
 #include "round_trip.hpp"
+#include "sim_glove_fixture.hpp"
 #include "test_domain.hpp"
 
 namespace hapticd::test {
@@ -98,15 +99,8 @@ struct HandStateListener {
 class Record : public ::testing::Test {
  protected:
   void SetUp() override {
-    sim::GloveSimConfig gc;
-    gc.sensor_count = 22;
-    gc.seed = 19;
-    glove_ = std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(19));
-    link_ = (dir_.path() / "glove").string();
-    glove_->serve_pty(link_);
-    const std::string cal = (dir_.path() / "calibration.ini").string();
-    calib::save_calibration(cal,
-                            sim::truth_calibration(sim::GloveSensorModel::random_glove(19, 22, 8)));
+    glove_ = std::make_unique<SimGloveForDaemon>(dir_.path(), 19);
+    link_ = glove_->link;
     if (start_daemon_in_setup_) start_daemon({});
   }
   /// hapticd on the simulated glove, on the test's domain, with `extra` --set settings.
@@ -173,7 +167,7 @@ class Record : public ::testing::Test {
 
   bool start_daemon_in_setup_ = true;
   TempDir dir_;
-  std::unique_ptr<sim::SimGloveServer> glove_;
+  std::unique_ptr<SimGloveForDaemon> glove_;
   std::string link_;
   std::unique_ptr<ChildProcess> daemon_;
 };
