@@ -76,20 +76,16 @@ class Across {
   /// Ticks until the plug-in's health is ERROR; the time from `since` to that tick, and the
   /// longest gap between two ticks in `gap` (the bound is checked on the ticks' timeline).
   std::uint64_t until_fault(std::uint64_t since, std::uint64_t& gap, const double f[3]) {
-    const std::uint64_t end = now_ns() + scaled(10s).count() * 1'000'000'000ull;
-    std::uint64_t last = now_ns();
-    gap = 0;
-    auto next = std::chrono::steady_clock::now();
-    while (now_ns() < end) {
-      next += 1ms;
-      std::this_thread::sleep_until(next);
-      const std::uint64_t t = now_ns();
-      gap = std::max(gap, t - last);
-      last = t;
-      (void)plugin_.t().write_wrist(plugin_.h(), f);
-      if (plugin_.t().health(plugin_.h()) == HAPTICD_FORCE_HEALTH_ERROR) return t - since;
-    }
-    return UINT64_MAX;
+    std::uint64_t fault_ns = 0;
+    gap = tick_until(
+        [&](std::uint64_t t) {
+          (void)plugin_.t().write_wrist(plugin_.h(), f);
+          if (plugin_.t().health(plugin_.h()) != HAPTICD_FORCE_HEALTH_ERROR) return false;
+          fault_ns = t;
+          return true;
+        },
+        10s);
+    return fault_ns == 0 ? UINT64_MAX : fault_ns - since;
   }
 
   /// The "last X ms before this zero" of the bridge's first watchdog line after byte `from` of

@@ -52,25 +52,6 @@ daemon::PluginSpec udp_spec(const std::string& section, const std::string& confi
   return s;
 }
 
-/// Ticks at 1 kHz (absolute sleeps) until `done(tick_time_ns)` or `limit` passes; returns the
-/// longest gap between two ticks (a loaded machine's preemption, for the bounds below).
-template <typename Done>
-std::uint64_t tick_until(Done done, std::chrono::milliseconds limit) {
-  const std::uint64_t end =
-      now_ns() + static_cast<std::uint64_t>(scaled(limit).count()) * 1'000'000;
-  std::uint64_t last = now_ns(), longest = 0;
-  auto next = std::chrono::steady_clock::now();
-  while (now_ns() < end) {
-    next += 1ms;
-    std::this_thread::sleep_until(next);
-    const std::uint64_t t = now_ns();
-    longest = std::max(longest, t - last);
-    last = t;
-    if (done(t)) break;
-  }
-  return longest;
-}
-
 TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
   TempDir dir;
   BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kCalm);

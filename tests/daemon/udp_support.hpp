@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <fstream>
@@ -33,6 +34,26 @@ namespace udp = force::udp;
 
 inline std::uint64_t now_ns() {
   return drivers::monotonic_ns();
+}
+
+/// Ticks at 1 kHz (absolute sleeps) until `done(tick_time_ns)` or `limit` passes; returns the
+/// longest gap between two ticks (a loaded machine's preemption, for the callers' bounds).
+/// `limit` is scaled under a sanitizer.
+template <typename Done>
+std::uint64_t tick_until(Done done, std::chrono::milliseconds limit) {
+  const std::uint64_t end =
+      now_ns() + static_cast<std::uint64_t>(scaled(limit).count()) * 1'000'000;
+  std::uint64_t last = now_ns(), longest = 0;
+  auto next = std::chrono::steady_clock::now();
+  while (now_ns() < end) {
+    next += std::chrono::milliseconds(1);
+    std::this_thread::sleep_until(next);
+    const std::uint64_t t = now_ns();
+    longest = std::max(longest, t - last);
+    last = t;
+    if (done(t)) break;
+  }
+  return longest;
 }
 
 inline std::string plugin_path(const std::string& name) {
