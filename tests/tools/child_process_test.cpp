@@ -5,12 +5,15 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "daemon_process.hpp"
 #include "hapticd/tools/process.hpp"
@@ -114,6 +117,35 @@ TEST(ChildProcess, AChildThatEndsTakesItsGrandchildrenWithIt) {
   ASSERT_TRUE(grandchild.alive());
   ASSERT_EQ(c.wait_exit(10s), 0);
   EXPECT_TRUE(eventually([&] { return !grandchild.alive(); }, 1s));
+}
+
+TEST(ChildProcess, ThreadsStartChildrenAtOnceWhileOthersAllocate) {
+  // fork in a process whose other threads hold malloc's and the sanitizers' locks: the children
+  // and the guard (started by whichever thread comes first) run only async-signal-safe code.
+  TempDir dir;
+  std::atomic<bool> stop{false};
+  std::thread busy([&] {
+    while (!stop.load()) {
+      std::vector<std::string> v(64, std::string(100, 'x'));
+      (void)v;
+    }
+  });
+  std::vector<std::thread> starters;
+  std::atomic<int> ok{0};
+  for (int t = 0; t < 4; ++t) {
+    starters.emplace_back([&, t] {
+      for (int i = 0; i < 5; ++i) {
+        ChildProcess c("/bin/sh", {"-c", "exit 3"}, {},
+                       (dir.path() / ("out" + std::to_string(t))).string());
+        if (c.wait_exit(10s) == 3) ++ok;
+      }
+    });
+  }
+  for (auto& s : starters)
+    s.join();
+  stop = true;
+  busy.join();
+  EXPECT_EQ(ok.load(), 20);
 }
 
 }  // namespace
