@@ -3,8 +3,10 @@
 // reaches a real unit (dlopen, the same calls, the same checks).
 //
 // plugin_config: empty, or `motion=PATH` (wrist only): the scripted motion of the simulated
-// user's wrist (config/motions/*.ini; relative to the daemon's configuration folder). Without it
-// the wrist rests at the centre of the profile's workspace.
+// user's wrist (config/motions/*.ini; relative to the daemon's configuration folder), or
+// `motion=bag:DIR`: the wrist poses a bag recorded (its /hapticd/hand_state messages' wrist_pose,
+// docs/RECORDING.md "Replay through the daemon"), served at their recorded times from the first
+// read on. Without it the wrist rests at the centre of the profile's workspace.
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
@@ -14,8 +16,10 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "hapticd/common/text.hpp"
+#include "hapticd/daemon/bag/wrist_poses.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/sim/force_sim.hpp"
@@ -33,6 +37,7 @@ using hapticd::force::plugins::put;
 /// What plugin_config says, with relative paths resolved against `config_dir`.
 struct SimConfig {
   std::string motion;  ///< absolute, or empty
+  bool bag = false;    ///< motion names a bag folder (motion=bag:DIR)
 };
 
 SimConfig parse_config(const char* config, const char* config_dir) {
@@ -49,9 +54,15 @@ SimConfig parse_config(const char* config, const char* config_dir) {
     const std::string key = item.substr(0, eq);
     if (eq == std::string::npos || key != "motion" || eq + 1 == item.size()) {
       throw std::runtime_error("plugin_config item '" + item +
-                               "': the sim plug-in takes only motion=PATH");
+                               "': the sim plug-in takes only motion=PATH or motion=bag:DIR");
     }
-    std::filesystem::path p(item.substr(eq + 1));
+    std::string value = item.substr(eq + 1);
+    c.bag = value.starts_with("bag:");
+    if (c.bag) value.erase(0, 4);
+    if (value.empty()) {
+      throw std::runtime_error("plugin_config item '" + item + "': motion=bag: names no folder");
+    }
+    std::filesystem::path p(value);
     if (p.is_relative() && config_dir != nullptr) p = std::filesystem::path(config_dir) / p;
     c.motion = p.lexically_normal().string();
   }
@@ -87,11 +98,85 @@ int status_code(Status s) noexcept {
   }
 }
 
+/// A bag's recorded wrist poses, served in their recorded timing: the bag's first pose at the
+/// first read, then each read the recorded pose at the same time since (linear between two
+/// recorded ticks, the orientation normalised-linear), the last one held after the bag's end.
+/// Loaded at set-up; reads allocate nothing (an index that only moves forward).
+class RecordedWrist {
+ public:
+  RecordedWrist(const std::string& dir, const hapticd::drivers::ForceDeviceProfile& profile) {
+    const auto poses = hapticd::daemon::bag::read_wrist_poses(dir);
+    if (poses.empty()) {
+      throw std::runtime_error("plugin_config motion=bag:" + dir +
+                               ": the bag holds no /hapticd/hand_state message (no wrist pose)");
+    }
+    for (const auto& r : poses) {
+      for (std::size_t i = 0; i < 3; ++i) {
+        // The recorded poses were the tracked ones, inside the workspace (a small margin for
+        // the tracking's rounding): another device's bag is refused, not served.
+        const double lo = profile.workspace_min_m[i], hi = profile.workspace_max_m[i];
+        const double margin = 1e-6 + 1e-3 * (hi - lo);
+        if (r.position_m[i] < lo - margin || r.position_m[i] > hi + margin) {
+          throw std::runtime_error("plugin_config motion=bag:" + dir + ": hand state seq " +
+                                   std::to_string(r.seq) + ": wrist position " + "xyz"[i] + " = " +
+                                   std::to_string(r.position_m[i]) + " m is outside " +
+                                   profile.file + "'s workspace [" + std::to_string(lo) + ", " +
+                                   std::to_string(hi) + "]");
+        }
+      }
+      Pose p;
+      p.t_ns = r.tick_time_ns - poses.front().tick_time_ns;
+      p.position = Eigen::Vector3d(r.position_m[0], r.position_m[1], r.position_m[2]);
+      p.orientation = Eigen::Quaterniond(r.orientation_wxyz[0], r.orientation_wxyz[1],
+                                         r.orientation_wxyz[2], r.orientation_wxyz[3]);
+      poses_.push_back(p);
+    }
+  }
+
+  /// The recorded pose for a read at `now_ns` (CLOCK_MONOTONIC). Servo thread; no allocation.
+  void at(std::uint64_t now_ns, Eigen::Vector3d& position,
+          Eigen::Quaterniond& orientation) noexcept {
+    if (!started_) {
+      started_ = true;
+      origin_ns_ = now_ns;
+    }
+    const std::uint64_t t = now_ns > origin_ns_ ? now_ns - origin_ns_ : 0;
+    while (next_ + 1 < poses_.size() && poses_[next_ + 1].t_ns <= t)
+      ++next_;
+    const Pose& a = poses_[next_];
+    if (next_ + 1 == poses_.size() || t <= a.t_ns) {
+      position = a.position;
+      orientation = a.orientation;
+      return;
+    }
+    const Pose& b = poses_[next_ + 1];
+    const double u = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+    position = a.position + u * (b.position - a.position);
+    Eigen::Vector4d qa = a.orientation.coeffs(), qb = b.orientation.coeffs();
+    if (qa.dot(qb) < 0.0) qb = -qb;
+    Eigen::Vector4d q = qa + u * (qb - qa);
+    q.normalize();
+    orientation.coeffs() = q;
+  }
+
+ private:
+  struct Pose {
+    std::uint64_t t_ns = 0;  ///< since the bag's first hand state
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();
+    Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  };
+  std::vector<Pose> poses_;
+  std::size_t next_ = 0;
+  bool started_ = false;
+  std::uint64_t origin_ns_ = 0;
+};
+
 /// One opened simulated unit. The servo-side calls run on one thread; `health_` mirrors the
 /// unit's state for fault_reason on the control thread.
 struct Handle {
   std::unique_ptr<sim::SimCyberForce> wrist;
   std::unique_ptr<sim::SimCyberGrasp> fingers;
+  std::unique_ptr<RecordedWrist> recorded;  ///< motion=bag:DIR: the poses read() reports
   hapticd::drivers::ForceDevice* device = nullptr;
   std::atomic<int> health{HAPTICD_FORCE_HEALTH_CONNECTING};
   std::atomic<bool> injected{false};  ///< the last error came from inject_fault (sim_fault)
@@ -111,7 +196,10 @@ std::unique_ptr<Handle> make_handle(const char* config, const char* config_dir,
   if (profile.kind == hapticd::drivers::ForceDeviceKind::kWrist) {
     sim::WristPath path;
     Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
-    if (!cfg.motion.empty()) {
+    if (cfg.bag) {
+      h->recorded = std::make_unique<RecordedWrist>(cfg.motion, profile);
+    }
+    if (!cfg.motion.empty() && !cfg.bag) {
       const auto motion = sim::load_wrist_motion(cfg.motion, profile);
       path = sim::wrist_motion_path(motion.waypoints);
       orientation = motion.orientation;
@@ -174,6 +262,9 @@ int sim_read_wrist(void* handle, hapticd_force_wrist_sample* out) {
   const Status st = h->wrist->read(s);
   h->observe();
   if (st != Status::kOk) return status_code(st);
+  // A replayed bag: the recorded pose, not the model's (the unit's state, faults and writes
+  // stay the model's).
+  if (h->recorded) h->recorded->at(s.host_time_ns, s.position_m, s.orientation);
   out->time_ns = s.host_time_ns;
   for (int i = 0; i < 3; ++i)
     out->position_m[i] = s.position_m[i];

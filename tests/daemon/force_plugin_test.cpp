@@ -6,15 +6,21 @@
 
 #include <dlfcn.h>
 #include <gtest/gtest.h>
+#include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "alloc_counter.hpp"
+#include "daemon_process.hpp"
+#include "hapticd/daemon/bag/writer.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/force_control/force_device_abi.h"
@@ -187,6 +193,203 @@ TEST(ForcePlugin, SimFaultGoesThroughThePluginAndRecovers) {
     EXPECT_EQ(health(), DeviceHealth::kOk) << "recovered after the fault";
     EXPECT_EQ(tick(), DeviceStatus::kOk);
   }
+}
+
+/// A HandState message's CDR (XCDR1, little-endian, hapticd_msgs.idl's field order) with the
+/// given seq, tick time and wrist pose; everything else zero, the joint names "j".
+std::vector<std::uint8_t> hand_state_cdr(std::uint64_t seq, std::uint64_t tick_ns,
+                                         const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  std::vector<std::uint8_t> b = {0, 1, 0, 0};
+  auto put = [&b](const auto& v) {
+    const std::size_t a = sizeof(v);
+    while ((b.size() - 4) % a != 0)
+      b.push_back(0);
+    const auto* c = reinterpret_cast<const std::uint8_t*>(&v);
+    b.insert(b.end(), c, c + sizeof(v));
+  };
+  put(seq);
+  put(std::uint64_t{0});  // sample_time_ns
+  put(tick_ns);
+  put(std::uint64_t{0});  // publish_time_ns
+  put(std::uint8_t{0});   // stale
+  put(std::uint8_t{1});   // calibrated
+  put(std::uint8_t{22});  // sensor_count
+  for (int i = 0; i < 45; ++i)
+    put(0.0);  // sensor, projected angles, projection distance
+  put(std::uint32_t{0});
+  for (int i = 0; i < 23; ++i) {
+    put(std::uint32_t{2});  // "j" and its NUL
+    b.push_back('j');
+    b.push_back(0);
+  }
+  for (int i = 0; i < 23 + 7 * 15 + 3 * 5; ++i)
+    put(0.0);  // joints, capsules, fingertips
+  for (int i = 0; i < 3; ++i)
+    put(p[i]);
+  put(q.x());
+  put(q.y());
+  put(q.z());
+  put(q.w());
+  return b;
+}
+
+std::uint64_t monotonic_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull +
+         static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+// The recorded motion of the bag test below: x moves at 0.1 m/s and the wrist turns about z at
+// 1 rad/s over 0.4 s (1 ms ticks), from the workspace's centre.
+constexpr double kBagSpan_s = 0.4;
+Eigen::Vector3d bag_position(double t) {
+  return {0.1 * std::clamp(t, 0.0, kBagSpan_s), 0.05, 0.1};
+}
+double bag_angle(double t) {
+  return 1.0 * std::clamp(t, 0.0, kBagSpan_s);
+}
+
+/// A bag of hand states every ms over kBagSpan_s (the recorded clock starts at 7 s).
+void write_wrist_bag(const std::filesystem::path& dir) {
+  namespace bag = hapticd::daemon::bag;
+  bag::BagWriter w(dir, {bag::find_topic("hand_state")}, {});
+  for (int k = 0; k <= static_cast<int>(kBagSpan_s * 1000); ++k) {
+    const double t = k * 1e-3;
+    const std::uint64_t tick = 7'000'000'000ull + 1'000'000ull * static_cast<std::uint64_t>(k);
+    const auto cdr = hand_state_cdr(
+        static_cast<std::uint64_t>(k + 1), tick, bag_position(t),
+        Eigen::Quaterniond(Eigen::AngleAxisd(bag_angle(t), Eigen::Vector3d::UnitZ())));
+    ASSERT_TRUE(w.write(0, static_cast<std::int64_t>(tick), cdr)) << w.error();
+  }
+  w.close();
+}
+
+// plugin_config motion=bag:DIR: the simulated CyberForce reports the bag's recorded wrist poses,
+// the first at its first read and each later one at its recorded time since (interpolated
+// between recorded ticks), then holds the last; writes and the unit's state are the model's.
+TEST(ForcePlugin, TheSimPluginServesABagsWristPosesAtTheirRecordedTimes) {
+  test::TempDir tmp;
+  const auto dir = tmp.path() / "bag";
+  write_wrist_bag(dir);
+  if (HasFatalFailure()) return;
+  const auto cfg = config(wrist_plugin("sim", "plugin_config = motion=bag:" + dir.string() + "\n"));
+  EXPECT_EQ(refusal(cfg), "");
+  ModuleSet m = build_modules(cfg);
+  ASSERT_TRUE(m.wrist);
+  // Each read's time since the first read lies between what the clock said around them: the
+  // pose must be the recorded one of some time in that interval (x and the angle only grow).
+  std::uint64_t first_before = 0, first_after = 0;
+  int reads = 0;
+  const auto until = monotonic_ns() + 300'000'000ull;
+  for (std::uint64_t now = 0; (now = monotonic_ns()) < until; ++reads) {
+    WristSample w;
+    const std::uint64_t before = monotonic_ns();
+    ASSERT_EQ(m.wrist->read_pose(w), DeviceStatus::kOk);
+    const std::uint64_t after = monotonic_ns();
+    if (reads == 0) {
+      first_before = before;
+      first_after = after;
+    }
+    const double lo = static_cast<double>(before > first_after ? before - first_after : 0) * 1e-9;
+    const double hi = static_cast<double>(after - first_before) * 1e-9;
+    const Eigen::Vector3d p = w.pose.translation();
+    EXPECT_GE(p.x(), bag_position(lo).x() - 1e-9) << "read " << reads;
+    EXPECT_LE(p.x(), bag_position(hi).x() + 1e-9) << "read " << reads;
+    EXPECT_NEAR(p.y(), 0.05, 1e-12);
+    EXPECT_NEAR(p.z(), 0.1, 1e-12);
+    const Eigen::AngleAxisd a(Eigen::Quaterniond(w.pose.rotation()));
+    EXPECT_NEAR(std::abs(a.axis().z() * a.angle()), a.angle(), 1e-6) << "about z";
+    EXPECT_GE(a.angle(), bag_angle(lo) - 1e-6) << "read " << reads;
+    EXPECT_LE(a.angle(), bag_angle(hi) + 1e-6) << "read " << reads;
+    EXPECT_EQ(m.wrist->write_force({2.0, 0.0, 0.0}), DeviceStatus::kOk);  // moves no recorded pose
+    std::this_thread::sleep_for(std::chrono::milliseconds(3));
+  }
+  EXPECT_GT(reads, 10);
+  {
+    // The servo's side of a replay allocates nothing either.
+    const test::ThreadAllocationScope scope;
+    for (int i = 0; i < 200; ++i) {
+      WristSample w;
+      (void)m.wrist->read_pose(w);
+    }
+    EXPECT_EQ(scope.count(), 0u);
+  }
+  // After the bag's end: its last pose, held.
+  while (monotonic_ns() < first_after + static_cast<std::uint64_t>(kBagSpan_s * 1e9) + 10'000'000)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 3; ++i) {
+    WristSample w;
+    ASSERT_EQ(m.wrist->read_pose(w), DeviceStatus::kOk);
+    EXPECT_NEAR(w.pose.translation().x(), bag_position(kBagSpan_s).x(), 1e-12);
+    EXPECT_NEAR(Eigen::AngleAxisd(Eigen::Quaterniond(w.pose.rotation())).angle(),
+                bag_angle(kBagSpan_s), 1e-9);
+  }
+  EXPECT_EQ(m.wrist->take_report(), "");
+  m.wrist->close();
+}
+
+// A bag that cannot be served is refused at set-up (check and start alike), naming the plug-in's
+// key, the bag and what is wrong: nothing is served from a partial or foreign bag.
+TEST(ForcePlugin, ABagTheSimPluginCannotServeIsRefusedNamingIt) {
+  namespace bag = hapticd::daemon::bag;
+  test::TempDir tmp;
+  auto refused = [&](const std::filesystem::path& dir) {
+    return refusal(
+        config(wrist_plugin("sim", "plugin_config = motion=bag:" + dir.string() + "\n")));
+  };
+  const std::string missing = refused(tmp.path() / "none");
+  expect_has(missing, "key 'wrist.plugin' = 'sim'");
+  expect_has(missing, (tmp.path() / "none").string() + ": not a bag folder (does not exist)");
+
+  const auto no_topic = tmp.path() / "no-hand-state";
+  { bag::BagWriter(no_topic, {bag::find_topic("glove_raw")}, {}).close(); }
+  expect_has(refused(no_topic), "no /hapticd/hand_state topic");
+
+  const auto empty = tmp.path() / "empty";
+  { bag::BagWriter(empty, {bag::find_topic("hand_state")}, {}).close(); }
+  expect_has(refused(empty), "holds no /hapticd/hand_state message");
+
+  const auto q = Eigen::Quaterniond::Identity();
+  const auto truncated = tmp.path() / "truncated";
+  {
+    bag::BagWriter w(truncated, {bag::find_topic("hand_state")}, {});
+    auto cdr = hand_state_cdr(1, 1000, {0, 0, 0}, q);
+    cdr.resize(cdr.size() - 20);
+    ASSERT_TRUE(w.write(0, 1000, cdr));
+    w.close();
+  }
+  const std::string t = refused(truncated);
+  expect_has(t, "message id 1");
+  expect_has(t, "ends inside a field");
+
+  const auto outside = tmp.path() / "outside";
+  {
+    bag::BagWriter w(outside, {bag::find_topic("hand_state")}, {});
+    ASSERT_TRUE(w.write(0, 1000, hand_state_cdr(1, 1000, {0, 0, 0}, q)));
+    ASSERT_TRUE(w.write(0, 2000, hand_state_cdr(2, 2000, {0, 0, 0.9}, q)));
+    w.close();
+  }
+  const std::string o = refused(outside);
+  expect_has(o, "hand state seq 2: wrist position z = 0.900000 m is outside");
+  expect_has(o, "cyberforce.ini's workspace");
+
+  const auto bad_q = tmp.path() / "bad-orientation";
+  {
+    bag::BagWriter w(bad_q, {bag::find_topic("hand_state")}, {});
+    ASSERT_TRUE(
+        w.write(0, 1000, hand_state_cdr(1, 1000, {0, 0, 0}, Eigen::Quaterniond(0, 0, 0, 0))));
+    w.close();
+  }
+  expect_has(refused(bad_q), "not a finite position and unit quaternion");
+
+  expect_has(refusal(config(wrist_plugin("sim", "plugin_config = motion=bag:\n"))),
+             "motion=bag: names no folder");
+  write_wrist_bag(tmp.path() / "good");
+  if (HasFatalFailure()) return;
+  expect_has(refusal(config(finger_plugin(
+                 "sim", "plugin_config = motion=bag:" + (tmp.path() / "good").string() + "\n"))),
+             "only for a wrist device");
 }
 
 TEST(ForcePlugin, AMissingPluginIsRefusedNamingIt) {

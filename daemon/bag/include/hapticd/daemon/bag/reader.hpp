@@ -72,6 +72,20 @@ class CdrIn {
     pos_ += sizeof(T);
     return v;
   }
+  /// Skips a CDR string (a 4-aligned u32 length counting the NUL, then the bytes) of at most
+  /// `max_length` characters.
+  void skip_string(std::size_t max_length) {
+    const auto n = get<std::uint32_t>();
+    if (n == 0 || n - 1 > max_length) {
+      throw std::runtime_error("cdr: a string of length field " + std::to_string(n) + ": not 1.." +
+                               std::to_string(max_length + 1));
+    }
+    if (pos_ + n > b_.size()) {
+      throw std::runtime_error("cdr: " + std::to_string(b_.size()) +
+                               " bytes: ends inside a string");
+    }
+    pos_ += n;
+  }
   /// Bytes not read yet.
   [[nodiscard]] std::size_t remaining() const noexcept { return b_.size() - pos_; }
 
