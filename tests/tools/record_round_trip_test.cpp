@@ -1,7 +1,8 @@
 // The recorder's round trip over a whole minute (issue 19, "Done when"): 60 s of the simulated
 // demo session (config/hapticd-sim.ini with the demo scene, the simulated wrist exploring it)
 // recorded by the daemon itself ([record]), its glove records served through hapticd-glove-sim
-// --motion bag: into a second daemon with the same calibration and scene, and the bag replayed on
+// --motion bag: into a second daemon with the same calibration and scene whose simulated
+// CyberForce serves the bag's wrist poses (the contacts compared too), and the bag replayed on
 // DDS with hapticd-replay while hapticd-echo and a subscriber of the test's own listen.
 //
 // Label `tool`, not `integration`: it takes three minutes of wall time in a release build (60 s
@@ -12,6 +13,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -140,13 +142,20 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   // 2. Its glove records served into a second daemon (same calibration, config and scene) for the
   // bag's span and a little more.
   const std::string link2 = (dir.path() / "glove2").string();
-  ChildProcess sim(
-      HAPTICD_BIN_DIR "/hapticd-glove-sim",
-      {"--pty", "--link", link2, "--sensors", "22", "--motion", "bag:" + bag1.string()}, {},
-      (dir.path() / "sim.err").string());
+  ChildProcess sim(HAPTICD_BIN_DIR "/hapticd-glove-sim",
+                   {"--pty", "--link", link2, "--sensors", "22", "--keep-time", "--motion",
+                    "bag:" + bag1.string()},
+                   {}, (dir.path() / "sim.err").string());
   ASSERT_TRUE(eventually([&] { return fs::exists(link2); }, 10s))
       << read_file(dir.path() / "sim.err");
-  run_session(daemon_args(glove, link2, s2), (dir.path() / "hapticd2.err").string(),
+  // Its wrist: the simulated CyberForce serves the bag's recorded wrist poses (from its first
+  // read, the second daemon's first tick, as the first daemon's bag starts at its first tick).
+  std::vector<std::string> args2 = daemon_args(glove, link2, s2);
+  if (std::getenv("HAPTICD_ROUND_TRIP_OWN_WRIST") == nullptr) {  // unset: the check it would fail
+    args2.push_back("--set");
+    args2.push_back("wrist.plugin_config=motion=bag:" + bag1.string());
+  }
+  run_session(args2, (dir.path() / "hapticd2.err").string(),
               std::chrono::milliseconds(static_cast<long>(span_s * 1000)) + scaled(5s));
   if (HasFatalFailure()) return;
   sim.signal(SIGTERM);
@@ -159,8 +168,7 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   // projected and joint angles to 1e-9 rad (they are computed by the same code from the same
   // counts and calibration: measured equal to the bit), the same active constraints and both
   // calibrated. Left out: records whose deadband hold the bags do not determine (after a gap in
-  // either glove stream; docs/RECORDING.md). Contacts are not compared: the simulated CyberForce
-  // follows its own wrist motion in each daemon, from each daemon's start, not the recorded poses.
+  // either glove stream; docs/RECORDING.md).
   const RoundTrip r = compare_round_trip(first, again);
   ASSERT_EQ(check_served(r, first, again), "");
   // Left out too: records no servo tick took (a tick takes the newest) and records read in one
@@ -170,6 +178,35 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   EXPECT_GT(r.compared, n / 10);
   EXPECT_EQ(r.differing, 0U) << r.compared << " compared, worst " << r.worst << " rad, first "
                              << r.first_diff;
+
+  // The wrist: the second daemon's simulated CyberForce served the recorded wrist poses, each at
+  // its time since the first tick: at every compared record its wrist is the recorded one at that
+  // time (linear between recorded ticks; the read comes a little after the tick's start, at the
+  // demo's at most 0.15 m/s 1 ms is 0.15 mm). Its own scripted motion instead is 11 mm off at the
+  // median, 71 mm at p99 (HAPTICD_ROUND_TRIP_OWN_WRIST=1, 2026-12-24).
+  ASSERT_EQ(r.wrist_m.size(), r.compared - r.differing);
+  EXPECT_LE(quantile(r.wrist_m, 0.5), 0.5e-3);
+  EXPECT_LE(quantile(r.wrist_m, 0.99), 2e-3);
+  // The contacts, where the glove and the wrist replays are in step: the glove record came as long
+  // after the first tick in both sessions, within 15 ms (at the demo's at most 0.15 m/s, 2.3 mm of
+  // wrist motion). The simulator keeps the bag's time across the second daemon's reconnects
+  // (--keep-time), as the wrist does, so what remains is the two daemons' start (their first glove
+  // record 52 and 62 ms after their first tick in two runs) and the load's delays in reading the
+  // glove. There the same fingers touch the same objects but for a finger at an edge that the
+  // wrist's motion in those milliseconds takes across (at most 1 %; 11 of 16 045 and 23 of 25 325
+  // measured), the tracked fingertips are within 3 mm at p99 (1.3-1.6 mm measured), the contact
+  // points within 1 mm at the median and 10 mm at p99 (0.16-0.19 and 7.0 mm: the god-object proxy
+  // carries its path's history).
+  std::printf("%zu of %zu compared records in step\n", r.in_step, r.compared);
+  if (r.in_step >= 100) {
+    EXPECT_LE(r.contact_differing, r.contact_fingers / 100) << r.first_contact_diff;
+    EXPECT_LE(quantile(r.tracked_m, 0.99), 3e-3);
+    // Contact points where some fingers touch (a run's records in step may all be in free space).
+    if (r.point_m.size() >= 50) {
+      EXPECT_LE(quantile(r.point_m, 0.5), 1e-3);
+      EXPECT_LE(quantile(r.point_m, 0.99), 10e-3);
+    }
+  }
 
   // 3. The bag on DDS at twice its speed: hapticd-echo sees the recorded glove records (seq and
   // raw counts) in their order, and a subscriber of the test's own the recorded hand states.

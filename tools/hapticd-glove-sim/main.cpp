@@ -79,7 +79,7 @@ hapticd::sim::RawRecording bag_recording(const std::string& dir, int sensor_coun
 
 int main(int argc, char** argv) {
   CLI::App app{"Simulated CyberGlove: serves the binary protocol on a pty or as a TCP client"};
-  bool pty = false, left = false, cg3 = false;
+  bool pty = false, left = false, cg3 = false, keep_time = false;
   std::string link, motion = "random", host = "127.0.0.1", write_calibration;
   int realtime_priority = 0;
   int tcp_port = 0, sensors = 22;
@@ -96,6 +96,10 @@ int main(int argc, char** argv) {
   app.add_option("--motion", motion,
                  "random | still | poses:FILE | script:FILE | csv:FILE | raw:FILE.csv (recorded "
                  "raw counts served exactly) | bag:DIR (a bag's glove_raw records)");
+  app.add_flag("--keep-time", keep_time,
+               "raw:/bag: motion: a host's reconnect does not shift the recording's time (the "
+               "records due while it was away are not served), so the replay stays in step with a "
+               "wrist the sim force plug-in replays by the clock (motion=bag:DIR)");
   app.add_option("--seed", seed, "seed of the sensor model, noise and motion");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until quit/SIGTERM)");
   app.add_option("--realtime-priority", realtime_priority,
@@ -112,6 +116,7 @@ int main(int argc, char** argv) {
     cfg.cg3 = cg3;
     cfg.seed = seed;
     cfg.realtime_priority = realtime_priority;
+    cfg.raw_keep_time = keep_time;
     std::unique_ptr<hapticd::sim::SimGloveServer> server_ptr;
     if (motion.starts_with("raw:")) {
       server_ptr = std::make_unique<hapticd::sim::SimGloveServer>(

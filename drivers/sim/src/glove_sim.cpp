@@ -224,8 +224,16 @@ void GloveProtocolSim::start_stream(std::uint64_t now_ns) noexcept {
     // gap (say the recording daemon's own reconnect) is served as the gap it was. Untimed
     // records go on from raw_index_ at the rate's period. (Unsigned arithmetic: the shifted start
     // may wrap; raw_due_ns adds the offset back.)
-    const std::uint64_t offset_ns = raw_due_ns(raw_index_) - raw_start_ns_;
-    raw_start_ns_ = next_ns_ - offset_ns;
+    if (cfg_.raw_keep_time && raw_started_) {
+      // raw_keep_time: the recording's time goes on; what fell due while the host was away is
+      // not served (as records due during a stall are lost).
+      while (raw_due_ns(raw_index_) < next_ns_)
+        ++raw_index_;
+    } else {
+      const std::uint64_t offset_ns = raw_due_ns(raw_index_) - raw_start_ns_;
+      raw_start_ns_ = next_ns_ - offset_ns;
+    }
+    raw_started_ = true;
   }
 }
 

@@ -27,6 +27,11 @@ struct GloveSimConfig {
   /// machine is busy, which the daemon rightly reads as glove stalls. Best effort: refused
   /// (not root) means normal scheduling. Tests and the soak use 60, below the daemon's threads.
   int realtime_priority = 0;
+  /// Serving a timed RawRecording: a host's new stream (a reconnect's S) goes on with the
+  /// recording's time of the first stream instead of resuming at the next record not yet served:
+  /// the records due while the host was away are not served. Keeps the replay in step with one
+  /// served by the clock (the sim force plug-in's motion=bag: wrist).
+  bool raw_keep_time = false;
 };
 
 /// Protocol engine, independent of any fd: feed it the host's bytes and the time, it appends
@@ -84,6 +89,7 @@ class GloveProtocolSim {
   std::shared_ptr<const RawRecording> raw_;
   std::uint64_t raw_index_ = 0;     // records of raw_ served (or lost to a stall), not wrapped
   std::uint64_t raw_start_ns_ = 0;  // when raw_index_ 0 was (or would have been) due
+  bool raw_started_ = false;        // a stream of raw_ was started (raw_start_ns_ is set)
   [[nodiscard]] std::uint64_t raw_due_ns(std::uint64_t index) const noexcept;
   void start_stream(std::uint64_t now_ns) noexcept;  // S / 1S
   GloveSensorModel model_;
