@@ -110,6 +110,7 @@ class RecordedWrist {
       throw std::runtime_error("plugin_config motion=bag:" + dir +
                                ": the bag holds no /hapticd/hand_state message (no wrist pose)");
     }
+    poses_.reserve(poses.size());
     for (const auto& r : poses) {
       for (std::size_t i = 0; i < 3; ++i) {
         // The recorded poses were the tracked ones, inside the workspace (a small margin for

@@ -363,25 +363,25 @@ TEST(ForcePlugin, ABagTheSimPluginCannotServeIsRefusedNamingIt) {
   expect_has(t, "message id 1");
   expect_has(t, "ends inside a field");
 
-  const auto outside = tmp.path() / "outside";
-  {
-    bag::BagWriter w(outside, {bag::find_topic("hand_state")}, {});
-    ASSERT_TRUE(w.write(0, 1000, hand_state_cdr(1, 1000, {0, 0, 0}, q)));
-    ASSERT_TRUE(w.write(0, 2000, hand_state_cdr(2, 2000, {0, 0, 0.9}, q)));
+  // Bags of hand states whose wrist poses are given.
+  auto pose_bag = [&](const std::string& name,
+                      const std::vector<std::pair<Eigen::Vector3d, Eigen::Quaterniond>>& poses) {
+    const auto dir = tmp.path() / name;
+    bag::BagWriter w(dir, {bag::find_topic("hand_state")}, {});
+    std::uint64_t seq = 0;
+    for (const auto& [p, o] : poses) {
+      ++seq;
+      EXPECT_TRUE(
+          w.write(0, static_cast<std::int64_t>(1000 * seq), hand_state_cdr(seq, 1000 * seq, p, o)));
+    }
     w.close();
-  }
-  const std::string o = refused(outside);
+    return dir;
+  };
+  const std::string o = refused(pose_bag("outside", {{{0, 0, 0}, q}, {{0, 0, 0.9}, q}}));
   expect_has(o, "hand state seq 2: wrist position z = 0.900000 m is outside");
   expect_has(o, "cyberforce.ini's workspace");
-
-  const auto bad_q = tmp.path() / "bad-orientation";
-  {
-    bag::BagWriter w(bad_q, {bag::find_topic("hand_state")}, {});
-    ASSERT_TRUE(
-        w.write(0, 1000, hand_state_cdr(1, 1000, {0, 0, 0}, Eigen::Quaterniond(0, 0, 0, 0))));
-    w.close();
-  }
-  expect_has(refused(bad_q), "not a finite position and unit quaternion");
+  expect_has(refused(pose_bag("bad-orientation", {{{0, 0, 0}, Eigen::Quaterniond(0, 0, 0, 0)}})),
+             "not a finite position and unit quaternion");
 
   expect_has(refusal(config(wrist_plugin("sim", "plugin_config = motion=bag:\n"))),
              "motion=bag: names no folder");

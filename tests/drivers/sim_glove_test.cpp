@@ -437,9 +437,8 @@ std::vector<std::pair<hand::RawCounts, std::uint64_t>> ticked_records(sim::Glove
   return got;
 }
 
-TEST(GloveProtocolSim, ARestartedStreamResumesTheRawRecordingWhereItWas) {
-  // A host that reconnects (stop, then S again) gets the next record not yet served, one period
-  // after its S, and the rest at their spacing: nothing of the recording is skipped or repeated.
+/// Four raw records (every count 10, 11, 12, 13) at 0, 0.1, 0.2 and 0.3 s: a lap lasts 0.4 s.
+std::shared_ptr<sim::RawRecording> four_timed_records() {
   auto rec = std::make_shared<sim::RawRecording>();
   rec->sensor_count = 22;
   for (int k = 0; k < 4; ++k) {
@@ -447,18 +446,45 @@ TEST(GloveProtocolSim, ARestartedStreamResumesTheRawRecordingWhereItWas) {
     std::fill(r.begin(), r.begin() + 22, static_cast<std::uint16_t>(10 + k));
     rec->records.push_back(r);
   }
-  rec->times_s = {0.0, 0.1, 0.2, 0.3};  // a lap lasts 0.4 s
-  sim::GloveSimConfig cfg;
-  sim::GloveProtocolSim g(cfg, rec);
-  send(g, {'F', 0}, 0);  // filter off: the rate is the period's
-  const std::uint64_t t0 = 1'000'000'000;
-  const auto period = static_cast<std::uint64_t>(1e9 / g.rate_hz());
-  cg::Binary8Parser p({22, false, false});
-  auto served = [&](std::uint64_t from, std::uint64_t to, std::uint64_t origin) {
-    std::vector<std::pair<int, double>> got;  // first count, ms after origin
+  rec->times_s = {0.0, 0.1, 0.2, 0.3};
+  return rec;
+}
+
+/// A simulator serving four_timed_records() (filter off: the rate is the period's) and a parser
+/// of what it sends.
+struct TimedRawStream {
+  explicit TimedRawStream(bool keep_time) : g(config(keep_time), four_timed_records()) {
+    send(g, {'F', 0}, 0);
+    period = static_cast<std::uint64_t>(1e9 / g.rate_hz());
+  }
+  static sim::GloveSimConfig config(bool keep_time) {
+    sim::GloveSimConfig cfg;
+    cfg.raw_keep_time = keep_time;
+    return cfg;
+  }
+  /// The records served from `from` to `to` (ticked every ms): each one's first count and its
+  /// time in ms after `origin`.
+  std::vector<std::pair<int, double>> served(std::uint64_t from, std::uint64_t to,
+                                             std::uint64_t origin) {
+    std::vector<std::pair<int, double>> got;
     for (const auto& [raw, t] : ticked_records(g, p, from, to))
       got.emplace_back(raw[0], static_cast<double>(t - origin) * 1e-6);
     return got;
+  }
+  sim::GloveProtocolSim g;
+  cg::Binary8Parser p{{22, false, false}};
+  std::uint64_t period = 0;
+};
+
+TEST(GloveProtocolSim, ARestartedStreamResumesTheRawRecordingWhereItWas) {
+  // A host that reconnects (stop, then S again) gets the next record not yet served, one period
+  // after its S, and the rest at their spacing: nothing of the recording is skipped or repeated.
+  TimedRawStream st(false);
+  auto& g = st.g;
+  const std::uint64_t t0 = 1'000'000'000;
+  const auto period = st.period;
+  auto served = [&](std::uint64_t from, std::uint64_t to, std::uint64_t origin) {
+    return st.served(from, to, origin);
   };
   send(g, {'S'}, t0);
   auto a = served(t0, t0 + period + 150'000'000, t0 + period);
@@ -483,37 +509,19 @@ TEST(GloveProtocolSim, WithKeepTimeARestartedStreamGoesOnWithTheRecordingsTime) 
   // raw_keep_time (hapticd-glove-sim --keep-time): the host's new S does not shift the recording:
   // the records due while it was away are not served, the next is the one due by the first
   // stream's time.
-  auto rec = std::make_shared<sim::RawRecording>();
-  rec->sensor_count = 22;
-  for (int k = 0; k < 4; ++k) {
-    hand::RawCounts r{};
-    std::fill(r.begin(), r.begin() + 22, static_cast<std::uint16_t>(10 + k));
-    rec->records.push_back(r);
-  }
-  rec->times_s = {0.0, 0.1, 0.2, 0.3};  // a lap lasts 0.4 s
-  sim::GloveSimConfig cfg;
-  cfg.raw_keep_time = true;
-  sim::GloveProtocolSim g(cfg, rec);
-  send(g, {'F', 0}, 0);
+  TimedRawStream st(true);
+  auto& g = st.g;
   const std::uint64_t t0 = 1'000'000'000;
-  const auto period = static_cast<std::uint64_t>(1e9 / g.rate_hz());
-  cg::Binary8Parser p({22, false, false});
-  auto served = [&](std::uint64_t from, std::uint64_t to, std::uint64_t origin) {
-    std::vector<std::pair<int, double>> got;  // first count, ms after origin
-    for (const auto& [raw, t] : ticked_records(g, p, from, to))
-      got.emplace_back(raw[0], static_cast<double>(t - origin) * 1e-6);
-    return got;
-  };
+  const std::uint64_t start = t0 + st.period;  // the recording's first record
   send(g, {'S'}, t0);
-  const std::uint64_t start = t0 + period;  // the recording's first record
-  ASSERT_EQ(served(t0, start + 150'000'000, start).size(), 2u);
+  ASSERT_EQ(st.served(t0, start + 150'000'000, start).size(), 2u);
   send(g, {cg::kStop}, t0 + 500'000'000);
-  EXPECT_TRUE(served(t0 + 500'000'000, t0 + 2'000'000'000, t0).empty());
+  EXPECT_TRUE(st.served(t0 + 500'000'000, t0 + 2'000'000'000, t0).empty());
   // Again 2.05 s after the first S: 5 laps and 50 ms of the recording's time have passed since its
   // first record, so the next is record 1 of the sixth lap, due at start + 2.1 s.
   const std::uint64_t t1 = t0 + 2'050'000'000;
   send(g, {'S'}, t1);
-  const auto b = served(t1, start + 2'360'000'000, start);
+  const auto b = st.served(t1, start + 2'360'000'000, start);
   ASSERT_EQ(b.size(), 3u);
   const int expect_count[] = {11, 12, 13};
   const double expect_ms[] = {2100, 2200, 2300};

@@ -45,6 +45,14 @@ std::filesystem::path bag_database(const std::filesystem::path& dir) {
 
 std::vector<StoredMessage> read_topic(const std::filesystem::path& dir, std::string_view bag_name,
                                       std::string_view type, std::string_view hint) {
+  std::vector<StoredMessage> out;
+  for_each_message(dir, bag_name, type, hint, [&out](const StoredMessage& m) { out.push_back(m); });
+  return out;
+}
+
+void for_each_message(const std::filesystem::path& dir, std::string_view bag_name,
+                      std::string_view type, std::string_view hint,
+                      const std::function<void(const StoredMessage&)>& fn) {
   const std::filesystem::path file = bag_database(dir);
   sqlite3* raw_db = nullptr;
   // Read-write, so that sqlite can replay a write-ahead log a killed recorder left.
@@ -85,20 +93,22 @@ std::vector<StoredMessage> read_topic(const std::filesystem::path& dir, std::str
   auto msgs =
       prepare("SELECT id, timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp, id");
   sqlite3_bind_int64(msgs.get(), 1, id);
-  std::vector<StoredMessage> out;
+  StoredMessage m;  // its buffer reused from message to message
   for (int step = sqlite3_step(msgs.get()); step != SQLITE_DONE; step = sqlite3_step(msgs.get())) {
     if (step != SQLITE_ROW) {
       throw std::runtime_error(file.string() + ": read messages: " + sqlite3_errmsg(db.get()));
     }
-    StoredMessage m;
     m.id = sqlite3_column_int64(msgs.get(), 0);
     m.timestamp_ns = sqlite3_column_int64(msgs.get(), 1);
     const auto* data = static_cast<const std::uint8_t*>(sqlite3_column_blob(msgs.get(), 2));
     const auto n = static_cast<std::size_t>(sqlite3_column_bytes(msgs.get(), 2));
-    if (data != nullptr) m.data.assign(data, data + n);
-    out.push_back(std::move(m));
+    if (data != nullptr) {
+      m.data.assign(data, data + n);
+    } else {
+      m.data.clear();
+    }
+    fn(m);
   }
-  return out;
 }
 
 }  // namespace hapticd::daemon::bag

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -34,6 +35,12 @@ std::filesystem::path bag_database(const std::filesystem::path& dir);
 std::vector<StoredMessage> read_topic(const std::filesystem::path& dir, std::string_view bag_name,
                                       std::string_view type, std::string_view hint = {});
 
+/// read_topic's messages (its checks and order) handed to `fn` one at a time, none kept: what a
+/// long bag of large messages (hand states, 2 kB at 1 kHz) is read through.
+void for_each_message(const std::filesystem::path& dir, std::string_view bag_name,
+                      std::string_view type, std::string_view hint,
+                      const std::function<void(const StoredMessage&)>& fn);
+
 /// Every message of the topic `bag_name` (read_topic's checks), each turned into a record by
 /// `decode(const StoredMessage&)`; a message it throws on is an error naming the file and the
 /// message's row id.
@@ -41,17 +48,15 @@ template <class Decode>
 auto decode_topic(const std::filesystem::path& dir, std::string_view bag_name,
                   std::string_view type, std::string_view hint, Decode decode) {
   using Record = decltype(decode(std::declval<const StoredMessage&>()));
-  const auto messages = read_topic(dir, bag_name, type, hint);
   std::vector<Record> out;
-  out.reserve(messages.size());
-  for (const auto& m : messages) {
+  for_each_message(dir, bag_name, type, hint, [&](const StoredMessage& m) {
     try {
       out.push_back(decode(m));
     } catch (const std::exception& e) {
       throw std::runtime_error(bag_database(dir).string() + ": message id " + std::to_string(m.id) +
                                ": " + e.what());
     }
-  }
+  });
   return out;
 }
 
