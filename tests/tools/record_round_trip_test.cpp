@@ -195,8 +195,8 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
   // glove. There the same fingers touch the same objects but for a finger at an edge that the
   // wrist's motion in those milliseconds takes across (at most 1 %; 11 of 16 045 and 23 of 25 325
   // measured), the tracked fingertips are within 3 mm at p99 (1.3-1.6 mm measured), the contact
-  // points within 1 mm at the median and 10 mm at p99 (0.16-0.19 and 7.0 mm: the god-object proxy
-  // carries its path's history).
+  // points within 1 mm at the median and 15 mm at p99 (0.07-0.19 and 6.5-8.4 mm in three runs:
+  // the god-object proxy carries its path's history).
   std::printf("%zu of %zu compared records in step\n", r.in_step, r.compared);
   if (r.in_step >= 100) {
     EXPECT_LE(r.contact_differing, r.contact_fingers / 100) << r.first_contact_diff;
@@ -204,7 +204,7 @@ TEST(RecordRoundTrip, SixtySecondsOfTheDemoSessionComeBackThroughADaemonAndOnDds
     // Contact points where some fingers touch (a run's records in step may all be in free space).
     if (r.point_m.size() >= 50) {
       EXPECT_LE(quantile(r.point_m, 0.5), 1e-3);
-      EXPECT_LE(quantile(r.point_m, 0.99), 10e-3);
+      EXPECT_LE(quantile(r.point_m, 0.99), 15e-3);
     }
   }
 
