@@ -43,3 +43,13 @@ add_dependencies(hapticd hapticd-mesh-import)
 
 add_subdirectory(dds)
 add_subdirectory(bag)
+
+# The `sim` force-device plug-in (docs/FORCE_DEVICES.md): drivers_sim's CyberForce and CyberGrasp
+# behind the ABI, what hapticd-sim.ini loads; with motion=bag:DIR it serves a bag's recorded
+# wrist poses through daemon/bag's DDS-free reader. Built here, in the daemon module, because it
+# uses that reader (a module depends only on modules before it); hapticd_add_force_plugin and the
+# plug-ins' shared helpers (plugin_items.hpp) are force_control's.
+hapticd_add_force_plugin(NAME sim SOURCES plugins/sim_plugin.cpp
+  LIBS hapticd::drivers_sim hapticd::daemon_bag_read)
+target_include_directories(hapticd-force-sim PRIVATE ${PROJECT_SOURCE_DIR}/force_control/plugins)
+install(TARGETS hapticd-force-sim LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hapticd)

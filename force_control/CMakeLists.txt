@@ -35,12 +35,8 @@ function(hapticd_add_force_plugin)
   target_link_options(${target} PRIVATE -Wl,--exclude-libs,ALL)
 endfunction()
 
-# sim: drivers_sim's CyberForce and CyberGrasp behind the ABI (what hapticd-sim.ini loads); with
-# motion=bag:DIR it serves a bag's recorded wrist poses, read by the daemon module's DDS-free bag
-# reader (daemon/bag: a plug-in is loaded by the daemon, not a module library below it).
-hapticd_add_force_plugin(NAME sim SOURCES plugins/sim_plugin.cpp
-  LIBS hapticd::drivers_sim hapticd::daemon_bag_read)
-install(TARGETS hapticd-force-sim LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hapticd)
+# sim (the simulated CyberForce and CyberGrasp) is built by daemon/CMakeLists.txt: it serves a
+# recorded session's wrist poses with the daemon module's bag reader, which is after this module.
 
 # udp: the device is served by hapticd-force-bridge over the protocol of udp_protocol.hpp.
 hapticd_add_force_plugin(NAME udp SOURCES plugins/udp_plugin.cpp LIBS hapticd::force_control)
