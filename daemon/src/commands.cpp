@@ -24,16 +24,25 @@ dds::CommandResult calibration_refused(const char* command, const std::exception
 
 }  // namespace
 
-void Daemon::apply_calibration(const GloveConfig& glove) {
-  std::unique_ptr<SensorStage> stage = build_sensor_stage(glove, modules_.glove_sensor_count);
+void Daemon::apply_calibration(const GloveConfig& glove, std::size_t hand) {
+  const ModuleSet& m = hand == 0 || !modules_.other ? modules_ : *modules_.other;
+  std::unique_ptr<SensorStage> stage = build_sensor_stage(glove, m.glove_sensor_count);
   // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
-  for (int i = 0; i < 100 && !servo_->offer_sensor_stage(stage); ++i) {
+  for (int i = 0; i < 100 && !servo_->offer_sensor_stage(stage, hand); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   if (stage) throw std::runtime_error("the servo thread did not take the new calibration");
   calibrated_ = true;
   log_line(LogLevel::kNotice, "calibration %s handed to the servo thread",
            glove.calibration_file.c_str());
+}
+
+std::optional<dds::CommandResult> Daemon::refused_with_two_hands(const char* command) const {
+  if (cfg_.hands.empty()) return std::nullopt;
+  return dds::CommandResult::failure(
+      std::string(command) +
+      ": not with two hands yet (the command does not name the hand it acts on, or would change "
+      "one hand's touch world alone; docs/DDS.md, \"Two hands\")");
 }
 
 dds::CommandResult Daemon::status() {
@@ -108,13 +117,19 @@ dds::CommandResult Daemon::reload_calibration() {
   }
   try {
     apply_calibration(cfg_.glove);
+    if (!cfg_.hands.empty()) apply_calibration(cfg_.hands[1].glove, 1);
   } catch (const std::exception& e) {
     return calibration_refused("reload_calibration", e);
+  }
+  if (!cfg_.hands.empty()) {
+    return dds::CommandResult::success("calibrations reloaded: " + cfg_.glove.calibration_file +
+                                       ", " + cfg_.hands[1].glove.calibration_file);
   }
   return dds::CommandResult::success("calibration reloaded: " + cfg_.glove.calibration_file);
 }
 
 dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
+  if (auto refused = refused_with_two_hands("set_calibration_file")) return *refused;
   if (cfg_.glove.transport == GloveTransport::kNone) {
     return dds::CommandResult::failure("no glove configured");
   }
@@ -124,6 +139,7 @@ dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
 }
 
 dds::CommandResult Daemon::set_calibration(const std::string& text) {
+  if (auto refused = refused_with_two_hands("set_calibration")) return *refused;
   if (cfg_.glove.transport == GloveTransport::kNone) {
     return dds::CommandResult::failure("no glove configured");
   }
@@ -158,6 +174,7 @@ dds::CommandResult Daemon::set_calibration(const std::string& text) {
 }
 
 dds::CommandResult Daemon::load_scene(const std::string& path) {
+  if (auto refused = refused_with_two_hands("load_scene")) return *refused;
   const std::string file = std::filesystem::absolute(path).lexically_normal().string();
   std::unique_ptr<TouchStage> stage;
   SharedScene loaded;
@@ -229,6 +246,7 @@ dds::CommandResult Daemon::show_view(const collision::SceneView& view, const std
 }
 
 dds::CommandResult Daemon::set_detail(std::uint32_t level, const std::string& object) {
+  if (auto refused = refused_with_two_hands("set_detail")) return *refused;
   if (!modules_.scene) return dds::CommandResult::failure("set_detail: no scene loaded");
   const collision::Scene& scene = *modules_.scene;
   collision::SceneView view = view_;
@@ -264,6 +282,7 @@ dds::CommandResult Daemon::set_detail(std::uint32_t level, const std::string& ob
 }
 
 dds::CommandResult Daemon::set_scale(double factor) {
+  if (auto refused = refused_with_two_hands("set_scale")) return *refused;
   if (!modules_.scene) return dds::CommandResult::failure("set_scale: no scene loaded");
   // About the point the hand explores; without a hand, the middle of the scene as shown.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -297,6 +316,7 @@ dds::CommandResult Daemon::set_forces_enabled(bool enabled) {
 }
 
 dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms) {
+  if (auto refused = refused_with_two_hands("sim_fault")) return *refused;
   const auto& inject = device == "wrist" ? modules_.wrist_sim_fault : modules_.fingers_sim_fault;
   if (!inject) {
     return dds::CommandResult::failure("sim_fault " + device + ": the " + device +

@@ -5,6 +5,7 @@
 #include <sys/signalfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -30,12 +31,27 @@ void Daemon::start_threads() {
              "glove only: no force device configured (wrist.kind = none, fingers.kind = none): "
              "hand state, no forces");
   }
-  // The hand for RViz (rt/robot_description, TF) when there is a hand to pose.
-  RobotModel robot;
-  if (cfg_.glove.transport != GloveTransport::kNone)
-    robot = robot_model(cfg_.hand, cfg_.glove.side);
-  dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority,
-                                     std::move(robot.links), std::move(robot.urdf));
+  if (cfg_.hands.empty()) {
+    // The hand for RViz (rt/robot_description, TF) when there is a hand to pose.
+    RobotModel robot;
+    if (cfg_.glove.transport != GloveTransport::kNone)
+      robot = robot_model(cfg_.hand, cfg_.glove.side);
+    dds_ = std::make_unique<DdsBridge>(cfg_.dds, joint_names(), cfg_.realtime.publisher_priority,
+                                       std::move(robot.links), std::move(robot.urdf));
+  } else {
+    // Two hands: each hand's topics keyed by its side, its joints named by it (rh_, lh_).
+    std::array<HandTopics, 2> topics;
+    for (std::size_t i = 0; i < topics.size(); ++i) {
+      topics[i].side = cfg_.hands[i].side;
+      topics[i].joint_names = joint_names(cfg_.hands[i].side);
+    }
+    dds_ = std::make_unique<DdsBridge>(cfg_.dds, topics, cfg_.realtime.publisher_priority);
+    other_ = std::make_unique<OtherHand>();
+    log_line(LogLevel::kInfo, "two hands: %s and %s in one servo loop (force.fault_zeroes = %s)",
+             std::string(hand::side_name(cfg_.hands[0].side)).c_str(),
+             std::string(hand::side_name(cfg_.hands[1].side)).c_str(),
+             std::string(to_string(cfg_.force.fault_zeroes)).c_str());
+  }
   if (cfg_.record.enabled) {
     // Its readers before anything is published: the bag holds the session from its first sample.
     recorder_ = std::make_unique<SelfRecorder>(cfg_.record, dds_->participant());
@@ -45,26 +61,45 @@ void Daemon::start_threads() {
                                scene_in_force_.empty()
                                    ? std::string()
                                    : std::filesystem::absolute(scene_in_force_).string()));
-  ServoStages stages;
-  stages.sink = dds_.get();
-  if (cfg_.glove.transport != GloveTransport::kNone) {
-    try {
-      stages.sensor = build_sensor_stage(cfg_.glove, modules_.glove_sensor_count);
-      calibrated_ = stages.sensor != nullptr;
-      if (!calibrated_) log_line(LogLevel::kWarning, "no calibration module: hand uncalibrated");
-    } catch (const std::exception& e) {
-      // No calibration yet (a new glove): run uncalibrated, no force, until one is loaded.
-      log_line(LogLevel::kError, "calibration: %s: hand uncalibrated until a reload", e.what());
+  // One hand's stages from its modules (the hand's glove config for its calibration).
+  const auto stages_of = [](ModuleSet& m, const GloveConfig& glove, StateSink* sink) {
+    ServoStages stages;
+    stages.sink = sink;
+    if (glove.transport != GloveTransport::kNone) {
+      try {
+        stages.sensor = build_sensor_stage(glove, m.glove_sensor_count);
+        if (!stages.sensor)
+          log_line(LogLevel::kWarning, "no calibration module: hand uncalibrated");
+      } catch (const std::exception& e) {
+        // No calibration yet (a new glove): run uncalibrated, no force, until one is loaded.
+        log_line(LogLevel::kError, "calibration: %s: hand uncalibrated until a reload", e.what());
+      }
     }
-  }
-  stages.hand = std::move(modules_.hand);
-  stages.touch = std::move(modules_.touch);
-  stages.force = std::move(modules_.force);
-  stages.wrist = modules_.wrist.get();
-  stages.fingers = modules_.fingers.get();
+    stages.hand = std::move(m.hand);
+    stages.touch = std::move(m.touch);
+    stages.force = std::move(m.force);
+    stages.wrist = m.wrist.get();
+    stages.fingers = m.fingers.get();
+    return stages;
+  };
+  ServoStages stages = stages_of(modules_, cfg_.glove, dds_.get());
+  calibrated_ = stages.sensor != nullptr;
   const auto period_ns = static_cast<std::uint64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
-  servo_ = std::make_unique<Servo>(std::move(stages), glove_buffer_,
-                                   params_from(cfg_, modules_.fault_ramp_s), period_ns);
+  if (!other_) {
+    servo_ = std::make_unique<Servo>(std::move(stages), glove_buffer_,
+                                     params_from(cfg_, modules_.fault_ramp_s), period_ns);
+  } else {
+    // Both hands in the one loop, each its own glove buffer; the tick's hard stop is the
+    // shorter of the two force stages' fault ramps (the same settings file for both as shipped).
+    std::array<ServoHand, 2> hands;
+    hands[0].stages = std::move(stages);
+    hands[0].glove = &glove_buffer_;
+    hands[1].stages = stages_of(*modules_.other, cfg_.hands[1].glove, dds_->second_hand());
+    hands[1].glove = &other_->glove_buffer;
+    const double ramp_s = std::min(modules_.fault_ramp_s, modules_.other->fault_ramp_s);
+    servo_ = std::make_unique<Servo>(std::move(hands), cfg_.force.fault_zeroes,
+                                     params_from(cfg_, ramp_s), period_ns);
+  }
   if (cfg_.force.enable_on_start) servo_->request_forces(true);
 
   // The servo thread applies its own real-time set-up, then reports back before looping.
@@ -116,6 +151,21 @@ void Daemon::start_threads() {
       log_line(LogLevel::kWarning, "acquisition thread: %s (policy ignore)", refused.c_str());
     }
   }
+  if (other_ && modules_.other->glove) {
+    other_->acquisition = std::make_unique<Acquisition>(
+        std::move(modules_.other->glove), other_->glove_buffer,
+        static_cast<std::int64_t>(cfg_.hands[1].glove.read_timeout_ms) * 1'000'000,
+        dds_->second_hand());
+    const auto refused = other_->acquisition->start(cfg_.realtime.acquisition_priority);
+    if (!refused.empty()) {
+      if (cfg_.realtime.policy == RtPolicy::kEnforce) {
+        throw std::runtime_error("acquisition thread (second hand): " + refused +
+                                 " (realtime.policy = enforce)");
+      }
+      log_line(LogLevel::kWarning, "acquisition thread (second hand): %s (policy ignore)",
+               refused.c_str());
+    }
+  }
 }
 
 void Daemon::stop_threads() {
@@ -125,6 +175,7 @@ void Daemon::stop_threads() {
   if (servo_thread_.joinable()) servo_thread_.join();
   if (servo_) servo_->zero_outputs();
   if (acquisition_) acquisition_->stop();
+  if (other_ && other_->acquisition) other_->acquisition->stop();
   commands_.reset();
   if (dds_) {
     if (servo_) publish_faults();  // the episodes the loop timed before it stopped
@@ -135,6 +186,10 @@ void Daemon::stop_threads() {
   if (recorder_) recorder_->stop();
   if (modules_.wrist) modules_.wrist->close();
   if (modules_.fingers) modules_.fingers->close();
+  if (modules_.other) {
+    if (modules_.other->wrist) modules_.other->wrist->close();
+    if (modules_.other->fingers) modules_.other->fingers->close();
+  }
   if (servo_) {
     servo_->log().drain();
     servo_->collect_retired();
@@ -154,11 +209,19 @@ void Daemon::control_loop(int sfd) {
     servo_->collect_retired();
     publish_faults();
     (void)servo_->status(status_);
+    bool other_changed = false;
+    if (other_) {
+      (void)servo_->status(other_->status, 1);
+      other_changed = other_->status.stale != other_->published.stale ||
+                      other_->status.calibrated != other_->published.calibrated;
+    }
     if (!status_published_ || status_.stale != published_.stale ||
         status_.calibrated != published_.calibrated ||
-        status_.forces_enabled != published_.forces_enabled ||
+        status_.forces_enabled != published_.forces_enabled || other_changed ||
         cfg_.glove.calibration_file != published_calibration_file_) {
-      publish_status(status_.stale ? "stale" : "running");
+      // Two hands: stale while either hand is (docs/DDS.md, "Two hands").
+      const bool stale = status_.stale || (other_ && other_->status.stale);
+      publish_status(stale ? "stale" : "running");
     }
     const std::uint64_t now = monotonic_ns();
     feed_watchdog(now);

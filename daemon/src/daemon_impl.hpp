@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -35,13 +36,27 @@ inline ServoParams params_from(const DaemonConfig& cfg, double fault_ramp_s) {
   return p;
 }
 
+/// A two-hand configuration with its first hand ([hand.right]) also in glove, hand, wrist and
+/// fingers, which the control thread's one-hand paths (status, calibration, diagnostics) read;
+/// a one-hand configuration as it is.
+inline DaemonConfig with_first_hand(DaemonConfig cfg) {
+  if (cfg.hands.empty()) return cfg;
+  const auto& u = cfg.hands[0];
+  cfg.glove = u.glove;
+  cfg.hand = u.hand;
+  cfg.wrist = u.wrist;
+  cfg.fingers = u.fingers;
+  return cfg;
+}
+
 /// "absent", "connecting", "ok", "error".
 const char* health_name(DeviceHealth h);
 
 class Daemon final : public dds::CommandHandler {
  public:
   explicit Daemon(RunOptions opts)
-      : opts_(std::move(opts)), cfg_(load_config(opts_.config_path, opts_.overrides)) {
+      : opts_(std::move(opts)),
+        cfg_(with_first_hand(load_config(opts_.config_path, opts_.overrides))) {
     set_log_level(cfg_.log.level);
   }
 
@@ -55,7 +70,11 @@ class Daemon final : public dds::CommandHandler {
   /// once SIGTERM or SIGINT is pending, so that the job is abandoned and the daemon stops in time.
   bool keep_alive() noexcept;
   void reload();
-  void apply_calibration(const GloveConfig& glove);
+  /// The calibration of `glove` to the servo's hand `hand` (0 with one hand).
+  void apply_calibration(const GloveConfig& glove, std::size_t hand = 0);
+  /// Two hands: the reply refusing `command`, which acts on one hand and does not name it yet
+  /// (docs/DDS.md, "Two hands"); nullopt with one hand.
+  [[nodiscard]] std::optional<dds::CommandResult> refused_with_two_hands(const char* command) const;
   /// apply_calibration(glove) and, once it is in force, its file recorded in cfg_: the reply of
   /// `command` (refused, with the calibration in force kept, when it does not apply).
   dds::CommandResult put_in_force(const GloveConfig& glove, const char* command);
@@ -125,6 +144,16 @@ class Daemon final : public dds::CommandHandler {
   bool status_published_ = false;
   std::uint64_t watchdog_ticks_ = 0;
   ServoStatus status_{};
+  /// Two hands: the second hand's (cfg_.hands[1]) glove buffer, acquisition and status; its
+  /// modules are modules_.other. Null with one hand.
+  struct OtherHand {
+    TripleBuffer<GloveInput> glove_buffer;
+    std::unique_ptr<Acquisition> acquisition;
+    ServoStatus status{};
+    ServoStatus published{};
+    std::string glove_error;  ///< its glove's last failure as last logged
+  };
+  std::unique_ptr<OtherHand> other_;
 };
 
 }  // namespace hapticd::daemon::detail

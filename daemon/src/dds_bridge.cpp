@@ -186,8 +186,9 @@ std::string insecure_network_refusal(const DdsConfig& cfg) {
          "(config/dds/cyclonedds-loopback.xml), or set dds.allow_insecure_network = true";
 }
 
-DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
-                     int publisher_priority, hand::HandLinks links, std::string urdf) {
+namespace {
+
+dds::ParticipantConfig participant_config(const DdsConfig& cfg) {
   dds::ParticipantConfig pc;
   pc.domain_id = cfg.domain_id;
   pc.config = cfg.config_file;
@@ -197,29 +198,21 @@ DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointC
   } else if (const std::string refusal = insecure_network_refusal(cfg); !refusal.empty()) {
     throw dds::DdsError(refusal);
   }
-  participant_ = std::make_unique<dds::Participant>(pc);
+  return pc;
+}
+
+dds::PublisherConfig publisher_config(const DdsConfig& cfg,
+                                      const std::array<std::string, kJointCount>& joint_names,
+                                      int publisher_priority) {
   dds::PublisherConfig pub;
   std::copy(joint_names.begin(), joint_names.end(), pub.joint_names.begin());
   pub.ros_mirrors = cfg.ros2_mirrors;
   pub.sched_fifo_priority = publisher_priority;
-  pub.hand_links = std::move(links);
-  pub.robot_description = std::move(urdf);
-  publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(pub));
+  return pub;
 }
 
-DdsBridge::~DdsBridge() {
-  if (publisher_) publisher_->stop();
-}
-
-void DdsBridge::push(const HandStateRecord& state) noexcept {
-  to_samples(state, hand_, force_, contacts_);
-  (void)publisher_->try_publish(hand_);
-  (void)publisher_->try_publish(force_);
-  (void)publisher_->try_publish(contacts_);
-}
-
-void DdsBridge::push(const GloveInput& in) noexcept {
-  dds::GloveRawSample g{};
+void glove_sample(const GloveInput& in, dds::GloveRawSample& g) noexcept {
+  g = {};
   g.seq = in.seq;
   g.sample_time_ns = in.host_time_ns;
   g.sensor_count = in.sensor_count;
@@ -230,7 +223,61 @@ void DdsBridge::push(const GloveInput& in) noexcept {
   g.dropped_frames = in.dropped_frames;
   g.resyncs = in.resyncs;
   g.reconnects = in.reconnects;
+}
+
+}  // namespace
+
+DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
+                     int publisher_priority, hand::HandLinks links, std::string urdf) {
+  participant_ = std::make_unique<dds::Participant>(participant_config(cfg));
+  dds::PublisherConfig pub = publisher_config(cfg, joint_names, publisher_priority);
+  pub.hand_links = std::move(links);
+  pub.robot_description = std::move(urdf);
+  publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(pub));
+}
+
+DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<HandTopics, 2>& hands,
+                     int publisher_priority) {
+  participant_ = std::make_unique<dds::Participant>(participant_config(cfg));
+  dds::PublisherConfig first = publisher_config(cfg, hands[0].joint_names, publisher_priority);
+  first.side = hand::side_name(hands[0].side);
+  publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(first));
+  dds::PublisherConfig second = publisher_config(cfg, hands[1].joint_names, publisher_priority);
+  second.side = hand::side_name(hands[1].side);
+  second.shared_topics = false;
+  second_publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(second));
+  second_ = std::make_unique<HandSink>(*second_publisher_);
+}
+
+DdsBridge::~DdsBridge() {
+  if (publisher_) publisher_->stop();
+  if (second_publisher_) second_publisher_->stop();
+}
+
+void DdsBridge::push(const HandStateRecord& state) noexcept {
+  to_samples(state, hand_, force_, contacts_);
+  (void)publisher_->try_publish(hand_);
+  (void)publisher_->try_publish(force_);
+  (void)publisher_->try_publish(contacts_);
+}
+
+void DdsBridge::push(const GloveInput& in) noexcept {
+  dds::GloveRawSample g;
+  glove_sample(in, g);
   (void)publisher_->try_publish(g);
+}
+
+void HandSink::push(const HandStateRecord& state) noexcept {
+  to_samples(state, hand_, force_, contacts_);
+  (void)publisher_.try_publish(hand_);
+  (void)publisher_.try_publish(force_);
+  (void)publisher_.try_publish(contacts_);
+}
+
+void HandSink::push(const GloveInput& in) noexcept {
+  dds::GloveRawSample g;
+  glove_sample(in, g);
+  (void)publisher_.try_publish(g);
 }
 
 }  // namespace hapticd::daemon

@@ -11,6 +11,7 @@
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/publisher.hpp"
+#include "hapticd/hand_model/side.hpp"
 #include "loop_stats.hpp"
 #include "rt.hpp"
 
@@ -41,6 +42,28 @@ dds::LoopDiagnosticsSample make_diagnostics(const LoopStats& stats, const RtGran
                                             std::uint64_t window_ticks,
                                             std::uint64_t window_overruns);
 
+/// One hand's topics of a two-hand daemon: its side keys them (dds::side_topic), its joint names
+/// carry its prefix (rh_, lh_).
+struct HandTopics {
+  hand::Side side = hand::Side::kRight;
+  std::array<std::string, kJointCount> joint_names;
+};
+
+/// The second hand's sink of a two-hand daemon: its hand states and glove records onto its own
+/// publisher (its side-keyed topics). Servo and acquisition threads, never blocking.
+class HandSink final : public StateSink, public RawSink {
+ public:
+  explicit HandSink(dds::Publisher& publisher) : publisher_(publisher) {}
+  void push(const HandStateRecord& state) noexcept override;
+  void push(const GloveInput& in) noexcept override;
+
+ private:
+  dds::Publisher& publisher_;
+  dds::HandStateSample hand_{};
+  dds::ForceCommandSample force_{};
+  dds::ContactsSample contacts_{};
+};
+
 class DdsBridge final : public StateSink, public RawSink {
  public:
   /// Joins the domain and creates the writers (throws DdsError / std::runtime_error).
@@ -48,11 +71,27 @@ class DdsBridge final : public StateSink, public RawSink {
   /// robot: the hand's links and URDF for rt/robot_description and TF (none: no links).
   DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
             int publisher_priority, hand::HandLinks links = {}, std::string urdf = {});
+  /// A two-hand daemon: each hand's per-hand topics keyed by its side (this object is the first
+  /// hand's sink and has the shared topics; second_hand() the second's), no robot description
+  /// or TF (one URDF per hand with prefixed frames is not built yet: docs/DDS.md, "Two hands").
+  DdsBridge(const DdsConfig& cfg, const std::array<HandTopics, 2>& hands, int publisher_priority);
   ~DdsBridge() override;
 
-  /// Starts the publisher thread; returns what real-time request was refused, or "".
-  std::string start() { return publisher_->start(); }
-  void stop() { publisher_->stop(); }
+  /// Starts the publisher threads; returns what real-time request was refused, or "".
+  std::string start() {
+    std::string refused = publisher_->start();
+    if (second_publisher_) {
+      const std::string r = second_publisher_->start();
+      if (refused.empty()) refused = r;
+    }
+    return refused;
+  }
+  void stop() {
+    publisher_->stop();
+    if (second_publisher_) second_publisher_->stop();
+  }
+  /// The second hand's sink (null with one hand).
+  [[nodiscard]] HandSink* second_hand() noexcept { return second_.get(); }
 
   /// Servo thread.
   void push(const HandStateRecord& state) noexcept override;
@@ -70,6 +109,8 @@ class DdsBridge final : public StateSink, public RawSink {
  private:
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::Publisher> publisher_;
+  std::unique_ptr<dds::Publisher> second_publisher_;  ///< two hands: the second hand's topics
+  std::unique_ptr<HandSink> second_;
   // Servo-thread scratch (filled in place: no allocation, little stack).
   dds::HandStateSample hand_{};
   dds::ForceCommandSample force_{};

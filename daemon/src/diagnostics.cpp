@@ -59,11 +59,12 @@ void Daemon::publish_status(const char* state) {
   dds::DaemonStatus ds;
   ds.state = state;
   ds.version = HAPTICD_VERSION;  // the CMake project's version
-  ds.calibrated = status_.calibrated;
+  // Two hands: calibrated when both are, stale while either is (docs/DDS.md, "Two hands").
+  ds.calibrated = status_.calibrated && (!other_ || other_->status.calibrated);
   ds.calibration_file = cfg_.glove.calibration_file;
   ds.scene_file = scene_in_force_;
   ds.forces_enabled = status_.forces_enabled;
-  ds.stale = status_.stale;
+  ds.stale = status_.stale || (other_ && other_->status.stale);
   ds.glove_sensor_count = modules_.glove_sensor_count;
   ds.uptime_ns = monotonic_ns() - start_ns_;
   ds.glove_hand = glove_id_.hand;
@@ -72,6 +73,7 @@ void Daemon::publish_status(const char* state) {
   ds.announcement = announcement_;
   if (!dds_->publish_status(ds)) log_line(LogLevel::kWarning, "status: DDS write failed");
   published_ = status_;
+  if (other_) other_->published = other_->status;
   published_calibration_file_ = cfg_.glove.calibration_file;
   status_published_ = true;
 }
@@ -127,6 +129,27 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
   if (modules_.fingers) {
     if (const std::string r = modules_.fingers->take_report(); !r.empty()) {
       log_line(LogLevel::kWarning, "%s", r.c_str());
+    }
+  }
+  if (other_) {
+    // The second hand's glove failures, once per new reason, naming its side.
+    if (other_->acquisition) {
+      std::string why = other_->acquisition->glove_error();
+      if (why != other_->glove_error) {
+        if (!why.empty()) {
+          log_line(LogLevel::kWarning, "glove (%s hand): %s",
+                   std::string(hand::side_name(cfg_.hands[1].side)).c_str(), why.c_str());
+        }
+        other_->glove_error = std::move(why);
+      }
+    }
+    if (modules_.other->wrist) {
+      if (const std::string r = modules_.other->wrist->take_report(); !r.empty())
+        log_line(LogLevel::kWarning, "%s", r.c_str());
+    }
+    if (modules_.other->fingers) {
+      if (const std::string r = modules_.other->fingers->take_report(); !r.empty())
+        log_line(LogLevel::kWarning, "%s", r.c_str());
     }
   }
   const auto& st = servo_->stats();

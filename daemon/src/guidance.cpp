@@ -36,6 +36,7 @@ bool Daemon::hand_over_guidance(std::unique_ptr<force::Guidance>& g) {
 }
 
 dds::CommandResult Daemon::guide(const std::string& path, double stiffness_n_per_m, double pull_n) {
+  if (auto refused = refused_with_two_hands("guide")) return *refused;
   if (path.empty()) {  // guide off
     if (guide_file_ == nullptr || !guide_file_->on) {
       return dds::CommandResult::success("guidance is already off");

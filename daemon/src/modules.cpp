@@ -143,6 +143,10 @@ class CollisionTouch final : public TouchStage {
  public:
   CollisionTouch(SharedScene scene, const collision::SceneView& view)
       : scene_(std::move(scene)), view_(view), world_(collision::scene_at(*scene_, view_)) {}
+  /// Over a touch scene another hand's stage shares (the view of `scene` it was built from).
+  CollisionTouch(SharedScene scene, const collision::SceneView& view,
+                 std::shared_ptr<const collision::TouchScene> touch_scene)
+      : scene_(std::move(scene)), view_(view), world_(std::move(touch_scene)) {}
   void update(const HandOutput& hand, TouchOutput& out) noexcept override {
     collision::hand_input_from_pose(hand.pose, in_);
     if (!primed_) {
@@ -309,10 +313,6 @@ void check_device_kinds(const DaemonConfig& cfg) {
   }
 }
 
-namespace {
-
-/// One hand of a two-hand configuration as a one-hand configuration (its glove, model and devices
-/// in glove, hand, wrist and fingers), for the checks that read those.
 DaemonConfig one_hand_of(const DaemonConfig& cfg, const HandUnitConfig& unit) {
   DaemonConfig one = cfg;
   one.hands.clear();
@@ -323,26 +323,17 @@ DaemonConfig one_hand_of(const DaemonConfig& cfg, const HandUnitConfig& unit) {
   return one;
 }
 
+namespace {
 void check_one_hand(const DaemonConfig& cfg);
-
+ModuleSet build_hand(const DaemonConfig& cfg);
 }  // namespace
-
-void refuse_two_hands(const DaemonConfig& cfg) {
-  if (cfg.hands.empty()) return;
-  throw std::runtime_error(
-      cfg.source +
-      ": [hand.right] and [hand.left]: two hands configured, and this hapticd drives one (the "
-      "two-hand servo, issue 17, is not built yet); configure one hand in [glove] (glove.side), "
-      "[hand], [wrist] and [fingers]");
-}
 
 void check_modules(const DaemonConfig& cfg) {
   if (cfg.hands.empty()) {
     check_one_hand(cfg);
     return;
   }
-  // Each hand's parts as a one-hand start would load them, the hand named in the message; then
-  // the refusal a start would give.
+  // Each hand's parts as a one-hand start would load them, the hand named in the message.
   for (const auto& unit : cfg.hands) {
     try {
       check_one_hand(one_hand_of(cfg, unit));
@@ -351,7 +342,6 @@ void check_modules(const DaemonConfig& cfg) {
                                "]: " + e.what());
     }
   }
-  refuse_two_hands(cfg);
 }
 
 namespace {
@@ -380,7 +370,41 @@ void check_one_hand(const DaemonConfig& cfg) {
 }  // namespace
 
 ModuleSet build_modules(const DaemonConfig& cfg) {
-  refuse_two_hands(cfg);
+  if (cfg.hands.empty()) {
+    ModuleSet m = build_hand(cfg);
+    if (!cfg.touch.scene.empty()) {
+      m.scene = load_touch_scene(cfg.touch.scene, cfg.touch);
+      m.touch = build_touch_stage(m.scene, {});
+    }
+    return m;
+  }
+  // Two hands: each its own glove, model, controller and devices (built as a one-hand start
+  // builds them, the section named in an error); one scene, one TouchScene, a world per hand.
+  std::array<ModuleSet, 2> hands;
+  for (std::size_t i = 0; i < hands.size(); ++i) {
+    const auto& unit = cfg.hands[i];
+    try {
+      hands[i] = build_hand(one_hand_of(cfg, unit));
+    } catch (const std::exception& e) {
+      throw std::runtime_error("[hand." + std::string(hand::side_name(unit.side)) +
+                               "]: " + e.what());
+    }
+  }
+  if (!cfg.touch.scene.empty()) {
+    hands[0].scene = load_touch_scene(cfg.touch.scene, cfg.touch);
+    hands[1].scene = hands[0].scene;
+    auto touch = build_touch_stages_two_hands(hands[0].scene, {});
+    hands[0].touch = std::move(touch[0]);
+    hands[1].touch = std::move(touch[1]);
+  }
+  ModuleSet m = std::move(hands[0]);
+  m.other = std::make_unique<ModuleSet>(std::move(hands[1]));
+  return m;
+}
+
+namespace {
+
+ModuleSet build_hand(const DaemonConfig& cfg) {
   ModuleSet m;
   // Glove.
   if (cfg.glove.transport != GloveTransport::kNone) {
@@ -444,13 +468,10 @@ ModuleSet build_modules(const DaemonConfig& cfg) {
         force::limits_from_profiles(wp ? &*wp : nullptr, fp ? &*fp : nullptr, settings);
     m.force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
   }
-  // Touch.
-  if (!cfg.touch.scene.empty()) {
-    m.scene = load_touch_scene(cfg.touch.scene, cfg.touch);
-    m.touch = build_touch_stage(m.scene, {});
-  }
   return m;
 }
+
+}  // namespace
 
 SharedScene load_touch_scene(const std::string& scene_file, const TouchSceneConfig& touch,
                              std::function<bool()> while_waiting) {
@@ -470,6 +491,14 @@ SharedScene load_touch_scene(const std::string& scene_file, const TouchSceneConf
 std::unique_ptr<TouchStage> build_touch_stage(SharedScene scene, const collision::SceneView& view) {
   if (!scene) throw std::runtime_error("no scene loaded");
   return std::make_unique<CollisionTouch>(std::move(scene), view);
+}
+
+std::array<std::unique_ptr<TouchStage>, 2> build_touch_stages_two_hands(
+    SharedScene scene, const collision::SceneView& view) {
+  if (!scene) throw std::runtime_error("no scene loaded");
+  const auto touch_scene = collision::TouchScene::build(collision::scene_at(*scene, view));
+  return {std::make_unique<CollisionTouch>(scene, view, touch_scene),
+          std::make_unique<CollisionTouch>(scene, view, touch_scene)};
 }
 
 std::unique_ptr<TouchStage> build_touch_stage(const std::string& scene_file,
@@ -511,10 +540,10 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
   return std::make_unique<CalibrationStage>(std::move(cal), glove.deadband);
 }
 
-std::array<std::string, kJointCount> joint_names() {
+std::array<std::string, kJointCount> joint_names(hand::Side side) {
   std::array<std::string, kJointCount> names;
   for (std::size_t i = 0; i < kJointCount; ++i) {
-    names[i] = hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), hand::Side::kRight);
+    names[i] = hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), side);
   }
   return names;
 }

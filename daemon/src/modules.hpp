@@ -38,26 +38,30 @@ struct ModuleSet {
   /// device for the given time (ns), from any thread (the sim_fault command). The link recovers
   /// the device once the fault clears (force_plugin.cpp).
   std::function<void(std::uint64_t)> wrist_sim_fault, fingers_sim_fault;
+  /// Two hands: the second hand of DaemonConfig::hands (these fields are the first's): its glove,
+  /// model, force controller and devices, and a touch stage of its own over the same
+  /// collision::TouchScene as `touch` (one scene built once, a TouchWorld per hand); its `scene`
+  /// is this one's. Null with one hand.
+  std::unique_ptr<ModuleSet> other;
 };
+
+/// One hand of a two-hand configuration as a one-hand configuration (its glove, model and devices
+/// in glove, hand, wrist and fingers, `hands` empty): what each hand's modules are built from.
+DaemonConfig one_hand_of(const DaemonConfig& cfg, const HandUnitConfig& unit);
 
 /// What build_modules refuses before it opens anything: a device kind this build cannot drive
 /// (kind = hardware for the wrist or the fingers). Throws the message the start would; `hapticd
 /// --check` calls it so that a configuration it passes also starts.
 void check_device_kinds(const DaemonConfig& cfg);
 
-/// A two-hand configuration ([hand.right], [hand.left]) is read and checked, but this daemon's
-/// servo drives one hand: throws naming the file and the sections (build_modules and check_modules
-/// call it, so that --check and a start agree).
-void refuse_two_hands(const DaemonConfig& cfg);
-
 /// What `hapticd --check` resolves of the modules without opening a device or importing a mesh:
 /// check_device_kinds, then the glove profile, the constraints, the force-device profiles, the
 /// wrist motion and the force settings and limits, each loaded as build_modules loads it (same
-/// errors). Of a two-hand configuration, each hand's (the message names its section), then
-/// refuse_two_hands.
+/// errors). Of a two-hand configuration, each hand's (the message names its section).
 void check_modules(const DaemonConfig& cfg);
 
-/// Everything but the sensor stage (that one is rebuilt on every calibration reload).
+/// Everything but the sensor stage (that one is rebuilt on every calibration reload). Of a
+/// two-hand configuration, the first hand's in the fields and the second's in `other`.
 ModuleSet build_modules(const DaemonConfig& cfg);
 
 /// A calibration is for one hand (its `hand`): throws naming `origin`, the file's hand and where
@@ -89,8 +93,15 @@ SharedScene load_touch_scene(const std::string& scene_file, const TouchSceneConf
 /// level an object lacks or a scale out of range.
 std::unique_ptr<TouchStage> build_touch_stage(SharedScene scene, const collision::SceneView& view);
 
-/// Names of the hand's joints in model order on the wire (hand::ros_name), for the DDS messages.
-std::array<std::string, kJointCount> joint_names();
+/// Two hands' touch stages of `scene` as `view` shows it: one collision::TouchScene built here,
+/// a TouchWorld of its own for each hand over it (slow, allocates; never on the servo thread).
+std::array<std::unique_ptr<TouchStage>, 2> build_touch_stages_two_hands(
+    SharedScene scene, const collision::SceneView& view);
+
+/// Names of the hand's joints in model order on the wire (hand::ros_name), for the DDS messages:
+/// a one-hand daemon's are the right hand's (rh_) whatever glove.side says, as they always were;
+/// a two-hand daemon names each hand's by its side (rh_, lh_).
+std::array<std::string, kJointCount> joint_names(hand::Side side = hand::Side::kRight);
 
 /// The hand the daemon poses (the [hand] size, right-handed) as a link tree and its URDF, joint
 /// limits from the constraint file's ranges: for rt/robot_description, rt/tf and rt/tf_static.

@@ -58,8 +58,8 @@ constexpr auto fingers_settings = [](auto& c) {
 constexpr auto hand_settings = [](auto& c) {
   return std::tie(c.hand.constraints_file, c.hand.length_m, c.hand.breadth_m, c.hand.project);
 };
-// A reload never changes how many hands the daemon drives (this build runs one: a two-hand file
-// is refused at start, modules.cpp refuse_two_hands).
+// A reload never changes how many hands the daemon drives (one, or two: [hand.right] and
+// [hand.left]).
 constexpr auto hand_count = [](auto& c) { return std::make_tuple(c.hands.size()); };
 constexpr auto fault_zeroes = [](auto& c) { return std::tie(c.force.fault_zeroes); };
 constexpr auto touch_scene = [](auto& c) { return std::tie(c.touch.scene); };
@@ -105,7 +105,7 @@ void Daemon::reload() {
   log_line(LogLevel::kNotice, "SIGHUP: reloading %s", opts_.config_path.c_str());
   DaemonConfig next;
   try {
-    next = load_config(opts_.config_path, opts_.overrides);
+    next = with_first_hand(load_config(opts_.config_path, opts_.overrides));
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "reload refused, the configuration in force stays: %s", e.what());
     notifier_.status("running (reload failed)");
@@ -117,6 +117,8 @@ void Daemon::reload() {
   if (next.glove.transport != GloveTransport::kNone) {
     try {
       apply_calibration(next.glove);
+      // The second hand's too (a reload never changes the number of hands: restart-only).
+      if (!next.hands.empty() && !cfg_.hands.empty()) apply_calibration(next.hands[1].glove, 1);
     } catch (const std::exception& e) {
       log_line(LogLevel::kError, "reload refused, the calibration in force stays: %s", e.what());
       notifier_.status("running (reload failed)");

@@ -43,7 +43,7 @@ target_include_directories(daemon_dds_bridge_test PRIVATE ${PROJECT_SOURCE_DIR}/
 # The stage adapters of daemon/src/modules.cpp built from a configuration, without the servo.
 hapticd_add_test(NAME daemon_modules_test
   SOURCES modules_test.cpp
-  LIBS hapticd::daemon)
+  LIBS hapticd::daemon hapticd::test_support)
 target_include_directories(daemon_modules_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
 
 # The servo tick with the force stage build_modules() makes, on fakes and a clock of the test's

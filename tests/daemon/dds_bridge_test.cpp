@@ -1,7 +1,10 @@
 // The daemon's conversions into the DDS layer's samples.
 #include "dds_bridge.hpp"
 
+#include <dds/dds.h>
 #include <gtest/gtest.h>
+
+#include "hapticd/daemon/dds/topics.hpp"
 
 namespace hapticd::daemon {
 namespace {
@@ -134,3 +137,25 @@ TEST(DdsBridge, DiagnosticsRebinTheLoopHistograms) {
 
 }  // namespace
 }  // namespace hapticd::daemon
+
+// A two-hand daemon's per-hand topics: the side after "hapticd/", each with the QoS of the topic
+// it keys; a one-hand daemon's names as they are.
+TEST(DdsBridge, SideKeyedTopicsKeepTheirQos) {
+  using namespace hapticd::daemon::dds;
+  EXPECT_EQ(side_topic(kRosJointStatesTopic, "left"), "rt/hapticd/left/joint_states");
+  EXPECT_EQ(side_topic(kRosJointStatesTopic, "right"), "rt/hapticd/right/joint_states");
+  EXPECT_EQ(side_topic(kHandStateTopic, "left"), "hapticd/left/hand_state");
+  EXPECT_EQ(side_topic(kContactsTopic, "right"), "hapticd/right/contacts");
+  EXPECT_EQ(side_topic(kHandStateTopic, ""), "hapticd/hand_state");
+  EXPECT_THROW((void)side_topic("rt/tf", "left"), DdsError);
+  for (const auto base :
+       {kGloveRawTopic, kHandStateTopic, kForceCommandTopic, kContactsTopic, kRosJointStatesTopic,
+        kRosWristPoseTopic, kRosWristWrenchTopic, kRosMarkersTopic}) {
+    for (const char* side : {"left", "right"}) {
+      const Qos keyed = qos_for_topic(side_topic(base, side));
+      const Qos plain = qos_for_topic(base);
+      EXPECT_TRUE(dds_qos_equal(keyed.get(), plain.get())) << base << " " << side;
+    }
+  }
+  EXPECT_THROW((void)qos_for_topic("hapticd/left/no_such_topic"), DdsError);
+}

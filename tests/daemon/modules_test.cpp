@@ -13,6 +13,7 @@
 #include <sstream>
 #include <string>
 
+#include "ball_scene.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/config.hpp"
 
@@ -164,14 +165,12 @@ TEST(ModulesForce, CheckRefusesAProfileOfTheWrongKind) {
 }
 
 // A two-hand configuration: hapticd --check loads each hand's parts as a one-hand start would,
-// naming the hand's section in an error, and then refuses as the start does (this daemon drives
-// one hand); build_modules refuses before it opens anything.
-TEST(ModulesTwoHands, CheckLoadsEachHandThenRefusesAsTheStartDoes) {
+// naming the hand's section in an error, and build_modules builds both hands (each its glove,
+// model and devices; the second in `other`), an error there naming the hand's section too.
+TEST(ModulesTwoHands, CheckAndStartLoadEachHand) {
   const std::string hand =
       "glove.transport = tcp\nglove.profile = devices/cyberglove2-22.ini\n"
-      "constraints_file = hand/constraints.ini\n"
-      "wrist.kind = plugin\nwrist.plugin = sim\n"
-      "wrist.profile = devices/cyberforce.ini\n";
+      "constraints_file = hand/constraints.ini\n";
   const std::string text = "[force]\nsettings_file = force_control.ini\n[hand.right]\n" + hand +
                            "glove.port = 7000\nglove.calibration_file = r.ini\n[hand.left]\n" +
                            hand + "glove.port = 7001\nglove.calibration_file = l.ini\n";
@@ -188,20 +187,48 @@ TEST(ModulesTwoHands, CheckLoadsEachHandThenRefusesAsTheStartDoes) {
     return std::string("accepted");
   };
   const auto cfg = parse_config(text, "modules_test.ini", HAPTICD_CONFIG_DIR);
-  const std::string two =
-      "modules_test.ini: [hand.right] and [hand.left]: two hands configured, and this hapticd "
-      "drives one (the two-hand servo, issue 17, is not built yet); configure one hand in [glove] "
-      "(glove.side), [hand], [wrist] and [fingers]";
-  EXPECT_EQ(refused(cfg, true), two);
-  EXPECT_EQ(refused(cfg, false), two);
-  // The left hand's wrist profile is a finger device's: named with its hand before the refusal.
-  const auto bad =
-      parse_config(text.substr(0, text.rfind("devices/cyberforce.ini")) + "devices/cybergrasp.ini" +
-                       text.substr(text.rfind("devices/cyberforce.ini") + 22),
-                   "modules_test.ini", HAPTICD_CONFIG_DIR);
-  const std::string msg = refused(bad, true);
-  EXPECT_EQ(msg.rfind("[hand.left]: ", 0), 0u) << msg;
-  EXPECT_NE(msg.find("not a wrist device profile"), std::string::npos) << msg;
+  EXPECT_EQ(refused(cfg, true), "accepted");
+  const ModuleSet m = build_modules(cfg);
+  ASSERT_NE(m.other, nullptr);
+  EXPECT_NE(m.glove, nullptr);
+  EXPECT_NE(m.hand, nullptr);
+  EXPECT_NE(m.other->glove, nullptr);
+  EXPECT_NE(m.other->hand, nullptr);
+  EXPECT_EQ(m.other->other, nullptr);
+  EXPECT_EQ(m.other->glove_sensor_count, 22);
+  // A one-hand configuration builds one hand.
+  const auto one = parse_config(
+      "[glove]\ntransport = tcp\nport = 7000\nprofile = "
+      "devices/cyberglove2-22.ini\ncalibration_file = r.ini\n"
+      "[hand]\nconstraints_file = hand/constraints.ini\n",
+      "modules_test.ini", HAPTICD_CONFIG_DIR);
+  EXPECT_EQ(build_modules(one).other, nullptr);
+  // The left hand's glove profile is missing: named with its hand, at --check and at the start.
+  const std::string missing = text.substr(0, text.rfind("devices/cyberglove2-22.ini")) +
+                              "devices/no-such-glove.ini" +
+                              text.substr(text.rfind("devices/cyberglove2-22.ini") + 26);
+  const auto bad = parse_config(missing, "modules_test.ini", HAPTICD_CONFIG_DIR);
+  for (const bool check : {true, false}) {
+    const std::string msg = refused(bad, check);
+    EXPECT_EQ(msg.rfind("[hand.left]: ", 0), 0u) << msg;
+    EXPECT_NE(msg.find("no-such-glove.ini"), std::string::npos) << msg;
+  }
+}
+
+// Both hands' touch stages show one scene (one collision::TouchScene built once), each a world
+// of its own.
+TEST(ModulesTwoHands, TouchStagesShareTheSceneWithAWorldEach) {
+  const SharedScene scene = std::make_shared<const collision::Scene>(
+      test::ball_scene(Eigen::Vector3d(0.0, 0.4, 0.1), 0.05, 12, 16, {}));
+  auto stages = build_touch_stages_two_hands(scene, {});
+  ASSERT_NE(stages[0], nullptr);
+  ASSERT_NE(stages[1], nullptr);
+  EXPECT_NE(stages[0].get(), stages[1].get());
+  EXPECT_EQ(stages[0]->scene(), scene.get());
+  EXPECT_EQ(stages[1]->scene(), scene.get());
+  // A stage that has never ticked has no proxies to continue: the other starts afresh.
+  EXPECT_FALSE(stages[1]->continue_from(*stages[0]));
+  EXPECT_THROW((void)build_touch_stages_two_hands(nullptr, {}), std::runtime_error);
 }
 
 // glove.side and the calibration's hand: the sensor stage (start, reload, set_calibration_file)

@@ -73,22 +73,21 @@ TopicCounters counters(const Ring& ring, const AtomicCounters& c) noexcept {
 struct Publisher::Impl {
   Impl(const Participant& p, PublisherConfig cfg)
       : config(std::move(cfg)),
-        glove_topic(make_topic<GloveRawMsg>(p, kGloveRawTopic)),
-        hand_topic(make_topic<HandStateMsg>(p, kHandStateTopic)),
-        force_topic(make_topic<ForceCommandMsg>(p, kForceCommandTopic)),
-        contacts_topic(make_topic<ContactsMsg>(p, kContactsTopic)),
-        diagnostics_topic(make_topic<LoopDiagnosticsMsg>(p, kDiagnosticsTopic)),
-        status_topic(make_topic<DaemonStatusMsg>(p, kStatusTopic)),
-        scene_topic(make_topic<SceneMsg>(p, kSceneTopic)),
-        fault_topic(make_topic<FaultEventMsg>(p, kFaultTopic)),
-        glove_writer(p, glove_topic, qos_for_topic(kGloveRawTopic)),
-        hand_writer(p, hand_topic, qos_for_topic(kHandStateTopic)),
-        force_writer(p, force_topic, qos_for_topic(kForceCommandTopic)),
-        contacts_writer(p, contacts_topic, qos_for_topic(kContactsTopic)),
-        diagnostics_writer(p, diagnostics_topic, qos_for_topic(kDiagnosticsTopic)),
-        status_writer(p, status_topic, qos_for_topic(kStatusTopic)),
-        scene_writer(p, scene_topic, qos_for_topic(kSceneTopic)),
-        fault_writer(p, fault_topic, qos_for_topic(kFaultTopic)) {
+        glove_name(side_topic(kGloveRawTopic, config.side)),
+        hand_name(side_topic(kHandStateTopic, config.side)),
+        force_name(side_topic(kForceCommandTopic, config.side)),
+        contacts_name(side_topic(kContactsTopic, config.side)),
+        glove_topic(make_topic<GloveRawMsg>(p, glove_name)),
+        hand_topic(make_topic<HandStateMsg>(p, hand_name)),
+        force_topic(make_topic<ForceCommandMsg>(p, force_name)),
+        contacts_topic(make_topic<ContactsMsg>(p, contacts_name)),
+        glove_writer(p, glove_topic, qos_for_topic(glove_name)),
+        hand_writer(p, hand_topic, qos_for_topic(hand_name)),
+        force_writer(p, force_topic, qos_for_topic(force_name)),
+        contacts_writer(p, contacts_topic, qos_for_topic(contacts_name)) {
+    if (config.side != "" && config.side != "left" && config.side != "right") {
+      throw DdsError("dds publisher: side = '" + config.side + "': must be left, right or empty");
+    }
     for (std::size_t i = 0; i < kJoints; ++i) {
       const std::string& n = config.joint_names[i];
       if (n.empty() || n.size() >= sizeof(hand_msg.joint_names[0])) {
@@ -99,23 +98,39 @@ struct Publisher::Impl {
       std::memcpy(hand_msg.joint_names[i], n.c_str(), n.size() + 1);
       joint_name_ptrs[i] = const_cast<char*>(config.joint_names[i].c_str());
     }
+    if (config.shared_topics) {
+      diagnostics_topic.emplace(make_topic<LoopDiagnosticsMsg>(p, kDiagnosticsTopic));
+      status_topic.emplace(make_topic<DaemonStatusMsg>(p, kStatusTopic));
+      scene_topic.emplace(make_topic<SceneMsg>(p, kSceneTopic));
+      fault_topic.emplace(make_topic<FaultEventMsg>(p, kFaultTopic));
+      diagnostics_writer.emplace(p, *diagnostics_topic, qos_for_topic(kDiagnosticsTopic));
+      status_writer.emplace(p, *status_topic, qos_for_topic(kStatusTopic));
+      scene_writer.emplace(p, *scene_topic, qos_for_topic(kSceneTopic));
+      fault_writer.emplace(p, *fault_topic, qos_for_topic(kFaultTopic));
+    }
     if (config.ros_mirrors) {
-      ros_joints_topic.emplace(make_topic<RosJointStateMsg>(p, kRosJointStatesTopic));
-      ros_pose_topic.emplace(make_topic<RosPoseStampedMsg>(p, kRosWristPoseTopic));
-      ros_wrench_topic.emplace(make_topic<RosWrenchStampedMsg>(p, kRosWristWrenchTopic));
-      ros_joints_writer.emplace(p, *ros_joints_topic, qos_for_topic(kRosJointStatesTopic));
-      ros_pose_writer.emplace(p, *ros_pose_topic, qos_for_topic(kRosWristPoseTopic));
-      ros_wrench_writer.emplace(p, *ros_wrench_topic, qos_for_topic(kRosWristWrenchTopic));
+      const std::string joints = side_topic(kRosJointStatesTopic, config.side);
+      const std::string pose = side_topic(kRosWristPoseTopic, config.side);
+      const std::string wrench = side_topic(kRosWristWrenchTopic, config.side);
+      ros_joints_topic.emplace(make_topic<RosJointStateMsg>(p, joints));
+      ros_pose_topic.emplace(make_topic<RosPoseStampedMsg>(p, pose));
+      ros_wrench_topic.emplace(make_topic<RosWrenchStampedMsg>(p, wrench));
+      ros_joints_writer.emplace(p, *ros_joints_topic, qos_for_topic(joints));
+      ros_pose_writer.emplace(p, *ros_pose_topic, qos_for_topic(pose));
+      ros_wrench_writer.emplace(p, *ros_wrench_topic, qos_for_topic(wrench));
     }
     RosViews::init(ros, joint_name_ptrs, config.world_frame);
     if (config.ros_mirrors) {
-      markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosMarkersTopic));
-      scene_markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosSceneMarkersTopic));
-      markers_writer.emplace(p, *markers_topic, qos_for_topic(kRosMarkersTopic));
-      scene_markers_writer.emplace(p, *scene_markers_topic, qos_for_topic(kRosSceneMarkersTopic));
+      const std::string markers = side_topic(kRosMarkersTopic, config.side);
+      markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, markers));
+      markers_writer.emplace(p, *markers_topic, qos_for_topic(markers));
       marker_views = std::make_unique<MarkerViews>(config.world_frame);
     }
-    if (config.ros_mirrors && !config.hand_links.links.empty()) {
+    if (config.ros_mirrors && config.shared_topics) {
+      scene_markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosSceneMarkersTopic));
+      scene_markers_writer.emplace(p, *scene_markers_topic, qos_for_topic(kRosSceneMarkersTopic));
+    }
+    if (config.ros_mirrors && config.shared_topics && !config.hand_links.links.empty()) {
       tf_views =
           std::make_unique<TfViews>(config.hand_links, config.joint_names, config.world_frame);
       robot_topic.emplace(make_topic<RosStringMsg>(p, kRosRobotDescriptionTopic));
@@ -134,16 +149,18 @@ struct Publisher::Impl {
   }
 
   PublisherConfig config;
-  Topic glove_topic, hand_topic, force_topic, contacts_topic, diagnostics_topic, status_topic,
-      scene_topic, fault_topic;
+  std::string glove_name, hand_name, force_name, contacts_name;  ///< side_topic of config.side
+  Topic glove_topic, hand_topic, force_topic, contacts_topic;
   Writer<GloveRawMsg> glove_writer;
   Writer<HandStateMsg> hand_writer;
   Writer<ForceCommandMsg> force_writer;
   Writer<ContactsMsg> contacts_writer;
-  Writer<LoopDiagnosticsMsg> diagnostics_writer;
-  Writer<DaemonStatusMsg> status_writer;
-  Writer<SceneMsg> scene_writer;
-  Writer<FaultEventMsg> fault_writer;
+  // The shared topics (config.shared_topics).
+  std::optional<Topic> diagnostics_topic, status_topic, scene_topic, fault_topic;
+  std::optional<Writer<LoopDiagnosticsMsg>> diagnostics_writer;
+  std::optional<Writer<DaemonStatusMsg>> status_writer;
+  std::optional<Writer<SceneMsg>> scene_writer;
+  std::optional<Writer<FaultEventMsg>> fault_writer;
   std::optional<Topic> ros_joints_topic, ros_pose_topic, ros_wrench_topic;
   std::optional<Writer<RosJointStateMsg>> ros_joints_writer;
   std::optional<Writer<RosPoseStampedMsg>> ros_pose_writer;
@@ -285,6 +302,7 @@ bool Publisher::try_publish(const ContactsSample& s) noexcept {
   return ok;
 }
 bool Publisher::try_publish(const LoopDiagnosticsSample& s) noexcept {
+  if (!impl_->diagnostics_writer) return false;
   const bool ok = impl_->diagnostics_ring.try_push(s);
   if (ok) ring_doorbell();
   return ok;
@@ -393,7 +411,7 @@ std::size_t Publisher::drain() noexcept {
     m.diagnostics_msg.publish_drops = m.glove_ring.dropped() + m.hand_ring.dropped() +
                                       m.force_ring.dropped() + m.contacts_ring.dropped() +
                                       m.diagnostics_ring.dropped();
-    m.diagnostics_c.count(m.diagnostics_writer.write(m.diagnostics_msg));
+    m.diagnostics_c.count(m.diagnostics_writer->write(m.diagnostics_msg));
     ++n;
   }
   return n;
@@ -401,6 +419,7 @@ std::size_t Publisher::drain() noexcept {
 
 bool Publisher::publish_status(const DaemonStatus& s) {
   Impl& m = *impl_;
+  if (!m.status_writer) return false;
   DaemonStatusMsg msg{};
   msg.seq = ++m.status_seq;
   msg.publish_time_ns = monotonic_now_ns();
@@ -417,11 +436,12 @@ bool Publisher::publish_status(const DaemonStatus& s) {
   msg.glove_info = const_cast<char*>(s.glove_info.c_str());
   msg.glove_version = const_cast<char*>(s.glove_version.c_str());
   msg.announcement = const_cast<char*>(s.announcement.c_str());
-  return m.status_writer.write(msg) == DDS_RETCODE_OK;
+  return m.status_writer->write(msg) == DDS_RETCODE_OK;
 }
 
 bool Publisher::publish_scene(const SceneDescription& s) {
   Impl& m = *impl_;
+  if (!m.scene_writer) return false;
   constexpr std::size_t kMaxSeq = std::numeric_limits<std::uint32_t>::max() / 4;
   if (s.objects.size() > kMaxSeq) return false;
   // The sequences point into `s` (no copy): the message lives only for the write below.
@@ -461,7 +481,7 @@ bool Publisher::publish_scene(const SceneDescription& s) {
   msg.objects._length = msg.objects._maximum = static_cast<std::uint32_t>(objects.size());
   msg.objects._buffer = objects.data();
   msg.objects._release = false;
-  const bool ok = m.scene_writer.write(msg) == DDS_RETCODE_OK;
+  const bool ok = m.scene_writer->write(msg) == DDS_RETCODE_OK;
   // The same meshes for RViz (latched, like the scene), written off this thread (Impl).
   if (m.scene_markers_writer) m.write_scene_markers(s);
   return ok;
@@ -469,6 +489,7 @@ bool Publisher::publish_scene(const SceneDescription& s) {
 
 bool Publisher::publish_fault(const FaultEvent& e) {
   Impl& m = *impl_;
+  if (!m.fault_writer) return false;
   FaultEventMsg msg{};
   msg.seq = e.seq;
   msg.publish_time_ns = monotonic_now_ns();
@@ -484,7 +505,7 @@ bool Publisher::publish_fault(const FaultEvent& e) {
   msg.within_bound = e.within_bound;
   msg.force_before_n = e.force_before_n;
   msg.dropped = e.dropped;
-  return m.fault_writer.write(msg) == DDS_RETCODE_OK;
+  return m.fault_writer->write(msg) == DDS_RETCODE_OK;
 }
 
 PublisherStats Publisher::stats() const noexcept {

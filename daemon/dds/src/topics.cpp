@@ -25,7 +25,29 @@ Qos markers() {
 }
 }  // namespace qos
 
+std::string side_topic(std::string_view topic, std::string_view side) {
+  if (side.empty()) return std::string(topic);
+  constexpr std::string_view kRoot = "hapticd/";
+  const auto at = topic.find(kRoot);
+  if (at == std::string_view::npos) {
+    throw DdsError("dds: topic '" + std::string(topic) + "' has no hapticd/ to key by side");
+  }
+  const auto cut = at + kRoot.size();
+  return std::string(topic.substr(0, cut)) + std::string(side) + "/" +
+         std::string(topic.substr(cut));
+}
+
 Qos qos_for_topic(std::string_view topic) {
+  // A per-hand topic (side_topic) has the QoS of the topic it keys.
+  for (const std::string_view side : {"left/", "right/"}) {
+    constexpr std::string_view kRoot = "hapticd/";
+    const auto at = topic.find(kRoot);
+    if (at != std::string_view::npos && topic.substr(at + kRoot.size()).starts_with(side)) {
+      std::string plain(topic);
+      plain.erase(at + kRoot.size(), side.size());
+      return qos_for_topic(plain);
+    }
+  }
   if (topic == kGloveRawTopic || topic == kHandStateTopic || topic == kForceCommandTopic ||
       topic == kContactsTopic || topic == kRosJointStatesTopic || topic == kRosWristPoseTopic ||
       topic == kRosWristWrenchTopic) {

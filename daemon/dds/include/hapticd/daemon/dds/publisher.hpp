@@ -41,6 +41,16 @@ struct PublisherConfig {
   std::chrono::milliseconds markers_period{33};
   /// The publisher thread wakes at least this often even without data (status of stop()).
   std::chrono::milliseconds idle_wakeup{50};
+  /// A two-hand daemon's hand ("left" or "right"): its per-hand topics (glove_raw, hand_state,
+  /// force_command, contacts, joint_states, wrist_pose, wrist_wrench, markers) are keyed by it
+  /// (side_topic: hapticd/left/hand_state, rt/hapticd/left/joint_states). Empty: the one-hand
+  /// names.
+  std::string side;
+  /// Also the daemon's shared topics (diagnostics, status, scene, fault, scene_markers, and with
+  /// hand_links the robot description and TF): false for the second hand's publisher of a
+  /// two-hand daemon, whose first publisher has them (publish_status and the like then return
+  /// false, and diagnostics samples are not taken).
+  bool shared_topics = true;
   /// SCHED_FIFO priority for the publisher thread (below the servo's), 0 = normal scheduling.
   /// On a loaded machine a normal-priority publisher can be starved long enough for the 64-slot
   /// rings to fill (docs/BENCHMARKS.md, "DDS"). Refusal is not an error: see start().

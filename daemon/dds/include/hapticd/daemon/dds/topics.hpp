@@ -4,6 +4,7 @@
 #include <hapticd_msgs.h>
 #include <ros2_msgs.h>
 
+#include <string>
 #include <string_view>
 
 #include "hapticd/daemon/dds/entity.hpp"
@@ -142,8 +143,13 @@ Qos tf();
 Qos markers();
 }  // namespace qos
 
-/// The QoS hapticd uses for a topic name above (readers should use the same); throws DdsError for
-/// an unknown name.
+/// A per-hand topic of a two-hand daemon (docs/DDS.md, "Two hands"): `topic` with `side` after its
+/// "hapticd/" ("hapticd/left/hand_state", "rt/hapticd/right/joint_states"). `side` empty: `topic`
+/// as it is (what a one-hand daemon publishes).
+std::string side_topic(std::string_view topic, std::string_view side);
+
+/// The QoS hapticd uses for a topic name above, or for one of them keyed by side (side_topic);
+/// readers should use the same. Throws DdsError for an unknown name.
 Qos qos_for_topic(std::string_view topic);
 
 /// A topic of type T with its hapticd QoS.
