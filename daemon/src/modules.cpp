@@ -237,11 +237,15 @@ class ControllerForce final : public ForceStage {
       fi.tendon_direction = hand.pose.fingertip_dorsal_world[f];
     }
     primed_ = true;
-    // Forces still wanted come back once the controller's own check passes again. Arming holds
-    // the output at zero until every fingertip spring is near zero, then ramps in, so a finger
-    // left inside an object is not kicked out of it.
-    if (wanted_ && ctl_.state() == force::State::kFaulted &&
-        ctl_.diagnostics().input_fault == force::FaultReason::kNone && ctl_.clear_fault()) {
+    // A latched fault clears once the controller's own check passes again, forces wanted or not
+    // (with two hands, a hand whose forces the other hand's fault switched off must still leave
+    // its own fault: two hands faulted at once, by one overrun streak, held each other off for
+    // good). Forces still wanted then come back: arming holds the output at zero until every
+    // fingertip spring is near zero, then ramps in, so a finger left inside an object is not
+    // kicked out of it.
+    if (ctl_.state() == force::State::kFaulted &&
+        ctl_.diagnostics().input_fault == force::FaultReason::kNone && ctl_.clear_fault() &&
+        wanted_) {
       (void)ctl_.enable();
     }
     (void)ctl_.step(in_, out.command);
@@ -540,10 +544,18 @@ std::unique_ptr<SensorStage> build_sensor_stage(const GloveConfig& glove, int se
   return std::make_unique<CalibrationStage>(std::move(cal), glove.deadband);
 }
 
+std::array<std::string, kJointCount> joint_names() {
+  std::array<std::string, kJointCount> names;
+  for (std::size_t i = 0; i < kJointCount; ++i) {
+    names[i] = hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), hand::Side::kRight);
+  }
+  return names;
+}
+
 std::array<std::string, kJointCount> joint_names(hand::Side side) {
   std::array<std::string, kJointCount> names;
   for (std::size_t i = 0; i < kJointCount; ++i) {
-    names[i] = hand::ros_name(hand::joint_name(static_cast<hand::Joint>(i)), side);
+    names[i] = hand::ros_name_of_side(hand::joint_name(static_cast<hand::Joint>(i)), side);
   }
   return names;
 }

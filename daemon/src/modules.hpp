@@ -98,10 +98,12 @@ std::unique_ptr<TouchStage> build_touch_stage(SharedScene scene, const collision
 std::array<std::unique_ptr<TouchStage>, 2> build_touch_stages_two_hands(
     SharedScene scene, const collision::SceneView& view);
 
-/// Names of the hand's joints in model order on the wire (hand::ros_name), for the DDS messages:
-/// a one-hand daemon's are the right hand's (rh_) whatever glove.side says, as they always were;
-/// a two-hand daemon names each hand's by its side (rh_, lh_).
-std::array<std::string, kJointCount> joint_names(hand::Side side = hand::Side::kRight);
+/// Names of the hand's joints in model order on the wire (hand::ros_name), for the DDS messages
+/// of a one-hand daemon (unprefixed, as they always were).
+std::array<std::string, kJointCount> joint_names();
+/// The same for one hand of a two-hand daemon: prefixed by its side (hand::ros_name_of_side:
+/// rh_, lh_).
+std::array<std::string, kJointCount> joint_names(hand::Side side);
 
 /// The hand the daemon poses (the [hand] size, right-handed) as a link tree and its URDF, joint
 /// limits from the constraint file's ranges: for rt/robot_description, rt/tf and rt/tf_static.

@@ -57,6 +57,10 @@ std::string ros_name(std::string_view model_name, Side /*side*/) {
   return std::string(model_name);
 }
 
+std::string ros_name_of_side(std::string_view model_name, Side side) {
+  return (side == Side::kLeft ? "lh_" : "rh_") + ros_name(model_name, side);
+}
+
 HandLinks hand_links(const HandGeometry& geometry) {
   HandLinks out;
   out.side = geometry.side;

@@ -102,6 +102,18 @@ TEST(HandLinks, EveryModelJointDrivesExactlyOneNamedJoint) {
   }
 }
 
+// One hand of two: its names carry its side's prefix (a two-hand daemon's joint_states); one hand
+// alone keeps the model's names.
+TEST(HandLinks, TwoHandNamesArePrefixedBySide) {
+  EXPECT_EQ(ros_name_of_side("index_mp_flexion", Side::kRight), "rh_index_mp_flexion");
+  EXPECT_EQ(ros_name_of_side("index_mp_flexion", Side::kLeft), "lh_index_mp_flexion");
+  EXPECT_EQ(ros_name("index_mp_flexion", Side::kLeft), "index_mp_flexion");
+  for (std::size_t j = 0; j < kJointCount; ++j) {
+    const std::string name(joint_name(static_cast<Joint>(j)));
+    EXPECT_LE(ros_name_of_side(name, Side::kLeft).size(), 31U) << name;  // string<31> on the wire
+  }
+}
+
 TEST(HandLinks, LinkPosesAllocateNothingAndRejectAWrongSpan) {
   const HandLinks links = hand_links(HandGeometry::from_hand_size(0.19, 0.085));
   std::vector<Eigen::Isometry3d> poses(links.links.size());

@@ -30,6 +30,17 @@ add_dependencies(integration_daemon_forces_test hapticd hapticd-mesh-import demo
 target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon
   ${PROJECT_SOURCE_DIR}/daemon/src)
 
+# Two hands in one daemon (config/hapticd-sim-2hands.ini, issue 17): each hand's side-keyed
+# topics, both hands touching the demo sculpture with forces, one glove unplugged zeroing the
+# forces as force.fault_zeroes says.
+hapticd_add_test(NAME integration_two_hands_test
+  SOURCES two_hands_test.cpp
+  LIBS hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration hapticd::hand_model
+  LABELS integration
+  TIMEOUT 420)
+add_dependencies(integration_two_hands_test hapticd hapticd-mesh-import demo-scene
+  hapticd-force-sim)
+
 # Every shipped daemon config (config/hapticd*.ini): --check passes and a short start on the
 # simulated glove streams and stops cleanly; --check refuses what the start refuses.
 hapticd_add_test(NAME integration_shipped_configs_test

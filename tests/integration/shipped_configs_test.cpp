@@ -54,6 +54,9 @@ TEST(ShippedConfigs, AtLeastTheWorkstationAndTheSimulatorConfigsAreShipped) {
 class ShippedConfig : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
+    // A two-hand configuration ([hand.right] and [hand.left]) gets a left glove too, and its
+    // hands' keys and side-keyed topics.
+    two_hands_ = read_file(config()).find("\n[hand.right]") != std::string::npos;
     sim::GloveSimConfig gc;
     gc.sensor_count = 22;
     gc.seed = 11;
@@ -67,38 +70,72 @@ class ShippedConfig : public ::testing::TestWithParam<std::string> {
     pc.domain_id = dds::test::test_domain_id();
     pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
     participant_ = std::make_unique<dds::Participant>(pc);
-    topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, dds::kHandStateTopic));
-    reader_.emplace(*participant_, *topic_, dds::qos_for_topic(dds::kHandStateTopic));
+    const std::string topic = dds::side_topic(dds::kHandStateTopic, two_hands_ ? "right" : "");
+    topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, topic));
+    reader_.emplace(*participant_, *topic_, dds::qos_for_topic(topic));
+    if (two_hands_) {
+      sim::GloveSimConfig lc = gc;
+      lc.right_hand = false;
+      lc.seed = 13;
+      left_glove_ =
+          std::make_unique<sim::SimGloveServer>(lc, std::make_shared<sim::RandomMotion>(13));
+      left_link_ = (dir_.path() / "glove-left").string();
+      left_glove_->serve_pty(left_link_);
+      left_cal_ = (dir_.path() / "calibration-left.ini").string();
+      calib::save_calibration(
+          left_cal_, sim::truth_calibration(sim::GloveSensorModel::random_glove(13, 22, 8), 1.0,
+                                            /*right_hand=*/false));
+      const std::string left = dds::side_topic(dds::kHandStateTopic, "left");
+      left_topic_.emplace(dds::make_topic<dds::HandStateMsg>(*participant_, left));
+      left_reader_.emplace(*participant_, *left_topic_, dds::qos_for_topic(left));
+    }
   }
   std::string config() const { return std::string(HAPTICD_CONFIG_DIR "/") + GetParam(); }
-  std::vector<std::string> args() const {
-    return {"--config", config(),
-            "--set",    "glove.device=" + link_,
-            "--set",    "glove.calibration_file=" + cal_path_,
-            "--set",    "dds.domain_id=" + std::to_string(dds::test::test_domain_id()),
-            "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml",
-            "--set",    "dds.security=off",
-            "--set",    "realtime.policy=ignore"};
+  /// The key of the (right) hand's glove: glove.KEY, or hand.right.glove.KEY with two hands.
+  std::string glove_key(const std::string& key) const {
+    return (two_hands_ ? "hand.right.glove." : "glove.") + key;
   }
+  std::vector<std::string> args() const {
+    std::vector<std::string> a{
+        "--config", config(),
+        "--set",    glove_key("device=") + link_,
+        "--set",    glove_key("calibration_file=") + cal_path_,
+        "--set",    "dds.domain_id=" + std::to_string(dds::test::test_domain_id()),
+        "--set",    "dds.config_file=" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml",
+        "--set",    "dds.security=off",
+        "--set",    "realtime.policy=ignore"};
+    if (two_hands_) {
+      a.insert(a.end(), {"--set", "hand.left.glove.device=" + left_link_, "--set",
+                         "hand.left.glove.calibration_file=" + left_cal_});
+    }
+    return a;
+  }
+  /// A fresh calibrated hand state within `timeout` (with two hands: of each hand).
   bool fresh_hand_state(std::chrono::milliseconds timeout) {
     const auto end = std::chrono::steady_clock::now() + scaled(timeout);
+    bool fresh = false, left_fresh = !two_hands_;
     while (std::chrono::steady_clock::now() < end) {
       if (!reader_->wait(50ms)) continue;
-      bool fresh = false;
       reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
         fresh = fresh || (!m.stale && m.calibrated);
       });
-      if (fresh) return true;
+      if (left_reader_) {
+        left_reader_->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+          left_fresh = left_fresh || (!m.stale && m.calibrated);
+        });
+      }
+      if (fresh && left_fresh) return true;
     }
     return false;
   }
 
   TempDir dir_;
-  std::unique_ptr<sim::SimGloveServer> glove_;
-  std::string link_, cal_path_;
+  bool two_hands_ = false;
+  std::unique_ptr<sim::SimGloveServer> glove_, left_glove_;
+  std::string link_, cal_path_, left_link_, left_cal_;
   std::unique_ptr<dds::Participant> participant_;
-  std::optional<dds::Topic> topic_;
-  std::optional<dds::Reader<dds::HandStateMsg>> reader_;
+  std::optional<dds::Topic> topic_, left_topic_;
+  std::optional<dds::Reader<dds::HandStateMsg>> reader_, left_reader_;
 };
 
 TEST_P(ShippedConfig, CheckPassesAndTheDaemonStartsStreamsAndStops) {
@@ -125,7 +162,7 @@ TEST_P(ShippedConfig, CheckPassesAndTheDaemonStartsStreamsAndStops) {
 TEST_P(ShippedConfig, AGloveWithAnotherIdentityIsRefusedNamingBoth) {
   const auto log = (dir_.path() / "hapticd.err").string();
   auto a = args();
-  a.insert(a.end(), {"--set", "glove.expected_info=CyberGlove s/n 42"});
+  a.insert(a.end(), {"--set", glove_key("expected_info=CyberGlove s/n 42")});
   ChildProcess d(kExe, a, {}, log);
   ASSERT_TRUE(eventually(
       [&] {
@@ -146,6 +183,9 @@ TEST_P(ShippedConfig, AGloveWithAnotherIdentityIsRefusedNamingBoth) {
 // key; bound as left with a left hand's calibration the daemon poses a left hand (its thumb's
 // TM joint on the -x side of the wrist frame, where the left model puts it).
 TEST_P(ShippedConfig, ALeftGloveIsCheckedAgainstTheSideItIsBoundTo) {
+  // A two-hand configuration binds each glove to its section's side (glove.side is not a key
+  // there); its left glove's checks are the one-hand ones of config/hapticd-sim.ini.
+  if (two_hands_) GTEST_SKIP() << GetParam() << ": two hands, each glove bound by its section";
   sim::GloveSimConfig gc;
   gc.right_hand = false;
   gc.seed = 12;

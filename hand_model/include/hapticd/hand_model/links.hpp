@@ -23,6 +23,11 @@ namespace hapticd::hand {
 /// hand goes through here, so a per-hand prefix ("rh_"/"lh_") is one edit.
 std::string ros_name(std::string_view model_name, Side side);
 
+/// The name on the wire of one hand of two (a two-hand daemon's joint_states): ros_name with the
+/// side's prefix, "rh_" or "lh_", as bimanual ROS stacks name them. A one-hand daemon keeps
+/// ros_name's unprefixed names.
+std::string ros_name_of_side(std::string_view model_name, Side side);
+
 enum class LinkJointType : std::uint8_t {
   kFixed,     ///< a frame rigidly attached to its parent (fingertips)
   kRevolute,  ///< driven by one model joint
