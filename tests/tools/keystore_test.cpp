@@ -147,6 +147,15 @@ TEST_F(Keystore, RolesGrantWhatTheyShould) {
   // And the RViz-facing topics outside rt/hapticd/ (the URDF and TF): the daemon writes them.
   for (const char* t : {"rt/robot_description", "rt/tf", "rt/tf_static"})
     EXPECT_NE(d.find(std::string("<topic>") + t + "</topic>"), std::string::npos) << t << "\n" << d;
+  // A two-hand daemon's per-hand topics (docs/DDS.md, "Two hands"); its rt/hapticd/<side>/
+  // mirrors are under rt/hapticd/*.
+  for (const char* side : {"left", "right"}) {
+    for (const char* t : {"glove_raw", "hand_state", "force_command", "contacts"}) {
+      const std::string topic = std::string("<topic>hapticd/") + side + "/" + t + "</topic>";
+      EXPECT_NE(d.find(topic), std::string::npos) << topic << "\n" << d;
+    }
+  }
+  EXPECT_NE(d.find("<topic>rt/hapticd/*</topic>"), std::string::npos) << d;
 }
 
 TEST_F(Keystore, BadInputIsRefusedAndChangesNothing) {

@@ -27,17 +27,27 @@ namespace {
 
 // The DDS topics of hapticd (daemon/dds/include/hapticd/daemon/dds/topics.hpp). Patterns use
 // DDS Security's fnmatch syntax; "hapticd/scene*" covers the scene topics. The RViz-facing topics
-// outside rt/hapticd/ (the robot description and TF) are the ROS names, listed by name.
-const std::vector<std::string> kDaemonPublishes = {
-    "hapticd/glove_raw",     "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts",
-    "hapticd/diagnostics",   "hapticd/status",     "hapticd/fault",         "hapticd/scene*",
-    "hapticd/command/reply", "rt/hapticd/*",       "rt/robot_description",  "rt/tf",
-    "rt/tf_static"};
-const std::vector<std::string> kViewerReads = {
-    "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts",
-    "hapticd/scene*",     "hapticd/status",        "hapticd/diagnostics",
-    "rt/hapticd/*",       "rt/robot_description",  "rt/tf",
-    "rt/tf_static"};
+// outside rt/hapticd/ (the robot description and TF) are the ROS names, listed by name. A
+// two-hand daemon's per-hand topics (dds::side_topic: hapticd/left/hand_state, ...; its
+// rt/hapticd/left/... mirrors are under rt/hapticd/*) are granted by name too.
+std::vector<std::string> with_sides(std::vector<std::string> topics,
+                                    const std::vector<std::string>& per_hand) {
+  for (const char* side : {"left", "right"}) {
+    for (const auto& t : per_hand)
+      topics.push_back("hapticd/" + std::string(side) + "/" + t);
+  }
+  return topics;
+}
+const std::vector<std::string> kDaemonPublishes = with_sides(
+    {"hapticd/glove_raw", "hapticd/hand_state", "hapticd/force_command", "hapticd/contacts",
+     "hapticd/diagnostics", "hapticd/status", "hapticd/fault", "hapticd/scene*",
+     "hapticd/command/reply", "rt/hapticd/*", "rt/robot_description", "rt/tf", "rt/tf_static"},
+    {"glove_raw", "hand_state", "force_command", "contacts"});
+const std::vector<std::string> kViewerReads =
+    with_sides({"hapticd/hand_state", "hapticd/force_command", "hapticd/contacts", "hapticd/scene*",
+                "hapticd/status", "hapticd/diagnostics", "rt/hapticd/*", "rt/robot_description",
+                "rt/tf", "rt/tf_static"},
+               {"hand_state", "force_command", "contacts"});
 const std::vector<std::string> kEverything = {"hapticd/*", "rt/hapticd/*", "rt/robot_description",
                                               "rt/tf", "rt/tf_static"};
 
