@@ -95,12 +95,17 @@ void Daemon::publish_faults() {
   FaultEpisode e;
   while (servo_->take_fault(e)) {
     const dds::FaultEvent ev = to_fault_event(e, servo_->faults_dropped());
+    // Two hands: the hand whose force stage latched it (one hand: nothing added).
+    const std::string hand =
+        other_ && e.hand < cfg_.hands.size()
+            ? " (" + std::string(hand::side_name(cfg_.hands[e.hand].side)) + " hand)"
+            : std::string();
     log_line(ev.within_bound ? LogLevel::kNotice : LogLevel::kWarning,
-             "fault %llu %s: last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
+             "fault %llu%s %s: last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
              "%.2f ms, force before %.3f N%s",
-             static_cast<unsigned long long>(ev.seq), ev.reason.c_str(), ev.input.c_str(),
-             ev.last_record_to_zero_ms, ev.bound_ms, ev.latch_to_zero_ms, ev.force_before_n,
-             ev.within_bound ? "" : ": OVER THE BOUND");
+             static_cast<unsigned long long>(ev.seq), hand.c_str(), ev.reason.c_str(),
+             ev.input.c_str(), ev.last_record_to_zero_ms, ev.bound_ms, ev.latch_to_zero_ms,
+             ev.force_before_n, ev.within_bound ? "" : ": OVER THE BOUND");
     if (dds_ && !dds_->publish_fault(ev)) log_line(LogLevel::kWarning, "fault: DDS write failed");
   }
 }

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "force_samples.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
@@ -62,32 +63,6 @@ std::string child_processes(pid_t pid) {
       out += (out.empty() ? "" : " ") + c;
   }
   return out;
-}
-
-double norm3(const dds::ForceCommandMsg& f) {
-  return std::sqrt(f.wrist_force_n.x * f.wrist_force_n.x + f.wrist_force_n.y * f.wrist_force_n.y +
-                   f.wrist_force_n.z * f.wrist_force_n.z);
-}
-
-double max_tension(const dds::ForceCommandMsg& f) {
-  double m = 0.0;
-  for (double t : f.finger_tension_n)
-    m = std::max(m, t);
-  return m;
-}
-
-bool any_force(const dds::ForceCommandMsg& f) {
-  return norm3(f) > 0.05 || max_tension(f) > 0.05;
-}
-
-bool all_zero(const dds::ForceCommandMsg& f) {
-  if (f.wrist_force_n.x != 0.0 || f.wrist_force_n.y != 0.0 || f.wrist_force_n.z != 0.0) {
-    return false;
-  }
-  for (double t : f.finger_tension_n) {
-    if (t != 0.0) return false;
-  }
-  return true;
 }
 
 class DaemonForces : public ::testing::Test {

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "force_samples.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
@@ -34,26 +35,6 @@ namespace dds = daemon::dds;
 const std::uint32_t kDomain = dds::test::test_domain_id();
 const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
 constexpr std::array<const char*, 2> kSides{"right", "left"};
-
-bool any_force(const dds::ForceCommandMsg& f) {
-  const double w =
-      std::sqrt(f.wrist_force_n.x * f.wrist_force_n.x + f.wrist_force_n.y * f.wrist_force_n.y +
-                f.wrist_force_n.z * f.wrist_force_n.z);
-  double t = 0.0;
-  for (double v : f.finger_tension_n)
-    t = std::max(t, v);
-  return w > 0.05 || t > 0.05;
-}
-
-bool all_zero(const dds::ForceCommandMsg& f) {
-  if (f.wrist_force_n.x != 0.0 || f.wrist_force_n.y != 0.0 || f.wrist_force_n.z != 0.0) {
-    return false;
-  }
-  for (double t : f.finger_tension_n) {
-    if (t != 0.0) return false;
-  }
-  return true;
-}
 
 bool touching(const dds::ContactsMsg& c) {
   for (const auto& f : c.fingers) {
@@ -237,6 +218,14 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
     for (const auto& f : hands_[i]->force_log)
       ASSERT_TRUE(all_zero(f)) << kSides[i] << " hand force while the left glove is unplugged";
   }
+  // The fault episode is the left hand's (its force stage latched it), and the log says so.
+  EXPECT_TRUE(eventually(
+      [&] {
+        return read_file(err_path()).find(" (left hand) stale_input: last good glove") !=
+               std::string::npos;
+      },
+      5s))
+      << read_file(err_path());
   stop_daemon();
 }
 

@@ -36,6 +36,7 @@
 #include "modules.hpp"
 #include "rt.hpp"
 #include "servo.hpp"
+#include "test_domain.hpp"
 #include "websocket_client.hpp"
 
 namespace hd = hapticd::daemon;
@@ -229,6 +230,15 @@ BENCHMARK(BM_WakeupLatencyVsCyclictest)->Args({20, 1000})->Iterations(1)->Unit(b
 // exists, so Cyclone's receive threads inherit it), as a visualiser on the workstation would be set
 // up, 0 at normal scheduling; publisher = the daemon's realtime.publisher_priority (0: normal, the
 // baseline). The daemon's other threads follow config/hapticd-sim.ini.
+/// The counters of a set of glove-to-subscriber latencies (us): how many, p50, p99, max.
+void report_latencies(benchmark::State& state, std::vector<double>& lat_us) {
+  std::sort(lat_us.begin(), lat_us.end());
+  state.counters["records"] = static_cast<double>(lat_us.size());
+  state.counters["p50_us"] = lat_us[lat_us.size() / 2];
+  state.counters["p99_us"] = lat_us[lat_us.size() * 99 / 100];
+  state.counters["max_us"] = lat_us.back();
+}
+
 void BM_GloveToDdsSubscriber(benchmark::State& state) {
   namespace dds = hd::dds;
   const bool fifo_subscriber = state.range(0) != 0;
@@ -281,11 +291,7 @@ void BM_GloveToDdsSubscriber(benchmark::State& state) {
       state.SkipWithError("too few hand states received");
       return;
     }
-    std::sort(lat_us.begin(), lat_us.end());
-    state.counters["records"] = static_cast<double>(lat_us.size());
-    state.counters["p50_us"] = lat_us[lat_us.size() / 2];
-    state.counters["p99_us"] = lat_us[lat_us.size() * 99 / 100];
-    state.counters["max_us"] = lat_us.back();
+    report_latencies(state, lat_us);
   }
   pthread_setschedparam(pthread_self(), old_policy, &old_param);
 }
@@ -293,6 +299,98 @@ BENCHMARK(BM_GloveToDdsSubscriber)
     ->Args({0, 0})
     ->Args({0, 10})
     ->Args({1, 10})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
+
+/// Glove record -> hand state taken by a DDS subscriber with one glove streaming (H = 1,
+/// config/hapticd-sim.ini) and with two (H = 2, config/hapticd-sim-2hands.ini: a right and a left
+/// glove on two ptys, each hand's hand_state on its side-keyed topic), the same subscriber set-up
+/// (normal scheduling, realtime.publisher_priority 10) in the same run (issue 17: the latency
+/// unchanged with two gloves). Two hands: the right hand's samples (the reader the loop waits on;
+/// the left one's are taken after it wakes, which would add up to a tick to theirs), with the
+/// left glove streaming and its hand ticked and published too.
+void BM_GloveToDdsSubscriberHands(benchmark::State& state) {
+  namespace dds = hd::dds;
+  const bool two = state.range(0) == 2;
+  for (auto _ : state) {
+    hapticd::test::TempDir dir;
+    std::vector<std::unique_ptr<hapticd::sim::SimGloveServer>> gloves;
+    std::vector<std::string> args{
+        "--config",
+        two ? HAPTICD_CONFIG_DIR "/hapticd-sim-2hands.ini" : HAPTICD_CONFIG_DIR "/hapticd-sim.ini",
+        "--set",
+        "realtime.policy=ignore",
+        "--set",
+        "realtime.publisher_priority=10",
+        "--set",
+        "dds.domain_id=" + std::to_string(hd::dds::test::test_domain_id())};
+    for (int i = 0; i < (two ? 2 : 1); ++i) {
+      hapticd::sim::GloveSimConfig gc;
+      gc.seed = 5 + i;
+      gc.right_hand = i == 0;
+      gloves.push_back(std::make_unique<hapticd::sim::SimGloveServer>(
+          gc, std::make_shared<hapticd::sim::RandomMotion>(gc.seed)));
+      const auto link = (dir.path() / ("glove" + std::to_string(i))).string();
+      gloves.back()->serve_pty(link);
+      const auto cal = (dir.path() / ("calibration" + std::to_string(i) + ".ini")).string();
+      hapticd::calib::save_calibration(
+          cal,
+          hapticd::sim::truth_calibration(
+              hapticd::sim::GloveSensorModel::random_glove(gc.seed, 22, 8), 1.0, gc.right_hand));
+      const std::string key = !two ? "glove." : i == 0 ? "hand.right.glove." : "hand.left.glove.";
+      args.insert(args.end(),
+                  {"--set", key + "device=" + link, "--set", key + "calibration_file=" + cal});
+    }
+    dds::ParticipantConfig pc;
+    pc.domain_id = hd::dds::test::test_domain_id();  // a domain of this process's own
+    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
+    dds::Participant part(pc);
+    std::vector<std::string> names;
+    if (two) {
+      names = {dds::side_topic(dds::kHandStateTopic, "right"),
+               dds::side_topic(dds::kHandStateTopic, "left")};
+    } else {
+      names = {std::string(dds::kHandStateTopic)};
+    }
+    std::vector<dds::Topic> topics;
+    std::vector<std::unique_ptr<dds::Reader<dds::HandStateMsg>>> readers;
+    for (const auto& n : names) {
+      topics.push_back(dds::make_topic<dds::HandStateMsg>(part, n));
+      readers.push_back(std::make_unique<dds::Reader<dds::HandStateMsg>>(part, topics.back(),
+                                                                         dds::qos_for_topic(n)));
+    }
+    hapticd::test::ChildProcess d(HAPTICD_BIN_DIR "/hapticd", args, {},
+                                  (dir.path() / "err").string());
+    std::vector<double> lat_us;
+    std::vector<std::uint64_t> last_sample(readers.size(), 0);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+    while (std::chrono::steady_clock::now() < end && lat_us.size() < 1200) {
+      if (!readers[0]->wait(std::chrono::milliseconds(5))) continue;
+      for (std::size_t r = 0; r < readers.size(); ++r) {
+        readers[r]->take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+          const std::uint64_t now = hd::monotonic_ns();
+          if (m.stale || !m.calibrated || m.sample_time_ns == last_sample[r]) return;
+          if (last_sample[r] != 0 && r == 0)
+            lat_us.push_back(static_cast<double>(now - m.sample_time_ns) * 1e-3);
+          last_sample[r] = m.sample_time_ns;
+        });
+      }
+    }
+    d.signal(SIGTERM);
+    (void)d.wait_exit(std::chrono::seconds(3));
+    if (lat_us.size() < 50) {
+      state.SkipWithError("too few hand states received");
+      return;
+    }
+    report_latencies(state, lat_us);
+  }
+}
+// One glove, two, one, two: the same run, alternated, so that a change of load shows.
+BENCHMARK(BM_GloveToDdsSubscriberHands)
+    ->Arg(1)
+    ->Arg(2)
+    ->Arg(1)
+    ->Arg(2)
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 
