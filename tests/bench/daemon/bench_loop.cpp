@@ -230,13 +230,22 @@ BENCHMARK(BM_WakeupLatencyVsCyclictest)->Args({20, 1000})->Iterations(1)->Unit(b
 // exists, so Cyclone's receive threads inherit it), as a visualiser on the workstation would be set
 // up, 0 at normal scheduling; publisher = the daemon's realtime.publisher_priority (0: normal, the
 // baseline). The daemon's other threads follow config/hapticd-sim.ini.
-/// The counters of a set of glove-to-subscriber latencies (us): how many, p50, p99, max.
-void report_latencies(benchmark::State& state, std::vector<double>& lat_us) {
+/// Stops the daemon `d`, then the counters of its glove-to-subscriber latencies (us): how many,
+/// p50, p99, max. False (the benchmark skipped with the error) when too few came.
+bool stop_and_report(benchmark::State& state, hapticd::test::ChildProcess& d,
+                     std::vector<double>& lat_us) {
+  d.signal(SIGTERM);
+  (void)d.wait_exit(std::chrono::seconds(3));
+  if (lat_us.size() < 50) {
+    state.SkipWithError("too few hand states received");
+    return false;
+  }
   std::sort(lat_us.begin(), lat_us.end());
   state.counters["records"] = static_cast<double>(lat_us.size());
   state.counters["p50_us"] = lat_us[lat_us.size() / 2];
   state.counters["p99_us"] = lat_us[lat_us.size() * 99 / 100];
   state.counters["max_us"] = lat_us.back();
+  return true;
 }
 
 void BM_GloveToDdsSubscriber(benchmark::State& state) {
@@ -285,13 +294,7 @@ void BM_GloveToDdsSubscriber(benchmark::State& state) {
         last_sample = m.sample_time_ns;
       });
     }
-    d.signal(SIGTERM);
-    (void)d.wait_exit(std::chrono::seconds(3));
-    if (lat_us.size() < 50) {
-      state.SkipWithError("too few hand states received");
-      return;
-    }
-    report_latencies(state, lat_us);
+    if (!stop_and_report(state, d, lat_us)) return;
   }
   pthread_setschedparam(pthread_self(), old_policy, &old_param);
 }
@@ -376,13 +379,7 @@ void BM_GloveToDdsSubscriberHands(benchmark::State& state) {
         });
       }
     }
-    d.signal(SIGTERM);
-    (void)d.wait_exit(std::chrono::seconds(3));
-    if (lat_us.size() < 50) {
-      state.SkipWithError("too few hand states received");
-      return;
-    }
-    report_latencies(state, lat_us);
+    if (!stop_and_report(state, d, lat_us)) return;
   }
 }
 // One glove, two, one, two: the same run, alternated, so that a change of load shows.
