@@ -59,11 +59,12 @@ void Daemon::publish_status(const char* state) {
   dds::DaemonStatus ds;
   ds.state = state;
   ds.version = HAPTICD_VERSION;  // the CMake project's version
-  ds.calibrated = status_.calibrated;
+  // Two hands: calibrated when both are, stale while either is (docs/DDS.md, "Two hands").
+  ds.calibrated = status_.calibrated && (!other_ || other_->status.calibrated);
   ds.calibration_file = cfg_.glove.calibration_file;
   ds.scene_file = scene_in_force_;
   ds.forces_enabled = status_.forces_enabled;
-  ds.stale = status_.stale;
+  ds.stale = status_.stale || (other_ && other_->status.stale);
   ds.glove_sensor_count = modules_.glove_sensor_count;
   ds.uptime_ns = monotonic_ns() - start_ns_;
   ds.glove_hand = glove_id_.hand;
@@ -72,6 +73,7 @@ void Daemon::publish_status(const char* state) {
   ds.announcement = announcement_;
   if (!dds_->publish_status(ds)) log_line(LogLevel::kWarning, "status: DDS write failed");
   published_ = status_;
+  if (other_) other_->published = other_->status;
   published_calibration_file_ = cfg_.glove.calibration_file;
   status_published_ = true;
 }
@@ -93,12 +95,17 @@ void Daemon::publish_faults() {
   FaultEpisode e;
   while (servo_->take_fault(e)) {
     const dds::FaultEvent ev = to_fault_event(e, servo_->faults_dropped());
+    // Two hands: the hand whose force stage latched it (one hand: nothing added).
+    const std::string hand =
+        other_ && e.hand < cfg_.hands.size()
+            ? " (" + std::string(hand::side_name(cfg_.hands[e.hand].side)) + " hand)"
+            : std::string();
     log_line(ev.within_bound ? LogLevel::kNotice : LogLevel::kWarning,
-             "fault %llu %s: last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
+             "fault %llu%s %s: last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
              "%.2f ms, force before %.3f N%s",
-             static_cast<unsigned long long>(ev.seq), ev.reason.c_str(), ev.input.c_str(),
-             ev.last_record_to_zero_ms, ev.bound_ms, ev.latch_to_zero_ms, ev.force_before_n,
-             ev.within_bound ? "" : ": OVER THE BOUND");
+             static_cast<unsigned long long>(ev.seq), hand.c_str(), ev.reason.c_str(),
+             ev.input.c_str(), ev.last_record_to_zero_ms, ev.bound_ms, ev.latch_to_zero_ms,
+             ev.force_before_n, ev.within_bound ? "" : ": OVER THE BOUND");
     if (dds_ && !dds_->publish_fault(ev)) log_line(LogLevel::kWarning, "fault: DDS write failed");
   }
 }
@@ -127,6 +134,27 @@ void Daemon::diagnostics(std::uint64_t now_ns) {
   if (modules_.fingers) {
     if (const std::string r = modules_.fingers->take_report(); !r.empty()) {
       log_line(LogLevel::kWarning, "%s", r.c_str());
+    }
+  }
+  if (other_) {
+    // The second hand's glove failures, once per new reason, naming its side.
+    if (other_->acquisition) {
+      std::string why = other_->acquisition->glove_error();
+      if (why != other_->glove_error) {
+        if (!why.empty()) {
+          log_line(LogLevel::kWarning, "glove (%s hand): %s",
+                   std::string(hand::side_name(cfg_.hands[1].side)).c_str(), why.c_str());
+        }
+        other_->glove_error = std::move(why);
+      }
+    }
+    if (modules_.other->wrist) {
+      if (const std::string r = modules_.other->wrist->take_report(); !r.empty())
+        log_line(LogLevel::kWarning, "%s", r.c_str());
+    }
+    if (modules_.other->fingers) {
+      if (const std::string r = modules_.other->fingers->take_report(); !r.empty())
+        log_line(LogLevel::kWarning, "%s", r.c_str());
     }
   }
   const auto& st = servo_->stats();
