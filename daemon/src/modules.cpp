@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
+#include <filesystem>
 #include <limits>
 #include <stdexcept>
 
@@ -15,6 +17,7 @@
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/drivers/transport.hpp"
 #include "hapticd/force_control/controller.hpp"
+#include "hapticd/force_control/fault_bounds.hpp"
 #include "hapticd/force_control/profiles.hpp"
 #include "hapticd/force_control/settings.hpp"
 #include "hapticd/hand_model/constraints.hpp"
@@ -187,6 +190,10 @@ class ControllerForce final : public ForceStage {
  public:
   ControllerForce(const force::Limits& limits, const force::Settings& settings, double rate_hz)
       : ctl_(limits, settings, rate_hz), period_s_(1.0 / rate_hz) {}
+  /// Set-up only (force::ForceController::set_wrist_device_fault_bound_ns).
+  void set_wrist_device_fault_bound_ns(std::uint64_t bound_ns) noexcept {
+    ctl_.set_wrist_device_fault_bound_ns(bound_ns);
+  }
   void set_enabled(bool on) noexcept override {
     wanted_ = on;
     if (on) {
@@ -305,6 +312,20 @@ bool uses_plugin(const ForceDeviceConfig& d) noexcept {
 }
 
 }  // namespace
+
+std::uint64_t wrist_device_fault_bound_ns(const ForceDeviceConfig& wrist,
+                                          const drivers::ForceDeviceProfile& profile,
+                                          const force::Settings& settings) {
+  force::DeviceFaultTiming t;
+  const std::string file = std::filesystem::path(wrist.plugin).filename().string();
+  if (wrist.kind == ForceDeviceSource::kPlugin && (file == "udp" || file == "hapticd-force-udp.so"))
+    t.link = force::DeviceLink::kUdp;
+  t.wrist = true;
+  // The bridge serves the device at the profile's rate (hapticd-force-bridge takes the profile).
+  t.bridge_period_ns = static_cast<std::uint64_t>(std::llround(1e9 / profile.loop_rate_hz));
+  t.wrist_stale_ns = static_cast<std::uint64_t>(std::llround(settings.wrist_stale_input_s * 1e9));
+  return force::device_fault_bound_ns(t);
+}
 
 void check_device_kinds(const DaemonConfig& cfg) {
   for (const auto* d : {&cfg.wrist, &cfg.fingers}) {
@@ -470,7 +491,10 @@ ModuleSet build_hand(const DaemonConfig& cfg) {
     m.fault_ramp_s = settings.fault_ramp_s;
     const auto limits =
         force::limits_from_profiles(wp ? &*wp : nullptr, fp ? &*fp : nullptr, settings);
-    m.force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
+    auto force = std::make_unique<ControllerForce>(limits, settings, cfg.loop.rate_hz);
+    if (wp)
+      force->set_wrist_device_fault_bound_ns(wrist_device_fault_bound_ns(cfg.wrist, *wp, settings));
+    m.force = std::move(force);
   }
   return m;
 }

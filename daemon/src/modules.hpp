@@ -14,6 +14,8 @@
 #include "hapticd/calibration/calibration.hpp"
 #include "hapticd/collision/scene.hpp"
 #include "hapticd/daemon/config.hpp"
+#include "hapticd/drivers/profiles.hpp"
+#include "hapticd/force_control/settings.hpp"
 #include "hapticd/hand_model/links.hpp"
 #include "stages.hpp"
 
@@ -53,6 +55,15 @@ DaemonConfig one_hand_of(const DaemonConfig& cfg, const HandUnitConfig& unit);
 /// (kind = hardware for the wrist or the fingers). Throws the message the start would; `hapticd
 /// --check` calls it so that a configuration it passes also starts.
 void check_device_kinds(const DaemonConfig& cfg);
+
+/// The bound a wrist device error is judged against, from its first sign to zero force
+/// (force/fault_bounds.hpp): behind the udp plug-in, the in-process bound plus the bridge's link
+/// detection time (the bridge at the profile's loop_rate_hz, the settings' wrist_stale_input_s);
+/// in process otherwise. build_modules gives it to the force controller, so the daemon's own
+/// fault events judge a bridged wrist as hapticd-soak does.
+std::uint64_t wrist_device_fault_bound_ns(const ForceDeviceConfig& wrist,
+                                          const drivers::ForceDeviceProfile& profile,
+                                          const force::Settings& settings);
 
 /// What `hapticd --check` resolves of the modules without opening a device or importing a mesh:
 /// check_device_kinds, then the glove profile, the constraints, the force-device profiles, the

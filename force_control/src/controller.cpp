@@ -110,6 +110,7 @@ ForceController::ForceController(const Limits& limits, const Settings& settings,
       fault_ramp_ticks_(0),
       stale_ns_(0),
       wrist_stale_ns_(0),
+      wrist_device_bound_ns_(device_fault_bound_ns({.link = DeviceLink::kInProcess})),
       ramp_in_ns_(0),
       fault_ramp_ns_(0) {
   validate_settings(settings, "force_control settings");
@@ -179,11 +180,10 @@ void ForceController::enter_fault(FaultReason reason, std::uint64_t now_ns) noex
     case FaultReason::kStaleWrist:
     case FaultReason::kWristDeviceError:
       diag_.fault_input_ns = diag_.last_good_wrist_ns;
-      // A device error: the in-process bound (fault_bounds.hpp; hapticd-soak adds a bridge's
-      // link to it for a wrist behind the udp plug-in).
-      diag_.fault_bound_ns = reason == FaultReason::kStaleWrist
-                                 ? wrist_stale_ns_ + kFaultToZero_ns
-                                 : device_fault_bound_ns({.link = DeviceLink::kInProcess});
+      // A device error: the bound of where the device is (fault_bounds.hpp: in process, or
+      // with a bridge's link detection time; set_wrist_device_fault_bound_ns).
+      diag_.fault_bound_ns = reason == FaultReason::kStaleWrist ? wrist_stale_ns_ + kFaultToZero_ns
+                                                                : wrist_device_bound_ns_;
       break;
     default:
       diag_.fault_input_ns = diag_.fault_time_ns;

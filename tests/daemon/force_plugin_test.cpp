@@ -23,7 +23,9 @@
 #include "hapticd/daemon/bag/writer.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/drivers/profiles.hpp"
+#include "hapticd/force_control/fault_bounds.hpp"
 #include "hapticd/force_control/force_device_abi.h"
+#include "hapticd/force_control/settings.hpp"
 #include "modules.hpp"
 #include "test_files.hpp"
 #include "time_scale.hpp"
@@ -419,6 +421,35 @@ TEST(ForcePlugin, ABagTheSimPluginCannotServeIsRefusedNamingIt) {
   expect_has(refusal(config(finger_plugin(
                  "sim", "plugin_config = motion=bag:" + (tmp.path() / "good").string() + "\n"))),
              "only for a wrist device");
+}
+
+// The daemon judges a wrist device error against the bound of where the device is: behind the
+// udp plug-in (by name or path) with the bridge's link detection time (20 ms as shipped: the
+// 10 ms wrist_stale_input_s plus the 10 ms to zero), in process 10 ms (fault_bounds.hpp).
+TEST(ForcePlugin, ABridgedWristsFaultsAreJudgedWithTheLinksDetectionTime) {
+  const auto profile =
+      drivers::load_force_device_profile(HAPTICD_CONFIG_DIR "/devices/cyberforce.ini");
+  const auto settings = force::load_settings(HAPTICD_CONFIG_DIR "/force_control.ini");
+  ForceDeviceConfig w;
+  w.kind = ForceDeviceSource::kPlugin;
+  force::DeviceFaultTiming t;
+  t.link = force::DeviceLink::kUdp;
+  t.bridge_period_ns = 1'000'000;
+  t.wrist_stale_ns = static_cast<std::uint64_t>(std::llround(settings.wrist_stale_input_s * 1e9));
+  for (const char* udp : {"udp", "/usr/lib/x86_64-linux-gnu/hapticd/hapticd-force-udp.so"}) {
+    w.plugin = udp;
+    EXPECT_EQ(wrist_device_fault_bound_ns(w, profile, settings), force::device_fault_bound_ns(t))
+        << udp;
+    EXPECT_EQ(wrist_device_fault_bound_ns(w, profile, settings), 20'000'000U) << udp;
+  }
+  for (const char* in_process : {"sim", "vht", "udp-test"}) {
+    w.plugin = in_process;
+    EXPECT_EQ(wrist_device_fault_bound_ns(w, profile, settings), force::kFaultToZero_ns)
+        << in_process;
+  }
+  w.kind = ForceDeviceSource::kSim;
+  w.plugin = "udp";  // kind sim is the sim plug-in whatever `plugin` says
+  EXPECT_EQ(wrist_device_fault_bound_ns(w, profile, settings), force::kFaultToZero_ns);
 }
 
 TEST(ForcePlugin, AMissingPluginIsRefusedNamingIt) {

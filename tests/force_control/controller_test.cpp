@@ -193,6 +193,30 @@ std::vector<FaultCase> fault_cases() {
   };
 }
 
+// The bound a wrist device error is judged against is where the device is: in process by
+// default, a bridged wrist's (fault_bounds.hpp) once set-up gives it; other reasons keep theirs.
+TEST(Controller, AWristDeviceErrorIsJudgedAgainstTheBoundOfWhereTheDeviceIs) {
+  for (const std::uint64_t bound : {std::uint64_t{0}, std::uint64_t{20'000'000}}) {
+    Rig r;
+    if (bound != 0) r.ctl.set_wrist_device_fault_bound_ns(bound);
+    r.make_active();
+    r.press(6.0);
+    for (int i = 0; i < 50; ++i)
+      r.step();
+    r.in.wrist_device_ok = false;
+    r.step();
+    ASSERT_EQ(r.ctl.diagnostics().fault, FaultReason::kWristDeviceError) << bound;
+    EXPECT_EQ(r.ctl.diagnostics().fault_bound_ns, bound != 0 ? bound : kFaultToZero_ns);
+    Rig f;
+    if (bound != 0) f.ctl.set_wrist_device_fault_bound_ns(bound);
+    f.make_active();
+    f.in.finger_device_ok = false;
+    f.step();
+    ASSERT_EQ(f.ctl.diagnostics().fault, FaultReason::kFingerDeviceError) << bound;
+    EXPECT_EQ(f.ctl.diagnostics().fault_bound_ns, kFaultToZero_ns) << "the fingers keep theirs";
+  }
+}
+
 TEST(Controller, EveryFaultReachesZeroWithinTheFaultRampTicks) {
   for (const FaultCase& fc : fault_cases()) {
     Rig r;

@@ -164,6 +164,12 @@ class ForceController {
   /// device's (as an object's). The guided point is the index fingertip's tracked point
   /// (kGuidedFinger).
   void set_guidance(const Guidance* guidance) noexcept;
+  /// Set-up only: the bound a wrist device error is judged against (diagnostics' fault_bound_ns
+  /// and the fault event), from its first sign to zero force; by default the in-process bound.
+  /// A wrist behind a link gives its force::device_fault_bound_ns (fault_bounds.hpp).
+  void set_wrist_device_fault_bound_ns(std::uint64_t bound_ns) noexcept {
+    wrist_device_bound_ns_ = bound_ns;
+  }
 
   [[nodiscard]] State state() const noexcept { return diag_.state; }
   [[nodiscard]] const Diagnostics& diagnostics() const noexcept { return diag_; }
@@ -196,6 +202,7 @@ class ForceController {
   std::uint32_t fault_ramp_ticks_;
   std::uint64_t stale_ns_;
   std::uint64_t wrist_stale_ns_;
+  std::uint64_t wrist_device_bound_ns_;
   std::uint64_t ramp_in_ns_;
   std::uint64_t fault_ramp_ns_;
   std::uint64_t last_now_ns_{0};     ///< the previous step's time: when the last command left
