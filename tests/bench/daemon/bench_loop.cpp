@@ -132,19 +132,26 @@ struct TwoHandRig : RigConfig {
   std::unique_ptr<hd::Servo> servo;
 };
 
-// One tick: calibration (the deadband ran on "acquisition", in record()), projection, joints, FK,
-// force controller, sim devices.
-void BM_TickWithoutTouch(benchmark::State& state) {
-  Rig rig;
+/// Ticks `rig`'s servo once per iteration, 1 ms apart, each glove a new record every 10 ticks (as
+/// at 100 Hz); only the tick is timed.
+template <class R>
+void tick_every_ms(benchmark::State& state, R& rig) {
   std::uint64_t now = hd::monotonic_ns();
   std::uint64_t k = 0;
   for (auto _ : state) {
     state.PauseTiming();
     now += 1'000'000;
-    if (k++ % 10 == 0) rig.record(now);  // a new glove record every 10 ticks, as at 100 Hz
+    if (k++ % 10 == 0) rig.record(now);
     state.ResumeTiming();
     rig.servo->tick(now);
   }
+}
+
+// One tick: calibration (the deadband ran on "acquisition", in record()), projection, joints, FK,
+// force controller, sim devices.
+void BM_TickWithoutTouch(benchmark::State& state) {
+  Rig rig;
+  tick_every_ms(state, rig);
 }
 BENCHMARK(BM_TickWithoutTouch)->Iterations(20000)->Repetitions(5)->ReportAggregatesOnly(true);
 
@@ -153,15 +160,7 @@ BENCHMARK(BM_TickWithoutTouch)->Iterations(20000)->Repetitions(5)->ReportAggrega
 // ratio to BM_TickWithoutTouch in the same run is the second hand's cost.
 void BM_TickWithoutTouchTwoHands(benchmark::State& state) {
   TwoHandRig rig;
-  std::uint64_t now = hd::monotonic_ns();
-  std::uint64_t k = 0;
-  for (auto _ : state) {
-    state.PauseTiming();
-    now += 1'000'000;
-    if (k++ % 10 == 0) rig.record(now);  // each glove a new record every 10 ticks
-    state.ResumeTiming();
-    rig.servo->tick(now);
-  }
+  tick_every_ms(state, rig);
 }
 BENCHMARK(BM_TickWithoutTouchTwoHands)
     ->Iterations(20000)
