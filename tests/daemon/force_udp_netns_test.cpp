@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <thread>
 
@@ -175,22 +176,24 @@ TEST(ForceUdpNetns, ForcesCrossTheVethAndACutLinkZeroesBothSides) {
   EXPECT_GE(x.plugin().stats().sessions, 2u);
 }
 
-TEST(ForceUdpNetns, WithNetemLossAndDelayForcesArriveAndLoss100ZeroesBothSides) {
-  std::string why;
-  const auto net = NetnsPair::create({"10.200.17.1", "10.200.17.2"}, why);
-  if (!net) GTEST_SKIP() << why;
+// Loss and delay on the link: tc netem on the veth where the kernel has sch_netem, else the same
+// model in the pair's relay link (NetnsPair::create_impaired), so the check runs on either.
+TEST(ForceUdpNetns, WithLossAndDelayForcesArriveAndLoss100ZeroesBothSides) {
   Netem lossy;
   lossy.loss_percent = 10;
   lossy.delay_ms = 2;
-  why = net->try_impair(net->a(), lossy);
-  if (!why.empty()) GTEST_SKIP() << "tc netem unavailable: " << why;
-  net->impair(net->b(), lossy);
+  std::string why, why_relay;
+  const auto net =
+      NetnsPair::create_impaired({"10.200.17.1", "10.200.17.2"}, lossy, why, why_relay);
+  if (!net) GTEST_SKIP() << why;
+  if (!why_relay.empty())
+    std::printf("impairment applied by the relay link, not tc netem: %s\n", why_relay.c_str());
   Across x(*net, 50);
   ASSERT_EQ(x.open_error(), "") << x.bridge().output();
   expect_forces_and_pose(x, 1000, 500);
   const auto st = x.plugin().stats();
-  EXPECT_GT(st.lost, 0u) << "netem lost no state in 1000";
-  EXPECT_GE(st.last_rtt_ns, 3'500'000u) << "netem's 2 ms each way";
+  EXPECT_GT(st.lost, 0u) << "the impaired link lost no state in 1000";
+  EXPECT_GE(st.last_rtt_ns, 3'500'000u) << "the impairment's 2 ms each way";
   Netem cut;
   cut.loss_percent = 100;
   expect_cut_zeroes_both(x, [&] {
