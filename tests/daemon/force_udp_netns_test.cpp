@@ -139,7 +139,11 @@ void expect_forces_and_pose(Across& x, int ticks, int min_ok) {
 
 /// The cut: both sides zero within their watchdogs (plus one period; the plug-in's on the
 /// ticks' timeline, the bridge's as it measured it, with a scaled margin for its own lateness).
-void expect_cut_zeroes_both(Across& x, const std::function<void()>& cut) {
+/// `in_flight_ns`: the link's one-way delay. A state already on the delayed link when it is cut
+/// still arrives that much later (netem's queue and the relay's both deliver what they hold), so
+/// the plug-in's watchdog may start that much after the cut.
+void expect_cut_zeroes_both(Across& x, const std::function<void()>& cut,
+                            std::uint64_t in_flight_ns = 0) {
   const double f[3] = {1.0, 0.0, 0.0};
   ASSERT_TRUE(x.healthy()) << x.plugin().reason();
   const std::size_t from = x.bridge().output().size();
@@ -149,7 +153,7 @@ void expect_cut_zeroes_both(Across& x, const std::function<void()>& cut) {
   const std::uint64_t fault = x.until_fault(at, gap, f);
   // A state in the socket is taken at the next tick, the watchdog seen at the first tick after
   // its time: a loaded machine's late tick adds its gap to each.
-  const std::uint64_t bound = x.watchdog() * kPeriodNs + kPeriodNs + 2 * gap;
+  const std::uint64_t bound = x.watchdog() * kPeriodNs + kPeriodNs + 2 * gap + in_flight_ns;
   EXPECT_LE(fault, bound) << "plug-in faulted " << fault / 1e6 << " ms after the cut";
   EXPECT_NE(x.plugin().reason().find("no state from the bridge"), std::string::npos)
       << x.plugin().reason();
@@ -196,10 +200,13 @@ TEST(ForceUdpNetns, WithLossAndDelayForcesArriveAndLoss100ZeroesBothSides) {
   EXPECT_GE(st.last_rtt_ns, 3'500'000u) << "the impairment's 2 ms each way";
   Netem cut;
   cut.loss_percent = 100;
-  expect_cut_zeroes_both(x, [&] {
-    net->impair(net->a(), cut);
-    net->impair(net->b(), cut);
-  });
+  expect_cut_zeroes_both(
+      x,
+      [&] {
+        net->impair(net->a(), cut);
+        net->impair(net->b(), cut);
+      },
+      static_cast<std::uint64_t>(lossy.delay_ms) * 1'000'000u);
 }
 
 }  // namespace
