@@ -114,6 +114,27 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 set(CPACK_STRIP_FILES ON)
 include(CPack)
 
+# Under ASan+UBSan, the sources that include CLI11 are compiled at -O0. CLI11 2.1 is header-only,
+# so its whole parser is compiled again in each of them: at -O1 with UBSan that was 361 of the
+# build's 1674 compile-seconds (17 files), three times their cost at -O0. What they run (argument
+# parsing, then calls into the libraries) is no heavier at -O0, and the sanitizers check it alike.
+if(HAPTICD_SANITIZE MATCHES "address")
+  file(GLOB _hapticd_cli_dirs LIST_DIRECTORIES true ${PROJECT_SOURCE_DIR}/tools/*)
+  list(APPEND _hapticd_cli_dirs ${PROJECT_SOURCE_DIR}/daemon)
+  foreach(dir IN LISTS _hapticd_cli_dirs)
+    if(NOT EXISTS ${dir}/CMakeLists.txt)
+      continue()
+    endif()
+    file(GLOB _srcs ${dir}/*.cpp ${dir}/src/*.cpp)
+    foreach(src IN LISTS _srcs)
+      file(STRINGS ${src} _uses_cli REGEX "^#include <CLI/CLI\\.hpp>")
+      if(_uses_cli)
+        set_source_files_properties(${src} DIRECTORY ${dir} PROPERTIES COMPILE_OPTIONS -O0)
+      endif()
+    endforeach()
+  endforeach()
+endif()
+
 if(HAPTICD_BUILD_TESTS OR HAPTICD_BUILD_FUZZERS)
   enable_testing()
   add_subdirectory(tests)

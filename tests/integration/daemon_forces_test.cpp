@@ -7,6 +7,7 @@
 // simulated force-device fault zeroes the force and the daemon recovers. Bounded waits everywhere.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -504,7 +505,10 @@ TEST_F(DaemonForces, RunSimGuidedTourLeadsTheFingertipAlongTheTour) {
   // zero until they recover; those samples are counted apart.
   std::size_t samples = 0, flowing = 0, inside = 0;
   double sum_mm = 0.0, max_arc = 0.0, min_arc = 1e9, length = 0.0, ramp = 0.0;
-  const auto until = std::chrono::steady_clock::now() + scaled(40s);
+  // The tour runs in real time under a sanitizer too: what is slower is the daemon, which shows
+  // as fewer samples with forces flowing, so two passes' watch is enough there (TSan's full
+  // scale, 200 s, was CI's longest test for no more evidence).
+  const auto until = std::chrono::steady_clock::now() + std::min(scaled(40s), 80s);
   std::string line;
   while (std::chrono::steady_clock::now() < until) {
     (void)collect(250ms, [] { return false; });

@@ -157,14 +157,21 @@ TEST(Soak, SixtySecondsWithTheForceDevicesBehindUdpBridges) {
 
 // The same across a pair of network namespaces the soak makes itself: the bridges in one, the
 // daemon and the soak's DDS in the other, a veth between (hapticd-soak --force-via udp-netns).
-// Skipped, with the soak's reason, where namespaces cannot be made (it exits 77).
+// Skipped, with the soak's reason, where namespaces cannot be made (it exits 77); runs in the
+// release pass only (below).
 TEST(Soak, SixtySecondsWithTheForceDevicesBehindBridgesAcrossANamespacePair) {
 #if defined(__SANITIZE_THREAD__)
   // As the loopback udp soak above: under TSan the bridges' and the daemon's threads run 5-15x
   // slower and their watchdogs trip with no fault injected; daemon_force_udp_netns_test holds
   // the plug-in across the veth under TSan.
-  GTEST_SKIP() << "the udp-netns soak runs in the release and ASan passes; "
+  GTEST_SKIP() << "the udp-netns soak runs in the release pass; "
                   "daemon_force_udp_netns_test here";
+#elif defined(__SANITIZE_ADDRESS__)
+  // Under ASan the loopback udp soak above runs the same plug-in, bridges and fault schedule, and
+  // daemon_force_udp_netns_test the namespaces' code (tools/common netns) with the plug-in across
+  // the veth; this minute adds nothing those two do not check there, and CI's time is bounded.
+  GTEST_SKIP() << "the udp-netns soak runs in the release pass; under ASan the loopback udp soak "
+                  "and daemon_force_udp_netns_test hold its code";
 #endif
   std::string text;
   int status = 0;
