@@ -5,9 +5,10 @@
 find_package(CLI11 REQUIRED)
 # soak.cpp the run's set-up and tear-down, faults.cpp the faults (one handler each),
 # measurements.cpp what follows a fault, subscribers.cpp the soak's DDS readers, processes.cpp the
-# daemon as a child and its /proc figures, config_rewrite.cpp its configuration.
-add_library(hapticd_soak_core STATIC soak.cpp faults.cpp measurements.cpp subscribers.cpp
-  processes.cpp config_rewrite.cpp report.cpp domain.cpp)
+# daemon as a child and its /proc figures, config_rewrite.cpp its configuration, other_hand.cpp
+# (two hands) the hand a fault was not injected into.
+add_library(hapticd_soak_core STATIC soak.cpp faults.cpp measurements.cpp other_hand.cpp
+  subscribers.cpp processes.cpp config_rewrite.cpp report.cpp domain.cpp)
 target_include_directories(hapticd_soak_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hapticd_soak_core PUBLIC hapticd::tools_common hapticd::daemon_dds
   hapticd::drivers_sim hapticd::drivers hapticd::calibration hapticd::force_control Threads::Threads

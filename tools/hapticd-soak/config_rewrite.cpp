@@ -25,8 +25,9 @@ std::string absolute_items(const fs::path& config_dir, const std::string& value)
   return out;
 }
 
-std::string soak_config(const fs::path& config_dir, const std::map<std::string, std::string>& set) {
-  common::IniFile ini = common::IniFile::load((config_dir / "hapticd-sim.ini").string());
+std::string soak_config(const fs::path& config_dir, const std::string& file,
+                        const std::map<std::string, std::string>& set) {
+  common::IniFile ini = common::IniFile::load((config_dir / file).string());
   std::map<std::string, std::string> changes = set;
   for (const auto& sec : ini.sections()) {
     for (const auto& e : sec.entries) {
@@ -35,7 +36,8 @@ std::string soak_config(const fs::path& config_dir, const std::map<std::string, 
       if (!set.contains(full) && !e.value.empty() && e.value.front() != '/' && fs::exists(rel) &&
           fs::is_regular_file(rel)) {
         changes[full] = rel.string();
-      } else if (e.key == "plugin_config" && !set.contains(full)) {
+      } else if ((e.key == "plugin_config" || e.key.ends_with(".plugin_config")) &&
+                 !set.contains(full)) {
         // A plug-in's KEY=PATH items (the sim plug-in's motion=) are relative to the config too.
         if (std::string v = absolute_items(config_dir, e.value); v != e.value) changes[full] = v;
       }
@@ -43,7 +45,17 @@ std::string soak_config(const fs::path& config_dir, const std::map<std::string, 
   }
   std::map<std::string, std::string> added;  // keys the file lacks (fingers.plugin_config)
   for (const auto& [full, value] : changes) {
-    const auto dot = full.rfind('.');
+    // The file's longest section the name starts with ([hand.left] for hand.left.glove.device);
+    // else up to its last dot.
+    std::size_t dot = full.rfind('.');
+    std::size_t longest = 0;
+    for (const auto& sec : ini.sections()) {
+      if (sec.name.size() > longest && full.size() > sec.name.size() + 1 &&
+          full.compare(0, sec.name.size(), sec.name) == 0 && full[sec.name.size()] == '.') {
+        longest = sec.name.size();
+        dot = longest;
+      }
+    }
     const std::string section = full.substr(0, dot);
     const std::string key = full.substr(dot + 1);
     if (ini.find(section, key) != nullptr) {

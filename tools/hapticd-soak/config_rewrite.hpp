@@ -8,11 +8,13 @@
 
 namespace hapticd::soak::detail {
 
-/// config/hapticd-sim.ini with the soak's settings: every relative path made absolute (the copy
-/// lives elsewhere), then `set` ("section.key" -> value: the glove link, the calibration file, the
-/// DDS domain, the demo scene; a key the file lacks is added to its section). Read and written
-/// with the daemon's own INI reader (comments are dropped).
-std::string soak_config(const std::filesystem::path& config_dir,
+/// config/`file` (hapticd-sim.ini, or hapticd-sim-2hands.ini) with the soak's settings: every
+/// relative path made absolute (the copy lives elsewhere), then `set` ("section.key" -> value:
+/// the glove link, the calibration file, the DDS domain, the demo scene; the section is the
+/// file's longest one the name starts with, so "hand.left.glove.device" is key glove.device of
+/// [hand.left]; a key the file lacks is added to its section). Read and written with the
+/// daemon's own INI reader (comments are dropped).
+std::string soak_config(const std::filesystem::path& config_dir, const std::string& file,
                         const std::map<std::string, std::string>& set);
 
 /// A plugin_config `value` with its blank-separated KEY=PATH items whose relative PATH names a

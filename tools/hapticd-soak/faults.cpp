@@ -53,16 +53,16 @@ void Soak::finish_glove_silence(FaultRecord& f, std::uint64_t start_ns, std::uin
 void Soak::glove_unplug(FaultRecord& f, std::uint64_t /*start_ns*/) {
   f.detail = uniform(0.3, 1.0);
   const std::uint64_t start = start_with_force(f);
-  glove_->unplug();
+  faulted().glove->unplug();
   pause(f.detail);
-  glove_->replug();
+  faulted().glove->replug();
   finish_glove_silence(f, start, now_ns(), "unplugged but never stale");
 }
 
 void Soak::glove_stall(FaultRecord& f, std::uint64_t /*start_ns*/) {
   f.detail = uniform(0.2, 0.6);
   const std::uint64_t start = start_with_force(f);
-  glove_->stall_for(static_cast<std::uint64_t>(f.detail * 1e9));
+  faulted().glove->stall_for(static_cast<std::uint64_t>(f.detail * 1e9));
   pause(f.detail);
   finish_glove_silence(f, start, now_ns(), "stalled but never stale");
 }
@@ -71,16 +71,16 @@ void Soak::glove_garbage(FaultRecord& f, std::uint64_t start_ns) {
   std::uint64_t dropped0 = 0;
   {
     std::lock_guard lk(obs_.mu);
-    dropped0 = obs_.dropped_frames + obs_.resyncs;
+    dropped0 = fobs().dropped_frames + fobs().resyncs;
   }
   f.detail = std::floor(uniform(64, 2048));
-  glove_->inject_garbage(static_cast<std::size_t>(f.detail));
+  faulted().glove->inject_garbage(static_cast<std::size_t>(f.detail));
   finish_fault(f, start_ns, start_ns);
   pause(0.3);
   std::lock_guard lk(obs_.mu);
   // Appended: finish_fault's verdict (say, a late recovery) stays in the note.
   f.note = "driver dropped+resynced +" +
-           std::to_string(obs_.dropped_frames + obs_.resyncs - dropped0) +
+           std::to_string(fobs().dropped_frames + fobs().resyncs - dropped0) +
            (f.note.empty() ? "" : "; " + f.note);
 }
 
@@ -88,14 +88,14 @@ void Soak::glove_dropped_bytes(FaultRecord& f, std::uint64_t start_ns) {
   std::uint64_t dropped0 = 0;
   {
     std::lock_guard lk(obs_.mu);
-    dropped0 = obs_.dropped_frames;
+    dropped0 = fobs().dropped_frames;
   }
   f.detail = std::floor(uniform(1, 20));
-  glove_->drop_bytes(static_cast<std::size_t>(f.detail));
+  faulted().glove->drop_bytes(static_cast<std::size_t>(f.detail));
   finish_fault(f, start_ns, start_ns);
   pause(0.3);
   std::lock_guard lk(obs_.mu);
-  f.note = "driver dropped frames +" + std::to_string(obs_.dropped_frames - dropped0) +
+  f.note = "driver dropped frames +" + std::to_string(fobs().dropped_frames - dropped0) +
            (f.note.empty() ? "" : "; " + f.note);
 }
 
@@ -104,7 +104,7 @@ void Soak::subscriber_burst(FaultRecord& f, std::uint64_t start_ns) {
   std::vector<std::unique_ptr<ExtraSubscriber>> extra;
   try {
     for (int i = 0; i < static_cast<int>(f.detail); ++i)
-      extra.push_back(std::make_unique<ExtraSubscriber>(pcfg_, i));
+      extra.push_back(std::make_unique<ExtraSubscriber>(pcfg_, i, faulted().side));
     pause(1.0);
     int matched = 0;
     for (auto& e : extra) {
@@ -125,10 +125,10 @@ void Soak::slow_subscriber(FaultRecord& f, std::uint64_t start_ns) {
   std::uint64_t rx0 = 0;
   {
     std::lock_guard lk(obs_.mu);
-    rx0 = obs_.hand_seq.r.received;
+    rx0 = fobs().hand_seq.r.received;
   }
   try {
-    ExtraSubscriber slow(pcfg_, 99);
+    ExtraSubscriber slow(pcfg_, 99, faulted().side);
     const auto until = now_ns() + static_cast<std::uint64_t>(f.detail * 1e9);
     while (now_ns() < until && !dead_) {
       (void)slow.take_one();
@@ -142,7 +142,7 @@ void Soak::slow_subscriber(FaultRecord& f, std::uint64_t start_ns) {
   std::uint64_t rx1 = 0;
   {
     std::lock_guard lk(obs_.mu);
-    rx1 = obs_.hand_seq.r.received;
+    rx1 = fobs().hand_seq.r.received;
   }
   const double rate = static_cast<double>(rx1 - rx0) / (static_cast<double>(end - start_ns) * 1e-9);
   char buf[96];
@@ -153,14 +153,15 @@ void Soak::slow_subscriber(FaultRecord& f, std::uint64_t start_ns) {
 
 void Soak::sighup_corrupt_calibration(FaultRecord& f, std::uint64_t start_ns) {
   // A truncated file (no [end]) then garbage: the reload must be refused, the old one kept.
-  write_text(cal_path_, (uniform(0.0, 1.0) < 0.5 ? cal_good_.substr(0, cal_good_.size() / 2)
-                                                 : std::string("\x01\xff garbage = [[[\n", 17)));
+  write_text(faulted().cal_path,
+             (uniform(0.0, 1.0) < 0.5 ? faulted().cal_good.substr(0, faulted().cal_good.size() / 2)
+                                      : std::string("\x01\xff garbage = [[[\n", 17)));
   daemon_->signal(SIGHUP);
   pause(0.5);
-  write_text(cal_path_, cal_current_);
+  write_text(faulted().cal_path, faulted().cal_current);
   finish_fault(f, start_ns, now_ns());
   std::lock_guard lk(obs_.mu);
-  const bool kept = obs_.uncalibrated_since_ns < start_ns;
+  const bool kept = fobs().uncalibrated_since_ns < start_ns;
   if (!kept) f.ok = false;
   f.note = std::string(kept ? "bad file refused, calibration kept"
                             : "the hand became uncalibrated after a bad reload") +
@@ -168,8 +169,9 @@ void Soak::sighup_corrupt_calibration(FaultRecord& f, std::uint64_t start_ns) {
 }
 
 void Soak::calibration_replaced(FaultRecord& f, std::uint64_t start_ns) {
-  cal_current_ = cal_current_ == cal_good_ ? cal_alt_ : cal_good_;
-  write_text(cal_path_, cal_current_);
+  faulted().cal_current =
+      faulted().cal_current == faulted().cal_good ? faulted().cal_alt : faulted().cal_good;
+  write_text(faulted().cal_path, faulted().cal_current);
   const auto reply = client_->call(dds::kCmdReloadCalibration, "", 3s);
   const std::uint64_t end = now_ns();
   if (!reply) {
@@ -185,7 +187,7 @@ void Soak::calibration_replaced(FaultRecord& f, std::uint64_t start_ns) {
   finish_fault(f, start_ns, end);
   f.ok = f.ok && ok_before;
   std::lock_guard lk(obs_.mu);
-  if (obs_.uncalibrated_since_ns >= start_ns) {
+  if (fobs().uncalibrated_since_ns >= start_ns) {
     f.ok = false;
     f.note += "; hand uncalibrated during the replacement";
   }
@@ -283,21 +285,49 @@ bool Soak::bridge_fault(FaultRecord& f, std::size_t device) {
   }
 }
 
+std::string Soak::unavailable_kind(std::string_view name) const {
+  if (opt_.hands == 2 && name == "force_device_fault") {
+    return "not with --hands 2 yet: the daemon's sim_fault command names no hand, and a "
+           "two-hand daemon refuses it";
+  }
+  return {};
+}
+
 void Soak::fault(const FaultKind& kind) {
   FaultRecord f;
   f.kind = kind.name;
+  // Two hands: into one hand, chosen from the seed (one hand: no draw, the schedule as always).
+  fh_ = hands_.size() == 2 && uniform(0.0, 1.0) >= 0.5 ? 1 : 0;
+  f.side = faulted().side;
+  wait_for_other_hand_forces_on();
   const std::uint64_t start = now_ns();
   f.at_s = since_start_s(start);
   note_stale_at_start(f);
+  recovered_tick_ns_ = 0;
   (this->*kind.inject)(f, start);
+  const std::string where = f.side.empty() ? std::string() : " (" + f.side + " hand)";
   if (!f.ok) {
-    report_.failures.push_back("fault " + f.kind + " at " + std::to_string(f.at_s) +
+    report_.failures.push_back("fault " + f.kind + where + " at " + std::to_string(f.at_s) +
                                " s: " + f.note);
   }
+  if (hands_.size() == 2) {
+    // From the injection the handler took (a wait for a force moves it) to the faulted hand's
+    // recovery, or the fault's end when it did not recover.
+    const std::uint64_t injected = t0_ns_ + static_cast<std::uint64_t>(f.at_s * 1e9);
+    judge_other_hand(f, injected, std::max(recovered_tick_ns_, injected));
+    SideReport& faulted_side = report_.sides[fh_];
+    ++faulted_side.faults;
+    if (!f.ok) ++faulted_side.faults_failed;
+    if (!f.other.ok) {
+      report_.failures.push_back("fault " + f.kind + where + " at " + std::to_string(f.at_s) +
+                                 " s: the " + f.other.side + " hand was affected: " + f.other.note);
+    }
+  }
   if (opt_.verbose) {
-    std::fprintf(stderr, "soak: %7.2f s %-28s recovered=%d in %.3f s stale=%d %s\n", f.at_s,
-                 f.kind.c_str(), f.recovered ? 1 : 0, f.recovery_s, f.stale_seen ? 1 : 0,
-                 f.note.c_str());
+    std::fprintf(stderr, "soak: %7.2f s %-28s %-6s recovered=%d in %.3f s stale=%d %s%s%s\n",
+                 f.at_s, f.kind.c_str(), f.side.c_str(), f.recovered ? 1 : 0, f.recovery_s,
+                 f.stale_seen ? 1 : 0, f.note.c_str(), f.other.judged ? "; other hand: " : "",
+                 f.other.note.c_str());
   }
   report_.faults.push_back(std::move(f));
 }

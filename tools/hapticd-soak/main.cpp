@@ -1,5 +1,6 @@
 // hapticd-soak: the daemon under load and faults for a given time; see soak.hpp.
 //   hapticd-soak --duration 60s [--seed N] [--json] [--hapticd PATH] [--config-dir DIR]
+//                [--hands 2 [--fault-zeroes own|both]]
 // Exit status: 0 when every check passed, 1 when one failed, 2 on a usage or set-up error.
 #include <unistd.h>
 
@@ -95,6 +96,16 @@ int main(int argc, char** argv) {
   app.add_option("--kinds", opt.kinds,
                  "inject only these fault kinds (comma-separated; default: every kind)")
       ->delimiter(',');
+  app.add_option("--hands", opt.hands,
+                 "1: config/hapticd-sim.ini, one glove; 2: config/hapticd-sim-2hands.ini, a right "
+                 "and a left glove, each fault into one hand (from the seed) and the other hand "
+                 "checked unaffected (default 1)")
+      ->check(CLI::Range(1, 2));
+  app.add_option("--fault-zeroes", opt.fault_zeroes,
+                 "--hands 2: the daemon's force.fault_zeroes: own (one hand's fault leaves the "
+                 "other's forces on, what the soak checks) or both (the other hand's forces drop "
+                 "with every fault, so the soak fails: the check's own test) (default own)")
+      ->check(CLI::IsMember({"own", "both"}));
   app.add_flag("-v,--verbose", opt.verbose, "print each fault as it is injected (stderr)");
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   try {
@@ -106,6 +117,10 @@ int main(int argc, char** argv) {
   opt.recovery_goal_s = recovery_ms * 1e-3;
   opt.stale_to_zero_goal_s = stale_ms * 1e-3;
   opt.stop_goal_s = stop_ms * 1e-3;
+  if (opt.hands != 2 && app.count("--fault-zeroes") > 0) {
+    std::fprintf(stderr, "hapticd-soak: --fault-zeroes: only with --hands 2\n");
+    return 2;
+  }
   if (opt.duration_s < 15.0) {
     std::fprintf(stderr, "hapticd-soak: --duration: at least 15 s\n");
     return 2;

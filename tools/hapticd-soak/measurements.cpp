@@ -41,8 +41,12 @@ double percentile(std::vector<double> v, double q) {
   return v[i];
 }
 
+void add_note(std::string& note, const std::string& text) {
+  note += (note.empty() ? "" : "; ") + text;
+}
+
 void add_note(FaultRecord& f, const std::string& text) {
-  f.note += (f.note.empty() ? "" : "; ") + text;
+  add_note(f.note, text);
 }
 
 void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
@@ -52,15 +56,15 @@ void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t en
   // fault ended.
   {
     std::lock_guard lk(obs_.mu);
-    obs_.watch_after_ns = end_ns;
-    obs_.watch_hit_tick_ns = 0;
+    fobs().watch_after_ns = end_ns;
+    fobs().watch_hit_tick_ns = 0;
   }
   const auto deadline = end_ns + static_cast<std::uint64_t>(wait_s * 1e9);
   std::uint64_t hit = 0;
   while (now_ns() < deadline && !dead_) {
     {
       std::lock_guard lk(obs_.mu);
-      hit = obs_.watch_hit_tick_ns;
+      hit = fobs().watch_hit_tick_ns;
     }
     if (hit != 0) break;
     std::this_thread::sleep_for(5ms);
@@ -68,9 +72,10 @@ void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t en
   }
   f.recovered = hit != 0;
   if (f.recovered) f.recovery_s = static_cast<double>(hit - end_ns) * 1e-9;
+  recovered_tick_ns_ = f.recovered ? hit : end_ns;
   {
     std::lock_guard lk(obs_.mu);
-    for (const auto& e : obs_.episodes) {
+    for (const auto& e : fobs().episodes) {
       if (e.start_tick_ns >= start_ns && (hit == 0 || e.start_tick_ns <= hit)) {
         f.stale_seen = true;
         f.detect_s = static_cast<double>(e.start_tick_ns - start_ns) * 1e-9;
@@ -102,13 +107,18 @@ void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t en
 
 void Soak::evaluate_stale_episodes() {
   std::lock_guard lk(obs_.mu);
-  for (auto& e : obs_.episodes) {
+  for (std::size_t i = 0; i < hands_.size(); ++i)
+    evaluate_stale_episodes(obs_.hand[i]);
+}
+
+void Soak::evaluate_stale_episodes(HandObservations& o) {
+  for (auto& e : o.episodes) {
     if (e.evaluated) continue;
     // The force just before the episode, and the first zero at or after its first stale tick.
     double before = 0.0;
     std::optional<std::uint64_t> zero_at;
     bool have_after = false;
-    for (const auto& p : obs_.forces) {
+    for (const auto& p : o.forces) {
       if (p.tick_ns < e.start_tick_ns) {
         before = p.magnitude_n;
       } else {
@@ -120,7 +130,7 @@ void Soak::evaluate_stale_episodes() {
       }
     }
     if (!have_after) continue;  // the force samples have not arrived yet
-    if (!zero_at && obs_.forces.back().tick_ns < e.start_tick_ns + 200'000'000ULL) continue;
+    if (!zero_at && o.forces.back().tick_ns < e.start_tick_ns + 200'000'000ULL) continue;
     e.evaluated = true;
     ++report_.stale_episodes;
     if (before > 0.0) {
@@ -140,7 +150,7 @@ void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
   // stale tick (both the daemon's tick times).
   std::lock_guard lk(obs_.mu);
   const StaleEpisode* ep = nullptr;
-  for (const auto& e : obs_.episodes) {
+  for (const auto& e : fobs().episodes) {
     if (e.start_tick_ns >= start_ns) {
       ep = &e;
       break;
@@ -149,7 +159,7 @@ void Soak::measure_fault_to_zero(FaultRecord& f, std::uint64_t start_ns) {
   if (ep == nullptr) return;
   double before = 0.0;
   std::optional<std::uint64_t> zero_at;
-  for (const auto& p : obs_.forces) {
+  for (const auto& p : fobs().forces) {
     if (p.tick_ns < ep->start_tick_ns) {
       before = p.magnitude_n;
     } else if (p.magnitude_n == 0.0) {
@@ -179,7 +189,7 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
     std::lock_guard lk(obs_.mu);
     double before = 0.0;
     std::optional<std::uint64_t> zero_at;
-    for (const auto& p : obs_.forces) {
+    for (const auto& p : fobs().forces) {
       if (p.tick_ns < start_ns) {
         before = p.magnitude_n;
       } else if (p.magnitude_n == 0.0) {
@@ -192,7 +202,7 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
       std::optional<std::uint64_t> last_good;
       if (zero_at) {
         if (glove) {
-          for (const auto& h : obs_.hands) {
+          for (const auto& h : fobs().hands) {
             if (h.tick_ns > *zero_at) break;
             // A sample time of 0 is "no record" (the glove link between a loss and its next
             // record), not a record at the clock's origin: the last real record stays.
@@ -200,13 +210,13 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
           }
         } else {
           std::uint64_t first_stale = *zero_at;
-          for (const auto& e : obs_.episodes) {
+          for (const auto& e : fobs().episodes) {
             if (e.start_tick_ns >= start_ns) {
               first_stale = std::min(first_stale, e.start_tick_ns);
               break;
             }
           }
-          for (const auto& h : obs_.hands) {
+          for (const auto& h : fobs().hands) {
             if (h.tick_ns >= first_stale) break;
             if (!h.stale) last_good = h.tick_ns;
           }
@@ -230,19 +240,24 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
   // injection: the first latched after it, or one latched just before it (the hand went stale
   // under load between the wait for a force and the injection) whose zero came after it.
   // Reliable, so it arrives; the wait covers a loaded machine.
+  // Two hands: the faulted hand's episode (the daemon's log names the hand of each); the other
+  // hand's own episodes, and the loop's that latch both, are passed over.
   std::optional<DaemonFault> ev;
   const std::uint64_t wait_end = now_ns() + (force_before ? 3'000'000'000ULL : 0);
   for (;;) {
+    std::vector<std::pair<std::size_t, DaemonFault>> candidates;
     {
       std::lock_guard lk(obs_.mu);
       for (std::size_t i = next_event_; i < obs_.daemon_faults.size(); ++i) {
         const DaemonFault& d = obs_.daemon_faults[i];
-        if (d.latch_ns >= start_ns || d.zero_ns >= start_ns) {
-          ev = obs_.daemon_faults[i];
-          next_event_ = i + 1;
-          break;
-        }
+        if (d.latch_ns >= start_ns || d.zero_ns >= start_ns) candidates.emplace_back(i, d);
       }
+    }
+    for (const auto& [i, d] : candidates) {
+      if (hands_.size() == 2 && (episode_hands(d, 1.0) & (1U << fh_)) == 0) continue;
+      ev = d;
+      next_event_ = i + 1;
+      break;
     }
     if (ev || now_ns() >= wait_end || dead_) break;
     pause(0.02);
@@ -290,16 +305,33 @@ void Soak::wait_for_force() {
   const auto wait_end = now_ns() + 10'000'000'000ULL;
   auto forced_now = [&] {
     std::lock_guard lk(obs_.mu);
-    return !obs_.forces.empty() && obs_.forces.back().magnitude_n > 0.0;
+    return !fobs().forces.empty() && fobs().forces.back().magnitude_n > 0.0 &&
+           other_hand_forces_on();
   };
   while (!forced_now() && now_ns() < wait_end && !dead_)
     pause(0.02);
 }
 
+bool Soak::other_hand_forces_on() const {
+  if (hands_.size() != 2) return true;
+  const auto& forces = obs_.hand[1 - fh_].forces;
+  return !forces.empty() && forces.back().enabled && forces.back().ramp > 0.0;
+}
+
+void Soak::wait_for_other_hand_forces_on() {
+  const auto wait_end = now_ns() + 10'000'000'000ULL;
+  auto full = [&] {
+    std::lock_guard lk(obs_.mu);
+    return other_hand_forces_on();
+  };
+  while (!full() && now_ns() < wait_end && !dead_)
+    pause(0.02);
+}
+
 void Soak::note_stale_at_start(FaultRecord& f) {
   std::lock_guard lk(obs_.mu);
-  f.stale_at_start = obs_.stale && !obs_.episodes.empty();
-  fault_stale_since_ns_ = f.stale_at_start ? obs_.episodes.back().start_tick_ns : 0;
+  f.stale_at_start = fobs().stale && !fobs().episodes.empty();
+  fault_stale_since_ns_ = f.stale_at_start ? fobs().episodes.back().start_tick_ns : 0;
 }
 
 }  // namespace hapticd::soak::detail

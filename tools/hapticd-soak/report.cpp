@@ -45,6 +45,11 @@ std::string format_json(const SoakReport& r) {
   o["seed"] = r.options.seed;
   o["domain_id"] = r.options.domain_id;
   o["force_via"] = r.options.force_via;
+  const bool two = r.options.hands == 2;
+  if (two) {
+    o["hands"] = r.options.hands;
+    o["fault_zeroes"] = r.options.fault_zeroes;
+  }
   o["daemon"] = Json{{"started", r.daemon_started},
                      {"crashed", r.crashed},
                      {"exit_status", r.exit_status},
@@ -77,6 +82,25 @@ std::string format_json(const SoakReport& r) {
     }
     j["ok"] = f.ok;
     j["note"] = f.note;
+    if (two) {
+      j["side"] = f.side;
+      const OtherHandRecord& h = f.other;
+      j["other_hand"] = Json{{"judged", h.judged},
+                             {"side", h.side},
+                             {"hand_states", h.hand_states},
+                             {"hand_states_lost", h.hand_states_lost},
+                             {"stale_states", h.stale_states},
+                             {"force_commands", h.force_commands},
+                             {"force_commands_lost", h.force_commands_lost},
+                             {"forces_on_at_start", h.forces_on_at_start},
+                             {"forces_dropped", h.forces_dropped},
+                             {"ramp_min", num(h.ramp_min)},
+                             {"first_drop_ms", num(h.first_drop_ms)},
+                             {"own_episode", h.own_episode},
+                             {"own_reason", h.own_reason},
+                             {"ok", h.ok},
+                             {"note", h.note}};
+    }
     faults.push_back(std::move(j));
   }
   o["faults"] = std::move(faults);
@@ -124,6 +148,25 @@ std::string format_json(const SoakReport& r) {
                           {"out_of_order", t.out_of_order}};
   }
   o["topics"] = std::move(topics);
+  if (two) {
+    Json sides = Json::object();
+    for (const auto& sr : r.sides) {
+      sides[sr.side] = Json{{"faults", sr.faults},
+                            {"faults_failed", sr.faults_failed},
+                            {"as_other", sr.as_other},
+                            {"forces_judged", sr.forces_judged},
+                            {"forces_dropped", sr.forces_dropped},
+                            {"own_episodes", sr.own_episodes},
+                            {"stale_during", sr.stale_during},
+                            {"flow_failures", sr.flow_failures},
+                            {"max_hand_state_lost_fraction", num(sr.max_hand_state_lost_fraction)},
+                            {"max_force_lost_fraction", num(sr.max_force_lost_fraction)},
+                            {"force_samples", sr.force_samples},
+                            {"nonzero_force_samples", sr.nonzero_force_samples},
+                            {"stale_episodes", sr.stale_episodes}};
+    }
+    o["sides"] = std::move(sides);
+  }
   o["loop"] = Json{{"ticks_total", r.ticks_total},
                    {"overruns_total", r.overruns_total},
                    {"publish_drops", r.publish_drops},
@@ -151,11 +194,48 @@ std::string format_text(const SoakReport& r) {
                 r.crashed ? "CRASHED" : "no crash", r.exit_status, r.stop_s,
                 static_cast<unsigned long long>(r.hangs), r.longest_silence_s);
   o << buf;
+  const bool two = r.options.hands == 2;
+  if (two) {
+    std::snprintf(buf, sizeof buf,
+                  "two hands (config/hapticd-sim-2hands.ini), force.fault_zeroes = %s: each fault "
+                  "into one hand, the other checked unaffected\n",
+                  r.options.fault_zeroes.c_str());
+    o << buf;
+  }
   o << "faults:\n";
   for (const auto& f : r.faults) {
-    std::snprintf(buf, sizeof buf, "  %7.2f s  %-27s %-4s recovery %7.1f ms  stale %-3s %s\n",
-                  f.at_s, f.kind.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
-                  f.stale_seen ? "yes" : "no", f.note.c_str());
+    if (two) {
+      std::snprintf(buf, sizeof buf,
+                    "  %7.2f s  %-27s %-5s %-4s recovery %7.1f ms  stale %-3s %s\n", f.at_s,
+                    f.kind.c_str(), f.side.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
+                    f.stale_seen ? "yes" : "no", f.note.c_str());
+      o << buf;
+      std::snprintf(buf, sizeof buf, "             other hand %-4s %s\n",
+                    f.other.ok ? "ok" : "FAIL", f.other.note.c_str());
+    } else {
+      std::snprintf(buf, sizeof buf, "  %7.2f s  %-27s %-4s recovery %7.1f ms  stale %-3s %s\n",
+                    f.at_s, f.kind.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
+                    f.stale_seen ? "yes" : "no", f.note.c_str());
+    }
+    o << buf;
+  }
+  for (const auto& sr : r.sides) {
+    std::snprintf(
+        buf, sizeof buf,
+        "%s hand: %llu faults into it (%llu failed); through %llu into the other hand: forces "
+        "judged %llu, dropped %llu, own episodes %llu (reported), stale %llu, flow failures "
+        "%llu, most lost %.1f %% hand states, %.1f %% force commands; %llu force samples "
+        "(%llu nonzero)\n",
+        sr.side.c_str(), static_cast<unsigned long long>(sr.faults),
+        static_cast<unsigned long long>(sr.faults_failed),
+        static_cast<unsigned long long>(sr.as_other),
+        static_cast<unsigned long long>(sr.forces_judged),
+        static_cast<unsigned long long>(sr.forces_dropped),
+        static_cast<unsigned long long>(sr.own_episodes),
+        static_cast<unsigned long long>(sr.stale_during),
+        static_cast<unsigned long long>(sr.flow_failures), sr.max_hand_state_lost_fraction * 100,
+        sr.max_force_lost_fraction * 100, static_cast<unsigned long long>(sr.force_samples),
+        static_cast<unsigned long long>(sr.nonzero_force_samples));
     o << buf;
   }
   std::snprintf(buf, sizeof buf, "recovery: %zu faults, max %.1f ms (goal %.0f ms)\n",

@@ -9,6 +9,7 @@
 #include <deque>
 #include <fstream>
 #include <map>
+#include <set>
 #include <stdexcept>
 #include <thread>
 
@@ -63,34 +64,59 @@ void Soak::set_up() {
   wrist_stale_ns_ =
       static_cast<std::uint64_t>(std::llround(force_settings.wrist_stale_input_s * 1e9));
 
-  // The simulated glove and the calibration that fits it.
-  sim::GloveSimConfig gcfg;
-  gcfg.sensor_count = 22;
-  gcfg.seed = opt_.seed;
-  gcfg.realtime_priority = 60;  // the simulated glove streams like hardware, even under load
-  const auto model = sim::GloveSensorModel::random_glove(gcfg.seed, gcfg.sensor_count, 8);
-  auto soak_calibration = [&](double scale) {
-    auto cal = sim::truth_calibration(model, scale);
-    cal.meta.user = "soak";
-    cal.meta.created_utc = utc_now();
-    return calib::format_calibration(cal);
-  };
-  cal_good_ = soak_calibration(1.0);
-  cal_alt_ = soak_calibration(1.02);
-  cal_path_ = work_ / "calibration.ini";
-  write_text(cal_path_, cal_good_);
-  cal_current_ = cal_good_;
-  glove_ =
-      std::make_unique<sim::SimGloveServer>(gcfg, std::make_shared<sim::RandomMotion>(opt_.seed));
-  glove_->serve_pty((work_ / "glove").string());
-
-  const std::string dds_xml = (config_dir / "dds/cyclonedds-loopback.xml").string();
+  // The simulated gloves and the calibrations that fit them: one hand, or (two hands) a right
+  // and a left glove, each on its own pty with its own calibration, as run-sim starts them.
+  const bool two = opt_.hands == 2;
+  if (opt_.hands != 1 && !two) {
+    throw std::runtime_error("--hands " + std::to_string(opt_.hands) + ": 1 or 2");
+  }
+  if (two && opt_.fault_zeroes != "own" && opt_.fault_zeroes != "both") {
+    throw std::runtime_error("--fault-zeroes '" + opt_.fault_zeroes + "': own or both");
+  }
+  if (two && opt_.force_via != "sim") {
+    throw std::runtime_error(
+        "--hands 2: the force devices in the daemon's process only (--force-via "
+        "sim), not '" +
+        opt_.force_via + "'");
+  }
   std::map<std::string, std::string> set{
-      {"glove.device", (work_ / "glove").string()},
-      {"glove.calibration_file", cal_path_.string()},
       {"dds.domain_id", std::to_string(opt_.domain_id)},
-      {"dds.config_file", dds_xml},
+      {"dds.config_file", (config_dir / "dds/cyclonedds-loopback.xml").string()},
   };
+  const std::vector<std::string> sides =
+      two ? std::vector<std::string>{"right", "left"} : std::vector<std::string>{""};
+  for (std::size_t i = 0; i < sides.size(); ++i) {
+    HandSetup h;
+    h.side = sides[i];
+    sim::GloveSimConfig gcfg;
+    gcfg.sensor_count = 22;
+    // One hand: the soak's seed, as always; the second glove its own model.
+    gcfg.seed = opt_.seed + i;
+    gcfg.right_hand = h.side != "left";
+    gcfg.realtime_priority = 60;  // the simulated glove streams like hardware, even under load
+    const auto model = sim::GloveSensorModel::random_glove(gcfg.seed, gcfg.sensor_count, 8);
+    auto soak_calibration = [&](double scale) {
+      auto cal = sim::truth_calibration(model, scale, gcfg.right_hand);
+      cal.meta.user = "soak";
+      cal.meta.created_utc = utc_now();
+      return calib::format_calibration(cal);
+    };
+    h.cal_good = soak_calibration(1.0);
+    h.cal_alt = soak_calibration(1.02);
+    const std::string suffix = h.side.empty() ? "" : "-" + h.side;
+    h.cal_path = work_ / ("calibration" + suffix + ".ini");
+    write_text(h.cal_path, h.cal_good);
+    h.cal_current = h.cal_good;
+    h.glove =
+        std::make_unique<sim::SimGloveServer>(gcfg, std::make_shared<sim::RandomMotion>(gcfg.seed));
+    h.glove->serve_pty((work_ / ("glove" + suffix)).string());
+    const std::string section = two ? "hand." + h.side + ".glove." : std::string("glove.");
+    set[section + "device"] = (work_ / ("glove" + suffix)).string();
+    set[section + "calibration_file"] = h.cal_path.string();
+    hands_.push_back(std::move(h));
+  }
+  if (two) set["force.fault_zeroes"] = opt_.fault_zeroes;
+  const std::string dds_xml = (config_dir / "dds/cyclonedds-loopback.xml").string();
   // Without a scene nothing is touched, no force is rendered, and every force check would look
   // at zeros for the whole run (and fail at its end): refuse at once.
   const std::string scene = demo_scene(config_dir, opt_.hapticd_path);
@@ -145,13 +171,14 @@ void Soak::set_up() {
   } else if (opt_.force_via != "sim") {
     throw std::runtime_error("force_via '" + opt_.force_via + "': sim, udp or udp-netns");
   }
-  write_text(work_ / "hapticd.ini", soak_config(config_dir, set));
+  write_text(work_ / "hapticd.ini",
+             soak_config(config_dir, two ? "hapticd-sim-2hands.ini" : "hapticd-sim.ini", set));
 
   pcfg_.domain_id = opt_.domain_id;
   pcfg_.config = dds_xml;
   pcfg_.name = "hapticd-soak";
   participant_ = std::make_unique<dds::Participant>(pcfg_);
-  subs_ = std::make_unique<Subscribers>(*participant_, obs_, report_.wrist_limit_n,
+  subs_ = std::make_unique<Subscribers>(*participant_, obs_, sides, report_.wrist_limit_n,
                                         report_.finger_limit_n);
   client_ = std::make_unique<dds::CommandClient>(*participant_, "hapticd-soak");
 
@@ -211,14 +238,18 @@ void Soak::watch_daemon() {
     return;
   }
   std::lock_guard lk(obs_.mu);
-  if (obs_.last_hand_arrival_ns == 0) return;
-  const double silence = static_cast<double>(now_ns() - obs_.last_hand_arrival_ns) * 1e-9;
-  report_.longest_silence_s = std::max(report_.longest_silence_s, silence);
-  if (silence > 1.0 && !silent_) {
-    silent_ = true;
-    ++report_.hangs;
-  } else if (silence < 1.0) {
-    silent_ = false;
+  // Each hand's hand_state (two hands: a hang of either counts).
+  for (std::size_t i = 0; i < hands_.size(); ++i) {
+    const HandObservations& o = obs_.hand[i];
+    if (o.last_hand_arrival_ns == 0) continue;
+    const double silence = static_cast<double>(now_ns() - o.last_hand_arrival_ns) * 1e-9;
+    report_.longest_silence_s = std::max(report_.longest_silence_s, silence);
+    if (silence > 1.0 && !silent_[i]) {
+      silent_[i] = true;
+      ++report_.hangs;
+    } else if (silence < 1.0) {
+      silent_[i] = false;
+    }
   }
 }
 
@@ -231,28 +262,40 @@ void Soak::pause(double s) {
 }
 
 bool Soak::wait_running() {
-  // Up and publishing: a fresh calibrated hand state within 15 s.
+  // Up and publishing: a fresh calibrated hand state within 15 s (of every hand).
   {
     std::lock_guard lk(obs_.mu);
-    obs_.watch_after_ns = now_ns();
-    obs_.watch_hit_tick_ns = 0;
+    for (std::size_t i = 0; i < hands_.size(); ++i) {
+      obs_.hand[i].watch_after_ns = now_ns();
+      obs_.hand[i].watch_hit_tick_ns = 0;
+    }
   }
+  auto all_fresh = [&] {
+    std::lock_guard lk(obs_.mu);
+    for (std::size_t i = 0; i < hands_.size(); ++i) {
+      if (obs_.hand[i].watch_hit_tick_ns == 0) return false;
+    }
+    return true;
+  };
   const auto end = now_ns() + 15'000'000'000ULL;
   while (now_ns() < end && !dead_) {
-    {
-      std::lock_guard lk(obs_.mu);
-      if (obs_.watch_hit_tick_ns != 0) return true;
-    }
+    if (all_fresh()) return true;
     std::this_thread::sleep_for(20ms);
     watch_daemon();
   }
   std::lock_guard lk(obs_.mu);
-  if (obs_.hand_seq.r.received == 0) {
-    report_.failures.emplace_back(
-        "no hand_state sample within 15 s of starting the daemon (does it publish over DDS?)");
-  } else {
-    report_.failures.emplace_back(
-        "hand_state arrives but never fresh and calibrated within 15 s (stale or uncalibrated)");
+  for (std::size_t i = 0; i < hands_.size(); ++i) {
+    const HandObservations& o = obs_.hand[i];
+    if (o.watch_hit_tick_ns != 0) continue;
+    const std::string topic = dds::side_topic(dds::kHandStateTopic, hands_[i].side);
+    if (o.hand_seq.r.received == 0) {
+      report_.failures.push_back("no " + topic +
+                                 " sample within 15 s of starting the daemon (does it publish "
+                                 "over DDS?)");
+    } else {
+      report_.failures.push_back(
+          topic + " arrives but never fresh and calibrated within 15 s (stale or uncalibrated)");
+    }
   }
   return false;
 }
@@ -283,6 +326,9 @@ void Soak::tear_down() {
       }
     }
   }
+  // Two hands: the rest of the daemon's log, which names the hand of each fault episode
+  // (episode_hands), before its folder goes.
+  if (hands_.size() == 2 && report_.daemon_started) (void)episode_hands(DaemonFault{}, 0.0);
   for (auto& b : bridges_) {
     if (!b.proc) continue;
     b.proc->signal(SIGCONT);  // one stopped by a fault that was cut short
@@ -294,7 +340,9 @@ void Soak::tear_down() {
   client_.reset();
   subs_.reset();
   participant_.reset();
-  if (glove_) glove_->stop();
+  for (auto& h : hands_) {
+    if (h.glove) h.glove->stop();
+  }
   if (!report_.ok() && !work_.empty() && report_.daemon_started) {
     // The daemon's log explains most failures: keep its tail in the report.
     std::ifstream in(work_ / "hapticd.log");
@@ -329,8 +377,17 @@ SoakReport Soak::run() {
           all += (all.empty() ? "" : ", ") + std::string(fk.name);
         throw std::runtime_error("--kinds: no fault kind '" + k + "' (kinds: " + all + ")");
       }
+      if (const std::string why = unavailable_kind(k); !why.empty()) {
+        throw std::runtime_error("--kinds: " + k + ": " + why);
+      }
     }
     set_up();
+    for (const auto& h : hands_) {
+      if (h.side.empty()) continue;
+      SideReport sr;
+      sr.side = h.side;
+      report_.sides.push_back(sr);
+    }
     if (wait_running()) {
       const auto reply = client_->call(dds::kCmdEnableForces, "", 5s);
       if (!reply || !reply->ok) {
@@ -342,8 +399,9 @@ SoakReport Soak::run() {
       // The schedule: every kind once per round, rounds shuffled by the seed.
       std::vector<const FaultKind*> kinds;
       for (const auto& k : kFaultKinds) {
-        if (opt_.kinds.empty() ||
-            std::find(opt_.kinds.begin(), opt_.kinds.end(), k.name) != opt_.kinds.end())
+        if (opt_.kinds.empty()
+                ? unavailable_kind(k.name).empty()
+                : std::find(opt_.kinds.begin(), opt_.kinds.end(), k.name) != opt_.kinds.end())
           kinds.push_back(&k);
       }
       std::vector<const FaultKind*> bag;
@@ -375,37 +433,54 @@ SoakReport Soak::run() {
 void Soak::conclude() {
   {
     std::lock_guard lk(obs_.mu);
-    auto topic = [](const char* n, const SeqCounter& c) {
+    auto topic = [](const std::string& n, const SeqCounter& c) {
       TopicReport t = c.r;
       t.name = n;
       return t;
     };
-    report_.topics = {
-        topic("hapticd/hand_state", obs_.hand_seq), topic("hapticd/force_command", obs_.force_seq),
-        topic("hapticd/glove_raw", obs_.glove_seq), topic("hapticd/diagnostics", obs_.diag_seq)};
-    report_.nan_samples = obs_.nan_samples;
-    if (obs_.foreign_hand_samples > 0) {
-      report_.failures.push_back(std::to_string(obs_.foreign_hand_samples) +
-                                 " hand_state samples from a second writer on DDS domain " +
-                                 std::to_string(opt_.domain_id) +
-                                 ": another hapticd shares the soak's domain (left out of every "
-                                 "check; the run's figures may still be disturbed)");
+    report_.topics.clear();
+    // Each hand's topics (one hand: the unkeyed names), the figures summed over the hands.
+    for (std::size_t i = 0; i < hands_.size(); ++i) {
+      const HandObservations& o = obs_.hand[i];
+      const std::string& side = hands_[i].side;
+      report_.topics.push_back(topic(dds::side_topic(dds::kHandStateTopic, side), o.hand_seq));
+      report_.topics.push_back(topic(dds::side_topic(dds::kForceCommandTopic, side), o.force_seq));
+      report_.topics.push_back(topic(dds::side_topic(dds::kGloveRawTopic, side), o.glove_seq));
+      report_.nan_samples += o.nan_samples;
+      if (o.foreign_hand_samples > 0) {
+        report_.failures.push_back(std::to_string(o.foreign_hand_samples) + " " +
+                                   dds::side_topic(dds::kHandStateTopic, side) +
+                                   " samples from a second writer on DDS domain " +
+                                   std::to_string(opt_.domain_id) +
+                                   ": another hapticd shares the soak's domain (left out of every "
+                                   "check; the run's figures may still be disturbed)");
+      }
+      report_.force_over_limit += o.force_over_limit;
+      report_.force_samples += o.force_seq.r.received;
+      report_.nonzero_force_samples += o.nonzero;
+      report_.max_wrist_force_n = std::max(report_.max_wrist_force_n, o.max_wrist_n);
+      report_.max_finger_tension_n = std::max(report_.max_finger_tension_n, o.max_finger_n);
+      if (!o.first_violation.empty()) {
+        report_.notes.push_back((side.empty() ? "" : side + " hand: ") + o.first_violation);
+      }
+      if (i < report_.sides.size()) {
+        report_.sides[i].force_samples = o.force_seq.r.received;
+        report_.sides[i].nonzero_force_samples = o.nonzero;
+        report_.sides[i].stale_episodes = o.episodes.size();
+      }
     }
-    report_.force_over_limit = obs_.force_over_limit;
-    report_.force_samples = obs_.force_seq.r.received;
-    report_.nonzero_force_samples = obs_.nonzero;
-    report_.max_wrist_force_n = obs_.max_wrist_n;
-    report_.max_finger_tension_n = obs_.max_finger_n;
+    report_.topics.push_back(topic(std::string(dds::kDiagnosticsTopic), obs_.diag_seq));
     report_.ticks_total = obs_.ticks_total;
     report_.overruns_total = obs_.overruns_total;
     report_.publish_drops = obs_.publish_drops;
     report_.wakeup_p99_max_us = obs_.wakeup_p99_max_us;
     report_.wakeup_max_us = obs_.wakeup_max_us;
-    if (!obs_.first_violation.empty()) report_.notes.push_back(obs_.first_violation);
     // Every fault episode the daemon timed, injected or not (a stale glove under load, an
     // overrun streak): each within its bound, none lost on the way (the events are numbered).
-    std::uint64_t expected_seq = 0;
-    std::uint64_t missing = 0;
+    // Each hand's force stage numbers its own episodes (two hands: by the daemon's log).
+    std::array<std::uint64_t, kMaxHands> expected{};
+    std::array<std::set<std::uint64_t>, kMaxHands> seen;
+    std::uint64_t missing = 0, unattributed = 0;
     for (const auto& e : obs_.daemon_faults) {
       ++report_.daemon_fault_events;
       const double ms = e.zero_ns != 0 ? e.last_record_to_zero_ms : 1e9;
@@ -428,8 +503,33 @@ void Soak::conclude() {
         }
       }
       report_.daemon_events_dropped = std::max(report_.daemon_events_dropped, e.dropped);
-      if (expected_seq != 0 && e.seq > expected_seq) missing += e.seq - expected_seq;
-      expected_seq = e.seq + 1;
+      if (hands_.size() == 1) {
+        if (expected[0] != 0 && e.seq > expected[0]) missing += e.seq - expected[0];
+        expected[0] = e.seq + 1;
+        continue;
+      }
+      // Two hands: the episode numbers each hand's event came with. Both hands' events arrive
+      // interleaved and an overrun streak's two are alike (both hands' bits), so a hand's gaps
+      // are the numbers between its lowest and highest that never came.
+      const unsigned of = episode_hands(e, 0.0);
+      if (of == 0) ++unattributed;
+      for (std::size_t i = 0; i < hands_.size(); ++i) {
+        if ((of & (1U << i)) != 0) seen[i].insert(e.seq);
+      }
+    }
+    for (std::size_t i = 0; i < hands_.size() && hands_.size() == 2; ++i) {
+      if (seen[i].empty()) continue;
+      const std::uint64_t span = *seen[i].rbegin() - *seen[i].begin() + 1;
+      if (span > seen[i].size()) {
+        report_.notes.push_back(hands_[i].side + " hand: " + std::to_string(span - seen[i].size()) +
+                                " of its fault episodes " + std::to_string(*seen[i].begin()) +
+                                ".." + std::to_string(*seen[i].rbegin()) + " never arrived");
+        missing += span - seen[i].size();
+      }
+    }
+    if (unattributed > 0) {
+      report_.notes.push_back(std::to_string(unattributed) +
+                              " hapticd/fault events whose hand the daemon's log did not name");
     }
     if (missing > 0) {
       report_.failures.push_back(std::to_string(missing) +
@@ -469,12 +569,14 @@ void Soak::conclude() {
   if (report_.daemon_events_dropped > 0)
     fail(std::to_string(report_.daemon_events_dropped) +
          " fault episodes the daemon could not report (its servo ring was full)");
-  if (!report_.topics.empty() && report_.topics[0].received > 0) {
-    const auto& h = report_.topics[0];
+  for (const auto& h : report_.topics) {
+    if (h.received == 0 || !h.name.ends_with("hand_state")) continue;
     const double frac = static_cast<double>(h.lost) / static_cast<double>(h.received + h.lost);
-    if (frac > opt_.max_gap_fraction)
-      fail("hand_state: " + std::to_string(h.lost) + " samples lost (" +
-           std::to_string(frac * 100) + " %)");
+    if (frac > opt_.max_gap_fraction) {
+      // One hand: "hand_state: ..." as always; two: the side-keyed name.
+      fail((hands_.size() == 1 ? std::string("hand_state") : h.name) + ": " +
+           std::to_string(h.lost) + " samples lost (" + std::to_string(frac * 100) + " %)");
+    }
   }
   if (report_.start.valid && report_.end.valid) {
     const double growth_mib =

@@ -39,6 +39,40 @@ struct SoakOptions {
   /// machine that starves the servo for longer trips them without a fault).
   std::uint32_t udp_watchdog_periods = 10;
   std::vector<std::string> kinds;  ///< the fault kinds injected; empty: every kind
+  /// 1: config/hapticd-sim.ini, one glove. 2: config/hapticd-sim-2hands.ini, a right and a left
+  /// glove, each hand's topics keyed by its side; each fault goes into one hand (chosen per fault
+  /// from the seed) and the other hand is checked unaffected (OtherHandRecord).
+  int hands = 1;
+  /// hands 2: force.fault_zeroes of the daemon's config: "own" (a fault zeroes only its hand's
+  /// forces, what the other-hand check expects) or "both" (the daemon's default; then the
+  /// other hand's forces drop with every fault, and the soak must fail on it).
+  std::string fault_zeroes = "own";
+};
+
+/// Two hands: what the hand a fault was NOT injected into did meanwhile, from the injection to
+/// the faulted hand's recovery (its first fresh state) + 100 ms. Unaffected means: its
+/// hand_state kept arriving (at least one sample, no more lost than max_gap_fraction), none of
+/// them stale, and its force_command kept arriving (the same bound) and, when its forces were on
+/// as the fault came (enabled, ramp > 0), no sample's ramp went down: a force stage's ramp falls
+/// only when it stops or faults (ramping in it grows, active it stays 1), so this holds whatever
+/// the hand touches; the daemon's hold of a hand for the other's fault (force.fault_zeroes =
+/// both) ramps it down. A drop that began with a fault episode of the other hand's own (its
+/// force stage latched it, within 5 ms before to 1 ms after the first lower ramp, by the
+/// daemon's log, which names the hand of each episode) is its own fault, reported and not
+/// judged: an overrun streak on a loaded machine latches both hands' at once.
+struct OtherHandRecord {
+  bool judged = false;  ///< two hands: this record holds
+  std::string side;     ///< the other hand
+  std::uint64_t hand_states = 0, hand_states_lost = 0, stale_states = 0;
+  std::uint64_t force_commands = 0, force_commands_lost = 0;
+  bool forces_on_at_start = false;   ///< enabled and ramp > 0 as the fault came: drops judged
+  std::uint64_t forces_dropped = 0;  ///< samples whose ramp went down (disabled: ramp 0)
+  double ramp_min = 1.0;
+  double first_drop_ms = -1.0;    ///< from the injection to the first such sample's tick
+  std::uint64_t own_episode = 0;  ///< its own fault episode the drop began with (0: none)
+  std::string own_reason;         ///< that episode's reason
+  bool ok = true;
+  std::string note;  ///< why not ok, or what was observed
 };
 
 /// One injected fault and what followed.
@@ -70,6 +104,25 @@ struct FaultRecord {
   double dds_last_record_to_zero_ms = -1.0;
   bool ok = true;    ///< the per-kind expectation held
   std::string note;  ///< why not ok, or what was observed
+  std::string side;  ///< two hands: the hand it was injected into ("right", "left"); else ""
+  OtherHandRecord other;
+};
+
+/// Two hands: one hand's figures over the run.
+struct SideReport {
+  std::string side;
+  std::uint64_t faults = 0;          ///< injected into this hand
+  std::uint64_t faults_failed = 0;   ///< of which failed (the faulted hand's checks)
+  std::uint64_t as_other = 0;        ///< faults into the other hand, this one judged unaffected
+  std::uint64_t forces_judged = 0;   ///< of those, with full forces as the fault came
+  std::uint64_t forces_dropped = 0;  ///< faults during which its forces dropped (a failure)
+  std::uint64_t own_episodes = 0;    ///< drops that began with its own fault episode (reported)
+  std::uint64_t stale_during = 0;    ///< faults during which it went stale (a failure)
+  std::uint64_t flow_failures = 0;   ///< faults during which its samples stopped or were lost
+  double max_hand_state_lost_fraction = 0.0;
+  double max_force_lost_fraction = 0.0;
+  std::uint64_t force_samples = 0, nonzero_force_samples = 0;
+  std::uint64_t stale_episodes = 0;
 };
 
 /// Per topic, what the soak's own reader saw.
@@ -137,6 +190,7 @@ struct SoakReport {
   double daemon_events_last_record_to_zero_ms_max = 0.0;
   std::uint64_t daemon_events_dropped = 0;  ///< episodes the daemon's servo ring lost
   std::vector<TopicReport> topics;
+  std::vector<SideReport> sides;  ///< two hands: right, left; one hand: empty
   // Loop.
   std::uint64_t ticks_total = 0;
   std::uint64_t overruns_total = 0;

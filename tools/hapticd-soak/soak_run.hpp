@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <random>
 #include <string>
@@ -29,6 +30,7 @@ double percentile(std::vector<double> v, double q);
 
 /// Appends `text` to a fault's note, after "; " when there is one already.
 void add_note(FaultRecord& f, const std::string& text);
+void add_note(std::string& note, const std::string& text);
 
 class Soak {
  public:
@@ -50,6 +52,8 @@ class Soak {
   /// Every kind, in the order the schedule shuffles (with the seed: the order is part of it).
   static const std::array<FaultKind, 9> kFaultKinds;
 
+  /// Why the kind `name` cannot be injected in this soak ("": it can).
+  [[nodiscard]] std::string unavailable_kind(std::string_view name) const;
   void set_up();
   bool wait_running();
   void fault(const FaultKind& kind);
@@ -88,6 +92,7 @@ class Soak {
   void finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns,
                     double wait_s = 3.0);
   void evaluate_stale_episodes();
+  void evaluate_stale_episodes(HandObservations& o);  // obs_.mu held
   /// Whether the hand is stale as a fault is injected, and since when (fault_stale_since_ns_).
   void note_stale_at_start(FaultRecord& f);
   std::uint64_t fault_stale_since_ns_ = 0;
@@ -99,8 +104,34 @@ class Soak {
   /// last fresh tick before it went stale) against detection_ms + 10 ms, reported only.
   void measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, bool glove,
                                    double detection_ms);
-  /// Waits (up to 10 s) until a force is rendered, so that a fault has a force to zero.
+  /// Waits (up to 10 s) until a force is rendered, so that a fault has a force to zero (two
+  /// hands: on the faulted hand, and the other hand's forces on, other_hand_forces_on).
   void wait_for_force();
+  /// Two hands: the other hand's last force command had its forces on (enabled, ramp > 0), so
+  /// that a drop during the fault can be seen (obs_.mu held); one hand: true.
+  [[nodiscard]] bool other_hand_forces_on() const;
+  /// Two hands: waits (up to 10 s) for other_hand_forces_on: the loop's own faults (an overrun
+  /// streak on a loaded machine latches both hands' and re-arms them) leave its forces off now and
+  /// then.
+  void wait_for_other_hand_forces_on();
+  /// Two hands: the other hand over the fault `f` injected at `start_ns`, to `end_ns`
+  /// (OtherHandRecord); waits until its samples up to `end_ns` can have arrived.
+  void judge_other_hand(FaultRecord& f, std::uint64_t start_ns, std::uint64_t end_ns);
+  /// Two hands: the hands (bit i: hands_[i]) whose force stage latched the daemon's fault
+  /// episode `d`, from the daemon's log ("fault N (left hand) REASON: ... to zero force X ms":
+  /// each hand numbers its own episodes and the wire type names no hand, so the number, the
+  /// reason and the time together name it; an overrun streak latches both at once, alike),
+  /// waiting up to `wait_s` for its line; 0 when the log does not say.
+  unsigned episode_hands(const DaemonFault& d, double wait_s);
+  struct LoggedEpisode {
+    unsigned hand;
+    std::string reason, to_zero_ms;
+  };
+  std::multimap<std::uint64_t, LoggedEpisode> episode_log_;  // by number, from the daemon's log
+  std::uint64_t log_offset_ = 0;
+  std::string log_partial_;  // a line not yet ended
+  /// The end of the last finish_fault's window: the faulted hand's recovery tick, else its end.
+  std::uint64_t recovered_tick_ns_ = 0;
   void watch_daemon();  // crash and hang detection, between steps
   void pause(double s);
   void tear_down();
@@ -123,11 +154,21 @@ class Soak {
   std::filesystem::path work_;
   tools::DomainClaim domain_claim_;  // held for the whole run (unused_domain)
   bool own_work_ = false;
-  std::filesystem::path cal_path_;
-  std::string cal_good_, cal_alt_;
-  std::string cal_current_;  // the content the daemon should have in force
+  /// One hand's simulated glove and the calibration that fits it.
+  struct HandSetup {
+    std::string side;  ///< "" one hand, else "right" or "left" (the daemon's side-keyed topics)
+    std::unique_ptr<sim::SimGloveServer> glove;
+    std::filesystem::path cal_path;
+    std::string cal_good, cal_alt;
+    std::string cal_current;  // the content the daemon should have in force
+  };
+  std::vector<HandSetup> hands_;  // one or two (right, left)
+  /// The hand the current fault is injected into (index into hands_ and obs_.hand); the one
+  /// hand of a one-hand soak.
+  std::size_t fh_ = 0;
+  [[nodiscard]] HandSetup& faulted() { return hands_[fh_]; }
+  [[nodiscard]] HandObservations& fobs() { return obs_.hand[fh_]; }
   dds::ParticipantConfig pcfg_;
-  std::unique_ptr<sim::SimGloveServer> glove_;
   std::unique_ptr<tools::ChildProcess> daemon_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::CommandClient> client_;
@@ -149,8 +190,8 @@ class Soak {
   /// wrist_stale_input_s: the device bound behind a bridge (judged_bound_ms).
   std::uint64_t bridge_period_ns_ = 1'000'000;
   std::uint64_t wrist_stale_ns_ = 10'000'000;
-  std::size_t next_event_ = 0;  // obs_.daemon_faults not yet matched to a fault
-  bool silent_ = false;         // inside a silence counted as a hang
+  std::size_t next_event_ = 0;            // obs_.daemon_faults not yet matched to a fault
+  std::array<bool, kMaxHands> silent_{};  // per hand: inside a silence counted as a hang
   bool dead_ = false;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 namespace hapticd::soak::detail {
 using namespace std::chrono_literals;
@@ -23,27 +24,39 @@ bool finite3(const hapticd_msg_Vector3& v) {
 
 }  // namespace
 
-Subscribers::Subscribers(const dds::Participant& p, Observations& obs, double wrist_limit_n,
+Subscribers::HandReaders::HandReaders(const dds::Participant& p, const std::string& side)
+    : hand_topic(
+          dds::make_topic<dds::HandStateMsg>(p, dds::side_topic(dds::kHandStateTopic, side))),
+      force_topic(
+          dds::make_topic<dds::ForceCommandMsg>(p, dds::side_topic(dds::kForceCommandTopic, side))),
+      glove_topic(dds::make_topic<dds::GloveRawMsg>(p, dds::side_topic(dds::kGloveRawTopic, side))),
+      // Best-effort like the writers, but a deep history so that a busy soak process does not
+      // lose samples in its own reader (gaps then mean the daemon or the network lost them).
+      hand(p, hand_topic, dds::qos::state().keep_last(2048)),
+      force(p, force_topic, dds::qos::state().keep_last(2048)),
+      glove(p, glove_topic, dds::qos::state().keep_last(512)) {}
+
+Subscribers::Subscribers(const dds::Participant& p, Observations& obs,
+                         const std::vector<std::string>& sides, double wrist_limit_n,
                          double finger_limit_n)
     : obs_(obs),
       wrist_limit_n_(wrist_limit_n),
       finger_limit_n_(finger_limit_n),
-      hand_topic_(dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic)),
-      force_topic_(dds::make_topic<dds::ForceCommandMsg>(p, dds::kForceCommandTopic)),
-      glove_topic_(dds::make_topic<dds::GloveRawMsg>(p, dds::kGloveRawTopic)),
       diag_topic_(dds::make_topic<dds::LoopDiagnosticsMsg>(p, dds::kDiagnosticsTopic)),
       status_topic_(dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic)),
       fault_topic_(dds::make_topic<dds::FaultEventMsg>(p, dds::kFaultTopic)),
-      // Best-effort like the writers, but a deep history so that a busy soak process does not
-      // lose samples in its own reader (gaps then mean the daemon or the network lost them).
-      hand_(p, hand_topic_, dds::qos::state().keep_last(2048)),
-      force_(p, force_topic_, dds::qos::state().keep_last(2048)),
-      glove_(p, glove_topic_, dds::qos::state().keep_last(512)),
       diag_(p, diag_topic_, dds::qos::latched().keep_last(16)),
       status_(p, status_topic_, dds::qos::latched()),
       fault_(p, fault_topic_, dds::qos_for_topic(dds::kFaultTopic)) {
-  threads_.emplace_back([this] { loop_hand(); });
-  threads_.emplace_back([this] { loop_force(); });
+  if (sides.empty() || sides.size() > kMaxHands) {
+    throw std::invalid_argument("Subscribers: 1 or 2 sides, not " + std::to_string(sides.size()));
+  }
+  for (const auto& side : sides)
+    hands_.push_back(std::make_unique<HandReaders>(p, side));
+  for (std::size_t i = 0; i < hands_.size(); ++i) {
+    threads_.emplace_back([this, i] { loop_hand(i); });
+    threads_.emplace_back([this, i] { loop_force(i); });
+  }
   threads_.emplace_back([this] { loop_other(); });
 }
 
@@ -54,20 +67,22 @@ void Subscribers::stop() {
   }
 }
 
-void Subscribers::loop_hand() {
+void Subscribers::loop_hand(std::size_t i) {
+  auto& reader = hands_[i]->hand;
   while (!stop_.load()) {
-    if (!hand_.wait(20ms)) continue;
-    hand_.take(
-        [this](const dds::HandStateMsg& m, const dds_sample_info_t& info) {
+    if (!reader.wait(20ms)) continue;
+    reader.take(
+        [this, i](const dds::HandStateMsg& m, const dds_sample_info_t& info) {
           const std::uint64_t t = now_ns();
           std::lock_guard lk(obs_.mu);
-          if (obs_.hand_writer == 0) obs_.hand_writer = info.publication_handle;
-          if (info.publication_handle != obs_.hand_writer) {
-            ++obs_.foreign_hand_samples;
+          HandObservations& o = obs_.hand[i];
+          if (o.hand_writer == 0) o.hand_writer = info.publication_handle;
+          if (info.publication_handle != o.hand_writer) {
+            ++o.foreign_hand_samples;
             return;
           }
-          obs_.hand_seq.see(m.seq);
-          obs_.last_hand_arrival_ns = t;
+          o.hand_seq.see(m.seq);
+          o.last_hand_arrival_ns = t;
           bool finite = finite_all(m.sensor_angles_rad) && finite_all(m.projected_angles_rad) &&
                         finite_all(m.joint_angles_rad) &&
                         std::isfinite(m.projection_distance_rad) &&
@@ -76,30 +91,32 @@ void Subscribers::loop_hand() {
             finite = finite && finite3(c.a_m) && finite3(c.b_m) && std::isfinite(c.radius_m);
           for (const auto& f : m.fingertips_m)
             finite = finite && finite3(f);
-          if (!finite) ++obs_.nan_samples;
-          if (m.stale && !obs_.stale) obs_.episodes.push_back({m.tick_time_ns, false});
-          obs_.hands.push_back({m.tick_time_ns, m.sample_time_ns, m.stale});
-          while (obs_.hands.size() > kForceHistory)
-            obs_.hands.pop_front();
-          obs_.stale = m.stale;
-          obs_.calibrated = m.calibrated;
-          if (!m.calibrated) obs_.uncalibrated_since_ns = t;
-          if (obs_.watch_after_ns != 0 && obs_.watch_hit_tick_ns == 0 && !m.stale && m.calibrated &&
-              m.sample_time_ns > obs_.watch_after_ns && m.tick_time_ns > obs_.watch_after_ns) {
-            obs_.watch_hit_tick_ns = m.tick_time_ns;
+          if (!finite) ++o.nan_samples;
+          if (m.stale && !o.stale) o.episodes.push_back({m.tick_time_ns, false});
+          o.hands.push_back({m.tick_time_ns, m.sample_time_ns, m.stale, m.seq});
+          while (o.hands.size() > kForceHistory)
+            o.hands.pop_front();
+          o.stale = m.stale;
+          o.calibrated = m.calibrated;
+          if (!m.calibrated) o.uncalibrated_since_ns = t;
+          if (o.watch_after_ns != 0 && o.watch_hit_tick_ns == 0 && !m.stale && m.calibrated &&
+              m.sample_time_ns > o.watch_after_ns && m.tick_time_ns > o.watch_after_ns) {
+            o.watch_hit_tick_ns = m.tick_time_ns;
           }
         },
         64);
   }
 }
 
-void Subscribers::loop_force() {
+void Subscribers::loop_force(std::size_t i) {
+  auto& reader = hands_[i]->force;
   while (!stop_.load()) {
-    if (!force_.wait(20ms)) continue;
-    force_.take(
-        [this](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
+    if (!reader.wait(20ms)) continue;
+    reader.take(
+        [this, i](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
           std::lock_guard lk(obs_.mu);
-          obs_.force_seq.see(m.seq);
+          HandObservations& o = obs_.hand[i];
+          o.force_seq.see(m.seq);
           const auto& w = m.wrist_force_n;
           const double wrist = std::sqrt(w.x * w.x + w.y * w.y + w.z * w.z);
           double finger = 0.0;
@@ -111,31 +128,31 @@ void Subscribers::loop_force() {
             negative = negative || f < 0.0;
           }
           if (!finite) {
-            ++obs_.nan_samples;
-            if (obs_.first_violation.empty())
-              obs_.first_violation = "force_command seq " + std::to_string(m.seq) + ": NaN";
-            obs_.forces.push_back({m.tick_time_ns, 1e9});
+            ++o.nan_samples;
+            if (o.first_violation.empty())
+              o.first_violation = "force_command seq " + std::to_string(m.seq) + ": NaN";
+            o.forces.push_back({m.tick_time_ns, 1e9, m.seq, 0.0, m.enabled});
           } else {
-            obs_.max_wrist_n = std::max(obs_.max_wrist_n, wrist);
-            obs_.max_finger_n = std::max(obs_.max_finger_n, finger);
+            o.max_wrist_n = std::max(o.max_wrist_n, wrist);
+            o.max_finger_n = std::max(o.max_finger_n, finger);
             const double kTol = 1e-9;
             if (wrist > wrist_limit_n_ + kTol || finger > finger_limit_n_ + kTol || negative) {
-              ++obs_.force_over_limit;
-              if (obs_.first_violation.empty()) {
+              ++o.force_over_limit;
+              if (o.first_violation.empty()) {
                 char buf[160];
                 std::snprintf(buf, sizeof buf,
                               "force_command seq %llu: wrist %.3f N, max finger %.3f N%s",
                               static_cast<unsigned long long>(m.seq), wrist, finger,
                               negative ? ", negative tension" : "");
-                obs_.first_violation = buf;
+                o.first_violation = buf;
               }
             }
             const double mag = std::max(wrist, finger);
-            if (mag > 0.0) ++obs_.nonzero;
-            obs_.forces.push_back({m.tick_time_ns, mag});
+            if (mag > 0.0) ++o.nonzero;
+            o.forces.push_back({m.tick_time_ns, mag, m.seq, m.ramp, m.enabled});
           }
-          while (obs_.forces.size() > kForceHistory)
-            obs_.forces.pop_front();
+          while (o.forces.size() > kForceHistory)
+            o.forces.pop_front();
         },
         64);
   }
@@ -143,16 +160,19 @@ void Subscribers::loop_force() {
 
 void Subscribers::loop_other() {
   while (!stop_.load()) {
-    (void)glove_.wait(20ms);
-    glove_.take(
-        [this](const dds::GloveRawMsg& m, const dds_sample_info_t&) {
-          std::lock_guard lk(obs_.mu);
-          obs_.glove_seq.see(m.seq);
-          obs_.dropped_frames = m.dropped_frames;
-          obs_.resyncs = m.resyncs;
-          obs_.reconnects = m.reconnects;
-        },
-        64);
+    (void)hands_[0]->glove.wait(20ms);
+    for (std::size_t i = 0; i < hands_.size(); ++i) {
+      hands_[i]->glove.take(
+          [this, i](const dds::GloveRawMsg& m, const dds_sample_info_t&) {
+            std::lock_guard lk(obs_.mu);
+            HandObservations& o = obs_.hand[i];
+            o.glove_seq.see(m.seq);
+            o.dropped_frames = m.dropped_frames;
+            o.resyncs = m.resyncs;
+            o.reconnects = m.reconnects;
+          },
+          64);
+    }
     diag_.take([this](const dds::LoopDiagnosticsMsg& m, const dds_sample_info_t&) {
       std::lock_guard lk(obs_.mu);
       obs_.diag_seq.see(m.seq);
@@ -193,14 +213,17 @@ void Subscribers::loop_other() {
   }
 }
 
-ExtraSubscriber::ExtraSubscriber(const dds::ParticipantConfig& cfg, int index)
+ExtraSubscriber::ExtraSubscriber(const dds::ParticipantConfig& cfg, int index,
+                                 const std::string& side)
     : participant_([&] {
         auto c = cfg;
         c.name = "hapticd-soak-extra-" + std::to_string(index);
         return c;
       }()),
-      hand_topic_(dds::make_topic<dds::HandStateMsg>(participant_, dds::kHandStateTopic)),
-      force_topic_(dds::make_topic<dds::ForceCommandMsg>(participant_, dds::kForceCommandTopic)),
+      hand_topic_(dds::make_topic<dds::HandStateMsg>(participant_,
+                                                     dds::side_topic(dds::kHandStateTopic, side))),
+      force_topic_(dds::make_topic<dds::ForceCommandMsg>(
+          participant_, dds::side_topic(dds::kForceCommandTopic, side))),
       status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
       hand_(participant_, hand_topic_, dds::qos::state()),
       force_(participant_, force_topic_, dds::qos::state()),

@@ -5,9 +5,11 @@
 
 #include <time.h>
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -50,12 +52,16 @@ struct SeqCounter {
 struct ForcePoint {
   std::uint64_t tick_ns;
   double magnitude_n;  // max of |wrist force| and the finger tensions
+  std::uint64_t seq = 0;
+  double ramp = 1.0;    // the force stage's enable ramp or what is left of a stop (0..1)
+  bool enabled = true;  // forces enabled by command
 };
 
 struct HandPoint {
   std::uint64_t tick_ns;
   std::uint64_t sample_ns;  // the glove record in use at that tick
   bool stale;
+  std::uint64_t seq = 0;
 };
 
 /// One hapticd/fault event: the daemon's own timing of a fault episode.
@@ -74,9 +80,9 @@ struct StaleEpisode {
   bool evaluated = false;
 };
 
-/// Everything the reader threads record, under one mutex (the soak is not real-time).
-struct Observations {
-  std::mutex mu;
+/// What the reader threads record of one hand (its hand_state, force_command and glove_raw; a
+/// two-hand daemon's side-keyed topics, docs/DDS.md "Two hands").
+struct HandObservations {
   // hand_state
   SeqCounter hand_seq;
   std::uint64_t last_hand_arrival_ns = 0;
@@ -103,6 +109,16 @@ struct Observations {
   // glove_raw
   SeqCounter glove_seq;
   std::uint64_t dropped_frames = 0, resyncs = 0, reconnects = 0;
+};
+
+/// The most hands a daemon serves (hapticd-sim-2hands.ini: right and left).
+inline constexpr std::size_t kMaxHands = 2;
+
+/// Everything the reader threads record, under one mutex (the soak is not real-time).
+struct Observations {
+  std::mutex mu;
+  /// Per hand, in the order of Subscribers' sides (one hand: [0] only).
+  std::array<HandObservations, kMaxHands> hand;
   // fault (reliable: every episode the daemon timed, in order)
   std::vector<DaemonFault> daemon_faults;
   // diagnostics / status
@@ -120,8 +136,10 @@ constexpr std::size_t kForceHistory = 30'000;  // 30 s at 1 kHz
 
 class Subscribers {
  public:
-  Subscribers(const dds::Participant& p, Observations& obs, double wrist_limit_n,
-              double finger_limit_n);
+  /// Readers of the topics of each side in `sides` (one hand: {""}, the unkeyed names; two
+  /// hands: {"right", "left"}, hapticd/<side>/...), into obs.hand[i] for sides[i].
+  Subscribers(const dds::Participant& p, Observations& obs, const std::vector<std::string>& sides,
+              double wrist_limit_n, double finger_limit_n);
   ~Subscribers() { stop(); }
   Subscribers(const Subscribers&) = delete;
   Subscribers& operator=(const Subscribers&) = delete;
@@ -129,17 +147,23 @@ class Subscribers {
   void stop();
 
  private:
-  void loop_hand();
-  void loop_force();
+  /// One hand's readers.
+  struct HandReaders {
+    HandReaders(const dds::Participant& p, const std::string& side);
+    dds::Topic hand_topic, force_topic, glove_topic;
+    dds::Reader<dds::HandStateMsg> hand;
+    dds::Reader<dds::ForceCommandMsg> force;
+    dds::Reader<dds::GloveRawMsg> glove;
+  };
+  void loop_hand(std::size_t i);
+  void loop_force(std::size_t i);
   void loop_other();
 
   Observations& obs_;
   double wrist_limit_n_;
   double finger_limit_n_;
-  dds::Topic hand_topic_, force_topic_, glove_topic_, diag_topic_, status_topic_, fault_topic_;
-  dds::Reader<dds::HandStateMsg> hand_;
-  dds::Reader<dds::ForceCommandMsg> force_;
-  dds::Reader<dds::GloveRawMsg> glove_;
+  std::vector<std::unique_ptr<HandReaders>> hands_;
+  dds::Topic diag_topic_, status_topic_, fault_topic_;
   dds::Reader<dds::LoopDiagnosticsMsg> diag_;
   dds::Reader<dds::DaemonStatusMsg> status_;
   dds::Reader<dds::FaultEventMsg> fault_;
@@ -151,7 +175,8 @@ class Subscribers {
 /// of each per take_one() (called rarely, a subscriber that cannot keep up).
 class ExtraSubscriber {
  public:
-  ExtraSubscriber(const dds::ParticipantConfig& cfg, int index);
+  /// `side`: the hand whose topics it reads ("" one hand, else "right" or "left").
+  ExtraSubscriber(const dds::ParticipantConfig& cfg, int index, const std::string& side = "");
 
   /// Takes at most one sample of each topic; returns how many arrived.
   int take_one();
