@@ -45,6 +45,25 @@ std::optional<dds::CommandResult> Daemon::refused_with_two_hands(const char* com
       "one hand's touch world alone; docs/DDS.md, \"Two hands\")");
 }
 
+std::variant<Daemon::HandIndex, dds::CommandResult> Daemon::hand_named(
+    const char* command, const std::string& hand) const {
+  const std::string given = hand.empty() ? std::string("none") : "'" + hand + "'";
+  if (cfg_.hands.empty()) {
+    const std::string_view side = hand::side_name(cfg_.glove.side);
+    if (hand.empty() || hand == side) return HandIndex{};
+    return dds::CommandResult::failure(std::string(command) + ": hand " + given +
+                                       ": this daemon has one hand, the " + std::string(side) +
+                                       " (glove.side)");
+  }
+  for (std::size_t i = 0; i < cfg_.hands.size(); ++i) {
+    const std::string_view side = hand::side_name(cfg_.hands[i].side);
+    if (hand == side) return HandIndex{i, " (" + hand + " hand)"};
+  }
+  return dds::CommandResult::failure(std::string(command) + ": hand " + given +
+                                     ": this daemon has two hands, name the one it acts on "
+                                     "(left or right; hapticd-ctl --hand)");
+}
+
 dds::CommandResult Daemon::status() {
   const auto& st = servo_->stats();
   // Read afresh (a connect may be newer than the last status published); glove_id_, which
@@ -315,18 +334,22 @@ dds::CommandResult Daemon::set_forces_enabled(bool enabled) {
       enabled ? "forces enabling (ramp in once springs are near zero)" : "forces ramping to zero");
 }
 
-dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms) {
-  if (auto refused = refused_with_two_hands("sim_fault")) return *refused;
-  const auto& inject = device == "wrist" ? modules_.wrist_sim_fault : modules_.fingers_sim_fault;
+dds::CommandResult Daemon::sim_fault(const std::string& device, std::uint32_t ms,
+                                     const std::string& hand) {
+  const auto named = hand_named("sim_fault", hand);
+  if (const auto* refused = std::get_if<dds::CommandResult>(&named)) return *refused;
+  const HandIndex& h = std::get<HandIndex>(named);
+  const ModuleSet& m = h.index == 0 ? modules_ : *modules_.other;
+  const auto& inject = device == "wrist" ? m.wrist_sim_fault : m.fingers_sim_fault;
   if (!inject) {
-    return dds::CommandResult::failure("sim_fault " + device + ": the " + device +
+    return dds::CommandResult::failure("sim_fault " + device + h.words + ": the " + device +
                                        " device's plug-in has no fault hook");
   }
   inject(std::uint64_t{ms} * 1'000'000);
-  log_line(LogLevel::kWarning, "sim_fault: simulated %s device fault for %u ms", device.c_str(),
-           ms);
+  log_line(LogLevel::kWarning, "sim_fault: simulated %s device fault for %u ms%s", device.c_str(),
+           ms, h.words.c_str());
   return dds::CommandResult::success("simulated " + device + " device fault for " +
-                                     std::to_string(ms) + " ms");
+                                     std::to_string(ms) + " ms" + h.words);
 }
 
 }  // namespace hapticd::daemon::detail

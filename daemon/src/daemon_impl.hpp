@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include "acquisition.hpp"
@@ -75,6 +76,15 @@ class Daemon final : public dds::CommandHandler {
   /// Two hands: the reply refusing `command`, which acts on one hand and does not name it yet
   /// (docs/DDS.md, "Two hands"); nullopt with one hand.
   [[nodiscard]] std::optional<dds::CommandResult> refused_with_two_hands(const char* command) const;
+  /// The servo's hand (0: the first, cfg_.glove's; 1: modules_.other's) that a command's `hand`
+  /// (dds::CommandHandler: "", "left", "right") names, or the reply refusing `command`: with two
+  /// hands the hand is required; with one it may be omitted or be the configured side.
+  struct HandIndex {
+    std::size_t index = 0;
+    std::string words;  ///< " (left hand)" with two hands, "" with one: for replies and the log
+  };
+  [[nodiscard]] std::variant<HandIndex, dds::CommandResult> hand_named(
+      const char* command, const std::string& hand) const;
   /// apply_calibration(glove) and, once it is in force, its file recorded in cfg_: the reply of
   /// `command` (refused, with the calibration in force kept, when it does not apply).
   dds::CommandResult put_in_force(const GloveConfig& glove, const char* command);
@@ -85,7 +95,8 @@ class Daemon final : public dds::CommandHandler {
   dds::CommandResult set_calibration(const std::string& text) override;
   dds::CommandResult load_scene(const std::string& path) override;
   dds::CommandResult set_forces_enabled(bool enabled) override;
-  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override;
+  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms,
+                               const std::string& hand) override;
   dds::CommandResult set_detail(std::uint32_t level, const std::string& object) override;
   dds::CommandResult set_scale(double factor) override;
   dds::CommandResult guide(const std::string& path, double stiffness_n_per_m,

@@ -4,10 +4,12 @@
 // (loopback, this test's own domain): each hand's side-keyed topics (rt/hapticd/<side>/joint_states
 // with lh_/rh_ names, hapticd/<side>/contacts and force_command); both hands touch the sculpture
 // in the same stretch of time with forces on both; one glove unplugged zeroes the forces as
-// force.fault_zeroes says (both: both hands'; own: that hand's, the other's go on). Bounded,
-// scaled waits everywhere.
+// force.fault_zeroes says (both: both hands'; own: that hand's, the other's go on); commands that
+// name their hand (CommandRequest.hand): a sim_fault into one hand's devices, a missing or unknown
+// hand refused by name. Bounded, scaled waits everywhere.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -19,8 +21,10 @@
 #include "daemon_process.hpp"
 #include "force_samples.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
+#include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
+#include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "test_domain.hpp"
@@ -165,7 +169,17 @@ class TwoHands : public ::testing::Test {
     EXPECT_NE(read_file(err_path()).find("stopped cleanly"), std::string::npos);
   }
 
+  /// A command to the daemon naming `hand`; fails the test when no reply comes.
+  dds::CommandReply command(std::string_view name, std::string_view argument,
+                            std::string_view hand) {
+    if (!client_) client_ = std::make_unique<dds::CommandClient>(*participant_);
+    const auto r = client_->call(name, argument, hand, scaled(20s));
+    EXPECT_TRUE(r) << name << ": no reply\n" << read_file(err_path());
+    return r.value_or(dds::CommandReply{});
+  }
+
   TempDir dir_;
+  std::unique_ptr<dds::CommandClient> client_;
   std::array<std::unique_ptr<sim::SimGloveServer>, 2> gloves_;
   std::array<std::string, 2> links_, cals_;
   std::unique_ptr<dds::Participant> participant_;
@@ -248,6 +262,85 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
   ASSERT_FALSE(hands_[1]->force_log.empty());
   for (const auto& f : hands_[1]->force_log)
     ASSERT_TRUE(all_zero(f)) << "left hand force while its glove is unplugged";
+  stop_daemon();
+}
+
+// sim_fault names its hand: the fault goes into that hand's devices (its simulated CyberForce:
+// the left hand's wrist_device_error, none of the right's), and with fault_zeroes = own only that
+// hand's forces go to zero; the right hand's force stage stays on at its full ramp meanwhile
+// (with fault_zeroes = both it is held at zero for the whole fault). A loaded machine may fault
+// either hand for a moment by an overrun streak, so the right hand need not be at full ramp in
+// every sample, only again within the fault.
+TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
+  start_daemon("own");
+  ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
+  const auto ms = dds::kMaxSimFaultMs;
+  const std::uint64_t sent_ns = drivers::monotonic_ns();
+  const std::uint64_t fault_end_ns = sent_ns + std::uint64_t{ms} * 1'000'000;
+  const auto r = command(dds::kCmdSimFault, "wrist " + std::to_string(ms), "left");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.message,
+            "simulated wrist device fault for " + std::to_string(ms) + " ms (left hand)");
+  for (auto& h : hands_)
+    h->clear();
+  ASSERT_TRUE(collect(2s, [&] {
+    return !hands_[1]->force_log.empty() && all_zero(hands_[1]->force_log.back());
+  })) << read_file(err_path());
+  for (auto& h : hands_)
+    h->clear();
+  const auto full_ramp = [&](const dds::ForceCommandMsg& f) {
+    return f.enabled && f.ramp == 1.0 && f.tick_time_ns < fault_end_ns;
+  };
+  const auto watched_from = std::chrono::steady_clock::now();
+  (void)collect(8s, [&] {
+    const auto& right = hands_[0]->force_log;
+    return std::chrono::steady_clock::now() - watched_from > 1500ms &&
+           std::any_of(right.begin(), right.end(), full_ramp);
+  });
+  const auto& right = hands_[0]->force_log;
+  EXPECT_TRUE(std::any_of(right.begin(), right.end(), full_ramp))
+      << "the right hand's forces did not come back to full during the left hand's fault ("
+      << right.size() << " samples)\n"
+      << read_file(err_path());
+  std::size_t left_in_fault = 0;
+  for (const auto& f : hands_[1]->force_log) {
+    if (f.tick_time_ns + 500'000'000 >= fault_end_ns) continue;  // near the fault's end
+    ++left_in_fault;
+    ASSERT_TRUE(all_zero(f)) << "left hand force during its wrist device's fault";
+  }
+  EXPECT_GT(left_in_fault, 0u);
+  const std::string log = read_file(err_path());
+  EXPECT_NE(log.find("sim_fault: simulated wrist device fault for " + std::to_string(ms) +
+                     " ms (left hand)"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("(left hand) wrist_device_error"), std::string::npos) << log;
+  EXPECT_EQ(log.find("(right hand) wrist_device_error"), std::string::npos) << log;
+  stop_daemon();
+}
+
+// With two hands a command that acts on one hand must name it: none, or an unknown one, is
+// refused by name and nothing is faulted.
+TEST_F(TwoHands, ACommandWithoutItsHandOrWithAnUnknownOneIsRefusedByName) {
+  start_daemon("both");
+  ASSERT_TRUE(collect(20s, [&] {
+    return !hands_[0]->joint_names.empty() && !hands_[1]->joint_names.empty();
+  })) << read_file(err_path());
+  auto r = command(dds::kCmdSimFault, "wrist 100", "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.code, dds::CommandCode::kFailed);
+  EXPECT_EQ(r.message,
+            "sim_fault: hand none: this daemon has two hands, name the one it acts on (left or "
+            "right; hapticd-ctl --hand)");
+  r = command(dds::kCmdSimFault, "wrist 100", "both");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.code, dds::CommandCode::kBadArgument);
+  EXPECT_NE(r.message.find("sim_fault: hand 'both': expected 'left' or 'right'"), std::string::npos)
+      << r.message;
+  // A command that acts on the daemon takes no hand.
+  r = command(dds::kCmdStatus, "", "right");
+  EXPECT_EQ(r.code, dds::CommandCode::kBadArgument) << r.message;
+  EXPECT_EQ(read_file(err_path()).find("sim_fault: simulated"), std::string::npos);
   stop_daemon();
 }
 

@@ -73,7 +73,8 @@ CommandReply set_calibration_command(CommandHandler& handler, std::string_view a
 }
 
 /// sim_fault wrist|fingers MS
-CommandReply sim_fault_command(CommandHandler& handler, std::string_view argument) {
+CommandReply sim_fault_command(CommandHandler& handler, std::string_view argument,
+                               std::string_view hand) {
   const auto sp = argument.find(' ');
   const std::string_view device = argument.substr(0, sp);
   const std::string_view ms_text =
@@ -87,7 +88,7 @@ CommandReply sim_fault_command(CommandHandler& handler, std::string_view argumen
                                                 "in 1.." +
                                                 std::to_string(kMaxSimFaultMs));
   }
-  return from_result(handler.sim_fault(std::string(device), ms));
+  return from_result(handler.sim_fault(std::string(device), ms, std::string(hand)));
 }
 
 /// set_detail LEVEL [OBJECT]
@@ -174,11 +175,27 @@ CommandReply path_command(CommandHandler& handler, std::string_view command,
                                               : handler.set_calibration_file(path));
 }
 
+/// Commands that act on one hand and so take the request's hand.
+bool takes_hand(std::string_view command) {
+  return command == kCmdSimFault;
+}
+
 /// execute_command without its catch: the checks every command shares, then its own.
-CommandReply dispatch(CommandHandler& handler, std::string_view command,
-                      std::string_view argument) {
+CommandReply dispatch(CommandHandler& handler, std::string_view command, std::string_view argument,
+                      std::string_view hand) {
   if (command.size() > kMaxCommandName) {
     return reply(CommandCode::kUnknownCommand, "unknown command " + quoted(command));
+  }
+  if (!hand.empty() && hand != kHandLeft && hand != kHandRight) {
+    return reply(CommandCode::kBadArgument, std::string(command) + ": hand " + quoted(hand) +
+                                                ": expected 'left' or 'right' (or none)");
+  }
+  if (!hand.empty() && (known_command(command) || command == kCmdSetCalibration) &&
+      !takes_hand(command)) {
+    return reply(CommandCode::kBadArgument, std::string(command) +
+                                                " takes no hand (it acts on the daemon, not on one "
+                                                "hand), got hand '" +
+                                                std::string(hand) + "'");
   }
   if (command == kCmdSetCalibration) return set_calibration_command(handler, argument);
   if (argument.size() > kMaxArgument) {
@@ -195,7 +212,7 @@ CommandReply dispatch(CommandHandler& handler, std::string_view command,
                      "[--stiffness K] [--pull N] | "
                      "off)");
   }
-  if (command == kCmdSimFault) return sim_fault_command(handler, argument);
+  if (command == kCmdSimFault) return sim_fault_command(handler, argument, hand);
   if (command == kCmdSetDetail) return set_detail_command(handler, argument);
   if (command == kCmdSetScale) return set_scale_command(handler, argument);
   if (command == kCmdGuide) return guide_command(handler, argument);
@@ -214,9 +231,9 @@ CommandReply dispatch(CommandHandler& handler, std::string_view command,
 }  // namespace
 
 CommandReply execute_command(CommandHandler& handler, std::string_view command,
-                             std::string_view argument) noexcept {
+                             std::string_view argument, std::string_view hand) noexcept {
   try {
-    return dispatch(handler, command, argument);
+    return dispatch(handler, command, argument, hand);
   } catch (const std::exception& e) {
     try {
       return reply(CommandCode::kFailed,
@@ -274,7 +291,7 @@ std::size_t CommandServer::poll(std::chrono::milliseconds timeout) {
             r = seen->reply;
           } else {
             r = execute_command(m.handler, req.command ? req.command : "",
-                                req.argument ? req.argument : "");
+                                req.argument ? req.argument : "", req.hand ? req.hand : "");
             m.answered.push_back({client, req.request_id, r});
             if (m.answered.size() > Impl::kRemembered) m.answered.pop_front();
             ++served_;
@@ -329,6 +346,7 @@ CommandClient::CommandClient(const Participant& participant, std::string client_
 CommandClient::~CommandClient() = default;
 
 std::optional<CommandReply> CommandClient::call(std::string_view command, std::string_view argument,
+                                                std::string_view hand,
                                                 std::chrono::milliseconds timeout,
                                                 std::chrono::milliseconds retry) {
   Impl& m = *impl_;
@@ -337,11 +355,13 @@ std::optional<CommandReply> CommandClient::call(std::string_view command, std::s
   const std::uint64_t id = next_request_id_++;
   const std::string cmd(command);
   const std::string arg(argument);
+  const std::string side(hand);
   CommandRequestMsg req{};
   std::snprintf(req.client_id, sizeof(req.client_id), "%s", client_id_.c_str());
   req.request_id = id;
   req.command = const_cast<char*>(cmd.c_str());
   req.argument = const_cast<char*>(arg.c_str());
+  req.hand = const_cast<char*>(side.c_str());
 
   // Send once both directions are matched, and again every `retry` until a reply comes.
   auto next_send = Clock::now();

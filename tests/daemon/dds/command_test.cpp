@@ -107,11 +107,14 @@ TEST(ExecuteCommand, KnownCommandsReachTheHandler) {
 
 class SimFaultHandler final : public FakeHandler {
  public:
-  CommandResult sim_fault(const std::string& device, std::uint32_t ms) override {
+  CommandResult sim_fault(const std::string& device, std::uint32_t ms,
+                          const std::string& hand) override {
     ++calls;
     last_path = device + " " + std::to_string(ms);
+    last_hand = hand;
     return CommandResult::success("faulted");
   }
+  std::string last_hand = "unset";
 };
 
 TEST(ExecuteCommand, SimFaultTakesADeviceAndMilliseconds) {
@@ -135,6 +138,43 @@ TEST(ExecuteCommand, SimFaultTakesADeviceAndMilliseconds) {
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.code, CommandCode::kFailed);
   EXPECT_EQ(r.message, "sim_fault wrist 10: no simulated force device");
+}
+
+// CommandRequest.hand: "", "left" or "right" reaches a command that acts on one hand; anything
+// else, or a hand given to a command that acts on the daemon, is refused by name before the
+// handler runs.
+TEST(ExecuteCommand, TheHandIsPassedToSimFaultAndCheckedEverywhere) {
+  SimFaultHandler h;
+  auto r = execute_command(h, "sim_fault", "wrist 5");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(h.last_hand, "");
+  for (const char* side : {"left", "right"}) {
+    r = execute_command(h, "sim_fault", "fingers 7", side);
+    EXPECT_TRUE(r.ok) << r.message;
+    EXPECT_EQ(h.last_hand, side);
+    EXPECT_EQ(h.last_path, "fingers 7");
+  }
+  EXPECT_EQ(h.calls.load(), 3);
+  for (const char* bad : {"Left", "both", " left", "left ", "l", "middle"}) {
+    r = execute_command(h, "sim_fault", "wrist 5", bad);
+    EXPECT_FALSE(r.ok) << bad;
+    EXPECT_EQ(r.code, CommandCode::kBadArgument) << bad;
+    EXPECT_NE(r.message.find(std::string("hand '") + bad + "'"), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("expected 'left' or 'right'"), std::string::npos) << r.message;
+  }
+  // Commands that act on the daemon take no hand.
+  for (const char* command : {"status", "enable_forces", "disable_forces", "reload_calibration"}) {
+    r = execute_command(h, command, "", "left");
+    EXPECT_FALSE(r.ok) << command;
+    EXPECT_EQ(r.code, CommandCode::kBadArgument) << command;
+    EXPECT_EQ(r.message, std::string(command) +
+                             " takes no hand (it acts on the daemon, not on one hand), got hand "
+                             "'left'");
+  }
+  EXPECT_EQ(h.calls.load(), 3);
+  // An unknown command stays unknown, with or without a hand.
+  r = execute_command(h, "no_such", "", "right");
+  EXPECT_EQ(r.code, CommandCode::kUnknownCommand);
 }
 
 class CalibrationHandler final : public FakeHandler {
@@ -287,6 +327,23 @@ TEST_F(CommandDdsTest, RequestsAreAnsweredAndCorrelated) {
   ASSERT_TRUE(after);
   EXPECT_TRUE(after->ok);
   EXPECT_FALSE(handler_.forces);
+}
+
+TEST_F(CommandDdsTest, TheRequestsHandTravelsToTheHandler) {
+  serve();
+  CommandClient c(participant_, "client-hand");
+  // FakeHandler has no simulated devices: the default sim_fault refusal names the hand it got.
+  const auto named = c.call("sim_fault", "wrist 5", "left", 5s);
+  ASSERT_TRUE(named);
+  EXPECT_EQ(named->code, CommandCode::kFailed);
+  EXPECT_EQ(named->message, "sim_fault wrist 5 (left hand): no simulated force device");
+  const auto unnamed = c.call("sim_fault", "wrist 5", 5s);
+  ASSERT_TRUE(unnamed);
+  EXPECT_EQ(unnamed->message, "sim_fault wrist 5: no simulated force device");
+  const auto bad = c.call("status", "", "up", 5s);
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->code, CommandCode::kBadArgument);
+  EXPECT_NE(bad->message.find("hand 'up'"), std::string::npos) << bad->message;
 }
 
 TEST_F(CommandDdsTest, RetriedRequestIsRunOnceAndAnsweredEachTime) {

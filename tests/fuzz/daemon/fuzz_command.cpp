@@ -1,6 +1,7 @@
 // libFuzzer target: the command service's validation (execute_command), fed what a hostile or
-// broken client can put in a CommandRequest: any command name and any argument. The input is
-// split at the first NUL byte (command, then argument). Checks that it never throws or crashes,
+// broken client can put in a CommandRequest: any command name, any argument and any hand. The
+// input is split at the first NUL byte (command, then argument) and the argument at its last NUL
+// byte, if any (then the hand). Checks that it never throws or crashes,
 // that the handler is reached only for a known command with an acceptable argument, and that the
 // reply's code agrees with ok.
 #include <cmath>
@@ -35,10 +36,12 @@ class CheckingHandler final : public dds::CommandHandler {
   dds::CommandResult set_forces_enabled(bool enabled) override {
     return hit(enabled ? dds::kCmdEnableForces : dds::kCmdDisableForces);
   }
-  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms) override {
+  dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms,
+                               const std::string& hand) override {
     if ((device != "wrist" && device != "fingers") || ms < 1 || ms > dds::kMaxSimFaultMs) {
       std::abort();  // the server promised a checked device and duration
     }
+    check_hand(hand);
     return hit(dds::kCmdSimFault);
   }
   dds::CommandResult set_detail(std::uint32_t level, const std::string& object) override {
@@ -69,6 +72,9 @@ class CheckingHandler final : public dds::CommandHandler {
     if (command != expected) std::abort();  // dispatched to the wrong handler
     return dds::CommandResult::success(std::move(msg));
   }
+  static void check_hand(const std::string& hand) {
+    if (!hand.empty() && hand != dds::kHandLeft && hand != dds::kHandRight) std::abort();
+  }
   static void check_path(const std::string& path) {
     if (path.empty() || path.size() > dds::kMaxArgument || path.find('\0') != std::string::npos) {
       std::abort();  // the server promised a checked path
@@ -82,11 +88,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string_view in(reinterpret_cast<const char*>(data), size);
   const auto nul = in.find('\0');
   const std::string_view command = in.substr(0, nul);
-  const std::string_view argument =
+  std::string_view argument =
       nul == std::string_view::npos ? std::string_view{} : in.substr(nul + 1);
+  std::string_view hand;
+  if (const auto last = argument.rfind('\0'); last != std::string_view::npos) {
+    hand = argument.substr(last + 1);
+    argument = argument.substr(0, last);
+  }
   CheckingHandler h;
   h.command = command;
-  const dds::CommandReply r = dds::execute_command(h, command, argument);
+  const dds::CommandReply r = dds::execute_command(h, command, argument, hand);
   if (r.ok != (r.code == dds::CommandCode::kOk)) std::abort();
   if (h.calls > 1) std::abort();
   if (r.ok && h.calls != 1) std::abort();  // success without the handler running

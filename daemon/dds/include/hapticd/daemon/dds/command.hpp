@@ -42,6 +42,13 @@ inline constexpr std::string_view kCmdSetScale = "set_scale";
 /// newtons) or "off": guidance toward the path, ramped in, or ramped out (docs/EXPLORATION.md).
 inline constexpr std::string_view kCmdGuide = "guide";
 
+/// The hand a request names (CommandRequest.hand): "" (none named: a one-hand daemon's one hand),
+/// "left" or "right"; anything else gets kBadArgument. Named only where the command acts on one
+/// hand (sim_fault); a hand given to a command that acts on the daemon or the shared scene gets
+/// kBadArgument too.
+inline constexpr std::string_view kHandLeft = "left";
+inline constexpr std::string_view kHandRight = "right";
+
 /// Longest accepted command name and argument (bytes); longer ones get kBadArgument.
 inline constexpr std::size_t kMaxCommandName = 64;
 inline constexpr std::size_t kMaxArgument = 4096;
@@ -99,10 +106,13 @@ class CommandHandler {
     (void)pull_n;
     return CommandResult::failure("guide " + path + ": no force stage here");
   }
-  /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs (already checked).
+  /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs, `hand` "", "left"
+  /// or "right" (already checked; whether that hand is configured is the handler's to check).
   /// Default: refused (no simulated devices).
-  virtual CommandResult sim_fault(const std::string& device, std::uint32_t ms) {
+  virtual CommandResult sim_fault(const std::string& device, std::uint32_t ms,
+                                  const std::string& hand) {
     return CommandResult::failure("sim_fault " + device + " " + std::to_string(ms) +
+                                  (hand.empty() ? "" : " (" + hand + " hand)") +
                                   ": no simulated force device");
   }
 };
@@ -114,9 +124,9 @@ struct CommandReply {
 };
 
 /// Validates a request and runs it on the handler: the reply the server sends (exposed for tests
-/// and fuzzing; never throws).
+/// and fuzzing; never throws). `hand`: the request's hand ("" none named).
 CommandReply execute_command(CommandHandler& handler, std::string_view command,
-                             std::string_view argument) noexcept;
+                             std::string_view argument, std::string_view hand = {}) noexcept;
 
 class CommandServer {
  public:
@@ -153,6 +163,13 @@ class CommandClient {
   /// from its cache), so a reply lost to discovery timing is not fatal.
   std::optional<CommandReply> call(
       std::string_view command, std::string_view argument, std::chrono::milliseconds timeout,
+      std::chrono::milliseconds retry = std::chrono::milliseconds(250)) {
+    return call(command, argument, {}, timeout, retry);
+  }
+  /// The same naming the hand it acts on (CommandRequest.hand: "" none, "left", "right").
+  std::optional<CommandReply> call(
+      std::string_view command, std::string_view argument, std::string_view hand,
+      std::chrono::milliseconds timeout,
       std::chrono::milliseconds retry = std::chrono::milliseconds(250));
 
   [[nodiscard]] const std::string& client_id() const noexcept { return client_id_; }
