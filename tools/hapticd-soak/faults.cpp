@@ -224,7 +224,9 @@ void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
     end = now_ns();
   } else {
     const auto ms = static_cast<unsigned>(std::lround(f.detail * 1000.0));
-    const auto reply = client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), 3s);
+    // Two hands: into the faulted hand's device (CommandRequest.hand); one hand: none named.
+    const auto reply =
+        client_->call(dds::kCmdSimFault, device + " " + std::to_string(ms), faulted().side, 3s);
     if (!reply || !reply->ok) {
       f.ok = false;
       f.note += ": sim_fault " + (reply ? reply->message : std::string("no reply"));
@@ -283,14 +285,6 @@ bool Soak::bridge_fault(FaultRecord& f, std::size_t device) {
       pause(f.detail);
       return true;
   }
-}
-
-std::string Soak::unavailable_kind(std::string_view name) const {
-  if (opt_.hands == 2 && name == "force_device_fault") {
-    return "not with --hands 2 yet: the daemon's sim_fault command names no hand, and a "
-           "two-hand daemon refuses it";
-  }
-  return {};
 }
 
 void Soak::fault(const FaultKind& kind) {

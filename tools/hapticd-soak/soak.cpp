@@ -377,9 +377,6 @@ SoakReport Soak::run() {
           all += (all.empty() ? "" : ", ") + std::string(fk.name);
         throw std::runtime_error("--kinds: no fault kind '" + k + "' (kinds: " + all + ")");
       }
-      if (const std::string why = unavailable_kind(k); !why.empty()) {
-        throw std::runtime_error("--kinds: " + k + ": " + why);
-      }
     }
     set_up();
     for (const auto& h : hands_) {
@@ -399,9 +396,8 @@ SoakReport Soak::run() {
       // The schedule: every kind once per round, rounds shuffled by the seed.
       std::vector<const FaultKind*> kinds;
       for (const auto& k : kFaultKinds) {
-        if (opt_.kinds.empty()
-                ? unavailable_kind(k.name).empty()
-                : std::find(opt_.kinds.begin(), opt_.kinds.end(), k.name) != opt_.kinds.end())
+        if (opt_.kinds.empty() ||
+            std::find(opt_.kinds.begin(), opt_.kinds.end(), k.name) != opt_.kinds.end())
           kinds.push_back(&k);
       }
       std::vector<const FaultKind*> bag;

@@ -52,8 +52,6 @@ class Soak {
   /// Every kind, in the order the schedule shuffles (with the seed: the order is part of it).
   static const std::array<FaultKind, 9> kFaultKinds;
 
-  /// Why the kind `name` cannot be injected in this soak ("": it can).
-  [[nodiscard]] std::string unavailable_kind(std::string_view name) const;
   void set_up();
   bool wait_running();
   void fault(const FaultKind& kind);
