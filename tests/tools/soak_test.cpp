@@ -43,16 +43,17 @@ constexpr double kMaxRssGrowthKib = 16 * 1024;
 constexpr double kStopBoundS = 1.0;
 #endif
 
-/// Runs a 60 s soak with `extra` options; its JSON report, and its text in `text`. With
-/// `exit_status`, the soak's exit status goes there instead of being expected 0.
-nlohmann::json run_soak(const std::string& extra, std::string& text, int* exit_status = nullptr) {
+/// Runs a soak of `duration` (60 s) with `extra` options; its JSON report, and its text in
+/// `text`. With `exit_status`, the soak's exit status goes there instead of being expected 0.
+nlohmann::json run_soak(const std::string& extra, std::string& text, int* exit_status = nullptr,
+                        const std::string& duration = "60s") {
   const std::string dir =
       (std::filesystem::temp_directory_path() / ("hapticd-soak-test-" + std::to_string(::getpid())))
           .string();
   std::filesystem::create_directories(dir);
   const std::string json_path = dir + "/report.json";
-  const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration 60s --seed 7" +
-                          kGapBound + extra + " --config-dir " + HAPTICD_CONFIG_DIR +
+  const std::string cmd = std::string(HAPTICD_BIN_DIR) + "/hapticd-soak --duration " + duration +
+                          " --seed 7" + kGapBound + extra + " --config-dir " + HAPTICD_CONFIG_DIR +
                           " --hapticd " + HAPTICD_BIN_DIR + "/hapticd --json-file " + json_path +
                           " > " + dir + "/report.txt 2>&1";
   const int rc = std::system(cmd.c_str());
@@ -64,7 +65,9 @@ nlohmann::json run_soak(const std::string& extra, std::string& text, int* exit_s
     if (*exit_status == 77) return nlohmann::json::object();  // cannot run here: no report
   }
   EXPECT_FALSE(json.empty()) << "no JSON report; output:\n" << text;
-  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << text;
+  if (exit_status == nullptr) {
+    EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << text;
+  }
   auto report = nlohmann::json::parse(json, nullptr, false);
   EXPECT_TRUE(report.is_object()) << "the report is not one JSON object:\n" << json;
   return report.is_object() ? report : nlohmann::json::object();
@@ -173,6 +176,7 @@ TEST(Soak, SixtySecondsWithTheForceDevicesBehindBridgesAcrossANamespacePair) {
       "force_device_fault --fault-gap 1",
       text, &status);
   if (status == 77) GTEST_SKIP() << text;
+  EXPECT_EQ(status, 0) << text;
   ASSERT_TRUE(report.contains("ok")) << text;
   EXPECT_EQ(report.at("ok"), true) << text;
   EXPECT_EQ(report.at("force_via"), "udp-netns");
@@ -185,6 +189,113 @@ TEST(Soak, SixtySecondsWithTheForceDevicesBehindBridgesAcrossANamespacePair) {
   EXPECT_TRUE(across) << text;
   expect_device_bounds(report, 20.0);
   expect_healthy(report, text);
+}
+
+// Two hands (hapticd-soak --hands 2, config/hapticd-sim-2hands.ini with force.fault_zeroes =
+// own): each fault goes into one hand, chosen from the seed, and the other hand is checked
+// unaffected from the injection to the faulted hand's recovery: its hand_state keeps arriving
+// (none stale, no more lost than the gap bound), its force_command too, and its force stage's
+// ramp never goes down (no hold for the other hand's fault). A short run: the glove silences
+// and the force-device faults (the hand-level kinds that latch a fault), a second apart.
+constexpr const char* kTwoHandKinds =
+    " --hands 2 --kinds glove_stall,glove_unplug,force_device_fault --fault-gap 1";
+
+/// The two-hand figures every two-hand run reports: each fault names its hand, the other hand's
+/// record, and both sides' summaries adding up to the faults.
+void expect_two_hand_report(const nlohmann::json& report, const std::string& text) {
+  EXPECT_EQ(report.at("hands"), 2) << text;
+  ASSERT_FALSE(report.at("faults").empty()) << "no fault injected:\n" << text;
+  std::uint64_t into = 0, as_other = 0;
+  for (const auto& f : report.at("faults")) {
+    const auto side = f.at("side").get<std::string>();
+    EXPECT_TRUE(side == "left" || side == "right") << f;
+    const auto& other = f.at("other_hand");
+    EXPECT_EQ(other.at("judged"), true) << f;
+    EXPECT_NE(other.at("side"), side) << f;
+  }
+  for (const char* side : {"right", "left"}) {
+    const auto& s = report.at("sides").at(side);
+    into += s.at("faults").get<std::uint64_t>();
+    as_other += s.at("as_other").get<std::uint64_t>();
+  }
+  EXPECT_EQ(into, report.at("faults").size()) << text;
+  EXPECT_EQ(as_other, report.at("faults").size()) << text;
+}
+
+TEST(Soak, TwoHandsAFaultInOneHandLeavesTheOtherHandsStateAndForcesFlowing) {
+  std::string text;
+  int status = 0;
+  const auto report = run_soak(kTwoHandKinds, text, &status, "25s");
+  ASSERT_TRUE(report.contains("ok")) << text;
+  EXPECT_EQ(status, 0) << text;
+  EXPECT_EQ(report.at("ok"), true) << text;
+  EXPECT_EQ(report.at("fault_zeroes"), "own");
+  expect_two_hand_report(report, text);
+  // The faulted hand: judged as the one-hand soak judges it.
+  for (const auto& f : report.at("faults")) {
+    EXPECT_EQ(f.at("ok"), true) << f;
+    EXPECT_EQ(f.at("recovered"), true) << f;
+    EXPECT_EQ(f.at("stale_seen"), true) << f;  // a glove silence or a device fault
+  }
+  // The other hand: its samples flowed through every fault, and its forces were on as some
+  // fault came (else the drop check saw nothing) and never dropped.
+  std::uint64_t judged = 0;
+  for (const auto& f : report.at("faults")) {
+    const auto& other = f.at("other_hand");
+    EXPECT_EQ(other.at("ok"), true) << f;
+    EXPECT_GT(other.at("hand_states").get<double>(), 0) << f;
+    EXPECT_GT(other.at("force_commands").get<double>(), 0) << f;
+    EXPECT_EQ(other.at("stale_states"), 0) << f;
+    if (other.at("forces_on_at_start") == true) ++judged;
+  }
+  EXPECT_GT(judged, 0U) << "the other hand's forces were never on as a fault came:\n" << text;
+  for (const char* side : {"right", "left"}) {
+    const auto& s = report.at("sides").at(side);
+    EXPECT_EQ(s.at("forces_dropped"), 0) << side << "\n" << text;
+    EXPECT_EQ(s.at("stale_during"), 0) << side << "\n" << text;
+    EXPECT_EQ(s.at("flow_failures"), 0) << side << "\n" << text;
+    EXPECT_GT(report.at("topics")
+                  .at(std::string("hapticd/") + side + "/hand_state")
+                  .at("received")
+                  .get<double>(),
+              0);
+  }
+  const auto& daemon = report.at("daemon");
+  EXPECT_EQ(daemon.at("crashed"), false) << text;
+  EXPECT_EQ(daemon.at("hangs"), 0) << text;
+  EXPECT_EQ(daemon.at("exit_status"), 0);
+  EXPECT_EQ(report.at("force").at("over_limit"), 0);
+  EXPECT_EQ(report.at("nan_samples"), 0);
+}
+
+// The check above can fail: with force.fault_zeroes = both (the daemon's default) a fault in one
+// hand holds the other hand's forces at zero, its ramp goes down with no fault episode of its own,
+// and the soak must say so and fail. Device faults only: injected while the faulted hand renders
+// a force, they latch at once (a glove silence latches 50 ms later, when an overrun streak on a
+// loaded machine may have latched first).
+TEST(Soak, TwoHandsWithFaultZeroesBothTheOtherHandsForcesDropAndTheSoakFails) {
+  std::string text;
+  int status = 0;
+  const auto report = run_soak(
+      " --hands 2 --fault-zeroes both --kinds force_device_fault "
+      "--fault-gap 1",
+      text, &status, "25s");
+  ASSERT_TRUE(report.contains("ok")) << text;
+  EXPECT_EQ(status, 1) << text;
+  EXPECT_EQ(report.at("ok"), false) << text;
+  EXPECT_EQ(report.at("fault_zeroes"), "both");
+  expect_two_hand_report(report, text);
+  std::uint64_t dropped = 0;
+  for (const char* side : {"right", "left"})
+    dropped += report.at("sides").at(side).at("forces_dropped").get<std::uint64_t>();
+  EXPECT_GT(dropped, 0U) << text;
+  bool named = false;
+  for (const auto& f : report.at("failures")) {
+    const auto s = f.get<std::string>();
+    named = named || (s.find("hand was affected") != std::string::npos &&
+                      s.find("its forces dropped") != std::string::npos);
+  }
+  EXPECT_TRUE(named) << "no failure names the other hand's forces dropping:\n" << text;
 }
 
 void expect_healthy(const nlohmann::json& report, const std::string& text) {
