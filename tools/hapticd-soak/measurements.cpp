@@ -314,8 +314,13 @@ void Soak::wait_for_force() {
 
 bool Soak::other_hand_forces_on() const {
   if (hands_.size() != 2) return true;
+  // On, and not going down (as judge_other_hand takes it).
   const auto& forces = obs_.hand[1 - fh_].forces;
-  return !forces.empty() && forces.back().enabled && forces.back().ramp > 0.0;
+  if (forces.size() < 2) return false;
+  const ForcePoint& last = forces.back();
+  const ForcePoint& before = forces[forces.size() - 2];
+  const double before_ramp = before.enabled ? before.ramp : 0.0;
+  return last.enabled && last.ramp > 0.0 && last.ramp >= before_ramp;
 }
 
 void Soak::wait_for_other_hand_forces_on() {

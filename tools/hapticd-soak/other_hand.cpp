@@ -122,8 +122,9 @@ void Soak::judge_other_hand(FaultRecord& f, std::uint64_t start_ns, std::uint64_
       if (p.tick_ns > window_end) break;
       const double ramp = p.enabled ? p.ramp : 0.0;
       if (p.tick_ns < start_ns) {
+        // On, and not already going down (a stop begun before the injection is not its doing).
+        r.forces_on_at_start = ramp > 0.0 && (!before || ramp >= prev_ramp);
         before = true;
-        r.forces_on_at_start = ramp > 0.0;
       } else {
         ++r.force_commands;
         if (prev && p.seq > *prev + 1) r.force_commands_lost += p.seq - *prev - 1;

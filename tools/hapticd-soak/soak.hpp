@@ -53,19 +53,19 @@ struct SoakOptions {
 /// the faulted hand's recovery (its first fresh state) + 100 ms. Unaffected means: its
 /// hand_state kept arriving (at least one sample, no more lost than max_gap_fraction), none of
 /// them stale, and its force_command kept arriving (the same bound) and, when its forces were on
-/// as the fault came (enabled, ramp > 0), no sample's ramp went down: a force stage's ramp falls
-/// only when it stops or faults (ramping in it grows, active it stays 1), so this holds whatever
-/// the hand touches; the daemon's hold of a hand for the other's fault (force.fault_zeroes =
-/// both) ramps it down. A drop that began with a fault episode of the other hand's own (its
-/// force stage latched it, within 5 ms before to 1 ms after the first lower ramp, by the
-/// daemon's log, which names the hand of each episode) is its own fault, reported and not
-/// judged: an overrun streak on a loaded machine latches both hands' at once.
+/// as the fault came (enabled, ramp > 0, not already going down), no sample's ramp went down: a
+/// force stage's ramp falls only when it stops or faults (ramping in it grows, active it stays
+/// 1), so this holds whatever the hand touches; the daemon's hold of a hand for the other's
+/// fault (force.fault_zeroes = both) ramps it down. A drop that began with a fault episode of
+/// the other hand's own (its force stage latched it, within 5 ms before to 1 ms after the first
+/// lower ramp, by the daemon's log, which names the hand of each episode) is its own fault,
+/// reported and not judged: an overrun streak on a loaded machine latches both hands' at once.
 struct OtherHandRecord {
   bool judged = false;  ///< two hands: this record holds
   std::string side;     ///< the other hand
   std::uint64_t hand_states = 0, hand_states_lost = 0, stale_states = 0;
   std::uint64_t force_commands = 0, force_commands_lost = 0;
-  bool forces_on_at_start = false;   ///< enabled and ramp > 0 as the fault came: drops judged
+  bool forces_on_at_start = false;   ///< enabled, ramp > 0 and not going down as the fault came
   std::uint64_t forces_dropped = 0;  ///< samples whose ramp went down (disabled: ramp 0)
   double ramp_min = 1.0;
   double first_drop_ms = -1.0;    ///< from the injection to the first such sample's tick
@@ -114,7 +114,7 @@ struct SideReport {
   std::uint64_t faults = 0;          ///< injected into this hand
   std::uint64_t faults_failed = 0;   ///< of which failed (the faulted hand's checks)
   std::uint64_t as_other = 0;        ///< faults into the other hand, this one judged unaffected
-  std::uint64_t forces_judged = 0;   ///< of those, with full forces as the fault came
+  std::uint64_t forces_judged = 0;   ///< of those, with its forces on as the fault came
   std::uint64_t forces_dropped = 0;  ///< faults during which its forces dropped (a failure)
   std::uint64_t own_episodes = 0;    ///< drops that began with its own fault episode (reported)
   std::uint64_t stale_during = 0;    ///< faults during which it went stale (a failure)
