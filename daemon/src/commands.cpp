@@ -37,14 +37,6 @@ void Daemon::apply_calibration(const GloveConfig& glove, std::size_t hand) {
            glove.calibration_file.c_str());
 }
 
-std::optional<dds::CommandResult> Daemon::refused_with_two_hands(const char* command) const {
-  if (cfg_.hands.empty()) return std::nullopt;
-  return dds::CommandResult::failure(
-      std::string(command) +
-      ": not with two hands yet (the command does not name the hand it acts on, or would change "
-      "one hand's touch world alone; docs/DDS.md, \"Two hands\")");
-}
-
 std::variant<Daemon::HandIndex, dds::CommandResult> Daemon::hand_named(
     const char* command, const std::string& hand) const {
   const std::string given = hand.empty() ? std::string("none") : "'" + hand + "'";
@@ -95,12 +87,14 @@ dds::CommandResult Daemon::status() {
     reply["detail"] = detail;
     reply["scale"] = view_.scale;
   }
-  nlohmann::ordered_json guidance = {{"on", guide_file_ != nullptr && guide_file_->on}};
-  if (guide_file_ != nullptr) {
-    guidance["path"] = guide_file_->path.source();
-    guidance["stiffness_n_per_m"] = guide_file_->settings.stiffness_n_per_m;
-    guidance["pull_n"] = guide_file_->settings.pull_n;
-    guidance["corridor_radius_m"] = guide_file_->path.corridor_radius_m();
+  // The first hand's (with two hands, the right's).
+  const auto& guide_file = guide_files_[0];
+  nlohmann::ordered_json guidance = {{"on", guide_file != nullptr && guide_file->on}};
+  if (guide_file != nullptr) {
+    guidance["path"] = guide_file->path.source();
+    guidance["stiffness_n_per_m"] = guide_file->settings.stiffness_n_per_m;
+    guidance["pull_n"] = guide_file->settings.pull_n;
+    guidance["corridor_radius_m"] = guide_file->path.corridor_radius_m();
   }
   guidance["ramp"] = status_.guide_ramp;
   guidance["distance_m"] = status_.guide_distance_m;
@@ -120,14 +114,18 @@ dds::CommandResult Daemon::status() {
       reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
 }
 
-dds::CommandResult Daemon::put_in_force(const GloveConfig& glove, const char* command) {
+dds::CommandResult Daemon::put_in_force(const GloveConfig& glove, const HandIndex& hand,
+                                        const char* command) {
   try {
-    apply_calibration(glove);
+    apply_calibration(glove, hand.index);
   } catch (const std::exception& e) {
     return calibration_refused(command, e);
   }
-  cfg_.glove.calibration_file = glove.calibration_file;
-  return dds::CommandResult::success("calibration in force: " + glove.calibration_file);
+  // With two hands cfg_.glove is the first hand's too (with_first_hand): both stay one.
+  if (hand.index == 0) cfg_.glove.calibration_file = glove.calibration_file;
+  if (!cfg_.hands.empty()) cfg_.hands[hand.index].glove.calibration_file = glove.calibration_file;
+  return dds::CommandResult::success("calibration in force" + hand.words + ": " +
+                                     glove.calibration_file);
 }
 
 dds::CommandResult Daemon::reload_calibration() {
@@ -147,22 +145,27 @@ dds::CommandResult Daemon::reload_calibration() {
   return dds::CommandResult::success("calibration reloaded: " + cfg_.glove.calibration_file);
 }
 
-dds::CommandResult Daemon::set_calibration_file(const std::string& path) {
-  if (auto refused = refused_with_two_hands("set_calibration_file")) return *refused;
-  if (cfg_.glove.transport == GloveTransport::kNone) {
+dds::CommandResult Daemon::set_calibration_file(const std::string& path, const std::string& hand) {
+  const auto named = hand_named("set_calibration_file", hand);
+  if (const auto* refused = std::get_if<dds::CommandResult>(&named)) return *refused;
+  const HandIndex& h = std::get<HandIndex>(named);
+  if (glove_of(h.index).transport == GloveTransport::kNone) {
     return dds::CommandResult::failure("no glove configured");
   }
-  GloveConfig g = cfg_.glove;
+  GloveConfig g = glove_of(h.index);
   g.calibration_file = std::filesystem::absolute(path).lexically_normal().string();
-  return put_in_force(g, "set_calibration_file");
+  return put_in_force(g, h, "set_calibration_file");
 }
 
-dds::CommandResult Daemon::set_calibration(const std::string& text) {
-  if (auto refused = refused_with_two_hands("set_calibration")) return *refused;
-  if (cfg_.glove.transport == GloveTransport::kNone) {
+dds::CommandResult Daemon::set_calibration(const std::string& text, const std::string& hand) {
+  const auto named = hand_named("set_calibration", hand);
+  if (const auto* refused = std::get_if<dds::CommandResult>(&named)) return *refused;
+  const HandIndex& h = std::get<HandIndex>(named);
+  const ModuleSet& m = h.index == 0 ? modules_ : *modules_.other;
+  if (glove_of(h.index).transport == GloveTransport::kNone) {
     return dds::CommandResult::failure("no glove configured");
   }
-  GloveConfig g = cfg_.glove;
+  GloveConfig g = glove_of(h.index);
   try {
     // All of it checked before anything is written: a refused calibration changes nothing.
     const calib::Calibration cal = calib::parse_calibration(text, "set_calibration");
@@ -175,27 +178,25 @@ dds::CommandResult Daemon::set_calibration(const std::string& text) {
       throw std::runtime_error("set_calibration: key 'calibration.user' = '" + user +
                                "': 1..64 of A-Z a-z 0-9 _ . - (not starting with '.')");
     }
-    if (modules_.glove_sensor_count != 0 && cal.sensor_count != modules_.glove_sensor_count) {
+    if (m.glove_sensor_count != 0 && cal.sensor_count != m.glove_sensor_count) {
       throw std::runtime_error("set_calibration: a calibration for " +
-                               std::to_string(cal.sensor_count) + " sensors, the glove has " +
-                               std::to_string(modules_.glove_sensor_count));
+                               std::to_string(cal.sensor_count) + " sensors, the" + h.words +
+                               " glove has " + std::to_string(m.glove_sensor_count));
     }
-    check_calibration_side(cal, cfg_.glove, "set_calibration");
+    check_calibration_side(cal, g, "set_calibration");
     g.calibration_file =
-        (std::filesystem::path(cfg_.glove.calibration_dir) / (user + "-" + cal.meta.hand + ".ini"))
-            .string();
-    std::filesystem::create_directories(cfg_.glove.calibration_dir);
+        (std::filesystem::path(g.calibration_dir) / (user + "-" + cal.meta.hand + ".ini")).string();
+    std::filesystem::create_directories(g.calibration_dir);
     calib::write_file_atomically(g.calibration_file, text);
   } catch (const std::exception& e) {
     return calibration_refused("set_calibration", e);
   }
-  return put_in_force(g, "set_calibration");
+  return put_in_force(g, h, "set_calibration");
 }
 
 dds::CommandResult Daemon::load_scene(const std::string& path) {
-  if (auto refused = refused_with_two_hands("load_scene")) return *refused;
   const std::string file = std::filesystem::absolute(path).lexically_normal().string();
-  std::unique_ptr<TouchStage> stage;
+  TouchStages stage;
   SharedScene loaded;
   try {
     // Loads the meshes and builds the touch world here, on the control thread.
@@ -203,7 +204,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
     // systemd watchdog (WatchdogSec is far shorter) while the servo loop ticks, drain its log, and
     // give up at SIGTERM (systemd's stop timeout, and the user, would not wait for the import).
     loaded = load_touch_scene(file, cfg_.touch, [this] { return keep_alive(); });
-    stage = build_touch_stage(loaded, {});
+    stage = build_touch_stages(loaded, {});
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "load_scene refused, the scene in force stays: %s", e.what());
     return dds::CommandResult::failure(std::string("scene in force stays (") +
@@ -220,6 +221,7 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
                                        file + " (a previous swap is pending)");
   }
   modules_.scene = std::move(scene);
+  if (modules_.other) modules_.other->scene = modules_.scene;
   view_ = {};
   scene_in_force_ = file;  // touch.scene in the file stays what a restart loads
   announcement_ = "scene " + modules_.scene->name + " loaded, full detail, scale 1";
@@ -231,24 +233,42 @@ dds::CommandResult Daemon::load_scene(const std::string& path) {
                                      (status_.forces_enabled ? " (forces re-arming)" : ""));
 }
 
-bool Daemon::hand_over_touch(std::unique_ptr<TouchStage>& stage) {
-  // The servo thread takes it between two ticks; wait (bounded) for a previous swap.
-  for (int i = 0; i < 100 && !servo_->offer_touch_stage(stage); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+Daemon::TouchStages Daemon::build_touch_stages(const SharedScene& scene,
+                                               const collision::SceneView& view) const {
+  if (modules_.other) return build_touch_stages_two_hands(scene, view);
+  TouchStages stages;
+  stages[0] = build_touch_stage(scene, view);
+  return stages;
+}
+
+bool Daemon::hand_over_touch(TouchStages& stages) {
+  const std::size_t hands = modules_.other ? 2 : 1;
+  // The servo thread takes each between two ticks; wait (bounded) for a previous swap.
+  bool offered = true;
+  for (std::size_t h = 0; h < hands; ++h) {
+    for (int i = 0; i < 100 && !servo_->offer_touch_stage(stages[h], h); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    if (stages[h]) {
+      log_line(LogLevel::kError, "touch stage of hand %zu not taken (a previous swap is pending)",
+               h);
+      offered = false;
+    }
   }
-  if (stage) return false;
-  for (int i = 0; i < 500 && !servo_->touch_swap_done(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  for (std::size_t h = 0; h < hands; ++h) {
+    for (int i = 0; i < 500 && !servo_->touch_swap_done(h); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   }
-  servo_->collect_retired();  // the old world, freed here once the servo thread let go of it
-  return true;
+  servo_->collect_retired();  // the old worlds, freed here once the servo thread let go of them
+  return offered;
 }
 
 dds::CommandResult Daemon::show_view(const collision::SceneView& view, const std::string& words,
                                      const char* command) {
-  std::unique_ptr<TouchStage> stage;
+  TouchStages stage;
   try {
-    stage = build_touch_stage(modules_.scene, view);  // here, on the control thread
+    stage = build_touch_stages(modules_.scene, view);  // here, on the control thread
   } catch (const std::exception& e) {
     log_line(LogLevel::kError, "%s refused, the view in force stays: %s", command, e.what());
     return dds::CommandResult::failure(std::string(command) + " refused: " + e.what());
@@ -265,7 +285,6 @@ dds::CommandResult Daemon::show_view(const collision::SceneView& view, const std
 }
 
 dds::CommandResult Daemon::set_detail(std::uint32_t level, const std::string& object) {
-  if (auto refused = refused_with_two_hands("set_detail")) return *refused;
   if (!modules_.scene) return dds::CommandResult::failure("set_detail: no scene loaded");
   const collision::Scene& scene = *modules_.scene;
   collision::SceneView view = view_;
@@ -301,7 +320,6 @@ dds::CommandResult Daemon::set_detail(std::uint32_t level, const std::string& ob
 }
 
 dds::CommandResult Daemon::set_scale(double factor) {
-  if (auto refused = refused_with_two_hands("set_scale")) return *refused;
   if (!modules_.scene) return dds::CommandResult::failure("set_scale: no scene loaded");
   // About the point the hand explores; without a hand, the middle of the scene as shown.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();

@@ -5,6 +5,7 @@
 // status file; watchdog.cpp systemd's watchdog.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -73,9 +74,6 @@ class Daemon final : public dds::CommandHandler {
   void reload();
   /// The calibration of `glove` to the servo's hand `hand` (0 with one hand).
   void apply_calibration(const GloveConfig& glove, std::size_t hand = 0);
-  /// Two hands: the reply refusing `command`, which acts on one hand and does not name it yet
-  /// (docs/DDS.md, "Two hands"); nullopt with one hand.
-  [[nodiscard]] std::optional<dds::CommandResult> refused_with_two_hands(const char* command) const;
   /// The servo's hand (0: the first, cfg_.glove's; 1: modules_.other's) that a command's `hand`
   /// (dds::CommandHandler: "", "left", "right") names, or the reply refusing `command`: with two
   /// hands the hand is required; with one it may be omitted or be the configured side.
@@ -85,24 +83,32 @@ class Daemon final : public dds::CommandHandler {
   };
   [[nodiscard]] std::variant<HandIndex, dds::CommandResult> hand_named(
       const char* command, const std::string& hand) const;
-  /// apply_calibration(glove) and, once it is in force, its file recorded in cfg_: the reply of
-  /// `command` (refused, with the calibration in force kept, when it does not apply).
-  dds::CommandResult put_in_force(const GloveConfig& glove, const char* command);
+  /// apply_calibration(glove, hand.index) and, once it is in force, its file recorded in cfg_
+  /// (that hand's): the reply of `command` (refused, with the calibration in force kept, when it
+  /// does not apply).
+  dds::CommandResult put_in_force(const GloveConfig& glove, const HandIndex& hand,
+                                  const char* command);
+  /// The glove configuration of the servo's hand `index` (cfg_.glove for the first).
+  [[nodiscard]] const GloveConfig& glove_of(std::size_t index) const {
+    return index == 0 ? cfg_.glove : cfg_.hands[index].glove;
+  }
   // dds::CommandHandler (called on the control thread by CommandServer::poll).
   dds::CommandResult status() override;
   dds::CommandResult reload_calibration() override;
-  dds::CommandResult set_calibration_file(const std::string& path) override;
-  dds::CommandResult set_calibration(const std::string& text) override;
+  dds::CommandResult set_calibration_file(const std::string& path,
+                                          const std::string& hand) override;
+  dds::CommandResult set_calibration(const std::string& text, const std::string& hand) override;
   dds::CommandResult load_scene(const std::string& path) override;
   dds::CommandResult set_forces_enabled(bool enabled) override;
   dds::CommandResult sim_fault(const std::string& device, std::uint32_t ms,
                                const std::string& hand) override;
   dds::CommandResult set_detail(std::uint32_t level, const std::string& object) override;
   dds::CommandResult set_scale(double factor) override;
-  dds::CommandResult guide(const std::string& path, double stiffness_n_per_m,
-                           double pull_n) override;
-  /// Hands `g` to the servo thread and waits (bounded) until it is in force (guidance.cpp).
-  bool hand_over_guidance(std::unique_ptr<force::Guidance>& g);
+  dds::CommandResult guide(const std::string& path, double stiffness_n_per_m, double pull_n,
+                           const std::string& hand) override;
+  /// Hands `g` to the servo thread for hand `hand` and waits (bounded) until it is in force
+  /// (guidance.cpp).
+  bool hand_over_guidance(std::unique_ptr<force::Guidance>& g, std::size_t hand);
   /// After a scale change: the guidance in force again, its path through the new view (its ramp
   /// continues). Logged, never throws.
   void follow_view_with_guidance();
@@ -111,9 +117,16 @@ class Daemon final : public dds::CommandHandler {
   /// hapticd/status. The reply of `command`.
   dds::CommandResult show_view(const collision::SceneView& view, const std::string& words,
                                const char* command);
-  /// Hands a prepared touch stage to the servo thread and waits (bounded) until it is in force;
-  /// false when the servo thread did not take it.
-  bool hand_over_touch(std::unique_ptr<TouchStage>& stage);
+  /// Each hand's touch stage of `view` of `scene` (built here, slow): with two hands one
+  /// collision::TouchScene and a world per hand over it (build_touch_stages_two_hands), with one
+  /// the first only. Throws as build_touch_stage does.
+  using TouchStages = std::array<std::unique_ptr<TouchStage>, 2>;
+  [[nodiscard]] TouchStages build_touch_stages(const SharedScene& scene,
+                                               const collision::SceneView& view) const;
+  /// Hands each hand's prepared touch stage to the servo thread (both offered before either is
+  /// waited for: the servo takes them at its next tick, or the two at consecutive ticks) and
+  /// waits (bounded) until they are in force; false when the servo thread did not take one.
+  bool hand_over_touch(TouchStages& stages);
   void diagnostics(std::uint64_t now_ns);
   void stop_threads();
   void publish_status(const char* state);
@@ -128,8 +141,9 @@ class Daemon final : public dds::CommandHandler {
   std::string scene_in_force_;  ///< touch.scene at start, then what load_scene loaded
   collision::SceneView view_;   ///< the level of each object and the scale in force
   std::string announcement_;    ///< the last change in words, for a spoken client (hapticd/status)
-  /// The guidance in force as the file gave it (scene coordinates, before the view), or none.
-  std::unique_ptr<force::Guidance> guide_file_;
+  /// Per servo hand (0 the first): the guidance in force as the file gave it (scene coordinates,
+  /// before the view), or none.
+  std::array<std::unique_ptr<force::Guidance>, 2> guide_files_;
   Notifier notifier_;
   TripleBuffer<GloveInput> glove_buffer_;
   ModuleSet modules_;

@@ -94,12 +94,10 @@ void Daemon::publish_scene(const dds::SceneDescription& scene) {
 void Daemon::publish_faults() {
   FaultEpisode e;
   while (servo_->take_fault(e)) {
-    const dds::FaultEvent ev = to_fault_event(e, servo_->faults_dropped());
-    // Two hands: the hand whose force stage latched it (one hand: nothing added).
-    const std::string hand =
-        other_ && e.hand < cfg_.hands.size()
-            ? " (" + std::string(hand::side_name(cfg_.hands[e.hand].side)) + " hand)"
-            : std::string();
+    dds::FaultEvent ev = to_fault_event(e, servo_->faults_dropped());
+    // Two hands: the hand whose force stage latched it (one hand: nothing added, "" on the wire).
+    if (other_ && e.hand < cfg_.hands.size()) ev.hand = hand::side_name(cfg_.hands[e.hand].side);
+    const std::string hand = ev.hand.empty() ? std::string() : " (" + ev.hand + " hand)";
     log_line(ev.within_bound ? LogLevel::kNotice : LogLevel::kWarning,
              "fault %llu%s %s: last good %s to zero force %.2f ms (bound %.0f ms), latch to zero "
              "%.2f ms, force before %.3f N%s",

@@ -23,35 +23,40 @@ std::unique_ptr<force::Guidance> through_view(const force::Guidance& file,
 
 }  // namespace
 
-bool Daemon::hand_over_guidance(std::unique_ptr<force::Guidance>& g) {
-  for (int i = 0; i < 100 && !servo_->offer_guidance(g); ++i) {
+bool Daemon::hand_over_guidance(std::unique_ptr<force::Guidance>& g, std::size_t hand) {
+  for (int i = 0; i < 100 && !servo_->offer_guidance(g, hand); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   if (g) return false;
-  for (int i = 0; i < 500 && !servo_->guidance_swap_done(); ++i) {
+  for (int i = 0; i < 500 && !servo_->guidance_swap_done(hand); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   servo_->collect_retired();
   return true;
 }
 
-dds::CommandResult Daemon::guide(const std::string& path, double stiffness_n_per_m, double pull_n) {
-  if (auto refused = refused_with_two_hands("guide")) return *refused;
+dds::CommandResult Daemon::guide(const std::string& path, double stiffness_n_per_m, double pull_n,
+                                 const std::string& hand) {
+  const auto named = hand_named("guide", hand);
+  if (const auto* refused = std::get_if<dds::CommandResult>(&named)) return *refused;
+  const HandIndex& h = std::get<HandIndex>(named);
+  std::unique_ptr<force::Guidance>& guide_file = guide_files_[h.index];
   if (path.empty()) {  // guide off
-    if (guide_file_ == nullptr || !guide_file_->on) {
-      return dds::CommandResult::success("guidance is already off");
+    if (guide_file == nullptr || !guide_file->on) {
+      return dds::CommandResult::success("guidance is already off" + h.words);
     }
-    auto off = std::make_unique<force::Guidance>(*guide_file_);
+    auto off = std::make_unique<force::Guidance>(*guide_file);
     off->on = false;
     std::unique_ptr<force::Guidance> g = through_view(*off, view_, false);
-    if (!hand_over_guidance(g)) {
-      return dds::CommandResult::failure("guide off: the servo thread did not take it (retry)");
+    if (!hand_over_guidance(g, h.index)) {
+      return dds::CommandResult::failure("guide off" + h.words +
+                                         ": the servo thread did not take it (retry)");
     }
-    guide_file_ = std::move(off);
-    announcement_ = "guidance off";
-    log_line(LogLevel::kNotice, "guide off: guidance ramping out");
+    guide_file = std::move(off);
+    announcement_ = "guidance off" + h.words;
+    log_line(LogLevel::kNotice, "guide off%s: guidance ramping out", h.words.c_str());
     publish_status(status_.stale ? "stale" : "running");
-    return dds::CommandResult::success("guidance off (ramping out)");
+    return dds::CommandResult::success("guidance off" + h.words + " (ramping out)");
   }
   const std::string file = std::filesystem::absolute(path).lexically_normal().string();
   std::unique_ptr<force::Guidance> g;
@@ -69,20 +74,20 @@ dds::CommandResult Daemon::guide(const std::string& path, double stiffness_n_per
     return dds::CommandResult::failure(std::string("guide refused, the guidance in force stays: ") +
                                        e.what());
   }
-  if (!hand_over_guidance(g)) {
-    return dds::CommandResult::failure("guide " + file +
+  if (!hand_over_guidance(g, h.index)) {
+    return dds::CommandResult::failure("guide " + file + h.words +
                                        ": the servo thread did not take it (retry)");
   }
   const force::Guidance& in = *in_file;
-  char words[256];
+  char words[320];
   std::snprintf(words, sizeof words,
-                "guidance on along %s: %zu points, %.2f metres, corridor %.1f centimetres, "
+                "guidance on along %s%s: %zu points, %.2f metres, corridor %.1f centimetres, "
                 "stiffness %.0f newtons per metre, pull %.1f newtons%s",
-                std::filesystem::path(file).stem().c_str(), in.path.points_m().size(),
-                in.path.length_m(), in.path.corridor_radius_m() * 100.0,
+                std::filesystem::path(file).stem().c_str(), h.words.c_str(),
+                in.path.points_m().size(), in.path.length_m(), in.path.corridor_radius_m() * 100.0,
                 in.settings.stiffness_n_per_m, in.settings.pull_n,
                 status_.forces_enabled ? "" : " (forces are off: enable them to feel it)");
-  guide_file_ = std::move(in_file);
+  guide_file = std::move(in_file);
   announcement_ = words;
   log_line(LogLevel::kNotice, "guide: %s", words);
   publish_status(status_.stale ? "stale" : "running");
@@ -90,14 +95,18 @@ dds::CommandResult Daemon::guide(const std::string& path, double stiffness_n_per
 }
 
 void Daemon::follow_view_with_guidance() {
-  if (guide_file_ == nullptr || !guide_file_->on) return;
-  try {
-    std::unique_ptr<force::Guidance> g = through_view(*guide_file_, view_, true);
-    if (!hand_over_guidance(g)) {
-      log_line(LogLevel::kError, "guidance not moved with the new view: the servo did not take it");
+  for (std::size_t hand = 0; hand < guide_files_.size(); ++hand) {
+    const auto& guide_file = guide_files_[hand];
+    if (guide_file == nullptr || !guide_file->on) continue;
+    try {
+      std::unique_ptr<force::Guidance> g = through_view(*guide_file, view_, true);
+      if (!hand_over_guidance(g, hand)) {
+        log_line(LogLevel::kError,
+                 "guidance not moved with the new view: the servo did not take it");
+      }
+    } catch (const std::exception& e) {
+      log_line(LogLevel::kError, "guidance not moved with the new view: %s", e.what());
     }
-  } catch (const std::exception& e) {
-    log_line(LogLevel::kError, "guidance not moved with the new view: %s", e.what());
   }
 }
 

@@ -71,20 +71,20 @@ bool Servo::touch_swap_done(std::size_t hand) const noexcept {
   return hand < hand_count_ && lanes_[hand].touch_slot.done();
 }
 
-bool Servo::offer_guidance(std::unique_ptr<force::Guidance>& g) noexcept {
-  return guide_slot_.offer(g);
+bool Servo::offer_guidance(std::unique_ptr<force::Guidance>& g, std::size_t hand) noexcept {
+  return hand < hand_count_ && lanes_[hand].guide_slot.offer(g);
 }
 
-bool Servo::guidance_swap_done() const noexcept {
-  return guide_slot_.done();
+bool Servo::guidance_swap_done(std::size_t hand) const noexcept {
+  return hand < hand_count_ && lanes_[hand].guide_slot.done();
 }
 
 void Servo::collect_retired() noexcept {
   for (std::size_t i = 0; i < hand_count_; ++i) {
     lanes_[i].sensor_slot.collect();
     lanes_[i].touch_slot.collect();
+    lanes_[i].guide_slot.collect();
   }
-  guide_slot_.collect();
 }
 
 void Servo::request_forces(bool enabled) noexcept {
@@ -131,15 +131,20 @@ void Servo::take_swaps() noexcept {
                forces_enabled_ ? 1 : 0);
     }
   }
-  // A new guidance: the force stage points at it before the old one is handed back.
-  ForceStage* guided = lanes_[0].stages.force.get();
-  force::Guidance* guide = guide_.release();
-  const bool new_guide = guide_slot_.swap(guide, [guided](force::Guidance& next, force::Guidance*) {
-    if (guided != nullptr) guided->set_guidance(&next);
-  });
-  guide_.reset(guide);
-  if (new_guide) {
-    log_.log(LogLevel::kNotice, "guidance %lld (1 = on)", guide_ && guide_->on ? 1 : 0);
+  // A new guidance: the hand's force stage points at it before the old one is handed back.
+  for (std::size_t i = 0; i < hand_count_; ++i) {
+    Lane& lane = lanes_[i];
+    ForceStage* guided = lane.stages.force.get();
+    force::Guidance* guide = lane.guide.release();
+    const bool new_guide =
+        lane.guide_slot.swap(guide, [guided](force::Guidance& next, force::Guidance*) {
+          if (guided != nullptr) guided->set_guidance(&next);
+        });
+    lane.guide.reset(guide);
+    if (new_guide) {
+      log_.log(LogLevel::kNotice, "guidance %lld (1 = on) for hand %lld",
+               lane.guide && lane.guide->on ? 1 : 0, static_cast<long long>(i));
+    }
   }
   (void)params_in_.read(params_);
   const int req = force_request_.exchange(-1, std::memory_order_acq_rel);

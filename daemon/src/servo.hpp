@@ -170,12 +170,12 @@ class Servo {
   bool offer_touch_stage(std::unique_ptr<TouchStage>& stage, std::size_t hand = 0) noexcept;
   /// True once the last offered touch stage is in force (nothing pending).
   [[nodiscard]] bool touch_swap_done(std::size_t hand = 0) const noexcept;
-  /// Offers a guidance (a path and its settings, or one that is off) for the force stage (of
-  /// hand 0); the servo thread takes it at its next tick and keeps it until the next one. False
+  /// Offers a guidance (a path and its settings, or one that is off) for the force stage of
+  /// `hand`; the servo thread takes it at its next tick and keeps it until the next one. False
   /// (and `g` handed back) while a previous offer is pending.
-  bool offer_guidance(std::unique_ptr<force::Guidance>& g) noexcept;
-  /// True once the last offered guidance is in force.
-  [[nodiscard]] bool guidance_swap_done() const noexcept;
+  bool offer_guidance(std::unique_ptr<force::Guidance>& g, std::size_t hand = 0) noexcept;
+  /// True once the last offered guidance of `hand` is in force.
+  [[nodiscard]] bool guidance_swap_done(std::size_t hand = 0) const noexcept;
   /// Frees the stages the servo thread swapped out, if any (never on the servo thread).
   void collect_retired() noexcept;
   void set_params(const ServoParams& p) noexcept { params_in_.write(p); }
@@ -204,6 +204,8 @@ class Servo {
     TripleBuffer<GloveInput>* glove = nullptr;
     HandoverSlot<SensorStage> sensor_slot;  // stages.sensor is the one in force
     HandoverSlot<TouchStage> touch_slot;    // stages.touch is the one in force
+    HandoverSlot<force::Guidance> guide_slot;
+    std::unique_ptr<force::Guidance> guide;  // in force (the force stage points at it)
     TripleBuffer<ServoStatus> status_out;
     // Tick state (servo thread only).
     GloveInput glove_in{};
@@ -241,8 +243,6 @@ class Servo {
   std::array<Lane, kMaxHands> lanes_;
   std::size_t hand_count_ = 1;
   FaultScope fault_zeroes_ = FaultScope::kBoth;
-  HandoverSlot<force::Guidance> guide_slot_;
-  std::unique_ptr<force::Guidance> guide_;  // the guidance in force (the force stage points at it)
   TripleBuffer<ServoParams> params_in_;
   std::atomic<int> force_request_{-1};  // -1 none, 0 disable, 1 enable
   ServoParams params_;

@@ -136,10 +136,10 @@ class FakeDaemon final : public dds::CommandHandler {
   dds::CommandResult reload_calibration() override {
     return dds::CommandResult::failure("calibration in force stays: refused by the test");
   }
-  dds::CommandResult set_calibration_file(const std::string&) override {
+  dds::CommandResult set_calibration_file(const std::string&, const std::string&) override {
     return dds::CommandResult::failure("calibration in force stays: refused by the test");
   }
-  dds::CommandResult set_calibration(const std::string&) override {
+  dds::CommandResult set_calibration(const std::string&, const std::string&) override {
     return dds::CommandResult::failure("calibration in force stays: refused by the test");
   }
   dds::CommandResult load_scene(const std::string&) override {

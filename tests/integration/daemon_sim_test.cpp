@@ -325,6 +325,17 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
   const auto status = nlohmann::json::parse(r->message, nullptr, false);
   ASSERT_TRUE(status.is_object()) << r->message;
   EXPECT_EQ(status.value("calibration_file", ""), written) << r->message;
+  // A one-hand daemon takes its configured side as the command's hand (CommandRequest.hand) and
+  // refuses the other by name.
+  r = client.call(std::string(dds::kCmdSetCalibration), text, "right", 10s);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_TRUE(r->ok) << r->message;
+  EXPECT_EQ(r->message, "calibration in force: " + written);
+  r = client.call(std::string(dds::kCmdSetCalibration), text, "left", 10s);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_FALSE(r->ok);
+  EXPECT_EQ(r->message,
+            "set_calibration: hand 'left': this daemon has one hand, the right (glove.side)");
 
   // Refused, each naming why; nothing new in the state folder, the calibration in force stays.
   calib::Calibration sneaky = doubled;

@@ -65,6 +65,14 @@ struct HandReaders {
         for (std::uint32_t i = 0; i < m.name._length; ++i)
           joint_names.emplace_back(m.name._buffer[i]);
       }
+      if (joint_low.size() != m.position._length) {
+        joint_low.assign(m.position._length, 1e9);
+        joint_high.assign(m.position._length, -1e9);
+      }
+      for (std::uint32_t i = 0; i < m.position._length; ++i) {
+        joint_low[i] = std::min(joint_low[i], m.position._buffer[i]);
+        joint_high[i] = std::max(joint_high[i], m.position._buffer[i]);
+      }
       ++joint_samples;
     });
     contacts.take([&](const dds::ContactsMsg& m, const dds_sample_info_t&) {
@@ -76,8 +84,18 @@ struct HandReaders {
       if (any_force(m)) last_force_ns = m.tick_time_ns;
     });
   }
+  /// The largest range a joint angle took since the last clear() (rad; 0 without samples).
+  [[nodiscard]] double joint_spread() const {
+    double s = 0.0;
+    for (std::size_t i = 0; i < joint_low.size(); ++i)
+      s = std::max(s, joint_high[i] - joint_low[i]);
+    return s;
+  }
   void clear() {
     force_log.clear();
+    joint_low.clear();
+    joint_high.clear();
+    joint_samples = 0;
     last_touch_ns = last_force_ns = 0;
   }
   std::string joints_name, contacts_name, force_name;
@@ -86,6 +104,7 @@ struct HandReaders {
   dds::Reader<dds::ContactsMsg> contacts;
   dds::Reader<dds::ForceCommandMsg> forces;
   std::vector<std::string> joint_names;
+  std::vector<double> joint_low, joint_high;  ///< each joint's range since clear()
   std::size_t joint_samples = 0, contact_samples = 0;
   std::vector<dds::ForceCommandMsg> force_log;
   std::uint64_t last_touch_ns = 0, last_force_ns = 0;  ///< tick times (0: none yet)
@@ -118,7 +137,7 @@ class TwoHands : public ::testing::Test {
       hands_[i].emplace(*participant_, kSides[i]);
   }
 
-  void start_daemon(const std::string& fault_zeroes) {
+  void start_daemon(const std::string& fault_zeroes, const std::vector<std::string>& extra = {}) {
     std::vector<std::string> args{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim-2hands.ini"};
     for (std::size_t i = 0; i < gloves_.size(); ++i) {
       const std::string hand = std::string("hand.") + kSides[i] + ".glove.";
@@ -130,6 +149,7 @@ class TwoHands : public ::testing::Test {
         {"--set", "touch.scene=" + kBuildScene, "--set", "dds.domain_id=" + std::to_string(kDomain),
          "--set", "force.enable_on_start=true", "--set", "force.fault_zeroes=" + fault_zeroes,
          "--set", "touch.mesh_import_timeout_s=60"});
+    args.insert(args.end(), extra.begin(), extra.end());
     daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args,
                                              std::vector<std::string>{}, err_path());
   }
@@ -170,10 +190,10 @@ class TwoHands : public ::testing::Test {
   }
 
   /// A command to the daemon naming `hand`; fails the test when no reply comes.
-  dds::CommandReply command(std::string_view name, std::string_view argument,
-                            std::string_view hand) {
+  dds::CommandReply command(std::string_view name, std::string_view argument, std::string_view hand,
+                            std::chrono::milliseconds timeout = 20s) {
     if (!client_) client_ = std::make_unique<dds::CommandClient>(*participant_);
-    const auto r = client_->call(name, argument, hand, scaled(20s));
+    const auto r = client_->call(name, argument, hand, scaled(timeout));
     EXPECT_TRUE(r) << name << ": no reply\n" << read_file(err_path());
     return r.value_or(dds::CommandReply{});
   }
@@ -319,6 +339,56 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   stop_daemon();
 }
 
+// set_calibration names its hand: a calibration for the left hand (every gain a billionth of a
+// radian per count: a flat hand whatever the glove does) is checked against the left glove, written
+// as USER-left.ini and put in force for the left hand alone: the left hand's joint angles stop
+// following its glove, the right hand's go on moving. The same text for the right hand is refused
+// (a left hand's calibration), and without a hand by name.
+TEST_F(TwoHands, ACalibrationSetForTheLeftHandChangesItsJointAnglesAndNotTheRights) {
+  const auto cal_dir = dir_.path() / "calibrations";
+  start_daemon("own", {"--set", "hand.left.glove.calibration_dir=" + cal_dir.string(), "--set",
+                       "hand.right.glove.calibration_dir=" + cal_dir.string()});
+  ASSERT_TRUE(collect(20s, [&] {
+    return hands_[0]->joint_samples > 50 && hands_[1]->joint_samples > 50;
+  })) << read_file(err_path());
+  // Both gloves move (sim::RandomMotion): both hands' joint angles range.
+  for (auto& h : hands_)
+    h->clear();
+  (void)collect(1500ms, [] { return false; });
+  for (std::size_t i = 0; i < hands_.size(); ++i)
+    ASSERT_GT(hands_[i]->joint_spread(), 0.02) << kSides[i] << " hand before";
+
+  calib::Calibration flat = calib::load_calibration(cals_[1]);
+  ASSERT_EQ(flat.meta.hand, "left");
+  flat.meta.user = "flat";
+  for (auto& g : flat.gain_rad_per_count)
+    g = 1e-9;
+  const std::string text = calib::format_calibration(flat);
+  auto r = command(dds::kCmdSetCalibration, text, "right");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("calibration in force stays"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("left"), std::string::npos) << r.message;
+  r = command(dds::kCmdSetCalibration, text, "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.message.rfind("set_calibration: hand none: this daemon has two hands", 0), 0u)
+      << r.message;
+  EXPECT_FALSE(std::filesystem::exists(cal_dir / "flat-left.ini"));
+  r = command(dds::kCmdSetCalibration, text, "left");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.message, "calibration in force (left hand): " + (cal_dir / "flat-left.ini").string());
+  EXPECT_TRUE(std::filesystem::exists(cal_dir / "flat-left.ini"));
+
+  // In force within a tick or two; then the left hand is still, the right one moves on.
+  (void)collect(300ms, [] { return false; });
+  for (auto& h : hands_)
+    h->clear();
+  (void)collect(1500ms, [] { return false; });
+  ASSERT_GT(hands_[1]->joint_samples, 10u);
+  EXPECT_LT(hands_[1]->joint_spread(), 1e-5) << "left hand after its flat calibration";
+  EXPECT_GT(hands_[0]->joint_spread(), 0.02) << "right hand after the left hand's calibration";
+  stop_daemon();
+}
+
 // With two hands a command that acts on one hand must name it: none, or an unknown one, is
 // refused by name and nothing is faulted.
 TEST_F(TwoHands, ACommandWithoutItsHandOrWithAnUnknownOneIsRefusedByName) {
@@ -337,10 +407,72 @@ TEST_F(TwoHands, ACommandWithoutItsHandOrWithAnUnknownOneIsRefusedByName) {
   EXPECT_EQ(r.code, dds::CommandCode::kBadArgument);
   EXPECT_NE(r.message.find("sim_fault: hand 'both': expected 'left' or 'right'"), std::string::npos)
       << r.message;
+  r = command(dds::kCmdSetCalibrationFile, cals_[1], "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.message.rfind("set_calibration_file: hand none: this daemon has two hands", 0), 0u)
+      << r.message;
+  const std::string tour = HAPTICD_CONFIG_DIR "/paths/demo-tour.csv";
+  r = command(dds::kCmdGuide, tour, "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.message.rfind("guide: hand none: this daemon has two hands", 0), 0u) << r.message;
   // A command that acts on the daemon takes no hand.
   r = command(dds::kCmdStatus, "", "right");
   EXPECT_EQ(r.code, dds::CommandCode::kBadArgument) << r.message;
   EXPECT_EQ(read_file(err_path()).find("sim_fault: simulated"), std::string::npos);
+  EXPECT_EQ(read_file(err_path()).find("guidance 1"), std::string::npos);
+  // Named, guide goes to that hand's force controller (the servo's hand 1 is the left).
+  r = command(dds::kCmdGuide, tour, "left");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_NE(r.message.find("guidance on along demo-tour (left hand)"), std::string::npos)
+      << r.message;
+  EXPECT_TRUE(eventually(
+      [&] {
+        return read_file(err_path()).find("guidance 1 (1 = on) for hand 1") != std::string::npos;
+      },
+      5s))
+      << read_file(err_path());
+  EXPECT_EQ(read_file(err_path()).find("(1 = on) for hand 0"), std::string::npos);
+  r = command(dds::kCmdGuide, "off", "left");
+  EXPECT_TRUE(r.ok) << r.message;
+  r = command(dds::kCmdGuide, "off", "right");
+  EXPECT_EQ(r.message, "guidance is already off (right hand)");
+  stop_daemon();
+}
+
+// The scene commands act on the one scene both hands share: each hand's touch world is rebuilt
+// over one new TouchScene and swapped in, and both hands go on touching it.
+TEST_F(TwoHands, SceneCommandsActOnTheSceneBothHandsShare) {
+  start_daemon("both");
+  ASSERT_TRUE(collect(20s, [&] {
+    return hands_[0]->contact_samples > 20 && hands_[1]->contact_samples > 20;
+  })) << read_file(err_path());
+  const auto both_flow = [&] {
+    for (auto& h : hands_)
+      h->contact_samples = 0;
+    return collect(
+        10s, [&] { return hands_[0]->contact_samples > 20 && hands_[1]->contact_samples > 20; });
+  };
+  auto r = command(dds::kCmdSetDetail, "1", "");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_NE(r.message.find("level of detail 1"), std::string::npos) << r.message;
+  EXPECT_TRUE(both_flow());
+  r = command(dds::kCmdSetScale, "1.5", "");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_TRUE(both_flow());
+  const auto count = [&](const std::string& what) {
+    const std::string log = read_file(err_path());
+    std::size_t n = 0;
+    for (auto at = log.find(what); at != std::string::npos; at = log.find(what, at + 1))
+      ++n;
+    return n;
+  };
+  EXPECT_EQ(count("new view of the scene in force"), 4u) << read_file(err_path());
+  r = command(dds::kCmdLoadScene, kBuildScene, "", 120s);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_TRUE(both_flow());
+  EXPECT_EQ(count("new scene in force"), 2u) << read_file(err_path());
+  r = command(dds::kCmdSetDetail, "1", "left");
+  EXPECT_EQ(r.code, dds::CommandCode::kBadArgument) << r.message;
   stop_daemon();
 }
 

@@ -10,6 +10,9 @@
 //   point)
 //   hapticd-ctl guide config/paths/demo-tour.csv [--stiffness 300] [--pull 0.3]
 //   hapticd-ctl guide off                       (guidance toward a path, ramped in / out)
+//   hapticd-ctl --hand left sim-fault "wrist 200"   (the hand it acts on: required by a two-hand
+//                                                 daemon for set-calibration-file, sim-fault,
+//                                                 guide)
 // Exit status: 0 the daemon did it, 1 the daemon refused or failed (message on stderr),
 // 2 usage or set-up error, 3 no reply within --timeout (is hapticd running?).
 #include <CLI/CLI.hpp>
@@ -37,6 +40,7 @@ int main(int argc, char** argv) {
       "enable-forces, disable-forces, sim-fault \"wrist|fingers MS\", detail LEVEL [OBJECT] "
       "(set-detail), scale FACTOR (set-scale), guide PATH.csv [--stiffness K] [--pull N], guide "
       "off"};
+  std::string hand;
   app.add_option("command", command, "the command")->required();
   std::string object;
   app.add_option("argument", argument, "its argument (a file path, a level, a factor), if any");
@@ -52,6 +56,10 @@ int main(int argc, char** argv) {
   app.add_option("--dds-config", dds_config, "Cyclone DDS config file (default: $CYCLONEDDS_URI)");
   hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/operator"};
   hapticd::tools::add_dds_security_options(app, security);
+  app.add_option("--hand", hand,
+                 "the hand the command acts on (set-calibration-file, sim-fault, guide): "
+                 "required with two hands, optional with one")
+      ->check(CLI::IsMember({std::string(kHandLeft), std::string(kHandRight)}));
   app.add_flag("--json", json, "print the reply as a JSON object {ok, code, message}");
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   for (char& c : command) {
@@ -94,7 +102,7 @@ int main(int argc, char** argv) {
         hapticd::tools::tool_participant(domain, dds_config, "hapticd-ctl", security));
     CommandClient client(participant);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(timeout_s * 1000));
-    const auto reply = client.call(command, argument, timeout);
+    const auto reply = client.call(command, argument, hand, timeout);
     if (!reply) {
       std::fprintf(stderr,
                    "hapticd-ctl: no reply to '%s' within %.2f s on DDS domain %u "

@@ -191,6 +191,7 @@ void print(Printer& p, const FaultEventMsg& m) {
   p.field("within_bound", m.within_bound);
   p.field("force_before_n", m.force_before_n);
   p.field("dropped", uint64_t{m.dropped});
+  p.field("hand", str(m.hand));
 }
 
 void print(Printer& p, const CommandRequestMsg& m) {
@@ -198,6 +199,7 @@ void print(Printer& p, const CommandRequestMsg& m) {
   p.field("request_id", uint64_t{m.request_id});
   p.field("command", str(m.command));
   p.field("argument", str(m.argument));
+  p.field("hand", str(m.hand));
 }
 
 void print(Printer& p, const CommandReplyMsg& m) {
@@ -263,6 +265,7 @@ struct Options {
   std::uint32_t domain = 0;
   std::string dds_config;
   DdsSecurityOptions security{"", "", "/hapticd/viewer"};
+  std::string side;  // --side: a two-hand daemon's per-hand topic of that hand ("" none)
 };
 
 // Rate and gap statistics over the whole run and per one-second window.
@@ -350,23 +353,57 @@ std::string canonical(std::string t) {
   return t;
 }
 
+bool per_hand(std::string_view t) {
+  return t == kGloveRawTopic || t == kHandStateTopic || t == kForceCommandTopic ||
+         t == kContactsTopic || t == kRosJointStatesTopic || t == kRosWristPoseTopic ||
+         t == kRosWristWrenchTopic;
+}
+
+/// A topic name keyed by side ("hapticd/left/hand_state", "/hapticd/right/joint_states") as its
+/// one-hand name and the side; any other name as it is, side empty.
+std::pair<std::string, std::string> split_side(std::string t) {
+  constexpr std::string_view kRoot = "hapticd/";
+  for (const std::string_view side : {"left", "right"}) {
+    const auto at = t.find(kRoot);
+    if (at == std::string::npos) break;
+    const std::string keyed = std::string(side) + "/";
+    if (t.compare(at + kRoot.size(), keyed.size(), keyed) == 0) {
+      t.erase(at + kRoot.size(), keyed.size());
+      return {canonical(t.starts_with("rt/") ? t.substr(3) : t), std::string(side)};
+    }
+  }
+  return {t, ""};
+}
+
 int run(const Options& o) {
-  const std::string t = canonical(o.topic);
+  auto [t, side] = split_side(canonical(o.topic));
+  if (!o.side.empty()) {
+    if (!side.empty() && side != o.side) {
+      throw std::invalid_argument("topic '" + o.topic + "' is the " + side +
+                                  " hand's, not --side " + o.side + "'s");
+    }
+    side = o.side;
+  }
   qos_for_topic(t);  // throws for an unknown topic, before joining DDS
+  if (!side.empty() && !per_hand(t)) {
+    throw std::invalid_argument("--side " + side + ": topic '" + t +
+                                "' is not per hand (a two-hand daemon writes it once for both)");
+  }
+  const std::string wire = side_topic(t, side);  // what a two-hand daemon writes for that hand
   const Participant participant(
       tool_participant(o.domain, o.dds_config, "hapticd-echo", o.security));
-  if (t == kGloveRawTopic) return echo<GloveRawMsg>(participant, t, o);
-  if (t == kHandStateTopic) return echo<HandStateMsg>(participant, t, o);
-  if (t == kForceCommandTopic) return echo<ForceCommandMsg>(participant, t, o);
-  if (t == kContactsTopic) return echo<ContactsMsg>(participant, t, o);
+  if (t == kGloveRawTopic) return echo<GloveRawMsg>(participant, wire, o);
+  if (t == kHandStateTopic) return echo<HandStateMsg>(participant, wire, o);
+  if (t == kForceCommandTopic) return echo<ForceCommandMsg>(participant, wire, o);
+  if (t == kContactsTopic) return echo<ContactsMsg>(participant, wire, o);
   if (t == kDiagnosticsTopic) return echo<LoopDiagnosticsMsg>(participant, t, o);
   if (t == kStatusTopic) return echo<DaemonStatusMsg>(participant, t, o);
   if (t == kCommandRequestTopic) return echo<CommandRequestMsg>(participant, t, o);
   if (t == kCommandReplyTopic) return echo<CommandReplyMsg>(participant, t, o);
-  if (t == kRosJointStatesTopic) return echo<RosJointStateMsg>(participant, t, o);
-  if (t == kRosWristPoseTopic) return echo<RosPoseStampedMsg>(participant, t, o);
+  if (t == kRosJointStatesTopic) return echo<RosJointStateMsg>(participant, wire, o);
+  if (t == kRosWristPoseTopic) return echo<RosPoseStampedMsg>(participant, wire, o);
   if (t == kFaultTopic) return echo<FaultEventMsg>(participant, t, o);
-  if (t == kRosWristWrenchTopic) return echo<RosWrenchStampedMsg>(participant, t, o);
+  if (t == kRosWristWrenchTopic) return echo<RosWrenchStampedMsg>(participant, wire, o);
   throw std::invalid_argument("hapticd-echo: topic '" + t + "' is not printed (see --help)");
 }
 
@@ -380,7 +417,9 @@ int main(int argc, char** argv) {
       "Prints the samples of a hapticd DDS topic (like ros2 topic echo).\n"
       "Topics: glove_raw hand_state force_command contacts diagnostics status fault "
       "command/request "
-      "command/reply /hapticd/joint_states /hapticd/wrist_pose /hapticd/wrist_wrench"};
+      "command/reply /hapticd/joint_states /hapticd/wrist_pose /hapticd/wrist_wrench\n"
+      "A two-hand daemon's per-hand topics: --side left|right (or the keyed name, "
+      "hapticd/left/hand_state, /hapticd/right/joint_states)"};
   app.add_option("topic", o.topic, "topic, e.g. hand_state or /hapticd/joint_states")->required();
   app.add_flag("--json", o.json, "one JSON object per line instead of YAML-like text");
   app.add_flag("--rate", o.rate, "print rate and sequence-gap statistics instead of samples");
@@ -392,6 +431,10 @@ int main(int argc, char** argv) {
          "the topic's history, 1 for the 1 kHz state topics: the newest only, so a slow "
          "terminal skips samples)")
       ->check(CLI::Range(1, 100000));
+  app.add_option("--side", o.side,
+                 "a two-hand daemon's hand: its per-hand topic (glove_raw, hand_state, "
+                 "force_command, contacts, joint_states, wrist_pose, wrist_wrench)")
+      ->check(CLI::IsMember({std::string("left"), std::string("right")}));
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", o.dds_config,
                  "Cyclone DDS config file (default: $CYCLONEDDS_URI)");

@@ -61,7 +61,8 @@ bool known_command(std::string_view command) {
 }
 
 /// set_calibration TEXT: a calibration file's whole text (the one command past kMaxArgument).
-CommandReply set_calibration_command(CommandHandler& handler, std::string_view argument) {
+CommandReply set_calibration_command(CommandHandler& handler, std::string_view argument,
+                                     std::string_view hand) {
   if (argument.empty() || argument.size() > kMaxCalibrationText ||
       argument.find('\0') != std::string_view::npos) {
     return reply(CommandCode::kBadArgument,
@@ -69,7 +70,7 @@ CommandReply set_calibration_command(CommandHandler& handler, std::string_view a
                      std::to_string(kMaxCalibrationText) + " bytes without NUL; got " +
                      std::to_string(argument.size()) + " bytes");
   }
-  return from_result(handler.set_calibration(std::string(argument)));
+  return from_result(handler.set_calibration(std::string(argument), std::string(hand)));
 }
 
 /// sim_fault wrist|fingers MS
@@ -123,7 +124,8 @@ CommandReply set_scale_command(CommandHandler& handler, std::string_view argumen
 }
 
 /// guide PATH [--stiffness K] [--pull N] | off
-CommandReply guide_command(CommandHandler& handler, std::string_view argument) {
+CommandReply guide_command(CommandHandler& handler, std::string_view argument,
+                           std::string_view hand) {
   // Options from the end (a path may hold blanks): "--stiffness K", "--pull N".
   std::string_view path = common::trim(argument);
   double values[2] = {-1.0, -1.0};  // stiffness, pull
@@ -151,7 +153,7 @@ CommandReply guide_command(CommandHandler& handler, std::string_view argument) {
     if (seen[0] || seen[1]) {
       return reply(CommandCode::kBadArgument, "guide off takes no option");
     }
-    return from_result(handler.guide({}, -1.0, -1.0));
+    return from_result(handler.guide({}, -1.0, -1.0, std::string(hand)));
   }
   const std::string why = path.empty() ? std::string("no path given") : check_path(path);
   if (!why.empty()) {
@@ -159,25 +161,27 @@ CommandReply guide_command(CommandHandler& handler, std::string_view argument) {
                  "guide " + quoted(argument) + ": " + why +
                      " (expected 'PATH.csv [--stiffness K] [--pull N]' or 'off')");
   }
-  return from_result(handler.guide(std::string(path), values[0], values[1]));
+  return from_result(handler.guide(std::string(path), values[0], values[1], std::string(hand)));
 }
 
 /// load_scene PATH, set_calibration_file PATH
 CommandReply path_command(CommandHandler& handler, std::string_view command,
-                          std::string_view argument) {
+                          std::string_view argument, std::string_view hand) {
   const std::string why = check_path(argument);
   if (!why.empty()) {
     return reply(CommandCode::kBadArgument,
                  std::string(command) + " " + quoted(argument) + ": " + why);
   }
   const std::string path(argument);
-  return from_result(command == kCmdLoadScene ? handler.load_scene(path)
-                                              : handler.set_calibration_file(path));
+  return from_result(command == kCmdLoadScene
+                         ? handler.load_scene(path)
+                         : handler.set_calibration_file(path, std::string(hand)));
 }
 
 /// Commands that act on one hand and so take the request's hand.
 bool takes_hand(std::string_view command) {
-  return command == kCmdSimFault;
+  return command == kCmdSimFault || command == kCmdSetCalibrationFile ||
+         command == kCmdSetCalibration || command == kCmdGuide;
 }
 
 /// execute_command without its catch: the checks every command shares, then its own.
@@ -190,14 +194,13 @@ CommandReply dispatch(CommandHandler& handler, std::string_view command, std::st
     return reply(CommandCode::kBadArgument, std::string(command) + ": hand " + quoted(hand) +
                                                 ": expected 'left' or 'right' (or none)");
   }
-  if (!hand.empty() && (known_command(command) || command == kCmdSetCalibration) &&
-      !takes_hand(command)) {
+  if (!hand.empty() && known_command(command) && !takes_hand(command)) {
     return reply(CommandCode::kBadArgument, std::string(command) +
-                                                " takes no hand (it acts on the daemon, not on one "
-                                                "hand), got hand '" +
+                                                " takes no hand (it acts on the daemon or on the "
+                                                "scene both hands share), got hand '" +
                                                 std::string(hand) + "'");
   }
-  if (command == kCmdSetCalibration) return set_calibration_command(handler, argument);
+  if (command == kCmdSetCalibration) return set_calibration_command(handler, argument, hand);
   if (argument.size() > kMaxArgument) {
     return reply(CommandCode::kBadArgument,
                  "argument too long: " + std::to_string(argument.size()) + " bytes (max " +
@@ -215,9 +218,9 @@ CommandReply dispatch(CommandHandler& handler, std::string_view command, std::st
   if (command == kCmdSimFault) return sim_fault_command(handler, argument, hand);
   if (command == kCmdSetDetail) return set_detail_command(handler, argument);
   if (command == kCmdSetScale) return set_scale_command(handler, argument);
-  if (command == kCmdGuide) return guide_command(handler, argument);
+  if (command == kCmdGuide) return guide_command(handler, argument, hand);
   if (command == kCmdSetCalibrationFile || command == kCmdLoadScene) {
-    return path_command(handler, command, argument);
+    return path_command(handler, command, argument, hand);
   }
   if (!argument.empty()) {
     return reply(CommandCode::kBadArgument,

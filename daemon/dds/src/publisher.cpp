@@ -505,6 +505,7 @@ bool Publisher::publish_fault(const FaultEvent& e) {
   msg.within_bound = e.within_bound;
   msg.force_before_n = e.force_before_n;
   msg.dropped = e.dropped;
+  msg.hand = const_cast<char*>(e.hand.c_str());
   return m.fault_writer->write(msg) == DDS_RETCODE_OK;
 }
 

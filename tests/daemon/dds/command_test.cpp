@@ -33,9 +33,10 @@ class FakeHandler : public CommandHandler {
     if (throw_on_reload) throw std::runtime_error("glove.cal:3: key 'gain' = 'x': not a number");
     return CommandResult::failure("no calibration file set");
   }
-  CommandResult set_calibration_file(const std::string& path) override {
+  CommandResult set_calibration_file(const std::string& path, const std::string& hand) override {
     ++calls;
     last_path = path;
+    last_hand = hand;
     return CommandResult::success("calibration " + path);
   }
   CommandResult load_scene(const std::string& path) override {
@@ -58,13 +59,16 @@ class FakeHandler : public CommandHandler {
     last_scale = factor;
     return CommandResult::success("scale");
   }
-  CommandResult guide(const std::string& path, double k, double pull) override {
+  CommandResult guide(const std::string& path, double k, double pull,
+                      const std::string& hand) override {
     ++calls;
     last_path = path;
+    last_hand = hand;
     last_guide = {k, pull};
     return CommandResult::success("guide");
   }
   std::atomic<int> calls{0};
+  std::string last_hand = "unset";
   std::pair<double, double> last_guide{0.0, 0.0};
   double last_scale = 0.0;
   std::string last_path;
@@ -114,7 +118,6 @@ class SimFaultHandler final : public FakeHandler {
     last_hand = hand;
     return CommandResult::success("faulted");
   }
-  std::string last_hand = "unset";
 };
 
 TEST(ExecuteCommand, SimFaultTakesADeviceAndMilliseconds) {
@@ -162,16 +165,38 @@ TEST(ExecuteCommand, TheHandIsPassedToSimFaultAndCheckedEverywhere) {
     EXPECT_NE(r.message.find(std::string("hand '") + bad + "'"), std::string::npos) << r.message;
     EXPECT_NE(r.message.find("expected 'left' or 'right'"), std::string::npos) << r.message;
   }
-  // Commands that act on the daemon take no hand.
-  for (const char* command : {"status", "enable_forces", "disable_forces", "reload_calibration"}) {
-    r = execute_command(h, command, "", "left");
+  // The other commands that act on one hand get it too.
+  const std::string file =
+      (std::filesystem::temp_directory_path() / "hapticd-hand-arg.csv").string();
+  std::ofstream(file) << "x\n";
+  r = execute_command(h, "set_calibration_file", file, "right");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(h.last_hand, "right");
+  r = execute_command(h, "guide", file + " --pull 1", "left");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(h.last_hand, "left");
+  r = execute_command(h, "guide", "off", "right");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(h.last_hand, "right");
+  EXPECT_EQ(h.calls.load(), 6);
+  // Commands that act on the daemon, or on the scene both hands share, take no hand.
+  for (const auto& [command, argument] :
+       std::vector<std::pair<std::string, std::string>>{{"status", ""},
+                                                        {"enable_forces", ""},
+                                                        {"disable_forces", ""},
+                                                        {"reload_calibration", ""},
+                                                        {"load_scene", file},
+                                                        {"set_detail", "1"},
+                                                        {"set_scale", "2"}}) {
+    r = execute_command(h, command, argument, "left");
     EXPECT_FALSE(r.ok) << command;
     EXPECT_EQ(r.code, CommandCode::kBadArgument) << command;
-    EXPECT_EQ(r.message, std::string(command) +
-                             " takes no hand (it acts on the daemon, not on one hand), got hand "
-                             "'left'");
+    EXPECT_EQ(r.message, command +
+                             " takes no hand (it acts on the daemon or on the scene both hands "
+                             "share), got hand 'left'");
   }
-  EXPECT_EQ(h.calls.load(), 3);
+  EXPECT_EQ(h.calls.load(), 6);
+  std::filesystem::remove(file);
   // An unknown command stays unknown, with or without a hand.
   r = execute_command(h, "no_such", "", "right");
   EXPECT_EQ(r.code, CommandCode::kUnknownCommand);
@@ -179,9 +204,10 @@ TEST(ExecuteCommand, TheHandIsPassedToSimFaultAndCheckedEverywhere) {
 
 class CalibrationHandler final : public FakeHandler {
  public:
-  CommandResult set_calibration(const std::string& text) override {
+  CommandResult set_calibration(const std::string& text, const std::string& hand) override {
     ++calls;
     last_path = text;
+    last_hand = hand;
     return CommandResult::success("taken");
   }
 };
@@ -194,6 +220,12 @@ TEST(ExecuteCommand, SetCalibrationTakesTheFilesTextAndRefusesWhatCannotBeOne) {
   auto r = execute_command(h, "set_calibration", text);
   EXPECT_TRUE(r.ok) << r.message;
   EXPECT_EQ(h.last_path, text);
+  EXPECT_EQ(h.last_hand, "");
+  r = execute_command(h, "set_calibration", text, "left");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(h.last_hand, "left");
+  r = execute_command(h, "set_calibration", text, "LEFT");
+  EXPECT_EQ(r.code, CommandCode::kBadArgument);
   for (const std::string& bad : {std::string(), std::string(kMaxCalibrationText + 1, 'x'),
                                  std::string("[calibration]\0format = 1\n", 24)}) {
     r = execute_command(h, "set_calibration", bad);
@@ -203,7 +235,7 @@ TEST(ExecuteCommand, SetCalibrationTakesTheFilesTextAndRefusesWhatCannotBeOne) {
               std::string::npos)
         << r.message;
   }
-  EXPECT_EQ(h.calls.load(), 1);
+  EXPECT_EQ(h.calls.load(), 2);
   // A handler that keeps no calibration refuses it.
   FakeHandler plain;
   r = execute_command(plain, "set_calibration", text);

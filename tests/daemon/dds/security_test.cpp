@@ -40,7 +40,7 @@ class RecordingHandler : public CommandHandler {
     ++commands;
     return CommandResult::success("reloaded");
   }
-  CommandResult set_calibration_file(const std::string&) override {
+  CommandResult set_calibration_file(const std::string&, const std::string&) override {
     ++commands;
     return CommandResult::success("ok");
   }

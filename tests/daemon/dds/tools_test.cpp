@@ -111,6 +111,63 @@ TEST_F(EchoTest, JsonSamplesOfHandState) {
   }
 }
 
+// A two-hand daemon's per-hand topics: --side left reads hapticd/left/..., as does the keyed
+// name; a shared topic with --side, or a keyed name with the other side, is a usage error.
+class EchoSideTest : public EchoTest {
+ protected:
+  static PublisherConfig left_config() {
+    PublisherConfig c = make_config();
+    c.side = "left";
+    c.shared_topics = false;
+    return c;
+  }
+  PublisherConfig left_config_ = left_config();
+  Publisher left_{participant_, left_config_};
+};
+
+TEST_F(EchoSideTest, SideReadsThatHandsTopics) {
+  left_.start();
+  feeder_ = std::thread([this] {
+    for (std::uint64_t seq = 1; !stop_; ++seq) {
+      HandStateSample h{};
+      h.seq = seq;
+      h.tick_time_ns = monotonic_now_ns();
+      h.joint_angles_rad[0] = 0.5;
+      left_.try_publish(h);
+      std::this_thread::sleep_for(1ms);
+    }
+  });
+  for (const auto& args :
+       std::vector<std::vector<std::string>>{{"hand_state", "--side", "left"},
+                                             {"hapticd/left/hand_state"},
+                                             {"/hapticd/joint_states", "--side", "left"},
+                                             {"/hapticd/left/joint_states"}}) {
+    const auto r = test::run_tool("hapticd-echo",
+                                  with(with(args, {"--json", "-n", "1", "-t", "15"}), dds_args()));
+    EXPECT_EQ(r.exit_code, 0) << args[0] << ": " << r.err;
+    const auto j = nlohmann::json::parse(r.out, nullptr, false);
+    ASSERT_TRUE(j.is_object()) << args[0] << ": " << r.out;
+    if (args[0].find("joint_states") != std::string::npos) {
+      EXPECT_EQ(j["position"][0], 0.5) << r.out;
+    } else {
+      EXPECT_EQ(j["joint_angles_rad"][0], 0.5) << r.out;
+    }
+  }
+  // Nothing on the right hand's.
+  auto r = test::run_tool(
+      "hapticd-echo", with({"hand_state", "--side", "right", "-n", "1", "-t", "1"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  r = test::run_tool("hapticd-echo", with({"status", "--side", "left", "-t", "1"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("is not per hand"), std::string::npos) << r.err;
+  r = test::run_tool("hapticd-echo",
+                     with({"hapticd/left/contacts", "--side", "right"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("is the left hand's"), std::string::npos) << r.err;
+  r = test::run_tool("hapticd-echo", with({"hand_state", "--side", "middle"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 2);
+}
+
 TEST_F(EchoTest, HumanReadableHandStateAndRosMirrors) {
   feed();
   const auto hand = test::run_tool("hapticd-echo", with({"hand_state", "-n", "1"}, dds_args()));
@@ -221,9 +278,10 @@ class Handler : public CommandHandler {
   CommandResult reload_calibration() override {
     return CommandResult::failure("glove.cal:4: key 'offset' = 'q': not a number");
   }
-  CommandResult set_calibration_file(const std::string& p) override {
+  CommandResult set_calibration_file(const std::string& p, const std::string& hand) override {
     set_last_path(p);
-    return CommandResult::success("using " + p);
+    return CommandResult::success("using " + p +
+                                  (hand.empty() ? "" : " for the " + hand + " hand"));
   }
   CommandResult load_scene(const std::string& p) override {
     set_last_path(p);
@@ -237,6 +295,10 @@ class Handler : public CommandHandler {
   }
   CommandResult set_scale(double factor) override {
     return CommandResult::success("scale " + std::to_string(factor));
+  }
+  CommandResult sim_fault(const std::string& device, std::uint32_t ms,
+                          const std::string& hand) override {
+    return CommandResult::success(device + " " + std::to_string(ms) + " [" + hand + "]");
   }
   /// Written on the server's polling thread, read by the test body.
   std::string last_path() const {
@@ -310,6 +372,27 @@ TEST_F(CtlTest, RelativePathsAreSentAbsolute) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(handler_.last_path(), (dir / name).string());
   std::filesystem::remove(dir / name);
+}
+
+// --hand names the hand the command acts on (CommandRequest.hand); only left or right.
+TEST_F(CtlTest, HandIsSentWithTheCommand) {
+  auto r =
+      test::run_tool("hapticd-ctl", with({"--hand", "left", "sim-fault", "wrist 20"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "wrist 20 [left]\n");
+  r = test::run_tool("hapticd-ctl",
+                     with({"sim-fault", "fingers 5", "--hand", "right"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "fingers 5 [right]\n");
+  r = test::run_tool("hapticd-ctl", with({"sim-fault", "wrist 20"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "wrist 20 []\n");
+  r = test::run_tool("hapticd-ctl", with({"--hand", "both", "sim-fault", "wrist 20"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--hand"), std::string::npos) << r.err;
+  r = test::run_tool("hapticd-ctl", with({"--hand", "left", "status"}, dds_args()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("status takes no hand"), std::string::npos) << r.err;
 }
 
 TEST(CtlTool, NoDaemonTimesOutWithStatusThree) {

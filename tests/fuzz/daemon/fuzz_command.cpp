@@ -23,8 +23,10 @@ class CheckingHandler final : public dds::CommandHandler {
   std::string_view command;
   dds::CommandResult status() override { return hit(dds::kCmdStatus, "{\"fuzz\":true}"); }
   dds::CommandResult reload_calibration() override { return hit(dds::kCmdReloadCalibration); }
-  dds::CommandResult set_calibration_file(const std::string& path) override {
+  dds::CommandResult set_calibration_file(const std::string& path,
+                                          const std::string& hand) override {
     check_path(path);
+    check_hand(hand);
     return hit(dds::kCmdSetCalibrationFile);
   }
   dds::CommandResult load_scene(const std::string& path) override {
@@ -57,8 +59,10 @@ class CheckingHandler final : public dds::CommandHandler {
     if (!std::isfinite(factor) || !(factor > 0.0)) std::abort();  // the server promised it
     return hit(dds::kCmdSetScale);
   }
-  dds::CommandResult guide(const std::string& path, double stiffness, double pull) override {
+  dds::CommandResult guide(const std::string& path, double stiffness, double pull,
+                           const std::string& hand) override {
     if (!path.empty()) check_path(path);  // empty: guide off
+    check_hand(hand);
     for (double v : {stiffness, pull}) {
       if (!std::isfinite(v) || (v < 0.0 && v != -1.0)) std::abort();  // >= 0, or -1 (default)
     }

@@ -44,8 +44,10 @@ inline constexpr std::string_view kCmdGuide = "guide";
 
 /// The hand a request names (CommandRequest.hand): "" (none named: a one-hand daemon's one hand),
 /// "left" or "right"; anything else gets kBadArgument. Named only where the command acts on one
-/// hand (sim_fault); a hand given to a command that acts on the daemon or the shared scene gets
-/// kBadArgument too.
+/// hand (set_calibration_file, set_calibration, sim_fault, guide: the handler gets it and checks
+/// that hand is configured); a hand given to a command that acts on the daemon or the shared scene
+/// gets kBadArgument too.
+/// Every `hand` argument below is "", "left" or "right" (already checked).
 inline constexpr std::string_view kHandLeft = "left";
 inline constexpr std::string_view kHandRight = "right";
 
@@ -78,14 +80,15 @@ class CommandHandler {
   virtual ~CommandHandler() = default;
   virtual CommandResult status() = 0;  ///< message: a JSON object describing the daemon
   virtual CommandResult reload_calibration() = 0;
-  virtual CommandResult set_calibration_file(const std::string& path) = 0;
+  virtual CommandResult set_calibration_file(const std::string& path, const std::string& hand) = 0;
   virtual CommandResult load_scene(const std::string& path) = 0;
   virtual CommandResult set_forces_enabled(bool enabled) = 0;
   /// set_calibration: `text` is non-empty, at most kMaxCalibrationText bytes, no NUL (already
   /// checked); the handler parses and validates it. Default: refused (no glove).
-  virtual CommandResult set_calibration(const std::string& text) {
-    return CommandResult::failure("set_calibration (" + std::to_string(text.size()) +
-                                  " bytes): no calibration is kept here");
+  virtual CommandResult set_calibration(const std::string& text, const std::string& hand) {
+    return CommandResult::failure("set_calibration (" + std::to_string(text.size()) + " bytes" +
+                                  (hand.empty() ? "" : ", " + hand + " hand") +
+                                  "): no calibration is kept here");
   }
   /// set_detail: `level` in 0..kMaxDetailLevel; `object` empty (every object) or a name of
   /// 1..64 of [A-Za-z0-9_-] (already checked). Default: refused (no scene).
@@ -101,13 +104,14 @@ class CommandHandler {
   /// guide: `path` names a readable regular file, or is empty for "guide off"; `stiffness_n_per_m`
   /// and `pull_n` are finite and >= 0, or negative for the default (already checked). Default:
   /// refused (no force stage).
-  virtual CommandResult guide(const std::string& path, double stiffness_n_per_m, double pull_n) {
+  virtual CommandResult guide(const std::string& path, double stiffness_n_per_m, double pull_n,
+                              const std::string& hand) {
     (void)stiffness_n_per_m;
     (void)pull_n;
-    return CommandResult::failure("guide " + path + ": no force stage here");
+    return CommandResult::failure("guide " + path + (hand.empty() ? "" : " (" + hand + " hand)") +
+                                  ": no force stage here");
   }
-  /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs, `hand` "", "left"
-  /// or "right" (already checked; whether that hand is configured is the handler's to check).
+  /// sim_fault: `device` is "wrist" or "fingers", `ms` in 1..kMaxSimFaultMs (already checked).
   /// Default: refused (no simulated devices).
   virtual CommandResult sim_fault(const std::string& device, std::uint32_t ms,
                                   const std::string& hand) {

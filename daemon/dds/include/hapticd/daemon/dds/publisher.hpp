@@ -89,6 +89,7 @@ struct FaultEvent {
   bool within_bound = false;
   double force_before_n = 0.0;
   std::uint64_t dropped = 0;
+  std::string hand;  ///< "right" / "left" with two hands, "" with one
 };
 
 /// One object of hapticd/scene (idl: hapticd::msg::SceneObject), as the control thread fills it.
