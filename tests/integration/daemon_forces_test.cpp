@@ -666,6 +666,8 @@ TEST_F(DaemonForces, GloveUnplugWhileTouchingIsReportedWithItsLastRecordToZeroTi
       raws.push_back({m.seq, m.sample_time_ns});
     });
     fault_reader.take([&](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
+      // FaultEvent.hand: "" from a one-hand daemon (its one hand).
+      EXPECT_STREQ(m.hand != nullptr ? m.hand : "?", "") << "episode " << m.seq;
       events.push_back({m.seq, m.reason, m.input, m.last_input_time_ns, m.latch_tick_ns,
                         m.zero_tick_ns, m.last_record_to_zero_ms, m.latch_to_zero_ms, m.bound_ms,
                         m.force_before_n, m.within_bound});

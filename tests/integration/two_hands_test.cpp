@@ -169,6 +169,14 @@ class TwoHands : public ::testing::Test {
     return until();
   }
 
+  /// From now (every hand's log cleared): hand `i`'s latest force command is all zero within `d`.
+  bool forces_go_to_zero(std::size_t i, std::chrono::milliseconds d) {
+    for (auto& h : hands_)
+      h->clear();
+    return collect(
+        d, [&] { return !hands_[i]->force_log.empty() && all_zero(hands_[i]->force_log.back()); });
+  }
+
   /// Both hands touching with forces on within the same half second of tick time.
   bool both_touch_with_forces() const {
     const auto& r = *hands_[0];
@@ -267,11 +275,7 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
   start_daemon("own");
   ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
   gloves_[1]->unplug();
-  for (auto& h : hands_)
-    h->clear();
-  ASSERT_TRUE(collect(5s, [&] {
-    return !hands_[1]->force_log.empty() && all_zero(hands_[1]->force_log.back());
-  })) << read_file(err_path());
+  ASSERT_TRUE(forces_go_to_zero(1, 5s)) << read_file(err_path());
   // The right hand goes on feeling the sculpture (within one loop of its script) while the left
   // hand's forces stay zero.
   for (auto& h : hands_)
@@ -301,11 +305,7 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   ASSERT_TRUE(r.ok) << r.message;
   EXPECT_EQ(r.message,
             "simulated wrist device fault for " + std::to_string(ms) + " ms (left hand)");
-  for (auto& h : hands_)
-    h->clear();
-  ASSERT_TRUE(collect(2s, [&] {
-    return !hands_[1]->force_log.empty() && all_zero(hands_[1]->force_log.back());
-  })) << read_file(err_path());
+  ASSERT_TRUE(forces_go_to_zero(1, 2s)) << read_file(err_path());
   for (auto& h : hands_)
     h->clear();
   const auto full_ramp = [&](const dds::ForceCommandMsg& f) {
@@ -336,6 +336,28 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
       << log;
   EXPECT_NE(log.find("(left hand) wrist_device_error"), std::string::npos) << log;
   EXPECT_EQ(log.find("(right hand) wrist_device_error"), std::string::npos) << log;
+  // hapticd/fault names the hand of each episode (FaultEvent.hand; the topic is transient-local:
+  // a reader that joins now gets the episodes so far).
+  const auto fault_topic = dds::make_topic<dds::FaultEventMsg>(*participant_, dds::kFaultTopic);
+  dds::Reader<dds::FaultEventMsg> faults(*participant_, fault_topic,
+                                         dds::qos_for_topic(dds::kFaultTopic));
+  std::vector<std::pair<std::string, std::string>> episodes;  // reason, hand
+  EXPECT_TRUE(eventually(
+      [&] {
+        faults.take([&](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
+          episodes.emplace_back(m.reason != nullptr ? m.reason : "",
+                                m.hand != nullptr ? m.hand : "");
+        });
+        return std::find(episodes.begin(), episodes.end(),
+                         std::pair<std::string, std::string>{"wrist_device_error", "left"}) !=
+               episodes.end();
+      },
+      10s))
+      << episodes.size() << " episodes";
+  for (const auto& [reason, hand] : episodes) {
+    EXPECT_TRUE(hand == "left" || hand == "right") << reason << ": hand '" << hand << "'";
+    EXPECT_FALSE(reason == "wrist_device_error" && hand == "right");
+  }
   stop_daemon();
 }
 

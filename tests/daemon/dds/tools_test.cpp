@@ -121,6 +121,10 @@ class EchoSideTest : public EchoTest {
     c.shared_topics = false;
     return c;
   }
+  ~EchoSideTest() override {  // the feeder writes to left_: stopped before left_ goes
+    stop_ = true;
+    if (feeder_.joinable()) feeder_.join();
+  }
   PublisherConfig left_config_ = left_config();
   Publisher left_{participant_, left_config_};
 };
