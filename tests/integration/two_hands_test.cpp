@@ -291,10 +291,10 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
 
 // sim_fault names its hand: the fault goes into that hand's devices (its simulated CyberForce:
 // the left hand's wrist_device_error, none of the right's), and with fault_zeroes = own only that
-// hand's forces go to zero; the right hand's force stage stays on at its full ramp meanwhile
-// (with fault_zeroes = both it is held at zero for the whole fault). A loaded machine may fault
-// either hand for a moment by an overrun streak, so the right hand need not be at full ramp in
-// every sample, only again within the fault.
+// hand's forces go to zero; the right hand's force stage stays on meanwhile (with fault_zeroes =
+// both it is held off, ramp 0, for the whole fault). A loaded machine faults either hand now and
+// then by an overrun streak (each re-arms and ramps in again), so the right hand need not be at
+// full ramp, only on (ramp > 0) in some sample within the fault, and never held by the left.
 TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   start_daemon("own");
   ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
@@ -308,19 +308,19 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   ASSERT_TRUE(forces_go_to_zero(1, 2s)) << read_file(err_path());
   for (auto& h : hands_)
     h->clear();
-  const auto full_ramp = [&](const dds::ForceCommandMsg& f) {
-    return f.enabled && f.ramp == 1.0 && f.tick_time_ns < fault_end_ns;
+  const auto on = [&](const dds::ForceCommandMsg& f) {
+    return f.enabled && f.ramp > 0.0 && f.tick_time_ns < fault_end_ns;
   };
   const auto watched_from = std::chrono::steady_clock::now();
   (void)collect(8s, [&] {
     const auto& right = hands_[0]->force_log;
     return std::chrono::steady_clock::now() - watched_from > 1500ms &&
-           std::any_of(right.begin(), right.end(), full_ramp);
+           std::any_of(right.begin(), right.end(), on);
   });
   const auto& right = hands_[0]->force_log;
-  EXPECT_TRUE(std::any_of(right.begin(), right.end(), full_ramp))
-      << "the right hand's forces did not come back to full during the left hand's fault ("
-      << right.size() << " samples)\n"
+  EXPECT_TRUE(std::any_of(right.begin(), right.end(), on))
+      << "the right hand's forces were off during the whole left hand's fault (" << right.size()
+      << " samples)\n"
       << read_file(err_path());
   std::size_t left_in_fault = 0;
   for (const auto& f : hands_[1]->force_log) {
@@ -336,6 +336,7 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
       << log;
   EXPECT_NE(log.find("(left hand) wrist_device_error"), std::string::npos) << log;
   EXPECT_EQ(log.find("(right hand) wrist_device_error"), std::string::npos) << log;
+  EXPECT_EQ(log.find("hand 0 forces 1 by hand 1's fault"), std::string::npos) << log;
   // hapticd/fault names the hand of each episode (FaultEvent.hand; the topic is transient-local:
   // a reader that joins now gets the episodes so far).
   const auto fault_topic = dds::make_topic<dds::FaultEventMsg>(*participant_, dds::kFaultTopic);
