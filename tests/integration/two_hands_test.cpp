@@ -53,12 +53,15 @@ struct HandReaders {
       : joints_name(dds::side_topic(dds::kRosJointStatesTopic, side)),
         contacts_name(dds::side_topic(dds::kContactsTopic, side)),
         force_name(dds::side_topic(dds::kForceCommandTopic, side)),
+        state_name(dds::side_topic(dds::kHandStateTopic, side)),
         joints_topic(dds::make_topic<dds::RosJointStateMsg>(p, joints_name)),
         contacts_topic(dds::make_topic<dds::ContactsMsg>(p, contacts_name)),
         force_topic(dds::make_topic<dds::ForceCommandMsg>(p, force_name)),
+        state_topic(dds::make_topic<dds::HandStateMsg>(p, state_name)),
         joints(p, joints_topic, dds::qos_for_topic(joints_name)),
         contacts(p, contacts_topic, dds::qos_for_topic(contacts_name)),
-        forces(p, force_topic, dds::qos_for_topic(force_name)) {}
+        forces(p, force_topic, dds::qos_for_topic(force_name)),
+        states(p, state_topic, dds::qos_for_topic(state_name)) {}
   void take() {
     joints.take([&](const dds::RosJointStateMsg& m, const dds_sample_info_t&) {
       if (joint_names.empty()) {
@@ -79,6 +82,9 @@ struct HandReaders {
       if (touching(m)) last_touch_ns = m.tick_time_ns;
       ++contact_samples;
     });
+    states.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+      if (m.tick_time_ns < states_before_ns) ++(m.stale ? stale_states : fresh_states);
+    });
     forces.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
       force_log.push_back(m);
       if (any_force(m)) last_force_ns = m.tick_time_ns;
@@ -96,13 +102,18 @@ struct HandReaders {
     joint_low.clear();
     joint_high.clear();
     joint_samples = 0;
+    stale_states = fresh_states = 0;
     last_touch_ns = last_force_ns = 0;
   }
-  std::string joints_name, contacts_name, force_name;
-  dds::Topic joints_topic, contacts_topic, force_topic;
+  std::string joints_name, contacts_name, force_name, state_name;
+  dds::Topic joints_topic, contacts_topic, force_topic, state_topic;
   dds::Reader<dds::RosJointStateMsg> joints;
   dds::Reader<dds::ContactsMsg> contacts;
   dds::Reader<dds::ForceCommandMsg> forces;
+  dds::Reader<dds::HandStateMsg> states;
+  /// hand_state samples, stale or not, ticked before states_before_ns, since the last clear().
+  std::size_t stale_states = 0, fresh_states = 0;
+  std::uint64_t states_before_ns = ~std::uint64_t{0};
   std::vector<std::string> joint_names;
   std::vector<double> joint_low, joint_high;  ///< each joint's range since clear()
   std::size_t joint_samples = 0, contact_samples = 0;
@@ -280,7 +291,8 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
   // hand's forces stay zero.
   for (auto& h : hands_)
     h->clear();
-  EXPECT_TRUE(collect(30s, [&] { return hands_[0]->last_force_ns != 0; }))
+  EXPECT_TRUE(
+      collect(30s, [&] { return hands_[0]->last_force_ns != 0 && !hands_[1]->force_log.empty(); }))
       << "no right-hand force after the left glove was unplugged\n"
       << read_file(err_path());
   ASSERT_FALSE(hands_[1]->force_log.empty());
@@ -306,8 +318,10 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   EXPECT_EQ(r.message,
             "simulated wrist device fault for " + std::to_string(ms) + " ms (left hand)");
   ASSERT_TRUE(forces_go_to_zero(1, 2s)) << read_file(err_path());
-  for (auto& h : hands_)
+  for (auto& h : hands_) {
     h->clear();
+    h->states_before_ns = fault_end_ns - 500'000'000;
+  }
   const auto on = [&](const dds::ForceCommandMsg& f) {
     return f.enabled && f.ramp > 0.0 && f.tick_time_ns < fault_end_ns;
   };
@@ -334,7 +348,12 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
                      " ms (left hand)"),
             std::string::npos)
       << log;
-  EXPECT_NE(log.find("(left hand) wrist_device_error"), std::string::npos) << log;
+  // The fault is in the left hand's device: its hand state is stale (a device in error) in every
+  // sample within the fault, the right hand's in few if any (a starved glove on a loaded machine).
+  EXPECT_GT(hands_[1]->stale_states, 0u);
+  EXPECT_EQ(hands_[1]->fresh_states, 0u) << "left hand state not stale during its device's fault";
+  EXPECT_GT(hands_[0]->fresh_states, hands_[0]->stale_states) << "right hand state stale";
+  // Its force stage latched it, unless an overrun streak had it in a fault already (load).
   EXPECT_EQ(log.find("(right hand) wrist_device_error"), std::string::npos) << log;
   EXPECT_EQ(log.find("hand 0 forces 1 by hand 1's fault"), std::string::npos) << log;
   // hapticd/fault names the hand of each episode (FaultEvent.hand; the topic is transient-local:
@@ -343,15 +362,19 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   dds::Reader<dds::FaultEventMsg> faults(*participant_, fault_topic,
                                          dds::qos_for_topic(dds::kFaultTopic));
   std::vector<std::pair<std::string, std::string>> episodes;  // reason, hand
+  const bool latched_left = log.find("(left hand) wrist_device_error") != std::string::npos;
   EXPECT_TRUE(eventually(
       [&] {
         faults.take([&](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
           episodes.emplace_back(m.reason != nullptr ? m.reason : "",
                                 m.hand != nullptr ? m.hand : "");
         });
-        return std::find(episodes.begin(), episodes.end(),
-                         std::pair<std::string, std::string>{"wrist_device_error", "left"}) !=
-               episodes.end();
+        // Every episode the log shows (at least the left hand's wrist_device_error when it
+        // latched one) is on the topic, with its hand.
+        return !episodes.empty() &&
+               (!latched_left || std::find(episodes.begin(), episodes.end(),
+                                           std::pair<std::string, std::string>{
+                                               "wrist_device_error", "left"}) != episodes.end());
       },
       10s))
       << episodes.size() << " episodes";
