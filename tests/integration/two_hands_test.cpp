@@ -269,7 +269,10 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
   for (std::size_t i = 0; i < hands_.size(); ++i) {
     ASSERT_FALSE(hands_[i]->force_log.empty()) << kSides[i];
     for (const auto& f : hands_[i]->force_log)
-      ASSERT_TRUE(all_zero(f)) << kSides[i] << " hand force while the left glove is unplugged";
+      ASSERT_TRUE(all_zero(f)) << kSides[i]
+                               << " hand force while the left glove is unplugged, tick "
+                               << f.tick_time_ns << "\n"
+                               << read_file(err_path());
   }
   // The fault episode is the left hand's (its force stage latched it), and the log says so.
   EXPECT_TRUE(eventually(
