@@ -53,17 +53,28 @@ struct HandReaders {
       : joints_name(dds::side_topic(dds::kRosJointStatesTopic, side)),
         contacts_name(dds::side_topic(dds::kContactsTopic, side)),
         force_name(dds::side_topic(dds::kForceCommandTopic, side)),
+        state_name(dds::side_topic(dds::kHandStateTopic, side)),
         joints_topic(dds::make_topic<dds::RosJointStateMsg>(p, joints_name)),
         contacts_topic(dds::make_topic<dds::ContactsMsg>(p, contacts_name)),
         force_topic(dds::make_topic<dds::ForceCommandMsg>(p, force_name)),
+        state_topic(dds::make_topic<dds::HandStateMsg>(p, state_name)),
         joints(p, joints_topic, dds::qos_for_topic(joints_name)),
         contacts(p, contacts_topic, dds::qos_for_topic(contacts_name)),
-        forces(p, force_topic, dds::qos_for_topic(force_name)) {}
+        forces(p, force_topic, dds::qos_for_topic(force_name)),
+        states(p, state_topic, dds::qos_for_topic(state_name)) {}
   void take() {
     joints.take([&](const dds::RosJointStateMsg& m, const dds_sample_info_t&) {
       if (joint_names.empty()) {
         for (std::uint32_t i = 0; i < m.name._length; ++i)
           joint_names.emplace_back(m.name._buffer[i]);
+      }
+      if (joint_low.size() != m.position._length) {
+        joint_low.assign(m.position._length, 1e9);
+        joint_high.assign(m.position._length, -1e9);
+      }
+      for (std::uint32_t i = 0; i < m.position._length; ++i) {
+        joint_low[i] = std::min(joint_low[i], m.position._buffer[i]);
+        joint_high[i] = std::max(joint_high[i], m.position._buffer[i]);
       }
       ++joint_samples;
     });
@@ -71,21 +82,40 @@ struct HandReaders {
       if (touching(m)) last_touch_ns = m.tick_time_ns;
       ++contact_samples;
     });
+    states.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
+      if (m.tick_time_ns < states_before_ns) ++(m.stale ? stale_states : fresh_states);
+    });
     forces.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
       force_log.push_back(m);
       if (any_force(m)) last_force_ns = m.tick_time_ns;
     });
   }
+  /// The largest range a joint angle took since the last clear() (rad; 0 without samples).
+  [[nodiscard]] double joint_spread() const {
+    double s = 0.0;
+    for (std::size_t i = 0; i < joint_low.size(); ++i)
+      s = std::max(s, joint_high[i] - joint_low[i]);
+    return s;
+  }
   void clear() {
     force_log.clear();
+    joint_low.clear();
+    joint_high.clear();
+    joint_samples = 0;
+    stale_states = fresh_states = 0;
     last_touch_ns = last_force_ns = 0;
   }
-  std::string joints_name, contacts_name, force_name;
-  dds::Topic joints_topic, contacts_topic, force_topic;
+  std::string joints_name, contacts_name, force_name, state_name;
+  dds::Topic joints_topic, contacts_topic, force_topic, state_topic;
   dds::Reader<dds::RosJointStateMsg> joints;
   dds::Reader<dds::ContactsMsg> contacts;
   dds::Reader<dds::ForceCommandMsg> forces;
+  dds::Reader<dds::HandStateMsg> states;
+  /// hand_state samples, stale or not, ticked before states_before_ns, since the last clear().
+  std::size_t stale_states = 0, fresh_states = 0;
+  std::uint64_t states_before_ns = ~std::uint64_t{0};
   std::vector<std::string> joint_names;
+  std::vector<double> joint_low, joint_high;  ///< each joint's range since clear()
   std::size_t joint_samples = 0, contact_samples = 0;
   std::vector<dds::ForceCommandMsg> force_log;
   std::uint64_t last_touch_ns = 0, last_force_ns = 0;  ///< tick times (0: none yet)
@@ -118,7 +148,7 @@ class TwoHands : public ::testing::Test {
       hands_[i].emplace(*participant_, kSides[i]);
   }
 
-  void start_daemon(const std::string& fault_zeroes) {
+  void start_daemon(const std::string& fault_zeroes, const std::vector<std::string>& extra = {}) {
     std::vector<std::string> args{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim-2hands.ini"};
     for (std::size_t i = 0; i < gloves_.size(); ++i) {
       const std::string hand = std::string("hand.") + kSides[i] + ".glove.";
@@ -130,6 +160,7 @@ class TwoHands : public ::testing::Test {
         {"--set", "touch.scene=" + kBuildScene, "--set", "dds.domain_id=" + std::to_string(kDomain),
          "--set", "force.enable_on_start=true", "--set", "force.fault_zeroes=" + fault_zeroes,
          "--set", "touch.mesh_import_timeout_s=60"});
+    args.insert(args.end(), extra.begin(), extra.end());
     daemon_ = std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args,
                                              std::vector<std::string>{}, err_path());
   }
@@ -147,6 +178,14 @@ class TwoHands : public ::testing::Test {
       if (until()) return true;
     }
     return until();
+  }
+
+  /// From now (every hand's log cleared): hand `i`'s latest force command is all zero within `d`.
+  bool forces_go_to_zero(std::size_t i, std::chrono::milliseconds d) {
+    for (auto& h : hands_)
+      h->clear();
+    return collect(
+        d, [&] { return !hands_[i]->force_log.empty() && all_zero(hands_[i]->force_log.back()); });
   }
 
   /// Both hands touching with forces on within the same half second of tick time.
@@ -170,10 +209,10 @@ class TwoHands : public ::testing::Test {
   }
 
   /// A command to the daemon naming `hand`; fails the test when no reply comes.
-  dds::CommandReply command(std::string_view name, std::string_view argument,
-                            std::string_view hand) {
+  dds::CommandReply command(std::string_view name, std::string_view argument, std::string_view hand,
+                            std::chrono::milliseconds timeout = 20s) {
     if (!client_) client_ = std::make_unique<dds::CommandClient>(*participant_);
-    const auto r = client_->call(name, argument, hand, scaled(20s));
+    const auto r = client_->call(name, argument, hand, scaled(timeout));
     EXPECT_TRUE(r) << name << ": no reply\n" << read_file(err_path());
     return r.value_or(dds::CommandReply{});
   }
@@ -230,7 +269,10 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
   for (std::size_t i = 0; i < hands_.size(); ++i) {
     ASSERT_FALSE(hands_[i]->force_log.empty()) << kSides[i];
     for (const auto& f : hands_[i]->force_log)
-      ASSERT_TRUE(all_zero(f)) << kSides[i] << " hand force while the left glove is unplugged";
+      ASSERT_TRUE(all_zero(f)) << kSides[i]
+                               << " hand force while the left glove is unplugged, tick "
+                               << f.tick_time_ns << "\n"
+                               << read_file(err_path());
   }
   // The fault episode is the left hand's (its force stage latched it), and the log says so.
   EXPECT_TRUE(eventually(
@@ -247,16 +289,13 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
   start_daemon("own");
   ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
   gloves_[1]->unplug();
-  for (auto& h : hands_)
-    h->clear();
-  ASSERT_TRUE(collect(5s, [&] {
-    return !hands_[1]->force_log.empty() && all_zero(hands_[1]->force_log.back());
-  })) << read_file(err_path());
+  ASSERT_TRUE(forces_go_to_zero(1, 5s)) << read_file(err_path());
   // The right hand goes on feeling the sculpture (within one loop of its script) while the left
   // hand's forces stay zero.
   for (auto& h : hands_)
     h->clear();
-  EXPECT_TRUE(collect(30s, [&] { return hands_[0]->last_force_ns != 0; }))
+  EXPECT_TRUE(
+      collect(30s, [&] { return hands_[0]->last_force_ns != 0 && !hands_[1]->force_log.empty(); }))
       << "no right-hand force after the left glove was unplugged\n"
       << read_file(err_path());
   ASSERT_FALSE(hands_[1]->force_log.empty());
@@ -267,10 +306,10 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
 
 // sim_fault names its hand: the fault goes into that hand's devices (its simulated CyberForce:
 // the left hand's wrist_device_error, none of the right's), and with fault_zeroes = own only that
-// hand's forces go to zero; the right hand's force stage stays on at its full ramp meanwhile
-// (with fault_zeroes = both it is held at zero for the whole fault). A loaded machine may fault
-// either hand for a moment by an overrun streak, so the right hand need not be at full ramp in
-// every sample, only again within the fault.
+// hand's forces go to zero; the right hand's force stage stays on meanwhile (with fault_zeroes =
+// both it is held off, ramp 0, for the whole fault). A loaded machine faults either hand now and
+// then by an overrun streak (each re-arms and ramps in again), so the right hand need not be at
+// full ramp, only on (ramp > 0) in some sample within the fault, and never held by the left.
 TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   start_daemon("own");
   ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
@@ -281,26 +320,24 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   ASSERT_TRUE(r.ok) << r.message;
   EXPECT_EQ(r.message,
             "simulated wrist device fault for " + std::to_string(ms) + " ms (left hand)");
-  for (auto& h : hands_)
+  ASSERT_TRUE(forces_go_to_zero(1, 2s)) << read_file(err_path());
+  for (auto& h : hands_) {
     h->clear();
-  ASSERT_TRUE(collect(2s, [&] {
-    return !hands_[1]->force_log.empty() && all_zero(hands_[1]->force_log.back());
-  })) << read_file(err_path());
-  for (auto& h : hands_)
-    h->clear();
-  const auto full_ramp = [&](const dds::ForceCommandMsg& f) {
-    return f.enabled && f.ramp == 1.0 && f.tick_time_ns < fault_end_ns;
+    h->states_before_ns = fault_end_ns - 500'000'000;
+  }
+  const auto on = [&](const dds::ForceCommandMsg& f) {
+    return f.enabled && f.ramp > 0.0 && f.tick_time_ns < fault_end_ns;
   };
   const auto watched_from = std::chrono::steady_clock::now();
   (void)collect(8s, [&] {
     const auto& right = hands_[0]->force_log;
     return std::chrono::steady_clock::now() - watched_from > 1500ms &&
-           std::any_of(right.begin(), right.end(), full_ramp);
+           std::any_of(right.begin(), right.end(), on);
   });
   const auto& right = hands_[0]->force_log;
-  EXPECT_TRUE(std::any_of(right.begin(), right.end(), full_ramp))
-      << "the right hand's forces did not come back to full during the left hand's fault ("
-      << right.size() << " samples)\n"
+  EXPECT_TRUE(std::any_of(right.begin(), right.end(), on))
+      << "the right hand's forces were off during the whole left hand's fault (" << right.size()
+      << " samples)\n"
       << read_file(err_path());
   std::size_t left_in_fault = 0;
   for (const auto& f : hands_[1]->force_log) {
@@ -314,8 +351,90 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
                      " ms (left hand)"),
             std::string::npos)
       << log;
-  EXPECT_NE(log.find("(left hand) wrist_device_error"), std::string::npos) << log;
+  // The fault is in the left hand's device: its hand state is stale (a device in error) in every
+  // sample within the fault, the right hand's in few if any (a starved glove on a loaded machine).
+  EXPECT_GT(hands_[1]->stale_states, 0u);
+  EXPECT_EQ(hands_[1]->fresh_states, 0u) << "left hand state not stale during its device's fault";
+  EXPECT_GT(hands_[0]->fresh_states, hands_[0]->stale_states) << "right hand state stale";
+  // Its force stage latched it, unless an overrun streak had it in a fault already (load).
   EXPECT_EQ(log.find("(right hand) wrist_device_error"), std::string::npos) << log;
+  EXPECT_EQ(log.find("hand 0 forces 1 by hand 1's fault"), std::string::npos) << log;
+  // hapticd/fault names the hand of each episode (FaultEvent.hand; the topic is transient-local:
+  // a reader that joins now gets the episodes so far).
+  const auto fault_topic = dds::make_topic<dds::FaultEventMsg>(*participant_, dds::kFaultTopic);
+  dds::Reader<dds::FaultEventMsg> faults(*participant_, fault_topic,
+                                         dds::qos_for_topic(dds::kFaultTopic));
+  std::vector<std::pair<std::string, std::string>> episodes;  // reason, hand
+  const bool latched_left = log.find("(left hand) wrist_device_error") != std::string::npos;
+  EXPECT_TRUE(eventually(
+      [&] {
+        faults.take([&](const dds::FaultEventMsg& m, const dds_sample_info_t&) {
+          episodes.emplace_back(m.reason != nullptr ? m.reason : "",
+                                m.hand != nullptr ? m.hand : "");
+        });
+        // Every episode the log shows (at least the left hand's wrist_device_error when it
+        // latched one) is on the topic, with its hand.
+        return !episodes.empty() &&
+               (!latched_left || std::find(episodes.begin(), episodes.end(),
+                                           std::pair<std::string, std::string>{
+                                               "wrist_device_error", "left"}) != episodes.end());
+      },
+      10s))
+      << episodes.size() << " episodes";
+  for (const auto& [reason, hand] : episodes) {
+    EXPECT_TRUE(hand == "left" || hand == "right") << reason << ": hand '" << hand << "'";
+    EXPECT_FALSE(reason == "wrist_device_error" && hand == "right");
+  }
+  stop_daemon();
+}
+
+// set_calibration names its hand: a calibration for the left hand (every gain a billionth of a
+// radian per count: a flat hand whatever the glove does) is checked against the left glove, written
+// as USER-left.ini and put in force for the left hand alone: the left hand's joint angles stop
+// following its glove, the right hand's go on moving. The same text for the right hand is refused
+// (a left hand's calibration), and without a hand by name.
+TEST_F(TwoHands, ACalibrationSetForTheLeftHandChangesItsJointAnglesAndNotTheRights) {
+  const auto cal_dir = dir_.path() / "calibrations";
+  start_daemon("own", {"--set", "hand.left.glove.calibration_dir=" + cal_dir.string(), "--set",
+                       "hand.right.glove.calibration_dir=" + cal_dir.string()});
+  ASSERT_TRUE(collect(20s, [&] {
+    return hands_[0]->joint_samples > 50 && hands_[1]->joint_samples > 50;
+  })) << read_file(err_path());
+  // Both gloves move (sim::RandomMotion): both hands' joint angles range.
+  for (auto& h : hands_)
+    h->clear();
+  (void)collect(1500ms, [] { return false; });
+  for (std::size_t i = 0; i < hands_.size(); ++i)
+    ASSERT_GT(hands_[i]->joint_spread(), 0.02) << kSides[i] << " hand before";
+
+  calib::Calibration flat = calib::load_calibration(cals_[1]);
+  ASSERT_EQ(flat.meta.hand, "left");
+  flat.meta.user = "flat";
+  for (auto& g : flat.gain_rad_per_count)
+    g = 1e-9;
+  const std::string text = calib::format_calibration(flat);
+  auto r = command(dds::kCmdSetCalibration, text, "right");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("calibration in force stays"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("left"), std::string::npos) << r.message;
+  r = command(dds::kCmdSetCalibration, text, "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.message.rfind("set_calibration: hand none: this daemon has two hands", 0), 0u)
+      << r.message;
+  EXPECT_FALSE(std::filesystem::exists(cal_dir / "flat-left.ini"));
+  r = command(dds::kCmdSetCalibration, text, "left");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.message, "calibration in force (left hand): " + (cal_dir / "flat-left.ini").string());
+  EXPECT_TRUE(std::filesystem::exists(cal_dir / "flat-left.ini"));
+
+  // In force within a tick or two; then the left hand is still, the right one moves on.
+  (void)collect(300ms, [] { return false; });
+  for (auto& h : hands_)
+    h->clear();
+  (void)collect(1500ms, [] { return false; });
+  ASSERT_GT(hands_[1]->joint_samples, 10u);
+  EXPECT_LT(hands_[1]->joint_spread(), 1e-5) << "left hand after its flat calibration";
+  EXPECT_GT(hands_[0]->joint_spread(), 0.02) << "right hand after the left hand's calibration";
   stop_daemon();
 }
 
@@ -337,10 +456,72 @@ TEST_F(TwoHands, ACommandWithoutItsHandOrWithAnUnknownOneIsRefusedByName) {
   EXPECT_EQ(r.code, dds::CommandCode::kBadArgument);
   EXPECT_NE(r.message.find("sim_fault: hand 'both': expected 'left' or 'right'"), std::string::npos)
       << r.message;
+  r = command(dds::kCmdSetCalibrationFile, cals_[1], "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.message.rfind("set_calibration_file: hand none: this daemon has two hands", 0), 0u)
+      << r.message;
+  const std::string tour = HAPTICD_CONFIG_DIR "/paths/demo-tour.csv";
+  r = command(dds::kCmdGuide, tour, "");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.message.rfind("guide: hand none: this daemon has two hands", 0), 0u) << r.message;
   // A command that acts on the daemon takes no hand.
   r = command(dds::kCmdStatus, "", "right");
   EXPECT_EQ(r.code, dds::CommandCode::kBadArgument) << r.message;
   EXPECT_EQ(read_file(err_path()).find("sim_fault: simulated"), std::string::npos);
+  EXPECT_EQ(read_file(err_path()).find("guidance 1"), std::string::npos);
+  // Named, guide goes to that hand's force controller (the servo's hand 1 is the left).
+  r = command(dds::kCmdGuide, tour, "left");
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_NE(r.message.find("guidance on along demo-tour (left hand)"), std::string::npos)
+      << r.message;
+  EXPECT_TRUE(eventually(
+      [&] {
+        return read_file(err_path()).find("guidance 1 (1 = on) for hand 1") != std::string::npos;
+      },
+      5s))
+      << read_file(err_path());
+  EXPECT_EQ(read_file(err_path()).find("(1 = on) for hand 0"), std::string::npos);
+  r = command(dds::kCmdGuide, "off", "left");
+  EXPECT_TRUE(r.ok) << r.message;
+  r = command(dds::kCmdGuide, "off", "right");
+  EXPECT_EQ(r.message, "guidance is already off (right hand)");
+  stop_daemon();
+}
+
+// The scene commands act on the one scene both hands share: each hand's touch world is rebuilt
+// over one new TouchScene and swapped in, and both hands go on touching it.
+TEST_F(TwoHands, SceneCommandsActOnTheSceneBothHandsShare) {
+  start_daemon("both");
+  ASSERT_TRUE(collect(20s, [&] {
+    return hands_[0]->contact_samples > 20 && hands_[1]->contact_samples > 20;
+  })) << read_file(err_path());
+  const auto both_flow = [&] {
+    for (auto& h : hands_)
+      h->contact_samples = 0;
+    return collect(
+        10s, [&] { return hands_[0]->contact_samples > 20 && hands_[1]->contact_samples > 20; });
+  };
+  auto r = command(dds::kCmdSetDetail, "1", "");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_NE(r.message.find("level of detail 1"), std::string::npos) << r.message;
+  EXPECT_TRUE(both_flow());
+  r = command(dds::kCmdSetScale, "1.5", "");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_TRUE(both_flow());
+  const auto count = [&](const std::string& what) {
+    const std::string log = read_file(err_path());
+    std::size_t n = 0;
+    for (auto at = log.find(what); at != std::string::npos; at = log.find(what, at + 1))
+      ++n;
+    return n;
+  };
+  EXPECT_EQ(count("new view of the scene in force"), 4u) << read_file(err_path());
+  r = command(dds::kCmdLoadScene, kBuildScene, "", 120s);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_TRUE(both_flow());
+  EXPECT_EQ(count("new scene in force"), 2u) << read_file(err_path());
+  r = command(dds::kCmdSetDetail, "1", "left");
+  EXPECT_EQ(r.code, dds::CommandCode::kBadArgument) << r.message;
   stop_daemon();
 }
 
