@@ -197,7 +197,15 @@ class ControllerForce final : public ForceStage {
   void set_enabled(bool on) noexcept override {
     wanted_ = on;
     if (on) {
-      if (ctl_.state() == force::State::kFaulted) (void)ctl_.clear_fault();
+      // A latched fault whose input is still bad stays latched (compute() clears it, and enables,
+      // once the check passes): cleared here, the stage would arm with its glove still gone and
+      // no longer read as faulted, so with fault_zeroes = both the other hand, held only while
+      // this one is faulted, would be let go and ramp in. That happened when an overrun streak
+      // latched the other hand too: releasing it re-enabled this one.
+      if (ctl_.state() == force::State::kFaulted) {
+        if (ctl_.diagnostics().input_fault != force::FaultReason::kNone) return;
+        (void)ctl_.clear_fault();
+      }
       (void)ctl_.enable();
     } else {
       ctl_.disable();

@@ -71,6 +71,76 @@ double index_tension_with_dorsal(const Eigen::Vector3d& dorsal) {
   return index_tension(dorsal);
 }
 
+// A latched fault whose input is still bad (the glove gone) stays latched when forces are
+// switched on again: with two hands and force.fault_zeroes = both, the other hand is held only
+// while this one reads as faulted, and the daemon switches a hand off and on again when the
+// other hand's own fault (an overrun streak) comes and goes. Cleared then, the glove-less hand
+// armed and let the other ramp in (TwoHands.OneGloveUnplugged... saw a right-hand force with the
+// left glove unplugged). Once the glove is back the fault clears and the forces come back alone.
+TEST(ModulesForce, SwitchedOnAgainWithItsGloveStillGoneALatchedFaultStaysLatched) {
+  const auto cfg = parse_config(kConfig, "modules_test.ini", HAPTICD_CONFIG_DIR);
+  ModuleSet m = build_modules(cfg);
+  ASSERT_TRUE(m.force);
+  HandOutput hand{};
+  TouchOutput touch{};
+  for (std::size_t f = 0; f < kFingerCount; ++f) {
+    hand.pose.fingertip_dorsal_world[f] = {0.0, 0.0, 1.0};
+    auto& c = touch.fingers[f];
+    c.tracked_m = {0.01 * static_cast<double>(f), 0.3, 0.2};
+    c.proxy_m = c.tracked_m;
+    c.stiffness_n_per_m = 500.0;
+  }
+  touch.fingers[1].proxy_m[2] += 0.002;
+  touch.fingers[1].in_contact = true;
+  m.force->set_enabled(true);
+  ForceOutput out{};
+  ForceSignals sig;
+  sig.glove_ok = true;
+  sig.wrist_tracked = true;
+  sig.now_ns = 1'000'000'000;
+  bool glove_fresh = true;
+  const auto tick = [&] {
+    sig.now_ns += 1'000'000;
+    sig.wrist_time_ns = sig.now_ns;
+    if (glove_fresh) sig.glove_time_ns = sig.now_ns;
+    sig.glove_ok = glove_fresh;
+    m.force->compute(hand, touch, sig, out);
+  };
+  touch.fingers[1].proxy_m = touch.fingers[1].tracked_m;  // arm with the springs at zero
+  for (int i = 0; i < 100; ++i)
+    tick();
+  touch.fingers[1].proxy_m[2] += 0.002;
+  for (int i = 0; i < 800; ++i)
+    tick();
+  ASSERT_FALSE(out.fault);
+  ASSERT_GT(out.command.finger_tension_n[1], 0.5);
+  glove_fresh = false;  // the glove goes: its error latches, the ramp takes the force to zero
+  for (int i = 0; i < 200; ++i)
+    tick();
+  ASSERT_TRUE(out.fault);
+  EXPECT_EQ(out.fault_reason, force::FaultReason::kGloveError);  // not streaming: unplugged
+  // Held off and let go again (the other hand's fault came and went), the glove still gone.
+  m.force->set_enabled(false);
+  tick();
+  m.force->set_enabled(true);
+  for (int i = 0; i < 300; ++i) {
+    tick();
+    ASSERT_TRUE(out.fault) << "tick " << i << ": the fault cleared with the glove still gone";
+    ASSERT_EQ(out.command.finger_tension_n[1], 0.0) << "tick " << i;
+  }
+  // The glove back: the fault clears and, forces still wanted, they arm and ramp in again.
+  glove_fresh = true;
+  touch.fingers[1].proxy_m = touch.fingers[1].tracked_m;
+  for (int i = 0; i < 100; ++i)
+    tick();
+  EXPECT_FALSE(out.fault);
+  touch.fingers[1].proxy_m[2] += 0.002;
+  for (int i = 0; i < 800; ++i)
+    tick();
+  EXPECT_FALSE(out.fault);
+  EXPECT_GT(out.command.finger_tension_n[1], 0.5);
+}
+
 TEST(ModulesForce, TendonPullsAlongTheBackOfTheFingertip) {
   // Back of the fingertip facing up: the tendon can render the upward push, 1 N.
   EXPECT_NEAR(index_tension_with_dorsal({0.0, 0.0, 1.0}), 1.0, 1e-6);
