@@ -6,6 +6,8 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 hapticd_add_module(NAME daemon
   SOURCES
     src/config.cpp
+    src/config_keys.cpp
+    src/config_validate.cpp
     src/log.cpp
     src/rt.cpp
     src/servo.cpp

@@ -454,7 +454,7 @@ ModuleSet build_hand(const DaemonConfig& cfg) {
         };
         break;
       case GloveTransport::kUsb:
-        // glove.device = serial:FT1234AB binds the bridge by its serial number (config.cpp).
+        // glove.device = serial:FT1234AB: the bridge by its serial number (config_validate.cpp).
         factory = [baud = profile.baud, dev = cfg.glove.device] {
           drivers::UsbFtdiOptions o;
           o.baud = baud;

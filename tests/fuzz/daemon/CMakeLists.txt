@@ -4,6 +4,7 @@
 # config/hapticd.ini and friends: parse_config on arbitrary text.
 hapticd_add_fuzzer(NAME fuzz_daemon_config
   SOURCES fuzz_daemon_config.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp
+    ${PROJECT_SOURCE_DIR}/daemon/src/config_keys.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config_validate.cpp
     ${PROJECT_SOURCE_DIR}/common/src/ini.cpp ${PROJECT_SOURCE_DIR}/common/src/text.cpp
     ${PROJECT_SOURCE_DIR}/hand_model/src/side.cpp
   LIBS Eigen3::Eigen hapticd::daemon_bag)

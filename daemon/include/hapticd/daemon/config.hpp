@@ -160,7 +160,7 @@ struct LogConfig {
 /// (hand.SIDE.constraints_file, length_m, breadth_m, project: the [hand] keys) and its force
 /// devices (hand.SIDE.wrist.*, hand.SIDE.fingers.*: the [wrist] and [fingers] keys). Each device is
 /// bound to its side by identity (a by-id or by-path tty, a USB serial number, its own TCP port,
-/// its own plug-in configuration), never by discovery order (config.cpp checks).
+/// its own plug-in configuration), never by discovery order (config_validate.cpp checks).
 struct HandUnitConfig {
   hand::Side side = hand::Side::kRight;
   GloveConfig glove;  ///< glove.side = side, glove.side_source names the section
