@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
     }
     auto& server = *server_ptr;
     if (!write_calibration.empty()) {
-      // The same hidden model the simulator draws from its configuration (glove_sim.cpp).
+      // The same hidden model the simulator draws from its configuration (glove_protocol_sim.cpp).
       const auto model = hapticd::sim::GloveSensorModel::random_glove(cfg.seed, cfg.sensor_count,
                                                                       cfg.cg3 ? 12 : 8);
       hapticd::calib::save_calibration(write_calibration,
