@@ -19,6 +19,31 @@
 namespace hapticd::daemon {
 namespace detail {
 
+namespace {
+
+/// One hand's stages from its modules (the hand's glove config for its calibration).
+ServoStages stages_of(ModuleSet& m, const GloveConfig& glove, StateSink* sink) {
+  ServoStages stages;
+  stages.sink = sink;
+  if (glove.transport != GloveTransport::kNone) {
+    try {
+      stages.sensor = build_sensor_stage(glove, m.glove_sensor_count);
+      if (!stages.sensor) log_line(LogLevel::kWarning, "no calibration module: hand uncalibrated");
+    } catch (const std::exception& e) {
+      // No calibration yet (a new glove): run uncalibrated, no force, until one is loaded.
+      log_line(LogLevel::kError, "calibration: %s: hand uncalibrated until a reload", e.what());
+    }
+  }
+  stages.hand = std::move(m.hand);
+  stages.touch = std::move(m.touch);
+  stages.force = std::move(m.force);
+  stages.wrist = m.wrist.get();
+  stages.fingers = m.fingers.get();
+  return stages;
+}
+
+}  // namespace
+
 void Daemon::start_threads() {
   modules_ = build_modules(cfg_);
   scene_in_force_ = cfg_.touch.scene;
@@ -31,6 +56,13 @@ void Daemon::start_threads() {
              "glove only: no force device configured (wrist.kind = none, fingers.kind = none): "
              "hand state, no forces");
   }
+  start_dds_side();
+  build_servo();
+  start_servo_thread();
+  start_publisher_and_acquisition();
+}
+
+void Daemon::start_dds_side() {
   if (cfg_.hands.empty()) {
     // The hand for RViz (rt/robot_description, TF) when there is a hand to pose.
     RobotModel robot;
@@ -61,27 +93,9 @@ void Daemon::start_threads() {
                                scene_in_force_.empty()
                                    ? std::string()
                                    : std::filesystem::absolute(scene_in_force_).string()));
-  // One hand's stages from its modules (the hand's glove config for its calibration).
-  const auto stages_of = [](ModuleSet& m, const GloveConfig& glove, StateSink* sink) {
-    ServoStages stages;
-    stages.sink = sink;
-    if (glove.transport != GloveTransport::kNone) {
-      try {
-        stages.sensor = build_sensor_stage(glove, m.glove_sensor_count);
-        if (!stages.sensor)
-          log_line(LogLevel::kWarning, "no calibration module: hand uncalibrated");
-      } catch (const std::exception& e) {
-        // No calibration yet (a new glove): run uncalibrated, no force, until one is loaded.
-        log_line(LogLevel::kError, "calibration: %s: hand uncalibrated until a reload", e.what());
-      }
-    }
-    stages.hand = std::move(m.hand);
-    stages.touch = std::move(m.touch);
-    stages.force = std::move(m.force);
-    stages.wrist = m.wrist.get();
-    stages.fingers = m.fingers.get();
-    return stages;
-  };
+}
+
+void Daemon::build_servo() {
   ServoStages stages = stages_of(modules_, cfg_.glove, dds_.get());
   calibrated_ = stages.sensor != nullptr;
   const auto period_ns = static_cast<std::uint64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
@@ -101,7 +115,9 @@ void Daemon::start_threads() {
                                      params_from(cfg_, ramp_s), period_ns);
   }
   if (cfg_.force.enable_on_start) servo_->request_forces(true);
+}
 
+void Daemon::start_servo_thread() {
   // The servo thread applies its own real-time set-up, then reports back before looping.
   std::promise<RtGrant> granted;
   auto granted_future = granted.get_future();
@@ -126,45 +142,37 @@ void Daemon::start_threads() {
   }
   log_line(LogLevel::kInfo, "servo thread at %.0f Hz: %s", cfg_.loop.rate_hz,
            grant_.describe().c_str());
+}
 
+void Daemon::enforce_or_warn(const std::string& refused, const std::string& what) const {
+  if (refused.empty()) return;
+  if (cfg_.realtime.policy == RtPolicy::kEnforce) {
+    throw std::runtime_error(what + refused + " (realtime.policy = enforce)");
+  }
+  log_line(LogLevel::kWarning, "%s%s (policy ignore)", what.c_str(), refused.c_str());
+}
+
+void Daemon::start_publisher_and_acquisition() {
   if (dds_) {
     // Below the servo and acquisition threads, above everything else: under load a publisher at
     // normal priority lets the ring fill and hand states go out late (docs/BENCHMARKS.md, DDS).
-    const auto refused = dds_->start();
-    if (!refused.empty()) {
-      if (cfg_.realtime.policy == RtPolicy::kEnforce) {
-        throw std::runtime_error(refused + " (realtime.policy = enforce)");
-      }
-      log_line(LogLevel::kWarning, "%s (policy ignore)", refused.c_str());
-    }
+    enforce_or_warn(dds_->start(), "");
     commands_ = std::make_unique<dds::CommandServer>(dds_->participant(), *this);
   }
   if (modules_.glove) {
     acquisition_ = std::make_unique<Acquisition>(
         std::move(modules_.glove), glove_buffer_,
         static_cast<std::int64_t>(cfg_.glove.read_timeout_ms) * 1'000'000, dds_.get());
-    const auto refused = acquisition_->start(cfg_.realtime.acquisition_priority);
-    if (!refused.empty()) {
-      if (cfg_.realtime.policy == RtPolicy::kEnforce) {
-        throw std::runtime_error("acquisition thread: " + refused + " (realtime.policy = enforce)");
-      }
-      log_line(LogLevel::kWarning, "acquisition thread: %s (policy ignore)", refused.c_str());
-    }
+    enforce_or_warn(acquisition_->start(cfg_.realtime.acquisition_priority),
+                    "acquisition thread: ");
   }
   if (other_ && modules_.other->glove) {
     other_->acquisition = std::make_unique<Acquisition>(
         std::move(modules_.other->glove), other_->glove_buffer,
         static_cast<std::int64_t>(cfg_.hands[1].glove.read_timeout_ms) * 1'000'000,
         dds_->second_hand());
-    const auto refused = other_->acquisition->start(cfg_.realtime.acquisition_priority);
-    if (!refused.empty()) {
-      if (cfg_.realtime.policy == RtPolicy::kEnforce) {
-        throw std::runtime_error("acquisition thread (second hand): " + refused +
-                                 " (realtime.policy = enforce)");
-      }
-      log_line(LogLevel::kWarning, "acquisition thread (second hand): %s (policy ignore)",
-               refused.c_str());
-    }
+    enforce_or_warn(other_->acquisition->start(cfg_.realtime.acquisition_priority),
+                    "acquisition thread (second hand): ");
   }
 }
 

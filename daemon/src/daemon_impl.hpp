@@ -63,7 +63,20 @@ class Daemon final : public dds::CommandHandler {
   int run();
 
  private:
+  /// Builds the modules and starts every thread, in order: the DDS side, the servo, its thread,
+  /// the publisher, command service and acquisition threads.
   void start_threads();
+  /// The DDS bridge for one or two hands, the daemon's own recorder, the first hapticd/scene.
+  void start_dds_side();
+  /// The servo over each hand's stages.
+  void build_servo();
+  /// The servo thread, once its real-time set-up is granted (or refused under policy ignore).
+  void start_servo_thread();
+  /// The publisher and command service, then each hand's acquisition thread.
+  void start_publisher_and_acquisition();
+  /// A thread's refused real-time request (`what` prefixes it): throws under realtime.policy =
+  /// enforce, else logs it; nothing when `refused` is empty.
+  void enforce_or_warn(const std::string& refused, const std::string& what) const;
   void control_loop(int sfd);
   void feed_watchdog(std::uint64_t now);
   /// While the control thread waits on a long job (a mesh import): watchdog and servo log; false
