@@ -1,6 +1,6 @@
 // What the force-device plug-ins of this tree share (internal to force_control/plugins): the
-// message copied into the ABI's err / reason buffers, a whole-number plugin_config item, and the
-// ABI's C forwarders to a plug-in's handle class (AbiTable).
+// message copied into the ABI's err / reason buffers, the key=value items of a plugin_config and a
+// whole-number one, and the ABI's C forwarders to a plug-in's handle class (AbiTable).
 #pragma once
 
 #include <cstdint>
@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "hapticd/common/text.hpp"
 #include "hapticd/force_control/force_device_abi.h"
@@ -20,6 +22,29 @@ namespace hapticd::force::plugins {
 inline void put(char* buf, std::size_t len, const std::string& what) noexcept {
   if (buf == nullptr || len == 0) return;
   std::snprintf(buf, len, "%s", what.c_str());
+}
+
+/// One item of a plugin_config: as written (for messages), its key (all of it without a '='), its
+/// value (empty without a '=').
+struct ConfigItem {
+  std::string item;
+  std::string key;
+  std::string value;
+};
+
+/// The space-separated key=value items of a plugin_config (NULL: none), empty pieces skipped.
+inline std::vector<ConfigItem> config_items(const char* config) {
+  std::vector<ConfigItem> items;
+  for (std::string_view piece :
+       hapticd::common::split_trimmed(config != nullptr ? config : "", ' ')) {
+    if (piece.empty()) continue;
+    std::string item(piece);
+    const auto eq = item.find('=');
+    std::string key = item.substr(0, eq);
+    std::string value = eq == std::string::npos ? std::string() : item.substr(eq + 1);
+    items.push_back({std::move(item), std::move(key), std::move(value)});
+  }
+  return items;
 }
 
 /// The value of plugin_config item `item` as a whole number in lo..hi; throws naming the item.

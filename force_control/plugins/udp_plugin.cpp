@@ -32,7 +32,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "hapticd/common/text.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/force_control/force_device_abi.h"
 #include "hapticd/force_control/udp_protocol.hpp"
@@ -53,17 +52,12 @@ struct UdpConfig {
   std::uint32_t handshake_ms = 2000;
 };
 
+using hapticd::force::plugins::config_items;
 using hapticd::force::plugins::number;
 
 UdpConfig parse_config(const char* config) {
   UdpConfig c;
-  for (std::string_view piece :
-       hapticd::common::split_trimmed(config != nullptr ? config : "", ' ')) {
-    if (piece.empty()) continue;
-    const std::string item(piece);
-    const auto eq = item.find('=');
-    const std::string key = item.substr(0, eq);
-    const std::string value = eq == std::string::npos ? "" : item.substr(eq + 1);
+  for (const auto& [item, key, value] : config_items(config)) {
     std::string_view host;
     std::uint16_t port = 0;
     if (key == "bridge" || key == "bind") {

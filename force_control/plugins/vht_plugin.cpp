@@ -40,7 +40,6 @@
 #include <thread>
 #include <type_traits>
 
-#include "hapticd/common/text.hpp"
 #include "hapticd/force_control/force_device_abi.h"
 #include "plugin_items.hpp"
 #include "vht_sdk_includes.hpp"  // generated: the SDK's headers (HAPTICD_VHT_HEADERS)
@@ -65,6 +64,7 @@ struct VhtConfig {
   std::uint32_t stale_periods = 50;
 };
 
+using hapticd::force::plugins::config_items;
 using hapticd::force::plugins::number;
 
 int mode_of(const std::string& item, std::string_view value) {
@@ -87,16 +87,9 @@ VhtConfig parse_config(const char* config, const hapticd_force_profile* p) {
     throw std::runtime_error("the profile's max_force_n must be > 0 and loop_rate_hz 10..10000");
   }
   VhtConfig c;
-  for (std::string_view piece :
-       hapticd::common::split_trimmed(config != nullptr ? config : "", ' ')) {
-    if (piece.empty()) continue;
-    const std::string item(piece);
-    const auto eq = item.find('=');
-    const std::string key = item.substr(0, eq);
-    const std::string_view value =
-        eq == std::string::npos ? std::string_view{} : std::string_view(item).substr(eq + 1);
+  for (const auto& [item, key, value] : config_items(config)) {
     if ((key == "grasp" || key == "glove") && !value.empty()) {
-      (key == "grasp" ? c.grasp : c.glove) = std::string(value);
+      (key == "grasp" ? c.grasp : c.glove) = value;
     } else if (key == "start_mode") {
       c.start_mode = mode_of(item, value);
     } else if (key == "stop_mode") {
