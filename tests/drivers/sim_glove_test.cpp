@@ -1,5 +1,7 @@
 // The simulated glove in-process: protocol answers, record timing, faults, motion sources.
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -9,6 +11,7 @@
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "hapticd/drivers/cyberglove_protocol.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
@@ -304,8 +307,22 @@ std::vector<int> fifo_thread_priorities() {
 
 }  // namespace
 
+/// Whether this process may run a thread under SCHED_FIFO at `priority` (root with CAP_SYS_NICE,
+/// or an RLIMIT_RTPRIO that high): a short-lived thread asks for it. Root alone is not enough:
+/// /work/bin/quiet and containers drop CAP_SYS_NICE.
+bool fifo_granted(int priority) {
+  int rc = -1;
+  std::thread probe([&rc, priority] {
+    sched_param sp{};
+    sp.sched_priority = priority;
+    rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  });
+  probe.join();
+  return rc == 0;
+}
+
 TEST(SimGloveServer, StreamsAtTheRequestedRealtimePriority) {
-  if (::geteuid() != 0) GTEST_SKIP() << "SCHED_FIFO needs root";
+  if (!fifo_granted(60)) GTEST_SKIP() << "this process may not use SCHED_FIFO 60";
   const auto before = fifo_thread_priorities();
   EXPECT_EQ(std::count(before.begin(), before.end(), 60), 0);
   sim::GloveSimConfig cfg;
