@@ -242,7 +242,9 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
   // hand's forces stay zero.
   for (auto& h : hands_)
     h->clear();
-  EXPECT_TRUE(collect(30s, [&] { return hands_[0]->last_force_ns != 0; }))
+  // Until the left hand's commands came in too: the right hand's force can arrive before them.
+  EXPECT_TRUE(
+      collect(30s, [&] { return hands_[0]->last_force_ns != 0 && !hands_[1]->force_log.empty(); }))
       << "no right-hand force after the left glove was unplugged\n"
       << read_file(err_path());
   ASSERT_FALSE(hands_[1]->force_log.empty());
