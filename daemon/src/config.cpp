@@ -77,13 +77,6 @@ constexpr std::array<common::Named<FaultScope>, 2> kFaultScopeNames{{
     {FaultScope::kOwn, "own"},
 }};
 static_assert(common::names_each(kFaultScopeNames, FaultScope::kOwn));
-constexpr std::array<common::Named<WriteBatch>, 4> kWriteBatchNames{{
-    {WriteBatch::kOff, "off"},
-    {WriteBatch::kWriter, "writer"},
-    {WriteBatch::kTick, "tick"},
-    {WriteBatch::kUnflushed, "unflushed"},
-}};
-static_assert(common::names_each(kWriteBatchNames, WriteBatch::kUnflushed));
 // [dds] security: off or enforce (the daemon has no permissive mode).
 constexpr std::array<common::Named<bool>, 2> kSecurityNames{{{false, "off"}, {true, "enforce"}}};
 // syslog's numbers (3..7), so no names_each: every value is listed once by hand.
@@ -376,9 +369,6 @@ void add_setters(Parser& p) {
   };
   s["dds.ros2_mirrors"] = [](DaemonConfig& c, const std::string& v) {
     c.dds.ros2_mirrors = parse_bool(v);
-  };
-  s["dds.write_batch"] = [](DaemonConfig& c, const std::string& v) {
-    c.dds.write_batch = parse_enum(v, kWriteBatchNames);
   };
   s["dds.security"] = [](DaemonConfig& c, const std::string& v) {
     c.dds.security_enforce = parse_enum(v, kSecurityNames);

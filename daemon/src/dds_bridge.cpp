@@ -192,13 +192,6 @@ dds::ParticipantConfig participant_config(const DdsConfig& cfg) {
   dds::ParticipantConfig pc;
   pc.domain_id = cfg.domain_id;
   pc.config = cfg.config_file;
-  if (cfg.write_batch != WriteBatch::kOff) {
-    // The publisher flushes every write (publisher.cpp), so batching delays none of them.
-    pc.config = dds::layered_config(
-        cfg.config_file,
-        "<CycloneDDS><Domain Id=\"any\"><Internal><WriteBatch>true</WriteBatch></Internal>"
-        "</Domain></CycloneDDS>");
-  }
   pc.name = "hapticd";
   if (cfg.security_enforce) {
     pc.security = {dds::SecurityMode::enforce, cfg.keystore, cfg.enclave};
@@ -215,8 +208,6 @@ dds::PublisherConfig publisher_config(const DdsConfig& cfg,
   std::copy(joint_names.begin(), joint_names.end(), pub.joint_names.begin());
   pub.ros_mirrors = cfg.ros2_mirrors;
   pub.sched_fifo_priority = publisher_priority;
-  pub.flush_at_end = cfg.write_batch == WriteBatch::kTick;
-  pub.never_flush_drains = cfg.write_batch == WriteBatch::kUnflushed;
   return pub;
 }
 

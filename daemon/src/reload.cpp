@@ -64,9 +64,8 @@ constexpr auto hand_count = [](auto& c) { return std::make_tuple(c.hands.size())
 constexpr auto fault_zeroes = [](auto& c) { return std::tie(c.force.fault_zeroes); };
 constexpr auto touch_scene = [](auto& c) { return std::tie(c.touch.scene); };
 constexpr auto dds_settings = [](auto& c) {
-  return std::tie(c.dds.domain_id, c.dds.config_file, c.dds.ros2_mirrors, c.dds.write_batch,
-                  c.dds.security_enforce, c.dds.keystore, c.dds.enclave,
-                  c.dds.allow_insecure_network);
+  return std::tie(c.dds.domain_id, c.dds.config_file, c.dds.ros2_mirrors, c.dds.security_enforce,
+                  c.dds.keystore, c.dds.enclave, c.dds.allow_insecure_network);
 };
 
 /// In the order the warnings are logged.

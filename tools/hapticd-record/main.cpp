@@ -33,9 +33,15 @@ namespace bag = hapticd::daemon::bag;
 /// deschedules the recorder for a few tens of milliseconds. 16 MiB is asked for and whatever the
 /// kernel grants (net.core.rmem_max) accepted.
 std::string dds_config() {
-  return layered_config("",
-                        "<CycloneDDS><Domain Id=\"any\"><Internal><SocketReceiveBufferSize "
-                        "min=\"default\" max=\"16MiB\"/></Internal></Domain></CycloneDDS>");
+  std::string cfg;
+  if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri != nullptr && *uri != '\0') {
+    const std::string u = uri;
+    cfg = (u.starts_with("<") || u.find("://") != std::string::npos) ? u : "file://" + u;
+    cfg += ",";
+  }
+  return cfg +
+         "<CycloneDDS><Domain Id=\"any\"><Internal><SocketReceiveBufferSize min=\"default\" "
+         "max=\"16MiB\"/></Internal></Domain></CycloneDDS>";
 }
 
 int run(const std::string& out, const std::vector<std::string>& names, double duration_s,

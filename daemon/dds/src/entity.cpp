@@ -1,6 +1,5 @@
 #include "hapticd/daemon/dds/entity.hpp"
 
-#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -49,17 +48,6 @@ std::string config_string(const std::string& setting) {
 }
 
 }  // namespace
-
-std::string layered_config(const std::string& base, const std::string& overlay) {
-  std::string cfg;
-  if (!base.empty()) {
-    cfg = config_string(base);
-  } else if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri != nullptr && *uri != '\0') {
-    const std::string u = uri;
-    cfg = (u.starts_with("<") || u.find("://") != std::string::npos) ? u : "file://" + u;
-  }
-  return cfg.empty() ? overlay : cfg + "," + overlay;
-}
 
 Participant::Participant(const ParticipantConfig& config) : domain_id_(config.domain_id) {
   if (config.domain_id > 232) {

@@ -326,9 +326,8 @@ void Publisher::run() noexcept {
 
 namespace {
 
-/// Takes every sample out of `ring` and writes it: converted into `msg`, stamped, written
-/// (deferred: see flush_drained below), the write counted; then `mirror(sample)` (the ROS 2
-/// views of it, if any).
+/// Takes every sample out of `ring` and writes it: converted into `msg`, stamped, written, the
+/// write counted; then `mirror(sample)` (the ROS 2 views of it, if any).
 template <class T, std::size_t C, class Msg, class Writer, class Counter, class Mirror>
 std::size_t drain_ring(SpscRing<T, C>& ring, Msg& msg, Writer& writer, Counter& counter,
                        Mirror&& mirror) {
@@ -337,7 +336,7 @@ std::size_t drain_ring(SpscRing<T, C>& ring, Msg& msg, Writer& writer, Counter& 
   while (ring.try_pop(sample)) {
     to_msg(sample, msg);
     msg.publish_time_ns = monotonic_now_ns();
-    counter.count(writer.write_deferred(msg));
+    counter.count(writer.write(msg));
     mirror(sample);
     ++n;
   }
@@ -349,7 +348,7 @@ template <class Impl>
 void publish_tf(Impl& m, const HandStateSample& hand,
                 builtin_interfaces_msg_dds__Time_ stamp) noexcept {
   if (!m.tf_views || !m.tf_gate.due(hand.tick_time_ns)) return;
-  m.tf_written.count(m.tf_writer->write_deferred(m.tf_views->moving(hand, stamp)));
+  m.tf_written.count(m.tf_writer->write(m.tf_views->moving(hand, stamp)));
   // The back of each distal phalanx in the world: where a tension arrow points.
   const auto& poses = m.tf_views->world_poses();
   for (std::size_t f = 0; f < kFingers; ++f) {
@@ -365,7 +364,7 @@ template <class Impl>
 void publish_markers(Impl& m, const ContactsSample& contacts,
                      builtin_interfaces_msg_dds__Time_ stamp) noexcept {
   if (!m.marker_views || !m.markers_gate.due(contacts.tick_time_ns)) return;
-  m.markers_written.count(m.markers_writer->write_deferred(
+  m.markers_written.count(m.markers_writer->write(
       m.marker_views->fill(contacts, m.last_hand, m.last_force, m.dorsal, stamp)));
 }
 
@@ -381,63 +380,30 @@ std::size_t Publisher::drain() noexcept {
     return real_now - (mono_now > mono_ns ? mono_now - mono_ns : 0);
   };
 
-  // The writes of a drain are deferred and flushed: each topic's writers right after its ring
-  // (flush_at_end false), or all of them once every ring is drained. Where the domain batches
-  // writes (Internal/WriteBatch, dds.write_batch) a flush sends what a writer holds as one RTPS
-  // message (Cyclone packs per writer); without it each write was sent at once and a flush has
-  // nothing to send.
-  const auto flush_hand = [&] {
-    m.hand_writer.flush();
-    if (m.ros_joints_writer) {
-      m.ros_joints_writer->flush();
-      m.ros_pose_writer->flush();
-    }
-    if (m.tf_writer) m.tf_writer->flush();
-  };
-  const auto flush_force = [&] {
-    m.force_writer.flush();
-    if (m.ros_wrench_writer) m.ros_wrench_writer->flush();
-  };
-  const auto flush_contacts = [&] {
-    m.contacts_writer.flush();
-    if (m.markers_writer) m.markers_writer->flush();
-  };
-  const bool at_end = m.config.flush_at_end || m.config.never_flush_drains;
   const auto none = [](const auto&) {};
-  const std::size_t glove = drain_ring(m.glove_ring, m.glove_msg, m.glove_writer, m.glove_c, none);
-  if (glove > 0 && !at_end) m.glove_writer.flush();
-  const std::size_t hands = drain_ring(
-      m.hand_ring, m.hand_msg, m.hand_writer, m.hand_c, [&](const HandStateSample& hand) {
-        if (m.ros_joints_writer) {
-          RosViews::fill(m.ros, hand, ros_time(hand.tick_time_ns));
-          m.ros_joints_writer->write_deferred(m.ros.joints);
-          m.ros_pose_writer->write_deferred(m.ros.pose);
-        }
-        m.last_hand = hand;
-        publish_tf(m, hand, dds::ros_time(ros_time(hand.tick_time_ns)));
-      });
-  if (hands > 0 && !at_end) flush_hand();
-  const std::size_t forces = drain_ring(
-      m.force_ring, m.force_msg, m.force_writer, m.force_c, [&](const ForceCommandSample& force) {
-        if (m.ros_wrench_writer) {
-          RosViews::fill(m.ros, force, ros_time(force.tick_time_ns));
-          m.ros_wrench_writer->write_deferred(m.ros.wrench);
-        }
-        m.last_force = force;
-      });
-  if (forces > 0 && !at_end) flush_force();
-  const std::size_t contacts =
-      drain_ring(m.contacts_ring, m.contacts_msg, m.contacts_writer, m.contacts_c,
-                 [&](const ContactsSample& c) {
-                   publish_markers(m, c, dds::ros_time(ros_time(c.tick_time_ns)));
-                 });
-  if (contacts > 0 && !m.config.never_flush_drains) flush_contacts();
-  if (at_end && !m.config.never_flush_drains) {
-    if (glove > 0) m.glove_writer.flush();
-    if (hands > 0) flush_hand();
-    if (forces > 0) flush_force();
-  }
-  n += glove + hands + forces + contacts;
+  n += drain_ring(m.glove_ring, m.glove_msg, m.glove_writer, m.glove_c, none);
+  n += drain_ring(m.hand_ring, m.hand_msg, m.hand_writer, m.hand_c,
+                  [&](const HandStateSample& hand) {
+                    if (m.ros_joints_writer) {
+                      RosViews::fill(m.ros, hand, ros_time(hand.tick_time_ns));
+                      m.ros_joints_writer->write(m.ros.joints);
+                      m.ros_pose_writer->write(m.ros.pose);
+                    }
+                    m.last_hand = hand;
+                    publish_tf(m, hand, dds::ros_time(ros_time(hand.tick_time_ns)));
+                  });
+  n += drain_ring(m.force_ring, m.force_msg, m.force_writer, m.force_c,
+                  [&](const ForceCommandSample& force) {
+                    if (m.ros_wrench_writer) {
+                      RosViews::fill(m.ros, force, ros_time(force.tick_time_ns));
+                      m.ros_wrench_writer->write(m.ros.wrench);
+                    }
+                    m.last_force = force;
+                  });
+  n += drain_ring(m.contacts_ring, m.contacts_msg, m.contacts_writer, m.contacts_c,
+                  [&](const ContactsSample& contacts) {
+                    publish_markers(m, contacts, dds::ros_time(ros_time(contacts.tick_time_ns)));
+                  });
   LoopDiagnosticsSample diagnostics;
   while (m.diagnostics_ring.try_pop(diagnostics)) {
     to_msg(diagnostics, m.diagnostics_msg);

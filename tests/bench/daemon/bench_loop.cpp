@@ -13,7 +13,6 @@
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -664,126 +663,6 @@ void BM_SelfRecorderCost(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SelfRecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
-
-/// Voluntary context switches of every thread of `pid` (/proc/PID/task/*/status): one per
-/// wake-up of a thread that had blocked, e.g. Cyclone's receive thread per datagram.
-double voluntary_switches(pid_t pid) {
-  double sum = 0.0;
-  std::error_code ec;
-  const std::filesystem::path tasks = "/proc/" + std::to_string(pid) + "/task";
-  for (const auto& t : std::filesystem::directory_iterator(tasks, ec)) {
-    std::ifstream f(t.path() / "status");
-    std::string line;
-    while (std::getline(f, line)) {
-      if (line.rfind("voluntary_ctxt_switches:", 0) == 0) {
-        sum += std::stod(line.substr(line.find(':') + 1));
-      }
-    }
-  }
-  return sum;
-}
-
-// Cyclone's write batching in the daemon (issue 19: fewer datagrams for hapticd-record?): the
-// daemon's dds.write_batch = off (0, as shipped), writer (1: Internal/WriteBatch, each topic's
-// writers flushed after its samples), tick (2: every writer flushed once a drain of the rings
-// is written) or unflushed (3: never flushed, sent when a writer's message is full: a bound on
-// what fewer datagrams would save, at an unbounded latency). Registered 0..3 three times: the same
-// run, alternated. Each round: a daemon on the simulated pty glove; `state.range(1)` s of
-// glove-record-to-hand-state-taken latency in this process (no recorder), then hapticd-record on
-// every topic for as long: its CPU (% of one core), its threads' voluntary context switches per
-// second (wake-ups of a thread that had blocked, such as Cyclone's receive thread finding its
-// socket empty), and the daemon's CPU without and with it.
-void BM_WriteBatch(benchmark::State& state) {
-  namespace dds = hd::dds;
-  static constexpr std::array<const char*, 4> kModes{"off", "writer", "tick", "unflushed"};
-  const char* mode = kModes.at(static_cast<std::size_t>(state.range(0)));
-  const int seconds = static_cast<int>(state.range(1));
-  const double hz = static_cast<double>(::sysconf(_SC_CLK_TCK));
-  for (auto _ : state) {
-    SimDaemon sim({std::string("dds.write_batch=") + mode});
-    auto topic = dds::make_topic<dds::HandStateMsg>(sim.part, dds::kHandStateTopic);
-    dds::Reader<dds::HandStateMsg> hand(sim.part, topic, dds::qos_for_topic(dds::kHandStateTopic));
-    std::vector<double> lat_us;
-    std::uint64_t last_sample = 0;
-    const auto take_hands = [&](bool keep) {
-      hand.take(
-          [&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
-            const std::uint64_t now = hd::monotonic_ns();
-            if (m.stale || !m.calibrated || m.sample_time_ns == last_sample) return;
-            if (keep && last_sample != 0)
-              lat_us.push_back(static_cast<double>(now - m.sample_time_ns) * 1e-3);
-            last_sample = m.sample_time_ns;
-          },
-          64);
-    };
-    take_hands(false);
-    const double d0 = cpu_ticks(sim.daemon->pid());
-    auto t0 = std::chrono::steady_clock::now();
-    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(seconds)) {
-      if (hand.wait(std::chrono::milliseconds(100))) take_hands(true);
-    }
-    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double daemon_off = (cpu_ticks(sim.daemon->pid()) - d0) / hz / el * 100.0;
-
-    const std::string out = (sim.dir.path() / "bag").string();
-    hapticd::test::ChildProcess rec(
-        HAPTICD_BIN_DIR "/hapticd-record", {"--out", out, "--domain", sim.domain},
-        {"CYCLONEDDS_URI=file://" HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml"},
-        (sim.dir.path() / "rec.err").string());
-    std::this_thread::sleep_for(std::chrono::seconds(2));  // matched, past its start-up
-    const double r0 = cpu_ticks(rec.pid());
-    const double s0 = voluntary_switches(rec.pid());
-    const double d1 = cpu_ticks(sim.daemon->pid());
-    t0 = std::chrono::steady_clock::now();
-    std::this_thread::sleep_for(std::chrono::seconds(seconds));
-    el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double recorder = (cpu_ticks(rec.pid()) - r0) / hz / el * 100.0;
-    const double switches = (voluntary_switches(rec.pid()) - s0) / el;
-    const double daemon_on = (cpu_ticks(sim.daemon->pid()) - d1) / hz / el * 100.0;
-    rec.signal(SIGTERM);
-    (void)rec.wait_exit(std::chrono::seconds(20));
-    // "hapticd-record: N messages in T s into DIR": its rate over the whole run.
-    double msgs_per_s = 0.0;
-    {
-      std::ifstream f(sim.dir.path() / "rec.err");
-      std::string line;
-      while (std::getline(f, line)) {
-        unsigned long long n = 0;
-        double t = 0.0;
-        if (std::sscanf(line.c_str(), "hapticd-record: %llu messages in %lf s", &n, &t) == 2 &&
-            t > 0.0)
-          msgs_per_s = static_cast<double>(n) / t;
-      }
-    }
-    state.counters["recorder_msgs_per_s"] = msgs_per_s;
-    if (lat_us.size() < 50) {
-      state.SkipWithError("too few hand states received");
-      return;
-    }
-    std::sort(lat_us.begin(), lat_us.end());
-    state.counters["glove_to_sub_p50_us"] = lat_us[lat_us.size() / 2];
-    state.counters["glove_to_sub_p99_us"] = lat_us[lat_us.size() * 99 / 100];
-    state.counters["recorder_cpu_pct"] = recorder;
-    state.counters["recorder_wakeups_per_s"] = switches;
-    state.counters["daemon_cpu_off_pct"] = daemon_off;
-    state.counters["daemon_cpu_on_pct"] = daemon_on;
-  }
-}
-BENCHMARK(BM_WriteBatch)
-    ->Args({0, 10})
-    ->Args({1, 10})
-    ->Args({2, 10})
-    ->Args({3, 10})
-    ->Args({0, 10})
-    ->Args({1, 10})
-    ->Args({2, 10})
-    ->Args({3, 10})
-    ->Args({0, 10})
-    ->Args({1, 10})
-    ->Args({2, 10})
-    ->Args({3, 10})
-    ->Iterations(1)
-    ->Unit(benchmark::kSecond);
 
 /// A browser that reads everything hapticd-view sends and throws it away: the WebSocket opening
 /// handshake on a TCP socket, then reads until the server closes (no frame parsing needed: the

@@ -124,21 +124,10 @@ struct TouchSceneConfig {
   collision::MeshLimits mesh;
 };
 
-/// dds.write_batch: how the publisher's writes leave (docs/DDS.md, "Write batching").
-enum class WriteBatch {
-  kOff,     ///< off: each write is its own datagram per reader (Cyclone's default)
-  kWriter,  ///< writer: Internal/WriteBatch, each topic's writer flushed after its samples
-  kTick,    ///< tick: Internal/WriteBatch, every writer flushed once a tick's samples are written
-  /// unflushed: Internal/WriteBatch and the 1 kHz samples never flushed (sent when a writer's
-  /// message is full): a measurement of what fewer datagrams would save, never for use.
-  kUnflushed,
-};
-
 struct DdsConfig {
   std::uint32_t domain_id = 0;  ///< DDS domain (0..232)
   std::string config_file;      ///< Cyclone XML config (absolute); empty: CYCLONEDDS_URI/defaults
   bool ros2_mirrors = true;     ///< also publish rt/hapticd/joint_states, wrist_pose, wrist_wrench
-  WriteBatch write_batch = WriteBatch::kOff;  ///< dds.write_batch: off | writer | tick
   /// dds.security: off | enforce (DDS Security with the enclave below, docs/SECURITY.md).
   bool security_enforce = false;
   std::string keystore;                     ///< dds.keystore: the keystore folder (absolute)

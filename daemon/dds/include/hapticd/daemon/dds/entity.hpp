@@ -72,12 +72,6 @@ struct ParticipantConfig {
   SecurityConfig security;
 };
 
-/// A Cyclone configuration: `base` (as ParticipantConfig::config: a file path, a file:// URI or
-/// inline XML; empty: $CYCLONEDDS_URI when set) with the XML fragment `overlay` after it, in the
-/// comma-separated list Cyclone reads in order (the later setting wins). Throws DdsError when
-/// `base` is a path that is not a readable file.
-std::string layered_config(const std::string& base, const std::string& overlay);
-
 /// A domain participant. When ParticipantConfig::config is set, the domain is created with that
 /// configuration (one configuration per domain id and process: a second participant on the same
 /// domain must name the same configuration or none).
@@ -149,28 +143,11 @@ class Writer {
                       "create writer on topic '" + topic.name() + "'")) {}
 
   /// Publishes one sample: DDS_RETCODE_OK or a negative Cyclone return code. Never throws.
-  /// Sent at once, also where the domain's configuration batches writes
-  /// (Internal/WriteBatch): then the sample is flushed here.
-  dds_return_t write(const T& sample) noexcept {
-    const dds_return_t rc = dds_write(writer_.handle(), &sample);
-    dds_write_flush(writer_.handle());
-    return rc;
-  }
-
-  /// Publishes one sample without flushing: with Internal/WriteBatch it waits in this writer's
-  /// own message (Cyclone packs per writer) until flush(); without it, it is sent at once.
-  dds_return_t write_deferred(const T& sample) noexcept {
-    return dds_write(writer_.handle(), &sample);
-  }
-  /// Sends what write_deferred() left in this writer's message (nothing to do without
-  /// Internal/WriteBatch).
-  void flush() noexcept { dds_write_flush(writer_.handle()); }
+  dds_return_t write(const T& sample) noexcept { return dds_write(writer_.handle(), &sample); }
 
   /// Same, with the source timestamp given (ns since the Unix epoch).
   dds_return_t write(const T& sample, dds_time_t source_time) noexcept {
-    const dds_return_t rc = dds_write_ts(writer_.handle(), &sample, source_time);
-    dds_write_flush(writer_.handle());
-    return rc;
+    return dds_write_ts(writer_.handle(), &sample, source_time);
   }
 
   [[nodiscard]] std::uint32_t matched() const noexcept { return matched_readers(writer_.handle()); }

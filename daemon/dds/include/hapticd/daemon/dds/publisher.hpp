@@ -55,15 +55,6 @@ struct PublisherConfig {
   /// On a loaded machine a normal-priority publisher can be starved long enough for the 64-slot
   /// rings to fill (docs/BENCHMARKS.md, "DDS"). Refusal is not an error: see start().
   int sched_fifo_priority = 0;
-  /// When to flush the writers of one drain of the rings (the samples the daemon's threads
-  /// pushed since the last): false, each topic's writers right after its ring; true, all of them
-  /// once every ring is drained, so that the datagrams of a tick leave back to back. Matters only
-  /// where the domain batches writes (Internal/WriteBatch: dds.write_batch).
-  bool flush_at_end = false;
-  /// Measurement only (docs/BENCHMARKS.md, "Write batching"): the drained samples are never
-  /// flushed, so with Internal/WriteBatch a writer's samples leave only when its message is full
-  /// (a best-effort sample's latency unbounded). Shows what fewer datagrams would save a reader.
-  bool never_flush_drains = false;
 };
 
 /// The daemon's current state for hapticd/status (control thread, on change).
