@@ -72,12 +72,18 @@ void Daemon::start_dds_side() {
                                        std::move(robot.links), std::move(robot.urdf));
   } else {
     // Two hands: each hand's topics keyed by its side, its joints named by it (rh_, lh_).
+    // For RViz: one URDF of both hands, each hand's frames (rh_, lh_) on TF from its own samples.
     std::array<HandTopics, 2> topics;
+    TwoHandRobot robot = two_hand_robot({&cfg_.hands[0].hand, &cfg_.hands[1].hand},
+                                        {cfg_.hands[0].side, cfg_.hands[1].side},
+                                        dds::PublisherConfig{}.world_frame);
     for (std::size_t i = 0; i < topics.size(); ++i) {
       topics[i].side = cfg_.hands[i].side;
       topics[i].joint_names = joint_names(cfg_.hands[i].side);
+      topics[i].links = std::move(robot.links[i]);
     }
-    dds_ = std::make_unique<DdsBridge>(cfg_.dds, topics, cfg_.realtime.publisher_priority);
+    dds_ = std::make_unique<DdsBridge>(cfg_.dds, std::move(topics),
+                                       cfg_.realtime.publisher_priority, std::move(robot.urdf));
     other_ = std::make_unique<OtherHand>();
     log_line(LogLevel::kInfo, "two hands: %s and %s in one servo loop (force.fault_zeroes = %s)",
              std::string(hand::side_name(cfg_.hands[0].side)).c_str(),

@@ -236,14 +236,17 @@ DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointC
   publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(pub));
 }
 
-DdsBridge::DdsBridge(const DdsConfig& cfg, const std::array<HandTopics, 2>& hands,
-                     int publisher_priority) {
+DdsBridge::DdsBridge(const DdsConfig& cfg, std::array<HandTopics, 2> hands, int publisher_priority,
+                     std::string urdf) {
   participant_ = std::make_unique<dds::Participant>(participant_config(cfg));
   dds::PublisherConfig first = publisher_config(cfg, hands[0].joint_names, publisher_priority);
   first.side = hand::side_name(hands[0].side);
+  first.hand_links = std::move(hands[0].links);
+  first.robot_description = std::move(urdf);
   publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(first));
   dds::PublisherConfig second = publisher_config(cfg, hands[1].joint_names, publisher_priority);
   second.side = hand::side_name(hands[1].side);
+  second.hand_links = std::move(hands[1].links);
   second.shared_topics = false;
   second_publisher_ = std::make_unique<dds::Publisher>(*participant_, std::move(second));
   second_ = std::make_unique<HandSink>(*second_publisher_);

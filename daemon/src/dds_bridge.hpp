@@ -47,6 +47,8 @@ dds::LoopDiagnosticsSample make_diagnostics(const LoopStats& stats, const RtGran
 struct HandTopics {
   hand::Side side = hand::Side::kRight;
   std::array<std::string, kJointCount> joint_names;
+  /// The hand's side-prefixed link tree for its rt/tf and rt/tf_static (none: no TF).
+  hand::HandLinks links;
 };
 
 /// The second hand's sink of a two-hand daemon: its hand states and glove records onto its own
@@ -72,9 +74,11 @@ class DdsBridge final : public StateSink, public RawSink {
   DdsBridge(const DdsConfig& cfg, const std::array<std::string, kJointCount>& joint_names,
             int publisher_priority, hand::HandLinks links = {}, std::string urdf = {});
   /// A two-hand daemon: each hand's per-hand topics keyed by its side (this object is the first
-  /// hand's sink and has the shared topics; second_hand() the second's), no robot description
-  /// or TF (one URDF per hand with prefixed frames is not built yet: docs/DDS.md, "Two hands").
-  DdsBridge(const DdsConfig& cfg, const std::array<HandTopics, 2>& hands, int publisher_priority);
+  /// hand's sink and has the shared topics; second_hand() the second's). Each hand's publisher
+  /// writes its own hand's frames on rt/tf and rt/tf_static; the first writes `urdf` (both
+  /// hands' URDF) on rt/robot_description (docs/DDS.md, "Two hands").
+  DdsBridge(const DdsConfig& cfg, std::array<HandTopics, 2> hands, int publisher_priority,
+            std::string urdf = {});
   ~DdsBridge() override;
 
   /// Starts the publisher threads; returns what real-time request was refused, or "".

@@ -462,17 +462,42 @@ std::array<std::string, kJointCount> joint_names(hand::Side side) {
   return names;
 }
 
-RobotModel robot_model(const HandConfig& cfg, hand::Side side) {
-  const hand::HandGeometry g =
-      hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m, side);
+namespace {
+
+hand::JointLimits joint_limits(const HandConfig& cfg) {
   const hand::ConstraintSet set = hand::ConstraintSet::load(cfg.constraints_file);
   hand::JointLimits limits{};
   for (std::size_t j = 0; j < kJointCount; ++j)
     limits[j] = set.joint_range_rad(static_cast<hand::Joint>(j));
+  return limits;
+}
+
+}  // namespace
+
+RobotModel robot_model(const HandConfig& cfg, hand::Side side) {
+  const hand::HandGeometry g =
+      hand::HandGeometry::from_hand_size(cfg.length_m, cfg.breadth_m, side);
+  const hand::JointLimits limits = joint_limits(cfg);
   RobotModel m;
   m.links = hand::hand_links(g);
   m.urdf = hand::urdf(m.links, g, limits);
   return m;
+}
+
+TwoHandRobot two_hand_robot(const std::array<const HandConfig*, 2>& cfg,
+                            const std::array<hand::Side, 2>& side, const std::string& world_frame) {
+  std::array<hand::HandGeometry, 2> g;
+  std::array<hand::JointLimits, 2> limits{};
+  TwoHandRobot r;
+  std::array<hand::UrdfHand, 2> parts;
+  for (std::size_t i = 0; i < 2; ++i) {
+    g[i] = hand::HandGeometry::from_hand_size(cfg[i]->length_m, cfg[i]->breadth_m, side[i]);
+    limits[i] = joint_limits(*cfg[i]);
+    r.links[i] = hand::side_prefixed(hand::hand_links(g[i]));
+    parts[i] = {&r.links[i], &g[i], &limits[i]};
+  }
+  r.urdf = hand::urdf_two_hands(parts, world_frame);
+  return r;
 }
 
 }  // namespace hapticd::daemon

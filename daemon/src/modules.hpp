@@ -125,4 +125,15 @@ struct RobotModel {
 };
 RobotModel robot_model(const HandConfig& cfg, hand::Side side);
 
+/// A two-hand daemon's robot for RViz: each hand's link tree named by its side
+/// (hand::side_prefixed: rh_..., lh_...) for its own rt/tf and rt/tf_static, and ONE URDF of both
+/// hands (hand::urdf_two_hands, root link `world_frame`) for rt/robot_description. Throws what
+/// robot_model throws.
+struct TwoHandRobot {
+  std::array<hand::HandLinks, 2> links;
+  std::string urdf;
+};
+TwoHandRobot two_hand_robot(const std::array<const HandConfig*, 2>& cfg,
+                            const std::array<hand::Side, 2>& side, const std::string& world_frame);
+
 }  // namespace hapticd::daemon

@@ -193,10 +193,19 @@ bool link_poses(const HandLinks& links, const JointAngles& joints,
   return true;
 }
 
-std::string urdf(const HandLinks& links, const HandGeometry& g, const JointLimits& limits,
-                 std::string_view robot_name) {
-  std::string x = "<?xml version=\"1.0\"?>\n<robot name=\"" + std::string(robot_name) + "\">\n";
-  x += "  <material name=\"skin\"><color rgba=\"0.87 0.72 0.6 1\"/></material>\n";
+namespace {
+
+constexpr std::string_view kUrdfSkin =
+    "  <material name=\"skin\"><color rgba=\"0.87 0.72 0.6 1\"/></material>\n";
+
+std::string urdf_head(std::string_view robot_name) {
+  return "<?xml version=\"1.0\"?>\n<robot name=\"" + std::string(robot_name) + "\">\n" +
+         std::string(kUrdfSkin);
+}
+
+// One hand's <link> and <joint> elements, appended to x.
+void append_urdf_hand(std::string& x, const HandLinks& links, const HandGeometry& g,
+                      const JointLimits& limits) {
   // Which phalanx (if any) each link carries.
   std::vector<int> phalanx(links.links.size(), -1);
   for (std::size_t p = 0; p < kPhalanxCount; ++p)
@@ -258,6 +267,42 @@ std::string urdf(const HandLinks& links, const HandGeometry& g, const JointLimit
          xyz(l.origin.translation()) + "\" rpy=\"" + rpy(l.origin.linear()) + "\"/>";
     if (type != "fixed") x += "<axis xyz=\"" + xyz(l.axis) + "\"/>" + limit + mimic;
     x += "</joint>\n";
+  }
+}
+
+}  // namespace
+
+std::string urdf(const HandLinks& links, const HandGeometry& g, const JointLimits& limits,
+                 std::string_view robot_name) {
+  std::string x = urdf_head(robot_name);
+  append_urdf_hand(x, links, g, limits);
+  x += "</robot>\n";
+  return x;
+}
+
+HandLinks side_prefixed(HandLinks links) {
+  for (HandLink& l : links.links) {
+    l.name = ros_name_of_side(l.name, links.side);
+    if (!l.joint_name.empty()) l.joint_name = ros_name_of_side(l.joint_name, links.side);
+  }
+  return links;
+}
+
+std::string urdf_two_hands(std::span<const UrdfHand, 2> hands, std::string_view root_link,
+                           std::string_view robot_name) {
+  if (hands[0].links->links.empty() || hands[1].links->links.empty())
+    throw std::invalid_argument("urdf: a hand of the two has no links");
+  if (hands[0].links->links[0].name == hands[1].links->links[0].name)
+    throw std::invalid_argument("urdf: both hands' wrists are named '" +
+                                hands[0].links->links[0].name + "' (side_prefixed names them)");
+  std::string x = urdf_head(robot_name);
+  x += "  <link name=\"" + std::string(root_link) + "\"/>\n";
+  for (const UrdfHand& h : hands) {
+    append_urdf_hand(x, *h.links, *h.geometry, *h.limits);
+    // The wrist moves freely in the root frame: its pose is the CyberForce's (rt/tf).
+    const std::string& wrist = h.links->links[0].name;
+    x += "  <joint name=\"" + wrist + "_floating\" type=\"floating\"><parent link=\"" +
+         std::string(root_link) + "\"/><child link=\"" + wrist + "\"/></joint>\n";
   }
   x += "</robot>\n";
   return x;

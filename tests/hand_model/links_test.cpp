@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -150,6 +151,59 @@ TEST(HandLinks, UrdfNamesEveryLinkAndJointAndRefusesBadLimits) {
     FAIL() << "reversed limits accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("index_pip_flexion"), std::string::npos) << e.what();
+  }
+}
+
+// Two hands in one URDF: a root link both wrists hang from by floating joints, every other name
+// prefixed by its hand's side, the same links as each hand's own tree (the left one mirrored);
+// two trees with one wrist name are refused.
+TEST(HandLinks, TwoHandUrdfIsOneTreeOfBothPrefixedHands) {
+  const HandGeometry gr = HandGeometry::from_hand_size(0.19, 0.085, Side::kRight);
+  const HandGeometry gl = HandGeometry::from_hand_size(0.18, 0.08, Side::kLeft);
+  const HandLinks right = side_prefixed(hand_links(gr));
+  const HandLinks left = side_prefixed(hand_links(gl));
+  const HandLinks plain = hand_links(gl);
+  ASSERT_EQ(left.links.size(), plain.links.size());
+  for (std::size_t i = 0; i < left.links.size(); ++i) {
+    EXPECT_EQ(left.links[i].name, "lh_" + plain.links[i].name);
+    EXPECT_EQ(left.links[i].joint_name,
+              plain.links[i].joint_name.empty() ? "" : "lh_" + plain.links[i].joint_name);
+    EXPECT_TRUE(left.links[i].origin.isApprox(plain.links[i].origin)) << left.links[i].name;
+  }
+  EXPECT_EQ(right.links[0].name, "rh_wrist");
+  JointLimits limits{};
+  for (auto& l : limits)
+    l = {-0.5, 1.5};
+  const std::array<UrdfHand, 2> hands{UrdfHand{&right, &gr, &limits},
+                                      UrdfHand{&left, &gl, &limits}};
+  const std::string x = urdf_two_hands(hands, "world");
+  EXPECT_NE(x.find("<robot name=\"hapticd_hands\">"), std::string::npos);
+  EXPECT_NE(x.find("<link name=\"world\"/>"), std::string::npos);
+  for (const HandLinks* h : {&right, &left}) {
+    for (const HandLink& l : h->links) {
+      EXPECT_NE(x.find("<link name=\"" + l.name + "\">"), std::string::npos) << l.name;
+      if (l.parent >= 0) {
+        EXPECT_NE(x.find("<joint name=\"" + l.joint_name + "\""), std::string::npos)
+            << l.joint_name;
+      }
+    }
+  }
+  EXPECT_NE(x.find("<joint name=\"rh_wrist_floating\" type=\"floating\"><parent "
+                   "link=\"world\"/><child link=\"rh_wrist\"/>"),
+            std::string::npos);
+  EXPECT_NE(x.find("<joint name=\"lh_wrist_floating\" type=\"floating\"><parent "
+                   "link=\"world\"/><child link=\"lh_wrist\"/>"),
+            std::string::npos);
+  EXPECT_NE(x.find("<mimic joint=\"lh_palm_arch\""), std::string::npos);
+  EXPECT_EQ(x.find("<material name=\"skin\"><color"), x.rfind("<material name=\"skin\"><color"))
+      << "the material defined twice";
+  const std::array<UrdfHand, 2> same{UrdfHand{&right, &gr, &limits},
+                                     UrdfHand{&right, &gr, &limits}};
+  try {
+    (void)urdf_two_hands(same, "world");
+    FAIL() << "two hands of one name accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("rh_wrist"), std::string::npos) << e.what();
   }
 }
 

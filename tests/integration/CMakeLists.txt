@@ -99,4 +99,4 @@ hapticd_add_test(NAME integration_rviz_test
     hapticd::drivers_sim hapticd::calibration
   LABELS integration
   TIMEOUT 300)
-add_dependencies(integration_rviz_test hapticd hapticd-mesh-import demo-scene)
+add_dependencies(integration_rviz_test hapticd hapticd-mesh-import demo-scene hapticd-force-sim)

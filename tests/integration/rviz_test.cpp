@@ -13,6 +13,8 @@
 #include <libxml/tree.h>
 #include <ros_standard.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -190,6 +192,73 @@ void collect(const TfMsg& m, std::map<std::string, Tf>& frames) {
   }
 }
 
+/// The checks RViz's RobotModel display needs: the URDF parses, is one tree, and its driven
+/// joints are exactly joint_states' names (a two-hand robot's floating joints to its wrists
+/// aside); every link but a root named "world" (the frame itself) has a transform, fixed joints
+/// on tf_static, the others on tf, each transform's parent its URDF parent and its translation
+/// the joint's origin (a floating joint's is the wrist pose); following parents from any link
+/// reaches the world frame. Returns the parsed URDF.
+Urdf expect_robot_and_tf(const std::string& urdf_text, const std::vector<std::string>& joint_names,
+                         const std::map<std::string, Tf>& fixed,
+                         const std::map<std::string, Tf>& moving) {
+  Urdf urdf;
+  const std::string err = parse_urdf(urdf_text, urdf);
+  EXPECT_EQ(err, "") << urdf_text.substr(0, 400);
+  if (!err.empty()) return urdf;
+  EXPECT_FALSE(urdf.robot.empty());
+  const std::set<std::string> links(urdf.links.begin(), urdf.links.end());
+  EXPECT_EQ(links.size(), urdf.links.size()) << "duplicate link names";
+  std::set<std::string> driven, children;
+  std::map<std::string, const UrdfJoint*> joint_of_child;
+  for (const UrdfJoint& j : urdf.joints) {
+    EXPECT_TRUE(links.count(j.parent)) << j.name << ": parent " << j.parent;
+    EXPECT_TRUE(links.count(j.child)) << j.name << ": child " << j.child;
+    EXPECT_TRUE(children.insert(j.child).second) << j.child << " has two parents";
+    joint_of_child[j.child] = &j;
+    if (j.type != "fixed" && j.type != "floating" && j.mimic.empty()) driven.insert(j.name);
+    if (!j.mimic.empty()) {
+      EXPECT_TRUE(std::count(joint_names.begin(), joint_names.end(), j.mimic) == 1)
+          << j.name << " mimics " << j.mimic << ", not a joint_states joint";
+    }
+  }
+  EXPECT_EQ(links.size() - children.size(), 1U) << "not one root link";
+  EXPECT_EQ(driven, std::set<std::string>(joint_names.begin(), joint_names.end()));
+
+  std::map<std::string, Tf> all = moving;
+  all.insert(fixed.begin(), fixed.end());
+  for (const std::string& l : urdf.links) {
+    if (l == "world") {  // the root of both hands: the frame itself
+      EXPECT_FALSE(joint_of_child.count(l)) << "world has a parent";
+      continue;
+    }
+    EXPECT_TRUE(all.count(l)) << "no transform for link " << l;
+    if (!all.count(l)) continue;
+    const auto jc = joint_of_child.find(l);
+    if (jc == joint_of_child.end() || jc->second->type == "floating") {
+      // A wrist: posed in the world by its CyberForce.
+      EXPECT_EQ(all[l].parent, "world") << l;
+      EXPECT_TRUE(moving.count(l)) << l << " (the wrist) is not on rt/tf";
+      continue;
+    }
+    const UrdfJoint& j = *jc->second;
+    EXPECT_EQ(all[l].parent, j.parent) << l;
+    EXPECT_EQ(j.type == "fixed" ? fixed.count(l) : moving.count(l), 1U)
+        << l << " (" << j.type << ") on the wrong tf topic";
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(all[l].t[k], j.xyz[k], 1e-6) << l << " axis " << k;
+    const auto& q = all[l].q;
+    EXPECT_NEAR(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3], 1.0, 1e-6) << l;
+  }
+  for (const std::string& l : urdf.links) {
+    std::string f = l;
+    int steps = 0;
+    while (f != "world" && all.count(f) && steps++ < 64)
+      f = all[f].parent;
+    EXPECT_EQ(f, "world") << l << ": the chain from the world frame is broken at " << f;
+  }
+  return urdf;
+}
+
 TEST_F(Rviz, RobotModelTfAndMarkersFromTheStandardDefinitions) {
   start_daemon();
   // joint_states as robot_state_publisher reads it (best-effort): the daemon runs.
@@ -270,58 +339,7 @@ TEST_F(Rviz, RobotModelTfAndMarkersFromTheStandardDefinitions) {
       << daemon_err();
   EXPECT_TRUE(bad.empty()) << bad.front();
 
-  // The URDF parses, is a tree, and its driven joints are exactly joint_states' names.
-  Urdf urdf;
-  const std::string err = parse_urdf(urdf_text, urdf);
-  ASSERT_EQ(err, "") << urdf_text.substr(0, 400);
-  EXPECT_FALSE(urdf.robot.empty());
-  const std::set<std::string> links(urdf.links.begin(), urdf.links.end());
-  EXPECT_EQ(links.size(), urdf.links.size()) << "duplicate link names";
-  std::set<std::string> driven, children;
-  std::map<std::string, const UrdfJoint*> joint_of_child;
-  for (const UrdfJoint& j : urdf.joints) {
-    EXPECT_TRUE(links.count(j.parent)) << j.name << ": parent " << j.parent;
-    EXPECT_TRUE(links.count(j.child)) << j.name << ": child " << j.child;
-    EXPECT_TRUE(children.insert(j.child).second) << j.child << " has two parents";
-    joint_of_child[j.child] = &j;
-    if (j.type != "fixed" && j.mimic.empty()) driven.insert(j.name);
-    if (!j.mimic.empty()) {
-      EXPECT_TRUE(std::count(joint_names.begin(), joint_names.end(), j.mimic) == 1)
-          << j.name << " mimics " << j.mimic << ", not a joint_states joint";
-    }
-  }
-  EXPECT_EQ(links.size() - children.size(), 1U) << "not one root link";
-  EXPECT_EQ(driven, std::set<std::string>(joint_names.begin(), joint_names.end()));
-
-  // TF: every link has a transform; fixed joints on tf_static, the others on tf; each
-  // transform's parent is its URDF parent and its translation the joint's origin; and following
-  // parents from any link reaches the world frame.
-  std::map<std::string, Tf> all = moving;
-  all.insert(fixed.begin(), fixed.end());
-  for (const std::string& l : urdf.links) {
-    ASSERT_TRUE(all.count(l)) << "no transform for link " << l;
-    const auto jc = joint_of_child.find(l);
-    if (jc == joint_of_child.end()) {  // the root: posed in the world by the CyberForce
-      EXPECT_EQ(all[l].parent, "world") << l;
-      EXPECT_TRUE(moving.count(l)) << l << " (the wrist) is not on rt/tf";
-      continue;
-    }
-    const UrdfJoint& j = *jc->second;
-    EXPECT_EQ(all[l].parent, j.parent) << l;
-    EXPECT_EQ(j.type == "fixed" ? fixed.count(l) : moving.count(l), 1U)
-        << l << " (" << j.type << ") on the wrong tf topic";
-    for (int k = 0; k < 3; ++k)
-      EXPECT_NEAR(all[l].t[k], j.xyz[k], 1e-6) << l << " axis " << k;
-    const auto& q = all[l].q;
-    EXPECT_NEAR(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3], 1.0, 1e-6) << l;
-  }
-  for (const std::string& l : urdf.links) {
-    std::string f = l;
-    int steps = 0;
-    while (f != "world" && all.count(f) && steps++ < 64)
-      f = all[f].parent;
-    EXPECT_EQ(f, "world") << l << ": the chain from the world frame is broken at " << f;
-  }
+  expect_robot_and_tf(urdf_text, joint_names, fixed, moving);
 
   // The scene's meshes: one TRIANGLE_LIST per object, with the scene's triangle counts (the demo
   // sculpture goes out whole: it is under the display budget).
@@ -339,6 +357,125 @@ TEST_F(Rviz, RobotModelTfAndMarkersFromTheStandardDefinitions) {
   EXPECT_EQ(dynamic_points["proxies"], 5U);
   EXPECT_EQ(dynamic_points["wrist_force"], 2U);
   EXPECT_EQ(dynamic_points["finger_tension"], 2U);
+
+  daemon_->signal(SIGTERM);
+  EXPECT_EQ(daemon_->wait_exit(20s), 0) << daemon_err();
+}
+
+// A two-hand daemon (config/hapticd-sim-2hands.ini: a right and a left simulated glove, each
+// hand's simulated force devices): ONE rt/robot_description of both hands (a root link "world"
+// both wrists hang from, every link and joint named rh_/lh_), whose driven joints are both hands'
+// joint_states names; each hand's frames on rt/tf and rt/tf_static.
+TEST_F(Rviz, TwoHandsOneRobotDescriptionAndTfOfBothHandsByPrefix) {
+  const std::array<const char*, 2> sides{"right", "left"};
+  std::array<std::unique_ptr<sim::SimGloveServer>, 2> gloves;
+  std::vector<std::string> args{"--config", HAPTICD_CONFIG_DIR "/hapticd-sim-2hands.ini"};
+  for (std::size_t i = 0; i < gloves.size(); ++i) {
+    sim::GloveSimConfig gc;
+    gc.realtime_priority = 60;
+    gc.sensor_count = 22;
+    gc.seed = kSeed + i;
+    gc.right_hand = i == 0;
+    gloves[i] =
+        std::make_unique<sim::SimGloveServer>(gc, std::make_shared<sim::RandomMotion>(gc.seed));
+    const std::string link = (dir_.path() / (std::string("glove-") + sides[i])).string();
+    gloves[i]->serve_pty(link);
+    const std::string cal = (dir_.path() / (std::string("cal-") + sides[i] + ".ini")).string();
+    calib::save_calibration(
+        cal, sim::truth_calibration(sim::GloveSensorModel::random_glove(gc.seed, 22, 8), 1.0,
+                                    gc.right_hand));
+    const std::string hand = std::string("hand.") + sides[i] + ".glove.";
+    args.insert(args.end(),
+                {"--set", hand + "device=" + link, "--set", hand + "calibration_file=" + cal});
+  }
+  args.insert(args.end(), {"--set", "touch.scene=" + kBuildScene, "--set",
+                           "dds.domain_id=" + std::to_string(domain_), "--set",
+                           "touch.mesh_import_timeout_s=60"});
+  daemon_ =
+      std::make_unique<ChildProcess>(HAPTICD_BIN_DIR "/hapticd", args, std::vector<std::string>{},
+                                     (dir_.path() / "hapticd.err").string());
+
+  // Both hands' joint_states names (23 each, rh_ and lh_).
+  std::vector<std::string> joint_names;
+  for (const char* side : sides) {
+    const std::string topic = std::string("rt/hapticd/") + side + "/joint_states";
+    StdReader<JointStateMsg> joints(participant_, topic.c_str(),
+                                    &sensor_msgs_msg_dds__JointState__desc, {false, false, 1});
+    ASSERT_TRUE(joints.ok());
+    std::vector<std::string> names;
+    ASSERT_TRUE(eventually(
+        [&] {
+          joints.take([&](const JointStateMsg& m) {
+            names.clear();
+            for (std::uint32_t i = 0; i < m.name._length; ++i)
+              names.emplace_back(m.name._buffer[i]);
+          });
+          return !names.empty();
+        },
+        60s))
+        << topic << "\n"
+        << daemon_err();
+    ASSERT_EQ(names.size(), 23U) << topic;
+    const std::string prefix = side == sides[0] ? "rh_" : "lh_";
+    for (const std::string& n : names)
+      EXPECT_EQ(n.rfind(prefix, 0), 0U) << topic << ": " << n;
+    joint_names.insert(joint_names.end(), names.begin(), names.end());
+  }
+
+  StdReader<StringMsg> description(participant_, "rt/robot_description",
+                                   &std_msgs_msg_dds__String__desc, {true, true, 1});
+  StdReader<TfMsg> tf_static(participant_, "rt/tf_static", &tf2_msgs_msg_dds__TFMessage__desc,
+                             {true, true, 100});
+  StdReader<TfMsg> tf(participant_, "rt/tf", &tf2_msgs_msg_dds__TFMessage__desc,
+                      {true, false, 100});
+  ASSERT_TRUE(description.ok() && tf_static.ok() && tf.ok());
+  std::string urdf_text;
+  std::map<std::string, Tf> fixed, moving;
+  const auto count_prefix = [](const std::map<std::string, Tf>& m, const char* prefix) {
+    return std::count_if(m.begin(), m.end(),
+                         [&](const auto& kv) { return kv.first.rfind(prefix, 0) == 0; });
+  };
+  ASSERT_TRUE(eventually(
+      [&] {
+        description.take([&](const StringMsg& m) { urdf_text = m.data; });
+        tf_static.take([&](const TfMsg& m) { collect(m, fixed); });
+        tf.take([&](const TfMsg& m) { collect(m, moving); });
+        return !urdf_text.empty() && count_prefix(fixed, "rh_") > 0 &&
+               count_prefix(fixed, "lh_") > 0 && count_prefix(moving, "rh_") > 10 &&
+               count_prefix(moving, "lh_") > 10;
+      },
+      30s))
+      << "robot_description " << urdf_text.size() << " B, tf_static " << fixed.size() << ", tf "
+      << moving.size() << "\n"
+      << daemon_err();
+  // A short while more: each hand's every moving frame has had its first rt/tf.
+  (void)eventually(
+      [&] {
+        tf.take([&](const TfMsg& m) { collect(m, moving); });
+        return false;
+      },
+      500ms);
+  for (const auto& [child, t] : fixed)
+    EXPECT_EQ(moving.count(child), 0U) << child << " on both rt/tf and rt/tf_static";
+
+  const Urdf urdf = expect_robot_and_tf(urdf_text, joint_names, fixed, moving);
+  // One root "world"; every other link one hand's, as many of each as a one-hand robot has.
+  std::size_t right = 0, left = 0;
+  for (const std::string& l : urdf.links) {
+    if (l == "world") continue;
+    if (l.rfind("rh_", 0) == 0) {
+      ++right;
+    } else if (l.rfind("lh_", 0) == 0) {
+      ++left;
+    } else {
+      ADD_FAILURE() << "link " << l << " names no hand";
+    }
+  }
+  EXPECT_EQ(std::count(urdf.links.begin(), urdf.links.end(), "world"), 1);
+  EXPECT_GT(right, 23U);
+  EXPECT_EQ(right, left);
+  EXPECT_EQ(moving.at("rh_wrist").parent, "world");
+  EXPECT_EQ(moving.at("lh_wrist").parent, "world");
 
   daemon_->signal(SIGTERM);
   EXPECT_EQ(daemon_->wait_exit(20s), 0) << daemon_err();

@@ -130,19 +130,24 @@ struct Publisher::Impl {
       scene_markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosSceneMarkersTopic));
       scene_markers_writer.emplace(p, *scene_markers_topic, qos_for_topic(kRosSceneMarkersTopic));
     }
-    if (config.ros_mirrors && config.shared_topics && !config.hand_links.links.empty()) {
+    if (config.ros_mirrors && !config.hand_links.links.empty()) {
+      // Each hand's publisher its own hand's frames on rt/tf and rt/tf_static (a two-hand
+      // daemon's are side-prefixed, so the two never write one child frame); the one
+      // robot_description (both hands' URDF with two hands) from the shared topics' publisher.
       tf_views =
           std::make_unique<TfViews>(config.hand_links, config.joint_names, config.world_frame);
-      robot_topic.emplace(make_topic<RosStringMsg>(p, kRosRobotDescriptionTopic));
       tf_topic.emplace(make_topic<RosTfMsg>(p, kRosTfTopic));
       tf_static_topic.emplace(make_topic<RosTfMsg>(p, kRosTfStaticTopic));
-      robot_writer.emplace(p, *robot_topic, qos_for_topic(kRosRobotDescriptionTopic));
       tf_writer.emplace(p, *tf_topic, qos_for_topic(kRosTfTopic));
       tf_static_writer.emplace(p, *tf_static_topic, qos_for_topic(kRosTfStaticTopic));
       // Latched: written once, a late joiner (RViz started later) gets both at once.
-      RosStringMsg description{const_cast<char*>(config.robot_description.c_str())};
-      if (robot_writer->write(description) != DDS_RETCODE_OK)
-        throw DdsError("dds: write rt/robot_description failed");
+      if (config.shared_topics) {
+        robot_topic.emplace(make_topic<RosStringMsg>(p, kRosRobotDescriptionTopic));
+        robot_writer.emplace(p, *robot_topic, qos_for_topic(kRosRobotDescriptionTopic));
+        RosStringMsg description{const_cast<char*>(config.robot_description.c_str())};
+        if (robot_writer->write(description) != DDS_RETCODE_OK)
+          throw DdsError("dds: write rt/robot_description failed");
+      }
       if (tf_static_writer->write(tf_views->fixed(ros_time(realtime_now_ns()))) != DDS_RETCODE_OK)
         throw DdsError("dds: write rt/tf_static failed");
     }

@@ -86,4 +86,24 @@ using JointLimits = std::array<std::pair<double, double>, kJointCount>;
 std::string urdf(const HandLinks& links, const HandGeometry& geometry, const JointLimits& limits,
                  std::string_view robot_name = "hapticd_hand");
 
+/// The same tree with every link and joint named for one hand of two: ros_name_of_side of its
+/// side ("rh_wrist", "lh_index_mcp_flex"), the names a two-hand daemon's TF, URDF and
+/// joint_states carry.
+HandLinks side_prefixed(HandLinks links);
+
+/// One hand of urdf_two_hands (pointers: none may be null; the objects outlive the call).
+struct UrdfHand {
+  const HandLinks* links = nullptr;  ///< side_prefixed, so the two hands' names differ
+  const HandGeometry* geometry = nullptr;
+  const JointLimits* limits = nullptr;
+};
+
+/// One URDF of both hands (a URDF is one tree): a root link `root_link` (the TF frame the wrists
+/// are posed in, e.g. "world"), each hand's links and joints as urdf() writes them, and a
+/// floating joint "<wrist>_floating" from the root to each hand's wrist (its pose comes from TF).
+/// Throws std::invalid_argument as urdf() does, or when a hand has no links or both wrists have
+/// one name.
+std::string urdf_two_hands(std::span<const UrdfHand, 2> hands, std::string_view root_link,
+                           std::string_view robot_name = "hapticd_hands");
+
 }  // namespace hapticd::hand

@@ -32,7 +32,9 @@ struct PublisherConfig {
   /// links: rt/robot_description (the URDF, latched), rt/tf_static (the fixed links, latched,
   /// written once at construction) and rt/tf (the wrist in world_frame from the hand sample's
   /// wrist pose, and every moving link from its joint angles). Its joint names must be the
-  /// joint_names above (checked: DdsError otherwise).
+  /// joint_names above (checked: DdsError otherwise). The robot description only with
+  /// shared_topics; a two-hand daemon's second hand has its own rt/tf and rt/tf_static writers
+  /// for its own (side-prefixed) frames, and the first hand's robot_description is both hands'.
   hand::HandLinks hand_links;
   std::string robot_description;
   /// rt/tf at most once per tf_period of the hand samples' tick times (100 Hz).
@@ -47,7 +49,7 @@ struct PublisherConfig {
   /// names.
   std::string side;
   /// Also the daemon's shared topics (diagnostics, status, scene, fault, scene_markers, and with
-  /// hand_links the robot description and TF): false for the second hand's publisher of a
+  /// hand_links the robot description): false for the second hand's publisher of a
   /// two-hand daemon, whose first publisher has them (publish_status and the like then return
   /// false, and diagnostics samples are not taken).
   bool shared_topics = true;
