@@ -192,6 +192,39 @@ void collect(const TfMsg& m, std::map<std::string, Tf>& frames) {
   }
 }
 
+/// What RViz reads of the robot: robot_description (RobotModel display: reliable,
+/// transient-local, depth 1), tf_static (tf2 listener: transient-local, depth 100), tf.
+struct RobotReaders {
+  explicit RobotReaders(dds_entity_t p)
+      : description(p, "rt/robot_description", &std_msgs_msg_dds__String__desc, {true, true, 1}),
+        tf_static(p, "rt/tf_static", &tf2_msgs_msg_dds__TFMessage__desc, {true, true, 100}),
+        tf(p, "rt/tf", &tf2_msgs_msg_dds__TFMessage__desc, {true, false, 100}) {}
+  StdReader<StringMsg> description;
+  StdReader<TfMsg> tf_static;
+  StdReader<TfMsg> tf;
+};
+
+/// The names of the first sample on a joint_states topic, read as robot_state_publisher reads
+/// it (best-effort); none when none came within `timeout` (scaled).
+std::vector<std::string> joint_state_names(dds_entity_t participant, const std::string& topic,
+                                           std::chrono::milliseconds timeout) {
+  StdReader<JointStateMsg> joints(participant, topic.c_str(),
+                                  &sensor_msgs_msg_dds__JointState__desc, {false, false, 1});
+  EXPECT_TRUE(joints.ok()) << topic;
+  std::vector<std::string> names;
+  (void)eventually(
+      [&] {
+        joints.take([&](const JointStateMsg& m) {
+          names.clear();
+          for (std::uint32_t i = 0; i < m.name._length; ++i)
+            names.emplace_back(m.name._buffer[i]);
+        });
+        return !names.empty();
+      },
+      timeout);
+  return names;
+}
+
 /// The checks RViz's RobotModel display needs: the URDF parses, is one tree, and its driven
 /// joints are exactly joint_states' names (a two-hand robot's floating joints to its wrists
 /// aside); every link but a root named "world" (the frame itself) has a transform, fixed joints
@@ -262,32 +295,17 @@ Urdf expect_robot_and_tf(const std::string& urdf_text, const std::vector<std::st
 TEST_F(Rviz, RobotModelTfAndMarkersFromTheStandardDefinitions) {
   start_daemon();
   // joint_states as robot_state_publisher reads it (best-effort): the daemon runs.
-  StdReader<JointStateMsg> joints(participant_, "rt/hapticd/joint_states",
-                                  &sensor_msgs_msg_dds__JointState__desc, {false, false, 1});
-  ASSERT_TRUE(joints.ok());
-  std::vector<std::string> joint_names;
-  ASSERT_TRUE(eventually(
-      [&] {
-        joints.take([&](const JointStateMsg& m) {
-          joint_names.clear();
-          for (std::uint32_t i = 0; i < m.name._length; ++i)
-            joint_names.emplace_back(m.name._buffer[i]);
-        });
-        return !joint_names.empty();
-      },
-      30s))
-      << daemon_err();
-  ASSERT_EQ(joint_names.size(), 23U);
+  const std::vector<std::string> joint_names =
+      joint_state_names(participant_, "rt/hapticd/joint_states", 30s);
+  ASSERT_EQ(joint_names.size(), 23U) << daemon_err();
 
   // Late joiners, as RViz started after the daemon: robot_description (RobotModel display:
   // reliable, transient-local, depth 1), tf_static (tf2 listener: transient-local, depth 100),
   // the scene's meshes (transient-local).
-  StdReader<StringMsg> description(participant_, "rt/robot_description",
-                                   &std_msgs_msg_dds__String__desc, {true, true, 1});
-  StdReader<TfMsg> tf_static(participant_, "rt/tf_static", &tf2_msgs_msg_dds__TFMessage__desc,
-                             {true, true, 100});
-  StdReader<TfMsg> tf(participant_, "rt/tf", &tf2_msgs_msg_dds__TFMessage__desc,
-                      {true, false, 100});
+  RobotReaders robot(participant_);
+  auto& description = robot.description;
+  auto& tf_static = robot.tf_static;
+  auto& tf = robot.tf;
   StdReader<MarkerArrayMsg> scene_markers(participant_, "rt/hapticd/scene_markers",
                                           &visualization_msgs_msg_dds__MarkerArray__desc,
                                           {true, true, 1});
@@ -399,35 +417,18 @@ TEST_F(Rviz, TwoHandsOneRobotDescriptionAndTfOfBothHandsByPrefix) {
   std::vector<std::string> joint_names;
   for (const char* side : sides) {
     const std::string topic = std::string("rt/hapticd/") + side + "/joint_states";
-    StdReader<JointStateMsg> joints(participant_, topic.c_str(),
-                                    &sensor_msgs_msg_dds__JointState__desc, {false, false, 1});
-    ASSERT_TRUE(joints.ok());
-    std::vector<std::string> names;
-    ASSERT_TRUE(eventually(
-        [&] {
-          joints.take([&](const JointStateMsg& m) {
-            names.clear();
-            for (std::uint32_t i = 0; i < m.name._length; ++i)
-              names.emplace_back(m.name._buffer[i]);
-          });
-          return !names.empty();
-        },
-        60s))
-        << topic << "\n"
-        << daemon_err();
-    ASSERT_EQ(names.size(), 23U) << topic;
+    const std::vector<std::string> names = joint_state_names(participant_, topic, 60s);
+    ASSERT_EQ(names.size(), 23U) << topic << "\n" << daemon_err();
     const std::string prefix = side == sides[0] ? "rh_" : "lh_";
     for (const std::string& n : names)
       EXPECT_EQ(n.rfind(prefix, 0), 0U) << topic << ": " << n;
     joint_names.insert(joint_names.end(), names.begin(), names.end());
   }
 
-  StdReader<StringMsg> description(participant_, "rt/robot_description",
-                                   &std_msgs_msg_dds__String__desc, {true, true, 1});
-  StdReader<TfMsg> tf_static(participant_, "rt/tf_static", &tf2_msgs_msg_dds__TFMessage__desc,
-                             {true, true, 100});
-  StdReader<TfMsg> tf(participant_, "rt/tf", &tf2_msgs_msg_dds__TFMessage__desc,
-                      {true, false, 100});
+  RobotReaders robot(participant_);
+  auto& description = robot.description;
+  auto& tf_static = robot.tf_static;
+  auto& tf = robot.tf;
   ASSERT_TRUE(description.ok() && tf_static.ok() && tf.ok());
   std::string urdf_text;
   std::map<std::string, Tf> fixed, moving;
