@@ -53,7 +53,8 @@ std::string rpy(const Eigen::Matrix3d& r) {
 }  // namespace
 
 std::string ros_name(std::string_view model_name, Side /*side*/) {
-  // One hand today: the names are the model's. A second hand prefixes here ("rh_", "lh_").
+  // The model's names, unprefixed (a one-hand daemon's); with two hands ros_name_of_side and
+  // side_prefixed give each name its side's prefix ("rh_", "lh_").
   return std::string(model_name);
 }
 

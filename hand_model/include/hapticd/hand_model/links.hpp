@@ -87,7 +87,7 @@ std::string urdf(const HandLinks& links, const HandGeometry& geometry, const Joi
                  std::string_view robot_name = "hapticd_hand");
 
 /// The same tree with every link and joint named for one hand of two: ros_name_of_side of its
-/// side ("rh_wrist", "lh_index_mcp_flex"), the names a two-hand daemon's TF, URDF and
+/// side ("rh_wrist", "lh_index_mp_flexion"), the names a two-hand daemon's TF, URDF and
 /// joint_states carry.
 HandLinks side_prefixed(HandLinks links);
 
