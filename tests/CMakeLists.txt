@@ -61,6 +61,9 @@ if(HAPTICD_BUILD_TESTS)
     target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main
       hapticd::tools_common Threads::Threads hapticd_warnings)
     target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+    # nlohmann::json's checks on in every build type (support/json_checked.hpp says why).
+    target_compile_options(${T_NAME} PRIVATE
+      "$<$<COMPILE_LANGUAGE:CXX>:SHELL:-include ${PROJECT_SOURCE_DIR}/tests/support/json_checked.hpp>")
     if(HAPTICD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
       # GCC 12 with -fsanitize at -O1 reports -Wmaybe-uninitialized inside libstdc++'s <regex>
       # (the std::function in _StateT), which several tests use: a known false positive of the

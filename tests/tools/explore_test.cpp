@@ -192,6 +192,7 @@ TEST(Explore, AStrokeAcrossOneFaceOfABoxIsItsCoverageAndNoOtherFacesIsTouched) {
   EXPECT_NEAR(box["first_touch_s"].get<double>(), 0.100, 1e-9);
   const auto& other = j["objects"][1];
   EXPECT_EQ(other["covered_m2"].get<double>(), 0.0);
+  ASSERT_TRUE(other.contains("first_touch_s"));
   EXPECT_TRUE(other["first_touch_s"].is_null());
   EXPECT_EQ(other["contact_time_s"].get<double>(), 0.0);
 
