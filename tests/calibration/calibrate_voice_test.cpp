@@ -88,6 +88,7 @@ class CalibrateVoice : public ::testing::Test {
     std::string out;
     double wall_s = 0.0;
     std::string heard;
+    std::uint64_t glove_gap_ns = 0;  ///< the simulated glove's longest silence while streaming
   };
 
   /// The whole run: a glove on a pty, the person listening to the stand-in, the tool.
@@ -153,6 +154,7 @@ class CalibrateVoice : public ::testing::Test {
     r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
     stop.store(true);
     listener.join();
+    r.glove_gap_ns = server.longest_record_gap_ns();
     server.stop();
     r.heard = read_file(heard_);
     return r;
@@ -163,8 +165,19 @@ class CalibrateVoice : public ::testing::Test {
     EXPECT_EQ(count_of(r.out, "Done."), 7) << r.out;
     EXPECT_EQ(count_of(r.out, "again"), 0) << r.out;
     EXPECT_EQ(count_of(r.out, "Speech"), 0) << r.out;  // no "Speech failed"
-    // The glove session never mistook the tool for a stalled glove.
-    EXPECT_NE(r.out.find(" 0 reconnects, 0 stalls."), std::string::npos) << r.out;
+    // The glove session never mistook the tool for a stalled glove: a stall is allowed only where
+    // the simulated glove itself fell silent for the stall window (cyberglove2-22: 5 periods of
+    // 10 ms; less one period for where in a period the session looks), as a loaded VM can make
+    // its thread (release suite, 2026-12-24: "1 reconnects, 1 stalls" in a run, 0 in reruns).
+    constexpr std::uint64_t kStallWindowNs = 40'000'000;
+    if (r.glove_gap_ns < kStallWindowNs) {
+      EXPECT_NE(r.out.find(" 0 reconnects, 0 stalls."), std::string::npos)
+          << "the glove's longest silence was " << r.glove_gap_ns / 1000 << " us\n"
+          << r.out;
+    } else {
+      std::printf("the simulated glove fell silent for %.1f ms: a stall verdict is the glove's\n",
+                  static_cast<double>(r.glove_gap_ns) * 1e-6);
+    }
     EXPECT_NE(r.out.find("Saved to " + out_path_), std::string::npos) << r.out;
     const calib::Calibration cal = calib::load_calibration(out_path_);
     EXPECT_EQ(cal.sensor_count, 22);

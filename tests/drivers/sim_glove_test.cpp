@@ -156,6 +156,7 @@ TEST(GloveProtocolSim, FaultsGarbageDropsAndStalls) {
   EXPECT_GE(records, 17);
   EXPECT_LE(records, 18);
   EXPECT_GE(p.counters().dropped_frames + p.counters().skipped_bytes / 24, 2u);
+  EXPECT_EQ(g.longest_record_gap_ns(), 10'000'000u) << "streaming at 100 Hz, ticked every ms";
   g.stall_until(t0 + 500'000'000);
   out.clear();
   for (std::uint64_t t = t0 + 200'000'001; t < t0 + 500'000'000; t += 1'000'000)
@@ -165,6 +166,15 @@ TEST(GloveProtocolSim, FaultsGarbageDropsAndStalls) {
   for (std::uint64_t t = t0 + 500'000'000; t < t0 + 600'000'000; t += 1'000'000)
     g.tick(t, out);
   EXPECT_NEAR(static_cast<double>(out.size()) / 24.0, 10.0, 1.0);
+  // The stall is the longest gap: from the last record before it to the first after it.
+  EXPECT_GE(g.longest_record_gap_ns(), 300'000'000u);
+  EXPECT_LE(g.longest_record_gap_ns(), 320'000'000u);
+  // A stream started again starts its gaps afresh: the time it was off is no gap.
+  send(g, {'S'}, t0 + 5'000'000'000);
+  const std::uint64_t before = g.longest_record_gap_ns();
+  for (std::uint64_t t = t0 + 5'000'000'000; t < t0 + 5'100'000'000; t += 1'000'000)
+    g.tick(t, out);
+  EXPECT_EQ(g.longest_record_gap_ns(), before);
 }
 
 TEST(GloveProtocolSim, Cg3SixteenBitRecords) {

@@ -177,6 +177,9 @@ void GloveProtocolSim::emit_record(std::uint8_t header, std::uint64_t now_ns,
   }
   if (n == 0) return;
   ++records_sent_;
+  if (last_record_ns_ != 0 && now_ns > last_record_ns_)
+    longest_gap_ns_ = std::max(longest_gap_ns_, now_ns - last_record_ns_);
+  last_record_ns_ = now_ns;
   emit(out, buf.data(), n, true);
 }
 
@@ -206,6 +209,7 @@ void GloveProtocolSim::tick(std::uint64_t now_ns, std::vector<std::uint8_t>& out
 
 void GloveProtocolSim::start_stream(std::uint64_t now_ns) noexcept {
   streaming_ = true;
+  last_record_ns_ = 0;  // the time a stream was off is no gap in it
   next_ns_ = now_ns + static_cast<std::uint64_t>(1e9 / rate_hz());
   if (raw_ && !raw_->times_s.empty()) {
     // A recording resumes where it was: the next record not yet served goes out one period from

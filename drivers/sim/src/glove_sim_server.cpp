@@ -173,6 +173,11 @@ void SimGloveServer::drop_bytes(std::size_t records) {
   std::lock_guard lk(mu_);
   sim_.drop_bytes(records);
 }
+std::uint64_t SimGloveServer::longest_record_gap_ns() const {
+  std::lock_guard lk(mu_);
+  return sim_.longest_record_gap_ns();
+}
+
 std::uint64_t SimGloveServer::records_sent() const {
   std::lock_guard lk(mu_);
   return sim_.records_sent();

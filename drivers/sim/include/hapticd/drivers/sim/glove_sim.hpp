@@ -72,6 +72,10 @@ class GloveProtocolSim {
   [[nodiscard]] bool filter_on() const noexcept { return filter_; }
   [[nodiscard]] bool status_byte_on() const noexcept { return status_; }
   [[nodiscard]] std::uint64_t records_sent() const noexcept { return records_sent_; }
+  /// The longest time between two records of one stream so far (0 before the second): how long
+  /// the glove itself fell silent, by a stall injected or by its thread not being run, which a
+  /// test tells apart from a host that mistook its own lateness for a stalled glove.
+  [[nodiscard]] std::uint64_t longest_record_gap_ns() const noexcept { return longest_gap_ns_; }
   [[nodiscard]] const GloveSensorModel& model() const noexcept { return model_; }
   /// The true angles of the last record sent (for tests comparing with calibrated output); zeros
   /// when serving a RawRecording (its angles are not known).
@@ -108,6 +112,8 @@ class GloveProtocolSim {
   std::size_t garbage_ = 0;
   std::size_t drop_ = 0;
   std::uint64_t records_sent_ = 0;
+  std::uint64_t last_record_ns_ = 0;  // 0: no record yet in this stream
+  std::uint64_t longest_gap_ns_ = 0;
   hand::SensorAngles last_true_{};
   std::vector<std::string> log_;
 };
@@ -141,6 +147,7 @@ class SimGloveServer {
   void drop_bytes(std::size_t records);
 
   [[nodiscard]] std::uint64_t records_sent() const;
+  [[nodiscard]] std::uint64_t longest_record_gap_ns() const;  ///< GloveProtocolSim's
   [[nodiscard]] double rate_hz() const;
   [[nodiscard]] bool filter_on() const;
   [[nodiscard]] std::vector<std::string> command_log() const;
