@@ -587,6 +587,15 @@ AlternatedResult alternated_rounds(
   return {median(p99_off), median(p99_on), median(process), median(daemon_off), median(daemon_on)};
 }
 
+/// The daemon's scheduling for a recording benchmark's third argument: 0 the sim config's
+/// `realtime.policy=ignore` (SCHED_OTHER, as in CI), 1 `enforce` (the servo at SCHED_FIFO 80 and
+/// memory locked, as a workstation's service runs it; needs CAP_SYS_NICE and CAP_IPC_LOCK, else
+/// the daemon refuses to start and the run says so).
+std::vector<std::string> realtime_settings(std::int64_t fifo) {
+  if (fifo == 0) return {};
+  return {"realtime.policy=enforce"};
+}
+
 /// The counters of an alternated run; `process_cpu` names the measured process's CPU counter.
 void set_counters(benchmark::State& state, const AlternatedResult& res, const char* process_cpu) {
   state.counters["wakeup_p99_off_us"] = res.p99_off_us;
@@ -605,7 +614,8 @@ void BM_RecorderCost(benchmark::State& state) {
   for (auto _ : state) {
     int r = 0;
     const AlternatedResult res = alternated_rounds(
-        static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), {},
+        static_cast<int>(state.range(0)), static_cast<int>(state.range(1)),
+        realtime_settings(state.range(2)),
         [&r](const hapticd::test::TempDir& dir, const std::string& domain) {
           const std::string out = (dir.path() / ("bag" + std::to_string(++r))).string();
           return OnRound{std::make_unique<hapticd::test::ChildProcess>(
@@ -619,7 +629,11 @@ void BM_RecorderCost(benchmark::State& state) {
     set_counters(state, res, "recorder_cpu_pct");
   }
 }
-BENCHMARK(BM_RecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_RecorderCost)
+    ->Args({10, 3, 0})
+    ->Args({10, 3, 1})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 // The daemon recording itself ([record], every topic): daemons with and without it, alternated
 // in the same run (`state.range(1)` rounds of each, `state.range(0)` s measured after 3 s of
@@ -637,8 +651,10 @@ void BM_SelfRecorderCost(benchmark::State& state) {
       const bool on = r % 2 == 1;
       const std::string sessions =
           (sessions_dir.path() / ("sessions" + std::to_string(r))).string();
-      SimDaemon sim(
-          {std::string("record.enabled=") + (on ? "true" : "false"), "record.folder=" + sessions});
+      std::vector<std::string> extra = realtime_settings(state.range(2));
+      extra.push_back(std::string("record.enabled=") + (on ? "true" : "false"));
+      extra.push_back("record.folder=" + sessions);
+      SimDaemon sim(extra);
       (void)sim.reader.take([](const dds::LoopDiagnosticsMsg&, const dds_sample_info_t&) {});
       const double d0 = cpu_ticks(sim.daemon->pid());
       const auto t0 = std::chrono::steady_clock::now();
@@ -662,7 +678,11 @@ void BM_SelfRecorderCost(benchmark::State& state) {
     state.counters["recording_cpu_pct"] = median(cpu_on) - median(cpu_off);
   }
 }
-BENCHMARK(BM_SelfRecorderCost)->Args({10, 3})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_SelfRecorderCost)
+    ->Args({10, 3, 0})
+    ->Args({10, 3, 1})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 /// A browser that reads everything hapticd-view sends and throws it away: the WebSocket opening
 /// handshake on a TCP socket, then reads until the server closes (no frame parsing needed: the
