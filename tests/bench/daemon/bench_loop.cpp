@@ -590,9 +590,11 @@ AlternatedResult alternated_rounds(
 /// The daemon's scheduling for a recording benchmark's third argument: 0 the sim config's
 /// `realtime.policy=ignore` (SCHED_OTHER, as in CI), 1 `enforce` (the servo at SCHED_FIFO 80 and
 /// memory locked, as a workstation's service runs it; needs CAP_SYS_NICE and CAP_IPC_LOCK, else
-/// the daemon refuses to start and the run says so).
+/// the daemon refuses to start and the run says so), 2 the same without memory locking (to tell
+/// whether mlockall's locking of the recorder's new pages is what the servo's tail pays).
 std::vector<std::string> realtime_settings(std::int64_t fifo) {
   if (fifo == 0) return {};
+  if (fifo == 2) return {"realtime.policy=enforce", "realtime.lock_memory=false"};
   return {"realtime.policy=enforce"};
 }
 
@@ -681,6 +683,7 @@ void BM_SelfRecorderCost(benchmark::State& state) {
 BENCHMARK(BM_SelfRecorderCost)
     ->Args({10, 3, 0})
     ->Args({10, 3, 1})
+    ->Args({10, 3, 2})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 
