@@ -8,9 +8,10 @@
 #include <cstdio>
 #include <cstdlib>
 
-#define JSON_ASSERT(x)                                                                        \
-  ((x) ? static_cast<void>(0)                                                                 \
-       : (std::fprintf(stderr, "%s:%d: nlohmann::json check failed: %s (a const json read by " \
-                               "operator[] at a key it does not have?)\n",                     \
-                       __FILE__, __LINE__, #x),                                               \
+#define JSON_ASSERT(x)                                                                 \
+  ((x) ? static_cast<void>(0)                                                          \
+       : (std::fprintf(stderr,                                                         \
+                       "%s:%d: nlohmann::json check failed: %s (a const json read by " \
+                       "operator[] at a key it does not have?)\n",                     \
+                       __FILE__, __LINE__, #x),                                        \
           std::abort()))
