@@ -1,29 +1,27 @@
 #include "hapticd/calibration/capture.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
+#include "hapticd/common/names.hpp"
+
 namespace hapticd::calib {
 namespace {
 constexpr double kNsPerS = 1e9;
-}
+
+// Index-ordered like CaptureStatus; literals, so .data() is NUL-terminated.
+constexpr std::array<std::string_view, 5> kCaptureStatusNames = {
+    "settling", "capturing", "done", "moved", "not settled",
+};
+static_assert(kCaptureStatusNames.size() ==
+              static_cast<std::size_t>(CaptureStatus::kNotSettled) + 1);
+}  // namespace
 
 const char* capture_status_name(CaptureStatus s) noexcept {
-  switch (s) {
-    case CaptureStatus::kSettling:
-      return "settling";
-    case CaptureStatus::kCapturing:
-      return "capturing";
-    case CaptureStatus::kDone:
-      return "done";
-    case CaptureStatus::kMoved:
-      return "moved";
-    case CaptureStatus::kNotSettled:
-      return "not settled";
-  }
-  return "unknown";
+  return common::name_at(kCaptureStatusNames, s).data();
 }
 
 PoseCapture::PoseCapture(const CaptureSettings& settings, int sensor_count)

@@ -5,24 +5,23 @@
 #include <BulletCollision/CollisionShapes/btOptimizedBvh.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
 
+#include <array>
 #include <cmath>
 #include <string>
 #include <utility>
 
+#include "hapticd/common/names.hpp"
 #include "touch_world_impl.hpp"
 
 namespace hapticd::collision {
 
+namespace {
+constexpr std::array<std::string_view, 3> kTouchStatusNames = {"ok", "bad_input", "slide_limit"};
+static_assert(kTouchStatusNames.size() == static_cast<std::size_t>(TouchStatus::kSlideLimit) + 1);
+}  // namespace
+
 std::string_view touch_status_name(TouchStatus s) noexcept {
-  switch (s) {
-    case TouchStatus::kOk:
-      return "ok";
-    case TouchStatus::kBadInput:
-      return "bad_input";
-    case TouchStatus::kSlideLimit:
-      return "slide_limit";
-  }
-  return "unknown";
+  return common::name_at(kTouchStatusNames, s);
 }
 
 namespace {

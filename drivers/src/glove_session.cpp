@@ -1,10 +1,13 @@
 #include "hapticd/drivers/glove_session.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <ctime>
 #include <mutex>
+
+#include "hapticd/common/names.hpp"
 
 namespace hapticd::drivers {
 
@@ -22,20 +25,15 @@ std::optional<hand::Side> glove_side(const GloveInfo& info) noexcept {
   return info.right_hand == 1 ? hand::Side::kRight : hand::Side::kLeft;
 }
 
+namespace {
+constexpr std::array<std::string_view, 5> kSessionStateNames = {
+    "idle", "connecting", "streaming", "reconnecting", "stopped",
+};
+static_assert(kSessionStateNames.size() == static_cast<std::size_t>(SessionState::kStopped) + 1);
+}  // namespace
+
 std::string_view session_state_name(SessionState s) noexcept {
-  switch (s) {
-    case SessionState::kIdle:
-      return "idle";
-    case SessionState::kConnecting:
-      return "connecting";
-    case SessionState::kStreaming:
-      return "streaming";
-    case SessionState::kReconnecting:
-      return "reconnecting";
-    case SessionState::kStopped:
-      return "stopped";
-  }
-  return "unknown";
+  return common::name_at(kSessionStateNames, s);
 }
 
 GloveSessionConfig session_config_from(const GloveProfile& p) {

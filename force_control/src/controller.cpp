@@ -1,10 +1,12 @@
 #include "hapticd/force_control/controller.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
 
+#include "hapticd/common/names.hpp"
 #include "hapticd/force_control/fault_bounds.hpp"
 
 namespace hapticd::force {
@@ -42,52 +44,28 @@ std::uint32_t ticks_for(double seconds, double rate_hz) noexcept {
 
 }  // namespace
 
+namespace {
+// Index-ordered like State and FaultReason (both numbered from 0). Every name is a string
+// literal, so .data() below is NUL-terminated, as the const char* these return promises.
+constexpr std::array<std::string_view, 7> kStateNames = {
+    "disabled", "arming", "ramping_in", "active", "stopping", "fault_stopping", "faulted",
+};
+static_assert(kStateNames.size() == static_cast<std::size_t>(State::kFaulted) + 1);
+
+constexpr std::array<std::string_view, 11> kFaultNames = {
+    "none",           "non_finite_input",   "input_out_of_range",  "stale_input",
+    "overrun_streak", "wrist_device_error", "finger_device_error", "output_check_failed",
+    "external",       "glove_error",        "stale_wrist",
+};
+static_assert(kFaultNames.size() == static_cast<std::size_t>(FaultReason::kStaleWrist) + 1);
+}  // namespace
+
 const char* state_name(State s) noexcept {
-  switch (s) {
-    case State::kDisabled:
-      return "disabled";
-    case State::kArming:
-      return "arming";
-    case State::kRampingIn:
-      return "ramping_in";
-    case State::kActive:
-      return "active";
-    case State::kStopping:
-      return "stopping";
-    case State::kFaultStopping:
-      return "fault_stopping";
-    case State::kFaulted:
-      return "faulted";
-  }
-  return "unknown";
+  return common::name_at(kStateNames, s).data();
 }
 
 const char* fault_name(FaultReason f) noexcept {
-  switch (f) {
-    case FaultReason::kNone:
-      return "none";
-    case FaultReason::kNonFiniteInput:
-      return "non_finite_input";
-    case FaultReason::kInputOutOfRange:
-      return "input_out_of_range";
-    case FaultReason::kStaleInput:
-      return "stale_input";
-    case FaultReason::kOverrunStreak:
-      return "overrun_streak";
-    case FaultReason::kWristDeviceError:
-      return "wrist_device_error";
-    case FaultReason::kFingerDeviceError:
-      return "finger_device_error";
-    case FaultReason::kOutputCheckFailed:
-      return "output_check_failed";
-    case FaultReason::kExternal:
-      return "external";
-    case FaultReason::kGloveError:
-      return "glove_error";
-    case FaultReason::kStaleWrist:
-      return "stale_wrist";
-  }
-  return "unknown";
+  return common::name_at(kFaultNames, f).data();
 }
 
 bool within_limits(const ForceCommand& cmd, const Limits& limits) noexcept {

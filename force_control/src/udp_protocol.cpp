@@ -1,8 +1,10 @@
 #include "hapticd/force_control/udp_protocol.hpp"
 
+#include <array>
 #include <bit>
 #include <cmath>
 
+#include "hapticd/common/names.hpp"
 #include "hapticd/common/text.hpp"
 
 namespace hapticd::force::udp {
@@ -128,28 +130,17 @@ bool get_terms(In& in, Terms& b, Reject& why) noexcept {
 
 }  // namespace
 
+namespace {
+// Index-ordered like Reject; kCount has no name and reads as "?", as any value past it.
+constexpr std::array<std::string_view, kRejectCount> kRejectNames = {
+    "wrong size",    "bad magic",           "other protocol version", "unexpected type",
+    "other session", "sequence going back", "NaN or infinity",        "value out of range",
+};
+static_assert(!kRejectNames.back().empty(), "a Reject without a name");
+}  // namespace
+
 std::string_view reject_name(Reject r) noexcept {
-  switch (r) {
-    case Reject::kSize:
-      return "wrong size";
-    case Reject::kMagic:
-      return "bad magic";
-    case Reject::kVersion:
-      return "other protocol version";
-    case Reject::kType:
-      return "unexpected type";
-    case Reject::kSession:
-      return "other session";
-    case Reject::kSequence:
-      return "sequence going back";
-    case Reject::kNonFinite:
-      return "NaN or infinity";
-    case Reject::kRange:
-      return "value out of range";
-    case Reject::kCount:
-      break;
-  }
-  return "?";
+  return common::name_at(kRejectNames, r, "?");
 }
 
 std::size_t packet_size(Type t) noexcept {

@@ -9,6 +9,7 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "hapticd/common/names.hpp"
 #include "hapticd/hand_model/constraints.hpp"
 
 namespace hapticd::hand {
@@ -448,18 +449,19 @@ void Projector::project(const SensorAngles& in, SensorAngles& out,
   out = y;
 }
 
+namespace {
+constexpr std::array<std::string_view, 4> kProjectionStatusNames = {
+    "ok",
+    "non-finite input",
+    "input out of range",
+    "solver failed",
+};
+static_assert(kProjectionStatusNames.size() ==
+              static_cast<std::size_t>(ProjectionStatus::kSolverFailed) + 1);
+}  // namespace
+
 std::string_view to_string(ProjectionStatus s) noexcept {
-  switch (s) {
-    case ProjectionStatus::kOk:
-      return "ok";
-    case ProjectionStatus::kNonFiniteInput:
-      return "non-finite input";
-    case ProjectionStatus::kInputOutOfRange:
-      return "input out of range";
-    case ProjectionStatus::kSolverFailed:
-      return "solver failed";
-  }
-  return "unknown";
+  return common::name_at(kProjectionStatusNames, s);
 }
 
 }  // namespace hapticd::hand
