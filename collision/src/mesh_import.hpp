@@ -2,6 +2,7 @@
 // hapticd-mesh-import in a child process), the checks both share, and the helper's reply format.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -9,6 +10,7 @@
 #include <string_view>
 
 #include "hapticd/collision/scene.hpp"
+#include "hapticd/common/names.hpp"
 
 namespace hapticd::collision::detail {
 
@@ -30,25 +32,13 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
 
 /// Scene-file names of the units ("m", "cm", "mm", "in") and back: the scene parser reads them,
 /// the helper's command line carries them.
+inline constexpr std::array<std::string_view, 4> kUnitNames = {"m", "cm", "mm", "in"};
+static_assert(kUnitNames.size() == static_cast<std::size_t>(LengthUnit::kInch) + 1);
 constexpr std::string_view units_name(LengthUnit u) noexcept {
-  switch (u) {
-    case LengthUnit::kMetre:
-      return "m";
-    case LengthUnit::kCentimetre:
-      return "cm";
-    case LengthUnit::kMillimetre:
-      return "mm";
-    case LengthUnit::kInch:
-      return "in";
-  }
-  return "m";
+  return common::name_at(kUnitNames, u, "m");
 }
 constexpr std::optional<LengthUnit> units_from_name(std::string_view name) noexcept {
-  for (auto u :
-       {LengthUnit::kMetre, LengthUnit::kCentimetre, LengthUnit::kMillimetre, LengthUnit::kInch}) {
-    if (units_name(u) == name) return u;
-  }
-  return std::nullopt;
+  return common::from_name_at<LengthUnit>(kUnitNames, name);
 }
 
 // ---- hapticd-mesh-import's reply on stdout (native byte order: parent and child are one host)

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include <stdexcept>
 
 #include "daemon_impl.hpp"
+#include "hapticd/common/names.hpp"
 #include "log.hpp"
 
 namespace hapticd::daemon::detail {
@@ -38,20 +40,13 @@ void write_file_atomically(const std::string& path, const std::string& text) {
   }
 }
 
+// Index-ordered like DeviceHealth; literals, so .data() is NUL-terminated.
+constexpr std::array<std::string_view, 4> kHealthNames = {"absent", "connecting", "ok", "error"};
+static_assert(kHealthNames.size() == static_cast<std::size_t>(DeviceHealth::kError) + 1);
 }  // namespace
 
 const char* health_name(DeviceHealth h) {
-  switch (h) {
-    case DeviceHealth::kAbsent:
-      return "absent";
-    case DeviceHealth::kConnecting:
-      return "connecting";
-    case DeviceHealth::kOk:
-      return "ok";
-    case DeviceHealth::kError:
-      return "error";
-  }
-  return "?";
+  return common::name_at(kHealthNames, h, "?").data();
 }
 
 void Daemon::publish_status(const char* state) {

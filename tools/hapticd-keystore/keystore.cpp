@@ -290,16 +290,12 @@ Protection parse_protection(std::string_view name) {
                       "': unknown (encrypt, sign or none)");
 }
 
+// Index-ordered like Protection (encrypt, sign, none): the names the governance document uses.
+constexpr std::array<std::string_view, 3> kProtectionNames = {"ENCRYPT", "SIGN", "NONE"};
+static_assert(kProtectionNames.size() == static_cast<std::size_t>(Protection::none) + 1);
+
 std::string_view protection_name(Protection p) {
-  switch (p) {
-    case Protection::encrypt:
-      return "ENCRYPT";
-    case Protection::sign:
-      return "SIGN";
-    case Protection::none:
-      return "NONE";
-  }
-  return "?";
+  return common::name_at(kProtectionNames, p, "?");
 }
 
 std::string governance_xml(const CreateOptions& options) {
