@@ -25,11 +25,15 @@ if(HAPTICD_BUILD_TESTS)
   target_include_directories(hapticd_test_netns INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_link_libraries(hapticd_test_netns INTERFACE hapticd::tools_common)
 
-  # hapticd_add_test(NAME name SOURCES ... LIBS ... [LABELS label] [TIMEOUT seconds])
-  # Builds one GoogleTest binary and registers each of its tests with ctest.
+  # hapticd_add_test(NAME name SOURCES ... LIBS ... [LABELS label] [TIMEOUT seconds]
+  #                  [INCLUDES dir...] [DEFINITIONS def...] [DEPENDS target...])
+  # Builds one GoogleTest binary and registers each of its tests with ctest. INCLUDES adds private
+  # include folders (e.g. daemon/src for a test of the daemon's internals), DEFINITIONS private
+  # compile definitions, DEPENDS the targets (tools, plug-ins) the test runs, built before it.
   # Tests find shipped data through HAPTICD_CONFIG_DIR and built tools through HAPTICD_BIN_DIR.
   function(hapticd_add_test)
-    cmake_parse_arguments(T "" "NAME;TIMEOUT;LABELS" "SOURCES;LIBS" ${ARGN})
+    cmake_parse_arguments(T "" "NAME;TIMEOUT;LABELS" "SOURCES;LIBS;INCLUDES;DEFINITIONS;DEPENDS"
+      ${ARGN})
     if(T_UNPARSED_ARGUMENTS)
       message(FATAL_ERROR "hapticd_add_test(${T_NAME}): unexpected '${T_UNPARSED_ARGUMENTS}' "
         "(LABELS takes one label: unit, threads, dds, integration, soak or tool)")
@@ -60,7 +64,11 @@ if(HAPTICD_BUILD_TESTS)
     # support/test_domain.hpp claims DDS domains through its DomainClaim.
     target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main
       hapticd::tools_common Threads::Threads hapticd_warnings)
-    target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+    target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support ${T_INCLUDES})
+    target_compile_definitions(${T_NAME} PRIVATE ${T_DEFINITIONS})
+    if(T_DEPENDS)
+      add_dependencies(${T_NAME} ${T_DEPENDS})
+    endif()
     if(HAPTICD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
       # GCC 12 with -fsanitize at -O1 reports -Wmaybe-uninitialized inside libstdc++'s <regex>
       # (the std::function in _StateT), which several tests use: a known false positive of the

@@ -1,10 +1,14 @@
 # Google Benchmarks: one folder per module. Never run by ctest as timed tests; tools/bench runs them.
 find_package(benchmark REQUIRED)
 
-# hapticd_add_bench(NAME name SOURCES ... LIBS ...)
+# hapticd_add_bench(NAME name SOURCES ... LIBS ... [INCLUDES dir...] [DEPENDS target...])
 function(hapticd_add_bench)
-  cmake_parse_arguments(B "" "NAME" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(B "" "NAME" "SOURCES;LIBS;INCLUDES;DEPENDS" ${ARGN})
   add_executable(${B_NAME} ${B_SOURCES})
+  target_include_directories(${B_NAME} PRIVATE ${B_INCLUDES})
+  if(B_DEPENDS)
+    add_dependencies(${B_NAME} ${B_DEPENDS})
+  endif()
   target_link_libraries(${B_NAME} PRIVATE ${B_LIBS} benchmark::benchmark Threads::Threads
     hapticd_warnings)
   target_compile_definitions(${B_NAME} PRIVATE
