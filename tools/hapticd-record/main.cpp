@@ -129,16 +129,11 @@ int main(int argc, char** argv) {
   app.add_option("--topics", topics, "topics to record, comma-separated")->delimiter(',');
   app.add_option("-d,--duration", duration, "stop after S seconds (default: until a signal)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
-      ->check(CLI::Range(0, 232));
+  add_domain_option(app, domain);
   hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/recorder"};
   hapticd::tools::add_dds_security_options(app, security);
   if (auto rc = parse_args(app, argc, argv)) return *rc;
   install_stop_signals();
-  try {
-    return run(out, topics, duration, domain, security);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "hapticd-record: %s\n", e.what());
-    return 1;
-  }
+  return run_or_report("hapticd-record",
+                       [&] { return run(out, topics, duration, domain, security); });
 }

@@ -251,17 +251,12 @@ int main(int argc, char** argv) {
   app.add_flag("-l,--loop", loop, "play the bag again and again until a signal");
   app.add_option("--wait", wait, "first wait up to S seconds for a subscriber to match")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
-      ->check(CLI::Range(0, 232));
+  add_domain_option(app, domain);
   // A replay publishes what the daemon published: it needs an enclave with the daemon role.
   hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/daemon"};
   hapticd::tools::add_dds_security_options(app, security);
   if (auto rc = parse_args(app, argc, argv)) return *rc;
   install_stop_signals();
-  try {
-    return run(dir, rate, start, loop, wait, domain, security);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "hapticd-replay: %s\n", e.what());
-    return 1;
-  }
+  return run_or_report("hapticd-replay",
+                       [&] { return run(dir, rate, start, loop, wait, domain, security); });
 }

@@ -3,6 +3,9 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
+#include <cstdio>
+#include <exception>
 #include <optional>
 
 namespace hapticd::tools {
@@ -18,6 +21,25 @@ inline constexpr int kExitUsage = 2;
     return app.exit(e) == 0 ? 0 : kExitUsage;
   }
   return std::nullopt;
+}
+
+/// The --domain option of the DDS tools: a DDS domain id, 0 to 232; unset, domain 0.
+inline CLI::Option* add_domain_option(CLI::App& app, std::optional<std::uint32_t>& domain) {
+  return app
+      .add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
+      ->check(CLI::Range(0, 232));
+}
+
+/// Runs a tool's body after its arguments are parsed: the status it returns, or, when it throws,
+/// 1 with "<tool>: <what>" on stderr.
+template <class Body>
+int run_or_report(const char* tool, Body&& body) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", tool, e.what());
+    return 1;
+  }
 }
 
 }  // namespace hapticd::tools
