@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -111,16 +112,28 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
   return status;
 }
 
+/// --help's text, its topic list read from the bag's table (each by its name below /hapticd/),
+/// so a topic added there is listed here too.
+std::string about() {
+  std::string text =
+      "hapticd-record: records hapticd's DDS topics into a rosbag2 bag (metadata.yaml + sqlite3), "
+      "each message as its CDR bytes, until SIGINT/SIGTERM or --duration.\nTopics (default all):";
+  constexpr std::string_view kPrefix = "/hapticd/";
+  for (const auto& t : bag::all_topics()) {
+    std::string_view name = t.bag_name;
+    if (name.starts_with(kPrefix)) name.remove_prefix(kPrefix.size());
+    text += ' ';
+    text += name;
+  }
+  return text + " (or their DDS or ROS names)";
+}
+
 }  // namespace
 }  // namespace hapticd::tools
 
 int main(int argc, char** argv) {
   using namespace hapticd::tools;
-  CLI::App app{
-      "hapticd-record: records hapticd's DDS topics into a rosbag2 bag (metadata.yaml + sqlite3), "
-      "each message as its CDR bytes, until SIGINT/SIGTERM or --duration.\nTopics (default all): "
-      "glove_raw hand_state force_command contacts diagnostics status command/request "
-      "command/reply joint_states wrist_pose wrist_wrench (or their DDS or ROS names)"};
+  CLI::App app{about()};
   std::string out;
   std::vector<std::string> topics;
   double duration = 0;
