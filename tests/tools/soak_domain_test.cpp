@@ -32,15 +32,27 @@ dds::Participant participant(std::uint32_t domain) {
   return dds::Participant(pc);
 }
 
-TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
-  // Publish only on a soak domain claimed first, so that a soak running beside this test (the
-  // ctest -j suite runs soak_test at the same time) never reads these fake samples; the claim is
-  // given up just before the choice, which must then see the traffic itself.
-  hapticd::tools::DomainClaim mine =
-      hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
-  ASSERT_TRUE(mine.held()) << "every soak domain is held";
+/// The first soak domain nobody holds, claimed. The passed-over tests publish only on such a
+/// domain, so that a soak running beside them (the ctest -j suite runs soak_test at the same time)
+/// never reads their fake samples; they give the claim up just before the choice, which must then
+/// see the traffic itself.
+hapticd::tools::DomainClaim claim_soak_domain() {
+  return hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
+}
+
+/// Gives `mine` up and checks that the choice beside it passes it over for another soak domain.
+void expect_passed_over(hapticd::tools::DomainClaim& mine, const char* what) {
   const std::uint32_t busy = mine.id();
-  auto p = participant(busy);
+  mine.release();
+  const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
+  EXPECT_NE(d, busy) << "chose the domain " << what;
+  EXPECT_TRUE(in_soak_range(d)) << d;
+}
+
+TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
+  hapticd::tools::DomainClaim mine = claim_soak_domain();
+  ASSERT_TRUE(mine.held()) << "every soak domain is held";
+  auto p = participant(mine.id());
   const auto topic = dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic);
   dds::Writer<dds::DaemonStatusMsg> w(p, topic, dds::qos::latched());
   std::string state = "running", version = "test", empty;
@@ -54,21 +66,13 @@ TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
   m.glove_version = empty.data();
   m.announcement = empty.data();
   ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
-  mine.release();
-  const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
-  EXPECT_NE(d, busy) << "chose the domain a daemon's status is latched on";
-  EXPECT_TRUE(in_soak_range(d)) << d;
+  expect_passed_over(mine, "a daemon's status is latched on");
 }
 
 TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
-  // Publish only on a soak domain claimed first, so that a soak running beside this test (the
-  // ctest -j suite runs soak_test at the same time) never reads these fake samples; the claim is
-  // given up just before the choice, which must then see the traffic itself.
-  hapticd::tools::DomainClaim mine =
-      hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
+  hapticd::tools::DomainClaim mine = claim_soak_domain();
   ASSERT_TRUE(mine.held()) << "every soak domain is held";
-  const std::uint32_t busy = mine.id();
-  auto p = participant(busy);
+  auto p = participant(mine.id());
   const auto topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
   dds::Writer<dds::HandStateMsg> w(p, topic, dds::qos::state());
   std::atomic<bool> stop{false};
@@ -80,12 +84,9 @@ TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
       std::this_thread::sleep_for(5ms);
     }
   });
-  mine.release();
-  const std::uint32_t d = soak::unused_domain(busy, kLoopback).id();
+  expect_passed_over(mine, "a daemon streams hand states on");
   stop.store(true);
   pub.join();
-  EXPECT_NE(d, busy) << "chose the domain a daemon streams hand states on";
-  EXPECT_TRUE(in_soak_range(d)) << d;
 }
 
 TEST(SoakDomain, ADomainClaimedByAnotherSoakIsPassedOverBeforeItsDaemonPublishes) {
@@ -93,8 +94,7 @@ TEST(SoakDomain, ADomainClaimedByAnotherSoakIsPassedOverBeforeItsDaemonPublishes
   // taken (the 1-hour soak of 2026-12-17 read a test soak's uncalibrated start-up states so).
   // "Another soak": a claim on the first soak domain nobody holds (a soak running beside this
   // test, say the 1-hour one, holds one already).
-  hapticd::tools::DomainClaim other =
-      hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
+  hapticd::tools::DomainClaim other = claim_soak_domain();
   ASSERT_TRUE(other.held()) << "every soak domain is held";
   const std::uint32_t first = other.id();
   const hapticd::tools::DomainClaim mine = soak::unused_domain(first, kLoopback);
