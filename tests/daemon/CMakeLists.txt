@@ -1,20 +1,18 @@
-# hapticd_daemon_test(STEM [LIBS lib...] ARGS...): the test daemon_STEM_test of STEM_test.cpp,
-# which tests the daemon's internals: linked to hapticd::daemon and LIBS, daemon/src on its
-# include path; the other ARGS (LABELS, TIMEOUT, DEPENDS) as for hapticd_add_test.
+# hapticd_daemon_test(STEM ARGS...): the test daemon_STEM_test of STEM_test.cpp, a test of the
+# daemon's internals (daemon/src on its include path); ARGS (LIBS, LABELS, TIMEOUT, DEPENDS) as
+# for hapticd_add_test.
 function(hapticd_daemon_test stem)
-  cmake_parse_arguments(D "" "" "LIBS" ${ARGN})
   hapticd_add_test(NAME daemon_${stem}_test SOURCES ${stem}_test.cpp
-    LIBS hapticd::daemon ${D_LIBS} INCLUDES ${PROJECT_SOURCE_DIR}/daemon/src
-    ${D_UNPARSED_ARGUMENTS})
+    INCLUDES ${PROJECT_SOURCE_DIR}/daemon/src ${ARGN})
 endfunction()
 
 hapticd_add_test(NAME daemon_config_test
   SOURCES config_test.cpp
   LIBS hapticd::daemon)
 
-hapticd_daemon_test(loop LABELS threads)
+hapticd_daemon_test(loop LIBS hapticd::daemon LABELS threads)
 
-hapticd_daemon_test(servo LIBS hapticd::test_support LABELS threads)
+hapticd_daemon_test(servo LIBS hapticd::daemon hapticd::test_support LABELS threads)
 
 # Runs the hapticd executable.
 hapticd_add_test(NAME daemon_process_test
@@ -24,7 +22,7 @@ hapticd_add_test(NAME daemon_process_test
   TIMEOUT 120
   DEPENDS hapticd hapticd-ctl)
 
-hapticd_daemon_test(acquisition LIBS hapticd::drivers_sim LABELS threads)
+hapticd_daemon_test(acquisition LIBS hapticd::daemon hapticd::drivers_sim LABELS threads)
 
 hapticd_add_test(NAME daemon_service_test
   SOURCES service_test.cpp
@@ -33,25 +31,25 @@ hapticd_add_test(NAME daemon_service_test
 
 add_subdirectory(dds)
 
-hapticd_daemon_test(dds_bridge)
+hapticd_daemon_test(dds_bridge LIBS hapticd::daemon)
 
 # The stage adapters of daemon/src/modules.cpp built from a configuration, without the servo.
-hapticd_daemon_test(modules LIBS hapticd::test_support)
+hapticd_daemon_test(modules LIBS hapticd::daemon hapticd::test_support)
 
 # The servo tick with the force stage build_modules() makes, on fakes and a clock of the test's
 # own: every check of config/force_control.ini fires, bounded from the last good sample.
-hapticd_daemon_test(force_safety LIBS hapticd::test_support LABELS threads)
+hapticd_daemon_test(force_safety LIBS hapticd::daemon hapticd::test_support LABELS threads)
 
 # The reload's table of restart-only settings (daemon/src/reload.cpp).
-hapticd_daemon_test(reload)
+hapticd_daemon_test(reload LIBS hapticd::daemon)
 
 # hapticd/scene's content: display budget and decimation, ids, poses, materials.
-hapticd_daemon_test(scene_view)
+hapticd_daemon_test(scene_view LIBS hapticd::daemon)
 # Level of detail and scale switches while touching, through the servo tick with the real touch
 # and force stages: the proxy stays outside, the force follows its rate limits.
-hapticd_daemon_test(view_switch LIBS hapticd::test_support)
+hapticd_daemon_test(view_switch LIBS hapticd::daemon hapticd::test_support)
 # The daemon's calibration loader on files hapticd-calibrate import wrote, and on foreign files.
-hapticd_daemon_test(calibration_import LIBS hapticd::test_support
+hapticd_daemon_test(calibration_import LIBS hapticd::daemon hapticd::test_support
   LABELS tool
   DEPENDS hapticd-calibrate)
 # The force-device plug-in loader (daemon/src/force_plugin.cpp) on the sim plug-in and on small
@@ -66,16 +64,18 @@ hapticd_add_force_plugin(NAME test-null-write SOURCES plugins/test_plugin.c
   DEFINITIONS TP_NULL_WRITE)
 set(_test_plugin_targets hapticd-force-test-good hapticd-force-test-wrong-version
   hapticd-force-test-refuses hapticd-force-test-no-entry hapticd-force-test-null-write)
-hapticd_daemon_test(force_plugin LIBS hapticd::test_support ${CMAKE_DL_LIBS}
+hapticd_daemon_test(force_plugin LIBS hapticd::daemon hapticd::test_support ${CMAKE_DL_LIBS}
   DEPENDS ${_test_plugin_targets})
 # The udp force-device plug-in and hapticd-force-bridge on loopback (docs/FORCE_DEVICES.md).
-hapticd_daemon_test(force_udp LIBS hapticd::force_control hapticd::test_support ${CMAKE_DL_LIBS}
+hapticd_daemon_test(force_udp
+  LIBS hapticd::daemon hapticd::force_control hapticd::test_support ${CMAKE_DL_LIBS}
   LABELS threads TIMEOUT 300
   DEPENDS hapticd-force-udp hapticd-force-sim hapticd-force-bridge)
 # The same across two network namespaces joined by a veth, with netem (tests/support/netns.hpp;
 # skipped with the reason where namespaces or sch_netem are unavailable).
 hapticd_daemon_test(force_udp_netns
-  LIBS hapticd::force_control hapticd::test_support hapticd::test_netns ${CMAKE_DL_LIBS}
+  LIBS hapticd::daemon hapticd::force_control hapticd::test_support hapticd::test_netns
+    ${CMAKE_DL_LIBS}
   LABELS integration TIMEOUT 300
   DEPENDS hapticd-force-udp hapticd-force-sim hapticd-force-bridge)
 # The vht plug-in (force_control/plugins/vht_plugin.cpp) built against a clean-room stand-in of
@@ -86,10 +86,11 @@ target_include_directories(vht_standin PUBLIC vht_standin/include)
 set_target_properties(vht_standin PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
 target_link_libraries(vht_standin PRIVATE hapticd_warnings)
 hapticd_add_vht_plugin(NAME vht-standin HEADERS vht_standin/vht.hpp LIBS vht_standin)
-hapticd_daemon_test(vht_plugin LIBS hapticd::test_support vht_standin ${CMAKE_DL_LIBS}
+hapticd_daemon_test(vht_plugin
+  LIBS hapticd::daemon hapticd::test_support vht_standin ${CMAKE_DL_LIBS}
   LABELS threads TIMEOUT 300
   DEPENDS hapticd-force-vht-standin)
 
 # The daemon's own [record] (daemon/src/recording.cpp) on a participant of the test's own: its
 # size limits hold within one sample when one pass takes thousands of queued samples.
-hapticd_daemon_test(recording LABELS dds)
+hapticd_daemon_test(recording LIBS hapticd::daemon LABELS dds)

@@ -1,70 +1,51 @@
 # Whole-daemon tests: hapticd as a process on simulated devices, checked over DDS (loopback).
-hapticd_add_test(NAME integration_daemon_sim_test
-  SOURCES daemon_sim_test.cpp
-  LIBS nlohmann_json::nlohmann_json hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim
-    hapticd::calibration hapticd::hand_model
-  LABELS integration
-  TIMEOUT 120)
-target_compile_definitions(integration_daemon_sim_test PRIVATE HAPTICD_VERSION="${PROJECT_VERSION}")
-add_dependencies(integration_daemon_sim_test hapticd hapticd-mesh-import)
+# hapticd_integration_test(STEM TIMEOUT s [LIBS ...] [INCLUDES ...] [DEFINITIONS ...]
+#                          [DEPENDS ...]): the test integration_STEM_test of STEM_test.cpp,
+# labelled integration, linked to what a test of the daemon on simulated devices over DDS needs
+# (daemon_dds, drivers_sim, calibration, hand_model) after LIBS; the rest as for hapticd_add_test.
+function(hapticd_integration_test stem)
+  cmake_parse_arguments(I "" "TIMEOUT" "LIBS;INCLUDES;DEFINITIONS;DEPENDS" ${ARGN})
+  hapticd_add_test(NAME integration_${stem}_test SOURCES ${stem}_test.cpp LABELS integration
+    LIBS ${I_LIBS} hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
+      hapticd::hand_model
+    TIMEOUT ${I_TIMEOUT} INCLUDES ${I_INCLUDES} DEFINITIONS ${I_DEFINITIONS} DEPENDS ${I_DEPENDS}
+    ${I_UNPARSED_ARGUMENTS})
+endfunction()
+
+hapticd_integration_test(daemon_sim TIMEOUT 120 LIBS nlohmann_json::nlohmann_json hapticd::daemon
+  DEPENDS hapticd hapticd-mesh-import
+  DEFINITIONS HAPTICD_VERSION="${PROJECT_VERSION}")
 
 # hapticd-calibrate --daemon against hapticd on the simulated glove: a compliant user following
 # the prompts, the hand-off, a refused file, the daemon killed mid-capture, no daemon.
-hapticd_add_test(NAME integration_calibrate_daemon_test
-  SOURCES calibrate_daemon_test.cpp
-  LIBS nlohmann_json::nlohmann_json hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
-    hapticd::hand_model
-  LABELS integration
-  TIMEOUT 240)
-add_dependencies(integration_calibrate_daemon_test hapticd hapticd-calibrate)
+hapticd_integration_test(calibrate_daemon TIMEOUT 240 LIBS nlohmann_json::nlohmann_json
+  DEPENDS hapticd hapticd-calibrate)
 
-hapticd_add_test(NAME integration_daemon_forces_test
-  SOURCES daemon_forces_test.cpp
-  LIBS hapticd::daemon hapticd::daemon_dds hapticd::drivers_sim hapticd::drivers
-    hapticd::calibration hapticd::hand_model
-  LABELS integration
-  TIMEOUT 300)
-add_dependencies(integration_daemon_forces_test hapticd hapticd-mesh-import demo-scene
-  hapticd-force-udp hapticd-force-bridge)
-# udp_support.hpp: the bridge as a child process (AKilledUdpBridgeZeroesTheForceWithinTheBound).
-target_include_directories(integration_daemon_forces_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon
-  ${PROJECT_SOURCE_DIR}/daemon/src)
+hapticd_integration_test(daemon_forces TIMEOUT 300 LIBS hapticd::daemon hapticd::drivers
+  DEPENDS hapticd hapticd-mesh-import demo-scene hapticd-force-udp hapticd-force-bridge
+  # udp_support.hpp: the bridge as a child process (AKilledUdpBridgeZeroesTheForceWithinTheBound).
+  INCLUDES ${PROJECT_SOURCE_DIR}/tests/daemon ${PROJECT_SOURCE_DIR}/daemon/src)
 
 # Two hands in one daemon (config/hapticd-sim-2hands.ini, issue 17): each hand's side-keyed
 # topics, both hands touching the demo sculpture with forces, one glove unplugged zeroing the
 # forces as force.fault_zeroes says.
-hapticd_add_test(NAME integration_two_hands_test
-  SOURCES two_hands_test.cpp
-  LIBS hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration hapticd::hand_model
-  LABELS integration
-  TIMEOUT 420)
-add_dependencies(integration_two_hands_test hapticd hapticd-mesh-import demo-scene
-  hapticd-force-sim)
+hapticd_integration_test(two_hands TIMEOUT 420
+  DEPENDS hapticd hapticd-mesh-import demo-scene hapticd-force-sim)
 
 # Every shipped daemon config (config/hapticd*.ini): --check passes and a short start on the
 # simulated glove streams and stops cleanly; --check refuses what the start refuses.
-hapticd_add_test(NAME integration_shipped_configs_test
-  SOURCES shipped_configs_test.cpp
-  LIBS hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration hapticd::hand_model
-  LABELS integration
-  TIMEOUT 120)
-# config/CMakeLists.txt: the /etc/hapticd/hapticd.ini the package installs, its data paths pointing
-# into this tree's config/ instead of /usr/share/hapticd.
-target_compile_definitions(integration_shipped_configs_test PRIVATE
-  HAPTICD_INSTALLED_CONFIG_HERE="${HAPTICD_INSTALLED_CONFIG_HERE}")
-add_dependencies(integration_shipped_configs_test hapticd hapticd-mesh-import)
+# HAPTICD_INSTALLED_CONFIG_HERE (config/CMakeLists.txt): the /etc/hapticd/hapticd.ini the package
+# installs, its data paths pointing into this tree's config/ instead of /usr/share/hapticd.
+hapticd_integration_test(shipped_configs TIMEOUT 120
+  DEPENDS hapticd hapticd-mesh-import
+  DEFINITIONS HAPTICD_INSTALLED_CONFIG_HERE="${HAPTICD_INSTALLED_CONFIG_HERE}")
 
 # hapticd/scene and hapticd-view: a late joiner gets the scene, headless Chromium against the
 # daemon on simulated devices with the demo scene (self-check from the page, screenshot written to
 # the build folder and checked pixel by pixel), slow/vanishing browsers and a killed viewer.
 find_package(PNG REQUIRED)
-hapticd_add_test(NAME integration_viewer_test
-  SOURCES viewer_test.cpp
-  LIBS nlohmann_json::nlohmann_json hapticd::daemon_dds hapticd::drivers_sim hapticd::calibration
-    hapticd::hand_model PNG::PNG
-  LABELS integration
-  TIMEOUT 400)
-add_dependencies(integration_viewer_test hapticd hapticd-mesh-import demo-scene hapticd-view)
+hapticd_integration_test(viewer TIMEOUT 400 LIBS nlohmann_json::nlohmann_json PNG::PNG
+  DEPENDS hapticd hapticd-mesh-import demo-scene hapticd-view)
 
 # tests/support/netns.hpp: two network namespaces joined by a veth pair, netem (skipped with the
 # reason where namespaces cannot be made).
@@ -76,14 +57,8 @@ hapticd_add_test(NAME integration_netns_test
 
 # DDS Security between two network namespaces: hapticd on simulated devices in one, its clients in
 # the other (docs/SECURITY.md, "Tests"); skipped with the reason where namespaces cannot be made.
-hapticd_add_test(NAME integration_secure_network_test
-  SOURCES secure_network_test.cpp
-  LIBS hapticd::test_netns hapticd_keystore hapticd::daemon_dds hapticd::drivers_sim
-    hapticd::calibration hapticd::hand_model
-  LABELS integration
-  TIMEOUT 120)
-add_dependencies(integration_secure_network_test hapticd hapticd-ctl hapticd-echo
-  hapticd-mesh-import)
+hapticd_integration_test(secure_network TIMEOUT 120 LIBS hapticd::test_netns hapticd_keystore
+  DEPENDS hapticd hapticd-ctl hapticd-echo hapticd-mesh-import)
 # What RViz2 reads (rt/robot_description, rt/tf, rt/tf_static, rt/hapticd/markers,
 # rt/hapticd/scene_markers), read by a subscriber whose types are generated from its own IDL,
 # written from the standard ROS 2 message definitions (ros_msgs/ros_standard.idl), never from
@@ -98,5 +73,5 @@ hapticd_add_test(NAME integration_rviz_test
   LIBS hapticd_test_ros_standard_idl CycloneDDS::ddsc LibXml2::LibXml2 hapticd::collision
     hapticd::drivers_sim hapticd::calibration
   LABELS integration
-  TIMEOUT 300)
-add_dependencies(integration_rviz_test hapticd hapticd-mesh-import demo-scene hapticd-force-sim)
+  TIMEOUT 300
+  DEPENDS hapticd hapticd-mesh-import demo-scene hapticd-force-sim)
