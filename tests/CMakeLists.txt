@@ -69,6 +69,9 @@ if(HAPTICD_BUILD_TESTS)
     if(T_DEPENDS)
       add_dependencies(${T_NAME} ${T_DEPENDS})
     endif()
+    # nlohmann::json's checks on in every build type (support/json_checked.hpp says why).
+    target_compile_options(${T_NAME} PRIVATE
+      "$<$<COMPILE_LANGUAGE:CXX>:SHELL:-include ${PROJECT_SOURCE_DIR}/tests/support/json_checked.hpp>")
     if(HAPTICD_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
       # GCC 12 with -fsanitize at -O1 reports -Wmaybe-uninitialized inside libstdc++'s <regex>
       # (the std::function in _StateT), which several tests use: a known false positive of the
