@@ -34,6 +34,18 @@ void append(Bytes& out, const cg::Record& r, const cg::Binary8Format& f) {
   out.insert(out.end(), buf.begin(), buf.begin() + static_cast<long>(n));
 }
 
+/// `n` random records of `sensors` sensors drawn from `rng`, each appended to `stream` in format
+/// `f`: the records sent, in order.
+std::vector<cg::Record> send_random(std::mt19937& rng, int n, int sensors,
+                                    const cg::Binary8Format& f, Bytes& stream) {
+  std::vector<cg::Record> sent;
+  for (int i = 0; i < n; ++i) {
+    sent.push_back(make_record(rng, sensors));
+    append(stream, sent.back(), f);
+  }
+  return sent;
+}
+
 // Parse all bytes, feeding in chunks of `chunk` bytes; collect records.
 template <class Parser>
 std::vector<cg::Record> parse_all(Parser& p, const Bytes& in, std::size_t chunk) {
@@ -126,11 +138,7 @@ TEST_P(Binary8, CleanStreamAnyChunking) {
   const cg::Binary8Format f{static_cast<std::uint8_t>(sensors), ts, st};
   std::mt19937 rng(7);
   Bytes stream;
-  std::vector<cg::Record> sent;
-  for (int i = 0; i < 200; ++i) {
-    sent.push_back(make_record(rng, sensors));
-    append(stream, sent.back(), f);
-  }
+  const std::vector<cg::Record> sent = send_random(rng, 200, sensors, f, stream);
   EXPECT_EQ(stream.size(), 200 * (2 + f.payload_size()));
   for (std::size_t chunk : {1u, 3u, 7u, 24u, 4096u}) {
     cg::Binary8Parser p(f);
@@ -168,11 +176,7 @@ TEST(Binary8Parser, ZeroInPayloadIsDroppedAndResynced) {
   const cg::Binary8Format f{22, false, true};
   std::mt19937 rng(1);
   Bytes stream;
-  std::vector<cg::Record> sent;
-  for (int i = 0; i < 10; ++i) {
-    sent.push_back(make_record(rng, 22));
-    append(stream, sent.back(), f);
-  }
+  const std::vector<cg::Record> sent = send_random(rng, 10, 22, f, stream);
   const std::size_t rec = 2 + f.payload_size();
   stream[3 * rec + 10] = 0;  // record 3 corrupted: a 0 in its payload
   cg::Binary8Parser p(f);
@@ -262,11 +266,7 @@ TEST(Binary8Parser, RandomCorruptionNeverDeliversAWrongLengthOrZero) {
   const cg::Binary8Format f{22, false, true};
   std::mt19937 rng(5);
   Bytes stream;
-  std::vector<cg::Record> sent;
-  for (int i = 0; i < 2000; ++i) {
-    sent.push_back(make_record(rng, 22));
-    append(stream, sent.back(), f);
-  }
+  const std::vector<cg::Record> sent = send_random(rng, 2000, 22, f, stream);
   Bytes bad;
   std::uniform_int_distribution<int> pct(0, 999);
   for (auto b : stream) {

@@ -52,6 +52,11 @@ struct Rig {
     prev = out;
     return ctl.step(in, out);
   }
+  /// Runs `n` ticks, their statuses unchecked.
+  void steps(int n) {
+    for (int i = 0; i < n; ++i)
+      step();
+  }
   /// Presses the index fingertip so that its ideal force is `force_n` along +z (k = 1000).
   void press(double force_n) { in.fingertips[1] = pressed_tip(force_n / 1000.0, 1000.0, kUp); }
   /// Enables and runs until active (fingertips idle during arming).
@@ -63,6 +68,12 @@ struct Rig {
       step();
     ASSERT_EQ(ctl.state(), State::kActive);
     in.fingertips[1] = saved;
+  }
+  /// make_active(), then the index pressed for `force_n` for `ticks` ticks.
+  void activate_and_press(double force_n, int ticks) {
+    make_active();
+    press(force_n);
+    steps(ticks);
   }
   ForceController ctl;
   ForceInput in;
@@ -101,8 +112,7 @@ TEST(Controller, EnableRefusedWhileTheSpringIsLarge) {
   EXPECT_EQ(r.ctl.diagnostics().near_zero_count, 0U);
   // Just above the threshold still holds it off.
   r.press(0.21);
-  for (int i = 0; i < 100; ++i)
-    r.step();
+  r.steps(100);
   EXPECT_EQ(r.ctl.state(), State::kArming);
   // Below the threshold for near_zero_ticks consecutive ticks: the ramp starts on the 10th.
   r.press(0.19);
@@ -114,8 +124,7 @@ TEST(Controller, EnableRefusedWhileTheSpringIsLarge) {
   r.step();
   EXPECT_EQ(r.ctl.diagnostics().near_zero_count, 0U);
   r.press(0.19);
-  for (int i = 0; i < 9; ++i)
-    r.step();
+  r.steps(9);
   EXPECT_EQ(r.ctl.state(), State::kArming);
   r.step();
   EXPECT_EQ(r.ctl.state(), State::kRampingIn);
@@ -199,10 +208,7 @@ TEST(Controller, AWristDeviceErrorIsJudgedAgainstTheBoundOfWhereTheDeviceIs) {
   for (const std::uint64_t bound : {std::uint64_t{0}, std::uint64_t{20'000'000}}) {
     Rig r;
     if (bound != 0) r.ctl.set_wrist_device_fault_bound_ns(bound);
-    r.make_active();
-    r.press(6.0);
-    for (int i = 0; i < 50; ++i)
-      r.step();
+    r.activate_and_press(6.0, 50);
     r.in.wrist_device_ok = false;
     r.step();
     ASSERT_EQ(r.ctl.diagnostics().fault, FaultReason::kWristDeviceError) << bound;
@@ -220,10 +226,7 @@ TEST(Controller, AWristDeviceErrorIsJudgedAgainstTheBoundOfWhereTheDeviceIs) {
 TEST(Controller, EveryFaultReachesZeroWithinTheFaultRampTicks) {
   for (const FaultCase& fc : fault_cases()) {
     Rig r;
-    r.make_active();
-    r.press(6.0);
-    for (int i = 0; i < 50; ++i)
-      r.step();
+    r.activate_and_press(6.0, 50);
     ASSERT_NEAR(r.out.wrist_force_n.z(), 6.0, 1e-9) << fc.name;
     const std::uint32_t n = r.ctl.fault_ramp_ticks();
     ASSERT_EQ(n, 10U);  // 10 ms at 1 kHz
@@ -257,10 +260,7 @@ TEST(Controller, EveryFaultReachesZeroWithinTheFaultRampTicks) {
 // zero once the ramp's time is over. A ramp counted in ticks stretches when ticks are skipped.
 TEST(Controller, FaultRampIsTimedByTheClockThroughSkippedTicks) {
   Rig r;  // fault ramp 10 ms
-  r.make_active();
-  r.press(6.0);
-  for (int i = 0; i < 50; ++i)
-    r.step();
+  r.activate_and_press(6.0, 50);
   ASSERT_NEAR(r.out.wrist_force_n.z(), 6.0, 1e-9);
   const std::uint64_t t0 = r.now_ns;  // the last full command left at t0
   const auto stale_step = [&r](std::uint64_t at_ns) {
@@ -304,10 +304,7 @@ TEST(Controller, FaultRampTimeIsConfigurable) {
     Settings s = test_settings();
     s.fault_ramp_s = ramp_s;
     Rig r(s);
-    r.make_active();
-    r.press(4.0);
-    for (int i = 0; i < 20; ++i)
-      r.step();
+    r.activate_and_press(4.0, 20);
     const std::uint32_t n = r.ctl.fault_ramp_ticks();
     EXPECT_EQ(n, static_cast<std::uint32_t>(std::lround(ramp_s * 1e3)));
     r.in.wrist_device_ok = false;
@@ -319,10 +316,7 @@ TEST(Controller, FaultRampTimeIsConfigurable) {
 
 TEST(Controller, FaultIsLatchedUntilClearedAndReenabled) {
   Rig r;
-  r.make_active();
-  r.press(3.0);
-  for (int i = 0; i < 20; ++i)
-    r.step();
+  r.activate_and_press(3.0, 20);
   r.in.overrun_streak = 5;
   r.step();
   r.in.overrun_streak = 0;
@@ -341,8 +335,7 @@ TEST(Controller, FaultIsLatchedUntilClearedAndReenabled) {
   EXPECT_EQ(r.ctl.diagnostics().fault, FaultReason::kNone);
   // Re-enabling goes through arming again: the 3 N spring holds it off.
   EXPECT_EQ(r.ctl.enable(), EnableResult::kAccepted);
-  for (int i = 0; i < 100; ++i)
-    r.step();
+  r.steps(100);
   EXPECT_EQ(r.ctl.state(), State::kArming);
   EXPECT_EQ(magnitude(r.out), 0.0);
 }
@@ -358,17 +351,13 @@ TEST(Controller, BadInputWhileOffIsReportedNotLatched) {
     EXPECT_EQ(r.step(), StepStatus::kBadInput);
   EXPECT_EQ(r.ctl.state(), State::kArming);  // never arms on bad input
   r.in.fingertips[0] = pressed_tip(0.0, 0.0, kUp);
-  for (int i = 0; i < 10; ++i)
-    r.step();
+  r.steps(10);
   EXPECT_EQ(r.ctl.state(), State::kRampingIn);
 }
 
 TEST(Controller, DisableRampsToZeroWithoutAFault) {
   Rig r;
-  r.make_active();
-  r.press(5.0);
-  for (int i = 0; i < 20; ++i)
-    r.step();
+  r.activate_and_press(5.0, 20);
   r.ctl.disable();
   EXPECT_EQ(r.ctl.state(), State::kStopping);
   for (std::uint32_t k = 1; k <= r.ctl.fault_ramp_ticks(); ++k) {
@@ -382,10 +371,7 @@ TEST(Controller, DisableRampsToZeroWithoutAFault) {
 
 TEST(Controller, EnableDuringStopRearmsAfterTheRamp) {
   Rig r;
-  r.make_active();
-  r.press(2.0);
-  for (int i = 0; i < 20; ++i)
-    r.step();
+  r.activate_and_press(2.0, 20);
   r.ctl.disable();
   EXPECT_EQ(r.ctl.enable(), EnableResult::kAccepted);
   r.press(0.0);
@@ -396,10 +382,7 @@ TEST(Controller, EnableDuringStopRearmsAfterTheRamp) {
 
 TEST(Controller, TripLatchesAndRampsDown) {
   Rig r;
-  r.make_active();
-  r.press(4.0);
-  for (int i = 0; i < 20; ++i)
-    r.step();
+  r.activate_and_press(4.0, 20);
   r.ctl.trip(FaultReason::kNone);
   EXPECT_EQ(r.ctl.diagnostics().fault, FaultReason::kExternal);
   for (std::uint32_t k = 1; k <= r.ctl.fault_ramp_ticks(); ++k)
