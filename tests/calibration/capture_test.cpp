@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 namespace {
 
@@ -42,6 +43,12 @@ CaptureStatus run(PoseCapture& c, F f, double max_s, std::uint64_t seed = 1) {
     if (st != CaptureStatus::kSettling && st != CaptureStatus::kCapturing) return st;
   }
   return c.status();
+}
+
+TEST(PoseCapture, EveryStatusHasItsName) {
+  const std::string names[] = {"settling", "capturing", "done", "moved", "not settled", "unknown"};
+  for (std::uint8_t i = 0; i < std::size(names); ++i)
+    EXPECT_EQ(hapticd::calib::capture_status_name(static_cast<CaptureStatus>(i)), names[i]);
 }
 
 TEST(PoseCapture, StillHandIsCapturedWithRobustEstimate) {

@@ -442,6 +442,9 @@ TEST(Touch, BadInputKeepsTheProxy) {
   in.phalanges[0] = {Vector3d(nan, 0, 0), Vector3d(0, 0, 0), 0.008};
   EXPECT_EQ(world.update(in), hc::TouchStatus::kBadInput);
   EXPECT_EQ(hc::touch_status_name(hc::TouchStatus::kBadInput), "bad_input");
+  EXPECT_EQ(hc::touch_status_name(hc::TouchStatus::kOk), "ok");
+  EXPECT_EQ(hc::touch_status_name(hc::TouchStatus::kSlideLimit), "slide_limit");
+  EXPECT_EQ(hc::touch_status_name(static_cast<hc::TouchStatus>(3)), "unknown");
 }
 
 TEST(Touch, WholeHandTickAllocatesNothingAfterWarmUp) {

@@ -3,8 +3,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <string>
 
 #include "hapticd/drivers/force_device.hpp"
+#include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "test_files.hpp"
 
@@ -123,4 +125,21 @@ TEST(Lifecycle, TransitionsAreChecked) {
   EXPECT_EQ(l.state(), DeviceState::kUnconfigured);
   EXPECT_EQ(status_name(Status::kTimeout), "timeout");
   EXPECT_EQ(device_state_name(DeviceState::kActive), "active");
+}
+
+// The names are on the wire and in logs: each one pinned, in enumerator order, and a value cast
+// from past the last enumerator named "unknown".
+TEST(StatusNames, EveryEnumeratorHasItsNameAndOthersAreUnknown) {
+  const std::string statuses[] = {
+      "ok",         "timeout",          "disconnected", "protocol_error", "device_error",
+      "not_active", "invalid_argument", "fault",        "io_error",       "unknown"};
+  for (std::uint8_t i = 0; i < std::size(statuses); ++i)
+    EXPECT_EQ(status_name(static_cast<Status>(i)), statuses[i]) << int{i};
+  const std::string states[] = {"unconfigured", "inactive", "active", "error", "unknown"};
+  for (std::uint8_t i = 0; i < std::size(states); ++i)
+    EXPECT_EQ(device_state_name(static_cast<DeviceState>(i)), states[i]) << int{i};
+  const std::string sessions[] = {"idle",         "connecting", "streaming",
+                                  "reconnecting", "stopped",    "unknown"};
+  for (std::uint8_t i = 0; i < std::size(sessions); ++i)
+    EXPECT_EQ(session_state_name(static_cast<SessionState>(i)), sessions[i]) << int{i};
 }

@@ -89,6 +89,21 @@ double magnitude(const ForceCommand& c) {
   return m;
 }
 
+// State and fault names are in the diagnostics and the fault events: each pinned, in enumerator
+// order, then "unknown" past the last.
+TEST(Controller, EveryStateAndFaultHasItsName) {
+  const std::string states[] = {"disabled", "arming",         "ramping_in", "active",
+                                "stopping", "fault_stopping", "faulted",    "unknown"};
+  for (std::uint8_t i = 0; i < std::size(states); ++i)
+    EXPECT_EQ(state_name(static_cast<State>(i)), states[i]) << int{i};
+  const std::string faults[] = {
+      "none",           "non_finite_input",   "input_out_of_range",  "stale_input",
+      "overrun_streak", "wrist_device_error", "finger_device_error", "output_check_failed",
+      "external",       "glove_error",        "stale_wrist",         "unknown"};
+  for (std::uint8_t i = 0; i < std::size(faults); ++i)
+    EXPECT_EQ(fault_name(static_cast<FaultReason>(i)), faults[i]) << int{i};
+}
+
 TEST(Controller, NoForceWithoutEnable) {
   Rig r;
   r.press(3.0);

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace hapticd::force::udp {
@@ -127,6 +128,15 @@ TEST(UdpProtocol, BadHeadersAreRejectedByReason) {
   EXPECT_FALSE(decode_header(bytes(bad, nz), h, why));
   EXPECT_EQ(why, Reject::kSession);
   EXPECT_EQ(reject_name(Reject::kSequence), "sequence going back");
+}
+
+TEST(UdpProtocol, EveryRejectHasItsNameAndKCountIsAQuestionMark) {
+  const std::string names[] = {"wrong size",      "bad magic",          "other protocol version",
+                               "unexpected type", "other session",      "sequence going back",
+                               "NaN or infinity", "value out of range", "?"};
+  static_assert(std::size(names) == kRejectCount + 1);
+  for (std::size_t i = 0; i < std::size(names); ++i)
+    EXPECT_EQ(reject_name(static_cast<Reject>(i)), names[i]) << i;
 }
 
 TEST(UdpProtocol, CommandsOutOfRangeOrNotFiniteAreRejected) {

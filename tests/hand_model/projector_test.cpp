@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 #include <sstream>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -116,6 +117,13 @@ class ProjectorTest : public ::testing::Test {
   Projector proj_{set_};
   Dense rows_ = dense_rows(set_);
 };
+
+TEST(ProjectionStatus, EveryStatusHasItsName) {
+  const std::string names[] = {"ok", "non-finite input", "input out of range", "solver failed",
+                               "unknown"};
+  for (std::uint8_t i = 0; i < std::size(names); ++i)
+    EXPECT_EQ(to_string(static_cast<ProjectionStatus>(i)), names[i]) << int{i};
+}
 
 TEST_F(ProjectorTest, BlocksAreDetectedFromTheFile) {
   // The four MP flexions and three spreads (constraints 3, 4, 10-14) form one coupled block.
