@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "daemon_process.hpp"
 #include "keystore.hpp"
@@ -24,6 +26,16 @@ const std::string kBare =
     "[loop]\nrate_hz = 1000\ndiagnostics_period_ms = 100\n"
     "[realtime]\npolicy = ignore\nservo_priority = 0\nacquisition_priority = 0\n"
     "lock_memory = false\n[log]\nlevel = info\n";
+
+/// Starts hapticd on `cfg` (environment `env`, stderr into dir/`err_name`), expects it to refuse
+/// the start (exit status 1 within `timeout`) and returns what it wrote on stderr.
+std::string refused_start(TempDir& dir, const std::string& cfg, std::chrono::seconds timeout,
+                          const std::vector<std::string>& env = {},
+                          const std::string& err_name = "err") {
+  ChildProcess d(kExe, {"--config", cfg}, env, (dir.path() / err_name).string());
+  EXPECT_EQ(d.wait_exit(timeout).value_or(-1), 1);
+  return read_file(dir.path() / err_name);
+}
 
 TEST(Daemon, NotifiesReadyWatchdogAndStoppingAndExitsWithinOneSecond) {
   TempDir dir;
@@ -97,12 +109,10 @@ TEST(Daemon, BadReloadKeepsRunningOnTheLastGoodConfig) {
 TEST(Daemon, BadConfigAtStartIsAnErrorNamingFileLineAndKey) {
   TempDir dir;
   const auto cfg = dir.write("h.ini", "[loop]\nrate_hz = 1000\nstale_timeout = 5\n");
-  ChildProcess d(kExe, {"--config", cfg}, {}, (dir.path() / "err").string());
-  EXPECT_EQ(d.wait_exit(5s).value_or(-1), 1);
-  EXPECT_NE(read_file(dir.path() / "err")
-                .find("<3>hapticd: " + cfg + ":3: key 'loop.stale_timeout' = '5': unknown key"),
+  const auto err = refused_start(dir, cfg, 5s);
+  EXPECT_NE(err.find("<3>hapticd: " + cfg + ":3: key 'loop.stale_timeout' = '5': unknown key"),
             std::string::npos)
-      << read_file(dir.path() / "err");
+      << err;
 }
 
 TEST(Daemon, EnforcedRealtimeRequestThatIsRefusedStopsTheStart) {
@@ -112,10 +122,8 @@ TEST(Daemon, EnforcedRealtimeRequestThatIsRefusedStopsTheStart) {
       dir.write("h.ini",
                 "[realtime]\npolicy = enforce\nservo_priority = 0\nlock_memory = false\n"
                 "servo_cpus = 1000\n");
-  ChildProcess d(kExe, {"--config", cfg}, {}, (dir.path() / "err").string());
-  EXPECT_EQ(d.wait_exit(5s).value_or(-1), 1);
-  EXPECT_NE(read_file(dir.path() / "err").find("realtime.policy = enforce"), std::string::npos)
-      << read_file(dir.path() / "err");
+  const auto err = refused_start(dir, cfg, 5s);
+  EXPECT_NE(err.find("realtime.policy = enforce"), std::string::npos) << err;
 }
 
 TEST(Daemon, IgnoredRealtimeRequestIsLoggedAndTheDaemonRuns) {
@@ -199,9 +207,7 @@ TEST(Daemon, SecurityOffOnANonLoopbackInterfaceIsRefusedAtStart) {
   // The shipped workstation config binds Cyclone to eth0: refused before DDS is touched.
   const auto cfg = dir.write(
       "h.ini", with_dds("config_file = " HAPTICD_CONFIG_DIR "/dds/cyclonedds-workstation.xml\n"));
-  ChildProcess d(kExe, {"--config", cfg}, {}, (dir.path() / "err").string());
-  EXPECT_EQ(d.wait_exit(10s).value_or(-1), 1);
-  const auto err = read_file(dir.path() / "err");
+  const auto err = refused_start(dir, cfg, 10s);
   EXPECT_NE(err.find("refusing to start with dds.security = off on a network beyond this host"),
             std::string::npos)
       << err;
@@ -213,9 +219,7 @@ TEST(Daemon, SecurityOffWithNoCycloneConfigIsRefusedAtStart) {
   TempDir dir;
   const auto cfg = dir.write("h.ini", with_dds(""));
   // No dds.config_file and an empty CYCLONEDDS_URI: Cyclone would pick an interface itself.
-  ChildProcess d(kExe, {"--config", cfg}, {"CYCLONEDDS_URI="}, (dir.path() / "err").string());
-  EXPECT_EQ(d.wait_exit(10s).value_or(-1), 1);
-  const auto err = read_file(dir.path() / "err");
+  const auto err = refused_start(dir, cfg, 10s, {"CYCLONEDDS_URI="});
   EXPECT_NE(err.find("Cyclone picks a network interface itself"), std::string::npos) << err;
 }
 
@@ -224,19 +228,14 @@ TEST(Daemon, SecurityEnforceNeedsTheEnclavesFiles) {
   const auto cfg = dir.write(
       "h.ini", with_dds("security = enforce\nkeystore = " + (dir.path() / "none").string() +
                         "\nconfig_file = " HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml\n"));
-  ChildProcess d(kExe, {"--config", cfg}, {}, (dir.path() / "err").string());
-  EXPECT_EQ(d.wait_exit(10s).value_or(-1), 1);
-  const auto err = read_file(dir.path() / "err");
+  const auto err = refused_start(dir, cfg, 10s);
   EXPECT_NE(err.find((dir.path() / "none/enclaves/hapticd/daemon/identity_ca.cert.pem").string() +
                      ": missing or not readable"),
             std::string::npos)
       << err;
   const auto no_keystore = dir.write("k.ini", with_dds("security = enforce\n"));
-  ChildProcess k(kExe, {"--config", no_keystore}, {}, (dir.path() / "err2").string());
-  EXPECT_EQ(k.wait_exit(10s).value_or(-1), 1);
-  EXPECT_NE(read_file(dir.path() / "err2").find("key 'dds.keystore' is required"),
-            std::string::npos)
-      << read_file(dir.path() / "err2");
+  const auto err2 = refused_start(dir, no_keystore, 10s, {}, "err2");
+  EXPECT_NE(err2.find("key 'dds.keystore' is required"), std::string::npos) << err2;
 }
 
 TEST(Daemon, WithSecurityTheOperatorCommandsAndTheViewerIsRefused) {
