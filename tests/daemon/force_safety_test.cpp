@@ -292,15 +292,22 @@ TEST(ForceSafety, EachFaultEpisodeIsTimedFromItsLastGoodInputToTheFirstZeroComma
   EXPECT_LT(ev.last_record_to_zero_ms, 0.0);
 }
 
+/// From this tick on, the force reaches zero within one fault ramp (plus `slack_ns`), and the
+/// controller's fault is `fault`.
+void expect_zero_within_the_ramp(Rig& r, const std::string& fault, std::uint64_t slack_ns = 0) {
+  const std::uint64_t first = r.t;
+  const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
+  EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9) + slack_ns)
+      << fault;
+  EXPECT_EQ(r.fault(), fault);
+}
+
 TEST(ForceSafety, AGloveInErrorZeroesTheForceWithinTheFaultRamp) {
   Rig r;
   r.press_with_forces_on();
   r.glove_health = DeviceHealth::kError;  // the session reconnects
   r.record();
-  const std::uint64_t first = r.t;
-  const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
-  EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9));
-  EXPECT_EQ(r.fault(), std::string("glove_error"));
+  expect_zero_within_the_ramp(r, "glove_error");
 }
 
 TEST(ForceSafety, AFrozenWristTrackerZeroesTheForceWithinItsDetectionTimeOfTheLastSample) {
@@ -319,10 +326,7 @@ TEST(ForceSafety, AnOverrunStreakZeroesTheForceWithinTheFaultRamp) {
   Rig r;
   r.press_with_forces_on();
   r.overrun_streak = r.settings.overrun_streak_limit;
-  const std::uint64_t first = r.t;
-  const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
-  EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9));
-  EXPECT_EQ(r.fault(), std::string("overrun_streak"));
+  expect_zero_within_the_ramp(r, "overrun_streak");
 }
 
 TEST(ForceSafety, ADeviceInErrorZeroesTheForceWithinTheFaultRamp) {
@@ -331,29 +335,20 @@ TEST(ForceSafety, ADeviceInErrorZeroesTheForceWithinTheFaultRamp) {
     r.press_with_forces_on();
     // In its error state, though its calls still return ok.
     (wrist ? r.wrist.health_state : r.fingers.health_state) = DeviceHealth::kError;
-    const std::uint64_t first = r.t;
-    const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
-    EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9)) << wrist;
-    EXPECT_EQ(r.fault(), std::string(wrist ? "wrist_device_error" : "finger_device_error"));
+    expect_zero_within_the_ramp(r, wrist ? "wrist_device_error" : "finger_device_error");
   }
   // A failed write is the device's fault too, from the next tick.
   Rig r;
   r.press_with_forces_on();
   r.wrist.write_status = DeviceStatus::kError;
-  const std::uint64_t first = r.t;
-  const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
-  EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9) + kMs);
-  EXPECT_EQ(r.fault(), std::string("wrist_device_error"));
+  expect_zero_within_the_ramp(r, "wrist_device_error", kMs);
 }
 
 TEST(ForceSafety, ANonFiniteWristPoseIsANonFiniteInput) {
   Rig r;
   r.press_with_forces_on();
   r.wrist.position_m.x() = std::numeric_limits<double>::quiet_NaN();
-  const std::uint64_t first = r.t;
-  const std::uint64_t zero_at = r.ticks_until_zero(500 * kMs);
-  EXPECT_LE(zero_at - first, static_cast<std::uint64_t>(r.settings.fault_ramp_s * 1e9));
-  EXPECT_EQ(r.fault(), std::string("non_finite_input"));
+  expect_zero_within_the_ramp(r, "non_finite_input");
 }
 
 // A wrist tracked faster than max_speed_m_s (5 m/s): the wrist velocity the adapter differentiates
