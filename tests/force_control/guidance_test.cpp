@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 
@@ -388,11 +389,17 @@ struct GuidedRig {
     step(200);
     ASSERT_EQ(ctl.state(), State::kActive);
   }
+  /// A copy of `g` held by the rig and given to the controller, then `n` ticks.
+  void guide(const Guidance& g, int n) {
+    ctl.set_guidance(&held.emplace(g));
+    step(n);
+  }
   /// The index fingertip (the guided one) at `p`.
   void index_at(const Eigen::Vector3d& p) {
     in.fingertips[kGuidedFinger].tracked_m = p;
     in.fingertips[kGuidedFinger].proxy_m = p;
   }
+  std::optional<Guidance> held;  // before ctl: it outlives the controller that points at it
   ForceController ctl;
   ForceInput in{};
   ForceCommand out{};
@@ -407,9 +414,7 @@ TEST(GuidedController, MeasuresWhereAlongThePathOnlyWhileForcesFlow) {
   GuidedRig r;
   r.active();
   r.index_at({0.05, 0.02, 0});
-  const Guidance on = guidance(200.0);
-  r.ctl.set_guidance(&on);
-  r.step(10);
+  r.guide(guidance(200.0), 10);
   EXPECT_NEAR(r.ctl.diagnostics().guide_distance_m, 0.02, 1e-12);
   EXPECT_NEAR(r.ctl.diagnostics().guide_arc_m, 0.05, 1e-12);
   EXPECT_NEAR(r.ctl.diagnostics().guide_length_m, 0.2, 1e-12);
@@ -501,9 +506,7 @@ TEST(GuidedController, NonFiniteInputFaultsToZeroWithGuidanceOn) {
   GuidedRig r;
   r.active();
   r.index_at({0.05, 0.05, 0});
-  const Guidance g = guidance(300.0);
-  r.ctl.set_guidance(&g);
-  r.step(200);
+  r.guide(guidance(300.0), 200);
   ASSERT_GT(r.out.wrist_force_n.norm(), 1.0);
   r.in.fingertips[kGuidedFinger].tracked_m.x() = kNaN;
   r.step();
