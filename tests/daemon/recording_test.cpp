@@ -93,14 +93,26 @@ daemon::RecordConfig hand_states_into(const TempDir& dir, double bag_mib, double
   return rc;
 }
 
-TEST(SelfRecorderLimits, APassOfThousandsOfSamplesStopsAtTheTotalLimitWithinOneSample) {
+/// The daemon's self-recorder on hand states into a folder of its own (bags of `bag_mib`, all of
+/// them `total_mib`), started once 3000 hand states (seq 1..3000, 3.5 MB) are queued for it, so
+/// that its first pass takes them all.
+struct BurstRecording {
+  BurstRecording(double bag_mib, double total_mib)
+      : rc(hand_states_into(dir, bag_mib, total_mib)), recorder(rc, burst.participant) {
+    burst.write(1, 3000);
+    recorder.start();
+  }
   TempDir dir;
   Burst burst;
-  const auto rc = hand_states_into(dir, 100, 1.0);
-  daemon::detail::SelfRecorder recorder(rc, burst.participant);
+  const daemon::RecordConfig rc;
+  daemon::detail::SelfRecorder recorder;
+};
+
+TEST(SelfRecorderLimits, APassOfThousandsOfSamplesStopsAtTheTotalLimitWithinOneSample) {
   // About 3 000 x 1.2 kB: 3.5 MB queued, 3.5 times the limit, taken by the first pass.
-  burst.write(1, 3000);
-  recorder.start();
+  BurstRecording b(100, 1.0);
+  auto& rc = b.rc;
+  auto& recorder = b.recorder;
   ASSERT_TRUE(eventually_stopped(recorder)) << recorder.state();
   recorder.stop();
   EXPECT_NE(recorder.state().find("record.total_size_mib reached"), std::string::npos)
@@ -124,12 +136,9 @@ TEST(SelfRecorderLimits, APassOfThousandsOfSamplesStopsAtTheTotalLimitWithinOneS
 }
 
 TEST(SelfRecorderLimits, APassOfThousandsOfSamplesRotatesEachBagAtItsLimit) {
-  TempDir dir;
-  Burst burst;
-  const auto rc = hand_states_into(dir, 0.75, 100);
-  daemon::detail::SelfRecorder recorder(rc, burst.participant);
-  burst.write(1, 3000);
-  recorder.start();
+  BurstRecording b(0.75, 100);
+  auto& rc = b.rc;
+  auto& recorder = b.recorder;
   // All of it in bags of 0.75 MiB: 3000 hand states, four or more bags.
   const auto end = std::chrono::steady_clock::now() + scaled(30s);
   while (recorder.messages() < 3000 && std::chrono::steady_clock::now() < end)
