@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -111,16 +112,28 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
   return status;
 }
 
+/// --help's text, its topic list read from the bag's table (each by its name below /hapticd/),
+/// so a topic added there is listed here too.
+std::string about() {
+  std::string text =
+      "hapticd-record: records hapticd's DDS topics into a rosbag2 bag (metadata.yaml + sqlite3), "
+      "each message as its CDR bytes, until SIGINT/SIGTERM or --duration.\nTopics (default all):";
+  constexpr std::string_view kPrefix = "/hapticd/";
+  for (const auto& t : bag::all_topics()) {
+    std::string_view name = t.bag_name;
+    if (name.starts_with(kPrefix)) name.remove_prefix(kPrefix.size());
+    text += ' ';
+    text += name;
+  }
+  return text + " (or their DDS or ROS names)";
+}
+
 }  // namespace
 }  // namespace hapticd::tools
 
 int main(int argc, char** argv) {
   using namespace hapticd::tools;
-  CLI::App app{
-      "hapticd-record: records hapticd's DDS topics into a rosbag2 bag (metadata.yaml + sqlite3), "
-      "each message as its CDR bytes, until SIGINT/SIGTERM or --duration.\nTopics (default all): "
-      "glove_raw hand_state force_command contacts diagnostics status command/request "
-      "command/reply joint_states wrist_pose wrist_wrench (or their DDS or ROS names)"};
+  CLI::App app{about()};
   std::string out;
   std::vector<std::string> topics;
   double duration = 0;
@@ -129,16 +142,11 @@ int main(int argc, char** argv) {
   app.add_option("--topics", topics, "topics to record, comma-separated")->delimiter(',');
   app.add_option("-d,--duration", duration, "stop after S seconds (default: until a signal)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--domain", domain, "DDS domain id (default 0; $CYCLONEDDS_URI is the config)")
-      ->check(CLI::Range(0, 232));
+  add_domain_option(app, domain);
   hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/recorder"};
   hapticd::tools::add_dds_security_options(app, security);
   if (auto rc = parse_args(app, argc, argv)) return *rc;
   install_stop_signals();
-  try {
-    return run(out, topics, duration, domain, security);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "hapticd-record: %s\n", e.what());
-    return 1;
-  }
+  return run_or_report("hapticd-record",
+                       [&] { return run(out, topics, duration, domain, security); });
 }
