@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -96,6 +97,19 @@ std::string read_text_file(const std::string& path, std::size_t max_bytes) {
   }
   if (in.bad()) throw std::runtime_error(path + ": read error");
   return text;
+}
+
+std::string utc_text(std::time_t t, UtcStyle style) {
+  std::tm tm{};
+  if (::gmtime_r(&t, &tm) == nullptr) return {};
+  const long year = 1900L + tm.tm_year;
+  if (year < 0 || year > 9999) return {};
+  const char sep = style == UtcStyle::kFolderName ? '-' : ':';
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, "%04ld-%02d-%02dT%02d%c%02d%c%02d%s", year,
+                              tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, sep, tm.tm_min, sep, tm.tm_sec,
+                              style == UtcStyle::kIso8601NoZone ? "" : "Z");
+  return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
 }
 
 }  // namespace hapticd::common

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "hapticd/common/text.hpp"
 #include "hapticd/daemon/bag/recorder.hpp"
 #include "hapticd/daemon/bag/writer.hpp"
 #include "log.hpp"
@@ -39,12 +40,7 @@ std::uintmax_t file_bytes(const fs::path& p) {
 
 /// UTC now as 2026-12-23T23-10-05Z (no colons: a folder name every tool takes).
 std::string utc_stamp() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  ::gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H-%M-%SZ", &tm);
-  return buf;
+  return common::utc_text(std::time(nullptr), common::UtcStyle::kFolderName);
 }
 
 std::uintmax_t mib(double m) {

@@ -46,3 +46,16 @@ TEST(Text, ParseIntTakesWholeDecimalIntegersThatFit) {
   EXPECT_FALSE(parse_uint("-1").has_value());
   EXPECT_FALSE(parse_uint("-0").has_value());
 }
+
+TEST(Text, UtcTextFormatsAnInstantInUtc) {
+  // 2026-12-17 11:35:02 UTC, whatever the machine's time zone.
+  const std::time_t t = 1797507302;
+  EXPECT_EQ(utc_text(t, UtcStyle::kIso8601), "2026-12-17T11:35:02Z");
+  EXPECT_EQ(utc_text(t, UtcStyle::kIso8601NoZone), "2026-12-17T11:35:02");
+  EXPECT_EQ(utc_text(t, UtcStyle::kFolderName), "2026-12-17T11-35-02Z");
+  EXPECT_EQ(utc_text(0, UtcStyle::kIso8601), "1970-01-01T00:00:00Z");
+  // Past the year 9999, and a time gmtime cannot hold: nothing rather than a wrong stamp.
+  EXPECT_EQ(utc_text(253402300800, UtcStyle::kIso8601), "");  // 10000-01-01T00:00:00Z
+  EXPECT_EQ(utc_text(253402300799, UtcStyle::kIso8601), "9999-12-31T23:59:59Z");
+  EXPECT_EQ(utc_text(std::numeric_limits<std::time_t>::max(), UtcStyle::kIso8601), "");
+}

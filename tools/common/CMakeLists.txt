@@ -10,4 +10,5 @@ add_library(hapticd_tools_common STATIC src/process.cpp src/utc.cpp src/domain_c
                                        src/stop_signal.cpp src/run_command.cpp src/netns.cpp)
 add_library(hapticd::tools_common ALIAS hapticd_tools_common)
 target_include_directories(hapticd_tools_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hapticd_tools_common PUBLIC CLI11::CLI11 Threads::Threads PRIVATE hapticd_warnings)
+target_link_libraries(hapticd_tools_common PUBLIC CLI11::CLI11 Threads::Threads
+  PRIVATE hapticd::common hapticd_warnings)

@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "hapticd/common/names.hpp"
+#include "hapticd/common/text.hpp"
 
 namespace hapticd::tools::keystore {
 
@@ -205,11 +206,7 @@ std::string smime_sign(const std::string& document, X509* signer, EVP_PKEY* key)
 }
 
 std::string utc_stamp(std::time_t t) {
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  return buf;
+  return common::utc_text(t, common::UtcStyle::kIso8601NoZone);
 }
 
 void check_days(int days, const char* what) {

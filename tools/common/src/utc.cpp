@@ -2,15 +2,12 @@
 
 #include <ctime>
 
+#include "hapticd/common/text.hpp"
+
 namespace hapticd::tools {
 
 std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  ::gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
+  return common::utc_text(std::time(nullptr), common::UtcStyle::kIso8601);
 }
 
 }  // namespace hapticd::tools

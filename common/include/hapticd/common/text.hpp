@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstddef>
+#include <ctime>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -30,6 +31,18 @@ namespace hapticd::common {
 
 /// Like parse_int, for values that must not be negative (no '-').
 [[nodiscard]] std::optional<unsigned long long> parse_uint(std::string_view text) noexcept;
+
+/// How utc_text writes an instant (all UTC, to the second).
+enum class UtcStyle {
+  kIso8601,        ///< 2026-12-17T11:35:02Z: reports, calibrations, JSON
+  kIso8601NoZone,  ///< 2026-12-17T11:35:02: DDS Security permissions' validity (UTC by the spec)
+  kFolderName,     ///< 2026-12-17T11-35-02Z: no colons, a folder name every tool takes
+};
+
+/// `t` (seconds since the epoch) in UTC as `style` says; "" when `t` has no calendar time in UTC
+/// or its year is not 0000-9999. The one UTC formatter: reports' and calibrations' stamps,
+/// session folder names, certificates.
+[[nodiscard]] std::string utc_text(std::time_t t, UtcStyle style);
 
 /// The whole of a (small) file; throws std::runtime_error "path: cannot open: reason", "path:
 /// read error" or "path: file larger than N bytes".
