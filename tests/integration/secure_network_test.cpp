@@ -160,10 +160,11 @@ class SecureNetwork : public ::testing::Test {
     return net_->run(net_->b(), HAPTICD_BIN_DIR "/" + tool, args, scaled(timeout) + 30s);
   }
 
-  /// The daemon's status JSON as the operator reads it over the veth (hapticd-ctl status).
-  std::string operator_status() const {
-    const auto r =
-        client("hapticd-ctl", {"status", "-t", "30"}, keystore(), "/hapticd/operator", 30s);
+  /// The daemon's status JSON as the operator reads it over the veth (hapticd-ctl status), waiting
+  /// up to `wait` for the reply (discovery and the secure handshake of a new participant first).
+  std::string operator_status(std::chrono::seconds wait = 30s) const {
+    const auto r = client("hapticd-ctl", {"status", "-t", std::to_string(wait.count())}, keystore(),
+                          "/hapticd/operator", wait);
     EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
     return r.out;
   }
@@ -382,7 +383,12 @@ TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
 
   // The servo's figures (overruns, wake-up p99) are load-dependent, not asserted here: the
   // same-run comparison with the network clean is in docs/BENCHMARKS.md. Printed for the log.
-  std::printf("status over the impaired link: %s", operator_status().c_str());
+  // A new participant over the impaired link: its discovery and secure handshake lose packets
+  // too (Cyclone repeats discovery every 30 s, SPDPInterval's default), so it gets the commands'
+  // budget, not the clean network's 30 s (the release suite here, under load: no reply in 30 s).
+  std::printf(
+      "status over the impaired link: %s",
+      operator_status(std::chrono::duration_cast<std::chrono::seconds>(scaled(60s))).c_str());
   if (net_->link() == NetnsLink::relay) {
     for (const NetnsSide* side : {&net_->a(), &net_->b()}) {
       const RelayCounts c = net_->relay_counts(*side);
