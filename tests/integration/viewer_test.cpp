@@ -545,7 +545,7 @@ TEST_F(Viewer, LiveFramesReachEveryBrowserWholeAndTheSame) {
       EXPECT_GT(j["limits"]["wrist_n"].get<double>(), 0.0);
       // No contacts or force sample yet in the first frames of a slow start (TSan): such a frame
       // carries the hand alone, without the keys; every later one is whole. (`contains` first:
-      // a const json's operator[] on a missing key is undefined, and stop 27's CI run read a
+      // a const json's operator[] on a missing key is undefined, and stop 26's CI run read a
       // "contacts" of size 1 from a frame that had none.)
       if (!j.contains("contacts") || !j.contains("force")) {
         EXPECT_EQ(with_contacts, 0U) << "a frame without contacts or force after whole ones";
