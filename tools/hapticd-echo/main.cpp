@@ -442,10 +442,6 @@ int main(int argc, char** argv) {
   if (const auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  try {
-    return run(o);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "hapticd-echo: %s\n", e.what());
-    return 2;
-  }
+  return hapticd::tools::run_or_report(
+      "hapticd-echo", [&] { return run(o); }, 2);
 }

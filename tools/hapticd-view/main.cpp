@@ -505,10 +505,5 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(16, 65536));
   if (auto rc = hapticd::tools::parse_args(app, argc, argv)) return *rc;
   hapticd::tools::install_stop_signals();
-  try {
-    return hapticd::view::run(o);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "hapticd-view: %s\n", e.what());
-    return 1;
-  }
+  return hapticd::tools::run_or_report("hapticd-view", [&] { return hapticd::view::run(o); });
 }

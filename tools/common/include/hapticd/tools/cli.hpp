@@ -31,14 +31,14 @@ inline CLI::Option* add_domain_option(CLI::App& app, std::optional<std::uint32_t
 }
 
 /// Runs a tool's body after its arguments are parsed: the status it returns, or, when it throws,
-/// 1 with "<tool>: <what>" on stderr.
+/// `failed` (the tool's documented exit status for an error) with "<tool>: <what>" on stderr.
 template <class Body>
-int run_or_report(const char* tool, Body&& body) {
+int run_or_report(const char* tool, Body&& body, int failed = 1) {
   try {
     return body();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
-    return 1;
+    return failed;
   }
 }
 
