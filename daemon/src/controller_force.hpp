@@ -42,6 +42,7 @@ class ControllerForce final : public ForceStage {
       ctl_.disable();
     }
   }
+  void set_held(bool held) noexcept override { held_ = held; }
   void set_guidance(const force::Guidance* guidance) noexcept override {
     ctl_.set_guidance(guidance);
   }
@@ -95,6 +96,13 @@ class ControllerForce final : public ForceStage {
       (void)ctl_.enable();
     }
     (void)ctl_.step(in_, out.command);
+    // Held off by the other hand's fault, the controller is disabled and so latches nothing on a
+    // bad input (it has no force to stop). This hand's own bad input must still read as its
+    // fault: with the glove unplugged while held (the other hand in an overrun streak's fault),
+    // nothing held the other hand once its fault cleared, and it ramped in with this glove gone.
+    if (held_ && ctl_.diagnostics().input_fault != force::FaultReason::kNone) {
+      ctl_.trip(ctl_.diagnostics().input_fault);  // no-op when a fault is latched already
+    }
     const force::Diagnostics& d = ctl_.diagnostics();
     out.ramp = d.ramp_fraction;
     out.fault = d.state == force::State::kFaultStopping || d.state == force::State::kFaulted;
@@ -135,6 +143,7 @@ class ControllerForce final : public ForceStage {
   }
 
   force::ForceController ctl_;
+  bool held_ = false;  ///< set_held: the other hand's fault holds this one off
   double period_s_;
   force::ForceInput in_{};
   std::uint64_t last_now_ns_ = 0;

@@ -293,8 +293,12 @@ void Servo::couple_hands(std::uint64_t now_ns) noexcept {
     if (hold != lane.held) {
       lane.held = hold;
       // Off while the other hand is in fault; once it clears, on again as requested (the force
-      // stage re-arms: zero until its springs are near zero, then its ramp).
-      if (lane.stages.force) lane.stages.force->set_enabled(hold ? false : forces_enabled_);
+      // stage re-arms: zero until its springs are near zero, then its ramp). Held, it still
+      // faults on its own bad input (ForceStage::set_held).
+      if (lane.stages.force) {
+        lane.stages.force->set_held(hold);
+        lane.stages.force->set_enabled(hold ? false : forces_enabled_);
+      }
       log_.log(hold ? LogLevel::kWarning : LogLevel::kNotice,
                "hand %lld forces %lld by hand %lld's fault (force.fault_zeroes = both; 1 = held)",
                static_cast<long long>(i), hold ? 1 : 0, static_cast<long long>(other_index));

@@ -174,6 +174,12 @@ class ForceStage {
  public:
   virtual ~ForceStage() = default;
   virtual void set_enabled(bool on) noexcept = 0;
+  /// Two hands, force.fault_zeroes = both: the servo holds this hand's forces off while the other
+  /// hand is in fault (true; it then calls set_enabled(false)) and lets them go again (false;
+  /// then set_enabled as requested). A held hand still faults on its own bad input, as it would
+  /// with its forces on: a glove unplugged while held must latch, or the other hand, held only
+  /// while this one reads as faulted, would be let go with this hand's glove gone.
+  virtual void set_held(bool held) noexcept { (void)held; }
   /// The guidance in force from the next compute (null: none; `off` ramps the last one out). The
   /// object stays valid until the next call (the servo owns it). noexcept, no allocation.
   virtual void set_guidance(const force::Guidance* guidance) noexcept { (void)guidance; }

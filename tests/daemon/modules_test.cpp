@@ -25,46 +25,73 @@ constexpr const char* kConfig =
     "[fingers]\nkind = sim\nprofile = devices/cybergrasp.ini\n"
     "[force]\nsettings_file = force_control.ini\n";
 
-/// Index finger pressed `depth_m` into a surface below it (its proxy that far above the tracked
-/// point, 500 N/m), with the back of every fingertip facing `dorsal`, on the force stage built from
-/// `config` (kConfig: the shipped settings); returns the index finger's tension `press_ticks` ticks
-/// (1 ms) after the press, the forces armed and ramped in first.
-double index_tension(const Eigen::Vector3d& dorsal, double depth_m = 0.002, int press_ticks = 800,
-                     const std::string& config = kConfig) {
-  const auto cfg = parse_config(config, "modules_test.ini", HAPTICD_CONFIG_DIR);
-  ModuleSet m = build_modules(cfg);
-  EXPECT_TRUE(m.force);
-  if (!m.force) return -1.0;
+/// The force stage built from `config` (kConfig: the shipped settings), the fingertips in a row
+/// with their backs facing `dorsal`, ticked at 1 kHz with a fresh wrist sample every tick and a
+/// fresh glove sample while `glove_fresh` (else the glove reads as gone: not streaming).
+struct PressingHand {
+  explicit PressingHand(const Eigen::Vector3d& dorsal = {0.0, 0.0, 1.0},
+                        const std::string& config = kConfig)
+      : cfg(parse_config(config, "modules_test.ini", HAPTICD_CONFIG_DIR)), m(build_modules(cfg)) {
+    for (std::size_t f = 0; f < kFingerCount; ++f) {
+      hand.pose.fingertip_dorsal_world[f] = dorsal;
+      auto& c = touch.fingers[f];
+      c.tracked_m = {0.01 * static_cast<double>(f), 0.3, 0.2};
+      c.proxy_m = c.tracked_m;
+      c.stiffness_n_per_m = 500.0;  // below the device profiles' stiffness limits
+      c.damping_n_s_per_m = 0.0;
+    }
+    sig.wrist_tracked = true;
+    sig.now_ns = 1'000'000'000;
+  }
+  void ticks(int n) {
+    for (int i = 0; i < n; ++i) {
+      sig.now_ns += 1'000'000;
+      sig.wrist_time_ns = sig.now_ns;
+      if (glove_fresh) sig.glove_time_ns = sig.now_ns;
+      sig.glove_ok = glove_fresh;
+      m.force->compute(hand, touch, sig, out);
+    }
+  }
+  /// The index fingertip `depth_m` into a surface below it (its proxy that far above the tracked
+  /// point), or touching nothing (0).
+  void press(double depth_m) {
+    auto& c = touch.fingers[1];
+    c.proxy_m = c.tracked_m;
+    c.proxy_m[2] += depth_m;  // the surface pushes the index fingertip up
+    c.in_contact = depth_m > 0.0;
+  }
+  /// The springs at zero for 100 ticks (arms), then pressed `depth_m` for `press_ticks` (ramp-in
+  /// 0.5 s, rate limits).
+  void arm_and_press(double depth_m, int press_ticks) {
+    press(0.0);
+    ticks(100);
+    press(depth_m);
+    ticks(press_ticks);
+  }
+  [[nodiscard]] double index_tension() const { return out.command.finger_tension_n[1]; }
+
+  DaemonConfig cfg;
+  ModuleSet m;
   HandOutput hand{};
   TouchOutput touch{};
-  for (std::size_t f = 0; f < kFingerCount; ++f) {
-    hand.pose.fingertip_dorsal_world[f] = dorsal;
-    auto& c = touch.fingers[f];
-    c.tracked_m = {0.01 * static_cast<double>(f), 0.3, 0.2};
-    c.proxy_m = c.tracked_m;
-    c.stiffness_n_per_m = 500.0;  // below the device profiles' stiffness limits
-    c.damping_n_s_per_m = 0.0;
-  }
-  m.force->set_enabled(true);
+  ForceSignals sig;
   ForceOutput out{};
-  ForceSignals sig;  // fresh glove and wrist samples every tick
-  sig.glove_ok = true;
-  sig.wrist_tracked = true;
-  const auto tick = [&] {
-    sig.now_ns += 1'000'000;
-    sig.glove_time_ns = sig.wrist_time_ns = sig.now_ns;
-    m.force->compute(hand, touch, sig, out);
-  };
-  sig.now_ns = 1'000'000'000;
-  for (int i = 0; i < 100; ++i)  // springs at zero: arms
-    tick();
-  touch.fingers[1].proxy_m[2] += depth_m;  // the surface pushes the index fingertip up
-  touch.fingers[1].in_contact = true;
-  for (int i = 0; i < press_ticks; ++i)  // ramp-in 0.5 s, rate limits
-    tick();
-  EXPECT_FALSE(out.fault) << force::fault_name(out.fault_reason);
-  EXPECT_EQ(out.command.finger_tension_n[0], 0.0);
-  return out.command.finger_tension_n[1];
+  bool glove_fresh = true;
+};
+
+/// Index finger pressed `depth_m` into a surface below it (500 N/m), with the back of every
+/// fingertip facing `dorsal`, on the force stage built from `config`; returns the index finger's
+/// tension `press_ticks` ticks (1 ms) after the press, the forces armed and ramped in first.
+double index_tension(const Eigen::Vector3d& dorsal, double depth_m = 0.002, int press_ticks = 800,
+                     const std::string& config = kConfig) {
+  PressingHand h(dorsal, config);
+  EXPECT_TRUE(h.m.force);
+  if (!h.m.force) return -1.0;
+  h.m.force->set_enabled(true);
+  h.arm_and_press(depth_m, press_ticks);
+  EXPECT_FALSE(h.out.fault) << force::fault_name(h.out.fault_reason);
+  EXPECT_EQ(h.out.command.finger_tension_n[0], 0.0);
+  return h.index_tension();
 }
 
 double index_tension_with_dorsal(const Eigen::Vector3d& dorsal) {
@@ -78,67 +105,73 @@ double index_tension_with_dorsal(const Eigen::Vector3d& dorsal) {
 // armed and let the other ramp in (TwoHands.OneGloveUnplugged... saw a right-hand force with the
 // left glove unplugged). Once the glove is back the fault clears and the forces come back alone.
 TEST(ModulesForce, SwitchedOnAgainWithItsGloveStillGoneALatchedFaultStaysLatched) {
-  const auto cfg = parse_config(kConfig, "modules_test.ini", HAPTICD_CONFIG_DIR);
-  ModuleSet m = build_modules(cfg);
-  ASSERT_TRUE(m.force);
-  HandOutput hand{};
-  TouchOutput touch{};
-  for (std::size_t f = 0; f < kFingerCount; ++f) {
-    hand.pose.fingertip_dorsal_world[f] = {0.0, 0.0, 1.0};
-    auto& c = touch.fingers[f];
-    c.tracked_m = {0.01 * static_cast<double>(f), 0.3, 0.2};
-    c.proxy_m = c.tracked_m;
-    c.stiffness_n_per_m = 500.0;
-  }
-  touch.fingers[1].proxy_m[2] += 0.002;
-  touch.fingers[1].in_contact = true;
-  m.force->set_enabled(true);
-  ForceOutput out{};
-  ForceSignals sig;
-  sig.glove_ok = true;
-  sig.wrist_tracked = true;
-  sig.now_ns = 1'000'000'000;
-  bool glove_fresh = true;
-  const auto tick = [&] {
-    sig.now_ns += 1'000'000;
-    sig.wrist_time_ns = sig.now_ns;
-    if (glove_fresh) sig.glove_time_ns = sig.now_ns;
-    sig.glove_ok = glove_fresh;
-    m.force->compute(hand, touch, sig, out);
-  };
-  touch.fingers[1].proxy_m = touch.fingers[1].tracked_m;  // arm with the springs at zero
-  for (int i = 0; i < 100; ++i)
-    tick();
-  touch.fingers[1].proxy_m[2] += 0.002;
-  for (int i = 0; i < 800; ++i)
-    tick();
-  ASSERT_FALSE(out.fault);
-  ASSERT_GT(out.command.finger_tension_n[1], 0.5);
-  glove_fresh = false;  // the glove goes: its error latches, the ramp takes the force to zero
-  for (int i = 0; i < 200; ++i)
-    tick();
-  ASSERT_TRUE(out.fault);
-  EXPECT_EQ(out.fault_reason, force::FaultReason::kGloveError);  // not streaming: unplugged
+  PressingHand h;
+  ASSERT_TRUE(h.m.force);
+  h.m.force->set_enabled(true);
+  h.arm_and_press(0.002, 800);
+  ASSERT_FALSE(h.out.fault);
+  ASSERT_GT(h.index_tension(), 0.5);
+  h.glove_fresh = false;  // the glove goes: its error latches, the ramp takes the force to zero
+  h.ticks(200);
+  ASSERT_TRUE(h.out.fault);
+  EXPECT_EQ(h.out.fault_reason, force::FaultReason::kGloveError);  // not streaming: unplugged
   // Held off and let go again (the other hand's fault came and went), the glove still gone.
-  m.force->set_enabled(false);
-  tick();
-  m.force->set_enabled(true);
+  h.m.force->set_enabled(false);
+  h.ticks(1);
+  h.m.force->set_enabled(true);
   for (int i = 0; i < 300; ++i) {
-    tick();
-    ASSERT_TRUE(out.fault) << "tick " << i << ": the fault cleared with the glove still gone";
-    ASSERT_EQ(out.command.finger_tension_n[1], 0.0) << "tick " << i;
+    h.ticks(1);
+    ASSERT_TRUE(h.out.fault) << "tick " << i << ": the fault cleared with the glove still gone";
+    ASSERT_EQ(h.index_tension(), 0.0) << "tick " << i;
   }
   // The glove back: the fault clears and, forces still wanted, they arm and ramp in again.
-  glove_fresh = true;
-  touch.fingers[1].proxy_m = touch.fingers[1].tracked_m;
-  for (int i = 0; i < 100; ++i)
-    tick();
-  EXPECT_FALSE(out.fault);
-  touch.fingers[1].proxy_m[2] += 0.002;
-  for (int i = 0; i < 800; ++i)
-    tick();
-  EXPECT_FALSE(out.fault);
-  EXPECT_GT(out.command.finger_tension_n[1], 0.5);
+  h.glove_fresh = true;
+  h.press(0.0);
+  h.ticks(100);
+  EXPECT_FALSE(h.out.fault);
+  h.press(0.002);
+  h.ticks(800);
+  EXPECT_FALSE(h.out.fault);
+  EXPECT_GT(h.index_tension(), 0.5);
+}
+
+// The other case: the glove goes while the hand is already held off (Servo::couple_hands:
+// set_held, then set_enabled(false)), by the other hand's fault. A disabled controller latches
+// nothing on a bad input (no force to stop), so the fault must still latch through set_held:
+// else, once the other hand's fault cleared, nothing held it and it ramped in with this glove
+// gone (TwoHands.OneGloveUnplugged... on a loaded machine: the right hand's overrun faults held
+// the left one when its glove was unplugged; the right hand's force came back).
+TEST(ModulesForce, HeldOffByTheOtherHandItsGloveGoingStillLatchesItsFault) {
+  PressingHand h;
+  ASSERT_TRUE(h.m.force);
+  h.m.force->set_enabled(true);
+  h.arm_and_press(0.002, 800);
+  ASSERT_FALSE(h.out.fault);
+  ASSERT_GT(h.index_tension(), 0.5);
+  h.m.force->set_held(true);
+  h.m.force->set_enabled(false);
+  h.ticks(1000);  // ramped out: off
+  ASSERT_FALSE(h.out.fault);
+  ASSERT_EQ(h.index_tension(), 0.0);
+  ASSERT_EQ(h.out.ramp, 0.0);
+  h.glove_fresh = false;
+  h.ticks(200);
+  ASSERT_TRUE(h.out.fault) << "held off, its glove went and no fault latched";
+  EXPECT_EQ(h.out.fault_reason, force::FaultReason::kGloveError);
+  EXPECT_NE(h.out.fault_time_ns, 0u);
+  // Let go (the other hand's fault cleared), forces wanted, the glove still gone: still faulted.
+  h.m.force->set_held(false);
+  h.m.force->set_enabled(true);
+  for (int i = 0; i < 300; ++i) {
+    h.ticks(1);
+    ASSERT_TRUE(h.out.fault) << "tick " << i << ": let go, the fault cleared with the glove gone";
+    ASSERT_EQ(h.index_tension(), 0.0) << "tick " << i;
+  }
+  // The glove back: the fault clears and the forces arm and ramp in again.
+  h.glove_fresh = true;
+  h.arm_and_press(0.002, 800);
+  EXPECT_FALSE(h.out.fault);
+  EXPECT_GT(h.index_tension(), 0.5);
 }
 
 TEST(ModulesForce, TendonPullsAlongTheBackOfTheFingertip) {
