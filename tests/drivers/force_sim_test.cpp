@@ -31,6 +31,22 @@ sim::WristPath still_at(const Eigen::Vector3d& p) {
   return [p](double) { return p; };
 }
 
+/// Allocations the calling thread makes in 1000 ticks at 1 kHz of read then write(`command`) on
+/// `unit`, configured and activated first.
+template <class State, class Unit, class Command>
+std::uint64_t io_allocations(Unit& unit, ManualClock& clk, const Command& command) {
+  unit.configure();
+  unit.activate();
+  State st;
+  test::ThreadAllocationScope scope;
+  for (int i = 0; i < 1000; ++i) {
+    clk.advance_ms(1.0);
+    unit.read(st);
+    unit.write(command);
+  }
+  return scope.count();
+}
+
 }  // namespace
 
 TEST(SimCyberForce, LifecycleGatesReadAndWrite) {
@@ -275,16 +291,7 @@ TEST(SimCyberForce, ReadWriteDoNotAllocate) {
   ManualClock clk;
   sim::SimCyberForce d(drivers::load_force_device_profile(dev("cyberforce.ini")),
                        sim::waypoint_path({{0.0, {0, 0, 0}}, {1.0, {0.1, 0, 0}}}), clk.fn());
-  d.configure();
-  d.activate();
-  drivers::WristState st;
-  test::ThreadAllocationScope scope;
-  for (int i = 0; i < 1000; ++i) {
-    clk.advance_ms(1.0);
-    d.read(st);
-    d.write({0.1, 0, 0});
-  }
-  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(io_allocations<drivers::WristState>(d, clk, Eigen::Vector3d(0.1, 0, 0)), 0u);
 }
 
 TEST(SimCyberGrasp, FirstOrderLagAndSaturation) {
@@ -305,6 +312,15 @@ TEST(SimCyberGrasp, FirstOrderLagAndSaturation) {
   EXPECT_NEAR(st.tension_n[2], prof.max_force_n, 1e-6);  // saturated
   for (double t : st.tension_n)
     EXPECT_GE(t, 0.0);
+  // deactivate() zeroes the command, not the tension: it lags toward zero (a fault drops it).
+  const auto before = st.tension_n;
+  ASSERT_EQ(g.deactivate(), Status::kOk);
+  EXPECT_EQ(g.write({1, 1, 1, 1, 1}), Status::kNotActive);
+  clk.advance_ms(prof.sim_time_constant_s * 1000.0);
+  ASSERT_EQ(g.read(st), Status::kOk);  // readable while inactive
+  for (std::size_t i = 0; i < 5; ++i)
+    EXPECT_NEAR(st.tension_n[i], before[i] * std::exp(-1.0), 1e-9);
+  EXPECT_GT(st.tension_n[0], 1.0);
 }
 
 TEST(SimCyberGrasp, BadInputAndFaultGoToZero) {
@@ -330,6 +346,12 @@ TEST(SimCyberGrasp, BadInputAndFaultGoToZero) {
   g.read(st);
   for (double t : st.tension_n)
     EXPECT_EQ(t, 0.0);
+}
+
+TEST(SimCyberGrasp, ReadWriteDoNotAllocate) {
+  ManualClock clk;
+  sim::SimCyberGrasp g(drivers::load_force_device_profile(dev("cybergrasp.ini")), clk.fn());
+  EXPECT_EQ(io_allocations<drivers::FingerState>(g, clk, std::array<double, 5>{1, 1, 1, 1, 1}), 0u);
 }
 
 TEST(SimForceDevices, RefuseTheWrongProfileKind) {

@@ -18,16 +18,6 @@ constexpr std::uint64_t kMaxGapNs = 100'000'000;  // a longer gap is not integra
 ClockNs default_clock(ClockNs c) {
   return c ? std::move(c) : ClockNs(&drivers::monotonic_ns);
 }
-
-enum class Io { kRead, kWrite };
-
-/// Whether a simulated unit in `life`'s state may serve a read (any configured state) or a write
-/// (active only): kOk, kFault in the error state, else kNotActive.
-Status io_status(const drivers::Lifecycle& life, Io io) noexcept {
-  if (life.state() == DeviceState::kError) return Status::kFault;
-  const bool allowed = io == Io::kRead ? life.state() != DeviceState::kUnconfigured : life.active();
-  return allowed ? Status::kOk : Status::kNotActive;
-}
 }  // namespace
 
 WristPath waypoint_path(std::vector<std::pair<double, Eigen::Vector3d>> wp) {
@@ -132,119 +122,147 @@ WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints) {
   return waypoint_path(std::move(wp));
 }
 
-// ---- CyberForce
-// -------------------------------------------------------------------------------------
+// ---- What both units share
+// ------------------------------------------------------------------------
 
-SimCyberForce::SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock)
-    : profile_(std::move(profile)),
-      path_(std::move(path)),
-      clock_(default_clock(std::move(clock))) {
-  if (profile_.kind != drivers::ForceDeviceKind::kWrist) {
-    throw std::invalid_argument(profile_.file + ": not a wrist device profile");
+template <class Device, class State>
+SimUnit<Device, State>::SimUnit(drivers::ForceDeviceProfile profile, drivers::ForceDeviceKind kind,
+                                ClockNs clock)
+    : profile_(std::move(profile)), clock_(default_clock(std::move(clock))) {
+  if (profile_.kind != kind) {
+    throw std::invalid_argument(profile_.file + ": not a " +
+                                (kind == drivers::ForceDeviceKind::kWrist ? "wrist" : "finger") +
+                                " device profile");
   }
-  if (!path_) throw std::invalid_argument("SimCyberForce: no path");
 }
 
-Status SimCyberForce::configure() noexcept {
+template <class Device, class State>
+Status SimUnit<Device, State>::configure() noexcept {
   const Status s = life_.to_configured();
-  if (s != Status::kOk) return s;
-  force_n_.setZero();
-  if (configured_once_) {
-    // Again after a fault: the arm is where the user's hand holds it, the script runs on.
-    advance(clock_());
-    return s;
-  }
-  configured_once_ = true;
-  start_ns_ = last_ns_ = clock_();
-  pos_m_ = path_(0.0);
-  vel_m_s_.setZero();
+  if (s == Status::kOk) on_configured(clock_());
   return s;
 }
 
-Status SimCyberForce::activate() noexcept {
-  return life_.to_active();
-}
-
-Status SimCyberForce::deactivate() noexcept {
-  force_n_.setZero();
+template <class Device, class State>
+Status SimUnit<Device, State>::deactivate() noexcept {
+  zero_command();
   return life_.to_inactive();
 }
 
-Status SimCyberForce::reset() noexcept {
-  force_n_.setZero();
+template <class Device, class State>
+Status SimUnit<Device, State>::reset() noexcept {
+  zero_outputs();
   const std::uint64_t now = clock_();
   take_fault_request(now);
   if (life_.state() == DeviceState::kError && fault_request_.holds(now)) return Status::kFault;
   return life_.reset();
 }
 
-void SimCyberForce::inject_fault() noexcept {
-  force_n_.setZero();
+template <class Device, class State>
+void SimUnit<Device, State>::inject_fault() noexcept {
+  zero_outputs();
   life_.fail();
 }
 
-void SimCyberForce::request_fault(std::uint64_t duration_ns) noexcept {
-  fault_request_.request(duration_ns);
-}
-
-void SimCyberForce::take_fault_request(std::uint64_t now_ns) noexcept {
+template <class Device, class State>
+void SimUnit<Device, State>::take_fault_request(std::uint64_t now_ns) noexcept {
   if (!fault_request_.take(now_ns)) return;
-  advance(now_ns);  // the arm moved until now; it does not move in the state while faulted
+  // The unit moved until now; it does not move in the state while faulted. (For the grasp the
+  // step is undone at once: the fault drops its tension, and configure() restarts its time.)
+  advance(now_ns);
   inject_fault();
 }
 
-void SimCyberForce::advance(std::uint64_t now_ns) noexcept {
-  if (now_ns <= last_ns_) return;
-  std::uint64_t gap = now_ns - last_ns_;
-  if (gap > kMaxGapNs) gap = kMaxGapNs;
-  const double m = profile_.sim_mass_kg;
-  const double b = profile_.sim_damping_n_s_per_m;
-  const double k = profile_.sim_hand_stiffness_n_per_m;
-  std::uint64_t t = now_ns - gap;
-  while (t < now_ns) {
-    const std::uint64_t step = std::min(kMaxStepNs, now_ns - t);
-    t += step;
-    const double dt = static_cast<double>(step) * 1e-9;
+template <class Device, class State>
+Status SimUnit<Device, State>::begin_io(Io io, std::uint64_t& now_ns) noexcept {
+  now_ns = clock_();
+  take_fault_request(now_ns);
+  if (life_.state() == DeviceState::kError) return Status::kFault;
+  const bool allowed =
+      io == Io::kRead ? life_.state() != DeviceState::kUnconfigured : life_.active();
+  if (!allowed) return Status::kNotActive;
+  advance(now_ns);
+  return Status::kOk;
+}
+
+template <class Device, class State>
+Status SimUnit<Device, State>::read(State& out) noexcept {
+  std::uint64_t now = 0;
+  if (const Status s = begin_io(Io::kRead, now); s != Status::kOk) return s;
+  out.host_time_ns = now;
+  report(out);
+  return Status::kOk;
+}
+
+template class SimUnit<drivers::WristDevice, drivers::WristState>;
+template class SimUnit<drivers::FingerDevice, drivers::FingerState>;
+
+// ---- CyberForce
+// -------------------------------------------------------------------------------------
+
+SimCyberForce::SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock)
+    : SimUnit(std::move(profile), drivers::ForceDeviceKind::kWrist, std::move(clock)),
+      path_(std::move(path)) {
+  if (!path_) throw std::invalid_argument("SimCyberForce: no path");
+}
+
+void SimCyberForce::on_configured(std::uint64_t now_ns) noexcept {
+  force_n_.setZero();
+  if (configured_once_) {
+    // Again after a fault: the arm is where the user's hand holds it, the script runs on.
+    advance(now_ns);
+    return;
+  }
+  configured_once_ = true;
+  start_ns_ = now_ns;
+  restart_time(now_ns);
+  pos_m_ = path_(0.0);
+  vel_m_s_.setZero();
+}
+
+void SimCyberForce::step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept {
+  const std::uint64_t gap = std::min(to_ns - from_ns, kMaxGapNs);
+  const auto& p = profile();
+  const double m = p.sim_mass_kg;
+  const double b = p.sim_damping_n_s_per_m;
+  const double k = p.sim_hand_stiffness_n_per_m;
+  std::uint64_t t = to_ns - gap;
+  while (t < to_ns) {
+    const std::uint64_t dt_ns = std::min(kMaxStepNs, to_ns - t);
+    t += dt_ns;
+    const double dt = static_cast<double>(dt_ns) * 1e-9;
     const Eigen::Vector3d target = path_(static_cast<double>(t - start_ns_) * 1e-9);
     const Eigen::Vector3d f = k * (target - pos_m_) - b * vel_m_s_ + force_n_;
     vel_m_s_ += dt * f / m;  // semi-implicit Euler
     pos_m_ += dt * vel_m_s_;
     for (int i = 0; i < 3; ++i) {  // hard stops at the workspace limits
-      const double lo = profile_.workspace_min_m[static_cast<std::size_t>(i)];
-      const double hi = profile_.workspace_max_m[static_cast<std::size_t>(i)];
+      const double lo = p.workspace_min_m[static_cast<std::size_t>(i)];
+      const double hi = p.workspace_max_m[static_cast<std::size_t>(i)];
       if (pos_m_[i] < lo || pos_m_[i] > hi) {
         pos_m_[i] = std::clamp(pos_m_[i], lo, hi);
         vel_m_s_[i] = 0.0;
       }
     }
   }
-  last_ns_ = now_ns;
 }
 
-Status SimCyberForce::read(drivers::WristState& out) noexcept {
-  const std::uint64_t now = clock_();
-  take_fault_request(now);
-  if (const Status s = io_status(life_, Io::kRead); s != Status::kOk) return s;
-  advance(now);
-  out.host_time_ns = now;
+void SimCyberForce::report(drivers::WristState& out) const noexcept {
   out.position_m = pos_m_;
   out.orientation = orientation_;
   out.velocity_m_s = vel_m_s_;
   out.applied_force_n = force_n_;
-  return Status::kOk;
 }
 
 Status SimCyberForce::write(const Eigen::Vector3d& force_n) noexcept {
-  const std::uint64_t now = clock_();
-  take_fault_request(now);
-  if (const Status s = io_status(life_, Io::kWrite); s != Status::kOk) return s;
-  advance(now);  // the old force acted until now
+  std::uint64_t now = 0;
+  // begin_io advanced the arm under the old force, which acted until now.
+  if (const Status s = begin_io(Io::kWrite, now); s != Status::kOk) return s;
   if (!force_n.allFinite()) {
     force_n_.setZero();
     return Status::kInvalidArgument;
   }
   force_n_ = force_n;
-  drivers::clamp_wrist_force(profile_, force_n_);
+  drivers::clamp_wrist_force(profile(), force_n_);
   return Status::kOk;
 }
 
@@ -252,75 +270,30 @@ Status SimCyberForce::write(const Eigen::Vector3d& force_n) noexcept {
 // ---------------------------------------------------------------------------------------
 
 SimCyberGrasp::SimCyberGrasp(drivers::ForceDeviceProfile profile, ClockNs clock)
-    : profile_(std::move(profile)), clock_(default_clock(std::move(clock))) {
-  if (profile_.kind != drivers::ForceDeviceKind::kFinger) {
-    throw std::invalid_argument(profile_.file + ": not a finger device profile");
-  }
+    : SimUnit(std::move(profile), drivers::ForceDeviceKind::kFinger, std::move(clock)) {}
+
+void SimCyberGrasp::on_configured(std::uint64_t now_ns) noexcept {
+  restart_time(now_ns);
+  zero_outputs();
 }
 
-Status SimCyberGrasp::configure() noexcept {
-  const Status s = life_.to_configured();
-  if (s == Status::kOk) {
-    last_ns_ = clock_();
-    cmd_n_.fill(0.0);
-    actual_n_.fill(0.0);
-  }
-  return s;
-}
-Status SimCyberGrasp::activate() noexcept {
-  return life_.to_active();
-}
-Status SimCyberGrasp::deactivate() noexcept {
-  cmd_n_.fill(0.0);
-  return life_.to_inactive();
-}
-Status SimCyberGrasp::reset() noexcept {
-  cmd_n_.fill(0.0);
-  actual_n_.fill(0.0);
-  const std::uint64_t now = clock_();
-  take_fault_request(now);
-  if (life_.state() == DeviceState::kError && fault_request_.holds(now)) return Status::kFault;
-  return life_.reset();
-}
-void SimCyberGrasp::request_fault(std::uint64_t duration_ns) noexcept {
-  fault_request_.request(duration_ns);
-}
-void SimCyberGrasp::take_fault_request(std::uint64_t now_ns) noexcept {
-  if (!fault_request_.take(now_ns)) return;
-  inject_fault();
-}
-void SimCyberGrasp::inject_fault() noexcept {
+void SimCyberGrasp::zero_outputs() noexcept {
   cmd_n_.fill(0.0);
   actual_n_.fill(0.0);  // the unit drops tension at once on a fault
-  life_.fail();
 }
 
-void SimCyberGrasp::advance(std::uint64_t now_ns) noexcept {
-  if (now_ns <= last_ns_) return;
-  const double dt = static_cast<double>(now_ns - last_ns_) * 1e-9;
-  const double a = 1.0 - std::exp(-dt / profile_.sim_time_constant_s);  // exact, any dt
+void SimCyberGrasp::step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept {
+  const double dt = static_cast<double>(to_ns - from_ns) * 1e-9;
+  const double a = 1.0 - std::exp(-dt / profile().sim_time_constant_s);  // exact, any dt
   for (std::size_t i = 0; i < 5; ++i) {
     actual_n_[i] += a * (cmd_n_[i] - actual_n_[i]);
-    actual_n_[i] = std::clamp(actual_n_[i], 0.0, profile_.max_force_n);
+    actual_n_[i] = std::clamp(actual_n_[i], 0.0, profile().max_force_n);
   }
-  last_ns_ = now_ns;
-}
-
-Status SimCyberGrasp::read(drivers::FingerState& out) noexcept {
-  const std::uint64_t now = clock_();
-  take_fault_request(now);
-  if (const Status s = io_status(life_, Io::kRead); s != Status::kOk) return s;
-  advance(now);
-  out.host_time_ns = now;
-  out.tension_n = actual_n_;
-  return Status::kOk;
 }
 
 Status SimCyberGrasp::write(const std::array<double, 5>& tension_n) noexcept {
-  const std::uint64_t now = clock_();
-  take_fault_request(now);
-  if (const Status s = io_status(life_, Io::kWrite); s != Status::kOk) return s;
-  advance(now);
+  std::uint64_t now = 0;
+  if (const Status s = begin_io(Io::kWrite, now); s != Status::kOk) return s;
   std::array<double, 5> t = tension_n;
   for (double x : t) {
     if (!std::isfinite(x)) {
@@ -328,7 +301,7 @@ Status SimCyberGrasp::write(const std::array<double, 5>& tension_n) noexcept {
       return Status::kInvalidArgument;
     }
   }
-  drivers::clamp_finger_tensions(profile_, t);
+  drivers::clamp_finger_tensions(profile(), t);
   cmd_n_ = t;
   return Status::kOk;
 }

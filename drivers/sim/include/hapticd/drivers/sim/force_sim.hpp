@@ -87,85 +87,124 @@ class FaultRequest {
   std::uint64_t until_ns_ = 0;
 };
 
-/// CyberForce model: the wrist is a point mass (profile sim_mass_kg) with damping, pulled toward
-/// the scripted path by the user's hand (a spring, sim_hand_stiffness_n_per_m), and pushed by
-/// the commanded force (clamped to the profile). The tracked pose is kept inside the workspace.
-/// So a rendered contact force pushes the simulated hand back out of the surface it presses
-/// into (it settles where the hand's spring balances the contact force), as a real user's hand
-/// yields to the arm; the force a tick writes acts from then until the next write.
-class SimCyberForce final : public drivers::WristDevice {
+/// What a simulated force unit does the same for the wrist and the fingers: the lifecycle, the
+/// fault input (inject_fault, request_fault), the preamble of every read and write, read() and
+/// the unit's time. `Device` is drivers::WristDevice (`State` drivers::WristState) or
+/// drivers::FingerDevice (drivers::FingerState); a unit supplies its outputs and dynamics through
+/// the hooks below. Instantiated for those two in force_sim.cpp.
+template <class Device, class State>
+class SimUnit : public Device {
  public:
-  SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock = {});
-
-  drivers::Status configure() noexcept override;
-  drivers::Status activate() noexcept override;
-  drivers::Status deactivate() noexcept override;
-  drivers::Status reset() noexcept override;
-  [[nodiscard]] drivers::DeviceState state() const noexcept override { return life_.state(); }
-  [[nodiscard]] const drivers::ForceDeviceProfile& profile() const noexcept override {
+  /// The state at the time now (host_time_ns), after the unit has advanced to it.
+  drivers::Status read(State& out) noexcept final;
+  drivers::Status configure() noexcept final;
+  drivers::Status activate() noexcept final { return life_.to_active(); }
+  /// The command goes to zero first, whether or not the unit was active.
+  drivers::Status deactivate() noexcept final;
+  /// Outputs to zero; refused (kFault) while a requested fault's condition still holds.
+  drivers::Status reset() noexcept final;
+  [[nodiscard]] drivers::DeviceState state() const noexcept final { return life_.state(); }
+  [[nodiscard]] const drivers::ForceDeviceProfile& profile() const noexcept final {
     return profile_;
   }
-  drivers::Status read(drivers::WristState& out) noexcept override;
-  drivers::Status write(const Eigen::Vector3d& force_n) noexcept override;
-
-  /// The fixed wrist orientation read() reports (default identity). Set-up only.
-  void set_orientation(const Eigen::Quaterniond& q) noexcept { orientation_ = q.normalized(); }
 
   /// Fault input: the unit reports a fault (e.g. e-stop); outputs go to zero until reset().
   void inject_fault() noexcept;
   /// Any thread (the device's user keeps calling read/write on its own thread): at its next
   /// read or write the unit faults as inject_fault() does, and the fault condition persists for
   /// `duration_ns`: reset() is refused (kFault) until it has passed.
-  void request_fault(std::uint64_t duration_ns) noexcept;
+  void request_fault(std::uint64_t duration_ns) noexcept { fault_request_.request(duration_ns); }
+
+ protected:
+  enum class Io { kRead, kWrite };
+  /// Throws std::invalid_argument unless `profile` is of `kind`.
+  SimUnit(drivers::ForceDeviceProfile profile, drivers::ForceDeviceKind kind, ClockNs clock);
+  /// Every read and write starts here: the time now (into `now_ns`), a requested fault taken,
+  /// the state checked (a read in any configured state, a write when active: else kNotActive,
+  /// or kFault in the error state), then the unit advanced to now. kOk when the call may go on.
+  drivers::Status begin_io(Io io, std::uint64_t& now_ns) noexcept;
+  /// The unit's dynamics stepped from its last time to `now_ns` (nothing when not later).
+  void advance(std::uint64_t now_ns) noexcept {
+    if (now_ns <= last_ns_) return;
+    step(last_ns_, now_ns);
+    last_ns_ = now_ns;
+  }
+  /// The unit's time starts again at `now_ns` (nothing is stepped up to it).
+  void restart_time(std::uint64_t now_ns) noexcept { last_ns_ = now_ns; }
+
+ private:
+  /// configure() succeeded at `now_ns`: the outputs start from zero.
+  virtual void on_configured(std::uint64_t now_ns) noexcept = 0;
+  /// deactivate(): the commanded output to zero.
+  virtual void zero_command() noexcept = 0;
+  /// A fault or reset(): every output to zero at once.
+  virtual void zero_outputs() noexcept = 0;
+  /// The unit's dynamics from `from_ns` to `to_ns` (> from_ns), under the command in force.
+  virtual void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept = 0;
+  /// What read() reports besides the time.
+  virtual void report(State& out) const noexcept = 0;
+  /// Faults when a request is pending, after the unit has moved until `now_ns`.
+  void take_fault_request(std::uint64_t now_ns) noexcept;
+
+  drivers::ForceDeviceProfile profile_;
+  ClockNs clock_;
+  drivers::Lifecycle life_;
+  FaultRequest fault_request_;
+  std::uint64_t last_ns_ = 0;  ///< the time the unit has advanced to
+};
+
+extern template class SimUnit<drivers::WristDevice, drivers::WristState>;
+extern template class SimUnit<drivers::FingerDevice, drivers::FingerState>;
+
+/// CyberForce model: the wrist is a point mass (profile sim_mass_kg) with damping, pulled toward
+/// the scripted path by the user's hand (a spring, sim_hand_stiffness_n_per_m), and pushed by
+/// the commanded force (clamped to the profile). The tracked pose is kept inside the workspace.
+/// So a rendered contact force pushes the simulated hand back out of the surface it presses
+/// into (it settles where the hand's spring balances the contact force), as a real user's hand
+/// yields to the arm; the force a tick writes acts from then until the next write. Configured
+/// again after a fault, the arm stays where the user's hand holds it and the script runs on.
+class SimCyberForce final : public SimUnit<drivers::WristDevice, drivers::WristState> {
+ public:
+  SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock = {});
+
+  drivers::Status write(const Eigen::Vector3d& force_n) noexcept override;
+
+  /// The fixed wrist orientation read() reports (default identity). Set-up only.
+  void set_orientation(const Eigen::Quaterniond& q) noexcept { orientation_ = q.normalized(); }
   [[nodiscard]] const Eigen::Vector3d& commanded_force_n() const noexcept { return force_n_; }
 
  private:
-  void take_fault_request(std::uint64_t now_ns) noexcept;
-  void advance(std::uint64_t now_ns) noexcept;
-  FaultRequest fault_request_;
+  void on_configured(std::uint64_t now_ns) noexcept override;
+  void zero_command() noexcept override { force_n_.setZero(); }
+  void zero_outputs() noexcept override { force_n_.setZero(); }
+  void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept override;
+  void report(drivers::WristState& out) const noexcept override;
   bool configured_once_ = false;
-  drivers::ForceDeviceProfile profile_;
   WristPath path_;
-  ClockNs clock_;
-  drivers::Lifecycle life_;
   Eigen::Vector3d pos_m_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d vel_m_s_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d force_n_ = Eigen::Vector3d::Zero();
   Eigen::Quaterniond orientation_ = Eigen::Quaterniond::Identity();
   std::uint64_t start_ns_ = 0;
-  std::uint64_t last_ns_ = 0;
 };
 
 /// CyberGrasp model: five pull-only actuators, each a first-order lag (sim_time_constant_s)
-/// toward its commanded tension, saturated to [0, max_force_n].
-class SimCyberGrasp final : public drivers::FingerDevice {
+/// toward its commanded tension, saturated to [0, max_force_n]. deactivate() zeroes the command
+/// (the tension decays); a fault drops the tension at once.
+class SimCyberGrasp final : public SimUnit<drivers::FingerDevice, drivers::FingerState> {
  public:
   explicit SimCyberGrasp(drivers::ForceDeviceProfile profile, ClockNs clock = {});
 
-  drivers::Status configure() noexcept override;
-  drivers::Status activate() noexcept override;
-  drivers::Status deactivate() noexcept override;
-  drivers::Status reset() noexcept override;
-  [[nodiscard]] drivers::DeviceState state() const noexcept override { return life_.state(); }
-  [[nodiscard]] const drivers::ForceDeviceProfile& profile() const noexcept override {
-    return profile_;
-  }
-  drivers::Status read(drivers::FingerState& out) noexcept override;
   drivers::Status write(const std::array<double, 5>& tension_n) noexcept override;
-  void inject_fault() noexcept;
-  /// As SimCyberForce::request_fault.
-  void request_fault(std::uint64_t duration_ns) noexcept;
 
  private:
-  void take_fault_request(std::uint64_t now_ns) noexcept;
-  FaultRequest fault_request_;
-  void advance(std::uint64_t now_ns) noexcept;
-  drivers::ForceDeviceProfile profile_;
-  ClockNs clock_;
-  drivers::Lifecycle life_;
+  void on_configured(std::uint64_t now_ns) noexcept override;
+  void zero_command() noexcept override { cmd_n_.fill(0.0); }
+  void zero_outputs() noexcept override;
+  void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept override;
+  void report(drivers::FingerState& out) const noexcept override { out.tension_n = actual_n_; }
   std::array<double, 5> cmd_n_{};
   std::array<double, 5> actual_n_{};
-  std::uint64_t last_ns_ = 0;
 };
 
 }  // namespace hapticd::sim
