@@ -131,6 +131,27 @@ TEST(Replies, IncompleteErrorAndAscii) {
   EXPECT_EQ(cg::decode_query_reply(endless, 'i').kind, cg::Reply::Kind::kMalformed);
 }
 
+TEST(Replies, ErrorCodesAndTheirNames) {
+  // Exactly the five codes of the spec are error codes, each with its own name.
+  const std::vector<std::pair<std::uint8_t, std::string_view>> codes = {
+      {'?', "unknown command"},
+      {'n', "too many numbers"},
+      {'y', "sync too fast"},
+      {'g', "glove not plugged in"},
+      {'s', "sampling too fast"}};
+  int count = 0;
+  for (int b = 0; b < 256; ++b)
+    count += cg::is_error_code(static_cast<std::uint8_t>(b)) ? 1 : 0;
+  EXPECT_EQ(count, 5);
+  for (const auto& [code, name] : codes) {
+    EXPECT_TRUE(cg::is_error_code(code)) << code;
+    EXPECT_EQ(cg::glove_error_name(static_cast<cg::GloveError>(code)), name);
+  }
+  EXPECT_EQ(cg::glove_error_name(cg::GloveError::kNone), "none");
+  EXPECT_FALSE(cg::is_error_code(0));
+  EXPECT_EQ(cg::glove_error_name(static_cast<cg::GloveError>('x')), "unknown error");
+}
+
 class Binary8 : public ::testing::TestWithParam<std::tuple<int, bool, bool>> {};
 
 TEST_P(Binary8, CleanStreamAnyChunking) {
