@@ -27,42 +27,50 @@ void TouchWorld::Impl::refill(ProxyCache& cache, const btVector3& c, double radi
       const double e = reach + r;
       return (centre - co).length2() <= e * e;
     };
-    int stack[kMaxBvhDepth + 2];
-    int sp = 0;
-    stack[sp++] = 0;
-    while (sp > 0) {
-      const int at = stack[--sp];
-      const BvhNode& n = nodes[at];
-      if (!near(n.centre, n.radius)) continue;
-      if (n.size <= kClusterNodes) {  // a cluster: its leaves in reach
-        const std::uint32_t begin = cache.count;
-        for (int j = at; j < at + n.size; ++j) {
-          if (nodes[j].triangle < 0) continue;
-          const Triangle& t = o.triangles[static_cast<std::size_t>(nodes[j].triangle)];
-          if (!(t.n.length2() > 0.0) || !near(t.centre(), t.radius)) continue;
-          if (cache.count == kCacheCapacity) return;  // does not fit: stays invalid
-          ProxyCache::Sphere& k = cache.triangles[cache.count++];
-          k.centre = t.centre();
-          k.radius = t.radius;
-          k.triangle = nodes[j].triangle;
+    bool full = false;  // a candidate did not fit: the cache stays invalid
+    // A cluster (a leaf, or a subtree of up to kClusterNodes nodes) in reach: its leaves in
+    // reach, then the cluster itself when it has any.
+    auto gather = [&](const BvhNode& n) {
+      const std::uint32_t begin = cache.count;
+      for (const BvhNode* leaf = &n; leaf != &n + n.size; ++leaf) {
+        if (leaf->triangle < 0) continue;
+        const Triangle& t = o.triangles[static_cast<std::size_t>(leaf->triangle)];
+        if (!(t.n.length2() > 0.0) || !near(t.centre(), t.radius)) continue;
+        if (cache.count == kCacheCapacity) {
+          full = true;
+          return;
         }
-        if (cache.count > begin) {
-          ProxyCache::Sphere& k = cache.clusters[cache.cluster_count++];
-          k.centre = n.centre;
-          k.radius = n.radius;
-          k.begin = begin;
-          k.end = cache.count;
-        }
-        continue;
+        ProxyCache::Sphere& k = cache.triangles[cache.count++];
+        k.centre = t.centre();
+        k.radius = t.radius;
+        k.triangle = leaf->triangle;
       }
-      const int left = at + 1;
-      const int right = left + nodes[left].size;
-      // The nearer child on top, so candidates come roughly nearest first.
-      const bool left_first =
-          (nodes[left].centre - co).length2() <= (nodes[right].centre - co).length2();
-      stack[sp++] = left_first ? right : left;
-      stack[sp++] = left_first ? left : right;
-    }
+      if (cache.count > begin) {
+        ProxyCache::Sphere& k = cache.clusters[cache.cluster_count++];
+        k.centre = n.centre;
+        k.radius = n.radius;
+        k.begin = begin;
+        k.end = cache.count;
+      }
+    };
+    walk_bvh(
+        nodes,
+        [&](const BvhNode& n) {
+          if (!full && near(n.centre, n.radius)) gather(n);
+        },
+        [&](const BvhNode& n) {
+          if (full || !near(n.centre, n.radius)) return false;
+          if (n.size > kClusterNodes) return true;
+          gather(n);
+          return false;
+        },
+        // Both children, each tested when reached; the nearer one first, so candidates come
+        // roughly nearest first.
+        [&](const BvhNode& child, double& key) {
+          key = (child.centre - co).length2();
+          return true;
+        });
+    if (full) return;
     if (cache.cluster_count > first_cluster) {
       ProxyCache::Sphere& g = cache.groups[cache.group_count++];
       g.object = static_cast<std::uint16_t>(i);

@@ -86,8 +86,8 @@ struct BvhNode {
 /// Depth-first walk of a query BVH from its root (`nodes`, in Bullet's order), the nearer (or
 /// earlier) child first: `leaf(n)` for every leaf reached; `enter(n)` for every internal node
 /// reached (false: skip its subtree), then `child(c, key)` for each of its two children (false:
-/// do not visit it; the smaller key is visited first). The one walk of the sphere sweep and the
-/// capsule contact.
+/// do not visit it; the smaller key is visited first). The one walk of the sphere sweep, the
+/// capsule contact and the candidate caches' gather.
 template <typename Leaf, typename Enter, typename Child>
 inline void walk_bvh(const BvhNode* nodes, Leaf&& leaf, Enter&& enter, Child&& child) noexcept {
   int stack[kMaxBvhDepth + 2];
