@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "hapticd/common/unique_fd.hpp"
 #include "mesh_import.hpp"
 
 extern char** environ;  // NOLINT: POSIX
@@ -29,6 +30,7 @@ namespace detail {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using common::UniqueFd;
 
 constexpr std::size_t kMaxStderrBytes = 16 * 1024;
 constexpr unsigned kWaitSliceMs = 100;  // MeshLimits::on_wait at least this often
@@ -44,18 +46,6 @@ std::string format_double(double v) {
   std::snprintf(buf.data(), buf.size(), "%.17g", v);
   return buf.data();
 }
-
-struct Fd {
-  int fd = -1;
-  Fd() = default;
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  ~Fd() { close(); }
-  void close() noexcept {
-    if (fd >= 0) ::close(fd);
-    fd = -1;
-  }
-};
 
 /// Owns a child process: kills (SIGKILL) and reaps it unless it was reaped already.
 struct Child {
@@ -89,16 +79,16 @@ struct SpawnAttr {
   }
 };
 
-void make_pipe(const std::filesystem::path& path, Fd& read_end, Fd& write_end) {
+void make_pipe(const std::filesystem::path& path, UniqueFd& read_end, UniqueFd& write_end) {
   int p[2];
   if (::pipe2(p, O_CLOEXEC) != 0) {
     mesh_fail(path,
               std::string("cannot create a pipe for the mesh importer: ") + std::strerror(errno));
   }
-  read_end.fd = p[0];
-  write_end.fd = p[1];
+  read_end.reset(p[0]);
+  write_end.reset(p[1]);
   // Only our end: the child's end stays blocking.
-  ::fcntl(read_end.fd, F_SETFL, ::fcntl(read_end.fd, F_GETFL) | O_NONBLOCK);
+  ::fcntl(read_end.get(), F_SETFL, ::fcntl(read_end.get(), F_GETFL) | O_NONBLOCK);
 }
 
 std::string trimmed(std::string s) {
@@ -222,15 +212,15 @@ std::vector<std::string> importer_arguments(const std::filesystem::path& path, L
 /// Starts the importer (`args`, argv[0] its path) into `child`: stdin /dev/null, stdout and
 /// stderr to the pipes' write ends, no other descriptor.
 void spawn_importer(const std::filesystem::path& path, std::vector<std::string>& args,
-                    const Fd& out_w, const Fd& err_w, Child& child) {
+                    const UniqueFd& out_w, const UniqueFd& err_w, Child& child) {
   std::vector<char*> argv;
   for (auto& a : args)
     argv.push_back(a.data());
   argv.push_back(nullptr);
   SpawnAttr sa;
   posix_spawn_file_actions_addopen(&sa.actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_adddup2(&sa.actions, out_w.fd, 1);
-  posix_spawn_file_actions_adddup2(&sa.actions, err_w.fd, 2);
+  posix_spawn_file_actions_adddup2(&sa.actions, out_w.get(), 1);
+  posix_spawn_file_actions_adddup2(&sa.actions, err_w.get(), 2);
   posix_spawn_file_actions_addclosefrom_np(&sa.actions, 3);
   // The daemon blocks its signals for signalfd and may run this on a real-time thread: the
   // importer starts with no signal blocked, default dispositions and the normal scheduler.
@@ -283,17 +273,17 @@ struct ImporterOutput {
 };
 
 /// Reads both streams to their ends against the deadline.
-ImporterOutput read_importer_output(const ImportWatch& watch, Fd& out_r, Fd& err_r) {
+ImporterOutput read_importer_output(const ImportWatch& watch, UniqueFd& out_r, UniqueFd& err_r) {
   const std::uintmax_t max_out = max_reply_bytes(watch.limits);
   ImporterOutput got_all;
   std::vector<char> buf(64 * 1024);
-  while (out_r.fd >= 0 || err_r.fd >= 0) {
+  while (out_r || err_r) {
     const auto left = watch.deadline - Clock::now();
     if (left <= Clock::duration::zero()) watch.timed_out();
     const auto ms = std::chrono::ceil<std::chrono::milliseconds>(left).count();
     std::array<pollfd, 2> fds{};
     nfds_t n = 0;
-    for (int fd : {out_r.fd, err_r.fd}) {
+    for (int fd : {out_r.get(), err_r.get()}) {
       if (fd >= 0) fds[n++] = pollfd{fd, POLLIN, 0};
     }
     const int r = ::poll(fds.data(), n, static_cast<int>(std::min<long long>(ms, kWaitSliceMs)));
@@ -305,11 +295,11 @@ ImporterOutput read_importer_output(const ImportWatch& watch, Fd& out_r, Fd& err
     }
     for (nfds_t i = 0; i < n; ++i) {
       if (fds[i].revents == 0) continue;
-      Fd& f = fds[i].fd == out_r.fd ? out_r : err_r;
-      const ssize_t got = ::read(f.fd, buf.data(), buf.size());
+      UniqueFd& f = fds[i].fd == out_r.get() ? out_r : err_r;
+      const ssize_t got = ::read(f.get(), buf.data(), buf.size());
       if (got < 0 && (errno == EINTR || errno == EAGAIN)) continue;
       if (got <= 0) {
-        f.close();  // EOF (or a read error: treated as the end of that stream)
+        f.reset();  // EOF (or a read error: treated as the end of that stream)
         continue;
       }
       const auto g = static_cast<std::size_t>(got);
@@ -383,7 +373,7 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
   const auto cpu_s = static_cast<long long>(std::ceil(limits.import_timeout_s)) + 1;
   std::vector<std::string> args = importer_arguments(path, units, scale, limits, cpu_s);
 
-  Fd out_r, out_w, err_r, err_w;
+  UniqueFd out_r, out_w, err_r, err_w;
   make_pipe(path, out_r, out_w);
   make_pipe(path, err_r, err_w);
 
@@ -391,8 +381,8 @@ Mesh import_isolated(const std::filesystem::path& path, LengthUnit units, double
                                            std::chrono::duration<double>(limits.import_timeout_s));
   Child child;
   spawn_importer(path, args, out_w, err_w, child);
-  out_w.close();
-  err_w.close();
+  out_w.reset();
+  err_w.reset();
 
   const ImportWatch watch{path, limits, deadline, child};
   ImporterOutput output = read_importer_output(watch, out_r, err_r);

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "fd_io.hpp"
+#include "hapticd/common/unique_fd.hpp"
 #include "hapticd/drivers/transport.hpp"
 
 namespace hapticd::drivers {
@@ -29,15 +30,12 @@ class TcpListenerTransport final : public detail::FdTransport {
     }
     if (!listen()) throw std::runtime_error("tcp: " + last_error());
   }
-  ~TcpListenerTransport() override {
-    close();
-    if (listen_fd_ >= 0) ::close(listen_fd_);
-  }
+  ~TcpListenerTransport() override { close(); }
 
   Status open() noexcept override {
     close();
-    if (listen_fd_ < 0 && !listen()) return Status::kIoError;
-    pollfd pfd{listen_fd_, POLLIN, 0};
+    if (!listen_fd_ && !listen()) return Status::kIoError;
+    pollfd pfd{listen_fd_.get(), POLLIN, 0};
     const int ms = static_cast<int>(accept_timeout_ns_ / 1'000'000);
     const int r = ::poll(&pfd, 1, ms);
     if (r <= 0) {
@@ -45,7 +43,7 @@ class TcpListenerTransport final : public detail::FdTransport {
       err_ = 0;
       return Status::kTimeout;
     }
-    fd_ = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+    fd_ = ::accept4(listen_fd_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd_ < 0) {
       err_ = errno;
       what_ = "accept";
@@ -83,28 +81,27 @@ class TcpListenerTransport final : public detail::FdTransport {
 
  private:
   bool listen() noexcept {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    if (listen_fd_ < 0) {
+    listen_fd_.reset(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+    if (!listen_fd_) {
       err_ = errno;
       what_ = "socket";
       return false;
     }
     const int one = 1;
-    ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    ::setsockopt(listen_fd_.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
     sockaddr_in sa{};
     sa.sin_family = AF_INET;
     sa.sin_port = htons(port_);
     ::inet_pton(AF_INET, address_.c_str(), &sa.sin_addr);
-    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0 ||
-        ::listen(listen_fd_, 1) != 0) {
+    if (::bind(listen_fd_.get(), reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0 ||
+        ::listen(listen_fd_.get(), 1) != 0) {
       err_ = errno;
       what_ = "bind/listen " + address_ + ":" + std::to_string(port_);
-      ::close(listen_fd_);
-      listen_fd_ = -1;
+      listen_fd_.reset();
       return false;
     }
     socklen_t len = sizeof sa;
-    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&sa), &len);
+    ::getsockname(listen_fd_.get(), reinterpret_cast<sockaddr*>(&sa), &len);
     bound_port_ = ntohs(sa.sin_port);
     return true;
   }
@@ -113,7 +110,7 @@ class TcpListenerTransport final : public detail::FdTransport {
   std::uint16_t port_;
   std::uint16_t bound_port_ = 0;
   std::int64_t accept_timeout_ns_;
-  int listen_fd_ = -1;
+  common::UniqueFd listen_fd_;
 };
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "hapticd/common/unique_fd.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 
@@ -35,22 +36,16 @@ SimGloveServer::~SimGloveServer() {
 }
 
 bool SimGloveServer::open_pty() {
-  const int m = ::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (m < 0 || ::grantpt(m) != 0 || ::unlockpt(m) != 0) {
-    if (m >= 0) ::close(m);
-    return false;
-  }
+  common::UniqueFd m(::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC));
+  if (!m || ::grantpt(m.get()) != 0 || ::unlockpt(m.get()) != 0) return false;
   char name[128];
-  if (::ptsname_r(m, name, sizeof name) != 0) {
-    ::close(m);
-    return false;
-  }
+  if (::ptsname_r(m.get(), name, sizeof name) != 0) return false;
   termios tio{};
-  if (::tcgetattr(m, &tio) == 0) {
+  if (::tcgetattr(m.get(), &tio) == 0) {
     ::cfmakeraw(&tio);
-    ::tcsetattr(m, TCSANOW, &tio);
+    ::tcsetattr(m.get(), TCSANOW, &tio);
   }
-  fd_ = m;
+  fd_ = m.release();
   pty_path_ = name;
   if (!link_path_.empty()) {
     const std::string tmp = link_path_ + ".tmp";
@@ -63,25 +58,19 @@ bool SimGloveServer::open_pty() {
 }
 
 bool SimGloveServer::connect_tcp() {
-  const int s = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (s < 0) return false;
+  common::UniqueFd s(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  if (!s) return false;
   sockaddr_in sa{};
   sa.sin_family = AF_INET;
   sa.sin_port = htons(tcp_port_);
   ::inet_pton(AF_INET, tcp_address_.c_str(), &sa.sin_addr);
-  if (::connect(s, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
-    ::close(s);
-    return false;
-  }
+  if (::connect(s.get(), reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) return false;
   const int one = 1;
-  ::setsockopt(s, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  ::fcntl(s, F_SETFL, ::fcntl(s, F_GETFL) | O_NONBLOCK);
+  ::setsockopt(s.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  ::fcntl(s.get(), F_SETFL, ::fcntl(s.get(), F_GETFL) | O_NONBLOCK);
   const char hello = 'o';
-  if (::send(s, &hello, 1, MSG_NOSIGNAL) != 1) {
-    ::close(s);
-    return false;
-  }
-  fd_ = s;
+  if (::send(s.get(), &hello, 1, MSG_NOSIGNAL) != 1) return false;
+  fd_ = s.release();
   return true;
 }
 
