@@ -125,9 +125,9 @@ WristPath wrist_motion_path(const std::vector<WristWaypoint>& waypoints) {
 // ---- What both units share
 // ------------------------------------------------------------------------
 
-template <class Device, class State>
-SimUnit<Device, State>::SimUnit(drivers::ForceDeviceProfile profile, drivers::ForceDeviceKind kind,
-                                ClockNs clock)
+template <class Unit, class Device, class State>
+SimUnit<Unit, Device, State>::SimUnit(drivers::ForceDeviceProfile profile,
+                                      drivers::ForceDeviceKind kind, ClockNs clock)
     : profile_(std::move(profile)), clock_(default_clock(std::move(clock))) {
   if (profile_.kind != kind) {
     throw std::invalid_argument(profile_.file + ": not a " +
@@ -136,36 +136,36 @@ SimUnit<Device, State>::SimUnit(drivers::ForceDeviceProfile profile, drivers::Fo
   }
 }
 
-template <class Device, class State>
-Status SimUnit<Device, State>::configure() noexcept {
+template <class Unit, class Device, class State>
+Status SimUnit<Unit, Device, State>::configure() noexcept {
   const Status s = life_.to_configured();
-  if (s == Status::kOk) on_configured(clock_());
+  if (s == Status::kOk) unit().on_configured(clock_());
   return s;
 }
 
-template <class Device, class State>
-Status SimUnit<Device, State>::deactivate() noexcept {
-  zero_command();
+template <class Unit, class Device, class State>
+Status SimUnit<Unit, Device, State>::deactivate() noexcept {
+  unit().zero_command();
   return life_.to_inactive();
 }
 
-template <class Device, class State>
-Status SimUnit<Device, State>::reset() noexcept {
-  zero_outputs();
+template <class Unit, class Device, class State>
+Status SimUnit<Unit, Device, State>::reset() noexcept {
+  unit().zero_outputs();
   const std::uint64_t now = clock_();
   take_fault_request(now);
   if (life_.state() == DeviceState::kError && fault_request_.holds(now)) return Status::kFault;
   return life_.reset();
 }
 
-template <class Device, class State>
-void SimUnit<Device, State>::inject_fault() noexcept {
-  zero_outputs();
+template <class Unit, class Device, class State>
+void SimUnit<Unit, Device, State>::inject_fault() noexcept {
+  unit().zero_outputs();
   life_.fail();
 }
 
-template <class Device, class State>
-void SimUnit<Device, State>::take_fault_request(std::uint64_t now_ns) noexcept {
+template <class Unit, class Device, class State>
+void SimUnit<Unit, Device, State>::take_fault_request(std::uint64_t now_ns) noexcept {
   if (!fault_request_.take(now_ns)) return;
   // The unit moved until now; it does not move in the state while faulted. (For the grasp the
   // step is undone at once: the fault drops its tension, and configure() restarts its time.)
@@ -173,8 +173,8 @@ void SimUnit<Device, State>::take_fault_request(std::uint64_t now_ns) noexcept {
   inject_fault();
 }
 
-template <class Device, class State>
-Status SimUnit<Device, State>::begin_io(Io io, std::uint64_t& now_ns) noexcept {
+template <class Unit, class Device, class State>
+Status SimUnit<Unit, Device, State>::begin_io(Io io, std::uint64_t& now_ns) noexcept {
   now_ns = clock_();
   take_fault_request(now_ns);
   if (life_.state() == DeviceState::kError) return Status::kFault;
@@ -185,17 +185,17 @@ Status SimUnit<Device, State>::begin_io(Io io, std::uint64_t& now_ns) noexcept {
   return Status::kOk;
 }
 
-template <class Device, class State>
-Status SimUnit<Device, State>::read(State& out) noexcept {
+template <class Unit, class Device, class State>
+Status SimUnit<Unit, Device, State>::read(State& out) noexcept {
   std::uint64_t now = 0;
   if (const Status s = begin_io(Io::kRead, now); s != Status::kOk) return s;
   out.host_time_ns = now;
-  report(out);
+  unit().report(out);
   return Status::kOk;
 }
 
-template class SimUnit<drivers::WristDevice, drivers::WristState>;
-template class SimUnit<drivers::FingerDevice, drivers::FingerState>;
+template class SimUnit<SimCyberForce, drivers::WristDevice, drivers::WristState>;
+template class SimUnit<SimCyberGrasp, drivers::FingerDevice, drivers::FingerState>;
 
 // ---- CyberForce
 // -------------------------------------------------------------------------------------

@@ -90,9 +90,18 @@ class FaultRequest {
 /// What a simulated force unit does the same for the wrist and the fingers: the lifecycle, the
 /// fault input (inject_fault, request_fault), the preamble of every read and write, read() and
 /// the unit's time. `Device` is drivers::WristDevice (`State` drivers::WristState) or
-/// drivers::FingerDevice (drivers::FingerState); a unit supplies its outputs and dynamics through
-/// the hooks below. Instantiated for those two in force_sim.cpp.
-template <class Device, class State>
+/// drivers::FingerDevice (drivers::FingerState). `Unit`, the class derived from it, supplies
+/// its outputs and dynamics as these members (called without a virtual call: the tick's
+/// reads and writes go through them):
+///   void on_configured(std::uint64_t now_ns) noexcept: configure() succeeded at `now_ns`, the
+///        outputs start from zero;
+///   void zero_command() noexcept: deactivate(), the commanded output to zero;
+///   void zero_outputs() noexcept: a fault or reset(), every output to zero at once;
+///   void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept: the dynamics from
+///        `from_ns` to `to_ns` (> from_ns) under the command in force;
+///   void report(State& out) const noexcept: what read() reports besides the time.
+/// Instantiated for SimCyberForce and SimCyberGrasp in force_sim.cpp.
+template <class Unit, class Device, class State>
 class SimUnit : public Device {
  public:
   /// The state at the time now (host_time_ns), after the unit has advanced to it.
@@ -126,23 +135,15 @@ class SimUnit : public Device {
   /// The unit's dynamics stepped from its last time to `now_ns` (nothing when not later).
   void advance(std::uint64_t now_ns) noexcept {
     if (now_ns <= last_ns_) return;
-    step(last_ns_, now_ns);
+    unit().step(last_ns_, now_ns);
     last_ns_ = now_ns;
   }
   /// The unit's time starts again at `now_ns` (nothing is stepped up to it).
   void restart_time(std::uint64_t now_ns) noexcept { last_ns_ = now_ns; }
 
  private:
-  /// configure() succeeded at `now_ns`: the outputs start from zero.
-  virtual void on_configured(std::uint64_t now_ns) noexcept = 0;
-  /// deactivate(): the commanded output to zero.
-  virtual void zero_command() noexcept = 0;
-  /// A fault or reset(): every output to zero at once.
-  virtual void zero_outputs() noexcept = 0;
-  /// The unit's dynamics from `from_ns` to `to_ns` (> from_ns), under the command in force.
-  virtual void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept = 0;
-  /// What read() reports besides the time.
-  virtual void report(State& out) const noexcept = 0;
+  Unit& unit() noexcept { return static_cast<Unit&>(*this); }
+  const Unit& unit() const noexcept { return static_cast<const Unit&>(*this); }
   /// Faults when a request is pending, after the unit has moved until `now_ns`.
   void take_fault_request(std::uint64_t now_ns) noexcept;
 
@@ -153,9 +154,6 @@ class SimUnit : public Device {
   std::uint64_t last_ns_ = 0;  ///< the time the unit has advanced to
 };
 
-extern template class SimUnit<drivers::WristDevice, drivers::WristState>;
-extern template class SimUnit<drivers::FingerDevice, drivers::FingerState>;
-
 /// CyberForce model: the wrist is a point mass (profile sim_mass_kg) with damping, pulled toward
 /// the scripted path by the user's hand (a spring, sim_hand_stiffness_n_per_m), and pushed by
 /// the commanded force (clamped to the profile). The tracked pose is kept inside the workspace.
@@ -163,7 +161,8 @@ extern template class SimUnit<drivers::FingerDevice, drivers::FingerState>;
 /// into (it settles where the hand's spring balances the contact force), as a real user's hand
 /// yields to the arm; the force a tick writes acts from then until the next write. Configured
 /// again after a fault, the arm stays where the user's hand holds it and the script runs on.
-class SimCyberForce final : public SimUnit<drivers::WristDevice, drivers::WristState> {
+class SimCyberForce final
+    : public SimUnit<SimCyberForce, drivers::WristDevice, drivers::WristState> {
  public:
   SimCyberForce(drivers::ForceDeviceProfile profile, WristPath path, ClockNs clock = {});
 
@@ -174,11 +173,12 @@ class SimCyberForce final : public SimUnit<drivers::WristDevice, drivers::WristS
   [[nodiscard]] const Eigen::Vector3d& commanded_force_n() const noexcept { return force_n_; }
 
  private:
-  void on_configured(std::uint64_t now_ns) noexcept override;
-  void zero_command() noexcept override { force_n_.setZero(); }
-  void zero_outputs() noexcept override { force_n_.setZero(); }
-  void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept override;
-  void report(drivers::WristState& out) const noexcept override;
+  friend class SimUnit;  // its hooks
+  void on_configured(std::uint64_t now_ns) noexcept;
+  void zero_command() noexcept { force_n_.setZero(); }
+  void zero_outputs() noexcept { force_n_.setZero(); }
+  void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept;
+  void report(drivers::WristState& out) const noexcept;
   bool configured_once_ = false;
   WristPath path_;
   Eigen::Vector3d pos_m_ = Eigen::Vector3d::Zero();
@@ -191,20 +191,25 @@ class SimCyberForce final : public SimUnit<drivers::WristDevice, drivers::WristS
 /// CyberGrasp model: five pull-only actuators, each a first-order lag (sim_time_constant_s)
 /// toward its commanded tension, saturated to [0, max_force_n]. deactivate() zeroes the command
 /// (the tension decays); a fault drops the tension at once.
-class SimCyberGrasp final : public SimUnit<drivers::FingerDevice, drivers::FingerState> {
+class SimCyberGrasp final
+    : public SimUnit<SimCyberGrasp, drivers::FingerDevice, drivers::FingerState> {
  public:
   explicit SimCyberGrasp(drivers::ForceDeviceProfile profile, ClockNs clock = {});
 
   drivers::Status write(const std::array<double, 5>& tension_n) noexcept override;
 
  private:
-  void on_configured(std::uint64_t now_ns) noexcept override;
-  void zero_command() noexcept override { cmd_n_.fill(0.0); }
-  void zero_outputs() noexcept override;
-  void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept override;
-  void report(drivers::FingerState& out) const noexcept override { out.tension_n = actual_n_; }
+  friend class SimUnit;  // its hooks
+  void on_configured(std::uint64_t now_ns) noexcept;
+  void zero_command() noexcept { cmd_n_.fill(0.0); }
+  void zero_outputs() noexcept;
+  void step(std::uint64_t from_ns, std::uint64_t to_ns) noexcept;
+  void report(drivers::FingerState& out) const noexcept { out.tension_n = actual_n_; }
   std::array<double, 5> cmd_n_{};
   std::array<double, 5> actual_n_{};
 };
+
+extern template class SimUnit<SimCyberForce, drivers::WristDevice, drivers::WristState>;
+extern template class SimUnit<SimCyberGrasp, drivers::FingerDevice, drivers::FingerState>;
 
 }  // namespace hapticd::sim
