@@ -23,6 +23,10 @@ add_dependencies(soak_domain_test hapticd hapticd-mesh-import demo-scene)
 hapticd_add_test(NAME soak_bounds_test SOURCES soak_bounds_test.cpp LABELS tool
   LIBS hapticd_soak_core)
 
+# tools/common's --mesh-importer option of hapticd-touch and hapticd-explore.
+hapticd_add_test(NAME mesh_importer_test SOURCES mesh_importer_test.cpp LABELS tool
+  LIBS hapticd::collision)
+
 # tools/bench's table and docs writer on canned reports (the benchmarks themselves never run in CI).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME tools_bench_test

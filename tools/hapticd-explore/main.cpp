@@ -23,6 +23,7 @@
 #include "hapticd/daemon/bag/contacts.hpp"
 #include "hapticd/force_control/guidance.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/mesh_importer.hpp"
 #include "path.hpp"
 
 namespace {
@@ -97,14 +98,13 @@ int main(int argc, char** argv) {
   bool json = false;
   ex::CoverageOptions options;
   hc::MeshLimits limits;
-  std::string importer = hc::default_mesh_importer().string();
+  std::string importer;
   analyse->add_option("BAG", bag_dir, "bag folder (with /hapticd/contacts)")->required();
   analyse->add_option("--scene", scene_path, "the scene file the session touched")->required();
   analyse->add_flag("--json", json, "one JSON object");
   analyse->add_option("--radius-m", options.contact_radius_m, "contact radius (m)")
       ->check(CLI::Range(0.0005, 0.05));
-  analyse->add_option("--mesh-importer", importer,
-                      "hapticd-mesh-import to import meshes with (default: next to this program)");
+  hapticd::tools::add_mesh_importer_option(*analyse, importer);
   auto* path = app.add_subcommand("path", "a guide path from the fingertip's track in sessions");
   std::vector<std::string> path_bags;
   std::string out_path;
@@ -153,11 +153,7 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  if (importer.empty()) {
-    std::fprintf(stderr, "hapticd-explore: cannot find hapticd-mesh-import; use --mesh-importer\n");
-    return 2;
-  }
-  limits.importer_path = importer;
+  if (!hapticd::tools::use_mesh_importer("hapticd-explore", importer, limits)) return 2;
   try {
     const auto contacts = hapticd::daemon::bag::read_contacts(bag_dir);
     const hc::Scene scene = hc::load_scene(scene_path, limits);

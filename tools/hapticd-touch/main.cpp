@@ -21,6 +21,7 @@
 #include "hapticd/common/text.hpp"
 #include "hapticd/force_control/ideal.hpp"
 #include "hapticd/tools/cli.hpp"
+#include "hapticd/tools/mesh_importer.hpp"
 
 namespace hc = hapticd::collision;
 
@@ -134,9 +135,8 @@ int main(int argc, char** argv) {
   double radius_m = 0.008;
   // Meshes are imported by hapticd-mesh-import in a bounded process, as in the daemon.
   hc::MeshLimits limits;
-  std::string importer = hc::default_mesh_importer().string();
-  app.add_option("--mesh-importer", importer,
-                 "hapticd-mesh-import to import meshes with (default: next to this program)");
+  std::string importer;
+  hapticd::tools::add_mesh_importer_option(app, importer);
   app.add_option("--mesh-import-timeout-s", limits.import_timeout_s,
                  "per mesh; then the importer is killed")
       ->check(CLI::Range(hc::kMinImportTimeoutS, hc::kMaxImportTimeoutS));
@@ -153,11 +153,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "hapticd-touch: --path or --describe is required\n");
     return 2;
   }
-  if (importer.empty()) {
-    std::fprintf(stderr, "hapticd-touch: cannot find hapticd-mesh-import; use --mesh-importer\n");
-    return 2;
-  }
-  limits.importer_path = importer;
+  if (!hapticd::tools::use_mesh_importer("hapticd-touch", importer, limits)) return 2;
   try {
     const hc::Scene scene = hc::load_scene(scene_path, limits);
     if (describe_only) {
