@@ -46,7 +46,7 @@ std::string dds_config() {
 }
 
 int run(const std::string& out, const std::vector<std::string>& names, double duration_s,
-        std::optional<std::uint32_t> domain, const hapticd::tools::DdsSecurityOptions& security) {
+        const DdsToolOptions& dds) {
   std::vector<const bag::BagTopic*> topics;
   if (names.empty()) {
     for (const auto& t : bag::all_topics())
@@ -66,12 +66,7 @@ int run(const std::string& out, const std::vector<std::string>& names, double du
     }
   }
 
-  ParticipantConfig pc;
-  pc.name = "hapticd-record";
-  if (domain) pc.domain_id = *domain;
-  pc.config = dds_config();
-  pc.security = security_for_tool(security.keystore, security.enclave, security.default_enclave);
-  Participant participant(pc);
+  Participant participant(tool_participant(dds, dds_config(), "hapticd-record"));
   bag::TopicTap tap(participant, topics);
   bag::BagWriter writer(out, topics, {});
   std::fprintf(stderr, "hapticd-record: recording %zu topics on domain %u into %s\n", topics.size(),
@@ -137,16 +132,12 @@ int main(int argc, char** argv) {
   std::string out;
   std::vector<std::string> topics;
   double duration = 0;
-  std::optional<std::uint32_t> domain;
   app.add_option("-o,--out", out, "bag folder to create (must not exist, or be empty)")->required();
   app.add_option("--topics", topics, "topics to record, comma-separated")->delimiter(',');
   app.add_option("-d,--duration", duration, "stop after S seconds (default: until a signal)")
       ->check(CLI::NonNegativeNumber);
-  add_domain_option(app, domain);
-  hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/recorder"};
-  hapticd::tools::add_dds_security_options(app, security);
-  if (auto rc = parse_args(app, argc, argv)) return *rc;
-  install_stop_signals();
-  return run_or_report("hapticd-record",
-                       [&] { return run(out, topics, duration, domain, security); });
+  DdsToolOptions dds("/hapticd/recorder");
+  add_dds_tool_options(app, dds);
+  return parse_and_run_until_stopped(app, argc, argv, "hapticd-record",
+                                     [&] { return run(out, topics, duration, dds); });
 }

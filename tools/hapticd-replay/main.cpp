@@ -123,13 +123,9 @@ std::string column_text(sqlite3_stmt* st, int c) {
 }
 
 int run(const std::string& dir, double rate, double start_s, bool loop, double wait_s,
-        std::optional<std::uint32_t> domain, const hapticd::tools::DdsSecurityOptions& security) {
+        const DdsToolOptions& dds) {
   Db db(dir);
-  ParticipantConfig pc;
-  pc.name = "hapticd-replay";
-  if (domain) pc.domain_id = *domain;
-  pc.security = security_for_tool(security.keystore, security.enclave, security.default_enclave);
-  Participant participant(pc);
+  Participant participant(tool_participant(dds, "", "hapticd-replay"));
 
   std::map<std::int64_t, Output> outputs;
   {
@@ -242,7 +238,6 @@ int main(int argc, char** argv) {
   std::string dir;
   double rate = 1.0, start = 0.0, wait = 0.0;
   bool loop = false;
-  std::optional<std::uint32_t> domain;
   app.add_option("bag", dir, "bag folder (metadata.yaml + *.db3)")->required();
   app.add_option("-r,--rate", rate, "playback speed factor (default 1)")
       ->check(CLI::Range(0.01, 100.0));
@@ -251,12 +246,9 @@ int main(int argc, char** argv) {
   app.add_flag("-l,--loop", loop, "play the bag again and again until a signal");
   app.add_option("--wait", wait, "first wait up to S seconds for a subscriber to match")
       ->check(CLI::NonNegativeNumber);
-  add_domain_option(app, domain);
   // A replay publishes what the daemon published: it needs an enclave with the daemon role.
-  hapticd::tools::DdsSecurityOptions security{"", "", "/hapticd/daemon"};
-  hapticd::tools::add_dds_security_options(app, security);
-  if (auto rc = parse_args(app, argc, argv)) return *rc;
-  install_stop_signals();
-  return run_or_report("hapticd-replay",
-                       [&] { return run(dir, rate, start, loop, wait, domain, security); });
+  DdsToolOptions dds("/hapticd/daemon");
+  add_dds_tool_options(app, dds);
+  return parse_and_run_until_stopped(app, argc, argv, "hapticd-replay",
+                                     [&] { return run(dir, rate, start, loop, wait, dds); });
 }

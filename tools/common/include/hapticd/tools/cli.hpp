@@ -7,6 +7,9 @@
 #include <cstdio>
 #include <exception>
 #include <optional>
+#include <utility>
+
+#include "hapticd/tools/stop_signal.hpp"
 
 namespace hapticd::tools {
 
@@ -40,6 +43,17 @@ int run_or_report(const char* tool, Body&& body, int failed = 1) {
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
     return failed;
   }
+}
+
+/// The whole end of the main() of a tool that runs until SIGINT or SIGTERM: parses argv
+/// (parse_args: 0 after --help, kExitUsage on a usage error), installs the stop signals
+/// (stop_signal.hpp) and runs `body` through run_or_report.
+template <class Body>
+int parse_and_run_until_stopped(CLI::App& app, int argc, char** argv, const char* tool, Body&& body,
+                                int failed = 1) {
+  if (const auto rc = parse_args(app, argc, argv)) return *rc;
+  install_stop_signals();
+  return run_or_report(tool, std::forward<Body>(body), failed);
 }
 
 }  // namespace hapticd::tools

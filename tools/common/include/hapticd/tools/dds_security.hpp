@@ -6,11 +6,14 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/security.hpp"
+#include "hapticd/tools/cli.hpp"
 
 namespace hapticd::tools {
 
@@ -42,6 +45,30 @@ inline daemon::dds::ParticipantConfig tool_participant(std::uint32_t domain,
   pc.name = std::move(name);
   pc.security = daemon::dds::security_for_tool(o.keystore, o.enclave, o.default_enclave);
   return pc;
+}
+
+/// The DDS options of a tool that takes the domain as --domain (add_domain_option; unset: domain
+/// 0) with the security options (hapticd-record, -replay).
+struct DdsToolOptions {
+  /// `default_enclave`: the tool's own (DdsSecurityOptions::default_enclave).
+  explicit DdsToolOptions(std::string default_enclave)
+      : security{"", "", std::move(default_enclave)} {}
+
+  std::optional<std::uint32_t> domain;
+  DdsSecurityOptions security;
+};
+
+/// Adds --domain, --keystore and --enclave to `app`.
+inline void add_dds_tool_options(CLI::App& app, DdsToolOptions& o) {
+  add_domain_option(app, o.domain);
+  add_dds_security_options(app, o.security);
+}
+
+/// tool_participant for a tool's DdsToolOptions.
+inline daemon::dds::ParticipantConfig tool_participant(const DdsToolOptions& o,
+                                                       const std::string& dds_config,
+                                                       std::string name) {
+  return tool_participant(o.domain.value_or(0), dds_config, std::move(name), o.security);
 }
 
 }  // namespace hapticd::tools
