@@ -13,9 +13,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <thread>
 #include <type_traits>
@@ -33,38 +33,85 @@ namespace {
 
 namespace dds = daemon::dds;
 
-/// Appends a number as JSON text (shortest round-trip digits); a non-finite one as null, as
-/// nlohmann::json writes it.
-template <class T>
-void append_number(std::string& out, T v) {
-  if constexpr (std::is_floating_point_v<T>) {
-    if (!std::isfinite(v)) {
-      out += "null";
-      return;
-    }
-  }
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, r.ptr);
-}
+// JSON text written straight into a string (no tree): the live frame (60 a second) and the
+// scene's meshes. append_value writes one value: a number (shortest round-trip digits; a
+// non-finite one as null, as nlohmann::json writes it), a bool, a vector [x,y,z], a capsule
+// [ax,ay,az,bx,by,bz,r], a pose [x,y,z,qx,qy,qz,qw], a fingertip's contact (an object), or a span
+// of them (an array); append_object writes {"key":value,...} from keys and values in turn.
 
 template <class T>
-void append_array(std::string& out, const T* v, std::size_t n) {
+requires std::is_arithmetic_v<T>
+void append_value(std::string& out, T v) {
+  if constexpr (std::is_same_v<T, bool>) {
+    out += v ? "true" : "false";
+  } else {
+    if constexpr (std::is_floating_point_v<T>) {
+      if (!std::isfinite(v)) {
+        out += "null";
+        return;
+      }
+    }
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    out.append(buf, r.ptr);
+  }
+}
+
+void append_value(std::string& out, const hapticd_msg_Vector3& v);
+void append_value(std::string& out, const hapticd_msg_Capsule& c);
+void append_value(std::string& out, const hapticd_msg_Pose& p);
+void append_value(std::string& out, const hapticd_msg_FingerContact& c);
+
+template <class T, std::size_t N>
+void append_value(std::string& out, std::span<T, N> values) {
   out += '[';
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) out += ',';
-    append_number(out, v[i]);
+    append_value(out, values[i]);
   }
   out += ']';
 }
 
-void append_vec(std::string& out, const hapticd_msg_Vector3& v) {
-  const double xyz[3] = {v.x, v.y, v.z};
-  append_array(out, xyz, 3);
+/// "key":value, for each key and value in turn, comma-separated.
+template <class V, class... Rest>
+void append_members(std::string& out, const char* key, const V& value, const Rest&... rest) {
+  out += '"';
+  out += key;
+  out += "\":";
+  append_value(out, value);
+  if constexpr (sizeof...(rest) > 0) {
+    out += ',';
+    append_members(out, rest...);
+  }
 }
 
-void append_bool(std::string& out, bool b) {
-  out += b ? "true" : "false";
+template <class... KeysAndValues>
+void append_object(std::string& out, const KeysAndValues&... keys_and_values) {
+  out += '{';
+  append_members(out, keys_and_values...);
+  out += '}';
+}
+
+void append_value(std::string& out, const hapticd_msg_Vector3& v) {
+  const double xyz[3] = {v.x, v.y, v.z};
+  append_value(out, std::span(xyz));
+}
+
+void append_value(std::string& out, const hapticd_msg_Capsule& c) {
+  const double cap[7] = {c.a_m.x, c.a_m.y, c.a_m.z, c.b_m.x, c.b_m.y, c.b_m.z, c.radius_m};
+  append_value(out, std::span(cap));
+}
+
+void append_value(std::string& out, const hapticd_msg_Pose& p) {
+  const double pose[7] = {p.position_m.x,  p.position_m.y,  p.position_m.z, p.orientation.x,
+                          p.orientation.y, p.orientation.z, p.orientation.w};
+  append_value(out, std::span(pose));
+}
+
+void append_value(std::string& out, const hapticd_msg_FingerContact& c) {
+  append_object(out, "in_contact", c.in_contact, "proxy", c.proxy_m, "tracked", c.tracked_m,
+                "point", c.point_m, "normal", c.normal, "depth_m", c.depth_m, "object",
+                c.object_index, "segment", static_cast<unsigned>(c.segment));
 }
 
 nlohmann::json vec(const hapticd_msg_Vector3& v) {
@@ -104,9 +151,9 @@ std::string scene_json(const dds::SceneMsg& s) {
     if (i) out += ',';
     out += m;
     out += ",\"vertices\":";
-    append_array(out, o.mesh.vertices_m._buffer, o.mesh.vertices_m._length);
+    append_value(out, std::span(o.mesh.vertices_m._buffer, o.mesh.vertices_m._length));
     out += ",\"triangles\":";
-    append_array(out, o.mesh.triangles._buffer, o.mesh.triangles._length);
+    append_value(out, std::span(o.mesh.triangles._buffer, o.mesh.triangles._length));
     out += '}';
   }
   out += "]}";
@@ -129,75 +176,22 @@ void frame_json(std::string& out, const dds::HandStateMsg& h, const dds::Contact
                 const dds::ForceCommandMsg* f, const Limits& limits) {
   out.clear();
   out += R"({"type":"frame","seq":)";
-  append_number(out, h.seq);
-  out += R"(,"hand":{"stale":)";
-  append_bool(out, h.stale);
-  out += R"(,"calibrated":)";
-  append_bool(out, h.calibrated);
-  out += R"(,"fingertips":[)";
-  for (std::size_t i = 0; i < std::size(h.fingertips_m); ++i) {
-    if (i) out += ',';
-    append_vec(out, h.fingertips_m[i]);
-  }
-  out += R"(],"phalanges":[)";
-  for (std::size_t i = 0; i < std::size(h.phalanges); ++i) {
-    const auto& p = h.phalanges[i];
-    const double cap[7] = {p.a_m.x, p.a_m.y, p.a_m.z, p.b_m.x, p.b_m.y, p.b_m.z, p.radius_m};
-    if (i) out += ',';
-    append_array(out, cap, 7);
-  }
-  const auto& w = h.wrist_pose;
-  const double wrist[7] = {w.position_m.x,  w.position_m.y,  w.position_m.z, w.orientation.x,
-                           w.orientation.y, w.orientation.z, w.orientation.w};
-  out += R"(],"wrist":)";
-  append_array(out, wrist, 7);
-  out += R"(},"limits":{"wrist_n":)";
-  append_number(out, limits.wrist_n);
-  out += R"(,"finger_n":)";
-  append_number(out, limits.finger_n);
-  out += '}';
+  append_value(out, h.seq);
+  out += R"(,"hand":)";
+  append_object(out, "stale", h.stale, "calibrated", h.calibrated, "fingertips",
+                std::span(h.fingertips_m), "phalanges", std::span(h.phalanges), "wrist",
+                h.wrist_pose);
+  out += R"(,"limits":)";
+  append_object(out, "wrist_n", limits.wrist_n, "finger_n", limits.finger_n);
   if (c != nullptr) {
-    out += R"(,"contacts":[)";
-    for (std::size_t i = 0; i < std::size(c->fingers); ++i) {
-      const auto& x = c->fingers[i];
-      if (i) out += ',';
-      out += R"({"in_contact":)";
-      append_bool(out, x.in_contact);
-      out += R"(,"proxy":)";
-      append_vec(out, x.proxy_m);
-      out += R"(,"tracked":)";
-      append_vec(out, x.tracked_m);
-      out += R"(,"point":)";
-      append_vec(out, x.point_m);
-      out += R"(,"normal":)";
-      append_vec(out, x.normal);
-      out += R"(,"depth_m":)";
-      append_number(out, x.depth_m);
-      out += R"(,"object":)";
-      append_number(out, x.object_index);
-      out += R"(,"segment":)";
-      append_number(out, static_cast<unsigned>(x.segment));
-      out += '}';
-    }
-    out += ']';
+    out += R"(,"contacts":)";
+    append_value(out, std::span(c->fingers));
   }
   if (f != nullptr) {
-    out += R"(,"force":{"wrist_n":)";
-    append_vec(out, f->wrist_force_n);
-    out += R"(,"tension_n":)";
-    append_array(out, f->finger_tension_n, std::size(f->finger_tension_n));
-    out += R"(,"wrist_saturated":)";
-    append_bool(out, f->wrist_saturated);
-    out += R"(,"finger_saturated":[)";
-    for (std::size_t i = 0; i < std::size(f->finger_saturated); ++i) {
-      if (i) out += ',';
-      append_bool(out, f->finger_saturated[i]);
-    }
-    out += R"(],"enabled":)";
-    append_bool(out, f->enabled);
-    out += R"(,"ramp":)";
-    append_number(out, f->ramp);
-    out += '}';
+    out += R"(,"force":)";
+    append_object(out, "wrist_n", f->wrist_force_n, "tension_n", std::span(f->finger_tension_n),
+                  "wrist_saturated", f->wrist_saturated, "finger_saturated",
+                  std::span(f->finger_saturated), "enabled", f->enabled, "ramp", f->ramp);
   }
   out += '}';
 }
