@@ -5,6 +5,7 @@
 #include <optional>
 #include <thread>
 
+#include "report_text.hpp"
 #include "soak_run.hpp"
 
 namespace hapticd::soak::detail {
@@ -181,18 +182,12 @@ void Soak::judge_other_hand(FaultRecord& f, std::uint64_t start_ns, std::uint64_
   ++s.as_other;
   s.max_hand_state_lost_fraction = std::max(s.max_hand_state_lost_fraction, hand_lost);
   s.max_force_lost_fraction = std::max(s.max_force_lost_fraction, force_lost);
-  char buf[256];
-  std::snprintf(buf, sizeof buf,
-                "%s: %llu hand states (%llu lost, %llu stale), %llu force commands (%llu lost), "
-                "%s, ramp min %.2f",
-                r.side.c_str(), static_cast<unsigned long long>(r.hand_states),
-                static_cast<unsigned long long>(r.hand_states_lost),
-                static_cast<unsigned long long>(r.stale_states),
-                static_cast<unsigned long long>(r.force_commands),
-                static_cast<unsigned long long>(r.force_commands_lost),
-                r.forces_on_at_start ? "forces on before" : "forces off before (not judged)",
-                r.ramp_min);
-  r.note = buf;
+  r.note = printf_text(
+      "%s: %llu hand states (%llu lost, %llu stale), %llu force commands (%llu lost), %s, ramp min "
+      "%.2f",
+      r.side.c_str(), ull(r.hand_states), ull(r.hand_states_lost), ull(r.stale_states),
+      ull(r.force_commands), ull(r.force_commands_lost),
+      r.forces_on_at_start ? "forces on before" : "forces off before (not judged)", r.ramp_min);
   if (hand_lost > opt_.max_gap_fraction || force_lost > opt_.max_gap_fraction) {
     r.ok = false;
     ++s.flow_failures;
@@ -214,11 +209,10 @@ void Soak::judge_other_hand(FaultRecord& f, std::uint64_t start_ns, std::uint64_
     } else {
       r.ok = false;
       ++s.forces_dropped;
-      std::snprintf(buf, sizeof buf,
-                    "its forces dropped %.1f ms after the injection (%llu samples with the ramp "
-                    "going down, ramp min %.2f) with no fault episode of its own",
-                    r.first_drop_ms, static_cast<unsigned long long>(r.forces_dropped), r.ramp_min);
-      add_note(r.note, buf);
+      add_note(r.note, printf_text("its forces dropped %.1f ms after the injection (%llu samples "
+                                   "with the ramp going down, ramp min %.2f) with no fault "
+                                   "episode of its own",
+                                   r.first_drop_ms, ull(r.forces_dropped), r.ramp_min));
     }
   }
 }

@@ -2,11 +2,12 @@
 // ctest that asserts on it.
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "hapticd/common/text.hpp"
+#include "report_text.hpp"
 #include "soak.hpp"
 
 namespace hapticd::soak {
@@ -35,6 +36,19 @@ Json snapshot_json(const ProcessSnapshot& s) {
 }
 
 }  // namespace
+
+std::string printf_text(const char* fmt, ...) {
+  std::va_list args;
+  va_start(args, fmt);
+  std::va_list again;
+  va_copy(again, args);
+  const int n = std::vsnprintf(nullptr, 0, fmt, args);
+  va_end(args);
+  std::string text(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
+  if (n > 0) std::vsnprintf(text.data(), text.size() + 1, fmt, again);
+  va_end(again);
+  return text;
+}
 
 std::string format_json(const SoakReport& r) {
   Json o;
@@ -179,145 +193,105 @@ std::string format_json(const SoakReport& r) {
 }
 
 std::string format_text(const SoakReport& r) {
-  std::ostringstream o;
-  char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "hapticd-soak: %s, %.0f s (of %.0f), seed %llu, DDS domain %u, force devices via "
-                "%s\n",
-                r.started_utc.c_str(), r.ran_s, r.options.duration_s,
-                static_cast<unsigned long long>(r.options.seed), r.options.domain_id,
-                r.options.force_via.c_str());
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "daemon: %s, exit status %d, SIGTERM to exit %.3f s, hangs %llu (longest "
-                "silence %.3f s)\n",
-                r.crashed ? "CRASHED" : "no crash", r.exit_status, r.stop_s,
-                static_cast<unsigned long long>(r.hangs), r.longest_silence_s);
-  o << buf;
+  std::string o;
+  o += printf_text(
+      "hapticd-soak: %s, %.0f s (of %.0f), seed %llu, DDS domain %u, force devices via "
+      "%s\n",
+      r.started_utc.c_str(), r.ran_s, r.options.duration_s, ull(r.options.seed),
+      r.options.domain_id, r.options.force_via.c_str());
+  o += printf_text(
+      "daemon: %s, exit status %d, SIGTERM to exit %.3f s, hangs %llu (longest "
+      "silence %.3f s)\n",
+      r.crashed ? "CRASHED" : "no crash", r.exit_status, r.stop_s, ull(r.hangs),
+      r.longest_silence_s);
   const bool two = r.options.hands == 2;
   if (two) {
-    std::snprintf(buf, sizeof buf,
-                  "two hands (config/hapticd-sim-2hands.ini), force.fault_zeroes = %s: each fault "
-                  "into one hand, the other checked unaffected\n",
-                  r.options.fault_zeroes.c_str());
-    o << buf;
+    o += printf_text(
+        "two hands (config/hapticd-sim-2hands.ini), force.fault_zeroes = %s: each fault "
+        "into one hand, the other checked unaffected\n",
+        r.options.fault_zeroes.c_str());
   }
-  o << "faults:\n";
+  o += "faults:\n";
   for (const auto& f : r.faults) {
     if (two) {
-      std::snprintf(buf, sizeof buf,
-                    "  %7.2f s  %-27s %-5s %-4s recovery %7.1f ms  stale %-3s %s\n", f.at_s,
-                    f.kind.c_str(), f.side.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
-                    f.stale_seen ? "yes" : "no", f.note.c_str());
-      o << buf;
-      std::snprintf(buf, sizeof buf, "             other hand %-4s %s\n",
-                    f.other.ok ? "ok" : "FAIL", f.other.note.c_str());
+      o += printf_text("  %7.2f s  %-27s %-5s %-4s recovery %7.1f ms  stale %-3s %s\n", f.at_s,
+                       f.kind.c_str(), f.side.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
+                       f.stale_seen ? "yes" : "no", f.note.c_str());
+      o += printf_text("             other hand %-4s %s\n", f.other.ok ? "ok" : "FAIL",
+                       f.other.note.c_str());
     } else {
-      std::snprintf(buf, sizeof buf, "  %7.2f s  %-27s %-4s recovery %7.1f ms  stale %-3s %s\n",
-                    f.at_s, f.kind.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
-                    f.stale_seen ? "yes" : "no", f.note.c_str());
+      o += printf_text("  %7.2f s  %-27s %-4s recovery %7.1f ms  stale %-3s %s\n", f.at_s,
+                       f.kind.c_str(), f.ok ? "ok" : "FAIL", f.recovery_s * 1e3,
+                       f.stale_seen ? "yes" : "no", f.note.c_str());
     }
-    o << buf;
   }
   for (const auto& sr : r.sides) {
-    std::snprintf(
-        buf, sizeof buf,
+    o += printf_text(
         "%s hand: %llu faults into it (%llu failed); through %llu into the other hand: forces "
         "judged %llu, dropped %llu, own episodes %llu (reported), stale %llu, flow failures "
         "%llu, most lost %.1f %% hand states, %.1f %% force commands; %llu force samples "
         "(%llu nonzero)\n",
-        sr.side.c_str(), static_cast<unsigned long long>(sr.faults),
-        static_cast<unsigned long long>(sr.faults_failed),
-        static_cast<unsigned long long>(sr.as_other),
-        static_cast<unsigned long long>(sr.forces_judged),
-        static_cast<unsigned long long>(sr.forces_dropped),
-        static_cast<unsigned long long>(sr.own_episodes),
-        static_cast<unsigned long long>(sr.stale_during),
-        static_cast<unsigned long long>(sr.flow_failures), sr.max_hand_state_lost_fraction * 100,
-        sr.max_force_lost_fraction * 100, static_cast<unsigned long long>(sr.force_samples),
-        static_cast<unsigned long long>(sr.nonzero_force_samples));
-    o << buf;
+        sr.side.c_str(), ull(sr.faults), ull(sr.faults_failed), ull(sr.as_other),
+        ull(sr.forces_judged), ull(sr.forces_dropped), ull(sr.own_episodes), ull(sr.stale_during),
+        ull(sr.flow_failures), sr.max_hand_state_lost_fraction * 100,
+        sr.max_force_lost_fraction * 100, ull(sr.force_samples), ull(sr.nonzero_force_samples));
   }
-  std::snprintf(buf, sizeof buf, "recovery: %zu faults, max %.1f ms (goal %.0f ms)\n",
-                r.faults.size(), max_recovery_s(r) * 1e3, r.options.recovery_goal_s * 1e3);
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "stale -> zero force: %llu episodes, %llu with force present, max %.2f ms, p50 "
-                "%.2f ms (goal %.0f ms)\n",
-                static_cast<unsigned long long>(r.stale_episodes),
-                static_cast<unsigned long long>(r.stale_with_force), r.stale_to_zero_max_s * 1e3,
-                r.stale_to_zero_p50_s * 1e3, r.options.stale_to_zero_goal_s * 1e3);
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "force: %llu samples (%llu nonzero), %llu above the profile, max wrist %.3f N "
-                "(limit %.1f), max finger %.3f N (limit %.1f); NaN samples %llu\n",
-                static_cast<unsigned long long>(r.force_samples),
-                static_cast<unsigned long long>(r.nonzero_force_samples),
-                static_cast<unsigned long long>(r.force_over_limit), r.max_wrist_force_n,
-                r.wrist_limit_n, r.max_finger_tension_n, r.finger_limit_n,
-                static_cast<unsigned long long>(r.nan_samples));
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "force-device faults: %llu injected, %llu with force present, force to zero "
-                "max %.2f ms\n",
-                static_cast<unsigned long long>(r.device_faults),
-                static_cast<unsigned long long>(r.device_faults_with_force),
-                r.device_fault_to_zero_max_s * 1e3);
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "last good sample -> zero force, by the daemon (hapticd/fault): %llu faults, max "
-                "%.2f ms (bound: glove %.0f ms detection + 10 ms, device 10 ms%s), %llu over, "
-                "%llu without an event\n",
-                static_cast<unsigned long long>(r.last_record_to_zero_count),
-                r.last_record_to_zero_ms_max, r.glove_detection_ms,
-                devices_behind_bridges(r.options.force_via)
-                    ? ", a wrist error through a bridge + the link's detection time"
-                    : "",
-                static_cast<unsigned long long>(r.last_record_over_bound),
-                static_cast<unsigned long long>(r.events_missing));
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "  cross-check from the soak's own samples: %llu faults with force present, max "
-                "%.1f ms, %llu over (a lost sample lengthens it)\n",
-                static_cast<unsigned long long>(r.dds_last_record_to_zero_count),
-                r.dds_last_record_to_zero_ms_max,
-                static_cast<unsigned long long>(r.dds_last_record_over_bound));
-  o << buf;
-  std::snprintf(buf, sizeof buf,
-                "  every fault episode the daemon timed: %llu, max %.2f ms from its last good "
-                "input, %llu over their bound (%llu with force present; reported only), %llu "
-                "unreported\n",
-                static_cast<unsigned long long>(r.daemon_fault_events),
-                r.daemon_events_last_record_to_zero_ms_max,
-                static_cast<unsigned long long>(r.daemon_events_over_bound),
-                static_cast<unsigned long long>(r.daemon_events_over_bound_with_force),
-                static_cast<unsigned long long>(r.daemon_events_dropped));
-  o << buf;
+  o += printf_text("recovery: %zu faults, max %.1f ms (goal %.0f ms)\n", r.faults.size(),
+                   max_recovery_s(r) * 1e3, r.options.recovery_goal_s * 1e3);
+  o += printf_text(
+      "stale -> zero force: %llu episodes, %llu with force present, max %.2f ms, p50 "
+      "%.2f ms (goal %.0f ms)\n",
+      ull(r.stale_episodes), ull(r.stale_with_force), r.stale_to_zero_max_s * 1e3,
+      r.stale_to_zero_p50_s * 1e3, r.options.stale_to_zero_goal_s * 1e3);
+  o += printf_text(
+      "force: %llu samples (%llu nonzero), %llu above the profile, max wrist %.3f N "
+      "(limit %.1f), max finger %.3f N (limit %.1f); NaN samples %llu\n",
+      ull(r.force_samples), ull(r.nonzero_force_samples), ull(r.force_over_limit),
+      r.max_wrist_force_n, r.wrist_limit_n, r.max_finger_tension_n, r.finger_limit_n,
+      ull(r.nan_samples));
+  o += printf_text(
+      "force-device faults: %llu injected, %llu with force present, force to zero "
+      "max %.2f ms\n",
+      ull(r.device_faults), ull(r.device_faults_with_force), r.device_fault_to_zero_max_s * 1e3);
+  o += printf_text(
+      "last good sample -> zero force, by the daemon (hapticd/fault): %llu faults, max "
+      "%.2f ms (bound: glove %.0f ms detection + 10 ms, device 10 ms%s), %llu over, "
+      "%llu without an event\n",
+      ull(r.last_record_to_zero_count), r.last_record_to_zero_ms_max, r.glove_detection_ms,
+      devices_behind_bridges(r.options.force_via)
+          ? ", a wrist error through a bridge + the link's detection time"
+          : "",
+      ull(r.last_record_over_bound), ull(r.events_missing));
+  o += printf_text(
+      "  cross-check from the soak's own samples: %llu faults with force present, max "
+      "%.1f ms, %llu over (a lost sample lengthens it)\n",
+      ull(r.dds_last_record_to_zero_count), r.dds_last_record_to_zero_ms_max,
+      ull(r.dds_last_record_over_bound));
+  o += printf_text(
+      "  every fault episode the daemon timed: %llu, max %.2f ms from its last good "
+      "input, %llu over their bound (%llu with force present; reported only), %llu "
+      "unreported\n",
+      ull(r.daemon_fault_events), r.daemon_events_last_record_to_zero_ms_max,
+      ull(r.daemon_events_over_bound), ull(r.daemon_events_over_bound_with_force),
+      ull(r.daemon_events_dropped));
   for (const auto& t : r.topics) {
-    std::snprintf(buf, sizeof buf, "topic %-22s received %9llu  gaps %6llu  lost %7llu\n",
-                  t.name.c_str(), static_cast<unsigned long long>(t.received),
-                  static_cast<unsigned long long>(t.gaps), static_cast<unsigned long long>(t.lost));
-    o << buf;
+    o += printf_text("topic %-22s received %9llu  gaps %6llu  lost %7llu\n", t.name.c_str(),
+                     ull(t.received), ull(t.gaps), ull(t.lost));
   }
-  std::snprintf(buf, sizeof buf,
-                "loop: %llu ticks, %llu overruns, %llu publish drops, worst wake-up p99 %.1f us, "
-                "longest wake-up %.1f us\n",
-                static_cast<unsigned long long>(r.ticks_total),
-                static_cast<unsigned long long>(r.overruns_total),
-                static_cast<unsigned long long>(r.publish_drops), r.wakeup_p99_max_us,
-                r.wakeup_max_us);
-  o << buf;
-  std::snprintf(buf, sizeof buf, "process: RSS %llu -> %llu KiB, fds %d -> %d, threads %d -> %d\n",
-                static_cast<unsigned long long>(r.start.rss_kib),
-                static_cast<unsigned long long>(r.end.rss_kib), r.start.fds, r.end.fds,
-                r.start.threads, r.end.threads);
-  o << buf;
+  o += printf_text(
+      "loop: %llu ticks, %llu overruns, %llu publish drops, worst wake-up p99 %.1f us, "
+      "longest wake-up %.1f us\n",
+      ull(r.ticks_total), ull(r.overruns_total), ull(r.publish_drops), r.wakeup_p99_max_us,
+      r.wakeup_max_us);
+  o += printf_text("process: RSS %llu -> %llu KiB, fds %d -> %d, threads %d -> %d\n",
+                   ull(r.start.rss_kib), ull(r.end.rss_kib), r.start.fds, r.end.fds,
+                   r.start.threads, r.end.threads);
   for (const auto& n : r.notes)
-    o << "note: " << n << "\n";
+    o += "note: " + n + "\n";
   for (const auto& f : r.failures)
-    o << "FAIL: " << f << "\n";
-  o << (r.ok() ? "soak: PASS\n" : "soak: FAIL\n");
-  return o.str();
+    o += "FAIL: " + f + "\n";
+  o += r.ok() ? "soak: PASS\n" : "soak: FAIL\n";
+  return o;
 }
 
 }  // namespace hapticd::soak
