@@ -27,6 +27,10 @@ hapticd_add_test(NAME soak_bounds_test SOURCES soak_bounds_test.cpp LABELS tool
 hapticd_add_test(NAME mesh_importer_test SOURCES mesh_importer_test.cpp LABELS tool
   LIBS hapticd::collision)
 
+# Its report's text: printf_text, and a long fault note's line kept whole.
+hapticd_add_test(NAME soak_report_text_test SOURCES soak_report_text_test.cpp LABELS tool
+  LIBS hapticd_soak_core)
+
 # tools/bench's table and docs writer on canned reports (the benchmarks themselves never run in CI).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME tools_bench_test
