@@ -86,12 +86,7 @@ TEST(CalibrationFile, EveryTruncationIsRejectedWhole) {
 }
 
 std::string error_of(const std::string& text) {
-  try {
-    (void)parse_calibration(text, "c.ini");
-  } catch (const std::runtime_error& e) {
-    return e.what();
-  }
-  return "loaded";
+  return hapticd::test::error_of([&] { (void)parse_calibration(text, "c.ini"); });
 }
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {

@@ -14,6 +14,7 @@
 #include "alloc_counter.hpp"
 #include "force_fixtures.hpp"
 #include "hapticd/force_control/controller.hpp"
+#include "test_files.hpp"
 
 namespace hapticd::force {
 namespace {
@@ -42,12 +43,7 @@ GuideSettings fixture(double k, double b, double pull = 0.0, double cap = 3.0) {
 }
 
 std::string parse_error(const std::string& text) {
-  try {
-    (void)parse_guide_path(text, "p.csv");
-  } catch (const std::runtime_error& e) {
-    return e.what();
-  }
-  return "(accepted)";
+  return hapticd::test::error_of([&] { (void)parse_guide_path(text, "p.csv"); });
 }
 
 // ---- path file -------------------------------------------------------------------------------
@@ -77,8 +73,7 @@ TEST(GuidePathFile, HostileFilesNameFileLineAndColumn) {
   EXPECT_EQ(parse_error("corridor_radius_m,0.02\nx,y,z\n").substr(0, 10), "p.csv:2:1:");
   EXPECT_EQ(parse_error(head + "0,0,0\n0,\x01,0\n").substr(0, 10), "p.csv:4:3:");
   EXPECT_EQ(parse_error("").substr(0, 10), "p.csv:1:1:");
-  EXPECT_NE(parse_error(head + "0,0,0\n0,0,0.1\n"), "(accepted)" + std::string("x"));
-  EXPECT_EQ(parse_error(head + "0,0,0\n0,0,0.1\n"), "(accepted)");
+  EXPECT_EQ(parse_error(head + "0,0,0\n0,0,0.1\n"), "");
   // Every message says what was wrong and the value.
   EXPECT_NE(parse_error(head + "0,0,0\n0,abc,0\n").find("'abc'"), std::string::npos);
 }
