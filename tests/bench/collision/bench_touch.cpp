@@ -483,59 +483,51 @@ void BM_Sweeps_FCL_ContinuousCollide(benchmark::State& state) {
 }
 BENCHMARK(BM_Sweeps_FCL_ContinuousCollide)->Iterations(1)->Unit(benchmark::kMillisecond);
 
-// No fixed iteration counts here, so that tools/bench pairs each with its _Baseline (FCL).
-void BM_Queries(benchmark::State& state) {
-  queries_hapticd(state, kAll);
-}
-void BM_Queries_Baseline(benchmark::State& state) {
-  queries_fcl(state, kAll);
-}
-void BM_QuerySweeps(benchmark::State& state) {
-  queries_hapticd(state, kSweeps);
-}
-void BM_QuerySweeps_Baseline(benchmark::State& state) {
-  queries_fcl(state, kSweeps);
-}
-void BM_QueryCapsules(benchmark::State& state) {
-  queries_hapticd(state, kCapsules);
-}
-void BM_QueryCapsules_Baseline(benchmark::State& state) {
-  queries_fcl(state, kCapsules);
-}
-BENCHMARK(BM_Queries)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Queries_Baseline)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_QuerySweeps)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_QuerySweeps_Baseline)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_QueryCapsules)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_QueryCapsules_Baseline)->Unit(benchmark::kMicrosecond);
+// BM_Queries (both halves), BM_QuerySweeps and BM_QueryCapsules, each with its _Baseline (FCL) on
+// the same queries. No fixed iteration counts here, so that tools/bench pairs each with its
+// _Baseline.
+struct QueryBenchmark {
+  const char* name;
+  const char* baseline;
+  Queries what;
+};
+constexpr QueryBenchmark kQueryBenchmarks[] = {
+    {"BM_Queries", "BM_Queries_Baseline", kAll},
+    {"BM_QuerySweeps", "BM_QuerySweeps_Baseline", kSweeps},
+    {"BM_QueryCapsules", "BM_QueryCapsules_Baseline", kCapsules},
+};
+// Registered here, between the benchmarks before and after them in this file, as BENCHMARK would.
+[[maybe_unused]] const bool kQueriesRegistered = [] {
+  for (const QueryBenchmark& b : kQueryBenchmarks) {
+    benchmark::RegisterBenchmark(b.name, queries_hapticd, b.what)->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(b.baseline, queries_fcl, b.what)->Unit(benchmark::kMicrosecond);
+  }
+  return true;
+}();
 
 // ---- the fingertip sweeps alone, exact narrow phase vs Bullet's convexSweepTest ----------------
 
-void BM_Sweeps_Exact(benchmark::State& state) {
+/// Each tick's 5 fingertip sweeps through `sweep` (TouchWorld::sweep or ::reference_sweep).
+template <auto sweep>
+void sweeps(benchmark::State& state) {
   const Script& s = script();
   hc::TouchWorld world(sculpture_scene());
   timed_ticks(state, [&](std::size_t i) {
     double n = 0.0;
     for (std::size_t f = 0; f < hc::kFingers; ++f) {
-      n += world.sweep(s.sweep_from[i][f], s.ticks[i].fingertips_m[f], kTipRadius_m).hit ? 1 : 0;
+      n += (world.*sweep)(s.sweep_from[i][f], s.ticks[i].fingertips_m[f], kTipRadius_m).hit ? 1 : 0;
     }
     return n;
   });
+}
+
+void BM_Sweeps_Exact(benchmark::State& state) {
+  sweeps<&hc::TouchWorld::sweep>(state);
 }
 BENCHMARK(BM_Sweeps_Exact)->Iterations(10000)->Unit(benchmark::kMicrosecond);
 
 void BM_Sweeps_BulletConvexSweepTest(benchmark::State& state) {
-  const Script& s = script();
-  hc::TouchWorld world(sculpture_scene());
-  timed_ticks(state, [&](std::size_t i) {
-    double n = 0.0;
-    for (std::size_t f = 0; f < hc::kFingers; ++f) {
-      n += world.reference_sweep(s.sweep_from[i][f], s.ticks[i].fingertips_m[f], kTipRadius_m).hit
-               ? 1
-               : 0;
-    }
-    return n;
-  });
+  sweeps<&hc::TouchWorld::reference_sweep>(state);
 }
 BENCHMARK(BM_Sweeps_BulletConvexSweepTest)->Iterations(300)->Unit(benchmark::kMicrosecond);
 
