@@ -172,23 +172,21 @@ void nearest(benchmark::State& state, bool exhaustive) {
   }
 }
 
+/// The paths both nearest-point benchmarks run on: a helix of n points, 1 mm of rise a point or
+/// (coil = 1) 0.1 mm, the coil.
+void nearest_paths(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"n", "coil"})->Args({48, 0})->Args({1000, 0})->Args({1000, 1});
+}
+
 void BM_GuideNearest(benchmark::State& state) {
   nearest(state, false);
 }
-BENCHMARK(BM_GuideNearest)
-    ->ArgNames({"n", "coil"})
-    ->Args({48, 0})
-    ->Args({1000, 0})
-    ->Args({1000, 1});
+BENCHMARK(BM_GuideNearest)->Apply(nearest_paths);
 
 void BM_GuideNearestExhaustive(benchmark::State& state) {
   nearest(state, true);
 }
-BENCHMARK(BM_GuideNearestExhaustive)
-    ->ArgNames({"n", "coil"})
-    ->Args({48, 0})
-    ->Args({1000, 0})
-    ->Args({1000, 1});
+BENCHMARK(BM_GuideNearestExhaustive)->Apply(nearest_paths);
 
 }  // namespace
 
