@@ -82,9 +82,7 @@ void BM_BagWriterPerSessionSecond(benchmark::State& state) {
       static_cast<double>(bytes) / (static_cast<double>(ticks) * 1e-3);
 }
 BENCHMARK(BM_BagWriterPerSessionSecond)
-    ->Args({4096, 10000})
-    ->Args({16384, 10000})
-    ->Args({65536, 10000})
+    ->ArgsProduct({{4096, 16384, 65536}, {10000}})
     ->Iterations(5)
     ->Unit(benchmark::kMillisecond);
 
