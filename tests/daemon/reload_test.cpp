@@ -4,6 +4,8 @@
 
 #include <functional>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "restart_only.hpp"
@@ -19,86 +21,60 @@ struct Case {
   bool (*same)(const DaemonConfig&, const DaemonConfig&);  ///< the setting is equal in both
 };
 
-template <auto section, auto field>
+/// The setting of `c` at the path `first, rest...` of pointers to members (the section's first):
+/// c.*first.*rest...
+template <auto first, auto... rest, typename Config>
+auto& setting_of(Config& c) {
+  if constexpr (sizeof...(rest) == 0) {
+    return c.*first;
+  } else {
+    return setting_of<rest...>(c.*first);
+  }
+}
+
+template <auto... path>
 bool same(const DaemonConfig& a, const DaemonConfig& b) {
-  return a.*section.*field == b.*section.*field;
+  return setting_of<path...>(a) == setting_of<path...>(b);
+}
+
+/// The case of the one setting at `path`: set to `value`, compared at the same path (so the change
+/// and the comparison cannot name two different settings).
+template <auto... path>
+Case setting(
+    const char* what,
+    std::remove_cvref_t<decltype(setting_of<path...>(std::declval<DaemonConfig&>()))> value,
+    std::vector<std::string> warned, bool kept) {
+  return {what, [value](DaemonConfig& c) { setting_of<path...>(c) = value; }, std::move(warned),
+          kept, same<path...>};
 }
 
 std::vector<Case> cases() {
+  using C = DaemonConfig;
   return {
-      {"loop.rate_hz",
-       [](auto& c) { c.loop.rate_hz = 500.0; },
-       {"loop.rate_hz"},
-       true,
-       same<&DaemonConfig::loop, &LoopConfig::rate_hz>},
-      {"realtime.servo_cpus",
-       [](auto& c) { c.realtime.servo_cpus = {1}; },
-       {"[realtime]"},
-       true,
-       same<&DaemonConfig::realtime, &RealtimeConfig::servo_cpus>},
-      {"realtime.policy",
-       [](auto& c) { c.realtime.policy = RtPolicy::kEnforce; },
-       {"[realtime]"},
-       true,
-       same<&DaemonConfig::realtime, &RealtimeConfig::policy>},
+      setting<&C::loop, &LoopConfig::rate_hz>("loop.rate_hz", 500.0, {"loop.rate_hz"}, true),
+      setting<&C::realtime, &RealtimeConfig::servo_cpus>("realtime.servo_cpus", {1}, {"[realtime]"},
+                                                         true),
+      setting<&C::realtime, &RealtimeConfig::policy>("realtime.policy", RtPolicy::kEnforce,
+                                                     {"[realtime]"}, true),
       // Kept with its section, not named in the warning (as before the table).
-      {"realtime.stack_prefault_kib",
-       [](auto& c) { c.realtime.stack_prefault_kib = 8; },
-       {},
-       true,
-       same<&DaemonConfig::realtime, &RealtimeConfig::stack_prefault_kib>},
-      {"glove.device",
-       [](auto& c) { c.glove.device = "/dev/ttyUSB9"; },
-       {"glove connection"},
-       true,
-       same<&DaemonConfig::glove, &GloveConfig::device>},
-      {"glove.port",
-       [](auto& c) { c.glove.port = 4242; },
-       {"glove connection"},
-       true,
-       same<&DaemonConfig::glove, &GloveConfig::port>},
-      {"wrist.sim_motion",
-       [](auto& c) { c.wrist.sim_motion = "/m.csv"; },
-       {"[wrist]"},
-       true,
-       same<&DaemonConfig::wrist, &ForceDeviceConfig::sim_motion>},
-      {"fingers.profile",
-       [](auto& c) { c.fingers.profile = "/p.ini"; },
-       {"[fingers]"},
-       true,
-       same<&DaemonConfig::fingers, &ForceDeviceConfig::profile>},
-      {"fingers.sim_motion",
-       [](auto& c) { c.fingers.sim_motion = "/m.csv"; },
-       {},
-       true,
-       same<&DaemonConfig::fingers, &ForceDeviceConfig::sim_motion>},
-      {"hand.length_m",
-       [](auto& c) { c.hand.length_m = 0.2; },
-       {"[hand]"},
-       true,
-       same<&DaemonConfig::hand, &HandConfig::length_m>},
-      {"touch.scene",
-       [](auto& c) { c.touch.scene = "/s.ini"; },
-       {"touch.scene"},
-       true,
-       same<&DaemonConfig::touch, &TouchSceneConfig::scene>},
-      {"touch.mesh_import_timeout_s",
-       [](auto& c) { c.touch.mesh.import_timeout_s = 5.0; },
-       {},
-       true,
-       [](const DaemonConfig& a, const DaemonConfig& b) {
-         return a.touch.mesh.import_timeout_s == b.touch.mesh.import_timeout_s;
-       }},
-      {"dds.domain_id",
-       [](auto& c) { c.dds.domain_id = 7; },
-       {"[dds]"},
-       true,
-       same<&DaemonConfig::dds, &DdsConfig::domain_id>},
-      {"force.fault_zeroes",
-       [](auto& c) { c.force.fault_zeroes = FaultScope::kOwn; },
-       {"force.fault_zeroes"},
-       true,
-       same<&DaemonConfig::force, &ForceConfig::fault_zeroes>},
+      setting<&C::realtime, &RealtimeConfig::stack_prefault_kib>("realtime.stack_prefault_kib", 8,
+                                                                 {}, true),
+      setting<&C::glove, &GloveConfig::device>("glove.device", "/dev/ttyUSB9", {"glove connection"},
+                                               true),
+      setting<&C::glove, &GloveConfig::port>("glove.port", 4242, {"glove connection"}, true),
+      setting<&C::wrist, &ForceDeviceConfig::sim_motion>("wrist.sim_motion", "/m.csv", {"[wrist]"},
+                                                         true),
+      setting<&C::fingers, &ForceDeviceConfig::profile>("fingers.profile", "/p.ini", {"[fingers]"},
+                                                        true),
+      setting<&C::fingers, &ForceDeviceConfig::sim_motion>("fingers.sim_motion", "/m.csv", {},
+                                                           true),
+      setting<&C::hand, &HandConfig::length_m>("hand.length_m", 0.2, {"[hand]"}, true),
+      setting<&C::touch, &TouchSceneConfig::scene>("touch.scene", "/s.ini", {"touch.scene"}, true),
+      setting<&C::touch, &TouchSceneConfig::mesh, &collision::MeshLimits::import_timeout_s>(
+          "touch.mesh_import_timeout_s", 5.0, {}, true),
+      setting<&C::dds, &DdsConfig::domain_id>("dds.domain_id", 7, {"[dds]"}, true),
+      setting<&C::force, &ForceConfig::fault_zeroes>("force.fault_zeroes", FaultScope::kOwn,
+                                                     {"force.fault_zeroes"}, true),
       {"two hands",
        [](auto& c) { c.hands.resize(2); },
        {"[hand.right] and [hand.left]"},
@@ -107,31 +83,12 @@ std::vector<Case> cases() {
          return a.hands.size() == b.hands.size();
        }},
       // Reloadable: applied, never warned about.
-      {"loop.stale_timeout_ms",
-       [](auto& c) { c.loop.stale_timeout_ms = 30; },
-       {},
-       false,
-       same<&DaemonConfig::loop, &LoopConfig::stale_timeout_ms>},
-      {"glove.calibration_file",
-       [](auto& c) { c.glove.calibration_file = "/c.ini"; },
-       {},
-       false,
-       same<&DaemonConfig::glove, &GloveConfig::calibration_file>},
-      {"glove.deadband",
-       [](auto& c) { c.glove.deadband = false; },
-       {},
-       false,
-       same<&DaemonConfig::glove, &GloveConfig::deadband>},
-      {"force.enable_on_start",
-       [](auto& c) { c.force.enable_on_start = true; },
-       {},
-       false,
-       same<&DaemonConfig::force, &ForceConfig::enable_on_start>},
-      {"log.level",
-       [](auto& c) { c.log.level = LogLevel::kDebug; },
-       {},
-       false,
-       same<&DaemonConfig::log, &LogConfig::level>},
+      setting<&C::loop, &LoopConfig::stale_timeout_ms>("loop.stale_timeout_ms", 30, {}, false),
+      setting<&C::glove, &GloveConfig::calibration_file>("glove.calibration_file", "/c.ini", {},
+                                                         false),
+      setting<&C::glove, &GloveConfig::deadband>("glove.deadband", false, {}, false),
+      setting<&C::force, &ForceConfig::enable_on_start>("force.enable_on_start", true, {}, false),
+      setting<&C::log, &LogConfig::level>("log.level", LogLevel::kDebug, {}, false),
   };
 }
 
