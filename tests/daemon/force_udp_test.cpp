@@ -17,6 +17,7 @@
 
 #include "alloc_counter.hpp"
 #include "force_plugin.hpp"
+#include "loop_thread.hpp"
 #include "time_scale.hpp"
 #include "udp_support.hpp"
 
@@ -41,6 +42,12 @@ std::string bridge_config(std::uint16_t port, unsigned watchdog = kWatchdog) {
          " watchdog_periods=" + std::to_string(watchdog);
 }
 
+/// Opens `p` on the bridge at `port` for `profile`'s device, with the calm watchdog: "" or why not.
+std::string open_calm(UdpPlugin& p, std::uint16_t port,
+                      const std::string& profile = kWristProfile) {
+  return p.open(bridge_config(port, kCalm), drivers::load_force_device_profile(profile));
+}
+
 daemon::PluginSpec udp_spec(const std::string& section, const std::string& config) {
   daemon::PluginSpec s;
   s.section = section;
@@ -56,9 +63,7 @@ TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
   TempDir dir;
   BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kCalm);
   UdpPlugin p;
-  ASSERT_EQ(p.open(bridge_config(bridge.port(), kCalm),
-                   drivers::load_force_device_profile(kWristProfile)),
-            "");
+  ASSERT_EQ(open_calm(p, bridge.port()), "");
   EXPECT_TRUE(bridge.wait_for("session ", 5000ms)) << bridge.output();
   const double f[3] = {1.5, -0.5, 0.25};
   hapticd_force_wrist_sample s{};
@@ -108,9 +113,7 @@ TEST(ForceUdp, FingerTensionsReachTheBridge) {
   TempDir dir;
   BridgeProcess bridge(dir, kFingerProfile, "sim", "", kCalm);
   UdpPlugin p;
-  ASSERT_EQ(p.open(bridge_config(bridge.port(), kCalm),
-                   drivers::load_force_device_profile(kFingerProfile)),
-            "");
+  ASSERT_EQ(open_calm(p, bridge.port(), kFingerProfile), "");
   const double t5[5] = {0.5, 1.0, 1.5, 2.0, 2.5};
   (void)tick_until(
       [&](std::uint64_t) {
@@ -189,9 +192,7 @@ TEST(ForceUdp, ABridgeWhoseDaemonVanishesZeroesItsDevice) {
   BridgeProcess bridge(dir, kWristProfile, "sim", kMotion, kWatchdog);
   {
     UdpPlugin p;
-    ASSERT_EQ(p.open(bridge_config(bridge.port(), kCalm),
-                     drivers::load_force_device_profile(kWristProfile)),
-              "");
+    ASSERT_EQ(open_calm(p, bridge.port()), "");
     const double f[3] = {2.0, 0.0, 0.0};
     (void)tick_until(
         [&](std::uint64_t) {
@@ -229,15 +230,7 @@ class LossyRelay {
       : bridge_(RawSocket::address("127.0.0.1", bridge_port)),
         delay_ns_(delay_ns),
         rng_(seed),
-        loss_(loss) {
-    thread_ = std::thread([this] { run(); });
-  }
-  ~LossyRelay() {
-    stop_ = true;
-    thread_.join();
-  }
-  LossyRelay(const LossyRelay&) = delete;
-  LossyRelay& operator=(const LossyRelay&) = delete;
+        loss_(loss) {}
   [[nodiscard]] std::uint16_t port() const { return front_.port(); }
   void set_loss(double l) { loss_ = l; }
 
@@ -262,22 +255,21 @@ class LossyRelay {
     it.release_ns = now_ns() + delay_ns_;
     queue_.push_back(it);
   }
-  void run() {
-    while (!stop_) {
-      take(front_, true);
-      take(back_, false);
-      const std::uint64_t t = now_ns();
-      while (!queue_.empty() && queue_.front().release_ns <= t) {
-        const Item& it = queue_.front();
-        if (it.to_bridge) {
-          back_.send_to(bridge_, it.b.data(), it.n);
-        } else if (have_plugin_) {
-          front_.send_to(plugin_, it.b.data(), it.n);
-        }
-        queue_.pop_front();
+  /// One pass of the relay's thread: what arrived, each way, then what is due.
+  void relay() {
+    take(front_, true);
+    take(back_, false);
+    const std::uint64_t t = now_ns();
+    while (!queue_.empty() && queue_.front().release_ns <= t) {
+      const Item& it = queue_.front();
+      if (it.to_bridge) {
+        back_.send_to(bridge_, it.b.data(), it.n);
+      } else if (have_plugin_) {
+        front_.send_to(plugin_, it.b.data(), it.n);
       }
-      std::this_thread::sleep_for(50us);
+      queue_.pop_front();
     }
+    std::this_thread::sleep_for(50us);
   }
 
   RawSocket front_;  ///< the plug-in's side
@@ -289,8 +281,7 @@ class LossyRelay {
   std::mt19937_64 rng_;
   std::atomic<double> loss_;
   std::deque<Item> queue_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
+  LoopThread thread_{[this] { relay(); }};
 };
 
 // Loss (10 % each way) and delay (2 ms each way) between the two: forces arrive, the pose comes
@@ -444,15 +435,7 @@ TEST(ForceUdp, TheBridgeCountsAndIgnoresMalformedPackets) {
 /// each millisecond from its own thread; inject() sends a crafted packet to the plug-in.
 class FakeBridge {
  public:
-  explicit FakeBridge(std::uint16_t refuse_version = 0) : refuse_version_(refuse_version) {
-    thread_ = std::thread([this] { run(); });
-  }
-  ~FakeBridge() {
-    stop_ = true;
-    thread_.join();
-  }
-  FakeBridge(const FakeBridge&) = delete;
-  FakeBridge& operator=(const FakeBridge&) = delete;
+  explicit FakeBridge(std::uint16_t refuse_version = 0) : refuse_version_(refuse_version) {}
   [[nodiscard]] std::uint16_t port() const { return sock_.port(); }
 
   /// Sends `edit(header, state)` to the plug-in (after its hello), `cut` bytes short, its type
@@ -485,39 +468,39 @@ class FakeBridge {
     s.position_m = {0.1, 0.0, 0.1};
     return s;
   }
-  void run() {
+  /// One pass of the bridge's thread: a hello answered (refused or welcomed), then, once
+  /// welcomed, a state.
+  void serve() {
     udp::Buffer b{};
-    while (!stop_) {
-      sockaddr_in from{};
-      const std::size_t n = sock_.recv(b, from, 1);
-      std::lock_guard<std::mutex> l(m_);
-      udp::Header h;
-      udp::Reject why{};
-      if (n > 0 && udp::decode_header({b.data(), n}, h, why) && h.type == udp::Type::kHello) {
-        peer_ = from;
-        session_ = h.session;
-        if (refuse_version_ != 0) {
-          udp::Header rh;
-          rh.version = refuse_version_;
-          rh.type = udp::Type::kRefuse;
-          rh.session = h.session;
-          rh.seq = 1;
-          udp::Refuse rf;
-          udp::put_text(rf.reason, "a newer bridge");
-          udp::Buffer o{};
-          sock_.send_to(peer_, o.data(), udp::encode(rh, rf, o));
-          continue;
-        }
-        udp::Welcome w;
-        w.max_force_n = 8.8;
+    sockaddr_in from{};
+    const std::size_t n = sock_.recv(b, from, 1);
+    std::lock_guard<std::mutex> l(m_);
+    udp::Header h;
+    udp::Reject why{};
+    if (n > 0 && udp::decode_header({b.data(), n}, h, why) && h.type == udp::Type::kHello) {
+      peer_ = from;
+      session_ = h.session;
+      if (refuse_version_ != 0) {
+        udp::Header rh;
+        rh.version = refuse_version_;
+        rh.type = udp::Type::kRefuse;
+        rh.session = h.session;
+        rh.seq = 1;
+        udp::Refuse rf;
+        udp::put_text(rf.reason, "a newer bridge");
         udp::Buffer o{};
-        sock_.send_to(peer_, o.data(), udp::encode(next_header_of(udp::Type::kWelcome), w, o));
-        welcomed_ = true;
+        sock_.send_to(peer_, o.data(), udp::encode(rh, rf, o));
+        return;
       }
-      if (welcomed_) {
-        udp::Buffer o{};
-        sock_.send_to(peer_, o.data(), udp::encode(next_header(), good_state(), o));
-      }
+      udp::Welcome w;
+      w.max_force_n = 8.8;
+      udp::Buffer o{};
+      sock_.send_to(peer_, o.data(), udp::encode(next_header_of(udp::Type::kWelcome), w, o));
+      welcomed_ = true;
+    }
+    if (welcomed_) {
+      udp::Buffer o{};
+      sock_.send_to(peer_, o.data(), udp::encode(next_header(), good_state(), o));
     }
   }
   udp::Header next_header_of(udp::Type t) {
@@ -533,16 +516,13 @@ class FakeBridge {
   std::uint32_t session_ = 0;
   std::uint32_t seq_ = 0;
   std::atomic<bool> welcomed_{false};
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
+  LoopThread thread_{[this] { serve(); }};
 };
 
 TEST(ForceUdp, ThePluginCountsAndIgnoresMalformedStates) {
   FakeBridge fake;
   UdpPlugin p;
-  ASSERT_EQ(
-      p.open(bridge_config(fake.port(), kCalm), drivers::load_force_device_profile(kWristProfile)),
-      "");
+  ASSERT_EQ(open_calm(p, fake.port()), "");
   const double nan = std::numeric_limits<double>::quiet_NaN();
   fake.inject([](udp::Header&, udp::State&) {}, 8);                  // size
   fake.inject([](udp::Header& h, udp::State&) { h.version = 9; });   // version
