@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "dds_bridge.hpp"
+#include "glove_feeder.hpp"
 #include "hapticd/daemon/config.hpp"
 #include "hapticd/force_control/settings.hpp"
 #include "modules.hpp"
@@ -506,19 +507,7 @@ TEST(ForceSafety, TheLoopCountsItsOverrunStreakForTheForceStage) {
   p.fault_ramp_s = m.fault_ramp_s;
   Servo servo(std::move(st), glove, p, kMs);
   std::atomic<bool> stop{false};
-  std::atomic<bool> stop_glove{false};
-  std::thread acquisition([&] {
-    std::uint64_t s = 0;
-    while (!stop_glove.load()) {
-      GloveInput in;
-      in.host_time_ns = monotonic_ns();
-      in.seq = ++s;
-      in.sensor_count = 22;
-      in.health = DeviceHealth::kOk;
-      glove.write(in);
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-  });
+  test::GloveFeeder acquisition(glove, std::chrono::milliseconds(5), false);
   std::thread loop([&] { servo.run(stop); });
   servo.request_forces(true);
   // Armed (10 quiet ticks; a loaded machine's own overruns may hold it off a while), then a force
@@ -542,8 +531,7 @@ TEST(ForceSafety, TheLoopCountsItsOverrunStreakForTheForceStage) {
   }
   stop.store(true);
   loop.join();
-  stop_glove.store(true);
-  acquisition.join();
+  acquisition.stop();
   EXPECT_EQ(fault, std::string("overrun_streak"));
   EXPECT_GE(servo.stats().overruns.load(), 3u);
 }

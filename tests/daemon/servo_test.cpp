@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <alloc_counter.hpp>
 #include <atomic>
+#include <glove_feeder.hpp>
 #include <servo_fakes.hpp>
 #include <thread>
 
@@ -400,20 +401,7 @@ TEST(Servo, ThreadedLoopWithAcquisitionAndControlThreads) {
   Rig r;
   std::atomic<bool> stop{false};
   std::thread servo([&] { r.servo->run(stop); });
-  std::atomic<bool> stop_acq{false};
-  std::thread acquisition([&] {
-    std::uint64_t s = 0;
-    while (!stop_acq.load()) {
-      GloveInput in;
-      in.host_time_ns = monotonic_ns();
-      in.seq = ++s;
-      in.sensor_count = 22;
-      in.raw.fill(static_cast<std::uint16_t>(s % 250));
-      in.health = DeviceHealth::kOk;
-      r.glove.write(in);
-      std::this_thread::sleep_for(std::chrono::milliseconds(8));
-    }
-  });
+  test::GloveFeeder acquisition(r.glove, std::chrono::milliseconds(8), true);
   // Control thread (this one): swap calibrations and scenes, toggle forces, read status and
   // stats.
   int swaps = 0;
@@ -433,8 +421,7 @@ TEST(Servo, ThreadedLoopWithAcquisitionAndControlThreads) {
   }
   stop.store(true);
   servo.join();
-  stop_acq.store(true);
-  acquisition.join();
+  acquisition.stop();
   r.servo->collect_retired();
   EXPECT_GT(swaps, 10);
   EXPECT_GT(touch_swaps, 10);
