@@ -76,17 +76,24 @@ TEST(Levels, SceneFileKeysAreParsedInOrder) {
 }
 
 TEST(Levels, BadLevelKeysNameTheLineAndKey) {
-  expect_scene_error(object_with("lod_triangles = 500 2000"),
-                     ":5: key 'lod_triangles' = '2000': each level must have fewer");
-  expect_scene_error(object_with("lod_triangles = 0"), ":5: key 'lod_triangles' = '0'");
-  expect_scene_error(object_with("lod_triangles = 12x"), "not a triangle count");
-  expect_scene_error(object_with("lod_error_m = 0.004 0.001"), "larger error");
-  expect_scene_error(object_with("lod_error_m = nan"), "not a finite number");
-  expect_scene_error(object_with("lod_error_m = 0"), "must be > 0");
-  expect_scene_error(object_with("lod_triangles ="), "expected 1..8 values");
-  expect_scene_error(object_with("lod_triangles = 9 8 7 6 5 4 3 2 1"), "expected 1..8 values");
-  expect_scene_error(object_with("lod_triangles = 100\nlod_error_m = 0.01"),
-                     ":6: key 'lod_error_m' = '0.01': levels of detail already given on line 5");
+  struct Bad {
+    const char* lod_lines;  ///< the object's lod_* lines (from line 5)
+    const char* part;       ///< in the error they give
+  };
+  const Bad bad[] = {
+      {"lod_triangles = 500 2000", ":5: key 'lod_triangles' = '2000': each level must have fewer"},
+      {"lod_triangles = 0", ":5: key 'lod_triangles' = '0'"},
+      {"lod_triangles = 12x", "not a triangle count"},
+      {"lod_error_m = 0.004 0.001", "larger error"},
+      {"lod_error_m = nan", "not a finite number"},
+      {"lod_error_m = 0", "must be > 0"},
+      {"lod_triangles =", "expected 1..8 values"},
+      {"lod_triangles = 9 8 7 6 5 4 3 2 1", "expected 1..8 values"},
+      {"lod_triangles = 100\nlod_error_m = 0.01",
+       ":6: key 'lod_error_m' = '0.01': levels of detail already given on line 5"},
+  };
+  for (const Bad& b : bad)
+    expect_scene_error(object_with(b.lod_lines), b.part);
 }
 
 TEST(Levels, SimplifierReachesTheTargetAndKeepsTheSurface) {
