@@ -86,20 +86,17 @@ TEST(Solver, TwoPointIsTheSpecFormula) {
 
 TEST(Solver, LeastSquaresOverMoreThanTwoPoses) {
   Fixture f;
-  // Default profile: index MP has targets in a1 (0), b1 (90) and, implied, c1..f1 (0).
+  // Default profile: index MP has targets in a1 (0), b1 (90) and, implied, c1..f1 (0): y, at the
+  // raw counts x in a1..f1.
+  const std::vector<double> x{60, 180, 62, 58, 64, 61};
+  const std::vector<double> y{0, 90 * kDeg, 0, 0, 0, 0};
   auto caps = f.exact(f.dflt);
   const auto mp = static_cast<std::size_t>(Sensor::kIndexMp);
-  caps[0].raw[mp] = 60;   // a1
-  caps[1].raw[mp] = 180;  // b1
-  caps[2].raw[mp] = 62;   // c1
-  caps[3].raw[mp] = 58;   // d1
-  caps[4].raw[mp] = 64;   // e1
-  caps[5].raw[mp] = 61;   // f1
+  for (std::size_t k = 0; k < x.size(); ++k)
+    caps[k].raw[mp] = x[k];
   const auto res = solve(f.dflt, f.glove, caps, Method::kLeastSquares, 22, 8);
   ASSERT_TRUE(res.ok());
   // Closed form of the line through (60,0) (62,0) (58,0) (64,0) (61,0) (180,90deg).
-  const std::vector<double> x{60, 180, 62, 58, 64, 61};
-  const std::vector<double> y{0, 90 * kDeg, 0, 0, 0, 0};
   double mx = 0, my = 0;
   for (std::size_t i = 0; i < x.size(); ++i)
     mx += x[i] / 6.0, my += y[i] / 6.0;
