@@ -48,39 +48,45 @@ class CalibrateVoice : public ::testing::Test {
     // The stand-in espeak-ng: the real one renders; the line lasts as long as its audio, from
     // when the stand-in started (rendering included, as a real voice's start-up is); then it
     // writes what was heard.
-    const auto espeak = dir_ / "bin" / "espeak-ng";
-    std::ofstream(espeak) << "#!/bin/sh\n"
-                             "[ \"$1\" = --version ] && exec /usr/bin/espeak-ng --version\n"
-                             "t0=$(date +%s.%N)\n"
-                             "last=''; for a in \"$@\"; do last=\"$a\"; done\n"
-                             "wav=$(mktemp --suffix=.wav)\n"
-                             "/usr/bin/espeak-ng -w \"$wav\" \"$@\" || exit 1\n"
-                             "bytes=$(stat -c %s \"$wav\"); rm -f \"$wav\"\n"
-                             "left=$(echo \"$t0 $(date +%s.%N) $bytes\" | "
-                             "awk '{d = ($3 - 44) / 44100 - ($2 - $1); if (d < 0) d = 0; "
-                             "printf \"%.3f\", d}')\n"
-                             "sleep \"$left\"\n"
-                             "printf 'said\\t%s\\n' \"$last\" >> '" +
-                                 heard_.string() + "'\n";
-    fs::permissions(espeak, fs::perms::owner_all);
+    stand_in("espeak-ng",
+             "[ \"$1\" = --version ] && exec /usr/bin/espeak-ng --version\n"
+             "t0=$(date +%s.%N)\n"
+             "last=''; for a in \"$@\"; do last=\"$a\"; done\n"
+             "wav=$(mktemp --suffix=.wav)\n"
+             "/usr/bin/espeak-ng -w \"$wav\" \"$@\" || exit 1\n"
+             "bytes=$(stat -c %s \"$wav\"); rm -f \"$wav\"\n"
+             "left=$(echo \"$t0 $(date +%s.%N) $bytes\" | "
+             "awk '{d = ($3 - 44) / 44100 - ($2 - $1); if (d < 0) d = 0; "
+             "printf \"%.3f\", d}')\n"
+             "sleep \"$left\"\n" +
+                 heard_line("said", "\"$last\""));
   }
   void TearDown() override { fs::remove_all(dir_); }
 
   /// A stand-in aplay: none that works (no sound card: the cues are words), or one that plays a
   /// WAV file for its length and writes that it did.
   void aplay(bool plays) {
-    const auto p = dir_ / "bin" / "aplay";
     if (!plays) {
-      std::ofstream(p) << "#!/bin/sh\necho 'aplay: main: no soundcards found...' >&2\nexit 1\n";
-    } else {
-      std::ofstream(p) << "#!/bin/sh\n"
-                          "f=''; for a in \"$@\"; do f=\"$a\"; done\n"
-                          "bytes=$(stat -c %s \"$f\")\n"
-                          "sleep $(echo $bytes | awk '{printf \"%.3f\", ($1 - 44) / 44100}')\n"
-                          "printf 'tone\\t%s\\n' \"$(basename \"$f\")\" >> '" +
-                              heard_.string() + "'\n";
+      stand_in("aplay", "echo 'aplay: main: no soundcards found...' >&2\nexit 1\n");
+      return;
     }
+    stand_in("aplay",
+             "f=''; for a in \"$@\"; do f=\"$a\"; done\n"
+             "bytes=$(stat -c %s \"$f\")\n"
+             "sleep $(echo $bytes | awk '{printf \"%.3f\", ($1 - 44) / 44100}')\n" +
+                 heard_line("tone", "\"$(basename \"$f\")\""));
+  }
+
+  /// Writes the stand-in program `name` (a shell script, `script` after its #! line) into the
+  /// folder the tool's PATH starts with.
+  void stand_in(const std::string& name, const std::string& script) const {
+    const auto p = dir_ / "bin" / name;
+    std::ofstream(p) << "#!/bin/sh\n" << script;
     fs::permissions(p, fs::perms::owner_all);
+  }
+  /// A stand-in's last line: it writes "`what`<tab>`word`" (a shell word) to heard.txt.
+  [[nodiscard]] std::string heard_line(const std::string& what, const std::string& word) const {
+    return "printf '" + what + "\\t%s\\n' " + word + " >> '" + heard_.string() + "'\n";
   }
 
   struct Run {
