@@ -81,20 +81,23 @@ static int read_wrist(void* h, hapticd_force_wrist_sample* out) {
   return state.status;
 }
 
-__attribute__((unused)) static int write_wrist(void* h, const double f[3]) {
-  (void)h;
+/* What both writes do: spend the call's time, keep what was written in `last` (`bytes` long),
+ * count the write. */
+static int keep_write(double* last, const double* values, size_t bytes) {
   spend();
-  memcpy(state.force_n, f, sizeof state.force_n);
+  memcpy(last, values, bytes);
   ++state.writes;
   return state.status;
 }
 
+__attribute__((unused)) static int write_wrist(void* h, const double f[3]) {
+  (void)h;
+  return keep_write(state.force_n, f, sizeof state.force_n);
+}
+
 __attribute__((unused)) static int write_fingers(void* h, const double t[5]) {
   (void)h;
-  spend();
-  memcpy(state.tension_n, t, sizeof state.tension_n);
-  ++state.writes;
-  return state.status;
+  return keep_write(state.tension_n, t, sizeof state.tension_n);
 }
 
 static int health(void* h) {
