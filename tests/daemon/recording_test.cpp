@@ -16,11 +16,11 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "hand_state_topic.hpp"
 #include "hapticd/daemon/bag/reader.hpp"
 #include "hapticd/daemon/bag/writer.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
-#include "test_domain.hpp"
 #include "time_scale.hpp"
 
 namespace hapticd::test {
@@ -37,10 +37,8 @@ std::uintmax_t folder_bytes(const fs::path& dir) {
   return n;
 }
 
-struct Burst {
-  dds::Participant participant{dds::ParticipantConfig(
-      dds::test::test_domain_id(), dds::test::loopback_config(), "recording_test")};
-  dds::Topic topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
+struct Burst : dds::test::HandStateTopic {
+  Burst() : HandStateTopic("recording_test") {}
   dds::Writer<dds::HandStateMsg> writer{participant, topic,
                                         dds::qos_for_topic(dds::kHandStateTopic)};
   /// Writes hand states seq first..first+n-1 (delivered at once to the in-process readers).

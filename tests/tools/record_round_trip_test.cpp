@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "hand_state_topic.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "round_trip.hpp"
@@ -58,10 +59,8 @@ std::vector<std::string> daemon_args(const SimGloveForDaemon& glove, const std::
 }
 
 /// A hand_state subscriber of the test's own (deep best-effort history).
-struct HandStates {
-  dds::Participant participant{dds::ParticipantConfig(
-      dds::test::test_domain_id(), dds::test::loopback_config(), "record_round_trip_test")};
-  dds::Topic topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
+struct HandStates : dds::test::HandStateTopic {
+  HandStates() : HandStateTopic("record_round_trip_test") {}
   dds::Reader<dds::HandStateMsg> reader{participant, topic,
                                         dds::Qos().best_effort().keep_last(4096)};
   /// Takes what is waiting (up to `wait` for the first): the seqs, in arrival order.
