@@ -14,6 +14,9 @@ hapticd_daemon_test(loop LIBS hapticd::daemon LABELS threads)
 
 hapticd_daemon_test(servo LIBS hapticd::daemon hapticd::test_support LABELS threads)
 
+# tests/support's LoopThread and GloveFeeder, the stand-in threads the servo and udp tests run on.
+hapticd_daemon_test(glove_feeder LIBS hapticd::daemon hapticd::test_support LABELS threads)
+
 # Runs the hapticd executable.
 hapticd_add_test(NAME daemon_process_test
   SOURCES daemon_test.cpp
