@@ -78,10 +78,10 @@ TEST(GloveFeeder, WritesLiveRecordsInOrderWithTheRampOrZeros) {
         last_time_ns = in.host_time_ns;
         ++seen;
       }
-      return seen >= 5;
+      return last_seq > 250;  // past the ramp's first wrap
     });
-    EXPECT_TRUE(fed) << seen << " records";
-    EXPECT_GE(last_seq, 5u);
+    EXPECT_TRUE(fed) << seen << " records read, the last seq " << last_seq;
+    EXPECT_GE(seen, 2);
     feeder.stop();
     (void)glove.read(in);  // what was written before stop() returned
     std::this_thread::sleep_for(20ms);
