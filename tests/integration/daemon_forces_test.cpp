@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "eventually_in_file.hpp"
 #include "force_samples.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
@@ -796,12 +797,7 @@ TEST_F(DaemonForces, AKilledUdpBridgeZeroesTheForceWithinTheBound) {
     }
   }
   EXPECT_GT(checked, 10u);
-  EXPECT_TRUE(eventually(
-      [&] {
-        return read_file(err_path()).find("no state from the bridge at 127.0.0.1:") !=
-               std::string::npos;
-      },
-      5000ms))
+  EXPECT_TRUE(eventually_in_file(err_path(), "no state from the bridge at 127.0.0.1:", 5000ms))
       << read_file(err_path());
 }
 

@@ -14,6 +14,7 @@
 
 #include "daemon_process.hpp"
 #include "dds_wait.hpp"
+#include "eventually_in_file.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
@@ -208,9 +209,7 @@ TEST_F(DaemonSim, ReloadTakesANewCalibrationAndABadOneKeepsTheOld) {
   // A truncated calibration file: refused, the doubled one stays in force.
   { std::ofstream(cal_path_) << "[calibration]\nformat = 1\n"; }
   daemon_->signal(SIGHUP);
-  ASSERT_TRUE(eventually(
-      [&] { return read_file(err_path()).find("reload refused") != std::string::npos; }, 5s))
-      << read_file(err_path());
+  ASSERT_TRUE(eventually_in_file(err_path(), "reload refused", 5s)) << read_file(err_path());
   std::this_thread::sleep_for(100ms);
   const auto m3 = hand_state(fresh, 5s);
   ASSERT_TRUE(m3.has_value());

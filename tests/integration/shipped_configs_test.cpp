@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "eventually_in_file.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
@@ -165,13 +166,10 @@ TEST_P(ShippedConfig, AGloveWithAnotherIdentityIsRefusedNamingBoth) {
   auto a = args();
   a.insert(a.end(), {"--set", glove_key("expected_info=CyberGlove s/n 42")});
   ChildProcess d(kExe, a, {}, log);
-  ASSERT_TRUE(eventually(
-      [&] {
-        return read_file(log).find(
-                   "glove identity ?i = 'CyberGlove (hapticd simulator)', "
-                   "expected 'CyberGlove s/n 42'") != std::string::npos;
-      },
-      10s))
+  ASSERT_TRUE(eventually_in_file(log,
+                                 "glove identity ?i = 'CyberGlove (hapticd simulator)', "
+                                 "expected 'CyberGlove s/n 42'",
+                                 10s))
       << read_file(log);
   EXPECT_FALSE(fresh_hand_state(500ms));
   d.signal(SIGTERM);

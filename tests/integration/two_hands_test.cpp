@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "eventually_in_file.hpp"
 #include "force_samples.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/command.hpp"
@@ -275,12 +276,7 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
                                << read_file(err_path());
   }
   // The fault episode is the left hand's (its force stage latched it), and the log says so.
-  EXPECT_TRUE(eventually(
-      [&] {
-        return read_file(err_path()).find(" (left hand) stale_input: last good glove") !=
-               std::string::npos;
-      },
-      5s))
+  EXPECT_TRUE(eventually_in_file(err_path(), " (left hand) stale_input: last good glove", 5s))
       << read_file(err_path());
   stop_daemon();
 }
@@ -475,11 +471,7 @@ TEST_F(TwoHands, ACommandWithoutItsHandOrWithAnUnknownOneIsRefusedByName) {
   EXPECT_TRUE(r.ok) << r.message;
   EXPECT_NE(r.message.find("guidance on along demo-tour (left hand)"), std::string::npos)
       << r.message;
-  EXPECT_TRUE(eventually(
-      [&] {
-        return read_file(err_path()).find("guidance 1 (1 = on) for hand 1") != std::string::npos;
-      },
-      5s))
+  EXPECT_TRUE(eventually_in_file(err_path(), "guidance 1 (1 = on) for hand 1", 5s))
       << read_file(err_path());
   EXPECT_EQ(read_file(err_path()).find("(1 = on) for hand 0"), std::string::npos);
   r = command(dds::kCmdGuide, "off", "left");
