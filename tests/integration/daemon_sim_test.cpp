@@ -53,6 +53,8 @@ double& at(hand::SensorAngles& a, Sensor s) {
 // What the simulated glove answers to ?i: quotes and a backslash, which a JSON reply must escape.
 constexpr const char* kGloveInfo = "CyberGlove \"sim\" 22\\hapticd";
 
+auto fresh = [](const dds::HandStateMsg& m) { return !m.stale && m.calibrated; };
+
 class DaemonSim : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -117,6 +119,12 @@ class DaemonSim : public ::testing::Test {
         std::vector<std::string>{}, err_path());
   }
 
+  /// start_daemon, then a fresh hand state within 10 s: false if none came.
+  [[nodiscard]] bool start_daemon_streaming() {
+    start_daemon();
+    return hand_state(fresh, 10s).has_value();
+  }
+
   std::string err_path() const { return (dir_.path() / "hapticd.err").string(); }
   /// glove.calibration_dir: where set_calibration writes what it is handed.
   std::string state_dir() const { return (dir_.path() / "state").string(); }
@@ -146,6 +154,28 @@ class DaemonSim : public ::testing::Test {
     return e;
   }
 
+  /// The feasible pose with every angle doubled: what a calibration of doubled gains reads.
+  hand::SensorAngles feasible_doubled() const {
+    hand::SensorAngles a = feasible_;
+    for (auto& v : a)
+      v *= 2.0;
+    return a;
+  }
+
+  /// True for a fresh hand state within 2 tolerances of `pose`.
+  auto reads(const hand::SensorAngles& pose) const {
+    return [this, pose](const dds::HandStateMsg& m) {
+      return fresh(m) && max_error(m.sensor_angles_rad, pose) < 2.0 * tolerance_rad();
+    };
+  }
+
+  /// The newest fresh hand state (within 5 s) still reads `pose`, within 2 tolerances.
+  void expect_still_reads(const hand::SensorAngles& pose) {
+    const auto m = hand_state(fresh, 5s);
+    ASSERT_TRUE(m.has_value());
+    EXPECT_LT(max_error(m->sensor_angles_rad, pose), 2.0 * tolerance_rad());
+  }
+
   /// Noise +/-2 counts, the +/-1 deadband and quantisation: a few counts of the largest gain.
   double tolerance_rad() const {
     double g = 0.0;
@@ -166,8 +196,6 @@ class DaemonSim : public ::testing::Test {
   std::optional<dds::Reader<dds::ForceCommandMsg>> force_reader_;
   std::unique_ptr<ChildProcess> daemon_;
 };
-
-auto fresh = [](const dds::HandStateMsg& m) { return !m.stale && m.calibrated; };
 
 TEST_F(DaemonSim, KnownPoseArrivesCalibratedWithinTolerance) {
   start_daemon();
@@ -192,33 +220,22 @@ TEST_F(DaemonSim, InfeasiblePoseRaisesProjectionFlags) {
 }
 
 TEST_F(DaemonSim, ReloadTakesANewCalibrationAndABadOneKeepsTheOld) {
-  start_daemon();
-  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
+  ASSERT_TRUE(start_daemon_streaming()) << read_file(err_path());
   // A calibration with every gain doubled: the angles double.
   calib::save_calibration(cal_path_, sim::truth_calibration(model_, 2.0));
   daemon_->signal(SIGHUP);
-  hand::SensorAngles doubled = feasible_;
-  for (auto& v : doubled)
-    v *= 2.0;
-  const auto m2 = hand_state(
-      [&](const dds::HandStateMsg& m) {
-        return fresh(m) && max_error(m.sensor_angles_rad, doubled) < 2.0 * tolerance_rad();
-      },
-      5s);
-  ASSERT_TRUE(m2.has_value()) << read_file(err_path());
+  const hand::SensorAngles doubled = feasible_doubled();
+  ASSERT_TRUE(hand_state(reads(doubled), 5s).has_value()) << read_file(err_path());
   // A truncated calibration file: refused, the doubled one stays in force.
   { std::ofstream(cal_path_) << "[calibration]\nformat = 1\n"; }
   daemon_->signal(SIGHUP);
   ASSERT_TRUE(eventually_in_file(err_path(), "reload refused", 5s)) << read_file(err_path());
   std::this_thread::sleep_for(100ms);
-  const auto m3 = hand_state(fresh, 5s);
-  ASSERT_TRUE(m3.has_value());
-  EXPECT_LT(max_error(m3->sensor_angles_rad, doubled), 2.0 * tolerance_rad());
+  expect_still_reads(doubled);
 }
 
 TEST_F(DaemonSim, UnpluggedGloveIsStaleWithZeroForceThenRecovers) {
-  start_daemon();
-  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
+  ASSERT_TRUE(start_daemon_streaming()) << read_file(err_path());
   glove_->unplug();
   const auto stale = hand_state([](const dds::HandStateMsg& m) { return m.stale; }, 5s);
   ASSERT_TRUE(stale.has_value()) << read_file(err_path());
@@ -295,8 +312,7 @@ TEST_F(DaemonSim, StatusReplyHoldsALongCalibrationPathWhole) {
 // the service cannot read): the daemon validates it, writes it as USER-HAND.ini under its state
 // folder and switches to it; what it refuses writes nothing and changes nothing.
 TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEffect) {
-  start_daemon();
-  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
+  ASSERT_TRUE(start_daemon_streaming()) << read_file(err_path());
   calib::Calibration doubled = sim::truth_calibration(model_, 2.0);
   doubled.meta.user = "ann";
   doubled.meta.hand = "right";
@@ -308,17 +324,8 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
   ASSERT_TRUE(r->ok) << r->message;
   EXPECT_EQ(r->message, "calibration in force: " + written);
   EXPECT_EQ(read_file(written), text);
-  hand::SensorAngles twice = feasible_;
-  for (auto& v : twice)
-    v *= 2.0;
-  ASSERT_TRUE(hand_state(
-                  [&](const dds::HandStateMsg& m) {
-                    return fresh(m) &&
-                           max_error(m.sensor_angles_rad, twice) < 2.0 * tolerance_rad();
-                  },
-                  5s)
-                  .has_value())
-      << read_file(err_path());
+  const hand::SensorAngles twice = feasible_doubled();
+  ASSERT_TRUE(hand_state(reads(twice), 5s).has_value()) << read_file(err_path());
   r = client.call(std::string(dds::kCmdStatus), "", 10s);
   ASSERT_TRUE(r.has_value());
   const auto status = nlohmann::json::parse(r->message, nullptr, false);
@@ -365,14 +372,11 @@ TEST_F(DaemonSim, SetCalibrationByContentIsWrittenUnderTheStateFolderAndTakesEff
     files.push_back(e.path().filename().string());
   EXPECT_EQ(files, std::vector<std::string>{"ann-right.ini"});
   EXPECT_FALSE(std::filesystem::exists(dir_.path() / "etc"));
-  const auto still = hand_state(fresh, 5s);
-  ASSERT_TRUE(still.has_value());
-  EXPECT_LT(max_error(still->sensor_angles_rad, twice), 2.0 * tolerance_rad());
+  expect_still_reads(twice);
 }
 
 TEST_F(DaemonSim, SigtermExitsCleanlyWithinOneSecond) {
-  start_daemon();
-  ASSERT_TRUE(hand_state(fresh, 10s).has_value()) << read_file(err_path());
+  ASSERT_TRUE(start_daemon_streaming()) << read_file(err_path());
   const auto t0 = std::chrono::steady_clock::now();
   daemon_->signal(SIGTERM);
   const auto rc = daemon_->wait_exit(3s);
