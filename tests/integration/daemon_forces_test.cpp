@@ -150,6 +150,18 @@ class DaemonForces : public ::testing::Test {
     return false;
   }
 
+  /// start_daemon with the forces on at start, then collects until the first non-zero force (the
+  /// wrist on the sculpture, within 45 s): false if none came.
+  [[nodiscard]] bool start_touching(std::vector<std::string> env = {}) {
+    start_daemon(true, std::move(env));
+    return collect(45s, [&] { return forces_seen(); });
+  }
+
+  /// Collects until hapticd/status announces `what` (within 3 s): false if it did not.
+  [[nodiscard]] bool announced(const std::string& what) {
+    return collect(3s, [&] { return last_announcement_ == what; });
+  }
+
   /// Every force sample so far is finite and within the device profiles.
   void expect_within_limits() const {
     for (const auto& f : forces_) {
@@ -259,9 +271,9 @@ class WatchdogCounter {
 TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
   // Under a systemd watchdog of 1 s (pings every 0.5 s while the servo loop ticks).
   WatchdogCounter watchdog((dir_.path() / "notify").string());
-  start_daemon(true,
-               {"NOTIFY_SOCKET=" + (dir_.path() / "notify").string(), "WATCHDOG_USEC=1000000"});
-  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  ASSERT_TRUE(start_touching(
+      {"NOTIFY_SOCKET=" + (dir_.path() / "notify").string(), "WATCHDOG_USEC=1000000"}))
+      << read_file(err_path());
   ASSERT_EQ(last_scene_, std::filesystem::path(kBuildScene).lexically_normal().string());
 
   // A bad scene: refused, naming the file; the demo scene stays and keeps rendering.
@@ -360,8 +372,7 @@ TEST_F(DaemonForces, LoadSceneSwapsLiveRampsBackInAndABadSceneKeepsTheOld) {
 // forces on: each switch is answered, announced on hapticd/status, shown in the status reply, and
 // the forces stay on (no re-arm) and within the device limits; bad levels and factors are refused.
 TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForcesOn) {
-  start_daemon(true);
-  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  ASSERT_TRUE(start_touching()) << read_file(err_path());
   auto j = status();
   ASSERT_TRUE(j.contains("detail")) << j.dump();
   EXPECT_EQ(j["detail"]["sculpture"]["levels"], 3);
@@ -371,7 +382,7 @@ TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForc
   auto r = call(std::string(dds::kCmdSetDetail), "2");
   ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
   EXPECT_EQ(r.message, "level of detail 2 (coarser) for every object, 1 at their coarsest");
-  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == r.message; })) << last_announcement_;
+  ASSERT_TRUE(announced(r.message)) << last_announcement_;
   j = status();
   EXPECT_EQ(j["detail"]["sculpture"]["level"], 2);
   EXPECT_EQ(j["detail"]["shell"]["level"], 0);
@@ -392,7 +403,7 @@ TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForc
   r = call(std::string(dds::kCmdSetScale), "2");
   ASSERT_TRUE(r.ok) << r.message << read_file(err_path());
   EXPECT_EQ(r.message.rfind("scene scaled to 2.00 times around ", 0), 0u) << r.message;
-  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == r.message; })) << last_announcement_;
+  ASSERT_TRUE(announced(r.message)) << last_announcement_;
   j = status();
   EXPECT_EQ(j["scale"], 2.0);
   EXPECT_EQ(j["detail"]["sculpture"]["level"], 2);  // the level stays
@@ -409,8 +420,7 @@ TEST_F(DaemonForces, DetailAndScaleSwitchWhileTouchingAreAnnouncedAndKeepTheForc
 }
 
 TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) {
-  start_daemon(true);
-  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  ASSERT_TRUE(start_touching()) << read_file(err_path());
   auto j = status();
   ASSERT_TRUE(j.contains("guidance")) << j.dump();
   EXPECT_EQ(j["guidance"]["on"], false);
@@ -432,7 +442,7 @@ TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) 
                             0),
             0u)
       << r.message;
-  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == r.message; })) << last_announcement_;
+  ASSERT_TRUE(announced(r.message)) << last_announcement_;
   // The controller has it: its ramp rises to 1 (ramp_in_s 0.5 s) and it measures the distance.
   double ramp = 0.0;
   const auto until = std::chrono::steady_clock::now() + scaled(10s);
@@ -460,8 +470,7 @@ TEST_F(DaemonForces, GuidanceRampsOnAndOffIsAnnouncedAndABadPathChangesNothing) 
   r = call(std::string(dds::kCmdGuide), "off");
   ASSERT_TRUE(r.ok) << r.message;
   EXPECT_EQ(r.message, "guidance off (ramping out)");
-  ASSERT_TRUE(collect(3s, [&] { return last_announcement_ == "guidance off"; }))
-      << last_announcement_;
+  ASSERT_TRUE(announced("guidance off")) << last_announcement_;
   const auto until_off = std::chrono::steady_clock::now() + scaled(10s);
   while (std::chrono::steady_clock::now() < until_off && ramp > 0.0) {
     (void)collect(100ms, [] { return false; });
@@ -591,8 +600,7 @@ TEST_F(DaemonForces, SigtermDuringASlowMeshImportStopsTheDaemonPromptly) {
 }
 
 TEST_F(DaemonForces, ForceDeviceFaultZeroesTheForceThenRecovers) {
-  start_daemon(true);
-  ASSERT_TRUE(collect(45s, [&] { return forces_seen(); })) << read_file(err_path());
+  ASSERT_TRUE(start_touching()) << read_file(err_path());
   EXPECT_FALSE(call(std::string(dds::kCmdSimFault), "arm 100").ok);
   for (const char* device : {"wrist", "fingers"}) {
     SCOPED_TRACE(device);
