@@ -160,6 +160,18 @@ class SecureNetwork : public ::testing::Test {
     return net_->run(net_->b(), HAPTICD_BIN_DIR "/" + tool, args, scaled(timeout) + 30s);
   }
 
+  /// An in-process participant in the clients' namespace, secured with this keystore's `enclave`.
+  std::unique_ptr<dds::Participant> client_participant(const std::string& name,
+                                                       const std::string& enclave) const {
+    const NetnsPair::Enter in_b(*net_, net_->b());
+    dds::ParticipantConfig pc;
+    pc.domain_id = dds::test::test_domain_id();
+    pc.config = client_xml_;
+    pc.name = name;
+    pc.security = {dds::SecurityMode::enforce, keystore(), enclave};
+    return std::make_unique<dds::Participant>(pc);
+  }
+
   /// The daemon's status JSON as the operator reads it over the veth (hapticd-ctl status), waiting
   /// up to `wait` for the reply (discovery and the secure handshake of a new participant first).
   std::string operator_status(std::chrono::seconds wait = 30s) const {
@@ -194,16 +206,7 @@ TEST_F(SecureNetwork, ViewerReadsHandStateAndSceneButItsCommandIsRefused) {
 
   {
     // The scene, read in-process by a viewer participant made inside the clients' namespace.
-    std::unique_ptr<dds::Participant> viewer;
-    {
-      const NetnsPair::Enter in_b(*net_, net_->b());
-      dds::ParticipantConfig pc;
-      pc.domain_id = dds::test::test_domain_id();
-      pc.config = client_xml_;
-      pc.name = "scene-viewer";
-      pc.security = {dds::SecurityMode::enforce, keystore(), "/hapticd/viewer"};
-      viewer = std::make_unique<dds::Participant>(pc);
-    }
+    const auto viewer = client_participant("scene-viewer", "/hapticd/viewer");
     const auto topic = dds::make_topic<dds::SceneMsg>(*viewer, dds::kSceneTopic);
     dds::Reader<dds::SceneMsg> reader(*viewer, topic, dds::qos_for_topic(dds::kSceneTopic));
     std::vector<std::string> names;
@@ -352,16 +355,7 @@ TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
 
   // Commands exactly once: an operator client re-sending every 5 ms, far below the round trip
   // (2 x 20 ms), so each request goes out many times; the daemon runs each once (request ids).
-  std::unique_ptr<dds::Participant> op;
-  {
-    const NetnsPair::Enter in_b(*net_, net_->b());
-    dds::ParticipantConfig pc;
-    pc.domain_id = dds::test::test_domain_id();
-    pc.config = client_xml_;
-    pc.name = "impaired-operator";
-    pc.security = {dds::SecurityMode::enforce, keystore(), "/hapticd/operator"};
-    op = std::make_unique<dds::Participant>(pc);
-  }
+  const auto op = client_participant("impaired-operator", "/hapticd/operator");
   const auto request_topic =
       dds::make_topic<dds::CommandRequestMsg>(*op, dds::kCommandRequestTopic);
   dds::Reader<dds::CommandRequestMsg> sent(*op, request_topic,
