@@ -343,14 +343,27 @@ class CalibrateDaemon : public ::testing::Test {
            read_file(daemon_err());
   }
 
+  /// The tool's output `out` gives `reason` and says nothing was saved; the file in force before
+  /// is untouched.
+  void expect_nothing_saved(const std::string& out, const std::string& reason) const {
+    EXPECT_NE(out.find(reason), std::string::npos) << out;
+    EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+    EXPECT_EQ(read_file(cal_path_), old_text_);
+  }
+
   /// A two-pose calibration saved to `new_path` and handed to a FakeDaemon (which answers the
-  /// commands or not): the tool's exit status, or nullopt if it did not end within 60 s.
-  std::optional<int> hand_off_to_fake(bool serve_commands, const std::string& new_path) {
+  /// commands or not), which never takes it: the tool must end within 60 s with 4 (saved, not in
+  /// force), the file saved this user's. `out`: the tool's output.
+  void hand_off_to_fake(bool serve_commands, const std::string& new_path, std::string& out) {
     use_profile("vendor-two-pose");
     FakeDaemon fake(domain_, motion_, cal_path_, serve_commands);
     start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
                 kLoadedMachineTimeout});
-    return follow_prompts(60s, [](int) { return true; });
+    const auto rc = follow_prompts(60s, [](int) { return true; });
+    ASSERT_TRUE(rc.has_value()) << logs();
+    EXPECT_EQ(*rc, 4) << logs();
+    out = read_file(tool_out());
+    EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
   }
 
   TempDir dir_;
@@ -520,13 +533,10 @@ TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
   EXPECT_EQ(*rc, 3) << logs();
   EXPECT_LT(took, 12.0);
   const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd stopped sending glove data (no glove record from hapticd for 5.0 s"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+  // Nothing saved, the old file intact (expect_nothing_saved), and no temporary left beside it.
+  expect_nothing_saved(
+      out, "hapticd stopped sending glove data (no glove record from hapticd for 5.0 s");
   EXPECT_EQ(out.find("Saved to"), std::string::npos) << out;
-  // The old file intact, and no temporary left beside it.
-  EXPECT_EQ(read_file(cal_path_), old_text_);
   for (const auto& e : fs::directory_iterator(dir_.path())) {
     const std::string name = e.path().filename().string();
     EXPECT_TRUE(name == "glove" || name == "calibration.ini" || name == "hapticd.err" ||
@@ -544,42 +554,32 @@ TEST_F(CalibrateDaemon, DaemonWithoutItsGloveIsToldApartFromNoDaemon) {
   const auto rc = tool_->wait_exit(15s);
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs without a glove\n" << logs();
   EXPECT_EQ(*rc, 3);
-  const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd is running on DDS domain " + std::to_string(domain_) +
-                     " but sent no glove record within 2.0 s"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
-  EXPECT_EQ(read_file(cal_path_), old_text_);
+  expect_nothing_saved(read_file(tool_out()), "hapticd is running on DDS domain " +
+                                                  std::to_string(domain_) +
+                                                  " but sent no glove record within 2.0 s");
 }
 
 TEST_F(CalibrateDaemon, ARefusedHandOffIsReportedAndTheFileKept) {
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  const auto rc = hand_off_to_fake(/*serve_commands=*/true, new_path);
-  ASSERT_TRUE(rc.has_value()) << logs();
-  EXPECT_EQ(*rc, 4) << logs();
-  const std::string out = read_file(tool_out());
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(hand_off_to_fake(/*serve_commands=*/true, new_path, out));
   EXPECT_NE(out.find("Saved to " + new_path), std::string::npos) << out;
   EXPECT_NE(out.find("hapticd refused the new calibration: calibration in force stays: refused by "
                      "the test"),
             std::string::npos)
       << out;
-  EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
   EXPECT_EQ(read_file(cal_path_), old_text_);
 }
 
 TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  const auto rc = hand_off_to_fake(/*serve_commands=*/false, new_path);
-  ASSERT_TRUE(rc.has_value()) << logs();
-  EXPECT_EQ(*rc, 4) << logs();
-  const std::string out = read_file(tool_out());
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(hand_off_to_fake(/*serve_commands=*/false, new_path, out));
   EXPECT_NE(out.find("hapticd did not answer set_calibration within 5 seconds; the file is "
                      "saved: " +
                      new_path),
             std::string::npos)
       << out;
-  EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
 }
 
 // --hand against the daemon's glove: a daemon whose glove said left (hapticd/status glove_hand)
@@ -591,13 +591,9 @@ TEST_F(CalibrateDaemon, ADaemonWhoseGloveIsTheOtherHandIsRefusedBeforeThePoses) 
   const auto rc = tool_->wait_exit(scaled(20s));
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 3) << logs();
-  const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd's glove is a left glove (its ?R answer, in hapticd/status), but "
-                     "--hand right calibrates the right hand: give --hand left"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
-  EXPECT_EQ(read_file(cal_path_), old_text_);
+  expect_nothing_saved(read_file(tool_out()),
+                       "hapticd's glove is a left glove (its ?R answer, in hapticd/status), but "
+                       "--hand right calibrates the right hand: give --hand left");
 }
 
 TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
@@ -607,12 +603,8 @@ TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs without a daemon\n" << logs();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 6s);
   EXPECT_EQ(*rc, 3);
-  const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("no hapticd found on DDS domain " + std::to_string(domain_) + " within 1.5 s"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
-  EXPECT_EQ(read_file(cal_path_), old_text_);
+  expect_nothing_saved(read_file(tool_out()), "no hapticd found on DDS domain " +
+                                                  std::to_string(domain_) + " within 1.5 s");
 }
 
 }  // namespace
