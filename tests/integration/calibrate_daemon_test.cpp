@@ -34,6 +34,7 @@
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "status_sample.hpp"
 #include "test_domain.hpp"
 #include "wall_clock_motion.hpp"
 
@@ -102,26 +103,19 @@ class FakeDaemon final : public dds::CommandHandler {
              bool serve_commands, std::string glove_hand = "")
       : motion_(std::move(motion)),
         model_(sim::GloveSensorModel::random_glove(kSeed, 22, 8)),
-        cal_file_(std::move(cal_file)),
-        glove_hand_(std::move(glove_hand)),
         participant_(dds::ParticipantConfig{domain, loopback_config(), "fake-hapticd", {}}),
         glove_topic_(dds::make_topic<dds::GloveRawMsg>(participant_, dds::kGloveRawTopic)),
         status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
         glove_(participant_, glove_topic_, dds::qos_for_topic(dds::kGloveRawTopic)),
         status_(participant_, status_topic_, dds::qos_for_topic(dds::kStatusTopic)) {
     if (serve_commands) server_ = std::make_unique<dds::CommandServer>(participant_, *this);
-    std::string state = "running", version = "fake", scene;
-    dds::DaemonStatusMsg st{};
-    st.state = state.data();
-    st.version = version.data();
+    StatusSample sample;
+    sample.version = "fake";
+    sample.calibration_file = std::move(cal_file);
+    sample.glove_hand = std::move(glove_hand);
+    dds::DaemonStatusMsg st = sample.msg();
     st.calibrated = true;
-    st.calibration_file = cal_file_.data();
-    st.scene_file = scene.data();
     st.glove_sensor_count = 22;
-    st.glove_hand = glove_hand_.data();  // (empty strings: a string member must not be null)
-    st.glove_info = scene.data();
-    st.glove_version = scene.data();
-    st.announcement = scene.data();
     status_.write(st);
     thread_ = std::thread([this] { run(); });
   }
@@ -175,8 +169,6 @@ class FakeDaemon final : public dds::CommandHandler {
 
   std::shared_ptr<FollowMotion> motion_;
   sim::GloveSensorModel model_;
-  std::string cal_file_;
-  std::string glove_hand_;
   dds::Participant participant_;
   dds::Topic glove_topic_, status_topic_;
   dds::Writer<dds::GloveRawMsg> glove_;

@@ -5,12 +5,14 @@
 #include <atomic>
 #include <chrono>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 #include "hapticd/tools/domain_claim.hpp"
 #include "soak.hpp"
+#include "status_sample.hpp"
 
 namespace {
 
@@ -40,6 +42,21 @@ hapticd::tools::DomainClaim claim_soak_domain() {
   return hapticd::tools::claim_domain(soak::kFirstSoakDomain, soak::kSoakDomainCount, 0);
 }
 
+/// A writer of T on `topic_name` on the first soak domain nobody holds, claimed
+/// (claim_soak_domain): what a passed-over test publishes with.
+template <typename T>
+struct ClaimedDomainWriter {
+  ClaimedDomainWriter(std::string_view topic_name, const dds::Qos& qos)
+      : claim(claim_soak_domain()),
+        p(participant(claim.id())),
+        topic(dds::make_topic<T>(p, topic_name)),
+        w(p, topic, qos) {}
+  hapticd::tools::DomainClaim claim;
+  dds::Participant p;
+  dds::Topic topic;
+  dds::Writer<T> w;
+};
+
 /// Gives `mine` up and checks that the choice beside it passes it over for another soak domain.
 void expect_passed_over(hapticd::tools::DomainClaim& mine, const char* what) {
   const std::uint32_t busy = mine.id();
@@ -50,41 +67,26 @@ void expect_passed_over(hapticd::tools::DomainClaim& mine, const char* what) {
 }
 
 TEST(SoakDomain, ADomainWithALatchedDaemonStatusIsPassedOver) {
-  hapticd::tools::DomainClaim mine = claim_soak_domain();
-  ASSERT_TRUE(mine.held()) << "every soak domain is held";
-  auto p = participant(mine.id());
-  const auto topic = dds::make_topic<dds::DaemonStatusMsg>(p, dds::kStatusTopic);
-  dds::Writer<dds::DaemonStatusMsg> w(p, topic, dds::qos::latched());
-  std::string state = "running", version = "test", empty;
-  dds::DaemonStatusMsg m{};
-  m.state = state.data();
-  m.version = version.data();
-  m.calibration_file = empty.data();
-  m.scene_file = empty.data();
-  m.glove_hand = empty.data();
-  m.glove_info = empty.data();
-  m.glove_version = empty.data();
-  m.announcement = empty.data();
-  ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
-  expect_passed_over(mine, "a daemon's status is latched on");
+  ClaimedDomainWriter<dds::DaemonStatusMsg> mine(dds::kStatusTopic, dds::qos::latched());
+  ASSERT_TRUE(mine.claim.held()) << "every soak domain is held";
+  hapticd::test::StatusSample status;  // "running", "test"
+  ASSERT_EQ(mine.w.write(status.msg()), DDS_RETCODE_OK);
+  expect_passed_over(mine.claim, "a daemon's status is latched on");
 }
 
 TEST(SoakDomain, ADomainWithHandStatesStreamingIsPassedOver) {
-  hapticd::tools::DomainClaim mine = claim_soak_domain();
-  ASSERT_TRUE(mine.held()) << "every soak domain is held";
-  auto p = participant(mine.id());
-  const auto topic = dds::make_topic<dds::HandStateMsg>(p, dds::kHandStateTopic);
-  dds::Writer<dds::HandStateMsg> w(p, topic, dds::qos::state());
+  ClaimedDomainWriter<dds::HandStateMsg> mine(dds::kHandStateTopic, dds::qos::state());
+  ASSERT_TRUE(mine.claim.held()) << "every soak domain is held";
   std::atomic<bool> stop{false};
   std::thread pub([&] {
     dds::HandStateMsg h{};
     while (!stop.load()) {
       ++h.seq;
-      (void)w.write(h);
+      (void)mine.w.write(h);
       std::this_thread::sleep_for(5ms);
     }
   });
-  expect_passed_over(mine, "a daemon streams hand states on");
+  expect_passed_over(mine.claim, "a daemon streams hand states on");
   stop.store(true);
   pub.join();
 }
