@@ -36,8 +36,33 @@ ToolRun calibrate(const std::string& args, const std::string& env = "") {
                                      "/hapticd-calibrate " + args + " </dev/null 2>&1");
 }
 
+// A usage error: hapticd-calibrate with `args` exits 2, its message naming `named`.
+void expect_usage_error(const std::string& args, const std::string& named) {
+  const ToolRun r = calibrate(args);
+  EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
+  EXPECT_NE(r.out.find(named), std::string::npos) << args << "\n" << r.out;
+}
+
 fs::path temp_dir() {
   return hapticd::test::fresh_test_dir("hapticd_calibrate");
+}
+
+// hapticd-calibrate with `args`, saving (--out) to a file `name` in a fresh folder of the test's.
+struct SavedRun {
+  ToolRun run;
+  std::string path;  ///< the file it saves to
+};
+SavedRun calibrate_to(const std::string& name, const std::string& args) {
+  const std::string path = (temp_dir() / name).string();
+  return {calibrate(args + " --out " + path), path};
+}
+
+// A pose asked again: the output says `reason`, then gives the pose's `prompt` again (twice in
+// all).
+void expect_asked_again(const std::string& out, const std::string& reason,
+                        const std::string& prompt) {
+  EXPECT_NE(out.find(reason + "\n" + prompt), std::string::npos) << out;
+  EXPECT_EQ(count_of(out, prompt), 2);
 }
 
 double seconds_taken(const std::string& out) {
@@ -76,10 +101,8 @@ double rms_error_deg(const calib::Calibration& cal, std::uint64_t seed) {
 
 // In text, each line takes a reader's time (words x 60 / rate): under 80 s, as a spoken run.
 TEST(Calibrate, CompliantUserFinishesUnder80SecondsWithAnAccurateFile) {
-  const auto dir = temp_dir();
-  const auto path = (dir / "alice.ini").string();
-  const ToolRun r = calibrate(
-      "--user alice --hand left --simulate compliant --sim-seed 7 --no-opposition --out " + path);
+  const auto [r, path] = calibrate_to(
+      "alice.ini", "--user alice --hand left --simulate compliant --sim-seed 7 --no-opposition");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_LT(seconds_taken(r.out), 77.0) << r.out;  // the closing line, 2.2 s, follows
   EXPECT_EQ(count_of(r.out, "Done."), 7) << r.out;
@@ -145,40 +168,32 @@ TEST(Calibrate, OppositionStepAddsThreeTouchesUnder20SecondsAndSavesTheOppositio
   EXPECT_NE(co.gain_rad_per_count, cw.gain_rad_per_count);
   EXPECT_LT(rms_error_deg(co, 7), 5.0);
   // Only with the weighted method.
-  const ToolRun bad = calibrate("--user o --simulate compliant --opposition --method two-point");
-  EXPECT_EQ(bad.status, 2) << bad.out;
-  EXPECT_NE(bad.out.find("--method weighted"), std::string::npos) << bad.out;
+  expect_usage_error("--user o --simulate compliant --opposition --method two-point",
+                     "--method weighted");
 }
 
 // The mover fidgets through the whole capture window of the fist's first try: stillness never
 // comes, and the user is told, in words, what kept moving.
 TEST(Calibrate, MoverIsAskedToRepeatThePoseWithTheReason) {
-  const auto dir = temp_dir();
-  const auto path = (dir / "m.ini").string();
-  const ToolRun r =
-      calibrate("--user m --simulate mover --sim-pose b1 --no-opposition --out " + path);
+  const auto [r, path] =
+      calibrate_to("m.ini", "--user m --simulate mover --sim-pose b1 --no-opposition");
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("Your hand did not keep still within 10 seconds: the index finger's "
-                       "knuckle kept moving. Let's do this pose again.\nPose 2 of 7, fist."),
-            std::string::npos)
-      << r.out;
-  EXPECT_EQ(count_of(r.out, "Pose 2 of 7, fist."), 2);
+  expect_asked_again(r.out,
+                     "Your hand did not keep still within 10 seconds: the index finger's "
+                     "knuckle kept moving. Let's do this pose again.",
+                     "Pose 2 of 7, fist.");
   EXPECT_EQ(count_of(r.out, "Pose 3 of 7, "), 1);
   EXPECT_EQ(count_of(r.out, "Done."), 7);
   EXPECT_NO_THROW((void)calib::load_calibration(path));
 }
 
 TEST(Calibrate, SkipperGetsTheSensorThatDidNotMoveAndRepeatsThatPose) {
-  const auto dir = temp_dir();
-  const auto path = (dir / "s.ini").string();
-  const ToolRun r = calibrate(
-      "--user s --simulate skipper --sim-pose e1 --sim-seed 3 --no-opposition --out " + path);
+  const auto [r, path] = calibrate_to(
+      "s.ini", "--user s --simulate skipper --sim-pose e1 --sim-seed 3 --no-opposition");
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("The thumb's turn under the palm did not move between d1 and e1: "
-                       "repeat e1.\nPose 5 of 7, thumb rotated."),
-            std::string::npos)
-      << r.out;
-  EXPECT_EQ(count_of(r.out, "Pose 5 of 7, thumb rotated."), 2);
+  expect_asked_again(r.out,
+                     "The thumb's turn under the palm did not move between d1 and e1: repeat e1.",
+                     "Pose 5 of 7, thumb rotated.");
   const calib::Calibration cal = calib::load_calibration(path);
   EXPECT_LT(rms_error_deg(cal, 3), 5.0);
 }
@@ -411,9 +426,8 @@ TEST(Calibrate, OppositionIsOnByDefaultOnTwentyTwoSensorsAndOffOnEighteen) {
   EXPECT_EQ(cls.meta.method, "least-squares");
   EXPECT_EQ(count_of(ls.out, "Thumb to"), 0) << ls.out;
 
-  const ToolRun both = calibrate("--user d --simulate compliant --opposition --no-opposition");
-  EXPECT_EQ(both.status, 2) << both.out;
-  EXPECT_NE(both.out.find("--no-opposition"), std::string::npos) << both.out;
+  expect_usage_error("--user d --simulate compliant --opposition --no-opposition",
+                     "--no-opposition");
 }
 
 TEST(Calibrate, EighteenSensorGloveAndOtherProfiles) {
@@ -436,9 +450,8 @@ TEST(Calibrate, BadArguments) {
   EXPECT_NE(calibrate("--simulate compliant").status, 0);  // no --user
   EXPECT_EQ(calibrate("--user 'a b' --simulate compliant").status, 2);
   EXPECT_EQ(calibrate("--user a").status, 2);  // no source
-  const ToolRun bad = calibrate("--user a --simulate compliant --profile /nonexistent.ini");
-  EXPECT_EQ(bad.status, 2);
-  EXPECT_NE(bad.out.find("/nonexistent.ini"), std::string::npos);
+  expect_usage_error("--user a --simulate compliant --profile /nonexistent.ini",
+                     "/nonexistent.ini");
 }
 
 }  // namespace
