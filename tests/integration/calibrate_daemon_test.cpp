@@ -34,6 +34,7 @@
 #include "hapticd/drivers/sim/glove_sensor_model.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "status_sample.hpp"
 #include "test_domain.hpp"
 #include "wall_clock_motion.hpp"
 
@@ -102,26 +103,19 @@ class FakeDaemon final : public dds::CommandHandler {
              bool serve_commands, std::string glove_hand = "")
       : motion_(std::move(motion)),
         model_(sim::GloveSensorModel::random_glove(kSeed, 22, 8)),
-        cal_file_(std::move(cal_file)),
-        glove_hand_(std::move(glove_hand)),
         participant_(dds::ParticipantConfig{domain, loopback_config(), "fake-hapticd", {}}),
         glove_topic_(dds::make_topic<dds::GloveRawMsg>(participant_, dds::kGloveRawTopic)),
         status_topic_(dds::make_topic<dds::DaemonStatusMsg>(participant_, dds::kStatusTopic)),
         glove_(participant_, glove_topic_, dds::qos_for_topic(dds::kGloveRawTopic)),
         status_(participant_, status_topic_, dds::qos_for_topic(dds::kStatusTopic)) {
     if (serve_commands) server_ = std::make_unique<dds::CommandServer>(participant_, *this);
-    std::string state = "running", version = "fake", scene;
-    dds::DaemonStatusMsg st{};
-    st.state = state.data();
-    st.version = version.data();
+    StatusSample sample;
+    sample.version = "fake";
+    sample.calibration_file = std::move(cal_file);
+    sample.glove_hand = std::move(glove_hand);
+    dds::DaemonStatusMsg st = sample.msg();
     st.calibrated = true;
-    st.calibration_file = cal_file_.data();
-    st.scene_file = scene.data();
     st.glove_sensor_count = 22;
-    st.glove_hand = glove_hand_.data();  // (empty strings: a string member must not be null)
-    st.glove_info = scene.data();
-    st.glove_version = scene.data();
-    st.announcement = scene.data();
     status_.write(st);
     thread_ = std::thread([this] { run(); });
   }
@@ -175,8 +169,6 @@ class FakeDaemon final : public dds::CommandHandler {
 
   std::shared_ptr<FollowMotion> motion_;
   sim::GloveSensorModel model_;
-  std::string cal_file_;
-  std::string glove_hand_;
   dds::Participant participant_;
   dds::Topic glove_topic_, status_topic_;
   dds::Writer<dds::GloveRawMsg> glove_;
@@ -343,14 +335,27 @@ class CalibrateDaemon : public ::testing::Test {
            read_file(daemon_err());
   }
 
+  /// The tool's output `out` gives `reason` and says nothing was saved; the file in force before
+  /// is untouched.
+  void expect_nothing_saved(const std::string& out, const std::string& reason) const {
+    EXPECT_NE(out.find(reason), std::string::npos) << out;
+    EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+    EXPECT_EQ(read_file(cal_path_), old_text_);
+  }
+
   /// A two-pose calibration saved to `new_path` and handed to a FakeDaemon (which answers the
-  /// commands or not): the tool's exit status, or nullopt if it did not end within 60 s.
-  std::optional<int> hand_off_to_fake(bool serve_commands, const std::string& new_path) {
+  /// commands or not), which never takes it: the tool must end within 60 s with 4 (saved, not in
+  /// force), the file saved this user's. `out`: the tool's output.
+  void hand_off_to_fake(bool serve_commands, const std::string& new_path, std::string& out) {
     use_profile("vendor-two-pose");
     FakeDaemon fake(domain_, motion_, cal_path_, serve_commands);
     start_tool({"--profile", "vendor-two-pose", "--out", new_path, "--no-data-timeout",
                 kLoadedMachineTimeout});
-    return follow_prompts(60s, [](int) { return true; });
+    const auto rc = follow_prompts(60s, [](int) { return true; });
+    ASSERT_TRUE(rc.has_value()) << logs();
+    EXPECT_EQ(*rc, 4) << logs();
+    out = read_file(tool_out());
+    EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
   }
 
   TempDir dir_;
@@ -520,13 +525,10 @@ TEST_F(CalibrateDaemon, DaemonKilledMidCaptureFailsAndLeavesTheOldFile) {
   EXPECT_EQ(*rc, 3) << logs();
   EXPECT_LT(took, 12.0);
   const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd stopped sending glove data (no glove record from hapticd for 5.0 s"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
+  // Nothing saved, the old file intact (expect_nothing_saved), and no temporary left beside it.
+  expect_nothing_saved(
+      out, "hapticd stopped sending glove data (no glove record from hapticd for 5.0 s");
   EXPECT_EQ(out.find("Saved to"), std::string::npos) << out;
-  // The old file intact, and no temporary left beside it.
-  EXPECT_EQ(read_file(cal_path_), old_text_);
   for (const auto& e : fs::directory_iterator(dir_.path())) {
     const std::string name = e.path().filename().string();
     EXPECT_TRUE(name == "glove" || name == "calibration.ini" || name == "hapticd.err" ||
@@ -544,42 +546,32 @@ TEST_F(CalibrateDaemon, DaemonWithoutItsGloveIsToldApartFromNoDaemon) {
   const auto rc = tool_->wait_exit(15s);
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs without a glove\n" << logs();
   EXPECT_EQ(*rc, 3);
-  const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd is running on DDS domain " + std::to_string(domain_) +
-                     " but sent no glove record within 2.0 s"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
-  EXPECT_EQ(read_file(cal_path_), old_text_);
+  expect_nothing_saved(read_file(tool_out()), "hapticd is running on DDS domain " +
+                                                  std::to_string(domain_) +
+                                                  " but sent no glove record within 2.0 s");
 }
 
 TEST_F(CalibrateDaemon, ARefusedHandOffIsReportedAndTheFileKept) {
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  const auto rc = hand_off_to_fake(/*serve_commands=*/true, new_path);
-  ASSERT_TRUE(rc.has_value()) << logs();
-  EXPECT_EQ(*rc, 4) << logs();
-  const std::string out = read_file(tool_out());
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(hand_off_to_fake(/*serve_commands=*/true, new_path, out));
   EXPECT_NE(out.find("Saved to " + new_path), std::string::npos) << out;
   EXPECT_NE(out.find("hapticd refused the new calibration: calibration in force stays: refused by "
                      "the test"),
             std::string::npos)
       << out;
-  EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
   EXPECT_EQ(read_file(cal_path_), old_text_);
 }
 
 TEST_F(CalibrateDaemon, AnUnansweredHandOffIsReportedWithTheWayToLoadTheFile) {
   const std::string new_path = (dir_.path() / "e2e-right.ini").string();
-  const auto rc = hand_off_to_fake(/*serve_commands=*/false, new_path);
-  ASSERT_TRUE(rc.has_value()) << logs();
-  EXPECT_EQ(*rc, 4) << logs();
-  const std::string out = read_file(tool_out());
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(hand_off_to_fake(/*serve_commands=*/false, new_path, out));
   EXPECT_NE(out.find("hapticd did not answer set_calibration within 5 seconds; the file is "
                      "saved: " +
                      new_path),
             std::string::npos)
       << out;
-  EXPECT_EQ(calib::load_calibration(new_path).meta.user, "e2e");
 }
 
 // --hand against the daemon's glove: a daemon whose glove said left (hapticd/status glove_hand)
@@ -591,13 +583,9 @@ TEST_F(CalibrateDaemon, ADaemonWhoseGloveIsTheOtherHandIsRefusedBeforeThePoses) 
   const auto rc = tool_->wait_exit(scaled(20s));
   ASSERT_TRUE(rc.has_value()) << logs();
   EXPECT_EQ(*rc, 3) << logs();
-  const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("hapticd's glove is a left glove (its ?R answer, in hapticd/status), but "
-                     "--hand right calibrates the right hand: give --hand left"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
-  EXPECT_EQ(read_file(cal_path_), old_text_);
+  expect_nothing_saved(read_file(tool_out()),
+                       "hapticd's glove is a left glove (its ?R answer, in hapticd/status), but "
+                       "--hand right calibrates the right hand: give --hand left");
 }
 
 TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
@@ -607,12 +595,8 @@ TEST_F(CalibrateDaemon, NoDaemonIsReportedWithinTheConnectTimeout) {
   ASSERT_TRUE(rc.has_value()) << "hapticd-calibrate hangs without a daemon\n" << logs();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 6s);
   EXPECT_EQ(*rc, 3);
-  const std::string out = read_file(tool_out());
-  EXPECT_NE(out.find("no hapticd found on DDS domain " + std::to_string(domain_) + " within 1.5 s"),
-            std::string::npos)
-      << out;
-  EXPECT_NE(out.find("Nothing was saved."), std::string::npos) << out;
-  EXPECT_EQ(read_file(cal_path_), old_text_);
+  expect_nothing_saved(read_file(tool_out()), "no hapticd found on DDS domain " +
+                                                  std::to_string(domain_) + " within 1.5 s");
 }
 
 }  // namespace
