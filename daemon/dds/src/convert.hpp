@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 
+#include "hapticd/daemon/dds/publisher.hpp"
 #include "hapticd/daemon/dds/samples.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
 
@@ -119,6 +120,46 @@ inline void to_msg(const LoopDiagnosticsSample& s, LoopDiagnosticsMsg& m) noexce
   m.rt_memory_locked = s.rt_memory_locked;
   m.rt_cpu_mask = s.rt_cpu_mask;
   m.rt_enforced = s.rt_enforced;
+}
+
+/// A message's string field pointing at `text` (no copy: the message lives only while it is
+/// written).
+inline char* text_view(const std::string& text) noexcept {
+  return const_cast<char*>(text.c_str());
+}
+
+// The control thread's messages (seq and publish_time_ns are the writer's): their strings point
+// into `s`.
+inline void to_msg(const DaemonStatus& s, DaemonStatusMsg& m) noexcept {
+  m.state = text_view(s.state);
+  m.version = text_view(s.version);
+  m.calibrated = s.calibrated;
+  m.calibration_file = text_view(s.calibration_file);
+  m.scene_file = text_view(s.scene_file);
+  m.forces_enabled = s.forces_enabled;
+  m.stale = s.stale;
+  m.glove_sensor_count = s.glove_sensor_count;
+  m.uptime_ns = s.uptime_ns;
+  m.glove_hand = text_view(s.glove_hand);
+  m.glove_info = text_view(s.glove_info);
+  m.glove_version = text_view(s.glove_version);
+  m.announcement = text_view(s.announcement);
+}
+
+inline void to_msg(const FaultEvent& e, FaultEventMsg& m) noexcept {
+  m.reason = text_view(e.reason);
+  m.input = text_view(e.input);
+  m.last_input_time_ns = e.last_input_time_ns;
+  m.fault_time_ns = e.fault_time_ns;
+  m.latch_tick_ns = e.latch_tick_ns;
+  m.zero_tick_ns = e.zero_tick_ns;
+  m.last_record_to_zero_ms = e.last_record_to_zero_ms;
+  m.latch_to_zero_ms = e.latch_to_zero_ms;
+  m.bound_ms = e.bound_ms;
+  m.within_bound = e.within_bound;
+  m.force_before_n = e.force_before_n;
+  m.dropped = e.dropped;
+  m.hand = text_view(e.hand);
 }
 
 /// ROS 2 Time_ from nanoseconds since the Unix epoch.

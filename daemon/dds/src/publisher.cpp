@@ -62,6 +62,17 @@ struct RateGate {
   bool passed = false;
 };
 
+/// A topic and the publisher's one writer on it, both with the topic's QoS (qos_for_topic).
+template <class Msg>
+struct TopicWriter {
+  TopicWriter(const Participant& p, std::string_view name)
+      : topic(make_topic<Msg>(p, name)), writer(p, topic, qos_for_topic(name)) {}
+  dds_return_t write(const Msg& sample) noexcept { return writer.write(sample); }
+  [[nodiscard]] std::uint32_t matched() const noexcept { return writer.matched(); }
+  Topic topic;
+  Writer<Msg> writer;
+};
+
 template <class Ring>
 TopicCounters counters(const Ring& ring, const AtomicCounters& c) noexcept {
   return {ring.pushed(), ring.dropped(), c.written.load(std::memory_order_relaxed),
@@ -73,18 +84,10 @@ TopicCounters counters(const Ring& ring, const AtomicCounters& c) noexcept {
 struct Publisher::Impl {
   Impl(const Participant& p, PublisherConfig cfg)
       : config(std::move(cfg)),
-        glove_name(side_topic(kGloveRawTopic, config.side)),
-        hand_name(side_topic(kHandStateTopic, config.side)),
-        force_name(side_topic(kForceCommandTopic, config.side)),
-        contacts_name(side_topic(kContactsTopic, config.side)),
-        glove_topic(make_topic<GloveRawMsg>(p, glove_name)),
-        hand_topic(make_topic<HandStateMsg>(p, hand_name)),
-        force_topic(make_topic<ForceCommandMsg>(p, force_name)),
-        contacts_topic(make_topic<ContactsMsg>(p, contacts_name)),
-        glove_writer(p, glove_topic, qos_for_topic(glove_name)),
-        hand_writer(p, hand_topic, qos_for_topic(hand_name)),
-        force_writer(p, force_topic, qos_for_topic(force_name)),
-        contacts_writer(p, contacts_topic, qos_for_topic(contacts_name)) {
+        glove_writer(p, side_topic(kGloveRawTopic, config.side)),
+        hand_writer(p, side_topic(kHandStateTopic, config.side)),
+        force_writer(p, side_topic(kForceCommandTopic, config.side)),
+        contacts_writer(p, side_topic(kContactsTopic, config.side)) {
     if (config.side != "" && config.side != "left" && config.side != "right") {
       throw DdsError("dds publisher: side = '" + config.side + "': must be left, right or empty");
     }
@@ -96,55 +99,38 @@ struct Publisher::Impl {
                        " characters");
       }
       std::memcpy(hand_msg.joint_names[i], n.c_str(), n.size() + 1);
-      joint_name_ptrs[i] = const_cast<char*>(config.joint_names[i].c_str());
+      joint_name_ptrs[i] = text_view(config.joint_names[i]);
     }
     if (config.shared_topics) {
-      diagnostics_topic.emplace(make_topic<LoopDiagnosticsMsg>(p, kDiagnosticsTopic));
-      status_topic.emplace(make_topic<DaemonStatusMsg>(p, kStatusTopic));
-      scene_topic.emplace(make_topic<SceneMsg>(p, kSceneTopic));
-      fault_topic.emplace(make_topic<FaultEventMsg>(p, kFaultTopic));
-      diagnostics_writer.emplace(p, *diagnostics_topic, qos_for_topic(kDiagnosticsTopic));
-      status_writer.emplace(p, *status_topic, qos_for_topic(kStatusTopic));
-      scene_writer.emplace(p, *scene_topic, qos_for_topic(kSceneTopic));
-      fault_writer.emplace(p, *fault_topic, qos_for_topic(kFaultTopic));
+      diagnostics_writer.emplace(p, kDiagnosticsTopic);
+      status_writer.emplace(p, kStatusTopic);
+      scene_writer.emplace(p, kSceneTopic);
+      fault_writer.emplace(p, kFaultTopic);
     }
     if (config.ros_mirrors) {
-      const std::string joints = side_topic(kRosJointStatesTopic, config.side);
-      const std::string pose = side_topic(kRosWristPoseTopic, config.side);
-      const std::string wrench = side_topic(kRosWristWrenchTopic, config.side);
-      ros_joints_topic.emplace(make_topic<RosJointStateMsg>(p, joints));
-      ros_pose_topic.emplace(make_topic<RosPoseStampedMsg>(p, pose));
-      ros_wrench_topic.emplace(make_topic<RosWrenchStampedMsg>(p, wrench));
-      ros_joints_writer.emplace(p, *ros_joints_topic, qos_for_topic(joints));
-      ros_pose_writer.emplace(p, *ros_pose_topic, qos_for_topic(pose));
-      ros_wrench_writer.emplace(p, *ros_wrench_topic, qos_for_topic(wrench));
+      ros_joints_writer.emplace(p, side_topic(kRosJointStatesTopic, config.side));
+      ros_pose_writer.emplace(p, side_topic(kRosWristPoseTopic, config.side));
+      ros_wrench_writer.emplace(p, side_topic(kRosWristWrenchTopic, config.side));
     }
     RosViews::init(ros, joint_name_ptrs, config.world_frame);
     if (config.ros_mirrors) {
-      const std::string markers = side_topic(kRosMarkersTopic, config.side);
-      markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, markers));
-      markers_writer.emplace(p, *markers_topic, qos_for_topic(markers));
+      markers_writer.emplace(p, side_topic(kRosMarkersTopic, config.side));
       marker_views = std::make_unique<MarkerViews>(config.world_frame);
     }
-    if (config.ros_mirrors && config.shared_topics) {
-      scene_markers_topic.emplace(make_topic<RosMarkerArrayMsg>(p, kRosSceneMarkersTopic));
-      scene_markers_writer.emplace(p, *scene_markers_topic, qos_for_topic(kRosSceneMarkersTopic));
-    }
+    if (config.ros_mirrors && config.shared_topics)
+      scene_markers_writer.emplace(p, kRosSceneMarkersTopic);
     if (config.ros_mirrors && !config.hand_links.links.empty()) {
       // Each hand's publisher its own hand's frames on rt/tf and rt/tf_static (a two-hand
       // daemon's are side-prefixed, so the two never write one child frame); the one
       // robot_description (both hands' URDF with two hands) from the shared topics' publisher.
       tf_views =
           std::make_unique<TfViews>(config.hand_links, config.joint_names, config.world_frame);
-      tf_topic.emplace(make_topic<RosTfMsg>(p, kRosTfTopic));
-      tf_static_topic.emplace(make_topic<RosTfMsg>(p, kRosTfStaticTopic));
-      tf_writer.emplace(p, *tf_topic, qos_for_topic(kRosTfTopic));
-      tf_static_writer.emplace(p, *tf_static_topic, qos_for_topic(kRosTfStaticTopic));
+      tf_writer.emplace(p, kRosTfTopic);
+      tf_static_writer.emplace(p, kRosTfStaticTopic);
       // Latched: written once, a late joiner (RViz started later) gets both at once.
       if (config.shared_topics) {
-        robot_topic.emplace(make_topic<RosStringMsg>(p, kRosRobotDescriptionTopic));
-        robot_writer.emplace(p, *robot_topic, qos_for_topic(kRosRobotDescriptionTopic));
-        RosStringMsg description{const_cast<char*>(config.robot_description.c_str())};
+        robot_writer.emplace(p, kRosRobotDescriptionTopic);
+        RosStringMsg description{text_view(config.robot_description)};
         if (robot_writer->write(description) != DDS_RETCODE_OK)
           throw DdsError("dds: write rt/robot_description failed");
       }
@@ -154,26 +140,22 @@ struct Publisher::Impl {
   }
 
   PublisherConfig config;
-  std::string glove_name, hand_name, force_name, contacts_name;  ///< side_topic of config.side
-  Topic glove_topic, hand_topic, force_topic, contacts_topic;
-  Writer<GloveRawMsg> glove_writer;
-  Writer<HandStateMsg> hand_writer;
-  Writer<ForceCommandMsg> force_writer;
-  Writer<ContactsMsg> contacts_writer;
+  TopicWriter<GloveRawMsg> glove_writer;
+  TopicWriter<HandStateMsg> hand_writer;
+  TopicWriter<ForceCommandMsg> force_writer;
+  TopicWriter<ContactsMsg> contacts_writer;
   // The shared topics (config.shared_topics).
-  std::optional<Topic> diagnostics_topic, status_topic, scene_topic, fault_topic;
-  std::optional<Writer<LoopDiagnosticsMsg>> diagnostics_writer;
-  std::optional<Writer<DaemonStatusMsg>> status_writer;
-  std::optional<Writer<SceneMsg>> scene_writer;
-  std::optional<Writer<FaultEventMsg>> fault_writer;
-  std::optional<Topic> ros_joints_topic, ros_pose_topic, ros_wrench_topic;
-  std::optional<Writer<RosJointStateMsg>> ros_joints_writer;
-  std::optional<Writer<RosPoseStampedMsg>> ros_pose_writer;
-  std::optional<Writer<RosWrenchStampedMsg>> ros_wrench_writer;
-  std::optional<Topic> robot_topic, tf_topic, tf_static_topic, markers_topic, scene_markers_topic;
-  std::optional<Writer<RosStringMsg>> robot_writer;
-  std::optional<Writer<RosTfMsg>> tf_writer, tf_static_writer;
-  std::optional<Writer<RosMarkerArrayMsg>> markers_writer, scene_markers_writer;
+  std::optional<TopicWriter<LoopDiagnosticsMsg>> diagnostics_writer;
+  std::optional<TopicWriter<DaemonStatusMsg>> status_writer;
+  std::optional<TopicWriter<SceneMsg>> scene_writer;
+  std::optional<TopicWriter<FaultEventMsg>> fault_writer;
+  // The ROS 2 mirrors (config.ros_mirrors).
+  std::optional<TopicWriter<RosJointStateMsg>> ros_joints_writer;
+  std::optional<TopicWriter<RosPoseStampedMsg>> ros_pose_writer;
+  std::optional<TopicWriter<RosWrenchStampedMsg>> ros_wrench_writer;
+  std::optional<TopicWriter<RosStringMsg>> robot_writer;
+  std::optional<TopicWriter<RosTfMsg>> tf_writer, tf_static_writer;
+  std::optional<TopicWriter<RosMarkerArrayMsg>> markers_writer, scene_markers_writer;
   std::unique_ptr<TfViews> tf_views;
   std::unique_ptr<MarkerViews> marker_views;
   // The latest hand and force samples (publisher thread), for the markers.
@@ -192,6 +174,20 @@ struct Publisher::Impl {
 
   std::atomic<bool> doorbell{false};
   std::binary_semaphore bell{0};
+
+  void ring_doorbell() noexcept {
+    // At most one release per acquire: only the false -> true transition releases, and only the
+    // consumer, after acquiring, resets the flag (so the binary semaphore never exceeds 1).
+    if (!doorbell.exchange(true, std::memory_order_acq_rel)) bell.release();
+  }
+  /// The real-time side of every try_publish: `s` copied into `ring` (wait-free, no allocation)
+  /// and, when it went in, the doorbell rung; false when the ring was full (counted as dropped).
+  template <class T, std::size_t C>
+  bool push(SpscRing<T, C>& ring, const T& s) noexcept {
+    const bool ok = ring.try_push(s);
+    if (ok) ring_doorbell();
+    return ok;
+  }
 
   // Publisher-thread scratch: the DDS samples, filled in place (no allocation per write).
   std::array<char*, kJoints> joint_name_ptrs{};
@@ -281,41 +277,24 @@ std::string Publisher::start() {
 void Publisher::stop() {
   if (!thread_.joinable()) return;
   stop_.store(true);
-  ring_doorbell();
+  impl_->ring_doorbell();
   thread_.join();
 }
 
-void Publisher::ring_doorbell() noexcept {
-  // At most one release per acquire: only the false -> true transition releases, and only the
-  // consumer, after acquiring, resets the flag (so the binary semaphore never exceeds 1).
-  if (!impl_->doorbell.exchange(true, std::memory_order_acq_rel)) impl_->bell.release();
-}
-
 bool Publisher::try_publish(const HandStateSample& s) noexcept {
-  const bool ok = impl_->hand_ring.try_push(s);
-  if (ok) ring_doorbell();
-  return ok;
+  return impl_->push(impl_->hand_ring, s);
 }
 bool Publisher::try_publish(const ForceCommandSample& s) noexcept {
-  const bool ok = impl_->force_ring.try_push(s);
-  if (ok) ring_doorbell();
-  return ok;
+  return impl_->push(impl_->force_ring, s);
 }
 bool Publisher::try_publish(const ContactsSample& s) noexcept {
-  const bool ok = impl_->contacts_ring.try_push(s);
-  if (ok) ring_doorbell();
-  return ok;
+  return impl_->push(impl_->contacts_ring, s);
 }
 bool Publisher::try_publish(const LoopDiagnosticsSample& s) noexcept {
-  if (!impl_->diagnostics_writer) return false;
-  const bool ok = impl_->diagnostics_ring.try_push(s);
-  if (ok) ring_doorbell();
-  return ok;
+  return impl_->diagnostics_writer && impl_->push(impl_->diagnostics_ring, s);
 }
 bool Publisher::try_publish(const GloveRawSample& s) noexcept {
-  const bool ok = impl_->glove_ring.try_push(s);
-  if (ok) ring_doorbell();
-  return ok;
+  return impl_->push(impl_->glove_ring, s);
 }
 
 void Publisher::run() noexcept {
@@ -346,6 +325,17 @@ std::size_t drain_ring(SpscRing<T, C>& ring, Msg& msg, Writer& writer, Counter& 
     ++n;
   }
   return n;
+}
+
+/// The control thread's writes (status, fault): `s` converted into a message of its own, stamped
+/// with `seq` and now, written at once; true when DDS took it.
+template <class Msg, class Sample>
+bool write_now(TopicWriter<Msg>& writer, const Sample& s, std::uint64_t seq) {
+  Msg msg{};
+  to_msg(s, msg);
+  msg.seq = seq;
+  msg.publish_time_ns = monotonic_now_ns();
+  return writer.write(msg) == DDS_RETCODE_OK;
 }
 
 /// rt/tf from a hand sample, at most once per tf_period of tick time.
@@ -424,24 +414,7 @@ std::size_t Publisher::drain() noexcept {
 
 bool Publisher::publish_status(const DaemonStatus& s) {
   Impl& m = *impl_;
-  if (!m.status_writer) return false;
-  DaemonStatusMsg msg{};
-  msg.seq = ++m.status_seq;
-  msg.publish_time_ns = monotonic_now_ns();
-  msg.state = const_cast<char*>(s.state.c_str());
-  msg.version = const_cast<char*>(s.version.c_str());
-  msg.calibrated = s.calibrated;
-  msg.calibration_file = const_cast<char*>(s.calibration_file.c_str());
-  msg.scene_file = const_cast<char*>(s.scene_file.c_str());
-  msg.forces_enabled = s.forces_enabled;
-  msg.stale = s.stale;
-  msg.glove_sensor_count = s.glove_sensor_count;
-  msg.uptime_ns = s.uptime_ns;
-  msg.glove_hand = const_cast<char*>(s.glove_hand.c_str());
-  msg.glove_info = const_cast<char*>(s.glove_info.c_str());
-  msg.glove_version = const_cast<char*>(s.glove_version.c_str());
-  msg.announcement = const_cast<char*>(s.announcement.c_str());
-  return m.status_writer->write(msg) == DDS_RETCODE_OK;
+  return m.status_writer && write_now(*m.status_writer, s, ++m.status_seq);
 }
 
 bool Publisher::publish_scene(const SceneDescription& s) {
@@ -456,7 +429,7 @@ bool Publisher::publish_scene(const SceneDescription& s) {
     if (o.vertices_m.size() > kMaxSeq || o.triangles.size() > kMaxSeq) return false;
     hapticd_msg_SceneObject& w = objects[i];
     w.id = o.id;
-    w.name = const_cast<char*>(o.name.c_str());
+    w.name = text_view(o.name);
     w.pose.position_m = {o.position_m[0], o.position_m[1], o.position_m[2]};
     w.pose.orientation = {o.orientation_xyzw[0], o.orientation_xyzw[1], o.orientation_xyzw[2],
                           o.orientation_xyzw[3]};
@@ -480,8 +453,8 @@ bool Publisher::publish_scene(const SceneDescription& s) {
   SceneMsg msg{};
   msg.seq = ++m.scene_seq;
   msg.publish_time_ns = monotonic_now_ns();
-  msg.name = const_cast<char*>(s.name.c_str());
-  msg.source_file = const_cast<char*>(s.source_file.c_str());
+  msg.name = text_view(s.name);
+  msg.source_file = text_view(s.source_file);
   msg.triangle_budget = s.triangle_budget;
   msg.objects._length = msg.objects._maximum = static_cast<std::uint32_t>(objects.size());
   msg.objects._buffer = objects.data();
@@ -494,24 +467,7 @@ bool Publisher::publish_scene(const SceneDescription& s) {
 
 bool Publisher::publish_fault(const FaultEvent& e) {
   Impl& m = *impl_;
-  if (!m.fault_writer) return false;
-  FaultEventMsg msg{};
-  msg.seq = e.seq;
-  msg.publish_time_ns = monotonic_now_ns();
-  msg.reason = const_cast<char*>(e.reason.c_str());
-  msg.input = const_cast<char*>(e.input.c_str());
-  msg.last_input_time_ns = e.last_input_time_ns;
-  msg.fault_time_ns = e.fault_time_ns;
-  msg.latch_tick_ns = e.latch_tick_ns;
-  msg.zero_tick_ns = e.zero_tick_ns;
-  msg.last_record_to_zero_ms = e.last_record_to_zero_ms;
-  msg.latch_to_zero_ms = e.latch_to_zero_ms;
-  msg.bound_ms = e.bound_ms;
-  msg.within_bound = e.within_bound;
-  msg.force_before_n = e.force_before_n;
-  msg.dropped = e.dropped;
-  msg.hand = const_cast<char*>(e.hand.c_str());
-  return m.fault_writer->write(msg) == DDS_RETCODE_OK;
+  return m.fault_writer && write_now(*m.fault_writer, e, e.seq);
 }
 
 PublisherStats Publisher::stats() const noexcept {

@@ -180,7 +180,6 @@ class Publisher {
 
  private:
   struct Impl;
-  void ring_doorbell() noexcept;
   void run() noexcept;
   std::size_t drain() noexcept;
 
