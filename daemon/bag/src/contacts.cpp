@@ -21,9 +21,7 @@ std::array<double, 3> vector3(CdrIn& c) {
 ContactsRecord decode_contacts(std::span<const std::uint8_t> cdr) {
   CdrIn c(cdr);
   ContactsRecord r;
-  r.seq = c.get<std::uint64_t>();
-  r.tick_time_ns = c.get<std::uint64_t>();
-  (void)c.get<std::uint64_t>();  // publish_time_ns
+  get_stamp(c, r.seq, r.tick_time_ns);
   for (auto& f : r.fingers) {
     const auto in_contact = c.get<std::uint8_t>();
     if (in_contact > 1) {

@@ -11,9 +11,7 @@ namespace hapticd::daemon::bag {
 GloveRawRecord decode_glove_raw(std::span<const std::uint8_t> cdr) {
   CdrIn c(cdr);
   GloveRawRecord r;
-  r.seq = c.get<std::uint64_t>();
-  r.sample_time_ns = c.get<std::uint64_t>();
-  (void)c.get<std::uint64_t>();  // publish_time_ns
+  get_stamp(c, r.seq, r.sample_time_ns);
   r.sensor_count = c.get<std::uint8_t>();
   for (auto& v : r.raw)
     v = c.get<std::uint16_t>();

@@ -100,4 +100,13 @@ class CdrIn {
   std::size_t pos_ = 4;
 };
 
+/// The opening of a hapticd message with one time of its own (hapticd_msgs.idl: GloveRaw,
+/// ForceCommand, Contacts): `seq`, that time (a GloveRaw's sample_time_ns, the others'
+/// tick_time_ns) into `time_ns`, then publish_time_ns, the publisher's, read past.
+inline void get_stamp(CdrIn& c, std::uint64_t& seq, std::uint64_t& time_ns) {
+  seq = c.get<std::uint64_t>();
+  time_ns = c.get<std::uint64_t>();
+  (void)c.get<std::uint64_t>();  // publish_time_ns
+}
+
 }  // namespace hapticd::daemon::bag
