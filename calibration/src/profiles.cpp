@@ -39,6 +39,19 @@ void range_deg(const IniFile& f, const IniEntry& e, double& lo, double& hi) {
   if (!(lo < hi) || lo < -180.0 || hi > 180.0) f.fail(e, "need -180 <= low < high <= 180");
 }
 
+/// The profile file at `path` read into a P with its `path` set: the calibration files' reader
+/// options, `read(f, p)` takes the keys it knows, and any key left over is an error (every
+/// profile file is strict).
+template <class P>
+P read_profile(const std::string& path, void (*read)(const IniFile&, P&)) {
+  const IniFile f = IniFile::load(path, detail::kIniOptions);
+  P p;
+  p.path = path;
+  read(f, p);
+  f.reject_unused();
+  return p;
+}
+
 }  // namespace
 
 CaptureSettings CaptureSettings::scaled(int bits) const noexcept {
@@ -73,10 +86,9 @@ Calibration GloveProfile::factory(int sensor_count, int bits) const {
   return c;
 }
 
-GloveProfile load_glove_profile(const std::string& path) {
-  const IniFile f = IniFile::load(path, detail::kIniOptions);
-  GloveProfile g;
-  g.path = path;
+namespace {
+
+void read_glove_profile(const IniFile& f, GloveProfile& g) {
   const IniSection& glove = f.require_section("glove");
   g.name = text(f, glove, "name");
   g.dip_per_pip = number(f, glove, "dip_per_pip", 0.0, 1.5);
@@ -119,8 +131,12 @@ GloveProfile load_glove_profile(const std::string& path) {
     sp.range_lo_rad = lo * kDeg;
     sp.range_hi_rad = hi * kDeg;
   }
-  f.reject_unused();
-  return g;
+}
+
+}  // namespace
+
+GloveProfile load_glove_profile(const std::string& path) {
+  return read_profile<GloveProfile>(path, read_glove_profile);
 }
 
 const PoseTarget* Pose::target(hand::Sensor s) const noexcept {
@@ -161,12 +177,7 @@ void parse_target(const IniFile& f, const IniEntry& e, double default_sd_deg, Po
   t.sd_rad = sd * kDeg;
 }
 
-}  // namespace
-
-PoseProfile load_pose_profile(const std::string& path) {
-  const IniFile f = IniFile::load(path, detail::kIniOptions);
-  PoseProfile p;
-  p.path = path;
+void read_pose_profile(const IniFile& f, PoseProfile& p) {
   const IniSection& prof = f.require_section("profile");
   p.name = text(f, prof, "name");
   p.title = text(f, prof, "title");
@@ -204,8 +215,12 @@ PoseProfile load_pose_profile(const std::string& path) {
     }
     p.poses.push_back(std::move(pose));
   }
-  f.reject_unused();
-  return p;
+}
+
+}  // namespace
+
+PoseProfile load_pose_profile(const std::string& path) {
+  return read_profile<PoseProfile>(path, read_pose_profile);
 }
 
 }  // namespace hapticd::calib

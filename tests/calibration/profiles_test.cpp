@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -150,6 +151,29 @@ TEST_F(BadFiles, ErrorsNameLineAndKey) {
   std::string no_say = kGood;
   no_say.replace(no_say.find("say = Flat."), 11, "sayy = Flat");
   EXPECT_EQ(error_of(no_say), ":6: [pose.a1]: missing key 'say'");
+}
+
+// A glove profile is as strict as a pose profile: a key or a section the loader does not read is
+// an error naming it, never ignored.
+TEST_F(BadFiles, GloveProfileRefusesWhatItDoesNotRead) {
+  std::ifstream in(kConfig + "/calibration/cyberglove.ini");
+  const std::string shipped((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_FALSE(shipped.empty());
+  const auto glove_error = [&](const std::string& text) -> std::string {
+    const std::string path = write(text);
+    try {
+      (void)load_glove_profile(path);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "loaded";
+  };
+  EXPECT_EQ(glove_error(shipped), "loaded");
+  const std::string extra_key = glove_error(shipped + "colour = red\n");
+  EXPECT_NE(extra_key.find("key 'sensor.wrist_yaw.colour' = 'red': unknown key"), std::string::npos)
+      << extra_key;
+  const std::string extra_section = glove_error(shipped + "[extra]\n");
+  EXPECT_NE(extra_section.find("[extra]: unknown section"), std::string::npos) << extra_section;
 }
 
 }  // namespace
