@@ -1,11 +1,14 @@
 // What the force-device plug-ins of this tree share (internal to force_control/plugins): the
-// message copied into the ABI's err / reason buffers, the key=value items of a plugin_config and a
-// whole-number one, and the ABI's C forwarders to a plug-in's handle class (AbiTable).
+// message copied into the ABI's err / reason buffers, the key=value items of a plugin_config, a
+// whole-number one, the items taken by a table of keys that also writes the usage, and the ABI's
+// C forwarders to a plug-in's handle class (AbiTable).
 #pragma once
 
 #include <cstdint>
 #include <cstdio>
 #include <exception>
+#include <functional>
+#include <initializer_list>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -56,6 +59,47 @@ inline std::uint32_t number(const std::string& item, std::string_view value, uns
                              std::to_string(lo) + ".." + std::to_string(hi));
   }
   return static_cast<std::uint32_t>(*v);
+}
+
+/// One key a plug-in's plugin_config takes: its name, the form of its value as the plug-in's usage
+/// shows it ("HOST:PORT", "N"), and `take`, which sets the plug-in's setting from an item of this
+/// key: false when the value is not of that form (the item is then refused with the usage), or a
+/// throw of its own naming the item.
+struct ConfigKey {
+  std::string_view key;
+  std::string_view form;
+  std::function<bool(const ConfigItem&)> take;
+};
+
+/// Every item of a plugin_config (config_items) taken by its key in `keys`. An item of no key, or
+/// one its key did not take, throws "plugin_config item 'ITEM': the PLUGIN plug-in takes
+/// KEY=FORM, KEY=FORM, ..." (the keys in their order); the keys' own throws pass through.
+inline void take_config_items(const char* config, std::string_view plugin,
+                              std::initializer_list<ConfigKey> keys) {
+  for (const ConfigItem& item : config_items(config)) {
+    const ConfigKey* k = nullptr;
+    for (const ConfigKey& c : keys) {
+      if (c.key == item.key) k = &c;
+    }
+    if (k != nullptr && k->take(item)) continue;
+    std::string usage;
+    for (const ConfigKey& c : keys) {
+      usage += usage.empty() ? "" : ", ";
+      usage += std::string(c.key) + "=" + std::string(c.form);
+    }
+    throw std::runtime_error("plugin_config item '" + item.item + "': the " + std::string(plugin) +
+                             " plug-in takes " + usage);
+  }
+}
+
+/// A ConfigKey's `take` for a whole number in lo..hi (number()) into `out`.
+inline std::function<bool(const ConfigItem&)> whole_number(std::uint32_t& out,
+                                                           unsigned long long lo,
+                                                           unsigned long long hi) {
+  return [&out, lo, hi](const ConfigItem& i) {
+    out = number(i.item, i.value, lo, hi);
+    return true;
+  };
 }
 
 /// The ABI's table (force_device_abi.h) for a plug-in whose handle class is `T`: every C call a

@@ -52,31 +52,30 @@ struct UdpConfig {
   std::uint32_t handshake_ms = 2000;
 };
 
-using hapticd::force::plugins::config_items;
-using hapticd::force::plugins::number;
+using hapticd::force::plugins::ConfigItem;
+using hapticd::force::plugins::take_config_items;
+using hapticd::force::plugins::whole_number;
 
 UdpConfig parse_config(const char* config) {
   UdpConfig c;
-  for (const auto& [item, key, value] : config_items(config)) {
-    std::string_view host;
-    std::uint16_t port = 0;
-    if (key == "bridge" || key == "bind") {
-      if (!udp::split_host_port(value, host, port) || (key == "bridge" && port == 0)) {
-        throw std::runtime_error("plugin_config item '" + item + "': must be " + key +
+  const auto host_port = [](std::string& out, bool any_port) {
+    return [&out, any_port](const ConfigItem& i) {
+      std::string_view host;
+      std::uint16_t port = 0;
+      if (!udp::split_host_port(i.value, host, port) || (!any_port && port == 0)) {
+        throw std::runtime_error("plugin_config item '" + i.item + "': must be " + i.key +
                                  "=HOST:PORT (port 1..65535" +
-                                 (key == "bind" ? std::string(", or 0 for any") : "") + ")");
+                                 (any_port ? std::string(", or 0 for any") : "") + ")");
       }
-      (key == "bridge" ? c.bridge : c.bind) = value;
-    } else if (key == "watchdog_periods") {
-      c.watchdog_periods = number(item, value, 1, 1000);
-    } else if (key == "handshake_ms") {
-      c.handshake_ms = number(item, value, 100, 5000);
-    } else {
-      throw std::runtime_error("plugin_config item '" + item +
-                               "': the udp plug-in takes bridge=HOST:PORT, bind=ADDR:PORT, "
-                               "watchdog_periods=N, handshake_ms=N");
-    }
-  }
+      out = i.value;
+      return true;
+    };
+  };
+  take_config_items(config, "udp",
+                    {{"bridge", "HOST:PORT", host_port(c.bridge, false)},
+                     {"bind", "ADDR:PORT", host_port(c.bind, true)},
+                     {"watchdog_periods", "N", whole_number(c.watchdog_periods, 1, 1000)},
+                     {"handshake_ms", "N", whole_number(c.handshake_ms, 100, 5000)}});
   if (c.bridge.empty()) throw std::runtime_error("plugin_config has no bridge=HOST:PORT");
   return c;
 }

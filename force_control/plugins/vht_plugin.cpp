@@ -64,8 +64,9 @@ struct VhtConfig {
   std::uint32_t stale_periods = 50;
 };
 
-using hapticd::force::plugins::config_items;
-using hapticd::force::plugins::number;
+using hapticd::force::plugins::ConfigItem;
+using hapticd::force::plugins::take_config_items;
+using hapticd::force::plugins::whole_number;
 
 int mode_of(const std::string& item, std::string_view value) {
   if (value == "idle") return GR_CONTROL_IDLE;
@@ -87,24 +88,26 @@ VhtConfig parse_config(const char* config, const hapticd_force_profile* p) {
     throw std::runtime_error("the profile's max_force_n must be > 0 and loop_rate_hz 10..10000");
   }
   VhtConfig c;
-  for (const auto& [item, key, value] : config_items(config)) {
-    if ((key == "grasp" || key == "glove") && !value.empty()) {
-      (key == "grasp" ? c.grasp : c.glove) = value;
-    } else if (key == "start_mode") {
-      c.start_mode = mode_of(item, value);
-    } else if (key == "stop_mode") {
-      c.stop_mode = mode_of(item, value);
-    } else if (key == "watchdog_periods") {
-      c.watchdog_periods = number(item, value, 1, 1000);
-    } else if (key == "stale_periods") {
-      c.stale_periods = number(item, value, 1, 10000);
-    } else {
-      throw std::runtime_error("plugin_config item '" + item +
-                               "': the vht plug-in takes grasp=NAME, glove=NAME, "
-                               "start_mode=idle|rewind, stop_mode=idle|rewind, "
-                               "watchdog_periods=N, stale_periods=N");
-    }
-  }
+  const auto name = [](std::string& out) {
+    return [&out](const ConfigItem& i) {
+      if (i.value.empty()) return false;
+      out = i.value;
+      return true;
+    };
+  };
+  const auto mode = [](int& out) {
+    return [&out](const ConfigItem& i) {
+      out = mode_of(i.item, i.value);
+      return true;
+    };
+  };
+  take_config_items(config, "vht",
+                    {{"grasp", "NAME", name(c.grasp)},
+                     {"glove", "NAME", name(c.glove)},
+                     {"start_mode", "idle|rewind", mode(c.start_mode)},
+                     {"stop_mode", "idle|rewind", mode(c.stop_mode)},
+                     {"watchdog_periods", "N", whole_number(c.watchdog_periods, 1, 1000)},
+                     {"stale_periods", "N", whole_number(c.stale_periods, 1, 10000)}});
   if (c.glove.empty()) {
     throw std::runtime_error(
         "plugin_config has no glove=NAME (the glove's entry in the SDK's registry, which "

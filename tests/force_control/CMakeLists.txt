@@ -19,3 +19,10 @@ hapticd_add_test(NAME force_control_guided_user_test
   SOURCES guided_user_test.cpp
   LIBS hapticd::force_control hapticd::drivers_sim hapticd::test_support
   TIMEOUT 600)
+
+# What the force-device plug-ins share (force_control/plugins/plugin_items.hpp): the items of a
+# plugin_config and the table of keys that takes them and writes the usage.
+hapticd_add_test(NAME force_control_plugin_items_test
+  SOURCES plugin_items_test.cpp
+  INCLUDES ${PROJECT_SOURCE_DIR}/force_control/plugins
+  LIBS hapticd::force_control)
