@@ -69,6 +69,30 @@ struct PressingHand {
     ticks(press_ticks);
   }
   [[nodiscard]] double index_tension() const { return out.command.finger_tension_n[1]; }
+  /// No fault, and the index finger's press felt (over 0.5 N).
+  [[nodiscard]] testing::AssertionResult pressing() const {
+    if (out.fault) return testing::AssertionFailure() << force::fault_name(out.fault_reason);
+    if (index_tension() <= 0.5) return testing::AssertionFailure() << index_tension() << " N";
+    return testing::AssertionSuccess();
+  }
+  /// Forces on, armed, and the index finger pressed 2 mm for 800 ticks: pressing().
+  [[nodiscard]] testing::AssertionResult start_pressing() {
+    if (!m.force) return testing::AssertionFailure() << "no force stage";
+    m.force->set_enabled(true);
+    arm_and_press(0.002, 800);
+    return pressing();
+  }
+  /// For `n` more ticks: faulted, with no tension.
+  [[nodiscard]] testing::AssertionResult stays_faulted(int n) {
+    for (int i = 0; i < n; ++i) {
+      ticks(1);
+      if (!out.fault || index_tension() != 0.0) {
+        return testing::AssertionFailure()
+               << "tick " << i << ": fault " << out.fault << ", " << index_tension() << " N";
+      }
+    }
+    return testing::AssertionSuccess();
+  }
 
   DaemonConfig cfg;
   ModuleSet m;
@@ -106,11 +130,7 @@ double index_tension_with_dorsal(const Eigen::Vector3d& dorsal) {
 // left glove unplugged). Once the glove is back the fault clears and the forces come back alone.
 TEST(ModulesForce, SwitchedOnAgainWithItsGloveStillGoneALatchedFaultStaysLatched) {
   PressingHand h;
-  ASSERT_TRUE(h.m.force);
-  h.m.force->set_enabled(true);
-  h.arm_and_press(0.002, 800);
-  ASSERT_FALSE(h.out.fault);
-  ASSERT_GT(h.index_tension(), 0.5);
+  ASSERT_TRUE(h.start_pressing());
   h.glove_fresh = false;  // the glove goes: its error latches, the ramp takes the force to zero
   h.ticks(200);
   ASSERT_TRUE(h.out.fault);
@@ -119,11 +139,7 @@ TEST(ModulesForce, SwitchedOnAgainWithItsGloveStillGoneALatchedFaultStaysLatched
   h.m.force->set_enabled(false);
   h.ticks(1);
   h.m.force->set_enabled(true);
-  for (int i = 0; i < 300; ++i) {
-    h.ticks(1);
-    ASSERT_TRUE(h.out.fault) << "tick " << i << ": the fault cleared with the glove still gone";
-    ASSERT_EQ(h.index_tension(), 0.0) << "tick " << i;
-  }
+  ASSERT_TRUE(h.stays_faulted(300)) << "the fault cleared with the glove still gone";
   // The glove back: the fault clears and, forces still wanted, they arm and ramp in again.
   h.glove_fresh = true;
   h.press(0.0);
@@ -131,8 +147,7 @@ TEST(ModulesForce, SwitchedOnAgainWithItsGloveStillGoneALatchedFaultStaysLatched
   EXPECT_FALSE(h.out.fault);
   h.press(0.002);
   h.ticks(800);
-  EXPECT_FALSE(h.out.fault);
-  EXPECT_GT(h.index_tension(), 0.5);
+  EXPECT_TRUE(h.pressing());
 }
 
 // The other case: the glove goes while the hand is already held off (Servo::couple_hands:
@@ -143,11 +158,7 @@ TEST(ModulesForce, SwitchedOnAgainWithItsGloveStillGoneALatchedFaultStaysLatched
 // the left one when its glove was unplugged; the right hand's force came back).
 TEST(ModulesForce, HeldOffByTheOtherHandItsGloveGoingStillLatchesItsFault) {
   PressingHand h;
-  ASSERT_TRUE(h.m.force);
-  h.m.force->set_enabled(true);
-  h.arm_and_press(0.002, 800);
-  ASSERT_FALSE(h.out.fault);
-  ASSERT_GT(h.index_tension(), 0.5);
+  ASSERT_TRUE(h.start_pressing());
   h.m.force->set_held(true);
   h.m.force->set_enabled(false);
   h.ticks(1000);  // ramped out: off
@@ -162,16 +173,11 @@ TEST(ModulesForce, HeldOffByTheOtherHandItsGloveGoingStillLatchesItsFault) {
   // Let go (the other hand's fault cleared), forces wanted, the glove still gone: still faulted.
   h.m.force->set_held(false);
   h.m.force->set_enabled(true);
-  for (int i = 0; i < 300; ++i) {
-    h.ticks(1);
-    ASSERT_TRUE(h.out.fault) << "tick " << i << ": let go, the fault cleared with the glove gone";
-    ASSERT_EQ(h.index_tension(), 0.0) << "tick " << i;
-  }
+  ASSERT_TRUE(h.stays_faulted(300)) << "let go, the fault cleared with the glove still gone";
   // The glove back: the fault clears and the forces arm and ramp in again.
   h.glove_fresh = true;
   h.arm_and_press(0.002, 800);
-  EXPECT_FALSE(h.out.fault);
-  EXPECT_GT(h.index_tension(), 0.5);
+  EXPECT_TRUE(h.pressing());
 }
 
 TEST(ModulesForce, TendonPullsAlongTheBackOfTheFingertip) {

@@ -275,8 +275,20 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
                                << f.tick_time_ns << "\n"
                                << read_file(err_path());
   }
-  // The fault episode is the left hand's (its force stage latched it), and the log says so.
-  EXPECT_TRUE(eventually_in_file(err_path(), " (left hand) stale_input: last good glove", 5s))
+  // The fault episode is the left hand's (its force stage latched it), and the log says so: the
+  // glove's, stale_input. On a loaded machine the left hand can be latched already when its glove
+  // goes, by an overrun streak: its glove gone, that fault stays latched (no new episode starts),
+  // and that episode, the left hand's last, is the one the log names.
+  const auto left_glove_fault = [&] {
+    return read_file(err_path()).find(" (left hand) stale_input: last good glove") !=
+           std::string::npos;
+  };
+  const auto left_still_latched_by_overruns = [&] {
+    const std::string log = read_file(err_path());
+    const auto last = log.rfind(" (left hand) ");
+    return last != std::string::npos && log.compare(last, 27, " (left hand) overrun_streak") == 0;
+  };
+  EXPECT_TRUE(eventually(left_glove_fault, 5s) || left_still_latched_by_overruns())
       << read_file(err_path());
   stop_daemon();
 }
