@@ -55,5 +55,27 @@ TEST(SoakBounds, OtherReasonsKeepTheDaemonsBoundWhereverTheDevicesAre) {
   }
 }
 
+// As shipped (no slack): over when the time passes the judged bound or, where that bound is the
+// daemon's own, when the daemon says it was not within it.
+TEST(SoakBounds, AnEpisodeIsOverItsBoundByTheTimeOrByTheDaemonsOwnVerdict) {
+  EXPECT_FALSE(over_the_bound(54.3, true, 60.0, true, 60.0, 0.0));
+  EXPECT_TRUE(over_the_bound(63.7, true, 60.0, false, 60.0, 0.0));  // a TSan run before stop 28
+  EXPECT_TRUE(over_the_bound(59.0, true, 60.0, false, 60.0, 0.0));  // the daemon's verdict
+  EXPECT_TRUE(over_the_bound(5.0, false, 60.0, true, 60.0, 0.0));   // never reached zero
+  // Behind a bridge the judged bound is wider than the daemon's: its verdict does not count.
+  EXPECT_FALSE(over_the_bound(15.0, true, 10.0, false, 20.0, 0.0));
+  EXPECT_TRUE(over_the_bound(21.0, true, 10.0, false, 20.0, 0.0));
+}
+
+// A sanitizer build's slack widens both: the time against bound + slack, also for the daemon's
+// own bound; an episode that never reached zero stays over.
+TEST(SoakBounds, ASlackWidensTheBoundAndNeverExcusesAForceThatNeverReachedZero) {
+  EXPECT_FALSE(over_the_bound(63.7, true, 60.0, false, 60.0, 20.0));
+  EXPECT_TRUE(over_the_bound(80.5, true, 60.0, false, 60.0, 20.0));
+  EXPECT_TRUE(over_the_bound(5.0, false, 60.0, true, 60.0, 20.0));
+  EXPECT_FALSE(over_the_bound(39.0, true, 10.0, false, 20.0, 20.0));
+  EXPECT_TRUE(over_the_bound(41.0, true, 10.0, false, 20.0, 20.0));
+}
+
 }  // namespace
 }  // namespace hapticd::soak

@@ -25,12 +25,16 @@ using hapticd::test::read_file;
 // more hand states than the 5 % it allows a release build, ticks overrun, so the 10 ms fault ramp
 // can end a tick late, and resident memory grows by tens of MiB that are TSan's. Those bounds
 // measure speed and memory, which TSan does not test; the release and ASan runs hold them. Every
-// check of behaviour stays.
-// Under AddressSanitizer the daemon's exit includes LeakSanitizer's scan of its whole heap, which
-// the SIGTERM-to-exit bound would otherwise charge to the daemon (1.2 s seen at load 5).
+// check of behaviour stays. The fault timing gets 20 ms on its bound and a hang is a silence of
+// 3 s, not 1 (the clean-clone CI run before stop 28: a glove unplug zeroed 63.7 ms after its last
+// good record, bound 60 ms, and one hand_state silence of 1.07 s, with ctest's other TSan test
+// beside it); a force that never reaches zero, a missing fault event or a stalled daemon still
+// fail. Under AddressSanitizer the daemon's exit includes LeakSanitizer's scan of its whole heap,
+// which the SIGTERM-to-exit bound would otherwise charge to the daemon (1.2 s seen at load 5).
 #if defined(__SANITIZE_THREAD__)
 constexpr const char* kGapBound =
-    " --max-gap-fraction 0.3 --stale-goal-ms 20 --max-rss-growth-mib 256 --stop-goal-ms 3000";
+    " --max-gap-fraction 0.3 --stale-goal-ms 20 --max-rss-growth-mib 256 --stop-goal-ms 3000"
+    " --fault-bound-slack-ms 20 --hang-s 3";
 constexpr double kMaxRssGrowthKib = 256 * 1024;
 constexpr double kStopBoundS = 3.0;
 #elif defined(__SANITIZE_ADDRESS__)

@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
   double recovery_ms = opt.recovery_goal_s * 1e3;
   double stale_ms = opt.stale_to_zero_goal_s * 1e3;
   double stop_ms = opt.stop_goal_s * 1e3;
+  double slack_ms = opt.fault_bound_slack_s * 1e3;
   app.add_option("--duration", duration, "how long: 90, 90s, 15m, 1h (default 60s)");
   app.add_option("--seed", opt.seed, "fault schedule, glove model and motion seed (default 1)");
   app.add_flag("--json", json, "print the report as one JSON object instead of text");
@@ -79,6 +80,13 @@ int main(int argc, char** argv) {
   app.add_option("--max-rss-growth-mib", opt.max_rss_growth_mib, "resident memory growth bound");
   app.add_option("--max-gap-fraction", opt.max_gap_fraction,
                  "hand_state samples lost before the soak's reader, bound (0.05)");
+  app.add_option("--fault-bound-slack-ms", slack_ms,
+                 "added to each fault's last-good-input-to-zero-force bound when judging it, for a "
+                 "sanitizer build whose timing is not the product's (default 0)")
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--hang-s", opt.hang_s,
+                 "a hand_state silence longer than this is a hang (default 1)")
+      ->check(CLI::Range(0.1, 60.0));
   app.add_option("--force-via", opt.force_via,
                  "sim: the force devices in the daemon's process (the sim plug-in); udp: behind "
                  "one hapticd-force-bridge each on loopback (the udp plug-in), faults through the "
@@ -117,6 +125,7 @@ int main(int argc, char** argv) {
   opt.recovery_goal_s = recovery_ms * 1e-3;
   opt.stale_to_zero_goal_s = stale_ms * 1e-3;
   opt.stop_goal_s = stop_ms * 1e-3;
+  opt.fault_bound_slack_s = slack_ms * 1e-3;
   if (opt.hands != 2 && app.count("--fault-zeroes") > 0) {
     std::fprintf(stderr, "hapticd-soak: --fault-zeroes: only with --hands 2\n");
     return 2;

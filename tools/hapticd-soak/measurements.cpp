@@ -14,6 +14,14 @@ bool devices_behind_bridges(const std::string& force_via) noexcept {
   return force_via == "udp" || force_via == "udp-netns";
 }
 
+bool over_the_bound(double daemon_ms, bool zeroed, double daemon_bound_ms, bool daemon_within,
+                    double judged_ms, double slack_ms) noexcept {
+  const double ms = zeroed ? daemon_ms : 1e9;
+  const bool own_bound = judged_ms > daemon_bound_ms;  // the soak's, wider than the daemon's
+  const bool daemon_over = slack_ms > 0.0 ? ms > daemon_bound_ms + slack_ms : !daemon_within;
+  return (!own_bound && daemon_over) || ms > judged_ms + slack_ms;
+}
+
 double judged_bound_ms(const std::string& force_via, const std::string& reason,
                        double daemon_bound_ms, std::uint64_t bridge_period_ns,
                        std::uint64_t wrist_stale_ns) {
@@ -294,7 +302,8 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
                 f.last_record_bound_ms, through, ev->latch_to_zero_ms,
                 f.dds_last_record_to_zero_ms);
   add_note(f, buf);
-  if ((!own_bound && !ev->within_bound) || f.last_record_to_zero_ms > f.last_record_bound_ms) {
+  if (over_the_bound(ev->last_record_to_zero_ms, ev->zero_ns != 0, ev->bound_ms, ev->within_bound,
+                     f.last_record_bound_ms, opt_.fault_bound_slack_s * 1e3)) {
     ++report_.last_record_over_bound;
     f.ok = false;
     f.note += ": over the bound";

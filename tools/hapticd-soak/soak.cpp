@@ -22,6 +22,7 @@
 #include "hapticd/force_control/settings.hpp"
 #include "hapticd/tools/utc.hpp"
 #include "processes.hpp"
+#include "report_text.hpp"
 #include "soak_run.hpp"
 
 namespace hapticd::soak {
@@ -244,10 +245,10 @@ void Soak::watch_daemon() {
     if (o.last_hand_arrival_ns == 0) continue;
     const double silence = static_cast<double>(now_ns() - o.last_hand_arrival_ns) * 1e-9;
     report_.longest_silence_s = std::max(report_.longest_silence_s, silence);
-    if (silence > 1.0 && !silent_[i]) {
+    if (silence > opt_.hang_s && !silent_[i]) {
       silent_[i] = true;
       ++report_.hangs;
-    } else if (silence < 1.0) {
+    } else if (silence < opt_.hang_s) {
       silent_[i] = false;
     }
   }
@@ -539,7 +540,8 @@ void Soak::conclude() {
   }
   auto fail = [&](std::string s) { report_.failures.push_back(std::move(s)); };
   if (report_.hangs > 0)
-    fail("hand_state stopped for over 1 s " + std::to_string(report_.hangs) + " time(s) (longest " +
+    fail(printf_text("hand_state stopped for over %g s ", opt_.hang_s) +
+         std::to_string(report_.hangs) + " time(s) (longest " +
          std::to_string(report_.longest_silence_s) + " s)");
   if (report_.nan_samples > 0) fail(std::to_string(report_.nan_samples) + " samples with NaN");
   if (report_.force_over_limit > 0)

@@ -26,6 +26,10 @@ struct SoakOptions {
   double stop_goal_s = 1.0;  ///< SIGTERM to exit
   double max_rss_growth_mib = 16.0;
   double max_gap_fraction = 0.05;  ///< hand_state samples lost between daemon and us
+  /// A sanitizer build's timing is not the product's: added to the bound each fault's last good
+  /// input to zero force is judged by (the daemon's own timing; 0: the bound as shipped).
+  double fault_bound_slack_s = 0.0;
+  double hang_s = 1.0;  ///< a hand_state silence longer than this is a hang
   bool verbose = false;
   /// Where the daemon's force devices are: "sim", the `sim` plug-in in its process; "udp", the
   /// `udp` plug-in to one hapticd-force-bridge per device (serving the `sim` plug-in) on
@@ -231,6 +235,14 @@ tools::DomainClaim unused_domain(std::uint32_t first, const std::string& dds_xml
 [[nodiscard]] double judged_bound_ms(const std::string& force_via, const std::string& reason,
                                      double daemon_bound_ms, std::uint64_t bridge_period_ns,
                                      std::uint64_t wrist_stale_ns);
+
+/// Whether a fault episode the daemon timed is over the bound the soak judges it by: from its last
+/// good input to zero force `daemon_ms` (`zeroed` false: the force never reached zero), against
+/// `judged_ms` (judged_bound_ms) plus `slack_ms` (a sanitizer build's; 0 as shipped). Where the
+/// judged bound is the daemon's own `daemon_bound_ms`, the daemon's own verdict `daemon_within`
+/// counts too, unless a slack is given: then its time against its bound plus the slack.
+[[nodiscard]] bool over_the_bound(double daemon_ms, bool zeroed, double daemon_bound_ms,
+                                  bool daemon_within, double judged_ms, double slack_ms) noexcept;
 
 /// The soak cannot run here at all (force_via udp-netns where no network namespace can be made:
 /// no CAP_NET_ADMIN, no iproute2); hapticd-soak exits 77 with the reason.
