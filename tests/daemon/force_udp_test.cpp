@@ -70,12 +70,16 @@ TEST(ForceUdp, ForcesReachTheBridgeAndTheWristPoseComesBack) {
   int reads_ok = 0;
   std::uint64_t first_time = 0;
   (void)tick_until(
-      [&](std::uint64_t t) {
+      [&](std::uint64_t /*tick_ns*/) {
         EXPECT_NE(p.health_as_the_daemon(), HAPTICD_FORCE_HEALTH_ERROR) << p.reason();
         if (p.t().read_wrist(p.h(), &s) == HAPTICD_FORCE_OK) {
+          // Never stamped in the future: against the clock after the read, not the tick's time
+          // before it (the plug-in's receive thread can stamp a newer sample meanwhile; under
+          // TSan a preempted test thread saw one 0.5 ms past the tick time + 1 ms).
+          const std::uint64_t after = now_ns();
           ++reads_ok;
           EXPECT_GT(s.time_ns, 0u);
-          EXPECT_LE(s.time_ns, t + 1'000'000);
+          EXPECT_LE(s.time_ns, after + 1'000'000);
           if (first_time == 0) first_time = s.time_ns;
         }
         EXPECT_EQ(p.t().write_wrist(p.h(), f), HAPTICD_FORCE_OK);
