@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "daemon_process.hpp"
+#include "hand_state_topic.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/daemon/dds/entity.hpp"
 #include "hapticd/daemon/dds/topics.hpp"
@@ -83,15 +84,8 @@ std::uint64_t daemon_drops(const rosbag2_test::Bag& b) {
 
 /// A hand_state subscriber of the test's own on the daemon's domain (deep best-effort history):
 /// what the daemon published, independent of the recorder.
-struct HandStateListener {
-  static dds::ParticipantConfig config() {
-    dds::ParticipantConfig pc;
-    pc.domain_id = dds::test::test_domain_id();
-    pc.config = HAPTICD_CONFIG_DIR "/dds/cyclonedds-loopback.xml";
-    return pc;
-  }
-  dds::Participant participant{config()};
-  dds::Topic topic = dds::make_topic<dds::HandStateMsg>(participant, dds::kHandStateTopic);
+struct HandStateListener : dds::test::HandStateTopic {
+  HandStateListener() : HandStateTopic("record_test listener") {}
   dds::Reader<dds::HandStateMsg> reader{participant, topic,
                                         dds::Qos().best_effort().keep_last(4096)};
 };
