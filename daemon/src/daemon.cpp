@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "daemon_impl.hpp"
+#include "hapticd/common/unique_fd.hpp"
 #include "log.hpp"
 
 namespace hapticd::daemon {
@@ -264,12 +265,9 @@ int Daemon::run() {
   sigaddset(&set, SIGHUP);
   // Blocked before any thread starts, so every thread inherits the mask; only signalfd sees them.
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  const int sfd = signalfd(-1, &set, SFD_CLOEXEC);
-  if (sfd < 0) throw std::runtime_error(std::string("signalfd: ") + std::strerror(errno));
-  struct Closer {
-    int fd;
-    ~Closer() { ::close(fd); }
-  } closer{sfd};
+  const common::UniqueFd signal_fd(signalfd(-1, &set, SFD_CLOEXEC));
+  if (!signal_fd) throw std::runtime_error(std::string("signalfd: ") + std::strerror(errno));
+  const int sfd = signal_fd.get();
 
   log_line(LogLevel::kInfo, "starting with %s", cfg_.source.c_str());
   try {
