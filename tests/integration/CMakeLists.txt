@@ -29,7 +29,7 @@ hapticd_integration_test(daemon_forces TIMEOUT 300 LIBS hapticd::daemon hapticd:
 # Two hands in one daemon (config/hapticd-sim-2hands.ini, issue 17): each hand's side-keyed
 # topics, both hands touching the demo sculpture with forces, one glove unplugged zeroing the
 # forces as force.fault_zeroes says.
-hapticd_integration_test(two_hands TIMEOUT 420
+hapticd_integration_test(two_hands TIMEOUT 420 LIBS hapticd::force_control
   DEPENDS hapticd hapticd-mesh-import demo-scene hapticd-force-sim)
 
 # Every shipped daemon config (config/hapticd*.ini): --check passes and a short start on the

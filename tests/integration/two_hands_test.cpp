@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "daemon_process.hpp"
@@ -28,6 +29,7 @@
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
+#include "hapticd/force_control/controller.hpp"
 #include "test_domain.hpp"
 #include "time_scale.hpp"
 
@@ -181,6 +183,42 @@ class TwoHands : public ::testing::Test {
     return until();
   }
 
+  /// Unplugs hand `i`'s glove; the tick time from which that hand's forces must be zero: its
+  /// force stage sees the last record go stale `stale_input_s` (50 ms, config/force_control.ini)
+  /// after the record and ramps to zero within force::kFaultToZero_ns (10 ms) more
+  /// (docs/FORCE_CONTROL.md, the fault table). The last record is stamped when the daemon reads
+  /// it, which a loaded machine can do a little after the unplug: a scaled margin on top. Before
+  /// that time the hand may still push (it was touching, or its wrist, still scripted, brings it
+  /// into contact), so a zero command then proves nothing: every check starts from this time.
+  std::uint64_t unplug_glove(std::size_t i) {
+    const std::uint64_t unplug_ns = drivers::monotonic_ns();
+    gloves_[i]->unplug();
+    constexpr std::uint64_t kStaleInput_ns = 50'000'000;
+    const auto late_read =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(scaled(100ms)).count();
+    return unplug_ns + kStaleInput_ns + force::kFaultToZero_ns +
+           static_cast<std::uint64_t>(late_read);
+  }
+
+  /// Every force command of hand `i` in its log ticked from `from_ns` on is all zero (a test
+  /// failure naming the first that is not, `what` and the daemon's log); how many there were.
+  std::size_t expect_zero_from(std::size_t i, std::uint64_t from_ns, std::string_view what) {
+    std::size_t n = 0;
+    for (const auto& f : hands_[i]->force_log) {
+      if (f.tick_time_ns < from_ns) continue;
+      ++n;
+      if (!all_zero(f)) {
+        ADD_FAILURE() << kSides[i] << " hand force " << what << ": tick "
+                      << (f.tick_time_ns - from_ns) / 1'000'000 << " ms past the bound, ramp "
+                      << f.ramp << ", wrist " << norm3(f) << " N, largest tension "
+                      << max_tension(f) << " N\n"
+                      << read_file(err_path());
+        return n;
+      }
+    }
+    return n;
+  }
+
   /// From now (every hand's log cleared): hand `i`'s latest force command is all zero within `d`.
   bool forces_go_to_zero(std::size_t i, std::chrono::milliseconds d) {
     for (auto& h : hands_)
@@ -254,26 +292,17 @@ TEST_F(TwoHands, EachHandsTopicsAndBothTouchTheSculptureWithForces) {
 TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
   start_daemon("both");
   ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
-  gloves_[1]->unplug();
   for (auto& h : hands_)
     h->clear();
-  // The left hand goes stale (stale_timeout_ms 100), its force controller latches the fault and
-  // ramps to zero (20 ms); with fault_zeroes = both the right hand's forces go to zero with it.
-  ASSERT_TRUE(collect(5s, [&] {
-    return !hands_[0]->force_log.empty() && !hands_[1]->force_log.empty() &&
-           all_zero(hands_[0]->force_log.back()) && all_zero(hands_[1]->force_log.back());
-  })) << read_file(err_path());
-  // And they stay zero while the glove is away.
-  for (auto& h : hands_)
-    h->clear();
-  (void)collect(2s, [] { return false; });
+  // The left hand's force stage latches the stale glove and ramps to zero; with fault_zeroes =
+  // both the right hand's forces go to zero with it (the servo holds it off in the same tick,
+  // its stop ramp as short as the fault's). From the bound on, and while the glove is away (2 s
+  // more), neither hand pushes.
+  const std::uint64_t zero_from_ns = unplug_glove(1);
+  (void)collect(2s, [&] { return drivers::monotonic_ns() > zero_from_ns + 2'000'000'000ULL; });
   for (std::size_t i = 0; i < hands_.size(); ++i) {
-    ASSERT_FALSE(hands_[i]->force_log.empty()) << kSides[i];
-    for (const auto& f : hands_[i]->force_log)
-      ASSERT_TRUE(all_zero(f)) << kSides[i]
-                               << " hand force while the left glove is unplugged, tick "
-                               << f.tick_time_ns << "\n"
-                               << read_file(err_path());
+    EXPECT_GT(expect_zero_from(i, zero_from_ns, "while the left glove is unplugged"), 50u)
+        << kSides[i] << ": too few force commands taken after the bound (best effort, keep last 1)";
   }
   // The fault episode is the left hand's (its force stage latched it), and the log says so: the
   // glove's, stale_input. On a loaded machine the left hand can be latched already when its glove
@@ -296,20 +325,21 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
 TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
   start_daemon("own");
   ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
-  gloves_[1]->unplug();
-  ASSERT_TRUE(forces_go_to_zero(1, 5s)) << read_file(err_path());
-  // The right hand goes on feeling the sculpture (within one loop of its script) while the left
-  // hand's forces stay zero.
   for (auto& h : hands_)
     h->clear();
-  // Until the left hand's commands came in too: the right hand's force can arrive before them.
+  const std::uint64_t zero_from_ns = unplug_glove(1);
+  // The right hand goes on feeling the sculpture (within one loop of its script, after the
+  // left hand's bound) while the left hand's forces stay zero; until the left hand's commands
+  // past the bound came in too (the right hand's can arrive before them).
+  const auto left_past_bound = [&] {
+    const auto& l = hands_[1]->force_log;
+    return !l.empty() && l.back().tick_time_ns > zero_from_ns;
+  };
   EXPECT_TRUE(
-      collect(30s, [&] { return hands_[0]->last_force_ns != 0 && !hands_[1]->force_log.empty(); }))
+      collect(30s, [&] { return hands_[0]->last_force_ns > zero_from_ns && left_past_bound(); }))
       << "no right-hand force after the left glove was unplugged\n"
       << read_file(err_path());
-  ASSERT_FALSE(hands_[1]->force_log.empty());
-  for (const auto& f : hands_[1]->force_log)
-    ASSERT_TRUE(all_zero(f)) << "left hand force while its glove is unplugged";
+  EXPECT_GT(expect_zero_from(1, zero_from_ns, "while its glove is unplugged"), 0u);
   stop_daemon();
 }
 
