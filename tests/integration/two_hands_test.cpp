@@ -43,6 +43,13 @@ const std::uint32_t kDomain = dds::test::test_domain_id();
 const std::string kBuildScene = HAPTICD_BIN_DIR "/../config/scenes/demo.ini";
 constexpr std::array<const char*, 2> kSides{"right", "left"};
 
+/// What a product bound gets on top in these checks (a loaded machine's, or a sanitizer build's,
+/// late tick or late read), ns: 100 ms, scaled.
+std::uint64_t late_margin_ns() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(scaled(100ms)).count());
+}
+
 bool touching(const dds::ContactsMsg& c) {
   for (const auto& f : c.fingers) {
     if (f.in_contact) return true;
@@ -194,10 +201,7 @@ class TwoHands : public ::testing::Test {
     const std::uint64_t unplug_ns = drivers::monotonic_ns();
     gloves_[i]->unplug();
     constexpr std::uint64_t kStaleInput_ns = 50'000'000;
-    const auto late_read =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(scaled(100ms)).count();
-    return unplug_ns + kStaleInput_ns + force::kFaultToZero_ns +
-           static_cast<std::uint64_t>(late_read);
+    return unplug_ns + kStaleInput_ns + force::kFaultToZero_ns + late_margin_ns();
   }
 
   /// Every force command of hand `i` in its log ticked from `from_ns` on is all zero (a test
@@ -217,14 +221,6 @@ class TwoHands : public ::testing::Test {
       }
     }
     return n;
-  }
-
-  /// From now (every hand's log cleared): hand `i`'s latest force command is all zero within `d`.
-  bool forces_go_to_zero(std::size_t i, std::chrono::milliseconds d) {
-    for (auto& h : hands_)
-      h->clear();
-    return collect(
-        d, [&] { return !hands_[i]->force_log.empty() && all_zero(hands_[i]->force_log.back()); });
   }
 
   /// Both hands touching with forces on within the same half second of tick time.
@@ -359,7 +355,12 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
   ASSERT_TRUE(r.ok) << r.message;
   EXPECT_EQ(r.message,
             "simulated wrist device fault for " + std::to_string(ms) + " ms (left hand)");
-  ASSERT_TRUE(forces_go_to_zero(1, 2s)) << read_file(err_path());
+  // The simulated CyberForce is in error from the reply on; the left hand's force stage sees it
+  // at its next tick and is at zero within force::kFaultToZero_ns (a scaled margin for a late
+  // tick on top). Before that a zero command proves nothing (a hand off the sculpture sends
+  // exactly zero): the left hand's checks start from then.
+  const std::uint64_t zero_from_ns =
+      drivers::monotonic_ns() + force::kFaultToZero_ns + late_margin_ns();
   for (auto& h : hands_) {
     h->clear();
     h->states_before_ns = fault_end_ns - 500'000'000;
@@ -380,6 +381,7 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
       << read_file(err_path());
   std::size_t left_in_fault = 0;
   for (const auto& f : hands_[1]->force_log) {
+    if (f.tick_time_ns < zero_from_ns) continue;
     if (f.tick_time_ns + 500'000'000 >= fault_end_ns) continue;  // near the fault's end
     ++left_in_fault;
     ASSERT_TRUE(all_zero(f)) << "left hand force during its wrist device's fault";
