@@ -10,11 +10,14 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "hapticd/daemon/bag/glove_raw.hpp"
 #include "hapticd/daemon/bag/topics.hpp"
@@ -332,6 +335,46 @@ TEST(GloveSimTool, BagGloveRawServedExactlyThroughTheRealDriver) {
   const double span = static_cast<double>(got[49].host_time_ns - got[0].host_time_ns) * 1e-9;
   EXPECT_GT(span, 0.4);  // at the recorded times (0.49 s), not in a burst
   std::filesystem::remove_all(dir);
+}
+
+// A stored message that is not a GloveRaw is refused by name (a hostile or mislabelled bag),
+// not served as counts: a sensor count the glove cannot have, a has_status that is not a
+// boolean, or more bytes after the message than a serializer's padding.
+TEST(GloveSimTool, TheBagDecoderRefusesWhatIsNotAGloveRaw) {
+  namespace bag = hapticd::daemon::bag;
+  std::array<std::uint16_t, 22> r{};
+  r[3] = 200;
+  const auto good = glove_raw_cdr(7, 5'000'000'000ull, r);
+  const auto decoded = bag::decode_glove_raw(good);
+  EXPECT_EQ(decoded.seq, 7u);
+  EXPECT_EQ(decoded.sensor_count, 22u);
+  EXPECT_EQ(decoded.raw, r);
+  const auto refused = [](std::vector<std::uint8_t> cdr) {
+    try {
+      (void)bag::decode_glove_raw(cdr);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(decoded)");
+  };
+  auto eighteen = good;
+  eighteen[4 + 24] = 18;
+  EXPECT_EQ(bag::decode_glove_raw(eighteen).sensor_count, 18u);
+  auto count = good;
+  count[4 + 24] = 30;
+  EXPECT_EQ(refused(count), "cdr: sensor_count = 30: not 18 or 22 (not a GloveRaw message?)");
+  auto status = good;
+  status[4 + 70] = 2;
+  EXPECT_EQ(refused(status), "cdr: has_status = 2: not a boolean (not a GloveRaw message?)");
+  auto longer = good;
+  longer.resize(longer.size() + 8, 0);
+  EXPECT_EQ(refused(longer), "cdr: 8 bytes after the message (not a GloveRaw message?)");
+  auto padded = good;
+  padded.resize(padded.size() + 7, 0);  // at most a serializer's padding
+  EXPECT_EQ(bag::decode_glove_raw(padded).seq, 7u);
+  auto shorter = good;
+  shorter.pop_back();
+  EXPECT_NE(refused(shorter), "(decoded)");
 }
 
 TEST(GloveSimTool, ABagWithoutGloveRawIsAnErrorAtStart) {

@@ -13,12 +13,25 @@ GloveRawRecord decode_glove_raw(std::span<const std::uint8_t> cdr) {
   GloveRawRecord r;
   get_stamp(c, r.seq, r.sample_time_ns);
   r.sensor_count = c.get<std::uint8_t>();
+  if (r.sensor_count != 18 && r.sensor_count != 22) {
+    throw std::runtime_error("cdr: sensor_count = " + std::to_string(r.sensor_count) +
+                             ": not 18 or 22 (not a GloveRaw message?)");
+  }
   for (auto& v : r.raw)
     v = c.get<std::uint16_t>();
-  (void)c.get<std::uint8_t>();  // has_status
+  const auto has_status = c.get<std::uint8_t>();
+  if (has_status > 1) {
+    throw std::runtime_error("cdr: has_status = " + std::to_string(has_status) +
+                             ": not a boolean (not a GloveRaw message?)");
+  }
   (void)c.get<std::uint8_t>();  // status
   for (int i = 0; i < 4; ++i)
     (void)c.get<std::uint64_t>();  // records, dropped_frames, resyncs, reconnects: the whole size
+  // A serializer pads to at most the largest alignment; more is another type's message.
+  if (c.remaining() >= 8) {
+    throw std::runtime_error("cdr: " + std::to_string(c.remaining()) +
+                             " bytes after the message (not a GloveRaw message?)");
+  }
   return r;
 }
 

@@ -19,7 +19,8 @@ struct GloveRawRecord {
 };
 
 /// One GloveRaw message's CDR (XCDR1 or XCDR2, little-endian, with its 4-byte encapsulation
-/// header). Throws std::runtime_error saying what is wrong (short, unknown encapsulation).
+/// header). Throws std::runtime_error saying what is wrong (short, unknown encapsulation, a
+/// sensor count other than 18 or 22, a has_status that is not a boolean, bytes after the message).
 GloveRawRecord decode_glove_raw(std::span<const std::uint8_t> cdr);
 
 /// Every /hapticd/glove_raw message of the bag in DIR (its .db3 file), ordered by seq. Throws
