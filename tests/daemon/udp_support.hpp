@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <fstream>
@@ -22,6 +23,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "hapticd/common/unique_fd.hpp"
 #include "force_plugin.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
@@ -186,18 +188,19 @@ class UdpPlugin {
 /// A UDP socket on 127.0.0.1 (or `addr`) for raw packets.
 class RawSocket {
  public:
-  explicit RawSocket(const std::string& addr = "127.0.0.1", std::uint16_t port = 0) {
-    fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  /// Throws std::runtime_error naming the address and the errno when it cannot bind (the
+  /// socket closed, not leaked).
+  explicit RawSocket(const std::string& addr = "127.0.0.1", std::uint16_t port = 0)
+      : fd_(::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0)) {
     sockaddr_in a = address(addr, port);
-    if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0)
-      throw std::runtime_error("bind");
+    if (!fd_ || ::bind(fd_.get(), reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+      throw std::runtime_error("udp socket on " + addr + ":" + std::to_string(port) + ": " +
+                               std::strerror(errno));
+    }
     socklen_t len = sizeof a;
-    getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    getsockname(fd_.get(), reinterpret_cast<sockaddr*>(&a), &len);
     port_ = ntohs(a.sin_port);
   }
-  ~RawSocket() { ::close(fd_); }
-  RawSocket(const RawSocket&) = delete;
-  RawSocket& operator=(const RawSocket&) = delete;
 
   static sockaddr_in address(const std::string& addr, std::uint16_t port) {
     sockaddr_in a{};
@@ -208,20 +211,20 @@ class RawSocket {
   }
   [[nodiscard]] std::uint16_t port() const { return port_; }
   void send_to(const sockaddr_in& to, const std::uint8_t* data, std::size_t n) const {
-    (void)::sendto(fd_, data, n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+    (void)::sendto(fd_.get(), data, n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
   }
   /// One datagram within `timeout_ms`; its size (0: none), the sender in `from`.
   std::size_t recv(udp::Buffer& b, sockaddr_in& from, int timeout_ms) const {
-    pollfd p{fd_, POLLIN, 0};
+    pollfd p{fd_.get(), POLLIN, 0};
     if (::poll(&p, 1, timeout_ms) <= 0) return 0;
     socklen_t fl = sizeof from;
     const ssize_t n =
-        ::recvfrom(fd_, b.data(), b.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
+        ::recvfrom(fd_.get(), b.data(), b.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
     return n > 0 ? static_cast<std::size_t>(n) : 0;
   }
 
  private:
-  int fd_ = -1;
+  common::UniqueFd fd_;
   std::uint16_t port_ = 0;
 };
 

@@ -51,7 +51,7 @@ hapticd_integration_test(viewer TIMEOUT 400 LIBS nlohmann_json::nlohmann_json PN
 # reason where namespaces cannot be made).
 hapticd_add_test(NAME integration_netns_test
   SOURCES netns_test.cpp
-  LIBS hapticd::test_netns
+  LIBS hapticd::test_netns hapticd::common
   LABELS integration
   TIMEOUT 60)
 

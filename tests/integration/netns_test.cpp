@@ -13,6 +13,8 @@
 #include <filesystem>
 #include <string>
 
+#include "hapticd/common/unique_fd.hpp"
+
 namespace hapticd::test {
 namespace {
 
@@ -21,20 +23,17 @@ using namespace std::chrono_literals;
 // A UDP socket bound to `address`:`port` (0: any port), in the calling thread's namespace.
 class Udp {
  public:
-  Udp(const std::string& address, std::uint16_t port) {
-    fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  Udp(const std::string& address, std::uint16_t port)
+      : fd_(::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0)) {
     sockaddr_in sa = at(address, port);
-    bound_ = ::bind(fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) == 0;
+    bound_ = fd_ && ::bind(fd_.get(), reinterpret_cast<sockaddr*>(&sa), sizeof sa) == 0;
     timeval tv{0, 100'000};
-    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    if (fd_) ::setsockopt(fd_.get(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   }
-  ~Udp() { ::close(fd_); }
-  Udp(const Udp&) = delete;
-  Udp& operator=(const Udp&) = delete;
   [[nodiscard]] bool bound() const { return bound_; }
   bool send(const std::string& address, std::uint16_t port, const std::string& text) const {
     sockaddr_in sa = at(address, port);
-    return ::sendto(fd_, text.data(), text.size(), 0, reinterpret_cast<sockaddr*>(&sa),
+    return ::sendto(fd_.get(), text.data(), text.size(), 0, reinterpret_cast<sockaddr*>(&sa),
                     sizeof sa) == static_cast<ssize_t>(text.size());
   }
   /// A datagram received within `timeout`, or "".
@@ -42,7 +41,7 @@ class Udp {
     const auto end = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < end) {
       char buf[256];
-      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      const ssize_t n = ::recv(fd_.get(), buf, sizeof buf, 0);
       if (n > 0) return std::string(buf, static_cast<std::size_t>(n));
     }
     return {};
@@ -56,7 +55,7 @@ class Udp {
     ::inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
     return sa;
   }
-  int fd_ = -1;
+  common::UniqueFd fd_;
   bool bound_ = false;
 };
 
