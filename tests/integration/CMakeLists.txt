@@ -57,7 +57,12 @@ hapticd_add_test(NAME integration_netns_test
 
 # DDS Security between two network namespaces: hapticd on simulated devices in one, its clients in
 # the other (docs/SECURITY.md, "Tests"); skipped with the reason where namespaces cannot be made.
-hapticd_integration_test(secure_network TIMEOUT 120 LIBS hapticd::test_netns hapticd_keystore
+# 300 s: room for a test's own bounded waits to fire first (on the impaired network: the daemon's
+# start 30 s, hapticd-echo 12 s, then a reply to a command or hapticd-ctl status within
+# scaled(60 s), 120 s under ASan, where one lost discovery packet costs SPDPInterval's 30 s), so
+# that a stalled step fails with its message and the daemon's log instead of being killed
+# without either (120 s did that once under ASan).
+hapticd_integration_test(secure_network TIMEOUT 300 LIBS hapticd::test_netns hapticd_keystore
   DEPENDS hapticd hapticd-ctl hapticd-echo hapticd-mesh-import)
 # What RViz2 reads (rt/robot_description, rt/tf, rt/tf_static, rt/hapticd/markers,
 # rt/hapticd/scene_markers), read by a subscriber whose types are generated from its own IDL,

@@ -337,7 +337,17 @@ std::vector<long> window_samples(const std::string& out) {
 }
 
 TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
+  // Each step's start, on stderr as it happens: a run that ctest kills at its timeout shows
+  // where it was (stdout into a pipe is block-buffered and lost with the process). Once, under
+  // ASan on a loaded machine, a run was killed at 120 s without a line.
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto step = [&](const std::string& what) {
+    const std::chrono::duration<double> t = std::chrono::steady_clock::now() - t0;
+    std::fprintf(stderr, "secure_network: %.1f s: %s\n", t.count(), what.c_str());
+  };
+  step("starting the daemon");
   start_secure_daemon();
+  step("the daemon is ready; hapticd-echo --rate for 12 s");
   // Hand state keeps arriving: once the first samples are in (the secure handshake over the
   // impaired link takes a few round trips), every later one-second window of the watch has some.
   // (Best-effort hand state: a sample overtaken by a newer one is dropped by the reader, so
@@ -346,6 +356,7 @@ TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
                            "/hapticd/viewer", 12s);
   EXPECT_EQ(rate.exit_code, 0) << rate.err;
   std::printf("hapticd-echo over the impaired link:\n%s", rate.out.c_str());
+  std::fflush(stdout);
   const auto windows = window_samples(rate.out);
   const auto first = std::find_if(windows.begin(), windows.end(), [](long n) { return n > 0; });
   ASSERT_NE(first, windows.end()) << "no hand state over the impaired link\n" << rate.out;
@@ -364,6 +375,7 @@ TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
   constexpr int kRounds = 3;
   for (int i = 0; i < kRounds; ++i) {
     for (const auto cmd : {dds::kCmdEnableForces, dds::kCmdDisableForces}) {
+      step(std::string(cmd) + ", round " + std::to_string(i + 1));
       const auto reply = client.call(cmd, "", scaled(60s), 5ms);
       ASSERT_TRUE(reply) << cmd << ": no reply\n" << read_file(err_path());
       EXPECT_TRUE(reply->ok) << cmd << ": " << reply->message;
@@ -380,6 +392,7 @@ TEST_F(SecureImpairedNetwork, HandStateKeepsArrivingAndCommandsRunExactlyOnce) {
   // A new participant over the impaired link: its discovery and secure handshake lose packets
   // too (Cyclone repeats discovery every 30 s, SPDPInterval's default), so it gets the commands'
   // budget, not the clean network's 30 s (the release suite here, under load: no reply in 30 s).
+  step("hapticd-ctl status");
   std::printf(
       "status over the impaired link: %s",
       operator_status(std::chrono::duration_cast<std::chrono::seconds>(scaled(60s))).c_str());
