@@ -8,6 +8,7 @@
 
 #include "config_rewrite.hpp"
 #include "hapticd/force_control/fault_bounds.hpp"
+#include "report_text.hpp"
 #include "soak_run.hpp"
 
 namespace hapticd::soak::detail {
@@ -145,9 +146,7 @@ void Soak::slow_subscriber(FaultRecord& f, std::uint64_t start_ns) {
     rx1 = fobs().hand_seq.r.received;
   }
   const double rate = static_cast<double>(rx1 - rx0) / (static_cast<double>(end - start_ns) * 1e-9);
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "our hand_state rate meanwhile %.0f Hz", rate);
-  if (f.note.empty()) f.note = buf;
+  if (f.note.empty()) f.note = printf_text("our hand_state rate meanwhile %.0f Hz", rate);
   finish_fault(f, start_ns, end);
 }
 
@@ -245,10 +244,8 @@ void Soak::force_device_fault(FaultRecord& f, std::uint64_t /*start_ns*/) {
       f.note += "; device fault but never stale";
     }
     measure_fault_to_zero(f, start);
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "; force before %.2f N, zero after %.1f ms", f.force_before_n,
-                  f.to_zero_s * 1e3);
-    f.note += buf;
+    f.note += printf_text("; force before %.2f N, zero after %.1f ms", f.force_before_n,
+                          f.to_zero_s * 1e3);
     measure_last_record_to_zero(f, start, false, detection_ms);
   }
 }

@@ -1,11 +1,11 @@
 // What the soak measures after a fault: recovery to a fresh calibrated hand state, the stale
 // episodes and their force going to zero, the last good sample to zero force.
 #include <algorithm>
-#include <cstdio>
 #include <optional>
 #include <thread>
 
 #include "hapticd/force_control/fault_bounds.hpp"
+#include "report_text.hpp"
 #include "soak_run.hpp"
 
 namespace hapticd::soak {
@@ -97,10 +97,8 @@ void Soak::finish_fault(FaultRecord& f, std::uint64_t start_ns, std::uint64_t en
   if (!f.stale_seen && f.stale_at_start) {
     f.stale_seen = true;
     f.detect_s = -static_cast<double>(start_ns - std::min(start_ns, stale_since_ns)) * 1e-9;
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "already stale at injection (since %.0f ms before)",
-                  -f.detect_s * 1e3);
-    f.note += (f.note.empty() ? "" : "; ") + std::string(buf);
+    f.note += (f.note.empty() ? "" : "; ") +
+              printf_text("already stale at injection (since %.0f ms before)", -f.detect_s * 1e3);
   }
   if (!f.recovered) {
     f.ok = false;
@@ -270,7 +268,6 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
     if (ev || now_ns() >= wait_end || dead_) break;
     pause(0.02);
   }
-  char buf[256];
   if (!ev) {
     if (force_before) {
       ++report_.events_missing;
@@ -291,17 +288,13 @@ void Soak::measure_last_record_to_zero(FaultRecord& f, std::uint64_t start_ns, b
   f.latch_to_zero_ms = ev->latch_to_zero_ms;
   report_.last_record_to_zero_ms_max =
       std::max(report_.last_record_to_zero_ms_max, f.last_record_to_zero_ms);
-  char through[64] = "";
-  if (own_bound) {
-    std::snprintf(through, sizeof through, " through the link, the daemon's %.0f ms", ev->bound_ms);
-  }
-  std::snprintf(buf, sizeof buf,
-                "daemon: %s, last good %s to zero force %.2f ms (bound %.0f ms%s), latch to zero "
-                "%.2f ms; soak's samples: %.1f ms",
-                ev->reason.c_str(), ev->input.c_str(), f.last_record_to_zero_ms,
-                f.last_record_bound_ms, through, ev->latch_to_zero_ms,
-                f.dds_last_record_to_zero_ms);
-  add_note(f, buf);
+  const std::string through =
+      own_bound ? printf_text(" through the link, the daemon's %.0f ms", ev->bound_ms) : "";
+  add_note(f, printf_text("daemon: %s, last good %s to zero force %.2f ms (bound %.0f ms%s), "
+                          "latch to zero %.2f ms; soak's samples: %.1f ms",
+                          ev->reason.c_str(), ev->input.c_str(), f.last_record_to_zero_ms,
+                          f.last_record_bound_ms, through.c_str(), ev->latch_to_zero_ms,
+                          f.dds_last_record_to_zero_ms));
   if (over_the_bound(ev->last_record_to_zero_ms, ev->zero_ns != 0, ev->bound_ms, ev->within_bound,
                      f.last_record_bound_ms, opt_.fault_bound_slack_s * 1e3)) {
     ++report_.last_record_over_bound;

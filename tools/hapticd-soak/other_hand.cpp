@@ -1,6 +1,5 @@
 // Two hands: what the hand a fault was not injected into did meanwhile (OtherHandRecord in
 // soak.hpp), and the hand of each of the daemon's fault episodes, from its log.
-#include <cstdio>
 #include <fstream>
 #include <optional>
 #include <thread>
@@ -53,8 +52,7 @@ std::optional<EpisodeLine> episode_line(const std::string& line) {
 
 unsigned Soak::episode_hands(const DaemonFault& d, double wait_s) {
   // As the daemon logs it (%.2f).
-  char ms[32];
-  std::snprintf(ms, sizeof ms, "%.2f", d.last_record_to_zero_ms);
+  const std::string ms = printf_text("%.2f", d.last_record_to_zero_ms);
   auto match = [&] {
     unsigned hands = 0;
     for (auto [it, end] = episode_log_.equal_range(d.seq); it != end; ++it) {

@@ -487,16 +487,14 @@ void Soak::conclude() {
         ++report_.daemon_events_over_bound;
         if (e.force_before_n > 0.0) ++report_.daemon_events_over_bound_with_force;
         if (report_.daemon_events_over_bound <= 5) {
-          // Sized for the longest reason and input names: the force at the end must not be cut
-          // (a 160-byte buffer cut the hour of 2026-12-24's note after "for").
-          char buf[320];
-          std::snprintf(buf, sizeof buf,
-                        "fault episode %llu (%s, not injected or not the injected one's first): "
-                        "last good %s to zero force %.2f ms (bound %.0f ms), latch to zero %.2f "
-                        "ms, force before %.3f N",
-                        static_cast<unsigned long long>(e.seq), e.reason.c_str(), e.input.c_str(),
-                        ms, e.bound_ms, e.latch_to_zero_ms, e.force_before_n);
-          report_.notes.emplace_back(buf);
+          // Whole, whatever the reason's and input's names (a 160-byte buffer once cut the
+          // force at the end of 2026-12-24's hour note after "for").
+          report_.notes.push_back(printf_text(
+              "fault episode %llu (%s, not injected or not the injected one's first): last good "
+              "%s to zero force %.2f ms (bound %.0f ms), latch to zero %.2f ms, force before "
+              "%.3f N",
+              ull(e.seq), e.reason.c_str(), e.input.c_str(), ms, e.bound_ms, e.latch_to_zero_ms,
+              e.force_before_n));
         }
       }
       report_.daemon_events_dropped = std::max(report_.daemon_events_dropped, e.dropped);

@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
+
+#include "report_text.hpp"
 
 namespace hapticd::soak::detail {
 using namespace std::chrono_literals;
@@ -139,12 +140,9 @@ void Subscribers::loop_force(std::size_t i) {
             if (wrist > wrist_limit_n_ + kTol || finger > finger_limit_n_ + kTol || negative) {
               ++o.force_over_limit;
               if (o.first_violation.empty()) {
-                char buf[160];
-                std::snprintf(buf, sizeof buf,
-                              "force_command seq %llu: wrist %.3f N, max finger %.3f N%s",
-                              static_cast<unsigned long long>(m.seq), wrist, finger,
-                              negative ? ", negative tension" : "");
-                o.first_violation = buf;
+                o.first_violation =
+                    printf_text("force_command seq %llu: wrist %.3f N, max finger %.3f N%s",
+                                ull(m.seq), wrist, finger, negative ? ", negative tension" : "");
               }
             }
             const double mag = std::max(wrist, finger);
