@@ -216,14 +216,9 @@ int run_adjust(int argc, char** argv) {
                  "compliant\n";
     return kUsage;
   }
-  for (const char c : user) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-' || c == '.';
-    if (!ok || user == "." || user == "..") {
-      std::cerr << "hapticd-calibrate adjust: --user '" << user
-                << "': use letters, digits, _ - .\n";
-      return kUsage;
-    }
+  if (!plain_name(user)) {
+    std::cerr << "hapticd-calibrate adjust: --user '" << user << "': use letters, digits, _ - .\n";
+    return kUsage;
   }
 
   std::unique_ptr<SampleSource> source;

@@ -38,6 +38,18 @@ class SampleSource {
   [[nodiscard]] virtual std::string link_report() const { return {}; }
 };
 
+/// A user name fit for a file name (the calibration file is USER-HAND-GLOVE.ini): 1 to 64 of
+/// letters, digits, _ - and ., and not "." or "..".
+inline bool plain_name(const std::string& s) {
+  if (s.empty() || s.size() > 64) return false;
+  for (char c : s) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '-' || c == '.';
+    if (!ok) return false;
+  }
+  return s != "." && s != "..";
+}
+
 /// The per-user calibration file a run writes (and `adjust` reads) when none is named:
 /// $XDG_CONFIG_HOME (else ~/.config, else .)/hapticd/calibration/USER-HAND-GLOVE.ini, GLOVE the
 /// source's glove_id().
