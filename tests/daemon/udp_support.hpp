@@ -23,8 +23,8 @@
 #include <vector>
 
 #include "daemon_process.hpp"
-#include "hapticd/common/unique_fd.hpp"
 #include "force_plugin.hpp"
+#include "hapticd/common/unique_fd.hpp"
 #include "hapticd/drivers/glove_session.hpp"
 #include "hapticd/drivers/profiles.hpp"
 #include "hapticd/force_control/force_device_abi.h"
