@@ -93,7 +93,9 @@ struct HandReaders {
       ++contact_samples;
     });
     states.take([&](const dds::HandStateMsg& m, const dds_sample_info_t&) {
-      if (m.tick_time_ns < states_before_ns) ++(m.stale ? stale_states : fresh_states);
+      if (m.tick_time_ns >= states_from_ns && m.tick_time_ns < states_before_ns) {
+        ++(m.stale ? stale_states : fresh_states);
+      }
     });
     forces.take([&](const dds::ForceCommandMsg& m, const dds_sample_info_t&) {
       force_log.push_back(m);
@@ -121,9 +123,10 @@ struct HandReaders {
   dds::Reader<dds::ContactsMsg> contacts;
   dds::Reader<dds::ForceCommandMsg> forces;
   dds::Reader<dds::HandStateMsg> states;
-  /// hand_state samples, stale or not, ticked before states_before_ns, since the last clear().
+  /// hand_state samples, stale or not, ticked in [states_from_ns, states_before_ns), since the
+  /// last clear().
   std::size_t stale_states = 0, fresh_states = 0;
-  std::uint64_t states_before_ns = ~std::uint64_t{0};
+  std::uint64_t states_from_ns = 0, states_before_ns = ~std::uint64_t{0};
   std::vector<std::string> joint_names;
   std::vector<double> joint_low, joint_high;  ///< each joint's range since clear()
   std::size_t joint_samples = 0, contact_samples = 0;
@@ -202,6 +205,18 @@ class TwoHands : public ::testing::Test {
     gloves_[i]->unplug();
     constexpr std::uint64_t kStaleInput_ns = 50'000'000;
     return unplug_ns + kStaleInput_ns + force::kFaultToZero_ns + late_margin_ns();
+  }
+
+  /// Starts the daemon with force.fault_zeroes = `fault_zeroes`, waits until both hands touch
+  /// the sculpture with forces, clears the logs and unplugs the left glove: the tick time from
+  /// which the left hand's forces must be zero (unplug_glove), in `zero_from_ns`. A fatal
+  /// failure when the hands never touched (ASSERT_NO_FATAL_FAILURE around it).
+  void touching_then_left_unplugged(const std::string& fault_zeroes, std::uint64_t& zero_from_ns) {
+    start_daemon(fault_zeroes);
+    ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
+    for (auto& h : hands_)
+      h->clear();
+    zero_from_ns = unplug_glove(1);
   }
 
   /// Every force command of hand `i` in its log ticked from `from_ns` on is all zero (a test
@@ -286,16 +301,13 @@ TEST_F(TwoHands, EachHandsTopicsAndBothTouchTheSculptureWithForces) {
 }
 
 TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
-  start_daemon("both");
-  ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
-  for (auto& h : hands_)
-    h->clear();
   // The left hand's force stage latches the stale glove and ramps to zero; with fault_zeroes =
   // both the right hand's forces go to zero with it (the servo holds it off in the same tick,
   // its stop ramp as short as the fault's). From the bound on, and while the glove is away (2 s
   // more), neither hand pushes.
-  const std::uint64_t zero_from_ns = unplug_glove(1);
-  (void)collect(2s, [&] { return drivers::monotonic_ns() > zero_from_ns + 2'000'000'000ULL; });
+  std::uint64_t zero_from_ns = 0;
+  ASSERT_NO_FATAL_FAILURE(touching_then_left_unplugged("both", zero_from_ns));
+  (void)collect(3s, [&] { return drivers::monotonic_ns() > zero_from_ns + 2'000'000'000ULL; });
   for (std::size_t i = 0; i < hands_.size(); ++i) {
     EXPECT_GT(expect_zero_from(i, zero_from_ns, "while the left glove is unplugged"), 50u)
         << kSides[i] << ": too few force commands taken after the bound (best effort, keep last 1)";
@@ -319,11 +331,8 @@ TEST_F(TwoHands, OneGloveUnpluggedZeroesBothHandsForcesWithFaultZeroesBoth) {
 }
 
 TEST_F(TwoHands, OneGloveUnpluggedZeroesOnlyItsHandsForcesWithFaultZeroesOwn) {
-  start_daemon("own");
-  ASSERT_TRUE(collect(60s, [&] { return both_touch_with_forces(); })) << read_file(err_path());
-  for (auto& h : hands_)
-    h->clear();
-  const std::uint64_t zero_from_ns = unplug_glove(1);
+  std::uint64_t zero_from_ns = 0;
+  ASSERT_NO_FATAL_FAILURE(touching_then_left_unplugged("own", zero_from_ns));
   // The right hand goes on feeling the sculpture (within one loop of its script, after the
   // left hand's bound) while the left hand's forces stay zero; until the left hand's commands
   // past the bound came in too (the right hand's can arrive before them).
@@ -363,6 +372,7 @@ TEST_F(TwoHands, ASimFaultIntoOneHandZeroesOnlyThatHandWithFaultZeroesOwn) {
       drivers::monotonic_ns() + force::kFaultToZero_ns + late_margin_ns();
   for (auto& h : hands_) {
     h->clear();
+    h->states_from_ns = zero_from_ns;  // not a sample ticked before the fault, still in flight
     h->states_before_ns = fault_end_ns - 500'000'000;
   }
   const auto on = [&](const dds::ForceCommandMsg& f) {
