@@ -1,7 +1,8 @@
 // hapticd-soak's choice of the bound it judges each fault episode of the daemon's against
 // (tools/hapticd-soak/soak.hpp, judged_bound_ms): the in-process device bound for force_via sim,
 // the bound through the link (force_control/fault_bounds.hpp) for udp and udp-netns, and the
-// daemon's own for every other reason.
+// daemon's own for every other reason. And the process figures it compares at the start and the
+// end (settled: a descriptor open for a moment is not a leak).
 #include <gtest/gtest.h>
 
 #include "hapticd/force_control/fault_bounds.hpp"
@@ -75,6 +76,33 @@ TEST(SoakBounds, ASlackWidensTheBoundAndNeverExcusesAForceThatNeverReachedZero) 
   EXPECT_TRUE(over_the_bound(5.0, false, 60.0, true, 60.0, 20.0));
   EXPECT_FALSE(over_the_bound(39.0, true, 10.0, false, 20.0, 20.0));
   EXPECT_TRUE(over_the_bound(41.0, true, 10.0, false, 20.0, 20.0));
+}
+
+ProcessSnapshot figures(int fds, int threads, std::uint64_t rss_kib, bool valid = true) {
+  ProcessSnapshot s;
+  s.fds = fds;
+  s.threads = threads;
+  s.rss_kib = rss_kib;
+  s.valid = valid;
+  return s;
+}
+
+// A descriptor or a thread held for a moment (the daemon's status file being rewritten) is in
+// some snapshots only: the fewest count. The resident size is the last one's.
+TEST(SoakSettled, TheFewestDescriptorsAndThreadsAndTheLastResidentSize) {
+  const ProcessSnapshot s =
+      settled({figures(20, 12, 1000), figures(18, 11, 1100), figures(19, 12, 1300)});
+  EXPECT_TRUE(s.valid);
+  EXPECT_EQ(s.fds, 18);
+  EXPECT_EQ(s.threads, 11);
+  EXPECT_EQ(s.rss_kib, 1300u);
+}
+
+// A leak is open in every snapshot: it stays in the figure.
+TEST(SoakSettled, ALeakInEverySnapshotStaysAndAnUnreadOneMakesItInvalid) {
+  EXPECT_EQ(settled({figures(19, 11, 1000), figures(20, 11, 1000), figures(19, 11, 1000)}).fds, 19);
+  EXPECT_FALSE(settled({figures(18, 11, 1000), figures(0, 0, 0, false)}).valid);
+  EXPECT_FALSE(settled({}).valid);
 }
 
 }  // namespace

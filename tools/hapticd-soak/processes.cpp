@@ -2,7 +2,11 @@
 
 #include <dirent.h>
 
+#include <algorithm>
+#include <chrono>
 #include <fstream>
+#include <thread>
+#include <vector>
 
 #include "hapticd/common/text.hpp"
 
@@ -40,4 +44,28 @@ ProcessSnapshot snapshot(pid_t pid) {
   return s;
 }
 
+ProcessSnapshot settled_snapshot(pid_t pid) {
+  std::vector<ProcessSnapshot> s;
+  for (int i = 0; i < 5; ++i) {
+    if (i > 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    s.push_back(snapshot(pid));
+  }
+  return settled(s);
+}
+
 }  // namespace hapticd::soak::detail
+
+namespace hapticd::soak {
+
+ProcessSnapshot settled(const std::vector<ProcessSnapshot>& snapshots) {
+  if (snapshots.empty()) return {};
+  ProcessSnapshot out = snapshots.back();
+  for (const ProcessSnapshot& s : snapshots) {
+    out.valid = out.valid && s.valid;
+    out.fds = std::min(out.fds, s.fds);
+    out.threads = std::min(out.threads, s.threads);
+  }
+  return out;
+}
+
+}  // namespace hapticd::soak

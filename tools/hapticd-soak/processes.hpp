@@ -22,4 +22,8 @@ std::unique_ptr<tools::ChildProcess> start_daemon(const std::string& exe,
 /// Resident memory, threads and open file descriptors of process `pid` (valid: all were read).
 ProcessSnapshot snapshot(pid_t pid);
 
+/// settled() over 5 snapshots of `pid` 300 ms apart (1.2 s: longer than the daemon's 1 s
+/// diagnostics period, whose status-file write holds two descriptors open for a moment).
+ProcessSnapshot settled_snapshot(pid_t pid);
+
 }  // namespace hapticd::soak::detail

@@ -393,7 +393,7 @@ SoakReport Soak::run() {
                                    (reply ? reply->message : std::string("no reply")));
       }
       pause(2.0);  // warm-up: discovery, ramp-in, allocations that happen once
-      report_.start = snapshot(daemon_->pid());
+      report_.start = settled_snapshot(daemon_->pid());
       // The schedule: every kind once per round, rounds shuffled by the seed.
       std::vector<const FaultKind*> kinds;
       for (const auto& k : kFaultKinds) {
@@ -416,7 +416,7 @@ SoakReport Soak::run() {
       // Quiet tail, then the end-of-run figures.
       pause(std::max(kTail, opt_.duration_s - since_start_s(now_ns())));
       evaluate_stale_episodes();
-      if (!dead_) report_.end = snapshot(daemon_->pid());
+      if (!dead_) report_.end = settled_snapshot(daemon_->pid());
     }
   } catch (const std::exception& e) {
     report_.failures.push_back(std::string("soak set-up or run error: ") + e.what());

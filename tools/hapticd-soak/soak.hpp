@@ -145,6 +145,12 @@ struct ProcessSnapshot {
   bool valid = false;
 };
 
+/// One figure from several snapshots of a process taken over a second or so: the fewest threads
+/// and descriptors seen (a leak stays open in every one; a file open for a moment, such as the
+/// daemon's status file being rewritten each diagnostics period, is gone from some), the last
+/// resident size. Valid when every snapshot is; none: not valid.
+[[nodiscard]] ProcessSnapshot settled(const std::vector<ProcessSnapshot>& snapshots);
+
 struct SoakReport {
   SoakOptions options;
   std::string started_utc;
