@@ -79,12 +79,7 @@ TEST(SoakBounds, ASlackWidensTheBoundAndNeverExcusesAForceThatNeverReachedZero) 
 }
 
 ProcessSnapshot figures(int fds, int threads, std::uint64_t rss_kib, bool valid = true) {
-  ProcessSnapshot s;
-  s.fds = fds;
-  s.threads = threads;
-  s.rss_kib = rss_kib;
-  s.valid = valid;
-  return s;
+  return {.rss_kib = rss_kib, .threads = threads, .fds = fds, .valid = valid};
 }
 
 // A descriptor or a thread held for a moment (the daemon's status file being rewritten) is in
