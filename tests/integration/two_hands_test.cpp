@@ -30,6 +30,7 @@
 #include "hapticd/drivers/sim/glove_sim.hpp"
 #include "hapticd/drivers/sim/motion.hpp"
 #include "hapticd/force_control/controller.hpp"
+#include "hapticd/force_control/settings.hpp"
 #include "test_domain.hpp"
 #include "time_scale.hpp"
 
@@ -203,8 +204,11 @@ class TwoHands : public ::testing::Test {
   std::uint64_t unplug_glove(std::size_t i) {
     const std::uint64_t unplug_ns = drivers::monotonic_ns();
     gloves_[i]->unplug();
-    constexpr std::uint64_t kStaleInput_ns = 50'000'000;
-    return unplug_ns + kStaleInput_ns + force::kFaultToZero_ns + late_margin_ns();
+    // The daemon's force settings (force.settings_file of hapticd-sim-2hands.ini).
+    const double stale_s =
+        force::load_settings(HAPTICD_CONFIG_DIR "/force_control.ini").stale_input_s;
+    return unplug_ns + static_cast<std::uint64_t>(stale_s * 1e9) + force::kFaultToZero_ns +
+           late_margin_ns();
   }
 
   /// Starts the daemon with force.fault_zeroes = `fault_zeroes`, waits until both hands touch
