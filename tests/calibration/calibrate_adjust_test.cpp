@@ -238,6 +238,23 @@ TEST_F(CalibrateAdjust, InterruptRestoresTheTerminalAndSavesNothing) {
   EXPECT_EQ(slurp(file), bytes);
 }
 
+// The user name is the calibration's own rule (sources.hpp's plain_name): letters, digits, _ - .,
+// at most 64 of them, as the calibration that wrote the file allows; anything else is refused
+// before a file is read.
+TEST_F(CalibrateAdjust, AUserNameTheCalibrationWouldRefuseIsRefused) {
+  for (const std::string& user : {std::string(65, 'a'), std::string(".."), std::string("a/b")}) {
+    const auto r = test::shell_output(kTool + " adjust --user '" + user + "' --file " + file +
+                                      " --sensor index_pip --simulate compliant 2>&1 </dev/null");
+    EXPECT_EQ(r.status, 2) << user << ": " << r.out;
+    EXPECT_NE(r.out.find("--user '" + user + "': use letters, digits, _ - ."), std::string::npos)
+        << r.out;
+  }
+  const auto ok = test::shell_output(kTool + " adjust --user " + std::string(64, 'a') +
+                                     " --file /nonexistent.ini --sensor index_pip --simulate "
+                                     "compliant 2>&1 </dev/null");
+  EXPECT_EQ(ok.out.find("use letters, digits"), std::string::npos) << "64 is allowed: " << ok.out;
+}
+
 TEST_F(CalibrateAdjust, UnknownSensorIsNamedInTheError) {
   auto r = test::shell_output(kTool + " adjust --user al --file " + file +
                               " --sensor index_tip --simulate compliant 2>&1 </dev/null");
