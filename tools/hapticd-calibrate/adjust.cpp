@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "exit_codes.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/hand_model/sensors.hpp"
@@ -197,28 +198,25 @@ int run_adjust(int argc, char** argv) {
   app.add_option("--rate", rate_wpm, "speech rate, words per minute")->check(CLI::Range(80, 450));
   if (const auto rc = hapticd::tools::parse_args(app, static_cast<int>(args.size()), args.data()))
     return *rc;
-  constexpr int kUsage = 2;
-  constexpr int kFailed = 1;
-  constexpr int kSource = 3;
   if (sensor_arg.empty() && finger.empty()) {
     std::cerr << "hapticd-calibrate adjust: say which sensor: --sensor NAME or --finger F "
                  "--joint J\n";
-    return kUsage;
+    return kExitUsage;
   }
   std::string err;
   const auto sensor = pick_sensor(sensor_arg, finger, joint, err);
   if (!sensor) {
     std::cerr << "hapticd-calibrate adjust: " << err << "\n";
-    return kUsage;
+    return kExitUsage;
   }
   if (device.empty() && simulate.empty()) {
     std::cerr << "hapticd-calibrate adjust: say where the glove is: --device PATH or --simulate "
                  "compliant\n";
-    return kUsage;
+    return kExitUsage;
   }
   if (!plain_name(user)) {
     std::cerr << "hapticd-calibrate adjust: --user '" << user << "': use letters, digits, _ - .\n";
-    return kUsage;
+    return kExitUsage;
   }
 
   std::unique_ptr<SampleSource> source;
@@ -243,7 +241,7 @@ int run_adjust(int argc, char** argv) {
       if (dflt.find(sim_pose) == nullptr) {
         std::cerr << "hapticd-calibrate adjust: --sim-pose " << sim_pose
                   << ": not a pose of default-seven\n";
-        return kUsage;
+        return kExitUsage;
       }
       SimSourceOptions so;
       so.seed = sim_seed;
@@ -256,21 +254,21 @@ int run_adjust(int argc, char** argv) {
     cal = calib::load_calibration(file);
   } catch (const std::exception& e) {
     std::cerr << "hapticd-calibrate adjust: " << e.what() << "\n";
-    return kUsage;
+    return kExitUsage;
   }
   const std::string name(hand::sensor_name(*sensor));
   if (cal.sensor_count != source->sensor_count() || cal.bits != source->bits()) {
     std::cerr << "hapticd-calibrate adjust: " << file << ": a calibration of a " << cal.sensor_count
               << "-sensor " << cal.bits << "-bit glove, but the glove has "
               << source->sensor_count() << " sensors, " << source->bits() << " bits\n";
-    return kUsage;
+    return kExitUsage;
   }
   const hand::SensorLayout* layout = hand::layout_for(cal.sensor_count);
   const int record_index = layout != nullptr ? layout->index_of(*sensor) : -1;
   if (record_index < 0) {
     std::cerr << "hapticd-calibrate adjust: --sensor " << name << ": an " << cal.sensor_count
               << "-sensor glove does not measure it\n";
-    return kUsage;
+    return kExitUsage;
   }
 
   Prompter prompter(stdout);
@@ -341,7 +339,7 @@ int run_adjust(int argc, char** argv) {
         if (n == 0 && (pfd.revents & POLLIN) != 0) {
           prompter.line("Input closed; quit without saving.");
           voice->finish();
-          return kFailed;
+          return kExitFailed;
         }
         for (ssize_t k = 0; k < n; ++k) {
           const Key key = keys.feed(buf[k]);
@@ -371,7 +369,7 @@ int run_adjust(int argc, char** argv) {
       }
       if (!source->next(s, why)) {
         prompter.line("The glove stopped sending data (" + why + "). Nothing was saved.");
-        return kSource;
+        return kExitSource;
       }
       if (t0_ns == 0) t0_ns = s.t_ns;
       const double deg =
@@ -392,7 +390,7 @@ int run_adjust(int argc, char** argv) {
     }
   } catch (const std::exception& e) {
     std::cerr << "hapticd-calibrate adjust: " << e.what() << "\n";
-    return kFailed;
+    return kExitFailed;
   }
 }
 

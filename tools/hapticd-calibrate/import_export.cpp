@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
+#include "exit_codes.hpp"
 #include "hapticd/calibration/calibration_file.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/tools/cli.hpp"
 #include "hapticd/tools/utc.hpp"
 #include "sources.hpp"
-#include "walkthrough.hpp"
 
 namespace hapticd::calibrate {
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "exit_codes.hpp"
 #include "hapticd/calibration/profiles.hpp"
 #include "hapticd/calibration/solver.hpp"
 #include "hapticd/hand_model/kinematics.hpp"
@@ -15,13 +16,6 @@
 #include "sources.hpp"
 
 namespace hapticd::calibrate {
-
-/// hapticd-calibrate's exit statuses (docs/CALIBRATION.md).
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailed = 1;  ///< the calibration could not be completed; nothing saved
-inline constexpr int kExitUsage = 2;
-inline constexpr int kExitSource = 3;   ///< the glove (or the daemon) stopped sending, or not found
-inline constexpr int kExitHandOff = 4;  ///< saved, but the daemon did not switch to it
 
 /// What the run is of, as the command line and the source decided it.
 struct RunSettings {
